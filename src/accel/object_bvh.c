@@ -1,0 +1,267 @@
+/* object_bvh.c - binned SAH build (Wald 2007, "On fast construction of
+ * SAH-based bounding volume hierarchies") over object boxes, flattened
+ * depth-first so a node's first child follows it, and stack traversal.
+ * Scenes have thousands of objects at most: clarity over speed here; the
+ * triangle kernel (mesh_bvh) is where speed matters. */
+#include "object_bvh.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../math/float_err.h"
+
+enum {
+    N_BINS = 16,    /* SAH buckets per axis */
+    MAX_LEAF = 2,   /* objects per leaf before a split is forced */
+    STACK_SIZE = 64 /* traversal stack: depth is bounded by the build below */
+};
+
+typedef struct {
+    aabb box;
+    uint32_t offset; /* leaf: first index into ids; interior: second child */
+    uint16_t count;  /* 0 = interior */
+    uint8_t axis;    /* split axis, for near-first ordering */
+} node;
+
+struct object_bvh {
+    node *nodes;
+    size_t n_nodes;
+    uint32_t *ids;
+    size_t n_ids;
+};
+
+typedef struct {
+    const aabb *bounds;
+    vec3 *centres;
+    uint32_t *ids;
+    node *nodes;
+    size_t n_nodes;
+} builder;
+
+static double area(aabb b)
+{
+    vec3 d = v3_sub(b.hi, b.lo);
+    if (d.x < 0)
+        return 0;
+    return 2 * (d.x * d.y + d.y * d.z + d.z * d.x);
+}
+
+static size_t build(builder *b, size_t begin, size_t end, int depth)
+{
+    size_t idx = b->n_nodes++;
+    node *nd = &b->nodes[idx];
+    aabb box = aabb_empty(), cbox = aabb_empty();
+    for (size_t i = begin; i < end; i++) {
+        box = aabb_union(box, b->bounds[b->ids[i]]);
+        cbox = aabb_add_point(cbox, b->centres[b->ids[i]]);
+    }
+    nd->box = box;
+    size_t n = end - begin;
+    /* depth < 48 keeps the traversal stack (2 entries per level) in bounds */
+    if (n <= MAX_LEAF || depth >= 48) {
+        nd->offset = (uint32_t)begin;
+        nd->count = (uint16_t)n;
+        nd->axis = 0;
+        return idx;
+    }
+    vec3 ext = v3_sub(cbox.hi, cbox.lo);
+    int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : ext.y >= ext.z ? 1 : 2;
+    double lo = v3_get(cbox.lo, axis), extent = v3_get(ext, axis);
+    size_t mid = begin + n / 2;
+    if (extent > 0) {
+        aabb bin_box[N_BINS];
+        size_t bin_n[N_BINS] = {0};
+        for (int k = 0; k < N_BINS; k++)
+            bin_box[k] = aabb_empty();
+        double scale = N_BINS / extent;
+        for (size_t i = begin; i < end; i++) {
+            int k = (int)((v3_get(b->centres[b->ids[i]], axis) - lo) * scale);
+            k = k < 0 ? 0 : k >= N_BINS ? N_BINS - 1 : k;
+            bin_n[k]++;
+            bin_box[k] = aabb_union(bin_box[k], b->bounds[b->ids[i]]);
+        }
+        double best = INFINITY;
+        int best_k = -1;
+        for (int k = 1; k < N_BINS; k++) {
+            aabb l = aabb_empty(), r = aabb_empty();
+            size_t nl = 0, nr = 0;
+            for (int j = 0; j < k; j++)
+                l = aabb_union(l, bin_box[j]), nl += bin_n[j];
+            for (int j = k; j < N_BINS; j++)
+                r = aabb_union(r, bin_box[j]), nr += bin_n[j];
+            if (!nl || !nr)
+                continue;
+            double cost = area(l) * (double)nl + area(r) * (double)nr;
+            if (cost < best)
+                best = cost, best_k = k;
+        }
+        if (best_k > 0) {
+            size_t i = begin, j = end;
+            while (i < j) {
+                int k = (int)((v3_get(b->centres[b->ids[i]], axis) - lo) * scale);
+                k = k < 0 ? 0 : k >= N_BINS ? N_BINS - 1 : k;
+                if (k < best_k) {
+                    i++;
+                } else {
+                    uint32_t t = b->ids[i];
+                    b->ids[i] = b->ids[--j];
+                    b->ids[j] = t;
+                }
+            }
+            mid = i;
+        }
+    }
+    if (mid == begin || mid == end)
+        mid = begin + n / 2;
+    nd->axis = (uint8_t)axis;
+    nd->count = 0;
+    build(b, begin, mid, depth + 1);
+    size_t second = build(b, mid, end, depth + 1);
+    b->nodes[idx].offset = (uint32_t)second;
+    return idx;
+}
+
+object_bvh *object_bvh_build(const aabb *bounds, size_t n)
+{
+    object_bvh *bvh = calloc(1, sizeof *bvh);
+    if (!bvh)
+        return NULL;
+    if (n == 0)
+        return bvh;
+    builder b = {bounds, malloc(n * sizeof(vec3)), malloc(n * sizeof(uint32_t)), malloc(2 * n * sizeof(node)), 0};
+    if (!b.centres || !b.ids || !b.nodes) {
+        free(b.centres), free(b.ids), free(b.nodes), free(bvh);
+        return NULL;
+    }
+    for (size_t i = 0; i < n; i++) {
+        b.ids[i] = (uint32_t)i;
+        b.centres[i] = v3_scale(v3_add(bounds[i].lo, bounds[i].hi), 0.5);
+    }
+    build(&b, 0, n, 0);
+    free(b.centres);
+    bvh->nodes = b.nodes;
+    bvh->n_nodes = b.n_nodes;
+    bvh->ids = b.ids;
+    bvh->n_ids = n;
+    return bvh;
+}
+
+void object_bvh_free(object_bvh *bvh)
+{
+    if (!bvh)
+        return;
+    free(bvh->nodes);
+    free(bvh->ids);
+    free(bvh);
+}
+
+size_t object_bvh_node_count(const object_bvh *bvh) { return bvh ? bvh->n_nodes : 0; }
+
+/* Per-ray constants for the slab test. */
+typedef struct {
+    vec3 org, inv_dir;
+    int neg[3];
+} trav_ray;
+
+static trav_ray trav_setup(const ray *r)
+{
+    trav_ray tr;
+    tr.org = r->org;
+    /* 1/±0 = ±inf is wanted: the slab then spans everything or nothing. */
+    tr.inv_dir = v3(1.0 / r->dir.x, 1.0 / r->dir.y, 1.0 / r->dir.z);
+    tr.neg[0] = tr.inv_dir.x < 0, tr.neg[1] = tr.inv_dir.y < 0, tr.neg[2] = tr.inv_dir.z < 0;
+    return tr;
+}
+
+/* Slab test; a NaN from 0*inf (origin on a slab plane of a parallel ray) is
+ * dropped by fmax/fmin, so it never rejects: conservative, never a miss. */
+static bool slab_hit(const trav_ray *tr, const aabb *b, double t_max, double *t_entry)
+{
+    double t0 = 0, t1 = t_max;
+    for (int a = 0; a < 3; a++) {
+        double o = v3_get(tr->org, a), inv = v3_get(tr->inv_dir, a);
+        double near = ((tr->neg[a] ? v3_get(b->hi, a) : v3_get(b->lo, a)) - o) * inv;
+        double far = ((tr->neg[a] ? v3_get(b->lo, a) : v3_get(b->hi, a)) - o) * inv;
+        far *= 1 + 2 * gamma_n(3); /* Ize 2013: rounding must not lose a hit */
+        t0 = fmax(t0, near);
+        t1 = fmin(t1, far);
+    }
+    *t_entry = t0;
+    return t0 <= t1;
+}
+
+bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, object_visit_fn visit, void *ctx)
+{
+    if (!bvh->n_nodes)
+        return false;
+    trav_ray tr = trav_setup(r);
+    uint32_t stack[STACK_SIZE];
+    int sp = 0;
+    uint32_t cur = 0;
+    bool hit = false;
+    double t_entry;
+    if (!slab_hit(&tr, &bvh->nodes[0].box, t_max, &t_entry))
+        return false;
+    for (;;) {
+        const node *nd = &bvh->nodes[cur];
+        if (nd->count) {
+            for (uint32_t i = 0; i < nd->count; i++)
+                hit |= visit(ctx, bvh->ids[nd->offset + i], r, &t_max);
+        } else {
+            uint32_t a = cur + 1, b = nd->offset;
+            if (tr.neg[nd->axis]) {
+                uint32_t t = a;
+                a = b, b = t;
+            }
+            double ta, tb;
+            bool ha = slab_hit(&tr, &bvh->nodes[a].box, t_max, &ta);
+            bool hb = slab_hit(&tr, &bvh->nodes[b].box, t_max, &tb);
+            if (ha && hb) {
+                if (tb < ta) {
+                    uint32_t t = a;
+                    a = b, b = t;
+                }
+                stack[sp++] = b;
+                cur = a;
+                continue;
+            }
+            if (ha) { cur = a; continue; }
+            if (hb) { cur = b; continue; }
+        }
+        /* pop, skipping nodes that start beyond the current closest hit */
+        for (;;) {
+            if (sp == 0)
+                return hit;
+            cur = stack[--sp];
+            if (slab_hit(&tr, &bvh->nodes[cur].box, t_max, &t_entry))
+                break;
+        }
+    }
+}
+
+bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, object_any_fn visit, void *ctx)
+{
+    if (!bvh->n_nodes)
+        return false;
+    trav_ray tr = trav_setup(r);
+    uint32_t stack[STACK_SIZE];
+    int sp = 0;
+    stack[sp++] = 0;
+    double t_entry;
+    while (sp) {
+        const node *nd = &bvh->nodes[stack[--sp]];
+        if (!slab_hit(&tr, &nd->box, t_max, &t_entry))
+            continue;
+        if (nd->count) {
+            for (uint32_t i = 0; i < nd->count; i++)
+                if (visit(ctx, bvh->ids[nd->offset + i], r, t_max))
+                    return true;
+        } else {
+            uint32_t first = (uint32_t)(nd - bvh->nodes) + 1;
+            stack[sp++] = nd->offset;
+            stack[sp++] = first;
+        }
+    }
+    return false;
+}

@@ -1,0 +1,68 @@
+/* shape.h - ray intersection with the unit shapes of object space.
+ * Each routine takes an object-space ray, accepts only hits with 0 < t < t_max,
+ * and reports the hit point with its floating-point error box so that
+ * secondary rays can leave without a scene epsilon. Placement (transforms),
+ * materials and acceleration live above this layer. */
+#ifndef PRISM_SHAPE_H
+#define PRISM_SHAPE_H
+
+#include <stdbool.h>
+
+#include "../math/ray.h"
+#include "../math/vec3.h"
+
+typedef struct {
+    double t;    /* ray parameter, units of |dir| */
+    vec3 p;      /* object-space hit point */
+    vec3 p_err;  /* absolute error bound on each component of p */
+    vec3 n;      /* geometric normal, unit length; outward for closed shapes,
+                    +z for square and plane, (p1-p0)x(p2-p0) for triangles */
+    double u, v; /* surface parameters in [0,1] (barycentrics b1,b2 for triangles) */
+    int part;    /* which piece was hit: box face 0..5 (-x,+x,-y,+y,-z,+z), cap 1/2 vs side 0 */
+} shape_hit;
+
+/* An axis-aligned box. */
+typedef struct {
+    vec3 lo, hi;
+} aabb;
+
+static inline aabb aabb_empty(void)
+{
+    aabb b = {v3(INFINITY, INFINITY, INFINITY), v3(-INFINITY, -INFINITY, -INFINITY)};
+    return b;
+}
+static inline aabb aabb_union(aabb a, aabb b) { aabb r = {v3_min(a.lo, b.lo), v3_max(a.hi, b.hi)}; return r; }
+static inline aabb aabb_add_point(aabb a, vec3 p) { aabb r = {v3_min(a.lo, p), v3_max(a.hi, p)}; return r; }
+
+/* The lecture's slab test (Ray Tracing II, "Ray-Box Intersection"): clips
+ * (t_min, t_max) to the box. Deliberate answers: a ray parallel to a slab
+ * (dir component 0) is inside iff its origin lies within the slab (inclusive);
+ * an origin on a slab plane (0*inf) counts as inside; boxes entirely behind the
+ * origin miss; NaN in the ray misses. The exit is widened by 1+2*gamma(3)
+ * (pbrt-v4 Bounds3::IntersectP) so that rounding never loses a true hit.
+ * On a hit, t0 and t1 receive the clipped interval. */
+bool aabb_intersect(const aabb *box, const ray *r, double t_min, double t_max, double *t0, double *t1);
+
+/* Unit shapes. All return false and leave *hit untouched on a miss. */
+bool sphere_intersect(const ray *r, double t_max, shape_hit *hit);  /* radius 1 at the origin */
+bool box_intersect(const ray *r, double t_max, shape_hit *hit);     /* the cube [-0.5,0.5]^3 */
+bool square_intersect(const ray *r, double t_max, shape_hit *hit);  /* [-0.5,0.5]^2 at z=0, uv = (x+0.5, y+0.5) */
+bool plane_intersect(const ray *r, double t_max, shape_hit *hit);   /* z=0, infinite, uv = (x, y) */
+/* radius 1 about +z, z in [0,1]; capped adds the discs at z=0 and z=1 */
+bool cylinder_intersect(const ray *r, bool capped, double t_max, shape_hit *hit);
+/* along +z from radius r_bottom at z=0 to r_top at z=height; capped adds the end discs */
+bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, bool capped, double t_max,
+                    shape_hit *hit);
+/* Watertight ray-triangle test (Woop, Benthin & Wald 2013): rays through a
+ * shared edge or vertex hit exactly one of the triangles sharing it (or both,
+ * never neither). u,v are the barycentrics of p1 and p2. */
+bool triangle_intersect(const ray *r, vec3 p0, vec3 p1, vec3 p2, double t_max, shape_hit *hit);
+
+/* Object-space bounds of the unit shapes. */
+aabb sphere_bounds(void);
+aabb box_bounds(void);
+aabb square_bounds(void);
+aabb cylinder_bounds(void);
+aabb cone_bounds(double r_bottom, double r_top, double height);
+
+#endif

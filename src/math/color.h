@@ -1,0 +1,25 @@
+/* color.h - linear RGB radiance and reflectance triples.
+ * Kept apart from vec3 so that a colour is never added to a point by mistake.
+ * Spectral quantities live in optics/spectrum.h. */
+#ifndef PRISM_COLOR_H
+#define PRISM_COLOR_H
+
+#include <math.h>
+
+typedef struct {
+    double r, g, b;
+} rgb;
+
+static inline rgb rgb_make(double r, double g, double b) { rgb c = {r, g, b}; return c; }
+static inline rgb rgb_gray(double v) { return rgb_make(v, v, v); }
+static inline rgb rgb_add(rgb a, rgb b) { return rgb_make(a.r + b.r, a.g + b.g, a.b + b.b); }
+static inline rgb rgb_sub(rgb a, rgb b) { return rgb_make(a.r - b.r, a.g - b.g, a.b - b.b); }
+static inline rgb rgb_mul(rgb a, rgb b) { return rgb_make(a.r * b.r, a.g * b.g, a.b * b.b); }
+static inline rgb rgb_scale(rgb a, double s) { return rgb_make(a.r * s, a.g * s, a.b * s); }
+/* a + b*c, the shading accumulate */
+static inline rgb rgb_madd(rgb a, rgb b, rgb c) { return rgb_make(a.r + b.r * c.r, a.g + b.g * c.g, a.b + b.b * c.b); }
+static inline double rgb_max(rgb a) { return fmax(a.r, fmax(a.g, a.b)); }
+static inline int rgb_is_black(rgb a) { return a.r == 0 && a.g == 0 && a.b == 0; }
+static inline double rgb_luminance(rgb a) { return 0.2126 * a.r + 0.7152 * a.g + 0.0722 * a.b; }
+
+#endif

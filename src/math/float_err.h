@@ -1,0 +1,38 @@
+/* float_err.h - floating-point error bounds, the replacement for a scene epsilon.
+ * gamma(n) bounds the relative error of n chained roundings (Higham; pbrt-v4
+ * util/float.h). A shape returns each hit point with an absolute error box;
+ * offset_ray_origin moves a new ray's origin just outside that box. */
+#ifndef PRISM_FLOAT_ERR_H
+#define PRISM_FLOAT_ERR_H
+
+#include <float.h>
+#include <math.h>
+
+#include "vec3.h"
+
+#define PRISM_MACHINE_EPS (DBL_EPSILON * 0.5)
+#define PRISM_MACHINE_EPS_F (FLT_EPSILON * 0.5f)
+
+/* Bound on |computed - exact| / |exact| after n roundings in double. */
+static inline double gamma_n(int n) { return (n * PRISM_MACHINE_EPS) / (1 - n * PRISM_MACHINE_EPS); }
+/* The same bound for single-precision (mesh kernel) arithmetic. */
+static inline double gamma_nf(int n) { return (n * (double)PRISM_MACHINE_EPS_F) / (1 - n * (double)PRISM_MACHINE_EPS_F); }
+
+static inline double next_up(double v) { return nextafter(v, INFINITY); }
+static inline double next_down(double v) { return nextafter(v, -INFINITY); }
+
+/* Error box of p = o + t*d, computed in double, with o and d exact and t exact.
+ * Each component: one multiply and one add, so gamma(2)*(|o| + |t d|). */
+static inline vec3 err_ray_point(vec3 o, vec3 d, double t)
+{
+    vec3 td = v3_abs(v3_scale(d, t));
+    return v3_scale(v3_add(v3_abs(o), td), gamma_n(2));
+}
+
+/* Origin for a ray leaving a surface point p (error box p_err, geometric
+ * normal n, any length) in direction w. The origin is pushed along n, to the
+ * side w leaves from, by the error box projected on |n|, then each
+ * coordinate is rounded one ulp further away (pbrt-v4 OffsetRayOrigin). */
+vec3 offset_ray_origin(vec3 p, vec3 p_err, vec3 n, vec3 w);
+
+#endif

@@ -1,0 +1,25 @@
+/* sampler.h - deterministic per-pixel random numbers: a hash of (pixel,
+ * sample, dimension), so every pixel's samples are the same whatever thread
+ * or tile order renders it. No shared RNG state exists. */
+#ifndef PRISM_SAMPLER_H
+#define PRISM_SAMPLER_H
+
+#include <stdint.h>
+
+/* A 64-bit finalizer (splitmix64 / Stafford's mix13): full avalanche. */
+static inline uint64_t hash_mix64(uint64_t z)
+{
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+/* Uniform in [0,1) from the 53 high bits of the hash. */
+static inline double sample_1d(uint64_t pixel, uint32_t sample, uint32_t dim)
+{
+    uint64_t h = hash_mix64(pixel * 0x100000001b3ull ^ hash_mix64(((uint64_t)sample << 32) | dim));
+    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
+#endif

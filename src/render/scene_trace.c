@@ -1,0 +1,321 @@
+/* scene_trace.c - closest-hit and shadow queries over the two-level
+ * hierarchy: the object BVH (accel/object_bvh.c) above unit shapes
+ * (geometry/) and mesh BVHs (accel/mesh_bvh.h) in object space. */
+#include "scene_trace.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "../accel/mesh_bvh.h"
+#include "../math/float_err.h"
+#include "../scene/scene_accel.h"
+
+/* ---- one object ---------------------------------------------------------- */
+
+typedef struct {
+    shape_hit sh;  /* analytic shapes */
+    mesh_hit mh;   /* meshes */
+} object_hit;
+
+static void to_float3(vec3 v, float out[3])
+{
+    out[0] = (float)v.x, out[1] = (float)v.y, out[2] = (float)v.z;
+}
+
+/* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
+ * and returns its t, else returns INFINITY. */
+static double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh)
+{
+    ray r = xf_ray_to_object(&o->xf, wr);
+    bool hit = false;
+    switch (o->kind) {
+    case OBJ_SPHERE: hit = sphere_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_BOX: hit = box_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_SQUARE: hit = square_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_PLANE: hit = plane_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_CYLINDER: hit = cylinder_intersect(&r, o->capped, t_max, &oh->sh); break;
+    case OBJ_CONE: hit = cone_intersect(&r, o->r_bottom, o->r_top, o->height, o->capped, t_max, &oh->sh); break;
+    case OBJ_MESH: {
+        float org[3], dir[3];
+        to_float3(r.org, org);
+        to_float3(r.dir, dir);
+        /* FLT_MIN, not 0: a ray leaving a triangle starts off its plane, but
+         * a t of exactly 0 would still be the surface it left. */
+        float tfar = t_max < FLT_MAX ? (float)t_max : INFINITY;
+        if (mesh_bvh_intersect(s->meshes[o->mesh]->bvh, org, dir, FLT_MIN, tfar, &oh->mh) && oh->mh.t < t_max)
+            return oh->mh.t;
+        return INFINITY;
+    }
+    }
+    return hit ? oh->sh.t : INFINITY;
+}
+
+/* ---- closest hit --------------------------------------------------------- */
+
+typedef struct {
+    const scene *s;
+    object_hit best;
+    uint32_t best_object;
+    bool found;
+    trace_stats *stats;
+} closest_ctx;
+
+static bool visit_closest(void *vctx, uint32_t leaf, const ray *r, double *t_max)
+{
+    closest_ctx *c = vctx;
+    uint32_t id = c->s->accel_ids[leaf];
+    object_hit oh;
+    if (c->stats)
+        c->stats->object_tests++;
+    double t = intersect_object(c->s, &c->s->objects[id], r, *t_max, &oh);
+    if (t < *t_max) {
+        *t_max = t;
+        c->best = oh;
+        c->best_object = id;
+        c->found = true;
+        return true;
+    }
+    return false;
+}
+
+static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh, surface_hit *h)
+{
+    const mesh *m = s->meshes[o->mesh];
+    const uint32_t *ix = m->indices + 3 * (size_t)mh->prim;
+    const float *q0 = m->positions + 3 * (size_t)ix[0], *q1 = m->positions + 3 * (size_t)ix[1],
+                *q2 = m->positions + 3 * (size_t)ix[2];
+    vec3 p0 = v3(q0[0], q0[1], q0[2]), p1 = v3(q1[0], q1[1], q1[2]), p2 = v3(q2[0], q2[1], q2[2]);
+    double b1 = mh->u, b2 = mh->v, b0 = 1 - b1 - b2;
+    vec3 p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b1)), v3_scale(p2, b2));
+    /* The point lies on the triangle's plane up to double rounding; the next
+     * ray's origin is rounded to float for the single-precision kernel, so
+     * the error box is sized in float ulps (gamma_nf), pbrt-v4 style. */
+    vec3 sum = v3_add(v3_add(v3_abs(v3_scale(p0, b0)), v3_abs(v3_scale(p1, b1))), v3_abs(v3_scale(p2, b2)));
+    vec3 p_err = v3_scale(sum, gamma_nf(7));
+    vec3 n = v3_cross(v3_sub(p1, p0), v3_sub(p2, p0));
+    h->p = xf_point(&o->xf, p);
+    h->p_err = affine_point_error(&o->xf.fwd, p, p_err);
+    h->ng = v3_normalize(xf_normal(&o->xf, n));
+    h->ns = h->ng;
+    if (m->normals) {
+        const float *a = m->normals + 3 * (size_t)ix[0], *b = m->normals + 3 * (size_t)ix[1],
+                    *c = m->normals + 3 * (size_t)ix[2];
+        vec3 ns = v3(b0 * a[0] + b1 * b[0] + b2 * c[0], b0 * a[1] + b1 * b[1] + b2 * c[1],
+                     b0 * a[2] + b1 * b[2] + b2 * c[2]);
+        ns = v3_normalize(xf_normal(&o->xf, ns));
+        if (v3_length2(ns) > 0)
+            h->ns = v3_dot(ns, h->ng) < 0 ? v3_neg(ns) : ns;
+    }
+    h->u = b1, h->v = b2;
+    if (m->uvs) {
+        const float *a = m->uvs + 2 * (size_t)ix[0], *b = m->uvs + 2 * (size_t)ix[1], *c = m->uvs + 2 * (size_t)ix[2];
+        h->u = b0 * a[0] + b1 * b[0] + b2 * c[0];
+        h->v = b0 * a[1] + b1 * b[1] + b2 * c[1];
+    }
+    h->prim = mh->prim;
+    h->b1 = b1, h->b2 = b2;
+    h->flat = false;
+}
+
+bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats)
+{
+    const scene_accel *a = s->accel;
+    closest_ctx c;
+    memset(&c, 0, sizeof c);
+    c.s = s;
+    c.stats = stats;
+    object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
+    for (size_t i = 0; i < a->n_unbounded; i++) {
+        uint32_t id = a->unbounded[i];
+        object_hit oh;
+        if (stats)
+            stats->object_tests++;
+        double t = intersect_object(s, &s->objects[id], r, t_max, &oh);
+        if (t < t_max) {
+            t_max = t;
+            c.best = oh;
+            c.best_object = id;
+            c.found = true;
+        }
+    }
+    if (!c.found)
+        return false;
+    const object *o = &s->objects[c.best_object];
+    hit->object = c.best_object;
+    hit->t = t_max;
+    if (o->kind == OBJ_MESH) {
+        finish_mesh_hit(s, o, &c.best.mh, hit);
+        return true;
+    }
+    const shape_hit *sh = &c.best.sh;
+    hit->p = xf_point(&o->xf, sh->p);
+    hit->p_err = affine_point_error(&o->xf.fwd, sh->p, sh->p_err);
+    hit->ng = v3_normalize(xf_normal(&o->xf, sh->n));
+    hit->ns = hit->ng;
+    hit->u = sh->u, hit->v = sh->v;
+    hit->prim = 0;
+    hit->b1 = hit->b2 = 0;
+    hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    return true;
+}
+
+/* ---- shadows ------------------------------------------------------------- */
+
+typedef struct {
+    const scene *s;
+    double t_max;
+    double dir_len;     /* |dir|: turns t into distance for kt^distance */
+    rgb trans;          /* product of factors found so far */
+    rgb log_trans;      /* mesh kt^distance terms, summed in log space */
+    const material *mesh_mat; /* material of the mesh being filtered */
+    int start_object;
+    bool start_inside;
+    bool blocked;
+    trace_stats *stats;
+} shadow_ctx;
+
+static double safe_log(double kt) { return log(fmax(kt, 1e-300)); }
+
+static rgb rgb_pow(rgb k, double e) { return rgb_make(pow(k.r, e), pow(k.g, e), pow(k.b, e)); }
+
+/* Whether the object at hit point hit/normal is entered by the ray direction. */
+static bool entering(const ray *r, vec3 n_obj) { return v3_dot(r->dir, n_obj) < 0; }
+
+/* Tint by a transmissive analytic shape. Convex closed shapes give the chord
+ * inside the solid from two first-hit tests: one from each end of the segment. */
+static void tint_shape(shadow_ctx *c, const object *o, const material *m, const ray *wr, const shape_hit *first)
+{
+    rgb kt = m->color[MAT_KT];
+    bool flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    if (m->transmission == TRANSMIT_SURFACE) {
+        int crossings = 1;
+        if (!flat && entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, wr->dir)}, first->n)) {
+            ray back = ray_make(ray_at(wr, c->t_max), v3_neg(wr->dir));
+            object_hit oh;
+            if (intersect_object(c->s, o, &back, c->t_max - first->t, &oh) < INFINITY)
+                crossings = 2;
+        }
+        c->trans = rgb_mul(c->trans, rgb_pow(kt, crossings));
+        return;
+    }
+    /* kt^distance: a zero-thickness surface has no inside to absorb in. */
+    if (flat)
+        return;
+    double chord;
+    ray r_obj = xf_ray_to_object(&o->xf, wr);
+    if (entering(&r_obj, first->n)) {
+        ray back = ray_make(ray_at(wr, c->t_max), v3_neg(wr->dir));
+        object_hit oh;
+        double tb = intersect_object(c->s, o, &back, c->t_max, &oh);
+        ray back_obj = xf_ray_to_object(&o->xf, &back);
+        /* The light end is outside iff the backward ray enters the solid. */
+        double t_exit = (tb < INFINITY && entering(&back_obj, oh.sh.n)) ? c->t_max - tb : c->t_max;
+        chord = fmax(0, t_exit - first->t);
+    } else {
+        chord = first->t; /* the ray starts inside */
+    }
+    c->trans = rgb_mul(c->trans, rgb_pow(kt, chord * c->dir_len));
+}
+
+/* Mesh filter for kt at each surface crossing. */
+static bool filter_mesh_surface(void *vctx, const mesh_hit *h)
+{
+    shadow_ctx *c = vctx;
+    (void)h;
+    c->trans = rgb_mul(c->trans, c->mesh_mat->color[MAT_KT]);
+    return rgb_max(c->trans) <= 0;
+}
+
+typedef struct {
+    shadow_ctx *c;
+    const mesh *m;
+    const object *o;
+    ray r_obj;
+} mesh_filter_ctx;
+
+/* Mesh filter for kt^distance: each triangle hit is a crossing. An entry at
+ * t contributes (t_max - t) ln kt and an exit -(t_max - t) ln kt, so hits in
+ * any order sum to the absorbed length; a ray that starts inside adds
+ * t_max ln kt (scene_shadow). */
+static bool filter_mesh_distance(void *vctx, const mesh_hit *h)
+{
+    mesh_filter_ctx *f = vctx;
+    shadow_ctx *c = f->c;
+    const uint32_t *ix = f->m->indices + 3 * (size_t)h->prim;
+    const float *q0 = f->m->positions + 3 * (size_t)ix[0], *q1 = f->m->positions + 3 * (size_t)ix[1],
+                *q2 = f->m->positions + 3 * (size_t)ix[2];
+    vec3 e1 = v3(q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]);
+    vec3 e2 = v3(q2[0] - q0[0], q2[1] - q0[1], q2[2] - q0[2]);
+    vec3 n = v3_cross(e1, e2);
+    rgb kt = c->mesh_mat->color[MAT_KT];
+    double sign = entering(&f->r_obj, n) ? 1 : -1;
+    double len = (c->t_max - h->t) * c->dir_len * sign;
+    c->log_trans = rgb_add(c->log_trans, rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
+    return false;
+}
+
+static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
+{
+    shadow_ctx *c = vctx;
+    const object *o = &c->s->objects[id];
+    const material *m = &c->s->materials[o->material];
+    if (c->stats)
+        c->stats->object_tests++;
+    bool transmissive = material_is_transmissive(m);
+    if (o->kind == OBJ_MESH) {
+        const mesh *me = c->s->meshes[o->mesh];
+        ray ro = xf_ray_to_object(&o->xf, r);
+        float org[3], dir[3];
+        to_float3(ro.org, org);
+        to_float3(ro.dir, dir);
+        float tfar = t_max < FLT_MAX ? (float)t_max : INFINITY;
+        if (!transmissive)
+            return c->blocked = mesh_bvh_occluded(me->bvh, org, dir, FLT_MIN, tfar, NULL, NULL);
+        c->mesh_mat = m;
+        if (m->transmission == TRANSMIT_SURFACE) {
+            mesh_bvh_occluded(me->bvh, org, dir, FLT_MIN, tfar, filter_mesh_surface, c);
+        } else {
+            mesh_filter_ctx f = {c, me, o, ro};
+            mesh_bvh_occluded(me->bvh, org, dir, FLT_MIN, tfar, filter_mesh_distance, &f);
+            if ((int)id == c->start_object && c->start_inside) {
+                rgb kt = m->color[MAT_KT];
+                double len = c->t_max * c->dir_len;
+                c->log_trans = rgb_add(c->log_trans,
+                                       rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
+            }
+        }
+        return c->blocked = rgb_max(c->trans) <= 0;
+    }
+    object_hit oh;
+    if (intersect_object(c->s, o, r, t_max, &oh) == INFINITY)
+        return false;
+    if (!transmissive)
+        return c->blocked = true;
+    tint_shape(c, o, m, r, &oh.sh);
+    return c->blocked = rgb_max(c->trans) <= 0;
+}
+
+static bool visit_shadow_leaf(void *vctx, uint32_t leaf, const ray *r, double t_max)
+{
+    shadow_ctx *c = vctx;
+    return visit_shadow(vctx, c->s->accel_ids[leaf], r, t_max);
+}
+
+rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
+                 trace_stats *stats)
+{
+    const scene_accel *a = s->accel;
+    shadow_ctx c = {s, t_max, v3_length(r->dir), rgb_gray(1), rgb_gray(0), NULL, start_object, start_inside,
+                    false, stats};
+    if (stats)
+        stats->shadow_rays++;
+    for (size_t i = 0; i < a->n_unbounded; i++)
+        if (visit_shadow(&c, a->unbounded[i], r, t_max))
+            return rgb_gray(0);
+    if (object_bvh_occluded(a->bvh, r, t_max, visit_shadow_leaf, &c))
+        return rgb_gray(0);
+    rgb lt = c.log_trans;
+    /* Clamp at 0: rounding in the entry/exit sums must not amplify light. */
+    return rgb_mul(c.trans, rgb_make(exp(fmin(0, lt.r)), exp(fmin(0, lt.g)), exp(fmin(0, lt.b))));
+}

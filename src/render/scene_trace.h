@@ -1,0 +1,51 @@
+/* scene_trace.h - rays against a whole scene: closest hit for eye and
+ * secondary rays, and the shadow (any-hit) query with its own code path,
+ * which stops at the first opaque blocker, never looks past the light and
+ * lets transmissive blockers tint the light (Ray Tracing II, "Shadows"). */
+#ifndef PRISM_SCENE_TRACE_H
+#define PRISM_SCENE_TRACE_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "../math/color.h"
+#include "../math/ray.h"
+#include "../scene/scene.h"
+
+typedef struct {
+    double t;        /* world ray parameter (units of |dir|) */
+    vec3 p, p_err;   /* world hit point and its absolute error box */
+    vec3 ng;         /* world geometric normal, unit; outward for closed shapes */
+    vec3 ns;         /* world shading normal, unit, same side as ng */
+    double u, v;     /* texture coordinates */
+    uint32_t object; /* index into scene->objects */
+    uint32_t prim;   /* mesh triangle, else 0 */
+    double b1, b2;   /* mesh barycentrics of the triangle's 2nd and 3rd vertex */
+    bool flat;       /* zero-thickness surface (square, plane): it has no inside */
+} surface_hit;
+
+/* Counters for tests and `prism info`; NULL when not wanted. */
+typedef struct {
+    uint64_t object_tests;  /* primitive (object) intersection tests */
+    uint64_t shadow_rays;
+} trace_stats;
+
+bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats);
+
+/* Light transmitted along r over (0, t_max): (1,1,1) when nothing is in the
+ * way, black at the first opaque blocker. start_object/start_inside say
+ * whether the ray leaves from inside the object it starts on (-1: none), for
+ * kt^distance transmission that begins inside a medium. */
+rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
+                 trace_stats *stats);
+
+/* The material at a hit, with textures and per-vertex materials resolved. */
+void surface_material(const scene *s, const surface_hit *hit, material *out);
+
+/* Is the material transmissive (any kt channel > 0)? */
+static inline bool material_is_transmissive(const material *m)
+{
+    return !rgb_is_black(m->color[MAT_KT]) || m->color_map[MAT_KT] >= 0;
+}
+
+#endif

@@ -1,0 +1,146 @@
+/* whitted.c - shading at a hit and the recursion. Local shading follows the
+ * course format (FORMAT.md): I = ke + ka Ia + sum over lights of
+ * f_dist S I_L (kd max(N.L,0) + ks max(R.V,0)^n), Phong with a raw exponent;
+ * a transmissive surface is also lit from behind. Reflection and refraction
+ * weights come from whitted_split. */
+#include "whitted.h"
+
+#include <math.h>
+
+#include "../math/float_err.h"
+#include "../optics/fresnel.h"
+#include "../optics/reflect_refract.h"
+#include "environment.h"
+
+void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
+                   rgb *w_transmit)
+{
+    bool transmissive = material_is_transmissive(m);
+    rgb kr = m->color[MAT_KR];
+    /* Absorption is applied along the path (kt^distance) or here (constant kt). */
+    rgb kt_surface = m->transmission == TRANSMIT_SURFACE ? m->color[MAT_KT] : rgb_gray(1);
+    if (m->fresnel == FRESNEL_NONE) {
+        *w_reflect = kr;
+        *w_transmit = transmissive ? kt_surface : rgb_gray(0);
+    } else if (!transmissive) {
+        /* Opaque: Schlick with R0 = kr per channel (both modes; a conductor's
+         * exact Fresnel needs a complex index the format does not have). */
+        double f = pow(1 - cos_i, 5);
+        *w_reflect = rgb_add(kr, rgb_scale(rgb_sub(rgb_gray(1), kr), f));
+        *w_transmit = rgb_gray(0);
+    } else {
+        double F = m->fresnel == FRESNEL_EXACT ? fresnel_dielectric(cos_i, eta_i, eta_t)
+                                               : fresnel_schlick(cos_i, eta_i, eta_t);
+        *w_reflect = rgb_gray(F);
+        *w_transmit = rgb_mul(rgb_gray(1 - F), kt_surface);
+    }
+    if (tir) {
+        /* Total internal reflection: what would have been transmitted is reflected. */
+        if (m->fresnel == FRESNEL_NONE)
+            *w_reflect = rgb_add(*w_reflect, *w_transmit);
+        else
+            *w_reflect = rgb_gray(1);
+        *w_transmit = rgb_gray(0);
+    }
+}
+
+static rgb local_shading(const whitted *w, const ray *r, const surface_hit *h, const material *m, vec3 N, vec3 V)
+{
+    const scene *s = w->s;
+    rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], s->ambient);
+    bool transmissive = material_is_transmissive(m);
+    for (size_t i = 0; i < s->n_lights; i++) {
+        const light *li = &s->lights[i];
+        vec3 Ldir;
+        double dist, f_dist = 1;
+        if (li->kind == LIGHT_POINT) {
+            vec3 to = v3_sub(li->position, h->p);
+            dist = v3_length(to);
+            if (!(dist > 0))
+                continue;
+            Ldir = v3_scale(to, 1 / dist);
+            double denom = li->atten_const + li->atten_linear * dist + li->atten_quad * dist * dist;
+            f_dist = denom > 1 ? 1 / denom : 1;
+        } else {
+            Ldir = v3_neg(li->direction);
+            dist = INFINITY;
+        }
+        double ndl = v3_dot(N, Ldir);
+        if (transmissive)
+            ndl = fabs(ndl);
+        else if (ndl <= 0)
+            continue;
+        /* Shadow ray: leaves from the side of the surface the light is on. */
+        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
+        double t_max = li->kind == LIGHT_POINT ? v3_length(v3_sub(li->position, org)) : INFINITY;
+        ray sr = ray_make(org, Ldir);
+        bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
+        rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+        if (rgb_is_black(S))
+            continue;
+        vec3 R = reflect_dir(v3_neg(Ldir), N);
+        double rv = v3_dot(R, V);
+        double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
+        rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
+        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, li->color), term), f_dist));
+    }
+    (void)r;
+    return L;
+}
+
+static bool worth_tracing(rgb weight, rgb w, double min_weight)
+{
+    return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
+}
+
+rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
+{
+    const scene *s = w->s;
+    surface_hit h;
+    rgb kt_medium = medium >= 0 ? s->materials[s->objects[medium].material].color[MAT_KT] : rgb_gray(1);
+    bool absorbing = medium >= 0 && s->materials[s->objects[medium].material].transmission == TRANSMIT_DISTANCE;
+    if (!scene_intersect(s, r, INFINITY, &h, w->stats)) {
+        rgb env = environment_radiance(s, r->dir);
+        if (absorbing) /* an infinite path through an absorbing medium: kt^inf */
+            env = rgb_mul(env, rgb_make(kt_medium.r >= 1 ? 1 : 0, kt_medium.g >= 1 ? 1 : 0, kt_medium.b >= 1 ? 1 : 0));
+        return env;
+    }
+    material m;
+    surface_material(s, &h, &m);
+    vec3 V = v3_neg(r->dir);
+    bool enter = v3_dot(r->dir, h.ng) < 0;
+    /* Shade with the normal on the viewer's side. */
+    vec3 N = enter ? h.ns : v3_neg(h.ns);
+    vec3 Ng = enter ? h.ng : v3_neg(h.ng);
+    rgb L = local_shading(w, r, &h, &m, N, V);
+
+    if (depth < w->max_depth) {
+        bool transmissive = material_is_transmissive(&m);
+        double eta_out = m.index_outside, eta_in = m.scalar[MAT_INDEX];
+        double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
+        double cos_i = fmin(1, fabs(v3_dot(V, N)));
+        vec3 T = v3(0, 0, 0);
+        bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
+        rgb w_r, w_t;
+        whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+        if (worth_tracing(weight, w_r, w->min_weight)) {
+            vec3 Rd = reflect_dir(r->dir, N);
+            ray rr = ray_make(offset_ray_origin(h.p, h.p_err, Ng, Rd), Rd);
+            rgb c = whitted_radiance(w, &rr, depth + 1, rgb_mul(weight, w_r), medium);
+            L = rgb_madd(L, w_r, c);
+        }
+        if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
+            ray tr = ray_make(offset_ray_origin(h.p, h.p_err, Ng, T), T);
+            /* Entering puts the ray inside this object; leaving puts it in air
+             * (the format has no medium stack). */
+            int next_medium = enter ? (int)h.object : -1;
+            rgb c = whitted_radiance(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium);
+            L = rgb_madd(L, w_t, c);
+        }
+    }
+    if (absorbing) {
+        double d = h.t * v3_length(r->dir);
+        L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
+    }
+    return L;
+}

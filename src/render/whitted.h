@@ -1,0 +1,32 @@
+/* whitted.h - the recursive integrator (Whitted 1980; Ray Tracing II,
+ * "Recursive Ray Tracing"): local shading with shadow rays, then mirror
+ * reflection and Snell refraction, cut at a depth limit and once a path's
+ * weight is negligible. */
+#ifndef PRISM_WHITTED_H
+#define PRISM_WHITTED_H
+
+#include "../math/color.h"
+#include "../math/ray.h"
+#include "../scene/scene.h"
+#include "scene_trace.h"
+
+typedef struct {
+    const scene *s;
+    int max_depth;     /* reflected/refracted generations allowed */
+    double min_weight; /* a child ray whose weight is below this is not traced */
+    trace_stats *stats;
+} whitted;
+
+/* Radiance arriving along r (dir unit length). depth is r's generation (0
+ * for eye rays), weight its contribution to the pixel so far, medium the
+ * object whose inside r travels through (-1 for air). */
+rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium);
+
+/* Reflection and transmission weights at a hit with incidence cosine cos_i
+ * (>= 0) going from index eta_i to eta_t, per the material's Fresnel mode.
+ * With Fresnel on a transmissive material, *w_reflect + *w_transmit = 1
+ * exactly (before absorption). Exposed for tests. */
+void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
+                   rgb *w_transmit);
+
+#endif

@@ -1,0 +1,92 @@
+/* scene.c - scene container: growth of the arrays, defaults and release.
+ * Acceleration is built by scene_prepare (render/scene_trace.c owns traversal). */
+#include "scene.h"
+#include "scene_accel.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+material material_default(void)
+{
+    material m;
+    memset(&m, 0, sizeof m);
+    m.scalar[MAT_SHININESS] = 0;
+    m.scalar[MAT_INDEX] = 1;
+    for (int i = 0; i < MAT_N_COLORS; i++)
+        m.color_map[i] = -1;
+    for (int i = 0; i < MAT_N_SCALARS; i++)
+        m.scalar_map[i] = -1;
+    m.index_outside = 1;
+    m.fresnel = FRESNEL_NONE;
+    m.transmission = TRANSMIT_DISTANCE;
+    return m;
+}
+
+scene *scene_create(void)
+{
+    scene *s = calloc(1, sizeof *s);
+    if (!s)
+        return NULL;
+    s->camera.position = v3(0, 0, 0);
+    s->camera.look = v3(0, 0, -1);
+    s->camera.up = v3(0, 1, 0);
+    s->camera.fov_deg = 0;
+    s->camera.aspect = 1;
+    for (int i = 0; i < 6; i++)
+        s->cubemap[i] = -1;
+    return s;
+}
+
+/* Grows *arr to hold one more element of size elem; returns the slot or NULL. */
+static void *grow(void **arr, size_t *n, size_t *cap, size_t elem)
+{
+    if (*n == *cap) {
+        size_t ncap = *cap ? *cap * 2 : 16;
+        if (ncap > SIZE_MAX / elem || ncap > (size_t)INT32_MAX)
+            return NULL;
+        void *p = realloc(*arr, ncap * elem);
+        if (!p)
+            return NULL;
+        *arr = p;
+        *cap = ncap;
+    }
+    return (char *)*arr + (*n)++ * elem;
+}
+
+#define SCENE_ADD(field, count, capacity, value)                                                   \
+    do {                                                                                           \
+        void *slot_ = grow((void **)&s->field, &s->count, &s->capacity, sizeof *s->field);         \
+        if (!slot_)                                                                                \
+            return -1;                                                                             \
+        memcpy(slot_, (value), sizeof *s->field);                                                  \
+        return (int)(s->count - 1);                                                                \
+    } while (0)
+
+int scene_add_material(scene *s, const material *m) { SCENE_ADD(materials, n_materials, cap_materials, m); }
+int scene_add_light(scene *s, const light *l) { SCENE_ADD(lights, n_lights, cap_lights, l); }
+int scene_add_object(scene *s, const object *o) { SCENE_ADD(objects, n_objects, cap_objects, o); }
+int scene_add_texture(scene *s, texture *t) { SCENE_ADD(textures, n_textures, cap_textures, t); }
+int scene_add_mesh(scene *s, mesh *m) { SCENE_ADD(meshes, n_meshes, cap_meshes, &m); }
+
+
+
+void scene_free(scene *s)
+{
+    if (!s)
+        return;
+    for (size_t i = 0; i < s->n_textures; i++)
+        free(s->textures[i].texels);
+    for (size_t i = 0; i < s->n_meshes; i++)
+        mesh_free(s->meshes[i]);
+    scene_accel_free(s->accel);
+    free(s->accel_ids);
+    free(s->lights);
+    free(s->materials);
+    free(s->textures);
+    free(s->objects);
+    free(s->meshes);
+    free(s);
+}
+
+void prism_scene_free(prism_scene *s) { scene_free(s); }

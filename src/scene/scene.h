@@ -1,0 +1,136 @@
+/* scene.h - the scene model: camera, lights, materials, textures and objects.
+ * Built by the parsers and the default scene, read by the renderer. Shapes
+ * are unit shapes placed by transforms; a mesh object refers to a mesh.
+ * Intersection of the whole scene is in render/scene_trace.c. */
+#ifndef PRISM_SCENE_H
+#define PRISM_SCENE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "prism.h"
+#include "../base/error.h"
+#include "../math/color.h"
+#include "../math/transform.h"
+#include "../geometry/shape.h"
+#include "mesh.h"
+
+/* ---- textures ---- */
+typedef enum { TEX_IMAGE, TEX_CHECKER } texture_kind;
+
+typedef struct {
+    texture_kind kind;
+    int width, height;  /* TEX_IMAGE */
+    float *texels;      /* TEX_IMAGE: linear-as-stored RGB, 3 per texel, top row first */
+    rgb even, odd;      /* TEX_CHECKER: colours of the two squares */
+    double checks_per_unit; /* TEX_CHECKER: squares per unit of (u,v) */
+} texture;
+
+/* Bilinear lookup, u right, v up (v = 0 is the bottom row), wrapping. */
+rgb texture_lookup(const texture *t, double u, double v);
+
+/* ---- materials ---- */
+typedef enum {
+    FRESNEL_NONE,    /* constant kr and kt: the course's model */
+    FRESNEL_SCHLICK, /* R(theta) = R0 + (1-R0)(1-cos)^5 */
+    FRESNEL_EXACT    /* unpolarized dielectric Fresnel equations */
+} fresnel_mode;
+
+typedef enum {
+    TRANSMIT_DISTANCE, /* kt^distance inside the medium (course format, Beer-Lambert) */
+    TRANSMIT_SURFACE   /* constant kt at each surface crossing (lecture's Whitted) */
+} transmission_model;
+
+/* Material colour fields, indexable for textures. */
+enum { MAT_KE, MAT_KA, MAT_KS, MAT_KD, MAT_KR, MAT_KT, MAT_N_COLORS };
+enum { MAT_SHININESS, MAT_INDEX, MAT_N_SCALARS };
+
+typedef struct {
+    rgb color[MAT_N_COLORS];              /* ke ka ks kd kr kt */
+    double scalar[MAT_N_SCALARS];         /* shininess (raw Phong exponent), index (interior IOR) */
+    int color_map[MAT_N_COLORS];          /* texture id or -1 */
+    int scalar_map[MAT_N_SCALARS];        /* texture id or -1 (luminance; shininess x128) */
+    double index_outside;                 /* IOR of the medium the surface faces; 1 = air */
+    fresnel_mode fresnel;
+    transmission_model transmission;
+    /* Dispersion (issue 5): 0 = none. Filled by optics/dispersion. */
+    int dispersion_kind;
+    double dispersion[6];
+} material;
+
+/* A material with every field at the course's defaults (black, shininess 0, index 1). */
+material material_default(void);
+
+/* ---- lights ---- */
+typedef enum { LIGHT_POINT, LIGHT_DIRECTIONAL } light_kind;
+
+typedef struct {
+    light_kind kind;
+    rgb color;
+    vec3 position;  /* LIGHT_POINT */
+    vec3 direction; /* LIGHT_DIRECTIONAL: unit, the way the light travels */
+    double atten_const, atten_linear, atten_quad; /* point: f = min(1, 1/(a + b d + c d^2)) */
+    double angular_radius; /* directional: visible sun disk, radians; 0 = invisible */
+} light;
+
+/* ---- camera ---- */
+typedef struct {
+    vec3 position;
+    vec3 look;   /* view direction (raw, may be non-unit: course semantics) */
+    vec3 up;     /* up vector (raw) */
+    double fov_deg; /* full vertical angle; <= 0 means image-plane height 1 at unit distance */
+    double aspect;  /* width / height */
+} camera_desc;
+
+/* ---- objects ---- */
+typedef enum {
+    OBJ_SPHERE,
+    OBJ_BOX,
+    OBJ_SQUARE,
+    OBJ_PLANE,
+    OBJ_CYLINDER,
+    OBJ_CONE,
+    OBJ_MESH
+} object_kind;
+
+typedef struct {
+    object_kind kind;
+    transform xf;       /* object -> world */
+    uint32_t material;  /* index into scene->materials */
+    bool capped;        /* cylinder, cone */
+    double r_bottom, r_top, height; /* cone */
+    uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
+} object;
+
+struct prism_scene {
+    camera_desc camera;
+    rgb ambient;          /* sum of ambient lights */
+    rgb background;       /* colour of escaping rays without an environment */
+    light *lights;        size_t n_lights, cap_lights;
+    material *materials;  size_t n_materials, cap_materials;
+    texture *textures;    size_t n_textures, cap_textures;
+    object *objects;      size_t n_objects, cap_objects;
+    mesh **meshes;        size_t n_meshes, cap_meshes;
+    int cubemap[6];       /* texture ids of +x -x +y -y +z -z, or -1 */
+    bool has_cubemap;
+    struct scene_accel_s *accel; /* top-level acceleration, built by scene_prepare */
+    uint32_t *accel_ids;  /* BVH leaf index -> object id */
+};
+
+typedef struct prism_scene scene;
+
+scene *scene_create(void);
+void scene_free(scene *s);
+/* Append helpers; each returns the new index or -1 when out of memory. */
+int scene_add_material(scene *s, const material *m);
+int scene_add_light(scene *s, const light *l);
+int scene_add_object(scene *s, const object *o);
+int scene_add_mesh(scene *s, mesh *m);        /* takes ownership */
+int scene_add_texture(scene *s, texture *t);  /* takes ownership of t->texels */
+
+/* Builds acceleration structures after the last add; calling it again after
+ * changing objects' transforms rebuilds the top level. */
+prism_status scene_prepare(scene *s, prism_error *err);
+
+#endif

@@ -1,0 +1,175 @@
+/* test_image_io.c - image writers: formats by extension, PFM round trip,
+ * the course's quantisation, and no half-written or stray files on failure. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "prism.h"
+
+static char dir[256];
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof dir, "/tmp/prism_test_io_%ld", (long)getpid());
+    mkdir(dir, 0700);
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+static prism_image *gradient(int w, int h)
+{
+    prism_image *img = prism_image_create(w, h);
+    for (int i = 0; i < w * h * 3; i++)
+        img->pixels[i] = (float)i / (float)(w * h * 3) * 1.5f - 0.1f;
+    return img;
+}
+
+static int count_files(void)
+{
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "ls -A %s | wc -l", dir);
+    FILE *p = popen(cmd, "r");
+    int n = -1;
+    if (p) {
+        if (fscanf(p, "%d", &n) != 1)
+            n = -1;
+        pclose(p);
+    }
+    return n;
+}
+
+static void test_pfm_round_trip_is_exact(void **state)
+{
+    (void)state;
+    prism_image *img = gradient(7, 5);
+    char path[300];
+    snprintf(path, sizeof path, "%s/a.pfm", dir);
+    prism_error err = {0};
+    assert_int_equal(prism_image_write(img, path, 0, &err), PRISM_OK);
+    prism_image *back = NULL;
+    assert_int_equal(prism_image_read_pfm(path, &back, &err), PRISM_OK);
+    assert_int_equal(back->width, 7);
+    assert_int_equal(back->height, 5);
+    assert_memory_equal(img->pixels, back->pixels, 7 * 5 * 3 * sizeof(float));
+    prism_image_free(img);
+    prism_image_free(back);
+}
+
+static void test_ppm_compat_stores_floor_255_clamped(void **state)
+{
+    (void)state;
+    prism_image *img = prism_image_create(3, 1);
+    float v[9] = {0.5f, 1.7f, -0.2f, 0.999f, 0.0031f, 0.2f, 1.0f / 255, 0, 0};
+    memcpy(img->pixels, v, sizeof v);
+    char path[300];
+    snprintf(path, sizeof path, "%s/c.ppm", dir);
+    prism_error err = {0};
+    assert_int_equal(prism_image_write(img, path, 1, &err), PRISM_OK);
+    FILE *fp = fopen(path, "rb");
+    char magic[3];
+    int w, h, maxv;
+    assert_int_equal(fscanf(fp, "%2s %d %d %d", magic, &w, &h, &maxv), 4);
+    fgetc(fp);
+    unsigned char px[9];
+    assert_int_equal(fread(px, 1, 9, fp), 9);
+    fclose(fp);
+    /* floor(255 c) after clamping: 127, 255, 0, 254, 0, 51, 1 */
+    unsigned char want[7] = {127, 255, 0, 254, 0, 51, 1};
+    assert_memory_equal(px, want, 7);
+    /* sRGB encoding without compat: 0.5 linear -> 0.7354 -> 188 */
+    assert_int_equal(prism_image_write(img, path, 0, &err), PRISM_OK);
+    fp = fopen(path, "rb");
+    assert_int_equal(fscanf(fp, "%2s %d %d %d", magic, &w, &h, &maxv), 4);
+    fgetc(fp);
+    assert_int_equal(fread(px, 1, 9, fp), 9);
+    fclose(fp);
+    assert_int_equal(px[0], 188);
+    prism_image_free(img);
+}
+
+static void test_png_has_signature_and_no_temp_file_remains(void **state)
+{
+    (void)state;
+    prism_image *img = gradient(16, 9);
+    char path[300];
+    snprintf(path, sizeof path, "%s/b.png", dir);
+    int before = count_files();
+    prism_error err = {0};
+    assert_int_equal(prism_image_write(img, path, 0, &err), PRISM_OK);
+    FILE *fp = fopen(path, "rb");
+    unsigned char sig[8];
+    assert_int_equal(fread(sig, 1, 8, fp), 8);
+    fclose(fp);
+    assert_memory_equal(sig, "\x89PNG\r\n\x1a\n", 8);
+    assert_int_equal(count_files(), before + 1);
+    prism_image_free(img);
+}
+
+static void test_unknown_extension_is_rejected_without_a_file(void **state)
+{
+    (void)state;
+    prism_image *img = gradient(2, 2);
+    char path[300];
+    snprintf(path, sizeof path, "%s/x.jpg", dir);
+    int before = count_files();
+    prism_error err = {0};
+    assert_int_equal(prism_image_write(img, path, 0, &err), PRISM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.msg, ".jpg"));
+    assert_int_equal(count_files(), before);
+    prism_image_free(img);
+}
+
+static void test_unwritable_directory_reports_io_error(void **state)
+{
+    (void)state;
+    prism_image *img = gradient(2, 2);
+    prism_error err = {0};
+    assert_int_equal(prism_image_write(img, "/nonexistent-dir/x.png", 0, &err), PRISM_ERR_IO);
+    assert_string_equal(err.file, "/nonexistent-dir/x.png");
+    prism_image_free(img);
+}
+
+static void test_truncated_pfm_is_a_parse_error(void **state)
+{
+    (void)state;
+    char path[300];
+    snprintf(path, sizeof path, "%s/t.pfm", dir);
+    FILE *fp = fopen(path, "wb");
+    fputs("PF\n4 4\n-1.0\n", fp);
+    float f[5] = {0};
+    fwrite(f, sizeof f[0], 5, fp);
+    fclose(fp);
+    prism_image *img = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_image_read_pfm(path, &img, &err), PRISM_ERR_PARSE);
+    assert_null(img);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_pfm_round_trip_is_exact),
+        cmocka_unit_test(test_ppm_compat_stores_floor_255_clamped),
+        cmocka_unit_test(test_png_has_signature_and_no_temp_file_remains),
+        cmocka_unit_test(test_unknown_extension_is_rejected_without_a_file),
+        cmocka_unit_test(test_unwritable_directory_reports_io_error),
+        cmocka_unit_test(test_truncated_pfm_is_a_parse_error),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}

@@ -1,0 +1,227 @@
+/* test_render_scene.c - renders of the built-in Whitted scene checked by
+ * their properties: shadows, the mirror's reflection of the floor, the sky,
+ * thread-count independence, and invariance under scaling and moving the
+ * whole scene (no acne, no leaks at any scale). */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "render/camera.h"
+#include "scene/scene.h"
+
+enum { W = 160, H = 120 };
+
+static prism_image *render(const prism_scene *s, int w, int h, int spp, int threads)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h, opt.spp = spp, opt.n_threads = threads;
+    prism_image *img = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_render(s, &opt, &img, &err), PRISM_OK);
+    return img;
+}
+
+static const float *pixel(const prism_image *img, int x, int y)
+{
+    return img->pixels + 3 * ((size_t)y * img->width + x);
+}
+
+static double lum(const float *p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]; }
+
+/* Pixel of world point p: solve p - eye = lambda (look + a u + b v). */
+static void project(const scene *s, int w, int h, vec3 p, int *px, int *py)
+{
+    camera c = camera_make(&s->camera);
+    vec3 d = v3_sub(p, c.eye);
+    /* Cramer's rule on the columns look, u, v. */
+    vec3 A = c.look, B = c.u, C = c.v;
+    double det = v3_dot(A, v3_cross(B, C));
+    double lambda = v3_dot(d, v3_cross(B, C)) / det;
+    double a = v3_dot(A, v3_cross(d, C)) / det / lambda;
+    double b = v3_dot(A, v3_cross(B, d)) / det / lambda;
+    *px = (int)floor((a + 0.5) * w);
+    *py = h - 1 - (int)floor((b + 0.5) * h);
+}
+
+/* Where the light's ray through a sphere centre meets the floor y = 0. */
+static vec3 shadow_centre(vec3 light, vec3 centre)
+{
+    vec3 d = v3_sub(centre, light);
+    return v3_madd(light, d, -light.y / d.y);
+}
+
+static void test_default_scene_shadows_are_darker_than_lit_floor(void **state)
+{
+    (void)state;
+    prism_scene *s;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    prism_image *img = render(s, W, H, 1, 2);
+    vec3 light = s->lights[0].position;
+    /* objects 1 and 2 are the spheres; their centres are the transforms' translations */
+    for (int k = 1; k <= 2; k++) {
+        const affine *f = &s->objects[k].xf.fwd;
+        vec3 centre = v3(f->m[0][3], f->m[1][3], f->m[2][3]);
+        vec3 sh = shadow_centre(light, centre);
+        /* Four checks (whole units) aside keeps the checker colour the same. */
+        vec3 lit = v3_add(sh, v3(k == 1 ? 4 : 4, 0, 0));
+        int sx, sy, lx, ly;
+        project(s, W, H, sh, &sx, &sy);
+        project(s, W, H, lit, &lx, &ly);
+        assert_true(sx >= 0 && sx < W && sy >= 0 && sy < H);
+        assert_true(lx >= 0 && lx < W && ly >= 0 && ly < H);
+        double ls = lum(pixel(img, sx, sy)), ll = lum(pixel(img, lx, ly));
+        assert_true(ls < 0.9 * ll);
+    }
+    prism_image_free(img);
+    prism_scene_free(s);
+}
+
+static void test_default_scene_mirror_sphere_shows_red_and_yellow(void **state)
+{
+    (void)state;
+    prism_scene *s;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    prism_image *img = render(s, W, H, 1, 2);
+    const affine *f = &s->objects[1].xf.fwd;
+    vec3 centre = v3(f->m[0][3], f->m[1][3], f->m[2][3]);
+    int cx, cy, ex, ey;
+    project(s, W, H, centre, &cx, &cy);
+    project(s, W, H, v3_add(centre, v3(0, 0.95, 0)), &ex, &ey);
+    int radius = abs(cy - ey);
+    assert_true(radius > 3);
+    int red = 0, yellow = 0;
+    for (int y = cy - radius; y <= cy + radius; y++) {
+        for (int x = cx - radius; x <= cx + radius; x++) {
+            if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > radius * radius || x < 0 || y < 0 || x >= W || y >= H)
+                continue;
+            const float *p = pixel(img, x, y);
+            if (p[0] > 2 * p[1] && p[0] > 2 * p[2] && p[0] > 0.1)
+                red++;
+            if (p[0] > 0.1 && p[1] > 0.6 * p[0] && p[2] < 0.5 * p[1])
+                yellow++;
+        }
+    }
+    assert_true(red >= 5);
+    assert_true(yellow >= 5);
+    prism_image_free(img);
+    prism_scene_free(s);
+}
+
+static void test_default_scene_background_is_sky_blue(void **state)
+{
+    (void)state;
+    prism_scene *s;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    prism_image *img = render(s, W, H, 1, 1);
+    const float *p = pixel(img, 0, 0); /* the top-left corner looks over the floor into the sky */
+    assert_float_equal(p[0], s->background.r, 1e-6);
+    assert_float_equal(p[1], s->background.g, 1e-6);
+    assert_float_equal(p[2], s->background.b, 1e-6);
+    assert_true(p[2] > p[1] && p[1] > p[0]);
+    prism_image_free(img);
+    prism_scene_free(s);
+}
+
+static void test_one_and_two_threads_give_identical_pixels(void **state)
+{
+    (void)state;
+    prism_scene *s;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    prism_image *a = render(s, 97, 61, 4, 1); /* odd sizes: partial tiles */
+    prism_image *b = render(s, 97, 61, 4, 2);
+    assert_memory_equal(a->pixels, b->pixels, sizeof(float) * 3 * 97 * 61);
+    prism_image_free(a);
+    prism_image_free(b);
+    prism_scene_free(s);
+}
+
+/* Applies p -> scale * p + offset to the whole scene, and rescales kt so that
+ * kt^distance absorbs the same over the scaled distances. */
+static void transform_scene(scene *s, double scale, vec3 offset)
+{
+    transform S = xf_scale(v3(scale, scale, scale)), T = xf_translate(offset);
+    transform ST = xf_compose(&T, &S);
+    for (size_t i = 0; i < s->n_objects; i++)
+        s->objects[i].xf = xf_compose(&ST, &s->objects[i].xf);
+    s->camera.position = xf_point(&ST, s->camera.position);
+    for (size_t i = 0; i < s->n_lights; i++)
+        s->lights[i].position = xf_point(&ST, s->lights[i].position);
+    for (size_t i = 0; i < s->n_materials; i++) {
+        rgb *kt = &s->materials[i].color[MAT_KT];
+        *kt = rgb_make(pow(kt->r, 1 / scale), pow(kt->g, 1 / scale), pow(kt->b, 1 / scale));
+    }
+    prism_error err = {0};
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+}
+
+static double psnr(const prism_image *a, const prism_image *b)
+{
+    double se = 0;
+    size_t n = (size_t)a->width * a->height * 3;
+    for (size_t i = 0; i < n; i++) {
+        double x = fmin(1, fmax(0, a->pixels[i])), y = fmin(1, fmax(0, b->pixels[i]));
+        se += (x - y) * (x - y);
+    }
+    double mse = se / (double)n;
+    return mse > 0 ? 10 * log10(1 / mse) : INFINITY;
+}
+
+static void check_transformed(double scale, vec3 offset)
+{
+    prism_scene *ref, *s;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&ref, &err), PRISM_OK);
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    transform_scene(s, scale, offset);
+    prism_image *a = render(ref, W, H, 1, 2), *b = render(s, W, H, 1, 2);
+    double p = psnr(a, b);
+    print_message("scale %g offset %g: PSNR %.1f dB\n", scale, offset.x, p);
+    /* 35 dB: the bar; acne or light leaks drop far below it. */
+    assert_true(p >= 35);
+    prism_image_free(a);
+    prism_image_free(b);
+    prism_scene_free(ref);
+    prism_scene_free(s);
+}
+
+static void test_scene_scaled_by_1e_minus_3_renders_the_same(void **state)
+{
+    (void)state;
+    check_transformed(1e-3, v3(0, 0, 0));
+}
+
+static void test_scene_scaled_by_1e4_renders_the_same(void **state)
+{
+    (void)state;
+    check_transformed(1e4, v3(0, 0, 0));
+}
+
+static void test_scene_moved_1e5_away_renders_the_same(void **state)
+{
+    (void)state;
+    check_transformed(1, v3(1e5, 0, 1e5));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_default_scene_shadows_are_darker_than_lit_floor),
+        cmocka_unit_test(test_default_scene_mirror_sphere_shows_red_and_yellow),
+        cmocka_unit_test(test_default_scene_background_is_sky_blue),
+        cmocka_unit_test(test_one_and_two_threads_give_identical_pixels),
+        cmocka_unit_test(test_scene_scaled_by_1e_minus_3_renders_the_same),
+        cmocka_unit_test(test_scene_scaled_by_1e4_renders_the_same),
+        cmocka_unit_test(test_scene_moved_1e5_away_renders_the_same),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,175 @@
+/* test_shadow.c - the shadow (any-hit) query: it stops at the first opaque
+ * blocker, never looks past the light, and transmissive blockers tint the
+ * light by kt^chord (course model) or kt per crossing (lecture model). */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+
+#include <cmocka.h>
+
+#include "render/scene_trace.h"
+
+static int add_sphere(scene *s, vec3 c, double r, int mat)
+{
+    object o = {0};
+    o.kind = OBJ_SPHERE;
+    transform t = xf_translate(c), k = xf_scale(v3(r, r, r));
+    o.xf = xf_compose(&t, &k);
+    o.material = (uint32_t)mat;
+    return scene_add_object(s, &o);
+}
+
+static int add_material(scene *s, rgb kt, transmission_model model)
+{
+    material m = material_default();
+    m.color[MAT_KT] = kt;
+    m.transmission = model;
+    return scene_add_material(s, &m);
+}
+
+static void prepare(scene *s)
+{
+    prism_error err = {0};
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+}
+
+/* Ray from the origin along +x to a light at x = 100. */
+static rgb shadow_to_light(const scene *s, trace_stats *st)
+{
+    ray r = ray_make(v3(0, 0, 0), v3(1, 0, 0));
+    return scene_shadow(s, &r, 100, -1, false, st);
+}
+
+static void test_shadow_stops_at_first_of_many_opaque_blockers(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int opaque = add_material(s, rgb_gray(0), TRANSMIT_DISTANCE);
+    for (int i = 0; i < 64; i++)
+        add_sphere(s, v3(5 + i, 0, 0), 0.4, opaque);
+    prepare(s);
+    trace_stats shadow = {0};
+    rgb t = shadow_to_light(s, &shadow);
+    assert_true(rgb_is_black(t));
+    /* All 64 spheres lie on the ray; the any-hit query stops in the first
+     * leaf it reaches (at most 2 objects per leaf), whichever that is. */
+    assert_true(shadow.object_tests >= 1 && shadow.object_tests <= 2);
+    assert_int_equal(shadow.shadow_rays, 1);
+    scene_free(s);
+}
+
+static void test_shadow_never_looks_past_the_light(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int opaque = add_material(s, rgb_gray(0), TRANSMIT_DISTANCE);
+    for (int i = 0; i < 16; i++)
+        add_sphere(s, v3(101 + 2 * i, 0, 0), 0.5, opaque); /* all beyond the light at x = 100 */
+    prepare(s);
+    trace_stats st = {0};
+    rgb t = shadow_to_light(s, &st);
+    assert_float_equal(t.r, 1, 0);
+    assert_int_equal(st.object_tests, 0); /* the BVH root already lies beyond t_max */
+    scene_free(s);
+}
+
+static void test_transmissive_sphere_tints_by_kt_to_the_chord(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_make(0.5, 0.8, 0.9), TRANSMIT_DISTANCE);
+    add_sphere(s, v3(10, 0, 0), 2, glass); /* chord along the axis: 4 */
+    prepare(s);
+    rgb t = shadow_to_light(s, NULL);
+    /* relative 1e-9: the chord comes from two root solves in double */
+    assert_float_equal(t.r, pow(0.5, 4), 1e-9);
+    assert_float_equal(t.g, pow(0.8, 4), 1e-9);
+    assert_float_equal(t.b, pow(0.9, 4), 1e-9);
+    scene_free(s);
+}
+
+static void test_surface_model_tints_by_kt_per_crossing(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_gray(0.5), TRANSMIT_SURFACE);
+    add_sphere(s, v3(10, 0, 0), 2, glass);
+    prepare(s);
+    rgb t = shadow_to_light(s, NULL);
+    assert_float_equal(t.r, 0.25, 1e-12); /* two crossings: kt^2 */
+    scene_free(s);
+}
+
+static void test_shadow_from_inside_medium_counts_distance_to_exit(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_gray(0.5), TRANSMIT_DISTANCE);
+    add_sphere(s, v3(0, 0, 0), 3, glass); /* the origin is inside; exit at x = 3 */
+    prepare(s);
+    rgb t = shadow_to_light(s, NULL);
+    assert_float_equal(t.r, pow(0.5, 3), 1e-9);
+    scene_free(s);
+}
+
+static void test_light_inside_medium_counts_distance_from_entry(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_gray(0.5), TRANSMIT_DISTANCE);
+    add_sphere(s, v3(100, 0, 0), 3, glass); /* the light at x = 100 is inside; entry at 97 */
+    prepare(s);
+    rgb t = shadow_to_light(s, NULL);
+    assert_float_equal(t.r, pow(0.5, 3), 1e-9);
+    scene_free(s);
+}
+
+static void test_flat_transmissive_square_casts_no_distance_shadow(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int film = add_material(s, rgb_gray(0.5), TRANSMIT_DISTANCE);
+    int sheet = add_material(s, rgb_gray(0.5), TRANSMIT_SURFACE);
+    object o = {0};
+    o.kind = OBJ_SQUARE;
+    transform rot = xf_rotate(v3(0, 1, 0), M_PI / 2), mov = xf_translate(v3(10, 0, 0));
+    o.xf = xf_compose(&mov, &rot);
+    o.material = (uint32_t)film;
+    scene_add_object(s, &o);
+    prepare(s);
+    rgb t = shadow_to_light(s, NULL);
+    assert_float_equal(t.r, 1, 0); /* no thickness, nothing absorbed (FORMAT.md) */
+    s->materials[0] = s->materials[sheet];
+    t = shadow_to_light(s, NULL);
+    assert_float_equal(t.r, 0.5, 1e-12);
+    scene_free(s);
+}
+
+static void test_opaque_behind_transmissive_blocks(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_gray(0.9), TRANSMIT_DISTANCE);
+    int opaque = add_material(s, rgb_gray(0), TRANSMIT_DISTANCE);
+    add_sphere(s, v3(10, 0, 0), 1, glass);
+    add_sphere(s, v3(50, 0, 0), 1, opaque);
+    prepare(s);
+    assert_true(rgb_is_black(shadow_to_light(s, NULL)));
+    scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_shadow_stops_at_first_of_many_opaque_blockers),
+        cmocka_unit_test(test_shadow_never_looks_past_the_light),
+        cmocka_unit_test(test_transmissive_sphere_tints_by_kt_to_the_chord),
+        cmocka_unit_test(test_surface_model_tints_by_kt_per_crossing),
+        cmocka_unit_test(test_shadow_from_inside_medium_counts_distance_to_exit),
+        cmocka_unit_test(test_light_inside_medium_counts_distance_from_entry),
+        cmocka_unit_test(test_flat_transmissive_square_casts_no_distance_shadow),
+        cmocka_unit_test(test_opaque_behind_transmissive_blocks),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

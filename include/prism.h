@@ -74,6 +74,8 @@ typedef struct {
     double min_weight;       /* paths whose weight falls below this are cut (1/256) */
     int n_threads;           /* 0 = all cores */
     int compat;              /* course renderer: 1 ray through each pixel's lower-left corner */
+    int spectral;            /* trace every path as a wavelength bundle, not only past dispersive surfaces */
+    int n_wavelengths;       /* wavelengths per bundle (default 16, at most 64) */
     int region[4];           /* x0,y0,x1,y1 of the pixels to render; all zero = whole image */
     prism_progress_fn progress;
     void *progress_user;

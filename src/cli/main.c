@@ -11,6 +11,7 @@
 
 #include "prism.h"
 #include "commands.h"
+#include "mpi_render.h"
 
 static volatile int g_cancel; /* set by SIGINT/SIGTERM; the renderer polls it per tile */
 
@@ -22,9 +23,11 @@ static void on_signal(int sig)
 
 static const char usage_text[] =
     "usage: prism render [SCENE] [-o FILE] [--width W] [--height H] [--spp N] [--depth N]\n"
-    "                    [--threads N] [--compat] [--cubemap FACE] [--region X0,Y0,X1,Y1] [--quiet]\n"
+    "                    [--threads N] [--compat] [--cubemap FACE] [--region X0,Y0,X1,Y1]\n"
+    "                    [--spectral] [--wavelengths N] [--quiet]\n"
     "       prism trace-rays MESH RAYS -o OUT [--occluded] [--repeat N] [--threads N] [--spatial-splits]\n"
     "       prism info MESH\n"
+    "       prism merge PART.pfm... -o FILE\n"
     "       prism --help | --version\n"
     "\n"
     "render     renders SCENE (.ray, .ply, .obj) or, without one, the built-in Whitted scene.\n"
@@ -38,6 +41,8 @@ static const char usage_text[] =
     "                        lower-left corner, linear 8-bit output\n"
     "           --cubemap F  environment cube map; F is one face, the other five are found by name\n"
     "           --region R   render only pixels X0<=x<X1, Y0<=y<Y1 (for .pfm parts)\n"
+    "           --spectral   trace every path spectrally (default: only past dispersive surfaces)\n"
+    "           --wavelengths N  wavelengths per spectral bundle (default 16)\n"
     "           --quiet      no progress bar\n"
     "trace-rays traces a ray-set file against a mesh (see docs)\n"
     "info       prints a mesh's BVH statistics\n";
@@ -146,6 +151,12 @@ static int cmd_render(int argc, char **argv)
             NEED_VALUE();
             if (parse_region(val, opt.region))
                 return usage_error("--region wants X0,Y0,X1,Y1, not '%s'", val);
+        } else if (!strcmp(a, "--wavelengths")) {
+            NEED_VALUE();
+            if (parse_int(val, 1, 64, &opt.n_wavelengths))
+                return usage_error("--wavelengths wants an integer in 1..64, not '%s'", val);
+        } else if (!strcmp(a, "--spectral")) {
+            opt.spectral = 1;
         } else if (!strcmp(a, "--compat")) {
             opt.compat = 1;
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
@@ -197,6 +208,11 @@ static int cmd_render(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     opt.cancel = &g_cancel;
 
+    if (mpi_requested()) {
+        int rc = mpi_render(scene, &opt, out_path, quiet);
+        prism_scene_free(scene);
+        return rc;
+    }
     prism_image *img = NULL;
     st = prism_render(scene, &opt, &img, &err);
     int code = 0;
@@ -234,5 +250,7 @@ int main(int argc, char **argv)
         return cmd_trace_rays(argc - 1, argv + 1);
     if (!strcmp(cmd, "info"))
         return cmd_info(argc - 1, argv + 1);
+    if (!strcmp(cmd, "merge"))
+        return cmd_merge(argc - 1, argv + 1);
     return usage_error("unknown command '%s'", cmd);
 }

@@ -1,10 +1,33 @@
 /* environment.c - what a ray that escapes the scene sees: the cube map when
- * one is set (OpenGL face convention), else the background colour. */
+ * one is set (OpenGL face convention), else the background colour, plus the
+ * disks of directional lights that have an angular radius (a visible sun). */
 #include "environment.h"
 
 #include <math.h>
 
-rgb environment_radiance(const scene *s, vec3 d)
+/* Radiance of the sun disks that d looks into: a light of irradiance E
+ * spread evenly over a disk of solid angle 2 pi (1 - cos r) has radiance
+ * E / (2 pi (1 - cos r)), so its shading and its disk agree. */
+static rgb sun_disks(const scene *s, vec3 d)
+{
+    rgb L = rgb_gray(0);
+    vec3 u = v3_normalize(d);
+    for (size_t i = 0; i < s->n_lights; i++) {
+        const light *li = &s->lights[i];
+        if (li->kind != LIGHT_DIRECTIONAL || !(li->angular_radius > 0))
+            continue;
+        double c = cos(li->angular_radius);
+        if (v3_dot(u, v3_neg(li->direction)) >= c)
+            L = rgb_add(L, rgb_scale(li->color, 1 / (2 * M_PI * (1 - c))));
+    }
+    return L;
+}
+
+static rgb cube_or_background(const scene *s, vec3 d);
+
+rgb environment_radiance(const scene *s, vec3 d) { return rgb_add(cube_or_background(s, d), sun_disks(s, d)); }
+
+static rgb cube_or_background(const scene *s, vec3 d)
 {
     if (!s->has_cubemap)
         return s->background;

@@ -24,6 +24,7 @@ void prism_render_options_default(prism_render_options *opt)
     opt->max_depth = 5;
     opt->min_weight = 1.0 / 256;
     opt->n_threads = 0;
+    opt->n_wavelengths = 16;
 }
 
 double prism_scene_aspect(const prism_scene *s) { return s->camera.aspect; }
@@ -65,7 +66,11 @@ static void render_pixel(frame *f, int px, int py)
             double x = (px + jx) / W;
             double y = ((H - 1 - py) + jy) / H;
             ray r = camera_ray(&f->cam, x, y);
-            rgb c = whitted_radiance(&f->integ, &r, 0, rgb_gray(1), -1);
+            /* Each sample jitters its own wavelength bundle: a copy of the
+             * integrator settings carries it (no shared mutable state). */
+            whitted integ = f->integ;
+            integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)(sy * n + sx), 2);
+            rgb c = f->opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
             sum = rgb_add(sum, c);
         }
     }
@@ -116,6 +121,8 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
     if (opt->max_depth < 0 || opt->max_depth > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "depth %d outside 0..64", opt->max_depth);
+    if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
     if (!s->accel)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "scene was not prepared");
     int x0 = 0, y0 = 0, x1 = opt->width, y1 = opt->height;
@@ -134,6 +141,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.integ.max_depth = opt->max_depth;
     f.integ.min_weight = opt->min_weight;
     f.integ.stats = NULL;
+    f.integ.n_wavelengths = opt->n_wavelengths;
     f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);

@@ -57,6 +57,7 @@ typedef struct {
     const scene *s;
     object_hit best;
     uint32_t best_object;
+    double best_t;
     bool found;
     trace_stats *stats;
 } closest_ctx;
@@ -71,6 +72,7 @@ static bool visit_closest(void *vctx, uint32_t leaf, const ray *r, double *t_max
     double t = intersect_object(c->s, &c->s->objects[id], r, *t_max, &oh);
     if (t < *t_max) {
         *t_max = t;
+        c->best_t = t;
         c->best = oh;
         c->best_object = id;
         c->found = true;
@@ -126,6 +128,8 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     c.s = s;
     c.stats = stats;
     object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
+    if (c.found)
+        t_max = c.best_t;
     for (size_t i = 0; i < a->n_unbounded; i++) {
         uint32_t id = a->unbounded[i];
         object_hit oh;

@@ -2,7 +2,9 @@
  * course format (FORMAT.md): I = ke + ka Ia + sum over lights of
  * f_dist S I_L (kd max(N.L,0) + ks max(R.V,0)^n), Phong with a raw exponent;
  * a transmissive surface is also lit from behind. Reflection and refraction
- * weights come from whitted_split. */
+ * weights come from whitted_split. One code path serves RGB and single
+ * wavelengths: at wavelength lambda every colour becomes its spectral value,
+ * carried in all three channels (lambda = 0 means RGB). */
 #include "whitted.h"
 
 #include <math.h>
@@ -10,6 +12,7 @@
 #include "../math/float_err.h"
 #include "../optics/fresnel.h"
 #include "../optics/reflect_refract.h"
+#include "../optics/spectrum.h"
 #include "environment.h"
 
 void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
@@ -44,18 +47,42 @@ void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, 
     }
 }
 
-static rgb local_shading(const whitted *w, const ray *r, const surface_hit *h, const material *m, vec3 N, vec3 V)
+/* A colour as seen at wavelength lambda (0: unchanged RGB). */
+static rgb at_lambda(rgb c, double lambda, int kind)
+{
+    return lambda > 0 ? rgb_gray(rgb_to_spectrum(c, lambda, kind)) : c;
+}
+
+static void material_at_lambda(material *m, double lambda)
+{
+    if (lambda <= 0)
+        return;
+    for (int i = 0; i < MAT_N_COLORS; i++)
+        m->color[i] = at_lambda(m->color[i], lambda, i == MAT_KE ? SPECTRUM_ILLUMINANT : SPECTRUM_REFLECTANCE);
+}
+
+/* Interior index at lambda: the dispersion model where there is one. */
+static double interior_index(const material *m, double lambda)
+{
+    if (lambda > 0 && m->disp.kind != DISPERSION_NONE)
+        return dispersion_index(&m->disp, lambda);
+    return m->scalar[MAT_INDEX];
+}
+
+static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda);
+
+static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, double lambda)
 {
     const scene *s = w->s;
-    rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], s->ambient);
+    rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
     bool transmissive = material_is_transmissive(m);
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
         vec3 Ldir;
-        double dist, f_dist = 1;
+        double f_dist = 1;
         if (li->kind == LIGHT_POINT) {
             vec3 to = v3_sub(li->position, h->p);
-            dist = v3_length(to);
+            double dist = v3_length(to);
             if (!(dist > 0))
                 continue;
             Ldir = v3_scale(to, 1 / dist);
@@ -63,7 +90,6 @@ static rgb local_shading(const whitted *w, const ray *r, const surface_hit *h, c
             f_dist = denom > 1 ? 1 / denom : 1;
         } else {
             Ldir = v3_neg(li->direction);
-            dist = INFINITY;
         }
         double ndl = v3_dot(N, Ldir);
         if (transmissive)
@@ -78,13 +104,14 @@ static rgb local_shading(const whitted *w, const ray *r, const surface_hit *h, c
         rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
         if (rgb_is_black(S))
             continue;
+        S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
         vec3 R = reflect_dir(v3_neg(Ldir), N);
         double rv = v3_dot(R, V);
         double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
         rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
-        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, li->color), term), f_dist));
+        rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
+        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
     }
-    (void)r;
     return L;
 }
 
@@ -93,49 +120,80 @@ static bool worth_tracing(rgb weight, rgb w, double min_weight)
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
-rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
+/* Mirror reflection and Snell refraction at a hit, at one wavelength (or RGB). */
+static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h, const material *m, vec3 N,
+                           vec3 Ng, bool enter, int depth, rgb weight, int medium, double lambda)
+{
+    bool transmissive = material_is_transmissive(m);
+    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
+    double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
+    double cos_i = fmin(1, fabs(v3_dot(r->dir, N)));
+    vec3 T = v3(0, 0, 0);
+    bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
+    rgb w_r, w_t, L = rgb_gray(0);
+    whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+    if (worth_tracing(weight, w_r, w->min_weight)) {
+        vec3 Rd = reflect_dir(r->dir, N);
+        ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
+        L = rgb_madd(L, w_r, trace(w, &rr, depth + 1, rgb_mul(weight, w_r), medium, lambda));
+    }
+    if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
+        ray tr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, T), T);
+        /* Entering puts the ray inside this object; leaving puts it in air
+         * (the format has no medium stack). */
+        int next_medium = enter ? (int)h->object : -1;
+        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda));
+    }
+    return L;
+}
+
+static int bundle_size(const whitted *w)
+{
+    int n = w->n_wavelengths > 0 ? w->n_wavelengths : 16;
+    return n > PRISM_MAX_WAVELENGTHS ? PRISM_MAX_WAVELENGTHS : n;
+}
+
+static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda)
 {
     const scene *s = w->s;
     surface_hit h;
-    rgb kt_medium = medium >= 0 ? s->materials[s->objects[medium].material].color[MAT_KT] : rgb_gray(1);
-    bool absorbing = medium >= 0 && s->materials[s->objects[medium].material].transmission == TRANSMIT_DISTANCE;
+    const material *med = medium >= 0 ? &s->materials[s->objects[medium].material] : NULL;
+    rgb kt_medium = med ? at_lambda(med->color[MAT_KT], lambda, SPECTRUM_REFLECTANCE) : rgb_gray(1);
+    bool absorbing = med && med->transmission == TRANSMIT_DISTANCE;
     if (!scene_intersect(s, r, INFINITY, &h, w->stats)) {
-        rgb env = environment_radiance(s, r->dir);
+        rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
         if (absorbing) /* an infinite path through an absorbing medium: kt^inf */
-            env = rgb_mul(env, rgb_make(kt_medium.r >= 1 ? 1 : 0, kt_medium.g >= 1 ? 1 : 0, kt_medium.b >= 1 ? 1 : 0));
+            env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
         return env;
     }
     material m;
     surface_material(s, &h, &m);
+    material_at_lambda(&m, lambda);
     vec3 V = v3_neg(r->dir);
     bool enter = v3_dot(r->dir, h.ng) < 0;
     /* Shade with the normal on the viewer's side. */
     vec3 N = enter ? h.ns : v3_neg(h.ns);
     vec3 Ng = enter ? h.ng : v3_neg(h.ng);
-    rgb L = local_shading(w, r, &h, &m, N, V);
+    rgb L = local_shading(w, &h, &m, N, V, lambda);
 
     if (depth < w->max_depth) {
-        bool transmissive = material_is_transmissive(&m);
-        double eta_out = m.index_outside, eta_in = m.scalar[MAT_INDEX];
-        double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-        double cos_i = fmin(1, fabs(v3_dot(V, N)));
-        vec3 T = v3(0, 0, 0);
-        bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
-        rgb w_r, w_t;
-        whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-        if (worth_tracing(weight, w_r, w->min_weight)) {
-            vec3 Rd = reflect_dir(r->dir, N);
-            ray rr = ray_make(offset_ray_origin(h.p, h.p_err, Ng, Rd), Rd);
-            rgb c = whitted_radiance(w, &rr, depth + 1, rgb_mul(weight, w_r), medium);
-            L = rgb_madd(L, w_r, c);
-        }
-        if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
-            ray tr = ray_make(offset_ray_origin(h.p, h.p_err, Ng, T), T);
-            /* Entering puts the ray inside this object; leaving puts it in air
-             * (the format has no medium stack). */
-            int next_medium = enter ? (int)h.object : -1;
-            rgb c = whitted_radiance(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium);
-            L = rgb_madd(L, w_t, c);
+        if (lambda <= 0 && m.disp.kind != DISPERSION_NONE && material_is_transmissive(&m)) {
+            /* A dispersive interface: from here on the path is a bundle of
+             * stratified wavelengths, each refracted by its own index. */
+            int n = bundle_size(w);
+            double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
+            spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+            material base;
+            surface_material(s, &h, &base);
+            rgb wgt = rgb_gray(rgb_max(weight));
+            for (int k = 0; k < n; k++) {
+                material mk = base;
+                material_at_lambda(&mk, lambdas[k]);
+                values[k] = reflect_refract(w, r, &h, &mk, N, Ng, enter, depth, wgt, medium, lambdas[k]).r;
+            }
+            L = rgb_add(L, spectrum_bundle_to_rgb(lambdas, values, n));
+        } else {
+            L = rgb_add(L, reflect_refract(w, r, &h, &m, N, Ng, enter, depth, weight, medium, lambda));
         }
     }
     if (absorbing) {
@@ -143,4 +201,19 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
         L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
     }
     return L;
+}
+
+rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
+{
+    return trace(w, r, depth, weight, medium, 0);
+}
+
+rgb whitted_radiance_spectral(const whitted *w, const ray *r)
+{
+    int n = bundle_size(w);
+    double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
+    spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    for (int k = 0; k < n; k++)
+        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k]).r;
+    return spectrum_bundle_to_rgb(lambdas, values, n);
 }

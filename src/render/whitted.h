@@ -12,15 +12,23 @@
 
 typedef struct {
     const scene *s;
-    int max_depth;     /* reflected/refracted generations allowed */
-    double min_weight; /* a child ray whose weight is below this is not traced */
+    int max_depth;       /* reflected/refracted generations allowed */
+    double min_weight;   /* a child ray whose weight is below this is not traced */
     trace_stats *stats;
+    int n_wavelengths;   /* bundle size where a path meets a dispersive interface (0 = 16) */
+    double lambda_jitter;/* in [0,1): shared offset of the bundle's strata, per pixel sample */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0
  * for eye rays), weight its contribution to the pixel so far, medium the
- * object whose inside r travels through (-1 for air). */
+ * object whose inside r travels through (-1 for air). The path is RGB until
+ * it meets a dispersive interface, where it continues as a bundle of
+ * wavelengths whose radiance is turned back into RGB (optics/spectrum.h). */
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium);
+
+/* The same path traced spectrally from the start: a bundle of wavelengths
+ * at the eye (`--spectral`). */
+rgb whitted_radiance_spectral(const whitted *w, const ray *r);
 
 /* Reflection and transmission weights at a hit with incidence cosine cos_i
  * (>= 0) going from index eta_i to eta_t, per the material's Fresnel mode.

@@ -13,6 +13,7 @@
 #include "../base/error.h"
 #include "../math/color.h"
 #include "../math/transform.h"
+#include "../optics/dispersion.h"
 #include "../geometry/shape.h"
 #include "mesh.h"
 
@@ -54,9 +55,7 @@ typedef struct {
     double index_outside;                 /* IOR of the medium the surface faces; 1 = air */
     fresnel_mode fresnel;
     transmission_model transmission;
-    /* Dispersion (issue 5): 0 = none. Filled by optics/dispersion. */
-    int dispersion_kind;
-    double dispersion[6];
+    dispersion disp;                      /* n(lambda) of the interior; kind NONE = constant index */
 } material;
 
 /* A material with every field at the course's defaults (black, shininess 0, index 1). */

@@ -69,8 +69,9 @@ static void test_default_scene_shadows_are_darker_than_lit_floor(void **state)
         const affine *f = &s->objects[k].xf.fwd;
         vec3 centre = v3(f->m[0][3], f->m[1][3], f->m[2][3]);
         vec3 sh = shadow_centre(light, centre);
-        /* Four checks (whole units) aside keeps the checker colour the same. */
-        vec3 lit = v3_add(sh, v3(k == 1 ? 4 : 4, 0, 0));
+        /* An even number of checks (whole units) aside keeps the checker colour;
+         * 2 for the far sphere keeps the point inside the frame. */
+        vec3 lit = v3_add(sh, v3(k == 1 ? 2 : 4, 0, 0));
         int sx, sy, lx, ly;
         project(s, W, H, sh, &sx, &sy);
         project(s, W, H, lit, &lx, &ly);

@@ -13,7 +13,8 @@ option(PRISM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(PRISM_WERROR "Treat warnings as errors" OFF)
 option(PRISM_NATIVE "Tune for this machine (-march=native)" OFF)
 
-add_compile_options(-Wall -Wextra -fvisibility=hidden)
+# -ffp-contract=off: fused multiply-adds break the watertight triangle tests.
+add_compile_options(-Wall -Wextra -fvisibility=hidden -ffp-contract=off)
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)
 if(PRISM_WERROR)
   add_compile_options(-Werror)

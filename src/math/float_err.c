@@ -4,12 +4,13 @@
 
 vec3 offset_ray_origin(vec3 p, vec3 p_err, vec3 n, vec3 w)
 {
-    vec3 an = v3_abs(n);
-    double d = v3_dot(an, p_err);
+    double len = fmax(v3_length(n), DBL_MIN);
+    /* The error box projected on the unit normal. */
+    double d = v3_dot(v3_abs(n), p_err) / len;
     /* Why 2x: the origin itself is later rounded and re-transformed into object
      * space; doubling keeps it outside the box after those roundings. */
     d *= 2.0;
-    vec3 offset = v3_scale(n, d / fmax(v3_length(n), DBL_MIN));
+    vec3 offset = v3_scale(n, d / len);
     if (v3_dot(w, n) < 0)
         offset = v3_neg(offset);
     vec3 po = v3_add(p, offset);

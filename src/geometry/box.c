@@ -1,0 +1,169 @@
+/* box.c - the slab test for axis-aligned boxes and the unit cube [-0.5,0.5]^3.
+ * Bounds of the other shapes live with them; BVH traversal in src/accel.
+ * Source: the lecture (Ray Tracing II, "Ray-Box Intersection", Kay & Kajiya
+ * slabs) with pbrt-v4's exit widening (Bounds3::IntersectP, section 6.8). */
+#include <stdbool.h>
+
+#include "shape.h"
+
+#include "../math/float_err.h"
+
+/* Ray parameter at which the ray crosses the plane x_axis = plane, given the
+ * component's origin o and inverse direction inv. inv may be +-inf for a
+ * subnormal direction: an origin exactly on the plane then gives 0*inf, which
+ * we answer deliberately with 0 (the ray is on the plane now). */
+static inline double slab_t(double plane, double o, double inv)
+{
+    double delta = plane - o;
+    return delta == 0 ? 0.0 : delta * inv;
+}
+
+/* A ray with any non-finite component cannot meaningfully hit: NaN would make
+ * every comparison false (a silent hit with NaN t), and an infinite origin or
+ * direction would give inf-inf. */
+static inline bool ray_is_finite(const ray *r) { return v3_is_finite(r->org) && v3_is_finite(r->dir); }
+
+bool aabb_intersect(const aabb *box, const ray *r, double t_min, double t_max, double *t0, double *t1)
+{
+    if (!ray_is_finite(r) || !(t_min <= t_max))
+        return false;
+    double lo_t = t_min, hi_t = t_max;
+    for (int axis = 0; axis < 3; axis++) {
+        double o = v3_get(r->org, axis), d = v3_get(r->dir, axis);
+        double lo = v3_get(box->lo, axis), hi = v3_get(box->hi, axis);
+        /* An empty (or NaN) slab contains nothing; without this check the swap
+         * below would turn lo > hi into an interval covering the whole ray. */
+        if (!(lo <= hi))
+            return false;
+        if (d == 0) {
+            /* Parallel to the slab (d is 0 or -0): 1/d = +-inf would give
+             * 0*inf = NaN for an origin on a plane. Decide directly: inside iff
+             * the origin lies in the closed slab, for every t. */
+            if (o < lo || o > hi)
+                return false;
+            continue;
+        }
+        double inv = 1.0 / d;
+        double tn = slab_t(lo, o, inv), tf = slab_t(hi, o, inv);
+        if (tn > tf) {
+            double tmp = tn;
+            tn = tf;
+            tf = tmp;
+        }
+        /* Each t carries 3 roundings (subtract, reciprocal, multiply); widening
+         * the exit by 2*gamma(3) keeps a grazing true hit from being lost. */
+        tf *= 1 + 2 * gamma_n(3);
+        if (tn > lo_t)
+            lo_t = tn;
+        if (tf < hi_t)
+            hi_t = tf;
+        /* Boxes behind the origin end up here: their exit is below t_min. */
+        if (lo_t > hi_t)
+            return false;
+    }
+    *t0 = lo_t;
+    *t1 = hi_t;
+    return true;
+}
+
+aabb box_bounds(void)
+{
+    aabb b = {v3(-0.5, -0.5, -0.5), v3(0.5, 0.5, 0.5)};
+    return b;
+}
+
+static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
+static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0.5 : x; }
+
+/* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
+ * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
+ *   +-x: (u,v) = (z+0.5, y+0.5)
+ *   +-y: (u,v) = (x+0.5, z+0.5)
+ *   +-z: (u,v) = (x+0.5, y+0.5)
+ * (the same mapping on opposite faces, so a texture reads mirrored on one
+ * of each pair; simple, and every face covers the whole unit square). */
+bool box_intersect(const ray *r, double t_max, shape_hit *hit)
+{
+    if (!ray_is_finite(r) || !(t_max > 0))
+        return false;
+    double t_near = -INFINITY, t_far = INFINITY;
+    int face_near = -1, face_far = -1;
+    /* The exit widened like aabb_intersect, so rounding at an edge never opens
+     * a crack between two faces; the reported t is the unwidened one. */
+    double t_far_wide = INFINITY;
+    for (int axis = 0; axis < 3; axis++) {
+        double o = v3_get(r->org, axis), d = v3_get(r->dir, axis);
+        if (d == 0) {
+            if (o < -0.5 || o > 0.5)
+                return false;
+            continue;
+        }
+        double inv = 1.0 / d;
+        double ta = slab_t(-0.5, o, inv), tb = slab_t(0.5, o, inv);
+        int fa = 2 * axis, fb = 2 * axis + 1;
+        if (ta > tb) {
+            double tmp = ta;
+            ta = tb;
+            tb = tmp;
+            fa = 2 * axis + 1;
+            fb = 2 * axis;
+        }
+        if (ta > t_near) {
+            t_near = ta;
+            face_near = fa;
+        }
+        if (tb < t_far) {
+            t_far = tb;
+            face_far = fb;
+        }
+        double wide = tb * (1 + 2 * gamma_n(3));
+        if (wide < t_far_wide)
+            t_far_wide = wide;
+    }
+    /* face_near < 0: the ray is parallel to all three slabs (zero direction). */
+    if (face_near < 0 || t_near > t_far_wide)
+        return false;
+    double t;
+    int face;
+    if (t_near > 0 && t_near < t_max) {
+        t = t_near;
+        face = face_near;
+    } else if (t_far > 0 && t_far < t_max && t_near <= 0) {
+        /* Origin inside (or on) the cube: the exit is the hit. */
+        t = t_far;
+        face = face_far;
+    } else {
+        return false;
+    }
+    int axis = face / 2;
+    double side = (face & 1) ? 0.5 : -0.5;
+    vec3 p = ray_at(r, t);
+    /* t has 3 roundings; its uncertainty moves p along the ray. */
+    vec3 err = v3_add(err_ray_point(r->org, r->dir, t), v3_scale(v3_abs(v3_scale(r->dir, t)), gamma_n(4)));
+    /* The hit lies on the face plane exactly: set that coordinate so the
+     * error along the normal is 0. The others are clamped into the face
+     * (at an edge rounding may leave them an ulp outside); clamping into an
+     * interval that holds the true value never increases the error. */
+    double c[3] = {clamp_half(p.x), clamp_half(p.y), clamp_half(p.z)};
+    double e[3] = {err.x, err.y, err.z};
+    c[axis] = side;
+    e[axis] = 0;
+    double nv[3] = {0, 0, 0};
+    nv[axis] = (face & 1) ? 1.0 : -1.0;
+    double u, v;
+    if (axis == 0) {
+        u = c[2] + 0.5, v = c[1] + 0.5;
+    } else if (axis == 1) {
+        u = c[0] + 0.5, v = c[2] + 0.5;
+    } else {
+        u = c[0] + 0.5, v = c[1] + 0.5;
+    }
+    hit->t = t;
+    hit->p = v3(c[0], c[1], c[2]);
+    hit->p_err = v3(e[0], e[1], e[2]);
+    hit->n = v3(nv[0], nv[1], nv[2]);
+    hit->u = clamp01(u);
+    hit->v = clamp01(v);
+    hit->part = face;
+    return true;
+}

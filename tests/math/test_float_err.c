@@ -1,0 +1,141 @@
+/* test_float_err.c - error bounds and ray-origin offsetting
+ * (src/math/float_err.h, float_err.c): gamma, err_ray_point against an
+ * extended-precision reference, and offset_ray_origin's side and distance. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include "math/float_err.h"
+
+/* splitmix64, as in tests/geometry/geom_test_util.h (math tests do not
+ * depend on the geometry test helpers). */
+static uint64_t rng_next(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+static double rng_range(uint64_t *s, double lo, double hi)
+{
+    return lo + (hi - lo) * ((double)(rng_next(s) >> 11) * 0x1.0p-53);
+}
+static vec3 rng_vec(uint64_t *s, double scale)
+{
+    return v3(rng_range(s, -scale, scale), rng_range(s, -scale, scale), rng_range(s, -scale, scale));
+}
+
+static void test_gamma_bounds_n_half_ulps_and_grows(void **state)
+{
+    (void)state;
+    /* gamma(n) = n u / (1 - n u) with u = 2^-53: just above n u. */
+    for (int n = 1; n < 20; n++) {
+        double u = DBL_EPSILON / 2;
+        assert_true(gamma_n(n) > n * u);
+        assert_true(gamma_n(n) < n * u * (1 + 1e-14));
+        assert_true(gamma_n(n + 1) > gamma_n(n));
+    }
+    assert_true(gamma_nf(3) > 3 * (FLT_EPSILON / 2));
+}
+
+static void test_err_ray_point_bounds_the_rounding_of_o_plus_t_d(void **state)
+{
+    (void)state;
+    /* Reference in long double (at least as wide as double); the bound must
+     * cover |fl(o + t d) - (o + t d)| per component. */
+    uint64_t s = 1;
+    for (int i = 0; i < 20000; i++) {
+        double scale = pow(10, rng_range(&s, -6, 6));
+        vec3 o = rng_vec(&s, scale), d = rng_vec(&s, pow(10, rng_range(&s, -6, 6)));
+        double t = pow(10, rng_range(&s, -6, 6));
+        vec3 p = v3_madd(o, d, t), e = err_ray_point(o, d, t);
+        long double ex = (long double)o.x + (long double)d.x * t;
+        long double ey = (long double)o.y + (long double)d.y * t;
+        long double ez = (long double)o.z + (long double)d.z * t;
+        assert_true(fabsl(p.x - ex) <= e.x);
+        assert_true(fabsl(p.y - ey) <= e.y);
+        assert_true(fabsl(p.z - ez) <= e.z);
+    }
+}
+
+/* Signed distance of po from p along the unit normal. */
+static double along(vec3 po, vec3 p, vec3 n) { return v3_dot(v3_sub(po, p), n) / v3_length(n); }
+
+static void test_offset_ray_origin_moves_to_side_of_w_by_projected_error(void **state)
+{
+    (void)state;
+    /* For unit normals: the origin lands on w's side of the tangent plane,
+     * at least the error box's extent along n away, dot(|n|, p_err). */
+    uint64_t s = 2;
+    for (int i = 0; i < 20000; i++) {
+        double scale = pow(10, rng_range(&s, -4, 6));
+        vec3 p = rng_vec(&s, scale);
+        vec3 err = v3_scale(v3_abs(rng_vec(&s, 1)), scale * 1e-15);
+        vec3 n = v3_normalize(rng_vec(&s, 1));
+        vec3 w = rng_vec(&s, 1);
+        if (v3_dot(w, n) == 0)
+            continue;
+        vec3 po = offset_ray_origin(p, err, n, w);
+        double dist = along(po, p, n);
+        double need = v3_dot(v3_abs(n), err);
+        if (v3_dot(w, n) > 0)
+            assert_true(dist >= need);
+        else
+            assert_true(-dist >= need);
+        /* Every corner of the error box is behind the new origin. */
+        for (int c = 0; c < 8; c++) {
+            vec3 corner = v3(p.x + ((c & 1) ? err.x : -err.x), p.y + ((c & 2) ? err.y : -err.y),
+                             p.z + ((c & 4) ? err.z : -err.z));
+            double side = v3_dot(v3_sub(po, corner), n);
+            assert_true(v3_dot(w, n) > 0 ? side > 0 : side < 0);
+        }
+    }
+}
+
+static void test_offset_ray_origin_zero_error_leaves_point(void **state)
+{
+    (void)state;
+    /* No error along n (a face coordinate set exactly): nothing to escape,
+     * the point is returned as is, not nudged by an ulp. */
+    vec3 p = v3(0.5, 0.25, -0.125);
+    vec3 po = offset_ray_origin(p, v3(0, 1e-16, 1e-16), v3(1, 0, 0), v3(1, 1, 0));
+    assert_true(po.x == p.x && po.y == p.y && po.z == p.z);
+}
+
+static void test_offset_ray_origin_non_unit_normal_gives_same_distance(void **state)
+{
+    (void)state;
+    /* float_err.h: n may have any length. The distance moved along the unit
+     * normal must then not depend on |n|: compare |n| = 1e-3, 1, 1e3. */
+    uint64_t s = 3;
+    for (int i = 0; i < 1000; i++) {
+        vec3 p = rng_vec(&s, 10);
+        vec3 err = v3_scale(v3_abs(rng_vec(&s, 1)), 1e-14);
+        vec3 n = v3_normalize(rng_vec(&s, 1));
+        vec3 w = rng_vec(&s, 1);
+        double need = v3_dot(v3_abs(n), err);
+        const double lens[3] = {1e-3, 1, 1e3};
+        for (int k = 0; k < 3; k++) {
+            vec3 nk = v3_scale(n, lens[k]);
+            vec3 po = offset_ray_origin(p, err, nk, w);
+            double dist = fabs(along(po, p, nk));
+            assert_true(dist >= need);
+            assert_true(dist <= 8 * need + 8 * DBL_EPSILON * 10);
+        }
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_gamma_bounds_n_half_ulps_and_grows),
+        cmocka_unit_test(test_err_ray_point_bounds_the_rounding_of_o_plus_t_d),
+        cmocka_unit_test(test_offset_ray_origin_moves_to_side_of_w_by_projected_error),
+        cmocka_unit_test(test_offset_ray_origin_zero_error_leaves_point),
+        cmocka_unit_test(test_offset_ray_origin_non_unit_normal_gives_same_distance),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,28 @@
+/* reflect_refract.h - mirror and refracted directions at a smooth interface (Snell's law).
+ * How much light goes each way is in fresnel.h; index of refraction per wavelength in dispersion.h.
+ * Source: Ray Tracing II lecture (mirror reflection, Snell-Descartes law, total internal reflection). */
+#ifndef PRISM_OPTICS_REFLECT_REFRACT_H
+#define PRISM_OPTICS_REFLECT_REFRACT_H
+
+#include <stdbool.h>
+
+#include "math/vec3.h"
+
+/* Mirror of the incident direction d (travelling towards the surface) about the unit
+ * normal n: d - 2 (d.n) n. Either orientation of n gives the same result; |result| = |d|. */
+vec3 reflect_dir(vec3 d, vec3 n);
+
+/* Refracted direction of the unit incident direction d through an interface with unit
+ * normal n, going from index eta_i into eta_t (eta_i sin_i = eta_t sin_t). n may face either
+ * way: it is flipped to the incident side (d.n <= 0) inside. Returns false, leaving *t_out
+ * untouched, on total internal reflection (sin_t > 1); at exactly the critical angle the
+ * result is the grazing (tangent) direction. On success *t_out is unit length, lies in the
+ * plane of d and n, and points into the eta_t side. eta_i, eta_t > 0. */
+bool refract_dir(vec3 d, vec3 n, double eta_i, double eta_t, vec3 *t_out);
+
+/* Critical angle in radians, asin(eta_t / eta_i), for light going from eta_i into eta_t.
+ * Total internal reflection exists only when eta_i > eta_t; otherwise returns NAN (test
+ * with isnan). */
+double critical_angle(double eta_i, double eta_t);
+
+#endif

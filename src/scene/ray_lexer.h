@@ -1,0 +1,59 @@
+/* ray_lexer.h - tokens of the SBT-raytracer 1.0 `.ray` scene format.
+ * Lexical rules (comments, greedy numbers, identifiers with '-', strings
+ * without escapes) follow shared/scenes/sbt/FORMAT.md; docs/scene-format.md
+ * records where Prism is stricter. The grammar is in ray_parser.c. */
+#ifndef PRISM_RAY_LEXER_H
+#define PRISM_RAY_LEXER_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "prism.h"
+
+typedef enum {
+    RAY_TOK_EOF,
+    RAY_TOK_NUMBER,
+    RAY_TOK_IDENT,
+    RAY_TOK_STRING, /* text between the quotes: start/len exclude them */
+    RAY_TOK_LPAREN,
+    RAY_TOK_RPAREN,
+    RAY_TOK_LBRACE,
+    RAY_TOK_RBRACE,
+    RAY_TOK_COMMA,
+    RAY_TOK_EQUALS,
+    RAY_TOK_SEMI
+} ray_token_kind;
+
+/* Longest identifier, string or number accepted (bytes). */
+#define RAY_MAX_TOKEN 1024
+
+typedef struct {
+    ray_token_kind kind;
+    const char *start; /* into the source; not NUL-terminated */
+    size_t len;
+    size_t offset;     /* byte offset of the token's first character */
+    double number;     /* RAY_TOK_NUMBER: finite value */
+    int line, col;     /* 1-based; col counts bytes */
+} ray_token;
+
+typedef struct {
+    const char *src; /* whole input; need not be NUL-terminated */
+    size_t len;
+    size_t pos;
+    int line, col;     /* of src[pos] */
+    const char *file;  /* name used in errors */
+    prism_error *err;
+} ray_lexer;
+
+void ray_lexer_init(ray_lexer *lx, const char *src, size_t len, const char *file, prism_error *err);
+/* Reads the next token; false with *err filled (PRISM_ERR_PARSE or
+ * PRISM_ERR_RANGE) on malformed input. After EOF it keeps returning EOF. */
+bool ray_lexer_next(ray_lexer *lx, ray_token *tok);
+/* "identifier 'foo'", "number 1.5", "'('", "end of file" ... into buf. */
+void ray_token_describe(const ray_token *t, char *buf, size_t size);
+/* Line and column of a byte offset (recomputed by scanning from the start). */
+void ray_lexer_position(const ray_lexer *lx, size_t offset, int *line, int *col);
+/* True when tok is the identifier (not string) equal to word. */
+bool ray_token_is(const ray_token *tok, const char *word);
+
+#endif

@@ -1,0 +1,176 @@
+/* texture.c - texture lookup (bilinear, wrapping; procedural checker) and
+ * PNG/BMP loading through stb_image, which is compiled here and only here,
+ * with static linkage so that no other module's copy can clash.
+ * Conventions: u right, v up, v = 0 the bottom row; texel (i, j) sits at
+ * (u, v) = (i / (W-1), j / (H-1)), so the outer texels lie on the edges of
+ * [0,1]^2: the course renderer's mapping (it matches ref/ simple/texture_map
+ * at 54.9 dB, against 35.8 dB with centres at (i + 0.5) / W). Texel indices
+ * wrap outside [0,1]. */
+#include "texture.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define STBI_MAX_DIMENSIONS TEXTURE_MAX_SIDE
+#define STBI_ONLY_PNG
+#define STBI_ONLY_BMP
+#define STB_IMAGE_STATIC
+#define STB_IMAGE_IMPLEMENTATION
+#if defined(__GNUC__)
+/* stb declares static functions it defines only for other configurations;
+ * the warning comes at the end of the file, so it stays off for this file. */
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wsign-compare"
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#endif
+#include <stb_image.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+/* Index in [0, n) of integer i taken modulo n (i may be negative). */
+static int wrap_index(double i, int n)
+{
+    double m = fmod(i, (double)n);
+    if (m < 0)
+        m += n;
+    int k = (int)m;
+    return k >= n ? n - 1 : k; /* m may round up to n for tiny negative i */
+}
+
+static rgb texel(const texture *t, int x, int row_from_bottom)
+{
+    const float *p = t->texels + 3 * ((size_t)(t->height - 1 - row_from_bottom) * (size_t)t->width + (size_t)x);
+    return rgb_make(p[0], p[1], p[2]);
+}
+
+rgb texture_lookup(const texture *t, double u, double v)
+{
+    if (t->kind == TEX_CHECKER) {
+        /* Parity of floor(u c) + floor(v c); fmod keeps huge or negative sums exact. */
+        double sum = floor(u * t->checks_per_unit) + floor(v * t->checks_per_unit);
+        return fmod(sum, 2.0) == 0 ? t->even : t->odd;
+    }
+    if (!t->texels || t->width <= 0 || t->height <= 0 || !isfinite(u) || !isfinite(v))
+        return rgb_gray(0);
+    /* Continuous texel coordinates: texel i at x = i. */
+    double x = u * (t->width - 1), y = v * (t->height - 1);
+    double x0 = floor(x), y0 = floor(y);
+    double fx = x - x0, fy = y - y0;
+    int xa = wrap_index(x0, t->width), xb = wrap_index(x0 + 1, t->width);
+    int ya = wrap_index(y0, t->height), yb = wrap_index(y0 + 1, t->height);
+    rgb c00 = texel(t, xa, ya), c10 = texel(t, xb, ya), c01 = texel(t, xa, yb), c11 = texel(t, xb, yb);
+    rgb bottom = rgb_add(rgb_scale(c00, 1 - fx), rgb_scale(c10, fx));
+    rgb top = rgb_add(rgb_scale(c01, 1 - fx), rgb_scale(c11, fx));
+    return rgb_add(rgb_scale(bottom, 1 - fy), rgb_scale(top, fy));
+}
+
+int texture_load(scene *s, const char *path, prism_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot open texture file");
+        return -1;
+    }
+    int w = 0, h = 0, comp = 0;
+    if (!stbi_info_from_file(f, &w, &h, &comp)) {
+        fclose(f);
+        prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "expected a PNG or BMP image, found %s",
+                        stbi_failure_reason() ? stbi_failure_reason() : "unreadable data");
+        return -1;
+    }
+    if (w <= 0 || h <= 0 || w > TEXTURE_MAX_SIDE || h > TEXTURE_MAX_SIDE) {
+        fclose(f);
+        prism_set_error(err, PRISM_ERR_RANGE, path, 0, 0,
+                        "expected a texture of at most %d x %d texels, found %d x %d", TEXTURE_MAX_SIDE,
+                        TEXTURE_MAX_SIDE, w, h);
+        return -1;
+    }
+    int is16 = stbi_is_16_bit_from_file(f);
+    void *data = is16 ? (void *)stbi_load_from_file_16(f, &w, &h, &comp, 3)
+                      : (void *)stbi_load_from_file(f, &w, &h, &comp, 3);
+    fclose(f);
+    if (!data) {
+        prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot decode image: %s",
+                        stbi_failure_reason() ? stbi_failure_reason() : "unknown reason");
+        return -1;
+    }
+    size_t n = (size_t)w * (size_t)h * 3;
+    float *texels = malloc(n * sizeof *texels);
+    if (!texels) {
+        stbi_image_free(data);
+        prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory for a %d x %d texture", w, h);
+        return -1;
+    }
+    if (is16) {
+        const uint16_t *d = data;
+        for (size_t i = 0; i < n; i++)
+            texels[i] = (float)(d[i] / 65535.0);
+    } else {
+        const unsigned char *d = data;
+        for (size_t i = 0; i < n; i++)
+            texels[i] = (float)(d[i] / 255.0);
+    }
+    stbi_image_free(data);
+    texture t;
+    memset(&t, 0, sizeof t);
+    t.kind = TEX_IMAGE;
+    t.width = w;
+    t.height = h;
+    t.texels = texels; /* stb gives the top row first for both formats */
+    int id = scene_add_texture(s, &t);
+    if (id < 0) {
+        free(texels);
+        prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory adding a texture");
+    }
+    return id;
+}
+
+void texture_cache_init(texture_cache *c) { memset(c, 0, sizeof *c); }
+
+void texture_cache_free(texture_cache *c)
+{
+    for (size_t i = 0; i < c->n; i++)
+        free(c->paths[i]);
+    free(c->paths);
+    free(c->ids);
+    memset(c, 0, sizeof *c);
+}
+
+int texture_cache_load(texture_cache *c, scene *s, const char *path, prism_error *err)
+{
+    for (size_t i = 0; i < c->n; i++)
+        if (strcmp(c->paths[i], path) == 0)
+            return c->ids[i];
+    if (c->n == c->cap) {
+        size_t ncap = c->cap ? 2 * c->cap : 8;
+        char **np = realloc(c->paths, ncap * sizeof *np);
+        if (!np)
+            goto nomem;
+        c->paths = np;
+        int *ni = realloc(c->ids, ncap * sizeof *ni);
+        if (!ni)
+            goto nomem;
+        c->ids = ni;
+        c->cap = ncap;
+    }
+    char *copy = strdup(path);
+    if (!copy)
+        goto nomem;
+    int id = texture_load(s, path, err);
+    if (id < 0) {
+        free(copy);
+        return -1;
+    }
+    c->paths[c->n] = copy;
+    c->ids[c->n] = id;
+    c->n++;
+    return id;
+nomem:
+    prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory in the texture cache");
+    return -1;
+}

@@ -1,0 +1,32 @@
+/* texture.h - image textures for materials and the environment cube map:
+ * loading PNG/BMP files (stb_image) and a path cache so that a file used by
+ * many materials loads once. Lookup (texture_lookup) is declared in scene.h. */
+#ifndef PRISM_TEXTURE_H
+#define PRISM_TEXTURE_H
+
+#include <stddef.h>
+
+#include "scene.h"
+
+/* Largest accepted width or height, in texels. */
+#define TEXTURE_MAX_SIDE 16384
+
+/* Loads a .png or .bmp file into a new TEX_IMAGE texture of s. Texels are the
+ * stored values / 255 (or / 65535 for 16-bit PNG), no sRGB decoding: the
+ * course renderer uses raw values. Returns the texture id, or -1 with *err
+ * filled (PRISM_ERR_IO, PRISM_ERR_RANGE or PRISM_ERR_NOMEM). */
+int texture_load(scene *s, const char *path, prism_error *err);
+
+/* Path -> texture id, owned by one loader run. */
+typedef struct {
+    char **paths;
+    int *ids;
+    size_t n, cap;
+} texture_cache;
+
+void texture_cache_init(texture_cache *c);
+void texture_cache_free(texture_cache *c);
+/* texture_load through the cache: the same path string gives the same id. */
+int texture_cache_load(texture_cache *c, scene *s, const char *path, prism_error *err);
+
+#endif

@@ -24,7 +24,7 @@ static void on_signal(int sig)
 static const char usage_text[] =
     "usage: prism render [SCENE] [-o FILE] [--width W] [--height H] [--spp N] [--depth N]\n"
     "                    [--threads N] [--compat] [--cubemap FACE] [--region X0,Y0,X1,Y1]\n"
-    "                    [--spectral] [--wavelengths N] [--quiet]\n"
+    "                    [--spectral] [--wavelengths N] [--min-weight W] [--quiet]\n"
     "       prism trace-rays MESH RAYS -o OUT [--occluded] [--repeat N] [--threads N] [--spatial-splits]\n"
     "       prism info MESH\n"
     "       prism merge PART.pfm... -o FILE\n"
@@ -43,6 +43,7 @@ static const char usage_text[] =
     "           --region R   render only pixels X0<=x<X1, Y0<=y<Y1 (for .pfm parts)\n"
     "           --spectral   trace every path spectrally (default: only past dispersive surfaces)\n"
     "           --wavelengths N  wavelengths per spectral bundle (default 16)\n"
+    "           --min-weight W   do not trace rays whose path weight is below W (default 1/256)\n"
     "           --quiet      no progress bar\n"
     "trace-rays traces a ray-set file against a mesh (see docs)\n"
     "info       prints a mesh's BVH statistics\n";
@@ -155,6 +156,12 @@ static int cmd_render(int argc, char **argv)
             NEED_VALUE();
             if (parse_int(val, 1, 64, &opt.n_wavelengths))
                 return usage_error("--wavelengths wants an integer in 1..64, not '%s'", val);
+        } else if (!strcmp(a, "--min-weight")) {
+            NEED_VALUE();
+            char *end;
+            opt.min_weight = strtod(val, &end);
+            if (*end || end == val || !(opt.min_weight >= 0 && opt.min_weight <= 1))
+                return usage_error("--min-weight wants a number in 0..1, not '%s'", val);
         } else if (!strcmp(a, "--spectral")) {
             opt.spectral = 1;
         } else if (!strcmp(a, "--compat")) {
@@ -171,6 +178,8 @@ static int cmd_render(int argc, char **argv)
 #undef NEED_VALUE
     }
 
+    if (!prism_image_format_known(out_path))
+        return usage_error("cannot write '%s': the output must end in .png, .ppm or .pfm", out_path);
     prism_error err = {0};
     prism_scene *scene = NULL;
     prism_status st = scene_path ? prism_scene_load(scene_path, &scene, &err) : prism_scene_create_default(&scene, &err);
@@ -179,8 +188,10 @@ static int cmd_render(int argc, char **argv)
         st = prism_scene_set_cubemap(scene, cubemap, &err);
     if (st != PRISM_OK) {
         prism_error_format(&err, msg, sizeof msg);
-        fprintf(stderr, "%s\n", msg);
         prism_scene_free(scene);
+        if (mpi_requested())
+            return mpi_scene_failed(msg);
+        fprintf(stderr, "%s\n", msg);
         return st == PRISM_ERR_NOMEM ? 1 : 2;
     }
     double aspect = prism_scene_aspect(scene);
@@ -217,7 +228,7 @@ static int cmd_render(int argc, char **argv)
     st = prism_render(scene, &opt, &img, &err);
     int code = 0;
     if (st == PRISM_OK)
-        st = prism_image_write(img, out_path, opt.compat, &err);
+        st = region_write(img, &opt, out_path, &err);
     if (st != PRISM_OK) {
         if (opt.progress)
             fputc('\n', stderr);

@@ -238,10 +238,40 @@ static bool texture_map(parser *p, int *id)
     return expect(p, RAY_TOK_RPAREN, "')' closing map(...)");
 }
 
+/* Prism extension: `checker((r,g,b), (r,g,b), n)`, a procedural
+ * checkerboard with n squares per unit of (u,v), as on Whitted's floor. */
+static bool checker_map(parser *p, int *tex_id)
+{
+    next(p);
+    texture t;
+    memset(&t, 0, sizeof t);
+    t.kind = TEX_CHECKER;
+    ray_token at;
+    if (!expect(p, RAY_TOK_LPAREN, "'(' after checker") || !rgb_tuple(p, &t.even, "a colour (r,g,b)") ||
+        !expect(p, RAY_TOK_COMMA, "','") || !rgb_tuple(p, &t.odd, "a colour (r,g,b)") ||
+        !expect(p, RAY_TOK_COMMA, "','"))
+        return false;
+    at = p->tok;
+    if (!number(p, &t.checks_per_unit, "the number of squares per unit"))
+        return false;
+    if (!(t.checks_per_unit > 0) || t.checks_per_unit > 1e6)
+        return error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected squares per unit in (0, 1e6], found %g",
+                        t.checks_per_unit);
+    if (!expect(p, RAY_TOK_RPAREN, "')' closing checker(...)"))
+        return false;
+    int id = scene_add_texture(p->s, &t);
+    if (id < 0)
+        return nomem(p);
+    *tex_id = id;
+    return true;
+}
+
 static bool parse_color(parser *p, material *m, int i)
 {
     if (is_word(p, "map"))
         return texture_map(p, &m->color_map[i]);
+    if (is_word(p, "checker"))
+        return checker_map(p, &m->color_map[i]);
     m->color_map[i] = -1;
     return rgb_tuple(p, &m->color[i], "a colour (r,g,b)");
 }
@@ -313,6 +343,81 @@ static bool parse_transmission(parser *p, material *m, int i)
 }
 static void copy_transmission(material *d, const material *s, int i) { (void)i, d->transmission = s->transmission; }
 
+/* Dispersion (Prism extension, docs/scene-format.md): `abbe = V` (with
+ * `index` as n_d), `cauchy = (A, B)` (B in um^2), `sellmeier = (B1,B2,B3,
+ * C1,C2,C3)` (C in um^2), or `glass = NAME` from the built-in catalogue.
+ * The index for RGB paths is resolved when the material is used
+ * (finalize_material), since `index` may come before or after `abbe`. */
+static bool parse_abbe(parser *p, material *m, int i)
+{
+    (void)i;
+    ray_token at = p->tok;
+    double v;
+    if (!number(p, &v, "an Abbe number"))
+        return false;
+    if (!(v > 0))
+        return error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected an Abbe number > 0, found %g", v);
+    memset(&m->disp, 0, sizeof m->disp);
+    m->disp.kind = DISPERSION_ABBE;
+    m->disp.c[3] = v;
+    return true;
+}
+
+static bool parse_cauchy(parser *p, material *m, int i)
+{
+    (void)i;
+    ray_token at = p->tok;
+    double c[2];
+    if (!tuple(p, c, 2, "Cauchy coefficients (A, B)"))
+        return false;
+    if (!(c[0] > 0) || c[1] < 0)
+        return error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected Cauchy A > 0 and B >= 0, found (%g, %g)",
+                        c[0], c[1]);
+    memset(&m->disp, 0, sizeof m->disp);
+    m->disp.kind = DISPERSION_CAUCHY;
+    m->disp.c[0] = c[0], m->disp.c[1] = c[1];
+    return true;
+}
+
+static bool parse_sellmeier(parser *p, material *m, int i)
+{
+    (void)i;
+    ray_token at = p->tok;
+    double c[6];
+    if (!tuple(p, c, 6, "Sellmeier coefficients (B1, B2, B3, C1, C2, C3)"))
+        return false;
+    for (int k = 0; k < 6; k++)
+        if (c[k] < 0)
+            return error_at(p, PRISM_ERR_RANGE, at.line, at.col,
+                            "expected non-negative Sellmeier coefficients, found %g", c[k]);
+    memset(&m->disp, 0, sizeof m->disp);
+    m->disp.kind = DISPERSION_SELLMEIER;
+    memcpy(m->disp.c, c, sizeof c);
+    return true;
+}
+
+static bool parse_glass(parser *p, material *m, int i)
+{
+    (void)i;
+    if (p->tok.kind != RAY_TOK_IDENT && p->tok.kind != RAY_TOK_STRING)
+        return expected(p, "a glass name (BK7, fused_silica, SF11, water, diamond)");
+    char name[64];
+    snprintf(name, sizeof name, "%.*s", (int)p->tok.len, p->tok.start);
+    if (!dispersion_from_glass(name, &m->disp))
+        return expected(p, "a glass name (BK7, fused_silica, SF11, water, diamond)");
+    return next(p);
+}
+static void copy_disp(material *d, const material *s, int i) { (void)i, d->disp = s->disp; }
+
+/* Resolves what depends on several fields, once the material is complete. */
+static void finalize_material(material *m)
+{
+    if (m->disp.kind == DISPERSION_ABBE)
+        m->disp = dispersion_from_abbe(m->scalar[MAT_INDEX], m->disp.c[3]);
+    else if (m->disp.kind != DISPERSION_NONE)
+        m->scalar[MAT_INDEX] = dispersion_index(&m->disp, PRISM_LAMBDA_D); /* n_d for RGB paths */
+}
+
 /* The material fields: adding one is one line here (plus its parse/copy pair). */
 typedef struct {
     const char *name;
@@ -334,7 +439,10 @@ static const material_field mfields[] = {
     {"fresnel", parse_fresnel, copy_fresnel, 0},
     {"index_outside", parse_index_outside, copy_index_outside, 0},
     {"transmission", parse_transmission, copy_transmission, 0},
-    /* Dispersion (issue 5) goes here: abbe, cauchy, sellmeier, glass. */
+    {"abbe", parse_abbe, copy_disp, 0},
+    {"cauchy", parse_cauchy, copy_disp, 0},
+    {"sellmeier", parse_sellmeier, copy_disp, 0},
+    {"glass", parse_glass, copy_disp, 0},
 };
 #define N_MFIELDS (sizeof mfields / sizeof mfields[0])
 _Static_assert(N_MFIELDS <= 64, "mat_block.set has one bit per material field");
@@ -409,7 +517,8 @@ static bool material_expr(parser *p, const material *parent, mat_block *out)
             f++;
         if (f == N_MFIELDS)
             return expected(p, "a material field (emissive, ambient, specular, diffuse, reflective, transmissive, "
-                               "shininess, index, name, fresnel, index_outside, transmission) or '}'");
+                               "shininess, index, name, fresnel, index_outside, transmission, abbe, cauchy, sellmeier, glass) "
+                               "or '}'");
         ray_token key = p->tok;
         next(p);
         if (!equals(p, &key) || !mfields[f].parse(p, &out->m, mfields[f].arg))
@@ -572,6 +681,16 @@ static bool light_block(parser *p)
                 else
                     l.direction = v;
             }
+        } else if (dir && is_word(p, "angular_radius")) {
+            /* Prism extension: a visible sun disk, in degrees. */
+            next(p);
+            double deg;
+            ray_token at = p->tok;
+            if (!equals(p, &key) || !number(p, &deg, "an angle in degrees"))
+                return false;
+            if (deg < 0 || deg > 90)
+                return error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected an angular radius in 0..90 degrees, found %g", deg);
+            l.angular_radius = deg * M_PI / 180;
         } else if (point && (is_word(p, "constant_attenuation_coeff") || is_word(p, "linear_attenuation_coeff") ||
                              is_word(p, "quadratic_attenuation_coeff"))) {
             next(p);
@@ -589,7 +708,7 @@ static bool light_block(parser *p)
             snprintf(what, sizeof what, "%s",
                      point ? "a point_light field (position, color, constant_attenuation_coeff, "
                              "linear_attenuation_coeff, quadratic_attenuation_coeff) or '}'"
-                     : dir ? "a directional_light field (direction, color) or '}'"
+                     : dir ? "a directional_light field (direction, color, angular_radius) or '}'"
                            : "the ambient_light field color or '}'");
             return expected(p, what);
         }
@@ -621,7 +740,9 @@ static bool light_block(parser *p)
 
 static bool add_object(parser *p, object *o, const material *m)
 {
-    int mid = scene_add_material(p->s, m);
+    material fm = *m;
+    finalize_material(&fm);
+    int mid = scene_add_material(p->s, &fm);
     if (mid < 0)
         return nomem(p);
     o->material = (uint32_t)mid;
@@ -1062,6 +1183,7 @@ static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const 
         }
         for (size_t i = 0; i < nv; i++) {
             material vm = resolve_block(&d->vmats[i], m);
+            finalize_material(&vm);
             int id = scene_add_material(p->s, &vm);
             if (id < 0) {
                 mesh_free(me);
@@ -1313,10 +1435,38 @@ static bool element(parser *p, const transform *xf)
 
 /* ---------------------------------------------------------------- the file */
 
+/* Prism extension: `background { color = (r,g,b); }`, what escaping rays
+ * see without a cube map (the course's is black). */
+static bool background_block(parser *p)
+{
+    next(p);
+    if (!expect(p, RAY_TOK_LBRACE, "'{' after background"))
+        return false;
+    bool seen = false;
+    while (p->tok.kind != RAY_TOK_RBRACE) {
+        if (failed(p))
+            return false;
+        if (accept(p, RAY_TOK_SEMI))
+            continue;
+        ray_token key = p->tok;
+        if (seen || !(is_word(p, "color") || is_word(p, "colour")))
+            return expected(p, seen ? "'}' after the background colour" : "the background field color or '}'");
+        next(p);
+        if (!equals(p, &key) || !rgb_tuple(p, &p->s->background, "a colour (r,g,b)"))
+            return false;
+        seen = true;
+    }
+    if (!seen)
+        return expected(p, "'color' in background");
+    return next(p);
+}
+
 static bool item(parser *p)
 {
     if (accept(p, RAY_TOK_SEMI))
         return true;
+    if (is_word(p, "background"))
+        return background_block(p);
     if (is_word(p, "camera"))
         return camera_block(p);
     if (is_word(p, "point_light") || is_word(p, "directional_light") || is_word(p, "ambient_light"))
@@ -1333,7 +1483,7 @@ static bool item(parser *p)
         return element(p, &id);
     }
     return expected(p, "a camera, a light (point_light, directional_light, ambient_light), 'material =', a "
-                       "geometry, a transform or a group");
+                       "background, a geometry, a transform or a group");
 }
 
 static bool header(parser *p)

@@ -213,6 +213,23 @@ static void test_scene_moved_1e5_away_renders_the_same(void **state)
     check_transformed(1, v3(1e5, 0, 1e5));
 }
 
+static void test_whitted_ray_file_renders_like_the_built_in_scene(void **state)
+{
+    (void)state;
+    prism_scene *a, *b;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&a, &err), PRISM_OK);
+    if (prism_scene_load(PRISM_SOURCE_DIR "/scenes/whitted.ray", &b, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    prism_image *x = render(a, W, H, 1, 2), *y = render(b, W, H, 1, 2);
+    /* the same numbers in both: the images agree to the last bit */
+    assert_memory_equal(x->pixels, y->pixels, sizeof(float) * 3 * W * H);
+    prism_image_free(x);
+    prism_image_free(y);
+    prism_scene_free(a);
+    prism_scene_free(b);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -223,6 +240,7 @@ int main(void)
         cmocka_unit_test(test_scene_scaled_by_1e_minus_3_renders_the_same),
         cmocka_unit_test(test_scene_scaled_by_1e4_renders_the_same),
         cmocka_unit_test(test_scene_moved_1e5_away_renders_the_same),
+        cmocka_unit_test(test_whitted_ray_file_renders_like_the_built_in_scene),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -94,3 +94,13 @@ foreach(dir ${test_dirs})
     endforeach()
   endif()
 endforeach()
+
+# MPI (issue 7): `mpirun -np N prism render ...`; without MPI the stub explains how to get it.
+find_package(MPI COMPONENTS C)
+if(MPI_C_FOUND)
+  target_compile_definitions(prism_cli PRIVATE PRISM_HAVE_MPI=1)
+  target_link_libraries(prism_cli PRIVATE MPI::MPI_C)
+  if(TARGET test_mpi)
+    target_compile_definitions(test_mpi PRIVATE PRISM_HAVE_MPI=1)
+  endif()
+endif()

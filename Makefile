@@ -2,7 +2,7 @@
 # prism.png; `make test` builds and runs every test.
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
-DEBIAN_PACKAGES = build-essential cmake pkg-config libpng-dev libstb-dev libcmocka-dev imagemagick
+DEBIAN_PACKAGES = build-essential cmake pkg-config clang libpng-dev libstb-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin
 
 .PHONY: all deps build run test asan clean
 

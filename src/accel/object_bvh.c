@@ -18,7 +18,7 @@ enum {
 };
 
 typedef struct {
-    aabb box;
+    double lo[3], hi[3]; /* bounds, as arrays for the slab loop */
     uint32_t offset; /* leaf: first index into ids; interior: second child */
     uint16_t count;  /* 0 = interior */
     uint8_t axis;    /* split axis, for near-first ordering */
@@ -56,7 +56,8 @@ static size_t build(builder *b, size_t begin, size_t end, int depth)
         box = aabb_union(box, b->bounds[b->ids[i]]);
         cbox = aabb_add_point(cbox, b->centres[b->ids[i]]);
     }
-    nd->box = box;
+    nd->lo[0] = box.lo.x, nd->lo[1] = box.lo.y, nd->lo[2] = box.lo.z;
+    nd->hi[0] = box.hi.x, nd->hi[1] = box.hi.y, nd->hi[2] = box.hi.z;
     size_t n = end - begin;
     /* depth < 48 keeps the traversal stack (2 entries per level) in bounds */
     if (n <= MAX_LEAF || depth >= 48) {
@@ -158,34 +159,39 @@ void object_bvh_free(object_bvh *bvh)
 
 size_t object_bvh_node_count(const object_bvh *bvh) { return bvh ? bvh->n_nodes : 0; }
 
-/* Per-ray constants for the slab test. */
+/* Per-ray constants for the slab test, as arrays so the axis loop indexes. */
 typedef struct {
-    vec3 org, inv_dir;
+    double org[3], inv_dir[3];
     int neg[3];
 } trav_ray;
 
 static trav_ray trav_setup(const ray *r)
 {
     trav_ray tr;
-    tr.org = r->org;
-    /* 1/±0 = ±inf is wanted: the slab then spans everything or nothing. */
-    tr.inv_dir = v3(1.0 / r->dir.x, 1.0 / r->dir.y, 1.0 / r->dir.z);
-    tr.neg[0] = tr.inv_dir.x < 0, tr.neg[1] = tr.inv_dir.y < 0, tr.neg[2] = tr.inv_dir.z < 0;
+    double o[3] = {r->org.x, r->org.y, r->org.z}, d[3] = {r->dir.x, r->dir.y, r->dir.z};
+    for (int a = 0; a < 3; a++) {
+        tr.org[a] = o[a];
+        /* 1/±0 = ±inf is wanted: the slab then spans everything or nothing. */
+        tr.inv_dir[a] = 1.0 / d[a];
+        tr.neg[a] = tr.inv_dir[a] < 0;
+    }
     return tr;
 }
 
-/* Slab test; a NaN from 0*inf (origin on a slab plane of a parallel ray) is
- * dropped by fmax/fmin, so it never rejects: conservative, never a miss. */
-static bool slab_hit(const trav_ray *tr, const aabb *b, double t_max, double *t_entry)
+/* Slab test. A NaN from 0*inf (origin on a slab plane of a parallel ray)
+ * fails both comparisons and so never narrows the interval: conservative,
+ * never a miss. Plain comparisons, not fmin/fmax, compile to min/max
+ * instructions with exactly that NaN behaviour. */
+static bool slab_hit(const trav_ray *tr, const node *b, double t_max, double *t_entry)
 {
+    const double *lo = b->lo, *hi = b->hi;
     double t0 = 0, t1 = t_max;
     for (int a = 0; a < 3; a++) {
-        double o = v3_get(tr->org, a), inv = v3_get(tr->inv_dir, a);
-        double near = ((tr->neg[a] ? v3_get(b->hi, a) : v3_get(b->lo, a)) - o) * inv;
-        double far = ((tr->neg[a] ? v3_get(b->lo, a) : v3_get(b->hi, a)) - o) * inv;
+        double near = ((tr->neg[a] ? hi[a] : lo[a]) - tr->org[a]) * tr->inv_dir[a];
+        double far = ((tr->neg[a] ? lo[a] : hi[a]) - tr->org[a]) * tr->inv_dir[a];
         far *= 1 + 2 * gamma_n(3); /* Ize 2013: rounding must not lose a hit */
-        t0 = fmax(t0, near);
-        t1 = fmin(t1, far);
+        t0 = near > t0 ? near : t0;
+        t1 = far < t1 ? far : t1;
     }
     *t_entry = t0;
     return t0 <= t1;
@@ -201,7 +207,7 @@ bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, obj
     uint32_t cur = 0;
     bool hit = false;
     double t_entry;
-    if (!slab_hit(&tr, &bvh->nodes[0].box, t_max, &t_entry))
+    if (!slab_hit(&tr, &bvh->nodes[0], t_max, &t_entry))
         return false;
     for (;;) {
         const node *nd = &bvh->nodes[cur];
@@ -215,8 +221,8 @@ bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, obj
                 a = b, b = t;
             }
             double ta, tb;
-            bool ha = slab_hit(&tr, &bvh->nodes[a].box, t_max, &ta);
-            bool hb = slab_hit(&tr, &bvh->nodes[b].box, t_max, &tb);
+            bool ha = slab_hit(&tr, &bvh->nodes[a], t_max, &ta);
+            bool hb = slab_hit(&tr, &bvh->nodes[b], t_max, &tb);
             if (ha && hb) {
                 if (tb < ta) {
                     uint32_t t = a;
@@ -234,7 +240,7 @@ bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, obj
             if (sp == 0)
                 return hit;
             cur = stack[--sp];
-            if (slab_hit(&tr, &bvh->nodes[cur].box, t_max, &t_entry))
+            if (slab_hit(&tr, &bvh->nodes[cur], t_max, &t_entry))
                 break;
         }
     }
@@ -251,7 +257,7 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
     double t_entry;
     while (sp) {
         const node *nd = &bvh->nodes[stack[--sp]];
-        if (!slab_hit(&tr, &nd->box, t_max, &t_entry))
+        if (!slab_hit(&tr, nd, t_max, &t_entry))
             continue;
         if (nd->count) {
             for (uint32_t i = 0; i < nd->count; i++)

@@ -8,6 +8,8 @@
 #include "whitted.h"
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 
 #include "../math/float_err.h"
 #include "../optics/fresnel.h"
@@ -76,6 +78,11 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
     const scene *s = w->s;
     rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
     bool transmissive = material_is_transmissive(m);
+    /* A surface with no diffuse or specular term reflects no light directly:
+     * skip its shadow rays (clear glass, water drops). Only for speed. */
+    if (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) && m->color_map[MAT_KD] < 0 &&
+        m->color_map[MAT_KS] < 0)
+        return L;
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
         vec3 Ldir;
@@ -127,11 +134,18 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
     bool transmissive = material_is_transmissive(m);
     double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
     double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
+    int var = getenv("VAR") ? atoi(getenv("VAR")) : 0;
+    if (var == 1 && !enter) { eta_i = eta_out; eta_t = eta_in; }
+    if (var == 3 && !enter) { eta_i = eta_t = 1; }
     double cos_i = fmin(1, fabs(v3_dot(r->dir, N)));
     vec3 T = v3(0, 0, 0);
     bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
     rgb w_r, w_t, L = rgb_gray(0);
     whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+    if (var == 2 && tir) w_r = m->color[MAT_KR];
+    if (var == 4 && !enter) w_r = tir ? w_t : rgb_gray(0);
+    if (var == 5 && !enter) w_r = rgb_gray(0);
+    if (var == 6 && !enter && !tir) w_r = rgb_gray(0);
     if (worth_tracing(weight, w_r, w->min_weight)) {
         vec3 Rd = reflect_dir(r->dir, N);
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
@@ -168,6 +182,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     }
     material m;
     surface_material(s, &h, &m);
+    if (getenv("DBG")) fprintf(stderr, "%*sd%d obj%u t=%g p=(%.3f %.3f %.3f) dir=(%.3f %.3f %.3f) ng=(%.3f %.3f %.3f) med=%d\n", depth*2, "", depth, h.object, h.t, h.p.x,h.p.y,h.p.z, r->dir.x,r->dir.y,r->dir.z, h.ng.x,h.ng.y,h.ng.z, medium);
     material_at_lambda(&m, lambda);
     vec3 V = v3_neg(r->dir);
     bool enter = v3_dot(r->dir, h.ng) < 0;

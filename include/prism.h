@@ -99,6 +99,9 @@ PRISM_API void prism_image_free(prism_image *img);
  * course renderer does. The file appears whole or not at all (temp + rename). */
 PRISM_API prism_status prism_image_write(const prism_image *img, const char *path, int compat_quantize,
                                          prism_error *err);
+/* Whether prism_image_write knows the path's extension (so a CLI can refuse
+ * before rendering). */
+PRISM_API int prism_image_format_known(const char *path);
 PRISM_API prism_status prism_image_read_pfm(const char *path, prism_image **out, prism_error *err);
 
 /* ---- meshes and the ray kernel (prism trace-rays) ----------------------- */

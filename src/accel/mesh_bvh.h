@@ -28,8 +28,20 @@ typedef struct {
 mesh_bvh *mesh_bvh_build(const float *positions, size_t n_vertices, const uint32_t *indices, size_t n_triangles,
                          const mesh_bvh_options *opt, prism_status *status);
 void mesh_bvh_free(mesh_bvh *bvh);
+/* As mesh_bvh_build with a node width: 4 (SSE2 traversal), 8 (AVX2
+ * traversal, used only when the CPU has AVX2, else 4) or 0 = the best the
+ * CPU runs (what mesh_bvh_build does). Answers do not depend on the width. */
+mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const uint32_t *indices,
+                               size_t n_triangles, const mesh_bvh_options *opt, int width, prism_status *status);
+/* Node width of a built BVH (4 or 8). */
+int mesh_bvh_width(const mesh_bvh *bvh);
+/* Whether this CPU runs the AVX2 traversal (checked at run time). */
+bool mesh_bvh_have_avx2(void);
 
-/* Closest hit with tnear <= t <= tfar. false on a miss (hit untouched). */
+/* Closest hit with tnear <= t <= tfar. false on a miss (hit untouched).
+ * Among hits at the same t the least triangle index wins, so the answer
+ * does not depend on the BVH (width, spatial splits) or traversal order.
+ * Rays with NaN/Inf components or a zero direction never hit. */
 bool mesh_bvh_intersect(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
                         mesh_hit *hit);
 
@@ -37,9 +49,21 @@ bool mesh_bvh_intersect(const mesh_bvh *bvh, const float org[3], const float dir
  * triangle hit in [tnear, tfar]. With a filter, calls it for each hit
  * (each triangle at most once); the filter returns true to stop (occluded)
  * or false to ignore that hit and go on. */
+/* How "at most once" holds: without spatial splits every triangle sits in
+ * exactly one leaf. With them (a triangle in several leaves whose boxes may
+ * overlap, so a clipped-interval rule is not enough) the filtered query
+ * visits hits in strictly increasing (t, prim) order, one closest-hit pass
+ * per hit the filter rejects; all references of a triangle give the same
+ * (t, prim), so each triangle is offered once. */
 typedef bool (*mesh_hit_filter)(void *ctx, const mesh_hit *hit);
 bool mesh_bvh_occluded(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
                        mesh_hit_filter filter, void *ctx);
+
+/* The kernel's single-triangle test (watertight, Woop et al. 2013), with the
+ * exact arithmetic of the 4-wide leaf test: a brute-force loop over it must
+ * agree bit for bit with mesh_bvh_intersect. Fills t, u, v (prim = 0). */
+bool mesh_tri_intersect(const float v0[3], const float v1[3], const float v2[3], const float org[3],
+                        const float dir[3], float tnear, float tfar, mesh_hit *hit);
 
 /* Object-space bounds of all triangles. */
 void mesh_bvh_bounds(const mesh_bvh *bvh, float lo[3], float hi[3]);

@@ -124,10 +124,18 @@ static prism_status write_pfm(FILE *fp, const prism_image *img)
     return PRISM_OK;
 }
 
+static int format_of(const char *path)
+{
+    const char *ext = extension(path);
+    return ext_is(ext, "png") ? 0 : ext_is(ext, "ppm") ? 1 : ext_is(ext, "pfm") ? 2 : -1;
+}
+
+int prism_image_format_known(const char *path) { return format_of(path) >= 0; }
+
 prism_status prism_image_write(const prism_image *img, const char *path, int compat, prism_error *err)
 {
     const char *ext = extension(path);
-    int kind = ext_is(ext, "png") ? 0 : ext_is(ext, "ppm") ? 1 : ext_is(ext, "pfm") ? 2 : -1;
+    int kind = format_of(path);
     if (kind < 0)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0,
                                "unknown image format '.%s' (use .png, .ppm or .pfm)", ext);

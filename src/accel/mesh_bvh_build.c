@@ -1,0 +1,955 @@
+/* mesh_bvh_build.c - builds the 4- or 8-wide triangle BVH: binned SAH (Wald
+ * 2007, "On fast construction of SAH-based BVHs") with optional spatial splits
+ * (Stich, Friedrich, Dietrich 2009, "Spatial splits in BVHs"). Each node is
+ * grown Embree-style by splitting its largest child until it is full; nodes
+ * and leaf blocks are written in place, and the top of the tree forks onto
+ * pthreads. Traversal is in mesh_bvh_traverse.c. */
+#include <emmintrin.h>
+#include <float.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include "mesh_bvh_layout.h"
+
+/* Tunables. */
+#define N_BINS 32            /* object-split bins per axis (Wald 2007 uses 16-32) */
+#define N_SPATIAL_BINS 16    /* spatial-split bins per axis */
+#define TRAV_COST 1.0f       /* SAH cost of a node visit, relative to one block test */
+#define BLOCK_COST 1.0f      /* SAH cost of testing one 4-triangle block */
+#define SPATIAL_ALPHA 1e-5f  /* try spatial splits when child overlap > alpha * root area (Stich 2009) */
+#define SPATIAL_MIN_REFS 16  /* near the leaves duplicates cost memory for little gain */
+#define SPLIT_BUDGET 0.12    /* at most this many extra references per triangle (keeps <= 64 B/triangle) */
+#define FORK_MIN_REFS 8192   /* do not fork a thread for fewer references */
+#define MEDIAN_DEPTH 48      /* beyond this depth split at the median to bound depth */
+#define SAH_MAX_LEAF 8       /* the SAH may stop at most this many triangles in a leaf */
+#define MAX_TASKS 64
+
+typedef struct {
+    float lo[3], hi[3];
+} box3;
+
+/* A triangle reference: its (possibly clipped) box and triangle index. */
+typedef struct {
+    _Alignas(16) float lo[3];
+    uint32_t id;
+    float hi[3];
+    uint32_t pad; /* always 0, so lane 3 of (lo + hi) stays harmless */
+} bref;
+
+/* Boxes in SSE registers; lane 3 is ignored. */
+typedef struct {
+    __m128 lo, hi;
+} vbox;
+
+static inline vbox vbox_empty(void)
+{
+    vbox b = {_mm_set1_ps(FLT_MAX), _mm_set1_ps(-FLT_MAX)};
+    return b;
+}
+
+static inline box3 vbox_get(vbox v)
+{
+    _Alignas(16) float lo[4], hi[4];
+    _mm_store_ps(lo, v.lo);
+    _mm_store_ps(hi, v.hi);
+    box3 b = {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+    return b;
+}
+
+static inline __m128 mask_xyz(void) { return _mm_castsi128_ps(_mm_set_epi32(0, -1, -1, -1)); }
+
+/* A set of references being split: a span of some array, its bounds and the
+ * bounds of the doubled centroids (lo + hi). */
+typedef struct {
+    bref *r;
+    size_t n;
+    box3 b;  /* union of reference boxes */
+    box3 cb; /* bounds of lo+hi over references */
+} bset;
+
+/* Per-thread statistics, summed at the end. */
+typedef struct {
+    double sah;      /* unnormalized: sum of area * cost */
+    size_t n_leaves;
+    int max_depth;
+} task_stats;
+
+typedef struct {
+    const float *pos;
+    const uint32_t *idx;
+    int spatial;
+    float root_area;
+    atomic_long split_budget;  /* extra references still allowed */
+    /* Final arrays, written in place by the build: reserved for the worst
+     * case (one node and one block per reference) as untouched virtual
+     * memory, trimmed afterwards, so only used pages are ever faulted in. */
+    int width;                  /* children per node: 4 or 8 */
+    size_t node_size;           /* sizeof(mbvh_node) or sizeof(mbvh_node8) */
+    char *nodes;                /* cap_nodes nodes of node_size bytes */
+    size_t cap_nodes;
+    atomic_size_t n_nodes;
+    mbvh_tri4 *blocks;
+    size_t cap_blocks;
+    atomic_size_t n_blocks;
+    atomic_size_t n_refs;       /* references placed in leaves */
+    task_stats stats[MAX_TASKS];
+    atomic_int n_tasks;
+    atomic_int failed;          /* an allocation or capacity failed somewhere */
+} bctx;
+
+static box3 box_empty(void)
+{
+    box3 b = {{FLT_MAX, FLT_MAX, FLT_MAX}, {-FLT_MAX, -FLT_MAX, -FLT_MAX}};
+    return b;
+}
+
+static inline void box_grow_ref(box3 *b, const bref *r)
+{
+    for (int k = 0; k < 3; k++) {
+        b->lo[k] = r->lo[k] < b->lo[k] ? r->lo[k] : b->lo[k];
+        b->hi[k] = r->hi[k] > b->hi[k] ? r->hi[k] : b->hi[k];
+    }
+}
+
+static inline void box_grow_box(box3 *b, const box3 *o)
+{
+    for (int k = 0; k < 3; k++) {
+        b->lo[k] = o->lo[k] < b->lo[k] ? o->lo[k] : b->lo[k];
+        b->hi[k] = o->hi[k] > b->hi[k] ? o->hi[k] : b->hi[k];
+    }
+}
+
+static inline void box_grow_pt(box3 *b, const float p[3])
+{
+    for (int k = 0; k < 3; k++) {
+        b->lo[k] = p[k] < b->lo[k] ? p[k] : b->lo[k];
+        b->hi[k] = p[k] > b->hi[k] ? p[k] : b->hi[k];
+    }
+}
+
+static inline float box_area(const box3 *b)
+{
+    float dx = b->hi[0] - b->lo[0], dy = b->hi[1] - b->lo[1], dz = b->hi[2] - b->lo[2];
+    if (dx < 0 || dy < 0 || dz < 0)
+        return 0;
+    return 2 * (dx * dy + dy * dz + dz * dx);
+}
+
+static inline int box_valid(const box3 *b) { return b->lo[0] <= b->hi[0] && b->lo[1] <= b->hi[1] && b->lo[2] <= b->hi[2]; }
+
+/* SAH counts blocks of 4, the unit the leaf test works in (as Embree does). */
+static inline float blocks_of(size_t n) { return (float)((n + 3) >> 2); }
+
+static void set_bounds(bset *s)
+{
+    vbox b = vbox_empty(), cb = vbox_empty();
+    const __m128 m = mask_xyz();
+    for (size_t i = 0; i < s->n; i++) {
+        __m128 lo = _mm_load_ps(s->r[i].lo), hi = _mm_load_ps(s->r[i].hi);
+        __m128 c = _mm_and_ps(_mm_add_ps(lo, hi), m);
+        b.lo = _mm_min_ps(b.lo, lo);
+        b.hi = _mm_max_ps(b.hi, hi);
+        cb.lo = _mm_min_ps(cb.lo, c);
+        cb.hi = _mm_max_ps(cb.hi, c);
+    }
+    s->b = vbox_get(b);
+    s->cb = vbox_get(cb);
+}
+
+/* ---- split search ------------------------------------------------------ */
+
+typedef enum { SPLIT_LEAF, SPLIT_OBJECT, SPLIT_SPATIAL, SPLIT_MEDIAN } split_kind;
+
+typedef struct {
+    split_kind kind;
+    int axis;
+    int bin;        /* first bin of the right side */
+    float scale;    /* object: bins per unit of doubled centroid; spatial: bins per unit */
+    float origin;   /* object: cb.lo[axis]; spatial: b.lo[axis] */
+    float pos;      /* spatial: split plane */
+    size_t n_left, n_right; /* spatial: reference counts after splitting */
+} split;
+
+static inline int obj_bin(float c, float origin, float scale)
+{
+    int b = (int)((c - origin) * scale);
+    return b < 0 ? 0 : (b >= N_BINS ? N_BINS - 1 : b);
+}
+
+static inline int sp_bin(float x, float origin, float scale)
+{
+    int b = (int)((x - origin) * scale);
+    return b < 0 ? 0 : (b >= N_SPATIAL_BINS ? N_SPATIAL_BINS - 1 : b);
+}
+
+/* Bounds of (triangle ref->id) ∩ {a <= x_axis <= b} ∩ ref's box. The
+ * crossing points are computed in double and moved outward by an ulp or two so
+ * the box never loses a sliver of the triangle. Returns 0 when empty. */
+static int clip_ref(const bctx *c, const bref *ref, int axis, float a, float b, box3 *out)
+{
+    const uint32_t *ix = c->idx + 3 * (size_t)ref->id;
+    const float *v[3] = {c->pos + 3 * (size_t)ix[0], c->pos + 3 * (size_t)ix[1], c->pos + 3 * (size_t)ix[2]};
+    box3 r = box_empty();
+    for (int i = 0; i < 3; i++) {
+        const float *p = v[i], *q = v[(i + 1) % 3];
+        if (p[axis] >= a && p[axis] <= b)
+            box_grow_pt(&r, p);
+        float planes[2] = {a, b};
+        for (int k = 0; k < 2; k++) {
+            float s = planes[k];
+            if ((p[axis] < s && q[axis] > s) || (p[axis] > s && q[axis] < s)) {
+                double w = ((double)s - p[axis]) / ((double)q[axis] - p[axis]);
+                float lo[3], hi[3];
+                for (int j = 0; j < 3; j++) {
+                    if (j == axis) {
+                        lo[j] = hi[j] = s;
+                    } else {
+                        /* At least one ulp outward (|f| * 2^-23 >= 1 ulp), FLT_MIN for f = 0. */
+                        float f = (float)(p[j] + w * ((double)q[j] - p[j]));
+                        float step = fabsf(f) * 0x1p-23f + FLT_MIN;
+                        lo[j] = f - step;
+                        hi[j] = f + step;
+                    }
+                }
+                box_grow_pt(&r, lo);
+                box_grow_pt(&r, hi);
+            }
+        }
+    }
+    for (int k = 0; k < 3; k++) {
+        r.lo[k] = r.lo[k] > ref->lo[k] ? r.lo[k] : ref->lo[k];
+        r.hi[k] = r.hi[k] < ref->hi[k] ? r.hi[k] : ref->hi[k];
+    }
+    if (r.lo[axis] < a)
+        r.lo[axis] = a;
+    if (r.hi[axis] > b)
+        r.hi[axis] = b;
+    *out = r;
+    return box_valid(&r);
+}
+
+static inline float vbox_area(vbox b)
+{
+    __m128 d = _mm_sub_ps(b.hi, b.lo);
+    __m128 e = _mm_shuffle_ps(d, d, _MM_SHUFFLE(3, 0, 2, 1)); /* dy dz dx */
+    _Alignas(16) float p[4];
+    _mm_store_ps(p, _mm_mul_ps(d, e));
+    return 2 * (p[0] + p[1] + p[2]);
+}
+
+/* Binned object split over doubled centroids; returns its SAH cost (the
+ * children's part only, in units of area * blocks), INFINITY if none.
+ * Small sets use fewer bins: the fixed cost of 32 bins would dominate. */
+static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_out)
+{
+    float best = INFINITY;
+    int nb = s->n >= N_BINS ? N_BINS : (s->n < 4 ? 4 : (int)s->n);
+    uint32_t count[3][N_BINS], count2[3][N_BINS];
+    float scale[3];
+    /* Two bin sets, even and odd references: neighbours in the array tend
+     * to fall in the same bin, and one set would chain every update on the
+     * previous store. Merged before the sweep. */
+    vbox vb[3][N_BINS], vb2[3][N_BINS];
+    for (int a = 0; a < 3; a++) {
+        float ext = s->cb.hi[a] - s->cb.lo[a];
+        scale[a] = ext > 0 ? (float)nb * 0.99999f / ext : 0;
+        for (int i = 0; i < nb; i++) {
+            count[a][i] = count2[a][i] = 0;
+            vb[a][i] = vb2[a][i] = vbox_empty();
+        }
+    }
+    /* The bin of each axis at once; the same arithmetic as obj_bin (the
+     * partition recomputes it), clamped in float before truncation. */
+    const __m128 cblo = _mm_set_ps(0, s->cb.lo[2], s->cb.lo[1], s->cb.lo[0]);
+    const __m128 sc = _mm_set_ps(0, scale[2], scale[1], scale[0]);
+    const __m128 zero = _mm_setzero_ps(), top = _mm_set1_ps((float)(nb - 1)), m = mask_xyz();
+#define BIN_ONE(VB, CNT, ref)                                                                                     \
+    do {                                                                                                          \
+        __m128 lo = _mm_load_ps((ref)->lo), hi = _mm_load_ps((ref)->hi);                                          \
+        __m128 c = _mm_and_ps(_mm_add_ps(lo, hi), m);                                                             \
+        __m128 f = _mm_min_ps(_mm_max_ps(_mm_mul_ps(_mm_sub_ps(c, cblo), sc), zero), top);                        \
+        __m128i bi = _mm_cvttps_epi32(f);                                                                         \
+        int b0 = _mm_cvtsi128_si32(bi), b1 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 1)),                         \
+            b2 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 2));                                                     \
+        VB[0][b0].lo = _mm_min_ps(VB[0][b0].lo, lo);                                                              \
+        VB[0][b0].hi = _mm_max_ps(VB[0][b0].hi, hi);                                                              \
+        CNT[0][b0]++;                                                                                             \
+        VB[1][b1].lo = _mm_min_ps(VB[1][b1].lo, lo);                                                              \
+        VB[1][b1].hi = _mm_max_ps(VB[1][b1].hi, hi);                                                              \
+        CNT[1][b1]++;                                                                                             \
+        VB[2][b2].lo = _mm_min_ps(VB[2][b2].lo, lo);                                                              \
+        VB[2][b2].hi = _mm_max_ps(VB[2][b2].hi, hi);                                                              \
+        CNT[2][b2]++;                                                                                             \
+    } while (0)
+    size_t i = 0;
+    for (; i + 1 < s->n; i += 2) {
+        BIN_ONE(vb, count, &s->r[i]);
+        BIN_ONE(vb2, count2, &s->r[i + 1]);
+    }
+    if (i < s->n)
+        BIN_ONE(vb, count, &s->r[i]);
+#undef BIN_ONE
+    for (int a = 0; a < 3; a++)
+        for (int k = 0; k < nb; k++) {
+            vb[a][k].lo = _mm_min_ps(vb[a][k].lo, vb2[a][k].lo);
+            vb[a][k].hi = _mm_max_ps(vb[a][k].hi, vb2[a][k].hi);
+            count[a][k] += count2[a][k];
+        }
+    for (int a = 0; a < 3; a++) {
+        if (scale[a] == 0)
+            continue;
+        float rarea[N_BINS];
+        uint32_t rcount[N_BINS];
+        vbox rb[N_BINS];
+        vbox acc = vbox_empty();
+        uint32_t cn = 0;
+        for (int i = nb - 1; i > 0; i--) {
+            acc.lo = _mm_min_ps(acc.lo, vb[a][i].lo);
+            acc.hi = _mm_max_ps(acc.hi, vb[a][i].hi);
+            cn += count[a][i];
+            rarea[i] = cn ? vbox_area(acc) : 0;
+            rcount[i] = cn;
+            rb[i] = acc;
+        }
+        acc = vbox_empty();
+        cn = 0;
+        for (int i = 1; i < nb; i++) {
+            acc.lo = _mm_min_ps(acc.lo, vb[a][i - 1].lo);
+            acc.hi = _mm_max_ps(acc.hi, vb[a][i - 1].hi);
+            cn += count[a][i - 1];
+            if (cn == 0 || rcount[i] == 0)
+                continue;
+            float cost = vbox_area(acc) * blocks_of(cn) + rarea[i] * blocks_of(rcount[i]);
+            if (cost < best) {
+                best = cost;
+                sp->kind = SPLIT_OBJECT;
+                sp->axis = a;
+                sp->bin = i;
+                sp->scale = scale[a];
+                sp->origin = s->cb.lo[a];
+                *lb_out = vbox_get(acc);
+                *rb_out = vbox_get(rb[i]);
+            }
+        }
+    }
+    return best;
+}
+
+/* Binned spatial split (chopped binning, Stich 2009 section 4). */
+static float find_spatial_split(const bctx *c, const bset *s, split *sp)
+{
+    float best = INFINITY;
+    /* Only the longest axis: chopped binning clips every straddling
+     * triangle per bin, and the other axes rarely win (build time 3x). */
+    int la = 0;
+    for (int a = 1; a < 3; a++)
+        if (s->b.hi[a] - s->b.lo[a] > s->b.hi[la] - s->b.lo[la])
+            la = a;
+    for (int a = la; a == la; a++) {
+        float ext = s->b.hi[a] - s->b.lo[a];
+        if (!(ext > 0))
+            continue;
+        float scale = (float)N_SPATIAL_BINS / ext, width = ext / N_SPATIAL_BINS;
+        size_t enter[N_SPATIAL_BINS] = {0}, leave[N_SPATIAL_BINS] = {0};
+        box3 bb[N_SPATIAL_BINS];
+        for (int i = 0; i < N_SPATIAL_BINS; i++)
+            bb[i] = box_empty();
+        for (size_t i = 0; i < s->n; i++) {
+            const bref *r = s->r + i;
+            int b0 = sp_bin(r->lo[a], s->b.lo[a], scale), b1 = sp_bin(r->hi[a], s->b.lo[a], scale);
+            enter[b0]++;
+            leave[b1]++;
+            if (b0 == b1) {
+                box_grow_ref(&bb[b0], r);
+                continue;
+            }
+            for (int b = b0; b <= b1; b++) {
+                float pa = b == 0 ? -INFINITY : s->b.lo[a] + width * b;
+                float pb = b == N_SPATIAL_BINS - 1 ? INFINITY : s->b.lo[a] + width * (b + 1);
+                box3 cl;
+                if (clip_ref(c, r, a, pa, pb, &cl))
+                    box_grow_box(&bb[b], &cl);
+            }
+        }
+        float rarea[N_SPATIAL_BINS];
+        size_t rcount[N_SPATIAL_BINS];
+        box3 acc = box_empty();
+        size_t cn = 0;
+        for (int i = N_SPATIAL_BINS - 1; i > 0; i--) {
+            box_grow_box(&acc, &bb[i]);
+            cn += leave[i];
+            rarea[i] = box_area(&acc);
+            rcount[i] = cn;
+        }
+        acc = box_empty();
+        cn = 0;
+        for (int i = 1; i < N_SPATIAL_BINS; i++) {
+            box_grow_box(&acc, &bb[i - 1]);
+            cn += enter[i - 1];
+            if (cn == 0 || rcount[i] == 0)
+                continue;
+            float cost = box_area(&acc) * blocks_of(cn) + rarea[i] * blocks_of(rcount[i]);
+            if (cost < best) {
+                best = cost;
+                sp->kind = SPLIT_SPATIAL;
+                sp->axis = a;
+                sp->bin = i;
+                sp->scale = scale;
+                sp->origin = s->b.lo[a];
+                sp->pos = s->b.lo[a] + width * i;
+                sp->n_left = cn;
+                sp->n_right = rcount[i];
+            }
+        }
+    }
+    return best;
+}
+
+static split find_split(bctx *c, const bset *s, int depth)
+{
+    split sp = {SPLIT_LEAF, 0, 0, 0, 0, 0, 0, 0};
+    if (s->n <= 1)
+        return sp;
+    if (depth >= MEDIAN_DEPTH) {
+        sp.kind = s->n <= MBVH_MAX_LEAF_TRIS ? SPLIT_LEAF : SPLIT_MEDIAN;
+        return sp;
+    }
+    float area = box_area(&s->b);
+    float leaf_cost = BLOCK_COST * area * blocks_of(s->n);
+    box3 lb, rb;
+    float cost = BLOCK_COST * find_object_split(s, &sp, &lb, &rb);
+    if (c->spatial && cost < INFINITY && s->n > SPATIAL_MIN_REFS &&
+        atomic_load_explicit(&c->split_budget, memory_order_relaxed) > 0) {
+        box3 ov;
+        for (int k = 0; k < 3; k++) {
+            ov.lo[k] = lb.lo[k] > rb.lo[k] ? lb.lo[k] : rb.lo[k];
+            ov.hi[k] = lb.hi[k] < rb.hi[k] ? lb.hi[k] : rb.hi[k];
+        }
+        if (box_valid(&ov) && box_area(&ov) > SPATIAL_ALPHA * c->root_area) {
+            split ss;
+            float scost = BLOCK_COST * find_spatial_split(c, s, &ss);
+            if (scost < cost) {
+                cost = scost;
+                sp = ss;
+            }
+        }
+    }
+    if (cost == INFINITY) {
+        /* All centroids coincide: no binned split exists. */
+        sp.kind = s->n <= MBVH_MAX_LEAF_TRIS ? SPLIT_LEAF : SPLIT_MEDIAN;
+        return sp;
+    }
+    if (s->n <= SAH_MAX_LEAF && leaf_cost <= TRAV_COST * area + cost)
+        sp.kind = SPLIT_LEAF;
+    return sp;
+}
+
+/* ---- partitioning ------------------------------------------------------ */
+
+/* Splits s into l and r. New arrays (spatial splits) are recorded in owned[]
+ * for the caller to free once the subtree is built. Returns 0 on failure to
+ * split (the caller then falls back to the median). */
+static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned)
+{
+    *owned = NULL;
+    if (sp->kind == SPLIT_SPATIAL) {
+        long extra = (long)(sp->n_left + sp->n_right - s->n);
+        if (atomic_fetch_sub(&c->split_budget, extra) < extra) {
+            atomic_fetch_add(&c->split_budget, extra);
+            return 0;
+        }
+        size_t cap = sp->n_left + sp->n_right;
+        bref *arr = malloc(cap * sizeof *arr);
+        if (!arr) {
+            atomic_fetch_add(&c->split_budget, extra);
+            atomic_store(&c->failed, 1);
+            return 0;
+        }
+        /* Left references fill from the front, right ones from the back. */
+        size_t nl = 0, nr = 0;
+        int a = sp->axis;
+        for (size_t i = 0; i < s->n; i++) {
+            const bref *ref = s->r + i;
+            int b0 = sp_bin(ref->lo[a], sp->origin, sp->scale), b1 = sp_bin(ref->hi[a], sp->origin, sp->scale);
+            if (b1 < sp->bin) {
+                arr[nl++] = *ref;
+            } else if (b0 >= sp->bin) {
+                arr[cap - 1 - nr++] = *ref;
+            } else {
+                box3 lbx, rbx;
+                int okl = clip_ref(c, ref, a, -INFINITY, sp->pos, &lbx);
+                int okr = clip_ref(c, ref, a, sp->pos, INFINITY, &rbx);
+                if (!okl && !okr) {
+                    okl = 1; /* cannot happen for a finite triangle; keep it whole */
+                    memcpy(lbx.lo, ref->lo, sizeof lbx.lo);
+                    memcpy(lbx.hi, ref->hi, sizeof lbx.hi);
+                }
+                if (okl) {
+                    bref t = *ref;
+                    memcpy(t.lo, lbx.lo, sizeof t.lo);
+                    memcpy(t.hi, lbx.hi, sizeof t.hi);
+                    arr[nl++] = t;
+                }
+                if (okr) {
+                    bref t = *ref;
+                    memcpy(t.lo, rbx.lo, sizeof t.lo);
+                    memcpy(t.hi, rbx.hi, sizeof t.hi);
+                    arr[cap - 1 - nr++] = t;
+                }
+            }
+        }
+        long unused = (long)(cap - nl - nr);
+        if (nl == 0 || nr == 0) {
+            free(arr);
+            atomic_fetch_add(&c->split_budget, extra);
+            return 0;
+        }
+        if (unused > 0) {
+            memmove(arr + nl, arr + cap - nr, nr * sizeof *arr);
+            atomic_fetch_add(&c->split_budget, unused);
+        }
+        *owned = arr;
+        l->r = arr;
+        l->n = nl;
+        r->r = arr + nl;
+        r->n = nr;
+    } else if (sp->kind == SPLIT_OBJECT) {
+        /* Hoare partition that grows both sides' bounds on the way. */
+        size_t i = 0, j = s->n;
+        int a = sp->axis;
+        vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
+        const __m128 m = mask_xyz();
+        bref *R = s->r;
+#define GROW(B, C, ref)                                                                                           \
+    do {                                                                                                          \
+        __m128 lo_ = _mm_load_ps((ref)->lo), hi_ = _mm_load_ps((ref)->hi);                                        \
+        __m128 c_ = _mm_and_ps(_mm_add_ps(lo_, hi_), m);                                                          \
+        B.lo = _mm_min_ps(B.lo, lo_);                                                                             \
+        B.hi = _mm_max_ps(B.hi, hi_);                                                                             \
+        C.lo = _mm_min_ps(C.lo, c_);                                                                              \
+        C.hi = _mm_max_ps(C.hi, c_);                                                                              \
+    } while (0)
+        for (;;) {
+            while (i < j && obj_bin(R[i].lo[a] + R[i].hi[a], sp->origin, sp->scale) < sp->bin) {
+                GROW(lb, lc, &R[i]);
+                i++;
+            }
+            while (i < j && obj_bin(R[j - 1].lo[a] + R[j - 1].hi[a], sp->origin, sp->scale) >= sp->bin) {
+                GROW(rb, rc, &R[j - 1]);
+                j--;
+            }
+            if (i >= j)
+                break;
+            bref t = R[i];
+            R[i] = R[j - 1];
+            R[j - 1] = t;
+            GROW(lb, lc, &R[i]);
+            GROW(rb, rc, &R[j - 1]);
+            i++;
+            j--;
+        }
+#undef GROW
+        if (i == 0 || i == s->n)
+            return 0;
+        l->r = s->r;
+        l->n = i;
+        r->r = s->r + i;
+        r->n = s->n - i;
+        l->b = vbox_get(lb);
+        l->cb = vbox_get(lc);
+        r->b = vbox_get(rb);
+        r->cb = vbox_get(rc);
+        return 1;
+    } else {
+        l->r = s->r;
+        l->n = s->n / 2;
+        r->r = s->r + l->n;
+        r->n = s->n - l->n;
+    }
+    set_bounds(l);
+    set_bounds(r);
+    return 1;
+}
+
+/* ---- recursive build --------------------------------------------------- */
+
+/* Big arrays come straight from mmap, asking for transparent huge pages:
+ * page faults, not arithmetic, dominated the build on 4 KiB pages. */
+static void *big_alloc(size_t bytes)
+{
+    if (bytes == 0)
+        bytes = 1;
+    void *p = mmap(NULL, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED)
+        return NULL;
+#ifdef MADV_HUGEPAGE
+    madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+    return p;
+}
+
+static size_t page_round(size_t bytes)
+{
+    size_t pg = (size_t)sysconf(_SC_PAGESIZE);
+    return (bytes + pg - 1) / pg * pg;
+}
+
+/* Returns the pages past used (of a mapping of cap bytes) to the system. */
+static void big_trim(void *p, size_t cap, size_t used)
+{
+    size_t keep = page_round(used ? used : 1), all = page_round(cap ? cap : 1);
+    if (p && keep < all)
+        munmap((char *)p + keep, all - keep);
+}
+
+static void big_free(void *p, size_t used)
+{
+    if (p)
+        munmap(p, page_round(used ? used : 1));
+}
+
+static uint32_t make_leaf(bctx *c, task_stats *ts, const bset *s, int depth)
+{
+    size_t nb = (s->n + 3) / 4;
+    size_t first = atomic_fetch_add(&c->n_blocks, nb);
+    if (first + nb > c->cap_blocks || first + nb > MBVH_MAX_BLOCKS) {
+        atomic_store(&c->failed, 1);
+        return MBVH_EMPTY;
+    }
+    atomic_fetch_add_explicit(&c->n_refs, s->n, memory_order_relaxed);
+    for (size_t k = 0; k < nb; k++) {
+        mbvh_tri4 *blk = &c->blocks[first + k];
+        for (int lane = 0; lane < MBVH_WIDTH; lane++) {
+            size_t i = 4 * k + (size_t)lane;
+            if (i < s->n) {
+                uint32_t id = s->r[i].id;
+                const uint32_t *ix = c->idx + 3 * (size_t)id;
+                for (int v = 0; v < 3; v++) {
+                    const float *p = c->pos + 3 * (size_t)ix[v];
+                    blk->v[v][0][lane] = p[0];
+                    blk->v[v][1][lane] = p[1];
+                    blk->v[v][2][lane] = p[2];
+                }
+                blk->prim[lane] = id;
+            } else {
+                for (int v = 0; v < 3; v++)
+                    for (int a = 0; a < 3; a++)
+                        blk->v[v][a][lane] = NAN;
+                blk->prim[lane] = 0xffffffffu;
+            }
+        }
+    }
+    ts->n_leaves++;
+    ts->sah += BLOCK_COST * box_area(&s->b) * (double)nb;
+    if (depth > ts->max_depth)
+        ts->max_depth = depth;
+    return MBVH_LEAF_BIT | ((uint32_t)(nb - 1) << MBVH_BLOCK_SHIFT) | (uint32_t)first;
+}
+
+static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads);
+
+typedef struct {
+    bctx *c;
+    bset *sets;
+    uint32_t *out;
+    const int *is_leaf;
+    int count, depth, n_threads, task;
+} fork_job;
+
+static void *fork_main(void *p)
+{
+    fork_job *j = p;
+    for (int i = 0; i < j->count; i++)
+        j->out[i] = j->is_leaf[i] ? make_leaf(j->c, &j->c->stats[j->task], &j->sets[i], j->depth)
+                                  : build_node(j->c, j->task, &j->sets[i], j->depth, j->n_threads);
+    return NULL;
+}
+
+static int new_task(bctx *c)
+{
+    int t = atomic_fetch_add(&c->n_tasks, 1);
+    return t < MAX_TASKS ? t : -1;
+}
+
+static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
+{
+    task_stats *ts = &c->stats[task];
+    if (atomic_load_explicit(&c->failed, memory_order_relaxed))
+        return MBVH_EMPTY;
+    split sp = find_split(c, s, depth);
+    if (sp.kind == SPLIT_LEAF)
+        return make_leaf(c, ts, s, depth);
+
+    bset ch[MBVH_WIDTH8];
+    int is_leaf[MBVH_WIDTH8] = {0};
+    bref *owned[MBVH_WIDTH8 - 1];
+    int n_owned = 0, n_ch = 2;
+    bref *o;
+    if (!do_split(c, s, &sp, &ch[0], &ch[1], &o)) {
+        sp.kind = SPLIT_MEDIAN;
+        do_split(c, s, &sp, &ch[0], &ch[1], &o);
+    }
+    if (o)
+        owned[n_owned++] = o;
+    /* Grow to 4 children by splitting the child of largest area. */
+    while (n_ch < c->width) {
+        int best = -1;
+        float best_area = -1;
+        for (int i = 0; i < n_ch; i++) {
+            float ar = box_area(&ch[i].b);
+            if (!is_leaf[i] && ch[i].n > 1 && ar > best_area) {
+                best_area = ar;
+                best = i;
+            }
+        }
+        if (best < 0)
+            break;
+        split cs = find_split(c, &ch[best], depth + 1);
+        if (cs.kind == SPLIT_LEAF) {
+            is_leaf[best] = 1;
+            continue;
+        }
+        bset l, r;
+        if (!do_split(c, &ch[best], &cs, &l, &r, &o)) {
+            cs.kind = SPLIT_MEDIAN;
+            do_split(c, &ch[best], &cs, &l, &r, &o);
+        }
+        if (o)
+            owned[n_owned++] = o;
+        ch[best] = l;
+        ch[n_ch++] = r;
+    }
+
+    size_t me = atomic_fetch_add(&c->n_nodes, 1);
+    if (me >= c->cap_nodes || me >= MBVH_LEAF_BIT) {
+        atomic_store(&c->failed, 1);
+        for (int i = 0; i < n_owned; i++)
+            free(owned[i]);
+        return MBVH_EMPTY;
+    }
+    ts->sah += TRAV_COST * box_area(&s->b);
+    uint32_t refs[MBVH_WIDTH8];
+
+    int forked = 0;
+    if (n_threads > 1 && s->n >= FORK_MIN_REFS && n_ch > 1) {
+        /* Give the first children, about half of the references, to a new thread. */
+        size_t half = 0;
+        int k = 0;
+        while (k < n_ch - 1 && half < s->n / 2)
+            half += ch[k++].n;
+        int t2 = new_task(c);
+        if (t2 >= 0) {
+            fork_job job = {c, ch, refs, is_leaf, k, depth + 1, n_threads / 2, t2};
+            pthread_t th;
+            if (pthread_create(&th, NULL, fork_main, &job) == 0) {
+                for (int i = k; i < n_ch; i++)
+                    refs[i] = is_leaf[i] ? make_leaf(c, ts, &ch[i], depth + 1)
+                                         : build_node(c, task, &ch[i], depth + 1, n_threads - n_threads / 2);
+                pthread_join(th, NULL);
+                forked = 1;
+            }
+        }
+    }
+    if (!forked)
+        for (int i = 0; i < n_ch; i++)
+            refs[i] = is_leaf[i] ? make_leaf(c, ts, &ch[i], depth + 1) : build_node(c, task, &ch[i], depth + 1, 1);
+
+    /* Both node types are SoA: box rows of `width` floats, then children. */
+    int w = c->width;
+    char *nd = c->nodes + me * c->node_size;
+    float *box = (float *)nd;
+    uint32_t *child = (uint32_t *)(nd + 6 * (size_t)w * sizeof(float));
+    uint32_t *ntris = child + w;
+    for (int i = 0; i < w; i++) {
+        int used = i < n_ch && refs[i] != MBVH_EMPTY;
+        for (int a = 0; a < 3; a++) {
+            box[(2 * a) * w + i] = used ? ch[i].b.lo[a] : INFINITY;
+            box[(2 * a + 1) * w + i] = used ? ch[i].b.hi[a] : -INFINITY;
+        }
+        child[i] = used ? refs[i] : MBVH_EMPTY;
+        ntris[i] = used && (refs[i] & MBVH_LEAF_BIT) ? (uint32_t)ch[i].n : 0;
+    }
+    for (int i = 0; i < n_owned; i++)
+        free(owned[i]);
+    return (uint32_t)me;
+}
+
+mesh_bvh *mesh_bvh_build(const float *positions, size_t n_vertices, const uint32_t *indices, size_t n_triangles,
+                         const mesh_bvh_options *opt, prism_status *status)
+{
+    return mesh_bvh_build_width(positions, n_vertices, indices, n_triangles, opt, 0, status);
+}
+
+mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const uint32_t *indices,
+                               size_t n_triangles, const mesh_bvh_options *opt, int width, prism_status *status)
+{
+    prism_status st = PRISM_OK;
+    mesh_bvh *bvh = NULL;
+    bref *refs = NULL;
+    size_t refs_bytes = 0;
+    bctx *c = NULL;
+    if (n_triangles > 0 && (!positions || !indices)) {
+        st = PRISM_ERR_INVALID_ARG;
+        goto done;
+    }
+    if (n_triangles > (size_t)UINT32_MAX / 2) {
+        st = PRISM_ERR_RANGE;
+        goto done;
+    }
+    bvh = calloc(1, sizeof *bvh);
+    c = calloc(1, sizeof *c);
+    refs_bytes = (n_triangles ? n_triangles : 1) * sizeof *refs;
+    refs = big_alloc(refs_bytes);
+    if (!bvh || !c || !refs) {
+        st = PRISM_ERR_NOMEM;
+        goto done;
+    }
+    c->pos = positions;
+    c->idx = indices;
+    c->spatial = opt && opt->spatial_splits;
+    /* 8-wide nodes need the AVX2 traversal; otherwise 4-wide SSE2. */
+    if (width != 4 && mesh_bvh_have_avx2())
+        width = 8;
+    else
+        width = 4;
+    c->width = width;
+    c->node_size = width == 8 ? sizeof(mbvh_node8) : sizeof(mbvh_node);
+
+    /* References: one per triangle with finite vertices (others can never be hit). */
+    size_t n = 0;
+    vbox all = vbox_empty();
+    for (size_t t = 0; t < n_triangles; t++) {
+        const uint32_t *ix = indices + 3 * t;
+        if (ix[0] >= n_vertices || ix[1] >= n_vertices || ix[2] >= n_vertices) {
+            st = PRISM_ERR_INVALID_ARG;
+            goto done;
+        }
+        const float *p0 = positions + 3 * (size_t)ix[0], *p1 = positions + 3 * (size_t)ix[1],
+                    *p2 = positions + 3 * (size_t)ix[2];
+        if (!(isfinite(p0[0]) && isfinite(p0[1]) && isfinite(p0[2]) && isfinite(p1[0]) && isfinite(p1[1]) &&
+              isfinite(p1[2]) && isfinite(p2[0]) && isfinite(p2[1]) && isfinite(p2[2])))
+            continue;
+        __m128 a = _mm_set_ps(0, p0[2], p0[1], p0[0]), b = _mm_set_ps(0, p1[2], p1[1], p1[0]),
+               d = _mm_set_ps(0, p2[2], p2[1], p2[0]);
+        __m128 lo = _mm_min_ps(_mm_min_ps(a, b), d), hi = _mm_max_ps(_mm_max_ps(a, b), d);
+        bref *r = &refs[n++];
+        _mm_store_ps(r->lo, lo);
+        _mm_store_ps(r->hi, hi);
+        r->id = (uint32_t)t;
+        all.lo = _mm_min_ps(all.lo, lo);
+        all.hi = _mm_max_ps(all.hi, hi);
+    }
+    box3 allb = vbox_get(all);
+    long budget = c->spatial ? (long)(SPLIT_BUDGET * (double)n) : 0;
+    atomic_init(&c->split_budget, budget);
+    size_t max_refs = n + (size_t)budget;
+    c->cap_nodes = max_refs ? max_refs : 1;
+    c->cap_blocks = max_refs ? max_refs : 1;
+    c->nodes = big_alloc(c->cap_nodes * c->node_size);
+    c->blocks = big_alloc(c->cap_blocks * sizeof *c->blocks);
+    if (!c->nodes || !c->blocks) {
+        st = PRISM_ERR_NOMEM;
+        goto done;
+    }
+    atomic_init(&c->n_nodes, 0);
+    atomic_init(&c->n_blocks, 0);
+    atomic_init(&c->n_refs, 0);
+    atomic_init(&c->n_tasks, 1);
+    atomic_init(&c->failed, 0);
+    c->root_area = box_area(&allb);
+
+    int n_threads = opt ? opt->n_threads : 0;
+    if (n_threads <= 0) {
+        long nc = sysconf(_SC_NPROCESSORS_ONLN);
+        n_threads = nc > 0 ? (int)nc : 1;
+    }
+    if (n_threads > MAX_TASKS / 2)
+        n_threads = MAX_TASKS / 2;
+
+    uint32_t root = MBVH_EMPTY;
+    if (n > 0) {
+        bset s = {refs, n, allb, box_empty()};
+        set_bounds(&s);
+        root = build_node(c, 0, &s, 0, n_threads);
+    }
+    if (atomic_load(&c->failed)) {
+        st = PRISM_ERR_NOMEM;
+        goto done;
+    }
+    size_t n_nodes = atomic_load(&c->n_nodes), n_blocks = atomic_load(&c->n_blocks);
+    big_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
+    big_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
+    bvh->width = width;
+    if (width == 8)
+        bvh->nodes8 = (mbvh_node8 *)c->nodes;
+    else
+        bvh->nodes = (mbvh_node *)c->nodes;
+    bvh->blocks = c->blocks;
+    c->nodes = NULL;
+    c->blocks = NULL;
+    bvh->n_nodes = n_nodes;
+    bvh->n_blocks = n_blocks;
+    bvh->root = root;
+    for (int a = 0; a < 3; a++) {
+        bvh->lo[a] = n ? allb.lo[a] : INFINITY;
+        bvh->hi[a] = n ? allb.hi[a] : -INFINITY;
+    }
+    size_t n_refs = atomic_load(&c->n_refs);
+    bvh->has_split_refs = n_refs > n;
+    task_stats sum = {0, 0, 0};
+    int n_tasks = atomic_load(&c->n_tasks);
+    for (int i = 0; i < n_tasks && i < MAX_TASKS; i++) {
+        sum.sah += c->stats[i].sah;
+        sum.n_leaves += c->stats[i].n_leaves;
+        if (c->stats[i].max_depth > sum.max_depth)
+            sum.max_depth = c->stats[i].max_depth;
+    }
+    prism_accel_stats *ps = &bvh->stats;
+    ps->n_triangles = n_triangles;
+    ps->n_references = n_refs;
+    ps->n_nodes = n_nodes;
+    ps->n_leaves = sum.n_leaves;
+    ps->max_depth = sum.max_depth;
+    ps->sah_cost = c->root_area > 0 ? sum.sah / c->root_area : 0;
+    ps->bytes = sizeof *bvh + n_nodes * c->node_size + n_blocks * sizeof(mbvh_tri4);
+
+done:
+    if (c) {
+        big_free(c->nodes, c->cap_nodes * c->node_size);
+        big_free(c->blocks, c->cap_blocks * sizeof *c->blocks);
+        free(c);
+    }
+    big_free(refs, refs_bytes);
+    if (st != PRISM_OK) {
+        mesh_bvh_free(bvh);
+        bvh = NULL;
+    }
+    if (status)
+        *status = st;
+    return bvh;
+}
+
+void mesh_bvh_free(mesh_bvh *bvh)
+{
+    if (!bvh)
+        return;
+    big_free(bvh->nodes, bvh->n_nodes * sizeof(mbvh_node));
+    big_free(bvh->nodes8, bvh->n_nodes * sizeof(mbvh_node8));
+    big_free(bvh->blocks, bvh->n_blocks * sizeof *bvh->blocks);
+    free(bvh);
+}
+
+void mesh_bvh_bounds(const mesh_bvh *bvh, float lo[3], float hi[3])
+{
+    for (int a = 0; a < 3; a++) {
+        lo[a] = bvh->lo[a];
+        hi[a] = bvh->hi[a];
+    }
+}
+
+void mesh_bvh_stats(const mesh_bvh *bvh, prism_accel_stats *stats) { *stats = bvh->stats; }

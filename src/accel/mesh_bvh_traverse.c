@@ -1,0 +1,871 @@
+/* mesh_bvh_traverse.c - closest-hit and any-hit traversal of the triangle BVH
+ * (layout in mesh_bvh_layout.h, build in mesh_bvh_build.c): 4-wide nodes in
+ * SSE2, and 8-wide nodes in AVX2 when the CPU has it (checked at run time).
+ * Box test: Ize 2013, "Robust BVH Ray Traversal" (JCGT 2(2)): slab distances
+ * (b - o) * (1/d) with t_far widened by 1 + 2*gamma(3). Triangle test:
+ * Woop, Benthin, Wald 2013, "Watertight Ray/Triangle Intersection" (JCGT 2(1)),
+ * four triangles per SSE2 instruction. */
+#include <emmintrin.h>
+#include <immintrin.h>
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "mesh_bvh_layout.h"
+
+/* Products and sums must round exactly as written: a fused multiply-add
+ * would break the exact antisymmetry of shared edge functions. GCC does not
+ * contract in ISO C mode (-std=c11) nor across SSE intrinsics; clang is told. */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+/* Per-ray constants, computed once (Embree's TravRay idea). */
+typedef struct {
+    __m128 org[3];    /* origin, broadcast */
+    __m128 rdir[3];   /* 1/d per axis, +-inf for a zero component */
+    size_t near_[3];  /* byte offset in a node of the entry-plane row per axis: row 2a + (d_a < 0) */
+    size_t far_[3];   /* byte offset of the exit-plane row: row 2a + (d_a >= 0) */
+    __m128 tnear;     /* broadcast */
+    /* Woop's shear: kz = axis of largest |d|, kx, ky the others (swapped if d_kz < 0). */
+    int kx, ky, kz;
+    __m128 sx, sy, sz;
+    __m128 okx, oky, okz;
+    int woop_ready;     /* the shear above is set up lazily, at the first leaf */
+    const float *o, *d; /* the caller's origin and direction, for that setup */
+} tray;
+
+/* 1 + 2*gamma(3) in single precision, gamma(n) = n*u/(1-n*u), u = 2^-24:
+ * the relative error bound of (b - o) * rdir against the exact slab distance
+ * (Ize 2013, section 3). 1 + 2*gamma(3) = 1 + 3.5762793e-7 lies just above
+ * the float 1 + 3*2^-23, so take the next float up, 1 + 4*2^-23. */
+#define WIDEN_TFAR 1.00000047683716f
+
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+
+/* Returns 0 when the ray is unusable (NaN/Inf components, empty interval). */
+static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], float tnear, float tfar)
+{
+    /* x - x is 0 for finite x and NaN for NaN/Inf: one test for all six. */
+    float chk = (o[0] - o[0]) + (o[1] - o[1]) + (o[2] - o[2]) + (d[0] - d[0]) + (d[1] - d[1]) + (d[2] - d[2]);
+    if (chk != 0 || !(tnear <= tfar))
+        return 0;
+    if (d[0] == 0 && d[1] == 0 && d[2] == 0)
+        return 0;
+    /* 1/+-0 = +-inf: a slab parallel to the ray then yields +-inf (no
+     * constraint or a miss) or NaN when the origin lies on the plane,
+     * which the min/max below ignore (the box is closed). */
+    __m128 dv = _mm_set_ps(0, d[2], d[1], d[0]);
+    __m128 rv = _mm_div_ps(_mm_set1_ps(1.0f), dv);
+    int negs = _mm_movemask_ps(dv); /* sign bits, -0 included */
+    r->org[0] = _mm_set1_ps(o[0]);
+    r->org[1] = _mm_set1_ps(o[1]);
+    r->org[2] = _mm_set1_ps(o[2]);
+    r->rdir[0] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(0, 0, 0, 0));
+    r->rdir[1] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(1, 1, 1, 1));
+    r->rdir[2] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(2, 2, 2, 2));
+    for (int a = 0; a < 3; a++) {
+        size_t neg = (size_t)((negs >> a) & 1);
+        r->near_[a] = (size_t)(2 * a + neg) * sizeof(float) * MBVH_WIDTH;
+        r->far_[a] = (size_t)(2 * a + 1 - neg) * sizeof(float) * MBVH_WIDTH;
+    }
+    r->tnear = _mm_set1_ps(tnear);
+    r->o = o;
+    r->d = d;
+    r->woop_ready = 0;
+    return 1;
+}
+
+/* Woop's shear for the triangle test; deferred because many rays (most
+ * primary rays of a small object) never reach a leaf. */
+static ALWAYS_INLINE void woop_setup(tray *r)
+{
+    const float *o = r->o, *d = r->d;
+    float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
+    int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
+    int kx = (kz + 1) % 3, ky = (kx + 1) % 3;
+    if (d[kz] < 0) {
+        int t = kx;
+        kx = ky;
+        ky = t;
+    }
+    r->kx = kx;
+    r->ky = ky;
+    r->kz = kz;
+    r->sx = _mm_set1_ps(d[kx] / d[kz]);
+    r->sy = _mm_set1_ps(d[ky] / d[kz]);
+    r->sz = _mm_set1_ps(1.0f / d[kz]);
+    r->okx = _mm_set1_ps(o[kx]);
+    r->oky = _mm_set1_ps(o[ky]);
+    r->okz = _mm_set1_ps(o[kz]);
+    r->woop_ready = 1;
+}
+
+/* Slab test of the 4 children. Operand order matters: SSE min/max return
+ * the second operand when either is NaN, so the running bound goes second
+ * and a NaN slab (origin on a parallel plane) constrains nothing. */
+#define ROW(n, off) _mm_load_ps((const float *)((const char *)(n) + (off)))
+static ALWAYS_INLINE int node_hit(const mbvh_node *n, const tray *r, __m128 tfar, __m128 *tn_out)
+{
+    __m128 tnx = _mm_mul_ps(_mm_sub_ps(ROW(n, r->near_[0]), r->org[0]), r->rdir[0]);
+    __m128 tny = _mm_mul_ps(_mm_sub_ps(ROW(n, r->near_[1]), r->org[1]), r->rdir[1]);
+    __m128 tnz = _mm_mul_ps(_mm_sub_ps(ROW(n, r->near_[2]), r->org[2]), r->rdir[2]);
+    __m128 tfx = _mm_mul_ps(_mm_sub_ps(ROW(n, r->far_[0]), r->org[0]), r->rdir[0]);
+    __m128 tfy = _mm_mul_ps(_mm_sub_ps(ROW(n, r->far_[1]), r->org[1]), r->rdir[1]);
+    __m128 tfz = _mm_mul_ps(_mm_sub_ps(ROW(n, r->far_[2]), r->org[2]), r->rdir[2]);
+    __m128 tn = _mm_max_ps(tnx, _mm_max_ps(tny, _mm_max_ps(tnz, r->tnear)));
+    __m128 tf = _mm_min_ps(tfx, _mm_min_ps(tfy, _mm_min_ps(tfz, _mm_set1_ps(INFINITY))));
+    tf = _mm_min_ps(_mm_mul_ps(tf, _mm_set1_ps(WIDEN_TFAR)), tfar);
+    *tn_out = tn;
+    return _mm_movemask_ps(_mm_cmple_ps(tn, tf));
+}
+
+/* Result of one block test: the nearest accepted lane. */
+typedef struct {
+    float t, u, v;
+    uint32_t prim;
+} lane_hit;
+
+/* Edge functions in double for lanes where some float edge function is
+ * exactly zero: products of floats are exact in double, so the sign of the
+ * difference is exact (Woop 2013, section 4). */
+static inline void edge_fallback(float U[4], float V[4], float W[4], const float ax[4], const float ay[4],
+                                 const float bx[4], const float by[4], const float cx[4], const float cy[4],
+                                 int lanes)
+{
+    for (int i = 0; i < 4; i++) {
+        if (!(lanes & (1 << i)))
+            continue;
+        double u = (double)cx[i] * by[i] - (double)cy[i] * bx[i];
+        double v = (double)ax[i] * cy[i] - (double)ay[i] * cx[i];
+        double w = (double)bx[i] * ay[i] - (double)by[i] * ax[i];
+        U[i] = (float)u;
+        V[i] = (float)v;
+        W[i] = (float)w;
+        /* A tiny non-zero double must not round to a zero of the other sign's meaning:
+         * (float) rounding keeps the sign, and a denormal underflow to 0 keeps 0. */
+        if (U[i] == 0 && u != 0)
+            U[i] = u > 0 ? FLT_MIN : -FLT_MIN;
+        if (V[i] == 0 && v != 0)
+            V[i] = v > 0 ? FLT_MIN : -FLT_MIN;
+        if (W[i] == 0 && w != 0)
+            W[i] = w > 0 ? FLT_MIN : -FLT_MIN;
+    }
+}
+
+/* Tests the 4 triangles of blk against the ray with tnear <= t <= tfar.
+ * Returns a lane mask of hits; scaled T, U, V, W and det are left in out[]
+ * for the caller to pick from. */
+typedef struct {
+    __m128 T, det, U, V, W;
+} block_res;
+
+static ALWAYS_INLINE int block_test(const mbvh_tri4 *blk, const tray *r, float tfar, block_res *res)
+{
+    const int kx = r->kx, ky = r->ky, kz = r->kz;
+    __m128 az = _mm_sub_ps(_mm_load_ps(blk->v[0][kz]), r->okz);
+    __m128 bz = _mm_sub_ps(_mm_load_ps(blk->v[1][kz]), r->okz);
+    __m128 cz = _mm_sub_ps(_mm_load_ps(blk->v[2][kz]), r->okz);
+    __m128 ax = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[0][kx]), r->okx), _mm_mul_ps(r->sx, az));
+    __m128 ay = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[0][ky]), r->oky), _mm_mul_ps(r->sy, az));
+    __m128 bx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[1][kx]), r->okx), _mm_mul_ps(r->sx, bz));
+    __m128 by = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[1][ky]), r->oky), _mm_mul_ps(r->sy, bz));
+    __m128 cx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[2][kx]), r->okx), _mm_mul_ps(r->sx, cz));
+    __m128 cy = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[2][ky]), r->oky), _mm_mul_ps(r->sy, cz));
+    __m128 U = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
+    __m128 V = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
+    __m128 W = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
+    const __m128 zero = _mm_setzero_ps();
+    /* NaN lanes (padding) fail both orderings. */
+    __m128 pos = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(U, zero), _mm_cmpge_ps(V, zero)), _mm_cmpge_ps(W, zero));
+    __m128 neg = _mm_and_ps(_mm_and_ps(_mm_cmple_ps(U, zero), _mm_cmple_ps(V, zero)), _mm_cmple_ps(W, zero));
+    int m = _mm_movemask_ps(_mm_or_ps(pos, neg));
+    if (!m)
+        return 0;
+    /* Rare: a lane touching an edge exactly; decide it in double. */
+    int zl = _mm_movemask_ps(_mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(U, zero), _mm_cmpeq_ps(V, zero)), _mm_cmpeq_ps(W, zero))) & m;
+    if (zl) {
+        _Alignas(16) float fu[4], fv[4], fw[4], fax[4], fay[4], fbx[4], fby[4], fcx[4], fcy[4];
+        _mm_store_ps(fu, U);
+        _mm_store_ps(fv, V);
+        _mm_store_ps(fw, W);
+        _mm_store_ps(fax, ax);
+        _mm_store_ps(fay, ay);
+        _mm_store_ps(fbx, bx);
+        _mm_store_ps(fby, by);
+        _mm_store_ps(fcx, cx);
+        _mm_store_ps(fcy, cy);
+        edge_fallback(fu, fv, fw, fax, fay, fbx, fby, fcx, fcy, zl);
+        U = _mm_load_ps(fu);
+        V = _mm_load_ps(fv);
+        W = _mm_load_ps(fw);
+        pos = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(U, zero), _mm_cmpge_ps(V, zero)), _mm_cmpge_ps(W, zero));
+        neg = _mm_and_ps(_mm_and_ps(_mm_cmple_ps(U, zero), _mm_cmple_ps(V, zero)), _mm_cmple_ps(W, zero));
+        m = _mm_movemask_ps(_mm_or_ps(pos, neg));
+        if (!m)
+            return 0;
+    }
+    __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
+    __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(r->sz, az)), _mm_mul_ps(V, _mm_mul_ps(r->sz, bz))),
+                          _mm_mul_ps(W, _mm_mul_ps(r->sz, cz)));
+    const __m128 sign = _mm_set1_ps(-0.0f);
+    __m128 dsign = _mm_and_ps(det, sign);
+    __m128 Tp = _mm_xor_ps(T, dsign);
+    __m128 adet = _mm_xor_ps(det, dsign);
+    /* tnear*|det| <= T' <= tfar*|det|, and det != 0 (degenerate triangles). */
+    __m128 ok = _mm_and_ps(_mm_cmpge_ps(Tp, _mm_mul_ps(r->tnear, adet)), _mm_cmple_ps(Tp, _mm_mul_ps(_mm_set1_ps(tfar), adet)));
+    ok = _mm_and_ps(ok, _mm_cmpneq_ps(det, zero));
+    m &= _mm_movemask_ps(ok);
+    if (!m)
+        return 0;
+    res->T = Tp;
+    res->det = adet;
+    res->U = _mm_xor_ps(U, dsign);
+    res->V = _mm_xor_ps(V, dsign);
+    res->W = _mm_xor_ps(W, dsign);
+    return m;
+}
+
+/* Nearest lane among mask m that also passes the exact t range after the
+ * division; 0 when none does. The key (t_min, prim_min) rejects hits at or
+ * before it in (t, prim) order, used by the filtered SBVH query. */
+static ALWAYS_INLINE int block_pick(const mbvh_tri4 *blk, const block_res *res, int m, float tnear,
+                             lane_hit *best, int use_key, float key_t, uint32_t key_prim)
+{
+    _Alignas(16) float T[4], D[4], V[4], W[4];
+    _mm_store_ps(T, res->T);
+    _mm_store_ps(D, res->det);
+    _mm_store_ps(V, res->V);
+    _mm_store_ps(W, res->W);
+    int found = 0;
+    for (int i = 0; i < 4; i++) {
+        if (!(m & (1 << i)))
+            continue;
+        float t = T[i] / D[i];
+        if (!(t >= tnear))
+            continue;
+        uint32_t prim = blk->prim[i];
+        if (use_key && (t < key_t || (t == key_t && prim <= key_prim)))
+            continue;
+        /* Keep the least (t, prim): ties resolve the same in any traversal order. */
+        if (t > best->t || (t == best->t && prim >= best->prim))
+            continue;
+        best->t = t;
+        best->u = V[i] / D[i];
+        best->v = W[i] / D[i];
+        best->prim = prim;
+        found = 1;
+    }
+    return found;
+}
+
+typedef struct {
+    uint32_t ref;
+    float t;
+} stack_entry;
+
+/* Closest hit; with use_key, the closest strictly after (key_t, key_prim). */
+static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
+                           float key_t, uint32_t key_prim)
+{
+    stack_entry stack[MBVH_STACK_SIZE];
+    int sp = 0;
+    uint32_t ref = bvh->root;
+    lane_hit best = {tfar, 0, 0, 0xffffffffu};
+    int found = 0;
+    __m128 tfar_v = _mm_set1_ps(tfar);
+    if (ref == MBVH_EMPTY)
+        return false;
+    for (;;) {
+        if (!(ref & MBVH_LEAF_BIT)) {
+            const mbvh_node *n = &bvh->nodes[ref];
+            __m128 tnv;
+            int m = node_hit(n, r, tfar_v, &tnv);
+            if (m) {
+                _Alignas(16) float tn[4];
+                _mm_store_ps(tn, tnv);
+                int i0 = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    ref = n->child[i0];
+                    continue;
+                }
+                int i1 = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    /* Two children: push the farther, descend the nearer. */
+                    if (tn[i0] <= tn[i1]) {
+                        stack[sp].ref = n->child[i1];
+                        stack[sp++].t = tn[i1];
+                        ref = n->child[i0];
+                    } else {
+                        stack[sp].ref = n->child[i0];
+                        stack[sp++].t = tn[i0];
+                        ref = n->child[i1];
+                    }
+                    continue;
+                }
+                /* Three or four: sort by entry distance, push far to near. */
+                stack_entry e[4];
+                int k = 0;
+                e[k].ref = n->child[i0];
+                e[k++].t = tn[i0];
+                e[k].ref = n->child[i1];
+                e[k++].t = tn[i1];
+                while (m) {
+                    int i = __builtin_ctz(m);
+                    m &= m - 1;
+                    e[k].ref = n->child[i];
+                    e[k++].t = tn[i];
+                }
+                for (int a = 1; a < k; a++) {
+                    stack_entry x = e[a];
+                    int b = a - 1;
+                    while (b >= 0 && e[b].t < x.t) {
+                        e[b + 1] = e[b];
+                        b--;
+                    }
+                    e[b + 1] = x;
+                }
+                /* e is sorted far to near. */
+                for (int a = 0; a < k - 1; a++)
+                    stack[sp++] = e[a];
+                ref = e[k - 1].ref;
+                continue;
+            }
+        } else if (ref != MBVH_EMPTY) {
+            const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
+            int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
+            if (!r->woop_ready)
+                woop_setup(r);
+            for (int b = 0; b < nb; b++) {
+                block_res res;
+                int m = block_test(blk + b, r, best.t, &res);
+                if (m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim)) {
+                    found = 1;
+                    tfar_v = _mm_set1_ps(best.t);
+                }
+            }
+        }
+        /* Pop, skipping subtrees that start beyond the closest hit. */
+        for (;;) {
+            if (sp == 0)
+                goto out;
+            sp--;
+            if (stack[sp].t <= best.t)
+                break;
+        }
+        ref = stack[sp].ref;
+    }
+out:
+    if (!found)
+        return false;
+    hit->t = best.t;
+    hit->u = best.u;
+    hit->v = best.v;
+    hit->prim = best.prim;
+    return true;
+}
+
+/* Any hit among the blocks of one leaf (calls the filter per hit lane). */
+static ALWAYS_INLINE int leaf_any(const mesh_bvh *bvh, uint32_t ref, tray *r, float tnear, float tfar,
+                                  mesh_hit_filter filter, void *ctx)
+{
+    const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
+    int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
+    if (!r->woop_ready)
+        woop_setup(r);
+    for (int b = 0; b < nb; b++) {
+        block_res res;
+        int m = block_test(blk + b, r, tfar, &res);
+        if (!m)
+            continue;
+        _Alignas(16) float T[4], D[4], V[4], W[4];
+        _mm_store_ps(T, res.T);
+        _mm_store_ps(D, res.det);
+        _mm_store_ps(V, res.V);
+        _mm_store_ps(W, res.W);
+        for (int i = 0; i < 4; i++) {
+            if (!(m & (1 << i)))
+                continue;
+            float t = T[i] / D[i];
+            if (!(t >= tnear && t <= tfar))
+                continue;
+            if (!filter)
+                return 1;
+            mesh_hit h = {t, V[i] / D[i], W[i] / D[i], blk[b].prim[i]};
+            if (filter(ctx, &h))
+                return 1;
+        }
+    }
+    return 0;
+}
+
+/* ---- 8-wide nodes, AVX2 (selected at run time) ---------------------------
+ * The same box test on 8 children per instruction; leaves are the same
+ * 4-wide blocks. Compiled for AVX2 by function attribute only, so the rest
+ * of the library stays baseline SSE2. */
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define MBVH_HAVE_AVX2_PATH 1
+#define AVX2_FN __attribute__((target("avx2")))
+
+typedef struct {
+    __m256 org[3], rdir[3], tnear;
+    size_t near_[3], far_[3]; /* byte offsets of rows of 8 floats */
+} tray8;
+
+static AVX2_FN ALWAYS_INLINE void ray8_setup(tray8 *q, const tray *r)
+{
+    for (int a = 0; a < 3; a++) {
+        q->org[a] = _mm256_insertf128_ps(_mm256_castps128_ps256(r->org[a]), r->org[a], 1);
+        q->rdir[a] = _mm256_insertf128_ps(_mm256_castps128_ps256(r->rdir[a]), r->rdir[a], 1);
+        q->near_[a] = 2 * r->near_[a];
+        q->far_[a] = 2 * r->far_[a];
+    }
+    q->tnear = _mm256_insertf128_ps(_mm256_castps128_ps256(r->tnear), r->tnear, 1);
+}
+
+#define ROW8(n, off) _mm256_load_ps((const float *)((const char *)(n) + (off)))
+static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out)
+{
+    /* Operand order as in node_hit: NaN slabs lose to the running bound. */
+    __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->near_[0]), r->org[0]), r->rdir[0]);
+    __m256 tny = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->near_[1]), r->org[1]), r->rdir[1]);
+    __m256 tnz = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->near_[2]), r->org[2]), r->rdir[2]);
+    __m256 tfx = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->far_[0]), r->org[0]), r->rdir[0]);
+    __m256 tfy = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->far_[1]), r->org[1]), r->rdir[1]);
+    __m256 tfz = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->far_[2]), r->org[2]), r->rdir[2]);
+    __m256 tn = _mm256_max_ps(tnx, _mm256_max_ps(tny, _mm256_max_ps(tnz, r->tnear)));
+    __m256 tf = _mm256_min_ps(tfx, _mm256_min_ps(tfy, _mm256_min_ps(tfz, _mm256_set1_ps(INFINITY))));
+    tf = _mm256_min_ps(_mm256_mul_ps(tf, _mm256_set1_ps(WIDEN_TFAR)), tfar);
+    *tn_out = tn;
+    return _mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ));
+}
+
+/* Two consecutive blocks (8 triangles) in one pass of block_test's
+ * arithmetic, lane for lane the same operations, so results are bitwise
+ * those of the 4-wide test. */
+typedef struct {
+    __m256 T, det, V, W;
+} block_res8;
+
+#define LOAD2(b, vi, ai) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps((b)[0].v[vi][ai])), _mm_load_ps((b)[1].v[vi][ai]), 1)
+#define B8(x) _mm256_insertf128_ps(_mm256_castps128_ps256(x), x, 1)
+
+static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r, float tfar, block_res8 *res)
+{
+    const int kx = r->kx, ky = r->ky, kz = r->kz;
+    const __m256 okx = B8(r->okx), oky = B8(r->oky), okz = B8(r->okz), sx = B8(r->sx), sy = B8(r->sy),
+                 sz = B8(r->sz);
+    __m256 az = _mm256_sub_ps(LOAD2(blk, 0, kz), okz);
+    __m256 bz = _mm256_sub_ps(LOAD2(blk, 1, kz), okz);
+    __m256 cz = _mm256_sub_ps(LOAD2(blk, 2, kz), okz);
+    __m256 ax = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 0, kx), okx), _mm256_mul_ps(sx, az));
+    __m256 ay = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 0, ky), oky), _mm256_mul_ps(sy, az));
+    __m256 bx = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 1, kx), okx), _mm256_mul_ps(sx, bz));
+    __m256 by = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 1, ky), oky), _mm256_mul_ps(sy, bz));
+    __m256 cx = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 2, kx), okx), _mm256_mul_ps(sx, cz));
+    __m256 cy = _mm256_sub_ps(_mm256_sub_ps(LOAD2(blk, 2, ky), oky), _mm256_mul_ps(sy, cz));
+    __m256 U = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
+    __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
+    __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
+    const __m256 zero = _mm256_setzero_ps();
+    __m256 pos = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_GE_OQ), _mm256_cmp_ps(V, zero, _CMP_GE_OQ)),
+                               _mm256_cmp_ps(W, zero, _CMP_GE_OQ));
+    __m256 neg = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_LE_OQ), _mm256_cmp_ps(V, zero, _CMP_LE_OQ)),
+                               _mm256_cmp_ps(W, zero, _CMP_LE_OQ));
+    int m = _mm256_movemask_ps(_mm256_or_ps(pos, neg));
+    if (!m)
+        return 0;
+    int zl = _mm256_movemask_ps(_mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
+                                                          _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
+                                             _mm256_cmp_ps(W, zero, _CMP_EQ_OQ))) & m;
+    if (zl) {
+        _Alignas(32) float fu[8], fv[8], fw[8], fax[8], fay[8], fbx[8], fby[8], fcx[8], fcy[8];
+        _mm256_store_ps(fu, U);
+        _mm256_store_ps(fv, V);
+        _mm256_store_ps(fw, W);
+        _mm256_store_ps(fax, ax);
+        _mm256_store_ps(fay, ay);
+        _mm256_store_ps(fbx, bx);
+        _mm256_store_ps(fby, by);
+        _mm256_store_ps(fcx, cx);
+        _mm256_store_ps(fcy, cy);
+        edge_fallback(fu, fv, fw, fax, fay, fbx, fby, fcx, fcy, zl & 15);
+        edge_fallback(fu + 4, fv + 4, fw + 4, fax + 4, fay + 4, fbx + 4, fby + 4, fcx + 4, fcy + 4, zl >> 4);
+        U = _mm256_load_ps(fu);
+        V = _mm256_load_ps(fv);
+        W = _mm256_load_ps(fw);
+        pos = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_GE_OQ), _mm256_cmp_ps(V, zero, _CMP_GE_OQ)),
+                            _mm256_cmp_ps(W, zero, _CMP_GE_OQ));
+        neg = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_LE_OQ), _mm256_cmp_ps(V, zero, _CMP_LE_OQ)),
+                            _mm256_cmp_ps(W, zero, _CMP_LE_OQ));
+        m = _mm256_movemask_ps(_mm256_or_ps(pos, neg));
+        if (!m)
+            return 0;
+    }
+    __m256 det = _mm256_add_ps(_mm256_add_ps(U, V), W);
+    __m256 T = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(U, _mm256_mul_ps(sz, az)), _mm256_mul_ps(V, _mm256_mul_ps(sz, bz))),
+                             _mm256_mul_ps(W, _mm256_mul_ps(sz, cz)));
+    __m256 dsign = _mm256_and_ps(det, _mm256_set1_ps(-0.0f));
+    __m256 Tp = _mm256_xor_ps(T, dsign);
+    __m256 adet = _mm256_xor_ps(det, dsign);
+    __m256 ok = _mm256_and_ps(_mm256_cmp_ps(Tp, _mm256_mul_ps(B8(r->tnear), adet), _CMP_GE_OQ),
+                              _mm256_cmp_ps(Tp, _mm256_mul_ps(_mm256_set1_ps(tfar), adet), _CMP_LE_OQ));
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps(det, zero, _CMP_NEQ_UQ));
+    m &= _mm256_movemask_ps(ok);
+    if (!m)
+        return 0;
+    res->T = Tp;
+    res->det = adet;
+    res->V = _mm256_xor_ps(V, dsign);
+    res->W = _mm256_xor_ps(W, dsign);
+    return m;
+}
+#undef LOAD2
+#undef B8
+
+static AVX2_FN ALWAYS_INLINE int block_pick8(const mbvh_tri4 *blk, const block_res8 *res, int m, float tnear,
+                                             lane_hit *best, int use_key, float key_t, uint32_t key_prim)
+{
+    _Alignas(32) float T[8], D[8], V[8], W[8];
+    _mm256_store_ps(T, res->T);
+    _mm256_store_ps(D, res->det);
+    _mm256_store_ps(V, res->V);
+    _mm256_store_ps(W, res->W);
+    int found = 0;
+    for (; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        float t = T[i] / D[i];
+        if (!(t >= tnear))
+            continue;
+        uint32_t prim = blk[i >> 2].prim[i & 3];
+        if (use_key && (t < key_t || (t == key_t && prim <= key_prim)))
+            continue;
+        if (t > best->t || (t == best->t && prim >= best->prim))
+            continue;
+        best->t = t;
+        best->u = V[i] / D[i];
+        best->v = W[i] / D[i];
+        best->prim = prim;
+        found = 1;
+    }
+    return found;
+}
+
+static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
+                             float key_t, uint32_t key_prim)
+{
+    stack_entry stack[MBVH_STACK_SIZE];
+    int sp = 0;
+    uint32_t ref = bvh->root;
+    lane_hit best = {tfar, 0, 0, 0xffffffffu};
+    int found = 0;
+    tray8 q;
+    ray8_setup(&q, r);
+    __m256 tfar_v = _mm256_set1_ps(tfar);
+    if (ref == MBVH_EMPTY)
+        return false;
+    for (;;) {
+        if (!(ref & MBVH_LEAF_BIT)) {
+            const mbvh_node8 *n = &bvh->nodes8[ref];
+            __m256 tnv;
+            int m = node8_hit(n, &q, tfar_v, &tnv);
+            if (m) {
+                _Alignas(32) float tn[8];
+                _mm256_store_ps(tn, tnv);
+                int i0 = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    ref = n->child[i0];
+                    continue;
+                }
+                int i1 = __builtin_ctz(m);
+                m &= m - 1;
+                if (!m) {
+                    if (tn[i0] <= tn[i1]) {
+                        stack[sp].ref = n->child[i1];
+                        stack[sp++].t = tn[i1];
+                        ref = n->child[i0];
+                    } else {
+                        stack[sp].ref = n->child[i0];
+                        stack[sp++].t = tn[i0];
+                        ref = n->child[i1];
+                    }
+                    continue;
+                }
+                /* Three or more: insertion sort far to near straight onto the stack. */
+                int base = sp;
+                stack[sp].ref = n->child[i0];
+                stack[sp++].t = tn[i0];
+                m |= 1 << i1;
+                while (m) {
+                    int i = __builtin_ctz(m);
+                    m &= m - 1;
+                    stack_entry x = {n->child[i], tn[i]};
+                    int b = sp - 1;
+                    while (b >= base && stack[b].t < x.t) {
+                        stack[b + 1] = stack[b];
+                        b--;
+                    }
+                    stack[b + 1] = x;
+                    sp++;
+                }
+                ref = stack[--sp].ref;
+                continue;
+            }
+        } else if (ref != MBVH_EMPTY) {
+            const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
+            int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
+            if (!r->woop_ready)
+                woop_setup(r);
+            for (int b = 0; b < nb; b += 2) {
+                int hit_any;
+                if (b + 1 < nb) {
+                    block_res8 res;
+                    int m = block_test8(blk + b, r, best.t, &res);
+                    hit_any = m && block_pick8(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
+                } else {
+                    block_res res;
+                    int m = block_test(blk + b, r, best.t, &res);
+                    hit_any = m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
+                }
+                if (hit_any) {
+                    found = 1;
+                    tfar_v = _mm256_set1_ps(best.t);
+                }
+            }
+        }
+        for (;;) {
+            if (sp == 0)
+                goto out;
+            sp--;
+            if (stack[sp].t <= best.t)
+                break;
+        }
+        ref = stack[sp].ref;
+    }
+out:
+    if (!found)
+        return false;
+    hit->t = best.t;
+    hit->u = best.u;
+    hit->v = best.v;
+    hit->prim = best.prim;
+    return true;
+}
+
+/* leaf_any on two blocks per pass where the leaf has them. */
+static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tray *r, float tnear, float tfar,
+                                           mesh_hit_filter filter, void *ctx)
+{
+    const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
+    int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
+    if (!r->woop_ready)
+        woop_setup(r);
+    for (int b = 0; b < nb; b += 2) {
+        _Alignas(32) float T[8], D[8], V[8], W[8];
+        int m;
+        if (b + 1 < nb) {
+            block_res8 res;
+            m = block_test8(blk + b, r, tfar, &res);
+            if (!m)
+                continue;
+            _mm256_store_ps(T, res.T);
+            _mm256_store_ps(D, res.det);
+            _mm256_store_ps(V, res.V);
+            _mm256_store_ps(W, res.W);
+        } else {
+            block_res res;
+            m = block_test(blk + b, r, tfar, &res);
+            if (!m)
+                continue;
+            _mm_store_ps(T, res.T);
+            _mm_store_ps(D, res.det);
+            _mm_store_ps(V, res.V);
+            _mm_store_ps(W, res.W);
+        }
+        for (; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            float t = T[i] / D[i];
+            if (!(t >= tnear && t <= tfar))
+                continue;
+            if (!filter)
+                return 1;
+            mesh_hit h = {t, V[i] / D[i], W[i] / D[i], blk[b + (i >> 2)].prim[i & 3]};
+            if (filter(ctx, &h))
+                return 1;
+        }
+    }
+    return 0;
+}
+
+static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter,
+                            void *ctx)
+{
+    uint32_t stack[MBVH_STACK_SIZE];
+    int sp = 0;
+    uint32_t ref = bvh->root;
+    tray8 q;
+    ray8_setup(&q, r);
+    __m256 tfar_v = _mm256_set1_ps(tfar);
+    if (ref == MBVH_EMPTY)
+        return false;
+    for (;;) {
+        if (!(ref & MBVH_LEAF_BIT)) {
+            const mbvh_node8 *n = &bvh->nodes8[ref];
+            __m256 tnv;
+            int m = node8_hit(n, &q, tfar_v, &tnv);
+            if (m) {
+                int i0 = __builtin_ctz(m);
+                m &= m - 1;
+                while (m) {
+                    int i = __builtin_ctz(m);
+                    m &= m - 1;
+                    stack[sp++] = n->child[i];
+                }
+                ref = n->child[i0];
+                continue;
+            }
+        } else if (ref != MBVH_EMPTY) {
+            if (leaf_any8(bvh, ref, r, tnear, tfar, filter, ctx))
+                return true;
+        }
+        if (sp == 0)
+            return false;
+        ref = stack[--sp];
+    }
+}
+#endif
+
+bool mesh_bvh_have_avx2(void)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    return __builtin_cpu_supports("avx2");
+#else
+    return false;
+#endif
+}
+
+int mesh_bvh_width(const mesh_bvh *bvh) { return bvh->width; }
+
+bool mesh_bvh_intersect(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
+                        mesh_hit *hit)
+{
+    tray r;
+    if (!ray_setup(&r, org, dir, tnear, tfar))
+        return false;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (bvh->width == 8)
+        return closest8(bvh, &r, tnear, tfar, hit, 0, 0, 0);
+#endif
+    return closest(bvh, &r, tnear, tfar, hit, 0, 0, 0);
+}
+
+/* Any hit. Each triangle appears in one leaf unless the BVH has spatial
+ * splits, so without them a filter sees each triangle at most once. */
+static bool anyhit(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter, void *ctx)
+{
+    uint32_t stack[MBVH_STACK_SIZE];
+    int sp = 0;
+    uint32_t ref = bvh->root;
+    __m128 tfar_v = _mm_set1_ps(tfar);
+    if (ref == MBVH_EMPTY)
+        return false;
+    for (;;) {
+        if (!(ref & MBVH_LEAF_BIT)) {
+            const mbvh_node *n = &bvh->nodes[ref];
+            __m128 tnv;
+            int m = node_hit(n, r, tfar_v, &tnv);
+            if (m) {
+                int i0 = __builtin_ctz(m);
+                m &= m - 1;
+                while (m) {
+                    int i = __builtin_ctz(m);
+                    m &= m - 1;
+                    stack[sp++] = n->child[i];
+                }
+                ref = n->child[i0];
+                continue;
+            }
+        } else if (ref != MBVH_EMPTY) {
+            if (leaf_any(bvh, ref, r, tnear, tfar, filter, ctx))
+                return true;
+        }
+        if (sp == 0)
+            return false;
+        ref = stack[--sp];
+    }
+}
+
+bool mesh_bvh_occluded(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
+                       mesh_hit_filter filter, void *ctx)
+{
+    tray r;
+    if (!ray_setup(&r, org, dir, tnear, tfar))
+        return false;
+    if (!filter || !bvh->has_split_refs) {
+#ifdef MBVH_HAVE_AVX2_PATH
+        if (bvh->width == 8)
+            return anyhit8(bvh, &r, tnear, tfar, filter, ctx);
+#endif
+        return anyhit(bvh, &r, tnear, tfar, filter, ctx);
+    }
+    /* Spatial splits put a triangle in several leaves whose boxes may
+     * overlap, so a clipped-interval rule cannot promise one call per
+     * triangle. Instead visit hits in strictly increasing (t, prim) order:
+     * each step is a closest-hit query after the previous key, and every
+     * reference of a triangle yields the same (t, prim), so each triangle is
+     * offered exactly once. Cost: one traversal per rejected hit. */
+    mesh_hit h;
+    int have_key = 0;
+    float key_t = 0;
+    uint32_t key_prim = 0;
+    for (;;) {
+        bool more;
+#ifdef MBVH_HAVE_AVX2_PATH
+        if (bvh->width == 8)
+            more = closest8(bvh, &r, tnear, tfar, &h, have_key, key_t, key_prim);
+        else
+#endif
+            more = closest(bvh, &r, tnear, tfar, &h, have_key, key_t, key_prim);
+        if (!more)
+            break;
+        if (filter(ctx, &h))
+            return true;
+        have_key = 1;
+        key_t = h.t;
+        key_prim = h.prim;
+    }
+    return false;
+}
+
+bool mesh_tri_intersect(const float v0[3], const float v1[3], const float v2[3], const float org[3],
+                        const float dir[3], float tnear, float tfar, mesh_hit *hit)
+{
+    /* Runs the 4-wide test on a block holding this triangle in lane 0 and
+     * NaN padding elsewhere, so the arithmetic is the leaf test's own. */
+    tray r;
+    if (!ray_setup(&r, org, dir, tnear, tfar))
+        return false;
+    woop_setup(&r);
+    _Alignas(16) mbvh_tri4 blk;
+    const float *v[3] = {v0, v1, v2};
+    for (int k = 0; k < 3; k++)
+        for (int a = 0; a < 3; a++) {
+            blk.v[k][a][0] = v[k][a];
+            blk.v[k][a][1] = blk.v[k][a][2] = blk.v[k][a][3] = NAN;
+        }
+    blk.prim[0] = 0;
+    blk.prim[1] = blk.prim[2] = blk.prim[3] = 0xffffffffu;
+    block_res res;
+    int m = block_test(&blk, &r, tfar, &res);
+    lane_hit best = {tfar, 0, 0, 0xffffffffu};
+    if (!m || !block_pick(&blk, &res, m, tnear, &best, 0, 0, 0))
+        return false;
+    hit->t = best.t;
+    hit->u = best.u;
+    hit->v = best.v;
+    hit->prim = 0;
+    return true;
+}

@@ -1,0 +1,12 @@
+/* commands.h - the `prism` subcommands other than render (cmd_trace_rays.c,
+ * cmd_info.c). Each takes argv[0] = its own name and returns the exit status:
+ * 0 success, 1 runtime failure, 2 usage or bad input. */
+#ifndef PRISM_CLI_COMMANDS_H
+#define PRISM_CLI_COMMANDS_H
+
+/* prism trace-rays MESH RAYS -o OUT [--occluded] [--repeat N] [--threads N] [--spatial-splits] */
+int cmd_trace_rays(int argc, char **argv);
+/* prism info MESH [--spatial-splits] */
+int cmd_info(int argc, char **argv);
+
+#endif

@@ -1,0 +1,209 @@
+/* mesh_api.c - the public mesh and ray-kernel API of prism.h (prism_mesh_*,
+ * prism_accel_*): file dispatch to ply.c/obj.c, and batch tracing of ray
+ * records over the triangle BVH of accel/mesh_bvh.h on a few pthreads. */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "../accel/mesh_bvh.h"
+#include "mesh.h"
+#include "mesh_io.h"
+#include "../base/error.h"
+
+prism_status mesh_read_file(const char *path, char **data, size_t *size, prism_error *err)
+{
+    *data = NULL;
+    *size = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot open: %s", strerror(errno));
+    char *buf = NULL;
+    size_t n = 0, cap = 0;
+    if (fseek(f, 0, SEEK_END) == 0) {
+        long len = ftell(f);
+        if (len > 0)
+            cap = (size_t)len + 1;
+        rewind(f);
+    }
+    for (;;) {
+        if (n + 1 >= cap) {
+            size_t nc = cap ? cap * 2 : 65536;
+            char *nb = realloc(buf, nc);
+            if (!nb) {
+                free(buf);
+                fclose(f);
+                return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory reading file");
+            }
+            buf = nb;
+            cap = nc;
+        }
+        if (!buf) {
+            buf = malloc(cap);
+            if (!buf) {
+                fclose(f);
+                return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory reading file");
+            }
+        }
+        size_t got = fread(buf + n, 1, cap - 1 - n, f);
+        n += got;
+        if (got == 0)
+            break;
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (bad) {
+        free(buf);
+        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "read error");
+    }
+    buf[n] = 0;
+    *data = buf;
+    *size = n;
+    return PRISM_OK;
+}
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcasecmp(s + a - b, suffix) == 0;
+}
+
+prism_status prism_mesh_load(const char *path, prism_mesh **out, prism_error *err)
+{
+    if (!path || !out)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "no path or output");
+    *out = NULL;
+    if (ends_with(path, ".ply"))
+        return ply_load(path, out, err);
+    if (ends_with(path, ".obj"))
+        return obj_load(path, out, err);
+    return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "unknown mesh format (want .ply or .obj)");
+}
+
+void prism_mesh_free(prism_mesh *m) { mesh_free(m); }
+size_t prism_mesh_triangle_count(const prism_mesh *m) { return m ? m->n_triangles : 0; }
+size_t prism_mesh_vertex_count(const prism_mesh *m) { return m ? m->n_vertices : 0; }
+
+struct prism_accel {
+    mesh_bvh *bvh; /* owned */
+};
+
+prism_status prism_accel_build(const prism_mesh *m, const prism_bvh_options *opt, prism_accel **out, prism_error *err)
+{
+    if (!m || !out)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "no mesh or output");
+    *out = NULL;
+    prism_accel *a = calloc(1, sizeof *a);
+    if (!a)
+        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory");
+    mesh_bvh_options o = {opt ? opt->spatial_splits : 0, opt ? opt->n_threads : 0};
+    prism_status st = PRISM_OK;
+    a->bvh = mesh_bvh_build(m->positions, m->n_vertices, m->indices, m->n_triangles, &o, &st);
+    if (!a->bvh) {
+        free(a);
+        return prism_set_error(err, st, NULL, 0, 0, "BVH build failed: %s", prism_status_string(st));
+    }
+    *out = a;
+    return PRISM_OK;
+}
+
+void prism_accel_free(prism_accel *a)
+{
+    if (!a)
+        return;
+    mesh_bvh_free(a->bvh);
+    free(a);
+}
+
+void prism_accel_get_stats(const prism_accel *a, prism_accel_stats *stats) { mesh_bvh_stats(a->bvh, stats); }
+
+/* ---- batch tracing ---- */
+
+#define CHUNK 1024 /* rays per work item: large enough to amortize the atomic */
+
+typedef struct {
+    const mesh_bvh *bvh;
+    const prism_ray_record *rays;
+    size_t n;
+    prism_hit_record *hits;
+    uint8_t *occ;
+    atomic_size_t next;
+} batch;
+
+static void trace_range(batch *b, size_t i0, size_t i1)
+{
+    for (size_t i = i0; i < i1; i++) {
+        const prism_ray_record *r = &b->rays[i];
+        const float o[3] = {r->ox, r->oy, r->oz}, d[3] = {r->dx, r->dy, r->dz};
+        if (b->hits) {
+            mesh_hit h;
+            if (mesh_bvh_intersect(b->bvh, o, d, r->tnear, r->tfar, &h)) {
+                b->hits[i].t = h.t;
+                b->hits[i].prim = h.prim;
+            } else {
+                b->hits[i].t = INFINITY;
+                b->hits[i].prim = 0xffffffffu;
+            }
+        } else {
+            b->occ[i] = mesh_bvh_occluded(b->bvh, o, d, r->tnear, r->tfar, NULL, NULL) ? 1 : 0;
+        }
+    }
+}
+
+static void *batch_worker(void *p)
+{
+    batch *b = p;
+    for (;;) {
+        size_t i0 = atomic_fetch_add(&b->next, CHUNK);
+        if (i0 >= b->n)
+            break;
+        size_t i1 = i0 + CHUNK < b->n ? i0 + CHUNK : b->n;
+        trace_range(b, i0, i1);
+    }
+    return NULL;
+}
+
+static void run_batch(batch *b, int n_threads)
+{
+    if (n_threads <= 0) {
+        long nc = sysconf(_SC_NPROCESSORS_ONLN);
+        n_threads = nc > 0 ? (int)nc : 1;
+    }
+    if (n_threads > 64)
+        n_threads = 64;
+    if ((size_t)n_threads > b->n / CHUNK + 1)
+        n_threads = (int)(b->n / CHUNK + 1);
+    atomic_init(&b->next, 0);
+    if (n_threads <= 1) {
+        trace_range(b, 0, b->n);
+        return;
+    }
+    pthread_t th[64];
+    int started = 0;
+    for (int i = 1; i < n_threads; i++) {
+        if (pthread_create(&th[started], NULL, batch_worker, b) == 0)
+            started++;
+    }
+    batch_worker(b); /* the calling thread works too, so a failed create only slows us */
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+}
+
+void prism_accel_intersect(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
+                           int n_threads)
+{
+    batch b = {a->bvh, rays, n, hits, NULL, 0};
+    run_batch(&b, n_threads);
+}
+
+void prism_accel_occluded(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
+                          int n_threads)
+{
+    batch b = {a->bvh, rays, n, NULL, occluded, 0};
+    run_batch(&b, n_threads);
+}

@@ -1,0 +1,709 @@
+/* test_mesh_bvh.c - the triangle BVH kernel (accel/mesh_bvh.h): closest hits
+ * against brute force, watertightness of closed meshes from inside, any-hit
+ * against closest-hit, SBVH against plain builds, the filter contract,
+ * degenerate rays and the memory bound. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "accel/mesh_bvh.h"
+#include "prism.h"
+
+/* ---- helpers ---- */
+
+typedef struct {
+    uint64_t s;
+} rng;
+static double rnd(rng *r)
+{
+    r->s ^= r->s << 13;
+    r->s ^= r->s >> 7;
+    r->s ^= r->s << 17;
+    return (double)(r->s >> 11) * (1.0 / 9007199254740992.0);
+}
+
+typedef struct {
+    float *pos;
+    uint32_t *idx;
+    size_t nv, nt;
+} soup;
+
+static void soup_free(soup *s)
+{
+    free(s->pos);
+    free(s->idx);
+}
+
+/* n random triangles in the unit cube, sizes between 0.01 and 0.2. */
+static soup random_soup(size_t n, uint64_t seed)
+{
+    rng r = {seed};
+    soup s = {malloc(9 * n * sizeof(float)), malloc(3 * n * sizeof(uint32_t)), 3 * n, n};
+    for (size_t t = 0; t < n; t++) {
+        double c[3] = {rnd(&r), rnd(&r), rnd(&r)}, size = 0.01 + 0.19 * rnd(&r);
+        for (int v = 0; v < 3; v++) {
+            for (int a = 0; a < 3; a++)
+                s.pos[9 * t + 3 * v + a] = (float)(c[a] + size * (rnd(&r) - 0.5));
+            s.idx[3 * t + v] = (uint32_t)(3 * t + v);
+        }
+    }
+    return s;
+}
+
+/* Subdivided icosahedron projected on the unit sphere: closed, every edge shared
+ * by exactly two triangles, vertices shared (no duplicates). */
+static soup icosphere(int levels)
+{
+    const double t = (1 + sqrt(5.0)) / 2;
+    double v0[12][3] = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                        {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    uint32_t f0[20][3] = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                          {11, 10, 2}, {10, 7, 6}, {7, 1, 8},   {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+                          {3, 8, 9},  {4, 9, 5},  {2, 4, 11},  {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    size_t cap_v = 12, nt = 20;
+    for (int l = 0; l < levels; l++) {
+        cap_v += nt * 3 / 2;
+        nt *= 4;
+    }
+    double *pv = malloc(cap_v * 3 * sizeof(double));
+    uint32_t *f = malloc(nt * 3 * sizeof(uint32_t));
+    memcpy(pv, v0, sizeof v0);
+    memcpy(f, f0, sizeof f0);
+    size_t n_v = 12, n_f = 20;
+    for (int l = 0; l < levels; l++) {
+        /* Midpoint cache: edge (a,b) with a<b -> vertex, linear search is fine at this size. */
+        size_t n_e = 0, cap_e = n_f * 3;
+        uint32_t(*edges)[3] = malloc(cap_e * sizeof *edges);
+        uint32_t *nf = malloc(n_f * 12 * sizeof(uint32_t));
+        for (size_t i = 0; i < n_f; i++) {
+            uint32_t m[3];
+            for (int k = 0; k < 3; k++) {
+                uint32_t a = f[3 * i + k], b = f[3 * i + (k + 1) % 3];
+                uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
+                size_t e;
+                for (e = 0; e < n_e; e++)
+                    if (edges[e][0] == lo && edges[e][1] == hi)
+                        break;
+                if (e == n_e) {
+                    for (int c = 0; c < 3; c++)
+                        pv[3 * n_v + c] = 0.5 * (pv[3 * a + c] + pv[3 * b + c]);
+                    edges[n_e][0] = lo;
+                    edges[n_e][1] = hi;
+                    edges[n_e][2] = (uint32_t)n_v++;
+                    n_e++;
+                }
+                m[k] = edges[e][2];
+            }
+            uint32_t a = f[3 * i], b = f[3 * i + 1], c = f[3 * i + 2];
+            uint32_t q[12] = {a, m[0], m[2], b, m[1], m[0], c, m[2], m[1], m[0], m[1], m[2]};
+            memcpy(nf + 12 * i, q, sizeof q);
+        }
+        free(edges);
+        free(f);
+        f = nf;
+        n_f *= 4;
+    }
+    soup s = {malloc(n_v * 3 * sizeof(float)), f, n_v, n_f};
+    for (size_t i = 0; i < n_v; i++) {
+        double *p = pv + 3 * i, len = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+        for (int c = 0; c < 3; c++)
+            s.pos[3 * i + c] = (float)(p[c] / len);
+    }
+    free(pv);
+    return s;
+}
+
+/* Cube [-1,1]^3 with each face an n x n grid of quads split into two
+ * triangles; grid vertices shared along face seams. */
+static soup grid_cube(int n)
+{
+    size_t nv_max = (size_t)6 * (n + 1) * (n + 1);
+    soup s = {malloc(nv_max * 3 * sizeof(float)), malloc((size_t)6 * n * n * 6 * sizeof(uint32_t)), 0, 0};
+    for (int face = 0; face < 6; face++) {
+        int ax = face / 2;
+        float side = face % 2 ? 1.0f : -1.0f;
+        int u = (ax + 1) % 3, v = (ax + 2) % 3;
+        uint32_t id[64][64];
+        for (int i = 0; i <= n; i++)
+            for (int j = 0; j <= n; j++) {
+                float p[3];
+                p[ax] = side;
+                p[u] = -1 + 2.0f * (float)i / (float)n;
+                p[v] = -1 + 2.0f * (float)j / (float)n;
+                /* Reuse a vertex already made on another face (exact float match). */
+                size_t k;
+                for (k = 0; k < s.nv; k++)
+                    if (s.pos[3 * k] == p[0] && s.pos[3 * k + 1] == p[1] && s.pos[3 * k + 2] == p[2])
+                        break;
+                if (k == s.nv) {
+                    memcpy(s.pos + 3 * k, p, sizeof p);
+                    s.nv++;
+                }
+                id[i][j] = (uint32_t)k;
+            }
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                uint32_t q[6] = {id[i][j], id[i + 1][j], id[i + 1][j + 1], id[i][j], id[i + 1][j + 1], id[i][j + 1]};
+                memcpy(s.idx + 3 * s.nt, q, sizeof q);
+                s.nt += 2;
+            }
+    }
+    return s;
+}
+
+/* Node width for build(): the cmocka state of the running test (4 = SSE2
+ * path, 8 = AVX2 path); every test runs once per width the CPU supports. */
+static int width_of(void **state) { return state && *state ? *(int *)*state : 0; }
+
+static mesh_bvh *build_w(const soup *s, int spatial, int width)
+{
+    mesh_bvh_options o = {spatial, 2};
+    prism_status st = PRISM_ERR_IO;
+    mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, width, &st);
+    assert_non_null(b);
+    assert_int_equal(st, PRISM_OK);
+    if (width == 4)
+        assert_int_equal(mesh_bvh_width(b), 4);
+    return b;
+}
+
+#define build(s, spatial) build_w((s), (spatial), width_of(state))
+
+/* Brute force over the kernel's own triangle test, keeping the least (t, prim). */
+static bool brute(const soup *s, const float o[3], const float d[3], float tnear, float tfar, mesh_hit *best)
+{
+    bool found = false;
+    for (size_t t = 0; t < s->nt; t++) {
+        mesh_hit h;
+        const uint32_t *ix = s->idx + 3 * t;
+        if (mesh_tri_intersect(s->pos + 3 * ix[0], s->pos + 3 * ix[1], s->pos + 3 * ix[2], o, d, tnear, tfar, &h) &&
+            (!found || h.t < best->t)) {
+            *best = h;
+            best->prim = (uint32_t)t;
+            found = true;
+        }
+    }
+    return found;
+}
+
+/* Independent reference: double-precision Moller-Trumbore. */
+static bool brute_double(const soup *s, const float o[3], const float d[3], double *t_out)
+{
+    bool found = false;
+    for (size_t t = 0; t < s->nt; t++) {
+        const uint32_t *ix = s->idx + 3 * t;
+        const float *A = s->pos + 3 * ix[0], *B = s->pos + 3 * ix[1], *C = s->pos + 3 * ix[2];
+        double e1[3], e2[3], tv[3], p[3], q[3];
+        for (int k = 0; k < 3; k++) {
+            e1[k] = B[k] - A[k];
+            e2[k] = C[k] - A[k];
+            tv[k] = o[k] - A[k];
+        }
+        p[0] = d[1] * e2[2] - d[2] * e2[1];
+        p[1] = d[2] * e2[0] - d[0] * e2[2];
+        p[2] = d[0] * e2[1] - d[1] * e2[0];
+        double det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2];
+        if (det == 0)
+            continue;
+        double u = (tv[0] * p[0] + tv[1] * p[1] + tv[2] * p[2]) / det;
+        q[0] = tv[1] * e1[2] - tv[2] * e1[1];
+        q[1] = tv[2] * e1[0] - tv[0] * e1[2];
+        q[2] = tv[0] * e1[1] - tv[1] * e1[0];
+        double v = (d[0] * q[0] + d[1] * q[1] + d[2] * q[2]) / det;
+        double tt = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) / det;
+        if (u < 0 || v < 0 || u + v > 1 || tt < 0)
+            continue;
+        if (!found || tt < *t_out)
+            *t_out = tt;
+        found = true;
+    }
+    return found;
+}
+
+static void random_ray(rng *r, float o[3], float d[3])
+{
+    /* Origins in a box around the unit cube, aimed at a point inside it. */
+    for (int a = 0; a < 3; a++) {
+        o[a] = (float)(rnd(r) * 3 - 1);
+        d[a] = (float)(rnd(r) - o[a]);
+    }
+}
+
+/* ---- tests ---- */
+
+static void test_closest_hit_matches_brute_force_exactly(void **state)
+{
+    soup s = random_soup(3000, 1);
+    mesh_bvh *b = build(&s, 0);
+    rng r = {7};
+    int hits = 0;
+    for (int i = 0; i < 4000; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        mesh_hit h, g;
+        bool bh = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+        bool bg = brute(&s, o, d, 0, INFINITY, &g);
+        assert_int_equal(bh, bg);
+        if (bh) {
+            /* Same arithmetic, so the same float t and the same (least) triangle. */
+            assert_true(h.t == g.t);
+            assert_int_equal(h.prim, g.prim);
+            assert_true(h.u == g.u && h.v == g.v);
+            hits++;
+        }
+    }
+    /* Rays aim into a cube holding 3000 triangles: most must hit, or the test tests nothing. */
+    assert_true(hits > 1000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_closest_hit_t_matches_double_reference_within_1e4(void **state)
+{
+    soup s = random_soup(2000, 2);
+    mesh_bvh *b = build(&s, 0);
+    rng r = {11};
+    for (int i = 0; i < 3000; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        mesh_hit h;
+        double t = 0;
+        bool bh = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+        bool bd = brute_double(&s, o, d, &t);
+        /* Random rays graze an edge with probability ~1e-7: hit/miss must agree. */
+        assert_int_equal(bh, bd);
+        /* rays.md tolerance: |t_a - t_b| <= 1e-4 * max(1, |t_b|). */
+        if (bh)
+            assert_true(fabs(h.t - t) <= 1e-4 * fmax(1.0, fabs(t)));
+    }
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_tfar_and_tnear_limit_hits(void **state)
+{
+    soup s = random_soup(1500, 3);
+    mesh_bvh *b = build(&s, 0);
+    rng r = {13};
+    for (int i = 0; i < 2000; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        float tn = (float)(0.5 * rnd(&r)), tf = tn + (float)rnd(&r);
+        mesh_hit h, g;
+        bool bh = mesh_bvh_intersect(b, o, d, tn, tf, &h);
+        bool bg = brute(&s, o, d, tn, tf, &g);
+        assert_int_equal(bh, bg);
+        if (bh) {
+            assert_true(h.t == g.t && h.t >= tn && h.t <= tf);
+            assert_int_equal(h.prim, g.prim);
+        }
+        assert_int_equal(mesh_bvh_occluded(b, o, d, tn, tf, NULL, NULL), bh);
+    }
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_any_hit_agrees_with_closest_hit(void **state)
+{
+    soup s = random_soup(3000, 4);
+    mesh_bvh *b = build(&s, 0);
+    rng r = {17};
+    int hits = 0, misses = 0;
+    for (int i = 0; i < 5000; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        mesh_hit h;
+        bool c = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+        assert_int_equal(mesh_bvh_occluded(b, o, d, 0, INFINITY, NULL, NULL), c);
+        hits += c;
+        misses += !c;
+    }
+    assert_true(hits > 0 && misses > 0);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* 1M rays from inside a closed mesh: a quarter random, a quarter through
+ * vertices, half through points on edges (where rounding decides). None may
+ * escape, for closest- and any-hit. */
+static void check_closed(void **state, const soup *s, double inner_radius, int n_rays, int spatial)
+{
+    mesh_bvh *b = build(s, spatial);
+    rng r = {23 + (uint64_t)spatial};
+    int misses = 0, occ_misses = 0;
+    for (int i = 0; i < n_rays; i++) {
+        float o[3], d[3], target[3];
+        for (int a = 0; a < 3; a++)
+            o[a] = (float)((rnd(&r) * 2 - 1) * inner_radius / sqrt(3.0));
+        int kind = i % 4;
+        size_t t = (size_t)(rnd(&r) * (double)s->nt) % s->nt;
+        const uint32_t *ix = s->idx + 3 * t;
+        if (kind == 0) {
+            for (int a = 0; a < 3; a++)
+                target[a] = (float)(rnd(&r) * 2 - 1);
+        } else if (kind == 1) {
+            memcpy(target, s->pos + 3 * ix[i % 3], sizeof target);
+        } else {
+            const float *p = s->pos + 3 * ix[i % 3], *q = s->pos + 3 * ix[(i + 1) % 3];
+            float w = (float)rnd(&r);
+            for (int a = 0; a < 3; a++)
+                target[a] = p[a] + w * (q[a] - p[a]);
+        }
+        for (int a = 0; a < 3; a++)
+            d[a] = target[a] - o[a];
+        if (d[0] == 0 && d[1] == 0 && d[2] == 0)
+            d[0] = 1;
+        mesh_hit h;
+        misses += !mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+        occ_misses += !mesh_bvh_occluded(b, o, d, 0, INFINITY, NULL, NULL);
+    }
+    if (misses || occ_misses)
+        fprintf(stderr, "closed mesh: %d closest-hit and %d any-hit misses of %d\n", misses, occ_misses, n_rays);
+    assert_int_equal(misses, 0);
+    assert_int_equal(occ_misses, 0);
+    mesh_bvh_free(b);
+}
+
+static void test_icosphere_from_inside_has_no_leaks(void **state)
+{
+    soup s = icosphere(3); /* 1280 triangles */
+    assert_int_equal(s.nt, 1280);
+    /* The inscribed radius of the polyhedron is > 0.98; origins stay within 0.9. */
+    check_closed(state, &s, 0.9, 1000000, 0);
+    soup_free(&s);
+}
+
+static void test_grid_cube_from_inside_has_no_leaks_with_spatial_splits(void **state)
+{
+    soup s = grid_cube(8); /* 768 triangles, axis-aligned shared edges */
+    check_closed(state, &s, 0.99, 500000, 0);
+    check_closed(state, &s, 0.99, 500000, 1);
+    soup_free(&s);
+}
+
+/* Long thin diagonal triangles force spatial splits. */
+static soup slivers(size_t n, uint64_t seed)
+{
+    rng r = {seed};
+    soup s = {malloc(9 * n * sizeof(float)), malloc(3 * n * sizeof(uint32_t)), 3 * n, n};
+    for (size_t t = 0; t < n; t++) {
+        double a[3], c[3];
+        for (int k = 0; k < 3; k++) {
+            a[k] = rnd(&r);
+            c[k] = rnd(&r);
+        }
+        double off[3] = {0.02 * rnd(&r), 0.02 * rnd(&r), 0.02 * rnd(&r)};
+        for (int k = 0; k < 3; k++) {
+            s.pos[9 * t + k] = (float)a[k];
+            s.pos[9 * t + 3 + k] = (float)c[k];
+            s.pos[9 * t + 6 + k] = (float)(a[k] + off[k]);
+        }
+        for (int v = 0; v < 3; v++)
+            s.idx[3 * t + v] = (uint32_t)(3 * t + v);
+    }
+    return s;
+}
+
+static void test_spatial_split_build_gives_same_hits_as_plain_build(void **state)
+{
+    soup s = slivers(2000, 5);
+    mesh_bvh *plain = build(&s, 0), *sbvh = build(&s, 1);
+    prism_accel_stats ps, ss;
+    mesh_bvh_stats(plain, &ps);
+    mesh_bvh_stats(sbvh, &ss);
+    assert_int_equal(ps.n_references, s.nt);
+    /* Slivers spanning the cube overlap everything: the SBVH must split some. */
+    assert_true(ss.n_references > s.nt);
+    rng r = {29};
+    for (int i = 0; i < 5000; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        mesh_hit a, b;
+        bool ha = mesh_bvh_intersect(plain, o, d, 0, INFINITY, &a);
+        bool hb = mesh_bvh_intersect(sbvh, o, d, 0, INFINITY, &b);
+        assert_int_equal(ha, hb);
+        /* Ties resolve to the least triangle index in both, so answers are identical. */
+        if (ha) {
+            assert_true(a.t == b.t);
+            assert_int_equal(a.prim, b.prim);
+        }
+        assert_int_equal(mesh_bvh_occluded(sbvh, o, d, 0, INFINITY, NULL, NULL), ha);
+    }
+    mesh_bvh_free(plain);
+    mesh_bvh_free(sbvh);
+    soup_free(&s);
+}
+
+typedef struct {
+    unsigned *count; /* calls per triangle */
+    uint32_t stop_at; /* accept this triangle, ~0 = accept none */
+    int calls;
+} filter_state;
+
+static bool count_filter(void *ctx, const mesh_hit *h)
+{
+    filter_state *f = ctx;
+    f->count[h->prim]++;
+    f->calls++;
+    return h->prim == f->stop_at;
+}
+
+static void check_filter(void **state, int spatial)
+{
+    soup s = slivers(1500, 6);
+    mesh_bvh *b = build(&s, spatial);
+    rng r = {31};
+    unsigned *count = calloc(s.nt, sizeof *count);
+    int total = 0;
+    for (int i = 0; i < 500; i++) {
+        float o[3], d[3];
+        random_ray(&r, o, d);
+        memset(count, 0, s.nt * sizeof *count);
+        filter_state f = {count, 0xffffffffu, 0};
+        /* A filter that rejects everything sees every triangle on the ray once. */
+        assert_false(mesh_bvh_occluded(b, o, d, 0, INFINITY, count_filter, &f));
+        int expected = 0;
+        for (size_t t = 0; t < s.nt; t++) {
+            mesh_hit h;
+            const uint32_t *ix = s.idx + 3 * t;
+            bool hit = mesh_tri_intersect(s.pos + 3 * ix[0], s.pos + 3 * ix[1], s.pos + 3 * ix[2], o, d, 0, INFINITY, &h);
+            expected += hit;
+            assert_true(count[t] <= 1);
+            assert_int_equal(count[t], hit ? 1u : 0u);
+        }
+        assert_int_equal(f.calls, expected);
+        total += expected;
+        /* Accepting one of them makes the ray occluded. */
+        for (size_t t = 0; t < s.nt && expected; t++)
+            if (count[t]) {
+                filter_state g = {count, (uint32_t)t, 0};
+                memset(count, 0, s.nt * sizeof *count);
+                assert_true(mesh_bvh_occluded(b, o, d, 0, INFINITY, count_filter, &g));
+                break;
+            }
+    }
+    assert_true(total > 500); /* slivers crossing the cube: rays meet several each */
+    free(count);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_filter_called_once_per_triangle_plain(void **state)
+{
+    check_filter(state, 0);
+}
+
+static void test_filter_called_once_per_triangle_with_spatial_splits(void **state)
+{
+    check_filter(state, 1);
+}
+
+static void test_nan_inf_and_zero_rays_neither_crash_nor_hit(void **state)
+{
+    soup s = random_soup(500, 8);
+    mesh_bvh *b = build(&s, 0);
+    const float bad[][3] = {{NAN, 0, 0}, {INFINITY, 0, 0}, {0, -INFINITY, 0}, {0, 0, NAN}};
+    const float good_o[3] = {0.5f, 0.5f, -1}, good_d[3] = {0, 0, 1};
+    mesh_hit h;
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        assert_false(mesh_bvh_intersect(b, bad[i], good_d, 0, INFINITY, &h));
+        assert_false(mesh_bvh_intersect(b, good_o, bad[i], 0, INFINITY, &h));
+        assert_false(mesh_bvh_occluded(b, bad[i], good_d, 0, INFINITY, NULL, NULL));
+        assert_false(mesh_bvh_occluded(b, good_o, bad[i], 0, INFINITY, NULL, NULL));
+    }
+    const float zero[3] = {0, 0, 0};
+    assert_false(mesh_bvh_intersect(b, good_o, zero, 0, INFINITY, &h));
+    assert_false(mesh_bvh_intersect(b, good_o, good_d, NAN, INFINITY, &h));
+    assert_false(mesh_bvh_intersect(b, good_o, good_d, 2, 1, &h)); /* empty interval */
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* A ray lying in a box's face plane, parallel to it: (b - o) * (1/0) is
+ * 0 * inf = NaN, which the slab test must ignore (closed boxes). The ray
+ * then hits the triangle's edge x = 0 exactly, which the watertight test
+ * accepts (edge function exactly 0, decided in double). */
+static void test_ray_in_slab_plane_hits_edge(void **state)
+{
+    /* 200 copies spread in x so that the root is an inner node whose child box has lo_x = 0. */
+    size_t n = 200;
+    soup s = {malloc(9 * n * sizeof(float)), malloc(3 * n * sizeof(uint32_t)), 3 * n, n};
+    for (size_t t = 0; t < n; t++) {
+        float x0 = (float)(t * 3);
+        float v[9] = {x0, 0, 0, x0 + 1, 0, 0, x0, 1, 0};
+        memcpy(s.pos + 9 * t, v, sizeof v);
+        for (int k = 0; k < 3; k++)
+            s.idx[3 * t + k] = (uint32_t)(3 * t + k);
+    }
+    mesh_bvh *b = build(&s, 0);
+    const float o[3] = {0, 0.5f, 1}, d[3] = {0, 0, -1};
+    mesh_hit h;
+    assert_true(mesh_bvh_intersect(b, o, d, 0, INFINITY, &h));
+    assert_true(h.t == 1.0f); /* from z = 1 to the plane z = 0 at unit speed */
+    assert_int_equal(h.prim, 0);
+    assert_true(mesh_bvh_occluded(b, o, d, 0, INFINITY, NULL, NULL));
+    /* tfar just short of the plane: no hit. */
+    assert_false(mesh_bvh_intersect(b, o, d, 0, 0.999f, &h));
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_empty_mesh_never_hits(void **state)
+{
+    mesh_bvh_options o = {0, 1};
+    prism_status st;
+    mesh_bvh *b = mesh_bvh_build_width(NULL, 0, NULL, 0, &o, width_of(state), &st);
+    assert_non_null(b);
+    const float org[3] = {0, 0, 0}, d[3] = {1, 0, 0};
+    mesh_hit h;
+    assert_false(mesh_bvh_intersect(b, org, d, 0, INFINITY, &h));
+    assert_false(mesh_bvh_occluded(b, org, d, 0, INFINITY, NULL, NULL));
+    mesh_bvh_free(b);
+}
+
+static void test_index_out_of_range_is_rejected(void **state)
+{
+    float p[9] = {0};
+    uint32_t ix[3] = {0, 1, 3};
+    mesh_bvh_options o = {0, 1};
+    prism_status st = PRISM_OK;
+    assert_null(mesh_bvh_build_width(p, 3, ix, 1, &o, width_of(state), &st));
+    assert_int_equal(st, PRISM_ERR_INVALID_ARG);
+}
+
+static void test_memory_is_at_most_64_bytes_per_triangle(void **state)
+{
+    soup s = random_soup(20000, 9);
+    mesh_bvh *b = build(&s, 0);
+    prism_accel_stats st;
+    mesh_bvh_stats(b, &st);
+    assert_int_equal(st.n_triangles, 20000);
+    assert_true((double)st.bytes / 20000.0 <= 64.0);
+    assert_true(st.max_depth > 0 && st.n_nodes > 0 && st.n_leaves > st.n_nodes);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* The benchmark meshes' fixed layout (shared/data/meshes/README.md):
+ * binary little-endian, float x y z, then uchar 3 + int indices. This
+ * module's tests link accel only, so they read it themselves. */
+static int read_bench_ply(const char *path, soup *s)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return 0;
+    char line[256];
+    size_t nv = 0, nt = 0;
+    while (fgets(line, sizeof line, f)) {
+        sscanf(line, "element vertex %zu", &nv);
+        sscanf(line, "element face %zu", &nt);
+        if (!strncmp(line, "end_header", 10))
+            break;
+    }
+    s->pos = malloc(nv * 12);
+    s->idx = malloc(nt * 12);
+    s->nv = nv;
+    s->nt = nt;
+    int ok = fread(s->pos, 12, nv, f) == nv;
+    for (size_t t = 0; ok && t < nt; t++) {
+        unsigned char c;
+        ok = fread(&c, 1, 1, f) == 1 && c == 3 && fread(s->idx + 3 * t, 4, 3, f) == 3;
+    }
+    fclose(f);
+    return ok;
+}
+
+static void test_bunny_matches_brute_force(void **state)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/data/meshes/bunny.ply", PRISM_SHARED_DIR);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        fprintf(stderr, "skipping: %s not found\n", path);
+        skip();
+    }
+    fclose(f);
+    soup s = {NULL, NULL, 0, 0};
+    assert_true(read_bench_ply(path, &s));
+    assert_int_equal(s.nt, 69451);
+    mesh_bvh *b = build(&s, 0), *sb = build(&s, 1);
+    float lo[3], hi[3];
+    mesh_bvh_bounds(b, lo, hi);
+    rng r = {37};
+    int hits = 0;
+    for (int i = 0; i < 300; i++) {
+        float o[3], d[3];
+        for (int a = 0; a < 3; a++) {
+            o[a] = lo[a] + (hi[a] - lo[a]) * (float)(rnd(&r) * 3 - 1);
+            d[a] = lo[a] + (hi[a] - lo[a]) * (float)rnd(&r) - o[a];
+        }
+        mesh_hit h, g, k;
+        bool bh = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+        bool bg = brute(&s, o, d, 0, INFINITY, &g);
+        assert_int_equal(bh, bg);
+        assert_int_equal(mesh_bvh_intersect(sb, o, d, 0, INFINITY, &k), bh);
+        if (bh) {
+            assert_true(h.t == g.t && k.t == g.t);
+            assert_int_equal(h.prim, g.prim);
+            hits++;
+        }
+    }
+    assert_true(hits > 50);
+    mesh_bvh_free(b);
+    mesh_bvh_free(sb);
+    soup_free(&s);
+}
+
+static int w4 = 4, w8 = 8;
+
+int main(void)
+{
+#define T(name, w) cmocka_unit_test_prestate(name, &w)
+    const struct CMUnitTest tests4[] = {
+        T(test_closest_hit_matches_brute_force_exactly, w4),
+        T(test_closest_hit_t_matches_double_reference_within_1e4, w4),
+        T(test_tfar_and_tnear_limit_hits, w4),
+        T(test_any_hit_agrees_with_closest_hit, w4),
+        T(test_icosphere_from_inside_has_no_leaks, w4),
+        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w4),
+        T(test_spatial_split_build_gives_same_hits_as_plain_build, w4),
+        T(test_filter_called_once_per_triangle_plain, w4),
+        T(test_filter_called_once_per_triangle_with_spatial_splits, w4),
+        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w4),
+        T(test_ray_in_slab_plane_hits_edge, w4),
+        T(test_empty_mesh_never_hits, w4),
+        T(test_index_out_of_range_is_rejected, w4),
+        T(test_memory_is_at_most_64_bytes_per_triangle, w4),
+        T(test_bunny_matches_brute_force, w4),
+    };
+    const struct CMUnitTest tests8[] = {
+        T(test_closest_hit_matches_brute_force_exactly, w8),
+        T(test_closest_hit_t_matches_double_reference_within_1e4, w8),
+        T(test_tfar_and_tnear_limit_hits, w8),
+        T(test_any_hit_agrees_with_closest_hit, w8),
+        T(test_icosphere_from_inside_has_no_leaks, w8),
+        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w8),
+        T(test_spatial_split_build_gives_same_hits_as_plain_build, w8),
+        T(test_filter_called_once_per_triangle_plain, w8),
+        T(test_filter_called_once_per_triangle_with_spatial_splits, w8),
+        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w8),
+        T(test_ray_in_slab_plane_hits_edge, w8),
+        T(test_empty_mesh_never_hits, w8),
+        T(test_index_out_of_range_is_rejected, w8),
+        T(test_memory_is_at_most_64_bytes_per_triangle, w8),
+        T(test_bunny_matches_brute_force, w8),
+    };
+    int failed = cmocka_run_group_tests_name("4-wide nodes (SSE2)", tests4, NULL, NULL);
+    if (mesh_bvh_have_avx2())
+        failed += cmocka_run_group_tests_name("8-wide nodes (AVX2)", tests8, NULL, NULL);
+    else
+        fprintf(stderr, "skipping the 8-wide (AVX2) group: this CPU has no AVX2\n");
+    return failed;
+}

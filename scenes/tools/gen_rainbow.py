@@ -7,9 +7,11 @@ Usage: python3 scenes/tools/gen_rainbow.py > scenes/rainbow.ray"""
 import math
 import random
 
-N_DROPS = 20000
-RADIUS = 0.08
+N_DROPS = 40000
+RADIUS = 0.1
 SUN_ELEVATION_DEG = 12.0
+LOOK_ELEVATION_DEG = 24.0
+FOV_DEG = 44.0
 rng = random.Random(1980)  # fixed seed: the file is reproducible
 
 e = math.radians(SUN_ELEVATION_DEG)
@@ -19,18 +21,19 @@ print("// A curtain of %d water droplets (radius %g) in front of a dark" % (N_DR
 print("// background, the sun %g degrees high behind the camera. Render:" % SUN_ELEVATION_DEG)
 print("//   prism render scenes/rainbow.ray --width 960 --spp 64 --depth 4 --wavelengths 8 --min-weight 1e-4 -o rainbow.png\n")
 print("camera {\n    position = (0, 0, 0);")
-look = (0.0, math.sin(math.radians(14)), -math.cos(math.radians(14)))
-up = (0.0, math.cos(math.radians(14)), math.sin(math.radians(14)))
+look = (0.0, math.sin(math.radians(LOOK_ELEVATION_DEG)), -math.cos(math.radians(LOOK_ELEVATION_DEG)))
+up = (0.0, math.cos(math.radians(LOOK_ELEVATION_DEG)), math.sin(math.radians(LOOK_ELEVATION_DEG)))
 print("    viewdir = (%.17g, %.17g, %.17g);" % look)
 print("    updir = (%.17g, %.17g, %.17g);" % up)
-print("    fov = 62;\n    aspectratio = 1.7777777777777777;\n}\n")
+print("    fov = %g;\n" % FOV_DEG + "    aspectratio = 1.7777777777777777;\n}\n")
 # The light travels away from the sun: forward (-z) and down.
 print("directional_light {\n    direction = (0, %.17g, %.17g);" % (-math.sin(e), -math.cos(e)))
-print("    color = (1, 1, 1);\n    angular_radius = 0.5;\n}\n")
+print("    color = (1, 1, 1);\n    angular_radius = 0.8;\n}\n")
 print("material = {\n    transmissive = (1, 1, 1);\n    glass = water;\n    fresnel = exact;\n}\n")
 for _ in range(N_DROPS):
     # a slab 26..34 units away, wide and tall enough to fill the frame
     z = -rng.uniform(26, 34)
-    x = rng.uniform(-1.05, 1.05) * (-z)
-    y = rng.uniform(-0.32, 0.92) * (-z)
+    # the frame spans elevations 2..46 deg and azimuths -36..36 deg
+    x = rng.uniform(-0.76, 0.76) * (-z)
+    y = rng.uniform(0.0, 1.1) * (-z)
     print("translate(%.4f, %.4f, %.4f, scale(%g, sphere {}));" % (x, y, z, RADIUS))

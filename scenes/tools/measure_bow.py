@@ -9,8 +9,8 @@ import struct
 import sys
 
 SUN_ELEVATION_DEG = 12.0      # as in gen_rainbow.py
-LOOK_ELEVATION_DEG = 14.0
-FOV_DEG = 62.0
+LOOK_ELEVATION_DEG = 24.0
+FOV_DEG = 44.0
 ASPECT = 16 / 9
 
 

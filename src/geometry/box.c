@@ -76,12 +76,13 @@ static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
 static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0.5 : x; }
 
 /* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
- * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
- *   +-x: (u,v) = (z+0.5, y+0.5)
- *   +-y: (u,v) = (x+0.5, z+0.5)
- *   +-z: (u,v) = (x+0.5, y+0.5)
- * (the same mapping on opposite faces, so a texture reads mirrored on one
- * of each pair; simple, and every face covers the whole unit square). */
+ * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face,
+ * as in the course renderer (box.ray matches ref/ this way):
+ *   +x: (0.5+y, 0.5+z)   -x: (0.5-y, 0.5+z)
+ *   +y: (0.5+x, 0.5+z)   -y: (0.5-x, 0.5+z)
+ *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
+ * (u flips on the -face so that opposite faces do not read mirrored from
+ * outside along the axes' order). */
 bool box_intersect(const ray *r, double t_max, shape_hit *hit)
 {
     if (!ray_is_finite(r) || !(t_max > 0))
@@ -150,14 +151,10 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     e[axis] = 0;
     double nv[3] = {0, 0, 0};
     nv[axis] = (face & 1) ? 1.0 : -1.0;
-    double u, v;
-    if (axis == 0) {
-        u = c[2] + 0.5, v = c[1] + 0.5;
-    } else if (axis == 1) {
-        u = c[0] + 0.5, v = c[2] + 0.5;
-    } else {
-        u = c[0] + 0.5, v = c[1] + 0.5;
-    }
+    /* The course's convention: the two other axes in increasing order
+     * (a, b), u = 0.5 + a on the +face and 0.5 - a on the -face, v = 0.5 + b. */
+    int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
+    double u = (face & 1) ? 0.5 + c[a] : 0.5 - c[a], v = 0.5 + c[b];
     hit->t = t;
     hit->p = v3(c[0], c[1], c[2]);
     hit->p_err = v3(e[0], e[1], e[2]);

@@ -1,5 +1,5 @@
 /* environment.c - what a ray that escapes the scene sees: the cube map when
- * one is set (OpenGL face convention), else the background colour, plus the
+ * one is set (OpenGL faces, left-handed), else the background colour, plus the
  * disks of directional lights that have an angular radius (a visible sun). */
 #include "environment.h"
 
@@ -31,6 +31,12 @@ static rgb cube_or_background(const scene *s, vec3 d)
 {
     if (!s->has_cubemap)
         return s->background;
+    /* The faces follow the OpenGL convention in a left-handed frame (the
+     * course's orientation_convention.png: standing inside, +z is in front
+     * with +x to its right), so the right-handed world direction is looked
+     * up with z negated. This is what the course renderer does: ref_cubemap/
+     * matches only this way. */
+    d.z = -d.z;
     vec3 a = v3_abs(d);
     int face;
     double sc, tc, ma;

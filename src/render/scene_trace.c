@@ -23,6 +23,31 @@ static void to_float3(vec3 v, float out[3])
     out[0] = (float)v.x, out[1] = (float)v.y, out[2] = (float)v.z;
 }
 
+/* The course renderer's cone (docs/scene-format.md, "Renderer semantics"):
+ * it decides by the first crossing of the side wall, in ray order along the
+ * whole line, that lies within 0 <= z <= height. If that crossing is behind
+ * the origin, or there is none, the cone is missed altogether, caps
+ * included; otherwise it is the hit, unless a cap lies in front of it. So a
+ * ray leaving a cone's wall never meets that cone again (an open cone lights
+ * its inside wall), a ray inside a cone does not see it, and a ray through
+ * both caps misses. The decisions reuse the exact test of geometry/cone.c:
+ * a wall crossing behind the origin is a hit of the reversed ray. */
+static bool cone_course_intersect(const object *o, const ray *r, double t_max, shape_hit *hit)
+{
+    shape_hit side, h;
+    ray back = ray_make(r->org, v3_neg(r->dir));
+    if (cone_intersect(&back, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
+        return false;
+    if (!cone_intersect(r, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
+        return false;
+    if (o->capped && cone_intersect(r, o->r_bottom, o->r_top, o->height, true, side.t, &h) && h.part != 0)
+        side = h;
+    if (!(side.t < t_max))
+        return false;
+    *hit = side;
+    return true;
+}
+
 /* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
  * and returns its t, else returns INFINITY. */
 static double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh)
@@ -35,7 +60,7 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
     case OBJ_SQUARE: hit = square_intersect(&r, t_max, &oh->sh); break;
     case OBJ_PLANE: hit = plane_intersect(&r, t_max, &oh->sh); break;
     case OBJ_CYLINDER: hit = cylinder_intersect(&r, o->capped, t_max, &oh->sh); break;
-    case OBJ_CONE: hit = cone_intersect(&r, o->r_bottom, o->r_top, o->height, o->capped, t_max, &oh->sh); break;
+    case OBJ_CONE: hit = cone_course_intersect(o, &r, t_max, &oh->sh); break;
     case OBJ_MESH: {
         float org[3], dir[3];
         to_float3(r.org, org);
@@ -120,6 +145,18 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
     h->flat = false;
 }
 
+/* The course renderer's cone side normal (FORMAT.md semantics; docs/
+ * scene-format.md, "Renderer semantics"): for x^2 + y^2 = r(z)^2 it uses
+ * (x, y, -2 r(z) r'(z)), twice the gradient's axial part, so its cones shade
+ * as if their sides were steeper. Only the shading normal takes it; the
+ * geometric normal (ray offsets, inside/outside) stays the true one. */
+static vec3 cone_course_normal(const object *o, vec3 p)
+{
+    double r0 = fmax(o->r_bottom, 1e-4), r1 = fmax(o->r_top, 1e-4);
+    double k = (r1 - r0) / o->height, rz = r0 + k * p.z;
+    return v3(p.x / rz, p.y / rz, -2 * k);
+}
+
 bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats)
 {
     const scene_accel *a = s->accel;
@@ -157,6 +194,8 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     hit->p_err = affine_point_error(&o->xf.fwd, sh->p, sh->p_err);
     hit->ng = v3_normalize(xf_normal(&o->xf, sh->n));
     hit->ns = hit->ng;
+    if (o->kind == OBJ_CONE && sh->part == 0)
+        hit->ns = v3_normalize(xf_normal(&o->xf, cone_course_normal(o, sh->p)));
     hit->u = sh->u, hit->v = sh->v;
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
@@ -186,18 +225,42 @@ static rgb rgb_pow(rgb k, double e) { return rgb_make(pow(k.r, e), pow(k.g, e), 
 /* Whether the object at hit point hit/normal is entered by the ray direction. */
 static bool entering(const ray *r, vec3 n_obj) { return v3_dot(r->dir, n_obj) < 0; }
 
+/* Where the shadow segment ends for chord purposes: the light, or for a
+ * light at infinity a point past the object's bounds (a ray parameter
+ * of infinity would turn the backward ray's origin into inf/NaN and the
+ * chord into kt^inf = 0: directional lights through glass gave black). */
+static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
+{
+    if (isfinite(c->t_max))
+        return c->t_max;
+    aabb b;
+    switch (o->kind) {
+    case OBJ_SPHERE: b = sphere_bounds(); break;
+    case OBJ_BOX: b = box_bounds(); break;
+    case OBJ_CYLINDER: b = cylinder_bounds(); break;
+    case OBJ_CONE: b = cone_bounds(o->r_bottom, o->r_top, o->height); break;
+    default: b = square_bounds(); break;
+    }
+    ray r_obj = xf_ray_to_object(&o->xf, wr);
+    double t0, t1;
+    if (!aabb_intersect(&b, &r_obj, 0, INFINITY, &t0, &t1))
+        return 1;
+    return 2 * t1 + 1;
+}
+
 /* Tint by a transmissive analytic shape. Convex closed shapes give the chord
  * inside the solid from two first-hit tests: one from each end of the segment. */
 static void tint_shape(shadow_ctx *c, const object *o, const material *m, const ray *wr, const shape_hit *first)
 {
     rgb kt = m->color[MAT_KT];
     bool flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    double t_end = flat ? 0 : segment_end(c, o, wr);
     if (m->transmission == TRANSMIT_SURFACE) {
         int crossings = 1;
         if (!flat && entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, wr->dir)}, first->n)) {
-            ray back = ray_make(ray_at(wr, c->t_max), v3_neg(wr->dir));
+            ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
             object_hit oh;
-            if (intersect_object(c->s, o, &back, c->t_max - first->t, &oh) < INFINITY)
+            if (intersect_object(c->s, o, &back, t_end - first->t, &oh) < INFINITY)
                 crossings = 2;
         }
         c->trans = rgb_mul(c->trans, rgb_pow(kt, crossings));
@@ -209,12 +272,12 @@ static void tint_shape(shadow_ctx *c, const object *o, const material *m, const 
     double chord;
     ray r_obj = xf_ray_to_object(&o->xf, wr);
     if (entering(&r_obj, first->n)) {
-        ray back = ray_make(ray_at(wr, c->t_max), v3_neg(wr->dir));
+        ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
         object_hit oh;
-        double tb = intersect_object(c->s, o, &back, c->t_max, &oh);
+        double tb = intersect_object(c->s, o, &back, t_end, &oh);
         ray back_obj = xf_ray_to_object(&o->xf, &back);
         /* The light end is outside iff the backward ray enters the solid. */
-        double t_exit = (tb < INFINITY && entering(&back_obj, oh.sh.n)) ? c->t_max - tb : c->t_max;
+        double t_exit = (tb < INFINITY && entering(&back_obj, oh.sh.n)) ? t_end - tb : t_end;
         chord = fmax(0, t_exit - first->t);
     } else {
         chord = first->t; /* the ray starts inside */
@@ -239,9 +302,9 @@ typedef struct {
 } mesh_filter_ctx;
 
 /* Mesh filter for kt^distance: each triangle hit is a crossing. An entry at
- * t contributes (t_max - t) ln kt and an exit -(t_max - t) ln kt, so hits in
- * any order sum to the absorbed length; a ray that starts inside adds
- * t_max ln kt (scene_shadow). */
+ * t contributes (T - t) ln kt and an exit -(T - t) ln kt, so hits in any
+ * order sum to the absorbed length; a ray that starts inside adds T ln kt
+ * (visit_shadow). T is t_max, or 0 for a light at infinity. */
 static bool filter_mesh_distance(void *vctx, const mesh_hit *h)
 {
     mesh_filter_ctx *f = vctx;
@@ -254,7 +317,11 @@ static bool filter_mesh_distance(void *vctx, const mesh_hit *h)
     vec3 n = v3_cross(e1, e2);
     rgb kt = c->mesh_mat->color[MAT_KT];
     double sign = entering(&f->r_obj, n) ? 1 : -1;
-    double len = (c->t_max - h->t) * c->dir_len * sign;
+    /* Any reference point gives the same sum over an entry and its exit;
+     * the light's distance keeps an unmatched entry (light inside) right,
+     * 0 keeps the sum finite for a light at infinity. */
+    double t_ref = isfinite(c->t_max) ? c->t_max : 0;
+    double len = (t_ref - h->t) * c->dir_len * sign;
     c->log_trans = rgb_add(c->log_trans, rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
     return false;
 }
@@ -284,7 +351,7 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
             mesh_bvh_occluded(me->bvh, org, dir, FLT_MIN, tfar, filter_mesh_distance, &f);
             if ((int)id == c->start_object && c->start_inside) {
                 rgb kt = m->color[MAT_KT];
-                double len = c->t_max * c->dir_len;
+                double len = (isfinite(c->t_max) ? c->t_max : 0) * c->dir_len;
                 c->log_trans = rgb_add(c->log_trans,
                                        rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
             }

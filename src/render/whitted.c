@@ -8,8 +8,6 @@
 #include "whitted.h"
 
 #include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
 
 #include "../math/float_err.h"
 #include "../optics/fresnel.h"
@@ -134,18 +132,20 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
     bool transmissive = material_is_transmissive(m);
     double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
     double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-    int var = getenv("VAR") ? atoi(getenv("VAR")) : 0;
-    if (var == 1 && !enter) { eta_i = eta_out; eta_t = eta_in; }
-    if (var == 3 && !enter) { eta_i = eta_t = 1; }
     double cos_i = fmin(1, fabs(v3_dot(r->dir, N)));
     vec3 T = v3(0, 0, 0);
     bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
     rgb w_r, w_t, L = rgb_gray(0);
-    whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-    if (var == 2 && tir) w_r = m->color[MAT_KR];
-    if (var == 4 && !enter) w_r = tir ? w_t : rgb_gray(0);
-    if (var == 5 && !enter) w_r = rgb_gray(0);
-    if (var == 6 && !enter && !tir) w_r = rgb_gray(0);
+    if (m->fresnel == FRESNEL_NONE && !enter) {
+        /* The course model reflects only off the outside of a surface: from
+         * the inside (or the back of an open surface) there is no kr term,
+         * and total internal reflection carries just the transmitted share. */
+        material outside_only = *m;
+        outside_only.color[MAT_KR] = rgb_gray(0);
+        whitted_split(&outside_only, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+    } else {
+        whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+    }
     if (worth_tracing(weight, w_r, w->min_weight)) {
         vec3 Rd = reflect_dir(r->dir, N);
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
@@ -182,14 +182,27 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     }
     material m;
     surface_material(s, &h, &m);
-    if (getenv("DBG")) fprintf(stderr, "%*sd%d obj%u t=%g p=(%.3f %.3f %.3f) dir=(%.3f %.3f %.3f) ng=(%.3f %.3f %.3f) med=%d\n", depth*2, "", depth, h.object, h.t, h.p.x,h.p.y,h.p.z, r->dir.x,r->dir.y,r->dir.z, h.ng.x,h.ng.y,h.ng.z, medium);
     material_at_lambda(&m, lambda);
     vec3 V = v3_neg(r->dir);
-    bool enter = v3_dot(r->dir, h.ng) < 0;
+    /* Which side the ray arrives from: by the geometric normal, except in
+     * the course model (Fresnel none), which decides by the shading normal,
+     * so that a smooth-shaded mesh seen past its shading terminator counts
+     * as seen from inside, and where an open surface (square, plane, a
+     * cylinder or cone without caps) has no inside: its normal faces the
+     * ray, so a ray always arrives from outside. */
+    const object *ob = &s->objects[h.object];
+    bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
+    bool front = v3_dot(r->dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
+    bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
     /* Shade with the normal on the viewer's side. */
-    vec3 N = enter ? h.ns : v3_neg(h.ns);
-    vec3 Ng = enter ? h.ng : v3_neg(h.ng);
-    rgb L = local_shading(w, &h, &m, N, V, lambda);
+    vec3 N = front ? h.ns : v3_neg(h.ns);
+    vec3 Ng = front ? h.ng : v3_neg(h.ng);
+    /* A flat-shaded triangle keeps its own normal (front = counter-clockwise)
+     * for lighting whichever side it is seen from, as in the course: its back
+     * is lit by the lights in front of it. Every other surface is lit on the
+     * side it is seen from. */
+    bool one_sided = ob->kind == OBJ_MESH && !s->meshes[ob->mesh]->normals;
+    rgb L = local_shading(w, &h, &m, one_sided ? h.ns : N, V, lambda);
 
     if (depth < w->max_depth) {
         if (lambda <= 0 && m.disp.kind != DISPERSION_NONE && material_is_transmissive(&m)) {

@@ -32,14 +32,10 @@ static void test_box_axis_rays_hit_each_face_with_its_normal(void **state)
         c[axis] = 0.5 * s;
         assert_true(v3_near(h.p, v3(c[0], c[1], c[2]), 0));
         assert_true(v3_get(h.p_err, axis) == 0);
-        /* uv per face as documented in box.c. */
-        double eu, ev;
-        if (axis == 0)
-            eu = c[2] + 0.5, ev = c[1] + 0.5;
-        else if (axis == 1)
-            eu = c[0] + 0.5, ev = c[2] + 0.5;
-        else
-            eu = c[0] + 0.5, ev = c[1] + 0.5;
+        /* uv per face as documented in box.c (the course's convention): the
+         * other two axes a < b in order, u mirrored on the negative face. */
+        int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
+        double eu = (face & 1) ? 0.5 + c[a] : 0.5 - c[a], ev = 0.5 + c[b];
         assert_true(h.u == eu && h.v == ev);
     }
 }

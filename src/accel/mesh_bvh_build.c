@@ -909,6 +909,12 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
         if (c->stats[i].max_depth > sum.max_depth)
             sum.max_depth = c->stats[i].max_depth;
     }
+    /* The traversal stacks hold MBVH_STACK_SIZE entries: guaranteed by the
+     * median splits below MEDIAN_DEPTH, checked here all the same. */
+    if (sum.max_depth >= MBVH_MAX_DEPTH) {
+        st = PRISM_ERR_RANGE;
+        goto done;
+    }
     prism_accel_stats *ps = &bvh->stats;
     ps->n_triangles = n_triangles;
     ps->n_references = n_refs;

@@ -20,7 +20,7 @@ typedef struct prism_mesh {
     float *normals;            /* 3 * n_vertices, or NULL: shading normals */
     float *uvs;                /* 2 * n_vertices, or NULL */
     uint32_t *vertex_material; /* n_vertices scene material ids, or NULL (per-vertex materials) */
-    struct mesh_bvh *bvh;      /* built by mesh_build_bvh; NULL until then */
+    struct mesh_bvh *bvh;      /* built by scene_prepare (mesh_bvh_build); NULL until then */
 } prism_mesh;
 
 typedef prism_mesh mesh;

@@ -555,6 +555,32 @@ static void test_ray_in_slab_plane_hits_edge(void **state)
     soup_free(&s);
 }
 
+/* 5000 copies of one triangle: no binned split exists (all centroids
+ * coincide), so the builder must fall back to median splits and still
+ * bound the depth; ties go to the least index. */
+static void test_coincident_triangles_build_and_hit_least_index(void **state)
+{
+    size_t n = 5000;
+    soup s = {malloc(9 * sizeof(float)), malloc(3 * n * sizeof(uint32_t)), 3, n};
+    const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    memcpy(s.pos, v, sizeof v);
+    for (size_t t = 0; t < n; t++)
+        for (int k = 0; k < 3; k++)
+            s.idx[3 * t + k] = (uint32_t)k;
+    mesh_bvh *b = build(&s, 0);
+    prism_accel_stats st;
+    mesh_bvh_stats(b, &st);
+    assert_int_equal(st.n_references, n);
+    assert_true(st.max_depth < 64);
+    const float o[3] = {0.25f, 0.25f, 1}, d[3] = {0, 0, -1};
+    mesh_hit h;
+    assert_true(mesh_bvh_intersect(b, o, d, 0, INFINITY, &h));
+    assert_true(h.t == 1.0f);
+    assert_int_equal(h.prim, 0);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
 static void test_empty_mesh_never_hits(void **state)
 {
     mesh_bvh_options o = {0, 1};
@@ -678,6 +704,7 @@ int main(void)
         T(test_filter_called_once_per_triangle_with_spatial_splits, w4),
         T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w4),
         T(test_ray_in_slab_plane_hits_edge, w4),
+        T(test_coincident_triangles_build_and_hit_least_index, w4),
         T(test_empty_mesh_never_hits, w4),
         T(test_index_out_of_range_is_rejected, w4),
         T(test_memory_is_at_most_64_bytes_per_triangle, w4),
@@ -695,6 +722,7 @@ int main(void)
         T(test_filter_called_once_per_triangle_with_spatial_splits, w8),
         T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w8),
         T(test_ray_in_slab_plane_hits_edge, w8),
+        T(test_coincident_triangles_build_and_hit_least_index, w8),
         T(test_empty_mesh_never_hits, w8),
         T(test_index_out_of_range_is_rejected, w8),
         T(test_memory_is_at_most_64_bytes_per_triangle, w8),

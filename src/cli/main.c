@@ -2,6 +2,7 @@
  * A client of include/prism.h only. Exit status: 0 success, 1 runtime
  * failure (I/O), 2 usage or bad input, 130 interrupted. */
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -195,14 +196,20 @@ static int cmd_render(int argc, char **argv)
         return st == PRISM_ERR_NOMEM ? 1 : 2;
     }
     double aspect = prism_scene_aspect(scene);
-    if (!(aspect > 0))
+    if (!(aspect > 0) || !isfinite(aspect))
         aspect = 1;
-    if (!width)
-        width = scene_path ? 512 : (height ? (int)(height * aspect + 0.5) : 1280);
-    if (!height)
-        height = (int)(width / aspect + 0.5);
-    if (height < 1)
-        height = 1;
+    /* Sizes derived from the aspect ratio are checked in double before they
+     * become ints: an absurd ratio is an error, not an overflow. */
+    double w = width ? width : scene_path ? 512 : (height ? floor(height * aspect + 0.5) : 1280);
+    double h = height ? height : floor(w / aspect + 0.5);
+    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
+        fprintf(stderr, "prism: the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
+                        "(use --width and --height)\n", aspect, w, h);
+        prism_scene_free(scene);
+        return 2;
+    }
+    width = (int)w;
+    height = (int)h;
     opt.width = width;
     opt.height = height;
 

@@ -177,14 +177,20 @@ typedef struct {
 
 static inline int obj_bin(float c, float origin, float scale)
 {
-    int b = (int)((c - origin) * scale);
-    return b < 0 ? 0 : (b >= N_BINS ? N_BINS - 1 : b);
+    /* Clamp in float first: a huge scale (a thin node) must not overflow the int conversion. */
+    float f = (c - origin) * scale;
+    if (!(f > 0))
+        return 0;
+    return f >= (float)N_BINS ? N_BINS - 1 : (int)f;
 }
 
 static inline int sp_bin(float x, float origin, float scale)
 {
-    int b = (int)((x - origin) * scale);
-    return b < 0 ? 0 : (b >= N_SPATIAL_BINS ? N_SPATIAL_BINS - 1 : b);
+    /* Clamp in float first: a huge scale (a thin node) must not overflow the int conversion. */
+    float f = (x - origin) * scale;
+    if (!(f > 0))
+        return 0;
+    return f >= (float)N_SPATIAL_BINS ? N_SPATIAL_BINS - 1 : (int)f;
 }
 
 /* Bounds of (triangle ref->id) ∩ {a <= x_axis <= b} ∩ ref's box. The

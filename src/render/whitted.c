@@ -4,7 +4,9 @@
  * a transmissive surface is also lit from behind. Reflection and refraction
  * weights come from whitted_split. One code path serves RGB and single
  * wavelengths: at wavelength lambda every colour becomes its spectral value,
- * carried in all three channels (lambda = 0 means RGB). */
+ * carried in all three channels (lambda = 0 means RGB). The course model's
+ * side rules (shading-normal sign, unseen back faces) are listed in
+ * docs/scene-format.md, "Renderer semantics". */
 #include "whitted.h"
 
 #include <math.h>
@@ -71,15 +73,16 @@ static double interior_index(const material *m, double lambda)
 
 static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda);
 
-static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, double lambda)
+static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, bool lit,
+                         double lambda)
 {
     const scene *s = w->s;
     rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
     bool transmissive = material_is_transmissive(m);
     /* A surface with no diffuse or specular term reflects no light directly:
      * skip its shadow rays (clear glass, water drops). Only for speed. */
-    if (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) && m->color_map[MAT_KD] < 0 &&
-        m->color_map[MAT_KS] < 0)
+    if (!lit || (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) && m->color_map[MAT_KD] < 0 &&
+                 m->color_map[MAT_KS] < 0))
         return L;
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
@@ -118,6 +121,60 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
     }
     return L;
+}
+
+/* The course's shading normal where it differs in sign from surface_hit.ns
+ * (which keeps the invariant "same side as ng" for the physically based
+ * models), or false where they agree:
+ *  - a smooth-shaded mesh: the interpolated vertex normal as it is, not
+ *    turned to the side of the triangle's winding;
+ *  - the top cap of a capped cone: the course's cone code gives it the
+ *    normal that points along the ray, from either side (its bottom cap's
+ *    faces the ray). */
+static bool course_shading_normal(const scene *s, const surface_hit *h, const ray *r, vec3 *out)
+{
+    const object *o = &s->objects[h->object];
+    if (o->kind == OBJ_CONE && o->capped) {
+        /* Object-space normal of the hit, n_obj ~ fwd^T ng (ng ~ inv^T n_obj). */
+        const affine *f = &o->xf.fwd;
+        vec3 g = h->ng;
+        vec3 n = v3(f->m[0][0] * g.x + f->m[1][0] * g.y + f->m[2][0] * g.z,
+                    f->m[0][1] * g.x + f->m[1][1] * g.y + f->m[2][1] * g.z,
+                    f->m[0][2] * g.x + f->m[1][2] * g.y + f->m[2][2] * g.z);
+        bool axial = fabs(n.x) + fabs(n.y) <= 1e-9 * fabs(n.z);
+        if (!axial || !(affine_point(&o->xf.inv, h->p).z > 0.5 * o->height))
+            return false;
+        *out = v3_dot(r->dir, h->ns) > 0 ? h->ns : v3_neg(h->ns);
+        return true;
+    }
+    if (o->kind != OBJ_MESH || !s->meshes[o->mesh]->normals)
+        return false;
+    const mesh *m = s->meshes[o->mesh];
+    const uint32_t *ix = m->indices + 3 * (size_t)h->prim;
+    double b1 = h->b1, b2 = h->b2, b0 = 1 - b1 - b2;
+    const float *a = m->normals + 3 * (size_t)ix[0], *b = m->normals + 3 * (size_t)ix[1],
+                *c = m->normals + 3 * (size_t)ix[2];
+    vec3 nv = v3(b0 * a[0] + b1 * b[0] + b2 * c[0], b0 * a[1] + b1 * b[1] + b2 * c[1],
+                 b0 * a[2] + b1 * b[2] + b2 * c[2]);
+    /* The same vector as h->ns up to sign: only the sign is taken from it. */
+    *out = v3_dot(xf_normal(&o->xf, nv), h->ns) < 0 ? v3_neg(h->ns) : h->ns;
+    return true;
+}
+
+/* Back faces passed before a hit is accepted anyway (a bound for
+ * pathological input only: each pass leaves the face it met). */
+#define MAX_BACKFACE_SKIPS 4096
+
+/* The course model does not see an opaque mesh from behind (the clockwise
+ * side of its triangles): eye, mirror and refracted rays pass through, while
+ * shadow rays (scene_shadow) are still blocked from both sides. */
+static bool course_invisible(const scene *s, const surface_hit *h, vec3 dir)
+{
+    const object *o = &s->objects[h->object];
+    if (o->kind != OBJ_MESH)
+        return false;
+    const material *m = &s->materials[o->material];
+    return m->fresnel == FRESNEL_NONE && !material_is_transmissive(m) && v3_dot(dir, h->ng) > 0;
 }
 
 static bool worth_tracing(rgb weight, rgb w, double min_weight)
@@ -174,12 +231,24 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     const material *med = medium >= 0 ? &s->materials[s->objects[medium].material] : NULL;
     rgb kt_medium = med ? at_lambda(med->color[MAT_KT], lambda, SPECTRUM_REFLECTANCE) : rgb_gray(1);
     bool absorbing = med && med->transmission == TRANSMIT_DISTANCE;
-    if (!scene_intersect(s, r, INFINITY, &h, w->stats)) {
-        rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
-        if (absorbing) /* an infinite path through an absorbing medium: kt^inf */
-            env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
-        return env;
+    /* t_skip: the part of the ray (units of |dir|) spent passing through
+     * back faces that the course model does not see. */
+    double t_skip = 0;
+    ray q = *r;
+    for (int skips = 0;; skips++) {
+        if (!scene_intersect(s, &q, INFINITY, &h, w->stats)) {
+            rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
+            if (absorbing) /* an infinite path through an absorbing medium: kt^inf */
+                env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
+            return env;
+        }
+        if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir))
+            break;
+        vec3 org = offset_ray_origin(h.p, h.p_err, h.ng, r->dir);
+        t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
+        q = ray_make(org, r->dir);
     }
+    h.t += t_skip;
     material m;
     surface_material(s, &h, &m);
     material_at_lambda(&m, lambda);
@@ -192,6 +261,10 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
      * ray, so a ray always arrives from outside. */
     const object *ob = &s->objects[h.object];
     bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
+    vec3 ns_course;
+    bool course_ns = m.fresnel == FRESNEL_NONE && course_shading_normal(s, &h, r, &ns_course);
+    if (course_ns)
+        h.ns = ns_course;
     bool front = v3_dot(r->dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
     bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
     /* Shade with the normal on the viewer's side. */
@@ -202,7 +275,10 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
      * is lit by the lights in front of it. Every other surface is lit on the
      * side it is seen from. */
     bool one_sided = ob->kind == OBJ_MESH && !s->meshes[ob->mesh]->normals;
-    rgb L = local_shading(w, &h, &m, one_sided ? h.ns : N, V, lambda);
+    /* An opaque smooth-shaded mesh or cone top cap seen from behind its
+     * course shading normal gets no direct light (shell 30.8 -> 96 dB). */
+    bool lit = !(course_ns && !front && !material_is_transmissive(&m));
+    rgb L = local_shading(w, &h, &m, one_sided ? h.ns : N, V, lit, lambda);
 
     if (depth < w->max_depth) {
         if (lambda <= 0 && m.disp.kind != DISPERSION_NONE && material_is_transmissive(&m)) {

@@ -61,11 +61,10 @@ typedef struct {
 } known_gap;
 
 static const known_gap known_gaps[] = {
-    {"polymesh/dragon2", false, 33.0, "smooth-normal reflections where the shading normal faces away"},
-    {"polymesh/dragon5", false, 29.5, "smooth-normal reflections and shadow edge (as dragon2)"},
-    {"polymesh/shell", false, 30.0, "per-vertex materials on a flat mesh: not yet explained"},
-    {"polymesh/turtle", false, 37.5, "the course's cone top cap has an inverted normal (black in ref)"},
-    {"polymesh/dragon4", true, 19.0, "refraction through smooth-normal glass silhouettes: course rule unknown"},
+    {"polymesh/dragon2", false, 34.7, "smooth-normal mirror: self-reflections along the silhouettes differ"},
+    {"polymesh/dragon5", false, 29.7, "glass dragon highlights seen through long in-glass paths (as dragon4)"},
+    {"polymesh/dragon4", true, 19.0,
+     "glass dragon: long in-glass paths (TIR chains) run out of depth 5 dark; course rule unknown"},
     {"polymesh/dragon5", true, 19.0, "as dragon4 with the cube map"},
 };
 

@@ -34,6 +34,11 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
         mesh_free(me);
         return prism_set_error(err, PRISM_ERR_PARSE, path, 0, 0, "expected a mesh with triangles, found none");
     }
+    /* Scanned meshes rarely carry normals; smooth ones read better than facets. */
+    if (!me->normals && mesh_generate_normals(me) != 0) {
+        mesh_free(me);
+        return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory");
+    }
     vec3 lo = v3(INFINITY, INFINITY, INFINITY), hi = v3(-INFINITY, -INFINITY, -INFINITY);
     for (size_t i = 0; i < me->n_vertices; i++) {
         const float *p = me->positions + 3 * i;
@@ -76,6 +81,11 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
     grey.color[MAT_KA] = rgb_gray(0.7);
     grey.color[MAT_KS] = rgb_gray(0.2);
     grey.scalar[MAT_SHININESS] = 32;
+    /* Schlick from R0 = kr, like polished plastic; a Fresnel material is also
+     * two-sided (the course's back-face rule is for fresnel = none), so
+     * meshes from the web with mixed winding show no holes. */
+    grey.color[MAT_KR] = rgb_gray(0.04);
+    grey.fresnel = FRESNEL_SCHLICK;
     material floor = material_default();
     floor.color[MAT_KD] = rgb_gray(0.5);
     floor.color[MAT_KA] = rgb_gray(0.5);

@@ -73,6 +73,7 @@ typedef struct {
     int quiet;
     struct timespec start;
     int last_shown;
+    double last_time; /* seconds since start at the last redraw */
 } progress_state;
 
 static double seconds_since(const struct timespec *t0)
@@ -86,10 +87,12 @@ static void show_progress(void *user, int done, int total)
 {
     progress_state *p = user;
     int permille = (int)(1000.0 * done / total);
-    if (permille == p->last_shown && done != total)
+    double el = seconds_since(&p->start);
+    /* Redraw at most ten times a second: a terminal is slower than tiles. */
+    if (done != total && (permille == p->last_shown || el - p->last_time < 0.1))
         return;
     p->last_shown = permille;
-    double el = seconds_since(&p->start);
+    p->last_time = el;
     double eta = done > 0 ? el * (total - done) / done : 0;
     int width = 40, fill = (int)((double)width * done / total);
     char bar[64];
@@ -213,7 +216,7 @@ static int cmd_render(int argc, char **argv)
     opt.width = width;
     opt.height = height;
 
-    progress_state ps = {quiet, {0, 0}, -1};
+    progress_state ps = {quiet, {0, 0}, -1, -1};
     clock_gettime(CLOCK_MONOTONIC, &ps.start);
     if (!quiet && isatty(STDERR_FILENO)) {
         opt.progress = show_progress;

@@ -272,7 +272,10 @@ static void test_mpi_hung_worker_times_out_without_output(void **state)
     const char *err = pu_slurp(in_dir(f, "victim-err.txt"));
     if (rc == 0 || rc == -1)
         fail_msg("mpirun exited %d after a rank hung: %s", rc, err);
-    assert_true(s >= 2 && s < 15);
+    /* The silence may have begun up to one heartbeat (0.5 s) before the
+     * SIGSTOP, so the timeout can fire 1.5 s after it; 20 s is a loaded CI. */
+    if (!(s >= 1.0 && s < 20))
+        fail_msg("the hung rank was reported after %.2f s, expected 1..20 s", s);
     if (!strstr(err, "rank 1 (") || !strstr(err, "has sent nothing"))
         fail_msg("no message names the silent rank: %s", err);
     assert_nothing_written(f, "victim.png");

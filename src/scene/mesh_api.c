@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "../accel/mesh_bvh.h"
@@ -23,6 +24,12 @@ prism_status mesh_read_file(const char *path, char **data, size_t *size, prism_e
     FILE *f = fopen(path, "rb");
     if (!f)
         return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot open: %s", strerror(errno));
+    /* A FIFO or device could block or never end: meshes are regular files. */
+    struct stat sb;
+    if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
+        fclose(f);
+        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "expected a regular file as mesh");
+    }
     char *buf = NULL;
     size_t n = 0, cap = 0;
     if (fseek(f, 0, SEEK_END) == 0) {

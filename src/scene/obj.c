@@ -12,6 +12,9 @@
 #include "mesh_io.h"
 #include "../base/error.h"
 
+/* Largest value of v, vt and vn (as in ply.c, whose comment says why). */
+#define MESH_MAX_COORD 1e12
+
 typedef struct {
     void *p;
     size_t n, cap, elem; /* n elements of elem bytes */
@@ -54,7 +57,7 @@ static int read_floats(const char **s, const char *eol, float *out, int max, int
             break;
         char *e;
         double v = strtod(p, &e);
-        if (e == p || (e < eol && !is_space(*e) && *e != '#') || !isfinite(v) || fabs(v) > 3.4e38) {
+        if (e == p || (e < eol && !is_space(*e) && *e != '#') || !isfinite(v) || fabs(v) > MESH_MAX_COORD) {
             *bad_col = (int)(p - line) + 1;
             return -1;
         }
@@ -117,7 +120,8 @@ prism_status obj_parse(const char *name, const char *data, size_t size, mesh **o
             s += 1;
             int n = read_floats(&s, eol, v, 4, &col, ls);
             if (n < 0) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, col, "bad or non-finite vertex coordinate");
+                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, col,
+                                     "bad, non-finite or too large (beyond 1e12) vertex coordinate");
                 goto done;
             }
             if (n < 3) {

@@ -14,6 +14,11 @@
 
 #define MAX_ELEMS 16
 #define MAX_PROPS 64
+/* Largest vertex value (also in obj.c and ray_parser.c): the watertight
+ * triangle test forms products of three coordinates relative to the ray
+ * origin in float, and 3 (2e12)^3 = 2.4e37 stays below FLT_MAX = 3.4e38
+ * (tests/render/test_torture.c). */
+#define MESH_MAX_COORD 1e12
 
 typedef enum { T_NONE, T_I8, T_U8, T_I16, T_U16, T_I32, T_U32, T_F32, T_F64 } ptype;
 
@@ -28,6 +33,7 @@ typedef struct {
     size_t count;
     pprop props[MAX_PROPS];
     int n_props;
+    int line;         /* header line of its `element` statement, for errors */
 } pelem;
 
 enum { FMT_ASCII, FMT_LE, FMT_BE };
@@ -35,8 +41,11 @@ enum { FMT_ASCII, FMT_LE, FMT_BE };
 typedef struct {
     const char *name; /* file name for messages */
     const char *base, *p, *end;
+    const char *tok;  /* start of the last value read (or tried), for error positions */
+    const char *line_start; /* ascii: first byte of the current line */
     int line;         /* ascii: current line, 1-based */
     int format;
+    int header_end_line; /* line of end_header */
     prism_error *err;
 } reader;
 
@@ -62,6 +71,7 @@ static ptype parse_type(const char *s)
 static int read_binary(reader *r, ptype t, double *out)
 {
     int n = type_size[t];
+    r->tok = r->p;
     if (r->end - r->p < n)
         return 0;
     unsigned char b[8];
@@ -92,10 +102,13 @@ static int read_binary(reader *r, ptype t, double *out)
 static int read_ascii(reader *r, ptype t, double *out)
 {
     while (r->p < r->end && (*r->p == ' ' || *r->p == '\t' || *r->p == '\r' || *r->p == '\n')) {
-        if (*r->p == '\n')
+        if (*r->p == '\n') {
             r->line++;
+            r->line_start = r->p + 1;
+        }
         r->p++;
     }
+    r->tok = r->p;
     if (r->p >= r->end)
         return 0;
     char *e;
@@ -115,12 +128,14 @@ static int read_value(reader *r, ptype t, double *out)
     return r->format == FMT_ASCII ? read_ascii(r, t, out) : read_binary(r, t, out);
 }
 
+/* An error at the value last read: line and column in ascii, byte offset in binary. */
 static prism_status fail(reader *r, const char *msg, size_t item)
 {
     if (r->format == FMT_ASCII)
-        return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, r->line, 0, "%s (item %zu)", msg, item);
+        return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, r->line, (int)(r->tok - r->line_start) + 1,
+                               "%s (item %zu)", msg, item);
     return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, 0, 0, "%s (item %zu, byte offset %td)", msg, item,
-                           r->p - r->base);
+                           r->tok - r->base);
 }
 
 /* ---- header ---- */
@@ -132,6 +147,8 @@ static prism_status parse_header(reader *r, const char *data, size_t size, pelem
     *n_el = 0;
     int have_format = 0;
     for (;;) {
+        if (p >= end && line == 0)
+            return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, 1, 1, "not a PLY file (no 'ply' magic)");
         if (p >= end)
             return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, line, 0, "header has no end_header");
         const char *eol = memchr(p, '\n', (size_t)(end - p));
@@ -182,6 +199,7 @@ static prism_status parse_header(reader *r, const char *data, size_t size, pelem
             memset(x, 0, sizeof *x);
             snprintf(x->name, sizeof x->name, "%s", w[1]);
             x->count = (size_t)cnt;
+            x->line = line;
         } else if (strcmp(w[0], "property") == 0) {
             if (*n_el == 0)
                 return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, line, 0, "property before element");
@@ -213,7 +231,10 @@ static prism_status parse_header(reader *r, const char *data, size_t size, pelem
     if (!have_format)
         return prism_set_error(r->err, PRISM_ERR_PARSE, r->name, line, 0, "header has no format line");
     r->p = p;
+    r->tok = p;
+    r->line_start = p;
     r->line = line + 1;
+    r->header_end_line = line;
     return PRISM_OK;
 }
 
@@ -237,7 +258,7 @@ static size_t min_item_size(const pelem *e, int format)
 
 prism_status ply_parse(const char *name, const char *data, size_t size, mesh **out, prism_error *err)
 {
-    reader r = {name, data, data, data + size, 0, FMT_ASCII, err};
+    reader r = {name, data, data, data + size, data, data, 0, FMT_ASCII, 0, err};
     pelem *el = malloc(MAX_ELEMS * sizeof *el);
     mesh *m = NULL;
     uint32_t *tris = NULL;
@@ -258,12 +279,13 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
             ef = &el[i];
     }
     if (!ev) {
-        st = prism_set_error(err, PRISM_ERR_PARSE, name, 0, 0, "no vertex element");
+        st = prism_set_error(err, PRISM_ERR_PARSE, name, r.header_end_line, 0,
+                             "expected a vertex element in the header, found none");
         goto done;
     }
     int px = find_prop(ev, "x"), py = find_prop(ev, "y"), pz = find_prop(ev, "z");
     if (px < 0 || py < 0 || pz < 0) {
-        st = prism_set_error(err, PRISM_ERR_PARSE, name, 0, 0, "vertex element lacks x, y or z");
+        st = prism_set_error(err, PRISM_ERR_PARSE, name, ev->line, 0, "vertex element lacks x, y or z");
         goto done;
     }
     int pn[3] = {find_prop(ev, "nx"), find_prop(ev, "ny"), find_prop(ev, "nz")};
@@ -284,7 +306,7 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
         if (pf < 0)
             pf = find_prop(ef, "vertex_index");
         if (pf < 0 || ef->props[pf].count_type == T_NONE) {
-            st = prism_set_error(err, PRISM_ERR_PARSE, name, 0, 0, "face element lacks a vertex_indices list");
+            st = prism_set_error(err, PRISM_ERR_PARSE, name, ef->line, 0, "face element lacks a vertex_indices list");
             goto done;
         }
     }
@@ -294,20 +316,21 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
         for (int i = 0; i < n_el; i++) {
             size_t s = min_item_size(&el[i], r.format);
             if (s && el[i].count > (size_t)(r.end - r.p) / s) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, 0, 0,
+                st = prism_set_error(err, PRISM_ERR_PARSE, name, el[i].line, 0,
                                      "element '%s' count %zu is larger than the file allows", el[i].name, el[i].count);
                 goto done;
             }
             need += el[i].count * s;
         }
         if (need > (size_t)(r.end - r.p)) {
-            st = prism_set_error(err, PRISM_ERR_PARSE, name, 0, 0, "element counts are larger than the file allows");
+            st = prism_set_error(err, PRISM_ERR_PARSE, name, r.header_end_line, 0,
+                                 "element counts are larger than the file allows");
             goto done;
         }
     }
     size_t nv = ev->count, nf = ef ? ef->count : 0;
     if (nv > UINT32_MAX) {
-        st = prism_set_error(err, PRISM_ERR_RANGE, name, 0, 0, "too many vertices");
+        st = prism_set_error(err, PRISM_ERR_RANGE, name, ev->line, 0, "too many vertices");
         goto done;
     }
     m = mesh_create(nv, 0);
@@ -321,6 +344,8 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
 
     for (int e = 0; e < n_el; e++) {
         const pelem *x = &el[e];
+        if (x->n_props == 0)
+            continue; /* its items take no bytes: a huge count must not spin */
         for (size_t i = 0; i < x->count; i++) {
             for (int k = 0; k < x->n_props; k++) {
                 const pprop *pr = &x->props[k];
@@ -334,8 +359,12 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
                         int role = k == px ? 0 : k == py ? 1 : k == pz ? 2 : -1;
                         if (role >= 0 || (has_n && (k == pn[0] || k == pn[1] || k == pn[2])) ||
                             (has_uv && (k == pu || k == pv))) {
-                            if (!isfinite(v) || fabs(v) > 3.4e38) {
+                            if (!isfinite(v)) {
                                 st = fail(&r, "non-finite vertex coordinate", i);
+                                goto done;
+                            }
+                            if (fabs(v) > MESH_MAX_COORD) {
+                                st = fail(&r, "vertex value beyond the limit of 1e12 in magnitude", i);
                                 goto done;
                             }
                         }
@@ -357,6 +386,14 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
                 double cnt_d;
                 if (!read_value(&r, pr->count_type, &cnt_d) || cnt_d < 0) {
                     st = fail(&r, r.p >= r.end ? "file ends early" : "bad list count", i);
+                    goto done;
+                }
+                /* Each list value takes at least its size (binary) or a digit
+                 * and a space (ascii): a longer list than the rest of the file
+                 * is refused before anything is reserved for it. */
+                size_t per = r.format == FMT_ASCII ? 2 : (size_t)type_size[pr->type];
+                if (cnt_d > (double)((size_t)(r.end - r.p) / per + 1)) {
+                    st = fail(&r, "file ends early (list longer than the rest of the file)", i);
                     goto done;
                 }
                 size_t cnt = (size_t)cnt_d;

@@ -162,11 +162,21 @@ static bool vec3_tuple(parser *p, vec3 *out, const char *what)
     return true;
 }
 
+/* Largest colour component: the course's scenes stay below 10; this bound
+ * keeps radiance far from overflow through a few bounces (pixels are float). */
+#define RAY_MAX_COLOR 1e6
+
 static bool rgb_tuple(parser *p, rgb *out, const char *what)
 {
+    ray_token at = p->tok;
     double v[3];
     if (!tuple(p, v, 3, what))
         return false;
+    for (int i = 0; i < 3; i++)
+        if (!(v[i] >= 0 && v[i] <= RAY_MAX_COLOR))
+            return error_at(p, PRISM_ERR_RANGE, at.line, at.col,
+                            "expected colour components in [0, %g], found (%g,%g,%g)", RAY_MAX_COLOR, v[0], v[1],
+                            v[2]);
     *out = rgb_make(v[0], v[1], v[2]);
     return true;
 }
@@ -574,8 +584,16 @@ static bool camera_block(parser *p)
         if (is_word(p, "position") || is_word(p, "viewdir") || is_word(p, "updir")) {
             next(p);
             vec3 v;
-            if (!equals(p, &key) || !vec3_tuple(p, &v, "a vector (x,y,z)"))
+            ray_token at = p->tok;
+            if (!equals(p, &key) || (at = p->tok, !vec3_tuple(p, &v, "a vector (x,y,z)")))
                 return false;
+            /* The image plane is built from viewdir and updir: a zero (or
+             * underflowing) or overflowing length leaves it without a direction. */
+            double len2 = v3_length2(v);
+            if (!ray_token_is(&key, "position") && !(len2 > 0 && isfinite(len2)))
+                return error_at(p, PRISM_ERR_RANGE, at.line, at.col,
+                                "expected a non-zero, finite %.*s, found (%g,%g,%g)", (int)key.len,
+                                key.start, v.x, v.y, v.z);
             if (ray_token_is(&key, "position")) {
                 c->position = v;
             } else if (ray_token_is(&key, "viewdir")) {
@@ -598,9 +616,13 @@ static bool camera_block(parser *p)
                                     "expected a field of view in (0, 180) degrees, found %g", x);
                 c->fov_deg = x;
             } else {
+                /* The image height is width / aspect, in 1..65536 pixels. */
                 if (!(x > 0))
                     return error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected an aspect ratio > 0, found %g",
                                     x);
+                if (!(x >= 1.0 / 65536 && x <= 65536))
+                    return error_at(p, PRISM_ERR_RANGE, at.line, at.col,
+                                    "expected an aspect ratio in [1/65536, 65536], found %g", x);
                 c->aspect = x;
             }
         } else if (is_word(p, "quaternian")) {
@@ -630,6 +652,13 @@ static bool camera_block(parser *p)
     if (has_view != has_up)
         return error_at(p, PRISM_ERR_PARSE, p->tok.line, p->tok.col, "expected %s in this camera (line %d), found '}'",
                         has_view ? "updir with viewdir" : "viewdir with updir", kw.line);
+    /* updir x viewdir spans the image's horizontal: parallel vectors leave none. */
+    double cross2 = v3_length2(v3_cross(c->up, c->look));
+    if (!(cross2 > 0 && isfinite(cross2)))
+        return error_at(p, PRISM_ERR_RANGE, p->tok.line, p->tok.col,
+                        "expected updir not parallel to viewdir in this camera (line %d), found updir (%g,%g,%g) and "
+                        "viewdir (%g,%g,%g)",
+                        kw.line, c->up.x, c->up.y, c->up.z, c->look.x, c->look.y, c->look.z);
     return next(p);
 }
 
@@ -695,8 +724,13 @@ static bool light_block(parser *p)
                              is_word(p, "quadratic_attenuation_coeff"))) {
             next(p);
             double x;
-            if (!equals(p, &key) || !number(p, &x, "a number"))
+            ray_token at = p->tok;
+            if (!equals(p, &key) || (at = p->tok, !number(p, &x, "a number")))
                 return false;
+            /* f = min(1, 1/(a + b d + c d^2)) is a fraction only for a, b, c >= 0. */
+            if (!(x >= 0))
+                return error_at(p, PRISM_ERR_RANGE, at.line, at.col,
+                                "expected an attenuation coefficient >= 0, found %g", x);
             if (key.start[0] == 'c')
                 l.atten_const = x;
             else if (key.start[0] == 'l')
@@ -917,12 +951,14 @@ static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data
     }
 }
 
+/* Mesh values are stored in float and multiplied pairwise by the triangle
+ * test: the same cap as the PLY and OBJ loaders (ply.c, MESH_MAX_COORD). */
 static bool float_range(parser *p, const ray_token *at, const double *v, int n)
 {
     for (int i = 0; i < n; i++)
-        if (fabs(v[i]) > FLT_MAX)
+        if (fabs(v[i]) > 1e12)
             return error_at(p, PRISM_ERR_RANGE, at->line, at->col,
-                            "expected coordinates within single-precision range, found %g", v[i]);
+                            "expected mesh values of magnitude at most 1e12, found %g", v[i]);
     return true;
 }
 
@@ -1217,7 +1253,7 @@ static bool trimesh_file(parser *p, trimesh_data *d)
     if (prism_mesh_load(path, &me, &merr) != PRISM_OK) {
         char where[64] = "";
         if (merr.line > 0)
-            snprintf(where, sizeof where, " at %d:%d", merr.line, merr.col);
+            snprintf(where, sizeof where, " at %d:%d", merr.line, merr.col > 0 ? merr.col : 1);
         return error_at(p, merr.code ? merr.code : PRISM_ERR_IO, at.line, at.col,
                         "expected a readable PLY or OBJ mesh, found \"%s\" (%s%s)", rel, merr.msg, where);
     }

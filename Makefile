@@ -4,7 +4,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 DEBIAN_PACKAGES = build-essential cmake pkg-config clang libpng-dev libstb-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin
 
-.PHONY: all deps build run test asan clean
+.PHONY: all deps build run test asan fuzz clean
 
 all: build
 
@@ -36,6 +36,12 @@ asan: deps
 	@CC=clang cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DPRISM_SANITIZE=ON -DPRISM_WERROR=ON >/dev/null
 	@cmake --build build-asan -j $(JOBS)
 	cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS)
+
+# Each libFuzzer target for FUZZ_SECONDS in turn (fuzz/README.md).
+FUZZ_SECONDS ?= 1800
+fuzz: deps
+	fuzz/build.sh
+	for t in ray ply obj texture; do fuzz/run.sh $$t $(FUZZ_SECONDS) || exit 1; done
 
 clean:
 	rm -rf $(BUILD) build-asan

@@ -2,7 +2,7 @@
 # prism.png; `make test` builds and runs every test.
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
-DEBIAN_PACKAGES = build-essential cmake pkg-config clang libpng-dev libstb-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin
+DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev libpng-dev libstb-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin
 
 .PHONY: all deps build run test asan fuzz clean
 
@@ -41,7 +41,8 @@ asan: deps
 FUZZ_SECONDS ?= 1800
 fuzz: deps
 	fuzz/build.sh
+	fuzz/make_seeds.sh
 	for t in ray ply obj texture; do fuzz/run.sh $$t $(FUZZ_SECONDS) || exit 1; done
 
 clean:
-	rm -rf $(BUILD) build-asan
+	rm -rf $(BUILD) build-asan fuzz/build fuzz/corpus fuzz/corpus-seed fuzz/artifacts

@@ -1,6 +1,7 @@
 /* render.c - the frame: tiles handed out from a shared atomic counter to
  * worker threads, N stratified samples per pixel with a box filter, per-pixel
  * seeding so the bytes do not depend on the thread count. */
+#include <float.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -75,6 +76,11 @@ static void render_pixel(frame *f, int px, int py)
         }
     }
     sum = rgb_scale(sum, 1.0 / (n * n));
+    /* The film stores floats: NaN is black, anything larger is the largest float. */
+    double c[3] = {sum.r, sum.g, sum.b};
+    for (int k = 0; k < 3; k++)
+        c[k] = c[k] > 0 ? (c[k] < FLT_MAX ? c[k] : FLT_MAX) : 0;
+    sum = rgb_make(c[0], c[1], c[2]);
     float *dst = f->img->pixels + 3 * ((size_t)(py - f->y0) * f->img->width + (px - f->x0));
     dst[0] = (float)sum.r, dst[1] = (float)sum.g, dst[2] = (float)sum.b;
 }
@@ -117,6 +123,10 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     if (opt->width <= 0 || opt->height <= 0 || opt->width > 65536 || opt->height > 65536)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "image size %dx%d is outside 1..65536",
                                opt->width, opt->height);
+    if ((double)opt->width * opt->height > (double)(1 << 28))
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0,
+                               "image of %dx%d pixels is over the limit of 2^28 pixels (3 GiB of film)", opt->width,
+                               opt->height);
     if (opt->spp < 1 || opt->spp > 65536)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
     if (opt->max_depth < 0 || opt->max_depth > 64)

@@ -1,7 +1,7 @@
 /* test_render_scene.c - renders of the built-in Whitted scene checked by
  * their properties: shadows, the mirror's reflection of the floor, the sky,
- * thread-count independence, and invariance under scaling and moving the
- * whole scene (no acne, no leaks at any scale). */
+ * thread-count independence, and the .ray copy of the scene. Invariance under
+ * scaling and moving the whole scene is in test_torture.c. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -146,73 +146,6 @@ static void test_one_and_two_threads_give_identical_pixels(void **state)
     prism_scene_free(s);
 }
 
-/* Applies p -> scale * p + offset to the whole scene, and rescales kt so that
- * kt^distance absorbs the same over the scaled distances. */
-static void transform_scene(scene *s, double scale, vec3 offset)
-{
-    transform S = xf_scale(v3(scale, scale, scale)), T = xf_translate(offset);
-    transform ST = xf_compose(&T, &S);
-    for (size_t i = 0; i < s->n_objects; i++)
-        s->objects[i].xf = xf_compose(&ST, &s->objects[i].xf);
-    s->camera.position = xf_point(&ST, s->camera.position);
-    for (size_t i = 0; i < s->n_lights; i++)
-        s->lights[i].position = xf_point(&ST, s->lights[i].position);
-    for (size_t i = 0; i < s->n_materials; i++) {
-        rgb *kt = &s->materials[i].color[MAT_KT];
-        *kt = rgb_make(pow(kt->r, 1 / scale), pow(kt->g, 1 / scale), pow(kt->b, 1 / scale));
-    }
-    prism_error err = {0};
-    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
-}
-
-static double psnr(const prism_image *a, const prism_image *b)
-{
-    double se = 0;
-    size_t n = (size_t)a->width * a->height * 3;
-    for (size_t i = 0; i < n; i++) {
-        double x = fmin(1, fmax(0, a->pixels[i])), y = fmin(1, fmax(0, b->pixels[i]));
-        se += (x - y) * (x - y);
-    }
-    double mse = se / (double)n;
-    return mse > 0 ? 10 * log10(1 / mse) : INFINITY;
-}
-
-static void check_transformed(double scale, vec3 offset)
-{
-    prism_scene *ref, *s;
-    prism_error err = {0};
-    assert_int_equal(prism_scene_create_default(&ref, &err), PRISM_OK);
-    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
-    transform_scene(s, scale, offset);
-    prism_image *a = render(ref, W, H, 1, 2), *b = render(s, W, H, 1, 2);
-    double p = psnr(a, b);
-    print_message("scale %g offset %g: PSNR %.1f dB\n", scale, offset.x, p);
-    /* 35 dB: the bar; acne or light leaks drop far below it. */
-    assert_true(p >= 35);
-    prism_image_free(a);
-    prism_image_free(b);
-    prism_scene_free(ref);
-    prism_scene_free(s);
-}
-
-static void test_scene_scaled_by_1e_minus_3_renders_the_same(void **state)
-{
-    (void)state;
-    check_transformed(1e-3, v3(0, 0, 0));
-}
-
-static void test_scene_scaled_by_1e4_renders_the_same(void **state)
-{
-    (void)state;
-    check_transformed(1e4, v3(0, 0, 0));
-}
-
-static void test_scene_moved_1e5_away_renders_the_same(void **state)
-{
-    (void)state;
-    check_transformed(1, v3(1e5, 0, 1e5));
-}
-
 static void test_whitted_ray_file_renders_like_the_built_in_scene(void **state)
 {
     (void)state;
@@ -237,9 +170,6 @@ int main(void)
         cmocka_unit_test(test_default_scene_mirror_sphere_shows_red_and_yellow),
         cmocka_unit_test(test_default_scene_background_is_sky_blue),
         cmocka_unit_test(test_one_and_two_threads_give_identical_pixels),
-        cmocka_unit_test(test_scene_scaled_by_1e_minus_3_renders_the_same),
-        cmocka_unit_test(test_scene_scaled_by_1e4_renders_the_same),
-        cmocka_unit_test(test_scene_moved_1e5_away_renders_the_same),
         cmocka_unit_test(test_whitted_ray_file_renders_like_the_built_in_scene),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

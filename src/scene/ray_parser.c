@@ -962,46 +962,35 @@ static bool float_range(parser *p, const ray_token *at, const double *v, int n)
     return true;
 }
 
-static bool point_item(parser *p, trimesh_data *d)
+/* One tuple of `arity` numbers appended to a growing list of doubles. */
+static bool tuple_item(parser *p, double **arr, size_t *n, size_t *cap, int arity, const char *list,
+                       const char *what)
 {
-    if (d->n_pts >= RAY_MAX_LIST)
-        return list_too_long(p, "points");
-    if (!reserve(p, (void **)&d->pts, d->n_pts, &d->cap_pts, 3 * sizeof(double)))
+    if (*n >= RAY_MAX_LIST)
+        return list_too_long(p, list);
+    if (!reserve(p, (void **)arr, *n, cap, (size_t)arity * sizeof(double)))
         return false;
     ray_token at = p->tok;
-    double *v = d->pts + 3 * d->n_pts;
-    if (!tuple(p, v, 3, "a point (x,y,z)") || !float_range(p, &at, v, 3))
+    double *v = *arr + (size_t)arity * *n;
+    if (!tuple(p, v, arity, what) || !float_range(p, &at, v, arity))
         return false;
-    d->n_pts++;
+    (*n)++;
     return true;
+}
+
+static bool point_item(parser *p, trimesh_data *d)
+{
+    return tuple_item(p, &d->pts, &d->n_pts, &d->cap_pts, 3, "points", "a point (x,y,z)");
 }
 
 static bool normal_item(parser *p, trimesh_data *d)
 {
-    if (d->n_normals >= RAY_MAX_LIST)
-        return list_too_long(p, "normals");
-    if (!reserve(p, (void **)&d->normals, d->n_normals, &d->cap_normals, 3 * sizeof(double)))
-        return false;
-    ray_token at = p->tok;
-    double *v = d->normals + 3 * d->n_normals;
-    if (!tuple(p, v, 3, "a normal (x,y,z)") || !float_range(p, &at, v, 3))
-        return false;
-    d->n_normals++;
-    return true;
+    return tuple_item(p, &d->normals, &d->n_normals, &d->cap_normals, 3, "normals", "a normal (x,y,z)");
 }
 
 static bool uv_item(parser *p, trimesh_data *d)
 {
-    if (d->n_uvs >= RAY_MAX_LIST)
-        return list_too_long(p, "texture coordinates");
-    if (!reserve(p, (void **)&d->uvs, d->n_uvs, &d->cap_uvs, 2 * sizeof(double)))
-        return false;
-    ray_token at = p->tok;
-    double *v = d->uvs + 2 * d->n_uvs;
-    if (!tuple(p, v, 2, "texture coordinates (u,v)") || !float_range(p, &at, v, 2))
-        return false;
-    d->n_uvs++;
-    return true;
+    return tuple_item(p, &d->uvs, &d->n_uvs, &d->cap_uvs, 2, "texture coordinates", "texture coordinates (u,v)");
 }
 
 static bool material_item(parser *p, trimesh_data *d)

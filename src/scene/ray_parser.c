@@ -1064,16 +1064,22 @@ static bool count_matches(parser *p, const trimesh_data *d, int which, size_t n,
                     "expected %zu %s (one per point), found %zu", want, what, n);
 }
 
-/* Vertex normals as the course computes them for `gennormals`: the
- * normalized sum of the UNIT normals of the adjacent faces (each face counts
- * once, whatever its area). Returns false on out of memory. */
+/* Vertex normals as the course computes them for `gennormals`: the MEAN of
+ * the unit normals of the adjacent faces, left unnormalized. Its length
+ * (1 on flat ground, less where the surface bends) weights the vertex in
+ * the barycentric interpolation, which normalizes only at the hit; storing
+ * unit normals instead turns highlights and reflections by a degree or two
+ * (polymesh/dragon2: 35.2 -> 61.2 dB). Returns false on out of memory. */
 static bool course_vertex_normals(mesh *me)
 {
-    float *n = calloc(me->n_vertices ? me->n_vertices * 3 : 1, sizeof(float));
-    double *acc = calloc(me->n_vertices ? me->n_vertices * 3 : 1, sizeof(double));
-    if (!n || !acc) {
+    size_t nv = me->n_vertices ? me->n_vertices : 1;
+    float *n = calloc(nv * 3, sizeof(float));
+    double *acc = calloc(nv * 3, sizeof(double));
+    uint32_t *faces = calloc(nv, sizeof(uint32_t));
+    if (!n || !acc || !faces) {
         free(n);
         free(acc);
+        free(faces);
         return false;
     }
     for (size_t t = 0; t < me->n_triangles; t++) {
@@ -1085,13 +1091,14 @@ static bool course_vertex_normals(mesh *me)
             acc[3 * ix[k]] += fn.x;
             acc[3 * ix[k] + 1] += fn.y;
             acc[3 * ix[k] + 2] += fn.z;
+            faces[ix[k]]++;
         }
     }
-    for (size_t v = 0; v < me->n_vertices; v++) {
-        vec3 u = v3_normalize(v3(acc[3 * v], acc[3 * v + 1], acc[3 * v + 2]));
-        n[3 * v] = (float)u.x, n[3 * v + 1] = (float)u.y, n[3 * v + 2] = (float)u.z;
-    }
+    for (size_t v = 0; v < me->n_vertices; v++)
+        for (int k = 0; k < 3; k++)
+            n[3 * v + k] = faces[v] ? (float)(acc[3 * v + k] / faces[v]) : 0.0f;
     free(acc);
+    free(faces);
     free(me->normals);
     me->normals = n;
     return true;

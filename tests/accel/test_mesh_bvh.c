@@ -296,7 +296,7 @@ static void test_tfar_and_tnear_limit_hits(void **state)
         float o[3], d[3];
         random_ray(&r, o, d);
         float tn = (float)(0.5 * rnd(&r)), tf = tn + (float)rnd(&r);
-        mesh_hit h, g;
+        mesh_hit h = {0}, g = {0};
         bool bh = mesh_bvh_intersect(b, o, d, tn, tf, &h);
         bool bg = brute(&s, o, d, tn, tf, &g);
         assert_int_equal(bh, bg);

@@ -61,8 +61,7 @@ typedef struct {
 } known_gap;
 
 static const known_gap known_gaps[] = {
-    {"polymesh/dragon2", false, 34.7, "smooth-normal mirror: self-reflections along the silhouettes differ"},
-    {"polymesh/dragon5", false, 29.7, "glass dragon highlights seen through long in-glass paths (as dragon4)"},
+    {"polymesh/dragon5", false, 30.6, "glass dragon highlights seen through long in-glass paths (as dragon4)"},
     {"polymesh/dragon4", true, 19.0,
      "glass dragon: long in-glass paths (TIR chains) run out of depth 5 dark; course rule unknown"},
     {"polymesh/dragon5", true, 19.0, "as dragon4 with the cube map"},

@@ -458,15 +458,18 @@ static void test_trimesh_gennormals_weights_faces_equally(void **state)
     (void)state;
     /* Vertex 0 is shared by a big triangle in z = 0 (normal +z, area 50) and a
      * small one in y = 0 (n = (0,0,1)x(1,0,0) = +y, area 0.5). The course
-     * averages unit face normals: (0,1,1)/sqrt 2, not the area-weighted
-     * (0,1,100)/|.|. Float storage: 1e-6. */
+     * takes the MEAN of the unit face normals and keeps it unnormalized:
+     * (0,1,1)/2, length 1/sqrt 2 -- not the area-weighted (0,1,100)/|.| and
+     * not the unit (0,1,1)/sqrt 2. */
     scene *s = parse_ok(HDR "trimesh { points = ((0,0,0),(10,0,0),(0,10,0),(0,0,1),(1,0,0));\n"
                             " faces = ((0,1,2),(0,3,4)); gennormals; }\n");
     const float *n = s->meshes[0]->normals;
     assert_non_null(n);
-    assert_true(fabs(n[0]) < 1e-6 && fabs(n[1] - M_SQRT1_2) < 1e-6 && fabs(n[2] - M_SQRT1_2) < 1e-6);
-    /* Vertex 1 touches only the big triangle: +z. */
+    assert_true(n[0] == 0.0f && n[1] == 0.5f && n[2] == 0.5f);
+    /* Vertex 1 touches only the big triangle: +z, unit. */
     assert_true(n[3] == 0.0f && n[4] == 0.0f && n[5] == 1.0f);
+    /* Vertex 4 touches only the small one: +y. */
+    assert_true(n[12] == 0.0f && n[13] == 1.0f && n[14] == 0.0f);
     scene_free(s);
 }
 

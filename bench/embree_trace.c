@@ -73,7 +73,9 @@ int main(int argc, char **argv)
         return 1;
     fclose(f);
 
-    RTCDevice dev = rtcNewDevice(NULL);
+    /* EMBREE_CONFIG passes a device configuration, e.g. "verbose=2" for
+     * Embree's own build statistics (SAH cost, leaf fill). */
+    RTCDevice dev = rtcNewDevice(getenv("EMBREE_CONFIG"));
     double t0 = now_s();
     RTCScene scene = rtcNewScene(dev);
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <math.h>
 #include <png.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -12,6 +13,7 @@
 #include <unistd.h>
 
 #include "../base/error.h"
+#include "image_io.h"
 
 prism_image *prism_image_create(int width, int height)
 {
@@ -48,6 +50,68 @@ static double srgb_encode(double c)
     return c <= 0.0031308 ? 12.92 * c : 1.055 * pow(c, 1 / 2.4) - 0.055;
 }
 
+/* The 8-bit sRGB code of linear c: round(255 srgb(c)), the reference
+ * definition, which costs a pow per channel. */
+unsigned char image_srgb_byte_exact(float c) { return (unsigned char)floor(255 * srgb_encode(c) + 0.5); }
+
+/* The same codes from tables: threshold[k] is the least float whose exact
+ * code is >= k, found by bisection on float bit patterns (positive floats
+ * order like their bits); bucket[] holds the code at the start of each run
+ * of 2^15 floats (1/256 of an octave), from which a lookup steps up at most
+ * a code or two. So the answer equals image_srgb_byte_exact for every float
+ * (tests/io). A 1280x960 frame: 3.7M pow calls, ~50 ms serial after the
+ * render threads are done, become a load and a compare each. */
+#define SRGB_BUCKET_SHIFT 15
+#define SRGB_ONE_BITS 0x3f800000u /* 1.0f */
+static float srgb_threshold[256];
+static unsigned char srgb_bucket[(SRGB_ONE_BITS >> SRGB_BUCKET_SHIFT) + 1];
+static pthread_once_t srgb_once = PTHREAD_ONCE_INIT;
+
+static float float_of_bits(uint32_t b)
+{
+    float f;
+    memcpy(&f, &b, 4);
+    return f;
+}
+
+static void srgb_table_init(void)
+{
+    srgb_threshold[0] = 0;
+    for (int k = 1; k < 256; k++) {
+        uint32_t lo = 0, hi = SRGB_ONE_BITS; /* code(0) = 0 < k <= 255 = code(1) */
+        while (lo < hi) {
+            uint32_t mid = lo + (hi - lo) / 2;
+            if (image_srgb_byte_exact(float_of_bits(mid)) >= k)
+                hi = mid;
+            else
+                lo = mid + 1;
+        }
+        srgb_threshold[k] = float_of_bits(lo);
+    }
+    int k = 0;
+    for (uint32_t i = 0; i <= SRGB_ONE_BITS >> SRGB_BUCKET_SHIFT; i++) {
+        float start = float_of_bits(i << SRGB_BUCKET_SHIFT);
+        while (k < 255 && start >= srgb_threshold[k + 1])
+            k++;
+        srgb_bucket[i] = (unsigned char)k;
+    }
+}
+
+unsigned char image_srgb_byte(float c)
+{
+    pthread_once(&srgb_once, srgb_table_init);
+    if (!(c > 0))
+        return 0; /* NaN too */
+    if (c >= 1)
+        return 255;
+    uint32_t bits;
+    memcpy(&bits, &c, 4);
+    int k = srgb_bucket[bits >> SRGB_BUCKET_SHIFT];
+    while (k < 255 && c >= srgb_threshold[k + 1])
+        k++;
+    return (unsigned char)k;
+}
+
 static unsigned char to_byte(float c, int compat)
 {
     if (compat) {
@@ -55,7 +119,7 @@ static unsigned char to_byte(float c, int compat)
         double v = c > 0 ? (c < 1 ? c : 1) : 0;
         return (unsigned char)(255 * v);
     }
-    return (unsigned char)floor(255 * srgb_encode(c) + 0.5);
+    return image_srgb_byte(c);
 }
 
 static const char *extension(const char *path)
@@ -94,6 +158,11 @@ static prism_status write_png(FILE *fp, const prism_image *img, int compat, pris
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     if (!compat)
         png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    /* zlib level 3 with the Sub filter: a third of the default's time (the
+     * encoder runs alone after the render threads) for 4-17% larger files
+     * (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB). */
+    png_set_compression_level(png, 3);
+    png_set_filter(png, 0, PNG_FILTER_SUB);
     png_write_info(png, info);
     for (int y = 0; y < img->height; y++) {
         const float *src = img->pixels + (size_t)y * img->width * 3;
@@ -107,11 +176,19 @@ static prism_status write_png(FILE *fp, const prism_image *img, int compat, pris
     return PRISM_OK;
 }
 
-static prism_status write_ppm(FILE *fp, const prism_image *img, int compat)
+static prism_status write_ppm(FILE *fp, const prism_image *img, int compat, prism_error *err, const char *path)
 {
+    unsigned char *row = malloc((size_t)img->width * 3);
+    if (!row)
+        return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PPM");
     fprintf(fp, "P6\n%d %d\n255\n", img->width, img->height);
-    for (size_t i = 0; i < (size_t)img->width * img->height * 3; i++)
-        fputc(to_byte(img->pixels[i], compat), fp);
+    for (int y = 0; y < img->height; y++) {
+        const float *src = img->pixels + (size_t)y * img->width * 3;
+        for (int i = 0; i < img->width * 3; i++)
+            row[i] = to_byte(src[i], compat);
+        fwrite(row, 1, (size_t)img->width * 3, fp);
+    }
+    free(row);
     return PRISM_OK;
 }
 
@@ -150,8 +227,9 @@ prism_status prism_image_write(const prism_image *img, const char *path, int com
         free(tmp);
         return st;
     }
-    prism_status st = kind == 0 ? write_png(fp, img, compat, err, path) : kind == 1 ? write_ppm(fp, img, compat)
-                                                                                    : write_pfm(fp, img);
+    prism_status st = kind == 0   ? write_png(fp, img, compat, err, path)
+                      : kind == 1 ? write_ppm(fp, img, compat, err, path)
+                                  : write_pfm(fp, img);
     if (ferror(fp) && st == PRISM_OK)
         st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "write failed: %s", strerror(errno));
     if (fclose(fp) != 0 && st == PRISM_OK)

@@ -256,6 +256,96 @@ static size_t min_item_size(const pelem *e, int format)
     return s;
 }
 
+/* ---- fast paths for the common binary little-endian layouts ----
+ * They consume items while every value is plainly valid and stop before the
+ * first item that is not (a bad value, the end of the file, a layout they do
+ * not cover); the generic reader then resumes at that item, so errors read
+ * the same either way. Dragon (871k triangles): 0.18 -> 0.05 s. */
+
+/* Where vertex property k goes: dst[k] + 3*i or 2*i (NULL: skipped). */
+typedef struct {
+    float *dst[MAX_PROPS];
+    int stride[MAX_PROPS];
+} vertex_roles;
+
+static size_t fast_vertices(reader *r, const pelem *x, const vertex_roles *vr)
+{
+    if (r->format != FMT_LE)
+        return 0;
+    size_t size = 0;
+    for (int k = 0; k < x->n_props; k++) {
+        if (x->props[k].count_type != T_NONE || (vr->dst[k] && x->props[k].type != T_F32))
+            return 0;
+        size += (size_t)type_size[x->props[k].type];
+    }
+    size_t i = 0;
+    for (; i < x->count && (size_t)(r->end - r->p) >= size; i++) {
+        const char *q = r->p;
+        for (int k = 0; k < x->n_props; k++) {
+            if (vr->dst[k]) {
+                float v;
+                memcpy(&v, q, 4);
+                if (!(fabsf(v) <= (float)MESH_MAX_COORD)) /* also NaN */
+                    return i;
+                vr->dst[k][(size_t)vr->stride[k] * i] = v;
+            }
+            q += type_size[x->props[k].type];
+        }
+        r->p = q;
+    }
+    return i;
+}
+
+/* A face element holding only its index list, uchar counts and 32-bit
+ * indices. The triangle array grows as in the generic path. */
+static size_t fast_faces(reader *r, const pelem *x, size_t nv, uint32_t **tris, size_t *cap, size_t *n_tris)
+{
+    const pprop *pr = &x->props[0];
+    if (r->format != FMT_LE || x->n_props != 1 || (pr->count_type != T_U8 && pr->count_type != T_I8) ||
+        (pr->type != T_I32 && pr->type != T_U32))
+        return 0;
+    size_t i = 0;
+    for (; i < x->count; i++) {
+        if (r->end - r->p < 1)
+            return i;
+        size_t cnt = pr->count_type == T_U8 ? (unsigned char)r->p[0] : (size_t)(signed char)r->p[0];
+        if (pr->count_type == T_I8 && (signed char)r->p[0] < 0)
+            return i;
+        if (cnt < 3 || (size_t)(r->end - r->p - 1) / 4 < cnt)
+            return i;
+        const char *q = r->p + 1;
+        for (size_t j = 0; j < cnt; j++) {
+            uint32_t ix;
+            memcpy(&ix, q + 4 * j, 4);
+            /* int32 -1 reads as 0xffffffff: out of range either way. */
+            if (ix >= nv)
+                return i;
+        }
+        if (*n_tris + (cnt - 2) > *cap) {
+            size_t nc = *cap * 2 > *n_tris + cnt ? *cap * 2 : *n_tris + cnt;
+            uint32_t *nt = realloc(*tris, nc * 3 * sizeof *nt);
+            if (!nt)
+                return i;
+            *tris = nt;
+            *cap = nc;
+        }
+        uint32_t first, prev;
+        memcpy(&first, q, 4);
+        memcpy(&prev, q + 4, 4);
+        uint32_t *t = *tris + 3 * *n_tris;
+        for (size_t j = 2; j < cnt; j++) {
+            uint32_t ix;
+            memcpy(&ix, q + 4 * j, 4);
+            t[0] = first, t[1] = prev, t[2] = ix;
+            t += 3;
+            prev = ix;
+        }
+        *n_tris += cnt - 2;
+        r->p = q + 4 * cnt;
+    }
+    return i;
+}
+
 prism_status ply_parse(const char *name, const char *data, size_t size, mesh **out, prism_error *err)
 {
     reader r = {name, data, data, data + size, data, data, 0, FMT_ASCII, 0, err};
@@ -342,11 +432,20 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
         goto done;
     }
 
+    vertex_roles vr;
+    memset(&vr, 0, sizeof vr);
+    vr.dst[px] = m->positions, vr.dst[py] = m->positions + 1, vr.dst[pz] = m->positions + 2;
+    vr.stride[px] = vr.stride[py] = vr.stride[pz] = 3;
+    for (int a = 0; has_n && a < 3; a++)
+        vr.dst[pn[a]] = m->normals + a, vr.stride[pn[a]] = 3;
+    if (has_uv)
+        vr.dst[pu] = m->uvs, vr.dst[pv] = m->uvs + 1, vr.stride[pu] = vr.stride[pv] = 2;
     for (int e = 0; e < n_el; e++) {
         const pelem *x = &el[e];
         if (x->n_props == 0)
             continue; /* its items take no bytes: a huge count must not spin */
-        for (size_t i = 0; i < x->count; i++) {
+        size_t i0 = x == ev ? fast_vertices(&r, x, &vr) : x == ef ? fast_faces(&r, x, nv, &tris, &cap, &n_tris) : 0;
+        for (size_t i = i0; i < x->count; i++) {
             for (int k = 0; k < x->n_props; k++) {
                 const pprop *pr = &x->props[k];
                 double v;

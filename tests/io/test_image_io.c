@@ -4,6 +4,7 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -12,6 +13,7 @@
 
 #include <cmocka.h>
 
+#include "io/image_io.h"
 #include "prism.h"
 
 static char dir[256];
@@ -161,9 +163,51 @@ static void test_truncated_pfm_is_a_parse_error(void **state)
     assert_null(img);
 }
 
+/* The writers' sRGB table gives exactly the transfer curve's codes: every
+ * float within 4096 ulps of each of the 255 code steps (where a table could
+ * be off), a million spread over (0, 1] by bit pattern, and the edges. The
+ * anchor: code 128 starts at sRGB 127.5/255, linear 0.2140411. */
+static void test_srgb_table_matches_the_transfer_curve(void **state)
+{
+    (void)state;
+    size_t checked = 0, wrong = 0;
+    uint32_t one_bits;
+    float one = 1.0f;
+    memcpy(&one_bits, &one, 4);
+    uint32_t prev = 0;
+    for (uint32_t b = 1; b <= one_bits; b += one_bits / 1000000) {
+        float c;
+        memcpy(&c, &b, 4);
+        wrong += image_srgb_byte(c) != image_srgb_byte_exact(c);
+        checked++;
+        /* At a step of the exact code, sweep +-4096 ulps around it. */
+        unsigned char code = image_srgb_byte_exact(c);
+        if (b > 1 && code != prev) {
+            uint32_t lo = b > one_bits / 1000000 + 4096 ? b - one_bits / 1000000 - 4096 : 1;
+            for (uint32_t q = lo; q <= b + 4096; q++) {
+                float x;
+                memcpy(&x, &q, 4);
+                wrong += image_srgb_byte(x) != image_srgb_byte_exact(x);
+                checked++;
+            }
+        }
+        prev = code;
+    }
+    assert_true(checked > 1000000);
+    assert_int_equal(wrong, 0);
+    assert_int_equal(image_srgb_byte(0.0f), 0);
+    assert_int_equal(image_srgb_byte(-1.0f), 0);
+    assert_int_equal(image_srgb_byte(NAN), 0);
+    assert_int_equal(image_srgb_byte(1.0f), 255);
+    assert_int_equal(image_srgb_byte(INFINITY), 255);
+    assert_int_equal(image_srgb_byte(0.2141f), 128); /* sRGB 0.5 = 127.5/255 is linear 0.21404 */
+    assert_int_equal(image_srgb_byte(0.2140f), 127);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_srgb_table_matches_the_transfer_curve),
         cmocka_unit_test(test_pfm_round_trip_is_exact),
         cmocka_unit_test(test_ppm_compat_stores_floor_255_clamped),
         cmocka_unit_test(test_png_has_signature_and_no_temp_file_remains),

@@ -257,12 +257,86 @@ static void test_bunny_loads_with_documented_counts(void **state)
     prism_mesh_free(m);
 }
 
+/* A mesh of 500 vertices (x y z and an extra int property the reader
+ * skips) and 700 faces of 3 to 6 corners, in either byte order. The
+ * little-endian file takes the loader's fast paths, the big-endian one its
+ * generic reader (a comment pads both headers to one length, so byte
+ * offsets agree). corrupt: 0 none, 1 an index out of range in face 350,
+ * 2 a NaN in vertex 250, 3 the file cut inside face 600. */
+static size_t make_random(unsigned char *buf, int big, int corrupt)
+{
+    const int nv = 500, nf = 700;
+    int len = sprintf((char *)buf,
+                      "ply\nformat %s 1.0\ncomment %s\nelement vertex %d\nproperty float x\nproperty float y\n"
+                      "property float z\nproperty int flags\nelement face %d\n"
+                      "property list uchar int vertex_indices\nend_header\n",
+                      big ? "binary_big_endian" : "binary_little_endian", big ? "pad" : "", nv, nf);
+    size_t n = (size_t)len, cut = 0;
+    uint32_t rng = 12345;
+    for (int i = 0; i < nv; i++) {
+        for (int a = 0; a < 3; a++) {
+            rng = rng * 1664525u + 1013904223u;
+            float v = (i == 250 && a == 1 && corrupt == 2) ? NAN : (float)(rng >> 8) / (1 << 24) - 0.5f;
+            n += put(buf + n, &v, 4, big);
+        }
+        int32_t flags = i;
+        n += put(buf + n, &flags, 4, big);
+    }
+    for (int f = 0; f < nf; f++) {
+        if (f == 600)
+            cut = n + 3;
+        unsigned char k = (unsigned char)(3 + f % 4);
+        n += put(buf + n, &k, 1, big);
+        for (int j = 0; j < k; j++) {
+            rng = rng * 1664525u + 1013904223u;
+            int32_t ix = (int32_t)((rng >> 8) % (uint32_t)nv);
+            if (corrupt == 1 && f == 350 && j == 2)
+                ix = nv;
+            n += put(buf + n, &ix, 4, big);
+        }
+    }
+    return corrupt == 3 ? cut : n;
+}
+
+static void test_little_and_big_endian_read_alike(void **state)
+{
+    (void)state;
+    static unsigned char le[64 * 1024], be[64 * 1024];
+    size_t nle = make_random(le, 0, 0), nbe = make_random(be, 1, 0);
+    assert_int_equal(nle, nbe);
+    prism_error err = fresh_err();
+    mesh *a = NULL, *b = NULL;
+    assert_int_equal(ply_parse("r.ply", (const char *)le, nle, &a, &err), PRISM_OK);
+    assert_int_equal(ply_parse("r.ply", (const char *)be, nbe, &b, &err), PRISM_OK);
+    assert_int_equal(a->n_vertices, 500);
+    /* Faces of 3..6 corners in turn: 1+2+3+4 triangles per 4 faces. */
+    assert_int_equal(a->n_triangles, 175 * 10);
+    assert_int_equal(b->n_triangles, a->n_triangles);
+    assert_memory_equal(a->positions, b->positions, 3 * 500 * sizeof(float));
+    assert_memory_equal(a->indices, b->indices, 3 * a->n_triangles * sizeof(uint32_t));
+    mesh_free(a);
+    mesh_free(b);
+    /* Defects found mid-file give the same message at the same place. */
+    for (int corrupt = 1; corrupt <= 3; corrupt++) {
+        nle = make_random(le, 0, corrupt);
+        nbe = make_random(be, 1, corrupt);
+        prism_error e1 = fresh_err(), e2 = fresh_err();
+        assert_int_equal(ply_parse("r.ply", (const char *)le, nle, &a, &e1), PRISM_ERR_PARSE);
+        assert_int_equal(ply_parse("r.ply", (const char *)be, nbe, &b, &e2), PRISM_ERR_PARSE);
+        char m1[1200], m2[1200];
+        prism_error_format(&e1, m1, sizeof m1);
+        prism_error_format(&e2, m2, sizeof m2);
+        assert_string_equal(m1, m2);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ascii_quad_is_fan_triangulated_in_order),
         cmocka_unit_test(test_binary_little_endian_reads_positions_normals_uvs),
         cmocka_unit_test(test_binary_big_endian_reads_positions_normals_uvs),
+        cmocka_unit_test(test_little_and_big_endian_read_alike),
         cmocka_unit_test(test_binary_index_out_of_range_is_parse_error),
         cmocka_unit_test(test_binary_face_count_larger_than_file_is_parse_error),
         cmocka_unit_test(test_binary_truncated_file_is_parse_error),

@@ -2,7 +2,8 @@
 # bench/run.sh - ray-kernel benchmark: prism trace-rays against Embree 3 on
 # identical primary, diffuse and shadow rays (see bench/README.md).
 # Environment: BUILD (build dir), MESHES (dir), LIST (mesh names), RES (primary
-# rays per side), REPEAT (best of N), SPATIAL=1 (also time --spatial-splits).
+# rays per side), REPEAT (best of N), ROUNDS (alternations of prism and
+# Embree, best of all), SPATIAL=1 (also time --spatial-splits).
 set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${BUILD:-$ROOT/build-bench}
@@ -10,6 +11,7 @@ MESHES=${MESHES:-$ROOT/../shared/data/meshes}
 LIST=${LIST:-"bunny dragon crytek_sponza"}
 RES=${RES:-512}
 REPEAT=${REPEAT:-5}
+ROUNDS=${ROUNDS:-3}
 SPATIAL=${SPATIAL:-0}
 OUT=$BUILD/bench-out
 CC=${CC:-cc}
@@ -44,6 +46,7 @@ else
 fi
 
 val() { echo "$1" | sed -n "s/.*$2=\([^ ]*\).*/\1/p"; }
+best() { awk -v k="$1" -v a="$2" -v b="$3" 'BEGIN { if (a == "") print b; else if (k == "max") print (b + 0 > a + 0 ? b : a); else print (b + 0 < a + 0 ? b : a) }'; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "-" }'; }
 
 printf "\n%-14s %-14s %8s %10s %10s %6s %7s %9s %9s %6s %s\n" mesh rays n prism_Mr/s embree_Mr/s ratio \
@@ -62,14 +65,25 @@ for name in $LIST; do
         for mode in $modes; do
             extra=""
             [ "$mode" = sbvh ] && extra="--spatial-splits"
-            p=$("$PRISM" trace-rays "$mesh" "$rays" -o "$OUT/$name.$kind.$mode.prism.$ext" $flag $extra --repeat "$REPEAT")
-            pm=$(val "$p" mrays_per_s); pb=$(val "$p" build_ms); n=$(val "$p" rays); pc=$(val "$p" trace_cpu_ms)
-            em="-"; eb="-"; mm="-"; ec="-"
+            # ROUNDS alternations of prism and Embree, each best of REPEAT: a
+            # slow spell on the shared machine then hits both sides alike.
+            pm=0; pb=""; pc=""; em="-"; eb=""; ec=""; mm="-"
+            for round in $(seq "$ROUNDS"); do
+                p=$("$PRISM" trace-rays "$mesh" "$rays" -o "$OUT/$name.$kind.$mode.prism.$ext" $flag $extra --repeat "$REPEAT")
+                pm=$(best max "$pm" "$(val "$p" mrays_per_s)"); pb=$(best min "$pb" "$(val "$p" build_ms)")
+                pc=$(best min "$pc" "$(val "$p" trace_cpu_ms)"); n=$(val "$p" rays)
+                if [ -n "$EMBREE" ]; then
+                    e=$("$EMBREE" "$mesh" "$rays" -o "$OUT/$name.$kind.embree.$ext" $flag --repeat "$REPEAT")
+                    [ "$em" = "-" ] && em=0
+                    em=$(best max "$em" "$(val "$e" mrays_per_s)"); eb=$(best min "$eb" "$(val "$e" build_ms)")
+                    ec=$(best min "$ec" "$(val "$e" trace_cpu_ms)")
+                fi
+            done
             if [ -n "$EMBREE" ]; then
-                e=$("$EMBREE" "$mesh" "$rays" -o "$OUT/$name.$kind.embree.$ext" $flag --repeat "$REPEAT")
-                em=$(val "$e" mrays_per_s); eb=$(val "$e" build_ms); ec=$(val "$e" trace_cpu_ms)
                 mm=$("$OUT/gen_rays" compare "$OUT/$name.$kind.$mode.prism.$ext" "$OUT/$name.$kind.embree.$ext" |
                      sed 's/mismatches=//')
+            else
+                eb="-"; ec="-"
             fi
             label=$kind; [ "$mode" = sbvh ] && label="$kind+sbvh"
             printf "%-14s %-14s %8s %10s %10s %6s %7s %9s %9s %6s %s\n" "$name" "$label" "$n" "$pm" "$em" \
@@ -78,6 +92,7 @@ for name in $LIST; do
     done
 done
 echo
-echo "Mr/s: million rays per second (wall clock), one thread, best of $REPEAT; cpu_rat: the same ratio from"
+echo "Mr/s: million rays per second (wall clock), one thread, best of $REPEAT x $ROUNDS rounds (prism and Embree"
+echo "alternating); cpu_rat: the same ratio from"
 echo "thread CPU time (robust when the machine is shared). *_bld: BVH build in ms (all cores for both)."
 echo "Build ratio is embree_ms / prism_ms (> 1 means prism builds faster); trace ratio is prism / embree."

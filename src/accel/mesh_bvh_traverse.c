@@ -412,8 +412,12 @@ static ALWAYS_INLINE int leaf_any(const mesh_bvh *bvh, uint32_t ref, tray *r, fl
 typedef struct {
     __m256 org[3], rdir[3], tnear;
     size_t near_[3], far_[3]; /* byte offsets of rows of 8 floats */
+    /* Woop's shear constants of the tray, broadcast to 8 lanes once the
+     * first leaf is reached (woop8_setup). */
+    __m256 okx, oky, okz, sx, sy, sz;
 } tray8;
 
+#define B8(x) _mm256_insertf128_ps(_mm256_castps128_ps256(x), x, 1)
 static AVX2_FN ALWAYS_INLINE void ray8_setup(tray8 *q, const tray *r)
 {
     for (int a = 0; a < 3; a++) {
@@ -423,6 +427,20 @@ static AVX2_FN ALWAYS_INLINE void ray8_setup(tray8 *q, const tray *r)
         q->far_[a] = 2 * r->far_[a];
     }
     q->tnear = _mm256_insertf128_ps(_mm256_castps128_ps256(r->tnear), r->tnear, 1);
+    /* The shear is set at the first leaf (woop8_setup), or now when an
+     * earlier query on this ray already made it (the filtered SBVH loop). */
+    q->okx = q->oky = q->okz = q->sx = q->sy = q->sz = _mm256_setzero_ps();
+    if (r->woop_ready) {
+        q->okx = B8(r->okx), q->oky = B8(r->oky), q->okz = B8(r->okz);
+        q->sx = B8(r->sx), q->sy = B8(r->sy), q->sz = B8(r->sz);
+    }
+}
+
+static AVX2_FN ALWAYS_INLINE void woop8_setup(tray8 *q, tray *r)
+{
+    woop_setup(r);
+    q->okx = B8(r->okx), q->oky = B8(r->oky), q->okz = B8(r->okz);
+    q->sx = B8(r->sx), q->sy = B8(r->sy), q->sz = B8(r->sz);
 }
 
 #define ROW8(n, off) _mm256_load_ps((const float *)((const char *)(n) + (off)))
@@ -450,13 +468,12 @@ typedef struct {
 } block_res8;
 
 #define LOAD2(b, vi, ai) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps((b)[0].v[vi][ai])), _mm_load_ps((b)[1].v[vi][ai]), 1)
-#define B8(x) _mm256_insertf128_ps(_mm256_castps128_ps256(x), x, 1)
 
-static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r, float tfar, block_res8 *res)
+static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r, const tray8 *q, float tfar,
+                                             block_res8 *res)
 {
     const int kx = r->kx, ky = r->ky, kz = r->kz;
-    const __m256 okx = B8(r->okx), oky = B8(r->oky), okz = B8(r->okz), sx = B8(r->sx), sy = B8(r->sy),
-                 sz = B8(r->sz);
+    const __m256 okx = q->okx, oky = q->oky, okz = q->okz, sx = q->sx, sy = q->sy, sz = q->sz;
     __m256 az = _mm256_sub_ps(LOAD2(blk, 0, kz), okz);
     __m256 bz = _mm256_sub_ps(LOAD2(blk, 1, kz), okz);
     __m256 cz = _mm256_sub_ps(LOAD2(blk, 2, kz), okz);
@@ -510,7 +527,7 @@ static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r
     __m256 dsign = _mm256_and_ps(det, _mm256_set1_ps(-0.0f));
     __m256 Tp = _mm256_xor_ps(T, dsign);
     __m256 adet = _mm256_xor_ps(det, dsign);
-    __m256 ok = _mm256_and_ps(_mm256_cmp_ps(Tp, _mm256_mul_ps(B8(r->tnear), adet), _CMP_GE_OQ),
+    __m256 ok = _mm256_and_ps(_mm256_cmp_ps(Tp, _mm256_mul_ps(q->tnear, adet), _CMP_GE_OQ),
                               _mm256_cmp_ps(Tp, _mm256_mul_ps(_mm256_set1_ps(tfar), adet), _CMP_LE_OQ));
     ok = _mm256_and_ps(ok, _mm256_cmp_ps(det, zero, _CMP_NEQ_UQ));
     m &= _mm256_movemask_ps(ok);
@@ -523,7 +540,6 @@ static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r
     return m;
 }
 #undef LOAD2
-#undef B8
 
 static AVX2_FN ALWAYS_INLINE int block_pick8(const mbvh_tri4 *blk, const block_res8 *res, int m, float tnear,
                                              lane_hit *best, int use_key, float key_t, uint32_t key_prim)
@@ -618,12 +634,12 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
             const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
             int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
             if (!r->woop_ready)
-                woop_setup(r);
+                woop8_setup(&q, r);
             for (int b = 0; b < nb; b += 2) {
                 int hit_any;
                 if (b + 1 < nb) {
                     block_res8 res;
-                    int m = block_test8(blk + b, r, best.t, &res);
+                    int m = block_test8(blk + b, r, &q, best.t, &res);
                     hit_any = m && block_pick8(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 } else {
                     block_res res;
@@ -656,19 +672,19 @@ out:
 }
 
 /* leaf_any on two blocks per pass where the leaf has them. */
-static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tray *r, float tnear, float tfar,
-                                           mesh_hit_filter filter, void *ctx)
+static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tray *r, tray8 *q, float tnear,
+                                           float tfar, mesh_hit_filter filter, void *ctx)
 {
     const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
     int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
     if (!r->woop_ready)
-        woop_setup(r);
+        woop8_setup(q, r);
     for (int b = 0; b < nb; b += 2) {
         _Alignas(32) float T[8], D[8], V[8], W[8];
         int m;
         if (b + 1 < nb) {
             block_res8 res;
-            m = block_test8(blk + b, r, tfar, &res);
+            m = block_test8(blk + b, r, q, tfar, &res);
             if (!m)
                 continue;
             _mm256_store_ps(T, res.T);
@@ -728,7 +744,7 @@ static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfa
                 continue;
             }
         } else if (ref != MBVH_EMPTY) {
-            if (leaf_any8(bvh, ref, r, tnear, tfar, filter, ctx))
+            if (leaf_any8(bvh, ref, r, &q, tnear, tfar, filter, ctx))
                 return true;
         }
         if (sp == 0)

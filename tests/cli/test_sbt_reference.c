@@ -61,9 +61,9 @@ typedef struct {
 } known_gap;
 
 static const known_gap known_gaps[] = {
-    {"polymesh/dragon5", false, 30.6, "glass dragon highlights seen through long in-glass paths (as dragon4)"},
+    {"polymesh/dragon5", false, 30.6, "glass dragon: TIR pixels 22.0 dB, the rest 54.4 dB (as dragon4)"},
     {"polymesh/dragon4", true, 19.0,
-     "glass dragon: long in-glass paths (TIR chains) run out of depth 5 dark; course rule unknown"},
+     "glass dragon: pixels whose paths meet total internal reflection (12%) differ; the rest match at 59 dB"},
     {"polymesh/dragon5", true, 19.0, "as dragon4 with the cube map"},
 };
 

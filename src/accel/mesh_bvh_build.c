@@ -25,7 +25,9 @@
 #define N_SPATIAL_BINS 16    /* spatial-split bins per axis */
 #define TRAV_COST 1.0f       /* SAH cost of a node visit, relative to one block test */
 #define BLOCK_COST 1.0f      /* SAH cost of testing one 4-triangle block */
-#define SPATIAL_ALPHA 1e-5f  /* try spatial splits when child overlap > alpha * root area (Stich 2009) */
+#define SPATIAL_ALPHA 1e-4f  /* try spatial splits when child overlap > alpha * root area (Stich 2009
+                              * suggests 1e-5; 1e-4 builds 30-40% faster here for the same trace
+                              * speed: instructions per ray within 1% on bunny, dragon, Sponza) */
 #define SPATIAL_MIN_REFS 16  /* near the leaves duplicates cost memory for little gain */
 #define SPLIT_BUDGET 0.12    /* at most this many extra references per triangle (keeps <= 64 B/triangle) */
 #define FORK_MIN_REFS 8192   /* do not fork a thread for fewer references */

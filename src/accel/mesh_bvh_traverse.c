@@ -443,6 +443,20 @@ static AVX2_FN ALWAYS_INLINE void woop8_setup(tray8 *q, tray *r)
     q->sx = B8(r->sx), q->sy = B8(r->sy), q->sz = B8(r->sz);
 }
 
+/* The subtree on top of the stack is fetched while the nearer one is
+ * traversed: incoherent rays on a big mesh wait on memory (the dragon's BVH
+ * is 50 MB). Dragon diffuse/shadow rays +1-4%, the rest within +-1.5%;
+ * prefetching every pushed child instead costs Sponza shadow rays 4%. */
+static AVX2_FN ALWAYS_INLINE void prefetch_ref(const mesh_bvh *bvh, uint32_t ref)
+{
+    const char *p = (ref & MBVH_LEAF_BIT) ? (const char *)&bvh->blocks[ref & MBVH_BLOCK_MASK]
+                                          : (const char *)&bvh->nodes8[ref];
+    _mm_prefetch(p, _MM_HINT_T0);
+    _mm_prefetch(p + 64, _MM_HINT_T0);
+    _mm_prefetch(p + 128, _MM_HINT_T0);
+    _mm_prefetch(p + 192, _MM_HINT_T0);
+}
+
 #define ROW8(n, off) _mm256_load_ps((const float *)((const char *)(n) + (off)))
 static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out)
 {
@@ -608,6 +622,7 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
                         stack[sp++].t = tn[i0];
                         ref = n->child[i1];
                     }
+                    prefetch_ref(bvh, stack[sp - 1].ref);
                     continue;
                 }
                 /* Three or more: insertion sort far to near straight onto the stack. */
@@ -628,6 +643,7 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
                     sp++;
                 }
                 ref = stack[--sp].ref;
+                prefetch_ref(bvh, stack[sp - 1].ref);
                 continue;
             }
         } else if (ref != MBVH_EMPTY) {
@@ -735,11 +751,14 @@ static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfa
             if (m) {
                 int i0 = __builtin_ctz(m);
                 m &= m - 1;
+                int pushed = m != 0;
                 while (m) {
                     int i = __builtin_ctz(m);
                     m &= m - 1;
                     stack[sp++] = n->child[i];
                 }
+                if (pushed)
+                    prefetch_ref(bvh, stack[sp - 1]);
                 ref = n->child[i0];
                 continue;
             }

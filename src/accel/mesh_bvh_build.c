@@ -78,11 +78,14 @@ typedef struct {
     box3 cb; /* bounds of lo+hi over references */
 } bset;
 
-/* Per-thread statistics, summed at the end. */
+/* Per-thread statistics, summed at the end, and the thread's current
+ * chunks of the node and block arrays. */
 typedef struct {
     double sah;      /* unnormalized: sum of area * cost */
     size_t n_leaves;
+    size_t n_nodes;  /* nodes made (the array also has the chunks' unused tails) */
     int max_depth;
+    size_t node_next, node_end, block_next, block_end;
 } task_stats;
 
 typedef struct {
@@ -626,10 +629,30 @@ static void big_free(void *p, size_t used)
         munmap(p, page_round(used ? used : 1));
 }
 
+/* Nodes and blocks are handed to each thread in chunks, so that a subtree
+ * one thread builds lies together in memory in depth-first order, as a
+ * one-thread build lays it out; taken one at a time from a shared counter,
+ * two threads' nodes interleave and the dragon traces 5-8% slower. A chunk's
+ * unused tail stays untouched (virtual) memory, never referenced. */
+#define NODE_CHUNK 64
+#define BLOCK_CHUNK 256
+
+static size_t take(atomic_size_t *counter, size_t *next, size_t *end, size_t n, size_t chunk)
+{
+    if (*end - *next < n) {
+        size_t grab = chunk > n ? chunk : n;
+        *next = atomic_fetch_add(counter, grab);
+        *end = *next + grab;
+    }
+    size_t first = *next;
+    *next += n;
+    return first;
+}
+
 static uint32_t make_leaf(bctx *c, task_stats *ts, const bset *s, int depth)
 {
     size_t nb = (s->n + 3) / 4;
-    size_t first = atomic_fetch_add(&c->n_blocks, nb);
+    size_t first = take(&c->n_blocks, &ts->block_next, &ts->block_end, nb, BLOCK_CHUNK);
     if (first + nb > c->cap_blocks || first + nb > MBVH_MAX_BLOCKS) {
         atomic_store(&c->failed, 1);
         return MBVH_EMPTY;
@@ -738,7 +761,8 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
         ch[n_ch++] = r;
     }
 
-    size_t me = atomic_fetch_add(&c->n_nodes, 1);
+    size_t me = take(&c->n_nodes, &ts->node_next, &ts->node_end, 1, NODE_CHUNK);
+    ts->n_nodes++;
     if (me >= c->cap_nodes || me >= MBVH_LEAF_BIT) {
         atomic_store(&c->failed, 1);
         for (int i = 0; i < n_owned; i++)
@@ -861,8 +885,10 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     long budget = c->spatial ? (long)(SPLIT_BUDGET * (double)n) : 0;
     atomic_init(&c->split_budget, budget);
     size_t max_refs = n + (size_t)budget;
-    c->cap_nodes = max_refs ? max_refs : 1;
-    c->cap_blocks = max_refs ? max_refs : 1;
+    /* Worst cases: a node and a block per reference, plus the chunks' tails
+     * (reserved address space only, see big_alloc). */
+    c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
+    c->cap_blocks = max_refs + max_refs / 32 + MAX_TASKS * (BLOCK_CHUNK + MBVH_MAX_LEAF_TRIS / 4);
     c->nodes = big_alloc(c->cap_nodes * c->node_size);
     c->blocks = big_alloc(c->cap_blocks * sizeof *c->blocks);
     if (!c->nodes || !c->blocks) {
@@ -894,7 +920,10 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
         st = PRISM_ERR_NOMEM;
         goto done;
     }
+    /* Extents (the chunks' tails included): what the arrays span. */
     size_t n_nodes = atomic_load(&c->n_nodes), n_blocks = atomic_load(&c->n_blocks);
+    n_nodes = n_nodes < c->cap_nodes ? n_nodes : c->cap_nodes;
+    n_blocks = n_blocks < c->cap_blocks ? n_blocks : c->cap_blocks;
     big_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
     big_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
     bvh->width = width;
@@ -914,11 +943,12 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     }
     size_t n_refs = atomic_load(&c->n_refs);
     bvh->has_split_refs = n_refs > n;
-    task_stats sum = {0, 0, 0};
+    task_stats sum = {0};
     int n_tasks = atomic_load(&c->n_tasks);
     for (int i = 0; i < n_tasks && i < MAX_TASKS; i++) {
         sum.sah += c->stats[i].sah;
         sum.n_leaves += c->stats[i].n_leaves;
+        sum.n_nodes += c->stats[i].n_nodes;
         if (c->stats[i].max_depth > sum.max_depth)
             sum.max_depth = c->stats[i].max_depth;
     }
@@ -931,7 +961,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     prism_accel_stats *ps = &bvh->stats;
     ps->n_triangles = n_triangles;
     ps->n_references = n_refs;
-    ps->n_nodes = n_nodes;
+    ps->n_nodes = sum.n_nodes;
     ps->n_leaves = sum.n_leaves;
     ps->max_depth = sum.max_depth;
     ps->sah_cost = c->root_area > 0 ? sum.sah / c->root_area : 0;

@@ -64,11 +64,14 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
     r->rdir[0] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(0, 0, 0, 0));
     r->rdir[1] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(1, 1, 1, 1));
     r->rdir[2] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(2, 2, 2, 2));
-    for (int a = 0; a < 3; a++) {
-        size_t neg = (size_t)((negs >> a) & 1);
-        r->near_[a] = (size_t)(2 * a + neg) * sizeof(float) * MBVH_WIDTH;
-        r->far_[a] = (size_t)(2 * a + 1 - neg) * sizeof(float) * MBVH_WIDTH;
-    }
+    /* Row 2a + neg of 16 bytes; the far row is the other of the pair. */
+    const size_t row = sizeof(float) * MBVH_WIDTH;
+    r->near_[0] = (size_t)(negs & 1) * row;
+    r->near_[1] = 2 * row + (size_t)((negs >> 1) & 1) * row;
+    r->near_[2] = 4 * row + (size_t)((negs >> 2) & 1) * row;
+    r->far_[0] = r->near_[0] ^ row;
+    r->far_[1] = r->near_[1] ^ row;
+    r->far_[2] = r->near_[2] ^ row;
     r->tnear = _mm_set1_ps(tnear);
     r->o = o;
     r->d = d;
@@ -83,12 +86,10 @@ static ALWAYS_INLINE void woop_setup(tray *r)
     const float *o = r->o, *d = r->d;
     float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
     int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    int kx = (kz + 1) % 3, ky = (kx + 1) % 3;
-    if (d[kz] < 0) {
-        int t = kx;
-        kx = ky;
-        ky = t;
-    }
+    int k1 = kz == 2 ? 0 : kz + 1, k2 = k1 == 2 ? 0 : k1 + 1;
+    /* Swapped when d_kz < 0, to keep the winding (selects, not a branch). */
+    int flip = d[kz] < 0;
+    int kx = flip ? k2 : k1, ky = flip ? k1 : k2;
     r->kx = kx;
     r->ky = ky;
     r->kz = kz;

@@ -5,6 +5,7 @@
 #define PRISM_FUZZ_COMMON_H
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -115,6 +116,38 @@ static inline void fuzz_trace_mesh(const mesh *m, int spatial_splits)
         FUZZ_CHECK(occ[i], "ray %d hits triangle %u at t %g but is not occluded", i, hits[i].prim, (double)hits[i].t);
     }
     prism_accel_free(acc);
+}
+
+/* A mesh parser's signature (scene/mesh_io.h). */
+typedef prism_status (*fuzz_mesh_parser)(const char *name, const char *data, size_t size, mesh **out,
+                                         prism_error *err);
+
+/* One input to a mesh parser, NUL-terminated as read_regular_file gives a
+ * file: a failure must be a well-formed error (naming a line when
+ * lines_required: text formats), a success a valid mesh whose BVH traces. */
+static inline void fuzz_mesh_input(const uint8_t *data, size_t size, const char *name, fuzz_mesh_parser parse,
+                                   int lines_required)
+{
+    char *buf = malloc(size + 1);
+    if (!buf)
+        return;
+    memcpy(buf, data, size);
+    buf[size] = '\0';
+    prism_error err;
+    memset(&err, 0, sizeof err);
+    mesh *m = NULL;
+    prism_status st = parse(name, buf, size, &m, &err);
+    if (st != PRISM_OK) {
+        fuzz_check_error(st, &err, name);
+        FUZZ_CHECK(m == NULL, "failed parse returned a mesh");
+        FUZZ_CHECK(!lines_required || err.line >= 1 || st == PRISM_ERR_NOMEM || st == PRISM_ERR_RANGE,
+                   "error without a line: %s", err.msg);
+    } else {
+        fuzz_check_mesh(m);
+        fuzz_trace_mesh(m, size & 1);
+        mesh_free(m);
+    }
+    free(buf);
 }
 
 #endif

@@ -1,5 +1,5 @@
 /* fuzz_obj.c - libFuzzer target for the OBJ loader (scene/obj.c): parse a
- * NUL-terminated copy of the input as mesh_read_file would give it, check the
+ * NUL-terminated copy of the input as read_regular_file would give it, check the
  * mesh's invariants, build its BVH and trace a few rays. Built by fuzz/build.sh. */
 #include <stdint.h>
 
@@ -8,26 +8,6 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    static const char name[] = "fuzz.obj";
-    char *buf = malloc(size + 1);
-    if (!buf)
-        return 0;
-    memcpy(buf, data, size);
-    buf[size] = '\0';
-    prism_error err;
-    memset(&err, 0, sizeof err);
-    mesh *m = NULL;
-    prism_status st = obj_parse(name, buf, size, &m, &err);
-    if (st != PRISM_OK) {
-        fuzz_check_error(st, &err, name);
-        FUZZ_CHECK(m == NULL, "failed parse returned a mesh");
-        FUZZ_CHECK(err.line >= 1 || st == PRISM_ERR_NOMEM || st == PRISM_ERR_RANGE, "error without a line: %s",
-                   err.msg);
-    } else {
-        fuzz_check_mesh(m);
-        fuzz_trace_mesh(m, size & 1);
-        mesh_free(m);
-    }
-    free(buf);
+    fuzz_mesh_input(data, size, "fuzz.obj", obj_parse, 1);
     return 0;
 }

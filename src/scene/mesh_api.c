@@ -1,77 +1,33 @@
 /* mesh_api.c - the public mesh and ray-kernel API of prism.h (prism_mesh_*,
  * prism_accel_*): file dispatch to ply.c/obj.c, and batch tracing of ray
  * records over the triangle BVH of accel/mesh_bvh.h on a few pthreads. */
-#include <errno.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include "../accel/mesh_bvh.h"
 #include "mesh.h"
+#include "file_read.h"
 #include "mesh_io.h"
 #include "../base/error.h"
 
-prism_status mesh_read_file(const char *path, char **data, size_t *size, prism_error *err)
+/* A mesh file parsed by parse: one reader for both formats. */
+static prism_status load_with(const char *path,
+                              prism_status (*parse)(const char *, const char *, size_t, mesh **, prism_error *),
+                              mesh **out, prism_error *err)
 {
-    *data = NULL;
-    *size = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot open: %s", strerror(errno));
-    /* A FIFO or device could block or never end: meshes are regular files. */
-    struct stat sb;
-    if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
-        fclose(f);
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "expected a regular file as mesh");
-    }
-    char *buf = NULL;
-    size_t n = 0, cap = 0;
-    if (fseek(f, 0, SEEK_END) == 0) {
-        long len = ftell(f);
-        if (len > 0)
-            cap = (size_t)len + 1;
-        rewind(f);
-    }
-    for (;;) {
-        if (n + 1 >= cap) {
-            size_t nc = cap ? cap * 2 : 65536;
-            char *nb = realloc(buf, nc);
-            if (!nb) {
-                free(buf);
-                fclose(f);
-                return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory reading file");
-            }
-            buf = nb;
-            cap = nc;
-        }
-        if (!buf) {
-            buf = malloc(cap);
-            if (!buf) {
-                fclose(f);
-                return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory reading file");
-            }
-        }
-        size_t got = fread(buf + n, 1, cap - 1 - n, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "read error");
-    }
-    buf[n] = 0;
-    *data = buf;
-    *size = n;
-    return PRISM_OK;
+    char *data;
+    size_t size;
+    prism_status st = read_regular_file(path, "mesh", MESH_MAX_FILE_BYTES, &data, &size, err);
+    if (st)
+        return st;
+    st = parse(path, data, size, out, err);
+    free(data);
+    return st;
 }
 
 static int ends_with(const char *s, const char *suffix)
@@ -86,9 +42,9 @@ prism_status prism_mesh_load(const char *path, prism_mesh **out, prism_error *er
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "no path or output");
     *out = NULL;
     if (ends_with(path, ".ply"))
-        return ply_load(path, out, err);
+        return load_with(path, ply_parse, out, err);
     if (ends_with(path, ".obj"))
-        return obj_load(path, out, err);
+        return load_with(path, obj_parse, out, err);
     return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "unknown mesh format (want .ply or .obj)");
 }
 

@@ -304,15 +304,3 @@ done:
     mesh_free(m);
     return st;
 }
-
-prism_status obj_load(const char *path, mesh **out, prism_error *err)
-{
-    char *data;
-    size_t size;
-    prism_status st = mesh_read_file(path, &data, &size, err);
-    if (st)
-        return st;
-    st = obj_parse(path, data, size, out, err);
-    free(data);
-    return st;
-}

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "file_read.h"
 #include "ray_lexer.h"
 #include "texture.h"
 
@@ -1608,47 +1609,14 @@ prism_status ray_parse_file(const char *path, scene **out, prism_error *err)
     if (!path || !out)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, "", 0, 0, "ray_parse_file: NULL argument");
     *out = NULL;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot open scene file");
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    if (!buf) {
-        fclose(f);
-        return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory");
-    }
-    for (;;) {
-        if (n == cap) {
-            if (cap > RAY_MAX_FILE_BYTES) {
-                free(buf);
-                fclose(f);
-                return prism_set_error(err, PRISM_ERR_RANGE, path, 0, 0,
-                                       "expected a scene of at most %u bytes, found a larger file",
-                                       (unsigned)RAY_MAX_FILE_BYTES);
-            }
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) {
-                free(buf);
-                fclose(f);
-                return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory");
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t got = fread(buf + n, 1, cap - n, f);
-        n += got;
-        if (got == 0)
-            break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot read scene file");
-    }
+    char *buf;
+    size_t n;
+    prism_status st = read_regular_file(path, "scene", RAY_MAX_FILE_BYTES, &buf, &n, err);
+    if (st)
+        return st;
     char dir[PATH_CAP];
     dir_of(path, dir, sizeof dir);
-    prism_status st = ray_parse_buffer(buf, n, path, dir, out, err);
+    st = ray_parse_buffer(buf, n, path, dir, out, err);
     free(buf);
     return st;
 }

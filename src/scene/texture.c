@@ -7,6 +7,7 @@
  * at 54.9 dB, against 35.8 dB with centres at (i + 0.5) / W). Texel indices
  * wrap outside [0,1]. */
 #include "texture.h"
+#include "file_read.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -14,7 +15,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #define STBI_MAX_DIMENSIONS TEXTURE_MAX_SIDE
 #define STBI_ONLY_PNG
@@ -114,41 +114,6 @@ static const char *stb_reason(void)
     return r && r[0] ? r : "corrupt or unsupported data";
 }
 
-/* Reads a regular file (a FIFO or device could block or never end) whole. */
-static int read_whole(const char *path, unsigned char **data, size_t *size, prism_error *err)
-{
-    *data = NULL;
-    *size = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return tex_error(err, PRISM_ERR_IO, path, "cannot open texture file");
-    struct stat sb;
-    if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
-        fclose(f);
-        return tex_error(err, PRISM_ERR_IO, path, "expected a regular file as texture");
-    }
-    if (sb.st_size > TEXTURE_MAX_FILE_BYTES) {
-        fclose(f);
-        return tex_error(err, PRISM_ERR_RANGE, path, "expected a texture file of at most %d bytes, found %lld",
-                               TEXTURE_MAX_FILE_BYTES, (long long)sb.st_size);
-    }
-    size_t n = (size_t)sb.st_size;
-    unsigned char *buf = malloc(n ? n : 1);
-    if (!buf) {
-        fclose(f);
-        return tex_error(err, PRISM_ERR_NOMEM, path, "out of memory reading the texture");
-    }
-    size_t got = fread(buf, 1, n, f);
-    fclose(f);
-    if (got != n) {
-        free(buf);
-        return tex_error(err, PRISM_ERR_IO, path, "read error after %zu of %zu bytes", got, n);
-    }
-    *data = buf;
-    *size = n;
-    return 0;
-}
-
 /* What stb would trust blindly: PNG chunk lengths (it reserves a chunk's
  * claimed size before reading it) and BMP pixel data that the file must hold
  * (it reads zeros past the end). Empty IDAT chunks are cut out of the buffer
@@ -218,10 +183,11 @@ static int check_container(const char *path, unsigned char *d, size_t *size, int
 
 int texture_load(scene *s, const char *path, prism_error *err)
 {
-    unsigned char *file = NULL;
+    char *text = NULL;
     size_t size = 0;
-    if (read_whole(path, &file, &size, err) != 0)
+    if (read_regular_file(path, "texture", TEXTURE_MAX_FILE_BYTES, &text, &size, err) != PRISM_OK)
         return -1;
+    unsigned char *file = (unsigned char *)text;
     int w = 0, h = 0, comp = 0;
     if (check_container(path, file, &size, &w, &h, err) != 0) {
         free(file);

@@ -1,5 +1,5 @@
 /* test_cli.c - the `prism` command as a user meets it: help, version, usage
- * errors (one line, status 2), bad input leaving no output file, output by
+ * errors (one line, status 2), bad input (FIFOs too) leaving no output file, output by
  * extension, an interrupted render (SIGINT) leaving nothing behind. */
 #include <setjmp.h>
 #include <signal.h>
@@ -31,12 +31,14 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-/* Runs PRISM_BIN with args through the shell; captures stderr's text. */
+/* Runs PRISM_BIN with args through the shell, stdin empty, under
+ * timeout(1) so that a hang fails the test (status 124) instead of stalling
+ * it; captures stderr's text. */
 static int run(const char *args, char *err_text, size_t n)
 {
     char cmd[2048], errf[300];
     snprintf(errf, sizeof errf, "%s/stderr.txt", dir);
-    snprintf(cmd, sizeof cmd, "%s %s 2>%s >%s/stdout.txt", PRISM_BIN, args, errf, dir);
+    snprintf(cmd, sizeof cmd, "timeout 60 %s %s 2>%s >%s/stdout.txt </dev/null", PRISM_BIN, args, errf, dir);
     int st = system(cmd);
     if (err_text) {
         FILE *fp = fopen(errf, "r");
@@ -112,6 +114,25 @@ static void test_missing_scene_file_is_a_clear_error(void **state)
     assert_false(exists("out.png"));
 }
 
+/* A FIFO given as a scene or mesh is refused at once: reading one that has
+ * no writer would block forever. */
+static void test_fifo_inputs_are_refused_without_blocking(void **state)
+{
+    (void)state;
+    const char *names[] = {"pipe.ray", "pipe.ply", "pipe.obj"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[400], args[1200], err[2000];
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        assert_int_equal(mkfifo(path, 0600), 0);
+        snprintf(args, sizeof args, "render %s -o %s/out.png --quiet", path, dir);
+        assert_int_equal(run(args, err, sizeof err), 2);
+        assert_int_equal(count_lines(err), 1);
+        assert_non_null(strstr(err, names[i]));
+        assert_non_null(strstr(err, "regular file"));
+        assert_false(exists("out.png"));
+    }
+}
+
 static void test_each_format_is_written_by_extension(void **state)
 {
     (void)state;
@@ -173,6 +194,7 @@ int main(void)
         cmocka_unit_test(test_usage_errors_are_one_line_with_status_2),
         cmocka_unit_test(test_unknown_output_format_leaves_no_file),
         cmocka_unit_test(test_missing_scene_file_is_a_clear_error),
+        cmocka_unit_test(test_fifo_inputs_are_refused_without_blocking),
         cmocka_unit_test(test_each_format_is_written_by_extension),
         cmocka_unit_test(test_quiet_and_non_tty_print_no_progress),
         cmocka_unit_test(test_sigint_stops_render_and_leaves_no_file),

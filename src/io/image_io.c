@@ -97,9 +97,9 @@ static void srgb_table_init(void)
     }
 }
 
-unsigned char image_srgb_byte(float c)
+/* The table lookup; the tables must be initialized (srgb_once). */
+static unsigned char srgb_code(float c)
 {
-    pthread_once(&srgb_once, srgb_table_init);
     if (!(c > 0))
         return 0; /* NaN too */
     if (c >= 1)
@@ -112,14 +112,28 @@ unsigned char image_srgb_byte(float c)
     return (unsigned char)k;
 }
 
-static unsigned char to_byte(float c, int compat)
+unsigned char image_srgb_byte(float c)
 {
+    pthread_once(&srgb_once, srgb_table_init);
+    return srgb_code(c);
+}
+
+/* Row y of img as 8-bit RGB: sRGB codes, or with compat the course
+ * renderer's clamp to [0,1] and floor(255 c), no transfer curve. */
+static void encode_row(const prism_image *img, int y, int compat, unsigned char *row)
+{
+    const float *src = img->pixels + (size_t)y * img->width * 3;
+    int n = img->width * 3;
     if (compat) {
-        /* The course renderer: clamp to [0,1], then floor(255 c), no transfer curve. */
-        double v = c > 0 ? (c < 1 ? c : 1) : 0;
-        return (unsigned char)(255 * v);
+        for (int i = 0; i < n; i++) {
+            double v = src[i] > 0 ? (src[i] < 1 ? src[i] : 1) : 0;
+            row[i] = (unsigned char)(255 * v);
+        }
+        return;
     }
-    return image_srgb_byte(c);
+    pthread_once(&srgb_once, srgb_table_init);
+    for (int i = 0; i < n; i++)
+        row[i] = srgb_code(src[i]);
 }
 
 static const char *extension(const char *path)
@@ -165,9 +179,7 @@ static prism_status write_png(FILE *fp, const prism_image *img, int compat, pris
     png_set_filter(png, 0, PNG_FILTER_SUB);
     png_write_info(png, info);
     for (int y = 0; y < img->height; y++) {
-        const float *src = img->pixels + (size_t)y * img->width * 3;
-        for (int i = 0; i < img->width * 3; i++)
-            row[i] = to_byte(src[i], compat);
+        encode_row(img, y, compat, row);
         png_write_row(png, row);
     }
     png_write_end(png, NULL);
@@ -183,9 +195,7 @@ static prism_status write_ppm(FILE *fp, const prism_image *img, int compat, pris
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PPM");
     fprintf(fp, "P6\n%d %d\n255\n", img->width, img->height);
     for (int y = 0; y < img->height; y++) {
-        const float *src = img->pixels + (size_t)y * img->width * 3;
-        for (int i = 0; i < img->width * 3; i++)
-            row[i] = to_byte(src[i], compat);
+        encode_row(img, y, compat, row);
         fwrite(row, 1, (size_t)img->width * 3, fp);
     }
     free(row);

@@ -262,6 +262,21 @@ static size_t min_item_size(const pelem *e, int format)
  * not cover); the generic reader then resumes at that item, so errors read
  * the same either way. Dragon (871k triangles): 0.18 -> 0.05 s. */
 
+/* Room in *tris (capacity *cap triangles, n_tris used) for a face of cnt
+ * corners, growing it geometrically. 0 on out of memory. */
+static int reserve_tris(uint32_t **tris, size_t *cap, size_t n_tris, size_t cnt)
+{
+    if (n_tris + (cnt - 2) <= *cap)
+        return 1;
+    size_t nc = *cap * 2 > n_tris + cnt ? *cap * 2 : n_tris + cnt;
+    uint32_t *nt = realloc(*tris, nc * 3 * sizeof *nt);
+    if (!nt)
+        return 0;
+    *tris = nt;
+    *cap = nc;
+    return 1;
+}
+
 /* Where vertex property k goes: dst[k] + 3*i or 2*i (NULL: skipped). */
 typedef struct {
     float *dst[MAX_PROPS];
@@ -321,14 +336,8 @@ static size_t fast_faces(reader *r, const pelem *x, size_t nv, uint32_t **tris, 
             if (ix >= nv)
                 return i;
         }
-        if (*n_tris + (cnt - 2) > *cap) {
-            size_t nc = *cap * 2 > *n_tris + cnt ? *cap * 2 : *n_tris + cnt;
-            uint32_t *nt = realloc(*tris, nc * 3 * sizeof *nt);
-            if (!nt)
-                return i;
-            *tris = nt;
-            *cap = nc;
-        }
+        if (!reserve_tris(tris, cap, *n_tris, cnt))
+            return i; /* the generic path reports it */
         uint32_t first, prev;
         memcpy(&first, q, 4);
         memcpy(&prev, q + 4, 4);
@@ -501,15 +510,9 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
                     st = fail(&r, "face with fewer than 3 vertices", i);
                     goto done;
                 }
-                if (is_face && n_tris + (cnt - 2) > cap) {
-                    size_t nc = cap * 2 > n_tris + cnt ? cap * 2 : n_tris + cnt;
-                    uint32_t *nt = realloc(tris, nc * 3 * sizeof *nt);
-                    if (!nt) {
-                        st = prism_set_error(err, PRISM_ERR_NOMEM, name, 0, 0, "out of memory");
-                        goto done;
-                    }
-                    tris = nt;
-                    cap = nc;
+                if (is_face && !reserve_tris(&tris, &cap, n_tris, cnt)) {
+                    st = prism_set_error(err, PRISM_ERR_NOMEM, name, 0, 0, "out of memory");
+                    goto done;
                 }
                 uint32_t first = 0, prev = 0;
                 for (size_t j = 0; j < cnt; j++) {

@@ -941,6 +941,10 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
         bvh->lo[a] = n ? allb.lo[a] : INFINITY;
         bvh->hi[a] = n ? allb.hi[a] : -INFINITY;
     }
+    float extent = 0;
+    for (int a = 0; a < 3; a++)
+        extent = n && allb.hi[a] - allb.lo[a] > extent ? allb.hi[a] - allb.lo[a] : extent;
+    bvh->fused_slack_max = extent * 0x1p-12f;
     size_t n_refs = atomic_load(&c->n_refs);
     bvh->has_split_refs = n_refs > n;
     task_stats sum = {0};

@@ -59,6 +59,8 @@ struct mesh_bvh {
     uint32_t root;       /* child reference of the root (inner, leaf or empty) */
     float lo[3], hi[3];  /* bounds of all triangles; lo > hi when empty */
     int has_split_refs;  /* some triangle is referenced by more than one leaf (SBVH) */
+    float fused_slack_max; /* a ray takes the fused slab test while its error slack, times |d|,
+                            * stays below this: 2^-12 of the largest side of the bounds */
     prism_accel_stats stats;
 };
 

@@ -2,7 +2,9 @@
  * (layout in mesh_bvh_layout.h, build in mesh_bvh_build.c): 4-wide nodes in
  * SSE2, and 8-wide nodes in AVX2 when the CPU has it (checked at run time).
  * Box test: Ize 2013, "Robust BVH Ray Traversal" (JCGT 2(2)): slab distances
- * (b - o) * (1/d) with t_far widened by 1 + 2*gamma(3). Triangle test:
+ * (b - o) * (1/d) with t_far widened by 1 + 2*gamma(3); the 8-wide kernel
+ * uses one fused multiply-add per plane where its rounding slack is small
+ * (node8_hit_fused). Triangle test:
  * Woop, Benthin, Wald 2013, "Watertight Ray/Triangle Intersection" (JCGT 2(1)),
  * four triangles per SSE2 instruction. */
 #include <emmintrin.h>
@@ -27,6 +29,7 @@ typedef struct {
     size_t near_[3];  /* byte offset in a node of the entry-plane row per axis: row 2a + (d_a < 0) */
     size_t far_[3];   /* byte offset of the exit-plane row: row 2a + (d_a >= 0) */
     __m128 tnear;     /* broadcast */
+    __m128 rdir_v;    /* 1/d as one vector (x, y, z, inf) */
     /* Woop's shear: kz = axis of largest |d|, kx, ky the others (swapped if d_kz < 0). */
     int kx, ky, kz;
     __m128 sx, sy, sz;
@@ -61,6 +64,7 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
     r->org[0] = _mm_set1_ps(o[0]);
     r->org[1] = _mm_set1_ps(o[1]);
     r->org[2] = _mm_set1_ps(o[2]);
+    r->rdir_v = rv;
     r->rdir[0] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(0, 0, 0, 0));
     r->rdir[1] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(1, 1, 1, 1));
     r->rdir[2] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(2, 2, 2, 2));
@@ -408,10 +412,13 @@ static ALWAYS_INLINE int leaf_any(const mesh_bvh *bvh, uint32_t ref, tray *r, fl
  * of the library stays baseline SSE2. */
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
 #define MBVH_HAVE_AVX2_PATH 1
-#define AVX2_FN __attribute__((target("avx2")))
+#define AVX2_FN __attribute__((target("avx2,fma")))
 
 typedef struct {
     __m256 org[3], rdir[3], tnear;
+    /* For the fused slab test (node8_hit_fused): o * (1/d) per axis and the
+     * slack that bounds its rounding error (fused_setup). */
+    __m256 ordir[3], slack;
     size_t near_[3], far_[3]; /* byte offsets of rows of 8 floats */
     /* Woop's shear constants of the tray, broadcast to 8 lanes once the
      * first leaf is reached (woop8_setup). */
@@ -471,6 +478,64 @@ static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, 
     __m256 tn = _mm256_max_ps(tnx, _mm256_max_ps(tny, _mm256_max_ps(tnz, r->tnear)));
     __m256 tf = _mm256_min_ps(tfx, _mm256_min_ps(tfy, _mm256_min_ps(tfz, _mm256_set1_ps(INFINITY))));
     tf = _mm256_min_ps(_mm256_mul_ps(tf, _mm256_set1_ps(WIDEN_TFAR)), tfar);
+    *tn_out = tn;
+    return _mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ));
+}
+
+/* The slab test with one fused multiply-add per plane, b * (1/d) - o * (1/d),
+ * instead of (b - o) * (1/d): 6 of the 12 operations go. It is as robust as
+ * Ize's form once one more error term is covered. With p = fl(o * (1/d)), the
+ * computed distance is f = (t - (p - o/d)) (1 + e), |e| <= u, where t carries
+ * the rounding of 1/d: relative error gamma(2) as before, plus an absolute
+ * error below u |p| (u = 2^-24). So with A = 2u max_a |p_a| (a margin of 2),
+ * t_near is over by at most gamma(2) t + A and t_far under by as much; the
+ * widening by 1 + 8u covers the relative parts and adding slack = 3A to t_far
+ * the absolute ones (A on each side, and A more for the widening's own
+ * rounding margin). The running bound (the closest hit so far) and the pop test
+ * get the same slack, so no box that may hold a hit at or before it is
+ * dropped. Rays whose 1/d or p is not finite (a zero direction component),
+ * or whose slack is large against the mesh (fused_setup), keep the unfused
+ * test, which handles infinities. */
+static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, const tray *r, float *slack)
+{
+    const __m128 xyz = _mm_castsi128_ps(_mm_set_epi32(0, -1, -1, -1));
+    __m128 rv = _mm_and_ps(r->rdir_v, xyz);
+    __m128 pv = _mm_and_ps(_mm_mul_ps(_mm_set_ps(0, r->o[2], r->o[1], r->o[0]), rv), xyz);
+    /* x - x is 0 exactly when x is finite. */
+    __m128 chk = _mm_add_ps(_mm_sub_ps(pv, pv), _mm_sub_ps(rv, rv));
+    if (_mm_movemask_ps(_mm_cmpeq_ps(chk, _mm_setzero_ps())) != 15)
+        return 0;
+    __m128 ap = _mm_andnot_ps(_mm_set1_ps(-0.0f), pv);
+    ap = _mm_max_ps(ap, _mm_shuffle_ps(ap, ap, _MM_SHUFFLE(1, 0, 3, 2)));
+    ap = _mm_max_ps(ap, _mm_shuffle_ps(ap, ap, _MM_SHUFFLE(2, 3, 0, 1)));
+    *slack = 3 * (_mm_cvtss_f32(ap) * 0x1p-23f); /* finite: |p| < FLT_MAX */
+    /* A large slack (origin far off, or 1/d huge on an axis nearly parallel
+     * to the ray) would cull little: such rays keep the unfused test. */
+    __m128 ad = _mm_andnot_ps(_mm_set1_ps(-0.0f), _mm_set_ps(0, r->d[2], r->d[1], r->d[0]));
+    ad = _mm_max_ps(ad, _mm_shuffle_ps(ad, ad, _MM_SHUFFLE(1, 0, 3, 2)));
+    ad = _mm_max_ps(ad, _mm_shuffle_ps(ad, ad, _MM_SHUFFLE(2, 3, 0, 1)));
+    if (!(*slack * _mm_cvtss_f32(ad) <= bvh->fused_slack_max))
+        return 0;
+    q->ordir[0] = _mm256_broadcastss_ps(pv);
+    q->ordir[1] = _mm256_broadcastss_ps(_mm_shuffle_ps(pv, pv, _MM_SHUFFLE(1, 1, 1, 1)));
+    q->ordir[2] = _mm256_broadcastss_ps(_mm_shuffle_ps(pv, pv, _MM_SHUFFLE(2, 2, 2, 2)));
+    q->slack = _mm256_set1_ps(*slack);
+    return 1;
+}
+
+static AVX2_FN ALWAYS_INLINE int node8_hit_fused(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out)
+{
+    __m256 tnx = _mm256_fmsub_ps(ROW8(n, r->near_[0]), r->rdir[0], r->ordir[0]);
+    __m256 tny = _mm256_fmsub_ps(ROW8(n, r->near_[1]), r->rdir[1], r->ordir[1]);
+    __m256 tnz = _mm256_fmsub_ps(ROW8(n, r->near_[2]), r->rdir[2], r->ordir[2]);
+    __m256 tfx = _mm256_fmsub_ps(ROW8(n, r->far_[0]), r->rdir[0], r->ordir[0]);
+    __m256 tfy = _mm256_fmsub_ps(ROW8(n, r->far_[1]), r->rdir[1], r->ordir[1]);
+    __m256 tfz = _mm256_fmsub_ps(ROW8(n, r->far_[2]), r->rdir[2], r->ordir[2]);
+    /* Finite 1/d and finite bounds: no NaN can arise (an empty slot's
+     * infinite bounds give +-inf), so no operand-order guard is needed. */
+    __m256 tn = _mm256_max_ps(_mm256_max_ps(tnx, tny), _mm256_max_ps(tnz, r->tnear));
+    __m256 tf = _mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz);
+    tf = _mm256_min_ps(_mm256_fmadd_ps(tf, _mm256_set1_ps(WIDEN_TFAR), r->slack), tfar);
     *tn_out = tn;
     return _mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ));
 }
@@ -584,24 +649,25 @@ static AVX2_FN ALWAYS_INLINE int block_pick8(const mbvh_tri4 *blk, const block_r
     return found;
 }
 
-static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
-                             float key_t, uint32_t key_prim)
+/* fused: the node test is node8_hit_fused, q's fused fields are set and
+ * slack is its error allowance (0 otherwise). */
+static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float slack,
+                                                float tnear, float tfar, mesh_hit *hit, int use_key, float key_t,
+                                                uint32_t key_prim)
 {
     stack_entry stack[MBVH_STACK_SIZE];
     int sp = 0;
     uint32_t ref = bvh->root;
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
     int found = 0;
-    tray8 q;
-    ray8_setup(&q, r);
-    __m256 tfar_v = _mm256_set1_ps(tfar);
+    __m256 tfar_v = _mm256_set1_ps(tfar + slack);
     if (ref == MBVH_EMPTY)
         return false;
     for (;;) {
         if (!(ref & MBVH_LEAF_BIT)) {
             const mbvh_node8 *n = &bvh->nodes8[ref];
             __m256 tnv;
-            int m = node8_hit(n, &q, tfar_v, &tnv);
+            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv) : node8_hit(n, qp, tfar_v, &tnv);
             if (m) {
                 _Alignas(32) float tn[8];
                 _mm256_store_ps(tn, tnv);
@@ -651,12 +717,12 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
             const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
             int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
             if (!r->woop_ready)
-                woop8_setup(&q, r);
+                woop8_setup(qp, r);
             for (int b = 0; b < nb; b += 2) {
                 int hit_any;
                 if (b + 1 < nb) {
                     block_res8 res;
-                    int m = block_test8(blk + b, r, &q, best.t, &res);
+                    int m = block_test8(blk + b, r, qp, best.t, &res);
                     hit_any = m && block_pick8(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 } else {
                     block_res res;
@@ -665,7 +731,7 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
                 }
                 if (hit_any) {
                     found = 1;
-                    tfar_v = _mm256_set1_ps(best.t);
+                    tfar_v = _mm256_set1_ps(best.t + slack);
                 }
             }
         }
@@ -673,7 +739,7 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
             if (sp == 0)
                 goto out;
             sp--;
-            if (stack[sp].t <= best.t)
+            if (stack[sp].t <= best.t + slack)
                 break;
         }
         ref = stack[sp].ref;
@@ -686,6 +752,29 @@ out:
     hit->v = best.v;
     hit->prim = best.prim;
     return true;
+}
+
+static AVX2_FN bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float slack, float tnear, float tfar,
+                                   mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
+{
+    return closest8_body(bvh, r, q, 1, slack, tnear, tfar, hit, use_key, key_t, key_prim);
+}
+
+static AVX2_FN bool closest8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar, mesh_hit *hit,
+                                   int use_key, float key_t, uint32_t key_prim)
+{
+    return closest8_body(bvh, r, q, 0, 0, tnear, tfar, hit, use_key, key_t, key_prim);
+}
+
+static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
+                             float key_t, uint32_t key_prim)
+{
+    tray8 q;
+    float slack;
+    ray8_setup(&q, r);
+    if (fused_setup(bvh, &q, r, &slack))
+        return closest8_fused(bvh, r, &q, slack, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_plain(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
 /* leaf_any on two blocks per pass where the leaf has them. */
@@ -733,22 +822,20 @@ static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tr
     return 0;
 }
 
-static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter,
-                            void *ctx)
+static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float slack,
+                                               float tnear, float tfar, mesh_hit_filter filter, void *ctx)
 {
     uint32_t stack[MBVH_STACK_SIZE];
     int sp = 0;
     uint32_t ref = bvh->root;
-    tray8 q;
-    ray8_setup(&q, r);
-    __m256 tfar_v = _mm256_set1_ps(tfar);
+    __m256 tfar_v = _mm256_set1_ps(tfar + slack);
     if (ref == MBVH_EMPTY)
         return false;
     for (;;) {
         if (!(ref & MBVH_LEAF_BIT)) {
             const mbvh_node8 *n = &bvh->nodes8[ref];
             __m256 tnv;
-            int m = node8_hit(n, &q, tfar_v, &tnv);
+            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv) : node8_hit(n, qp, tfar_v, &tnv);
             if (m) {
                 int i0 = __builtin_ctz(m);
                 m &= m - 1;
@@ -764,7 +851,7 @@ static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfa
                 continue;
             }
         } else if (ref != MBVH_EMPTY) {
-            if (leaf_any8(bvh, ref, r, &q, tnear, tfar, filter, ctx))
+            if (leaf_any8(bvh, ref, r, qp, tnear, tfar, filter, ctx))
                 return true;
         }
         if (sp == 0)
@@ -772,12 +859,35 @@ static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfa
         ref = stack[--sp];
     }
 }
+
+static AVX2_FN bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float slack, float tnear, float tfar,
+                                  mesh_hit_filter filter, void *ctx)
+{
+    return anyhit8_body(bvh, r, q, 1, slack, tnear, tfar, filter, ctx);
+}
+
+static AVX2_FN bool anyhit8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
+                                  mesh_hit_filter filter, void *ctx)
+{
+    return anyhit8_body(bvh, r, q, 0, 0, tnear, tfar, filter, ctx);
+}
+
+static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter,
+                            void *ctx)
+{
+    tray8 q;
+    float slack;
+    ray8_setup(&q, r);
+    if (fused_setup(bvh, &q, r, &slack))
+        return anyhit8_fused(bvh, r, &q, slack, tnear, tfar, filter, ctx);
+    return anyhit8_plain(bvh, r, &q, tnear, tfar, filter, ctx);
+}
 #endif
 
 bool mesh_bvh_have_avx2(void)
 {
 #ifdef MBVH_HAVE_AVX2_PATH
-    return __builtin_cpu_supports("avx2");
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 #else
     return false;
 #endif

@@ -287,6 +287,68 @@ static void test_closest_hit_t_matches_double_reference_within_1e4(void **state)
     soup_free(&s);
 }
 
+/* The 8-wide kernel takes a fused-multiply-add slab test whose rounding
+ * slack grows with |o / d|, and the plain test where that slack is large or
+ * 1/d infinite: rays from 10^2 away take the first, rays along an axis and
+ * every ray at a mesh moved 10^4 away the second. Every answer must be the
+ * brute-force one, bit for bit. (That the slack is needed at all is shown by
+ * the leak tests below: without it rays from inside escape.) */
+static void test_far_origins_and_near_parallel_rays_match_brute_force(void **state)
+{
+    static const float tiny[] = {0.0f, 1e-3f, 1e-8f, 1e-20f, 1e-38f};
+    for (int far_mesh = 0; far_mesh < 2; far_mesh++) {
+        soup s = random_soup(2000, 5);
+        float shift = far_mesh ? 1e4f : 0.0f;
+        for (size_t i = 0; i < 3 * s.nv; i++)
+            s.pos[i] += shift;
+        mesh_bvh *b = build(&s, 0);
+        rng r = {17};
+        int hits = 0;
+        for (int i = 0; i < 6000; i++) {
+            float o[3], d[3], aim[3];
+            for (int a = 0; a < 3; a++)
+                aim[a] = shift + (float)rnd(&r);
+            int kind = i % 3;
+            if (kind < 2) {
+                /* From 10^2 or 10^4 away (kind 0, 1), aimed into the cube. */
+                double u[3], len = 0, dist = kind ? 1e4 : 1e2;
+                for (int a = 0; a < 3; a++) {
+                    u[a] = rnd(&r) * 2 - 1;
+                    len += u[a] * u[a];
+                }
+                len = sqrt(len);
+                for (int a = 0; a < 3; a++) {
+                    o[a] = (float)(shift + 0.5 + dist * u[a] / len);
+                    d[a] = aim[a] - o[a];
+                }
+            } else {
+                /* Along an axis, with the other components zero or tiny. */
+                int ax = (int)(rnd(&r) * 3) % 3;
+                for (int a = 0; a < 3; a++) {
+                    o[a] = aim[a];
+                    d[a] = tiny[(int)(rnd(&r) * 5) % 5] * (rnd(&r) < 0.5 ? -1.0f : 1.0f);
+                }
+                o[ax] = shift + (rnd(&r) < 0.5 ? -2.0f : 3.0f);
+                d[ax] = o[ax] < shift ? 1.0f : -1.0f;
+            }
+            mesh_hit h, g;
+            bool bh = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
+            bool bg = brute(&s, o, d, 0, INFINITY, &g);
+            assert_int_equal(bh, bg);
+            assert_int_equal(mesh_bvh_occluded(b, o, d, 0, INFINITY, NULL, NULL), bg);
+            if (bh) {
+                assert_true(h.t == g.t);
+                assert_int_equal(h.prim, g.prim);
+                hits++;
+            }
+        }
+        /* Most rays are aimed into the cube of triangles. */
+        assert_true(hits > 2000);
+        mesh_bvh_free(b);
+        soup_free(&s);
+    }
+}
+
 static void test_tfar_and_tnear_limit_hits(void **state)
 {
     soup s = random_soup(1500, 3);
@@ -695,6 +757,7 @@ int main(void)
     const struct CMUnitTest tests4[] = {
         T(test_closest_hit_matches_brute_force_exactly, w4),
         T(test_closest_hit_t_matches_double_reference_within_1e4, w4),
+        T(test_far_origins_and_near_parallel_rays_match_brute_force, w4),
         T(test_tfar_and_tnear_limit_hits, w4),
         T(test_any_hit_agrees_with_closest_hit, w4),
         T(test_icosphere_from_inside_has_no_leaks, w4),
@@ -713,6 +776,7 @@ int main(void)
     const struct CMUnitTest tests8[] = {
         T(test_closest_hit_matches_brute_force_exactly, w8),
         T(test_closest_hit_t_matches_double_reference_within_1e4, w8),
+        T(test_far_origins_and_near_parallel_rays_match_brute_force, w8),
         T(test_tfar_and_tnear_limit_hits, w8),
         T(test_any_hit_agrees_with_closest_hit, w8),
         T(test_icosphere_from_inside_has_no_leaks, w8),

@@ -492,8 +492,11 @@ static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, 
  * widening by 1 + 8u covers the relative parts and adding slack = 3A to t_far
  * the absolute ones (A on each side, and A more for the widening's own
  * rounding margin). The running bound (the closest hit so far) and the pop test
- * get the same slack, so no box that may hold a hit at or before it is
- * dropped. Rays whose 1/d or p is not finite (a zero direction component),
+ * get the same slack, which leaves them as tolerant as in the plain test (a
+ * relative error of t_near against the bound, as Ize has it). Results are
+ * bit-identical to the plain test's on every bench ray set, and the
+ * closed-mesh leak tests fail without the slack. Rays whose 1/d or p is not
+ * finite (a zero direction component),
  * or whose slack is large against the mesh (fused_setup), keep the unfused
  * test, which handles infinities. */
 static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, const tray *r, float *slack)

@@ -499,7 +499,16 @@ static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, 
  * finite (a zero direction component),
  * or whose slack is large against the mesh (fused_setup), keep the unfused
  * test, which handles infinities. */
-static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, const tray *r, float *slack)
+/* max(|v0|, |v1|, |v2|, |v3|) */
+static ALWAYS_INLINE float max_abs4(__m128 v)
+{
+    v = _mm_andnot_ps(_mm_set1_ps(-0.0f), v);
+    v = _mm_max_ps(v, _mm_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    v = _mm_max_ps(v, _mm_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+    return _mm_cvtss_f32(v);
+}
+
+static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, const tray *r)
 {
     const __m128 xyz = _mm_castsi128_ps(_mm_set_epi32(0, -1, -1, -1));
     __m128 rv = _mm_and_ps(r->rdir_v, xyz);
@@ -508,21 +517,15 @@ static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, cons
     __m128 chk = _mm_add_ps(_mm_sub_ps(pv, pv), _mm_sub_ps(rv, rv));
     if (_mm_movemask_ps(_mm_cmpeq_ps(chk, _mm_setzero_ps())) != 15)
         return 0;
-    __m128 ap = _mm_andnot_ps(_mm_set1_ps(-0.0f), pv);
-    ap = _mm_max_ps(ap, _mm_shuffle_ps(ap, ap, _MM_SHUFFLE(1, 0, 3, 2)));
-    ap = _mm_max_ps(ap, _mm_shuffle_ps(ap, ap, _MM_SHUFFLE(2, 3, 0, 1)));
-    *slack = 3 * (_mm_cvtss_f32(ap) * 0x1p-23f); /* finite: |p| < FLT_MAX */
+    float slack = 3 * (max_abs4(pv) * 0x1p-23f); /* finite: |p| < FLT_MAX */
     /* A large slack (origin far off, or 1/d huge on an axis nearly parallel
      * to the ray) would cull little: such rays keep the unfused test. */
-    __m128 ad = _mm_andnot_ps(_mm_set1_ps(-0.0f), _mm_set_ps(0, r->d[2], r->d[1], r->d[0]));
-    ad = _mm_max_ps(ad, _mm_shuffle_ps(ad, ad, _MM_SHUFFLE(1, 0, 3, 2)));
-    ad = _mm_max_ps(ad, _mm_shuffle_ps(ad, ad, _MM_SHUFFLE(2, 3, 0, 1)));
-    if (!(*slack * _mm_cvtss_f32(ad) <= bvh->fused_slack_max))
+    if (!(slack * max_abs4(_mm_set_ps(0, r->d[2], r->d[1], r->d[0])) <= bvh->fused_slack_max))
         return 0;
     q->ordir[0] = _mm256_broadcastss_ps(pv);
     q->ordir[1] = _mm256_broadcastss_ps(_mm_shuffle_ps(pv, pv, _MM_SHUFFLE(1, 1, 1, 1)));
     q->ordir[2] = _mm256_broadcastss_ps(_mm_shuffle_ps(pv, pv, _MM_SHUFFLE(2, 2, 2, 2)));
-    q->slack = _mm256_set1_ps(*slack);
+    q->slack = _mm256_set1_ps(slack);
     return 1;
 }
 
@@ -652,12 +655,12 @@ static AVX2_FN ALWAYS_INLINE int block_pick8(const mbvh_tri4 *blk, const block_r
     return found;
 }
 
-/* fused: the node test is node8_hit_fused, q's fused fields are set and
- * slack is its error allowance (0 otherwise). */
-static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float slack,
-                                                float tnear, float tfar, mesh_hit *hit, int use_key, float key_t,
-                                                uint32_t key_prim)
+/* fused: the node test is node8_hit_fused (fused_setup succeeded on qp),
+ * and the bounds get its slack. */
+static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
+                                                float tfar, mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
 {
+    const float slack = fused ? _mm256_cvtss_f32(qp->slack) : 0;
     stack_entry stack[MBVH_STACK_SIZE];
     int sp = 0;
     uint32_t ref = bvh->root;
@@ -757,26 +760,27 @@ out:
     return true;
 }
 
-static AVX2_FN bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float slack, float tnear, float tfar,
-                                   mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
+/* One function per node test, not both loops inlined into one: that costs
+ * 1% more instructions per ray and Sponza's diffuse rays 2.5% in time. */
+static AVX2_FN bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar, mesh_hit *hit,
+                                   int use_key, float key_t, uint32_t key_prim)
 {
-    return closest8_body(bvh, r, q, 1, slack, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_body(bvh, r, q, 1, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
 static AVX2_FN bool closest8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar, mesh_hit *hit,
                                    int use_key, float key_t, uint32_t key_prim)
 {
-    return closest8_body(bvh, r, q, 0, 0, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_body(bvh, r, q, 0, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
 static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
                              float key_t, uint32_t key_prim)
 {
     tray8 q;
-    float slack;
     ray8_setup(&q, r);
-    if (fused_setup(bvh, &q, r, &slack))
-        return closest8_fused(bvh, r, &q, slack, tnear, tfar, hit, use_key, key_t, key_prim);
+    if (fused_setup(bvh, &q, r))
+        return closest8_fused(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
     return closest8_plain(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
@@ -825,9 +829,10 @@ static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tr
     return 0;
 }
 
-static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float slack,
-                                               float tnear, float tfar, mesh_hit_filter filter, void *ctx)
+static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
+                                               float tfar, mesh_hit_filter filter, void *ctx)
 {
+    const float slack = fused ? _mm256_cvtss_f32(qp->slack) : 0;
     uint32_t stack[MBVH_STACK_SIZE];
     int sp = 0;
     uint32_t ref = bvh->root;
@@ -863,26 +868,26 @@ static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tra
     }
 }
 
-static AVX2_FN bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float slack, float tnear, float tfar,
+/* One function per node test, as for closest8. */
+static AVX2_FN bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                   mesh_hit_filter filter, void *ctx)
 {
-    return anyhit8_body(bvh, r, q, 1, slack, tnear, tfar, filter, ctx);
+    return anyhit8_body(bvh, r, q, 1, tnear, tfar, filter, ctx);
 }
 
 static AVX2_FN bool anyhit8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                   mesh_hit_filter filter, void *ctx)
 {
-    return anyhit8_body(bvh, r, q, 0, 0, tnear, tfar, filter, ctx);
+    return anyhit8_body(bvh, r, q, 0, tnear, tfar, filter, ctx);
 }
 
 static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter,
                             void *ctx)
 {
     tray8 q;
-    float slack;
     ray8_setup(&q, r);
-    if (fused_setup(bvh, &q, r, &slack))
-        return anyhit8_fused(bvh, r, &q, slack, tnear, tfar, filter, ctx);
+    if (fused_setup(bvh, &q, r))
+        return anyhit8_fused(bvh, r, &q, tnear, tfar, filter, ctx);
     return anyhit8_plain(bvh, r, &q, tnear, tfar, filter, ctx);
 }
 #endif

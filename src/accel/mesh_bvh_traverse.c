@@ -46,21 +46,40 @@ typedef struct {
 
 #define ALWAYS_INLINE inline __attribute__((always_inline))
 
-/* Returns 0 when the ray is unusable (NaN/Inf components, empty interval). */
+/* 0 when the ray is unusable: a NaN/Inf component, an empty interval or a
+ * zero direction. ov and dv hold o and d with lane 3 zero. */
+static ALWAYS_INLINE int ray_usable(__m128 ov, __m128 dv, float tnear, float tfar)
+{
+    const __m128 zero = _mm_setzero_ps();
+    /* x - x is 0 for finite x and NaN for NaN/Inf: one test for all six. */
+    __m128 chk = _mm_add_ps(_mm_sub_ps(ov, ov), _mm_sub_ps(dv, dv));
+    if (_mm_movemask_ps(_mm_cmpeq_ps(chk, zero)) != 15 || !(tnear <= tfar))
+        return 0;
+    return _mm_movemask_ps(_mm_cmpeq_ps(dv, zero)) != 15;
+}
+
+/* Byte offsets of the entry- and exit-plane rows of each axis in a node whose
+ * rows are `row` bytes: row 2a + (d_a < 0) enters, the other of the pair
+ * exits. negs holds the sign bits of d. */
+static ALWAYS_INLINE void plane_rows(int negs, size_t row, size_t near_[3], size_t far_[3])
+{
+    near_[0] = (size_t)(negs & 1) * row;
+    near_[1] = 2 * row + (size_t)((negs >> 1) & 1) * row;
+    near_[2] = 4 * row + (size_t)((negs >> 2) & 1) * row;
+    far_[0] = near_[0] ^ row;
+    far_[1] = near_[1] ^ row;
+    far_[2] = near_[2] ^ row;
+}
+
 static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], float tnear, float tfar)
 {
-    /* x - x is 0 for finite x and NaN for NaN/Inf: one test for all six. */
-    float chk = (o[0] - o[0]) + (o[1] - o[1]) + (o[2] - o[2]) + (d[0] - d[0]) + (d[1] - d[1]) + (d[2] - d[2]);
-    if (chk != 0 || !(tnear <= tfar))
-        return 0;
-    if (d[0] == 0 && d[1] == 0 && d[2] == 0)
+    __m128 dv = _mm_set_ps(0, d[2], d[1], d[0]);
+    if (!ray_usable(_mm_set_ps(0, o[2], o[1], o[0]), dv, tnear, tfar))
         return 0;
     /* 1/+-0 = +-inf: a slab parallel to the ray then yields +-inf (no
      * constraint or a miss) or NaN when the origin lies on the plane,
      * which the min/max below ignore (the box is closed). */
-    __m128 dv = _mm_set_ps(0, d[2], d[1], d[0]);
     __m128 rv = _mm_div_ps(_mm_set1_ps(1.0f), dv);
-    int negs = _mm_movemask_ps(dv); /* sign bits, -0 included */
     r->org[0] = _mm_set1_ps(o[0]);
     r->org[1] = _mm_set1_ps(o[1]);
     r->org[2] = _mm_set1_ps(o[2]);
@@ -68,18 +87,13 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
     r->rdir[0] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(0, 0, 0, 0));
     r->rdir[1] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(1, 1, 1, 1));
     r->rdir[2] = _mm_shuffle_ps(rv, rv, _MM_SHUFFLE(2, 2, 2, 2));
-    /* Row 2a + neg of 16 bytes; the far row is the other of the pair. */
-    const size_t row = sizeof(float) * MBVH_WIDTH;
-    r->near_[0] = (size_t)(negs & 1) * row;
-    r->near_[1] = 2 * row + (size_t)((negs >> 1) & 1) * row;
-    r->near_[2] = 4 * row + (size_t)((negs >> 2) & 1) * row;
-    r->far_[0] = r->near_[0] ^ row;
-    r->far_[1] = r->near_[1] ^ row;
-    r->far_[2] = r->near_[2] ^ row;
+    plane_rows(_mm_movemask_ps(dv), sizeof(float) * MBVH_WIDTH, r->near_, r->far_); /* -0 counts as negative */
     r->tnear = _mm_set1_ps(tnear);
     r->o = o;
     r->d = d;
-    r->woop_ready = 0;
+    r->woop_ready = 0; /* the shear is set at the first leaf; zeroed till then */
+    r->kx = 0, r->ky = 1, r->kz = 2;
+    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
     return 1;
 }
 
@@ -444,6 +458,41 @@ static AVX2_FN ALWAYS_INLINE void ray8_setup(tray8 *q, const tray *r)
     }
 }
 
+/* The single-query setup: straight from the caller's floats into the tray8,
+ * and into the few tray fields the leaves read (tnear, the Woop shear made
+ * later, the 1/d vector for fused_setup). Building the whole 4-wide tray and
+ * widening it (ray_setup, ray8_setup) cost about 100 of the 550 instructions
+ * of a bunny primary ray. Same checks as ray_setup: 0 for a ray with a
+ * NaN/Inf component, an empty interval or a zero direction. */
+static AVX2_FN ALWAYS_INLINE int ray8_setup_direct(tray8 *q, tray *r, const float o[3], const float d[3], float tnear,
+                                                   float tfar)
+{
+    __m128 ov = _mm_set_ps(0, o[2], o[1], o[0]);
+    __m128 dv = _mm_set_ps(0, d[2], d[1], d[0]);
+    if (!ray_usable(ov, dv, tnear, tfar))
+        return 0;
+    __m128 rv = _mm_div_ps(_mm_set1_ps(1.0f), dv); /* lane 3: 1/0 = inf, as in ray_setup */
+    q->org[0] = _mm256_broadcastss_ps(ov);
+    q->org[1] = _mm256_broadcastss_ps(_mm_shuffle_ps(ov, ov, _MM_SHUFFLE(1, 1, 1, 1)));
+    q->org[2] = _mm256_broadcastss_ps(_mm_shuffle_ps(ov, ov, _MM_SHUFFLE(2, 2, 2, 2)));
+    q->rdir[0] = _mm256_broadcastss_ps(rv);
+    q->rdir[1] = _mm256_broadcastss_ps(_mm_shuffle_ps(rv, rv, _MM_SHUFFLE(1, 1, 1, 1)));
+    q->rdir[2] = _mm256_broadcastss_ps(_mm_shuffle_ps(rv, rv, _MM_SHUFFLE(2, 2, 2, 2)));
+    plane_rows(_mm_movemask_ps(dv), sizeof(float) * MBVH_WIDTH8, q->near_, q->far_);
+    q->tnear = _mm256_set1_ps(tnear);
+    r->tnear = _mm_set1_ps(tnear);
+    r->rdir_v = rv;
+    r->o = o;
+    r->d = d;
+    /* The shear (here and in q) is set at the first leaf; zeroed so that no
+     * path can read it unset. */
+    r->woop_ready = 0;
+    r->kx = 0, r->ky = 1, r->kz = 2;
+    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
+    q->okx = q->oky = q->okz = q->sx = q->sy = q->sz = _mm256_setzero_ps();
+    return 1;
+}
+
 static AVX2_FN ALWAYS_INLINE void woop8_setup(tray8 *q, tray *r)
 {
     woop_setup(r);
@@ -760,16 +809,19 @@ out:
     return true;
 }
 
-/* One function per node test, not both loops inlined into one: that costs
- * 1% more instructions per ray and Sponza's diffuse rays 2.5% in time. */
-static AVX2_FN bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar, mesh_hit *hit,
-                                   int use_key, float key_t, uint32_t key_prim)
+/* One loop per node test, not one loop choosing the test per node: that
+ * costs 1% more instructions per ray and Sponza's diffuse rays 2.5% in time.
+ * Both loops are inlined into each query's entry (intersect8, closest8), so
+ * the tray8 stays a local the compiler keeps in registers: called through a
+ * pointer, it was reloaded from memory at every node. */
+static AVX2_FN ALWAYS_INLINE bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
+                                                 mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
 {
     return closest8_body(bvh, r, q, 1, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
-static AVX2_FN bool closest8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar, mesh_hit *hit,
-                                   int use_key, float key_t, uint32_t key_prim)
+static AVX2_FN ALWAYS_INLINE bool closest8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
+                                                 mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
 {
     return closest8_body(bvh, r, q, 0, tnear, tfar, hit, use_key, key_t, key_prim);
 }
@@ -782,6 +834,19 @@ static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tf
     if (fused_setup(bvh, &q, r))
         return closest8_fused(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
     return closest8_plain(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
+}
+
+/* One closest-hit query from the caller's floats (no key). */
+static AVX2_FN bool intersect8(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear, float tfar,
+                               mesh_hit *hit)
+{
+    tray r;
+    tray8 q;
+    if (!ray8_setup_direct(&q, &r, o, d, tnear, tfar))
+        return false;
+    if (fused_setup(bvh, &q, &r))
+        return closest8_fused(bvh, &r, &q, tnear, tfar, hit, 0, 0, 0);
+    return closest8_plain(bvh, &r, &q, tnear, tfar, hit, 0, 0, 0);
 }
 
 /* leaf_any on two blocks per pass where the leaf has them. */
@@ -868,27 +933,30 @@ static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tra
     }
 }
 
-/* One function per node test, as for closest8. */
-static AVX2_FN bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
-                                  mesh_hit_filter filter, void *ctx)
+/* One loop per node test, as for closest8. */
+static AVX2_FN ALWAYS_INLINE bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
+                                                mesh_hit_filter filter, void *ctx)
 {
     return anyhit8_body(bvh, r, q, 1, tnear, tfar, filter, ctx);
 }
 
-static AVX2_FN bool anyhit8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
-                                  mesh_hit_filter filter, void *ctx)
+static AVX2_FN ALWAYS_INLINE bool anyhit8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
+                                                mesh_hit_filter filter, void *ctx)
 {
     return anyhit8_body(bvh, r, q, 0, tnear, tfar, filter, ctx);
 }
 
-static AVX2_FN bool anyhit8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit_filter filter,
-                            void *ctx)
+/* One any-hit query from the caller's floats, as intersect8. */
+static AVX2_FN bool occluded8(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear, float tfar,
+                              mesh_hit_filter filter, void *ctx)
 {
+    tray r;
     tray8 q;
-    ray8_setup(&q, r);
-    if (fused_setup(bvh, &q, r))
-        return anyhit8_fused(bvh, r, &q, tnear, tfar, filter, ctx);
-    return anyhit8_plain(bvh, r, &q, tnear, tfar, filter, ctx);
+    if (!ray8_setup_direct(&q, &r, o, d, tnear, tfar))
+        return false;
+    if (fused_setup(bvh, &q, &r))
+        return anyhit8_fused(bvh, &r, &q, tnear, tfar, filter, ctx);
+    return anyhit8_plain(bvh, &r, &q, tnear, tfar, filter, ctx);
 }
 #endif
 
@@ -903,17 +971,24 @@ bool mesh_bvh_have_avx2(void)
 
 int mesh_bvh_width(const mesh_bvh *bvh) { return bvh->width; }
 
-bool mesh_bvh_intersect(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
-                        mesh_hit *hit)
+/* Kept out of line, so the 8-wide queries do not pay its stack frame. */
+static __attribute__((noinline)) bool intersect4(const mesh_bvh *bvh, const float org[3], const float dir[3],
+                                                 float tnear, float tfar, mesh_hit *hit)
 {
     tray r;
     if (!ray_setup(&r, org, dir, tnear, tfar))
         return false;
+    return closest(bvh, &r, tnear, tfar, hit, 0, 0, 0);
+}
+
+bool mesh_bvh_intersect(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
+                        mesh_hit *hit)
+{
 #ifdef MBVH_HAVE_AVX2_PATH
     if (bvh->width == 8)
-        return closest8(bvh, &r, tnear, tfar, hit, 0, 0, 0);
+        return intersect8(bvh, org, dir, tnear, tfar, hit);
 #endif
-    return closest(bvh, &r, tnear, tfar, hit, 0, 0, 0);
+    return intersect4(bvh, org, dir, tnear, tfar, hit);
 }
 
 /* Any hit. Each triangle appears in one leaf unless the BVH has spatial
@@ -952,19 +1027,31 @@ static bool anyhit(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_h
     }
 }
 
+static bool occluded_general(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
+                             mesh_hit_filter filter, void *ctx, bool simple);
+
 bool mesh_bvh_occluded(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
                        mesh_hit_filter filter, void *ctx)
+{
+    const bool simple = !filter || !bvh->has_split_refs;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (simple && bvh->width == 8)
+        return occluded8(bvh, org, dir, tnear, tfar, filter, ctx);
+#endif
+    return occluded_general(bvh, org, dir, tnear, tfar, filter, ctx, simple);
+}
+
+/* The 4-wide queries, and the filtered query on a BVH with spatial splits;
+ * out of line for the reason given at intersect4. */
+static __attribute__((noinline)) bool occluded_general(const mesh_bvh *bvh, const float org[3], const float dir[3],
+                                                       float tnear, float tfar, mesh_hit_filter filter, void *ctx,
+                                                       bool simple)
 {
     tray r;
     if (!ray_setup(&r, org, dir, tnear, tfar))
         return false;
-    if (!filter || !bvh->has_split_refs) {
-#ifdef MBVH_HAVE_AVX2_PATH
-        if (bvh->width == 8)
-            return anyhit8(bvh, &r, tnear, tfar, filter, ctx);
-#endif
+    if (simple)
         return anyhit(bvh, &r, tnear, tfar, filter, ctx);
-    }
     /* Spatial splits put a triangle in several leaves whose boxes may
      * overlap, so a clipped-interval rule cannot promise one call per
      * triangle. Instead visit hits in strictly increasing (t, prim) order:

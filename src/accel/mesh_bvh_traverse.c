@@ -31,7 +31,7 @@ typedef struct {
     __m128 tnear;     /* broadcast */
     __m128 rdir_v;    /* 1/d as one vector (x, y, z, inf) */
     /* Woop's shear: kz = axis of largest |d|, kx, ky the others (swapped if d_kz < 0). */
-    int kx, ky, kz;
+    size_t ko[3];     /* byte offsets of the rows kx, ky, kz in a vertex of an mbvh_tri4 */
     __m128 sx, sy, sz;
     __m128 okx, oky, okz;
     int woop_ready;     /* the shear above is set up lazily, at the first leaf */
@@ -92,7 +92,7 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
     r->o = o;
     r->d = d;
     r->woop_ready = 0; /* the shear is set at the first leaf; zeroed till then */
-    r->kx = 0, r->ky = 1, r->kz = 2;
+    r->ko[0] = r->ko[1] = r->ko[2] = 0;
     r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
     return 1;
 }
@@ -108,9 +108,11 @@ static ALWAYS_INLINE void woop_setup(tray *r)
     /* Swapped when d_kz < 0, to keep the winding (selects, not a branch). */
     int flip = d[kz] < 0;
     int kx = flip ? k2 : k1, ky = flip ? k1 : k2;
-    r->kx = kx;
-    r->ky = ky;
-    r->kz = kz;
+    /* As byte offsets, so that a leaf does not rebuild nine row addresses
+     * from the axis numbers at each visit (that took ~55 instructions). */
+    r->ko[0] = (size_t)kx * sizeof(float) * MBVH_WIDTH;
+    r->ko[1] = (size_t)ky * sizeof(float) * MBVH_WIDTH;
+    r->ko[2] = (size_t)kz * sizeof(float) * MBVH_WIDTH;
     r->sx = _mm_set1_ps(d[kx] / d[kz]);
     r->sy = _mm_set1_ps(d[ky] / d[kz]);
     r->sz = _mm_set1_ps(1.0f / d[kz]);
@@ -179,18 +181,21 @@ typedef struct {
     __m128 T, det, U, V, W;
 } block_res;
 
+/* The row of vertex vi of block b at byte offset k (a tray's ko[]). */
+#define ROW4(b, vi, k) _mm_load_ps((const float *)((const char *)(b).v[vi] + (k)))
+
 static ALWAYS_INLINE int block_test(const mbvh_tri4 *blk, const tray *r, float tfar, block_res *res)
 {
-    const int kx = r->kx, ky = r->ky, kz = r->kz;
-    __m128 az = _mm_sub_ps(_mm_load_ps(blk->v[0][kz]), r->okz);
-    __m128 bz = _mm_sub_ps(_mm_load_ps(blk->v[1][kz]), r->okz);
-    __m128 cz = _mm_sub_ps(_mm_load_ps(blk->v[2][kz]), r->okz);
-    __m128 ax = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[0][kx]), r->okx), _mm_mul_ps(r->sx, az));
-    __m128 ay = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[0][ky]), r->oky), _mm_mul_ps(r->sy, az));
-    __m128 bx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[1][kx]), r->okx), _mm_mul_ps(r->sx, bz));
-    __m128 by = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[1][ky]), r->oky), _mm_mul_ps(r->sy, bz));
-    __m128 cx = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[2][kx]), r->okx), _mm_mul_ps(r->sx, cz));
-    __m128 cy = _mm_sub_ps(_mm_sub_ps(_mm_load_ps(blk->v[2][ky]), r->oky), _mm_mul_ps(r->sy, cz));
+    const size_t kx = r->ko[0], ky = r->ko[1], kz = r->ko[2];
+    __m128 az = _mm_sub_ps(ROW4(*blk, 0, kz), r->okz);
+    __m128 bz = _mm_sub_ps(ROW4(*blk, 1, kz), r->okz);
+    __m128 cz = _mm_sub_ps(ROW4(*blk, 2, kz), r->okz);
+    __m128 ax = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, kx), r->okx), _mm_mul_ps(r->sx, az));
+    __m128 ay = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, ky), r->oky), _mm_mul_ps(r->sy, az));
+    __m128 bx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, kx), r->okx), _mm_mul_ps(r->sx, bz));
+    __m128 by = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, ky), r->oky), _mm_mul_ps(r->sy, bz));
+    __m128 cx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, kx), r->okx), _mm_mul_ps(r->sx, cz));
+    __m128 cy = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, ky), r->oky), _mm_mul_ps(r->sy, cz));
     __m128 U = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
     __m128 V = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
     __m128 W = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
@@ -487,7 +492,7 @@ static AVX2_FN ALWAYS_INLINE int ray8_setup_direct(tray8 *q, tray *r, const floa
     /* The shear (here and in q) is set at the first leaf; zeroed so that no
      * path can read it unset. */
     r->woop_ready = 0;
-    r->kx = 0, r->ky = 1, r->kz = 2;
+    r->ko[0] = r->ko[1] = r->ko[2] = 0;
     r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
     q->okx = q->oky = q->okz = q->sx = q->sy = q->sz = _mm256_setzero_ps();
     return 1;
@@ -602,12 +607,12 @@ typedef struct {
     __m256 T, det, V, W;
 } block_res8;
 
-#define LOAD2(b, vi, ai) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps((b)[0].v[vi][ai])), _mm_load_ps((b)[1].v[vi][ai]), 1)
+#define LOAD2(b, vi, k) _mm256_insertf128_ps(_mm256_castps128_ps256(ROW4((b)[0], vi, k)), ROW4((b)[1], vi, k), 1)
 
 static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r, const tray8 *q, float tfar,
                                              block_res8 *res)
 {
-    const int kx = r->kx, ky = r->ky, kz = r->kz;
+    const size_t kx = r->ko[0], ky = r->ko[1], kz = r->ko[2];
     const __m256 okx = q->okx, oky = q->oky, okz = q->okz, sx = q->sx, sy = q->sy, sz = q->sz;
     __m256 az = _mm256_sub_ps(LOAD2(blk, 0, kz), okz);
     __m256 bz = _mm256_sub_ps(LOAD2(blk, 1, kz), okz);

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "../base/big_malloc.h"
 #include "../base/error.h"
 
 prism_status read_regular_file(const char *path, const char *what, size_t max_bytes, char **data, size_t *size,
@@ -31,7 +32,7 @@ prism_status read_regular_file(const char *path, const char *what, size_t max_by
                                what, max_bytes, (long long)sb.st_size);
     }
     size_t n = (size_t)sb.st_size, got = 0;
-    char *buf = malloc(n + 1);
+    char *buf = big_malloc(n + 1);
     if (!buf) {
         close(fd);
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory reading the %s file", what);

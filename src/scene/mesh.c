@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../accel/mesh_bvh.h"
+#include "../base/big_malloc.h"
 
 mesh *mesh_create(size_t n_vertices, size_t n_triangles)
 {
@@ -17,7 +18,7 @@ mesh *mesh_create(size_t n_vertices, size_t n_triangles)
         return NULL;
     m->n_vertices = n_vertices;
     m->n_triangles = n_triangles;
-    m->positions = malloc((n_vertices ? n_vertices : 1) * 3 * sizeof(float));
+    m->positions = big_malloc((n_vertices ? n_vertices : 1) * 3 * sizeof(float));
     m->indices = malloc((n_triangles ? n_triangles : 1) * 3 * sizeof(uint32_t));
     if (!m->positions || !m->indices) {
         mesh_free(m);

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "mesh_io.h"
+#include "../base/big_malloc.h"
 #include "../base/error.h"
 
 #define MAX_ELEMS 16
@@ -434,7 +435,7 @@ prism_status ply_parse(const char *name, const char *data, size_t size, mesh **o
     }
     m = mesh_create(nv, 0);
     size_t cap = nf ? nf : 1, n_tris = 0;
-    tris = malloc(cap * 3 * sizeof *tris);
+    tris = big_malloc(cap * 3 * sizeof *tris);
     if (!m || !tris || (has_n && !(m->normals = malloc((nv ? nv : 1) * 3 * sizeof(float)))) ||
         (has_uv && !(m->uvs = malloc((nv ? nv : 1) * 2 * sizeof(float))))) {
         st = prism_set_error(err, PRISM_ERR_NOMEM, name, 0, 0, "out of memory");

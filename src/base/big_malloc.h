@@ -1,0 +1,12 @@
+/* big_malloc.h - malloc for arrays of megabytes (file contents, mesh arrays). */
+#ifndef PRISM_BIG_MALLOC_H
+#define PRISM_BIG_MALLOC_H
+
+#include <stddef.h>
+
+/* As malloc (the result goes to free or realloc), but a block of several
+ * megabytes starts on a 2 MiB boundary and asks for transparent huge pages:
+ * filling fresh memory is otherwise dominated by one page fault per 4 KiB. */
+void *big_malloc(size_t bytes);
+
+#endif

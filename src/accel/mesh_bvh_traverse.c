@@ -98,7 +98,9 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
 }
 
 /* Woop's shear for the triangle test; deferred because many rays (most
- * primary rays of a small object) never reach a leaf. */
+ * primary rays of a small object) never reach a leaf. (Set up eagerly by the
+ * 8-wide queries instead: bunny primary rays +12% instructions, diffuse and
+ * shadow rays +1-3%.) */
 static ALWAYS_INLINE void woop_setup(tray *r)
 {
     const float *o = r->o, *d = r->d;

@@ -71,6 +71,15 @@ static ALWAYS_INLINE void plane_rows(int negs, size_t row, size_t near_[3], size
     far_[2] = near_[2] ^ row;
 }
 
+/* Until the shear is made (woop_setup, at the first leaf) its fields are
+ * zero, so that no path can read them unset. */
+static ALWAYS_INLINE void woop_clear(tray *r)
+{
+    r->woop_ready = 0;
+    r->ko[0] = r->ko[1] = r->ko[2] = 0;
+    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
+}
+
 static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], float tnear, float tfar)
 {
     __m128 dv = _mm_set_ps(0, d[2], d[1], d[0]);
@@ -91,9 +100,7 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
     r->tnear = _mm_set1_ps(tnear);
     r->o = o;
     r->d = d;
-    r->woop_ready = 0; /* the shear is set at the first leaf; zeroed till then */
-    r->ko[0] = r->ko[1] = r->ko[2] = 0;
-    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
+    woop_clear(r);
     return 1;
 }
 
@@ -491,11 +498,7 @@ static AVX2_FN ALWAYS_INLINE int ray8_setup_direct(tray8 *q, tray *r, const floa
     r->rdir_v = rv;
     r->o = o;
     r->d = d;
-    /* The shear (here and in q) is set at the first leaf; zeroed so that no
-     * path can read it unset. */
-    r->woop_ready = 0;
-    r->ko[0] = r->ko[1] = r->ko[2] = 0;
-    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
+    woop_clear(r); /* and q's copy of the shear, set with it (woop8_setup) */
     q->okx = q->oky = q->okz = q->sx = q->sy = q->sz = _mm256_setzero_ps();
     return 1;
 }

@@ -454,29 +454,11 @@ typedef struct {
 } tray8;
 
 #define B8(x) _mm256_insertf128_ps(_mm256_castps128_ps256(x), x, 1)
-static AVX2_FN ALWAYS_INLINE void ray8_setup(tray8 *q, const tray *r)
-{
-    for (int a = 0; a < 3; a++) {
-        q->org[a] = _mm256_insertf128_ps(_mm256_castps128_ps256(r->org[a]), r->org[a], 1);
-        q->rdir[a] = _mm256_insertf128_ps(_mm256_castps128_ps256(r->rdir[a]), r->rdir[a], 1);
-        q->near_[a] = 2 * r->near_[a];
-        q->far_[a] = 2 * r->far_[a];
-    }
-    q->tnear = _mm256_insertf128_ps(_mm256_castps128_ps256(r->tnear), r->tnear, 1);
-    /* The shear is set at the first leaf (woop8_setup), or now when an
-     * earlier query on this ray already made it (the filtered SBVH loop). */
-    q->okx = q->oky = q->okz = q->sx = q->sy = q->sz = _mm256_setzero_ps();
-    if (r->woop_ready) {
-        q->okx = B8(r->okx), q->oky = B8(r->oky), q->okz = B8(r->okz);
-        q->sx = B8(r->sx), q->sy = B8(r->sy), q->sz = B8(r->sz);
-    }
-}
-
-/* The single-query setup: straight from the caller's floats into the tray8,
- * and into the few tray fields the leaves read (tnear, the Woop shear made
- * later, the 1/d vector for fused_setup). Building the whole 4-wide tray and
- * widening it (ray_setup, ray8_setup) cost about 100 of the 550 instructions
- * of a bunny primary ray. Same checks as ray_setup: 0 for a ray with a
+/* The 8-wide queries' setup: straight from the caller's floats into the
+ * tray8, and into the few tray fields the leaves read (tnear, the Woop shear
+ * made later, the 1/d vector for fused_setup). Building the whole 4-wide tray
+ * and widening it cost about 100 of the 550 instructions of a bunny primary
+ * ray. Same checks as ray_setup: 0 for a ray with a
  * NaN/Inf component, an empty interval or a zero direction. */
 static AVX2_FN ALWAYS_INLINE int ray8_setup_direct(tray8 *q, tray *r, const float o[3], const float d[3], float tnear,
                                                    float tfar)
@@ -821,7 +803,7 @@ out:
 
 /* One loop per node test, not one loop choosing the test per node: that
  * costs 1% more instructions per ray and Sponza's diffuse rays 2.5% in time.
- * Both loops are inlined into each query's entry (intersect8, closest8), so
+ * Both loops are inlined into each query's entry (closest8_query), so
  * the tray8 stays a local the compiler keeps in registers: called through a
  * pointer, it was reloaded from memory at every node. */
 static AVX2_FN ALWAYS_INLINE bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
@@ -836,27 +818,32 @@ static AVX2_FN ALWAYS_INLINE bool closest8_plain(const mesh_bvh *bvh, tray *r, t
     return closest8_body(bvh, r, q, 0, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
-static AVX2_FN bool closest8(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
-                             float key_t, uint32_t key_prim)
-{
-    tray8 q;
-    ray8_setup(&q, r);
-    if (fused_setup(bvh, &q, r))
-        return closest8_fused(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
-    return closest8_plain(bvh, r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
-}
-
-/* One closest-hit query from the caller's floats (no key). */
-static AVX2_FN bool intersect8(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear, float tfar,
-                               mesh_hit *hit)
+/* One closest-hit query from the caller's floats; with use_key, only hits
+ * after (key_t, key_prim) count (the filtered SBVH query). */
+static AVX2_FN ALWAYS_INLINE bool closest8_query(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear,
+                                                 float tfar, mesh_hit *hit, int use_key, float key_t,
+                                                 uint32_t key_prim)
 {
     tray r;
     tray8 q;
     if (!ray8_setup_direct(&q, &r, o, d, tnear, tfar))
         return false;
     if (fused_setup(bvh, &q, &r))
-        return closest8_fused(bvh, &r, &q, tnear, tfar, hit, 0, 0, 0);
-    return closest8_plain(bvh, &r, &q, tnear, tfar, hit, 0, 0, 0);
+        return closest8_fused(bvh, &r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_plain(bvh, &r, &q, tnear, tfar, hit, use_key, key_t, key_prim);
+}
+
+/* Without a key the key tests compile away. */
+static AVX2_FN bool intersect8(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear, float tfar,
+                               mesh_hit *hit)
+{
+    return closest8_query(bvh, o, d, tnear, tfar, hit, 0, 0, 0);
+}
+
+static AVX2_FN bool closest8_keyed(const mesh_bvh *bvh, const float o[3], const float d[3], float tnear, float tfar,
+                                   mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
+{
+    return closest8_query(bvh, o, d, tnear, tfar, hit, use_key, key_t, key_prim);
 }
 
 /* leaf_any on two blocks per pass where the leaf has them. */
@@ -1076,7 +1063,7 @@ static __attribute__((noinline)) bool occluded_general(const mesh_bvh *bvh, cons
         bool more;
 #ifdef MBVH_HAVE_AVX2_PATH
         if (bvh->width == 8)
-            more = closest8(bvh, &r, tnear, tfar, &h, have_key, key_t, key_prim);
+            more = closest8_keyed(bvh, org, dir, tnear, tfar, &h, have_key, key_t, key_prim);
         else
 #endif
             more = closest(bvh, &r, tnear, tfar, &h, have_key, key_t, key_prim);

@@ -23,7 +23,12 @@
                               * SAH 23.96 -> 23.34, instructions per ray -13% primary, -3% diffuse,
                               * -4% shadow; bunny, dragon within +-2%; build time unchanged */
 #define N_SPATIAL_BINS 16    /* spatial-split bins per axis */
-#define TRAV_COST 1.0f       /* SAH cost of a node visit, relative to one block test */
+#define TRAV_COST 1.2f       /* SAH cost of a node visit, relative to one block test: an 8-wide node
+                              * visit costs more than a block test (bigger leaves then; their two
+                              * blocks are one 8-lane pass). Against 1.0, trace time (bench rays, best
+                              * of 3-5 alternated): bunny, dragon, Sponza 1-8% faster on every ray
+                              * kind; 1.1 and 1.3 slower than 1.2, 1.4-2.0 slow Sponza's shadow
+                              * rays by 18-23% */
 #define BLOCK_COST 1.0f      /* SAH cost of testing one 4-triangle block */
 #define SPATIAL_ALPHA 1e-4f  /* try spatial splits when child overlap > alpha * root area (Stich 2009
                               * suggests 1e-5; 1e-4 builds 30-40% faster here for the same trace

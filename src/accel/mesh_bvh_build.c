@@ -112,6 +112,12 @@ typedef struct {
     atomic_size_t n_blocks;
     atomic_size_t n_refs;       /* references placed in leaves */
     task_stats stats[MAX_TASKS];
+    /* The references and a second array of the same size: a big set (see
+     * PAR_MIN_REFS) is partitioned into the other array at the same offsets,
+     * whose span there is always dead (it held an ancestor). pong is NULL
+     * for small meshes or when it could not be allocated. */
+    bref *ping, *pong;
+    size_t n_base;
     atomic_int n_tasks;
     atomic_int failed;          /* an allocation or capacity failed somewhere */
 } bctx;
@@ -174,6 +180,63 @@ static void set_bounds(bset *s)
     s->b = vbox_get(b);
     s->cb = vbox_get(cb);
 }
+
+/* ---- work shared by threads near the root ------------------------------ */
+
+/* Sets of at least this many references are binned (and, in the root node,
+ * partitioned) by all the threads their subtree may use. At the top of the
+ * tree one set is all the work there is: the dragon's root node (three
+ * levels of splits to fill its 8 children) took 33-43 ms of a 200-230 ms
+ * 2-thread build on one thread, 23-26 ms on two; with the reference setup
+ * in chunks as well, the whole build 10-12% less (best and median of 10). */
+#define PAR_MIN_REFS 65536
+#define PAR_MAX 8
+
+typedef void (*chunk_fn)(void *ctx, int chunk, int n_chunks);
+
+typedef struct {
+    chunk_fn fn;
+    void *ctx;
+    int chunk, n_chunks;
+} chunk_job;
+
+static void *chunk_main(void *p)
+{
+    chunk_job *j = p;
+    j->fn(j->ctx, j->chunk, j->n_chunks);
+    return NULL;
+}
+
+/* fn(ctx, k, n) for every chunk k < n, each on its own thread (chunk 0 on
+ * the caller's); a thread that cannot be started leaves its chunk to the
+ * caller. The chunks write disjoint outputs, so the result never depends on
+ * the threads. */
+static void run_chunks(chunk_fn fn, void *ctx, int n)
+{
+    pthread_t th[PAR_MAX];
+    chunk_job job[PAR_MAX];
+    int started[PAR_MAX] = {0};
+    for (int k = 1; k < n; k++) {
+        job[k] = (chunk_job){fn, ctx, k, n};
+        started[k] = pthread_create(&th[k], NULL, chunk_main, &job[k]) == 0;
+    }
+    fn(ctx, 0, n);
+    for (int k = 1; k < n; k++) {
+        if (started[k])
+            pthread_join(th[k], NULL);
+        else
+            fn(ctx, k, n);
+    }
+}
+
+static inline int par_chunks(size_t n, int n_threads)
+{
+    if (n < PAR_MIN_REFS || n_threads < 2)
+        return 1;
+    return n_threads < PAR_MAX ? n_threads : PAR_MAX;
+}
+
+static inline size_t chunk_begin(size_t n, int k, int n_chunks) { return n * (size_t)k / (size_t)n_chunks; }
 
 /* ---- split search ------------------------------------------------------ */
 
@@ -262,34 +325,53 @@ static inline float vbox_area(vbox b)
     return 2 * (p[0] + p[1] + p[2]);
 }
 
-/* Binned object split over doubled centroids; returns its SAH cost (the
- * children's part only, in units of area * blocks), INFINITY if none.
- * Large sets get more bins, small ones fewer: there the fixed cost of the
- * sweep would dominate. */
-static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_out)
+/* Per-axis bins: the union of the boxes and the count of the references
+ * whose doubled centroid falls in each. */
+typedef struct {
+    vbox vb[3][N_BINS];
+    uint32_t count[3][N_BINS];
+} bin_set;
+
+static void bins_clear(bin_set *b, int nb)
 {
-    float best = INFINITY;
-    int nb = s->n >= BINS_WIDE_MIN ? N_BINS : s->n >= N_BINS_SMALL ? N_BINS_SMALL : (s->n < 4 ? 4 : (int)s->n);
-    uint32_t count[3][N_BINS], count2[3][N_BINS];
-    float scale[3];
+    for (int a = 0; a < 3; a++)
+        for (int i = 0; i < nb; i++) {
+            b->count[a][i] = 0;
+            b->vb[a][i] = vbox_empty();
+        }
+}
+
+static void bins_merge(bin_set *into, const bin_set *b, int nb)
+{
+    for (int a = 0; a < 3; a++)
+        for (int k = 0; k < nb; k++) {
+            into->vb[a][k].lo = _mm_min_ps(into->vb[a][k].lo, b->vb[a][k].lo);
+            into->vb[a][k].hi = _mm_max_ps(into->vb[a][k].hi, b->vb[a][k].hi);
+            into->count[a][k] += b->count[a][k];
+        }
+}
+
+typedef struct {
+    const bref *r;
+    size_t n;
+    int nb;
+    __m128 cblo, sc;
+    bin_set *parts; /* one per chunk */
+} bin_job;
+
+/* Bins r[0..n) into out (cleared here). */
+static void bin_refs(const bref *r, size_t n, int nb, __m128 cblo, __m128 sc, bin_set *out)
+{
     /* Two bin sets, even and odd references: neighbours in the array tend
      * to fall in the same bin, and one set would chain every update on the
-     * previous store. Merged before the sweep. */
-    vbox vb[3][N_BINS], vb2[3][N_BINS];
-    for (int a = 0; a < 3; a++) {
-        float ext = s->cb.hi[a] - s->cb.lo[a];
-        scale[a] = ext > 0 ? (float)nb * 0.99999f / ext : 0;
-        for (int i = 0; i < nb; i++) {
-            count[a][i] = count2[a][i] = 0;
-            vb[a][i] = vb2[a][i] = vbox_empty();
-        }
-    }
+     * previous store. Merged at the end. */
+    bin_set odd;
+    bins_clear(out, nb);
+    bins_clear(&odd, nb);
     /* The bin of each axis at once; the same arithmetic as obj_bin (the
      * partition recomputes it), clamped in float before truncation. */
-    const __m128 cblo = _mm_set_ps(0, s->cb.lo[2], s->cb.lo[1], s->cb.lo[0]);
-    const __m128 sc = _mm_set_ps(0, scale[2], scale[1], scale[0]);
     const __m128 zero = _mm_setzero_ps(), top = _mm_set1_ps((float)(nb - 1)), m = mask_xyz();
-#define BIN_ONE(VB, CNT, ref)                                                                                     \
+#define BIN_ONE(B, ref)                                                                                           \
     do {                                                                                                          \
         __m128 lo = _mm_load_ps((ref)->lo), hi = _mm_load_ps((ref)->hi);                                          \
         __m128 c = _mm_and_ps(_mm_add_ps(lo, hi), m);                                                             \
@@ -297,30 +379,65 @@ static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_
         __m128i bi = _mm_cvttps_epi32(f);                                                                         \
         int b0 = _mm_cvtsi128_si32(bi), b1 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 1)),                         \
             b2 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 2));                                                     \
-        VB[0][b0].lo = _mm_min_ps(VB[0][b0].lo, lo);                                                              \
-        VB[0][b0].hi = _mm_max_ps(VB[0][b0].hi, hi);                                                              \
-        CNT[0][b0]++;                                                                                             \
-        VB[1][b1].lo = _mm_min_ps(VB[1][b1].lo, lo);                                                              \
-        VB[1][b1].hi = _mm_max_ps(VB[1][b1].hi, hi);                                                              \
-        CNT[1][b1]++;                                                                                             \
-        VB[2][b2].lo = _mm_min_ps(VB[2][b2].lo, lo);                                                              \
-        VB[2][b2].hi = _mm_max_ps(VB[2][b2].hi, hi);                                                              \
-        CNT[2][b2]++;                                                                                             \
+        (B)->vb[0][b0].lo = _mm_min_ps((B)->vb[0][b0].lo, lo);                                                    \
+        (B)->vb[0][b0].hi = _mm_max_ps((B)->vb[0][b0].hi, hi);                                                    \
+        (B)->count[0][b0]++;                                                                                      \
+        (B)->vb[1][b1].lo = _mm_min_ps((B)->vb[1][b1].lo, lo);                                                    \
+        (B)->vb[1][b1].hi = _mm_max_ps((B)->vb[1][b1].hi, hi);                                                    \
+        (B)->count[1][b1]++;                                                                                      \
+        (B)->vb[2][b2].lo = _mm_min_ps((B)->vb[2][b2].lo, lo);                                                    \
+        (B)->vb[2][b2].hi = _mm_max_ps((B)->vb[2][b2].hi, hi);                                                    \
+        (B)->count[2][b2]++;                                                                                      \
     } while (0)
     size_t i = 0;
-    for (; i + 1 < s->n; i += 2) {
-        BIN_ONE(vb, count, &s->r[i]);
-        BIN_ONE(vb2, count2, &s->r[i + 1]);
+    for (; i + 1 < n; i += 2) {
+        BIN_ONE(out, &r[i]);
+        BIN_ONE(&odd, &r[i + 1]);
     }
-    if (i < s->n)
-        BIN_ONE(vb, count, &s->r[i]);
+    if (i < n)
+        BIN_ONE(out, &r[i]);
 #undef BIN_ONE
-    for (int a = 0; a < 3; a++)
-        for (int k = 0; k < nb; k++) {
-            vb[a][k].lo = _mm_min_ps(vb[a][k].lo, vb2[a][k].lo);
-            vb[a][k].hi = _mm_max_ps(vb[a][k].hi, vb2[a][k].hi);
-            count[a][k] += count2[a][k];
-        }
+    bins_merge(out, &odd, nb);
+}
+
+static void bin_chunk(void *ctx, int k, int n_chunks)
+{
+    bin_job *j = ctx;
+    size_t b = chunk_begin(j->n, k, n_chunks), e = chunk_begin(j->n, k + 1, n_chunks);
+    bin_refs(j->r + b, e - b, j->nb, j->cblo, j->sc, &j->parts[k]);
+}
+
+/* Binned object split over doubled centroids; returns its SAH cost (the
+ * children's part only, in units of area * blocks), INFINITY if none.
+ * Large sets get more bins, small ones fewer: there the fixed cost of the
+ * sweep would dominate. Big sets are binned in n_threads chunks (min, max
+ * and counts merge exactly: the same bins for any number of threads). */
+static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_out, int n_threads)
+{
+    float best = INFINITY;
+    int nb = s->n >= BINS_WIDE_MIN ? N_BINS : s->n >= N_BINS_SMALL ? N_BINS_SMALL : (s->n < 4 ? 4 : (int)s->n);
+    float scale[3];
+    for (int a = 0; a < 3; a++) {
+        float ext = s->cb.hi[a] - s->cb.lo[a];
+        scale[a] = ext > 0 ? (float)nb * 0.99999f / ext : 0;
+    }
+    const __m128 cblo = _mm_set_ps(0, s->cb.lo[2], s->cb.lo[1], s->cb.lo[0]);
+    const __m128 sc = _mm_set_ps(0, scale[2], scale[1], scale[0]);
+    bin_set bins;
+    int nc = par_chunks(s->n, n_threads);
+    bin_set *parts = nc > 1 ? malloc((size_t)nc * sizeof *parts) : NULL;
+    if (parts) {
+        bin_job job = {s->r, s->n, nb, cblo, sc, parts};
+        run_chunks(bin_chunk, &job, nc);
+        bins = parts[0];
+        for (int k = 1; k < nc; k++)
+            bins_merge(&bins, &parts[k], nb);
+        free(parts);
+    } else {
+        bin_refs(s->r, s->n, nb, cblo, sc, &bins);
+    }
+    vbox(*vb)[N_BINS] = bins.vb;
+    uint32_t(*count)[N_BINS] = bins.count;
     for (int a = 0; a < 3; a++) {
         if (scale[a] == 0)
             continue;
@@ -431,7 +548,7 @@ static float find_spatial_split(const bctx *c, const bset *s, split *sp)
     return best;
 }
 
-static split find_split(bctx *c, const bset *s, int depth)
+static split find_split(bctx *c, const bset *s, int depth, int n_threads)
 {
     split sp = {SPLIT_LEAF, 0, 0, 0, 0, 0, 0, 0};
     if (s->n <= 1)
@@ -443,7 +560,7 @@ static split find_split(bctx *c, const bset *s, int depth)
     float area = box_area(&s->b);
     float leaf_cost = BLOCK_COST * area * blocks_of(s->n);
     box3 lb, rb;
-    float cost = BLOCK_COST * find_object_split(s, &sp, &lb, &rb);
+    float cost = BLOCK_COST * find_object_split(s, &sp, &lb, &rb, n_threads);
     if (c->spatial && cost < INFINITY && s->n > SPATIAL_MIN_REFS &&
         atomic_load_explicit(&c->split_budget, memory_order_relaxed) > 0) {
         box3 ov;
@@ -472,12 +589,134 @@ static split find_split(bctx *c, const bset *s, int depth)
 
 /* ---- partitioning ------------------------------------------------------ */
 
+/* Where a set of the reference arrays is partitioned to: the same span of
+ * the other array; NULL for a set elsewhere (spatial splits' own arrays). */
+static bref *other_array(const bctx *c, const bref *r, size_t n)
+{
+    if (!c->pong)
+        return NULL;
+    uintptr_t p = (uintptr_t)r, a = (uintptr_t)c->ping, b = (uintptr_t)c->pong, len = c->n_base * sizeof *r;
+    if (p >= a && p + n * sizeof *r <= a + len)
+        return c->pong + (r - c->ping);
+    if (p >= b && p + n * sizeof *r <= b + len)
+        return c->ping + (r - c->pong);
+    return NULL;
+}
+
+typedef struct {
+    const bref *src;
+    bref *dst;
+    size_t n;
+    const split *sp;
+    size_t n_left[PAR_MAX];           /* per chunk, from part_count */
+    size_t left_at[PAR_MAX], right_at[PAR_MAX];
+    vbox lb[PAR_MAX], lc[PAR_MAX], rb[PAR_MAX], rc[PAR_MAX];
+} part_job;
+
+static inline int goes_left(const bref *ref, const split *sp)
+{
+    return obj_bin(ref->lo[sp->axis] + ref->hi[sp->axis], sp->origin, sp->scale) < sp->bin;
+}
+
+static void part_count(void *ctx, int k, int n_chunks)
+{
+    part_job *j = ctx;
+    size_t b = chunk_begin(j->n, k, n_chunks), e = chunk_begin(j->n, k + 1, n_chunks), nl = 0;
+    for (size_t i = b; i < e; i++)
+        nl += (size_t)goes_left(&j->src[i], j->sp);
+    j->n_left[k] = nl;
+}
+
+static void part_scatter(void *ctx, int k, int n_chunks)
+{
+    part_job *j = ctx;
+    size_t b = chunk_begin(j->n, k, n_chunks), e = chunk_begin(j->n, k + 1, n_chunks);
+    size_t li = j->left_at[k], ri = j->right_at[k];
+    vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
+    const __m128 m = mask_xyz();
+    for (size_t i = b; i < e; i++) {
+        const bref *ref = &j->src[i];
+        __m128 lo = _mm_load_ps(ref->lo), hi = _mm_load_ps(ref->hi);
+        __m128 cen = _mm_and_ps(_mm_add_ps(lo, hi), m);
+        if (goes_left(ref, j->sp)) {
+            j->dst[li++] = *ref;
+            lb.lo = _mm_min_ps(lb.lo, lo), lb.hi = _mm_max_ps(lb.hi, hi);
+            lc.lo = _mm_min_ps(lc.lo, cen), lc.hi = _mm_max_ps(lc.hi, cen);
+        } else {
+            j->dst[ri++] = *ref;
+            rb.lo = _mm_min_ps(rb.lo, lo), rb.hi = _mm_max_ps(rb.hi, hi);
+            rc.lo = _mm_min_ps(rc.lo, cen), rc.hi = _mm_max_ps(rc.hi, cen);
+        }
+    }
+    j->lb[k] = lb, j->lc[k] = lc, j->rb[k] = rb, j->rc[k] = rc;
+}
+
+static vbox vbox_union(vbox a, vbox b)
+{
+    vbox u = {_mm_min_ps(a.lo, b.lo), _mm_max_ps(a.hi, b.hi)};
+    return u;
+}
+
+/* l and r: the first nl and the other n - nl references at a, with their
+ * bounds and centroid bounds. */
+static void set_children(bset *l, bset *r, bref *a, size_t nl, size_t n, vbox lb, vbox lc, vbox rb, vbox rc)
+{
+    l->r = a;
+    l->n = nl;
+    r->r = a + nl;
+    r->n = n - nl;
+    l->b = vbox_get(lb);
+    l->cb = vbox_get(lc);
+    r->b = vbox_get(rb);
+    r->cb = vbox_get(rc);
+}
+
+/* An object split of a big set: a stable partition into dst, in chunks
+ * (count, then scatter), so the same children in the same order for any
+ * number of threads. Returns 0 when a side would be empty. */
+static int stable_split(const bset *s, const split *sp, bref *dst, bset *l, bset *r, int n_threads)
+{
+    part_job j = {.src = s->r, .dst = dst, .n = s->n, .sp = sp};
+    int nc = par_chunks(s->n, n_threads);
+    run_chunks(part_count, &j, nc);
+    size_t nl = 0;
+    for (int k = 0; k < nc; k++)
+        nl += j.n_left[k];
+    if (nl == 0 || nl == s->n)
+        return 0;
+    size_t li = 0, ri = nl;
+    for (int k = 0; k < nc; k++) {
+        j.left_at[k] = li;
+        j.right_at[k] = ri;
+        li += j.n_left[k];
+        ri += chunk_begin(s->n, k + 1, nc) - chunk_begin(s->n, k, nc) - j.n_left[k];
+    }
+    run_chunks(part_scatter, &j, nc);
+    vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
+    for (int k = 0; k < nc; k++) {
+        lb = vbox_union(lb, j.lb[k]), lc = vbox_union(lc, j.lc[k]);
+        rb = vbox_union(rb, j.rb[k]), rc = vbox_union(rc, j.rc[k]);
+    }
+    set_children(l, r, dst, nl, s->n, lb, lc, rb, rc);
+    return 1;
+}
+
 /* Splits s into l and r. New arrays (spatial splits) are recorded in owned[]
  * for the caller to free once the subtree is built. Returns 0 on failure to
- * split (the caller then falls back to the median). */
-static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned)
+ * split (the caller then falls back to the median). par_threads > 0: the
+ * splits that fill the root node, which are partitioned by stable_split on
+ * that many threads; all others in place (Hoare), one pass over the data
+ * where stable_split makes two and writes the other array. Chosen by depth,
+ * not by thread count, so that the tree is the same for any number of
+ * threads. */
+static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned, int par_threads)
 {
     *owned = NULL;
+    if (par_threads > 0 && sp->kind == SPLIT_OBJECT && s->n >= PAR_MIN_REFS) {
+        bref *dst = other_array(c, s->r, s->n);
+        if (dst)
+            return stable_split(s, sp, dst, l, r, par_threads);
+    }
     if (sp->kind == SPLIT_SPATIAL) {
         long extra = (long)(sp->n_left + sp->n_right - s->n);
         if (atomic_fetch_sub(&c->split_budget, extra) < extra) {
@@ -577,14 +816,7 @@ static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, b
 #undef GROW
         if (i == 0 || i == s->n)
             return 0;
-        l->r = s->r;
-        l->n = i;
-        r->r = s->r + i;
-        r->n = s->n - i;
-        l->b = vbox_get(lb);
-        l->cb = vbox_get(lc);
-        r->b = vbox_get(rb);
-        r->cb = vbox_get(rc);
+        set_children(l, r, s->r, i, s->n, lb, lc, rb, rc);
         return 1;
     } else {
         l->r = s->r;
@@ -736,7 +968,7 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
     task_stats *ts = &c->stats[task];
     if (atomic_load_explicit(&c->failed, memory_order_relaxed))
         return MBVH_EMPTY;
-    split sp = find_split(c, s, depth);
+    split sp = find_split(c, s, depth, n_threads);
     if (sp.kind == SPLIT_LEAF)
         return make_leaf(c, ts, s, depth);
 
@@ -745,9 +977,11 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
     bref *owned[MBVH_WIDTH8 - 1];
     int n_owned = 0, n_ch = 2;
     bref *o;
-    if (!do_split(c, s, &sp, &ch[0], &ch[1], &o)) {
+    /* The splits of the root node run on all threads (see do_split). */
+    int par = depth == 0 ? n_threads : 0;
+    if (!do_split(c, s, &sp, &ch[0], &ch[1], &o, par)) {
         sp.kind = SPLIT_MEDIAN;
-        do_split(c, s, &sp, &ch[0], &ch[1], &o);
+        do_split(c, s, &sp, &ch[0], &ch[1], &o, par);
     }
     if (o)
         owned[n_owned++] = o;
@@ -764,15 +998,15 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
         }
         if (best < 0)
             break;
-        split cs = find_split(c, &ch[best], depth + 1);
+        split cs = find_split(c, &ch[best], depth + 1, n_threads);
         if (cs.kind == SPLIT_LEAF) {
             is_leaf[best] = 1;
             continue;
         }
         bset l, r;
-        if (!do_split(c, &ch[best], &cs, &l, &r, &o)) {
+        if (!do_split(c, &ch[best], &cs, &l, &r, &o, par)) {
             cs.kind = SPLIT_MEDIAN;
-            do_split(c, &ch[best], &cs, &l, &r, &o);
+            do_split(c, &ch[best], &cs, &l, &r, &o, par);
         }
         if (o)
             owned[n_owned++] = o;
@@ -854,6 +1088,56 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
     return (uint32_t)me;
 }
 
+typedef struct {
+    const float *pos;
+    const uint32_t *idx;
+    size_t n_vertices, n_triangles;
+    bref *refs;
+    size_t count[PAR_MAX]; /* references made by each chunk, from its first triangle's slot on */
+    int bad[PAR_MAX];      /* a vertex index out of range */
+    vbox b[PAR_MAX], cb[PAR_MAX];
+} ref_job;
+
+static void make_refs_chunk(void *ctx, int k, int n_chunks)
+{
+    ref_job *j = ctx;
+    size_t t0 = chunk_begin(j->n_triangles, k, n_chunks), t1 = chunk_begin(j->n_triangles, k + 1, n_chunks);
+    bref *out = j->refs + t0;
+    size_t n = 0;
+    vbox all = vbox_empty(), call = vbox_empty();
+    const __m128 m = mask_xyz();
+    j->bad[k] = 0;
+    for (size_t t = t0; t < t1; t++) {
+        const uint32_t *ix = j->idx + 3 * t;
+        if (ix[0] >= j->n_vertices || ix[1] >= j->n_vertices || ix[2] >= j->n_vertices) {
+            j->bad[k] = 1;
+            break;
+        }
+        const float *p0 = j->pos + 3 * (size_t)ix[0], *p1 = j->pos + 3 * (size_t)ix[1],
+                    *p2 = j->pos + 3 * (size_t)ix[2];
+        if (!(isfinite(p0[0]) && isfinite(p0[1]) && isfinite(p0[2]) && isfinite(p1[0]) && isfinite(p1[1]) &&
+              isfinite(p1[2]) && isfinite(p2[0]) && isfinite(p2[1]) && isfinite(p2[2])))
+            continue;
+        __m128 a = _mm_set_ps(0, p0[2], p0[1], p0[0]), b = _mm_set_ps(0, p1[2], p1[1], p1[0]),
+               d = _mm_set_ps(0, p2[2], p2[1], p2[0]);
+        __m128 lo = _mm_min_ps(_mm_min_ps(a, b), d), hi = _mm_max_ps(_mm_max_ps(a, b), d);
+        bref *r = &out[n++];
+        _mm_store_ps(r->lo, lo);
+        _mm_store_ps(r->hi, hi);
+        r->id = (uint32_t)t;
+        r->pad = 0;
+        all.lo = _mm_min_ps(all.lo, lo);
+        all.hi = _mm_max_ps(all.hi, hi);
+        /* The doubled centroid, as set_bounds has it. */
+        __m128 cen = _mm_and_ps(_mm_add_ps(lo, hi), m);
+        call.lo = _mm_min_ps(call.lo, cen);
+        call.hi = _mm_max_ps(call.hi, cen);
+    }
+    j->count[k] = n;
+    j->b[k] = all;
+    j->cb[k] = call;
+}
+
 mesh_bvh *mesh_bvh_build(const float *positions, size_t n_vertices, const uint32_t *indices, size_t n_triangles,
                          const mesh_bvh_options *opt, prism_status *status)
 {
@@ -895,29 +1179,33 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     c->width = width;
     c->node_size = width == 8 ? sizeof(mbvh_node8) : sizeof(mbvh_node);
 
+    int n_threads = opt ? opt->n_threads : 0;
+    if (n_threads <= 0) {
+        long nc = sysconf(_SC_NPROCESSORS_ONLN);
+        n_threads = nc > 0 ? (int)nc : 1;
+    }
+    if (n_threads > MAX_TASKS / 2)
+        n_threads = MAX_TASKS / 2;
+
     /* References: one per triangle with finite vertices (others can never be hit). */
+    ref_job rj = {.pos = positions, .idx = indices, .n_vertices = n_vertices, .n_triangles = n_triangles,
+                  .refs = refs};
+    int n_chunks = par_chunks(n_triangles, n_threads);
+    run_chunks(make_refs_chunk, &rj, n_chunks);
     size_t n = 0;
-    vbox all = vbox_empty();
-    for (size_t t = 0; t < n_triangles; t++) {
-        const uint32_t *ix = indices + 3 * t;
-        if (ix[0] >= n_vertices || ix[1] >= n_vertices || ix[2] >= n_vertices) {
+    vbox all = vbox_empty(), call = vbox_empty();
+    for (int k = 0; k < n_chunks; k++) {
+        if (rj.bad[k]) {
             st = PRISM_ERR_INVALID_ARG;
             goto done;
         }
-        const float *p0 = positions + 3 * (size_t)ix[0], *p1 = positions + 3 * (size_t)ix[1],
-                    *p2 = positions + 3 * (size_t)ix[2];
-        if (!(isfinite(p0[0]) && isfinite(p0[1]) && isfinite(p0[2]) && isfinite(p1[0]) && isfinite(p1[1]) &&
-              isfinite(p1[2]) && isfinite(p2[0]) && isfinite(p2[1]) && isfinite(p2[2])))
-            continue;
-        __m128 a = _mm_set_ps(0, p0[2], p0[1], p0[0]), b = _mm_set_ps(0, p1[2], p1[1], p1[0]),
-               d = _mm_set_ps(0, p2[2], p2[1], p2[0]);
-        __m128 lo = _mm_min_ps(_mm_min_ps(a, b), d), hi = _mm_max_ps(_mm_max_ps(a, b), d);
-        bref *r = &refs[n++];
-        _mm_store_ps(r->lo, lo);
-        _mm_store_ps(r->hi, hi);
-        r->id = (uint32_t)t;
-        all.lo = _mm_min_ps(all.lo, lo);
-        all.hi = _mm_max_ps(all.hi, hi);
+        /* Chunks skipping a non-finite triangle leave a gap to close. */
+        size_t at = chunk_begin(n_triangles, k, n_chunks);
+        if (at != n)
+            memmove(refs + n, refs + at, rj.count[k] * sizeof *refs);
+        n += rj.count[k];
+        all = vbox_union(all, rj.b[k]);
+        call = vbox_union(call, rj.cb[k]);
     }
     box3 allb = vbox_get(all);
     long budget = c->spatial ? (long)(SPLIT_BUDGET * (double)n) : 0;
@@ -940,18 +1228,17 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     atomic_init(&c->failed, 0);
     c->root_area = box_area(&allb);
 
-    int n_threads = opt ? opt->n_threads : 0;
-    if (n_threads <= 0) {
-        long nc = sysconf(_SC_NPROCESSORS_ONLN);
-        n_threads = nc > 0 ? (int)nc : 1;
+    /* The second reference array for the big sets' partitions (without it
+     * they are partitioned in place, as the small ones are). */
+    if (n >= PAR_MIN_REFS) {
+        c->pong = big_alloc(n * sizeof *refs);
+        c->ping = refs;
+        c->n_base = n;
     }
-    if (n_threads > MAX_TASKS / 2)
-        n_threads = MAX_TASKS / 2;
 
     uint32_t root = MBVH_EMPTY;
     if (n > 0) {
-        bset s = {refs, n, allb, box_empty()};
-        set_bounds(&s);
+        bset s = {refs, n, allb, vbox_get(call)};
         root = build_node(c, 0, &s, 0, n_threads);
     }
     if (atomic_load(&c->failed)) {
@@ -1011,6 +1298,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
 
 done:
     if (c) {
+        big_free(c->pong, c->n_base * sizeof *refs);
         big_free(c->nodes, c->cap_nodes * c->node_size);
         big_free(c->blocks, c->cap_blocks * sizeof *c->blocks);
         free(c);

@@ -1,7 +1,7 @@
 /* test_mesh_bvh.c - the triangle BVH kernel (accel/mesh_bvh.h): closest hits
  * against brute force, watertightness of closed meshes from inside, any-hit
  * against closest-hit, SBVH against plain builds, the filter contract,
- * degenerate rays and the memory bound. */
+ * degenerate rays, the memory bound, and builds on 1-3 threads. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -679,6 +679,70 @@ static void test_memory_is_at_most_64_bytes_per_triangle(void **state)
     soup_free(&s);
 }
 
+/* Above 65,536 triangles the reference setup and the root node's splits run
+ * on several threads (mesh_bvh_build.c, PAR_MIN_REFS). The tree must not
+ * depend on how many: same node and leaf counts, bitwise the same hits, every
+ * finite triangle placed once (the non-finite ones, scattered over the
+ * threads' chunks, dropped), an index out of range in the last chunk
+ * rejected. */
+static void test_big_mesh_same_tree_for_any_thread_count(void **state)
+{
+    soup s = random_soup(150001, 21);
+    size_t n_bad = 0;
+    for (size_t t = 777; t < s.nt; t += 10007, n_bad++)
+        s.pos[9 * t + 4] = NAN;
+    mesh_bvh *b[3];
+    prism_accel_stats st[3];
+    for (int k = 0; k < 3; k++) {
+        mesh_bvh_options o = {0, k + 1};
+        prism_status ps = PRISM_ERR_IO;
+        b[k] = mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps);
+        assert_non_null(b[k]);
+        mesh_bvh_stats(b[k], &st[k]);
+        assert_int_equal(st[k].n_references, s.nt - n_bad);
+    }
+    for (int k = 1; k < 3; k++) {
+        assert_int_equal(st[k].n_nodes, st[0].n_nodes);
+        assert_int_equal(st[k].n_leaves, st[0].n_leaves);
+        assert_int_equal(st[k].max_depth, st[0].max_depth);
+        assert_true(fabs(st[k].sah_cost - st[0].sah_cost) <= 1e-9 * st[0].sah_cost);
+    }
+    rng r = {5};
+    int hits = 0;
+    for (int i = 0; i < 3000; i++) {
+        float o[3], d[3];
+        for (int a = 0; a < 3; a++) {
+            o[a] = (float)(rnd(&r) * 3 - 1);
+            d[a] = (float)rnd(&r) - o[a];
+        }
+        mesh_hit h[3];
+        bool hit0 = mesh_bvh_intersect(b[0], o, d, 0, INFINITY, &h[0]);
+        for (int k = 1; k < 3; k++) {
+            assert_int_equal(mesh_bvh_intersect(b[k], o, d, 0, INFINITY, &h[k]), hit0);
+            if (hit0)
+                assert_memory_equal(&h[k], &h[0], sizeof h[0]);
+        }
+        if (i < 200) {
+            mesh_hit g;
+            assert_int_equal(brute(&s, o, d, 0, INFINITY, &g), hit0);
+            if (hit0) {
+                assert_true(g.t == h[0].t);
+                assert_int_equal(g.prim, h[0].prim);
+            }
+        }
+        hits += hit0;
+    }
+    assert_true(hits > 1000);
+    for (int k = 0; k < 3; k++)
+        mesh_bvh_free(b[k]);
+    s.idx[3 * (s.nt - 2) + 1] = (uint32_t)s.nv;
+    mesh_bvh_options o = {0, 2};
+    prism_status ps = PRISM_OK;
+    assert_null(mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps));
+    assert_int_equal(ps, PRISM_ERR_INVALID_ARG);
+    soup_free(&s);
+}
+
 /* The benchmark meshes' fixed layout (shared/data/meshes/README.md):
  * binary little-endian, float x y z, then uchar 3 + int indices. This
  * module's tests link accel only, so they read it themselves. */
@@ -771,6 +835,7 @@ int main(void)
         T(test_empty_mesh_never_hits, w4),
         T(test_index_out_of_range_is_rejected, w4),
         T(test_memory_is_at_most_64_bytes_per_triangle, w4),
+        T(test_big_mesh_same_tree_for_any_thread_count, w4),
         T(test_bunny_matches_brute_force, w4),
     };
     const struct CMUnitTest tests8[] = {
@@ -790,6 +855,7 @@ int main(void)
         T(test_empty_mesh_never_hits, w8),
         T(test_index_out_of_range_is_rejected, w8),
         T(test_memory_is_at_most_64_bytes_per_triangle, w8),
+        T(test_big_mesh_same_tree_for_any_thread_count, w8),
         T(test_bunny_matches_brute_force, w8),
     };
     int failed = cmocka_run_group_tests_name("4-wide nodes (SSE2)", tests4, NULL, NULL);

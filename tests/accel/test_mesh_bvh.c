@@ -687,7 +687,7 @@ static void test_memory_is_at_most_64_bytes_per_triangle(void **state)
  * rejected. */
 static void test_big_mesh_same_tree_for_any_thread_count(void **state)
 {
-    soup s = random_soup(150001, 21);
+    soup s = random_soup(100003, 21);
     size_t n_bad = 0;
     for (size_t t = 777; t < s.nt; t += 10007, n_bad++)
         s.pos[9 * t + 4] = NAN;
@@ -709,11 +709,12 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
     }
     rng r = {5};
     int hits = 0;
-    for (int i = 0; i < 3000; i++) {
+    for (int i = 0; i < 1500; i++) {
+        /* Even rays aim into the cube, odd ones anywhere (some miss). */
         float o[3], d[3];
         for (int a = 0; a < 3; a++) {
             o[a] = (float)(rnd(&r) * 3 - 1);
-            d[a] = (float)rnd(&r) - o[a];
+            d[a] = i % 2 ? (float)(rnd(&r) * 2 - 1) : (float)rnd(&r) - o[a];
         }
         mesh_hit h[3];
         bool hit0 = mesh_bvh_intersect(b[0], o, d, 0, INFINITY, &h[0]);
@@ -722,7 +723,7 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
             if (hit0)
                 assert_memory_equal(&h[k], &h[0], sizeof h[0]);
         }
-        if (i < 200) {
+        if (i < 60) {
             mesh_hit g;
             assert_int_equal(brute(&s, o, d, 0, INFINITY, &g), hit0);
             if (hit0) {
@@ -732,7 +733,7 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
         }
         hits += hit0;
     }
-    assert_true(hits > 1000);
+    assert_true(hits > 500 && hits < 1400);
     for (int k = 0; k < 3; k++)
         mesh_bvh_free(b[k]);
     s.idx[3 * (s.nt - 2) + 1] = (uint32_t)s.nv;

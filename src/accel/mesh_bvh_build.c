@@ -81,6 +81,11 @@ typedef struct {
     size_t n;
     box3 b;  /* union of reference boxes */
     box3 cb; /* bounds of lo+hi over references */
+    /* Extra references spatial splits may add in this subtree: the root's
+     * SPLIT_BUDGET, shared out to the children of every split by their
+     * reference counts (as Embree shares its builder's extended ranges), so
+     * that the tree never depends on which thread used the budget first. */
+    size_t budget;
 } bset;
 
 /* Per-thread statistics, summed at the end, and the thread's current
@@ -98,7 +103,6 @@ typedef struct {
     const uint32_t *idx;
     int spatial;
     float root_area;
-    atomic_long split_budget;  /* extra references still allowed */
     /* Final arrays, written in place by the build: reserved for the worst
      * case (one node and one block per reference) as untouched virtual
      * memory, trimmed afterwards, so only used pages are ever faulted in. */
@@ -561,8 +565,7 @@ static split find_split(bctx *c, const bset *s, int depth, int n_threads)
     float leaf_cost = BLOCK_COST * area * blocks_of(s->n);
     box3 lb, rb;
     float cost = BLOCK_COST * find_object_split(s, &sp, &lb, &rb, n_threads);
-    if (c->spatial && cost < INFINITY && s->n > SPATIAL_MIN_REFS &&
-        atomic_load_explicit(&c->split_budget, memory_order_relaxed) > 0) {
+    if (c->spatial && cost < INFINITY && s->n > SPATIAL_MIN_REFS && s->budget > 0) {
         box3 ov;
         for (int k = 0; k < 3; k++) {
             ov.lo[k] = lb.lo[k] > rb.lo[k] ? lb.lo[k] : rb.lo[k];
@@ -571,7 +574,7 @@ static split find_split(bctx *c, const bset *s, int depth, int n_threads)
         if (box_valid(&ov) && box_area(&ov) > SPATIAL_ALPHA * c->root_area) {
             split ss;
             float scost = BLOCK_COST * find_spatial_split(c, s, &ss);
-            if (scost < cost) {
+            if (scost < cost && ss.n_left + ss.n_right - s->n <= s->budget) {
                 cost = scost;
                 sp = ss;
             }
@@ -709,7 +712,7 @@ static int stable_split(const bset *s, const split *sp, bref *dst, bset *l, bset
  * where stable_split makes two and writes the other array. Chosen by depth,
  * not by thread count, so that the tree is the same for any number of
  * threads. */
-static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned, int par_threads)
+static int split_refs(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned, int par_threads)
 {
     *owned = NULL;
     if (par_threads > 0 && sp->kind == SPLIT_OBJECT && s->n >= PAR_MIN_REFS) {
@@ -718,15 +721,9 @@ static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, b
             return stable_split(s, sp, dst, l, r, par_threads);
     }
     if (sp->kind == SPLIT_SPATIAL) {
-        long extra = (long)(sp->n_left + sp->n_right - s->n);
-        if (atomic_fetch_sub(&c->split_budget, extra) < extra) {
-            atomic_fetch_add(&c->split_budget, extra);
-            return 0;
-        }
         size_t cap = sp->n_left + sp->n_right;
         bref *arr = malloc(cap * sizeof *arr);
         if (!arr) {
-            atomic_fetch_add(&c->split_budget, extra);
             atomic_store(&c->failed, 1);
             return 0;
         }
@@ -763,16 +760,12 @@ static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, b
                 }
             }
         }
-        long unused = (long)(cap - nl - nr);
         if (nl == 0 || nr == 0) {
             free(arr);
-            atomic_fetch_add(&c->split_budget, extra);
             return 0;
         }
-        if (unused > 0) {
+        if (cap > nl + nr) /* clipping left fewer references than binned */
             memmove(arr + nl, arr + cap - nr, nr * sizeof *arr);
-            atomic_fetch_add(&c->split_budget, unused);
-        }
         *owned = arr;
         l->r = arr;
         l->n = nl;
@@ -826,6 +819,19 @@ static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, b
     }
     set_bounds(l);
     set_bounds(r);
+    return 1;
+}
+
+/* split_refs, then the budget left after the references it added shared
+ * by the children's reference counts (find_split only picks spatial splits
+ * that fit the set's budget). */
+static int do_split(bctx *c, const bset *s, const split *sp, bset *l, bset *r, bref **owned, int par_threads)
+{
+    if (!split_refs(c, s, sp, l, r, owned, par_threads))
+        return 0;
+    size_t left = s->budget - (l->n + r->n - s->n);
+    l->budget = (size_t)((uint64_t)left * l->n / (l->n + r->n));
+    r->budget = left - l->budget;
     return 1;
 }
 
@@ -1208,9 +1214,8 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
         call = vbox_union(call, rj.cb[k]);
     }
     box3 allb = vbox_get(all);
-    long budget = c->spatial ? (long)(SPLIT_BUDGET * (double)n) : 0;
-    atomic_init(&c->split_budget, budget);
-    size_t max_refs = n + (size_t)budget;
+    size_t budget = c->spatial ? (size_t)(SPLIT_BUDGET * (double)n) : 0;
+    size_t max_refs = n + budget;
     /* Worst cases: a node and a block per reference, plus the chunks' tails
      * (reserved address space only, see big_alloc). */
     c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
@@ -1238,7 +1243,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
 
     uint32_t root = MBVH_EMPTY;
     if (n > 0) {
-        bset s = {refs, n, allb, vbox_get(call)};
+        bset s = {refs, n, allb, vbox_get(call), budget};
         root = build_node(c, 0, &s, 0, n_threads);
     }
     if (atomic_load(&c->failed)) {

@@ -473,15 +473,31 @@ static soup slivers(size_t n, uint64_t seed)
     return s;
 }
 
+/* a's triangles, then b's (both freed). */
+static soup soup_cat(soup a, soup b)
+{
+    soup s = {malloc(3 * (a.nv + b.nv) * sizeof(float)), malloc(3 * (a.nt + b.nt) * sizeof(uint32_t)), a.nv + b.nv,
+              a.nt + b.nt};
+    memcpy(s.pos, a.pos, 3 * a.nv * sizeof(float));
+    memcpy(s.pos + 3 * a.nv, b.pos, 3 * b.nv * sizeof(float));
+    memcpy(s.idx, a.idx, 3 * a.nt * sizeof(uint32_t));
+    for (size_t i = 0; i < 3 * b.nt; i++)
+        s.idx[3 * a.nt + i] = b.idx[i] + (uint32_t)a.nv;
+    soup_free(&a);
+    soup_free(&b);
+    return s;
+}
+
 static void test_spatial_split_build_gives_same_hits_as_plain_build(void **state)
 {
-    soup s = slivers(2000, 5);
+    soup s = soup_cat(slivers(300, 5), random_soup(3000, 5));
     mesh_bvh *plain = build(&s, 0), *sbvh = build(&s, 1);
     prism_accel_stats ps, ss;
     mesh_bvh_stats(plain, &ps);
     mesh_bvh_stats(sbvh, &ss);
     assert_int_equal(ps.n_references, s.nt);
-    /* Slivers spanning the cube overlap everything: the SBVH must split some. */
+    /* Slivers spanning the cube among small triangles: the SBVH must split
+     * some references. */
     assert_true(ss.n_references > s.nt);
     rng r = {29};
     for (int i = 0; i < 5000; i++) {
@@ -519,8 +535,12 @@ static bool count_filter(void *ctx, const mesh_hit *h)
 
 static void check_filter(void **state, int spatial)
 {
-    soup s = slivers(1500, 6);
+    soup s = soup_cat(slivers(1000, 6), random_soup(3000, 6));
     mesh_bvh *b = build(&s, spatial);
+    prism_accel_stats st;
+    mesh_bvh_stats(b, &st);
+    /* With spatial splits some triangles sit in several leaves. */
+    assert_true(spatial ? st.n_references > s.nt : st.n_references == s.nt);
     rng r = {31};
     unsigned *count = calloc(s.nt, sizeof *count);
     int total = 0;
@@ -744,6 +764,33 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
     soup_free(&s);
 }
 
+/* Spatial splits share their budget of extra references out to the
+ * children of each split, so the tree is the same on every build and for
+ * any number of threads (a budget taken first-come by the threads gave a
+ * different tree, SAH and reference count from run to run). */
+static void test_spatial_split_tree_same_for_any_thread_count(void **state)
+{
+    soup s = random_soup(40000, 33);
+    prism_accel_stats st[6];
+    for (int k = 0; k < 6; k++) {
+        mesh_bvh_options o = {1, k % 3 + 1};
+        prism_status ps = PRISM_ERR_IO;
+        mesh_bvh *b = mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps);
+        assert_non_null(b);
+        mesh_bvh_stats(b, &st[k]);
+        mesh_bvh_free(b);
+    }
+    assert_true(st[0].n_references > s.nt);
+    assert_true(st[0].n_references <= s.nt + s.nt * 12 / 100);
+    for (int k = 1; k < 6; k++) {
+        assert_int_equal(st[k].n_references, st[0].n_references);
+        assert_int_equal(st[k].n_nodes, st[0].n_nodes);
+        assert_int_equal(st[k].n_leaves, st[0].n_leaves);
+        assert_true(fabs(st[k].sah_cost - st[0].sah_cost) <= 1e-9 * st[0].sah_cost);
+    }
+    soup_free(&s);
+}
+
 /* The benchmark meshes' fixed layout (shared/data/meshes/README.md):
  * binary little-endian, float x y z, then uchar 3 + int indices. This
  * module's tests link accel only, so they read it themselves. */
@@ -837,6 +884,7 @@ int main(void)
         T(test_index_out_of_range_is_rejected, w4),
         T(test_memory_is_at_most_64_bytes_per_triangle, w4),
         T(test_big_mesh_same_tree_for_any_thread_count, w4),
+        T(test_spatial_split_tree_same_for_any_thread_count, w4),
         T(test_bunny_matches_brute_force, w4),
     };
     const struct CMUnitTest tests8[] = {
@@ -857,6 +905,7 @@ int main(void)
         T(test_index_out_of_range_is_rejected, w8),
         T(test_memory_is_at_most_64_bytes_per_triangle, w8),
         T(test_big_mesh_same_tree_for_any_thread_count, w8),
+        T(test_spatial_split_tree_same_for_any_thread_count, w8),
         T(test_bunny_matches_brute_force, w8),
     };
     int failed = cmocka_run_group_tests_name("4-wide nodes (SSE2)", tests4, NULL, NULL);

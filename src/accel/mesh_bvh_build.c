@@ -946,20 +946,43 @@ static uint32_t make_leaf(bctx *c, task_stats *ts, const bset *s, int depth)
 
 static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads);
 
+/* A node's inner children as jobs for a few threads: each thread takes the
+ * next job, the largest first (longest-processing-time order), so a thread
+ * that finishes early takes more. Handing each of two threads a fixed half of
+ * the references instead left one of them waiting: on the dragon 147 against
+ * 237 ms in one build, and the halves' work differs by more than their
+ * reference counts. */
 typedef struct {
     bctx *c;
     bset *sets;
     uint32_t *out;
-    const int *is_leaf;
-    int count, depth, n_threads, task;
-} fork_job;
+    int order[MBVH_WIDTH8]; /* children to build, most references first */
+    int threads[MBVH_WIDTH8]; /* threads each may use in turn */
+    int n_jobs;
+    atomic_int next;
+    int depth;
+} job_queue;
 
-static void *fork_main(void *p)
+typedef struct {
+    job_queue *q;
+    int task;
+} job_worker;
+
+static void run_jobs(job_queue *q, int task)
 {
-    fork_job *j = p;
-    for (int i = 0; i < j->count; i++)
-        j->out[i] = j->is_leaf[i] ? make_leaf(j->c, &j->c->stats[j->task], &j->sets[i], j->depth)
-                                  : build_node(j->c, j->task, &j->sets[i], j->depth, j->n_threads);
+    for (;;) {
+        int k = atomic_fetch_add(&q->next, 1);
+        if (k >= q->n_jobs)
+            return;
+        int i = q->order[k];
+        q->out[i] = build_node(q->c, task, &q->sets[i], q->depth, q->threads[k]);
+    }
+}
+
+static void *job_worker_main(void *p)
+{
+    job_worker *w = p;
+    run_jobs(w->q, w->task);
     return NULL;
 }
 
@@ -1031,29 +1054,46 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
     ts->sah += TRAV_COST * box_area(&s->b);
     uint32_t refs[MBVH_WIDTH8];
 
-    int forked = 0;
-    if (n_threads > 1 && s->n >= FORK_MIN_REFS && n_ch > 1) {
-        /* Give the first children, about half of the references, to a new thread. */
-        size_t half = 0;
-        int k = 0;
-        while (k < n_ch - 1 && half < s->n / 2)
-            half += ch[k++].n;
-        int t2 = new_task(c);
-        if (t2 >= 0) {
-            fork_job job = {c, ch, refs, is_leaf, k, depth + 1, n_threads / 2, t2};
-            pthread_t th;
-            if (pthread_create(&th, NULL, fork_main, &job) == 0) {
-                for (int i = k; i < n_ch; i++)
-                    refs[i] = is_leaf[i] ? make_leaf(c, ts, &ch[i], depth + 1)
-                                         : build_node(c, task, &ch[i], depth + 1, n_threads - n_threads / 2);
-                pthread_join(th, NULL);
-                forked = 1;
-            }
+    job_queue q = {.c = c, .sets = ch, .out = refs, .depth = depth + 1};
+    for (int i = 0; i < n_ch; i++) {
+        if (is_leaf[i]) {
+            refs[i] = make_leaf(c, ts, &ch[i], depth + 1);
+            continue;
+        }
+        int k = q.n_jobs++;
+        for (; k > 0 && ch[q.order[k - 1]].n < ch[i].n; k--)
+            q.order[k] = q.order[k - 1];
+        q.order[k] = i;
+    }
+    atomic_init(&q.next, 0);
+    /* A job of more than its share of the references (Sponza's root: one
+     * child of 211k of 262k) may use all the threads for its own children,
+     * or the others would wait for it; the rest use their share. */
+    int n_workers = 1;
+    for (int k = 0; k < q.n_jobs; k++)
+        q.threads[k] = 1;
+    if (n_threads > 1 && s->n >= FORK_MIN_REFS) {
+        n_workers = n_threads < q.n_jobs ? n_threads : q.n_jobs;
+        for (int k = 0; k < q.n_jobs; k++) {
+            int share = n_threads / n_workers;
+            q.threads[k] = ch[q.order[k]].n * (size_t)n_workers > s->n ? n_threads : share;
         }
     }
-    if (!forked)
-        for (int i = 0; i < n_ch; i++)
-            refs[i] = is_leaf[i] ? make_leaf(c, ts, &ch[i], depth + 1) : build_node(c, task, &ch[i], depth + 1, 1);
+    pthread_t th[MBVH_WIDTH8];
+    job_worker wk[MBVH_WIDTH8];
+    int started = 0;
+    for (int k = 1; k < n_workers; k++) {
+        int t = new_task(c);
+        if (t < 0)
+            break;
+        wk[started] = (job_worker){&q, t};
+        if (pthread_create(&th[started], NULL, job_worker_main, &wk[started]) != 0)
+            break;
+        started++;
+    }
+    run_jobs(&q, task);
+    for (int k = 0; k < started; k++)
+        pthread_join(th[k], NULL);
 
     /* Children in order of decreasing surface area. The any-hit traversal
      * enters child 0 and stacks the others, so it visits the largest box

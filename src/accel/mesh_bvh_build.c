@@ -2,8 +2,9 @@
  * 2007, "On fast construction of SAH-based BVHs") with optional spatial splits
  * (Stich, Friedrich, Dietrich 2009, "Spatial splits in BVHs"). Each node is
  * grown Embree-style by splitting its largest child until it is full; nodes
- * and leaf blocks are written in place, and the top of the tree forks onto
- * pthreads. Traversal is in mesh_bvh_traverse.c. */
+ * and leaf blocks are written in place. Near the top, pthreads take a node's
+ * subtrees as jobs, and the root node's splits are binned and partitioned on
+ * all of them. Traversal is in mesh_bvh_traverse.c. */
 #include <emmintrin.h>
 #include <float.h>
 #include <math.h>

@@ -28,8 +28,8 @@
                               * visit costs more than a block test (bigger leaves then; their two
                               * blocks are one 8-lane pass). Against 1.0, trace time (bench rays, best
                               * of 3-5 alternated): bunny, dragon, Sponza 1-8% faster on every ray
-                              * kind; 1.1 and 1.3 slower than 1.2, 1.4-2.0 slow Sponza's shadow
-                              * rays by 18-23% */
+                              * kind; 1.1 and 1.3 slower on 7 and 8 of the 9 sets, 1.4-2.0 slow
+                              * Sponza's shadow rays by 18-23% */
 #define BLOCK_COST 1.0f      /* SAH cost of testing one 4-triangle block */
 #define SPATIAL_ALPHA 1e-4f  /* try spatial splits when child overlap > alpha * root area (Stich 2009
                               * suggests 1e-5; 1e-4 builds 30-40% faster here for the same trace
@@ -170,18 +170,27 @@ static inline int box_valid(const box3 *b) { return b->lo[0] <= b->hi[0] && b->l
 /* SAH counts blocks of 4, the unit the leaf test works in (as Embree does). */
 static inline float blocks_of(size_t n) { return (float)((n + 3) >> 2); }
 
+static inline vbox vbox_union(vbox a, vbox b)
+{
+    vbox u = {_mm_min_ps(a.lo, b.lo), _mm_max_ps(a.hi, b.hi)};
+    return u;
+}
+
+/* Grows b by a reference's box (lo, hi) and cb by its doubled centroid. */
+static inline void grow_bounds(vbox *b, vbox *cb, __m128 lo, __m128 hi)
+{
+    __m128 c = _mm_and_ps(_mm_add_ps(lo, hi), mask_xyz());
+    b->lo = _mm_min_ps(b->lo, lo);
+    b->hi = _mm_max_ps(b->hi, hi);
+    cb->lo = _mm_min_ps(cb->lo, c);
+    cb->hi = _mm_max_ps(cb->hi, c);
+}
+
 static void set_bounds(bset *s)
 {
     vbox b = vbox_empty(), cb = vbox_empty();
-    const __m128 m = mask_xyz();
-    for (size_t i = 0; i < s->n; i++) {
-        __m128 lo = _mm_load_ps(s->r[i].lo), hi = _mm_load_ps(s->r[i].hi);
-        __m128 c = _mm_and_ps(_mm_add_ps(lo, hi), m);
-        b.lo = _mm_min_ps(b.lo, lo);
-        b.hi = _mm_max_ps(b.hi, hi);
-        cb.lo = _mm_min_ps(cb.lo, c);
-        cb.hi = _mm_max_ps(cb.hi, c);
-    }
+    for (size_t i = 0; i < s->n; i++)
+        grow_bounds(&b, &cb, _mm_load_ps(s->r[i].lo), _mm_load_ps(s->r[i].hi));
     s->b = vbox_get(b);
     s->cb = vbox_get(cb);
 }
@@ -637,28 +646,18 @@ static void part_scatter(void *ctx, int k, int n_chunks)
     size_t b = chunk_begin(j->n, k, n_chunks), e = chunk_begin(j->n, k + 1, n_chunks);
     size_t li = j->left_at[k], ri = j->right_at[k];
     vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
-    const __m128 m = mask_xyz();
     for (size_t i = b; i < e; i++) {
         const bref *ref = &j->src[i];
         __m128 lo = _mm_load_ps(ref->lo), hi = _mm_load_ps(ref->hi);
-        __m128 cen = _mm_and_ps(_mm_add_ps(lo, hi), m);
         if (goes_left(ref, j->sp)) {
             j->dst[li++] = *ref;
-            lb.lo = _mm_min_ps(lb.lo, lo), lb.hi = _mm_max_ps(lb.hi, hi);
-            lc.lo = _mm_min_ps(lc.lo, cen), lc.hi = _mm_max_ps(lc.hi, cen);
+            grow_bounds(&lb, &lc, lo, hi);
         } else {
             j->dst[ri++] = *ref;
-            rb.lo = _mm_min_ps(rb.lo, lo), rb.hi = _mm_max_ps(rb.hi, hi);
-            rc.lo = _mm_min_ps(rc.lo, cen), rc.hi = _mm_max_ps(rc.hi, cen);
+            grow_bounds(&rb, &rc, lo, hi);
         }
     }
     j->lb[k] = lb, j->lc[k] = lc, j->rb[k] = rb, j->rc[k] = rc;
-}
-
-static vbox vbox_union(vbox a, vbox b)
-{
-    vbox u = {_mm_min_ps(a.lo, b.lo), _mm_max_ps(a.hi, b.hi)};
-    return u;
 }
 
 /* l and r: the first nl and the other n - nl references at a, with their
@@ -777,17 +776,8 @@ static int split_refs(bctx *c, const bset *s, const split *sp, bset *l, bset *r,
         size_t i = 0, j = s->n;
         int a = sp->axis;
         vbox lb = vbox_empty(), lc = vbox_empty(), rb = vbox_empty(), rc = vbox_empty();
-        const __m128 m = mask_xyz();
         bref *R = s->r;
-#define GROW(B, C, ref)                                                                                           \
-    do {                                                                                                          \
-        __m128 lo_ = _mm_load_ps((ref)->lo), hi_ = _mm_load_ps((ref)->hi);                                        \
-        __m128 c_ = _mm_and_ps(_mm_add_ps(lo_, hi_), m);                                                          \
-        B.lo = _mm_min_ps(B.lo, lo_);                                                                             \
-        B.hi = _mm_max_ps(B.hi, hi_);                                                                             \
-        C.lo = _mm_min_ps(C.lo, c_);                                                                              \
-        C.hi = _mm_max_ps(C.hi, c_);                                                                              \
-    } while (0)
+#define GROW(B, C, ref) grow_bounds(&(B), &(C), _mm_load_ps((ref)->lo), _mm_load_ps((ref)->hi))
         for (;;) {
             while (i < j && obj_bin(R[i].lo[a] + R[i].hi[a], sp->origin, sp->scale) < sp->bin) {
                 GROW(lb, lc, &R[i]);
@@ -1152,7 +1142,6 @@ static void make_refs_chunk(void *ctx, int k, int n_chunks)
     bref *out = j->refs + t0;
     size_t n = 0;
     vbox all = vbox_empty(), call = vbox_empty();
-    const __m128 m = mask_xyz();
     j->bad[k] = 0;
     for (size_t t = t0; t < t1; t++) {
         const uint32_t *ix = j->idx + 3 * t;
@@ -1173,12 +1162,7 @@ static void make_refs_chunk(void *ctx, int k, int n_chunks)
         _mm_store_ps(r->hi, hi);
         r->id = (uint32_t)t;
         r->pad = 0;
-        all.lo = _mm_min_ps(all.lo, lo);
-        all.hi = _mm_max_ps(all.hi, hi);
-        /* The doubled centroid, as set_bounds has it. */
-        __m128 cen = _mm_and_ps(_mm_add_ps(lo, hi), m);
-        call.lo = _mm_min_ps(call.lo, cen);
-        call.hi = _mm_max_ps(call.hi, cen);
+        grow_bounds(&all, &call, lo, hi);
     }
     j->count[k] = n;
     j->b[k] = all;

@@ -71,7 +71,12 @@ static double interior_index(const material *m, double lambda)
     return m->scalar[MAT_INDEX];
 }
 
-static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda);
+/* What made a ray: the course model decides by it which mesh faces the ray
+ * can see (course_invisible). */
+typedef enum { RAY_CAMERA, RAY_MIRROR, RAY_REFRACTED } ray_kind;
+
+static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
+                 bool *hit);
 
 static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, bool lit,
                          double lambda)
@@ -165,16 +170,19 @@ static bool course_shading_normal(const scene *s, const surface_hit *h, const ra
  * pathological input only: each pass leaves the face it met). */
 #define MAX_BACKFACE_SKIPS 4096
 
-/* The course model does not see an opaque mesh from behind (the clockwise
- * side of its triangles): eye, mirror and refracted rays pass through, while
- * shadow rays (scene_shadow) are still blocked from both sides. */
-static bool course_invisible(const scene *s, const surface_hit *h, vec3 dir)
+/* The course model does not see a mesh from behind (the clockwise side of
+ * its triangles) except along refracted rays into a transmissive mesh, which
+ * must meet the faces they leave by: eye and mirror rays (total internal
+ * reflections too) pass through every mesh's back faces, refracted rays an
+ * opaque mesh's. Shadow rays (scene_shadow) are blocked from both sides. */
+static bool course_invisible(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
 {
     const object *o = &s->objects[h->object];
     if (o->kind != OBJ_MESH)
         return false;
     const material *m = &s->materials[o->material];
-    return m->fresnel == FRESNEL_NONE && !material_is_transmissive(m) && v3_dot(dir, h->ng) > 0;
+    return m->fresnel == FRESNEL_NONE && (kind != RAY_REFRACTED || !material_is_transmissive(m)) &&
+           v3_dot(dir, h->ng) > 0;
 }
 
 static bool worth_tracing(rgb weight, rgb w, double min_weight)
@@ -182,9 +190,10 @@ static bool worth_tracing(rgb weight, rgb w, double min_weight)
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
-/* Mirror reflection and Snell refraction at a hit, at one wavelength (or RGB). */
+/* Mirror reflection and Snell refraction at a hit, at one wavelength (or RGB).
+ * local is the hit's local shading (counted again in one course case below). */
 static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h, const material *m, vec3 N,
-                           vec3 Ng, bool enter, int depth, rgb weight, int medium, double lambda)
+                           vec3 Ng, bool enter, int depth, rgb weight, int medium, double lambda, rgb local)
 {
     bool transmissive = material_is_transmissive(m);
     double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
@@ -203,17 +212,29 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
     } else {
         whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
     }
+    /* Total internal reflection off a mesh in the course model: the reflected
+     * ray stays inside the mesh (also when the ray arrived from outside past
+     * the shading terminator, so leaving the scene it gets the course's
+     * kt^-1, see trace), and when it meets a surface the point's own local
+     * shading is counted a second time (docs/scene-format.md). */
+    bool course_mesh_tir = tir && m->fresnel == FRESNEL_NONE && w->s->objects[h->object].kind == OBJ_MESH;
     if (worth_tracing(weight, w_r, w->min_weight)) {
         vec3 Rd = reflect_dir(r->dir, N);
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
-        L = rgb_madd(L, w_r, trace(w, &rr, depth + 1, rgb_mul(weight, w_r), medium, lambda));
+        bool hit;
+        rgb Lr = trace(w, &rr, depth + 1, rgb_mul(weight, w_r), course_mesh_tir ? (int)h->object : medium, lambda,
+                       RAY_MIRROR, &hit);
+        L = rgb_madd(L, w_r, Lr);
+        if (course_mesh_tir && hit)
+            L = rgb_add(L, local);
     }
     if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
         ray tr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, T), T);
         /* Entering puts the ray inside this object; leaving puts it in air
          * (the format has no medium stack). */
         int next_medium = enter ? (int)h->object : -1;
-        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda));
+        bool hit;
+        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda, RAY_REFRACTED, &hit));
     }
     return L;
 }
@@ -224,7 +245,8 @@ static int bundle_size(const whitted *w)
     return n > PRISM_MAX_WAVELENGTHS ? PRISM_MAX_WAVELENGTHS : n;
 }
 
-static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda)
+static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
+                 bool *hit)
 {
     const scene *s = w->s;
     surface_hit h;
@@ -237,17 +259,25 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     ray q = *r;
     for (int skips = 0;; skips++) {
         if (!scene_intersect(s, &q, INFINITY, &h, w->stats)) {
+            *hit = false;
             rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
-            if (absorbing) /* an infinite path through an absorbing medium: kt^inf */
+            if (absorbing && med->fresnel == FRESNEL_NONE) {
+                /* The course renderer weights a ray leaving the scene from
+                 * inside a medium by kt^t with its miss distance t = -1. */
+                env = rgb_make(kt_medium.r > 0 ? env.r / kt_medium.r : 0, kt_medium.g > 0 ? env.g / kt_medium.g : 0,
+                               kt_medium.b > 0 ? env.b / kt_medium.b : 0);
+            } else if (absorbing) { /* an infinite path through an absorbing medium: kt^inf */
                 env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
+            }
             return env;
         }
-        if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir))
+        if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir, kind))
             break;
         vec3 org = offset_ray_origin(h.p, h.p_err, h.ng, r->dir);
         t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
         q = ray_make(org, r->dir);
     }
+    *hit = true;
     h.t += t_skip;
     material m;
     surface_material(s, &h, &m);
@@ -293,11 +323,12 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             for (int k = 0; k < n; k++) {
                 material mk = base;
                 material_at_lambda(&mk, lambdas[k]);
-                values[k] = reflect_refract(w, r, &h, &mk, N, Ng, enter, depth, wgt, medium, lambdas[k]).r;
+                values[k] = reflect_refract(w, r, &h, &mk, N, Ng, enter, depth, wgt, medium, lambdas[k],
+                                            rgb_gray(at_lambda(L, lambdas[k], SPECTRUM_ILLUMINANT).r)).r;
             }
             L = rgb_add(L, spectrum_bundle_to_rgb(lambdas, values, n));
         } else {
-            L = rgb_add(L, reflect_refract(w, r, &h, &m, N, Ng, enter, depth, weight, medium, lambda));
+            L = rgb_add(L, reflect_refract(w, r, &h, &m, N, Ng, enter, depth, weight, medium, lambda, L));
         }
     }
     if (absorbing) {
@@ -309,7 +340,8 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
 {
-    return trace(w, r, depth, weight, medium, 0);
+    bool hit;
+    return trace(w, r, depth, weight, medium, 0, RAY_CAMERA, &hit);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)
@@ -317,7 +349,8 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    bool hit;
     for (int k = 0; k < n; k++)
-        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k]).r;
+        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA, &hit).r;
     return spectrum_bundle_to_rgb(lambdas, values, n);
 }

@@ -50,31 +50,6 @@ typedef struct {
     char note[160];
 } ref_case;
 
-/* Cases still below MIN_PSNR, each with the floor it must keep (a regression
- * guard, about 0.5-1 dB under today's value) and why it is below. Keep this
- * list short and honest: a case that reaches 40 dB must leave it. */
-typedef struct {
-    const char *rel;
-    bool cubemap;
-    double floor_db;
-    const char *reason;
-} known_gap;
-
-static const known_gap known_gaps[] = {
-    {"polymesh/dragon5", false, 30.6, "glass dragon: TIR pixels 22.0 dB, the rest 54.4 dB (as dragon4)"},
-    {"polymesh/dragon4", true, 19.0,
-     "glass dragon: pixels whose paths meet total internal reflection (12%) differ; the rest match at 59 dB"},
-    {"polymesh/dragon5", true, 19.0, "as dragon4 with the cube map"},
-};
-
-static const known_gap *find_gap(const char *rel, bool cubemap)
-{
-    for (size_t i = 0; i < sizeof known_gaps / sizeof known_gaps[0]; i++)
-        if (known_gaps[i].cubemap == cubemap && strcmp(known_gaps[i].rel, rel) == 0)
-            return &known_gaps[i];
-    return NULL;
-}
-
 static ref_case cases[MAX_CASES];
 static int n_cases;
 static char out_dir[] = "/tmp/prism_sbt_XXXXXX";
@@ -128,14 +103,6 @@ static void test_reference_scene(void **state)
     stbi_image_free(a);
     stbi_image_free(b);
     unlink(out);
-    const known_gap *gap = find_gap(c->rel, c->cubemap);
-    if (gap && c->psnr < MIN_PSNR) {
-        snprintf(c->note, sizeof c->note, "known gap: %s", gap->reason);
-        if (!(c->psnr >= gap->floor_db))
-            fail_msg("%s%s: PSNR %.2f dB fell below its floor %.1f dB", c->rel, c->cubemap ? " (cubemap)" : "",
-                     c->psnr, gap->floor_db);
-        return;
-    }
     if (!(c->psnr >= MIN_PSNR))
         fail_msg("%s%s: PSNR %.2f dB < %.0f dB", c->rel, c->cubemap ? " (cubemap)" : "", c->psnr, MIN_PSNR);
 }

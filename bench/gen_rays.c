@@ -106,7 +106,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "gen_rays: %s\n", msg);
         return 1;
     }
-    mesh_bvh_options o = {0, 0};
+    mesh_bvh_options o = {.spatial_splits = 0};
     prism_status st;
     mesh_bvh *bvh = mesh_bvh_build(m->positions, m->n_vertices, m->indices, m->n_triangles, &o, &st);
     if (!bvh)

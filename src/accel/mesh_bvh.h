@@ -15,6 +15,8 @@ typedef struct mesh_bvh mesh_bvh;
 typedef struct {
     int spatial_splits; /* SBVH reference splitting (Stich et al. 2009) */
     int n_threads;      /* build threads; 0 = all cores */
+    int no_avx512;      /* 8-wide queries in their AVX2 compilation even where the CPU
+                         * has AVX-512VL (answers are the same; for testing that path) */
 } mesh_bvh_options;
 
 typedef struct {
@@ -37,6 +39,10 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
 int mesh_bvh_width(const mesh_bvh *bvh);
 /* Whether this CPU runs the AVX2 traversal (checked at run time). */
 bool mesh_bvh_have_avx2(void);
+/* Whether it also has AVX-512F and VL, for which the 8-wide queries are
+ * compiled a second time (32 vector registers), and whether a BVH uses that. */
+bool mesh_bvh_have_avx512(void);
+bool mesh_bvh_uses_avx512(const mesh_bvh *bvh);
 
 /* Closest hit with tnear <= t <= tfar. false on a miss (hit untouched).
  * Among hits at the same t the least triangle index wins, so the answer

@@ -1282,6 +1282,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     big_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
     big_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
     bvh->width = width;
+    bvh->avx512 = width == 8 && !(opt && opt->no_avx512) && mesh_bvh_have_avx512();
     if (width == 8)
         bvh->nodes8 = (mbvh_node8 *)c->nodes;
     else

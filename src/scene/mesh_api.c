@@ -64,7 +64,7 @@ prism_status prism_accel_build(const prism_mesh *m, const prism_bvh_options *opt
     prism_accel *a = calloc(1, sizeof *a);
     if (!a)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory");
-    mesh_bvh_options o = {opt ? opt->spatial_splits : 0, opt ? opt->n_threads : 0};
+    mesh_bvh_options o = {.spatial_splits = opt ? opt->spatial_splits : 0, .n_threads = opt ? opt->n_threads : 0};
     prism_status st = PRISM_OK;
     a->bvh = mesh_bvh_build(m->positions, m->n_vertices, m->indices, m->n_triangles, &o, &st);
     if (!a->bvh) {

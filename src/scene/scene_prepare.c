@@ -68,7 +68,7 @@ prism_status scene_prepare(scene *s, prism_error *err)
         if (m->bvh)
             continue;
         prism_status st = PRISM_OK;
-        mesh_bvh_options opt = {0, 0};
+        mesh_bvh_options opt = {.spatial_splits = 0};
         m->bvh = mesh_bvh_build(m->positions, m->n_vertices, m->indices, m->n_triangles, &opt, &st);
         if (!m->bvh)
             return prism_set_error(err, st ? st : PRISM_ERR_NOMEM, NULL, 0, 0, "cannot build the BVH of mesh %zu",

@@ -158,23 +158,27 @@ static soup grid_cube(int n)
     return s;
 }
 
-/* Node width for build(): the cmocka state of the running test (4 = SSE2
- * path, 8 = AVX2 path); every test runs once per width the CPU supports. */
-static int width_of(void **state) { return state && *state ? *(int *)*state : 0; }
+/* The kernel a test runs on, its cmocka state: 4 = 4-wide nodes (SSE2),
+ * 8 = 8-wide nodes in their best compilation (AVX-512VL where the CPU has
+ * it), 80 = 8-wide nodes in their AVX2 compilation. Every test runs once per
+ * kernel the CPU supports. */
+static int kernel_of(void **state) { return state && *state ? *(int *)*state : 0; }
+static int width_of(void **state) { return kernel_of(state) == 80 ? 8 : kernel_of(state); }
+static int no512_of(void **state) { return kernel_of(state) == 80; }
 
-static mesh_bvh *build_w(const soup *s, int spatial, int width)
+static mesh_bvh *build_w(const soup *s, int spatial, void **state)
 {
-    mesh_bvh_options o = {spatial, 2};
+    mesh_bvh_options o = {spatial, 2, no512_of(state)};
     prism_status st = PRISM_ERR_IO;
-    mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, width, &st);
+    mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, width_of(state), &st);
     assert_non_null(b);
     assert_int_equal(st, PRISM_OK);
-    if (width == 4)
-        assert_int_equal(mesh_bvh_width(b), 4);
+    assert_int_equal(mesh_bvh_width(b), width_of(state));
+    assert_true(mesh_bvh_uses_avx512(b) == (width_of(state) == 8 && !no512_of(state) && mesh_bvh_have_avx512()));
     return b;
 }
 
-#define build(s, spatial) build_w((s), (spatial), width_of(state))
+#define build(s, spatial) build_w((s), (spatial), state)
 
 /* Brute force over the kernel's own triangle test, keeping the least (t, prim). */
 static bool brute(const soup *s, const float o[3], const float d[3], float tnear, float tfar, mesh_hit *best)
@@ -665,7 +669,7 @@ static void test_coincident_triangles_build_and_hit_least_index(void **state)
 
 static void test_empty_mesh_never_hits(void **state)
 {
-    mesh_bvh_options o = {0, 1};
+    mesh_bvh_options o = {0, 1, no512_of(state)};
     prism_status st;
     mesh_bvh *b = mesh_bvh_build_width(NULL, 0, NULL, 0, &o, width_of(state), &st);
     assert_non_null(b);
@@ -680,7 +684,7 @@ static void test_index_out_of_range_is_rejected(void **state)
 {
     float p[9] = {0};
     uint32_t ix[3] = {0, 1, 3};
-    mesh_bvh_options o = {0, 1};
+    mesh_bvh_options o = {0, 1, no512_of(state)};
     prism_status st = PRISM_OK;
     assert_null(mesh_bvh_build_width(p, 3, ix, 1, &o, width_of(state), &st));
     assert_int_equal(st, PRISM_ERR_INVALID_ARG);
@@ -714,7 +718,7 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
     mesh_bvh *b[3];
     prism_accel_stats st[3];
     for (int k = 0; k < 3; k++) {
-        mesh_bvh_options o = {0, k + 1};
+        mesh_bvh_options o = {0, k + 1, no512_of(state)};
         prism_status ps = PRISM_ERR_IO;
         b[k] = mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps);
         assert_non_null(b[k]);
@@ -757,7 +761,7 @@ static void test_big_mesh_same_tree_for_any_thread_count(void **state)
     for (int k = 0; k < 3; k++)
         mesh_bvh_free(b[k]);
     s.idx[3 * (s.nt - 2) + 1] = (uint32_t)s.nv;
-    mesh_bvh_options o = {0, 2};
+    mesh_bvh_options o = {0, 2, no512_of(state)};
     prism_status ps = PRISM_OK;
     assert_null(mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps));
     assert_int_equal(ps, PRISM_ERR_INVALID_ARG);
@@ -773,7 +777,7 @@ static void test_spatial_split_tree_same_for_any_thread_count(void **state)
     soup s = random_soup(40000, 33);
     prism_accel_stats st[6];
     for (int k = 0; k < 6; k++) {
-        mesh_bvh_options o = {1, k % 3 + 1};
+        mesh_bvh_options o = {1, k % 3 + 1, no512_of(state)};
         prism_status ps = PRISM_ERR_IO;
         mesh_bvh *b = mesh_bvh_build_width(s.pos, s.nv, s.idx, s.nt, &o, width_of(state), &ps);
         assert_non_null(b);
@@ -861,57 +865,45 @@ static void test_bunny_matches_brute_force(void **state)
     soup_free(&s);
 }
 
-static int w4 = 4, w8 = 8;
+static int w4 = 4, w8 = 8, w8_avx2 = 80;
 
 int main(void)
 {
 #define T(name, w) cmocka_unit_test_prestate(name, &w)
-    const struct CMUnitTest tests4[] = {
-        T(test_closest_hit_matches_brute_force_exactly, w4),
-        T(test_closest_hit_t_matches_double_reference_within_1e4, w4),
-        T(test_far_origins_and_near_parallel_rays_match_brute_force, w4),
-        T(test_tfar_and_tnear_limit_hits, w4),
-        T(test_any_hit_agrees_with_closest_hit, w4),
-        T(test_icosphere_from_inside_has_no_leaks, w4),
-        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w4),
-        T(test_spatial_split_build_gives_same_hits_as_plain_build, w4),
-        T(test_filter_called_once_per_triangle_plain, w4),
-        T(test_filter_called_once_per_triangle_with_spatial_splits, w4),
-        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w4),
-        T(test_ray_in_slab_plane_hits_edge, w4),
-        T(test_coincident_triangles_build_and_hit_least_index, w4),
-        T(test_empty_mesh_never_hits, w4),
-        T(test_index_out_of_range_is_rejected, w4),
-        T(test_memory_is_at_most_64_bytes_per_triangle, w4),
-        T(test_big_mesh_same_tree_for_any_thread_count, w4),
-        T(test_spatial_split_tree_same_for_any_thread_count, w4),
-        T(test_bunny_matches_brute_force, w4),
-    };
-    const struct CMUnitTest tests8[] = {
-        T(test_closest_hit_matches_brute_force_exactly, w8),
-        T(test_closest_hit_t_matches_double_reference_within_1e4, w8),
-        T(test_far_origins_and_near_parallel_rays_match_brute_force, w8),
-        T(test_tfar_and_tnear_limit_hits, w8),
-        T(test_any_hit_agrees_with_closest_hit, w8),
-        T(test_icosphere_from_inside_has_no_leaks, w8),
-        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w8),
-        T(test_spatial_split_build_gives_same_hits_as_plain_build, w8),
-        T(test_filter_called_once_per_triangle_plain, w8),
-        T(test_filter_called_once_per_triangle_with_spatial_splits, w8),
-        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w8),
-        T(test_ray_in_slab_plane_hits_edge, w8),
-        T(test_coincident_triangles_build_and_hit_least_index, w8),
-        T(test_empty_mesh_never_hits, w8),
-        T(test_index_out_of_range_is_rejected, w8),
-        T(test_memory_is_at_most_64_bytes_per_triangle, w8),
-        T(test_big_mesh_same_tree_for_any_thread_count, w8),
-        T(test_spatial_split_tree_same_for_any_thread_count, w8),
-        T(test_bunny_matches_brute_force, w8),
-    };
+#define ALL_TESTS(w) \
+        T(test_closest_hit_matches_brute_force_exactly, w), \
+        T(test_closest_hit_t_matches_double_reference_within_1e4, w), \
+        T(test_far_origins_and_near_parallel_rays_match_brute_force, w), \
+        T(test_tfar_and_tnear_limit_hits, w), \
+        T(test_any_hit_agrees_with_closest_hit, w), \
+        T(test_icosphere_from_inside_has_no_leaks, w), \
+        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w), \
+        T(test_spatial_split_build_gives_same_hits_as_plain_build, w), \
+        T(test_filter_called_once_per_triangle_plain, w), \
+        T(test_filter_called_once_per_triangle_with_spatial_splits, w), \
+        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w), \
+        T(test_ray_in_slab_plane_hits_edge, w), \
+        T(test_coincident_triangles_build_and_hit_least_index, w), \
+        T(test_empty_mesh_never_hits, w), \
+        T(test_index_out_of_range_is_rejected, w), \
+        T(test_memory_is_at_most_64_bytes_per_triangle, w), \
+        T(test_big_mesh_same_tree_for_any_thread_count, w), \
+        T(test_spatial_split_tree_same_for_any_thread_count, w), \
+        T(test_bunny_matches_brute_force, w),
+    const struct CMUnitTest tests4[] = {ALL_TESTS(w4)};
+    const struct CMUnitTest tests8[] = {ALL_TESTS(w8)};
+    const struct CMUnitTest tests8_avx2[] = {ALL_TESTS(w8_avx2)};
     int failed = cmocka_run_group_tests_name("4-wide nodes (SSE2)", tests4, NULL, NULL);
-    if (mesh_bvh_have_avx2())
+    if (!mesh_bvh_have_avx2()) {
+        fprintf(stderr, "skipping the 8-wide groups: this CPU has no AVX2\n");
+        return failed;
+    }
+    if (mesh_bvh_have_avx512()) {
+        failed += cmocka_run_group_tests_name("8-wide nodes (AVX-512VL)", tests8, NULL, NULL);
+        failed += cmocka_run_group_tests_name("8-wide nodes (AVX2)", tests8_avx2, NULL, NULL);
+    } else {
+        fprintf(stderr, "skipping the 8-wide AVX-512VL group: this CPU has no AVX-512VL\n");
         failed += cmocka_run_group_tests_name("8-wide nodes (AVX2)", tests8, NULL, NULL);
-    else
-        fprintf(stderr, "skipping the 8-wide (AVX2) group: this CPU has no AVX2\n");
+    }
     return failed;
 }

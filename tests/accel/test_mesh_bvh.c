@@ -870,26 +870,26 @@ static int w4 = 4, w8 = 8, w8_avx2 = 80;
 int main(void)
 {
 #define T(name, w) cmocka_unit_test_prestate(name, &w)
-#define ALL_TESTS(w) \
-        T(test_closest_hit_matches_brute_force_exactly, w), \
-        T(test_closest_hit_t_matches_double_reference_within_1e4, w), \
-        T(test_far_origins_and_near_parallel_rays_match_brute_force, w), \
-        T(test_tfar_and_tnear_limit_hits, w), \
-        T(test_any_hit_agrees_with_closest_hit, w), \
-        T(test_icosphere_from_inside_has_no_leaks, w), \
-        T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w), \
-        T(test_spatial_split_build_gives_same_hits_as_plain_build, w), \
-        T(test_filter_called_once_per_triangle_plain, w), \
-        T(test_filter_called_once_per_triangle_with_spatial_splits, w), \
-        T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w), \
-        T(test_ray_in_slab_plane_hits_edge, w), \
-        T(test_coincident_triangles_build_and_hit_least_index, w), \
-        T(test_empty_mesh_never_hits, w), \
-        T(test_index_out_of_range_is_rejected, w), \
-        T(test_memory_is_at_most_64_bytes_per_triangle, w), \
-        T(test_big_mesh_same_tree_for_any_thread_count, w), \
-        T(test_spatial_split_tree_same_for_any_thread_count, w), \
-        T(test_bunny_matches_brute_force, w),
+#define ALL_TESTS(w)                                                   \
+    T(test_closest_hit_matches_brute_force_exactly, w),                \
+    T(test_closest_hit_t_matches_double_reference_within_1e4, w),      \
+    T(test_far_origins_and_near_parallel_rays_match_brute_force, w),   \
+    T(test_tfar_and_tnear_limit_hits, w),                              \
+    T(test_any_hit_agrees_with_closest_hit, w),                        \
+    T(test_icosphere_from_inside_has_no_leaks, w),                     \
+    T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w), \
+    T(test_spatial_split_build_gives_same_hits_as_plain_build, w),     \
+    T(test_filter_called_once_per_triangle_plain, w),                  \
+    T(test_filter_called_once_per_triangle_with_spatial_splits, w),    \
+    T(test_nan_inf_and_zero_rays_neither_crash_nor_hit, w),            \
+    T(test_ray_in_slab_plane_hits_edge, w),                            \
+    T(test_coincident_triangles_build_and_hit_least_index, w),         \
+    T(test_empty_mesh_never_hits, w),                                  \
+    T(test_index_out_of_range_is_rejected, w),                         \
+    T(test_memory_is_at_most_64_bytes_per_triangle, w),                \
+    T(test_big_mesh_same_tree_for_any_thread_count, w),                \
+    T(test_spatial_split_tree_same_for_any_thread_count, w),           \
+    T(test_bunny_matches_brute_force, w),
     const struct CMUnitTest tests4[] = {ALL_TESTS(w4)};
     const struct CMUnitTest tests8[] = {ALL_TESTS(w8)};
     const struct CMUnitTest tests8_avx2[] = {ALL_TESTS(w8_avx2)};

@@ -40,6 +40,7 @@
 #define MEDIAN_DEPTH 48      /* beyond this depth split at the median to bound depth */
 #define SAH_MAX_LEAF 8       /* the SAH may stop at most this many triangles in a leaf */
 #define MAX_TASKS 64
+#define BIN_TWO_SETS_MIN 256 /* fewer references are binned into one set of bins (see bin_refs) */
 
 typedef struct {
     float lo[3], hi[3];
@@ -340,30 +341,47 @@ static inline float vbox_area(vbox b)
 }
 
 /* Per-axis bins: the union of the boxes and the count of the references
- * whose doubled centroid falls in each. */
+ * whose doubled centroid falls in each. Bin-major, with the three axes' counts
+ * side by side (lane = axis), so the SAH sweep runs all three axes at once. */
 typedef struct {
-    vbox vb[3][N_BINS];
-    uint32_t count[3][N_BINS];
+    vbox vb[N_BINS][3];
+    _Alignas(16) uint32_t count[N_BINS][4];
 } bin_set;
 
 static void bins_clear(bin_set *b, int nb)
 {
-    for (int a = 0; a < 3; a++)
-        for (int i = 0; i < nb; i++) {
-            b->count[a][i] = 0;
-            b->vb[a][i] = vbox_empty();
-        }
+    for (int i = 0; i < nb; i++) {
+        _mm_store_si128((__m128i *)b->count[i], _mm_setzero_si128());
+        b->vb[i][0] = b->vb[i][1] = b->vb[i][2] = vbox_empty();
+    }
 }
 
 static void bins_merge(bin_set *into, const bin_set *b, int nb)
 {
-    for (int a = 0; a < 3; a++)
-        for (int k = 0; k < nb; k++) {
-            into->vb[a][k].lo = _mm_min_ps(into->vb[a][k].lo, b->vb[a][k].lo);
-            into->vb[a][k].hi = _mm_max_ps(into->vb[a][k].hi, b->vb[a][k].hi);
-            into->count[a][k] += b->count[a][k];
+    for (int k = 0; k < nb; k++) {
+        for (int a = 0; a < 3; a++) {
+            into->vb[k][a].lo = _mm_min_ps(into->vb[k][a].lo, b->vb[k][a].lo);
+            into->vb[k][a].hi = _mm_max_ps(into->vb[k][a].hi, b->vb[k][a].hi);
         }
+        __m128i c = _mm_add_epi32(_mm_load_si128((const __m128i *)into->count[k]),
+                                  _mm_load_si128((const __m128i *)b->count[k]));
+        _mm_store_si128((__m128i *)into->count[k], c);
+    }
 }
+
+/* Surface areas of three boxes, one per lane (lane 3: 0), computed as
+ * vbox_area computes each: 2 ((dx dy + dy dz) + dz dx). */
+static inline __m128 vbox_area3(vbox b0, vbox b1, vbox b2)
+{
+    __m128 d0 = _mm_sub_ps(b0.hi, b0.lo), d1 = _mm_sub_ps(b1.hi, b1.lo), d2 = _mm_sub_ps(b2.hi, b2.lo);
+    __m128 d3 = _mm_setzero_ps();
+    _MM_TRANSPOSE4_PS(d0, d1, d2, d3); /* now d0 = dx of the three boxes, d1 = dy, d2 = dz */
+    __m128 p = _mm_add_ps(_mm_add_ps(_mm_mul_ps(d0, d1), _mm_mul_ps(d1, d2)), _mm_mul_ps(d2, d0));
+    return _mm_mul_ps(_mm_set1_ps(2), p);
+}
+
+/* blocks_of per lane. */
+static inline __m128 blocks_of4(__m128i n) { return _mm_cvtepi32_ps(_mm_srli_epi32(_mm_add_epi32(n, _mm_set1_epi32(3)), 2)); }
 
 typedef struct {
     const bref *r;
@@ -381,7 +399,6 @@ static void bin_refs(const bref *r, size_t n, int nb, __m128 cblo, __m128 sc, bi
      * previous store. Merged at the end. */
     bin_set odd;
     bins_clear(out, nb);
-    bins_clear(&odd, nb);
     /* The bin of each axis at once; the same arithmetic as obj_bin (the
      * partition recomputes it), clamped in float before truncation. */
     const __m128 zero = _mm_setzero_ps(), top = _mm_set1_ps((float)(nb - 1)), m = mask_xyz();
@@ -393,16 +410,22 @@ static void bin_refs(const bref *r, size_t n, int nb, __m128 cblo, __m128 sc, bi
         __m128i bi = _mm_cvttps_epi32(f);                                                                         \
         int b0 = _mm_cvtsi128_si32(bi), b1 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 1)),                         \
             b2 = _mm_cvtsi128_si32(_mm_shuffle_epi32(bi, 2));                                                     \
-        (B)->vb[0][b0].lo = _mm_min_ps((B)->vb[0][b0].lo, lo);                                                    \
-        (B)->vb[0][b0].hi = _mm_max_ps((B)->vb[0][b0].hi, hi);                                                    \
-        (B)->count[0][b0]++;                                                                                      \
-        (B)->vb[1][b1].lo = _mm_min_ps((B)->vb[1][b1].lo, lo);                                                    \
-        (B)->vb[1][b1].hi = _mm_max_ps((B)->vb[1][b1].hi, hi);                                                    \
-        (B)->count[1][b1]++;                                                                                      \
-        (B)->vb[2][b2].lo = _mm_min_ps((B)->vb[2][b2].lo, lo);                                                    \
-        (B)->vb[2][b2].hi = _mm_max_ps((B)->vb[2][b2].hi, hi);                                                    \
-        (B)->count[2][b2]++;                                                                                      \
+        (B)->vb[b0][0].lo = _mm_min_ps((B)->vb[b0][0].lo, lo);                                                    \
+        (B)->vb[b0][0].hi = _mm_max_ps((B)->vb[b0][0].hi, hi);                                                    \
+        (B)->count[b0][0]++;                                                                                      \
+        (B)->vb[b1][1].lo = _mm_min_ps((B)->vb[b1][1].lo, lo);                                                    \
+        (B)->vb[b1][1].hi = _mm_max_ps((B)->vb[b1][1].hi, hi);                                                    \
+        (B)->count[b1][1]++;                                                                                      \
+        (B)->vb[b2][2].lo = _mm_min_ps((B)->vb[b2][2].lo, lo);                                                    \
+        (B)->vb[b2][2].hi = _mm_max_ps((B)->vb[b2][2].hi, hi);                                                    \
+        (B)->count[b2][2]++;                                                                                      \
     } while (0)
+    if (n < BIN_TWO_SETS_MIN) {
+        for (size_t i = 0; i < n; i++)
+            BIN_ONE(out, &r[i]);
+        return;
+    }
+    bins_clear(&odd, nb);
     size_t i = 0;
     for (; i + 1 < n; i += 2) {
         BIN_ONE(out, &r[i]);
@@ -450,45 +473,70 @@ static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_
     } else {
         bin_refs(s->r, s->n, nb, cblo, sc, &bins);
     }
-    vbox(*vb)[N_BINS] = bins.vb;
-    uint32_t(*count)[N_BINS] = bins.count;
-    for (int a = 0; a < 3; a++) {
-        if (scale[a] == 0)
-            continue;
-        float rarea[N_BINS];
-        uint32_t rcount[N_BINS];
-        vbox rb[N_BINS];
-        vbox acc = vbox_empty();
-        uint32_t cn = 0;
-        for (int i = nb - 1; i > 0; i--) {
-            acc.lo = _mm_min_ps(acc.lo, vb[a][i].lo);
-            acc.hi = _mm_max_ps(acc.hi, vb[a][i].hi);
-            cn += count[a][i];
-            rarea[i] = cn ? vbox_area(acc) : 0;
-            rcount[i] = cn;
-            rb[i] = acc;
-        }
-        acc = vbox_empty();
-        cn = 0;
-        for (int i = 1; i < nb; i++) {
-            acc.lo = _mm_min_ps(acc.lo, vb[a][i - 1].lo);
-            acc.hi = _mm_max_ps(acc.hi, vb[a][i - 1].hi);
-            cn += count[a][i - 1];
-            if (cn == 0 || rcount[i] == 0)
-                continue;
-            float cost = vbox_area(acc) * blocks_of(cn) + rarea[i] * blocks_of(rcount[i]);
-            if (cost < best) {
-                best = cost;
-                sp->kind = SPLIT_OBJECT;
-                sp->axis = a;
-                sp->bin = i;
-                sp->scale = scale[a];
-                sp->origin = s->cb.lo[a];
-                *lb_out = vbox_get(acc);
-                *rb_out = vbox_get(rb[i]);
-            }
-        }
+    /* The sweep, all three axes at once (lane = axis): right-to-left the
+     * areas and counts of the right sides, then left-to-right the costs.
+     * Per axis the first bin of least cost wins, and across axes the first
+     * axis, as a sweep of one axis after the other would choose. */
+    __m128 rarea[N_BINS];
+    __m128i rcount[N_BINS];
+    vbox acc0 = vbox_empty(), acc1 = vbox_empty(), acc2 = vbox_empty();
+    __m128i cn = _mm_setzero_si128();
+    for (int i = nb - 1; i > 0; i--) {
+        acc0 = (vbox){_mm_min_ps(acc0.lo, bins.vb[i][0].lo), _mm_max_ps(acc0.hi, bins.vb[i][0].hi)};
+        acc1 = (vbox){_mm_min_ps(acc1.lo, bins.vb[i][1].lo), _mm_max_ps(acc1.hi, bins.vb[i][1].hi)};
+        acc2 = (vbox){_mm_min_ps(acc2.lo, bins.vb[i][2].lo), _mm_max_ps(acc2.hi, bins.vb[i][2].hi)};
+        cn = _mm_add_epi32(cn, _mm_load_si128((const __m128i *)bins.count[i]));
+        rarea[i] = vbox_area3(acc0, acc1, acc2);
+        rcount[i] = cn;
     }
+    acc0 = acc1 = acc2 = vbox_empty();
+    cn = _mm_setzero_si128();
+    /* Axes without extent (scale 0) put every reference in bin 0: no
+     * candidate there, as all their right counts are 0. Lane 3 is never one. */
+    const __m128i no_lane3 = _mm_set_epi32(-1, 0, 0, 0);
+    __m128 best_cost = _mm_set1_ps(INFINITY);
+    __m128i best_bin = _mm_setzero_si128();
+    for (int i = 1; i < nb; i++) {
+        acc0 = (vbox){_mm_min_ps(acc0.lo, bins.vb[i - 1][0].lo), _mm_max_ps(acc0.hi, bins.vb[i - 1][0].hi)};
+        acc1 = (vbox){_mm_min_ps(acc1.lo, bins.vb[i - 1][1].lo), _mm_max_ps(acc1.hi, bins.vb[i - 1][1].hi)};
+        acc2 = (vbox){_mm_min_ps(acc2.lo, bins.vb[i - 1][2].lo), _mm_max_ps(acc2.hi, bins.vb[i - 1][2].hi)};
+        cn = _mm_add_epi32(cn, _mm_load_si128((const __m128i *)bins.count[i - 1]));
+        __m128 cost = _mm_add_ps(_mm_mul_ps(vbox_area3(acc0, acc1, acc2), blocks_of4(cn)),
+                                 _mm_mul_ps(rarea[i], blocks_of4(rcount[i])));
+        __m128i empty = _mm_or_si128(_mm_or_si128(_mm_cmpeq_epi32(cn, _mm_setzero_si128()),
+                                                  _mm_cmpeq_epi32(rcount[i], _mm_setzero_si128())),
+                                     no_lane3);
+        __m128 better = _mm_andnot_ps(_mm_castsi128_ps(empty), _mm_cmplt_ps(cost, best_cost));
+        best_cost = _mm_or_ps(_mm_and_ps(better, cost), _mm_andnot_ps(better, best_cost));
+        best_bin = _mm_or_si128(_mm_and_si128(_mm_castps_si128(better), _mm_set1_epi32(i)),
+                                _mm_andnot_si128(_mm_castps_si128(better), best_bin));
+    }
+    _Alignas(16) float bc[4];
+    _Alignas(16) int32_t bb[4];
+    _mm_store_ps(bc, best_cost);
+    _mm_store_si128((__m128i *)bb, best_bin);
+    int axis = -1;
+    for (int a = 0; a < 3; a++)
+        if (scale[a] != 0 && bc[a] < best) {
+            best = bc[a];
+            axis = a;
+        }
+    if (axis < 0)
+        return best;
+    int bin = bb[axis];
+    vbox lb = vbox_empty(), rb = vbox_empty();
+    for (int i = 0; i < nb; i++) {
+        vbox *side = i < bin ? &lb : &rb;
+        side->lo = _mm_min_ps(side->lo, bins.vb[i][axis].lo);
+        side->hi = _mm_max_ps(side->hi, bins.vb[i][axis].hi);
+    }
+    sp->kind = SPLIT_OBJECT;
+    sp->axis = axis;
+    sp->bin = bin;
+    sp->scale = scale[axis];
+    sp->origin = s->cb.lo[axis];
+    *lb_out = vbox_get(lb);
+    *rb_out = vbox_get(rb);
     return best;
 }
 

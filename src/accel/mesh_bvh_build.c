@@ -331,15 +331,6 @@ static int clip_ref(const bctx *c, const bref *ref, int axis, float a, float b, 
     return box_valid(&r);
 }
 
-static inline float vbox_area(vbox b)
-{
-    __m128 d = _mm_sub_ps(b.hi, b.lo);
-    __m128 e = _mm_shuffle_ps(d, d, _MM_SHUFFLE(3, 0, 2, 1)); /* dy dz dx */
-    _Alignas(16) float p[4];
-    _mm_store_ps(p, _mm_mul_ps(d, e));
-    return 2 * (p[0] + p[1] + p[2]);
-}
-
 /* Per-axis bins: the union of the boxes and the count of the references
  * whose doubled centroid falls in each. Bin-major, with the three axes' counts
  * side by side (lane = axis), so the SAH sweep runs all three axes at once. */
@@ -369,8 +360,8 @@ static void bins_merge(bin_set *into, const bin_set *b, int nb)
     }
 }
 
-/* Surface areas of three boxes, one per lane (lane 3: 0), computed as
- * vbox_area computes each: 2 ((dx dy + dy dz) + dz dx). */
+/* Surface areas of three boxes, one per lane (lane 3: 0), each as
+ * 2 ((dx dy + dy dz) + dz dx), the order box_area uses too. */
 static inline __m128 vbox_area3(vbox b0, vbox b1, vbox b2)
 {
     __m128 d0 = _mm_sub_ps(b0.hi, b0.lo), d1 = _mm_sub_ps(b1.hi, b1.lo), d2 = _mm_sub_ps(b2.hi, b2.lo);

@@ -75,6 +75,7 @@ static double interior_index(const material *m, double lambda)
  * can see (course_invisible). */
 typedef enum { RAY_CAMERA, RAY_MIRROR, RAY_REFRACTED } ray_kind;
 
+/* *hit (unless NULL) tells whether r met a surface. */
 static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
                  bool *hit);
 
@@ -233,8 +234,7 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
         /* Entering puts the ray inside this object; leaving puts it in air
          * (the format has no medium stack). */
         int next_medium = enter ? (int)h->object : -1;
-        bool hit;
-        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda, RAY_REFRACTED, &hit));
+        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda, RAY_REFRACTED, NULL));
     }
     return L;
 }
@@ -259,7 +259,8 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     ray q = *r;
     for (int skips = 0;; skips++) {
         if (!scene_intersect(s, &q, INFINITY, &h, w->stats)) {
-            *hit = false;
+            if (hit)
+                *hit = false;
             rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
             if (absorbing && med->fresnel == FRESNEL_NONE) {
                 /* The course renderer weights a ray leaving the scene from
@@ -277,7 +278,8 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
         t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
         q = ray_make(org, r->dir);
     }
-    *hit = true;
+    if (hit)
+        *hit = true;
     h.t += t_skip;
     material m;
     surface_material(s, &h, &m);
@@ -340,8 +342,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
 {
-    bool hit;
-    return trace(w, r, depth, weight, medium, 0, RAY_CAMERA, &hit);
+    return trace(w, r, depth, weight, medium, 0, RAY_CAMERA, NULL);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)
@@ -349,8 +350,7 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
-    bool hit;
     for (int k = 0; k < n; k++)
-        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA, &hit).r;
+        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA, NULL).r;
     return spectrum_bundle_to_rgb(lambdas, values, n);
 }

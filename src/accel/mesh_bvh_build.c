@@ -350,10 +350,8 @@ static void bins_clear(bin_set *b, int nb)
 static void bins_merge(bin_set *into, const bin_set *b, int nb)
 {
     for (int k = 0; k < nb; k++) {
-        for (int a = 0; a < 3; a++) {
-            into->vb[k][a].lo = _mm_min_ps(into->vb[k][a].lo, b->vb[k][a].lo);
-            into->vb[k][a].hi = _mm_max_ps(into->vb[k][a].hi, b->vb[k][a].hi);
-        }
+        for (int a = 0; a < 3; a++)
+            into->vb[k][a] = vbox_union(into->vb[k][a], b->vb[k][a]);
         __m128i c = _mm_add_epi32(_mm_load_si128((const __m128i *)into->count[k]),
                                   _mm_load_si128((const __m128i *)b->count[k]));
         _mm_store_si128((__m128i *)into->count[k], c);
@@ -387,7 +385,8 @@ static void bin_refs(const bref *r, size_t n, int nb, __m128 cblo, __m128 sc, bi
 {
     /* Two bin sets, even and odd references: neighbours in the array tend
      * to fall in the same bin, and one set would chain every update on the
-     * previous store. Merged at the end. */
+     * previous store. Merged at the end. Below BIN_TWO_SETS_MIN references
+     * clearing and merging the second set costs more than it saves. */
     bin_set odd;
     bins_clear(out, nb);
     /* The bin of each axis at once; the same arithmetic as obj_bin (the
@@ -473,9 +472,9 @@ static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_
     vbox acc0 = vbox_empty(), acc1 = vbox_empty(), acc2 = vbox_empty();
     __m128i cn = _mm_setzero_si128();
     for (int i = nb - 1; i > 0; i--) {
-        acc0 = (vbox){_mm_min_ps(acc0.lo, bins.vb[i][0].lo), _mm_max_ps(acc0.hi, bins.vb[i][0].hi)};
-        acc1 = (vbox){_mm_min_ps(acc1.lo, bins.vb[i][1].lo), _mm_max_ps(acc1.hi, bins.vb[i][1].hi)};
-        acc2 = (vbox){_mm_min_ps(acc2.lo, bins.vb[i][2].lo), _mm_max_ps(acc2.hi, bins.vb[i][2].hi)};
+        acc0 = vbox_union(acc0, bins.vb[i][0]);
+        acc1 = vbox_union(acc1, bins.vb[i][1]);
+        acc2 = vbox_union(acc2, bins.vb[i][2]);
         cn = _mm_add_epi32(cn, _mm_load_si128((const __m128i *)bins.count[i]));
         rarea[i] = vbox_area3(acc0, acc1, acc2);
         rcount[i] = cn;
@@ -488,9 +487,9 @@ static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_
     __m128 best_cost = _mm_set1_ps(INFINITY);
     __m128i best_bin = _mm_setzero_si128();
     for (int i = 1; i < nb; i++) {
-        acc0 = (vbox){_mm_min_ps(acc0.lo, bins.vb[i - 1][0].lo), _mm_max_ps(acc0.hi, bins.vb[i - 1][0].hi)};
-        acc1 = (vbox){_mm_min_ps(acc1.lo, bins.vb[i - 1][1].lo), _mm_max_ps(acc1.hi, bins.vb[i - 1][1].hi)};
-        acc2 = (vbox){_mm_min_ps(acc2.lo, bins.vb[i - 1][2].lo), _mm_max_ps(acc2.hi, bins.vb[i - 1][2].hi)};
+        acc0 = vbox_union(acc0, bins.vb[i - 1][0]);
+        acc1 = vbox_union(acc1, bins.vb[i - 1][1]);
+        acc2 = vbox_union(acc2, bins.vb[i - 1][2]);
         cn = _mm_add_epi32(cn, _mm_load_si128((const __m128i *)bins.count[i - 1]));
         __m128 cost = _mm_add_ps(_mm_mul_ps(vbox_area3(acc0, acc1, acc2), blocks_of4(cn)),
                                  _mm_mul_ps(rarea[i], blocks_of4(rcount[i])));
@@ -518,8 +517,7 @@ static float find_object_split(const bset *s, split *sp, box3 *lb_out, box3 *rb_
     vbox lb = vbox_empty(), rb = vbox_empty();
     for (int i = 0; i < nb; i++) {
         vbox *side = i < bin ? &lb : &rb;
-        side->lo = _mm_min_ps(side->lo, bins.vb[i][axis].lo);
-        side->hi = _mm_max_ps(side->hi, bins.vb[i][axis].hi);
+        *side = vbox_union(*side, bins.vb[i][axis]);
     }
     sp->kind = SPLIT_OBJECT;
     sp->axis = axis;

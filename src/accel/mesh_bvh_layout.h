@@ -15,7 +15,8 @@
 #define MBVH_WIDTH8 8          /* the AVX2 node (runtime-selected, see mesh_bvh_traverse.c) */
 #define MBVH_MAX_LEAF_TRIS 16  /* 4 blocks: fits the 2-bit block count below */
 #define MBVH_MAX_DEPTH 64      /* node levels; the builder forces median splits to stay below */
-#define MBVH_STACK_SIZE (7 * MBVH_MAX_DEPTH + 8) /* each level pushes at most width-1 siblings */
+#define MBVH_STACK_SIZE (7 * MBVH_MAX_DEPTH + 8) /* each level pushes at most width-1 siblings; +8: the
+                                                  * 8-wide sort stores all 8 slots (push_sorted8) */
 
 /* Child references (uint32_t):
  *   inner node: index into nodes[], bit 31 clear;

@@ -507,7 +507,8 @@ static AVX2_FN ALWAYS_INLINE void prefetch_ref(const mesh_bvh *bvh, uint32_t ref
 }
 
 #define ROW8(n, off) _mm256_load_ps((const float *)((const char *)(n) + (off)))
-static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out)
+static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out,
+                                           __m256 *hit_out)
 {
     /* Operand order as in node_hit: NaN slabs lose to the running bound. */
     __m256 tnx = _mm256_mul_ps(_mm256_sub_ps(ROW8(n, r->near_[0]), r->org[0]), r->rdir[0]);
@@ -520,7 +521,8 @@ static AVX2_FN ALWAYS_INLINE int node8_hit(const mbvh_node8 *n, const tray8 *r, 
     __m256 tf = _mm256_min_ps(tfx, _mm256_min_ps(tfy, _mm256_min_ps(tfz, _mm256_set1_ps(INFINITY))));
     tf = _mm256_min_ps(_mm256_mul_ps(tf, _mm256_set1_ps(WIDEN_TFAR)), tfar);
     *tn_out = tn;
-    return _mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ));
+    *hit_out = _mm256_cmp_ps(tn, tf, _CMP_LE_OQ);
+    return _mm256_movemask_ps(*hit_out);
 }
 
 /* The slab test with one fused multiply-add per plane, b * (1/d) - o * (1/d),
@@ -570,7 +572,8 @@ static AVX2_FN ALWAYS_INLINE int fused_setup(const mesh_bvh *bvh, tray8 *q, cons
     return 1;
 }
 
-static AVX2_FN ALWAYS_INLINE int node8_hit_fused(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out)
+static AVX2_FN ALWAYS_INLINE int node8_hit_fused(const mbvh_node8 *n, const tray8 *r, __m256 tfar, __m256 *tn_out,
+                                                 __m256 *hit_out)
 {
     __m256 tnx = _mm256_fmsub_ps(ROW8(n, r->near_[0]), r->rdir[0], r->ordir[0]);
     __m256 tny = _mm256_fmsub_ps(ROW8(n, r->near_[1]), r->rdir[1], r->ordir[1]);
@@ -584,7 +587,8 @@ static AVX2_FN ALWAYS_INLINE int node8_hit_fused(const mbvh_node8 *n, const tray
     __m256 tf = _mm256_min_ps(_mm256_min_ps(tfx, tfy), tfz);
     tf = _mm256_min_ps(_mm256_fmadd_ps(tf, _mm256_set1_ps(WIDEN_TFAR), r->slack), tfar);
     *tn_out = tn;
-    return _mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ));
+    *hit_out = _mm256_cmp_ps(tn, tf, _CMP_LE_OQ);
+    return _mm256_movemask_ps(*hit_out);
 }
 
 /* Two consecutive blocks (8 triangles) in one pass of block_test's
@@ -696,6 +700,51 @@ static AVX2_FN ALWAYS_INLINE int block_pick8(const mbvh_tri4 *blk, const block_r
     return found;
 }
 
+/* The children a ray hits, three or more, onto the stack far to near without
+ * a data-dependent branch: each hit child's key is its entry distance's bits
+ * (non-negative floats order as integers) with the low 3 bits replaced by
+ * its slot, misses get -1, and a bitonic network of 6 compare-exchange
+ * layers sorts the 8 keys descending. All 8 entries are stored (the stack
+ * has room for them), the nearest child is the one returned, the others are
+ * pushed; the stack keeps each child's exact distance for the pop test.
+ * Replaces an insertion sort whose loops a diffuse ray mispredicts. */
+static AVX2_FN ALWAYS_INLINE uint32_t push_sorted8(const mbvh_node8 *n, __m256 tn, __m256 hitv, int count,
+                                                   stack_entry *stack, int *sp)
+{
+    __m256i key = _mm256_and_si256(_mm256_castps_si256(tn), _mm256_set1_epi32(0x7ffffff8));
+    key = _mm256_or_si256(key, _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    /* The nearest child straight from a minimum over the keys, off the
+     * network's longer dependency chain. */
+    __m256i kmin = _mm256_blendv_epi8(_mm256_set1_epi32(0x7fffffff), key, _mm256_castps_si256(hitv));
+    kmin = _mm256_min_epi32(kmin, _mm256_shuffle_epi32(kmin, _MM_SHUFFLE(2, 3, 0, 1)));
+    kmin = _mm256_min_epi32(kmin, _mm256_shuffle_epi32(kmin, _MM_SHUFFLE(1, 0, 3, 2)));
+    __m128i kmin4 = _mm_min_epi32(_mm256_castsi256_si128(kmin), _mm256_extracti128_si256(kmin, 1));
+    uint32_t nearest = n->child[_mm_cvtsi128_si32(kmin4) & 7];
+    key = _mm256_blendv_epi8(_mm256_set1_epi32(-1), key, _mm256_castps_si256(hitv));
+    /* Layer with partner slot i ^ j: imm bit i set where slot i keeps the
+     * minimum of the pair (j = 1, 2, 1: bitonic runs; 4, 2, 1: the merge). */
+#define CMPX(partner, imm) \
+    do { \
+        __m256i p_ = (partner); \
+        key = _mm256_blend_epi32(_mm256_max_epi32(key, p_), _mm256_min_epi32(key, p_), imm); \
+    } while (0)
+    CMPX(_mm256_shuffle_epi32(key, _MM_SHUFFLE(2, 3, 0, 1)), 0x66);
+    CMPX(_mm256_shuffle_epi32(key, _MM_SHUFFLE(1, 0, 3, 2)), 0x3c);
+    CMPX(_mm256_shuffle_epi32(key, _MM_SHUFFLE(2, 3, 0, 1)), 0x5a);
+    CMPX(_mm256_permute4x64_epi64(key, _MM_SHUFFLE(1, 0, 3, 2)), 0xf0);
+    CMPX(_mm256_shuffle_epi32(key, _MM_SHUFFLE(1, 0, 3, 2)), 0xcc);
+    CMPX(_mm256_shuffle_epi32(key, _MM_SHUFFLE(2, 3, 0, 1)), 0xaa);
+#undef CMPX
+    __m256i slot = _mm256_and_si256(key, _mm256_set1_epi32(7));
+    __m256i refs = _mm256_permutevar8x32_epi32(_mm256_load_si256((const __m256i *)n->child), slot);
+    __m256i ts = _mm256_permutevar8x32_epi32(_mm256_castps_si256(tn), slot);
+    __m256i lo = _mm256_unpacklo_epi32(refs, ts), hi = _mm256_unpackhi_epi32(refs, ts);
+    _mm256_storeu_si256((__m256i *)(stack + *sp), _mm256_permute2x128_si256(lo, hi, 0x20));
+    _mm256_storeu_si256((__m256i *)(stack + *sp + 4), _mm256_permute2x128_si256(lo, hi, 0x31));
+    *sp += count - 1;
+    return nearest;
+}
+
 /* fused: the node test is node8_hit_fused (fused_setup succeeded on qp),
  * and the bounds get its slack. */
 static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
@@ -713,8 +762,8 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
     for (;;) {
         if (!(ref & MBVH_LEAF_BIT)) {
             const mbvh_node8 *n = &bvh->nodes8[ref];
-            __m256 tnv;
-            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv) : node8_hit(n, qp, tfar_v, &tnv);
+            __m256 tnv, hitv;
+            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv, &hitv) : node8_hit(n, qp, tfar_v, &tnv, &hitv);
             if (m) {
                 _Alignas(32) float tn[8];
                 _mm256_store_ps(tn, tnv);
@@ -739,24 +788,8 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
                     prefetch_ref(bvh, stack[sp - 1].ref);
                     continue;
                 }
-                /* Three or more: insertion sort far to near straight onto the stack. */
-                int base = sp;
-                stack[sp].ref = n->child[i0];
-                stack[sp++].t = tn[i0];
-                m |= 1 << i1;
-                while (m) {
-                    int i = __builtin_ctz(m);
-                    m &= m - 1;
-                    stack_entry x = {n->child[i], tn[i]};
-                    int b = sp - 1;
-                    while (b >= base && stack[b].t < x.t) {
-                        stack[b + 1] = stack[b];
-                        b--;
-                    }
-                    stack[b + 1] = x;
-                    sp++;
-                }
-                ref = stack[--sp].ref;
+                /* Three or more: sorted far to near onto the stack in one pass. */
+                ref = push_sorted8(n, tnv, hitv, __builtin_popcount(m) + 2, stack, &sp);
                 prefetch_ref(bvh, stack[sp - 1].ref);
                 continue;
             }
@@ -916,8 +949,8 @@ static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tra
     for (;;) {
         if (!(ref & MBVH_LEAF_BIT)) {
             const mbvh_node8 *n = &bvh->nodes8[ref];
-            __m256 tnv;
-            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv) : node8_hit(n, qp, tfar_v, &tnv);
+            __m256 tnv, hitv;
+            int m = fused ? node8_hit_fused(n, qp, tfar_v, &tnv, &hitv) : node8_hit(n, qp, tfar_v, &tnv, &hitv);
             if (m) {
                 int i0 = __builtin_ctz(m);
                 m &= m - 1;

@@ -936,6 +936,31 @@ static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tr
     return 0;
 }
 
+/* compress_slots[m]: the slots of the set bits of m in ascending order, one
+ * per 4-bit field (field k holds the slot of the k-th set bit), so one
+ * variable permute packs a node's hit children, as a loop over the bits
+ * would but without its mispredicted exit. 1 KB, built at compile time. */
+#define BIT_(m, j) (((m) >> (j)) & 1u)
+#define RANK_(m, j) /* set bits of m below bit j */ \
+    (BIT_((m) & ((1u << (j)) - 1), 0) + BIT_((m) & ((1u << (j)) - 1), 1) + BIT_((m) & ((1u << (j)) - 1), 2) + \
+     BIT_((m) & ((1u << (j)) - 1), 3) + BIT_((m) & ((1u << (j)) - 1), 4) + BIT_((m) & ((1u << (j)) - 1), 5) + \
+     BIT_((m) & ((1u << (j)) - 1), 6))
+#define FIELD_(m, j) (BIT_(m, j) * ((uint32_t)(j) << (4 * RANK_(m, j))))
+#define SLOTS_(m) \
+    (FIELD_(m, 0) | FIELD_(m, 1) | FIELD_(m, 2) | FIELD_(m, 3) | FIELD_(m, 4) | FIELD_(m, 5) | FIELD_(m, 6) | \
+     FIELD_(m, 7))
+#define SLOTS4_(m) SLOTS_(m), SLOTS_((m) + 1), SLOTS_((m) + 2), SLOTS_((m) + 3)
+#define SLOTS16_(m) SLOTS4_(m), SLOTS4_((m) + 4), SLOTS4_((m) + 8), SLOTS4_((m) + 12)
+#define SLOTS64_(m) SLOTS16_(m), SLOTS16_((m) + 16), SLOTS16_((m) + 32), SLOTS16_((m) + 48)
+static const uint32_t compress_slots[256] = {SLOTS64_(0u), SLOTS64_(64u), SLOTS64_(128u), SLOTS64_(192u)};
+#undef SLOTS64_
+#undef SLOTS16_
+#undef SLOTS4_
+#undef SLOTS_
+#undef FIELD_
+#undef RANK_
+#undef BIT_
+
 static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
                                                float tfar, mesh_hit_filter filter, void *ctx)
 {
@@ -954,14 +979,15 @@ static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tra
             if (m) {
                 int i0 = __builtin_ctz(m);
                 m &= m - 1;
-                int pushed = m != 0;
-                while (m) {
-                    int i = __builtin_ctz(m);
-                    m &= m - 1;
-                    stack[sp++] = n->child[i];
+                if (m) {
+                    /* The other hit children in slot order, packed by one permute. */
+                    __m256i slots = _mm256_srlv_epi32(_mm256_set1_epi32((int)compress_slots[m]),
+                                                      _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28));
+                    __m256i refs = _mm256_load_si256((const __m256i *)n->child);
+                    _mm256_storeu_si256((__m256i *)(stack + sp), _mm256_permutevar8x32_epi32(refs, slots));
+                    sp += __builtin_popcount(m);
+                    prefetch_ref(bvh, n->child[31 - __builtin_clz(m)]);
                 }
-                if (pushed)
-                    prefetch_ref(bvh, stack[sp - 1]);
                 ref = n->child[i0];
                 continue;
             }

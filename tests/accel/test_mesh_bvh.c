@@ -240,6 +240,22 @@ static void random_ray(rng *r, float o[3], float d[3])
     }
 }
 
+/* Closest hit as brute force's (same t, same least triangle) and any-hit on
+ * the same side; returns whether brute force hit, with both answers in h, g. */
+static bool agrees_with_brute_force(const mesh_bvh *b, const soup *s, const float o[3], const float d[3], float tfar,
+                                    mesh_hit *h, mesh_hit *g)
+{
+    bool bh = mesh_bvh_intersect(b, o, d, 0, tfar, h);
+    bool bg = brute(s, o, d, 0, tfar, g);
+    assert_int_equal(bh, bg);
+    assert_int_equal(mesh_bvh_occluded(b, o, d, 0, tfar, NULL, NULL), bg);
+    if (bh) {
+        assert_true(h->t == g->t);
+        assert_int_equal(h->prim, g->prim);
+    }
+    return bg;
+}
+
 /* ---- tests ---- */
 
 static void test_closest_hit_matches_brute_force_exactly(void **state)
@@ -336,15 +352,7 @@ static void test_far_origins_and_near_parallel_rays_match_brute_force(void **sta
                 d[ax] = o[ax] < shift ? 1.0f : -1.0f;
             }
             mesh_hit h, g;
-            bool bh = mesh_bvh_intersect(b, o, d, 0, INFINITY, &h);
-            bool bg = brute(&s, o, d, 0, INFINITY, &g);
-            assert_int_equal(bh, bg);
-            assert_int_equal(mesh_bvh_occluded(b, o, d, 0, INFINITY, NULL, NULL), bg);
-            if (bh) {
-                assert_true(h.t == g.t);
-                assert_int_equal(h.prim, g.prim);
-                hits++;
-            }
+            hits += agrees_with_brute_force(b, &s, o, d, INFINITY, &h, &g);
         }
         /* Most rays are aimed into the cube of triangles. */
         assert_true(hits > 2000);
@@ -392,6 +400,57 @@ static void test_any_hit_agrees_with_closest_hit(void **state)
         misses += !c;
     }
     assert_true(hits > 0 && misses > 0);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* Eight slabs of triangles along x, far apart, so the top of the tree
+ * splits them apart. Two big triangles at the corners of each slab make its
+ * box span y, z in [-3, 3], so a ray along the x axis enters all eight (the
+ * 8-wide kernel sorts three to eight children hit at once with a network, and
+ * any-hit packs them with a table), while 18 small triangles near the axis
+ * are hit only now and then: the answer may lie in any slab, the farthest
+ * included. Rays from both ends, some stopped by t_far; every answer must be
+ * brute force's, bit for bit, and any-hit must agree with it. */
+static void test_rays_through_every_child_of_a_node_match_brute_force(void **state)
+{
+    enum { SLABS = 8, PER_SLAB = 20 };
+    soup s = {malloc(9 * SLABS * PER_SLAB * sizeof(float)), malloc(3 * SLABS * PER_SLAB * sizeof(uint32_t)),
+              3 * SLABS * PER_SLAB, SLABS * PER_SLAB};
+    rng r = {31};
+    for (size_t t = 0; t < s.nt; t++) {
+        float x0 = (float)(t / PER_SLAB), *v = s.pos + 9 * t;
+        int j = (int)(t % PER_SLAB);
+        if (j < 2) { /* the corners (3, 3) and (-3, -3) */
+            float c = j ? -3.0f : 3.0f, e = j ? 0.2f : -0.2f;
+            const float corner[9] = {x0, c, c, x0 + 0.4f, c + e, c, x0, c, c + e};
+            memcpy(v, corner, sizeof corner);
+        } else {
+            float x = x0 + (float)(rnd(&r) * 0.4), y = (float)(rnd(&r) - 0.5), z = (float)(rnd(&r) - 0.5);
+            const float small[9] = {x, y, z, x + 0.01f, y + 0.1f, z, x, y, z + 0.1f};
+            memcpy(v, small, sizeof small);
+        }
+        for (int k = 0; k < 3; k++)
+            s.idx[3 * t + k] = (uint32_t)(3 * t + k);
+    }
+    mesh_bvh *b = build(&s, 0);
+    int hits = 0, misses = 0, far_slab_hits = 0;
+    for (int i = 0; i < 20000; i++) {
+        int backwards = i & 1;
+        float o[3] = {backwards ? 9.0f : -1.0f, (float)(rnd(&r) - 0.5), (float)(rnd(&r) - 0.5)};
+        float d[3] = {backwards ? -1.0f : 1.0f, (float)((rnd(&r) - 0.5) * 0.02), (float)((rnd(&r) - 0.5) * 0.02)};
+        float tfar = (i & 2) ? (float)(rnd(&r) * 10) : INFINITY;
+        mesh_hit h, g;
+        bool bg = agrees_with_brute_force(b, &s, o, d, tfar, &h, &g);
+        if (bg) {
+            assert_true(h.u == g.u && h.v == g.v);
+            far_slab_hits += (int)(g.prim / PER_SLAB) == (backwards ? 0 : SLABS - 1);
+        }
+        hits += bg;
+        misses += !bg;
+    }
+    /* Answers in every part of the row, the farthest slab among them. */
+    assert_true(hits > 2000 && misses > 2000 && far_slab_hits > 50);
     mesh_bvh_free(b);
     soup_free(&s);
 }
@@ -876,6 +935,7 @@ int main(void)
     T(test_far_origins_and_near_parallel_rays_match_brute_force, w),   \
     T(test_tfar_and_tnear_limit_hits, w),                              \
     T(test_any_hit_agrees_with_closest_hit, w),                        \
+    T(test_rays_through_every_child_of_a_node_match_brute_force, w),   \
     T(test_icosphere_from_inside_has_no_leaks, w),                     \
     T(test_grid_cube_from_inside_has_no_leaks_with_spatial_splits, w), \
     T(test_spatial_split_build_gives_same_hits_as_plain_build, w),     \

@@ -22,6 +22,12 @@
 #pragma STDC FP_CONTRACT OFF
 #endif
 
+/* Woop's shear as 4-lane vectors: the 4-wide leaf test's operands. */
+typedef struct {
+    __m128 sx, sy, sz;
+    __m128 okx, oky, okz;
+} woop4;
+
 /* Per-ray constants, computed once (Embree's TravRay idea). */
 typedef struct {
     __m128 org[3];    /* origin, broadcast */
@@ -32,8 +38,7 @@ typedef struct {
     __m128 rdir_v;    /* 1/d as one vector (x, y, z, inf) */
     /* Woop's shear: kz = axis of largest |d|, kx, ky the others (swapped if d_kz < 0). */
     size_t ko[3];     /* byte offsets of the rows kx, ky, kz in a vertex of an mbvh_tri4 */
-    __m128 sx, sy, sz;
-    __m128 okx, oky, okz;
+    woop4 w;
     int woop_ready;     /* the shear above is set up lazily, at the first leaf */
     const float *o, *d; /* the caller's origin and direction, for that setup */
 } tray;
@@ -77,7 +82,7 @@ static ALWAYS_INLINE void woop_clear(tray *r)
 {
     r->woop_ready = 0;
     r->ko[0] = r->ko[1] = r->ko[2] = 0;
-    r->sx = r->sy = r->sz = r->okx = r->oky = r->okz = _mm_setzero_ps();
+    r->w.sx = r->w.sy = r->w.sz = r->w.okx = r->w.oky = r->w.okz = _mm_setzero_ps();
 }
 
 static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], float tnear, float tfar)
@@ -107,8 +112,10 @@ static ALWAYS_INLINE int ray_setup(tray *r, const float o[3], const float d[3], 
 /* Woop's shear for the triangle test; deferred because many rays (most
  * primary rays of a small object) never reach a leaf. (Set up eagerly by the
  * 8-wide queries instead: bunny primary rays +12% instructions, diffuse and
- * shadow rays +1-3%.) */
-static ALWAYS_INLINE void woop_setup(tray *r)
+ * shadow rays +1-3%.) woop_axes puts the axes in r->ko and the six
+ * constants (sx, sy, sz, o_kx, o_ky, o_kz) in c; woop_setup broadcasts them
+ * to 4 lanes, woop8_setup to 8. */
+static ALWAYS_INLINE void woop_axes(tray *r, float c[6])
 {
     const float *o = r->o, *d = r->d;
     float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
@@ -122,12 +129,24 @@ static ALWAYS_INLINE void woop_setup(tray *r)
     r->ko[0] = (size_t)kx * sizeof(float) * MBVH_WIDTH;
     r->ko[1] = (size_t)ky * sizeof(float) * MBVH_WIDTH;
     r->ko[2] = (size_t)kz * sizeof(float) * MBVH_WIDTH;
-    r->sx = _mm_set1_ps(d[kx] / d[kz]);
-    r->sy = _mm_set1_ps(d[ky] / d[kz]);
-    r->sz = _mm_set1_ps(1.0f / d[kz]);
-    r->okx = _mm_set1_ps(o[kx]);
-    r->oky = _mm_set1_ps(o[ky]);
-    r->okz = _mm_set1_ps(o[kz]);
+    c[0] = d[kx] / d[kz];
+    c[1] = d[ky] / d[kz];
+    c[2] = 1.0f / d[kz];
+    c[3] = o[kx];
+    c[4] = o[ky];
+    c[5] = o[kz];
+}
+
+static ALWAYS_INLINE void woop_setup(tray *r)
+{
+    float c[6];
+    woop_axes(r, c);
+    r->w.sx = _mm_set1_ps(c[0]);
+    r->w.sy = _mm_set1_ps(c[1]);
+    r->w.sz = _mm_set1_ps(c[2]);
+    r->w.okx = _mm_set1_ps(c[3]);
+    r->w.oky = _mm_set1_ps(c[4]);
+    r->w.okz = _mm_set1_ps(c[5]);
     r->woop_ready = 1;
 }
 
@@ -193,18 +212,19 @@ typedef struct {
 /* The row of vertex vi of block b at byte offset k (a tray's ko[]). */
 #define ROW4(b, vi, k) _mm_load_ps((const float *)((const char *)(b).v[vi] + (k)))
 
-static ALWAYS_INLINE int block_test(const mbvh_tri4 *blk, const tray *r, float tfar, block_res *res)
+static ALWAYS_INLINE int block_test(const mbvh_tri4 *blk, const size_t ko[3], const woop4 *w, __m128 tnear, float tfar,
+                                    block_res *res)
 {
-    const size_t kx = r->ko[0], ky = r->ko[1], kz = r->ko[2];
-    __m128 az = _mm_sub_ps(ROW4(*blk, 0, kz), r->okz);
-    __m128 bz = _mm_sub_ps(ROW4(*blk, 1, kz), r->okz);
-    __m128 cz = _mm_sub_ps(ROW4(*blk, 2, kz), r->okz);
-    __m128 ax = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, kx), r->okx), _mm_mul_ps(r->sx, az));
-    __m128 ay = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, ky), r->oky), _mm_mul_ps(r->sy, az));
-    __m128 bx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, kx), r->okx), _mm_mul_ps(r->sx, bz));
-    __m128 by = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, ky), r->oky), _mm_mul_ps(r->sy, bz));
-    __m128 cx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, kx), r->okx), _mm_mul_ps(r->sx, cz));
-    __m128 cy = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, ky), r->oky), _mm_mul_ps(r->sy, cz));
+    const size_t kx = ko[0], ky = ko[1], kz = ko[2];
+    __m128 az = _mm_sub_ps(ROW4(*blk, 0, kz), w->okz);
+    __m128 bz = _mm_sub_ps(ROW4(*blk, 1, kz), w->okz);
+    __m128 cz = _mm_sub_ps(ROW4(*blk, 2, kz), w->okz);
+    __m128 ax = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, kx), w->okx), _mm_mul_ps(w->sx, az));
+    __m128 ay = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 0, ky), w->oky), _mm_mul_ps(w->sy, az));
+    __m128 bx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, kx), w->okx), _mm_mul_ps(w->sx, bz));
+    __m128 by = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 1, ky), w->oky), _mm_mul_ps(w->sy, bz));
+    __m128 cx = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, kx), w->okx), _mm_mul_ps(w->sx, cz));
+    __m128 cy = _mm_sub_ps(_mm_sub_ps(ROW4(*blk, 2, ky), w->oky), _mm_mul_ps(w->sy, cz));
     __m128 U = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
     __m128 V = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
     __m128 W = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
@@ -239,14 +259,14 @@ static ALWAYS_INLINE int block_test(const mbvh_tri4 *blk, const tray *r, float t
             return 0;
     }
     __m128 det = _mm_add_ps(_mm_add_ps(U, V), W);
-    __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(r->sz, az)), _mm_mul_ps(V, _mm_mul_ps(r->sz, bz))),
-                          _mm_mul_ps(W, _mm_mul_ps(r->sz, cz)));
+    __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(U, _mm_mul_ps(w->sz, az)), _mm_mul_ps(V, _mm_mul_ps(w->sz, bz))),
+                          _mm_mul_ps(W, _mm_mul_ps(w->sz, cz)));
     const __m128 sign = _mm_set1_ps(-0.0f);
     __m128 dsign = _mm_and_ps(det, sign);
     __m128 Tp = _mm_xor_ps(T, dsign);
     __m128 adet = _mm_xor_ps(det, dsign);
     /* tnear*|det| <= T' <= tfar*|det|, and det != 0 (degenerate triangles). */
-    __m128 ok = _mm_and_ps(_mm_cmpge_ps(Tp, _mm_mul_ps(r->tnear, adet)), _mm_cmple_ps(Tp, _mm_mul_ps(_mm_set1_ps(tfar), adet)));
+    __m128 ok = _mm_and_ps(_mm_cmpge_ps(Tp, _mm_mul_ps(tnear, adet)), _mm_cmple_ps(Tp, _mm_mul_ps(_mm_set1_ps(tfar), adet)));
     ok = _mm_and_ps(ok, _mm_cmpneq_ps(det, zero));
     m &= _mm_movemask_ps(ok);
     if (!m)
@@ -373,7 +393,7 @@ static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, flo
                 woop_setup(r);
             for (int b = 0; b < nb; b++) {
                 block_res res;
-                int m = block_test(blk + b, r, best.t, &res);
+                int m = block_test(blk + b, r->ko, &r->w, r->tnear, best.t, &res);
                 if (m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim)) {
                     found = 1;
                     tfar_v = _mm_set1_ps(best.t);
@@ -410,7 +430,7 @@ static ALWAYS_INLINE int leaf_any(const mesh_bvh *bvh, uint32_t ref, tray *r, fl
         woop_setup(r);
     for (int b = 0; b < nb; b++) {
         block_res res;
-        int m = block_test(blk + b, r, tfar, &res);
+        int m = block_test(blk + b, r->ko, &r->w, r->tnear, tfar, &res);
         if (!m)
             continue;
         _Alignas(16) float T[4], D[4], V[4], W[4];
@@ -453,7 +473,6 @@ typedef struct {
     __m256 okx, oky, okz, sx, sy, sz;
 } tray8;
 
-#define B8(x) _mm256_insertf128_ps(_mm256_castps128_ps256(x), x, 1)
 /* The 8-wide queries' setup: straight from the caller's floats into the
  * tray8, and into the few tray fields the leaves read (tnear, the Woop shear
  * made later, the 1/d vector for fused_setup). Building the whole 4-wide tray
@@ -485,11 +504,22 @@ static AVX2_FN ALWAYS_INLINE int ray8_setup_direct(tray8 *q, tray *r, const floa
     return 1;
 }
 
+/* Straight to 8 lanes; the 4-wide test of a leaf's odd block takes their low
+ * halves (woop4_of), so the tray's own 4-lane copy is never made. */
 static AVX2_FN ALWAYS_INLINE void woop8_setup(tray8 *q, tray *r)
 {
-    woop_setup(r);
-    q->okx = B8(r->okx), q->oky = B8(r->oky), q->okz = B8(r->okz);
-    q->sx = B8(r->sx), q->sy = B8(r->sy), q->sz = B8(r->sz);
+    float c[6];
+    woop_axes(r, c);
+    q->sx = _mm256_set1_ps(c[0]), q->sy = _mm256_set1_ps(c[1]), q->sz = _mm256_set1_ps(c[2]);
+    q->okx = _mm256_set1_ps(c[3]), q->oky = _mm256_set1_ps(c[4]), q->okz = _mm256_set1_ps(c[5]);
+    r->woop_ready = 1;
+}
+
+static AVX2_FN ALWAYS_INLINE woop4 woop4_of(const tray8 *q)
+{
+    woop4 w = {_mm256_castps256_ps128(q->sx),  _mm256_castps256_ps128(q->sy),  _mm256_castps256_ps128(q->sz),
+               _mm256_castps256_ps128(q->okx), _mm256_castps256_ps128(q->oky), _mm256_castps256_ps128(q->okz)};
+    return w;
 }
 
 /* The subtree on top of the stack is fetched while the nearer one is
@@ -806,7 +836,8 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
                     hit_any = m && block_pick8(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 } else {
                     block_res res;
-                    int m = block_test(blk + b, r, best.t, &res);
+                    woop4 w = woop4_of(qp);
+                    int m = block_test(blk + b, r->ko, &w, r->tnear, best.t, &res);
                     hit_any = m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 }
                 if (hit_any) {
@@ -913,7 +944,8 @@ static AVX2_FN ALWAYS_INLINE int leaf_any8(const mesh_bvh *bvh, uint32_t ref, tr
             _mm256_store_ps(W, res.W);
         } else {
             block_res res;
-            m = block_test(blk + b, r, tfar, &res);
+            woop4 w = woop4_of(q);
+            m = block_test(blk + b, r->ko, &w, r->tnear, tfar, &res);
             if (!m)
                 continue;
             _mm_store_ps(T, res.T);
@@ -1194,7 +1226,7 @@ bool mesh_tri_intersect(const float v0[3], const float v1[3], const float v2[3],
     blk.prim[0] = 0;
     blk.prim[1] = blk.prim[2] = blk.prim[3] = 0xffffffffu;
     block_res res;
-    int m = block_test(&blk, &r, tfar, &res);
+    int m = block_test(&blk, r.ko, &r.w, r.tnear, tfar, &res);
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
     if (!m || !block_pick(&blk, &res, m, tnear, &best, 0, 0, 0))
         return false;

@@ -119,11 +119,15 @@ static ALWAYS_INLINE void woop_axes(tray *r, float c[6])
 {
     const float *o = r->o, *d = r->d;
     float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
-    int kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2);
-    int k1 = kz == 2 ? 0 : kz + 1, k2 = k1 == 2 ? 0 : k1 + 1;
-    /* Swapped when d_kz < 0, to keep the winding (selects, not a branch). */
-    int flip = d[kz] < 0;
-    int kx = flip ? k2 : k1, ky = flip ? k1 : k2;
+    /* kz = ax > ay ? (ax > az ? 0 : 2) : (ay > az ? 1 : 2) and the rest by
+     * table lookups and masks: written as ?: chains, gcc branches there, and
+     * the axis of a diffuse ray's largest component is a guess each time. */
+    static const uint8_t kz_of[8] = {2, 2, 2, 0, 1, 2, 1, 0}, next[3] = {1, 2, 0};
+    int kz = kz_of[(ax > ay) | (ax > az) << 1 | (ay > az) << 2];
+    int k1 = next[kz], k2 = next[k1];
+    /* Swapped when d_kz < 0, to keep the winding. */
+    int flip = -(d[kz] < 0);
+    int kx = k1 ^ ((k1 ^ k2) & flip), ky = k2 ^ ((k1 ^ k2) & flip);
     /* As byte offsets, so that a leaf does not rebuild nine row addresses
      * from the axis numbers at each visit (that took ~55 instructions). */
     r->ko[0] = (size_t)kx * sizeof(float) * MBVH_WIDTH;

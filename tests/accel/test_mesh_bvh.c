@@ -405,7 +405,7 @@ static void test_any_hit_agrees_with_closest_hit(void **state)
 }
 
 /* Eight slabs of triangles along x, far apart, so the top of the tree
- * splits them apart. Two big triangles at the corners of each slab make its
+ * splits them apart. Two triangles at opposite corners of each slab make its
  * box span y, z in [-3, 3], so a ray along the x axis enters all eight (the
  * 8-wide kernel sorts three to eight children hit at once with a network, and
  * any-hit packs them with a table), while 18 small triangles near the axis

@@ -15,7 +15,7 @@
 
 #define MAX_ELEMS 16
 #define MAX_PROPS 64
-/* Largest vertex value (also in obj.c and ray_parser.c): the watertight
+/* Largest vertex value (also in obj.c and ray_parser_mesh.c): the watertight
  * triangle test forms products of three coordinates relative to the ray
  * origin in float, and 3 (2e12)^3 = 2.4e37 stays below FLT_MAX = 3.4e38
  * (tests/render/test_torture.c). */

@@ -35,30 +35,69 @@ find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 
 # One static library per module, so that a module and its tests build alone.
 # Dependencies point one way: render -> scene -> accel, optics, io -> geometry -> math.
+# Each module compiles once, position-independent, into an object library
+# (prism_NAME_obj: put a module's private compile settings there); its objects
+# make both the internal static library prism_NAME (tests, bench/) and libprism.so.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(PRISM_MODULES "")
 function(prism_module name)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.c)
-  add_library(prism_${name} STATIC ${srcs})
+  add_library(prism_${name}_obj OBJECT ${srcs})
+  target_include_directories(prism_${name}_obj PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(prism_${name}_obj PRIVATE ${ARGN})
+  add_library(prism_${name} STATIC $<TARGET_OBJECTS:prism_${name}_obj>)
   target_include_directories(prism_${name} PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(prism_${name} PUBLIC ${ARGN} m)
+  set(PRISM_MODULES ${PRISM_MODULES} ${name} PARENT_SCOPE)
 endfunction()
 
-prism_module(base)
+prism_module(base Threads::Threads)
 prism_module(math prism_base)
 prism_module(geometry prism_math)
 prism_module(optics prism_math)
 prism_module(accel prism_geometry Threads::Threads)
 prism_module(io prism_base PkgConfig::PNG)
-target_include_directories(prism_io PRIVATE ${STB_INCLUDE_DIR})
+target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
-target_include_directories(prism_scene PRIVATE ${STB_INCLUDE_DIR})
+target_include_directories(prism_scene_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(render prism_scene Threads::Threads)
 
-# The command-line client: sees include/prism.h only (and its own src/cli files).
+# libprism.so: every module's objects; only what include/prism.h marks
+# PRISM_API is exported (-fvisibility=hidden above). Linking the static
+# libraries as well brings their external dependencies (libpng, pthreads,
+# libm) without adding any object twice.
+include(GNUInstallDirs)
+set(prism_objects "")
+foreach(m ${PRISM_MODULES})
+  list(APPEND prism_objects $<TARGET_OBJECTS:prism_${m}_obj>)
+endforeach()
+add_library(prism SHARED ${prism_objects})
+foreach(m ${PRISM_MODULES})
+  target_link_libraries(prism PRIVATE prism_${m})
+endforeach()
+target_include_directories(prism PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(prism PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                                       PUBLIC_HEADER ${CMAKE_SOURCE_DIR}/include/prism.h)
+target_link_options(prism PRIVATE -Wl,--no-undefined)
+
+# The command-line client: sees include/prism.h only (and its own src/cli
+# files) and links libprism.so like any other program.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.c)
 add_executable(prism_cli ${cli_srcs})
-set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism)
-target_include_directories(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/include)
-target_link_libraries(prism_cli PRIVATE prism_render)
+set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism
+                      INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+target_link_libraries(prism_cli PRIVATE prism m)
+
+# cmake --install: bin/prism, lib/libprism.so*, include/prism.h, lib/pkgconfig/prism.pc.
+# prism.pc finds the prefix from its own place, so an installed tree can move.
+file(RELATIVE_PATH PRISM_PC_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+configure_file(${CMAKE_SOURCE_DIR}/prism.pc.in ${CMAKE_BINARY_DIR}/prism.pc @ONLY)
+install(TARGETS prism prism_cli
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${CMAKE_BINARY_DIR}/prism.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 # Tests: tests/<module>/test_*.c, one executable and one ctest target each,
 # linked against that module's library. tests/cli/ links everything and is told
@@ -95,11 +134,21 @@ foreach(dir ${test_dirs})
   endif()
 endforeach()
 
+# The installed copy: cmake --install into a temporary prefix, examples/render.c
+# built against it with pkg-config only (tests/install/install_test.sh).
+set(prism_example_flags "")
+if(PRISM_SANITIZE)
+  set(prism_example_flags "-fsanitize=address,undefined")
+endif()
+add_test(NAME test_install COMMAND sh ${CMAKE_SOURCE_DIR}/tests/install/install_test.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} "${prism_example_flags}")
+set_tests_properties(test_install PROPERTIES TIMEOUT 300)
+
 # MPI (issue 7): `mpirun -np N prism render ...`; without MPI the stub explains how to get it.
 find_package(MPI COMPONENTS C)
 if(MPI_C_FOUND)
   target_compile_definitions(prism_cli PRIVATE PRISM_HAVE_MPI=1)
-  target_link_libraries(prism_cli PRIVATE MPI::MPI_C)
+  target_link_libraries(prism_cli PRIVATE MPI::MPI_C Threads::Threads)
   if(TARGET test_mpi)
     target_compile_definitions(test_mpi PRIVATE PRISM_HAVE_MPI=1)
   endif()

@@ -59,7 +59,6 @@ prism_module(accel prism_geometry Threads::Threads)
 prism_module(io prism_base PkgConfig::PNG)
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
-target_include_directories(prism_scene_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(render prism_scene Threads::Threads)
 
 # libprism.so: every module's objects; only what include/prism.h marks
@@ -79,7 +78,9 @@ target_include_directories(prism PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/in
                                         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(prism PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                                        PUBLIC_HEADER ${CMAKE_SOURCE_DIR}/include/prism.h)
-target_link_options(prism PRIVATE -Wl,--no-undefined)
+if(NOT PRISM_SANITIZE) # the sanitizers' runtime comes with the executable
+  target_link_options(prism PRIVATE -Wl,--no-undefined)
+endif()
 
 # The command-line client: sees include/prism.h only (and its own src/cli
 # files) and links libprism.so like any other program.

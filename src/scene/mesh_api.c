@@ -11,7 +11,7 @@
 
 #include "../accel/mesh_bvh.h"
 #include "mesh.h"
-#include "file_read.h"
+#include "../base/file_read.h"
 #include "mesh_io.h"
 #include "../base/error.h"
 

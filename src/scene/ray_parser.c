@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "file_read.h"
+#include "../base/file_read.h"
 #include "ray_lexer.h"
 #include "ray_parser_private.h"
 

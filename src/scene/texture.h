@@ -1,15 +1,16 @@
 /* texture.h - image textures for materials and the environment cube map:
- * loading PNG/BMP files (stb_image) and a path cache so that a file used by
+ * PNG/BMP files decoded by io/image_read.h, and a path cache so that a file used by
  * many materials loads once. Lookup (texture_lookup) is declared in scene.h. */
 #ifndef PRISM_TEXTURE_H
 #define PRISM_TEXTURE_H
 
 #include <stddef.h>
 
+#include "../io/image_read.h"
 #include "scene.h"
 
 /* Largest accepted width or height, in texels. */
-#define TEXTURE_MAX_SIDE 16384
+#define TEXTURE_MAX_SIDE IMAGE_MAX_SIDE
 
 /* Loads a .png or .bmp file into a new TEX_IMAGE texture of s. Texels are the
  * stored values / 255 (or / 65535 for 16-bit PNG), no sRGB decoding: the

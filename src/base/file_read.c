@@ -8,8 +8,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "../base/big_malloc.h"
-#include "../base/error.h"
+#include "big_malloc.h"
+#include "error.h"
 
 prism_status read_regular_file(const char *path, const char *what, size_t max_bytes, char **data, size_t *size,
                                prism_error *err)

@@ -147,6 +147,111 @@ typedef struct {
 } prism_accel_stats;
 PRISM_API void prism_accel_get_stats(const prism_accel *accel, prism_accel_stats *stats);
 
+
+/* ---- the ray tree of one pixel sample (prism trace-pixel, prism serve) -- */
+
+/* What made a ray. */
+typedef enum {
+    PRISM_RAY_EYE,        /* from the camera */
+    PRISM_RAY_SHADOW,     /* towards a light (any-hit query, may pass transmissive blockers) */
+    PRISM_RAY_REFLECTED,  /* mirror reflection */
+    PRISM_RAY_REFRACTED,  /* Snell refraction (into or out of an object) */
+    PRISM_RAY_TIR         /* total internal reflection */
+} prism_ray_kind;
+
+/* One ray of the tree. Colours are linear RGB; a ray traced at a single
+ * wavelength (dispersion, --spectral) carries its value in all three
+ * channels of its own fields and its contribution in RGB. Vectors are world
+ * space; directions are unit length, so t is a distance. */
+typedef struct {
+    prism_ray_kind kind;
+    int parent;               /* index of the ray that spawned this one; -1 for eye rays */
+    int depth;                /* reflection/refraction generation (eye and its shadow rays 0) */
+    double wavelength;        /* nm; 0 for an RGB ray */
+    double origin[3], direction[3];
+    double weight[3];         /* the path's weight when this ray started (min_weight cut-off) */
+    double factor[3];         /* the weight this ray's radiance gets in its parent (Fresnel R or T, kr, kt); 1 for eye rays */
+    /* what it met; shadow rays: hit = 1 when something blocks or tints it */
+    int hit;
+    double t;                 /* distance to the hit; INFINITY on a miss; shadow rays: to the first blocker, or to the light */
+    int object, material;     /* scene indices, -1 for none */
+    int object_line, material_line; /* lines in the scene file (0: built-in or unknown) */
+    const char *object_kind;  /* "sphere", "box", "square", "plane", "cylinder", "cone", "mesh", or "" */
+    double point[3], geometric_normal[3], shading_normal[3]; /* normals as the shading uses them (towards the ray's side) */
+    int entering;             /* the ray arrives from outside the surface */
+    /* the interface at the hit (from the hit's reflected/refracted split) */
+    double n1, n2;            /* index on the arriving side and beyond */
+    double fresnel_r[3], fresnel_t[3]; /* reflection and transmission weights used */
+    int tir;                  /* total internal reflection at the hit */
+    double emission[3], ambient[3];    /* ke and ka * ambient at the hit */
+    /* shadow rays: the light and its local terms at the parent's hit point */
+    int light;                /* index of the light, -1 for other rays */
+    double transmittance[3];  /* light arriving through the shadow ray: 1 clear, 0 blocked */
+    double diffuse[3], specular[3]; /* S * I_L * f_dist * kd (N.L) and ... ks (R.V)^n */
+    double n_dot_l, r_dot_v, attenuation;
+    /* bookkeeping: radiance is what the ray returned to its parent;
+     * contribution is what this ray's own terms add to the sample, so the
+     * contributions of all rays sum to the sample's colour */
+    double radiance[3];
+    double throughput[3];     /* factor from this ray's own terms to the sample */
+    double contribution[3];
+} prism_ray_node;
+
+typedef struct prism_ray_tree prism_ray_tree;
+
+/* The ray tree of sample k of pixel (x, y), x from the left, y from the top,
+ * as prism_render with the same options traces it (width, height, spp,
+ * max_depth, min_weight, compat, spectral, n_wavelengths; region, threads,
+ * progress and cancel are ignored). k is in 0 .. prism_pixel_sample_count-1. */
+PRISM_API prism_status prism_trace_pixel(const prism_scene *scene, const prism_render_options *opt, int x, int y,
+                                         int k, prism_ray_tree **out, prism_error *err);
+/* How many samples prism_render takes per pixel with these options. */
+PRISM_API int prism_pixel_sample_count(const prism_render_options *opt);
+PRISM_API size_t prism_ray_tree_count(const prism_ray_tree *tree);
+PRISM_API const prism_ray_node *prism_ray_tree_node(const prism_ray_tree *tree, size_t i);
+/* The sample's colour as the integrator returned it (before the film's
+ * clamp); the nodes' contributions sum to it. */
+PRISM_API void prism_ray_tree_radiance(const prism_ray_tree *tree, double rgb_out[3]);
+/* Non-zero when the tree hit the recorder's size limit: rays past it were
+ * traced but not recorded, so the sum rule does not hold. */
+PRISM_API int prism_ray_tree_truncated(const prism_ray_tree *tree);
+PRISM_API void prism_ray_tree_free(prism_ray_tree *tree);
+PRISM_API const char *prism_ray_kind_name(prism_ray_kind kind);
+
+/* ---- the scene's contents, for viewers ----------------------------------- */
+
+typedef struct {
+    const char *kind;         /* as prism_ray_node.object_kind */
+    double to_world[12];      /* object -> world, row-major 3x4 (unit shape to placed shape) */
+    int capped;               /* cylinder, cone */
+    double r_bottom, r_top, height; /* cone */
+    size_t n_triangles;       /* mesh */
+    int line;                 /* in the scene file, 0 unknown */
+    int material, material_line;
+    double diffuse[3], specular[3], reflective[3], transmissive[3];
+    double index;
+} prism_object_info;
+
+typedef struct {
+    int directional;          /* 0: point light */
+    double position[3], direction[3], color[3];
+} prism_light_info;
+
+typedef struct {
+    double position[3], look[3], up[3];
+    double fov_deg, aspect;
+} prism_camera_info;
+
+PRISM_API size_t prism_scene_object_count(const prism_scene *scene);
+PRISM_API int prism_scene_object(const prism_scene *scene, size_t i, prism_object_info *out); /* 0 on success */
+/* Up to max triangles of mesh object i from triangle first, 9 floats each
+ * (three object-space vertices); returns how many were written. */
+PRISM_API size_t prism_scene_mesh_triangles(const prism_scene *scene, size_t i, size_t first, size_t max,
+                                            float *xyz);
+PRISM_API size_t prism_scene_light_count(const prism_scene *scene);
+PRISM_API int prism_scene_light(const prism_scene *scene, size_t i, prism_light_info *out);
+PRISM_API void prism_scene_camera(const prism_scene *scene, prism_camera_info *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -11,7 +11,7 @@
 
 #include "../scene/scene.h"
 #include "camera.h"
-#include "sampler.h"
+#include "pixel_sample.h"
 #include "whitted.h"
 
 enum { TILE = 32 };
@@ -47,34 +47,10 @@ typedef struct {
 
 static void render_pixel(frame *f, int px, int py)
 {
-    const int W = f->opt->width, H = f->opt->height;
     rgb sum = rgb_gray(0);
-    uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
     int n = f->strata;
-    for (int sy = 0; sy < n; sy++) {
-        for (int sx = 0; sx < n; sx++) {
-            double jx, jy;
-            if (f->opt->compat) {
-                jx = 0, jy = 0; /* the course renderer: the pixel's lower-left corner */
-            } else {
-                uint32_t k = (uint32_t)(sy * n + sx);
-                jx = (sx + sample_1d(pixel_id, k, 0)) / n;
-                jy = (sy + sample_1d(pixel_id, k, 1)) / n;
-                if (n == 1)
-                    jx = jy = 0.5; /* one sample: the pixel centre */
-            }
-            /* y counted from the bottom row, as the camera expects */
-            double x = (px + jx) / W;
-            double y = ((H - 1 - py) + jy) / H;
-            ray r = camera_ray(&f->cam, x, y);
-            /* Each sample jitters its own wavelength bundle: a copy of the
-             * integrator settings carries it (no shared mutable state). */
-            whitted integ = f->integ;
-            integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)(sy * n + sx), 2);
-            rgb c = f->opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
-            sum = rgb_add(sum, c);
-        }
-    }
+    for (int k = 0; k < n * n; k++)
+        sum = rgb_add(sum, pixel_sample_radiance(&f->integ, &f->cam, f->opt, n, px, py, k));
     sum = rgb_scale(sum, 1.0 / (n * n));
     /* The film stores floats: NaN is black, anything larger is the largest float. */
     double c[3] = {sum.r, sum.g, sum.b};
@@ -120,21 +96,9 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
                           prism_error *err)
 {
     *out = NULL;
-    if (opt->width <= 0 || opt->height <= 0 || opt->width > 65536 || opt->height > 65536)
-        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "image size %dx%d is outside 1..65536",
-                               opt->width, opt->height);
-    if ((double)opt->width * opt->height > (double)(1 << 28))
-        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0,
-                               "image of %dx%d pixels is over the limit of 2^28 pixels (3 GiB of film)", opt->width,
-                               opt->height);
-    if (opt->spp < 1 || opt->spp > 65536)
-        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
-    if (opt->max_depth < 0 || opt->max_depth > 64)
-        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "depth %d outside 0..64", opt->max_depth);
-    if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
-        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
-    if (!s->accel)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "scene was not prepared");
+    prism_status st = render_options_check(s, opt, err);
+    if (st != PRISM_OK)
+        return st;
     int x0 = 0, y0 = 0, x1 = opt->width, y1 = opt->height;
     if (opt->region[0] || opt->region[1] || opt->region[2] || opt->region[3]) {
         x0 = opt->region[0], y0 = opt->region[1], x1 = opt->region[2], y1 = opt->region[3];
@@ -147,15 +111,11 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.s = s;
     f.opt = opt;
     f.cam = camera_make(&s->camera);
-    f.integ.s = s;
-    f.integ.max_depth = opt->max_depth;
-    f.integ.min_weight = opt->min_weight;
-    f.integ.stats = NULL;
-    f.integ.n_wavelengths = opt->n_wavelengths;
+    f.integ = render_integrator(s, opt);
     f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
-    f.strata = opt->compat ? 1 : (int)fmax(1, floor(sqrt((double)opt->spp) + 0.5));
+    f.strata = pixel_strata(opt);
     f.img = prism_image_create(x1 - x0, y1 - y0);
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,

@@ -16,6 +16,7 @@
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "environment.h"
+#include "ray_tree.h"
 
 void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
                    rgb *w_transmit)
@@ -83,7 +84,9 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
                          double lambda)
 {
     const scene *s = w->s;
-    rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
+    rgb ambient = rgb_mul(m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
+    rgb L = rgb_add(m->color[MAT_KE], ambient);
+    RAY_TREE_NOTE(w->tree, local(w->tree, m->color[MAT_KE], ambient));
     bool transmissive = material_is_transmissive(m);
     /* A surface with no diffuse or specular term reflects no light directly:
      * skip its shadow rays (clear glass, water drops). Only for speed. */
@@ -116,15 +119,20 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
         rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
-        if (rgb_is_black(S))
+        if (rgb_is_black(S)) {
+            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, ndl, 0, f_dist));
             continue;
+        }
         S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
         vec3 R = reflect_dir(v3_neg(Ldir), N);
         double rv = v3_dot(R, V);
         double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
         rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
         rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
-        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
+        rgb lit_by = rgb_scale(rgb_mul(S, Il), f_dist);
+        L = rgb_add(L, rgb_mul(lit_by, term));
+        RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, rgb_mul(lit_by, rgb_scale(m->color[MAT_KD], ndl)),
+                                      rgb_mul(lit_by, rgb_scale(m->color[MAT_KS], spec)), ndl, rv, f_dist));
     }
     return L;
 }
@@ -213,6 +221,7 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
     } else {
         whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
     }
+    RAY_TREE_NOTE(w->tree, split(w->tree, eta_i, eta_t, w_r, w_t, tir));
     /* Total internal reflection off a mesh in the course model: the reflected
      * ray stays inside the mesh (also when the ray arrived from outside past
      * the shading terminator, so leaving the scene it gets the course's
@@ -223,17 +232,21 @@ static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h,
         vec3 Rd = reflect_dir(r->dir, N);
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
         bool hit;
+        RAY_TREE_NOTE(w->tree, child(w->tree, tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, w_r));
         rgb Lr = trace(w, &rr, depth + 1, rgb_mul(weight, w_r), course_mesh_tir ? (int)h->object : medium, lambda,
                        RAY_MIRROR, &hit);
         L = rgb_madd(L, w_r, Lr);
-        if (course_mesh_tir && hit)
+        if (course_mesh_tir && hit) {
             L = rgb_add(L, local);
+            RAY_TREE_NOTE(w->tree, extra(w->tree, local));
+        }
     }
     if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
         ray tr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, T), T);
         /* Entering puts the ray inside this object; leaving puts it in air
          * (the format has no medium stack). */
         int next_medium = enter ? (int)h->object : -1;
+        RAY_TREE_NOTE(w->tree, child(w->tree, PRISM_RAY_REFRACTED, w_t));
         L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda, RAY_REFRACTED, NULL));
     }
     return L;
@@ -257,6 +270,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
      * back faces that the course model does not see. */
     double t_skip = 0;
     ray q = *r;
+    RAY_TREE_NOTE(w->tree, begin(w->tree, r, depth, weight, lambda));
     for (int skips = 0;; skips++) {
         if (!scene_intersect(s, &q, INFINITY, &h, w->stats)) {
             if (hit)
@@ -270,6 +284,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             } else if (absorbing) { /* an infinite path through an absorbing medium: kt^inf */
                 env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
             }
+            RAY_TREE_NOTE(w->tree, miss(w->tree, env));
             return env;
         }
         if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir, kind))
@@ -302,6 +317,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
     /* Shade with the normal on the viewer's side. */
     vec3 N = front ? h.ns : v3_neg(h.ns);
     vec3 Ng = front ? h.ng : v3_neg(h.ng);
+    RAY_TREE_NOTE(w->tree, hit(w->tree, &h, N, Ng, enter));
     /* A flat-shaded triangle keeps its own normal (front = counter-clockwise)
      * for lighting whichever side it is seen from, as in the course: its back
      * is lit by the lights in front of it. Every other surface is lit on the
@@ -319,6 +335,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             int n = bundle_size(w);
             double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
             spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+            RAY_TREE_NOTE(w->tree, bundle(w->tree, lambdas, n));
             material base;
             surface_material(s, &h, &base);
             rgb wgt = rgb_gray(rgb_max(weight));
@@ -333,10 +350,13 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             L = rgb_add(L, reflect_refract(w, r, &h, &m, N, Ng, enter, depth, weight, medium, lambda, L));
         }
     }
+    rgb absorption = rgb_gray(1);
     if (absorbing) {
         double d = h.t * v3_length(r->dir);
-        L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
+        absorption = rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d));
+        L = rgb_mul(L, absorption);
     }
+    RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
     return L;
 }
 
@@ -350,6 +370,7 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    RAY_TREE_NOTE(w->tree, bundle(w->tree, lambdas, n));
     for (int k = 0; k < n; k++)
         values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA, NULL).r;
     return spectrum_bundle_to_rgb(lambdas, values, n);

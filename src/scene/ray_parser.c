@@ -45,6 +45,7 @@ typedef struct {
     size_t n_named, cap_named;
     texture_cache tex;
     int depth;
+    int element_line; /* line of the element being parsed: an object's keyword */
 } parser;
 
 /* ------------------------------------------------------------------ tokens */
@@ -562,6 +563,7 @@ static bool material_assignment(parser *p, const ray_token *key, material *m)
     if (!equals(p, key) || !material_expr(p, m, &b))
         return false;
     *m = b.m;
+    m->line = key->line;
     accept(p, RAY_TOK_SEMI);
     return !failed(p);
 }
@@ -781,6 +783,7 @@ static bool add_object(parser *p, object *o, const material *m)
     if (mid < 0)
         return nomem(p);
     o->material = (uint32_t)mid;
+    o->line = p->element_line;
     if (scene_add_object(p->s, o) < 0)
         return nomem(p);
     return true;
@@ -1440,6 +1443,7 @@ static bool element(parser *p, const transform *xf)
         return error_at(p, PRISM_ERR_RANGE, p->tok.line, p->tok.col,
                         "expected transforms and groups nested at most %d deep, found deeper", RAY_MAX_DEPTH);
     p->depth++;
+    p->element_line = p->tok.line;
     bool ok;
     if (p->tok.kind == RAY_TOK_LBRACE)
         ok = group(p, xf);

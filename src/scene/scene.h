@@ -56,6 +56,7 @@ typedef struct {
     fresnel_mode fresnel;
     transmission_model transmission;
     dispersion disp;                      /* n(lambda) of the interior; kind NONE = constant index */
+    int line;                             /* scene file line of its `material` assignment; 0 unknown */
 } material;
 
 /* A material with every field at the course's defaults (black, shininess 0, index 1). */
@@ -100,6 +101,7 @@ typedef struct {
     bool capped;        /* cylinder, cone */
     double r_bottom, r_top, height; /* cone */
     uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
+    int line;           /* scene file line of the object's keyword; 0 unknown (inspector) */
 } object;
 
 struct prism_scene {
@@ -118,6 +120,9 @@ struct prism_scene {
 };
 
 typedef struct prism_scene scene;
+
+/* "sphere", "box", ...: the format's keyword for a kind. */
+const char *object_kind_name(object_kind k);
 
 scene *scene_create(void);
 void scene_free(scene *s);

@@ -1,0 +1,74 @@
+/* pixel_sample.c - one pixel sample as prism_render takes it (pixel_sample.h). */
+#include "pixel_sample.h"
+
+#include <math.h>
+
+#include "../base/error.h"
+#include "sampler.h"
+
+prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err)
+{
+    if (opt->width <= 0 || opt->height <= 0 || opt->width > 65536 || opt->height > 65536)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "image size %dx%d is outside 1..65536",
+                               opt->width, opt->height);
+    if ((double)opt->width * opt->height > (double)(1 << 28))
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0,
+                               "image of %dx%d pixels is over the limit of 2^28 pixels (3 GiB of film)", opt->width,
+                               opt->height);
+    if (opt->spp < 1 || opt->spp > 65536)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
+    if (opt->max_depth < 0 || opt->max_depth > 64)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "depth %d outside 0..64", opt->max_depth);
+    if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
+    if (!s->accel)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "scene was not prepared");
+    return PRISM_OK;
+}
+
+int pixel_strata(const prism_render_options *opt)
+{
+    return opt->compat ? 1 : (int)fmax(1, floor(sqrt((double)opt->spp) + 0.5));
+}
+
+int prism_pixel_sample_count(const prism_render_options *opt)
+{
+    int n = pixel_strata(opt);
+    return n * n;
+}
+
+whitted render_integrator(const scene *s, const prism_render_options *opt)
+{
+    whitted w = {0};
+    w.s = s;
+    w.max_depth = opt->max_depth;
+    w.min_weight = opt->min_weight;
+    w.n_wavelengths = opt->n_wavelengths;
+    return w;
+}
+
+rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                          int px, int py, int k)
+{
+    const int W = opt->width, H = opt->height, n = strata;
+    uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
+    int sx = k % n, sy = k / n;
+    double jx, jy;
+    if (opt->compat) {
+        jx = 0, jy = 0; /* the course renderer: the pixel's lower-left corner */
+    } else {
+        jx = (sx + sample_1d(pixel_id, (uint32_t)k, 0)) / n;
+        jy = (sy + sample_1d(pixel_id, (uint32_t)k, 1)) / n;
+        if (n == 1)
+            jx = jy = 0.5; /* one sample: the pixel centre */
+    }
+    /* y counted from the bottom row, as the camera expects */
+    double x = (px + jx) / W;
+    double y = ((H - 1 - py) + jy) / H;
+    ray r = camera_ray(cam, x, y);
+    /* Each sample jitters its own wavelength bundle: a copy of the
+     * integrator settings carries it (no shared mutable state). */
+    whitted integ = *base;
+    integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)k, 2);
+    return opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
+}

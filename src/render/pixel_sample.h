@@ -1,0 +1,24 @@
+/* pixel_sample.h - how prism_render takes the samples of one pixel: the
+ * option checks, the stratification, each sample's eye ray and wavelength
+ * jitter, and the integrator call. Shared by the frame (render.c) and the
+ * inspector (trace_pixel.c), so a pixel's ray tree is the rendered one. */
+#ifndef PRISM_PIXEL_SAMPLE_H
+#define PRISM_PIXEL_SAMPLE_H
+
+#include "../math/color.h"
+#include "../math/ray.h"
+#include "../scene/scene.h"
+#include "camera.h"
+#include "whitted.h"
+
+/* Size, spp, depth and wavelength limits, and a prepared scene. */
+prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err);
+/* Strata per axis: samples per pixel = strata^2 (1 with compat). */
+int pixel_strata(const prism_render_options *opt);
+/* The integrator settings of a frame (no recorder). */
+whitted render_integrator(const scene *s, const prism_render_options *opt);
+/* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
+rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                          int px, int py, int k);
+
+#endif

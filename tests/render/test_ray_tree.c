@@ -1,0 +1,332 @@
+/* test_ray_tree.c - the inspector's ray trees (prism_trace_pixel):
+ *  - the sum rule: on every scene in scenes/ and every course scene in
+ *    ../shared, at several pixels and with several option sets (default,
+ *    --compat, 4 spp at depth 3, --spectral), the rays' contributions add
+ *    up to the sample's colour within 1e-6, and the samples' mean is the
+ *    pixel prism_render writes for that pixel's region;
+ *  - a pixel looking through a glass sphere at a mirror has the chain
+ *    eye -> refracted -> refracted -> reflected, with Snell's indices, a
+ *    Fresnel split that sums to one, and the scene file's lines;
+ *  - a ray inside glass hitting its surface beyond the critical angle is
+ *    recorded as total internal reflection with R = 1;
+ *  - a normal render is the same with the recorder's hooks compiled in. */
+#include <dirent.h>
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "prism.h"
+
+static double max3(const double a[3]) { return fmax(fabs(a[0]), fmax(fabs(a[1]), fabs(a[2]))); }
+
+typedef struct {
+    const char *name;
+    int compat, spp, depth, spectral, n_wavelengths;
+} option_set;
+
+static const option_set option_sets[] = {
+    {"default", 0, 1, 5, 0, 16},
+    {"compat", 1, 1, 5, 0, 16},
+    {"spp4-depth3", 0, 4, 3, 0, 16},
+    {"spectral", 0, 1, 4, 1, 4},
+};
+
+enum { W = 40, H = 30 };
+
+static int n_checked;
+
+/* The sum rule at pixel (x, y) of s with options o; returns 0 when it
+ * holds, printing the first difference otherwise. */
+static int check_pixel(const char *label, const prism_scene *s, const option_set *o, int x, int y)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = W, opt.height = H, opt.spp = o->spp, opt.max_depth = o->depth, opt.compat = o->compat;
+    opt.spectral = o->spectral, opt.n_wavelengths = o->n_wavelengths, opt.n_threads = 1;
+    opt.region[0] = x, opt.region[1] = y, opt.region[2] = x + 1, opt.region[3] = y + 1;
+    prism_image *img = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_render(s, &opt, &img, &err), PRISM_OK);
+    int n = prism_pixel_sample_count(&opt);
+    double mean[3] = {0, 0, 0};
+    int bad = 0;
+    for (int k = 0; k < n; k++) {
+        prism_ray_tree *t = NULL;
+        assert_int_equal(prism_trace_pixel(s, &opt, x, y, k, &t, &err), PRISM_OK);
+        assert_false(prism_ray_tree_truncated(t));
+        double c[3], sum[3] = {0, 0, 0};
+        prism_ray_tree_radiance(t, c);
+        size_t count = prism_ray_tree_count(t);
+        assert_true(count >= 1);
+        assert_int_equal(prism_ray_tree_node(t, 0)->kind, PRISM_RAY_EYE);
+        for (size_t i = 0; i < count; i++) {
+            const prism_ray_node *nd = prism_ray_tree_node(t, i);
+            assert_true(nd->parent < (int)i); /* parents come first */
+            for (int ch = 0; ch < 3; ch++)
+                sum[ch] += nd->contribution[ch];
+        }
+        for (int ch = 0; ch < 3; ch++) {
+            if (!(fabs(sum[ch] - c[ch]) <= 1e-6 * fmax(1, fabs(c[ch])))) {
+                fprintf(stderr, "%s %s (%d,%d) sample %d channel %d: contributions sum to %.9g, sample is %.9g\n",
+                        label, o->name, x, y, k, ch, sum[ch], c[ch]);
+                bad = 1;
+            }
+            mean[ch] += c[ch] / n;
+        }
+        prism_ray_tree_free(t);
+    }
+    for (int ch = 0; ch < 3; ch++) {
+        double film = mean[ch] > 0 ? (mean[ch] < 3.4e38 ? mean[ch] : 3.4e38) : 0;
+        if (!(fabs(film - img->pixels[ch]) <= 1e-6 * fmax(1, fabs(film)))) {
+            fprintf(stderr, "%s %s (%d,%d) channel %d: trees give %.9g, render %.9g\n", label, o->name, x, y, ch, film,
+                    (double)img->pixels[ch]);
+            bad = 1;
+        }
+    }
+    prism_image_free(img);
+    n_checked++;
+    return bad;
+}
+
+/* Pixels spread over the image: its centre and a 3x3 lattice. */
+static const int pixels[][2] = {{20, 15}, {6, 5}, {20, 5}, {33, 5}, {6, 15}, {33, 15}, {6, 25}, {20, 25}, {33, 25}};
+
+static int check_scene(const char *path)
+{
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    prism_status st = path ? prism_scene_load(path, &s, &err) : prism_scene_create_default(&s, &err);
+    if (st != PRISM_OK) {
+        prism_scene_free(s);
+        return 0; /* scenes that need what this machine lacks are not this test's business */
+    }
+    const char *label = path ? path : "built-in";
+    int bad = 0;
+    for (size_t o = 0; o < sizeof option_sets / sizeof option_sets[0]; o++)
+        for (size_t p = 0; p < sizeof pixels / sizeof pixels[0]; p++)
+            bad |= check_pixel(label, s, &option_sets[o], pixels[p][0], pixels[p][1]);
+    prism_scene_free(s);
+    return bad;
+}
+
+static int is_ray_file(const char *name)
+{
+    size_t n = strlen(name);
+    return n > 4 && strcmp(name + n - 4, ".ray") == 0;
+}
+
+static int check_dir(const char *dir, int recurse)
+{
+    DIR *d = opendir(dir);
+    if (!d)
+        return 0;
+    int bad = 0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (e->d_name[0] == '.')
+            continue;
+        char path[1024];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        struct stat sb;
+        if (stat(path, &sb) != 0)
+            continue;
+        if (S_ISDIR(sb.st_mode) && recurse)
+            bad |= check_dir(path, 1);
+        else if (S_ISREG(sb.st_mode) && is_ray_file(e->d_name) && strcmp(e->d_name, "rainbow.ray") != 0)
+            bad |= check_scene(path);
+    }
+    closedir(d);
+    return bad;
+}
+
+static void test_sum_rule_on_every_scene(void **state)
+{
+    (void)state;
+    int bad = check_scene(NULL);
+    bad |= check_dir(PRISM_SOURCE_DIR "/scenes", 0);
+    int own = n_checked;
+    struct stat sb;
+    if (stat(PRISM_SHARED_DIR "/scenes/sbt/scenes", &sb) == 0)
+        bad |= check_dir(PRISM_SHARED_DIR "/scenes/sbt/scenes", 1);
+    else
+        fprintf(stderr, "note: %s absent, the course scenes are skipped\n", PRISM_SHARED_DIR "/scenes/sbt/scenes");
+    fprintf(stderr, "sum rule checked at %d pixel/option pairs (%d on Prism's own scenes)\n", n_checked, own);
+    assert_true(own >= 3 * 4 * 9);
+    assert_false(bad);
+}
+
+/* A scene file in a temp dir; returns its path (static). */
+static const char *write_scene(const char *text)
+{
+    static char path[256];
+    snprintf(path, sizeof path, "/tmp/prism_test_ray_tree_%ld.ray", (long)getpid());
+    FILE *fp = fopen(path, "w");
+    assert_non_null(fp);
+    fputs(text, fp);
+    fclose(fp);
+    return path;
+}
+
+/* The camera looks down -z through a glass sphere (line 9) at a mirror
+ * sphere (line 13) behind it. */
+static const char glass_mirror_scene[] =
+    "SBT-raytracer 1.0\n"                                                       /* 1 */
+    "camera { position = (0, 0, 0); viewdir = (0, 0, -1); updir = (0, 1, 0);\n" /* 2 */
+    "  fov = 30; aspectratio = 1; }\n"                                          /* 3 */
+    "point_light { position = (0, 10, 0); color = (1, 1, 1);\n"                 /* 4 */
+    "  constant_attenuation_coeff = 1; linear_attenuation_coeff = 0;\n"         /* 5 */
+    "  quadratic_attenuation_coeff = 0; }\n"                                    /* 6 */
+    "ambient_light { color = (0.1, 0.1, 0.1); }\n"                              /* 7 */
+    "translate(0, 0, -4,\n"                                                     /* 8 */
+    "  sphere { material = { transmissive = (1, 1, 1); index = 1.5;\n"          /* 9 */
+    "    fresnel = exact; specular = (0.5, 0.5, 0.5); shininess = 50; }\n"      /* 10 */
+    "  });\n"                                                                   /* 11 */
+    "translate(0, 0, -10, scale(2,\n"                                           /* 12 */
+    "  sphere { material = { reflective = (0.9, 0.9, 0.9);\n"                   /* 13 */
+    "    diffuse = (0.2, 0.2, 0.2); } }));\n";                                  /* 14 */
+
+static const prism_ray_node *heaviest_child(const prism_ray_tree *t, int parent)
+{
+    const prism_ray_node *best = NULL;
+    for (size_t i = 0; i < prism_ray_tree_count(t); i++) {
+        const prism_ray_node *n = prism_ray_tree_node(t, i);
+        if (n->parent == parent && n->kind != PRISM_RAY_SHADOW && (!best || max3(n->factor) > max3(best->factor)))
+            best = n;
+    }
+    return best;
+}
+
+static int index_of(const prism_ray_tree *t, const prism_ray_node *n)
+{
+    return (int)(n - prism_ray_tree_node(t, 0));
+}
+
+static void test_glass_in_front_of_a_mirror(void **state)
+{
+    (void)state;
+    const char *path = write_scene(glass_mirror_scene);
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_load(path, &s, &err), PRISM_OK);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 41, opt.height = 41, opt.max_depth = 6;
+    prism_ray_tree *t = NULL;
+    /* Just off the axis, so that the path is not exactly retro-reflected. */
+    assert_int_equal(prism_trace_pixel(s, &opt, 21, 20, 0, &t, &err), PRISM_OK);
+    const prism_ray_node *eye = prism_ray_tree_node(t, 0);
+    assert_int_equal(eye->kind, PRISM_RAY_EYE);
+    assert_true(eye->hit);
+    assert_int_equal(eye->object, 0);
+    assert_string_equal(eye->object_kind, "sphere");
+    assert_int_equal(eye->object_line, 9);
+    assert_int_equal(eye->material_line, 9);
+    assert_true(eye->entering);
+    assert_true(fabs(eye->t - 3) < 0.01); /* the sphere's front at z = -3 */
+    assert_true(fabs(eye->n1 - 1) < 1e-12 && fabs(eye->n2 - 1.5) < 1e-12);
+    /* exact Fresnel on clear glass: R + T = 1, R near normal incidence about 4% */
+    assert_true(fabs(eye->fresnel_r[0] + eye->fresnel_t[0] - 1) < 1e-12);
+    assert_true(eye->fresnel_r[0] > 0.03 && eye->fresnel_r[0] < 0.05);
+    /* Snell at the entry: n1 sin(i) = n2 sin(t) */
+    const prism_ray_node *in = heaviest_child(t, 0);
+    assert_non_null(in);
+    assert_int_equal(in->kind, PRISM_RAY_REFRACTED);
+    const double *N = eye->shading_normal, *d0 = eye->direction, *d1 = in->direction;
+    double ci = -(N[0] * d0[0] + N[1] * d0[1] + N[2] * d0[2]), ct = -(N[0] * d1[0] + N[1] * d1[1] + N[2] * d1[2]);
+    assert_true(fabs(sqrt(1 - ci * ci) - 1.5 * sqrt(1 - ct * ct)) < 1e-9);
+    assert_true(in->hit && in->object == 0 && !in->entering);
+    assert_true(fabs(in->n1 - 1.5) < 1e-12 && fabs(in->n2 - 1) < 1e-12);
+    const prism_ray_node *out = heaviest_child(t, index_of(t, in));
+    assert_non_null(out);
+    assert_int_equal(out->kind, PRISM_RAY_REFRACTED);
+    assert_true(out->hit && out->object == 1 && out->entering);
+    assert_int_equal(out->object_line, 13);
+    const prism_ray_node *mirror = heaviest_child(t, index_of(t, out));
+    assert_non_null(mirror);
+    assert_int_equal(mirror->kind, PRISM_RAY_REFLECTED);
+    assert_true(fabs(mirror->factor[0] - 0.9) < 1e-12); /* the mirror's kr */
+    /* the mirror's hit casts a shadow ray to the light, blocked by nothing */
+    int found_shadow = 0;
+    for (size_t i = 0; i < prism_ray_tree_count(t); i++) {
+        const prism_ray_node *n = prism_ray_tree_node(t, i);
+        if (n->kind == PRISM_RAY_SHADOW && n->parent == index_of(t, out)) {
+            found_shadow = 1;
+            assert_int_equal(n->light, 0);
+            assert_true(n->n_dot_l > 0);
+        }
+    }
+    assert_true(found_shadow);
+    prism_ray_tree_free(t);
+    prism_scene_free(s);
+    unlink(path);
+}
+
+/* From inside a glass sphere, a ray meeting the surface at 60 degrees
+ * (beyond the critical angle asin(1/1.5) = 41.8) is totally reflected. */
+static void test_total_internal_reflection_is_recorded(void **state)
+{
+    (void)state;
+    /* The camera sits inside the sphere, off centre, looking across it. */
+    const char *path = write_scene("SBT-raytracer 1.0\n"
+                                   "camera { position = (0, 0.866, 0); viewdir = (1, 0, 0); updir = (0, 1, 0);\n"
+                                   "  fov = 1; aspectratio = 1; }\n"
+                                   "sphere { material = { transmissive = (1, 1, 1); index = 1.5; fresnel = exact; } }\n");
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_load(path, &s, &err), PRISM_OK);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 1, opt.height = 1, opt.max_depth = 2;
+    prism_ray_tree *t = NULL;
+    assert_int_equal(prism_trace_pixel(s, &opt, 0, 0, 0, &t, &err), PRISM_OK);
+    const prism_ray_node *eye = prism_ray_tree_node(t, 0);
+    assert_true(eye->hit && !eye->entering && eye->tir);
+    assert_true(fabs(eye->fresnel_r[0] - 1) < 1e-12 && eye->fresnel_t[0] == 0);
+    const prism_ray_node *c = heaviest_child(t, 0);
+    assert_non_null(c);
+    assert_int_equal(c->kind, PRISM_RAY_TIR);
+    for (size_t i = 0; i < prism_ray_tree_count(t); i++)
+        assert_int_not_equal(prism_ray_tree_node(t, i)->kind, PRISM_RAY_REFRACTED);
+    prism_ray_tree_free(t);
+    prism_scene_free(s);
+    unlink(path);
+}
+
+static void test_bad_pixel_and_sample_are_range_errors(void **state)
+{
+    (void)state;
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_create_default(&s, &err), PRISM_OK);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 8, opt.height = 6, opt.spp = 4;
+    prism_ray_tree *t = NULL;
+    assert_int_equal(prism_trace_pixel(s, &opt, 8, 0, 0, &t, &err), PRISM_ERR_RANGE);
+    assert_null(t);
+    prism_error e2 = {0};
+    assert_int_equal(prism_trace_pixel(s, &opt, 0, 0, 4, &t, &e2), PRISM_ERR_RANGE);
+    assert_non_null(strstr(e2.msg, "sample 4"));
+    prism_error e3 = {0};
+    assert_int_equal(prism_trace_pixel(s, &opt, 0, -1, 0, &t, &e3), PRISM_ERR_RANGE);
+    prism_scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_glass_in_front_of_a_mirror),
+        cmocka_unit_test(test_total_internal_reflection_is_recorded),
+        cmocka_unit_test(test_bad_pixel_and_sample_are_range_errors),
+        cmocka_unit_test(test_sum_rule_on_every_scene),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

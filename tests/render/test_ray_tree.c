@@ -8,8 +8,7 @@
  *    eye -> refracted -> refracted -> reflected, with Snell's indices, a
  *    Fresnel split that sums to one, and the scene file's lines;
  *  - a ray inside glass hitting its surface beyond the critical angle is
- *    recorded as total internal reflection with R = 1;
- *  - a normal render is the same with the recorder's hooks compiled in. */
+ *    recorded as total internal reflection with R = 1. */
 #include <dirent.h>
 #include <math.h>
 #include <setjmp.h>

@@ -193,9 +193,11 @@ void ray_tree_local(ray_tree *t, rgb emission, rgb ambient)
     t->terms[i].own = rgb_add(t->terms[i].own, rgb_add(emission, ambient));
 }
 
-void ray_tree_shadow(ray_tree *t, int light, const ray *sr, double t_max, rgb S, rgb diffuse, rgb specular,
+void ray_tree_shadow(ray_tree *t, int light, const ray *sr, double t_max, rgb S, rgb I, rgb kd_term, rgb ks_term,
                      double n_dot_l, double r_dot_v, double f_dist)
 {
+    rgb diffuse = rgb_scale(rgb_mul(rgb_mul(S, I), kd_term), f_dist);
+    rgb specular = rgb_scale(rgb_mul(rgb_mul(S, I), ks_term), f_dist);
     int parent = current(t);
     if (parent < 0)
         return;

@@ -35,9 +35,9 @@ void ray_tree_hit(ray_tree *t, const surface_hit *h, vec3 N, vec3 Ng, bool enter
 /* Its local terms without lights: emission ke and ka times the ambient light. */
 void ray_tree_local(ray_tree *t, rgb emission, rgb ambient);
 /* A shadow ray from the current hit towards light i (t_max: the light's
- * distance, or infinity) and the light's terms it admits: diffuse and
- * specular already include S, the light's colour and f_dist. */
-void ray_tree_shadow(ray_tree *t, int light, const ray *sr, double t_max, rgb S, rgb diffuse, rgb specular,
+ * distance, or infinity), its transmittance S, the light's colour I and the
+ * material's kd (N.L) and ks (R.V)^n: the light adds S I f_dist (kd_term + ks_term). */
+void ray_tree_shadow(ray_tree *t, int light, const ray *sr, double t_max, rgb S, rgb I, rgb kd_term, rgb ks_term,
                      double n_dot_l, double r_dot_v, double f_dist);
 /* The reflect/refract split at the current hit. */
 void ray_tree_split(ray_tree *t, double n1, double n2, rgb w_reflect, rgb w_transmit, bool tir);

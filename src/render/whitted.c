@@ -120,7 +120,7 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
         rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
         if (rgb_is_black(S)) {
-            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, ndl, 0, f_dist));
+            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
             continue;
         }
         S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
@@ -129,10 +129,9 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
         rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
         rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
-        rgb lit_by = rgb_scale(rgb_mul(S, Il), f_dist);
-        L = rgb_add(L, rgb_mul(lit_by, term));
-        RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, rgb_mul(lit_by, rgb_scale(m->color[MAT_KD], ndl)),
-                                      rgb_mul(lit_by, rgb_scale(m->color[MAT_KS], spec)), ndl, rv, f_dist));
+        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
+        RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
+                                      rgb_scale(m->color[MAT_KS], spec), ndl, rv, f_dist));
     }
     return L;
 }

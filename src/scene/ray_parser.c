@@ -230,6 +230,7 @@ bool rp_add_object(parser *p, object *o, const material *m)
     if (mid < 0)
         return rp_nomem(p);
     o->material = (uint32_t)mid;
+    o->line = p->element_line;
     if (scene_add_object(p->s, o) < 0)
         return rp_nomem(p);
     return true;
@@ -425,6 +426,7 @@ static bool element(parser *p, const transform *xf)
         return rp_error_at(p, PRISM_ERR_RANGE, p->tok.line, p->tok.col,
                         "expected transforms and groups nested at most %d deep, found deeper", RAY_MAX_DEPTH);
     p->depth++;
+    p->element_line = p->tok.line;
     bool ok;
     if (p->tok.kind == RAY_TOK_LBRACE)
         ok = group(p, xf);

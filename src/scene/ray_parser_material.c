@@ -345,6 +345,7 @@ bool rp_material_assignment(parser *p, const ray_token *key, material *m)
     if (!rp_equals(p, key) || !rp_material_expr(p, m, &b))
         return false;
     *m = b.m;
+    m->line = key->line;
     rp_accept(p, RAY_TOK_SEMI);
     return !rp_failed(p);
 }

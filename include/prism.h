@@ -252,6 +252,20 @@ PRISM_API size_t prism_scene_light_count(const prism_scene *scene);
 PRISM_API int prism_scene_light(const prism_scene *scene, size_t i, prism_light_info *out);
 PRISM_API void prism_scene_camera(const prism_scene *scene, prism_camera_info *out);
 
+/* ---- threads ----------------------------------------------------------- */
+
+/* The threads the library uses for n_threads = 0 (the online cores), or
+ * `requested` when > 0; at most 256. */
+PRISM_API int prism_thread_count(int requested);
+
+/* The library's thread pool, for clients that schedule work of their own
+ * around prism_render (the MPI front end): fn(ctx, job, worker) once for
+ * every job < n_jobs on up to prism_thread_count(n_threads) threads, the
+ * caller's among them (worker 0); returns when all jobs are done. worker is
+ * dense from 0 and names the thread running the job. */
+typedef void (*prism_job_fn)(void *ctx, size_t job, int worker);
+PRISM_API void prism_parallel_for(size_t n_jobs, int n_threads, prism_job_fn fn, void *ctx);
+
 #ifdef __cplusplus
 }
 #endif

@@ -2,19 +2,19 @@
  * 2007, "On fast construction of SAH-based BVHs") with optional spatial splits
  * (Stich, Friedrich, Dietrich 2009, "Spatial splits in BVHs"). Each node is
  * grown Embree-style by splitting its largest child until it is full; nodes
- * and leaf blocks are written in place. Near the top, pthreads take a node's
- * subtrees as jobs, and the root node's splits are binned and partitioned on
- * all of them. Traversal is in mesh_bvh_traverse.c. */
+ * and leaf blocks are written in place. Near the top, threads of the pool
+ * (base/parallel.h) take a node's subtrees as jobs, and the root node's
+ * splits are binned and partitioned on all of them. Traversal is in mesh_bvh_traverse.c. */
 #include <emmintrin.h>
 #include <float.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include "../base/parallel.h"
 #include "mesh_bvh_layout.h"
 
 /* Tunables. */
@@ -212,36 +212,22 @@ typedef void (*chunk_fn)(void *ctx, int chunk, int n_chunks);
 typedef struct {
     chunk_fn fn;
     void *ctx;
-    int chunk, n_chunks;
-} chunk_job;
+    int n_chunks;
+} chunk_loop;
 
-static void *chunk_main(void *p)
+static void chunk_job(void *p, size_t chunk, int worker)
 {
-    chunk_job *j = p;
-    j->fn(j->ctx, j->chunk, j->n_chunks);
-    return NULL;
+    (void)worker;
+    chunk_loop *l = p;
+    l->fn(l->ctx, (int)chunk, l->n_chunks);
 }
 
-/* fn(ctx, k, n) for every chunk k < n, each on its own thread (chunk 0 on
- * the caller's); a thread that cannot be started leaves its chunk to the
- * caller. The chunks write disjoint outputs, so the result never depends on
- * the threads. */
+/* fn(ctx, k, n) for every chunk k < n on up to n threads of the pool. The
+ * chunks write disjoint outputs, so the result never depends on the threads. */
 static void run_chunks(chunk_fn fn, void *ctx, int n)
 {
-    pthread_t th[PAR_MAX];
-    chunk_job job[PAR_MAX];
-    int started[PAR_MAX] = {0};
-    for (int k = 1; k < n; k++) {
-        job[k] = (chunk_job){fn, ctx, k, n};
-        started[k] = pthread_create(&th[k], NULL, chunk_main, &job[k]) == 0;
-    }
-    fn(ctx, 0, n);
-    for (int k = 1; k < n; k++) {
-        if (started[k])
-            pthread_join(th[k], NULL);
-        else
-            fn(ctx, k, n);
-    }
+    chunk_loop l = {fn, ctx, n};
+    parallel_for((size_t)n, n, chunk_job, &l);
 }
 
 static inline int par_chunks(size_t n, int n_threads)
@@ -986,32 +972,18 @@ typedef struct {
     uint32_t *out;
     int order[MBVH_WIDTH8]; /* children to build, most references first */
     int threads[MBVH_WIDTH8]; /* threads each may use in turn */
+    int task[MBVH_WIDTH8];    /* the build task of each worker of the loop */
     int n_jobs;
-    atomic_int next;
     int depth;
 } job_queue;
 
-typedef struct {
-    job_queue *q;
-    int task;
-} job_worker;
-
-static void run_jobs(job_queue *q, int task)
+/* One child subtree: a job of the parallel loop; worker w builds with task
+ * q->task[w] (its node and reference chunks, its statistics). */
+static void subtree_job(void *p, size_t k, int worker)
 {
-    for (;;) {
-        int k = atomic_fetch_add(&q->next, 1);
-        if (k >= q->n_jobs)
-            return;
-        int i = q->order[k];
-        q->out[i] = build_node(q->c, task, &q->sets[i], q->depth, q->threads[k]);
-    }
-}
-
-static void *job_worker_main(void *p)
-{
-    job_worker *w = p;
-    run_jobs(w->q, w->task);
-    return NULL;
+    job_queue *q = p;
+    int i = q->order[k];
+    q->out[i] = build_node(q->c, q->task[worker], &q->sets[i], q->depth, q->threads[k]);
 }
 
 static int new_task(bctx *c)
@@ -1093,7 +1065,6 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
             q.order[k] = q.order[k - 1];
         q.order[k] = i;
     }
-    atomic_init(&q.next, 0);
     /* A job of more than its share of the references (Sponza's root: one
      * child of 211k of 262k) may use all the threads for its own children,
      * or the others would wait for it; the rest use their share. */
@@ -1107,21 +1078,15 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
             q.threads[k] = ch[q.order[k]].n * (size_t)n_workers > s->n ? n_threads : share;
         }
     }
-    pthread_t th[MBVH_WIDTH8];
-    job_worker wk[MBVH_WIDTH8];
-    int started = 0;
+    q.task[0] = task;
     for (int k = 1; k < n_workers; k++) {
-        int t = new_task(c);
-        if (t < 0)
+        q.task[k] = new_task(c);
+        if (q.task[k] < 0) {
+            n_workers = k;
             break;
-        wk[started] = (job_worker){&q, t};
-        if (pthread_create(&th[started], NULL, job_worker_main, &wk[started]) != 0)
-            break;
-        started++;
+        }
     }
-    run_jobs(&q, task);
-    for (int k = 0; k < started; k++)
-        pthread_join(th[k], NULL);
+    parallel_for((size_t)q.n_jobs, n_workers, subtree_job, &q);
 
     /* Children in order of decreasing surface area. The any-hit traversal
      * enters child 0 and stacks the others, so it visits the largest box
@@ -1247,11 +1212,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     c->width = width;
     c->node_size = width == 8 ? sizeof(mbvh_node8) : sizeof(mbvh_node);
 
-    int n_threads = opt ? opt->n_threads : 0;
-    if (n_threads <= 0) {
-        long nc = sysconf(_SC_NPROCESSORS_ONLN);
-        n_threads = nc > 0 ? (int)nc : 1;
-    }
+    int n_threads = parallel_thread_count(opt ? opt->n_threads : 0);
     if (n_threads > MAX_TASKS / 2)
         n_threads = MAX_TASKS / 2;
 

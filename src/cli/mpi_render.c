@@ -104,7 +104,9 @@ static double env_double(const char *name, double def)
 
 /* The render threads of one rank: they take tiles from `queue`, render each
  * with one library thread (the tiles are the unit of parallelism here) and put
- * the result in `done`. Only the comm (main) thread calls MPI. */
+ * the result in `done`. They are the library's thread pool
+ * (prism_parallel_for, one job per thread), started from one background
+ * thread so that the comm (main) thread, the only one calling MPI, goes on. */
 typedef struct {
     tile_msg t;
     prism_image *img;
@@ -125,12 +127,13 @@ typedef struct {
     int cap;                  /* queue + done + rendering never exceed it (the rank's quota) */
     int stop;                 /* threads exit when set */
     volatile int cancel;      /* tile renders in flight stop at their next 32x32 tile */
-    pthread_t threads[MAX_THREADS];
+    pthread_t pool;           /* runs prism_parallel_for over the render threads */
     int n_threads;
 } engine;
 
-static void *render_thread(void *arg)
+static void render_thread(void *arg, size_t job, int worker)
 {
+    (void)job, (void)worker;
     engine *e = arg;
     for (;;) {
         pthread_mutex_lock(&e->lock);
@@ -138,7 +141,7 @@ static void *render_thread(void *arg)
             pthread_cond_wait(&e->wake, &e->lock);
         if (e->stop) {
             pthread_mutex_unlock(&e->lock);
-            return NULL;
+            return;
         }
         tile_msg t = e->queue[e->q_head];
         e->q_head = (e->q_head + 1) % e->cap, e->q_len--;
@@ -164,6 +167,15 @@ static void *render_thread(void *arg)
     }
 }
 
+/* A thread the pool cannot start leaves its job to the others, which take it
+ * (and return at once) when they stop: every queued tile is still rendered. */
+static void *render_pool(void *arg)
+{
+    engine *e = arg;
+    prism_parallel_for((size_t)e->n_threads, e->n_threads, render_thread, e);
+    return NULL;
+}
+
 static int engine_start(engine *e, const prism_scene *scene, const prism_render_options *opt, int n_threads)
 {
     memset(e, 0, sizeof *e);
@@ -183,12 +195,15 @@ static int engine_start(engine *e, const prism_scene *scene, const prism_render_
     pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
     pthread_cond_init(&e->done_cv, &ca);
     pthread_condattr_destroy(&ca);
-    for (int i = 0; i < n_threads; i++) {
-        if (pthread_create(&e->threads[e->n_threads], NULL, render_thread, e) != 0)
-            break; /* fewer threads still render every tile */
-        e->n_threads++;
+    e->n_threads = n_threads;
+    if (pthread_create(&e->pool, NULL, render_pool, e) != 0) {
+        pthread_mutex_destroy(&e->lock);
+        pthread_cond_destroy(&e->wake);
+        pthread_cond_destroy(&e->done_cv);
+        free(e->queue), free(e->done);
+        return -1;
     }
-    return e->n_threads > 0 ? 0 : -1;
+    return 0;
 }
 
 /* The caller keeps queued + rendering + done within cap. */
@@ -237,8 +252,7 @@ static void engine_stop(engine *e)
     e->stop = 1;
     pthread_cond_broadcast(&e->wake);
     pthread_mutex_unlock(&e->lock);
-    for (int i = 0; i < e->n_threads; i++)
-        pthread_join(e->threads[i], NULL);
+    pthread_join(e->pool, NULL);
     tile_result r;
     while (engine_pop_done(e, &r))
         prism_image_free(r.img);
@@ -250,8 +264,8 @@ static void engine_stop(engine *e)
 
 static int render_threads(const prism_render_options *opt)
 {
-    long n = opt->n_threads > 0 ? opt->n_threads : sysconf(_SC_NPROCESSORS_ONLN);
-    return n < 1 ? 1 : n > MAX_THREADS ? MAX_THREADS : (int)n;
+    int n = prism_thread_count(opt->n_threads);
+    return n > MAX_THREADS ? MAX_THREADS : n;
 }
 
 /* ------------------------------------------------------------ failure exits */

@@ -1,14 +1,14 @@
-/* render.c - the frame: tiles handed out from a shared atomic counter to
- * worker threads, N stratified samples per pixel with a box filter, per-pixel
- * seeding so the bytes do not depend on the thread count. */
+/* render.c - the frame: 32x32 tiles as the jobs of one parallel loop
+ * (base/parallel.h), N stratified samples per pixel with a box filter,
+ * per-pixel seeding so the bytes do not depend on the thread count. */
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
+#include "../base/parallel.h"
 #include "../scene/scene.h"
 #include "camera.h"
 #include "pixel_sample.h"
@@ -39,7 +39,6 @@ typedef struct {
     int x0, y0, x1, y1;       /* region */
     int tiles_x, n_tiles;
     int strata;               /* samples per pixel = strata^2 */
-    atomic_int next_tile;
     atomic_int cancelled;
     pthread_mutex_t progress_lock;
     int tiles_done;
@@ -61,35 +60,27 @@ static void render_pixel(frame *f, int px, int py)
     dst[0] = (float)sum.r, dst[1] = (float)sum.g, dst[2] = (float)sum.b;
 }
 
-static void *worker(void *arg)
+static void render_tile(void *ctx, size_t tile, int worker)
 {
-    frame *f = arg;
-    for (;;) {
-        if (f->opt->cancel && *f->opt->cancel) {
-            atomic_store(&f->cancelled, 1);
-            break;
-        }
-        int t = atomic_fetch_add(&f->next_tile, 1);
-        if (t >= f->n_tiles)
-            break;
-        int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
-        int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
-        for (int y = ty; y < ey; y++)
-            for (int x = tx; x < ex; x++)
-                render_pixel(f, x, y);
-        pthread_mutex_lock(&f->progress_lock);
-        f->tiles_done++;
-        if (f->opt->progress)
-            f->opt->progress(f->opt->progress_user, f->tiles_done, f->n_tiles);
-        pthread_mutex_unlock(&f->progress_lock);
+    (void)worker;
+    frame *f = ctx;
+    if (atomic_load(&f->cancelled))
+        return;
+    if (f->opt->cancel && *f->opt->cancel) {
+        atomic_store(&f->cancelled, 1);
+        return;
     }
-    return NULL;
-}
-
-static int default_threads(void)
-{
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n > 0 ? (int)n : 1;
+    int t = (int)tile;
+    int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
+    int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
+    for (int y = ty; y < ey; y++)
+        for (int x = tx; x < ex; x++)
+            render_pixel(f, x, y);
+    pthread_mutex_lock(&f->progress_lock);
+    f->tiles_done++;
+    if (f->opt->progress)
+        f->opt->progress(f->opt->progress_user, f->tiles_done, f->n_tiles);
+    pthread_mutex_unlock(&f->progress_lock);
 }
 
 prism_status prism_render(const prism_scene *s, const prism_render_options *opt, prism_image **out,
@@ -120,22 +111,9 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,
                                y1 - y0);
-    atomic_init(&f.next_tile, 0);
     atomic_init(&f.cancelled, 0);
     pthread_mutex_init(&f.progress_lock, NULL);
-    int n_threads = opt->n_threads > 0 ? opt->n_threads : default_threads();
-    if (n_threads > 256)
-        n_threads = 256;
-    pthread_t threads[256];
-    int started = 0;
-    for (int i = 1; i < n_threads; i++) {
-        if (pthread_create(&threads[started], NULL, worker, &f) != 0)
-            break; /* fewer threads is still a correct render */
-        started++;
-    }
-    worker(&f);
-    for (int i = 0; i < started; i++)
-        pthread_join(threads[i], NULL);
+    parallel_for((size_t)f.n_tiles, opt->n_threads, render_tile, &f);
     pthread_mutex_destroy(&f.progress_lock);
     if (atomic_load(&f.cancelled)) {
         prism_image_free(f.img);

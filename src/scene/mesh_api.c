@@ -1,19 +1,17 @@
 /* mesh_api.c - the public mesh and ray-kernel API of prism.h (prism_mesh_*,
  * prism_accel_*): file dispatch to ply.c/obj.c, and batch tracing of ray
- * records over the triangle BVH of accel/mesh_bvh.h on a few pthreads. */
+ * records over the triangle BVH of accel/mesh_bvh.h on the thread pool. */
 #include <math.h>
-#include <pthread.h>
-#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <unistd.h>
 
 #include "../accel/mesh_bvh.h"
 #include "mesh.h"
 #include "../base/file_read.h"
 #include "mesh_io.h"
 #include "../base/error.h"
+#include "../base/parallel.h"
 
 /* A mesh file parsed by parse: one reader for both formats. */
 static prism_status load_with(const char *path,
@@ -95,7 +93,6 @@ typedef struct {
     size_t n;
     prism_hit_record *hits;
     uint8_t *occ;
-    atomic_size_t next;
 } batch;
 
 static void trace_range(batch *b, size_t i0, size_t i1)
@@ -118,55 +115,32 @@ static void trace_range(batch *b, size_t i0, size_t i1)
     }
 }
 
-static void *batch_worker(void *p)
+static void batch_job(void *ctx, size_t job, int worker)
 {
-    batch *b = p;
-    for (;;) {
-        size_t i0 = atomic_fetch_add(&b->next, CHUNK);
-        if (i0 >= b->n)
-            break;
-        size_t i1 = i0 + CHUNK < b->n ? i0 + CHUNK : b->n;
-        trace_range(b, i0, i1);
-    }
-    return NULL;
+    (void)worker;
+    batch *b = ctx;
+    size_t i0 = job * CHUNK, i1 = i0 + CHUNK < b->n ? i0 + CHUNK : b->n;
+    trace_range(b, i0, i1);
 }
 
 static void run_batch(batch *b, int n_threads)
 {
-    if (n_threads <= 0) {
-        long nc = sysconf(_SC_NPROCESSORS_ONLN);
-        n_threads = nc > 0 ? (int)nc : 1;
-    }
+    n_threads = parallel_thread_count(n_threads);
     if (n_threads > 64)
         n_threads = 64;
-    if ((size_t)n_threads > b->n / CHUNK + 1)
-        n_threads = (int)(b->n / CHUNK + 1);
-    atomic_init(&b->next, 0);
-    if (n_threads <= 1) {
-        trace_range(b, 0, b->n);
-        return;
-    }
-    pthread_t th[64];
-    int started = 0;
-    for (int i = 1; i < n_threads; i++) {
-        if (pthread_create(&th[started], NULL, batch_worker, b) == 0)
-            started++;
-    }
-    batch_worker(b); /* the calling thread works too, so a failed create only slows us */
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
+    parallel_for((b->n + CHUNK - 1) / CHUNK, n_threads, batch_job, b);
 }
 
 void prism_accel_intersect(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
                            int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, NULL, 0};
+    batch b = {a->bvh, rays, n, hits, NULL};
     run_batch(&b, n_threads);
 }
 
 void prism_accel_occluded(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
                           int n_threads)
 {
-    batch b = {a->bvh, rays, n, NULL, occluded, 0};
+    batch b = {a->bvh, rays, n, NULL, occluded};
     run_batch(&b, n_threads);
 }

@@ -77,6 +77,16 @@ typedef struct {
     int spectral;            /* trace every path as a wavelength bundle, not only past dispersive surfaces */
     int n_wavelengths;       /* wavelengths per bundle (default 16, at most 64) */
     int region[4];           /* x0,y0,x1,y1 of the pixels to render; all zero = whole image */
+    /* Caustics: light carried from the lights through mirrors and glass onto
+     * diffuse surfaces, by spectral progressive photon mapping. Off by
+     * default (the image is then exactly the Whitted one). With it on,
+     * shadow rays no longer pass transmissive surfaces and progress counts
+     * photon passes. */
+    int caustics;
+    long photons;            /* photons per pass (0 = 200000) */
+    int passes;              /* photon passes (0 = 32) */
+    double radius;           /* starting gather radius in scene units; 0 = from the scene's size and photons */
+    double time_limit;       /* seconds; > 0 stops after the last whole pass that ends within it */
     prism_progress_fn progress;
     void *progress_user;
     volatile int *cancel;    /* render stops (PRISM_ERR_INTERRUPTED) when *cancel becomes non-zero */

@@ -166,6 +166,31 @@ static int cmd_render(int argc, char **argv)
             opt.min_weight = strtod(val, &end);
             if (*end || end == val || !(opt.min_weight >= 0 && opt.min_weight <= 1))
                 return usage_error("--min-weight wants a number in 0..1, not '%s'", val);
+        } else if (!strcmp(a, "--caustics")) {
+            opt.caustics = 1;
+        } else if (!strcmp(a, "--photons")) {
+            NEED_VALUE();
+            char *end;
+            double v = strtod(val, &end);
+            if (*end || end == val || !(v >= 1 && v <= 4294967296.0) || v != floor(v))
+                return usage_error("--photons wants an integer in 1..2^32, not '%s'", val);
+            opt.photons = (long)v;
+        } else if (!strcmp(a, "--passes")) {
+            NEED_VALUE();
+            if (parse_int(val, 1, 1000000, &opt.passes))
+                return usage_error("--passes wants an integer in 1..1000000, not '%s'", val);
+        } else if (!strcmp(a, "--radius") || !strcmp(a, "--time")) {
+            NEED_VALUE();
+            char *end;
+            double v = strtod(val, &end);
+            if (*end || end == val || !(v > 0 && v < 1e300))
+                return usage_error(a[2] == 'r' ? "--radius wants a number > 0, not '%s'"
+                                               : "--time wants a number of seconds > 0, not '%s'",
+                                   val);
+            if (a[2] == 'r')
+                opt.radius = v;
+            else
+                opt.time_limit = v;
         } else if (!strcmp(a, "--spectral")) {
             opt.spectral = 1;
         } else if (!strcmp(a, "--compat")) {

@@ -12,6 +12,7 @@
 #include "../scene/scene.h"
 #include "camera.h"
 #include "sampler.h"
+#include "sppm.h"
 #include "whitted.h"
 
 enum { TILE = 32 };
@@ -103,7 +104,7 @@ static void *worker(void *arg)
                 render_pixel(f, x, y);
         pthread_mutex_lock(&f->progress_lock);
         f->tiles_done++;
-        if (f->opt->progress)
+        if (f->opt->progress && !f->opt->caustics) /* with caustics, progress counts passes (sppm.c) */
             f->opt->progress(f->opt->progress_user, f->tiles_done, f->n_tiles);
         pthread_mutex_unlock(&f->progress_lock);
     }
@@ -152,6 +153,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.integ.min_weight = opt->min_weight;
     f.integ.stats = NULL;
     f.integ.n_wavelengths = opt->n_wavelengths;
+    f.integ.caustics = opt->caustics != 0;
     f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
@@ -180,6 +182,13 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     if (atomic_load(&f.cancelled)) {
         prism_image_free(f.img);
         return prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
+    }
+    if (opt->caustics) {
+        prism_status st = sppm_render(s, opt, x0, y0, x1, y1, f.img, NULL, err);
+        if (st != PRISM_OK) {
+            prism_image_free(f.img);
+            return st;
+        }
     }
     *out = f.img;
     return PRISM_OK;

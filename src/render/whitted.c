@@ -16,6 +16,7 @@
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "environment.h"
+#include "lights.h"
 
 void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
                    rgb *w_transmit)
@@ -79,6 +80,16 @@ typedef enum { RAY_CAMERA, RAY_MIRROR, RAY_REFRACTED } ray_kind;
 static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
                  bool *hit);
 
+/* With caustics on, light through glass arrives as photons (render/sppm.h):
+ * a shadow ray is blocked by any surface, transmissive or not. */
+static rgb caustic_shadow(const scene *s, const ray *r, double t_max, trace_stats *stats)
+{
+    surface_hit h;
+    if (stats)
+        stats->shadow_rays++;
+    return scene_intersect(s, r, t_max, &h, stats) ? rgb_gray(0) : rgb_gray(1);
+}
+
 static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, bool lit,
                          double lambda)
 {
@@ -93,18 +104,9 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
         vec3 Ldir;
-        double f_dist = 1;
-        if (li->kind == LIGHT_POINT) {
-            vec3 to = v3_sub(li->position, h->p);
-            double dist = v3_length(to);
-            if (!(dist > 0))
-                continue;
-            Ldir = v3_scale(to, 1 / dist);
-            double denom = li->atten_const + li->atten_linear * dist + li->atten_quad * dist * dist;
-            f_dist = denom > 1 ? 1 / denom : 1;
-        } else {
-            Ldir = v3_neg(li->direction);
-        }
+        double f_dist;
+        if (!light_incident(li, h->p, &Ldir, &f_dist))
+            continue;
         double ndl = v3_dot(N, Ldir);
         if (transmissive)
             ndl = fabs(ndl);
@@ -112,10 +114,11 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
             continue;
         /* Shadow ray: leaves from the side of the surface the light is on. */
         vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
-        double t_max = li->kind == LIGHT_POINT ? v3_length(v3_sub(li->position, org)) : INFINITY;
+        double t_max = light_shadow_distance(li, org, Ldir);
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-        rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+        rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
+                            : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
         if (rgb_is_black(S))
             continue;
         S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);

@@ -62,15 +62,24 @@ typedef struct {
 material material_default(void);
 
 /* ---- lights ---- */
-typedef enum { LIGHT_POINT, LIGHT_DIRECTIONAL } light_kind;
+typedef enum {
+    LIGHT_POINT,
+    LIGHT_DIRECTIONAL,
+    LIGHT_SPOT, /* a point light limited to a cone, with a soft edge */
+    LIGHT_BEAM  /* a collimated beam through a round or rectangular aperture; invisible */
+} light_kind;
 
 typedef struct {
     light_kind kind;
-    rgb color;
-    vec3 position;  /* LIGHT_POINT */
-    vec3 direction; /* LIGHT_DIRECTIONAL: unit, the way the light travels */
-    double atten_const, atten_linear, atten_quad; /* point: f = min(1, 1/(a + b d + c d^2)) */
+    rgb color;      /* point, spot: intensity; directional, beam: irradiance across the light */
+    vec3 position;  /* point, spot; beam: centre of the aperture */
+    vec3 direction; /* directional, spot, beam: unit, the way the light travels */
+    double atten_const, atten_linear, atten_quad; /* point, spot: f = min(1, 1/(a + b d + c d^2)) */
     double angular_radius; /* directional: visible sun disk, radians; 0 = invisible */
+    double cos_outer, cos_inner; /* spot: cosines of the cone's half angle and of where its edge starts */
+    double beam_radius;    /* beam: radius of a round aperture; 0 = the slit below */
+    double slit_w, slit_h; /* beam: a rectangular aperture, slit_w along slit_u, slit_h across */
+    vec3 slit_u;           /* beam: unit, perpendicular to direction */
 } light;
 
 /* ---- camera ---- */

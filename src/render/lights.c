@@ -1,0 +1,171 @@
+/* lights.c - light arriving at a point, and photons leaving a light; see
+ * lights.h. */
+#include "lights.h"
+
+#include <math.h>
+
+#include "../scene/scene_accel.h"
+
+static double course_attenuation(const light *l, double dist)
+{
+    double denom = l->atten_const + l->atten_linear * dist + l->atten_quad * dist * dist;
+    return denom > 1 ? 1 / denom : 1;
+}
+
+double light_spot_profile(const light *l, double cos_angle)
+{
+    if (cos_angle >= l->cos_inner)
+        return 1;
+    if (cos_angle <= l->cos_outer)
+        return 0;
+    double t = (cos_angle - l->cos_outer) / (l->cos_inner - l->cos_outer);
+    return t * t * (3 - 2 * t);
+}
+
+/* The beam's second aperture axis. */
+static vec3 slit_v(const light *l) { return v3_cross(l->direction, l->slit_u); }
+
+static bool in_aperture(const light *l, vec3 lateral)
+{
+    if (l->beam_radius > 0)
+        return v3_length2(lateral) <= l->beam_radius * l->beam_radius;
+    return fabs(v3_dot(lateral, l->slit_u)) <= 0.5 * l->slit_w && fabs(v3_dot(lateral, slit_v(l))) <= 0.5 * l->slit_h;
+}
+
+bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale)
+{
+    switch (l->kind) {
+    case LIGHT_POINT:
+    case LIGHT_SPOT: {
+        vec3 to = v3_sub(l->position, p);
+        double dist = v3_length(to);
+        if (!(dist > 0))
+            return false;
+        *to_light = v3_scale(to, 1 / dist);
+        *scale = course_attenuation(l, dist);
+        if (l->kind == LIGHT_SPOT)
+            *scale *= light_spot_profile(l, -v3_dot(*to_light, l->direction));
+        return *scale > 0;
+    }
+    case LIGHT_DIRECTIONAL:
+        *to_light = v3_neg(l->direction);
+        *scale = 1;
+        return true;
+    case LIGHT_BEAM: {
+        vec3 q = v3_sub(p, l->position);
+        double along = v3_dot(q, l->direction);
+        if (!(along > 0) || !in_aperture(l, v3_madd(q, l->direction, -along)))
+            return false;
+        *to_light = v3_neg(l->direction);
+        *scale = 1;
+        return true;
+    }
+    }
+    return false;
+}
+
+double light_shadow_distance(const light *l, vec3 org, vec3 to_light)
+{
+    (void)to_light;
+    switch (l->kind) {
+    case LIGHT_POINT:
+    case LIGHT_SPOT: return v3_length(v3_sub(l->position, org));
+    case LIGHT_BEAM: return fmax(0, v3_dot(v3_sub(org, l->position), l->direction));
+    default: return INFINITY;
+    }
+}
+
+light_bounds light_bounds_of(const scene *s)
+{
+    light_bounds b = {v3(0, 0, 0), 1};
+    const scene_accel *a = s->accel;
+    if (a && a->world_bounds.lo.x <= a->world_bounds.hi.x) {
+        b.centre = v3_scale(v3_add(a->world_bounds.lo, a->world_bounds.hi), 0.5);
+        b.radius = fmax(1e-6, 0.5 * v3_length(v3_sub(a->world_bounds.hi, a->world_bounds.lo)));
+    }
+    return b;
+}
+
+/* A spot's emission, integrated over its cone: 2 pi times the integral of
+ * the profile over cos from cos_outer to 1 (closed form for the smoothstep:
+ * the edge band contributes half its width). */
+static double spot_solid_angle(const light *l)
+{
+    return 2 * M_PI * ((1 - l->cos_inner) + 0.5 * (l->cos_inner - l->cos_outer));
+}
+
+double light_power(const light *l, const light_bounds *b)
+{
+    switch (l->kind) {
+    case LIGHT_POINT: return 4 * M_PI;
+    case LIGHT_SPOT: return spot_solid_angle(l);
+    case LIGHT_DIRECTIONAL: return M_PI * b->radius * b->radius;
+    case LIGHT_BEAM:
+        return l->beam_radius > 0 ? M_PI * l->beam_radius * l->beam_radius : l->slit_w * l->slit_h;
+    }
+    return 0;
+}
+
+/* Two unit vectors completing the unit w to a right-handed frame. */
+static void frame_of(vec3 w, vec3 *a, vec3 *c)
+{
+    vec3 h = fabs(w.x) > 0.5 ? v3(0, 1, 0) : v3(1, 0, 0);
+    *a = v3_normalize(v3_cross(h, w));
+    *c = v3_cross(w, *a);
+}
+
+/* Direction at angle acos(cos_t) around the axis w, azimuth 2 pi u. */
+static vec3 around(vec3 w, double cos_t, double u)
+{
+    vec3 a, c;
+    frame_of(w, &a, &c);
+    double sin_t = sqrt(fmax(0, 1 - cos_t * cos_t)), phi = 2 * M_PI * u;
+    return v3_add(v3_scale(w, cos_t), v3_add(v3_scale(a, sin_t * cos(phi)), v3_scale(c, sin_t * sin(phi))));
+}
+
+ray light_emit(const light *l, const light_bounds *b, const double u[4], double *weight)
+{
+    *weight = 1;
+    switch (l->kind) {
+    case LIGHT_POINT:
+        return ray_make(l->position, around(v3(0, 0, 1), 1 - 2 * u[0], u[1]));
+    case LIGHT_SPOT: {
+        /* Uniform over the outer cone; the profile weights the photon. */
+        double cos_t = 1 - u[0] * (1 - l->cos_outer);
+        *weight = light_spot_profile(l, cos_t) * 2 * M_PI * (1 - l->cos_outer) / spot_solid_angle(l);
+        return ray_make(l->position, around(l->direction, cos_t, u[1]));
+    }
+    case LIGHT_DIRECTIONAL: {
+        /* A visible sun spreads its directions over its disk. */
+        vec3 d = l->direction;
+        if (l->angular_radius > 0)
+            d = around(d, 1 - u[2] * (1 - cos(l->angular_radius)), u[3]);
+        vec3 a, c;
+        frame_of(d, &a, &c);
+        double r = b->radius * sqrt(u[0]), phi = 2 * M_PI * u[1];
+        vec3 org = v3_madd(b->centre, d, -2 * b->radius);
+        org = v3_add(org, v3_add(v3_scale(a, r * cos(phi)), v3_scale(c, r * sin(phi))));
+        return ray_make(org, d);
+    }
+    case LIGHT_BEAM: {
+        vec3 off;
+        if (l->beam_radius > 0) {
+            vec3 a, c;
+            frame_of(l->direction, &a, &c);
+            double r = l->beam_radius * sqrt(u[0]), phi = 2 * M_PI * u[1];
+            off = v3_add(v3_scale(a, r * cos(phi)), v3_scale(c, r * sin(phi)));
+        } else {
+            off = v3_add(v3_scale(l->slit_u, (u[0] - 0.5) * l->slit_w), v3_scale(slit_v(l), (u[1] - 0.5) * l->slit_h));
+        }
+        return ray_make(v3_add(l->position, off), l->direction);
+    }
+    }
+    return ray_make(v3(0, 0, 0), v3(0, 0, 1));
+}
+
+double light_photon_attenuation(const light *l, double dist)
+{
+    if (l->kind != LIGHT_POINT && l->kind != LIGHT_SPOT)
+        return 1;
+    return course_attenuation(l, dist) * dist * dist;
+}

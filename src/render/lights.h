@@ -1,0 +1,56 @@
+/* lights.h - what each kind of light sends: the direction and strength of
+ * its light at a surface point (for the shadow rays of direct lighting), and
+ * photons leaving it (for caustics, render/photon_trace.h). Point and spot
+ * lights are positions with an intensity, directional lights and beams carry
+ * an irradiance across their direction. */
+#ifndef PRISM_LIGHTS_H
+#define PRISM_LIGHTS_H
+
+#include <stdbool.h>
+
+#include "../math/ray.h"
+#include "../scene/scene.h"
+
+/* Light of l arriving at p: *to_light (unit) points towards the light and
+ * *scale is the course's distance attenuation f (point, spot) times the
+ * spot's cone profile; a beam gives 1 inside its aperture's prism of light.
+ * Returns false where l sends nothing to p. */
+bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale);
+
+/* Length of the shadow ray from org towards the light along to_light:
+ * the distance to a point or spot light, to a beam's aperture plane, or
+ * infinity for a directional light. */
+double light_shadow_distance(const light *l, vec3 org, vec3 to_light);
+
+/* The spot's profile at cos_angle off its axis: 1 inside the inner cone, 0
+ * outside the outer, smoothstep in cos between. */
+double light_spot_profile(const light *l, double cos_angle);
+
+/* Where photons leave from: the sphere around the scene's bounded objects,
+ * which directional lights cover with a disk. */
+typedef struct {
+    vec3 centre;
+    double radius;
+} light_bounds;
+
+light_bounds light_bounds_of(const scene *s);
+
+/* The light's power per unit of its colour's spectrum (W for colour 1):
+ * 4 pi for a point light, the profile-weighted solid angle of a spot, the
+ * aperture's area for a beam, the covering disk's area for a directional
+ * light. Intensities and irradiances multiply it per wavelength. */
+double light_power(const light *l, const light_bounds *b);
+
+/* A photon leaving l from four uniform numbers in [0,1): its ray (unit
+ * direction) and its share of light_power (1 where the light emits
+ * uniformly, the cone profile over a spot's solid angle). */
+ray light_emit(const light *l, const light_bounds *b, const double u[4], double *weight);
+
+/* What the course's attenuation does to a photon that has travelled dist
+ * from a point or spot light: f(dist) dist^2, so that photons, whose density
+ * falls as 1/dist^2, deposit the irradiance I f(dist) cos that the shadow
+ * rays give (1 for the physical default f = 1/d^2 beyond unit distance).
+ * 1 for directional lights and beams. */
+double light_photon_attenuation(const light *l, double dist);
+
+#endif

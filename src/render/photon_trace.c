@@ -1,0 +1,221 @@
+/* photon_trace.c - following photons from the lights; see photon_trace.h. */
+#include "photon_trace.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "../math/float_err.h"
+#include "../optics/dispersion.h"
+#include "../optics/reflect_refract.h"
+#include "../optics/spectrum.h"
+#include "sampler.h"
+#include "scene_trace.h"
+#include "whitted.h"
+
+void photon_list_free(photon_list *l)
+{
+    free(l->v);
+    l->v = NULL;
+    l->n = l->cap = 0;
+}
+
+static bool photon_list_push(photon_list *l, const photon *p)
+{
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 1024;
+        photon *v = realloc(l->v, cap * sizeof *v);
+        if (!v)
+            return false;
+        l->v = v, l->cap = cap;
+    }
+    l->v[l->n++] = *p;
+    return true;
+}
+
+bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
+{
+    ps->s = s;
+    ps->max_depth = max_depth;
+    ps->bounds = light_bounds_of(s);
+    ps->n_lights = 0;
+    ps->lights = malloc((s->n_lights + 1) * sizeof *ps->lights);
+    ps->cdf = malloc((s->n_lights + 1) * sizeof *ps->cdf);
+    ps->power = malloc((s->n_lights + 1) * sizeof *ps->power);
+    if (!ps->lights || !ps->cdf || !ps->power) {
+        photon_source_free(ps);
+        return false;
+    }
+    double total = 0;
+    ps->cdf[0] = 0;
+    for (size_t i = 0; i < s->n_lights; i++) {
+        const light *l = &s->lights[i];
+        double p = light_power(l, &ps->bounds);
+        /* Chosen by power; the brightest channel stands for the colour. */
+        double choose = p * rgb_max(l->color);
+        if (!(choose > 0) || !isfinite(choose))
+            continue;
+        ps->lights[ps->n_lights] = l;
+        ps->power[ps->n_lights] = p;
+        total += choose;
+        ps->cdf[++ps->n_lights] = total;
+    }
+    for (size_t i = 1; i <= ps->n_lights; i++)
+        ps->cdf[i] /= total;
+    return true;
+}
+
+void photon_source_free(photon_source *ps)
+{
+    free(ps->lights);
+    free(ps->cdf);
+    free(ps->power);
+    ps->lights = NULL, ps->cdf = ps->power = NULL;
+    ps->n_lights = 0;
+}
+
+/* The photon's random number for (bounce, dim). */
+static double rnd(uint64_t key, uint32_t bounce, uint32_t dim) { return sample_1d(key, bounce, dim); }
+
+static bool has_diffuse(const material *m)
+{
+    return !rgb_is_black(m->color[MAT_KD]) || m->color_map[MAT_KD] >= 0;
+}
+
+static double reflectance_at(rgb c, double lambda) { return rgb_to_spectrum(c, lambda, SPECTRUM_REFLECTANCE); }
+
+static double interior_index(const material *m, double lambda)
+{
+    return m->disp.kind != DISPERSION_NONE ? dispersion_index(&m->disp, lambda) : m->scalar[MAT_INDEX];
+}
+
+/* A photon in flight: RGB (lambda 0) until a dispersive surface. */
+typedef struct {
+    double lambda;  /* its stratum's wavelength, used from the first dispersive surface on */
+    bool spectral;
+    rgb power;      /* RGB power, or the spectral power in .r */
+} flight;
+
+/* The photon becomes its single wavelength: the light's colour and the
+ * path's weight so far become their spectra at lambda. */
+static void go_spectral(flight *f, rgb light_color)
+{
+    rgb c = rgb_mul(light_color, f->power);
+    f->power = rgb_make(rgb_to_spectrum(c, f->lambda, SPECTRUM_ILLUMINANT), 0, 0);
+    f->spectral = true;
+}
+
+static bool dispersive(const material *m)
+{
+    return m->disp.kind != DISPERSION_NONE && material_is_transmissive(m);
+}
+
+bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, uint64_t count, uint64_t n_pass,
+                        photon_list *out, photon_stats *stats)
+{
+    const scene *s = ps->s;
+    if (!photon_source_any(ps))
+        return true;
+    for (uint64_t i = first; i < first + count; i++) {
+        uint64_t key = ((uint64_t)pass << 40) | i; /* photon indices stay below 2^40 */
+        /* Light by power, wavelength in this photon's stratum of the pass. */
+        double ul = rnd(key, 0, 0);
+        size_t li = 0;
+        while (li + 1 < ps->n_lights && ps->cdf[li + 1] <= ul)
+            li++;
+        const light *l = ps->lights[li];
+        double p_light = ps->cdf[li + 1] - ps->cdf[li];
+        double u[4] = {rnd(key, 0, 2), rnd(key, 0, 3), rnd(key, 0, 4), rnd(key, 0, 5)};
+        double weight;
+        ray r = light_emit(l, &ps->bounds, u, &weight);
+        /* In RGB, power holds the path's weight; the light's colour joins
+         * it when stored (or as a spectrum at a dispersive surface). */
+        flight f = {PRISM_LAMBDA_MIN + (i + rnd(key, 0, 1)) * (PRISM_LAMBDA_MAX - PRISM_LAMBDA_MIN) / n_pass, false,
+                    rgb_gray(weight * ps->power[li] / p_light)};
+        if (stats)
+            stats->traced++;
+        if (!(f.power.r > 0))
+            continue;
+        int medium = -1;   /* object whose inside the photon travels through */
+        double travelled = 0;
+        for (int bounce = 0; bounce <= ps->max_depth; bounce++) {
+            surface_hit h;
+            if (stats)
+                stats->segments++;
+            if (!scene_intersect(s, &r, INFINITY, &h, NULL))
+                break;
+            double seg = h.t * v3_length(r.dir);
+            travelled += seg;
+            if (medium >= 0) {
+                const material *med = &s->materials[s->objects[medium].material];
+                if (med->transmission == TRANSMIT_DISTANCE) {
+                    rgb kt = med->color[MAT_KT];
+                    if (f.spectral)
+                        f.power.r *= pow(reflectance_at(kt, f.lambda), seg);
+                    else
+                        f.power = rgb_mul(f.power, rgb_make(pow(kt.r, seg), pow(kt.g, seg), pow(kt.b, seg)));
+                }
+            }
+            material m;
+            surface_material(s, &h, &m);
+            if (bounce > 0 && has_diffuse(&m)) {
+                double att = light_photon_attenuation(l, travelled);
+                rgb pw = f.spectral ? f.power : rgb_mul(f.power, l->color);
+                photon ph = {{(float)h.p.x, (float)h.p.y, (float)h.p.z},
+                             {(float)r.dir.x, (float)r.dir.y, (float)r.dir.z},
+                             f.spectral ? (float)f.lambda : 0,
+                             {(float)(pw.r * att), (float)(pw.g * att), (float)(pw.b * att)}};
+                if (!photon_list_push(out, &ph))
+                    return false;
+                if (stats)
+                    stats->stored++;
+            }
+            if (bounce == ps->max_depth)
+                break;
+            if (!f.spectral && dispersive(&m))
+                go_spectral(&f, l->color);
+            /* The specular split (at the photon's wavelength once spectral),
+             * with the eye path's side rules: the course model (Fresnel
+             * none) decides the side by the shading normal and reflects only
+             * off the outside. */
+            const object *ob = &s->objects[h.object];
+            bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
+            bool front = v3_dot(r.dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
+            bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
+            vec3 N = front ? h.ns : v3_neg(h.ns), Ng = front ? h.ng : v3_neg(h.ng);
+            if (f.spectral)
+                for (int c = MAT_KS; c < MAT_N_COLORS; c++)
+                    m.color[c] = rgb_gray(reflectance_at(m.color[c], f.lambda));
+            if (m.fresnel == FRESNEL_NONE && !enter)
+                m.color[MAT_KR] = rgb_gray(0);
+            bool transmissive = material_is_transmissive(&m);
+            double eta_out = m.index_outside, eta_in = f.spectral ? interior_index(&m, f.lambda) : m.scalar[MAT_INDEX];
+            double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
+            double cos_i = fmin(1, fabs(v3_dot(r.dir, N)));
+            vec3 T = v3(0, 0, 0);
+            bool tir = transmissive && !refract_dir(r.dir, N, eta_i, eta_t, &T);
+            rgb w_r, w_t;
+            whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+            if (!transmissive || tir)
+                w_t = rgb_gray(0);
+            /* Russian roulette on the brightest channel: survive with
+             * probability min(1, total), then reflect or transmit in
+             * proportion; the power is divided by the probability, so for a
+             * grey split it stays constant where total <= 1. */
+            double wr = rgb_max(w_r), wt = rgb_max(w_t), total = wr + wt;
+            if (!(total > 0))
+                break;
+            double survive = fmin(1, total);
+            double uc = rnd(key, (uint32_t)bounce + 1, 0);
+            if (uc >= survive)
+                break;
+            bool reflect = uc < survive * (wr / total);
+            double p_choice = survive * (reflect ? wr : wt) / total;
+            f.power = rgb_scale(rgb_mul(f.power, reflect ? w_r : w_t), 1 / p_choice);
+            vec3 d = reflect ? reflect_dir(r.dir, N) : T;
+            r = ray_make(offset_ray_origin(h.p, h.p_err, Ng, d), d);
+            if (!reflect)
+                medium = enter ? (int)h.object : -1;
+        }
+    }
+    return true;
+}

@@ -1,0 +1,381 @@
+/* sppm.c - the passes of stochastic progressive photon mapping; see sppm.h.
+ * Work is split into items (photon chunks, image rows) handed out from an
+ * atomic counter; every item writes only its own output, and the photon
+ * chunks are joined in chunk order, so the bytes do not depend on the
+ * number of threads. */
+#include "sppm.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../base/error.h"
+#include "../math/float_err.h"
+#include "../optics/reflect_refract.h"
+#include "../optics/spectrum.h"
+#include "camera.h"
+#include "photon_grid.h"
+#include "photon_trace.h"
+#include "sampler.h"
+#include "scene_trace.h"
+#include "whitted.h"
+
+enum { PHOTON_CHUNK = 8192 };
+
+/* ---- a parallel loop ---------------------------------------------------- */
+
+typedef void (*item_fn)(void *ctx, size_t item);
+
+typedef struct {
+    item_fn fn;
+    void *ctx;
+    size_t n_items;
+    atomic_size_t next;
+} parallel_loop;
+
+static void *loop_worker(void *arg)
+{
+    parallel_loop *l = arg;
+    for (size_t i; (i = atomic_fetch_add(&l->next, 1)) < l->n_items;)
+        l->fn(l->ctx, i);
+    return NULL;
+}
+
+static void parallel_for(int n_threads, size_t n_items, item_fn fn, void *ctx)
+{
+    parallel_loop l = {fn, ctx, n_items, 0};
+    pthread_t th[256];
+    int started = 0;
+    for (int i = 1; i < n_threads && i < 256; i++) {
+        if (pthread_create(&th[started], NULL, loop_worker, &l) != 0)
+            break; /* fewer threads: the same result, later */
+        started++;
+    }
+    loop_worker(&l);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+}
+
+static double now_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* ---- visible points ----------------------------------------------------- */
+
+typedef struct {
+    vec3 p, n;  /* n: shading normal on the side the eye path arrived from */
+    rgb kd;     /* diffuse reflectance at the point */
+    rgb beta;   /* the eye path's weight up to it */
+} visible_point;
+
+static bool has_diffuse(const material *m)
+{
+    return !rgb_is_black(m->color[MAT_KD]) || m->color_map[MAT_KD] >= 0;
+}
+
+/* The eye path r to its first diffuse hit. At a mirror or glass surface it
+ * goes one way, reflected or transmitted, chosen in proportion to the split's
+ * weights (and weighted by their inverse), with the same side rules as
+ * photon_trace.c. Glass refracts it at its RGB index (n_d for a dispersive
+ * glass): caustics seen through a dispersive glass are placed at n_d. */
+static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t key, visible_point *vp)
+{
+    rgb beta = rgb_gray(1);
+    int medium = -1;
+    for (int depth = 0; depth <= max_depth; depth++) {
+        surface_hit h;
+        if (!scene_intersect(s, &r, INFINITY, &h, NULL))
+            return false;
+        if (medium >= 0) {
+            const material *med = &s->materials[s->objects[medium].material];
+            if (med->transmission == TRANSMIT_DISTANCE) {
+                double d = h.t * v3_length(r.dir);
+                rgb kt = med->color[MAT_KT];
+                beta = rgb_mul(beta, rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d)));
+            }
+        }
+        material m;
+        surface_material(s, &h, &m);
+        const object *ob = &s->objects[h.object];
+        bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
+        bool front = v3_dot(r.dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
+        bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
+        vec3 N = front ? h.ns : v3_neg(h.ns), Ng = front ? h.ng : v3_neg(h.ng);
+        if (has_diffuse(&m)) {
+            vp->p = h.p, vp->n = N, vp->kd = m.color[MAT_KD], vp->beta = beta;
+            return true;
+        }
+        if (depth == max_depth)
+            return false;
+        if (m.fresnel == FRESNEL_NONE && !enter)
+            m.color[MAT_KR] = rgb_gray(0);
+        bool transmissive = material_is_transmissive(&m);
+        double eta_out = m.index_outside, eta_in = m.scalar[MAT_INDEX];
+        double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
+        double cos_i = fmin(1, fabs(v3_dot(r.dir, N)));
+        vec3 T = v3(0, 0, 0);
+        bool tir = transmissive && !refract_dir(r.dir, N, eta_i, eta_t, &T);
+        rgb w_r, w_t;
+        whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
+        if (!transmissive || tir)
+            w_t = rgb_gray(0);
+        double pr = rgb_max(w_r), pt = rgb_max(w_t);
+        if (!(pr + pt > 0))
+            return false;
+        double p_reflect = pr / (pr + pt);
+        bool reflect = sample_1d(key, (uint32_t)depth, 7) < p_reflect;
+        beta = rgb_mul(beta, reflect ? rgb_scale(w_r, 1 / p_reflect) : rgb_scale(w_t, 1 / (1 - p_reflect)));
+        vec3 d = reflect ? reflect_dir(r.dir, N) : T;
+        r = ray_make(offset_ray_origin(h.p, h.p_err, Ng, d), d);
+        if (!reflect)
+            medium = enter ? (int)h.object : -1;
+    }
+    return false;
+}
+
+/* ---- the render --------------------------------------------------------- */
+
+typedef struct {
+    double r, n;   /* radius, accumulated photon count */
+    double tau[3]; /* flux, rescaled as the radius shrinks */
+} pixel_state;
+
+typedef struct {
+    const scene *s;
+    const prism_render_options *opt;
+    camera cam;
+    int x0, y0, x1, y1;
+    uint32_t pass;
+    /* photons */
+    photon_source src;
+    uint64_t n_photons;
+    photon_list *chunks;
+    photon_stats *chunk_stats;
+    atomic_int out_of_memory;
+    photon_grid grid;
+    /* pixels */
+    pixel_state *px;
+    uint64_t *row_gathered;
+    double *row_radius_sum; /* per row: sum of radii of visible points, for the next cell size */
+    uint32_t *row_vps;
+} sppm_ctx;
+
+static void trace_chunk(void *vctx, size_t chunk)
+{
+    sppm_ctx *c = vctx;
+    uint64_t first = (uint64_t)chunk * PHOTON_CHUNK;
+    uint64_t count = c->n_photons - first < PHOTON_CHUNK ? c->n_photons - first : PHOTON_CHUNK;
+    if (!photon_trace_range(&c->src, c->pass, first, count, c->n_photons, &c->chunks[chunk], &c->chunk_stats[chunk]))
+        atomic_store(&c->out_of_memory, 1);
+}
+
+typedef struct {
+    const visible_point *vp;
+    bool gray;
+    double phi[3];
+    uint64_t m;
+} gather_acc;
+
+static void gather_one(void *user, const grid_photon *q)
+{
+    gather_acc *a = user;
+    /* Only light arriving on the side the eye sees. */
+    if (q->wi[0] * a->vp->n.x + q->wi[1] * a->vp->n.y + q->wi[2] * a->vp->n.z >= 0)
+        return;
+    /* The diffuse reflectance: per channel for an RGB photon, its spectrum
+     * at the wavelength of a spectral one. */
+    double k[3] = {a->vp->kd.r, a->vp->kd.g, a->vp->kd.b};
+    if (q->lambda > 0 && !a->gray)
+        k[0] = k[1] = k[2] = rgb_to_spectrum(a->vp->kd, q->lambda, SPECTRUM_REFLECTANCE);
+    a->phi[0] += k[0] * q->rgb[0];
+    a->phi[1] += k[1] * q->rgb[1];
+    a->phi[2] += k[2] * q->rgb[2];
+    a->m++;
+}
+
+static void gather_row(void *vctx, size_t row)
+{
+    sppm_ctx *c = vctx;
+    const int W = c->opt->width, H = c->opt->height;
+    int py = c->y0 + (int)row;
+    uint64_t gathered = 0, vps = 0;
+    double radius_sum = 0;
+    for (int px = c->x0; px < c->x1; px++) {
+        pixel_state *st = &c->px[(size_t)row * (c->x1 - c->x0) + (px - c->x0)];
+        uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
+        uint64_t key = hash_mix64(pixel_id ^ ((uint64_t)c->pass << 40));
+        double x = (px + sample_1d(key, 0, 0)) / W, y = ((H - 1 - py) + sample_1d(key, 0, 1)) / H;
+        visible_point vp;
+        if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp))
+            continue;
+        vps++;
+        radius_sum += st->r;
+        gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
+        photon_grid_gather(&c->grid, vp.p, st->r, gather_one, &a);
+        gathered += a.m;
+        if (a.m == 0)
+            continue;
+        double n_new = st->n + SPPM_ALPHA * (double)a.m;
+        double shrink2 = n_new / (st->n + (double)a.m);
+        double b[3] = {vp.beta.r, vp.beta.g, vp.beta.b};
+        for (int k = 0; k < 3; k++)
+            st->tau[k] = (st->tau[k] + b[k] * a.phi[k]) * shrink2;
+        st->r *= sqrt(shrink2);
+        st->n = n_new;
+    }
+    c->row_gathered[row] = gathered;
+    c->row_radius_sum[row] = radius_sum;
+    c->row_vps[row] = (uint32_t)vps;
+}
+
+double sppm_default_radius(const scene *s, long photons_per_pass)
+{
+    light_bounds b = light_bounds_of(s);
+    double n = photons_per_pass > 0 ? (double)photons_per_pass : SPPM_DEFAULT_PHOTONS;
+    return 2 * b.radius * sqrt(16 / (M_PI * n));
+}
+
+static int default_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n > 0 ? (int)n : 1;
+}
+
+static void free_chunks(sppm_ctx *c, size_t n_chunks)
+{
+    if (c->chunks)
+        for (size_t i = 0; i < n_chunks; i++)
+            photon_list_free(&c->chunks[i]);
+}
+
+prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0, int y0, int x1, int y1,
+                         prism_image *img, sppm_stats *stats, prism_error *err)
+{
+    long n_photons = opt->photons > 0 ? opt->photons : SPPM_DEFAULT_PHOTONS;
+    int passes = opt->passes > 0 ? opt->passes : SPPM_DEFAULT_PASSES;
+    if (n_photons > ((long)1 << 32))
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "photons per pass %ld outside 1..2^32", n_photons);
+    if (opt->radius < 0 || !isfinite(opt->radius))
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "gather radius %g is not a positive number",
+                               opt->radius);
+    sppm_stats st_local;
+    if (!stats)
+        stats = &st_local;
+    memset(stats, 0, sizeof *stats);
+    sppm_ctx c;
+    memset(&c, 0, sizeof c);
+    c.s = s, c.opt = opt;
+    c.cam = camera_make(&s->camera);
+    c.x0 = x0, c.y0 = y0, c.x1 = x1, c.y1 = y1;
+    c.n_photons = (uint64_t)n_photons;
+    if (!photon_source_init(&c.src, s, opt->max_depth))
+        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon lights");
+    if (!photon_source_any(&c.src)) {
+        photon_source_free(&c.src);
+        return PRISM_OK; /* no light to send photons: no caustics */
+    }
+    size_t n_px = (size_t)(x1 - x0) * (size_t)(y1 - y0), rows = (size_t)(y1 - y0);
+    size_t n_chunks = (size_t)((c.n_photons + PHOTON_CHUNK - 1) / PHOTON_CHUNK);
+    c.px = malloc(n_px * sizeof *c.px);
+    c.row_gathered = malloc(rows * sizeof *c.row_gathered);
+    c.row_radius_sum = malloc(rows * sizeof *c.row_radius_sum);
+    c.row_vps = malloc(rows * sizeof *c.row_vps);
+    c.chunks = calloc(n_chunks, sizeof *c.chunks);
+    c.chunk_stats = calloc(n_chunks, sizeof *c.chunk_stats);
+    photon *merged = NULL;
+    prism_status status = PRISM_OK;
+    if (!c.px || !c.row_gathered || !c.row_radius_sum || !c.row_vps || !c.chunks || !c.chunk_stats) {
+        status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon map");
+        goto done;
+    }
+    double r0 = opt->radius > 0 ? opt->radius : sppm_default_radius(s, n_photons);
+    for (size_t i = 0; i < n_px; i++)
+        c.px[i] = (pixel_state){r0, 0, {0, 0, 0}};
+    int n_threads = opt->n_threads > 0 ? opt->n_threads : default_threads();
+    double cell = r0, t_start = now_seconds();
+    if (opt->progress)
+        opt->progress(opt->progress_user, 0, passes);
+    for (int pass = 0; pass < passes; pass++) {
+        if (opt->cancel && *opt->cancel) {
+            status = prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
+            goto done;
+        }
+        c.pass = (uint32_t)pass;
+        double t0 = now_seconds();
+        memset(c.chunk_stats, 0, n_chunks * sizeof *c.chunk_stats);
+        for (size_t i = 0; i < n_chunks; i++)
+            c.chunks[i].n = 0;
+        parallel_for(n_threads, n_chunks, trace_chunk, &c);
+        size_t total = 0;
+        for (size_t i = 0; i < n_chunks; i++) {
+            total += c.chunks[i].n;
+            stats->photons_traced += c.chunk_stats[i].traced;
+            stats->photons_stored += c.chunk_stats[i].stored;
+        }
+        free(merged);
+        merged = malloc((total ? total : 1) * sizeof *merged);
+        if (atomic_load(&c.out_of_memory) || !merged) {
+            status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photons of a pass");
+            goto done;
+        }
+        for (size_t i = 0, at = 0; i < n_chunks; i++) {
+            memcpy(merged + at, c.chunks[i].v, c.chunks[i].n * sizeof *merged);
+            at += c.chunks[i].n;
+        }
+        if (!photon_grid_build(&c.grid, merged, total, cell)) {
+            status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon grid");
+            goto done;
+        }
+        double t1 = now_seconds();
+        parallel_for(n_threads, rows, gather_row, &c);
+        double radius_sum = 0, vps = 0;
+        for (size_t i = 0; i < rows; i++) {
+            stats->photons_gathered += c.row_gathered[i];
+            radius_sum += c.row_radius_sum[i];
+            vps += c.row_vps[i];
+        }
+        /* The next grid's cells: the mean radius of this pass's visible
+         * points, but no smaller than r0 / 8, so a gather spans at most 17
+         * cells along an axis. */
+        if (vps > 0)
+            cell = fmax(radius_sum / vps, r0 / 8);
+        double t2 = now_seconds();
+        stats->seconds_photons += t1 - t0;
+        stats->seconds_gather += t2 - t1;
+        stats->passes = pass + 1;
+        if (opt->progress)
+            opt->progress(opt->progress_user, pass + 1, passes);
+        if (opt->time_limit > 0 && t2 - t_start >= opt->time_limit)
+            break;
+    }
+    /* L = tau / (pi R^2 N_emitted), added to the Whitted image. */
+    double emitted = (double)stats->passes * (double)c.n_photons;
+    for (size_t i = 0; i < n_px; i++) {
+        const pixel_state *p = &c.px[i];
+        double norm = 1 / (M_PI * p->r * p->r * emitted);
+        float *dst = img->pixels + 3 * i;
+        for (int k = 0; k < 3; k++) {
+            double v = dst[k] + p->tau[k] * norm;
+            dst[k] = v > 0 ? (v < FLT_MAX ? (float)v : FLT_MAX) : 0;
+        }
+    }
+done:
+    free(merged);
+    free_chunks(&c, n_chunks);
+    free(c.chunks);
+    free(c.chunk_stats);
+    photon_grid_free(&c.grid);
+    free(c.px);
+    free(c.row_gathered);
+    free(c.row_radius_sum);
+    free(c.row_vps);
+    photon_source_free(&c.src);
+    return status;
+}

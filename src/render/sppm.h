@@ -1,0 +1,40 @@
+/* sppm.h - caustics by stochastic progressive photon mapping (Hachisuka &
+ * Jensen 2009). Each pass every pixel sends one jittered eye path through
+ * mirrors and glass to its first diffuse hit (its visible point), the lights
+ * send photons (photon_trace.h), and each visible point gathers the photons
+ * within its pixel's radius; the pixel's photon count N, radius R and flux
+ * tau then shrink as N' = N + alpha M, R' = R sqrt(N'/(N + M)),
+ * tau' = (tau + Phi) (R'/R)^2 with alpha = 2/3, so the estimate
+ * tau / (pi R^2 N_emitted) converges. The result is added to the Whitted
+ * image, whose shadow rays do not pass glass while caustics are on (the light
+ * through the glass arrives as photons instead). */
+#ifndef PRISM_SPPM_H
+#define PRISM_SPPM_H
+
+#include "prism.h"
+#include "../scene/scene.h"
+
+#define SPPM_ALPHA (2.0 / 3.0)
+#define SPPM_DEFAULT_PHOTONS 200000
+#define SPPM_DEFAULT_PASSES 32
+
+/* The radius a render starts from when opt->radius is 0: photons of a pass
+ * spread over the scene's bounding sphere (diameter D) would put about 16
+ * in a disk of this radius: D sqrt(16 / (pi N)). */
+double sppm_default_radius(const scene *s, long photons_per_pass);
+
+/* What a caustic render did, for tests and benchmarks. */
+typedef struct {
+    int passes;              /* passes completed */
+    uint64_t photons_traced; /* photons emitted */
+    uint64_t photons_stored;
+    uint64_t photons_gathered; /* photon-visible point pairs within a radius */
+    double seconds_photons, seconds_gather; /* wall time in the two phases */
+} sppm_stats;
+
+/* Adds the caustic radiance of the region x0..x1, y0..y1 of the image of
+ * opt->width x opt->height into img (which holds the region). */
+prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0, int y0, int x1, int y1,
+                         prism_image *img, sppm_stats *stats, prism_error *err);
+
+#endif

@@ -32,6 +32,28 @@ static bool photon_list_push(photon_list *l, const photon *p)
     return true;
 }
 
+enum { PILOT_PHOTONS = 1024 };
+
+/* How many of PILOT_PHOTONS photons of l first meet a surface that is a
+ * mirror or transmissive (a fixed, hashed set of photons). */
+static int specular_first_hits(const photon_source *ps, const light *l)
+{
+    int hits = 0;
+    for (uint64_t j = 0; j < PILOT_PHOTONS; j++) {
+        uint64_t key = ((uint64_t)0xffffff << 40) | j;
+        double u[4] = {sample_1d(key, 0, 2), sample_1d(key, 0, 3), sample_1d(key, 0, 4), sample_1d(key, 0, 5)};
+        double w;
+        ray r = light_emit(l, &ps->bounds, u, &w);
+        surface_hit h;
+        if (!(w > 0) || !scene_intersect(ps->s, &r, INFINITY, &h, NULL))
+            continue;
+        material m;
+        surface_material(ps->s, &h, &m);
+        hits += !rgb_is_black(m.color[MAT_KR]) || m.color_map[MAT_KR] >= 0 || material_is_transmissive(&m);
+    }
+    return hits;
+}
+
 bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
 {
     ps->s = s;
@@ -50,8 +72,10 @@ bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *l = &s->lights[i];
         double p = light_power(l, &ps->bounds);
-        /* Chosen by power; the brightest channel stands for the colour. */
-        double choose = p * rgb_max(l->color);
+        /* Chosen by the power that can make caustics: the brightest channel
+         * times the share of pilot photons whose first hit is a mirror or
+         * glass (plus one, so no light that might is left out). */
+        double choose = p * rgb_max(l->color) * (specular_first_hits(ps, l) + 1) / (PILOT_PHOTONS + 1);
         if (!(choose > 0) || !isfinite(choose))
             continue;
         ps->lights[ps->n_lights] = l;

@@ -219,6 +219,15 @@ static void gather_row(void *vctx, size_t row)
         radius_sum += st->r;
         gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
         photon_grid_gather(&c->grid, vp.p, st->r, gather_one, &a);
+        if (st->n == 0 && a.m > SPPM_START_PHOTONS) {
+            /* A pixel's first photons: where they are dense, start from the
+             * radius that would hold about SPPM_START_PHOTONS of them (as if
+             * they were spread evenly over the disk), so bright caustics are
+             * not blurred by the scene-wide starting radius. */
+            st->r *= sqrt((double)SPPM_START_PHOTONS / (double)a.m);
+            a = (gather_acc){&vp, a.gray, {0, 0, 0}, 0};
+            photon_grid_gather(&c->grid, vp.p, st->r, gather_one, &a);
+        }
         gathered += a.m;
         if (a.m == 0)
             continue;

@@ -20,7 +20,10 @@
 
 /* The radius a render starts from when opt->radius is 0: photons of a pass
  * spread over the scene's bounding sphere (diameter D) would put about 16
- * in a disk of this radius: D sqrt(16 / (pi N)). */
+ * in a disk of this radius: D sqrt(16 / (pi N)). Where a pixel's first
+ * gather finds more than SPPM_START_PHOTONS photons, its radius is first
+ * narrowed to hold about that many. */
+#define SPPM_START_PHOTONS 100
 double sppm_default_radius(const scene *s, long photons_per_pass);
 
 /* What a caustic render did, for tests and benchmarks. */

@@ -489,6 +489,8 @@ static bool item(parser *p)
         return camera_block(p);
     if (rp_is_word(p, "point_light") || rp_is_word(p, "directional_light") || rp_is_word(p, "ambient_light"))
         return light_block(p);
+    if (rp_is_word(p, "spot_light") || rp_is_word(p, "beam_light"))
+        return rp_aimed_light_block(p);
     if (rp_is_word(p, "material")) {
         ray_token key = p->tok;
         rp_next(p);
@@ -500,7 +502,8 @@ static bool item(parser *p)
         transform id = xf_identity();
         return element(p, &id);
     }
-    return rp_expected(p, "a camera, a light (point_light, directional_light, ambient_light), 'material =', a "
+    return rp_expected(p, "a camera, a light (point_light, directional_light, spot_light, beam_light, "
+                       "ambient_light), 'material =', a "
                        "background, a geometry, a transform or a group");
 }
 

@@ -78,4 +78,7 @@ bool rp_add_object(parser *p, object *o, const material *m);
 int rp_common_field(parser *p, material *m);
 bool rp_trimesh(parser *p, const transform *xf);
 
+/* spot_light and beam_light blocks (ray_parser_lights.c). */
+bool rp_aimed_light_block(parser *p);
+
 #endif

@@ -7,6 +7,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -55,12 +56,41 @@ typedef struct prism_scene prism_scene;
 PRISM_API prism_status prism_scene_create_default(prism_scene **out, prism_error *err);
 /* Loads a .ray scene, or a .ply/.obj mesh framed by a default camera and light. */
 PRISM_API prism_status prism_scene_load(const char *path, prism_scene **out, prism_error *err);
+/* Parses a .ray scene held in memory (standard input, a generator's output):
+ * name is used in messages, files it names are found under base_dir ("" or
+ * NULL: the working directory). */
+PRISM_API prism_status prism_scene_load_ray_text(const char *text, size_t len, const char *name,
+                                                 const char *base_dir, prism_scene **out, prism_error *err);
 PRISM_API void prism_scene_free(prism_scene *scene);
 /* Width/height the scene's camera asks for (aspect ratio) given a width. */
 PRISM_API double prism_scene_aspect(const prism_scene *scene);
 /* Optional environment cube map: any one face file; the other five are found
  * by name (pos/neg/positive/negative + x/y/z). */
 PRISM_API prism_status prism_scene_set_cubemap(prism_scene *scene, const char *face_path, prism_error *err);
+
+/* What a loaded scene holds (prism_scene_get_info). */
+#define PRISM_MAX_OBJECT_KINDS 16
+typedef struct {
+    size_t n_objects;                        /* objects placed (a mesh object counts once) */
+    size_t n_by_kind[PRISM_MAX_OBJECT_KINDS]; /* by kind; prism_object_kind_name(k) names kind k */
+    size_t n_triangles;                      /* of all mesh objects */
+    size_t n_lights;                         /* every light source, of any kind */
+    size_t n_point_lights, n_directional_lights;
+    size_t n_materials, n_textures;
+    size_t n_unbounded;                      /* objects without finite bounds (planes) */
+    double bounds_lo[3], bounds_hi[3];       /* world box of the bounded objects; lo > hi when none */
+    size_t texture_bytes, mesh_bytes;        /* decoded texels and mesh arrays in memory */
+    int has_ambient;                         /* a non-black ambient light */
+    int has_emission;                        /* an object whose material emits (ke) */
+    int has_cubemap;
+    double eye[3], look[3], up[3];           /* the camera as the scene gives it (raw vectors) */
+    double fov_deg;                          /* full vertical angle of the scene's frame */
+    double aspect;                           /* width / height the scene asks for */
+} prism_scene_info;
+
+PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *info);
+/* "sphere", "box", ...; "object" for a kind without a name. */
+PRISM_API const char *prism_object_kind_name(int kind);
 
 /* ---- rendering --------------------------------------------------------- */
 
@@ -99,9 +129,39 @@ PRISM_API void prism_image_free(prism_image *img);
  * course renderer does. The file appears whole or not at all (temp + rename). */
 PRISM_API prism_status prism_image_write(const prism_image *img, const char *path, int compat_quantize,
                                          prism_error *err);
+
+/* Image file formats. */
+typedef enum {
+    PRISM_FORMAT_PNG = 0, /* sRGB, 8 bit */
+    PRISM_FORMAT_PPM,     /* binary P6, sRGB, 8 bit */
+    PRISM_FORMAT_PFM      /* linear float RGB, little endian */
+} prism_image_format;
+
+/* The format of a path's extension ("out.PNG") or of a bare name ("pfm"),
+ * case-insensitive; -1 when unknown. */
+PRISM_API int prism_image_format_from_name(const char *path_or_name);
+/* "png", "ppm", ... ("unknown" for anything else). */
+PRISM_API const char *prism_image_format_name(int format);
 /* Whether prism_image_write knows the path's extension (so a CLI can refuse
  * before rendering). */
 PRISM_API int prism_image_format_known(const char *path);
+
+typedef struct {
+    int format;          /* a prism_image_format, or -1: by the path's extension */
+    int compat_quantize; /* 8-bit formats: floor(255*clamp(c)), no sRGB curve (the course's output) */
+} prism_image_write_options;
+
+/* format -1, everything else 0. */
+PRISM_API void prism_image_write_options_default(prism_image_write_options *wo);
+/* Writes to path through a temporary file renamed into place: the file
+ * appears whole or not at all, and no temporary file is left on any error.
+ * A write error names its cause ("cannot write: No space left on device"). */
+PRISM_API prism_status prism_image_write_with(const prism_image *img, const char *path,
+                                              const prism_image_write_options *wo, prism_error *err);
+/* Writes to an open stream (standard output, a pipe, a device) and flushes
+ * it; wo->format must be set. name is used in error messages only. */
+PRISM_API prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const char *name,
+                                                const prism_image_write_options *wo, prism_error *err);
 PRISM_API prism_status prism_image_read_pfm(const char *path, prism_image **out, prism_error *err);
 
 /* ---- meshes and the ray kernel (prism trace-rays) ----------------------- */

@@ -5,34 +5,25 @@
 #include <string.h>
 
 #include "prism.h"
+#include "cli.h"
 #include "commands.h"
-
-static const char usage[] = "usage: prism info MESH [--spatial-splits]";
 
 int cmd_info(int argc, char **argv)
 {
-    const char *path = NULL;
     int spatial = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--spatial-splits")) {
-            spatial = 1;
-        } else if (argv[i][0] == '-' && argv[i][1]) {
-            fprintf(stderr, "prism info: unknown option %s; %s\n", argv[i], usage);
-            return 2;
-        } else if (!path) {
-            path = argv[i];
-        } else {
-            fprintf(stderr, "prism info: unexpected argument %s; %s\n", argv[i], usage);
-            return 2;
-        }
-    }
-    if (!path) {
-        fprintf(stderr, "prism info: needs a MESH; %s\n", usage);
-        return 2;
-    }
+    const cli_option options[] = {
+        CLI_FLAG("spatial-splits", 0, &spatial, "build an SBVH (split references of straddling triangles)"),
+        CLI_END,
+    };
+    const cli_command cmd = {"info", "MESH", "Prints a mesh's size and the statistics of its BVH.", NULL, options, 1,
+                             1};
+    int first;
+    int status = cli_parse(&cmd, argc, argv, &first);
+    if (status != CLI_CONTINUE)
+        return status;
+    const char *path = argv[first];
     prism_error err;
     memset(&err, 0, sizeof err);
-    char msg[1200];
     prism_mesh *mesh = NULL;
     prism_accel *accel = NULL;
     prism_status st = prism_mesh_load(path, &mesh, &err);
@@ -41,10 +32,9 @@ int cmd_info(int argc, char **argv)
         st = prism_accel_build(mesh, &bo, &accel, &err);
     }
     if (st != PRISM_OK) {
-        prism_error_format(&err, msg, sizeof msg);
-        fprintf(stderr, "prism info: %s\n", msg);
+        cli_report(&err);
         prism_mesh_free(mesh);
-        return st == PRISM_ERR_IO ? 1 : 2;
+        return cli_exit_status(st, 0);
     }
     prism_accel_stats s;
     prism_accel_get_stats(accel, &s);

@@ -7,12 +7,12 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "prism.h"
+#include "cli.h"
 #include "commands.h"
-
-static const char usage[] =
-    "usage: prism trace-rays MESH RAYS -o OUT [--occluded] [--repeat N] [--threads N] [--spatial-splits]";
+#include "output.h"
 
 static double now_s(void)
 {
@@ -30,114 +30,96 @@ static double cpu_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static int bad_usage(const char *what, const char *arg)
-{
-    /* One line: what went wrong, then the usage. */
-    fprintf(stderr, "prism trace-rays: %s%s%s; %s\n", what, arg ? " " : "", arg ? arg : "", usage);
-    return 2;
-}
-
-static int parse_count(const char *s, int lo, int hi, int *out)
-{
-    char *e;
-    errno = 0;
-    long v = strtol(s, &e, 10);
-    if (errno || e == s || *e || v < lo || v > hi)
-        return -1;
-    *out = (int)v;
-    return 0;
-}
-
 /* Reads the whole ray file; records are little-endian float32 (the host order on x86-64/arm64). */
 static int read_rays(const char *path, prism_ray_record **rays, size_t *n)
 {
     FILE *f = fopen(path, "rb");
     if (!f) {
-        fprintf(stderr, "prism trace-rays: %s: %s\n", path, strerror(errno));
-        return 1;
+        cli_error("%s: cannot open the ray file: %s", path, strerror(errno));
+        return CLI_EXIT_USAGE;
     }
     long len = -1;
     if (fseek(f, 0, SEEK_END) == 0)
         len = ftell(f);
     rewind(f);
     if (len < 0 || len % (long)sizeof(prism_ray_record) != 0) {
-        fprintf(stderr, "prism trace-rays: %s: size is not a multiple of %zu bytes\n", path,
-                sizeof(prism_ray_record));
+        cli_error("%s: a ray file's size is a multiple of %zu bytes; this one is not", path,
+                  sizeof(prism_ray_record));
         fclose(f);
-        return 2;
+        return CLI_EXIT_USAGE;
     }
     *n = (size_t)len / sizeof(prism_ray_record);
     *rays = malloc(*n ? *n * sizeof **rays : 1);
     if (!*rays || fread(*rays, sizeof **rays, *n, f) != *n) {
-        fprintf(stderr, "prism trace-rays: %s: %s\n", path, *rays ? "read error" : "out of memory");
+        cli_error("%s: %s", path, *rays ? "read error" : "out of memory");
         free(*rays);
         *rays = NULL;
         fclose(f);
-        return 1;
+        return CLI_EXIT_FAILURE;
     }
     fclose(f);
     return 0;
 }
 
-/* Writes data to path via path.tmp and rename, so OUT appears whole or not at all. */
-static int write_atomic(const char *path, const void *data, size_t size)
+/* Writes data to path via a temporary file and rename, so OUT appears whole
+ * or not at all; a FIFO or a device (/dev/null) is written in place. */
+static int write_atomic(const char *path, const void *data, size_t size, int is_stream)
 {
     size_t len = strlen(path);
-    char *tmp = malloc(len + 5);
-    if (!tmp)
-        return 1;
-    memcpy(tmp, path, len);
-    memcpy(tmp + len, ".tmp", 5);
-    FILE *f = fopen(tmp, "wb");
-    int ok = f && fwrite(data, 1, size, f) == size;
-    if (f && fclose(f) != 0)
-        ok = 0;
-    if (ok && rename(tmp, path) != 0)
-        ok = 0;
-    if (!ok) {
-        fprintf(stderr, "prism trace-rays: %s: %s\n", path, strerror(errno));
-        remove(tmp);
+    char *tmp = malloc(len + 32);
+    if (!tmp) {
+        cli_error("out of memory");
+        return CLI_EXIT_FAILURE;
+    }
+    snprintf(tmp, len + 32, "%s.tmp%ld", path, (long)getpid());
+    const char *target = is_stream ? path : tmp;
+    errno = 0;
+    FILE *f = fopen(target, "wb");
+    int e = 0;
+    if (!f || fwrite(data, 1, size, f) != size)
+        e = errno ? errno : EIO;
+    if (f && fclose(f) != 0 && !e)
+        e = errno;
+    if (!e && !is_stream && rename(tmp, path) != 0)
+        e = errno;
+    if (e) {
+        cli_error("%s: cannot write: %s", path, strerror(e));
+        if (!is_stream)
+            remove(tmp);
     }
     free(tmp);
-    return ok ? 0 : 1;
+    return e ? CLI_EXIT_FAILURE : 0;
 }
 
 int cmd_trace_rays(int argc, char **argv)
 {
-    const char *mesh_path = NULL, *rays_path = NULL, *out_path = NULL;
+    const char *out_path = NULL;
     int occluded = 0, repeat = 1, n_threads = 1, spatial = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-o")) {
-            if (++i >= argc)
-                return bad_usage("-o needs a file", NULL);
-            out_path = argv[i];
-        } else if (!strcmp(a, "--occluded")) {
-            occluded = 1;
-        } else if (!strcmp(a, "--spatial-splits")) {
-            spatial = 1;
-        } else if (!strcmp(a, "--repeat")) {
-            if (++i >= argc || parse_count(argv[i], 1, 1000000, &repeat))
-                return bad_usage("--repeat needs a count >= 1", NULL);
-        } else if (!strcmp(a, "--threads")) {
-            if (++i >= argc || parse_count(argv[i], 0, 1024, &n_threads))
-                return bad_usage("--threads needs a count >= 0", NULL);
-        } else if (a[0] == '-' && a[1]) {
-            return bad_usage("unknown option", a);
-        } else if (!mesh_path) {
-            mesh_path = a;
-        } else if (!rays_path) {
-            rays_path = a;
-        } else {
-            return bad_usage("unexpected argument", a);
-        }
-    }
-    if (!mesh_path || !rays_path || !out_path)
-        return bad_usage("needs MESH, RAYS and -o OUT", NULL);
+    const cli_option options[] = {
+        CLI_STRING("output", 'o', "OUT", &out_path, "hit records (or occlusion bytes) to write (required)"),
+        CLI_FLAG("occluded", 0, &occluded, "any-hit (shadow) queries: one byte per ray"),
+        CLI_INT("repeat", 'r', "N", &repeat, 1, 1000000, "trace N times and report the fastest (default 1)"),
+        CLI_INT("threads", 'j', "N", &n_threads, 0, 1024, "tracing threads, 0 = all cores (default 1)"),
+        CLI_FLAG("spatial-splits", 0, &spatial, "build an SBVH (split references of straddling triangles)"),
+        CLI_END,
+    };
+    const cli_command cmd = {
+        "trace-rays", "MESH RAYS",
+        "Traces a ray-set file (shared/formats/rays.md) against MESH and times the BVH build and the tracing.",
+        "Prints one line of measurements on standard output. The BVH build uses every\ncore.\n", options, 2, 2};
+    int first;
+    int status = cli_parse(&cmd, argc, argv, &first);
+    if (status != CLI_CONTINUE)
+        return status;
+    const char *mesh_path = argv[first], *rays_path = argv[first + 1];
+    if (!out_path)
+        return cli_usage_error(&cmd, "trace-rays needs -o OUT");
+    int is_stream;
+    if ((status = output_check_file(out_path, &is_stream)) != 0)
+        return status;
 
     prism_error err;
     memset(&err, 0, sizeof err);
-    char msg[1200];
     prism_mesh *mesh = NULL;
     prism_accel *accel = NULL;
     prism_ray_record *rays = NULL;
@@ -147,9 +129,8 @@ int cmd_trace_rays(int argc, char **argv)
 
     prism_status st = prism_mesh_load(mesh_path, &mesh, &err);
     if (st != PRISM_OK) {
-        prism_error_format(&err, msg, sizeof msg);
-        fprintf(stderr, "prism trace-rays: %s\n", msg);
-        code = st == PRISM_ERR_IO ? 1 : 2;
+        cli_report(&err);
+        code = cli_exit_status(st, 0);
         goto done;
     }
     if ((code = read_rays(rays_path, &rays, &n)) != 0)
@@ -160,15 +141,14 @@ int cmd_trace_rays(int argc, char **argv)
     st = prism_accel_build(mesh, &bo, &accel, &err);
     double build_s = now_s() - t0;
     if (st != PRISM_OK) {
-        prism_error_format(&err, msg, sizeof msg);
-        fprintf(stderr, "prism trace-rays: %s: %s\n", mesh_path, msg);
-        code = 1;
+        cli_report(&err);
+        code = cli_exit_status(st, 0);
         goto done;
     }
     size_t rec = occluded ? 1 : sizeof(prism_hit_record);
     out = malloc(n ? n * rec : 1);
     if (!out) {
-        fprintf(stderr, "prism trace-rays: out of memory\n");
+        cli_error("out of memory for %zu hit records", n);
         code = 1;
         goto done;
     }
@@ -185,7 +165,7 @@ int cmd_trace_rays(int argc, char **argv)
         if (r == 0 || dc < best_cpu)
             best_cpu = dc;
     }
-    if ((code = write_atomic(out_path, out, n * rec)) != 0)
+    if ((code = write_atomic(out_path, out, n * rec, is_stream)) != 0)
         goto done;
     printf("triangles=%zu rays=%zu build_ms=%.2f trace_ms=%.2f trace_cpu_ms=%.2f repeat=%d mrays_per_s=%.3f kind=%s threads=%d%s\n",
            prism_mesh_triangle_count(mesh), n, 1e3 * build_s, 1e3 * best, 1e3 * best_cpu, repeat,

@@ -1,12 +1,16 @@
-/* commands.h - the `prism` subcommands other than render (cmd_trace_rays.c,
- * cmd_info.c). Each takes argv[0] = its own name and returns the exit status:
- * 0 success, 1 runtime failure, 2 usage or bad input. */
+/* commands.h - the `prism` subcommands (cmd_*.c, merge.c). Each takes
+ * argv[0] = its own name and returns the exit status (cli.h): 0 success,
+ * 1 failure of the machine, 2 usage or bad input, 130 interrupted. */
 #ifndef PRISM_CLI_COMMANDS_H
 #define PRISM_CLI_COMMANDS_H
 
-/* prism trace-rays MESH RAYS -o OUT [--occluded] [--repeat N] [--threads N] [--spatial-splits] */
+/* prism render [OPTION]... [SCENE] */
+int cmd_render(int argc, char **argv);
+/* prism trace-rays [OPTION]... MESH RAYS -o OUT */
 int cmd_trace_rays(int argc, char **argv);
-/* prism info MESH [--spatial-splits] */
+/* prism info [OPTION]... SCENE|MESH */
 int cmd_info(int argc, char **argv);
+/* prism merge PART.pfm... -o FILE (merge.c) */
+int cmd_merge(int argc, char **argv);
 
 #endif

@@ -5,6 +5,9 @@
  * checked on the grid the part edges induce. Format: docs/mpi.md. */
 #include "merge.h"
 
+#include "cli.h"
+#include "output.h"
+
 #include <errno.h>
 #include <inttypes.h>
 #include <stdarg.h>
@@ -316,53 +319,35 @@ static prism_status merge_parts(char **names, int n, const char *out_path, prism
     return st;
 }
 
-static const char merge_usage[] = "usage: prism merge PART.pfm... -o FILE\n"
-                                  "Merges the parts of 'prism render --region X0,Y0,X1,Y1 -o PART.pfm' (each with\n"
-                                  "its PART.pfm.region record) into FILE (.png .ppm .pfm). The parts must come from\n"
-                                  "one render command and tile the frame exactly.\n";
-
 int cmd_merge(int argc, char **argv)
 {
     const char *out_path = NULL;
-    char **names = malloc(sizeof(char *) * (size_t)(argc > 0 ? argc : 1));
-    if (!names) {
-        fprintf(stderr, "prism merge: out of memory\n");
-        return 1;
-    }
-    int n = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "-o") || !strcmp(argv[i], "--output")) {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "prism merge: option %s needs a value (try 'prism merge --help')\n", argv[i]);
-                free(names);
-                return 2;
-            }
-            out_path = argv[++i];
-        } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            fputs(merge_usage, stdout);
-            free(names);
-            return 0;
-        } else if (argv[i][0] == '-' && argv[i][1]) {
-            fprintf(stderr, "prism merge: unknown option '%s' (try 'prism merge --help')\n", argv[i]);
-            free(names);
-            return 2;
-        } else {
-            names[n++] = argv[i];
-        }
-    }
-    if (!out_path || n == 0) {
-        fprintf(stderr, "prism merge: %s\n%s", !out_path ? "-o FILE is required" : "no parts given", merge_usage);
-        free(names);
-        return 2;
-    }
+    const cli_option options[] = {
+        CLI_STRING("output", 'o', "FILE", &out_path, "the merged image (.png .ppm .pfm), required"),
+        CLI_END,
+    };
+    const cli_command cmd = {
+        "merge", "PART.pfm...",
+        "Merges the parts of 'prism render --region X0,Y0,X1,Y1 -o PART.pfm' into one image.",
+        "Each PART.pfm comes with its PART.pfm.region record. The parts must come from\n"
+        "one render command and tile the frame exactly.\n",
+        options, 1, 1 << 20};
+    int first;
+    int status = cli_parse(&cmd, argc, argv, &first);
+    if (status != CLI_CONTINUE)
+        return status;
+    if (!out_path)
+        return cli_usage_error(&cmd, "-o FILE is required: where to write the merged image");
+    output_target out;
+    if ((status = output_check(&cmd, out_path, NULL, &out)) != 0)
+        return status;
+    if (out.is_stream)
+        return cli_usage_error(&cmd, "merge writes a file; '%s' is not one", out_path);
     prism_error err = {0};
-    prism_status st = merge_parts(names, n, out_path, &err);
-    free(names);
+    prism_status st = merge_parts(argv + first, argc - first, out_path, &err);
     if (st != PRISM_OK) {
-        char msg[1200];
-        prism_error_format(&err, msg, sizeof msg);
-        fprintf(stderr, "prism merge: %s\n", msg);
-        return st == PRISM_ERR_IO || st == PRISM_ERR_NOMEM ? 1 : 2;
+        cli_report(&err);
+        return cli_exit_status(st, !strcmp(err.file, out_path)); /* reading a part is input, writing the machine */
     }
     return 0;
 }

@@ -151,9 +151,61 @@ static int ext_is(const char *ext, const char *want)
     return !*ext && !*want;
 }
 
-static prism_status write_png(FILE *fp, const prism_image *img, int compat, prism_error *err, const char *path)
+/* Where a write stands: the first failing write's errno, kept before any
+ * later call can overwrite errno. */
+typedef struct {
+    FILE *fp;
+    int failed_errno; /* 0 while every write succeeded */
+} sink;
+
+static void sink_write(sink *k, const void *data, size_t n)
 {
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    if (k->failed_errno || n == 0)
+        return;
+    errno = 0;
+    if (fwrite(data, 1, n, k->fp) != n)
+        k->failed_errno = errno ? errno : EIO;
+}
+
+static void sink_printf(sink *k, const char *fmt, int a, int b)
+{
+    char buf[64];
+    int n = snprintf(buf, sizeof buf, fmt, a, b);
+    sink_write(k, buf, (size_t)n);
+}
+
+/* libpng reports through these instead of printing "libpng error: ..." itself. */
+typedef struct {
+    sink *k;
+    char msg[128];
+} png_ctx;
+
+static void png_on_error(png_structp png, png_const_charp msg)
+{
+    png_ctx *c = png_get_error_ptr(png);
+    snprintf(c->msg, sizeof c->msg, "%s", msg);
+    png_longjmp(png, 1);
+}
+
+static void png_on_warning(png_structp png, png_const_charp msg)
+{
+    (void)png, (void)msg;
+}
+
+static void png_on_write(png_structp png, png_bytep data, size_t n)
+{
+    png_ctx *c = png_get_io_ptr(png);
+    sink_write(c->k, data, n);
+    if (c->k->failed_errno)
+        png_error(png, "write error");
+}
+
+static void png_on_flush(png_structp png) { (void)png; }
+
+static prism_status write_png(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
+{
+    png_ctx ctx = {k, ""};
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
     png_infop info = png ? png_create_info_struct(png) : NULL;
     unsigned char *row = malloc((size_t)img->width * 3);
     if (!png || !info || !row) {
@@ -165,9 +217,11 @@ static prism_status write_png(FILE *fp, const prism_image *img, int compat, pris
     if (setjmp(png_jmpbuf(png))) {
         png_destroy_write_struct(&png, &info);
         free(row);
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed");
+        if (k->failed_errno)
+            return PRISM_OK; /* the caller names the write error */
+        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: %s", ctx.msg);
     }
-    png_init_io(png, fp);
+    png_set_write_fn(png, &ctx, png_on_write, png_on_flush);
     png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     if (!compat)
@@ -188,44 +242,87 @@ static prism_status write_png(FILE *fp, const prism_image *img, int compat, pris
     return PRISM_OK;
 }
 
-static prism_status write_ppm(FILE *fp, const prism_image *img, int compat, prism_error *err, const char *path)
+static prism_status write_ppm(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
 {
     unsigned char *row = malloc((size_t)img->width * 3);
     if (!row)
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PPM");
-    fprintf(fp, "P6\n%d %d\n255\n", img->width, img->height);
-    for (int y = 0; y < img->height; y++) {
+    sink_printf(k, "P6\n%d %d\n255\n", img->width, img->height);
+    for (int y = 0; y < img->height && !k->failed_errno; y++) {
         encode_row(img, y, compat, row);
-        fwrite(row, 1, (size_t)img->width * 3, fp);
+        sink_write(k, row, (size_t)img->width * 3);
     }
     free(row);
     return PRISM_OK;
 }
 
 /* PFM: "PF", size, scale (negative = little endian), rows bottom to top. */
-static prism_status write_pfm(FILE *fp, const prism_image *img)
+static prism_status write_pfm(sink *k, const prism_image *img)
 {
-    fprintf(fp, "PF\n%d %d\n-1.0\n", img->width, img->height);
-    for (int y = img->height - 1; y >= 0; y--)
-        fwrite(img->pixels + (size_t)y * img->width * 3, sizeof(float), (size_t)img->width * 3, fp);
+    sink_printf(k, "PF\n%d %d\n-1.0\n", img->width, img->height);
+    for (int y = img->height - 1; y >= 0 && !k->failed_errno; y--)
+        sink_write(k, img->pixels + (size_t)y * img->width * 3, sizeof(float) * (size_t)img->width * 3);
     return PRISM_OK;
 }
 
-static int format_of(const char *path)
+static const char *const format_names[] = {"png", "ppm", "pfm"};
+enum { N_FORMATS = sizeof format_names / sizeof format_names[0] };
+
+int prism_image_format_from_name(const char *path_or_name)
 {
-    const char *ext = extension(path);
-    return ext_is(ext, "png") ? 0 : ext_is(ext, "ppm") ? 1 : ext_is(ext, "pfm") ? 2 : -1;
+    if (!path_or_name)
+        return -1;
+    const char *ext = strchr(path_or_name, '.') || strchr(path_or_name, '/') ? extension(path_or_name) : path_or_name;
+    for (int f = 0; f < N_FORMATS; f++)
+        if (ext_is(ext, format_names[f]))
+            return f;
+    return -1;
 }
 
-int prism_image_format_known(const char *path) { return format_of(path) >= 0; }
-
-prism_status prism_image_write(const prism_image *img, const char *path, int compat, prism_error *err)
+const char *prism_image_format_name(int format)
 {
-    const char *ext = extension(path);
-    int kind = format_of(path);
-    if (kind < 0)
+    return format >= 0 && format < N_FORMATS ? format_names[format] : "unknown";
+}
+
+int prism_image_format_known(const char *path) { return prism_image_format_from_name(path) >= 0; }
+
+void prism_image_write_options_default(prism_image_write_options *wo)
+{
+    memset(wo, 0, sizeof *wo);
+    wo->format = -1;
+}
+
+prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const char *name,
+                                      const prism_image_write_options *wo, prism_error *err)
+{
+    if (!img || !fp || !wo)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "prism_image_write_stream: NULL argument");
+    if (!name)
+        name = "(stream)";
+    if (wo->format < 0 || wo->format >= N_FORMATS)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "unknown image format %d", wo->format);
+    sink k = {fp, 0};
+    prism_status st = wo->format == PRISM_FORMAT_PNG   ? write_png(&k, img, wo->compat_quantize, err, name)
+                      : wo->format == PRISM_FORMAT_PPM ? write_ppm(&k, img, wo->compat_quantize, err, name)
+                                                       : write_pfm(&k, img);
+    if (st == PRISM_OK && !k.failed_errno && fflush(fp) != 0)
+        k.failed_errno = errno ? errno : EIO;
+    if (st == PRISM_OK && k.failed_errno)
+        st = prism_set_error(err, PRISM_ERR_IO, name, 0, 0, "cannot write: %s", strerror(k.failed_errno));
+    return st;
+}
+
+prism_status prism_image_write_with(const prism_image *img, const char *path, const prism_image_write_options *wo,
+                                    prism_error *err)
+{
+    if (!img || !path || !wo)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "prism_image_write_with: NULL argument");
+    prism_image_write_options o = *wo;
+    if (o.format < 0)
+        o.format = prism_image_format_from_name(path);
+    if (o.format < 0 || o.format >= N_FORMATS)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0,
-                               "unknown image format '.%s' (use .png, .ppm or .pfm)", ext);
+                               "unknown image format '.%s' (use .png, .ppm or .pfm)", extension(path));
     size_t n = strlen(path) + 32;
     char *tmp = malloc(n);
     if (!tmp)
@@ -237,19 +334,23 @@ prism_status prism_image_write(const prism_image *img, const char *path, int com
         free(tmp);
         return st;
     }
-    prism_status st = kind == 0   ? write_png(fp, img, compat, err, path)
-                      : kind == 1 ? write_ppm(fp, img, compat, err, path)
-                                  : write_pfm(fp, img);
-    if (ferror(fp) && st == PRISM_OK)
-        st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "write failed: %s", strerror(errno));
+    prism_status st = prism_image_write_stream(img, fp, path, &o, err);
     if (fclose(fp) != 0 && st == PRISM_OK)
-        st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "write failed: %s", strerror(errno));
+        st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot write: %s", strerror(errno));
     if (st == PRISM_OK && rename(tmp, path) != 0)
         st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot rename into place: %s", strerror(errno));
     if (st != PRISM_OK)
         remove(tmp);
     free(tmp);
     return st;
+}
+
+prism_status prism_image_write(const prism_image *img, const char *path, int compat, prism_error *err)
+{
+    prism_image_write_options wo;
+    prism_image_write_options_default(&wo);
+    wo.compat_quantize = compat;
+    return prism_image_write_with(img, path, &wo, err);
 }
 
 prism_status prism_image_read_pfm(const char *path, prism_image **out, prism_error *err)

@@ -143,6 +143,22 @@ prism_status prism_scene_load(const char *path, prism_scene **out, prism_error *
     return PRISM_OK;
 }
 
+prism_status prism_scene_load_ray_text(const char *text, size_t len, const char *name, const char *base_dir,
+                                       prism_scene **out, prism_error *err)
+{
+    if (!out)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "prism_scene_load_ray_text: out is NULL");
+    *out = NULL;
+    scene *s = NULL;
+    prism_status st = ray_parse_buffer(text, len, name ? name : "<text>", base_dir ? base_dir : "", &s, err);
+    if (st == PRISM_OK && (st = scene_prepare(s, err)) != PRISM_OK) {
+        scene_free(s);
+        s = NULL;
+    }
+    *out = s;
+    return st;
+}
+
 /* ---- cube maps ---- */
 
 /* Writes into out the name with the sign word and axis letter at [at, at+len)

@@ -109,6 +109,15 @@ static inline const char *pu_slurp(const char *path)
     return buf;
 }
 
+/* Newlines in s: how many lines a message took. */
+static inline int pu_count_lines(const char *s)
+{
+    int n = 0;
+    for (; *s; s++)
+        n += *s == '\n';
+    return n;
+}
+
 /* A fresh directory under /tmp for one test's files. */
 static inline void pu_tempdir(char *out, size_t size, const char *tag)
 {

@@ -186,7 +186,7 @@ static void test_bad_input_folder_has_40_files_all_in_manifest(void **state)
     assert_true(malformed >= MIN_BAD_FILES);
 }
 
-/* One manifest entry: status 2, one line "PATH:L:C: ..." (or "PATH: ...
+/* One manifest entry: status 2, one line "prism: PATH:L:C: ..." (or "prism: PATH: ...
  * byte offset N ..."), the expected word, and an empty output directory. */
 static bool check_bad_file(const manifest_entry *m)
 {
@@ -207,14 +207,14 @@ static bool check_bad_file(const manifest_entry *m)
     char prefix[600];
     if (m->where[0] == '@') {
         char off[64];
-        snprintf(prefix, sizeof prefix, "%s: ", path);
+        snprintf(prefix, sizeof prefix, "prism: %s: ", path);
         snprintf(off, sizeof off, "byte offset %s", m->where + 1);
         if (!strstr(err, off)) {
             print_error("%s: message lacks '%s': %s\n", m->file, off, err);
             ok = false;
         }
     } else {
-        snprintf(prefix, sizeof prefix, "%s:%s: ", path, m->where);
+        snprintf(prefix, sizeof prefix, "prism: %s:%s: ", path, m->where);
     }
     if (strncmp(err, prefix, strlen(prefix)) != 0) {
         print_error("%s: message should start with '%s': %s\n", m->file, prefix, err);

@@ -97,10 +97,10 @@ static void test_unknown_output_format_leaves_no_file(void **state)
 {
     (void)state;
     char args[1200], err[2000];
-    snprintf(args, sizeof args, "render --width 8 --height 6 --quiet -o %s/out.jpg", dir);
+    snprintf(args, sizeof args, "render --width 8 --height 6 --quiet -o %s/out.xyz", dir);
     assert_int_equal(run(args, err, sizeof err), 2);
     assert_int_equal(count_lines(err), 1);
-    assert_false(exists("out.jpg"));
+    assert_false(exists("out.xyz"));
 }
 
 static void test_missing_scene_file_is_a_clear_error(void **state)

@@ -1,0 +1,217 @@
+/* cmd_render.c - `prism render`: options, the output checked before any work,
+ * progress on a terminal, and what was written. A client of prism.h only.
+ * An option is one line in the table in cmd_render(); its value lands in
+ * prism_render_options or in the locals below it. */
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "commands.h"
+#include "mpi_render.h"
+#include "output.h"
+#include "prism.h"
+
+static volatile int g_cancel; /* set by SIGINT/SIGTERM; the renderer polls it per tile */
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    g_cancel = 1;
+}
+
+typedef struct {
+    struct timespec start;
+    int last_shown;
+    double last_time; /* seconds since start at the last redraw */
+} progress_state;
+
+static double seconds_since(const struct timespec *t0)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - t0->tv_sec) + 1e-9 * (double)(now.tv_nsec - t0->tv_nsec);
+}
+
+static void show_progress(void *user, int done, int total)
+{
+    progress_state *p = user;
+    int permille = (int)(1000.0 * done / total);
+    double el = seconds_since(&p->start);
+    /* Redraw at most ten times a second: a terminal is slower than tiles. */
+    if (done != total && (permille == p->last_shown || el - p->last_time < 0.1))
+        return;
+    p->last_shown = permille;
+    p->last_time = el;
+    double eta = done > 0 ? el * (total - done) / done : 0;
+    int width = 40, fill = (int)((double)width * done / total);
+    char bar[64];
+    for (int i = 0; i < width; i++)
+        bar[i] = i < fill ? '#' : '.';
+    bar[width] = 0;
+    fprintf(stderr, "\r[%s] %5.1f%%  elapsed %6.1fs  eta %6.1fs", bar, permille / 10.0, el, eta);
+    if (done == total)
+        fputc('\n', stderr);
+    fflush(stderr);
+}
+
+/* The image size: given, or derived from the scene's aspect ratio (width
+ * alone or height alone keeps the scene's shape). Returns 0, or 2 after
+ * printing why the size is impossible. */
+static int image_size(const prism_scene *scene, int builtin, int *width, int *height)
+{
+    double aspect = prism_scene_aspect(scene);
+    if (!(aspect > 0) || !isfinite(aspect))
+        aspect = 1;
+    /* Sizes derived from the aspect ratio are checked in double before they
+     * become ints: an absurd ratio is an error, not an overflow. */
+    double w = *width, h = *height;
+    if (!w && !h)
+        w = builtin ? 1280 : 512;
+    if (!w)
+        w = floor(h * aspect + 0.5);
+    if (!h)
+        h = floor(w / aspect + 0.5);
+    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
+        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
+                  "(use --width and --height)", aspect, w, h);
+        return CLI_EXIT_USAGE;
+    }
+    *width = (int)w;
+    *height = (int)h;
+    return 0;
+}
+
+/* What a user would want to know before looking at a black picture. */
+static void warn_about_scene(const prism_scene *scene, const char *scene_path)
+{
+    prism_scene_info info;
+    prism_scene_get_info(scene, &info);
+    const char *name = !scene_path ? "the built-in scene" : !strcmp(scene_path, "-") ? "<stdin>" : scene_path;
+    if (info.n_lights == 0)
+        cli_warn("%s has no lights: %s", name,
+                 info.has_ambient || info.has_emission
+                     ? "only ambient light and emissive surfaces will show"
+                     : "nothing but the background will show (no ambient light or emission either)");
+    if (info.n_objects == 0)
+        cli_warn("%s has no objects: the image is the background only", name);
+}
+
+static const char render_details[] =
+    "SCENE is a course scene (.ray), a mesh (.ply, .obj) framed by a default camera\n"
+    "and light, or - for a .ray scene on standard input. Without SCENE the built-in\n"
+    "Whitted scene is rendered.\n"
+    "\n"
+    "FILE's extension (.png .ppm .pfm) or --format chooses the format; - is standard\n"
+    "output (PNG unless --format says otherwise). FILE is checked before the scene is\n"
+    "read: a missing directory, a directory, a place where no file can be created or\n"
+    "an unknown extension is refused at once. FILE appears whole or not at all.\n"
+    "\n"
+    "Exit status: 0 written, 1 the machine failed (disk full, out of memory),\n"
+    "2 bad options or bad input, 130 interrupted (an existing FILE is kept).\n";
+
+int cmd_render(int argc, char **argv)
+{
+    const char *out_path = NULL, *cubemap = NULL, *format = NULL;
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    int width = 0, height = 0, quiet = 0;
+    const cli_option options[] = {
+        CLI_STRING("output", 'o', "FILE", &out_path, "output image (default: SCENE's name with .png, or prism.png)"),
+        CLI_STRING("format", 'f', "FMT", &format, "png, ppm or pfm, whatever FILE's extension says"),
+        CLI_INT("width", 'w', "W", &width, 1, 65536, "image width (default 1280 built-in, 512 scene files)"),
+        CLI_INT("height", 'H', "H", &height, 1, 65536, "image height (default: W / the scene's aspect ratio)"),
+        CLI_INT("spp", 's', "N", &opt.spp, 1, 65536, "samples per pixel, stratified (default 1)"),
+        CLI_INT("depth", 'd', "N", &opt.max_depth, 0, 64, "reflection/refraction recursion limit (default 5)"),
+        CLI_INT("threads", 'j', "N", &opt.n_threads, 1, 256, "worker threads (default: all cores)"),
+        CLI_FLAG("compat", 0, &opt.compat, "the course renderer's rules: one ray through each pixel's lower-left corner, linear 8-bit output"),
+        CLI_STRING("cubemap", 0, "FACE", &cubemap, "environment cube map; the other five faces are found by name"),
+        CLI_CUSTOM("region", 0, "X0,Y0,X1,Y1", opt.region, cli_parse_int4, "render only X0<=x<X1, Y0<=y<Y1 (for .pfm parts)"),
+        CLI_FLAG("spectral", 0, &opt.spectral, "trace every path spectrally (default: only past dispersive surfaces)"),
+        CLI_INT("wavelengths", 0, "N", &opt.n_wavelengths, 1, 64, "wavelengths per spectral bundle (default 16)"),
+        CLI_DOUBLE("min-weight", 0, "W", &opt.min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"),
+        CLI_FLAG("quiet", 'q', &quiet, "no progress bar and no closing line"),
+        CLI_END,
+    };
+    const cli_command cmd = {"render", "[SCENE]", "Renders SCENE, or the built-in scene, to an image.", render_details,
+                             options, 0, 1};
+    int first;
+    int status = cli_parse(&cmd, argc, argv, &first);
+    if (status != CLI_CONTINUE)
+        return status;
+    const char *scene_path = first < argc ? argv[first] : NULL;
+
+    /* Everything that can be refused without reading the scene is refused now. */
+    char default_out[4096];
+    if (!out_path)
+        out_path = output_default_name(scene_path, default_out, sizeof default_out);
+    output_target out;
+    if ((status = output_check(&cmd, out_path, format, &out)) != 0)
+        return status;
+
+    prism_error err = {0};
+    prism_scene *scene = NULL;
+    prism_status st = !scene_path              ? prism_scene_create_default(&scene, &err)
+                      : !strcmp(scene_path, "-") ? output_load_stdin_scene(&scene, &err)
+                                                : prism_scene_load(scene_path, &scene, &err);
+    if (st == PRISM_OK && cubemap)
+        st = prism_scene_set_cubemap(scene, cubemap, &err);
+    if (st != PRISM_OK) {
+        prism_scene_free(scene);
+        if (mpi_requested()) {
+            char msg[1200];
+            prism_error_format(&err, msg, sizeof msg);
+            return mpi_scene_failed(msg);
+        }
+        cli_report(&err);
+        return cli_exit_status(st, 0);
+    }
+    if (!mpi_requested())
+        warn_about_scene(scene, scene_path);
+    if ((status = image_size(scene, !scene_path, &width, &height)) != 0) {
+        prism_scene_free(scene);
+        return status;
+    }
+    opt.width = width;
+    opt.height = height;
+
+    progress_state ps = {{0, 0}, -1, -1};
+    clock_gettime(CLOCK_MONOTONIC, &ps.start);
+    int on_terminal = !quiet && isatty(STDERR_FILENO);
+    if (on_terminal) {
+        opt.progress = show_progress;
+        opt.progress_user = &ps;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    opt.cancel = &g_cancel;
+
+    if (mpi_requested()) {
+        int rc = mpi_render(scene, &opt, out_path, quiet);
+        prism_scene_free(scene);
+        return rc;
+    }
+    prism_image *img = NULL;
+    st = prism_render(scene, &opt, &img, &err);
+    if (st == PRISM_OK)
+        st = output_write(&out, img, &opt, &err);
+    if (st != PRISM_OK) {
+        if (opt.progress)
+            fputc('\n', stderr);
+        cli_report(&err);
+    } else if (on_terminal) {
+        int n = opt.compat ? 1 : (int)fmax(1, floor(sqrt((double)opt.spp) + 0.5));
+        fprintf(stderr, "wrote %s (%d x %d, %d spp, %.1f s)\n", out.is_stdout ? "standard output" : out_path,
+                img->width, img->height, n * n, seconds_since(&ps.start));
+    }
+    prism_image_free(img);
+    prism_scene_free(scene);
+    return cli_exit_status(st, 1);
+}

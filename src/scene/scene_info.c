@@ -1,76 +1,78 @@
-/* scene_info.c - prism_scene_get_info: what a loaded scene holds (objects by
- * kind, triangles, lights, materials, textures, bounds, camera), for
- * `prism info SCENE` and the CLI's warnings. Reads the scene; changes nothing. */
-#include <math.h>
+/* scene_info.c - the scene's contents for viewers (prism.h, "the scene's
+ * contents"): objects with their placement and material, lights, camera,
+ * mesh triangles. Read-only copies; the model stays private. */
 #include <string.h>
 
 #include "scene.h"
-#include "scene_accel.h"
 
-static const char *const kind_names[] = {
-    [OBJ_SPHERE] = "sphere", [OBJ_BOX] = "box",   [OBJ_SQUARE] = "square", [OBJ_PLANE] = "plane",
-    [OBJ_CYLINDER] = "cylinder", [OBJ_CONE] = "cone", [OBJ_MESH] = "mesh",
-};
-
-const char *prism_object_kind_name(int kind)
+const char *object_kind_name(object_kind k)
 {
-    if (kind >= 0 && kind < (int)(sizeof kind_names / sizeof kind_names[0]) && kind_names[kind])
-        return kind_names[kind];
-    return "object";
+    static const char *const names[] = {"sphere", "box", "square", "plane", "cylinder", "cone", "mesh"};
+    return (unsigned)k < sizeof names / sizeof names[0] ? names[k] : "";
 }
 
-static int positive(rgb c) { return c.r > 0 || c.g > 0 || c.b > 0; }
+static void put3(double out[3], vec3 v) { out[0] = v.x, out[1] = v.y, out[2] = v.z; }
+static void put_rgb(double out[3], rgb c) { out[0] = c.r, out[1] = c.g, out[2] = c.b; }
 
-void prism_scene_get_info(const prism_scene *s, prism_scene_info *info)
+size_t prism_scene_object_count(const prism_scene *s) { return s->n_objects; }
+
+int prism_scene_object(const prism_scene *s, size_t i, prism_object_info *out)
 {
-    memset(info, 0, sizeof *info);
-    if (!s)
-        return;
-    info->n_objects = s->n_objects;
-    for (size_t i = 0; i < s->n_objects; i++) {
-        const object *o = &s->objects[i];
-        if ((int)o->kind >= 0 && o->kind < PRISM_MAX_OBJECT_KINDS)
-            info->n_by_kind[o->kind]++;
-        if (o->kind == OBJ_MESH && o->mesh < s->n_meshes)
-            info->n_triangles += s->meshes[o->mesh]->n_triangles;
-        if (o->material < s->n_materials && positive(s->materials[o->material].color[MAT_KE]))
-            info->has_emission = 1;
-    }
-    info->n_lights = s->n_lights;
-    for (size_t i = 0; i < s->n_lights; i++) {
-        if (s->lights[i].kind == LIGHT_POINT)
-            info->n_point_lights++;
-        else if (s->lights[i].kind == LIGHT_DIRECTIONAL)
-            info->n_directional_lights++;
-    }
-    info->n_materials = s->n_materials;
-    info->n_textures = s->n_textures;
-    for (size_t i = 0; i < s->n_textures; i++)
-        if (s->textures[i].kind == TEX_IMAGE)
-            info->texture_bytes += (size_t)s->textures[i].width * (size_t)s->textures[i].height * 3 * sizeof(float);
-    for (size_t i = 0; i < s->n_meshes; i++) {
-        const mesh *m = s->meshes[i];
-        size_t per_vertex = 3 + (m->normals ? 3 : 0) + (m->uvs ? 2 : 0) + (m->vertex_material ? 1 : 0);
-        info->mesh_bytes += m->n_vertices * per_vertex * 4 + m->n_triangles * 3 * sizeof(uint32_t);
-    }
-    info->has_ambient = positive(s->ambient);
-    info->has_cubemap = s->has_cubemap;
-    info->bounds_lo[0] = info->bounds_lo[1] = info->bounds_lo[2] = INFINITY;
-    info->bounds_hi[0] = info->bounds_hi[1] = info->bounds_hi[2] = -INFINITY;
-    if (s->accel) {
-        aabb b = s->accel->world_bounds;
-        double lo[3] = {b.lo.x, b.lo.y, b.lo.z}, hi[3] = {b.hi.x, b.hi.y, b.hi.z};
-        memcpy(info->bounds_lo, lo, sizeof lo);
-        memcpy(info->bounds_hi, hi, sizeof hi);
-        info->n_unbounded = s->accel->n_unbounded;
-    }
-    const camera_desc *c = &s->camera;
-    double eye[3] = {c->position.x, c->position.y, c->position.z};
-    double look[3] = {c->look.x, c->look.y, c->look.z};
-    double up[3] = {c->up.x, c->up.y, c->up.z};
-    memcpy(info->eye, eye, sizeof eye);
-    memcpy(info->look, look, sizeof look);
-    memcpy(info->up, up, sizeof up);
-    info->fov_deg = c->fov_deg > 0 ? c->fov_deg : 2 * atan(0.5) * 180 / M_PI;
-    info->aspect = c->aspect;
+    if (i >= s->n_objects)
+        return -1;
+    const object *o = &s->objects[i];
+    const material *m = &s->materials[o->material];
+    memset(out, 0, sizeof *out);
+    out->kind = object_kind_name(o->kind);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 4; c++)
+            out->to_world[4 * r + c] = o->xf.fwd.m[r][c];
+    out->capped = o->capped;
+    out->r_bottom = o->r_bottom, out->r_top = o->r_top, out->height = o->height;
+    out->n_triangles = o->kind == OBJ_MESH ? s->meshes[o->mesh]->n_triangles : 0;
+    out->line = o->line;
+    out->material = (int)o->material;
+    out->material_line = m->line;
+    put_rgb(out->diffuse, m->color[MAT_KD]);
+    put_rgb(out->specular, m->color[MAT_KS]);
+    put_rgb(out->reflective, m->color[MAT_KR]);
+    put_rgb(out->transmissive, m->color[MAT_KT]);
+    out->index = m->scalar[MAT_INDEX];
+    return 0;
+}
+
+size_t prism_scene_mesh_triangles(const prism_scene *s, size_t i, size_t first, size_t max, float *xyz)
+{
+    if (i >= s->n_objects || s->objects[i].kind != OBJ_MESH)
+        return 0;
+    const mesh *me = s->meshes[s->objects[i].mesh];
+    size_t n = 0;
+    for (size_t t = first; t < me->n_triangles && n < max; t++, n++)
+        for (int v = 0; v < 3; v++)
+            memcpy(xyz + 9 * n + 3 * v, me->positions + 3 * (size_t)me->indices[3 * t + v], 3 * sizeof *xyz);
+    return n;
+}
+
+size_t prism_scene_light_count(const prism_scene *s) { return s->n_lights; }
+
+int prism_scene_light(const prism_scene *s, size_t i, prism_light_info *out)
+{
+    if (i >= s->n_lights)
+        return -1;
+    const light *l = &s->lights[i];
+    memset(out, 0, sizeof *out);
+    out->directional = l->kind == LIGHT_DIRECTIONAL;
+    put3(out->position, l->position);
+    put3(out->direction, l->direction);
+    put_rgb(out->color, l->color);
+    return 0;
+}
+
+void prism_scene_camera(const prism_scene *s, prism_camera_info *out)
+{
+    put3(out->position, s->camera.position);
+    put3(out->look, s->camera.look);
+    put3(out->up, s->camera.up);
+    out->fov_deg = s->camera.fov_deg;
+    out->aspect = s->camera.aspect;
 }

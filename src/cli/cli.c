@@ -88,14 +88,14 @@ static void typed_name(const char *arg, char *buf, size_t size)
     snprintf(buf, size, "%.*s", (int)n, arg);
 }
 
-static int parse_whole(const char *s, double lo, double hi, int *out)
+static int parse_whole(const char *s, double lo, double hi, long *out)
 {
     char *end;
     errno = 0;
     long v = strtol(s, &end, 10);
-    if (errno || end == s || *end || v < lo || v > hi)
+    if (errno || end == s || *end || (double)v < lo || (double)v > hi)
         return -1;
-    *out = (int)v;
+    *out = v;
     return 0;
 }
 
@@ -121,10 +121,22 @@ static int apply(const cli_command *cmd, const cli_option *o, const char *value)
         *(const char **)o->target = value;
         return 0;
     case CLI_OPT_INT:
-        if (parse_whole(value, o->lo, o->hi, o->target) == 0)
+    case CLI_OPT_LONG: {
+        long v;
+        if (parse_whole(value, o->lo, o->hi, &v) == 0) {
+            if (o->kind == CLI_OPT_INT)
+                *(int *)o->target = (int)v;
+            else
+                *(long *)o->target = v;
             return 0;
+        }
         return cli_usage_error(cmd, "--%s wants a whole number in %.0f..%.0f, not '%s'", o->name, o->lo, o->hi,
                                value);
+    }
+    case CLI_OPT_POSITIVE:
+        if (parse_real(value, 0, HUGE_VAL, o->target) == 0 && *(double *)o->target > 0)
+            return 0;
+        return cli_usage_error(cmd, "--%s wants a number > 0, not '%s'", o->name, value);
     case CLI_OPT_DOUBLE:
         if (parse_real(value, o->lo, o->hi, o->target) == 0)
             return 0;

@@ -7,6 +7,7 @@
  *         CLI_STRING("output", 'o', "FILE", &out, "output image"),
  *         CLI_INT("spp", 's', "N", &opt.spp, 1, 65536, "samples per pixel (default 1)"),
  *         CLI_FLAG("compat", 0, &opt.compat, "reproduce the course renderer"),
+ *         CLI_POSITIVE("radius", 0, "R", &opt.radius, "gather radius (> 0)"),
  *         CLI_END
  *     };
  *
@@ -49,7 +50,9 @@ int cli_exit_status(prism_status st, int writing);
 typedef enum {
     CLI_OPT_FLAG,   /* no value; sets *(int *)target = 1 */
     CLI_OPT_INT,    /* *(int *)target, whole number in [lo, hi] */
+    CLI_OPT_LONG,   /* *(long *)target, whole number in [lo, hi] */
     CLI_OPT_DOUBLE, /* *(double *)target, finite number in [lo, hi] */
+    CLI_OPT_POSITIVE, /* *(double *)target, finite number > 0 */
     CLI_OPT_STRING, /* *(const char **)target = the value */
     CLI_OPT_CUSTOM  /* parse(value, target) returns 0, or -1 with *why set */
 } cli_option_kind;
@@ -69,7 +72,9 @@ typedef struct {
 
 #define CLI_FLAG(name, sh, target, help) {name, sh, NULL, help, CLI_OPT_FLAG, target, 0, 0, NULL}
 #define CLI_INT(name, sh, arg, target, lo, hi, help) {name, sh, arg, help, CLI_OPT_INT, target, lo, hi, NULL}
+#define CLI_LONG(name, sh, arg, target, lo, hi, help) {name, sh, arg, help, CLI_OPT_LONG, target, lo, hi, NULL}
 #define CLI_DOUBLE(name, sh, arg, target, lo, hi, help) {name, sh, arg, help, CLI_OPT_DOUBLE, target, lo, hi, NULL}
+#define CLI_POSITIVE(name, sh, arg, target, help) {name, sh, arg, help, CLI_OPT_POSITIVE, target, 0, 0, NULL}
 #define CLI_STRING(name, sh, arg, target, help) {name, sh, arg, help, CLI_OPT_STRING, target, 0, 0, NULL}
 #define CLI_CUSTOM(name, sh, arg, target, fn, help) {name, sh, arg, help, CLI_OPT_CUSTOM, target, 0, 0, fn}
 #define CLI_END {NULL, 0, NULL, NULL, CLI_OPT_FLAG, NULL, 0, 0, NULL}

@@ -134,6 +134,11 @@ int cmd_render(int argc, char **argv)
         CLI_FLAG("spectral", 0, &opt.spectral, "trace every path spectrally (default: only past dispersive surfaces)"),
         CLI_INT("wavelengths", 0, "N", &opt.n_wavelengths, 1, 64, "wavelengths per spectral bundle (default 16)"),
         CLI_DOUBLE("min-weight", 0, "W", &opt.min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"),
+        CLI_FLAG("caustics", 0, &opt.caustics, "add caustics by spectral progressive photon mapping"),
+        CLI_LONG("photons", 0, "N", &opt.photons, 1, 4294967296.0, "photons per pass (default 200000)"),
+        CLI_INT("passes", 0, "N", &opt.passes, 1, 1000000, "photon passes (default 32)"),
+        CLI_POSITIVE("radius", 0, "R", &opt.radius, "starting gather radius in scene units (default: from the scene's size)"),
+        CLI_POSITIVE("time", 0, "S", &opt.time_limit, "stop photon passes after S seconds (the last whole pass)"),
         CLI_FLAG("quiet", 'q', &quiet, "no progress bar and no closing line"),
         CLI_END,
     };

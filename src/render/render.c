@@ -12,6 +12,7 @@
 #include "../scene/scene.h"
 #include "camera.h"
 #include "pixel_sample.h"
+#include "sppm.h"
 #include "whitted.h"
 
 enum { TILE = 32 };
@@ -79,7 +80,7 @@ static void *worker(void *arg)
                 render_pixel(f, x, y);
         pthread_mutex_lock(&f->progress_lock);
         f->tiles_done++;
-        if (f->opt->progress)
+        if (f->opt->progress && !f->opt->caustics) /* with caustics, progress counts passes (sppm.c) */
             f->opt->progress(f->opt->progress_user, f->tiles_done, f->n_tiles);
         pthread_mutex_unlock(&f->progress_lock);
     }
@@ -140,6 +141,13 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     if (atomic_load(&f.cancelled)) {
         prism_image_free(f.img);
         return prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
+    }
+    if (opt->caustics) {
+        prism_status st = sppm_render(s, opt, x0, y0, x1, y1, f.img, NULL, err);
+        if (st != PRISM_OK) {
+            prism_image_free(f.img);
+            return st;
+        }
     }
     *out = f.img;
     return PRISM_OK;

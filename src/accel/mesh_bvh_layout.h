@@ -1,5 +1,5 @@
 /* mesh_bvh_layout.h - memory layout of the triangle BVH shared by its builder
- * (mesh_bvh_build.c) and its traversal (mesh_bvh_traverse.c); nobody else reads it.
+ * (mesh_bvh_build*.c) and its traversal (mesh_bvh_traverse*.c); nobody else reads it.
  * 4-wide nodes with SoA child boxes and SoA leaf blocks of 4 triangles, after
  * Embree's BVH4/Triangle4 (Wald et al. 2014, "Embree: a kernel framework"). */
 #ifndef PRISM_MESH_BVH_LAYOUT_H

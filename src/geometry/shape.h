@@ -58,6 +58,27 @@ bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, 
  * never neither). u,v are the barycentrics of p1 and p2. */
 bool triangle_intersect(const ray *r, vec3 p0, vec3 p1, vec3 p2, double t_max, shape_hit *hit);
 
+/* The torus about +z: a tube of radius `minor` around the circle of radius
+ * `major` at z = 0 (minor < major). uv: (angle around the axis, angle around
+ * the tube from the outer equator) / 2 pi. The course's `torus` is the one
+ * with TORUS_MAJOR and TORUS_MINOR (docs/scene-format.md). */
+#define TORUS_MAJOR 0.5
+#define TORUS_MINOR 0.25
+bool torus_intersect(const ray *r, double major, double minor, double t_max, shape_hit *hit);
+/* (|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2): negative inside the tube. */
+double torus_implicit(vec3 p, double major, double minor);
+aabb torus_bounds(double major, double minor);
+
+/* The quadric A x^2 + B y^2 + C z^2 + D xy + E xz + F yz + G x + H y + I z + J
+ * = 0 with q[0..9] = A..J, clipped to QUADRIC_BOX: the part of the surface
+ * inside the cube [-QUADRIC_BOX, QUADRIC_BOX]^3, an open surface where it
+ * meets the cube. n is the gradient's direction (toward positive values);
+ * uv: the box coordinates (x, y) mapped to [0,1]. */
+#define QUADRIC_BOX 1.0
+bool quadric_intersect(const ray *r, const double q[10], double t_max, shape_hit *hit);
+double quadric_implicit(const double q[10], vec3 p);
+aabb quadric_bounds(const double q[10]);
+
 /* Object-space bounds of the unit shapes. */
 aabb sphere_bounds(void);
 aabb box_bounds(void);

@@ -76,6 +76,7 @@ typedef struct {
     int compat;              /* course renderer: 1 ray through each pixel's lower-left corner */
     int spectral;            /* trace every path as a wavelength bundle, not only past dispersive surfaces */
     int n_wavelengths;       /* wavelengths per bundle (default 16, at most 64) */
+    int light_samples;       /* shadow rays per area light at each shading point (default 16, at most 4096) */
     int region[4];           /* x0,y0,x1,y1 of the pixels to render; all zero = whole image */
     prism_progress_fn progress;
     void *progress_user;

@@ -67,7 +67,7 @@ aabb quadric_bounds(const double q[10])
     /* m^T M m = -g.m / 2, so k = -g.m/2 - J (in the sign-normalized form). */
     double k = -0.5 * (g[0] * m[0] + g[1] * m[1] + g[2] * m[2]) - sign * q[QJ];
     if (!(k > 0))
-        return k == 0 ? (aabb){v3(m[0], m[1], m[2]), v3(m[0], m[1], m[2])} : aabb_empty();
+        return (aabb){v3(m[0], m[1], m[2]), v3(m[0], m[1], m[2])}; /* a point, or no real points at all */
     aabb box;
     double lo[3], hi[3];
     for (int i = 0; i < 3; i++) {

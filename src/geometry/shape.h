@@ -58,16 +58,23 @@ bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, 
  * never neither). u,v are the barycentrics of p1 and p2. */
 bool triangle_intersect(const ray *r, vec3 p0, vec3 p1, vec3 p2, double t_max, shape_hit *hit);
 
+/* The unit disk, radius 1 at z = 0, normal +z (an area light's surface). */
+bool disk_intersect(const ray *r, double t_max, shape_hit *hit);
+aabb disk_bounds(void);
+
 /* The torus about +z: a tube of radius `minor` around the circle of radius
  * `major` at z = 0 (minor < major). uv: (angle around the axis, angle around
- * the tube from the outer equator) / 2 pi. The course's `torus` is the one
- * with TORUS_MAJOR and TORUS_MINOR (docs/scene-format.md). */
-#define TORUS_MAJOR 0.5
-#define TORUS_MINOR 0.25
+ * the tube from the outer equator) / 2 pi. */
 bool torus_intersect(const ray *r, double major, double minor, double t_max, shape_hit *hit);
 /* (|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2): negative inside the tube. */
 double torus_implicit(vec3 p, double major, double minor);
 aabb torus_bounds(double major, double minor);
+/* The course's `torus` (docs/scene-format.md): the same about +y, with
+ * these radii; u runs around +y from +z toward +x. */
+#define TORUS_MAJOR 0.5
+#define TORUS_MINOR 0.25
+bool unit_torus_intersect(const ray *r, double t_max, shape_hit *hit);
+aabb unit_torus_bounds(void);
 
 /* The quadric A x^2 + B y^2 + C z^2 + D xy + E xz + F yz + G x + H y + I z + J
  * = 0 with q[0..9] = A..J, clipped to QUADRIC_BOX: the part of the surface

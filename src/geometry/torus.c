@@ -2,7 +2,7 @@
  * of radius `major` in the plane z = 0. Intersection (a quartic in t solved
  * by math/poly_roots.c), the reprojected hit point with its error bound,
  * normal, (u, v) and a tight box. The course's unit torus and its radii are
- * in shape.h (TORUS_MAJOR, TORUS_MINOR) and docs/scene-format.md.
+ * in shape.h (unit_torus_intersect) and docs/scene-format.md.
  * The quartic is set up as in Graphics Gems II ("Intersecting a ray with a
  * torus") after moving the origin to the box entry and normalizing the
  * direction, so that its coefficients stay of the torus's own size. */
@@ -111,4 +111,28 @@ bool torus_intersect(const ray *r, double major, double minor, double t_max, sha
         return true;
     }
     return false;
+}
+
+/* The course's torus (docs/scene-format.md): about +y, radii TORUS_MAJOR
+ * and TORUS_MINOR. The torus about +z seen in the cyclic coordinates
+ * (X, Y, Z) = (z, x, y), a rotation, so nothing is rounded on the way. */
+static vec3 to_z_axis(vec3 v) { return v3(v.z, v.x, v.y); }
+static vec3 from_z_axis(vec3 v) { return v3(v.y, v.z, v.x); }
+
+bool unit_torus_intersect(const ray *r, double t_max, shape_hit *hit)
+{
+    ray rz = ray_make(to_z_axis(r->org), to_z_axis(r->dir));
+    if (!torus_intersect(&rz, TORUS_MAJOR, TORUS_MINOR, t_max, hit))
+        return false;
+    hit->p = from_z_axis(hit->p);
+    hit->p_err = from_z_axis(hit->p_err);
+    hit->n = from_z_axis(hit->n);
+    return true;
+}
+
+aabb unit_torus_bounds(void)
+{
+    aabb b = torus_bounds(TORUS_MAJOR, TORUS_MINOR);
+    aabb r = {from_z_axis(b.lo), from_z_axis(b.hi)};
+    return r;
 }

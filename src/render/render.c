@@ -26,6 +26,7 @@ void prism_render_options_default(prism_render_options *opt)
     opt->min_weight = 1.0 / 256;
     opt->n_threads = 0;
     opt->n_wavelengths = 16;
+    opt->light_samples = LIGHT_SAMPLES_DEFAULT;
 }
 
 double prism_scene_aspect(const prism_scene *s) { return s->camera.aspect; }
@@ -71,6 +72,8 @@ static void render_pixel(frame *f, int px, int py)
              * integrator settings carries it (no shared mutable state). */
             whitted integ = f->integ;
             integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)(sy * n + sx), 2);
+            integ.light.pixel = pixel_id;
+            integ.light.sample = (uint32_t)(sy * n + sx);
             rgb c = f->opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
             sum = rgb_add(sum, c);
         }
@@ -131,6 +134,9 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
     if (opt->max_depth < 0 || opt->max_depth > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "depth %d outside 0..64", opt->max_depth);
+    if (opt->light_samples < 0 || opt->light_samples > LIGHT_SAMPLES_MAX)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "light samples %d outside 1..%d", opt->light_samples,
+                               LIGHT_SAMPLES_MAX);
     if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
     if (!s->accel)
@@ -152,10 +158,12 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.integ.min_weight = opt->min_weight;
     f.integ.stats = NULL;
     f.integ.n_wavelengths = opt->n_wavelengths;
+    f.integ.light.per_light = opt->light_samples > 0 ? opt->light_samples : LIGHT_SAMPLES_DEFAULT;
     f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
     f.strata = opt->compat ? 1 : (int)fmax(1, floor(sqrt((double)opt->spp) + 0.5));
+    f.integ.light.n_samples = (uint32_t)(f.strata * f.strata);
     f.img = prism_image_create(x1 - x0, y1 - y0);
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,

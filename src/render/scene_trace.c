@@ -61,6 +61,9 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
     case OBJ_PLANE: hit = plane_intersect(&r, t_max, &oh->sh); break;
     case OBJ_CYLINDER: hit = cylinder_intersect(&r, o->capped, t_max, &oh->sh); break;
     case OBJ_CONE: hit = cone_course_intersect(o, &r, t_max, &oh->sh); break;
+    case OBJ_TORUS: hit = unit_torus_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_QUADRIC: hit = quadric_intersect(&r, o->quadric, t_max, &oh->sh); break;
+    case OBJ_DISK: hit = disk_intersect(&r, t_max, &oh->sh); break;
     case OBJ_MESH: {
         float org[3], dir[3];
         to_float3(r.org, org);
@@ -199,7 +202,7 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     hit->u = sh->u, hit->v = sh->v;
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
-    hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE || o->kind == OBJ_DISK;
     return true;
 }
 
@@ -239,6 +242,8 @@ static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
     case OBJ_BOX: b = box_bounds(); break;
     case OBJ_CYLINDER: b = cylinder_bounds(); break;
     case OBJ_CONE: b = cone_bounds(o->r_bottom, o->r_top, o->height); break;
+    case OBJ_TORUS: b = unit_torus_bounds(); break;
+    case OBJ_QUADRIC: b = quadric_bounds(o->quadric); break;
     default: b = square_bounds(); break;
     }
     ray r_obj = xf_ray_to_object(&o->xf, wr);
@@ -331,6 +336,8 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
     shadow_ctx *c = vctx;
     const object *o = &c->s->objects[id];
     const material *m = &c->s->materials[o->material];
+    if (o->light_surface)
+        return false; /* a light's own surface casts no shadow */
     if (c->stats)
         c->stats->object_tests++;
     bool transmissive = material_is_transmissive(m);

@@ -92,10 +92,15 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         return L;
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
+        /* An area light is n point lights of colour I_L / n over its disk
+         * (render/light_sample.h); any other light is one sample. */
+        int n_samples = light_sample_count(li, &w->light);
+        for (int k = 0; k < n_samples; k++) {
+        vec3 light_pos = light_sample_point(li, (uint32_t)i, &w->light, k);
         vec3 Ldir;
         double f_dist = 1;
-        if (li->kind == LIGHT_POINT) {
-            vec3 to = v3_sub(li->position, h->p);
+        if (li->kind != LIGHT_DIRECTIONAL) {
+            vec3 to = v3_sub(light_pos, h->p);
             double dist = v3_length(to);
             if (!(dist > 0))
                 continue;
@@ -112,7 +117,7 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
             continue;
         /* Shadow ray: leaves from the side of the surface the light is on. */
         vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
-        double t_max = li->kind == LIGHT_POINT ? v3_length(v3_sub(li->position, org)) : INFINITY;
+        double t_max = li->kind != LIGHT_DIRECTIONAL ? v3_length(v3_sub(light_pos, org)) : INFINITY;
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
         rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
@@ -124,7 +129,8 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
         rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
         rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
-        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
+        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist / n_samples));
+        }
     }
     return L;
 }

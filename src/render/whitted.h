@@ -8,6 +8,7 @@
 #include "../math/color.h"
 #include "../math/ray.h"
 #include "../scene/scene.h"
+#include "light_sample.h"
 #include "scene_trace.h"
 
 typedef struct {
@@ -17,6 +18,7 @@ typedef struct {
     trace_stats *stats;
     int n_wavelengths;   /* bundle size where a path meets a dispersive interface (0 = 16) */
     double lambda_jitter;/* in [0,1): shared offset of the bundle's strata, per pixel sample */
+    light_sampling light;/* which pixel sample this is, for the area lights' strata */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

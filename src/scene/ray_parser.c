@@ -112,11 +112,14 @@ static bool camera_block(parser *p)
     return rp_next(p);
 }
 
-/* point_light, directional_light, ambient_light. */
+/* point_light, area_light, directional_light, ambient_light. An area_light
+ * is a point light spread over a disk of bottom_radius facing down (-y,
+ * docs/scene-format.md): it takes the point light's fields. */
 static bool light_block(parser *p)
 {
     ray_token kw = p->tok;
-    bool point = ray_token_is(&kw, "point_light"), dir = ray_token_is(&kw, "directional_light");
+    bool area = ray_token_is(&kw, "area_light");
+    bool point = area || ray_token_is(&kw, "point_light"), dir = ray_token_is(&kw, "directional_light");
     char kwname[32];
     snprintf(kwname, sizeof kwname, "%.*s", (int)kw.len, kw.start);
     rp_next(p);
@@ -126,7 +129,8 @@ static bool light_block(parser *p)
         return false;
     light l;
     memset(&l, 0, sizeof l);
-    l.kind = point ? LIGHT_POINT : LIGHT_DIRECTIONAL;
+    l.kind = area ? LIGHT_AREA : point ? LIGHT_POINT : LIGHT_DIRECTIONAL;
+    l.normal = v3(0, -1, 0);
     l.atten_const = 0, l.atten_linear = 0, l.atten_quad = 1;
     bool has_pos = false, has_color = false;
     ray_token dir_at = p->tok;
@@ -170,6 +174,15 @@ static bool light_block(parser *p)
             if (deg < 0 || deg > 90)
                 return rp_error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected an angular radius in 0..90 degrees, found %g", deg);
             l.angular_radius = deg * M_PI / 180;
+        } else if (area && rp_is_word(p, "bottom_radius")) {
+            rp_next(p);
+            double x;
+            ray_token at = p->tok;
+            if (!rp_equals(p, &key) || (at = p->tok, !rp_number(p, &x, "a radius")))
+                return false;
+            if (!(x >= 0 && x < 1e30))
+                return rp_error_at(p, PRISM_ERR_RANGE, at.line, at.col, "expected an area light radius >= 0, found %g", x);
+            l.radius = x;
         } else if (point && (rp_is_word(p, "constant_attenuation_coeff") || rp_is_word(p, "linear_attenuation_coeff") ||
                              rp_is_word(p, "quadratic_attenuation_coeff"))) {
             rp_next(p);
@@ -190,7 +203,9 @@ static bool light_block(parser *p)
         } else {
             char what[160];
             snprintf(what, sizeof what, "%s",
-                     point ? "a point_light field (position, color, constant_attenuation_coeff, "
+                     area ? "an area_light field (position, color, bottom_radius, constant_attenuation_coeff, "
+                            "linear_attenuation_coeff, quadratic_attenuation_coeff) or '}'"
+                     : point ? "a point_light field (position, color, constant_attenuation_coeff, "
                              "linear_attenuation_coeff, quadratic_attenuation_coeff) or '}'"
                      : dir ? "a directional_light field (direction, color, angular_radius) or '}'"
                            : "the ambient_light field color or '}'");
@@ -199,9 +214,10 @@ static bool light_block(parser *p)
         rp_accept(p, RAY_TOK_SEMI);
     }
     if ((point || dir) && !has_pos)
-        return rp_expected(p, point ? "'position' in point_light" : "'direction' in directional_light");
+        return rp_expected(p, area ? "'position' in area_light" : point ? "'position' in point_light"
+                                                                      : "'direction' in directional_light");
     if (!has_color)
-        return rp_expected(p, point ? "'color' in point_light" : dir ? "'color' in directional_light"
+        return rp_expected(p, area ? "'color' in area_light" : point ? "'color' in point_light" : dir ? "'color' in directional_light"
                                                                    : "'color' in ambient_light");
     if (!rp_next(p))
         return false;
@@ -255,7 +271,24 @@ int rp_common_field(parser *p, material *m)
     return 0;
 }
 
-/* sphere, box, square, cylinder, cone { ... } */
+/* quadric's points = ((A,B),(C,D),(E,F),(G,H),(I,J)): the ten coefficients
+ * of A x^2 + B y^2 + C z^2 + D xy + E xz + F yz + G x + H y + I z + J = 0 in
+ * reading order, two to a pair (docs/scene-format.md). */
+static bool quadric_points(parser *p, double q[10])
+{
+    if (!rp_expect(p, RAY_TOK_LPAREN, "'(' opening the five coefficient pairs"))
+        return false;
+    for (int i = 0; i < 5; i++) {
+        if (i > 0 && !rp_expect(p, RAY_TOK_COMMA, "',' between the five coefficient pairs of a quadric"))
+            return false;
+        if (!rp_tuple(p, q + 2 * i, 2, "a coefficient pair (a,b)"))
+            return false;
+    }
+    return rp_expect(p, RAY_TOK_RPAREN, "')' after the five coefficient pairs of a quadric");
+}
+
+/* sphere, box, square, cylinder, cone, torus, quadric { ... }. A quadric
+ * without points has all coefficients 0: no surface. */
 static bool simple_object(parser *p, object_kind kind, const transform *xf)
 {
     ray_token kw = p->tok;
@@ -289,6 +322,10 @@ static bool simple_object(parser *p, object_kind kind, const transform *xf)
             rp_next(p);
             if (!rp_equals(p, &key) || !rp_boolean(p, &o.capped))
                 return false;
+        } else if (kind == OBJ_QUADRIC && rp_is_word(p, "points")) {
+            rp_next(p);
+            if (!rp_equals(p, &key) || !quadric_points(p, o.quadric))
+                return false;
         } else if (cone && (rp_is_word(p, "bottom_radius") || rp_is_word(p, "top_radius") || rp_is_word(p, "height"))) {
             rp_next(p);
             if (!rp_equals(p, &key))
@@ -308,6 +345,7 @@ static bool simple_object(parser *p, object_kind kind, const transform *xf)
         } else {
             const char *what = cone ? "a cone field (material, name, bottom_radius, top_radius, height, capped) or '}'"
                                : kind == OBJ_CYLINDER ? "a cylinder field (material, name, capped) or '}'"
+                               : kind == OBJ_QUADRIC  ? "a quadric field (material, name, points) or '}'"
                                                       : "an object field (material, name) or '}'";
             return rp_expected(p, what);
         }
@@ -438,12 +476,17 @@ static bool element(parser *p, const transform *xf)
         ok = simple_object(p, OBJ_CYLINDER, xf);
     else if (rp_is_word(p, "cone"))
         ok = simple_object(p, OBJ_CONE, xf);
+    else if (rp_is_word(p, "torus"))
+        ok = simple_object(p, OBJ_TORUS, xf);
+    else if (rp_is_word(p, "quadric"))
+        ok = simple_object(p, OBJ_QUADRIC, xf);
     else if (rp_is_word(p, "trimesh") || rp_is_word(p, "polymesh"))
         ok = rp_trimesh(p, xf);
     else if (rp_is_word(p, "translate") || rp_is_word(p, "rotate") || rp_is_word(p, "scale") || rp_is_word(p, "transform"))
         ok = transform_element(p, xf);
     else
-        ok = rp_expected(p, "a geometry (sphere, box, square, cylinder, cone, trimesh, polymesh), a transform "
+        ok = rp_expected(p, "a geometry (sphere, box, square, cylinder, cone, torus, quadric, trimesh, polymesh), a "
+                         "transform "
                          "(translate, rotate, scale, transform) or '{'");
     p->depth--;
     if (ok)
@@ -487,7 +530,8 @@ static bool item(parser *p)
         return background_block(p);
     if (rp_is_word(p, "camera"))
         return camera_block(p);
-    if (rp_is_word(p, "point_light") || rp_is_word(p, "directional_light") || rp_is_word(p, "ambient_light"))
+    if (rp_is_word(p, "point_light") || rp_is_word(p, "area_light") || rp_is_word(p, "directional_light") ||
+        rp_is_word(p, "ambient_light"))
         return light_block(p);
     if (rp_is_word(p, "material")) {
         ray_token key = p->tok;
@@ -495,12 +539,13 @@ static bool item(parser *p)
         return rp_material_assignment(p, &key, &p->defmat);
     }
     if (p->tok.kind == RAY_TOK_LBRACE || rp_is_word(p, "sphere") || rp_is_word(p, "box") || rp_is_word(p, "square") ||
-        rp_is_word(p, "cylinder") || rp_is_word(p, "cone") || rp_is_word(p, "trimesh") || rp_is_word(p, "polymesh") ||
+        rp_is_word(p, "cylinder") || rp_is_word(p, "cone") || rp_is_word(p, "torus") || rp_is_word(p, "quadric") ||
+        rp_is_word(p, "trimesh") || rp_is_word(p, "polymesh") ||
         rp_is_word(p, "translate") || rp_is_word(p, "rotate") || rp_is_word(p, "scale") || rp_is_word(p, "transform")) {
         transform id = xf_identity();
         return element(p, &id);
     }
-    return rp_expected(p, "a camera, a light (point_light, directional_light, ambient_light), 'material =', a "
+    return rp_expected(p, "a camera, a light (point_light, area_light, directional_light, ambient_light), 'material =', a "
                        "background, a geometry, a transform or a group");
 }
 

@@ -64,7 +64,40 @@ static void *grow(void **arr, size_t *n, size_t *cap, size_t elem)
     } while (0)
 
 int scene_add_material(scene *s, const material *m) { SCENE_ADD(materials, n_materials, cap_materials, m); }
-int scene_add_light(scene *s, const light *l) { SCENE_ADD(lights, n_lights, cap_lights, l); }
+/* An area light is also a surface that rays see: its disk, emitting the
+ * light's colour (ke), which casts no shadow. A disk of radius 0 is a
+ * point and has no surface. */
+static int add_area_light_surface(scene *s, const light *l)
+{
+    if (!(l->radius > 0))
+        return 0;
+    object o;
+    memset(&o, 0, sizeof o);
+    o.kind = OBJ_DISK;
+    o.light_surface = true;
+    vec3 z = v3(0, 0, 1), axis = v3_cross(z, l->normal);
+    double angle = atan2(v3_length(axis), v3_dot(z, l->normal));
+    transform place = xf_translate(l->position);
+    transform turn = v3_length2(axis) > 0 ? xf_rotate(axis, angle) : angle > 1 ? xf_rotate(v3(1, 0, 0), angle)
+                                                                               : xf_identity();
+    transform size = xf_scale(v3(l->radius, l->radius, l->radius));
+    transform t = xf_compose(&place, &turn);
+    o.xf = xf_compose(&t, &size);
+    material m = material_default();
+    m.color[MAT_KE] = l->color;
+    int mid = scene_add_material(s, &m);
+    if (mid < 0)
+        return -1;
+    o.material = (uint32_t)mid;
+    return scene_add_object(s, &o) < 0 ? -1 : 0;
+}
+
+int scene_add_light(scene *s, const light *l)
+{
+    if (l->kind == LIGHT_AREA && add_area_light_surface(s, l) < 0)
+        return -1;
+    SCENE_ADD(lights, n_lights, cap_lights, l);
+}
 int scene_add_object(scene *s, const object *o) { SCENE_ADD(objects, n_objects, cap_objects, o); }
 int scene_add_texture(scene *s, texture *t) { SCENE_ADD(textures, n_textures, cap_textures, t); }
 int scene_add_mesh(scene *s, mesh *m) { SCENE_ADD(meshes, n_meshes, cap_meshes, &m); }

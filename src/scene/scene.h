@@ -62,7 +62,11 @@ typedef struct {
 material material_default(void);
 
 /* ---- lights ---- */
-typedef enum { LIGHT_POINT, LIGHT_DIRECTIONAL } light_kind;
+typedef enum {
+    LIGHT_POINT,
+    LIGHT_DIRECTIONAL,
+    LIGHT_AREA /* a disk of `radius` about position, facing `normal`; render/light_sample.h */
+} light_kind;
 
 typedef struct {
     light_kind kind;
@@ -71,6 +75,8 @@ typedef struct {
     vec3 direction; /* LIGHT_DIRECTIONAL: unit, the way the light travels */
     double atten_const, atten_linear, atten_quad; /* point: f = min(1, 1/(a + b d + c d^2)) */
     double angular_radius; /* directional: visible sun disk, radians; 0 = invisible */
+    double radius;  /* LIGHT_AREA: the disk's radius (the course's bottom_radius) */
+    vec3 normal;    /* LIGHT_AREA: unit normal of the disk's plane (docs/scene-format.md) */
 } light;
 
 /* ---- camera ---- */
@@ -90,7 +96,10 @@ typedef enum {
     OBJ_PLANE,
     OBJ_CYLINDER,
     OBJ_CONE,
-    OBJ_MESH
+    OBJ_MESH,
+    OBJ_TORUS,   /* the course's torus: TORUS_MAJOR, TORUS_MINOR about +y */
+    OBJ_QUADRIC, /* quadric[] = A..J, clipped to QUADRIC_BOX */
+    OBJ_DISK     /* the visible surface of an area light: unit disk at z = 0 */
 } object_kind;
 
 typedef struct {
@@ -100,6 +109,8 @@ typedef struct {
     bool capped;        /* cylinder, cone */
     double r_bottom, r_top, height; /* cone */
     uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
+    double quadric[10]; /* OBJ_QUADRIC: A..J of geometry/shape.h */
+    bool light_surface; /* an area light's disk: seen by rays, casts no shadow */
 } object;
 
 struct prism_scene {
@@ -123,7 +134,7 @@ scene *scene_create(void);
 void scene_free(scene *s);
 /* Append helpers; each returns the new index or -1 when out of memory. */
 int scene_add_material(scene *s, const material *m);
-int scene_add_light(scene *s, const light *l);
+int scene_add_light(scene *s, const light *l); /* an area light also adds its disk object */
 int scene_add_object(scene *s, const object *o);
 int scene_add_mesh(scene *s, mesh *m);        /* takes ownership */
 int scene_add_texture(scene *s, texture *t);  /* takes ownership of t->texels */

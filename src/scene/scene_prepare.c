@@ -31,6 +31,9 @@ aabb object_world_bounds(const scene *s, const object *o)
     case OBJ_SQUARE: b = square_bounds(); break;
     case OBJ_CYLINDER: b = cylinder_bounds(); break;
     case OBJ_CONE: b = cone_bounds(o->r_bottom, o->r_top, o->height); break;
+    case OBJ_TORUS: b = unit_torus_bounds(); break;
+    case OBJ_QUADRIC: b = quadric_bounds(o->quadric); break;
+    case OBJ_DISK: b = disk_bounds(); break;
     case OBJ_MESH: {
         float lo[3], hi[3];
         mesh_bvh_bounds(s->meshes[o->mesh]->bvh, lo, hi);

@@ -264,6 +264,25 @@ static void test_hit_distance_against_long_double_reference(void **state)
     }
 }
 
+/* The course's torus lies about +y: the y axis goes through the hole, the
+ * x axis crosses the tube at 0.25 and 0.75. */
+static void test_course_torus_is_about_y(void **state)
+{
+    (void)state;
+    shape_hit h;
+    ray down = ray_make(v3(0, 3, 0), v3(0, -1, 0));
+    assert_false(unit_torus_intersect(&down, INFINITY, &h));
+    ray across = ray_make(v3(-3, 0, 0), v3(1, 0, 0));
+    assert_true(unit_torus_intersect(&across, INFINITY, &h));
+    assert_true(fabs(h.t - (3 - TORUS_MAJOR - TORUS_MINOR)) < 1e-15);
+    assert_true(v3_near(h.n, v3(-1, 0, 0), 1e-15));
+    ray top = ray_make(v3(0, 3, TORUS_MAJOR), v3(0, -1, 0));
+    assert_true(unit_torus_intersect(&top, INFINITY, &h));
+    assert_true(fabs(h.t - (3 - TORUS_MINOR)) < 1e-15 && v3_near(h.n, v3(0, 1, 0), 1e-15));
+    aabb b = unit_torus_bounds();
+    assert_true(b.hi.x == 0.75 && b.hi.y == 0.25 && b.hi.z == 0.75 && b.lo.y == -0.25);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -275,6 +294,7 @@ int main(void)
         cmocka_unit_test(test_bounds_are_tight),
         cmocka_unit_test(test_closed_surface_torture_from_inside),
         cmocka_unit_test(test_hit_distance_against_long_double_reference),
+        cmocka_unit_test(test_course_torus_is_about_y),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

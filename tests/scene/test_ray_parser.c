@@ -609,7 +609,8 @@ static void test_infinite_number_is_rejected(void **state)
 static void test_unknown_keyword_fails_at_keyword(void **state)
 {
     (void)state;
-    parse_fails_at(HDR "camera { fov = 30 }\n  area_light { }\n", "area_light", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "camera { fov = 30 }\n  teapot_light { }\n", "teapot_light", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "sphere {}\n  teapot { }\n", "teapot", PRISM_ERR_PARSE);
 }
 
 static void test_wrong_tuple_arity_fails_at_paren(void **state)
@@ -695,10 +696,10 @@ typedef struct {
     int standard_ok, standard_failed, student_failed, student_ok;
 } sweep;
 
-static bool is_student(const char *rel)
-{
-    return !strncmp(rel, "soft/", 5) || !strncmp(rel, "torus/", 6) || !strncmp(rel, "quad/", 5);
-}
+/* The course's extension exercises (area lights, tori, quadrics) parse
+ * like the standard scenes now; secret.pathray (spot lights and a path
+ * tracer) may still be refused, cleanly. */
+static bool is_student(const char *rel) { return !strcmp(rel, "secret.pathray"); }
 
 static void parse_tree(const char *root, const char *rel, sweep *sw)
 {
@@ -762,9 +763,65 @@ static void test_all_course_scenes_parse_and_student_ones_fail_cleanly(void **st
     print_message("standard: %d ok, %d failed; student: %d rejected, %d accepted\n", sw.standard_ok,
                   sw.standard_failed, sw.student_failed, sw.student_ok);
     assert_int_equal(sw.standard_failed, 0);
-    assert_int_equal(sw.standard_ok, 67);
-    /* 2 soft, 4 torus, 4 quad and secret.pathray need what the format lacks. */
-    assert_int_equal(sw.student_failed + sw.student_ok, 11);
+    assert_int_equal(sw.standard_ok, 77); /* 67 + 2 soft, 4 torus, 4 quad */
+    assert_int_equal(sw.student_failed + sw.student_ok, 1);
+}
+
+/* area_light: a point light's fields plus bottom_radius; a disk facing
+ * -y, which the scene also holds as a shadowless emitting disk object. */
+static void test_area_light_fields_and_its_disk(void **state)
+{
+    (void)state;
+    scene *s = parse_ok(HDR "area_light { bottom_radius = 0.5; position = (-1,4,-0.4); colour = (1,1,0.7)\n"
+                            "  constant_attenuation_coeff = 0.25; linear_attenuation_coeff = 0.5;\n"
+                            "  quadratic_attenuation_coeff = 0.125; }\n");
+    assert_int_equal(s->n_lights, 1);
+    const light *l = &s->lights[0];
+    assert_int_equal(l->kind, LIGHT_AREA);
+    assert_true(l->radius == 0.5 && l->position.y == 4 && l->color.b == 0.7);
+    assert_true(l->atten_const == 0.25 && l->atten_linear == 0.5 && l->atten_quad == 0.125);
+    assert_true(l->normal.x == 0 && l->normal.y == -1 && l->normal.z == 0);
+    assert_int_equal(s->n_objects, 1);
+    const object *o = &s->objects[0];
+    assert_int_equal(o->kind, OBJ_DISK);
+    assert_true(o->light_surface);
+    assert_true(mat_of(s, 0)->color[MAT_KE].g == 1);
+    /* The disk's rim point (1,0,0) lands at radius 0.5 in the plane y = 4. */
+    vec3 rim = xf_point(&o->xf, v3(1, 0, 0)), n = v3_normalize(xf_normal(&o->xf, v3(0, 0, 1)));
+    assert_true(fabs(rim.y - 4) < 1e-12 && fabs(hypot(rim.x + 1, rim.z + 0.4) - 0.5) < 1e-12);
+    assert_true(fabs(n.y + 1) < 1e-12);
+    scene_free(s);
+    /* radius 0: a point light with no surface */
+    s = parse_ok(HDR "area_light { position = (0,1,0); color = (1,1,1); }\n");
+    assert_int_equal(s->n_objects, 0);
+    assert_true(s->lights[0].radius == 0);
+    scene_free(s);
+    parse_fails_at(HDR "area_light { position = (0,1,0); color = (1,1,1); bottom_radius = -1; }\n", "-1",
+                   PRISM_ERR_RANGE);
+    parse_fails_at(HDR "area_light { color = (1,1,1); }\n", "}", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "area_light { position = (0,1,0); color = (1,1,1); height = 2; }\n", "height",
+                   PRISM_ERR_PARSE);
+}
+
+/* quadric: the five pairs are A..J in reading order; no points, all 0. */
+static void test_quadric_points_and_default(void **state)
+{
+    (void)state;
+    scene *s = parse_ok(HDR "quadric { points = ((1,2),(3,4),(5,6),(7,8),(9,10)); }\n quadric {}\n"
+                            "torus { material = { diffuse = (1,0,0); } }\n");
+    assert_int_equal(s->n_objects, 3);
+    assert_int_equal(s->objects[0].kind, OBJ_QUADRIC);
+    for (int i = 0; i < 10; i++) {
+        assert_true(s->objects[0].quadric[i] == i + 1);
+        assert_true(s->objects[1].quadric[i] == 0);
+    }
+    assert_int_equal(s->objects[2].kind, OBJ_TORUS);
+    assert_true(mat_of(s, 2)->color[MAT_KD].r == 1);
+    scene_free(s);
+    parse_fails_at(HDR "quadric { points = ((1,2),(3,4),(5,6),(7,8)); }\n", "); }", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "quadric { points = ((1,2),(3,4),(5,6),(7,8),(9,10,11)); }\n", "(9,10,11)", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "quadric { radius = 1; }\n", "radius", PRISM_ERR_PARSE);
+    parse_fails_at(HDR "torus { capped = true; }\n", "capped", PRISM_ERR_PARSE);
 }
 
 static void test_course_scene_details(void **state)
@@ -872,6 +929,8 @@ int main(void)
         cmocka_unit_test(test_deep_nesting_is_capped_without_crash),
         cmocka_unit_test(test_stray_semicolons_and_optional_separators),
         cmocka_unit_test(test_all_course_scenes_parse_and_student_ones_fail_cleanly),
+        cmocka_unit_test(test_area_light_fields_and_its_disk),
+        cmocka_unit_test(test_quadric_points_and_default),
         cmocka_unit_test(test_course_scene_details),
         cmocka_unit_test(test_scene_load_dispatches_ray_files),
     };

@@ -70,6 +70,11 @@ vec3 light_sample_point(const light *li, uint32_t light_index, const light_sampl
      * the point off the square's edges. */
     double u = ((reverse_bits(j) ^ su) + 0.5) * (1.0 / 4294967296.0);
     double v = ((sobol_second(j) ^ sv) + 0.5) * (1.0 / 4294967296.0);
+    return light_disk_point(li, u, v);
+}
+
+vec3 light_disk_point(const light *li, double u, double v)
+{
     double x, y;
     concentric_disk(u, v, &x, &y);
     /* Two unit vectors spanning the disk's plane. */
@@ -77,4 +82,15 @@ vec3 light_sample_point(const light *li, uint32_t light_index, const light_sampl
     vec3 helper = fabs(nrm.x) < 0.9 ? v3(1, 0, 0) : v3(0, 1, 0);
     vec3 e1 = v3_normalize(v3_cross(helper, nrm)), e2 = v3_cross(nrm, e1);
     return v3_add(li->position, v3_add(v3_scale(e1, li->radius * x), v3_scale(e2, li->radius * y)));
+}
+
+const light *light_sample(const light *li, uint32_t light_index, const light_sampling *ls, int k, light *scratch)
+{
+    if (li->kind != LIGHT_AREA)
+        return li;
+    *scratch = *li;
+    scratch->kind = LIGHT_POINT;
+    scratch->position = light_sample_point(li, light_index, ls, k);
+    scratch->color = rgb_scale(li->color, 1.0 / light_sample_count(li, ls));
+    return scratch;
 }

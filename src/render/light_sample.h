@@ -31,6 +31,14 @@ int light_sample_count(const light *li, const light_sampling *ls);
  * lies: the light's position, or a point of its disk. */
 vec3 light_sample_point(const light *li, uint32_t light_index, const light_sampling *ls, int k);
 
+/* Sample k as a light of its own: li itself unless it is an area light,
+ * else *scratch filled in as the point light of colour I_L / n at that
+ * sample's point (same attenuation). */
+const light *light_sample(const light *li, uint32_t light_index, const light_sampling *ls, int k, light *scratch);
+
+/* The point of an area light's disk at (u, v) in [0,1)^2 (concentric map). */
+vec3 light_disk_point(const light *li, double u, double v);
+
 /* The unit square to the unit disk, area-preserving and keeping strata
  * compact (Shirley and Chiu's concentric map). Exposed for tests. */
 void concentric_disk(double u, double v, double *x, double *y);

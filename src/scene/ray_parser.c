@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "file_read.h"
+#include "../base/file_read.h"
 #include "ray_lexer.h"
 #include "ray_parser_private.h"
 
@@ -246,6 +246,7 @@ bool rp_add_object(parser *p, object *o, const material *m)
     if (mid < 0)
         return rp_nomem(p);
     o->material = (uint32_t)mid;
+    o->line = p->element_line;
     if (scene_add_object(p->s, o) < 0)
         return rp_nomem(p);
     return true;
@@ -463,6 +464,7 @@ static bool element(parser *p, const transform *xf)
         return rp_error_at(p, PRISM_ERR_RANGE, p->tok.line, p->tok.col,
                         "expected transforms and groups nested at most %d deep, found deeper", RAY_MAX_DEPTH);
     p->depth++;
+    p->element_line = p->tok.line;
     bool ok;
     if (p->tok.kind == RAY_TOK_LBRACE)
         ok = group(p, xf);
@@ -533,6 +535,8 @@ static bool item(parser *p)
     if (rp_is_word(p, "point_light") || rp_is_word(p, "area_light") || rp_is_word(p, "directional_light") ||
         rp_is_word(p, "ambient_light"))
         return light_block(p);
+    if (rp_is_word(p, "spot_light") || rp_is_word(p, "beam_light"))
+        return rp_aimed_light_block(p);
     if (rp_is_word(p, "material")) {
         ray_token key = p->tok;
         rp_next(p);
@@ -545,7 +549,8 @@ static bool item(parser *p)
         transform id = xf_identity();
         return element(p, &id);
     }
-    return rp_expected(p, "a camera, a light (point_light, area_light, directional_light, ambient_light), 'material =', a "
+    return rp_expected(p, "a camera, a light (point_light, area_light, directional_light, spot_light, beam_light, "
+                       "ambient_light), 'material =', a "
                        "background, a geometry, a transform or a group");
 }
 

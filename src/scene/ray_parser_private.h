@@ -41,6 +41,7 @@ typedef struct {
     size_t n_named, cap_named;
     texture_cache tex;
     int depth;
+    int element_line; /* line of the element being parsed: an object's keyword (inspector) */
 } parser;
 
 /* Primitives (ray_parser_tokens.c). Errors are sticky: the first one recorded
@@ -77,5 +78,8 @@ void rp_named_free(parser *p);
 bool rp_add_object(parser *p, object *o, const material *m);
 int rp_common_field(parser *p, material *m);
 bool rp_trimesh(parser *p, const transform *xf);
+
+/* spot_light and beam_light blocks (ray_parser_lights.c). */
+bool rp_aimed_light_block(parser *p);
 
 #endif

@@ -56,6 +56,7 @@ typedef struct {
     fresnel_mode fresnel;
     transmission_model transmission;
     dispersion disp;                      /* n(lambda) of the interior; kind NONE = constant index */
+    int line;                             /* scene file line of its `material` assignment; 0 unknown */
 } material;
 
 /* A material with every field at the course's defaults (black, shininess 0, index 1). */
@@ -65,18 +66,24 @@ material material_default(void);
 typedef enum {
     LIGHT_POINT,
     LIGHT_DIRECTIONAL,
-    LIGHT_AREA /* a disk of `radius` about position, facing `normal`; render/light_sample.h */
+    LIGHT_SPOT, /* a point light limited to a cone, with a soft edge */
+    LIGHT_BEAM, /* a collimated beam through a round or rectangular aperture; invisible */
+    LIGHT_AREA  /* a disk of `radius` about position, facing `normal`; render/light_sample.h */
 } light_kind;
 
 typedef struct {
     light_kind kind;
-    rgb color;
-    vec3 position;  /* LIGHT_POINT */
-    vec3 direction; /* LIGHT_DIRECTIONAL: unit, the way the light travels */
-    double atten_const, atten_linear, atten_quad; /* point: f = min(1, 1/(a + b d + c d^2)) */
+    rgb color;      /* point, spot: intensity; directional, beam: irradiance across the light */
+    vec3 position;  /* point, spot; beam: centre of the aperture */
+    vec3 direction; /* directional, spot, beam: unit, the way the light travels */
+    double atten_const, atten_linear, atten_quad; /* point, spot: f = min(1, 1/(a + b d + c d^2)) */
     double angular_radius; /* directional: visible sun disk, radians; 0 = invisible */
-    double radius;  /* LIGHT_AREA: the disk's radius (the course's bottom_radius) */
-    vec3 normal;    /* LIGHT_AREA: unit normal of the disk's plane (docs/scene-format.md) */
+    double cos_outer, cos_inner; /* spot: cosines of the cone's half angle and of where its edge starts */
+    double beam_radius;    /* beam: radius of a round aperture; 0 = the slit below */
+    double slit_w, slit_h; /* beam: a rectangular aperture, slit_w along slit_u, slit_h across */
+    vec3 slit_u;           /* beam: unit, perpendicular to direction */
+    double radius;  /* area: the disk's radius (the course's bottom_radius) */
+    vec3 normal;    /* area: unit normal of the disk's plane (docs/scene-format.md) */
 } light;
 
 /* ---- camera ---- */
@@ -109,6 +116,7 @@ typedef struct {
     bool capped;        /* cylinder, cone */
     double r_bottom, r_top, height; /* cone */
     uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
+    int line;           /* scene file line of the object's keyword; 0 unknown (inspector) */
     double quadric[10]; /* OBJ_QUADRIC: A..J of geometry/shape.h */
     bool light_surface; /* an area light's disk: seen by rays, casts no shadow */
 } object;
@@ -129,6 +137,9 @@ struct prism_scene {
 };
 
 typedef struct prism_scene scene;
+
+/* "sphere", "box", ...: the format's keyword for a kind. */
+const char *object_kind_name(object_kind k);
 
 scene *scene_create(void);
 void scene_free(scene *s);

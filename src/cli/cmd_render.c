@@ -133,6 +133,7 @@ int cmd_render(int argc, char **argv)
         CLI_CUSTOM("region", 0, "X0,Y0,X1,Y1", opt.region, cli_parse_int4, "render only X0<=x<X1, Y0<=y<Y1 (for .pfm parts)"),
         CLI_FLAG("spectral", 0, &opt.spectral, "trace every path spectrally (default: only past dispersive surfaces)"),
         CLI_INT("wavelengths", 0, "N", &opt.n_wavelengths, 1, 64, "wavelengths per spectral bundle (default 16)"),
+        CLI_INT("light-samples", 0, "N", &opt.light_samples, 1, 4096, "shadow rays per area light at each shading point (default 16)"),
         CLI_DOUBLE("min-weight", 0, "W", &opt.min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"),
         CLI_FLAG("caustics", 0, &opt.caustics, "add caustics by spectral progressive photon mapping"),
         CLI_LONG("photons", 0, "N", &opt.photons, 1, 4294967296.0, "photons per pass (default 200000)"),

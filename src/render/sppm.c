@@ -1,12 +1,11 @@
 /* sppm.c - the passes of stochastic progressive photon mapping; see sppm.h.
- * Work is split into items (photon chunks, image rows) handed out from an
- * atomic counter; every item writes only its own output, and the photon
- * chunks are joined in chunk order, so the bytes do not depend on the
+ * Work is split into items (photon chunks, image rows), the jobs of parallel
+ * loops (base/parallel.h); every item writes only its own output, and the
+ * photon chunks are joined in chunk order, so the bytes do not depend on the
  * number of threads. */
 #include "sppm.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,6 +13,7 @@
 #include <unistd.h>
 
 #include "../base/error.h"
+#include "../base/parallel.h"
 #include "../math/float_err.h"
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
@@ -25,40 +25,6 @@
 #include "whitted.h"
 
 enum { PHOTON_CHUNK = 8192 };
-
-/* ---- a parallel loop ---------------------------------------------------- */
-
-typedef void (*item_fn)(void *ctx, size_t item);
-
-typedef struct {
-    item_fn fn;
-    void *ctx;
-    size_t n_items;
-    atomic_size_t next;
-} parallel_loop;
-
-static void *loop_worker(void *arg)
-{
-    parallel_loop *l = arg;
-    for (size_t i; (i = atomic_fetch_add(&l->next, 1)) < l->n_items;)
-        l->fn(l->ctx, i);
-    return NULL;
-}
-
-static void parallel_for(int n_threads, size_t n_items, item_fn fn, void *ctx)
-{
-    parallel_loop l = {fn, ctx, n_items, 0};
-    pthread_t th[256];
-    int started = 0;
-    for (int i = 1; i < n_threads && i < 256; i++) {
-        if (pthread_create(&th[started], NULL, loop_worker, &l) != 0)
-            break; /* fewer threads: the same result, later */
-        started++;
-    }
-    loop_worker(&l);
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
-}
 
 static double now_seconds(void)
 {
@@ -167,8 +133,9 @@ typedef struct {
     uint32_t *row_vps;
 } sppm_ctx;
 
-static void trace_chunk(void *vctx, size_t chunk)
+static void trace_chunk(void *vctx, size_t chunk, int worker)
 {
+    (void)worker;
     sppm_ctx *c = vctx;
     uint64_t first = (uint64_t)chunk * PHOTON_CHUNK;
     uint64_t count = c->n_photons - first < PHOTON_CHUNK ? c->n_photons - first : PHOTON_CHUNK;
@@ -200,8 +167,9 @@ static void gather_one(void *user, const grid_photon *q)
     a->m++;
 }
 
-static void gather_row(void *vctx, size_t row)
+static void gather_row(void *vctx, size_t row, int worker)
 {
+    (void)worker;
     sppm_ctx *c = vctx;
     const int W = c->opt->width, H = c->opt->height;
     int py = c->y0 + (int)row;
@@ -249,12 +217,6 @@ double sppm_default_radius(const scene *s, long photons_per_pass)
     light_bounds b = light_bounds_of(s);
     double n = photons_per_pass > 0 ? (double)photons_per_pass : SPPM_DEFAULT_PHOTONS;
     return 2 * b.radius * sqrt(16 / (M_PI * n));
-}
-
-static int default_threads(void)
-{
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n > 0 ? (int)n : 1;
 }
 
 static void free_chunks(sppm_ctx *c, size_t n_chunks)
@@ -307,7 +269,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     double r0 = opt->radius > 0 ? opt->radius : sppm_default_radius(s, n_photons);
     for (size_t i = 0; i < n_px; i++)
         c.px[i] = (pixel_state){r0, 0, {0, 0, 0}};
-    int n_threads = opt->n_threads > 0 ? opt->n_threads : default_threads();
+    int n_threads = parallel_thread_count(opt->n_threads);
     double cell = r0, t_start = now_seconds();
     if (opt->progress)
         opt->progress(opt->progress_user, 0, passes);
@@ -321,7 +283,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
         memset(c.chunk_stats, 0, n_chunks * sizeof *c.chunk_stats);
         for (size_t i = 0; i < n_chunks; i++)
             c.chunks[i].n = 0;
-        parallel_for(n_threads, n_chunks, trace_chunk, &c);
+        parallel_for(n_chunks, n_threads, trace_chunk, &c);
         size_t total = 0;
         for (size_t i = 0; i < n_chunks; i++) {
             total += c.chunks[i].n;
@@ -343,7 +305,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             goto done;
         }
         double t1 = now_seconds();
-        parallel_for(n_threads, rows, gather_row, &c);
+        parallel_for(rows, n_threads, gather_row, &c);
         double radius_sum = 0, vps = 0;
         for (size_t i = 0; i < rows; i++) {
             stats->photons_gathered += c.row_gathered[i];

@@ -10,6 +10,7 @@
 #include "../accel/mesh_bvh.h"
 #include "../math/float_err.h"
 #include "../scene/scene_accel.h"
+#include "course_model.h"
 
 /* ---- one object ---------------------------------------------------------- */
 
@@ -21,31 +22,6 @@ typedef struct {
 static void to_float3(vec3 v, float out[3])
 {
     out[0] = (float)v.x, out[1] = (float)v.y, out[2] = (float)v.z;
-}
-
-/* The course renderer's cone (docs/scene-format.md, "Renderer semantics"):
- * it decides by the first crossing of the side wall, in ray order along the
- * whole line, that lies within 0 <= z <= height. If that crossing is behind
- * the origin, or there is none, the cone is missed altogether, caps
- * included; otherwise it is the hit, unless a cap lies in front of it. So a
- * ray leaving a cone's wall never meets that cone again (an open cone lights
- * its inside wall), a ray inside a cone does not see it, and a ray through
- * both caps misses. The decisions reuse the exact test of geometry/cone.c:
- * a wall crossing behind the origin is a hit of the reversed ray. */
-static bool cone_course_intersect(const object *o, const ray *r, double t_max, shape_hit *hit)
-{
-    shape_hit side, h;
-    ray back = ray_make(r->org, v3_neg(r->dir));
-    if (cone_intersect(&back, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
-        return false;
-    if (!cone_intersect(r, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
-        return false;
-    if (o->capped && cone_intersect(r, o->r_bottom, o->r_top, o->height, true, side.t, &h) && h.part != 0)
-        side = h;
-    if (!(side.t < t_max))
-        return false;
-    *hit = side;
-    return true;
 }
 
 /* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
@@ -60,7 +36,11 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
     case OBJ_SQUARE: hit = square_intersect(&r, t_max, &oh->sh); break;
     case OBJ_PLANE: hit = plane_intersect(&r, t_max, &oh->sh); break;
     case OBJ_CYLINDER: hit = cylinder_intersect(&r, o->capped, t_max, &oh->sh); break;
-    case OBJ_CONE: hit = cone_course_intersect(o, &r, t_max, &oh->sh); break;
+    case OBJ_CONE:
+        hit = s->materials[o->material].model == SHADING_COURSE
+                  ? course_cone_intersect(o, &r, t_max, &oh->sh)
+                  : cone_intersect(&r, o->r_bottom, o->r_top, o->height, o->capped, t_max, &oh->sh);
+        break;
     case OBJ_MESH: {
         float org[3], dir[3];
         to_float3(r.org, org);
@@ -125,14 +105,18 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
     h->p_err = affine_point_error(&o->xf.fwd, p, p_err);
     h->ng = v3_normalize(xf_normal(&o->xf, n));
     h->ns = h->ng;
+    h->ns_turned = false;
     if (m->normals) {
         const float *a = m->normals + 3 * (size_t)ix[0], *b = m->normals + 3 * (size_t)ix[1],
                     *c = m->normals + 3 * (size_t)ix[2];
         vec3 ns = v3(b0 * a[0] + b1 * b[0] + b2 * c[0], b0 * a[1] + b1 * b[1] + b2 * c[1],
                      b0 * a[2] + b1 * b[2] + b2 * c[2]);
         ns = v3_normalize(xf_normal(&o->xf, ns));
-        if (v3_length2(ns) > 0)
-            h->ns = v3_dot(ns, h->ng) < 0 ? v3_neg(ns) : ns;
+        h->ns_turned = false;
+        if (v3_length2(ns) > 0) {
+            h->ns_turned = v3_dot(ns, h->ng) < 0;
+            h->ns = h->ns_turned ? v3_neg(ns) : ns;
+        }
     }
     h->u = b1, h->v = b2;
     if (m->uvs) {
@@ -142,19 +126,8 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
     }
     h->prim = mh->prim;
     h->b1 = b1, h->b2 = b2;
-    h->flat = false;
-}
-
-/* The course renderer's cone side normal (FORMAT.md semantics; docs/
- * scene-format.md, "Renderer semantics"): for x^2 + y^2 = r(z)^2 it uses
- * (x, y, -2 r(z) r'(z)), twice the gradient's axial part, so its cones shade
- * as if their sides were steeper. Only the shading normal takes it; the
- * geometric normal (ray offsets, inside/outside) stays the true one. */
-static vec3 cone_course_normal(const object *o, vec3 p)
-{
-    double r0 = fmax(o->r_bottom, 1e-4), r1 = fmax(o->r_top, 1e-4);
-    double k = (r1 - r0) / o->height, rz = r0 + k * p.z;
-    return v3(p.x / rz, p.y / rz, -2 * k);
+    h->part = 0;
+    h->flat = h->open = false;
 }
 
 bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats)
@@ -194,12 +167,43 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     hit->p_err = affine_point_error(&o->xf.fwd, sh->p, sh->p_err);
     hit->ng = v3_normalize(xf_normal(&o->xf, sh->n));
     hit->ns = hit->ng;
-    if (o->kind == OBJ_CONE && sh->part == 0)
-        hit->ns = v3_normalize(xf_normal(&o->xf, cone_course_normal(o, sh->p)));
+    if (o->kind == OBJ_CONE && sh->part == 0 && s->materials[o->material].model == SHADING_COURSE)
+        hit->ns = v3_normalize(xf_normal(&o->xf, course_cone_normal(o, sh->p)));
+    hit->ns_turned = false;
     hit->u = sh->u, hit->v = sh->v;
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
+    hit->part = sh->part;
     hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    hit->open = hit->flat || ((o->kind == OBJ_CYLINDER || o->kind == OBJ_CONE) && !o->capped);
+    return true;
+}
+
+/* Back faces passed before a hit is accepted anyway (a bound for
+ * pathological input only: each pass leaves the face it met). */
+#define MAX_HIDDEN_SKIPS 4096
+
+bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interaction *si, trace_stats *stats)
+{
+    surface_hit *h = &si->hit;
+    /* t_skip: the part of the ray (units of |dir|) spent passing through
+     * faces the ray does not see. */
+    double t_skip = 0;
+    ray q = *r;
+    for (int skips = 0;; skips++) {
+        if (!scene_intersect(s, &q, INFINITY, h, stats))
+            return false;
+        const material *om = &s->materials[s->objects[h->object].material];
+        if (skips >= MAX_HIDDEN_SKIPS || om->model != SHADING_COURSE || course_sees(s, h, r->dir, kind))
+            break;
+        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, r->dir);
+        t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
+        q = ray_make(org, r->dir);
+    }
+    h->t += t_skip;
+    surface_material(s, h, &si->material);
+    si->medium_inside = (int)h->object;
+    si->medium_outside = -1;
     return true;
 }
 

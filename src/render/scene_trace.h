@@ -12,6 +12,7 @@
 #include "../math/ray.h"
 #include "../scene/scene.h"
 
+/* Where a ray meets a surface: the geometry, finished in world space. */
 typedef struct {
     double t;        /* world ray parameter (units of |dir|) */
     vec3 p, p_err;   /* world hit point and its absolute error box */
@@ -21,8 +22,36 @@ typedef struct {
     uint32_t object; /* index into scene->objects */
     uint32_t prim;   /* mesh triangle, else 0 */
     double b1, b2;   /* mesh barycentrics of the triangle's 2nd and 3rd vertex */
+    int part;        /* the shape's piece (shape_hit.part): box face, cap 1/2 or side 0 */
     bool flat;       /* zero-thickness surface (square, plane): it has no inside */
+    bool open;       /* bounds no solid: flat, or a cylinder or cone without caps */
+    bool ns_turned;  /* the interpolated shading normal pointed against ng and was turned */
 } surface_hit;
+
+/* What made a ray; the course model decides by it which faces it sees. */
+typedef enum { RAY_CAMERA, RAY_MIRROR, RAY_REFRACTED } ray_kind;
+
+/* A hit as the integrator sees it (pbrt's SurfaceInteraction): the
+ * geometry, the material there (textures and vertex materials resolved) and
+ * the medium on each side, as object ids (-1: air; the format has no medium
+ * stack, so outside is always air). */
+typedef struct {
+    surface_hit hit;
+    material material;
+    int medium_inside, medium_outside;
+} surface_interaction;
+
+/* How a ray arrives at a surface, by the surface's shading model. */
+typedef struct {
+    vec3 N;         /* shading normal turned to the side the ray comes from */
+    vec3 Ng;        /* geometric normal on that side (ray offsets) */
+    vec3 N_light;   /* the normal lights are evaluated with */
+    bool enter;     /* a refracted ray goes into the medium (inside) */
+    bool lit;       /* lights contribute to the local shading */
+    bool reflects;  /* the kr term applies on this side */
+    bool tir_stays_inside; /* at TIR the reflected ray stays in the medium and
+                              the local shading counts again where it lands */
+} surface_side;
 
 /* Counters for tests and `prism info`; NULL when not wanted. */
 typedef struct {
@@ -30,7 +59,13 @@ typedef struct {
     uint64_t shadow_rays;
 } trace_stats;
 
+/* The closest surface along r over (0, t_max), seen from both sides. */
 bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats);
+
+/* The closest surface a ray of this kind sees (the course model hides some
+ * back faces, course_sees), finished into an interaction: t counts from r's
+ * origin also past hidden faces. The one place a hit is finished. */
+bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interaction *si, trace_stats *stats);
 
 /* Light transmitted along r over (0, t_max): (1,1,1) when nothing is in the
  * way, black at the first opaque blocker. start_object/start_inside say

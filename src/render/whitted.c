@@ -1,53 +1,43 @@
-/* whitted.c - shading at a hit and the recursion. Local shading follows the
- * course format (FORMAT.md): I = ke + ka Ia + sum over lights of
- * f_dist S I_L (kd max(N.L,0) + ks max(R.V,0)^n), Phong with a raw exponent;
- * a transmissive surface is also lit from behind. Reflection and refraction
- * weights come from whitted_split. One code path serves RGB and single
- * wavelengths: at wavelength lambda every colour becomes its spectral value,
- * carried in all three channels (lambda = 0 means RGB). The course model's
- * side rules (shading-normal sign, unseen back faces) are listed in
- * docs/scene-format.md, "Renderer semantics". */
+/* whitted.c - Whitted's recursion (Ray Tracing II, "Recursive Ray Tracing"):
+ * find the surface a ray sees, shade it locally with shadow rays, then follow
+ * the mirror and refracted rays, cut at a depth limit and once a path's
+ * weight is negligible. trace() is the whole algorithm on one page; read it
+ * against the lecture (or pbrt-v4's Integrator::Li).
+ *
+ * Local shading follows the course format (FORMAT.md): I = ke + ka Ia + sum
+ * over lights of f_dist S I_L (kd max(N.L,0) + ks max(R.V,0)^n), Phong with
+ * a raw exponent; a transmissive surface is also lit from behind. One code
+ * path serves RGB and single wavelengths: at wavelength lambda every colour
+ * becomes its spectral value, carried in all three channels (lambda = 0
+ * means RGB).
+ *
+ * The integrator knows no shape: scene_trace() finishes every hit into a
+ * surface_interaction (normals, uv, material, media), and the material's
+ * shading model decides the rest in two named places, arrival() and
+ * escape() (the course renderer's rules are course_model.h). Where the next
+ * features plug in:
+ *  - recording every ray of a pixel (inspect): an observer pointer in
+ *    `whitted`, NULL in normal renders, called from trace() after
+ *    scene_trace (hit or miss), from local_shading for each shadow ray and
+ *    from scatter() for each child ray;
+ *  - area lights (soft): sampled per light in local_shading, at the shading
+ *    point si->hit.p with side->N_light; scene_shadow is the visibility;
+ *  - a medium along camera-ray segments (rain): in attenuate(), which sees
+ *    the segment (r, distance) and the path's medium, and in escape() for the
+ *    infinite segment;
+ *  - photon gathering (photon): in trace() next to local_shading, at hits
+ *    whose material is diffuse; photons are traced with the same optics
+ *    (optics/interface.h: interface_scatter) and scene_trace().
+ */
 #include "whitted.h"
 
 #include <math.h>
 
 #include "../math/float_err.h"
-#include "../optics/fresnel.h"
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
+#include "course_model.h"
 #include "environment.h"
-
-void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
-                   rgb *w_transmit)
-{
-    bool transmissive = material_is_transmissive(m);
-    rgb kr = m->color[MAT_KR];
-    /* Absorption is applied along the path (kt^distance) or here (constant kt). */
-    rgb kt_surface = m->transmission == TRANSMIT_SURFACE ? m->color[MAT_KT] : rgb_gray(1);
-    if (m->fresnel == FRESNEL_NONE) {
-        *w_reflect = kr;
-        *w_transmit = transmissive ? kt_surface : rgb_gray(0);
-    } else if (!transmissive) {
-        /* Opaque: Schlick with R0 = kr per channel (both modes; a conductor's
-         * exact Fresnel needs a complex index the format does not have). */
-        double f = pow(1 - cos_i, 5);
-        *w_reflect = rgb_add(kr, rgb_scale(rgb_sub(rgb_gray(1), kr), f));
-        *w_transmit = rgb_gray(0);
-    } else {
-        double F = m->fresnel == FRESNEL_EXACT ? fresnel_dielectric(cos_i, eta_i, eta_t)
-                                               : fresnel_schlick(cos_i, eta_i, eta_t);
-        *w_reflect = rgb_gray(F);
-        *w_transmit = rgb_mul(rgb_gray(1 - F), kt_surface);
-    }
-    if (tir) {
-        /* Total internal reflection: what would have been transmitted is reflected. */
-        if (m->fresnel == FRESNEL_NONE)
-            *w_reflect = rgb_add(*w_reflect, *w_transmit);
-        else
-            *w_reflect = rgb_gray(1);
-        *w_transmit = rgb_gray(0);
-    }
-}
 
 /* A colour as seen at wavelength lambda (0: unchanged RGB). */
 static rgb at_lambda(rgb c, double lambda, int kind)
@@ -71,24 +61,85 @@ static double interior_index(const material *m, double lambda)
     return m->scalar[MAT_INDEX];
 }
 
-/* What made a ray: the course model decides by it which mesh faces the ray
- * can see (course_invisible). */
-typedef enum { RAY_CAMERA, RAY_MIRROR, RAY_REFRACTED } ray_kind;
+/* The state a ray carries down the recursion. */
+typedef struct {
+    int depth;      /* generation: 0 for eye rays */
+    rgb weight;     /* its contribution to the pixel so far */
+    int medium;     /* the object whose inside it travels through, -1 for air */
+    double lambda;  /* wavelength in nm, 0 for RGB */
+    ray_kind kind;  /* what made it */
+} path_state;
 
 /* *hit (unless NULL) tells whether r met a surface. */
-static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
-                 bool *hit);
+static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit);
 
-static rgb local_shading(const whitted *w, const surface_hit *h, const material *m, vec3 N, vec3 V, bool lit,
+/* ---- the shading model's two decisions ------------------------------------ */
+
+/* How the ray arrives: the physical rules decide the side by the geometric
+ * normal and shade on the side seen; the course's are course_side. */
+static void arrival(const whitted *w, const surface_interaction *si, vec3 dir, surface_side *side)
+{
+    if (si->material.model == SHADING_COURSE) {
+        course_side(w->s, si, dir, side);
+        return;
+    }
+    const surface_hit *h = &si->hit;
+    bool front = v3_dot(dir, h->ng) < 0;
+    side->enter = front;
+    side->N = front ? h->ns : v3_neg(h->ns);
+    side->Ng = front ? h->ng : v3_neg(h->ng);
+    side->N_light = side->N;
+    side->lit = true;
+    side->reflects = true;
+    side->tir_stays_inside = false;
+}
+
+/* Radiance of a ray leaving the scene, after the rest of its path through
+ * the medium it is in: kt^infinity physically (nothing, unless kt = 1),
+ * kt^-1 in the course model. */
+static rgb escape(const whitted *w, const ray *r, const path_state *ps)
+{
+    const scene *s = w->s;
+    rgb env = at_lambda(environment_radiance(s, r->dir), ps->lambda, SPECTRUM_ILLUMINANT);
+    if (ps->medium < 0)
+        return env;
+    const material *med = &s->materials[s->objects[ps->medium].material];
+    if (med->transmission != TRANSMIT_DISTANCE)
+        return env;
+    rgb kt = at_lambda(med->color[MAT_KT], ps->lambda, SPECTRUM_REFLECTANCE);
+    if (med->model == SHADING_COURSE)
+        return course_escape(env, kt);
+    return rgb_mul(env, rgb_make(kt.r >= 1, kt.g >= 1, kt.b >= 1));
+}
+
+/* Radiance L carried back over distance d inside the path's medium
+ * (Beer-Lambert, kt^distance). */
+static rgb attenuate(const whitted *w, const path_state *ps, rgb L, double d)
+{
+    if (ps->medium < 0)
+        return L;
+    const material *med = &w->s->materials[w->s->objects[ps->medium].material];
+    if (med->transmission != TRANSMIT_DISTANCE)
+        return L;
+    rgb kt = at_lambda(med->color[MAT_KT], ps->lambda, SPECTRUM_REFLECTANCE);
+    return rgb_mul(L, rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d)));
+}
+
+/* ---- local shading ------------------------------------------------------- */
+
+static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side, vec3 V,
                          double lambda)
 {
     const scene *s = w->s;
+    const surface_hit *h = &si->hit;
+    const material *m = &si->material;
+    vec3 N = side->N_light;
     rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
     bool transmissive = material_is_transmissive(m);
     /* A surface with no diffuse or specular term reflects no light directly:
      * skip its shadow rays (clear glass, water drops). Only for speed. */
-    if (!lit || (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) && m->color_map[MAT_KD] < 0 &&
-                 m->color_map[MAT_KS] < 0))
+    if (!side->lit || (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) &&
+                       m->color_map[MAT_KD] < 0 && m->color_map[MAT_KS] < 0))
         return L;
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
@@ -129,112 +180,43 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
     return L;
 }
 
-/* The course's shading normal where it differs in sign from surface_hit.ns
- * (which keeps the invariant "same side as ng" for the physically based
- * models), or false where they agree:
- *  - a smooth-shaded mesh: the interpolated vertex normal as it is, not
- *    turned to the side of the triangle's winding;
- *  - the top cap of a capped cone: the course's cone code gives it the
- *    normal that points along the ray, from either side (its bottom cap's
- *    faces the ray). */
-static bool course_shading_normal(const scene *s, const surface_hit *h, const ray *r, vec3 *out)
-{
-    const object *o = &s->objects[h->object];
-    if (o->kind == OBJ_CONE && o->capped) {
-        /* Object-space normal of the hit, n_obj ~ fwd^T ng (ng ~ inv^T n_obj). */
-        const affine *f = &o->xf.fwd;
-        vec3 g = h->ng;
-        vec3 n = v3(f->m[0][0] * g.x + f->m[1][0] * g.y + f->m[2][0] * g.z,
-                    f->m[0][1] * g.x + f->m[1][1] * g.y + f->m[2][1] * g.z,
-                    f->m[0][2] * g.x + f->m[1][2] * g.y + f->m[2][2] * g.z);
-        bool axial = fabs(n.x) + fabs(n.y) <= 1e-9 * fabs(n.z);
-        if (!axial || !(affine_point(&o->xf.inv, h->p).z > 0.5 * o->height))
-            return false;
-        *out = v3_dot(r->dir, h->ns) > 0 ? h->ns : v3_neg(h->ns);
-        return true;
-    }
-    if (o->kind != OBJ_MESH || !s->meshes[o->mesh]->normals)
-        return false;
-    const mesh *m = s->meshes[o->mesh];
-    const uint32_t *ix = m->indices + 3 * (size_t)h->prim;
-    double b1 = h->b1, b2 = h->b2, b0 = 1 - b1 - b2;
-    const float *a = m->normals + 3 * (size_t)ix[0], *b = m->normals + 3 * (size_t)ix[1],
-                *c = m->normals + 3 * (size_t)ix[2];
-    vec3 nv = v3(b0 * a[0] + b1 * b[0] + b2 * c[0], b0 * a[1] + b1 * b[1] + b2 * c[1],
-                 b0 * a[2] + b1 * b[2] + b2 * c[2]);
-    /* The same vector as h->ns up to sign: only the sign is taken from it. */
-    *out = v3_dot(xf_normal(&o->xf, nv), h->ns) < 0 ? v3_neg(h->ns) : h->ns;
-    return true;
-}
-
-/* Back faces passed before a hit is accepted anyway (a bound for
- * pathological input only: each pass leaves the face it met). */
-#define MAX_BACKFACE_SKIPS 4096
-
-/* The course model does not see a mesh from behind (the clockwise side of
- * its triangles) except along refracted rays into a transmissive mesh, which
- * must meet the faces they leave by: eye and mirror rays (total internal
- * reflections too) pass through every mesh's back faces, refracted rays an
- * opaque mesh's. Shadow rays (scene_shadow) are blocked from both sides. */
-static bool course_invisible(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
-{
-    const object *o = &s->objects[h->object];
-    if (o->kind != OBJ_MESH)
-        return false;
-    const material *m = &s->materials[o->material];
-    return m->fresnel == FRESNEL_NONE && (kind != RAY_REFRACTED || !material_is_transmissive(m)) &&
-           v3_dot(dir, h->ng) > 0;
-}
+/* ---- mirror and refracted rays ------------------------------------------- */
 
 static bool worth_tracing(rgb weight, rgb w, double min_weight)
 {
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
-/* Mirror reflection and Snell refraction at a hit, at one wavelength (or RGB).
- * local is the hit's local shading (counted again in one course case below). */
-static rgb reflect_refract(const whitted *w, const ray *r, const surface_hit *h, const material *m, vec3 N,
-                           vec3 Ng, bool enter, int depth, rgb weight, int medium, double lambda, rgb local)
+/* Mirror reflection and Snell refraction at a hit, at one wavelength (or
+ * RGB), weighted by the Fresnel split (optics/interface.h). local is the
+ * hit's local shading, counted again where the side asks for it at TIR. */
+static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
+                   const surface_side *side, const path_state *ps, rgb local)
 {
-    bool transmissive = material_is_transmissive(m);
-    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
-    double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-    double cos_i = fmin(1, fabs(v3_dot(r->dir, N)));
-    vec3 T = v3(0, 0, 0);
-    bool tir = transmissive && !refract_dir(r->dir, N, eta_i, eta_t, &T);
-    rgb w_r, w_t, L = rgb_gray(0);
-    if (m->fresnel == FRESNEL_NONE && !enter) {
-        /* The course model reflects only off the outside of a surface: from
-         * the inside (or the back of an open surface) there is no kr term,
-         * and total internal reflection carries just the transmitted share. */
-        material outside_only = *m;
-        outside_only.color[MAT_KR] = rgb_gray(0);
-        whitted_split(&outside_only, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-    } else {
-        whitted_split(m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-    }
-    /* Total internal reflection off a mesh in the course model: the reflected
-     * ray stays inside the mesh (also when the ray arrived from outside past
-     * the shading terminator, so leaving the scene it gets the course's
-     * kt^-1, see trace), and when it meets a surface the point's own local
-     * shading is counted a second time (docs/scene-format.md). */
-    bool course_mesh_tir = tir && m->fresnel == FRESNEL_NONE && w->s->objects[h->object].kind == OBJ_MESH;
-    if (worth_tracing(weight, w_r, w->min_weight)) {
-        vec3 Rd = reflect_dir(r->dir, N);
-        ray rr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, Rd), Rd);
+    const surface_hit *h = &si->hit;
+    surface_optics so = {m->fresnel, side->reflects ? m->color[MAT_KR] : rgb_gray(0),
+                         m->transmission == TRANSMIT_SURFACE ? m->color[MAT_KT] : rgb_gray(1),
+                         material_is_transmissive(m)};
+    double eta_out = m->index_outside, eta_in = interior_index(m, ps->lambda);
+    double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
+    interface_event ev;
+    interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
+    bool tir_inside = ev.tir && side->tir_stays_inside;
+    rgb L = rgb_gray(0);
+    if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
+        ray rr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.reflected), ev.reflected);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
+                           tir_inside ? si->medium_inside : ps->medium, ps->lambda, RAY_MIRROR};
         bool hit;
-        rgb Lr = trace(w, &rr, depth + 1, rgb_mul(weight, w_r), course_mesh_tir ? (int)h->object : medium, lambda,
-                       RAY_MIRROR, &hit);
-        L = rgb_madd(L, w_r, Lr);
-        if (course_mesh_tir && hit)
+        L = rgb_madd(L, ev.w_reflect, trace(w, &rr, &next, &hit));
+        if (tir_inside && hit)
             L = rgb_add(L, local);
     }
-    if (transmissive && !tir && worth_tracing(weight, w_t, w->min_weight)) {
-        ray tr = ray_make(offset_ray_origin(h->p, h->p_err, Ng, T), T);
-        /* Entering puts the ray inside this object; leaving puts it in air
-         * (the format has no medium stack). */
-        int next_medium = enter ? (int)h->object : -1;
-        L = rgb_madd(L, w_t, trace(w, &tr, depth + 1, rgb_mul(weight, w_t), next_medium, lambda, RAY_REFRACTED, NULL));
+    if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
+        ray tr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.refracted), ev.refracted);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
+                           side->enter ? si->medium_inside : si->medium_outside, ps->lambda, RAY_REFRACTED};
+        L = rgb_madd(L, ev.w_transmit, trace(w, &tr, &next, NULL));
     }
     return L;
 }
@@ -245,104 +227,53 @@ static int bundle_size(const whitted *w)
     return n > PRISM_MAX_WAVELENGTHS ? PRISM_MAX_WAVELENGTHS : n;
 }
 
-static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medium, double lambda, ray_kind kind,
-                 bool *hit)
+/* A dispersive interface met by an RGB path: from here on the path is a
+ * bundle of stratified wavelengths, each refracted by its own index. */
+static rgb scatter_spectral(const whitted *w, const ray *r, const surface_interaction *si,
+                            const surface_side *side, const path_state *ps, rgb local)
 {
-    const scene *s = w->s;
-    surface_hit h;
-    const material *med = medium >= 0 ? &s->materials[s->objects[medium].material] : NULL;
-    rgb kt_medium = med ? at_lambda(med->color[MAT_KT], lambda, SPECTRUM_REFLECTANCE) : rgb_gray(1);
-    bool absorbing = med && med->transmission == TRANSMIT_DISTANCE;
-    /* t_skip: the part of the ray (units of |dir|) spent passing through
-     * back faces that the course model does not see. */
-    double t_skip = 0;
-    ray q = *r;
-    for (int skips = 0;; skips++) {
-        if (!scene_intersect(s, &q, INFINITY, &h, w->stats)) {
-            if (hit)
-                *hit = false;
-            rgb env = at_lambda(environment_radiance(s, r->dir), lambda, SPECTRUM_ILLUMINANT);
-            if (absorbing && med->fresnel == FRESNEL_NONE) {
-                /* The course renderer weights a ray leaving the scene from
-                 * inside a medium by kt^t with its miss distance t = -1. */
-                env = rgb_make(kt_medium.r > 0 ? env.r / kt_medium.r : 0, kt_medium.g > 0 ? env.g / kt_medium.g : 0,
-                               kt_medium.b > 0 ? env.b / kt_medium.b : 0);
-            } else if (absorbing) { /* an infinite path through an absorbing medium: kt^inf */
-                env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
-            }
-            return env;
-        }
-        if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir, kind))
-            break;
-        vec3 org = offset_ray_origin(h.p, h.p_err, h.ng, r->dir);
-        t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
-        q = ray_make(org, r->dir);
+    int n = bundle_size(w);
+    double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
+    spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    path_state pk = *ps;
+    pk.weight = rgb_gray(rgb_max(ps->weight));
+    for (int k = 0; k < n; k++) {
+        material mk = si->material;
+        material_at_lambda(&mk, lambdas[k]);
+        pk.lambda = lambdas[k];
+        values[k] = scatter(w, r, si, &mk, side, &pk, rgb_gray(at_lambda(local, lambdas[k], SPECTRUM_ILLUMINANT).r)).r;
     }
-    if (hit)
-        *hit = true;
-    h.t += t_skip;
-    material m;
-    surface_material(s, &h, &m);
-    material_at_lambda(&m, lambda);
-    vec3 V = v3_neg(r->dir);
-    /* Which side the ray arrives from: by the geometric normal, except in
-     * the course model (Fresnel none), which decides by the shading normal,
-     * so that a smooth-shaded mesh seen past its shading terminator counts
-     * as seen from inside, and where an open surface (square, plane, a
-     * cylinder or cone without caps) has no inside: its normal faces the
-     * ray, so a ray always arrives from outside. */
-    const object *ob = &s->objects[h.object];
-    bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
-    vec3 ns_course;
-    bool course_ns = m.fresnel == FRESNEL_NONE && course_shading_normal(s, &h, r, &ns_course);
-    if (course_ns)
-        h.ns = ns_course;
-    bool front = v3_dot(r->dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
-    bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
-    /* Shade with the normal on the viewer's side. */
-    vec3 N = front ? h.ns : v3_neg(h.ns);
-    vec3 Ng = front ? h.ng : v3_neg(h.ng);
-    /* A flat-shaded triangle keeps its own normal (front = counter-clockwise)
-     * for lighting whichever side it is seen from, as in the course: its back
-     * is lit by the lights in front of it. Every other surface is lit on the
-     * side it is seen from. */
-    bool one_sided = ob->kind == OBJ_MESH && !s->meshes[ob->mesh]->normals;
-    /* An opaque smooth-shaded mesh or cone top cap seen from behind its
-     * course shading normal gets no direct light (shell 30.8 -> 96 dB). */
-    bool lit = !(course_ns && !front && !material_is_transmissive(&m));
-    rgb L = local_shading(w, &h, &m, one_sided ? h.ns : N, V, lit, lambda);
+    return spectrum_bundle_to_rgb(lambdas, values, n);
+}
 
-    if (depth < w->max_depth) {
-        if (lambda <= 0 && m.disp.kind != DISPERSION_NONE && material_is_transmissive(&m)) {
-            /* A dispersive interface: from here on the path is a bundle of
-             * stratified wavelengths, each refracted by its own index. */
-            int n = bundle_size(w);
-            double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
-            spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
-            material base;
-            surface_material(s, &h, &base);
-            rgb wgt = rgb_gray(rgb_max(weight));
-            for (int k = 0; k < n; k++) {
-                material mk = base;
-                material_at_lambda(&mk, lambdas[k]);
-                values[k] = reflect_refract(w, r, &h, &mk, N, Ng, enter, depth, wgt, medium, lambdas[k],
-                                            rgb_gray(at_lambda(L, lambdas[k], SPECTRUM_ILLUMINANT).r)).r;
-            }
-            L = rgb_add(L, spectrum_bundle_to_rgb(lambdas, values, n));
-        } else {
-            L = rgb_add(L, reflect_refract(w, r, &h, &m, N, Ng, enter, depth, weight, medium, lambda, L));
-        }
+/* ---- the recursion ------------------------------------------------------- */
+
+static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
+{
+    surface_interaction si;
+    bool found = scene_trace(w->s, r, ps->kind, &si, w->stats);
+    if (hit)
+        *hit = found;
+    if (!found)
+        return escape(w, r, ps);
+    material_at_lambda(&si.material, ps->lambda);
+    surface_side side;
+    arrival(w, &si, r->dir, &side);
+    rgb L = local_shading(w, &si, &side, v3_neg(r->dir), ps->lambda);
+    if (ps->depth < w->max_depth) {
+        const material *m = &si.material;
+        if (ps->lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
+            L = rgb_add(L, scatter_spectral(w, r, &si, &side, ps, L));
+        else
+            L = rgb_add(L, scatter(w, r, &si, m, &side, ps, L));
     }
-    if (absorbing) {
-        double d = h.t * v3_length(r->dir);
-        L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
-    }
-    return L;
+    return attenuate(w, ps, L, si.hit.t * v3_length(r->dir));
 }
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
 {
-    return trace(w, r, depth, weight, medium, 0, RAY_CAMERA, NULL);
+    path_state ps = {depth, weight, medium, 0, RAY_CAMERA};
+    return trace(w, r, &ps, NULL);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)
@@ -350,7 +281,9 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
-    for (int k = 0; k < n; k++)
-        values[k] = trace(w, r, 0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA, NULL).r;
+    for (int k = 0; k < n; k++) {
+        path_state ps = {0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA};
+        values[k] = trace(w, r, &ps, NULL).r;
+    }
     return spectrum_bundle_to_rgb(lambdas, values, n);
 }

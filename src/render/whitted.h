@@ -30,11 +30,4 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
  * at the eye (`--spectral`). */
 rgb whitted_radiance_spectral(const whitted *w, const ray *r);
 
-/* Reflection and transmission weights at a hit with incidence cosine cos_i
- * (>= 0) going from index eta_i to eta_t, per the material's Fresnel mode.
- * With Fresnel on a transmissive material, *w_reflect + *w_transmit = 1
- * exactly (before absorption). Exposed for tests. */
-void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
-                   rgb *w_transmit);
-
 #endif

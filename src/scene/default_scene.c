@@ -56,6 +56,7 @@ prism_status prism_scene_create_default(prism_scene **out, prism_error *err)
     glass.scalar[MAT_SHININESS] = 120;
     glass.color[MAT_KT] = rgb_make(0.80, 0.86, 0.90); /* transmittance per unit length */
     glass.scalar[MAT_INDEX] = 1.5;
+    glass.model = SHADING_PHYSICAL;
     glass.fresnel = FRESNEL_EXACT;
     int m_floor = scene_add_material(s, &floor), m_mirror = scene_add_material(s, &mirror),
         m_glass = scene_add_material(s, &glass);

@@ -327,6 +327,19 @@ static bool parse_fresnel(parser *p, material *m, int i)
 }
 static void copy_fresnel(material *d, const material *s, int i) { (void)i, d->fresnel = s->fresnel; }
 
+static bool parse_model(parser *p, material *m, int i)
+{
+    (void)i;
+    if (is_word(p, "course"))
+        m->model = SHADING_COURSE;
+    else if (is_word(p, "physical"))
+        m->model = SHADING_PHYSICAL;
+    else
+        return expected(p, "course or physical");
+    return next(p);
+}
+static void copy_model(material *d, const material *s, int i) { (void)i, d->model = s->model; }
+
 static bool parse_index_outside(parser *p, material *m, int i)
 {
     (void)i;
@@ -454,9 +467,26 @@ static const material_field mfields[] = {
     {"cauchy", parse_cauchy, copy_disp, 0},
     {"sellmeier", parse_sellmeier, copy_disp, 0},
     {"glass", parse_glass, copy_disp, 0},
+    {"model", parse_model, copy_model, 0},
 };
 #define N_MFIELDS (sizeof mfields / sizeof mfields[0])
 _Static_assert(N_MFIELDS <= 64, "mat_block.set has one bit per material field");
+static uint64_t field_bit(const char *name)
+{
+    for (size_t f = 0; f < N_MFIELDS; f++)
+        if (strcmp(mfields[f].name, name) == 0)
+            return (uint64_t)1 << f;
+    return 0;
+}
+
+/* The shading model, unless the block names it (`model = course|physical`):
+ * a block that asks for Fresnel (schlick, exact) gets the physical model,
+ * `fresnel = none` the course's; otherwise it is inherited. */
+static void choose_model(material *m, uint64_t set)
+{
+    if ((set & field_bit("fresnel")) && !(set & field_bit("model")))
+        m->model = m->fresnel == FRESNEL_NONE ? SHADING_COURSE : SHADING_PHYSICAL;
+}
 
 static const named_material *find_named(const parser *p, const char *name)
 {
@@ -528,7 +558,7 @@ static bool material_expr(parser *p, const material *parent, mat_block *out)
             f++;
         if (f == N_MFIELDS)
             return expected(p, "a material field (emissive, ambient, specular, diffuse, reflective, transmissive, "
-                               "shininess, index, name, fresnel, index_outside, transmission, abbe, cauchy, sellmeier, glass) "
+                               "shininess, index, name, fresnel, index_outside, transmission, abbe, cauchy, sellmeier, glass, model) "
                                "or '}'");
         ray_token key = p->tok;
         next(p);
@@ -536,6 +566,7 @@ static bool material_expr(parser *p, const material *parent, mat_block *out)
             return false;
         out->set |= (uint64_t)1 << f;
     }
+    choose_model(&out->m, out->set);
     if (!next(p))
         return false;
     if (name[0])
@@ -552,6 +583,7 @@ static material resolve_block(const mat_block *b, const material *parent)
     for (size_t f = 0; f < N_MFIELDS; f++)
         if (b->set & ((uint64_t)1 << f))
             mfields[f].copy(&m, &b->m, mfields[f].arg);
+    choose_model(&m, b->set);
     return m;
 }
 

@@ -18,6 +18,7 @@ material material_default(void)
     for (int i = 0; i < MAT_N_SCALARS; i++)
         m.scalar_map[i] = -1;
     m.index_outside = 1;
+    m.model = SHADING_COURSE;
     m.fresnel = FRESNEL_NONE;
     m.transmission = TRANSMIT_DISTANCE;
     return m;

@@ -14,6 +14,7 @@
 #include "../math/color.h"
 #include "../math/transform.h"
 #include "../optics/dispersion.h"
+#include "../optics/interface.h"
 #include "../geometry/shape.h"
 #include "mesh.h"
 
@@ -32,11 +33,15 @@ typedef struct {
 rgb texture_lookup(const texture *t, double u, double v);
 
 /* ---- materials ---- */
+/* fresnel_mode (constant kr/kt, Schlick, exact) is in optics/interface.h. */
+
+/* Which rules shade the surface (docs/scene-format.md, "Renderer
+ * semantics"): the course renderer's (render/course_model.h, the default of
+ * .ray files) or the physically based ones. */
 typedef enum {
-    FRESNEL_NONE,    /* constant kr and kt: the course's model */
-    FRESNEL_SCHLICK, /* R(theta) = R0 + (1-R0)(1-cos)^5 */
-    FRESNEL_EXACT    /* unpolarized dielectric Fresnel equations */
-} fresnel_mode;
+    SHADING_COURSE,
+    SHADING_PHYSICAL
+} shading_model;
 
 typedef enum {
     TRANSMIT_DISTANCE, /* kt^distance inside the medium (course format, Beer-Lambert) */
@@ -53,6 +58,7 @@ typedef struct {
     int color_map[MAT_N_COLORS];          /* texture id or -1 */
     int scalar_map[MAT_N_SCALARS];        /* texture id or -1 (luminance; shininess x128) */
     double index_outside;                 /* IOR of the medium the surface faces; 1 = air */
+    shading_model model;
     fresnel_mode fresnel;
     transmission_model transmission;
     dispersion disp;                      /* n(lambda) of the interior; kind NONE = constant index */

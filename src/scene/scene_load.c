@@ -81,10 +81,11 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
     grey.color[MAT_KA] = rgb_gray(0.7);
     grey.color[MAT_KS] = rgb_gray(0.2);
     grey.scalar[MAT_SHININESS] = 32;
-    /* Schlick from R0 = kr, like polished plastic; a Fresnel material is also
-     * two-sided (the course's back-face rule is for fresnel = none), so
-     * meshes from the web with mixed winding show no holes. */
+    /* Schlick from R0 = kr, like polished plastic; the physical model is
+     * also two-sided (the course's back-face rule is the course model's),
+     * so meshes from the web with mixed winding show no holes. */
     grey.color[MAT_KR] = rgb_gray(0.04);
+    grey.model = SHADING_PHYSICAL;
     grey.fresnel = FRESNEL_SCHLICK;
     material floor = material_default();
     floor.color[MAT_KD] = rgb_gray(0.5);

@@ -1,5 +1,5 @@
-/* test_whitted_split.c - reflection/transmission weights per Fresnel mode,
- * and the recursion's depth limit and weight cut-off. */
+/* test_whitted_split.c - reflection/transmission weights per Fresnel mode
+ * (optics/interface.h), and the recursion's depth limit and weight cut-off. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -9,14 +9,11 @@
 
 #include "render/whitted.h"
 
-static material glass(fresnel_mode mode)
+/* Clear glass with kr 0.3, absorbing along the path (kt 1 at the surface). */
+static surface_optics glass(fresnel_mode mode)
 {
-    material m = material_default();
-    m.color[MAT_KT] = rgb_gray(1);
-    m.color[MAT_KR] = rgb_gray(0.3);
-    m.scalar[MAT_INDEX] = 1.5;
-    m.fresnel = mode;
-    return m;
+    surface_optics o = {mode, rgb_gray(0.3), rgb_gray(1), true};
+    return o;
 }
 
 static void test_fresnel_modes_split_energy_exactly(void **state)
@@ -24,7 +21,7 @@ static void test_fresnel_modes_split_energy_exactly(void **state)
     (void)state;
     fresnel_mode modes[2] = {FRESNEL_SCHLICK, FRESNEL_EXACT};
     for (int k = 0; k < 2; k++) {
-        material m = glass(modes[k]);
+        surface_optics m = glass(modes[k]);
         for (int i = 0; i <= 90; i++) {
             double c = cos(i * M_PI / 180);
             rgb wr, wt;
@@ -39,7 +36,7 @@ static void test_fresnel_modes_split_energy_exactly(void **state)
 static void test_exact_fresnel_at_normal_incidence_reflects_4_percent(void **state)
 {
     (void)state;
-    material m = glass(FRESNEL_EXACT);
+    surface_optics m = glass(FRESNEL_EXACT);
     rgb wr, wt;
     whitted_split(&m, 1.0, 1.0, 1.5, false, &wr, &wt);
     assert_float_equal(wr.r, 0.04, 1e-12); /* ((1.5-1)/(1.5+1))^2 */
@@ -48,7 +45,7 @@ static void test_exact_fresnel_at_normal_incidence_reflects_4_percent(void **sta
 static void test_total_internal_reflection_sends_everything_to_reflection(void **state)
 {
     (void)state;
-    material m = glass(FRESNEL_EXACT);
+    surface_optics m = glass(FRESNEL_EXACT);
     rgb wr, wt;
     whitted_split(&m, 0.2, 1.5, 1.0, true, &wr, &wt);
     assert_float_equal(wr.r, 1, 0);
@@ -62,9 +59,8 @@ static void test_total_internal_reflection_sends_everything_to_reflection(void *
 static void test_constant_mode_uses_kr_and_kt(void **state)
 {
     (void)state;
-    material m = glass(FRESNEL_NONE);
-    m.transmission = TRANSMIT_SURFACE;
-    m.color[MAT_KT] = rgb_make(0.2, 0.4, 0.6);
+    surface_optics m = glass(FRESNEL_NONE);
+    m.kt = rgb_make(0.2, 0.4, 0.6); /* transmission = surface: kt at the crossing */
     rgb wr, wt;
     whitted_split(&m, 0.5, 1.0, 1.5, false, &wr, &wt);
     assert_float_equal(wr.b, 0.3, 0);

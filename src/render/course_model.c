@@ -1,0 +1,92 @@
+/* course_model.c - the course renderer's rules; see course_model.h and
+ * docs/scene-format.md ("Renderer semantics") for the evidence of each. */
+#include "course_model.h"
+
+#include <math.h>
+
+bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
+{
+    /* Shadow rays (scene_shadow) are blocked from both sides, and analytic
+     * shapes are seen from both sides by every ray. */
+    const object *o = &s->objects[h->object];
+    if (o->kind != OBJ_MESH || v3_dot(dir, h->ng) <= 0)
+        return true;
+    /* A ray inside a transmissive mesh must meet the faces it leaves by. */
+    return kind == RAY_REFRACTED && material_is_transmissive(&s->materials[o->material]);
+}
+
+/* The course's shading normal where it differs in sign from h->ns, which
+ * keeps "same side as ng": a smooth mesh's interpolated vertex normal as it
+ * is, and the capped cone's top cap normal, which points along the ray from
+ * either side. False where the course has no such normal. */
+static bool course_shading_normal(const scene *s, const surface_hit *h, vec3 dir, vec3 *out)
+{
+    const object *o = &s->objects[h->object];
+    if (o->kind == OBJ_CONE && o->capped && h->part == 2) {
+        *out = v3_dot(dir, h->ns) > 0 ? h->ns : v3_neg(h->ns);
+        return true;
+    }
+    if (o->kind != OBJ_MESH || !s->meshes[o->mesh]->normals)
+        return false;
+    *out = h->ns_turned ? v3_neg(h->ns) : h->ns;
+    return true;
+}
+
+void course_side(const scene *s, const surface_interaction *si, vec3 dir, surface_side *out)
+{
+    const surface_hit *h = &si->hit;
+    const object *o = &s->objects[h->object];
+    vec3 ns = h->ns;
+    bool course_ns = course_shading_normal(s, h, dir, &ns);
+    /* By the shading normal: a smooth mesh seen past its shading terminator
+     * counts as seen from inside. An open surface has no inside: a ray
+     * always arrives from outside. */
+    bool front = v3_dot(dir, ns) < 0;
+    out->enter = front || h->open;
+    out->N = front ? ns : v3_neg(ns);
+    out->Ng = front ? h->ng : v3_neg(h->ng);
+    /* A flat-shaded triangle is lit with its own normal (front =
+     * counter-clockwise) from either side; other surfaces on the side seen. */
+    bool one_sided = o->kind == OBJ_MESH && !s->meshes[o->mesh]->normals;
+    out->N_light = one_sided ? ns : out->N;
+    /* Opaque, seen from behind the course shading normal: no direct light. */
+    out->lit = !(course_ns && !front && !material_is_transmissive(&si->material));
+    /* No reflection from inside (an open surface reflects on both sides). */
+    out->reflects = out->enter;
+    out->tir_stays_inside = o->kind == OBJ_MESH;
+}
+
+rgb course_escape(rgb env, rgb kt)
+{
+    return rgb_make(kt.r > 0 ? env.r / kt.r : 0, kt.g > 0 ? env.g / kt.g : 0, kt.b > 0 ? env.b / kt.b : 0);
+}
+
+bool course_cone_intersect(const object *o, const ray *r, double t_max, shape_hit *hit)
+{
+    /* The decisions reuse the exact test of geometry/cone.c: a wall
+     * crossing behind the origin is a hit of the reversed ray. So a ray
+     * leaving a cone's wall never meets that cone again (an open cone lights
+     * its inside wall), a ray inside a cone does not see it, and a ray
+     * through both caps misses. */
+    shape_hit side, h;
+    ray back = ray_make(r->org, v3_neg(r->dir));
+    if (cone_intersect(&back, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
+        return false;
+    if (!cone_intersect(r, o->r_bottom, o->r_top, o->height, false, INFINITY, &side))
+        return false;
+    if (o->capped && cone_intersect(r, o->r_bottom, o->r_top, o->height, true, side.t, &h) && h.part != 0)
+        side = h;
+    if (!(side.t < t_max))
+        return false;
+    *hit = side;
+    return true;
+}
+
+vec3 course_cone_normal(const object *o, vec3 p)
+{
+    /* Twice the gradient's axial part: its cones shade as if their sides
+     * were steeper. The radii clamp is the course's too. */
+    double r0 = fmax(o->r_bottom, 1e-4), r1 = fmax(o->r_top, 1e-4);
+    double k = (r1 - r0) / o->height, rz = r0 + k * p.z;
+    return v3(p.x / rz, p.y / rz, -2 * k);
+}

@@ -287,6 +287,29 @@ static void test_prism_optics_fields_parse(void **state)
     scene_free(s);
 }
 
+/* The shading model: course by default and with fresnel = none, physical
+ * with Fresnel on; `model` names it and wins within its block; a block that
+ * sets neither inherits it. */
+static void test_shading_model_follows_fresnel_unless_named(void **state)
+{
+    (void)state;
+    scene *s = parse_ok(HDR "sphere { material = { diffuse = (1,0,0) } }\n"
+                            "sphere { material = { fresnel = exact } }\n"
+                            "sphere { material = { model = course; fresnel = exact } }\n"
+                            "sphere { material = { fresnel = schlick; model = course } }\n"
+                            "sphere { material = { model = physical } }\n"
+                            "material = { fresnel = exact; }\n"
+                            "sphere { material = { diffuse = (0,1,0) } }\n"
+                            "sphere { material = { fresnel = none } }\n");
+    int expect[] = {SHADING_COURSE, SHADING_PHYSICAL, SHADING_COURSE,  SHADING_COURSE,
+                    SHADING_PHYSICAL, SHADING_PHYSICAL, SHADING_COURSE};
+    for (size_t i = 0; i < 7; i++)
+        assert_int_equal(mat_of(s, i)->model, expect[i]);
+    assert_int_equal(mat_of(s, 4)->fresnel, FRESNEL_NONE);
+    scene_free(s);
+    parse_fails_at(HDR "sphere { material = { model = pbr } }\n", "pbr", PRISM_ERR_PARSE);
+}
+
 static void test_bad_fresnel_value_fails_at_value(void **state)
 {
     (void)state;
@@ -835,6 +858,7 @@ int main(void)
         cmocka_unit_test(test_unknown_material_field_fails_at_field),
         cmocka_unit_test(test_group_material_applies_inside_group_only),
         cmocka_unit_test(test_prism_optics_fields_parse),
+        cmocka_unit_test(test_shading_model_follows_fresnel_unless_named),
         cmocka_unit_test(test_bad_fresnel_value_fails_at_value),
         cmocka_unit_test(test_translate_of_scale_scales_first),
         cmocka_unit_test(test_scale_with_three_factors),

@@ -5,7 +5,6 @@
 #include <math.h>
 
 #include "fresnel.h"
-#include "reflect_refract.h"
 
 void whitted_split(const surface_optics *o, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
                    rgb *w_transmit)
@@ -33,13 +32,4 @@ void whitted_split(const surface_optics *o, double cos_i, double eta_i, double e
             *w_reflect = rgb_gray(1);
         *w_transmit = rgb_gray(0);
     }
-}
-
-void interface_scatter(const surface_optics *o, vec3 dir, vec3 N, double eta_i, double eta_t, interface_event *ev)
-{
-    double cos_i = fmin(1, fabs(v3_dot(dir, N)));
-    ev->refracted = v3(0, 0, 0);
-    ev->tir = o->transmissive && !refract_dir(dir, N, eta_i, eta_t, &ev->refracted);
-    ev->reflected = reflect_dir(dir, N);
-    whitted_split(o, cos_i, eta_i, eta_t, ev->tir, &ev->w_reflect, &ev->w_transmit);
 }

@@ -6,10 +6,12 @@
 #ifndef PRISM_OPTICS_INTERFACE_H
 #define PRISM_OPTICS_INTERFACE_H
 
+#include <math.h>
 #include <stdbool.h>
 
 #include "math/color.h"
 #include "math/vec3.h"
+#include "reflect_refract.h"
 
 typedef enum {
     FRESNEL_NONE,    /* constant kr and kt */
@@ -41,6 +43,15 @@ typedef struct {
     rgb w_reflect, w_transmit;
 } interface_event;
 
-void interface_scatter(const surface_optics *o, vec3 dir, vec3 N, double eta_i, double eta_t, interface_event *ev);
+/* Inline so that a caller using only some of the outputs pays for those. */
+static inline void interface_scatter(const surface_optics *o, vec3 dir, vec3 N, double eta_i, double eta_t,
+                                     interface_event *ev)
+{
+    double cos_i = fmin(1, fabs(v3_dot(dir, N)));
+    ev->refracted = v3(0, 0, 0);
+    ev->tir = o->transmissive && !refract_dir(dir, N, eta_i, eta_t, &ev->refracted);
+    ev->reflected = reflect_dir(dir, N);
+    whitted_split(o, cos_i, eta_i, eta_t, ev->tir, &ev->w_reflect, &ev->w_transmit);
+}
 
 #endif

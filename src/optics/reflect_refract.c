@@ -5,13 +5,6 @@
 
 #include <math.h>
 
-vec3 reflect_dir(vec3 d, vec3 n)
-{
-    /* The normal component of d is negated, the tangential one kept. The sign of n cancels
-     * because n appears twice. */
-    return v3_madd(d, n, -2.0 * v3_dot(d, n));
-}
-
 bool refract_dir(vec3 d, vec3 n, double eta_i, double eta_t, vec3 *t_out)
 {
     double cos_i = -v3_dot(d, n);

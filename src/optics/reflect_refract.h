@@ -10,7 +10,12 @@
 
 /* Mirror of the incident direction d (travelling towards the surface) about the unit
  * normal n: d - 2 (d.n) n. Either orientation of n gives the same result; |result| = |d|. */
-vec3 reflect_dir(vec3 d, vec3 n);
+static inline vec3 reflect_dir(vec3 d, vec3 n)
+{
+    /* The normal component of d is negated, the tangential one kept; the sign
+     * of n cancels because n appears twice. Inline: it is on every hit. */
+    return v3_madd(d, n, -2.0 * v3_dot(d, n));
+}
 
 /* Refracted direction of the unit incident direction d through an interface with unit
  * normal n, going from index eta_i into eta_t (eta_i sin_i = eta_t sin_t). n may face either

@@ -186,21 +186,25 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
 bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interaction *si, trace_stats *stats)
 {
     surface_hit *h = &si->hit;
-    /* t_skip: the part of the ray (units of |dir|) spent passing through
-     * faces the ray does not see. */
-    double t_skip = 0;
-    ray q = *r;
-    for (int skips = 0;; skips++) {
-        if (!scene_intersect(s, &q, INFINITY, h, stats))
-            return false;
-        const material *om = &s->materials[s->objects[h->object].material];
-        if (skips >= MAX_HIDDEN_SKIPS || om->model != SHADING_COURSE || course_sees(s, h, r->dir, kind))
-            break;
-        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, r->dir);
-        t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
-        q = ray_make(org, r->dir);
+    if (!scene_intersect(s, r, INFINITY, h, stats))
+        return false;
+    if (s->materials[s->objects[h->object].material].model == SHADING_COURSE && !course_sees(s, h, r->dir, kind)) {
+        /* Continue past the hidden face; t_skip is the part of the ray
+         * (units of |dir|) spent passing such faces. */
+        double t_skip = 0;
+        ray q = *r;
+        for (int skips = 1;; skips++) {
+            vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, r->dir);
+            t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
+            q = ray_make(org, r->dir);
+            if (!scene_intersect(s, &q, INFINITY, h, stats))
+                return false;
+            if (skips >= MAX_HIDDEN_SKIPS || s->materials[s->objects[h->object].material].model != SHADING_COURSE ||
+                course_sees(s, h, r->dir, kind))
+                break;
+        }
+        h->t += t_skip;
     }
-    h->t += t_skip;
     surface_material(s, h, &si->material);
     si->medium_inside = (int)h->object;
     si->medium_outside = -1;

@@ -16,15 +16,15 @@
  * shading model decides the rest in two named places, arrival() and
  * escape() (the course renderer's rules are course_model.h). Where the next
  * features plug in:
- *  - recording every ray of a pixel (inspect): an observer pointer in
- *    `whitted`, NULL in normal renders, called from trace() after
- *    scene_trace (hit or miss), from local_shading for each shadow ray and
- *    from scatter() for each child ray;
+ *  - recording every ray of a pixel (inspect): the observer `w->tree`
+ *    (ray_tree.h), NULL in normal renders, noted in trace() (begin, hit or
+ *    miss, end), in local_shading (each shadow ray) and in scatter() (the
+ *    split and each child ray);
  *  - area lights (soft): sampled per light in local_shading, at the shading
  *    point si->hit.p with side->N_light; scene_shadow is the visibility;
- *  - a medium along camera-ray segments (rain): in attenuate(), which sees
- *    the segment (r, distance) and the path's medium, and in escape() for the
- *    infinite segment;
+ *  - a medium along camera-ray segments (rain): in transmittance() (and an
+ *    in-scattered term beside it), which sees the segment (r, distance) and
+ *    the path's medium, and in escape() for the infinite segment;
  *  - photon gathering (photon): in trace() next to local_shading, at hits
  *    whose material is diffuse; photons are traced with the same optics
  *    (optics/interface.h: interface_scatter) and scene_trace().
@@ -38,6 +38,7 @@
 #include "../optics/spectrum.h"
 #include "course_model.h"
 #include "environment.h"
+#include "ray_tree.h"
 
 /* A colour as seen at wavelength lambda (0: unchanged RGB). */
 static rgb at_lambda(rgb c, double lambda, int kind)
@@ -112,17 +113,17 @@ static rgb escape(const whitted *w, const ray *r, const path_state *ps)
     return rgb_mul(env, rgb_make(kt.r >= 1, kt.g >= 1, kt.b >= 1));
 }
 
-/* Radiance L carried back over distance d inside the path's medium
- * (Beer-Lambert, kt^distance). */
-static rgb attenuate(const whitted *w, const path_state *ps, rgb L, double d)
+/* The share of radiance carried back over distance d inside the path's
+ * medium (Beer-Lambert, kt^distance). */
+static rgb transmittance(const whitted *w, const path_state *ps, double d)
 {
     if (ps->medium < 0)
-        return L;
+        return rgb_gray(1);
     const material *med = &w->s->materials[w->s->objects[ps->medium].material];
     if (med->transmission != TRANSMIT_DISTANCE)
-        return L;
+        return rgb_gray(1);
     rgb kt = at_lambda(med->color[MAT_KT], ps->lambda, SPECTRUM_REFLECTANCE);
-    return rgb_mul(L, rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d)));
+    return rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d));
 }
 
 /* ---- local shading ------------------------------------------------------- */
@@ -134,7 +135,9 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
     const surface_hit *h = &si->hit;
     const material *m = &si->material;
     vec3 N = side->N_light;
-    rgb L = rgb_madd(m->color[MAT_KE], m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
+    rgb ambient = rgb_mul(m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
+    rgb L = rgb_add(m->color[MAT_KE], ambient);
+    RAY_TREE_NOTE(w->tree, local(w->tree, m->color[MAT_KE], ambient));
     bool transmissive = material_is_transmissive(m);
     /* A surface with no diffuse or specular term reflects no light directly:
      * skip its shadow rays (clear glass, water drops). Only for speed. */
@@ -167,8 +170,10 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
         rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
-        if (rgb_is_black(S))
+        if (rgb_is_black(S)) {
+            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
             continue;
+        }
         S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
         vec3 R = reflect_dir(v3_neg(Ldir), N);
         double rv = v3_dot(R, V);
@@ -176,6 +181,8 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
         rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
         rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
         L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
+        RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
+                                      rgb_scale(m->color[MAT_KS], spec), ndl, rv, f_dist));
     }
     return L;
 }
@@ -202,20 +209,25 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
     interface_event ev;
     interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
     bool tir_inside = ev.tir && side->tir_stays_inside;
+    RAY_TREE_NOTE(w->tree, split(w->tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
     rgb L = rgb_gray(0);
     if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
                            tir_inside ? si->medium_inside : ps->medium, ps->lambda, RAY_MIRROR};
         bool hit;
+        RAY_TREE_NOTE(w->tree, child(w->tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
         L = rgb_madd(L, ev.w_reflect, trace(w, &rr, &next, &hit));
-        if (tir_inside && hit)
+        if (tir_inside && hit) {
             L = rgb_add(L, local);
+            RAY_TREE_NOTE(w->tree, extra(w->tree, local));
+        }
     }
     if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
         ray tr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
                            side->enter ? si->medium_inside : si->medium_outside, ps->lambda, RAY_REFRACTED};
+        RAY_TREE_NOTE(w->tree, child(w->tree, PRISM_RAY_REFRACTED, ev.w_transmit));
         L = rgb_madd(L, ev.w_transmit, trace(w, &tr, &next, NULL));
     }
     return L;
@@ -235,6 +247,7 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    RAY_TREE_NOTE(w->tree, bundle(w->tree, lambdas, n));
     path_state pk = *ps;
     pk.weight = rgb_gray(rgb_max(ps->weight));
     for (int k = 0; k < n; k++) {
@@ -250,15 +263,20 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
 {
+    RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
     surface_interaction si;
     bool found = scene_trace(w->s, r, ps->kind, &si, w->stats);
     if (hit)
         *hit = found;
-    if (!found)
-        return escape(w, r, ps);
+    if (!found) {
+        rgb env = escape(w, r, ps);
+        RAY_TREE_NOTE(w->tree, miss(w->tree, env));
+        return env;
+    }
     material_at_lambda(&si.material, ps->lambda);
     surface_side side;
     arrival(w, &si, r->dir, &side);
+    RAY_TREE_NOTE(w->tree, hit(w->tree, &si.hit, side.N, side.Ng, side.enter));
     rgb L = local_shading(w, &si, &side, v3_neg(r->dir), ps->lambda);
     if (ps->depth < w->max_depth) {
         const material *m = &si.material;
@@ -267,7 +285,10 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
         else
             L = rgb_add(L, scatter(w, r, &si, m, &side, ps, L));
     }
-    return attenuate(w, ps, L, si.hit.t * v3_length(r->dir));
+    rgb absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
+    L = rgb_mul(L, absorption);
+    RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
+    return L;
 }
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
@@ -281,6 +302,7 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
     spectrum_sample_wavelengths(n, w->lambda_jitter, lambdas);
+    RAY_TREE_NOTE(w->tree, bundle(w->tree, lambdas, n));
     for (int k = 0; k < n; k++) {
         path_state ps = {0, rgb_gray(1), -1, lambdas[k], RAY_CAMERA};
         values[k] = trace(w, r, &ps, NULL).r;

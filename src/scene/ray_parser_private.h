@@ -41,6 +41,7 @@ typedef struct {
     size_t n_named, cap_named;
     texture_cache tex;
     int depth;
+    int element_line; /* line of the element being parsed: an object's keyword (inspector) */
 } parser;
 
 /* Primitives (ray_parser_tokens.c). Errors are sticky: the first one recorded

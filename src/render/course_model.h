@@ -13,6 +13,7 @@
 #include "../math/ray.h"
 #include "../scene/scene.h"
 #include "scene_trace.h"
+#include "surface_side.h"
 
 /* Visibility of back faces: eye and mirror rays do not see a mesh from
  * behind; refracted rays see a transmissive mesh from inside. */

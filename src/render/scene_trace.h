@@ -41,18 +41,6 @@ typedef struct {
     int medium_inside, medium_outside;
 } surface_interaction;
 
-/* How a ray arrives at a surface, by the surface's shading model. */
-typedef struct {
-    vec3 N;         /* shading normal turned to the side the ray comes from */
-    vec3 Ng;        /* geometric normal on that side (ray offsets) */
-    vec3 N_light;   /* the normal lights are evaluated with */
-    bool enter;     /* a refracted ray goes into the medium (inside) */
-    bool lit;       /* lights contribute to the local shading */
-    bool reflects;  /* the kr term applies on this side */
-    bool tir_stays_inside; /* at TIR the reflected ray stays in the medium and
-                              the local shading counts again where it lands */
-} surface_side;
-
 /* Counters for tests and `prism info`; NULL when not wanted. */
 typedef struct {
     uint64_t object_tests;  /* primitive (object) intersection tests */

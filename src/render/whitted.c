@@ -13,8 +13,9 @@
  *
  * The integrator knows no shape: scene_trace() finishes every hit into a
  * surface_interaction (normals, uv, material, media), and the material's
- * shading model decides the rest in two named places, arrival() and
- * escape() (the course renderer's rules are course_model.h). Where the next
+ * shading model decides the rest in two named places, surface_arrival()
+ * (surface_side.h) and escape() (the course renderer's rules are
+ * course_model.h). Where the next
  * features plug in:
  *  - recording every ray of a pixel (inspect): the observer `w->tree`
  *    (ray_tree.h), NULL in normal renders, noted in trace() (begin, hit or
@@ -38,7 +39,9 @@
 #include "../optics/spectrum.h"
 #include "course_model.h"
 #include "environment.h"
+#include "lights.h"
 #include "ray_tree.h"
+#include "surface_side.h"
 
 /* A colour as seen at wavelength lambda (0: unchanged RGB). */
 static rgb at_lambda(rgb c, double lambda, int kind)
@@ -74,26 +77,7 @@ typedef struct {
 /* *hit (unless NULL) tells whether r met a surface. */
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit);
 
-/* ---- the shading model's two decisions ------------------------------------ */
-
-/* How the ray arrives: the physical rules decide the side by the geometric
- * normal and shade on the side seen; the course's are course_side. */
-static void arrival(const whitted *w, const surface_interaction *si, vec3 dir, surface_side *side)
-{
-    if (si->material.model == SHADING_COURSE) {
-        course_side(w->s, si, dir, side);
-        return;
-    }
-    const surface_hit *h = &si->hit;
-    bool front = v3_dot(dir, h->ng) < 0;
-    side->enter = front;
-    side->N = front ? h->ns : v3_neg(h->ns);
-    side->Ng = front ? h->ng : v3_neg(h->ng);
-    side->N_light = side->N;
-    side->lit = true;
-    side->reflects = true;
-    side->tir_stays_inside = false;
-}
+/* ---- where the shading model decides ------------------------------------ */
 
 /* Radiance of a ray leaving the scene, after the rest of its path through
  * the medium it is in: kt^infinity physically (nothing, unless kt = 1),
@@ -128,6 +112,16 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
 
 /* ---- local shading ------------------------------------------------------- */
 
+/* With caustics on, light through glass arrives as photons (render/sppm.h):
+ * a shadow ray is blocked by any surface, transmissive or not. */
+static rgb caustic_shadow(const scene *s, const ray *r, double t_max, trace_stats *stats)
+{
+    surface_hit h;
+    if (stats)
+        stats->shadow_rays++;
+    return scene_intersect(s, r, t_max, &h, stats) ? rgb_gray(0) : rgb_gray(1);
+}
+
 static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side, vec3 V,
                          double lambda)
 {
@@ -147,18 +141,9 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
         vec3 Ldir;
-        double f_dist = 1;
-        if (li->kind == LIGHT_POINT) {
-            vec3 to = v3_sub(li->position, h->p);
-            double dist = v3_length(to);
-            if (!(dist > 0))
-                continue;
-            Ldir = v3_scale(to, 1 / dist);
-            double denom = li->atten_const + li->atten_linear * dist + li->atten_quad * dist * dist;
-            f_dist = denom > 1 ? 1 / denom : 1;
-        } else {
-            Ldir = v3_neg(li->direction);
-        }
+        double f_dist;
+        if (!light_incident(li, h->p, &Ldir, &f_dist))
+            continue;
         double ndl = v3_dot(N, Ldir);
         if (transmissive)
             ndl = fabs(ndl);
@@ -166,10 +151,11 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             continue;
         /* Shadow ray: leaves from the side of the surface the light is on. */
         vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
-        double t_max = li->kind == LIGHT_POINT ? v3_length(v3_sub(li->position, org)) : INFINITY;
+        double t_max = light_shadow_distance(li, org, Ldir);
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-        rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+        rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
+                            : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
         if (rgb_is_black(S)) {
             RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
             continue;
@@ -201,9 +187,7 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
                    const surface_side *side, const path_state *ps, rgb local)
 {
     const surface_hit *h = &si->hit;
-    surface_optics so = {m->fresnel, side->reflects ? m->color[MAT_KR] : rgb_gray(0),
-                         m->transmission == TRANSMIT_SURFACE ? m->color[MAT_KT] : rgb_gray(1),
-                         material_is_transmissive(m)};
+    surface_optics so = surface_optics_of(m, side);
     double eta_out = m->index_outside, eta_in = interior_index(m, ps->lambda);
     double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
     interface_event ev;
@@ -214,7 +198,7 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
     if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
         ray rr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
-                           tir_inside ? si->medium_inside : ps->medium, ps->lambda, RAY_MIRROR};
+                           medium_after(si, side, false, ev.tir, ps->medium), ps->lambda, RAY_MIRROR};
         bool hit;
         RAY_TREE_NOTE(w->tree, child(w->tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
         L = rgb_madd(L, ev.w_reflect, trace(w, &rr, &next, &hit));
@@ -226,7 +210,7 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
     if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
         ray tr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
-                           side->enter ? si->medium_inside : si->medium_outside, ps->lambda, RAY_REFRACTED};
+                           medium_after(si, side, true, false, ps->medium), ps->lambda, RAY_REFRACTED};
         RAY_TREE_NOTE(w->tree, child(w->tree, PRISM_RAY_REFRACTED, ev.w_transmit));
         L = rgb_madd(L, ev.w_transmit, trace(w, &tr, &next, NULL));
     }
@@ -275,7 +259,7 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
     }
     material_at_lambda(&si.material, ps->lambda);
     surface_side side;
-    arrival(w, &si, r->dir, &side);
+    surface_arrival(w->s, &si, r->dir, &side);
     RAY_TREE_NOTE(w->tree, hit(w->tree, &si.hit, side.N, side.Ng, side.enter));
     rgb L = local_shading(w, &si, &side, v3_neg(r->dir), ps->lambda);
     if (ps->depth < w->max_depth) {

@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "../scene/scene_accel.h"
+#include "light_sample.h"
 
 static double course_attenuation(const light *l, double dist)
 {
@@ -36,6 +37,7 @@ bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale)
 {
     switch (l->kind) {
     case LIGHT_POINT:
+    case LIGHT_AREA: /* its centre; shading takes its samples (light_sample.h) */
     case LIGHT_SPOT: {
         vec3 to = v3_sub(l->position, p);
         double dist = v3_length(to);
@@ -69,6 +71,7 @@ double light_shadow_distance(const light *l, vec3 org, vec3 to_light)
     (void)to_light;
     switch (l->kind) {
     case LIGHT_POINT:
+    case LIGHT_AREA:
     case LIGHT_SPOT: return v3_length(v3_sub(l->position, org));
     case LIGHT_BEAM: return fmax(0, v3_dot(v3_sub(org, l->position), l->direction));
     default: return INFINITY;
@@ -97,7 +100,8 @@ static double spot_solid_angle(const light *l)
 double light_power(const light *l, const light_bounds *b)
 {
     switch (l->kind) {
-    case LIGHT_POINT: return 4 * M_PI;
+    case LIGHT_POINT:
+    case LIGHT_AREA: return 4 * M_PI;
     case LIGHT_SPOT: return spot_solid_angle(l);
     case LIGHT_DIRECTIONAL: return M_PI * b->radius * b->radius;
     case LIGHT_BEAM:
@@ -129,6 +133,8 @@ ray light_emit(const light *l, const light_bounds *b, const double u[4], double 
     switch (l->kind) {
     case LIGHT_POINT:
         return ray_make(l->position, around(v3(0, 0, 1), 1 - 2 * u[0], u[1]));
+    case LIGHT_AREA: /* a point light spread over its disk, uniformly by area */
+        return ray_make(light_disk_point(l, u[2], u[3]), around(v3(0, 0, 1), 1 - 2 * u[0], u[1]));
     case LIGHT_SPOT: {
         /* Uniform over the outer cone; the profile weights the photon. */
         double cos_t = 1 - u[0] * (1 - l->cos_outer);
@@ -165,7 +171,7 @@ ray light_emit(const light *l, const light_bounds *b, const double u[4], double 
 
 double light_photon_attenuation(const light *l, double dist)
 {
-    if (l->kind != LIGHT_POINT && l->kind != LIGHT_SPOT)
+    if (l->kind != LIGHT_POINT && l->kind != LIGHT_SPOT && l->kind != LIGHT_AREA)
         return 1;
     return course_attenuation(l, dist) * dist * dist;
 }

@@ -41,6 +41,9 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
                   ? course_cone_intersect(o, &r, t_max, &oh->sh)
                   : cone_intersect(&r, o->r_bottom, o->r_top, o->height, o->capped, t_max, &oh->sh);
         break;
+    case OBJ_TORUS: hit = unit_torus_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_QUADRIC: hit = quadric_intersect(&r, o->quadric, t_max, &oh->sh); break;
+    case OBJ_DISK: hit = disk_intersect(&r, t_max, &oh->sh); break;
     case OBJ_MESH: {
         float org[3], dir[3];
         to_float3(r.org, org);
@@ -174,7 +177,7 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
     hit->part = sh->part;
-    hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
+    hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE || o->kind == OBJ_DISK;
     hit->open = hit->flat || ((o->kind == OBJ_CYLINDER || o->kind == OBJ_CONE) && !o->capped);
     return true;
 }
@@ -247,6 +250,8 @@ static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
     case OBJ_BOX: b = box_bounds(); break;
     case OBJ_CYLINDER: b = cylinder_bounds(); break;
     case OBJ_CONE: b = cone_bounds(o->r_bottom, o->r_top, o->height); break;
+    case OBJ_TORUS: b = unit_torus_bounds(); break;
+    case OBJ_QUADRIC: b = quadric_bounds(o->quadric); break;
     default: b = square_bounds(); break;
     }
     ray r_obj = xf_ray_to_object(&o->xf, wr);
@@ -339,6 +344,8 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
     shadow_ctx *c = vctx;
     const object *o = &c->s->objects[id];
     const material *m = &c->s->materials[o->material];
+    if (o->light_surface)
+        return false; /* a light's own surface casts no shadow */
     if (c->stats)
         c->stats->object_tests++;
     bool transmissive = material_is_transmissive(m);

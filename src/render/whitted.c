@@ -113,13 +113,22 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
 /* ---- local shading ------------------------------------------------------- */
 
 /* With caustics on, light through glass arrives as photons (render/sppm.h):
- * a shadow ray is blocked by any surface, transmissive or not. */
+ * a shadow ray is blocked by any surface, transmissive or not, except an
+ * area light's own disk, which casts no shadow (passed, a few at most). */
 static rgb caustic_shadow(const scene *s, const ray *r, double t_max, trace_stats *stats)
 {
     surface_hit h;
     if (stats)
         stats->shadow_rays++;
-    return scene_intersect(s, r, t_max, &h, stats) ? rgb_gray(0) : rgb_gray(1);
+    ray q = *r;
+    for (int pass = 0; pass < 16 && scene_intersect(s, &q, t_max, &h, stats); pass++) {
+        if (!s->objects[h.object].light_surface)
+            return rgb_gray(0);
+        vec3 org = offset_ray_origin(h.p, h.p_err, h.ng, q.dir);
+        t_max -= v3_length(v3_sub(org, q.org)) / v3_length(q.dir);
+        q.org = org;
+    }
+    return rgb_gray(1);
 }
 
 static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side, vec3 V,
@@ -139,36 +148,42 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
                        m->color_map[MAT_KD] < 0 && m->color_map[MAT_KS] < 0))
         return L;
     for (size_t i = 0; i < s->n_lights; i++) {
-        const light *li = &s->lights[i];
-        vec3 Ldir;
-        double f_dist;
-        if (!light_incident(li, h->p, &Ldir, &f_dist))
-            continue;
-        double ndl = v3_dot(N, Ldir);
-        if (transmissive)
-            ndl = fabs(ndl);
-        else if (ndl <= 0)
-            continue;
-        /* Shadow ray: leaves from the side of the surface the light is on. */
-        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
-        double t_max = light_shadow_distance(li, org, Ldir);
-        ray sr = ray_make(org, Ldir);
-        bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-        rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
-                            : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
-        if (rgb_is_black(S)) {
-            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
-            continue;
+        /* An area light is n point lights of colour I_L / n over its disk
+         * (render/light_sample.h); any other light is its own one sample. */
+        int n_samples = light_sample_count(&s->lights[i], &w->light);
+        for (int k = 0; k < n_samples; k++) {
+            light sample_light;
+            const light *li = light_sample(&s->lights[i], (uint32_t)i, &w->light, k, &sample_light);
+            vec3 Ldir;
+            double f_dist;
+            if (!light_incident(li, h->p, &Ldir, &f_dist))
+                continue;
+            double ndl = v3_dot(N, Ldir);
+            if (transmissive)
+                ndl = fabs(ndl);
+            else if (ndl <= 0)
+                continue;
+            /* Shadow ray: leaves from the side of the surface the light is on. */
+            vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
+            double t_max = light_shadow_distance(li, org, Ldir);
+            ray sr = ray_make(org, Ldir);
+            bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
+            rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
+                                : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+            if (rgb_is_black(S)) {
+                RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
+                continue;
+            }
+            S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
+            vec3 R = reflect_dir(v3_neg(Ldir), N);
+            double rv = v3_dot(R, V);
+            double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
+            rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
+            rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
+            L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
+            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
+                                          rgb_scale(m->color[MAT_KS], spec), ndl, rv, f_dist));
         }
-        S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
-        vec3 R = reflect_dir(v3_neg(Ldir), N);
-        double rv = v3_dot(R, V);
-        double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
-        rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
-        rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
-        L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
-        RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
-                                      rgb_scale(m->color[MAT_KS], spec), ndl, rv, f_dist));
     }
     return L;
 }

@@ -22,6 +22,7 @@
 #include "photon_trace.h"
 #include "sampler.h"
 #include "scene_trace.h"
+#include "surface_side.h"
 #include "whitted.h"
 
 enum { PHOTON_CHUNK = 8192 };
@@ -55,10 +56,12 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
 {
     rgb beta = rgb_gray(1);
     int medium = -1;
+    ray_kind kind = RAY_CAMERA;
     for (int depth = 0; depth <= max_depth; depth++) {
-        surface_hit h;
-        if (!scene_intersect(s, &r, INFINITY, &h, NULL))
+        surface_interaction si;
+        if (!scene_trace(s, &r, kind, &si, NULL))
             return false;
+        const surface_hit h = si.hit;
         if (medium >= 0) {
             const material *med = &s->materials[s->objects[medium].material];
             if (med->transmission == TRANSMIT_DISTANCE) {
@@ -67,41 +70,31 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
                 beta = rgb_mul(beta, rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d)));
             }
         }
-        material m;
-        surface_material(s, &h, &m);
-        const object *ob = &s->objects[h.object];
-        bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
-        bool front = v3_dot(r.dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
-        bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
-        vec3 N = front ? h.ns : v3_neg(h.ns), Ng = front ? h.ng : v3_neg(h.ng);
-        if (has_diffuse(&m)) {
-            vp->p = h.p, vp->n = N, vp->kd = m.color[MAT_KD], vp->beta = beta;
+        const material *m = &si.material;
+        surface_side side;
+        surface_arrival(s, &si, r.dir, &side);
+        if (has_diffuse(m)) {
+            vp->p = h.p, vp->n = side.N, vp->kd = m->color[MAT_KD], vp->beta = beta;
             return true;
         }
         if (depth == max_depth)
             return false;
-        if (m.fresnel == FRESNEL_NONE && !enter)
-            m.color[MAT_KR] = rgb_gray(0);
-        bool transmissive = material_is_transmissive(&m);
-        double eta_out = m.index_outside, eta_in = m.scalar[MAT_INDEX];
-        double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-        double cos_i = fmin(1, fabs(v3_dot(r.dir, N)));
-        vec3 T = v3(0, 0, 0);
-        bool tir = transmissive && !refract_dir(r.dir, N, eta_i, eta_t, &T);
-        rgb w_r, w_t;
-        whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-        if (!transmissive || tir)
-            w_t = rgb_gray(0);
+        surface_optics so = surface_optics_of(m, &side);
+        double eta_out = m->index_outside, eta_in = m->scalar[MAT_INDEX];
+        double eta_i = side.enter ? eta_out : eta_in, eta_t = side.enter ? eta_in : eta_out;
+        interface_event ev;
+        interface_scatter(&so, r.dir, side.N, eta_i, eta_t, &ev);
+        rgb w_r = ev.w_reflect, w_t = ev.w_transmit;
         double pr = rgb_max(w_r), pt = rgb_max(w_t);
         if (!(pr + pt > 0))
             return false;
         double p_reflect = pr / (pr + pt);
         bool reflect = sample_1d(key, (uint32_t)depth, 7) < p_reflect;
         beta = rgb_mul(beta, reflect ? rgb_scale(w_r, 1 / p_reflect) : rgb_scale(w_t, 1 / (1 - p_reflect)));
-        vec3 d = reflect ? reflect_dir(r.dir, N) : T;
-        r = ray_make(offset_ray_origin(h.p, h.p_err, Ng, d), d);
-        if (!reflect)
-            medium = enter ? (int)h.object : -1;
+        vec3 d = reflect ? ev.reflected : ev.refracted;
+        r = ray_make(offset_ray_origin(h.p, h.p_err, side.Ng, d), d);
+        medium = medium_after(&si, &side, !reflect, ev.tir, medium);
+        kind = reflect ? RAY_MIRROR : RAY_REFRACTED;
     }
     return false;
 }

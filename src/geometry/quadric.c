@@ -40,10 +40,10 @@ static vec3 gradient(const double q[10], vec3 p)
               q[QE] * p.x + q[QF] * p.y + 2 * q[QC] * p.z + q[QI]);
 }
 
-aabb quadric_bounds(const double q[10])
+/* The box of an ellipsoid (M definite), unclipped; false for any other
+ * quadric. */
+static bool ellipsoid_box(const double q[10], aabb *out)
 {
-    double e = QUADRIC_BOX;
-    aabb cube = {v3(-e, -e, -e), v3(e, e, e)};
     /* An ellipsoid (M definite): centre m = -M^-1 g / 2, and along axis i a
      * half-extent sqrt(k (M^-1)_ii) with k = m^T M m - J (f = (p-m)^T M
      * (p-m) - k). */
@@ -52,7 +52,7 @@ aabb quadric_bounds(const double q[10])
     a *= sign, b *= sign, c *= sign, d *= sign, ee *= sign, f *= sign;
     double m1 = a * b - d * d, det = a * (b * c - f * f) - d * (d * c - f * ee) + ee * (d * f - b * ee);
     if (!(a > 0 && m1 > 0 && det > 0))
-        return cube;
+        return false;
     /* Inverse of [[a d e][d b f][e f c]] by cofactors. */
     double inv[3][3] = {{b * c - f * f, ee * f - d * c, d * f - b * ee},
                         {ee * f - d * c, a * c - ee * ee, d * ee - a * f},
@@ -66,18 +66,37 @@ aabb quadric_bounds(const double q[10])
         m[i] = -0.5 * (inv[i][0] * g[0] + inv[i][1] * g[1] + inv[i][2] * g[2]);
     /* m^T M m = -g.m / 2, so k = -g.m/2 - J (in the sign-normalized form). */
     double k = -0.5 * (g[0] * m[0] + g[1] * m[1] + g[2] * m[2]) - sign * q[QJ];
-    if (!(k > 0))
-        return (aabb){v3(m[0], m[1], m[2]), v3(m[0], m[1], m[2])}; /* a point, or no real points at all */
-    aabb box;
     double lo[3], hi[3];
     for (int i = 0; i < 3; i++) {
-        double h = sqrt(k * inv[i][i]) * (1 + gamma_n(8)) + gamma_n(8) * fabs(m[i]);
-        lo[i] = fmax(-e, m[i] - h);
-        hi[i] = fmin(e, m[i] + h);
+        /* k <= 0: a point, or no real points at all */
+        double h = k > 0 ? sqrt(k * inv[i][i]) * (1 + gamma_n(8)) + gamma_n(8) * fabs(m[i]) : 0;
+        lo[i] = m[i] - h;
+        hi[i] = m[i] + h;
     }
-    box.lo = v3(lo[0], lo[1], lo[2]);
-    box.hi = v3(hi[0], hi[1], hi[2]);
+    out->lo = v3(lo[0], lo[1], lo[2]);
+    out->hi = v3(hi[0], hi[1], hi[2]);
+    return true;
+}
+
+aabb quadric_bounds(const double q[10])
+{
+    double e = QUADRIC_BOX;
+    aabb cube = {v3(-e, -e, -e), v3(e, e, e)}, box;
+    if (!ellipsoid_box(q, &box))
+        return cube;
+    box.lo = v3_max(box.lo, cube.lo);
+    box.hi = v3_min(box.hi, cube.hi);
+    if (!(box.lo.x <= box.hi.x && box.lo.y <= box.hi.y && box.lo.z <= box.hi.z))
+        box.lo = box.hi = v3(0, 0, 0); /* outside the cube: nothing to see */
     return box;
+}
+
+bool quadric_is_closed(const double q[10])
+{
+    aabb box;
+    double e = QUADRIC_BOX * (1 + 1e-9);
+    return ellipsoid_box(q, &box) && box.lo.x >= -e && box.lo.y >= -e && box.lo.z >= -e && box.hi.x <= e &&
+           box.hi.y <= e && box.hi.z <= e;
 }
 
 bool quadric_intersect(const ray *r, const double q[10], double t_max, shape_hit *hit)

@@ -85,6 +85,8 @@ aabb unit_torus_bounds(void);
 bool quadric_intersect(const ray *r, const double q[10], double t_max, shape_hit *hit);
 double quadric_implicit(const double q[10], vec3 p);
 aabb quadric_bounds(const double q[10]);
+/* An ellipsoid inside the cube: a closed surface (others are cut open by it). */
+bool quadric_is_closed(const double q[10]);
 
 /* Object-space bounds of the unit shapes. */
 aabb sphere_bounds(void);

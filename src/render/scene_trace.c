@@ -178,7 +178,8 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     hit->b1 = hit->b2 = 0;
     hit->part = sh->part;
     hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE || o->kind == OBJ_DISK;
-    hit->open = hit->flat || ((o->kind == OBJ_CYLINDER || o->kind == OBJ_CONE) && !o->capped);
+    hit->open = hit->flat || ((o->kind == OBJ_CYLINDER || o->kind == OBJ_CONE) && !o->capped) ||
+                (o->kind == OBJ_QUADRIC && !quadric_is_closed(o->quadric));
     return true;
 }
 

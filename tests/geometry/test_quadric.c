@@ -151,7 +151,13 @@ static void test_bounds_ellipsoid_tight_else_cube_and_zero_empty(void **state)
     assert_true(hits > 1000);
     b = quadric_bounds(cone);
     assert_true(b.hi.x == QUADRIC_BOX && b.lo.z == -QUADRIC_BOX);
+    /* Closed: an ellipsoid inside the cube; the cube cuts the others open. */
+    assert_true(quadric_is_closed(sphere) && quadric_is_closed(ellipsoid) && quadric_is_closed(shifted));
+    double big[10] = {0.25, 0.25, 0.25, 0, 0, 0, 0, 0, 0, -1}; /* radius 2 */
+    assert_false(quadric_is_closed(big) || quadric_is_closed(cone) || quadric_is_closed(paraboloid) ||
+                 quadric_is_closed(hyperboloid1) || quadric_is_closed(cylinder_z));
     double zero[10] = {0};
+    assert_false(quadric_is_closed(zero));
     ray q = ray_make(v3(-3, 0.1, 0.2), v3(1, 0, 0));
     shape_hit h;
     assert_false(quadric_intersect(&q, zero, INFINITY, &h));

@@ -59,6 +59,21 @@ add_executable(prism_cli ${cli_srcs})
 set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism)
 target_include_directories(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(prism_cli PRIVATE prism_render)
+# The inspector (prism trace-pixel, prism serve): cJSON, libmicrohttpd, the page
+# compiled in, three.js read from Debian's libjs-three at run time.
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+set(PRISM_THREE_DIR /usr/share/javascript/three CACHE PATH "libjs-three's directory (three.js for prism serve)")
+file(GLOB web_files CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/web/*.html ${CMAKE_SOURCE_DIR}/src/cli/web/*.js
+     ${CMAKE_SOURCE_DIR}/src/cli/web/*.css)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/web_assets.c
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_BINARY_DIR}/web_assets.c "-DFILES=${web_files}"
+          -P ${CMAKE_SOURCE_DIR}/src/cli/web/embed.cmake
+  DEPENDS ${web_files} ${CMAKE_SOURCE_DIR}/src/cli/web/embed.cmake VERBATIM)
+target_sources(prism_cli PRIVATE ${CMAKE_BINARY_DIR}/web_assets.c)
+target_include_directories(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/src/cli)
+target_compile_definitions(prism_cli PRIVATE PRISM_THREE_DIR="${PRISM_THREE_DIR}")
+target_link_libraries(prism_cli PRIVATE PkgConfig::CJSON PkgConfig::MHD)
 
 # Tests: tests/<module>/test_*.c, one executable and one ctest target each,
 # linked against that module's library. tests/cli/ links everything and is told
@@ -94,6 +109,18 @@ foreach(dir ${test_dirs})
     endforeach()
   endif()
 endforeach()
+
+if(TARGET test_trace_pixel)
+  target_link_libraries(test_trace_pixel PRIVATE PkgConfig::CJSON)
+endif()
+
+# The inspector's page in headless Chromium (skips, status 77, without it).
+find_program(PRISM_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(PRISM_SYSTEM_PYTHON python3)
+add_test(NAME test_inspector_browser
+  COMMAND ${PRISM_SYSTEM_PYTHON} ${CMAKE_SOURCE_DIR}/tests/web/test_inspector_browser.py $<TARGET_FILE:prism_cli>
+          ${CMAKE_SOURCE_DIR}/scenes/whitted.ray ${CMAKE_BINARY_DIR}/test-artifacts)
+set_tests_properties(test_inspector_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # MPI (issue 7): `mpirun -np N prism render ...`; without MPI the stub explains how to get it.
 find_package(MPI COMPONENTS C)

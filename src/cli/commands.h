@@ -9,4 +9,9 @@ int cmd_trace_rays(int argc, char **argv);
 /* prism info MESH [--spatial-splits] */
 int cmd_info(int argc, char **argv);
 
+/* prism trace-pixel [OPTION]... SCENE X Y (cmd_trace_pixel.c) */
+int cmd_trace_pixel(int argc, char **argv);
+/* prism serve [OPTION]... SCENE (cmd_serve.c) */
+int cmd_serve(int argc, char **argv);
+
 #endif

@@ -1,0 +1,54 @@
+/* inspect_options.c - render options for the inspector's commands
+ * (inspect_options.h). */
+#include "inspect_options.h"
+
+#include <math.h>
+#include <string.h>
+
+void inspect_options_default(inspect_options *io)
+{
+    prism_render_options d;
+    prism_render_options_default(&d);
+    memset(io, 0, sizeof *io);
+    io->spp = d.spp;
+    io->depth = d.max_depth;
+    io->n_wavelengths = d.n_wavelengths;
+    io->min_weight = d.min_weight;
+}
+
+prism_status inspect_load_scene(const char *path, const inspect_options *io, prism_scene **out, prism_error *err)
+{
+    prism_status st = prism_scene_load(path, out, err);
+    if (st == PRISM_OK && io->cubemap)
+        st = prism_scene_set_cubemap(*out, io->cubemap, err);
+    return st;
+}
+
+int inspect_render_options(const prism_scene *scene, const inspect_options *io, prism_render_options *opt)
+{
+    prism_render_options_default(opt);
+    double aspect = prism_scene_aspect(scene);
+    if (!(aspect > 0) || !isfinite(aspect))
+        aspect = 1;
+    double w = io->width, h = io->height;
+    if (!w && !h)
+        w = 512;
+    if (!w)
+        w = floor(h * aspect + 0.5);
+    if (!h)
+        h = floor(w / aspect + 0.5);
+    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
+        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
+                  "(use --width and --height)", aspect, w, h);
+        return CLI_EXIT_USAGE;
+    }
+    opt->width = (int)w;
+    opt->height = (int)h;
+    opt->spp = io->spp;
+    opt->max_depth = io->depth;
+    opt->compat = io->compat;
+    opt->spectral = io->spectral;
+    opt->n_wavelengths = io->n_wavelengths;
+    opt->min_weight = io->min_weight;
+    return 0;
+}

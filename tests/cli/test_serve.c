@@ -451,9 +451,15 @@ static void test_scene_edits_restart_the_render(void **state)
     if (!strstr(body(), where))
         fail_msg("expected %s in %s", where, body());
     assert_int_equal(get(sv.port, "/api/tree?x=1&y=1"), 200); /* the last good scene still answers */
-    /* Fixed again: rendered to the end, no error. */
+    /* Fixed again, and smaller options from the page: rendered to the end,
+     * at the new size, without an error. */
     write_file(scene_path, scene_text);
+    t0 = pu_now();
+    while (pu_now() - t0 < 20 && status_field(sv.port, "scene_version") < 3)
+        sleep_ms(20);
+    assert_int_equal(post(sv.port, "/api/options?width=48&height=40&spp=4"), 200);
     wait_done(sv.port, 3);
+    assert_non_null(strstr(body(), "\"width\":48,\"height\":40,\"spp\":4"));
     assert_non_null(strstr(body(), "\"error\":null"));
     assert_int_equal(get(sv.port, "/api/image.png"), 200);
     assert_non_null(strstr(response, "image/png"));

@@ -44,6 +44,7 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.max_depth = opt->max_depth;
     w.min_weight = opt->min_weight;
     w.n_wavelengths = opt->n_wavelengths;
+    w.caustics = opt->caustics != 0;
     return w;
 }
 

@@ -106,6 +106,7 @@ typedef struct {
     int compat;              /* course renderer: 1 ray through each pixel's lower-left corner */
     int spectral;            /* trace every path as a wavelength bundle, not only past dispersive surfaces */
     int n_wavelengths;       /* wavelengths per bundle (default 16, at most 64) */
+    int light_samples;       /* shadow rays per area light at each shading point (default 16, at most 4096) */
     int region[4];           /* x0,y0,x1,y1 of the pixels to render; all zero = whole image */
     /* Caustics: light carried from the lights through mirrors and glass onto
      * diffuse surfaces, by spectral progressive photon mapping. Off by
@@ -321,6 +322,20 @@ PRISM_API size_t prism_scene_mesh_triangles(const prism_scene *scene, size_t i, 
 PRISM_API size_t prism_scene_light_count(const prism_scene *scene);
 PRISM_API int prism_scene_light(const prism_scene *scene, size_t i, prism_light_info *out);
 PRISM_API void prism_scene_camera(const prism_scene *scene, prism_camera_info *out);
+
+/* ---- threads ----------------------------------------------------------- */
+
+/* The threads the library uses for n_threads = 0 (the online cores), or
+ * `requested` when > 0; at most 256. */
+PRISM_API int prism_thread_count(int requested);
+
+/* The library's thread pool, for clients that schedule work of their own
+ * around prism_render (the MPI front end): fn(ctx, job, worker) once for
+ * every job < n_jobs on up to prism_thread_count(n_threads) threads, the
+ * caller's among them (worker 0); returns when all jobs are done. worker is
+ * dense from 0 and names the thread running the job. */
+typedef void (*prism_job_fn)(void *ctx, size_t job, int worker);
+PRISM_API void prism_parallel_for(size_t n_jobs, int n_threads, prism_job_fn fn, void *ctx);
 
 #ifdef __cplusplus
 }

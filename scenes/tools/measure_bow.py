@@ -1,16 +1,17 @@
 #!/usr/bin/env python3
-"""Reads the bow radii off a rendered scenes/rainbow.ray (a .pfm render):
+"""Reads the bow radii off a rendered rainbow (a .pfm render of
+scenes/rainbow.ray, or of scenes/droplets.ray with --sun 12 --look 24 --fov 44):
 every pixel's camera ray is turned into its angle from the antisolar point,
 pixels are averaged in 0.1-degree rings, and the rings where red and blue
 peak are reported for the primary (36-46 deg) and secondary (47-58 deg) bows.
-Usage: python3 scenes/tools/measure_bow.py rainbow.pfm"""
+The camera looks along the meridian of the antisolar point; its elevation,
+the sun's and the vertical field of view are those of scenes/rainbow.ray
+unless given.
+Usage: python3 scenes/tools/measure_bow.py rainbow.pfm [--sun DEG] [--look DEG] [--fov DEG]"""
+import argparse
 import math
 import struct
-import sys
 
-SUN_ELEVATION_DEG = 12.0      # as in gen_rainbow.py
-LOOK_ELEVATION_DEG = 24.0
-FOV_DEG = 44.0
 ASPECT = 16 / 9
 
 
@@ -26,14 +27,20 @@ def read_pfm(path):
 
 
 def main():
-    w, h, rows = read_pfm(sys.argv[1])
-    le = math.radians(LOOK_ELEVATION_DEG)
+    ap = argparse.ArgumentParser(description="bow radii off a rainbow render")
+    ap.add_argument("pfm")
+    ap.add_argument("--sun", type=float, default=8.0, help="sun elevation, degrees")
+    ap.add_argument("--look", type=float, default=20.0, help="camera elevation, degrees")
+    ap.add_argument("--fov", type=float, default=62.0, help="vertical field of view, degrees")
+    args = ap.parse_args()
+    w, h, rows = read_pfm(args.pfm)
+    le = math.radians(args.look)
     look = (0.0, math.sin(le), -math.cos(le))
     up = (0.0, math.cos(le), math.sin(le))
-    hh = 2 * math.tan(math.radians(FOV_DEG) / 2)
+    hh = 2 * math.tan(math.radians(args.fov) / 2)
     u = (hh * ASPECT, 0.0, 0.0)  # (up x -look) is +x here
     v = tuple(c * hh for c in up)
-    se = math.radians(SUN_ELEVATION_DEG)
+    se = math.radians(args.sun)
     anti = (0.0, -math.sin(se), -math.cos(se))  # where the light travels: the antisolar point
     bins = {}
     for y in range(h):

@@ -79,7 +79,12 @@ static void splat(double *hist, int n_bins, double w, double phi_a, double phi_b
 {
     if (!(power > 0))
         return;
-    phi_b = phi_a + remainder(phi_b - phi_a, 2 * M_PI);
+    /* Neighbouring impact parameters exit less than pi apart: unwrap by one turn at most. */
+    double turn = phi_b - phi_a;
+    if (turn > M_PI)
+        phi_b -= 2 * M_PI;
+    else if (turn < -M_PI)
+        phi_b += 2 * M_PI;
     double lo = fmin(phi_a, phi_b), hi = fmax(phi_a, phi_b);
     if (!(hi - lo > 1e-12)) {
         int i = (int)(fold(lo) / w);
@@ -90,7 +95,7 @@ static void splat(double *hist, int n_bins, double w, double phi_a, double phi_b
     double k = floor(lo / M_PI);
     for (double a = lo; a < hi; k += 1) {
         double b = fmin(hi, (k + 1) * M_PI);
-        if (fmod(k, 2) == 0)
+        if ((long)k % 2 == 0)
             deposit_range(hist, n_bins, w, a - k * M_PI, b - k * M_PI, density);
         else
             deposit_range(hist, n_bins, w, (k + 1) * M_PI - b, (k + 1) * M_PI - a, density);
@@ -139,12 +144,6 @@ static void trace_impact(double b, double n, int last, double *phi, double *eps)
     }
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Area of the part of a disk of radius r between x = a and x = b, over the disk's area. */
 static double disk_strip(double r, double a, double b)
 {
@@ -156,28 +155,39 @@ static double disk_strip(double r, double a, double b)
 
 /* Convolves a per-steradian row with the sun's disk of angular radius r. For r far below
  * the scattering angle the disk's offset along the scattering angle is what matters, so the
- * kernel is the disk's profile across one axis; bins beyond 0 and pi are mirrored (the
- * function is symmetric about the axis). */
-static void convolve_disk(double *row, double *tmp, int n_bins, double w, double r)
+ * kernel is the disk's profile across one axis (off by about r^2 / (2 tan theta) for larger
+ * disks); bins beyond 0 and pi are mirrored (the function is symmetric about the axis). A
+ * wide disk's kernel is applied in at most 129 taps, each weighting the exact mean of the row
+ * over its bins (prefix sums), so a narrow caustic is never stepped over. scratch holds
+ * 2 n_bins + 4 J + 1 doubles. */
+static void convolve_disk(double *row, double *scratch, int n_bins, double w, double r)
 {
     int J = (int)ceil(r / w + 0.5);
-    double *k = tmp + n_bins; /* 2J+1 weights */
-    for (int j = -J; j <= J; j++)
-        k[j + J] = disk_strip(r, (j - 0.5) * w, (j + 0.5) * w);
+    if (J > n_bins)
+        J = n_bins;
+    int n_ext = n_bins + 2 * J, stride = J > 64 ? (J + 63) / 64 : 1;
+    double *prefix = scratch, *out = scratch + n_ext + 1;
+    prefix[0] = 0;
+    for (int e = 0; e < n_ext; e++) {
+        int m = e - J;
+        m = m < 0 ? -m - 1 : m >= n_bins ? 2 * n_bins - 1 - m : m;
+        prefix[e + 1] = prefix[e] + row[m];
+    }
+    double weight[2 * 64 + 3];
+    int lo[2 * 64 + 3], hi[2 * 64 + 3], n_taps = 0;
+    for (int j0 = -J; j0 <= J; j0 += stride) {
+        int j1 = j0 + stride < J + 1 ? j0 + stride : J + 1;
+        weight[n_taps] = disk_strip(r, (j0 - 0.5) * w, (j1 - 0.5) * w) / (j1 - j0);
+        lo[n_taps] = j0 + J, hi[n_taps] = j1 + J;
+        n_taps++;
+    }
     for (int i = 0; i < n_bins; i++) {
         double s = 0;
-        for (int j = -J; j <= J; j++) {
-            int m = i + j;
-            if (m < 0)
-                m = -m - 1;
-            else if (m >= n_bins)
-                m = 2 * n_bins - 1 - m;
-            if (m >= 0 && m < n_bins)
-                s += k[j + J] * row[m];
-        }
-        tmp[i] = s;
+        for (int t = 0; t < n_taps; t++)
+            s += weight[t] * (prefix[i + hi[t]] - prefix[i + lo[t]]);
+        out[i] = s;
     }
-    memcpy(row, tmp, (size_t)n_bins * sizeof *row);
+    memcpy(row, out, (size_t)n_bins * sizeof *row);
 }
 
 static bool options_valid(const droplet_phase_options *o)
@@ -185,7 +195,7 @@ static bool options_valid(const droplet_phase_options *o)
     return o->first_order >= 0 && o->first_order <= o->last_order && o->last_order <= DROPLET_MAX_ORDER &&
            o->n_segments >= 1 && o->n_segments <= (1 << 24) && o->bin_width > 1e-6 && o->bin_width <= 0.1 &&
            o->n_lambda >= 1 && o->n_lambda <= 4096 && isfinite(o->lambda_min) && isfinite(o->lambda_step) &&
-           o->sun_radius >= 0 && o->sun_radius < 0.2;
+           o->sun_radius >= 0 && o->sun_radius <= M_PI / 2;
 }
 
 bool droplet_phase_build(droplet_phase *out, const dispersion *d, const droplet_phase_options *opt_in)
@@ -206,11 +216,13 @@ bool droplet_phase_build(droplet_phase *out, const dispersion *d, const droplet_
     double *grid = malloc((size_t)n_grid_max * sizeof *grid);
     double *phi = malloc((size_t)n_grid_max * n_ord * sizeof *phi);
     double *eps = malloc((size_t)n_grid_max * n_ord * sizeof *eps);
-    double *row = malloc((size_t)n_bins * sizeof *row);
-    double *tmp = malloc(((size_t)n_bins + 2 * (size_t)ceil(opt.sun_radius / w + 0.5) + 3) * sizeof *tmp);
+    double *row = malloc((size_t)n_bins * sizeof *row), *solid = malloc((size_t)n_bins * sizeof *solid);
+    double *tmp = malloc((2 * (size_t)n_bins + 4 * (size_t)n_bins + 8) * sizeof *tmp);
     out->table = malloc((size_t)opt.n_lambda * n_bins * sizeof *out->table);
     out->order_power = calloc((size_t)opt.n_lambda * (DROPLET_MAX_ORDER + 1), sizeof *out->order_power);
-    bool ok = grid && phi && eps && row && tmp && out->table && out->order_power;
+    bool ok = grid && phi && eps && row && solid && tmp && out->table && out->order_power;
+    for (int i = 0; ok && i < n_bins; i++)
+        solid[i] = 2 * M_PI * (cos(i * w) - cos((i + 1) * w));
     for (int k = 0; ok && k < opt.n_lambda; k++) {
         double lambda = opt.lambda_min + k * opt.lambda_step;
         double n = dispersion_index(d, lambda);
@@ -219,10 +231,15 @@ bool droplet_phase_build(droplet_phase *out, const dispersion *d, const droplet_
             grid[n_grid++] = sqrt((double)j / opt.n_segments);
         for (int p = 2; p <= last; p++) {
             double c2 = n > 1 ? (n * n - 1) / ((double)p * p - 1) : 1;
-            if (c2 < 1)
-                grid[n_grid++] = sqrt(1 - c2);
+            if (!(c2 < 1))
+                continue;
+            /* Insert the caustic's impact parameter in order (the grid is sorted). */
+            double bd = sqrt(1 - c2);
+            int j = n_grid++;
+            for (; j > 0 && grid[j - 1] > bd; j--)
+                grid[j] = grid[j - 1];
+            grid[j] = bd;
         }
-        qsort(grid, (size_t)n_grid, sizeof *grid, cmp_double);
         for (int j = 0; j < n_grid; j++)
             trace_impact(grid[j], n, last, phi + (size_t)j * n_ord, eps + (size_t)j * n_ord);
         memset(row, 0, (size_t)n_bins * sizeof *row);
@@ -242,18 +259,18 @@ bool droplet_phase_build(droplet_phase *out, const dispersion *d, const droplet_
         }
         /* Power per bin to power per steradian. */
         for (int i = 0; i < n_bins; i++)
-            row[i] /= 2 * M_PI * (cos(i * w) - cos((i + 1) * w));
+            row[i] /= solid[i];
         if (opt.sun_radius > 0)
             convolve_disk(row, tmp, n_bins, w, opt.sun_radius);
         double integral = 0;
         for (int i = 0; i < n_bins; i++)
-            integral += row[i] * 2 * M_PI * (cos(i * w) - cos((i + 1) * w));
+            integral += row[i] * solid[i];
         double scale = opt.absolute || !(integral > 0) ? 1 : 1 / integral;
         float *dst = out->table + (size_t)k * n_bins;
         for (int i = 0; i < n_bins; i++)
             dst[i] = (float)(row[i] * scale);
     }
-    free(grid), free(phi), free(eps), free(row), free(tmp);
+    free(grid), free(phi), free(eps), free(row), free(solid), free(tmp);
     if (!ok) {
         droplet_phase_free(out);
         return false;

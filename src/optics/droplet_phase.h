@@ -30,7 +30,7 @@ typedef struct {
                                   * per steradian (what the tests compare with van de Hulst) */
 } droplet_phase_options;
 
-typedef struct {
+typedef struct droplet_phase {
     droplet_phase_options opt; /* as used (defaults filled in) */
     dispersion disp;           /* the drop's material */
     int n_bins;                /* bins over [0, pi]; bin i is [i w, (i+1) w), w = opt.bin_width */

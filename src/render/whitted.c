@@ -16,6 +16,7 @@
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "environment.h"
+#include "medium.h"
 
 void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
                    rgb *w_transmit)
@@ -115,7 +116,8 @@ static rgb local_shading(const whitted *w, const surface_hit *h, const material 
         double t_max = li->kind == LIGHT_POINT ? v3_length(v3_sub(li->position, org)) : INFINITY;
         ray sr = ray_make(org, Ldir);
         bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-        rgb S = scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+        rgb S = rgb_scale(scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats),
+                          medium_transmittance(s, &sr, t_max));
         if (rgb_is_black(S))
             continue;
         S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
@@ -270,7 +272,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             } else if (absorbing) { /* an infinite path through an absorbing medium: kt^inf */
                 env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
             }
-            return env;
+            return medium < 0 ? medium_radiance(s, r, INFINITY, env, lambda, w->medium_jitter, w->stats) : env;
         }
         if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir, kind))
             break;
@@ -337,7 +339,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
         double d = h.t * v3_length(r->dir);
         L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
     }
-    return L;
+    return medium < 0 ? medium_radiance(s, r, h.t, L, lambda, w->medium_jitter, w->stats) : L;
 }
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)

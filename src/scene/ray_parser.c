@@ -487,6 +487,8 @@ static bool item(parser *p)
         return background_block(p);
     if (rp_is_word(p, "camera"))
         return camera_block(p);
+    if (rp_is_word(p, "rain"))
+        return rp_rain(p);
     if (rp_is_word(p, "point_light") || rp_is_word(p, "directional_light") || rp_is_word(p, "ambient_light"))
         return light_block(p);
     if (rp_is_word(p, "material")) {
@@ -501,7 +503,7 @@ static bool item(parser *p)
         return element(p, &id);
     }
     return rp_expected(p, "a camera, a light (point_light, directional_light, ambient_light), 'material =', a "
-                       "background, a geometry, a transform or a group");
+                       "background, rain, a geometry, a transform or a group");
 }
 
 static bool header(parser *p)

@@ -78,4 +78,7 @@ bool rp_add_object(parser *p, object *o, const material *m);
 int rp_common_field(parser *p, material *m);
 bool rp_trimesh(parser *p, const transform *xf);
 
+/* Rain (ray_parser_rain.c). */
+bool rp_rain(parser *p);
+
 #endif

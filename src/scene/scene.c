@@ -1,6 +1,7 @@
 /* scene.c - scene container: growth of the arrays, defaults and release.
  * Acceleration is built by scene_prepare (render/scene_trace.c owns traversal). */
 #include "scene.h"
+#include "rain.h"
 #include "scene_accel.h"
 
 #include <stdio.h>
@@ -81,6 +82,7 @@ void scene_free(scene *s)
         mesh_free(s->meshes[i]);
     scene_accel_free(s->accel);
     free(s->accel_ids);
+    rain_free(s);
     free(s->lights);
     free(s->materials);
     free(s->textures);

@@ -115,6 +115,11 @@ struct prism_scene {
     bool has_cubemap;
     struct scene_accel_s *accel; /* top-level acceleration, built by scene_prepare */
     uint32_t *accel_ids;  /* BVH leaf index -> object id */
+    /* Rain (scene/rain.h): media, their phase-function tables, and how many lights the
+     * media's per-light tables were built for. */
+    struct rain_medium *media; size_t n_media, cap_media;
+    struct droplet_phase **phase_cache; size_t n_phase_cache;
+    size_t n_lights_prepared;
 };
 
 typedef struct prism_scene scene;

@@ -6,6 +6,7 @@
 
 #include "../accel/mesh_bvh.h"
 #include "../math/float_err.h"
+#include "rain.h"
 #include "scene_accel.h"
 
 static aabb transform_box(const transform *xf, aabb b)
@@ -105,5 +106,5 @@ prism_status scene_prepare(scene *s, prism_error *err)
     /* The BVH reports positions in boxes[]; keep the map to object ids. */
     s->accel = a;
     s->accel_ids = ids;
-    return PRISM_OK;
+    return rain_prepare(s, err);
 }

@@ -162,6 +162,15 @@ static void test_integrates_to_one(void **state)
         assert_true(fabs(I - 1) < 1e-3);
     }
     droplet_phase_free(&dp);
+    /* A wide disk (its kernel applied in strided taps) and none at all. */
+    const double suns[] = {3 * DEG, 0};
+    for (int i = 0; i < 2; i++) {
+        dp = build(&d, 550, 1, 1, 0, 6, suns[i], false);
+        double I = sphere_integral(&dp, 550);
+        print_message("sun radius %.1f deg: integral %.6f\n", suns[i] / DEG, I);
+        assert_true(fabs(I - 1) < 1e-3);
+        droplet_phase_free(&dp);
+    }
 }
 
 static void test_power_per_order_matches_van_de_hulst(void **state)

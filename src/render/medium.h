@@ -1,0 +1,27 @@
+/* medium.h - what rain (scene/rain.h) does to light travelling along a ray: the drops
+ * scatter the directional lights' light towards the ray's origin (single scattering, with
+ * the light's transmittance through the rain and its visibility by a shadow ray) and dim
+ * what lies behind by exp(-tau). Multiple scattering is left out. The integrator calls
+ * medium_radiance once per ray segment in air, and medium_transmittance for shadow rays. */
+#ifndef PRISM_MEDIUM_H
+#define PRISM_MEDIUM_H
+
+#include "../math/color.h"
+#include "../math/ray.h"
+#include "../scene/scene.h"
+#include "scene_trace.h"
+
+/* Radiance arriving at r's origin along r when radiance `behind` arrives at r(t_end)
+ * (t_end in units of |r.dir|; INFINITY when the ray leaves the scene): behind T(0, t_end)
+ * plus the light the rain scatters into the ray over (0, t_end). lambda > 0: at that
+ * wavelength (behind's channels all hold it, so does the result); 0: linear sRGB. jitter in
+ * [0, 1) places the stratified samples along each medium's segment (one per pixel sample).
+ * With no rain on the segment, or optical depth 0, returns behind unchanged. No
+ * allocation. */
+rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, double lambda, double jitter,
+                    trace_stats *stats);
+
+/* The rain's (grey) transmittance along r over (0, t_max), t in units of |r.dir|. */
+double medium_transmittance(const scene *s, const ray *r, double t_max);
+
+#endif

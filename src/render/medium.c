@@ -11,9 +11,11 @@
 #include "medium.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "../optics/spectrum.h"
 #include "../scene/rain.h"
+#include "sampler.h"
 
 /* The part of the ray o + t d (t >= 0, d with reciprocal inv) inside the box, clipped to
  * [0, t_max]; false when empty. NaN from a ray in a face's plane is ignored by fmin/fmax. */
@@ -80,6 +82,10 @@ rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, doub
         return behind;
     vec3 d = v3_scale(r->dir, 1 / len), inv = reciprocal(d);
     double t_max = t_end * len;
+    /* The pixel sample's number, decorrelated from the wavelengths it also places. */
+    uint64_t bits;
+    memcpy(&bits, &jitter, sizeof bits);
+    jitter = sample_1d(bits, 0, 0);
     rgb S = rgb_gray(0);
     double tau_total = 0;
     for (size_t i = 0; i < s->n_media; i++) {

@@ -14,8 +14,9 @@
 /* Radiance arriving at r's origin along r when radiance `behind` arrives at r(t_end)
  * (t_end in units of |r.dir|; INFINITY when the ray leaves the scene): behind T(0, t_end)
  * plus the light the rain scatters into the ray over (0, t_end). lambda > 0: at that
- * wavelength (behind's channels all hold it, so does the result); 0: linear sRGB. jitter in
- * [0, 1) places the stratified samples along each medium's segment (one per pixel sample).
+ * wavelength (behind's channels all hold it, so does the result); 0: linear sRGB. jitter is
+ * the pixel sample's random number in [0, 1) (the integrator's lambda_jitter): hashed here
+ * into a dimension of its own, it places the stratified samples along each medium's segment.
  * With no rain on the segment, or optical depth 0, returns behind unchanged. No
  * allocation. */
 rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, double lambda, double jitter,

@@ -71,7 +71,6 @@ static void render_pixel(frame *f, int px, int py)
              * integrator settings carries it (no shared mutable state). */
             whitted integ = f->integ;
             integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)(sy * n + sx), 2);
-            integ.medium_jitter = sample_1d(pixel_id, (uint32_t)(sy * n + sx), 3);
             rgb c = f->opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
             sum = rgb_add(sum, c);
         }

@@ -272,7 +272,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
             } else if (absorbing) { /* an infinite path through an absorbing medium: kt^inf */
                 env = rgb_mul(env, rgb_make(kt_medium.r >= 1, kt_medium.g >= 1, kt_medium.b >= 1));
             }
-            return medium < 0 ? medium_radiance(s, r, INFINITY, env, lambda, w->medium_jitter, w->stats) : env;
+            return medium < 0 ? medium_radiance(s, r, INFINITY, env, lambda, w->lambda_jitter, w->stats) : env;
         }
         if (skips >= MAX_BACKFACE_SKIPS || !course_invisible(s, &h, r->dir, kind))
             break;
@@ -339,7 +339,7 @@ static rgb trace(const whitted *w, const ray *r, int depth, rgb weight, int medi
         double d = h.t * v3_length(r->dir);
         L = rgb_mul(L, rgb_make(pow(kt_medium.r, d), pow(kt_medium.g, d), pow(kt_medium.b, d)));
     }
-    return medium < 0 ? medium_radiance(s, r, h.t, L, lambda, w->medium_jitter, w->stats) : L;
+    return medium < 0 ? medium_radiance(s, r, h.t, L, lambda, w->lambda_jitter, w->stats) : L;
 }
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)

@@ -17,7 +17,6 @@ typedef struct {
     trace_stats *stats;
     int n_wavelengths;   /* bundle size where a path meets a dispersive interface (0 = 16) */
     double lambda_jitter;/* in [0,1): shared offset of the bundle's strata, per pixel sample */
-    double medium_jitter;/* in [0,1): offset of the strata along rain (render/medium.h), per pixel sample */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

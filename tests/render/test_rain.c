@@ -68,7 +68,7 @@ static const char *slab_scene(char *buf, size_t n, double tau, bool with_rain)
  * its rays from the drops towards the sun are blocked by the wall). */
 static rgb radiance(const scene *s, vec3 dir)
 {
-    whitted w = {s, 5, 0, NULL, 16, 0.5, 0.5};
+    whitted w = {.s = s, .max_depth = 5, .min_weight = 0, .n_wavelengths = 16, .lambda_jitter = 0.5};
     ray r = ray_make(v3(0, 0, 0), v3_normalize(dir));
     return whitted_radiance(&w, &r, 0, rgb_gray(1), -1);
 }

@@ -8,6 +8,7 @@
 #include "../math/color.h"
 #include "../math/ray.h"
 #include "../scene/scene.h"
+#include "light_sample.h"
 #include "scene_trace.h"
 
 typedef struct {
@@ -19,6 +20,7 @@ typedef struct {
     double lambda_jitter;/* in [0,1): shared offset of the bundle's strata, per pixel sample */
     struct prism_ray_tree *tree; /* the inspector's recorder (ray_tree.h); NULL in renders */
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
+    light_sampling light;/* which pixel sample this is, for the area lights' strata */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

@@ -67,7 +67,8 @@ typedef enum {
     LIGHT_POINT,
     LIGHT_DIRECTIONAL,
     LIGHT_SPOT, /* a point light limited to a cone, with a soft edge */
-    LIGHT_BEAM  /* a collimated beam through a round or rectangular aperture; invisible */
+    LIGHT_BEAM, /* a collimated beam through a round or rectangular aperture; invisible */
+    LIGHT_AREA  /* a disk of `radius` about position, facing `normal`; render/light_sample.h */
 } light_kind;
 
 typedef struct {
@@ -81,6 +82,8 @@ typedef struct {
     double beam_radius;    /* beam: radius of a round aperture; 0 = the slit below */
     double slit_w, slit_h; /* beam: a rectangular aperture, slit_w along slit_u, slit_h across */
     vec3 slit_u;           /* beam: unit, perpendicular to direction */
+    double radius;  /* area: the disk's radius (the course's bottom_radius) */
+    vec3 normal;    /* area: unit normal of the disk's plane (docs/scene-format.md) */
 } light;
 
 /* ---- camera ---- */
@@ -100,7 +103,10 @@ typedef enum {
     OBJ_PLANE,
     OBJ_CYLINDER,
     OBJ_CONE,
-    OBJ_MESH
+    OBJ_MESH,
+    OBJ_TORUS,   /* the course's torus: TORUS_MAJOR, TORUS_MINOR about +y */
+    OBJ_QUADRIC, /* quadric[] = A..J, clipped to QUADRIC_BOX */
+    OBJ_DISK     /* the visible surface of an area light: unit disk at z = 0 */
 } object_kind;
 
 typedef struct {
@@ -111,6 +117,8 @@ typedef struct {
     double r_bottom, r_top, height; /* cone */
     uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
     int line;           /* scene file line of the object's keyword; 0 unknown (inspector) */
+    double quadric[10]; /* OBJ_QUADRIC: A..J of geometry/shape.h */
+    bool light_surface; /* an area light's disk: seen by rays, casts no shadow */
 } object;
 
 struct prism_scene {
@@ -142,7 +150,7 @@ scene *scene_create(void);
 void scene_free(scene *s);
 /* Append helpers; each returns the new index or -1 when out of memory. */
 int scene_add_material(scene *s, const material *m);
-int scene_add_light(scene *s, const light *l);
+int scene_add_light(scene *s, const light *l); /* an area light also adds its disk object */
 int scene_add_object(scene *s, const object *o);
 int scene_add_mesh(scene *s, mesh *m);        /* takes ownership */
 int scene_add_texture(scene *s, texture *t);  /* takes ownership of t->texels */

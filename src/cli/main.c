@@ -22,6 +22,8 @@ static const command commands[] = {
     {"info", cmd_info, "describe a scene or mesh: objects, triangles, lights, bounds, BVH, cost"},
     {"trace-rays", cmd_trace_rays, "trace a ray-set file against a mesh and time it (benchmarks)"},
     {"merge", cmd_merge, "join the .pfm parts of region renders into one image"},
+    {"trace-pixel", cmd_trace_pixel, "print the ray tree of one pixel sample: why it has its colour"},
+    {"serve", cmd_serve, "serve the inspector's page: the render, and any pixel's rays in 3D"},
 };
 
 static void print_overview(FILE *out)

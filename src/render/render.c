@@ -27,6 +27,7 @@ void prism_render_options_default(prism_render_options *opt)
     opt->min_weight = 1.0 / 256;
     opt->n_threads = 0;
     opt->n_wavelengths = 16;
+    opt->light_samples = LIGHT_SAMPLES_DEFAULT;
 }
 
 double prism_scene_aspect(const prism_scene *s) { return s->camera.aspect; }

@@ -8,6 +8,7 @@
 #include "../math/color.h"
 #include "../math/ray.h"
 #include "../scene/scene.h"
+#include "light_sample.h"
 #include "scene_trace.h"
 
 typedef struct {
@@ -19,6 +20,7 @@ typedef struct {
     double lambda_jitter;/* in [0,1): shared offset of the bundle's strata, per pixel sample */
     struct prism_ray_tree *tree; /* the inspector's recorder (ray_tree.h); NULL in renders */
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
+    light_sampling light;/* which pixel sample this is, for the area lights' strata */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0
@@ -31,12 +33,5 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
 /* The same path traced spectrally from the start: a bundle of wavelengths
  * at the eye (`--spectral`). */
 rgb whitted_radiance_spectral(const whitted *w, const ray *r);
-
-/* Reflection and transmission weights at a hit with incidence cosine cos_i
- * (>= 0) going from index eta_i to eta_t, per the material's Fresnel mode.
- * With Fresnel on a transmissive material, *w_reflect + *w_transmit = 1
- * exactly (before absorption). Exposed for tests. */
-void whitted_split(const material *m, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
-                   rgb *w_transmit);
 
 #endif

@@ -3,9 +3,12 @@
 
 #include <math.h>
 
-camera camera_make(const camera_desc *d)
+#include "course_model.h"
+
+camera camera_make(const camera_desc *d, bool compat)
 {
-    double h = d->fov_deg > 0 ? 2 * tan(d->fov_deg * M_PI / 360.0) : 1.0;
+    double pi = compat ? COURSE_PI : M_PI;
+    double h = d->fov_deg > 0 ? 2 * tan(d->fov_deg * pi / 360.0) : 1.0;
     camera c;
     c.eye = d->position;
     c.look = d->look;

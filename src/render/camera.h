@@ -12,7 +12,9 @@ typedef struct {
     vec3 eye, look, u, v;
 } camera;
 
-camera camera_make(const camera_desc *d);
+/* compat: the field of view converted with the course's PI (COURSE_PI in
+ * course_model.h), as --compat reproduces the course renderer's rays. */
+camera camera_make(const camera_desc *d, bool compat);
 /* x, y in [0,1]: x to the right, y up. The direction is normalized. */
 ray camera_ray(const camera *c, double x, double y);
 

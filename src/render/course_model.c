@@ -2,6 +2,7 @@
  * docs/scene-format.md ("Renderer semantics") for the evidence of each. */
 #include "course_model.h"
 
+#include <float.h>
 #include <math.h>
 
 bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
@@ -89,4 +90,66 @@ vec3 course_cone_normal(const object *o, vec3 p)
     double r0 = fmax(o->r_bottom, 1e-4), r1 = fmax(o->r_top, 1e-4);
     double k = (r1 - r0) / o->height, rz = r0 + k * p.z;
     return v3(p.x / rz, p.y / rz, -2 * k);
+}
+
+/* ---- --compat: the course renderer's arithmetic -------------------------- */
+
+course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, double *t, double *b1, double *b2)
+{
+    vec3 e1 = v3_sub(p1, p0), e2 = v3_sub(p2, p0);
+    vec3 n = v3_cross(e1, e2);
+    double denom = v3_dot(n, r->dir);
+    if (denom == 0)
+        return COURSE_TRI_MISS;
+    double th = v3_dot(n, v3_sub(p0, r->org)) / denom;
+    vec3 p = ray_at(r, th);
+    /* Edge functions: n . ((b - a) x (p - a)) for each edge a -> b. */
+    double w2 = v3_dot(n, v3_cross(e1, v3_sub(p, p0)));
+    double w0 = v3_dot(n, v3_cross(v3_sub(p2, p1), v3_sub(p, p1)));
+    double w1 = v3_dot(n, v3_cross(v3_sub(p0, p2), v3_sub(p, p2)));
+    if (w0 < 0 || w1 < 0 || w2 < 0 || !(w0 + w1 + w2 > 0))
+        return COURSE_TRI_MISS;
+    *t = th;
+    double nn = v3_dot(n, n);
+    *b1 = w1 / nn;
+    *b2 = w2 / nn;
+    return w0 == 0 || w1 == 0 || w2 == 0 ? COURSE_TRI_TIE : COURSE_TRI_HIT;
+}
+
+typedef struct {
+    const mesh *m;
+    const ray *r;
+    double t_max;
+    mesh_hit best;
+    bool found;
+} course_mesh_ctx;
+
+static bool course_candidate(void *vctx, const mesh_hit *h)
+{
+    course_mesh_ctx *c = vctx;
+    const uint32_t *ix = c->m->indices + 3 * (size_t)h->prim;
+    const float *a = c->m->positions + 3 * (size_t)ix[0], *b = c->m->positions + 3 * (size_t)ix[1],
+                *d = c->m->positions + 3 * (size_t)ix[2];
+    double t, b1, b2;
+    if (course_triangle_test(v3(a[0], a[1], a[2]), v3(b[0], b[1], b[2]), v3(d[0], d[1], d[2]), c->r, &t, &b1, &b2) ==
+        COURSE_TRI_TIE)
+        return false;
+    if (!c->found || h->t < c->best.t || (h->t == c->best.t && h->prim < c->best.prim)) {
+        c->best = *h;
+        c->found = true;
+    }
+    return false; /* go on: every candidate is looked at */
+}
+
+bool course_mesh_intersect(const mesh *m, const ray *r, double t_max, mesh_hit *out)
+{
+    float org[3] = {(float)r->org.x, (float)r->org.y, (float)r->org.z};
+    float dir[3] = {(float)r->dir.x, (float)r->dir.y, (float)r->dir.z};
+    float tfar = t_max < FLT_MAX ? (float)t_max : INFINITY;
+    course_mesh_ctx c = {.m = m, .r = r, .t_max = t_max, .found = false};
+    mesh_bvh_occluded(m->bvh, org, dir, FLT_MIN, tfar, course_candidate, &c);
+    if (!c.found || !(c.best.t < t_max))
+        return false;
+    *out = c.best;
+    return true;
 }

@@ -8,6 +8,7 @@
 
 #include <stdbool.h>
 
+#include "../accel/mesh_bvh.h"
 #include "../geometry/shape.h"
 #include "../math/color.h"
 #include "../math/ray.h"
@@ -39,5 +40,28 @@ bool course_cone_intersect(const object *o, const ray *r, double t_max, shape_hi
 /* The course's cone side shading normal (x, y, -2 r(z) r'(z)) at object
  * point p, unnormalized. */
 vec3 course_cone_normal(const object *o, vec3 p);
+
+/* ---- --compat: the course renderer's arithmetic ---- */
+
+/* The course's camera converts the field of view with its own PI, a little
+ * larger than pi: at fov = 90 a pixel-corner ray lies just outside an edge
+ * that M_PI puts it on. */
+#define COURSE_PI 3.14159265359
+
+/* Where a ray meets a triangle, decided in double precision as the course
+ * does: inside when every edge function is positive; a point exactly on an
+ * edge (an edge function exactly 0) is outside. */
+typedef enum { COURSE_TRI_MISS, COURSE_TRI_TIE, COURSE_TRI_HIT } course_tri_result;
+course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, double *t, double *b1, double *b2);
+
+/* Closest hit of an object-space ray on mesh m over (0, t_max) with the
+ * course's tie rule: the single-precision BVH proposes every triangle it
+ * hits (its watertight test counts edge ties in), and a candidate the
+ * double test finds exactly on an edge is dropped. The others keep the
+ * BVH's answer (t, barycentrics): where the two precisions disagree off an
+ * edge no crack opens, and taking the double t and barycentrics instead
+ * moved 16 of the 72 course reference images both ways (trimesh2 -2.2 dB,
+ * shell +7.8 dB) without a better fit (docs/scene-format.md). */
+bool course_mesh_intersect(const mesh *m, const ray *r, double t_max, mesh_hit *out);
 
 #endif

@@ -167,7 +167,7 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
             surface_interaction si;
             if (stats)
                 stats->segments++;
-            if (!scene_trace(s, &r, kind, &si, NULL))
+            if (!scene_trace(s, &r, kind, false, &si, NULL))
                 break;
             const surface_hit h = si.hit;
             double seg = h.t * v3_length(r.dir);

@@ -48,6 +48,7 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.min_weight = opt->min_weight;
     w.n_wavelengths = opt->n_wavelengths;
     w.caustics = opt->caustics != 0;
+    w.course_ties = opt->compat != 0;
     w.light.per_light = opt->light_samples > 0 ? opt->light_samples : LIGHT_SAMPLES_DEFAULT;
     w.light.n_samples = (uint32_t)prism_pixel_sample_count(opt);
     return w;

@@ -26,7 +26,8 @@ static void to_float3(vec3 v, float out[3])
 
 /* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
  * and returns its t, else returns INFINITY. */
-static double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh)
+static double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh,
+                               bool course_ties)
 {
     ray r = xf_ray_to_object(&o->xf, wr);
     bool hit = false;
@@ -45,6 +46,8 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
     case OBJ_QUADRIC: hit = quadric_intersect(&r, o->quadric, t_max, &oh->sh); break;
     case OBJ_DISK: hit = disk_intersect(&r, t_max, &oh->sh); break;
     case OBJ_MESH: {
+        if (course_ties)
+            return course_mesh_intersect(s->meshes[o->mesh], &r, t_max, &oh->mh) ? oh->mh.t : INFINITY;
         float org[3], dir[3];
         to_float3(r.org, org);
         to_float3(r.dir, dir);
@@ -67,6 +70,7 @@ typedef struct {
     uint32_t best_object;
     double best_t;
     bool found;
+    bool course_ties;
     trace_stats *stats;
 } closest_ctx;
 
@@ -77,7 +81,7 @@ static bool visit_closest(void *vctx, uint32_t leaf, const ray *r, double *t_max
     object_hit oh;
     if (c->stats)
         c->stats->object_tests++;
-    double t = intersect_object(c->s, &c->s->objects[id], r, *t_max, &oh);
+    double t = intersect_object(c->s, &c->s->objects[id], r, *t_max, &oh, c->course_ties);
     if (t < *t_max) {
         *t_max = t;
         c->best_t = t;
@@ -133,12 +137,14 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
     h->flat = h->open = false;
 }
 
-bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats)
+static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_ties, surface_hit *hit,
+                        trace_stats *stats)
 {
     const scene_accel *a = s->accel;
     closest_ctx c;
     memset(&c, 0, sizeof c);
     c.s = s;
+    c.course_ties = course_ties;
     c.stats = stats;
     object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
     if (c.found)
@@ -148,7 +154,7 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
         object_hit oh;
         if (stats)
             stats->object_tests++;
-        double t = intersect_object(s, &s->objects[id], r, t_max, &oh);
+        double t = intersect_object(s, &s->objects[id], r, t_max, &oh, course_ties);
         if (t < t_max) {
             t_max = t;
             c.best = oh;
@@ -186,10 +192,16 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
  * pathological input only: each pass leaves the face it met). */
 #define MAX_HIDDEN_SKIPS 4096
 
-bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interaction *si, trace_stats *stats)
+bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hit, trace_stats *stats)
+{
+    return closest_hit(s, r, t_max, false, hit, stats);
+}
+
+bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
+                 trace_stats *stats)
 {
     surface_hit *h = &si->hit;
-    if (!scene_intersect(s, r, INFINITY, h, stats))
+    if (!closest_hit(s, r, INFINITY, course_ties, h, stats))
         return false;
     if (s->materials[s->objects[h->object].material].model == SHADING_COURSE && !course_sees(s, h, r->dir, kind)) {
         /* Continue past the hidden face; t_skip is the part of the ray
@@ -200,7 +212,7 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interactio
             vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, r->dir);
             t_skip += v3_length(v3_sub(org, q.org)) / v3_length(r->dir);
             q = ray_make(org, r->dir);
-            if (!scene_intersect(s, &q, INFINITY, h, stats))
+            if (!closest_hit(s, &q, INFINITY, course_ties, h, stats))
                 return false;
             if (skips >= MAX_HIDDEN_SKIPS || s->materials[s->objects[h->object].material].model != SHADING_COURSE ||
                 course_sees(s, h, r->dir, kind))
@@ -273,7 +285,7 @@ static void tint_shape(shadow_ctx *c, const object *o, const material *m, const 
         if (!flat && entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, wr->dir)}, first->n)) {
             ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
             object_hit oh;
-            if (intersect_object(c->s, o, &back, t_end - first->t, &oh) < INFINITY)
+            if (intersect_object(c->s, o, &back, t_end - first->t, &oh, false) < INFINITY)
                 crossings = 2;
         }
         c->trans = rgb_mul(c->trans, rgb_pow(kt, crossings));
@@ -287,7 +299,7 @@ static void tint_shape(shadow_ctx *c, const object *o, const material *m, const 
     if (entering(&r_obj, first->n)) {
         ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
         object_hit oh;
-        double tb = intersect_object(c->s, o, &back, t_end, &oh);
+        double tb = intersect_object(c->s, o, &back, t_end, &oh, false);
         ray back_obj = xf_ray_to_object(&o->xf, &back);
         /* The light end is outside iff the backward ray enters the solid. */
         double t_exit = (tb < INFINITY && entering(&back_obj, oh.sh.n)) ? t_end - tb : t_end;
@@ -374,7 +386,7 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
         return c->blocked = rgb_max(c->trans) <= 0;
     }
     object_hit oh;
-    if (intersect_object(c->s, o, r, t_max, &oh) == INFINITY)
+    if (intersect_object(c->s, o, r, t_max, &oh, false) == INFINITY)
         return false;
     if (!transmissive)
         return c->blocked = true;

@@ -52,8 +52,11 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
 
 /* The closest surface a ray of this kind sees (the course model hides some
  * back faces, course_sees), finished into an interaction: t counts from r's
- * origin also past hidden faces. The one place a hit is finished. */
-bool scene_trace(const scene *s, const ray *r, ray_kind kind, surface_interaction *si, trace_stats *stats);
+ * origin also past hidden faces. The one place a hit is finished.
+ * course_ties (--compat): triangles are decided in double precision with
+ * exact edge ties outside, as the course renderer does (course_model.h). */
+bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
+                 trace_stats *stats);
 
 /* Light transmitted along r over (0, t_max): (1,1,1) when nothing is in the
  * way, black at the first opaque blocker. start_object/start_inside say

@@ -59,7 +59,7 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
     ray_kind kind = RAY_CAMERA;
     for (int depth = 0; depth <= max_depth; depth++) {
         surface_interaction si;
-        if (!scene_trace(s, &r, kind, &si, NULL))
+        if (!scene_trace(s, &r, kind, false, &si, NULL))
             return false;
         const surface_hit h = si.hit;
         if (medium >= 0) {
@@ -236,7 +236,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     sppm_ctx c;
     memset(&c, 0, sizeof c);
     c.s = s, c.opt = opt;
-    c.cam = camera_make(&s->camera);
+    c.cam = camera_make(&s->camera, opt->compat);
     c.x0 = x0, c.y0 = y0, c.x1 = x1, c.y1 = y1;
     c.n_photons = (uint64_t)n_photons;
     if (!photon_source_init(&c.src, s, opt->max_depth))

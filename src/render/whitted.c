@@ -264,7 +264,7 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
 {
     RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
     surface_interaction si;
-    bool found = scene_trace(w->s, r, ps->kind, &si, w->stats);
+    bool found = scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
     if (hit)
         *hit = found;
     if (!found) {

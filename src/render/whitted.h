@@ -21,6 +21,7 @@ typedef struct {
     struct prism_ray_tree *tree; /* the inspector's recorder (ray_tree.h); NULL in renders */
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
     light_sampling light;/* which pixel sample this is, for the area lights' strata */
+    bool course_ties;    /* --compat: triangles decided as the course renderer does (scene_trace) */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

@@ -120,7 +120,7 @@ static void test_physical_glass_ray_leaves_every_shape_by_snell(void **state)
         /* (1) the exit point and the side: a ray inside sees the wall and
          * arrives on its inner side, shading with the true normal. */
         surface_interaction si;
-        if (!scene_trace(s, &r, RAY_REFRACTED, &si, NULL))
+        if (!scene_trace(s, &r, RAY_REFRACTED, false, &si, NULL))
             fail_msg("%s: the ray inside does not meet the glass", c->name);
         /* Meshes are intersected in single precision. */
         double tol = i == 4 ? 1e-6 : 1e-12;
@@ -174,7 +174,7 @@ static void test_course_glass_keeps_the_course_answers(void **state)
             fail_msg("%s (course): radiance %.12g, expected %.12g", c->name, L.g, expect);
         surface_interaction si;
         ray r = ray_make(c->org, unit(c->dir));
-        bool seen = scene_trace(s, &r, RAY_REFRACTED, &si, NULL);
+        bool seen = scene_trace(s, &r, RAY_REFRACTED, false, &si, NULL);
         assert_int_equal(seen, i != 2);
         if (seen)
             assert_vec_near(si.hit.p, c->exit, i == 4 ? 1e-6 : 1e-12, "exit point", c->name);
@@ -205,10 +205,10 @@ static void test_shading_model_is_chosen_per_material(void **state)
      * (x, y, -2 r r'), the physical one with the true normal. */
     surface_interaction si;
     ray down = ray_make(v3(3, 0, 0.3), v3(-1, 0, 0));
-    assert_true(scene_trace(s, &down, RAY_CAMERA, &si, NULL));
+    assert_true(scene_trace(s, &down, RAY_CAMERA, false, &si, NULL));
     assert_vec_near(si.hit.ns, unit(v3(1, 0, 1.6)), 1e-12, "course cone shading normal", "cone");
     ray down2 = ray_make(v3(3, 5, 0.3), v3(-1, 0, 0));
-    assert_true(scene_trace(s, &down2, RAY_CAMERA, &si, NULL));
+    assert_true(scene_trace(s, &down2, RAY_CAMERA, false, &si, NULL));
     assert_vec_near(si.hit.ns, unit(v3(1, 0, 0.8)), 1e-12, "physical cone shading normal", "cone");
     scene_free(s);
 }

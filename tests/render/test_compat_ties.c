@@ -1,0 +1,140 @@
+/* test_compat_ties.c - `--compat` where pixel-corner rays meet object edges
+ * exactly (fov 90). The expected pictures are written from two facts about
+ * the course renderer (issue 16): its camera converts the field of view with
+ * PI = 3.14159265359, a little larger than pi, so at fov 90 the image plane
+ * is 2 (1 + 2.1e-13) high at unit distance, not 2; and it decides triangles
+ * in double precision, where a point exactly on an edge is outside.
+ *
+ * Camera at the origin looking down -z, 8 x 8 pixels, one ray through each
+ * pixel's lower-left corner: column i (from the left) and row j (from the
+ * bottom) have slopes s = (i/8 - 0.5) h and (j/8 - 0.5) h, with h = 2 tan(fov/2). */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include <cmocka.h>
+
+#include "render/course_model.h"
+#include "render/scene_trace.h"
+#include "scene/ray_parser.h"
+
+#define N 8
+
+#define CAMERA                                                                                                     \
+    "SBT-raytracer 1.0\ncamera { position = (0,0,0); viewdir = (0,0,-1); updir = (0,1,0); fov = 90;"               \
+    " aspectratio = 1; }\n"
+#define WHITE "material = { emissive = (1,1,1); }"
+
+static scene *parse_ok(const char *text)
+{
+    scene *s = NULL;
+    prism_error err = {0};
+    if (ray_parse_string(text, "ties.ray", &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+    return s;
+}
+
+/* covered[j][i]: whether the object shows at column i, row j from the bottom. */
+static void render_compat(const scene *s, bool covered[N][N])
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = opt.height = N;
+    opt.compat = 1;
+    opt.n_threads = 1;
+    prism_image *img = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_render(s, &opt, &img, &err), PRISM_OK);
+    for (int j = 0; j < N; j++)
+        for (int i = 0; i < N; i++)
+            covered[j][i] = img->pixels[3 * ((N - 1 - j) * N + i)] > 0.5f;
+    prism_image_free(img);
+}
+
+static void assert_picture(bool got[N][N], bool want[N][N], const char *what)
+{
+    char g[N * (N + 1) + 1], w[N * (N + 1) + 1];
+    int k = 0;
+    bool same = true;
+    for (int j = N - 1; j >= 0; j--, k++) {
+        for (int i = 0; i < N; i++, k++) {
+            g[k] = got[j][i] ? '#' : '.';
+            w[k] = want[j][i] ? '#' : '.';
+            same = same && got[j][i] == want[j][i];
+        }
+        g[k] = w[k] = '\n';
+    }
+    g[k] = w[k] = 0;
+    if (!same)
+        fail_msg("%s: got\n%swanted\n%s", what, g, w);
+}
+
+/* A box whose front face z = -2 spans x, y in [-1, 1]: its edges are where
+ * the slope is +-1/2, i.e. on the corner rays of columns and rows 2 and 6
+ * if h were 2. With the course's PI those rays pass 4e-13 outside, so the
+ * face covers only columns and rows 3..5 (slopes -1/4, 0, 1/4). */
+static void test_compat_fov_uses_the_course_pi(void **state)
+{
+    (void)state;
+    double h_course = 2 * tan(90 * COURSE_PI / 360), h_pi = 2 * tan(M_PI / 4);
+    assert_true(h_course > 2 && h_pi <= 2); /* the fact the picture rests on */
+    scene *s = parse_ok(CAMERA "translate(0,0,-2.5, scale(2,2,1, box { " WHITE " }))\n");
+    bool got[N][N], want[N][N];
+    render_compat(s, got);
+    for (int j = 0; j < N; j++)
+        for (int i = 0; i < N; i++) {
+            double sx = (i / (double)N - 0.5) * h_course, sy = (j / (double)N - 0.5) * h_course;
+            want[j][i] = fabs(2 * sx) <= 1 && fabs(2 * sy) <= 1;
+        }
+    for (int k = 0; k < N; k++)
+        assert_int_equal(want[k][2] || want[k][6] || want[2][k] || want[6][k], false);
+    assert_picture(got, want, "box at fov 90 under --compat");
+    scene_free(s);
+}
+
+/* A triangle at z = -2 with its legs on x = 0 and y = 0 and its hypotenuse
+ * x + y = 2.8 (slopes summing to 1.4, away from every corner ray). Column 4
+ * and row 4 have slope exactly 0 whatever h is, so their rays meet the legs
+ * exactly: outside, by the course's double-precision rule. The picture is
+ * the 8 pixels with both slopes > 0 and their sum < 1.4. */
+static void test_compat_triangle_edge_ties_fall_outside(void **state)
+{
+    (void)state;
+    scene *s = parse_ok(CAMERA "trimesh { points = ((0,0,-2),(2.8,0,-2),(0,2.8,-2)); faces = ((0,1,2)); " WHITE
+                               " }\n");
+    bool got[N][N], want[N][N];
+    render_compat(s, got);
+    double h = 2 * tan(90 * COURSE_PI / 360);
+    int n_want = 0;
+    for (int j = 0; j < N; j++)
+        for (int i = 0; i < N; i++) {
+            double sx = (i / (double)N - 0.5) * h, sy = (j / (double)N - 0.5) * h;
+            want[j][i] = sx > 0 && sy > 0 && sx + sy < 1.4;
+            n_want += want[j][i];
+        }
+    assert_int_equal(n_want, 8);
+    assert_picture(got, want, "triangle at fov 90 under --compat");
+    /* The single-precision kernel alone (what renders use outside --compat)
+     * counts the tie in: the corner ray of column 4, row 5 hits the leg. */
+    ray r = ray_make(v3(0, 0, 0), v3_normalize(v3(0, (5.0 / N - 0.5) * h, -1)));
+    surface_hit hit;
+    assert_true(scene_intersect(s, &r, INFINITY, &hit, NULL));
+    assert_true(hit.p.x == 0);
+    /* And the double test calls it a tie. */
+    double t, b1, b2;
+    assert_int_equal(course_triangle_test(v3(0, 0, -2), v3(2.8f, 0, -2), v3(0, 2.8f, -2), &r, &t, &b1, &b2),
+                     COURSE_TRI_TIE);
+    scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_compat_fov_uses_the_course_pi),
+        cmocka_unit_test(test_compat_triangle_edge_ties_fall_outside),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

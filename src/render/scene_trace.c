@@ -262,11 +262,45 @@ static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
     return 2 * t1 + 1;
 }
 
+/* The torus is not convex: a shadow segment may cross it four times. Its
+ * crossings over (0, t_end) are walked one by one in object space (t is
+ * the world ray's), the inside length summed between entries and exits;
+ * first is the first crossing, which says whether the ray starts inside. */
+static void walk_torus(const object *o, const ray *wr, double t_end, const shape_hit *first, int *crossings,
+                       double *inside_t)
+{
+    ray q = xf_ray_to_object(&o->xf, wr);
+    double t0 = 0;
+    bool inside = !entering(&q, first->n);
+    *crossings = 0, *inside_t = 0;
+    shape_hit h;
+    for (int i = 0; i < 8 && unit_torus_intersect(&q, t_end - t0, &h); i++) {
+        if (inside)
+            *inside_t += h.t;
+        inside = entering(&q, h.n);
+        (*crossings)++;
+        vec3 org = offset_ray_origin(h.p, h.p_err, h.n, q.dir);
+        t0 += v3_length(v3_sub(org, q.org)) / v3_length(q.dir);
+        q.org = org;
+    }
+    if (inside)
+        *inside_t += fmax(0, t_end - t0);
+}
+
 /* Tint by a transmissive analytic shape. Convex closed shapes give the chord
- * inside the solid from two first-hit tests: one from each end of the segment. */
+ * inside the solid from two first-hit tests: one from each end of the
+ * segment; the torus walks its crossings (walk_torus). */
 static void tint_shape(shadow_ctx *c, const object *o, const material *m, const ray *wr, const shape_hit *first)
 {
     rgb kt = m->color[MAT_KT];
+    if (o->kind == OBJ_TORUS) {
+        int crossings;
+        double inside_t;
+        walk_torus(o, wr, segment_end(c, o, wr), first, &crossings, &inside_t);
+        c->trans = rgb_mul(c->trans, m->transmission == TRANSMIT_SURFACE ? rgb_pow(kt, crossings)
+                                                                         : rgb_pow(kt, inside_t * c->dir_len));
+        return;
+    }
     bool flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE;
     double t_end = flat ? 0 : segment_end(c, o, wr);
     if (m->transmission == TRANSMIT_SURFACE) {

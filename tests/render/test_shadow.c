@@ -159,9 +159,38 @@ static void test_opaque_behind_transmissive_blocks(void **state)
     scene_free(s);
 }
 
+/* A glass torus (about y, radii 0.5 and 0.25) across the ray's path along
+ * its equator: the ray passes two tube chords of 0.5 each and the hole
+ * between, so kt^distance absorbs over 1.0 (not the 1.5 of the outer
+ * diameter) and kt per crossing counts four surfaces. */
+static void test_torus_tints_by_its_two_chords(void **state)
+{
+    (void)state;
+    for (int model = 0; model < 2; model++) {
+        scene *s = scene_create();
+        int glass = add_material(s, rgb_gray(0.5), model ? TRANSMIT_SURFACE : TRANSMIT_DISTANCE);
+        object o = {0};
+        o.kind = OBJ_TORUS;
+        o.xf = xf_translate(v3(50, 0, 0));
+        o.material = (uint32_t)glass;
+        scene_add_object(s, &o);
+        prepare(s);
+        rgb t = shadow_to_light(s, NULL);
+        double want = model ? 0.0625 : 0.5;
+        assert_true(fabs(t.r - want) < 1e-12 && fabs(t.b - want) < 1e-12);
+        /* From the near tube's core: 0.25 inside, then the far tube's 0.5; three crossings. */
+        ray r = ray_make(v3(50 - 0.5, 0, 0), v3(1, 0, 0));
+        rgb u = scene_shadow(s, &r, 50, -1, false, NULL);
+        double want_in = model ? 0.125 : pow(0.5, 0.75);
+        assert_true(fabs(u.g - want_in) < 1e-12);
+        scene_free(s);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_torus_tints_by_its_two_chords),
         cmocka_unit_test(test_shadow_stops_at_first_of_many_opaque_blockers),
         cmocka_unit_test(test_shadow_never_looks_past_the_light),
         cmocka_unit_test(test_transmissive_sphere_tints_by_kt_to_the_chord),

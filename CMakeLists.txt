@@ -173,6 +173,31 @@ add_test(NAME test_inspector_browser
           ${CMAKE_SOURCE_DIR}/scenes/whitted.ray ${CMAKE_BINARY_DIR}/test-artifacts)
 set_tests_properties(test_inspector_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
+# test_cancel again under ThreadSanitizer (its own objects of every library
+# source, -fsanitize=thread), where the compiler has it and the build is not
+# already sanitized (ASan and TSan do not mix): the cancel flag must show no race.
+if(NOT PRISM_SANITIZE)
+  include(CheckCSourceCompiles)
+  set(CMAKE_REQUIRED_FLAGS "-fsanitize=thread")
+  set(CMAKE_REQUIRED_LINK_OPTIONS "-fsanitize=thread")
+  check_c_source_compiles("int main(void) { return 0; }" PRISM_HAVE_TSAN)
+  unset(CMAKE_REQUIRED_FLAGS)
+  unset(CMAKE_REQUIRED_LINK_OPTIONS)
+  if(PRISM_HAVE_TSAN)
+    file(GLOB tsan_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*/*.c)
+    list(FILTER tsan_srcs EXCLUDE REGEX "/src/cli/")
+    add_executable(test_cancel_tsan ${CMAKE_SOURCE_DIR}/tests/render/test_cancel.c ${tsan_srcs})
+    target_include_directories(test_cancel_tsan PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src
+                               ${CMAKE_SOURCE_DIR}/tests ${STB_INCLUDE_DIR})
+    target_compile_options(test_cancel_tsan PRIVATE -fsanitize=thread -g -O1)
+    target_link_options(test_cancel_tsan PRIVATE -fsanitize=thread)
+    target_link_libraries(test_cancel_tsan PRIVATE PkgConfig::PNG PkgConfig::CMOCKA Threads::Threads m)
+    add_test(NAME test_cancel_tsan COMMAND test_cancel_tsan)
+    set_tests_properties(test_cancel_tsan PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66"
+                         TIMEOUT 300)
+  endif()
+endif()
+
 # MPI (issue 7): `mpirun -np N prism render ...`; without MPI the stub explains how to get it.
 find_package(MPI COMPONENTS C)
 if(MPI_C_FOUND)

@@ -5,6 +5,7 @@
 #ifndef PRISM_H
 #define PRISM_H
 
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -120,7 +121,8 @@ typedef struct {
     double time_limit;       /* seconds; > 0 stops after the last whole pass that ends within it */
     prism_progress_fn progress;
     void *progress_user;
-    volatile int *cancel;    /* render stops (PRISM_ERR_INTERRUPTED) when *cancel becomes non-zero */
+    const atomic_int *cancel; /* render stops (PRISM_ERR_INTERRUPTED) when *cancel becomes non-zero;
+                               * any thread (or a signal handler) may set it while the render runs */
 } prism_render_options;
 
 PRISM_API void prism_render_options_default(prism_render_options *opt);

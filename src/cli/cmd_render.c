@@ -16,12 +16,12 @@
 #include "output.h"
 #include "prism.h"
 
-static volatile int g_cancel; /* set by SIGINT/SIGTERM; the renderer polls it per tile */
+static atomic_int g_cancel; /* set by SIGINT/SIGTERM (lock-free, so signal-safe); the renderer polls it per tile */
 
 static void on_signal(int sig)
 {
     (void)sig;
-    g_cancel = 1;
+    atomic_store(&g_cancel, 1);
 }
 
 typedef struct {
@@ -87,6 +87,22 @@ static int image_size(const prism_scene *scene, int builtin, int *width, int *he
 }
 
 /* What a user would want to know before looking at a black picture. */
+/* Stratified sampling takes a square number of samples: another --spp is
+ * rounded to the nearest square, and --compat takes one ray per pixel. Both
+ * are said, so that nobody waits for (or believes in) samples not taken. */
+static void say_samples(const prism_render_options *opt)
+{
+    if (opt->compat) {
+        if (opt->spp != 1)
+            cli_warn("--compat traces one ray through each pixel's lower-left corner: --spp %d is ignored", opt->spp);
+        return;
+    }
+    int n = prism_pixel_sample_count(opt), side = (int)floor(sqrt((double)n) + 0.5);
+    if (n != opt->spp)
+        cli_warn("--spp %d is not a square: taking %d sample%s per pixel (the nearest square, %d x %d strata)",
+                 opt->spp, n, n == 1 ? "" : "s", side, side);
+}
+
 static void warn_about_scene(const prism_scene *scene, const char *scene_path)
 {
     prism_scene_info info;
@@ -150,6 +166,7 @@ int cmd_render(int argc, char **argv)
     if (status != CLI_CONTINUE)
         return status;
     const char *scene_path = first < argc ? argv[first] : NULL;
+    say_samples(&opt);
 
     /* Everything that can be refused without reading the scene is refused now. */
     char default_out[4096];

@@ -84,7 +84,7 @@ typedef struct {
     unsigned scene_version;   /* bumps when a new scene is loaded */
     char error[1400];         /* the last load's error, "" when it loaded */
     int file_changed, stop;
-    volatile int cancel;
+    atomic_int cancel;
     int pass, n_passes, pass_w, pass_h, pass_spp, tiles_done, tiles_total, done;
     unsigned char *png;
     size_t png_size;
@@ -140,7 +140,7 @@ static void *watcher(void *arg)
             last = now;
             pthread_mutex_lock(&sv->lock);
             sv->file_changed = 1;
-            sv->cancel = 1;
+            atomic_store(&sv->cancel, 1);
             pthread_cond_signal(&sv->wake);
             pthread_mutex_unlock(&sv->lock);
         }
@@ -279,7 +279,7 @@ static void *render_loop(void *arg)
         prism_render_options o = pass_options(&full, pass);
         sv->pass_w = o.width, sv->pass_h = o.height, sv->pass_spp = prism_pixel_sample_count(&o);
         sv->tiles_done = 0, sv->tiles_total = 0;
-        sv->cancel = 0;
+        atomic_store(&sv->cancel, 0);
         pthread_mutex_unlock(&sv->lock);
         o.progress = on_progress;
         o.progress_user = sv;
@@ -500,7 +500,7 @@ static enum MHD_Result set_options(server *sv, struct MHD_Connection *c)
         sv->generation++;
         sv->pass = 0;
         sv->done = 0;
-        sv->cancel = 1;
+        atomic_store(&sv->cancel, 1);
         pthread_cond_signal(&sv->wake);
     }
     pthread_mutex_unlock(&sv->lock);
@@ -790,7 +790,7 @@ int cmd_serve(int argc, char **argv)
     }
     pthread_mutex_lock(&sv->lock);
     sv->stop = 1;
-    sv->cancel = 1;
+    atomic_store(&sv->cancel, 1);
     pthread_cond_broadcast(&sv->wake);
     pthread_mutex_unlock(&sv->lock);
     if (threads_ok)

@@ -126,7 +126,7 @@ typedef struct {
     int d_head, d_len;
     int cap;                  /* queue + done + rendering never exceed it (the rank's quota) */
     int stop;                 /* threads exit when set */
-    volatile int cancel;      /* tile renders in flight stop at their next 32x32 tile */
+    atomic_int cancel;        /* tile renders in flight stop at their next 32x32 tile */
     pthread_t pool;           /* runs prism_parallel_for over the render threads */
     int n_threads;
 } engine;
@@ -247,7 +247,7 @@ static void engine_wait(engine *e)
 /* Stops and joins the threads, dropping queued tiles and unsent results. */
 static void engine_stop(engine *e)
 {
-    e->cancel = 1;
+    atomic_store(&e->cancel, 1);
     pthread_mutex_lock(&e->lock);
     e->stop = 1;
     pthread_cond_broadcast(&e->wake);
@@ -286,7 +286,7 @@ static void master_abort(engine *e, int code, const char *why)
 {
     fprintf(stderr, "prism: %s\nprism: MPI render failed; no output written\n", why);
     fflush(stderr);
-    e->cancel = 1; /* our threads stop; MPI_Abort need not wait for them */
+    atomic_store(&e->cancel, 1); /* our threads stop; MPI_Abort need not wait for them */
     MPI_Abort(MPI_COMM_WORLD, code);
     _exit(code); /* MPI_Abort does not return; in case it does */
 }
@@ -524,7 +524,7 @@ static int run_master(const prism_scene *scene, const prism_render_options *opt,
             last_progress = m.n_done;
             opt->progress(opt->progress_user, m.n_done, m.n_tiles);
         }
-        if (opt->cancel && *opt->cancel) {
+        if (opt->cancel && atomic_load(opt->cancel)) {
             /* The job is being torn down already (or will be when we exit
              * without MPI_Finalize): no MPI_Abort, whose banner adds nothing. */
             fprintf(stderr, "prism: stopped by a signal (Ctrl-C, or mpirun ending the job because a rank "
@@ -535,7 +535,7 @@ static int run_master(const prism_scene *scene, const prism_render_options *opt,
         if (m.n_done == m.n_tiles && !stop_sent) {
             /* every tile is in: stop the ranks, dropping re-issued copies */
             stop_sent = 1;
-            e.cancel = 1;
+            atomic_store(&e.cancel, 1);
             tile_msg stop = {-1, 0, 0, 0, 0};
             for (int k = 1; k < n_ranks; k++) {
                 MPI_Send(&stop, (int)sizeof stop, MPI_BYTE, k, TAG_ASSIGN, MPI_COMM_WORLD);
@@ -622,7 +622,7 @@ static int run_worker(const prism_scene *scene, const prism_render_options *opt,
                 if (in.id < 0) {
                     stopped = 1;
                     stop_time = last_heard;
-                    e.cancel = 1; /* re-issued copies still rendering are not needed */
+                    atomic_store(&e.cancel, 1); /* re-issued copies still rendering are not needed */
                 } else if ((in.x1 - in.x0) * (in.y1 - in.y0) * 3 > (int)max_px) {
                     worker_abort(rank, host, 2, "rank 0 sent a tile larger than agreed (PRISM_MPI_TILE differs?)");
                 } else {
@@ -659,7 +659,7 @@ static int run_worker(const prism_scene *scene, const prism_render_options *opt,
             rc = MPI_Send(&beat, 1, MPI_INT32_T, 0, TAG_BEAT, MPI_COMM_WORLD);
             last_sent = t;
         }
-        if (opt->cancel && *opt->cancel)
+        if (opt->cancel && atomic_load(opt->cancel))
             _exit(130); /* as on rank 0; rank 0 speaks for the job */
         if (t - (stopped ? stop_time : last_heard) > timeout) {
             snprintf(why, sizeof why, "rank 0 has sent nothing for %.0f s: its process or host is gone or hung",

@@ -8,7 +8,6 @@
 
 #include "../math/float_err.h"
 
-#define PRISM_PI 3.14159265358979323846
 /* The course renderer clamps radii so a pointed cone keeps a usable normal
  * at its tip and a zero-radius disc never divides by zero. */
 #define CONE_MIN_RADIUS 1e-4

@@ -8,7 +8,6 @@
 
 #include "../math/float_err.h"
 
-#define PRISM_PI 3.14159265358979323846
 
 aabb cylinder_bounds(void)
 {

@@ -14,7 +14,6 @@
 #include "../math/float_err.h"
 #include "../math/poly_roots.h"
 
-#define PRISM_PI 3.14159265358979323846
 
 aabb torus_bounds(double major, double minor)
 {

@@ -6,6 +6,9 @@
 
 #include <math.h>
 
+/* pi to double precision (M_PI is POSIX, not C11): the one definition. */
+#define PRISM_PI 3.14159265358979323846
+
 typedef struct {
     double x, y, z;
 } vec3;

@@ -10,7 +10,6 @@
 
 #include "sampler.h"
 
-#define PRISM_PI 3.14159265358979323846
 
 int light_sample_count(const light *li, const light_sampling *ls)
 {

@@ -22,7 +22,7 @@ prism_status render_options_check(const scene *s, const prism_render_options *op
     if (opt->light_samples < 0 || opt->light_samples > LIGHT_SAMPLES_MAX)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "light samples %d outside 1..%d", opt->light_samples,
                                LIGHT_SAMPLES_MAX);
-    if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
+    if (opt->n_wavelengths < 1 || opt->n_wavelengths > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
     if (!s->accel)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "scene was not prepared");

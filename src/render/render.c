@@ -68,7 +68,7 @@ static void render_tile(void *ctx, size_t tile, int worker)
     frame *f = ctx;
     if (atomic_load(&f->cancelled))
         return;
-    if (f->opt->cancel && *f->opt->cancel) {
+    if (f->opt->cancel && atomic_load_explicit(f->opt->cancel, memory_order_relaxed)) {
         atomic_store(&f->cancelled, 1);
         return;
     }

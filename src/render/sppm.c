@@ -267,7 +267,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     if (opt->progress)
         opt->progress(opt->progress_user, 0, passes);
     for (int pass = 0; pass < passes; pass++) {
-        if (opt->cancel && *opt->cancel) {
+        if (opt->cancel && atomic_load(opt->cancel)) {
             status = prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
             goto done;
         }

@@ -19,7 +19,7 @@ typedef struct prism_ray_tree ray_tree;
 /* One hook call when the integrator has a recorder, nothing otherwise. */
 #define RAY_TREE_NOTE(tree, call)                                                                                      \
     do {                                                                                                               \
-        if (tree)                                                                                                      \
+        if (__builtin_expect((tree) != NULL, 0))                                                                       \
             ray_tree_##call;                                                                                           \
     } while (0)
 

@@ -44,11 +44,11 @@ static int n_checked;
 
 /* The sum rule at pixel (x, y) of s with options o; returns 0 when it
  * holds, printing the first difference otherwise. */
-static int check_pixel(const char *label, const prism_scene *s, const option_set *o, int x, int y)
+static int check_pixel_size(const char *label, const prism_scene *s, const option_set *o, int x, int y, int w, int h)
 {
     prism_render_options opt;
     prism_render_options_default(&opt);
-    opt.width = W, opt.height = H, opt.spp = o->spp, opt.max_depth = o->depth, opt.compat = o->compat;
+    opt.width = w, opt.height = h, opt.spp = o->spp, opt.max_depth = o->depth, opt.compat = o->compat;
     opt.spectral = o->spectral, opt.n_wavelengths = o->n_wavelengths, opt.n_threads = 1;
     opt.region[0] = x, opt.region[1] = y, opt.region[2] = x + 1, opt.region[3] = y + 1;
     prism_image *img = NULL;
@@ -93,6 +93,11 @@ static int check_pixel(const char *label, const prism_scene *s, const option_set
     prism_image_free(img);
     n_checked++;
     return bad;
+}
+
+static int check_pixel(const char *label, const prism_scene *s, const option_set *o, int x, int y)
+{
+    return check_pixel_size(label, s, o, x, y, W, H);
 }
 
 /* Pixels spread over the image: its centre and a 3x3 lattice. */
@@ -299,6 +304,57 @@ static void test_total_internal_reflection_is_recorded(void **state)
     unlink(path);
 }
 
+/* The course model's total internal reflection inside a mesh counts the
+ * point's local shading a second time (docs/scene-format.md): a term of the
+ * parent's sum that is neither its own nor a child's radiance. A glass cube
+ * seen from just above its top face reflects totally off its far side, and
+ * the reflected ray, which sees no back faces, meets the floor. */
+static void test_course_mesh_tir_term_is_in_the_sum(void **state)
+{
+    (void)state;
+    const char *path = write_scene(
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0, 1.6, 5); viewdir = (0, -0.6, -5); updir = (0, 1, 0); fov = 40; aspectratio = 1; }\n"
+        "point_light { position = (3, 6, 2); color = (1, 1, 1); }\n"
+        "ambient_light { color = (0.3, 0.3, 0.3); }\n"
+        "trimesh { points = ((-1,-1,-1), (1,-1,-1), (1,1,-1), (-1,1,-1), (-1,-1,1), (1,-1,1), (1,1,1), (-1,1,1));\n"
+        "  faces = ((0,2,1), (0,3,2), (4,5,6), (4,6,7), (0,1,5), (0,5,4), (3,7,6), (3,6,2), (0,4,7), (0,7,3),\n"
+        "           (1,2,6), (1,6,5));\n"
+        "  material = { transmissive = (0.9, 0.9, 0.9); index = 1.5; diffuse = (0.3, 0.2, 0.1); ambient = (0.2, 0.2, 0.2);\n"
+        "               specular = (0.4, 0.4, 0.4); shininess = 20; } }\n"
+        "translate(0, -1.5, 0, rotate(1, 0, 0, -1.5707963, scale(20, 20, 1,\n"
+        "  square { material = { diffuse = (0.5, 0.5, 0.5); ambient = (0.1, 0.1, 0.1); } })));\n");
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_scene_load(path, &s, &err), PRISM_OK);
+    int bad = 0, mesh_tir = 0;
+    for (int y = 0; y < 24; y += 2)
+        for (int x = 0; x < 24; x += 2) {
+            prism_render_options opt;
+            prism_render_options_default(&opt);
+            opt.width = 24, opt.height = 24, opt.max_depth = 6;
+            prism_ray_tree *t = NULL;
+            assert_int_equal(prism_trace_pixel(s, &opt, x, y, 0, &t, &err), PRISM_OK);
+            for (size_t i = 0; i < prism_ray_tree_count(t); i++) {
+                const prism_ray_node *n = prism_ray_tree_node(t, i);
+                if (n->kind == PRISM_RAY_TIR && n->hit && !strcmp(prism_ray_tree_node(t, (size_t)n->parent)->object_kind, "mesh"))
+                    mesh_tir++;
+            }
+            prism_ray_tree_free(t);
+        }
+    /* The sum rule against the render, on the same pixels. */
+    for (int y = 0; y < 24; y += 2)
+        for (int x = 0; x < 24; x += 2) {
+            option_set os = {"course-mesh", 0, 1, 6, 0, 16};
+            bad |= check_pixel_size(path, s, &os, x, y, 24, 24);
+        }
+    fprintf(stderr, "%d totally reflected rays inside the mesh hit something\n", mesh_tir);
+    assert_true(mesh_tir > 0);
+    assert_false(bad);
+    prism_scene_free(s);
+    unlink(path);
+}
+
 static void test_bad_pixel_and_sample_are_range_errors(void **state)
 {
     (void)state;
@@ -324,6 +380,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_glass_in_front_of_a_mirror),
         cmocka_unit_test(test_total_internal_reflection_is_recorded),
+        cmocka_unit_test(test_course_mesh_tir_term_is_in_the_sum),
         cmocka_unit_test(test_bad_pixel_and_sample_are_range_errors),
         cmocka_unit_test(test_sum_rule_on_every_scene),
     };

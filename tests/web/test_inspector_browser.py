@@ -7,7 +7,8 @@ for the render, clicks the pixel over the glass sphere's centre (found from
 the scene's camera and the sphere's placement in /api/scene) and checks that
 the table lists an eye ray hitting that sphere, a refracted ray and a shadow
 ray, that hovering a row highlights it, and that the 3D view drew the rays
-(pixels that change when the rays are hidden). Saves a screenshot as a test
+(pixels that change when the rays are hidden); then sets 4 spp in the form and
+looks at another sample of the pixel. Saves a screenshot as a test
 artifact. Exits 77 (skipped) with a message when Chromium, its driver or
 Selenium is missing.
 
@@ -178,6 +179,21 @@ def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, 
         drv.save_screenshot(shot)
         print("clicked pixel (%d, %d) over sphere #%d: %d rays (%s), %d pixels of lines; screenshot %s"
               % (px, py, glass_id, len(rows), ", ".join(sorted(set(kinds))), changed, shot))
+        # The options form: 4 spp restarts the render and the tree has 4 samples; the
+        # sample box shows another one.
+        spp = drv.find_element(By.NAME, "spp")
+        spp.clear()
+        spp.send_keys("4")
+        drv.find_element(By.CSS_SELECTOR, "#options button").click()
+        wait_for("4 samples", lambda: drv.execute_script(
+            "const t = window.prismInspector.state.tree; return t && t.pixel.samples === 4;"), 30)
+        drv.execute_script("const e = document.getElementById('sample'); e.value = 3;"
+                           "e.dispatchEvent(new Event('change'));")
+        wait_for("sample 3", lambda: drv.execute_script(
+            "const t = window.prismInspector.state.tree; return t && t.pixel.sample === 3 && t.rays[0].kind === 'eye';"),
+            30)
+        wait_for("the 4 spp render", lambda: drv.execute_script(
+            "const s = window.prismInspector.state.status; return s.done && s.options.spp === 4;"), 90)
         severe = [l for l in drv.get_log("browser") if l["level"] == "SEVERE" and "favicon" not in l["message"]]
         assert not severe, severe
     finally:

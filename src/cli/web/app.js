@@ -114,6 +114,13 @@ $('render').addEventListener('click', async (ev) => {
   await loadTree();
 });
 
+$('sample').addEventListener('change', async (ev) => {
+  const k = Number(ev.target.value);
+  if (!state.pixel || !state.tree || !(k >= 0 && k < state.tree.pixel.samples)) return;
+  state.sample = k;
+  await loadTree();
+});
+
 function placeMarker() {
   const m = $('marker'), s = state.status;
   if (!state.pixel || !s || !s.options) { m.hidden = true; return; }
@@ -163,6 +170,9 @@ function showTable(t) {
     t.pixel.samples + ': colour ' + fmtColour(t.radiance) + '; ' + t.rays.length + ' rays, contributions sum to ' +
     fmtColour(sum) + (t.truncated ? ' (truncated)' : '');
   $('pixel-info').textContent = 'Pixel (' + t.pixel.x + ', ' + t.pixel.y + ').';
+  $('sample').max = t.pixel.samples - 1;
+  $('sample').value = t.pixel.sample;
+  $('sample-count').textContent = 'of ' + t.pixel.samples;
   const body = document.querySelector('#rays tbody');
   body.textContent = '';
   // Depth-first order: children under their parent.

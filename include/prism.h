@@ -255,6 +255,9 @@ typedef struct {
     double fresnel_r[3], fresnel_t[3]; /* reflection and transmission weights used */
     int tir;                  /* total internal reflection at the hit */
     double emission[3], ambient[3];    /* ke and ka * ambient at the hit */
+    /* rain along the ray (1 and 0 without): what it lets through, and the
+     * sunlight its drops scatter into the ray towards the ray's origin */
+    double medium_transmittance, inscatter[3];
     /* shadow rays: the light and its local terms at the parent's hit point */
     int light;                /* index of the light, -1 for other rays */
     double transmittance[3];  /* light arriving through the shadow ray: 1 clear, 0 blocked */

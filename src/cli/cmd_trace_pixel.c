@@ -104,6 +104,12 @@ static void print_node(FILE *out, const prism_ray_tree *t, size_t i, int level)
             fputc('\n', out);
         }
     }
+    if (n->medium_transmittance < 1 || maxc(n->inscatter) > 0) {
+        indent(out, level + 1);
+        fprintf(out, "through rain: transmittance %.6g", n->medium_transmittance);
+        print_value(out, ", scattered in ", n->inscatter);
+        fputc('\n', out);
+    }
     indent(out, level + 1);
     print_value(out, "radiance ", n->radiance);
     print_value(out, ", contributes ", n->contribution);

@@ -115,6 +115,13 @@ static cJSON *ray_json(const prism_ray_tree *tree, size_t i, int *ok)
             add_num(l, "attenuation", n->attenuation, ok);
         }
     }
+    if (n->medium_transmittance < 1 || n->inscatter[0] != 0 || n->inscatter[1] != 0 || n->inscatter[2] != 0) {
+        cJSON *m = add_obj(r, "medium", ok);
+        if (m) {
+            add_num(m, "transmittance", n->medium_transmittance, ok);
+            add_vec(m, "inscatter", n->inscatter, 3, ok);
+        }
+    }
     add_vec(r, "radiance", n->radiance, 3, ok);
     add_vec(r, "throughput", n->throughput, 3, ok);
     add_vec(r, "contribution", n->contribution, 3, ok);

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "../optics/spectrum.h"
+#include "medium.h"
 
 /* Enough for any tree the weight cut-off leaves at the default settings;
  * bounds the memory of a pathological one (about 60 MB). */
@@ -23,6 +24,10 @@ typedef struct {
     rgb own;        /* local terms: ke + ka Ia (hits), environment (misses), light terms (shadow rays) */
     rgb extra;      /* added in the parent's sum besides factor * radiance */
     rgb absorption; /* along the ray */
+    double medium_T; /* the rain's transmittance along the ray */
+    rgb behind;     /* with rain: the radiance at the ray's far end, before it */
+    rgb inscatter;  /* the light the rain scatters into the ray */
+    bool in_medium;
     int bundle, k;  /* wavelength bundle this ray enters the spectrum by, its index there; -1 */
 } node_terms;
 
@@ -114,7 +119,8 @@ static int new_node(ray_tree *t, int parent)
     n->object_kind = "";
     n->t = INFINITY;
     put_rgb(n->factor, rgb_gray(1));
-    t->terms[i] = (node_terms){rgb_gray(0), rgb_gray(0), rgb_gray(1), -1, -1};
+    t->terms[i] = (node_terms){rgb_gray(0), rgb_gray(0), rgb_gray(1), 1, rgb_gray(0), rgb_gray(0), false, -1, -1};
+    n->medium_transmittance = 1;
     return i;
 }
 
@@ -296,11 +302,26 @@ static void pop(ray_tree *t, rgb L, rgb absorption)
     t->terms[i].absorption = absorption;
 }
 
+void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen)
+{
+    int i = current(t);
+    if (i < 0 || !t->s->n_media)
+        return;
+    node_terms *nt = &t->terms[i];
+    /* medium_radiance is affine in what lies behind: seen = T behind + S. */
+    nt->medium_T = medium_transmittance(t->s, r, t_end);
+    nt->behind = behind;
+    nt->inscatter = rgb_sub(seen, rgb_scale(behind, nt->medium_T));
+    nt->in_medium = true;
+    t->nodes[i].medium_transmittance = nt->medium_T;
+    put_rgb(t->nodes[i].inscatter, nt->inscatter);
+}
+
 void ray_tree_miss(ray_tree *t, rgb env)
 {
     int i = current(t);
     if (i >= 0)
-        t->terms[i].own = env;
+        t->terms[i].own = t->terms[i].in_medium ? t->terms[i].behind : env;
     pop(t, env, rgb_gray(1));
 }
 
@@ -323,9 +344,12 @@ void ray_tree_finish(ray_tree *t, rgb radiance)
         rgb ctx = n->parent >= 0 ? get_rgb(t->nodes[n->parent].throughput) : rgb_gray(1);
         if (nt->bundle >= 0)
             ctx = rgb_mul(ctx, bundle_basis(&t->bundles[nt->bundle], nt->k));
-        rgb T = n->kind == PRISM_RAY_SHADOW ? ctx : rgb_mul(rgb_mul(ctx, get_rgb(n->factor)), nt->absorption);
+        /* radiance = T_rain (A (own + children)) + inscatter, weighted by M in the parent */
+        rgb M = n->kind == PRISM_RAY_SHADOW ? ctx : rgb_mul(ctx, get_rgb(n->factor));
+        rgb T = n->kind == PRISM_RAY_SHADOW ? ctx : rgb_scale(rgb_mul(M, nt->absorption), nt->medium_T);
         put_rgb(n->throughput, T);
-        put_rgb(n->contribution, rgb_add(rgb_mul(T, nt->own), rgb_mul(ctx, nt->extra)));
+        rgb c = rgb_add(rgb_mul(T, nt->own), rgb_mul(ctx, nt->extra));
+        put_rgb(n->contribution, rgb_add(c, rgb_mul(M, nt->inscatter)));
     }
 }
 

@@ -48,6 +48,9 @@ void ray_tree_extra(ray_tree *t, rgb extra);
 /* The current ray (or, with none, the eye) continues as a bundle of
  * wavelengths; their values become RGB by spectrum_bundle_to_rgb. */
 void ray_tree_bundle(ray_tree *t, const double *lambdas, int n);
+/* Rain along the current ray up to t_end: radiance `behind` from its end
+ * arrives as `seen` (dimmed, plus the light the drops scatter in). */
+void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen);
 /* The current ray escaped with radiance env, and ends. */
 void ray_tree_miss(ray_tree *t, rgb env);
 /* The current ray ends returning L, which includes absorption A along it. */

@@ -116,7 +116,11 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
  * r's origin through the scene's rain; paths inside an object see none. */
 static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
 {
-    return ps->medium < 0 ? medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats) : L;
+    if (ps->medium >= 0)
+        return L;
+    rgb seen = medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats);
+    RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen));
+    return seen;
 }
 
 /* ---- local shading ------------------------------------------------------- */

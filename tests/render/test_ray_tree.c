@@ -355,6 +355,48 @@ static void test_course_mesh_tir_term_is_in_the_sum(void **state)
     unlink(path);
 }
 
+/* Rain (render/medium.h) between the camera and a floor: each segment in
+ * air dims what lies behind it and adds the sunlight its drops scatter in. */
+static void test_rain_segments_are_in_the_sum(void **state)
+{
+    (void)state;
+    const char *path = write_scene(
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0, 1, 6); viewdir = (0, -0.2, -1); updir = (0, 1, 0); fov = 50; aspectratio = 1; }\n"
+        "directional_light { direction = (0.3, -0.5, -1); color = (1, 1, 1); }\n"
+        "rain { min = (-20, -1, -20); max = (20, 10, 4); optical_depth = 0.4; index = 1.333; }\n"
+        "translate(0, 0, -2, sphere { material = { diffuse = (0.6, 0.6, 0.6); reflective = (0.3, 0.3, 0.3); } });\n"
+        "translate(0, -1, 0, rotate(1, 0, 0, -1.5707963, scale(40, 40, 1,\n"
+        "  square { material = { diffuse = (0.4, 0.5, 0.3); } })));\n");
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    prism_status st = prism_scene_load(path, &s, &err);
+    if (st != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    int bad = 0, in_rain = 0;
+    const option_set sets[] = {{"rain", 0, 1, 3, 0, 16}, {"rain-spectral", 0, 1, 2, 1, 4}};
+    for (size_t o = 0; o < 2; o++)
+        for (int y = 1; y < 16; y += 3)
+            for (int x = 1; x < 16; x += 3) {
+                bad |= check_pixel_size(path, s, &sets[o], x, y, 16, 16);
+                prism_render_options opt;
+                prism_render_options_default(&opt);
+                opt.width = 16, opt.height = 16;
+                prism_ray_tree *t = NULL;
+                assert_int_equal(prism_trace_pixel(s, &opt, x, y, 0, &t, &err), PRISM_OK);
+                for (size_t i = 0; i < prism_ray_tree_count(t); i++) {
+                    const prism_ray_node *n = prism_ray_tree_node(t, i);
+                    in_rain += n->medium_transmittance < 1 && n->inscatter[0] > 0;
+                }
+                prism_ray_tree_free(t);
+            }
+    fprintf(stderr, "%d rays crossed rain\n", in_rain);
+    assert_true(in_rain > 0);
+    assert_false(bad);
+    prism_scene_free(s);
+    unlink(path);
+}
+
 static void test_bad_pixel_and_sample_are_range_errors(void **state)
 {
     (void)state;
@@ -381,6 +423,7 @@ int main(void)
         cmocka_unit_test(test_glass_in_front_of_a_mirror),
         cmocka_unit_test(test_total_internal_reflection_is_recorded),
         cmocka_unit_test(test_course_mesh_tir_term_is_in_the_sum),
+        cmocka_unit_test(test_rain_segments_are_in_the_sum),
         cmocka_unit_test(test_bad_pixel_and_sample_are_range_errors),
         cmocka_unit_test(test_sum_rule_on_every_scene),
     };

@@ -143,7 +143,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
         return prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
     }
     if (opt->caustics) {
-        prism_status st = sppm_render(s, opt, x0, y0, x1, y1, f.img, NULL, err);
+        prism_status st = sppm_render(s, opt, x0, y0, x1, y1, 0, f.img, NULL, err);
         if (st != PRISM_OK) {
             prism_image_free(f.img);
             return st;

@@ -18,7 +18,7 @@
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "camera.h"
-#include "photon_grid.h"
+#include "photon_kdtree.h"
 #include "photon_trace.h"
 #include "sampler.h"
 #include "scene_trace.h"
@@ -159,12 +159,10 @@ typedef struct {
     photon_list *chunks;
     photon_stats *chunk_stats;
     atomic_int out_of_memory;
-    photon_grid grid;
+    photon_kdtree tree;
     /* pixels */
     pixel_state *px;
     uint64_t *row_gathered;
-    double *row_radius_sum; /* per row: sum of radii of visible points, for the next cell size */
-    uint32_t *row_vps;
 } sppm_ctx;
 
 static void trace_chunk(void *vctx, size_t chunk)
@@ -183,7 +181,7 @@ typedef struct {
     uint64_t m;
 } gather_acc;
 
-static void gather_one(void *user, const grid_photon *q)
+static void gather_one(void *user, const gather_photon *q)
 {
     gather_acc *a = user;
     /* Only light arriving on the side the eye sees. */
@@ -200,13 +198,17 @@ static void gather_one(void *user, const grid_photon *q)
     a->m++;
 }
 
+static void count_one(void *user, const gather_photon *q)
+{
+    (void)user, (void)q;
+}
+
 static void gather_row(void *vctx, size_t row)
 {
     sppm_ctx *c = vctx;
     const int W = c->opt->width, H = c->opt->height;
     int py = c->y0 + (int)row;
-    uint64_t gathered = 0, vps = 0;
-    double radius_sum = 0;
+    uint64_t gathered = 0;
     for (int px = c->x0; px < c->x1; px++) {
         pixel_state *st = &c->px[(size_t)row * (c->x1 - c->x0) + (px - c->x0)];
         uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
@@ -215,19 +217,22 @@ static void gather_row(void *vctx, size_t row)
         visible_point vp;
         if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp))
             continue;
-        vps++;
-        radius_sum += st->r;
         gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
-        photon_grid_gather(&c->grid, vp.p, st->r, gather_one, &a);
-        if (st->n == 0 && a.m > SPPM_START_PHOTONS) {
+        if (st->n == 0) {
             /* A pixel's first photons: where they are dense, start from the
-             * radius that would hold about SPPM_START_PHOTONS of them (as if
-             * they were spread evenly over the disk), so bright caustics are
-             * not blurred by the scene-wide starting radius. */
-            st->r *= sqrt((double)SPPM_START_PHOTONS / (double)a.m);
-            a = (gather_acc){&vp, a.gray, {0, 0, 0}, 0};
-            photon_grid_gather(&c->grid, vp.p, st->r, gather_one, &a);
+             * radius that holds about SPPM_START_PHOTONS of them, so bright
+             * caustics are not blurred by the scene-wide starting radius (nor
+             * slowed by gathering all of them): halve the radius while more
+             * than 4x that many are found, then narrow it as if they were
+             * spread evenly over the disk. */
+            size_t m;
+            while ((m = photon_kdtree_gather(&c->tree, vp.p, st->r, 4 * SPPM_START_PHOTONS, count_one, &a)) ==
+                   4 * SPPM_START_PHOTONS)
+                st->r *= 0.5;
+            if (m > SPPM_START_PHOTONS)
+                st->r *= sqrt((double)SPPM_START_PHOTONS / (double)m);
         }
+        photon_kdtree_gather(&c->tree, vp.p, st->r, 0, gather_one, &a);
         gathered += a.m;
         if (a.m == 0)
             continue;
@@ -240,8 +245,6 @@ static void gather_row(void *vctx, size_t row)
         st->n = n_new;
     }
     c->row_gathered[row] = gathered;
-    c->row_radius_sum[row] = radius_sum;
-    c->row_vps[row] = (uint32_t)vps;
 }
 
 double sppm_default_radius(const scene *s, long photons_per_pass)
@@ -265,7 +268,7 @@ static void free_chunks(sppm_ctx *c, size_t n_chunks)
 }
 
 prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0, int y0, int x1, int y1,
-                         prism_image *img, sppm_stats *stats, prism_error *err)
+                         uint32_t first_pass, prism_image *img, sppm_stats *stats, prism_error *err)
 {
     long n_photons = opt->photons > 0 ? opt->photons : SPPM_DEFAULT_PHOTONS;
     int passes = opt->passes > 0 ? opt->passes : SPPM_DEFAULT_PASSES;
@@ -294,13 +297,11 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     size_t n_chunks = (size_t)((c.n_photons + PHOTON_CHUNK - 1) / PHOTON_CHUNK);
     c.px = malloc(n_px * sizeof *c.px);
     c.row_gathered = malloc(rows * sizeof *c.row_gathered);
-    c.row_radius_sum = malloc(rows * sizeof *c.row_radius_sum);
-    c.row_vps = malloc(rows * sizeof *c.row_vps);
     c.chunks = calloc(n_chunks, sizeof *c.chunks);
     c.chunk_stats = calloc(n_chunks, sizeof *c.chunk_stats);
     photon *merged = NULL;
     prism_status status = PRISM_OK;
-    if (!c.px || !c.row_gathered || !c.row_radius_sum || !c.row_vps || !c.chunks || !c.chunk_stats) {
+    if (!c.px || !c.row_gathered || !c.chunks || !c.chunk_stats) {
         status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon map");
         goto done;
     }
@@ -308,7 +309,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     for (size_t i = 0; i < n_px; i++)
         c.px[i] = (pixel_state){r0, 0, {0, 0, 0}};
     int n_threads = opt->n_threads > 0 ? opt->n_threads : default_threads();
-    double cell = r0, t_start = now_seconds();
+    double t_start = now_seconds();
     if (opt->progress)
         opt->progress(opt->progress_user, 0, passes);
     for (int pass = 0; pass < passes; pass++) {
@@ -316,7 +317,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             status = prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
             goto done;
         }
-        c.pass = (uint32_t)pass;
+        c.pass = first_pass + (uint32_t)pass;
         double t0 = now_seconds();
         memset(c.chunk_stats, 0, n_chunks * sizeof *c.chunk_stats);
         for (size_t i = 0; i < n_chunks; i++)
@@ -338,30 +339,23 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             memcpy(merged + at, c.chunks[i].v, c.chunks[i].n * sizeof *merged);
             at += c.chunks[i].n;
         }
-        if (!photon_grid_build(&c.grid, merged, total, cell)) {
-            status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon grid");
+        if (!photon_kdtree_build(&c.tree, merged, total)) {
+            status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon tree");
             goto done;
         }
         double t1 = now_seconds();
         parallel_for(n_threads, rows, gather_row, &c);
-        double radius_sum = 0, vps = 0;
-        for (size_t i = 0; i < rows; i++) {
+        for (size_t i = 0; i < rows; i++)
             stats->photons_gathered += c.row_gathered[i];
-            radius_sum += c.row_radius_sum[i];
-            vps += c.row_vps[i];
-        }
-        /* The next grid's cells: the mean radius of this pass's visible
-         * points, but no smaller than r0 / 8, so a gather spans at most 17
-         * cells along an axis. */
-        if (vps > 0)
-            cell = fmax(radius_sum / vps, r0 / 8);
         double t2 = now_seconds();
         stats->seconds_photons += t1 - t0;
         stats->seconds_gather += t2 - t1;
         stats->passes = pass + 1;
         if (opt->progress)
             opt->progress(opt->progress_user, pass + 1, passes);
-        if (opt->time_limit > 0 && t2 - t_start >= opt->time_limit)
+        /* A time budget: no pass is started that would, taking as long as
+         * the last one, end after it (the first pass always runs). */
+        if (opt->time_limit > 0 && t2 - t_start + (t2 - t0) > opt->time_limit)
             break;
     }
     /* L = tau / (pi R^2 N_emitted), added to the Whitted image. */
@@ -380,11 +374,9 @@ done:
     free_chunks(&c, n_chunks);
     free(c.chunks);
     free(c.chunk_stats);
-    photon_grid_free(&c.grid);
+    photon_kdtree_free(&c.tree);
     free(c.px);
     free(c.row_gathered);
-    free(c.row_radius_sum);
-    free(c.row_vps);
     photon_source_free(&c.src);
     return status;
 }

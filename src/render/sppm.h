@@ -36,8 +36,10 @@ typedef struct {
 } sppm_stats;
 
 /* Adds the caustic radiance of the region x0..x1, y0..y1 of the image of
- * opt->width x opt->height into img (which holds the region). */
+ * opt->width x opt->height into img (which holds the region). Passes are
+ * numbered from first_pass (0 in renders): each pass's random numbers are
+ * hashed from its number, so other first passes give independent renders. */
 prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0, int y0, int x1, int y1,
-                         prism_image *img, sppm_stats *stats, prism_error *err);
+                         uint32_t first_pass, prism_image *img, sppm_stats *stats, prism_error *err);
 
 #endif

@@ -10,6 +10,7 @@
 #include "../optics/spectrum.h"
 #include "sampler.h"
 #include "scene_trace.h"
+#include "surface_side.h"
 #include "whitted.h"
 
 void photon_list_free(photon_list *l)
@@ -160,13 +161,15 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
         if (!(f.power.r > 0))
             continue;
         int medium = -1;   /* object whose inside the photon travels through */
+        ray_kind kind = RAY_CAMERA; /* a photon leaving the light sees what an eye ray sees */
         double travelled = 0;
         for (int bounce = 0; bounce <= ps->max_depth; bounce++) {
-            surface_hit h;
+            surface_interaction si;
             if (stats)
                 stats->segments++;
-            if (!scene_intersect(s, &r, INFINITY, &h, NULL))
+            if (!scene_trace(s, &r, kind, &si, NULL))
                 break;
+            const surface_hit h = si.hit;
             double seg = h.t * v3_length(r.dir);
             travelled += seg;
             if (medium >= 0) {
@@ -179,8 +182,7 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
                         f.power = rgb_mul(f.power, rgb_make(pow(kt.r, seg), pow(kt.g, seg), pow(kt.b, seg)));
                 }
             }
-            material m;
-            surface_material(s, &h, &m);
+            material m = si.material;
             if (bounce > 0 && has_diffuse(&m)) {
                 double att = light_photon_attenuation(l, travelled);
                 rgb pw = f.spectral ? f.power : rgb_mul(f.power, l->color);
@@ -198,29 +200,19 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
             if (!f.spectral && dispersive(&m))
                 go_spectral(&f, l->color);
             /* The specular split (at the photon's wavelength once spectral),
-             * with the eye path's side rules: the course model (Fresnel
-             * none) decides the side by the shading normal and reflects only
-             * off the outside. */
-            const object *ob = &s->objects[h.object];
-            bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
-            bool front = v3_dot(r.dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
-            bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
-            vec3 N = front ? h.ns : v3_neg(h.ns), Ng = front ? h.ng : v3_neg(h.ng);
+             * with the eye path's side rules and optics (surface_side.h,
+             * optics/interface.h). */
+            surface_side side;
+            surface_arrival(s, &si, r.dir, &side);
             if (f.spectral)
                 for (int c = MAT_KS; c < MAT_N_COLORS; c++)
                     m.color[c] = rgb_gray(reflectance_at(m.color[c], f.lambda));
-            if (m.fresnel == FRESNEL_NONE && !enter)
-                m.color[MAT_KR] = rgb_gray(0);
-            bool transmissive = material_is_transmissive(&m);
+            surface_optics so = surface_optics_of(&m, &side);
             double eta_out = m.index_outside, eta_in = f.spectral ? interior_index(&m, f.lambda) : m.scalar[MAT_INDEX];
-            double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-            double cos_i = fmin(1, fabs(v3_dot(r.dir, N)));
-            vec3 T = v3(0, 0, 0);
-            bool tir = transmissive && !refract_dir(r.dir, N, eta_i, eta_t, &T);
-            rgb w_r, w_t;
-            whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-            if (!transmissive || tir)
-                w_t = rgb_gray(0);
+            double eta_i = side.enter ? eta_out : eta_in, eta_t = side.enter ? eta_in : eta_out;
+            interface_event ev;
+            interface_scatter(&so, r.dir, side.N, eta_i, eta_t, &ev);
+            rgb w_r = ev.w_reflect, w_t = ev.w_transmit;
             /* Russian roulette on the brightest channel: survive with
              * probability min(1, total), then reflect or transmit in
              * proportion; the power is divided by the probability, so for a
@@ -235,10 +227,10 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
             bool reflect = uc < survive * (wr / total);
             double p_choice = survive * (reflect ? wr : wt) / total;
             f.power = rgb_scale(rgb_mul(f.power, reflect ? w_r : w_t), 1 / p_choice);
-            vec3 d = reflect ? reflect_dir(r.dir, N) : T;
-            r = ray_make(offset_ray_origin(h.p, h.p_err, Ng, d), d);
-            if (!reflect)
-                medium = enter ? (int)h.object : -1;
+            vec3 d = reflect ? ev.reflected : ev.refracted;
+            r = ray_make(offset_ray_origin(h.p, h.p_err, side.Ng, d), d);
+            medium = medium_after(&si, &side, !reflect, ev.tir, medium);
+            kind = reflect ? RAY_MIRROR : RAY_REFRACTED;
         }
     }
     return true;

@@ -19,6 +19,9 @@ prism_status render_options_check(const scene *s, const prism_render_options *op
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "samples per pixel %d outside 1..65536", opt->spp);
     if (opt->max_depth < 0 || opt->max_depth > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "depth %d outside 0..64", opt->max_depth);
+    if (opt->light_samples < 0 || opt->light_samples > LIGHT_SAMPLES_MAX)
+        return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "light samples %d outside 1..%d", opt->light_samples,
+                               LIGHT_SAMPLES_MAX);
     if (opt->n_wavelengths < 0 || opt->n_wavelengths > 64)
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "wavelengths %d outside 1..64", opt->n_wavelengths);
     if (!s->accel)
@@ -45,6 +48,8 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.min_weight = opt->min_weight;
     w.n_wavelengths = opt->n_wavelengths;
     w.caustics = opt->caustics != 0;
+    w.light.per_light = opt->light_samples > 0 ? opt->light_samples : LIGHT_SAMPLES_DEFAULT;
+    w.light.n_samples = (uint32_t)prism_pixel_sample_count(opt);
     return w;
 }
 
@@ -71,5 +76,7 @@ rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_re
      * integrator settings carries it (no shared mutable state). */
     whitted integ = *base;
     integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)k, 2);
+    integ.light.pixel = pixel_id;
+    integ.light.sample = (uint32_t)k;
     return opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
 }

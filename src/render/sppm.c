@@ -1,12 +1,11 @@
 /* sppm.c - the passes of stochastic progressive photon mapping; see sppm.h.
- * Work is split into items (photon chunks, image rows) handed out from an
- * atomic counter; every item writes only its own output, and the photon
- * chunks are joined in chunk order, so the bytes do not depend on the
+ * Work is split into items (photon chunks, image rows), the jobs of parallel
+ * loops (base/parallel.h); every item writes only its own output, and the
+ * photon chunks are joined in chunk order, so the bytes do not depend on the
  * number of threads. */
 #include "sppm.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,6 +13,7 @@
 #include <unistd.h>
 
 #include "../base/error.h"
+#include "../base/parallel.h"
 #include "../math/float_err.h"
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
@@ -22,43 +22,10 @@
 #include "photon_trace.h"
 #include "sampler.h"
 #include "scene_trace.h"
+#include "surface_side.h"
 #include "whitted.h"
 
 enum { PHOTON_CHUNK = 8192 };
-
-/* ---- a parallel loop ---------------------------------------------------- */
-
-typedef void (*item_fn)(void *ctx, size_t item);
-
-typedef struct {
-    item_fn fn;
-    void *ctx;
-    size_t n_items;
-    atomic_size_t next;
-} parallel_loop;
-
-static void *loop_worker(void *arg)
-{
-    parallel_loop *l = arg;
-    for (size_t i; (i = atomic_fetch_add(&l->next, 1)) < l->n_items;)
-        l->fn(l->ctx, i);
-    return NULL;
-}
-
-static void parallel_for(int n_threads, size_t n_items, item_fn fn, void *ctx)
-{
-    parallel_loop l = {fn, ctx, n_items, 0};
-    pthread_t th[256];
-    int started = 0;
-    for (int i = 1; i < n_threads && i < 256; i++) {
-        if (pthread_create(&th[started], NULL, loop_worker, &l) != 0)
-            break; /* fewer threads: the same result, later */
-        started++;
-    }
-    loop_worker(&l);
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
-}
 
 static double now_seconds(void)
 {
@@ -89,10 +56,12 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
 {
     rgb beta = rgb_gray(1);
     int medium = -1;
+    ray_kind kind = RAY_CAMERA;
     for (int depth = 0; depth <= max_depth; depth++) {
-        surface_hit h;
-        if (!scene_intersect(s, &r, INFINITY, &h, NULL))
+        surface_interaction si;
+        if (!scene_trace(s, &r, kind, &si, NULL))
             return false;
+        const surface_hit h = si.hit;
         if (medium >= 0) {
             const material *med = &s->materials[s->objects[medium].material];
             if (med->transmission == TRANSMIT_DISTANCE) {
@@ -101,41 +70,31 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
                 beta = rgb_mul(beta, rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d)));
             }
         }
-        material m;
-        surface_material(s, &h, &m);
-        const object *ob = &s->objects[h.object];
-        bool open_surface = h.flat || ((ob->kind == OBJ_CYLINDER || ob->kind == OBJ_CONE) && !ob->capped);
-        bool front = v3_dot(r.dir, m.fresnel == FRESNEL_NONE ? h.ns : h.ng) < 0;
-        bool enter = front || (m.fresnel == FRESNEL_NONE && open_surface);
-        vec3 N = front ? h.ns : v3_neg(h.ns), Ng = front ? h.ng : v3_neg(h.ng);
-        if (has_diffuse(&m)) {
-            vp->p = h.p, vp->n = N, vp->kd = m.color[MAT_KD], vp->beta = beta;
+        const material *m = &si.material;
+        surface_side side;
+        surface_arrival(s, &si, r.dir, &side);
+        if (has_diffuse(m)) {
+            vp->p = h.p, vp->n = side.N, vp->kd = m->color[MAT_KD], vp->beta = beta;
             return true;
         }
         if (depth == max_depth)
             return false;
-        if (m.fresnel == FRESNEL_NONE && !enter)
-            m.color[MAT_KR] = rgb_gray(0);
-        bool transmissive = material_is_transmissive(&m);
-        double eta_out = m.index_outside, eta_in = m.scalar[MAT_INDEX];
-        double eta_i = enter ? eta_out : eta_in, eta_t = enter ? eta_in : eta_out;
-        double cos_i = fmin(1, fabs(v3_dot(r.dir, N)));
-        vec3 T = v3(0, 0, 0);
-        bool tir = transmissive && !refract_dir(r.dir, N, eta_i, eta_t, &T);
-        rgb w_r, w_t;
-        whitted_split(&m, cos_i, eta_i, eta_t, tir, &w_r, &w_t);
-        if (!transmissive || tir)
-            w_t = rgb_gray(0);
+        surface_optics so = surface_optics_of(m, &side);
+        double eta_out = m->index_outside, eta_in = m->scalar[MAT_INDEX];
+        double eta_i = side.enter ? eta_out : eta_in, eta_t = side.enter ? eta_in : eta_out;
+        interface_event ev;
+        interface_scatter(&so, r.dir, side.N, eta_i, eta_t, &ev);
+        rgb w_r = ev.w_reflect, w_t = ev.w_transmit;
         double pr = rgb_max(w_r), pt = rgb_max(w_t);
         if (!(pr + pt > 0))
             return false;
         double p_reflect = pr / (pr + pt);
         bool reflect = sample_1d(key, (uint32_t)depth, 7) < p_reflect;
         beta = rgb_mul(beta, reflect ? rgb_scale(w_r, 1 / p_reflect) : rgb_scale(w_t, 1 / (1 - p_reflect)));
-        vec3 d = reflect ? reflect_dir(r.dir, N) : T;
-        r = ray_make(offset_ray_origin(h.p, h.p_err, Ng, d), d);
-        if (!reflect)
-            medium = enter ? (int)h.object : -1;
+        vec3 d = reflect ? ev.reflected : ev.refracted;
+        r = ray_make(offset_ray_origin(h.p, h.p_err, side.Ng, d), d);
+        medium = medium_after(&si, &side, !reflect, ev.tir, medium);
+        kind = reflect ? RAY_MIRROR : RAY_REFRACTED;
     }
     return false;
 }
@@ -165,8 +124,9 @@ typedef struct {
     uint64_t *row_gathered;
 } sppm_ctx;
 
-static void trace_chunk(void *vctx, size_t chunk)
+static void trace_chunk(void *vctx, size_t chunk, int worker)
 {
+    (void)worker;
     sppm_ctx *c = vctx;
     uint64_t first = (uint64_t)chunk * PHOTON_CHUNK;
     uint64_t count = c->n_photons - first < PHOTON_CHUNK ? c->n_photons - first : PHOTON_CHUNK;
@@ -203,8 +163,9 @@ static void count_one(void *user, const gather_photon *q)
     (void)user, (void)q;
 }
 
-static void gather_row(void *vctx, size_t row)
+static void gather_row(void *vctx, size_t row, int worker)
 {
+    (void)worker;
     sppm_ctx *c = vctx;
     const int W = c->opt->width, H = c->opt->height;
     int py = c->y0 + (int)row;
@@ -252,12 +213,6 @@ double sppm_default_radius(const scene *s, long photons_per_pass)
     light_bounds b = light_bounds_of(s);
     double n = photons_per_pass > 0 ? (double)photons_per_pass : SPPM_DEFAULT_PHOTONS;
     return 2 * b.radius * sqrt(16 / (M_PI * n));
-}
-
-static int default_threads(void)
-{
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n > 0 ? (int)n : 1;
 }
 
 static void free_chunks(sppm_ctx *c, size_t n_chunks)
@@ -308,7 +263,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     double r0 = opt->radius > 0 ? opt->radius : sppm_default_radius(s, n_photons);
     for (size_t i = 0; i < n_px; i++)
         c.px[i] = (pixel_state){r0, 0, {0, 0, 0}};
-    int n_threads = opt->n_threads > 0 ? opt->n_threads : default_threads();
+    int n_threads = parallel_thread_count(opt->n_threads);
     double t_start = now_seconds();
     if (opt->progress)
         opt->progress(opt->progress_user, 0, passes);
@@ -322,7 +277,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
         memset(c.chunk_stats, 0, n_chunks * sizeof *c.chunk_stats);
         for (size_t i = 0; i < n_chunks; i++)
             c.chunks[i].n = 0;
-        parallel_for(n_threads, n_chunks, trace_chunk, &c);
+        parallel_for(n_chunks, n_threads, trace_chunk, &c);
         size_t total = 0;
         for (size_t i = 0; i < n_chunks; i++) {
             total += c.chunks[i].n;
@@ -344,7 +299,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             goto done;
         }
         double t1 = now_seconds();
-        parallel_for(n_threads, rows, gather_row, &c);
+        parallel_for(rows, n_threads, gather_row, &c);
         for (size_t i = 0; i < rows; i++)
             stats->photons_gathered += c.row_gathered[i];
         double t2 = now_seconds();

@@ -14,6 +14,7 @@
 #include "../math/color.h"
 #include "../math/transform.h"
 #include "../optics/dispersion.h"
+#include "../optics/interface.h"
 #include "../geometry/shape.h"
 #include "mesh.h"
 
@@ -32,11 +33,15 @@ typedef struct {
 rgb texture_lookup(const texture *t, double u, double v);
 
 /* ---- materials ---- */
+/* fresnel_mode (constant kr/kt, Schlick, exact) is in optics/interface.h. */
+
+/* Which rules shade the surface (docs/scene-format.md, "Renderer
+ * semantics"): the course renderer's (render/course_model.h, the default of
+ * .ray files) or the physically based ones. */
 typedef enum {
-    FRESNEL_NONE,    /* constant kr and kt: the course's model */
-    FRESNEL_SCHLICK, /* R(theta) = R0 + (1-R0)(1-cos)^5 */
-    FRESNEL_EXACT    /* unpolarized dielectric Fresnel equations */
-} fresnel_mode;
+    SHADING_COURSE,
+    SHADING_PHYSICAL
+} shading_model;
 
 typedef enum {
     TRANSMIT_DISTANCE, /* kt^distance inside the medium (course format, Beer-Lambert) */
@@ -53,6 +58,7 @@ typedef struct {
     int color_map[MAT_N_COLORS];          /* texture id or -1 */
     int scalar_map[MAT_N_SCALARS];        /* texture id or -1 (luminance; shininess x128) */
     double index_outside;                 /* IOR of the medium the surface faces; 1 = air */
+    shading_model model;
     fresnel_mode fresnel;
     transmission_model transmission;
     dispersion disp;                      /* n(lambda) of the interior; kind NONE = constant index */
@@ -67,7 +73,8 @@ typedef enum {
     LIGHT_POINT,
     LIGHT_DIRECTIONAL,
     LIGHT_SPOT, /* a point light limited to a cone, with a soft edge */
-    LIGHT_BEAM  /* a collimated beam through a round or rectangular aperture; invisible */
+    LIGHT_BEAM, /* a collimated beam through a round or rectangular aperture; invisible */
+    LIGHT_AREA  /* a disk of `radius` about position, facing `normal`; render/light_sample.h */
 } light_kind;
 
 typedef struct {
@@ -81,6 +88,8 @@ typedef struct {
     double beam_radius;    /* beam: radius of a round aperture; 0 = the slit below */
     double slit_w, slit_h; /* beam: a rectangular aperture, slit_w along slit_u, slit_h across */
     vec3 slit_u;           /* beam: unit, perpendicular to direction */
+    double radius;  /* area: the disk's radius (the course's bottom_radius) */
+    vec3 normal;    /* area: unit normal of the disk's plane (docs/scene-format.md) */
 } light;
 
 /* ---- camera ---- */
@@ -100,7 +109,10 @@ typedef enum {
     OBJ_PLANE,
     OBJ_CYLINDER,
     OBJ_CONE,
-    OBJ_MESH
+    OBJ_MESH,
+    OBJ_TORUS,   /* the course's torus: TORUS_MAJOR, TORUS_MINOR about +y */
+    OBJ_QUADRIC, /* quadric[] = A..J, clipped to QUADRIC_BOX */
+    OBJ_DISK     /* the visible surface of an area light: unit disk at z = 0 */
 } object_kind;
 
 typedef struct {
@@ -111,6 +123,8 @@ typedef struct {
     double r_bottom, r_top, height; /* cone */
     uint32_t mesh;      /* OBJ_MESH: index into scene->meshes */
     int line;           /* scene file line of the object's keyword; 0 unknown (inspector) */
+    double quadric[10]; /* OBJ_QUADRIC: A..J of geometry/shape.h */
+    bool light_surface; /* an area light's disk: seen by rays, casts no shadow */
 } object;
 
 struct prism_scene {
@@ -137,7 +151,7 @@ scene *scene_create(void);
 void scene_free(scene *s);
 /* Append helpers; each returns the new index or -1 when out of memory. */
 int scene_add_material(scene *s, const material *m);
-int scene_add_light(scene *s, const light *l);
+int scene_add_light(scene *s, const light *l); /* an area light also adds its disk object */
 int scene_add_object(scene *s, const object *o);
 int scene_add_mesh(scene *s, mesh *m);        /* takes ownership */
 int scene_add_texture(scene *s, texture *t);  /* takes ownership of t->texels */

@@ -81,10 +81,11 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
     grey.color[MAT_KA] = rgb_gray(0.7);
     grey.color[MAT_KS] = rgb_gray(0.2);
     grey.scalar[MAT_SHININESS] = 32;
-    /* Schlick from R0 = kr, like polished plastic; a Fresnel material is also
-     * two-sided (the course's back-face rule is for fresnel = none), so
-     * meshes from the web with mixed winding show no holes. */
+    /* Schlick from R0 = kr, like polished plastic; the physical model is
+     * also two-sided (the course's back-face rule is the course model's),
+     * so meshes from the web with mixed winding show no holes. */
     grey.color[MAT_KR] = rgb_gray(0.04);
+    grey.model = SHADING_PHYSICAL;
     grey.fresnel = FRESNEL_SCHLICK;
     material floor = material_default();
     floor.color[MAT_KD] = rgb_gray(0.5);
@@ -141,6 +142,22 @@ prism_status prism_scene_load(const char *path, prism_scene **out, prism_error *
     }
     *out = s;
     return PRISM_OK;
+}
+
+prism_status prism_scene_load_ray_text(const char *text, size_t len, const char *name, const char *base_dir,
+                                       prism_scene **out, prism_error *err)
+{
+    if (!out)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0, "prism_scene_load_ray_text: out is NULL");
+    *out = NULL;
+    scene *s = NULL;
+    prism_status st = ray_parse_buffer(text, len, name ? name : "<text>", base_dir ? base_dir : "", &s, err);
+    if (st == PRISM_OK && (st = scene_prepare(s, err)) != PRISM_OK) {
+        scene_free(s);
+        s = NULL;
+    }
+    *out = s;
+    return st;
 }
 
 /* ---- cube maps ---- */

@@ -532,6 +532,8 @@ static bool item(parser *p)
         return background_block(p);
     if (rp_is_word(p, "camera"))
         return camera_block(p);
+    if (rp_is_word(p, "rain"))
+        return rp_rain(p);
     if (rp_is_word(p, "point_light") || rp_is_word(p, "area_light") || rp_is_word(p, "directional_light") ||
         rp_is_word(p, "ambient_light"))
         return light_block(p);
@@ -551,7 +553,7 @@ static bool item(parser *p)
     }
     return rp_expected(p, "a camera, a light (point_light, area_light, directional_light, spot_light, beam_light, "
                        "ambient_light), 'material =', a "
-                       "background, a geometry, a transform or a group");
+                       "background, rain, a geometry, a transform or a group");
 }
 
 static bool header(parser *p)

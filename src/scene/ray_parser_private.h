@@ -82,4 +82,7 @@ bool rp_trimesh(parser *p, const transform *xf);
 /* spot_light and beam_light blocks (ray_parser_lights.c). */
 bool rp_aimed_light_block(parser *p);
 
+/* Rain (ray_parser_rain.c). */
+bool rp_rain(parser *p);
+
 #endif

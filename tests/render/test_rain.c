@@ -320,6 +320,51 @@ static void test_non_dispersive_drops_make_one_bow_angle(void **state)
     scene_free(s);
 }
 
+/* The README's scene (scenes/rainbow.ray) at a small size: its bows and dark band where the
+ * scene's own camera and sun put them, read over the sky (rays above the hills). */
+static void test_readme_scene_shows_both_bows_and_the_dark_band(void **state)
+{
+    (void)state;
+    prism_scene *ps = NULL;
+    prism_error err = {0};
+    if (prism_scene_load(PRISM_SOURCE_DIR "/scenes/rainbow.ray", &ps, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    const scene *s = ps;
+    assert_true(s->n_media == 1 && s->n_lights == 1);
+    const int W = 192, H = 108;
+    prism_image *img = render(s, W, H, 1, 0);
+    camera cam = camera_make(&s->camera);
+    vec3 anti = s->lights[0].direction; /* where the sunlight goes: the antisolar point */
+    double sum[4] = {0}, red[2] = {0}, blue[2] = {0};
+    int n[4] = {0};
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            ray r = camera_ray(&cam, (x + 0.5) / W, (H - 1 - y + 0.5) / H);
+            vec3 d = v3_normalize(r.dir);
+            if (d.y < 0.15) /* hills and ground */
+                continue;
+            double a = acos(fmax(-1, fmin(1, v3_dot(d, anti)))) / DEG;
+            const float *px = img->pixels + 3 * ((size_t)y * W + x);
+            int band = a < 38 ? 0 : a > 44 && a < 49 ? 1 : a > 54 ? 2 : a > 40 && a < 43 ? 3 : -1;
+            if (band >= 0)
+                sum[band] += px[1], n[band]++;
+            /* outer and inner halves of the primary, for its colour order */
+            int half = a > 41.4 && a < 42.6 ? 0 : a > 40.2 && a < 41.4 ? 1 : -1;
+            if (half >= 0)
+                red[half] += px[0], blue[half] += px[2];
+        }
+    for (int k = 0; k < 4; k++)
+        assert_true(n[k] > 20);
+    double inside = sum[0] / n[0], band = sum[1] / n[1], outside = sum[2] / n[2], bow = sum[3] / n[3];
+    print_message("scenes/rainbow.ray, green: inside %.4f, primary %.4f, dark band %.4f, outside %.4f\n", inside, bow,
+                  band, outside);
+    assert_true(bow > inside && inside > band && outside > band);
+    /* Red outside, blue inside the primary. */
+    assert_true(red[0] / blue[0] > red[1] / blue[1]);
+    prism_image_free(img);
+    prism_scene_free(ps);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -327,6 +372,7 @@ int main(void)
         cmocka_unit_test(test_zero_optical_depth_changes_no_pixel),
         cmocka_unit_test(test_rendered_bow_matches_geometric_optics),
         cmocka_unit_test(test_non_dispersive_drops_make_one_bow_angle),
+        cmocka_unit_test(test_readme_scene_shows_both_bows_and_the_dark_band),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -92,6 +92,20 @@ PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *
 /* "sphere", "box", ...; "object" for a kind without a name. */
 PRISM_API const char *prism_object_kind_name(int kind);
 
+/* Camera overrides (prism_scene_set_view); each has_ flag says whether its
+ * field is given. eye and look_at are points, up a direction; without
+ * look_at the view direction is kept. fov_deg is the full angle the scene's
+ * frame spans vertically (as the .ray format's fov), in (0, 180). */
+typedef struct {
+    int has_eye, has_look_at, has_up, has_fov;
+    double eye[3], look_at[3], up[3];
+    double fov_deg;
+} prism_view;
+
+/* Changes the scene's camera; PRISM_ERR_RANGE for a view that does not
+ * exist (eye at look_at, up along the view, fov out of range). */
+PRISM_API prism_status prism_scene_set_view(prism_scene *scene, const prism_view *view, prism_error *err);
+
 /* ---- rendering --------------------------------------------------------- */
 
 /* Called from render threads (serialized by the library) as tiles finish. */

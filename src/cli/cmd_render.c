@@ -120,6 +120,8 @@ int cmd_render(int argc, char **argv)
     prism_render_options opt;
     prism_render_options_default(&opt);
     int width = 0, height = 0, quiet = 0;
+    /* Camera overrides: NaN until given (the parsers accept finite numbers only). */
+    prism_view view = {0, 0, 0, 0, {NAN, 0, 0}, {NAN, 0, 0}, {NAN, 0, 0}, NAN};
     const cli_option options[] = {
         CLI_STRING("output", 'o', "FILE", &out_path, "output image (default: SCENE's name with .png, or prism.png)"),
         CLI_STRING("format", 'f', "FMT", &format, "png, ppm or pfm, whatever FILE's extension says"),
@@ -128,6 +130,10 @@ int cmd_render(int argc, char **argv)
         CLI_INT("spp", 's', "N", &opt.spp, 1, 65536, "samples per pixel, stratified (default 1)"),
         CLI_INT("depth", 'd', "N", &opt.max_depth, 0, 64, "reflection/refraction recursion limit (default 5)"),
         CLI_INT("threads", 'j', "N", &opt.n_threads, 1, 256, "worker threads (default: all cores)"),
+        CLI_CUSTOM("eye", 0, "X,Y,Z", view.eye, cli_parse_vec3, "camera position (overrides the scene's)"),
+        CLI_CUSTOM("look-at", 0, "X,Y,Z", view.look_at, cli_parse_vec3, "point the camera looks at"),
+        CLI_CUSTOM("up", 0, "X,Y,Z", view.up, cli_parse_vec3, "camera up direction"),
+        CLI_DOUBLE("fov", 0, "DEG", &view.fov_deg, 0.01, 179.99, "vertical field of view of the scene's frame"),
         CLI_FLAG("compat", 0, &opt.compat, "the course renderer's rules: one ray through each pixel's lower-left corner, linear 8-bit output"),
         CLI_STRING("cubemap", 0, "FACE", &cubemap, "environment cube map; the other five faces are found by name"),
         CLI_CUSTOM("region", 0, "X0,Y0,X1,Y1", opt.region, cli_parse_int4, "render only X0<=x<X1, Y0<=y<Y1 (for .pfm parts)"),
@@ -165,6 +171,12 @@ int cmd_render(int argc, char **argv)
                                                 : prism_scene_load(scene_path, &scene, &err);
     if (st == PRISM_OK && cubemap)
         st = prism_scene_set_cubemap(scene, cubemap, &err);
+    view.has_eye = !isnan(view.eye[0]);
+    view.has_look_at = !isnan(view.look_at[0]);
+    view.has_up = !isnan(view.up[0]);
+    view.has_fov = !isnan(view.fov_deg);
+    if (st == PRISM_OK && (view.has_eye || view.has_look_at || view.has_up || view.has_fov))
+        st = prism_scene_set_view(scene, &view, &err);
     if (st != PRISM_OK) {
         prism_scene_free(scene);
         if (mpi_requested()) {

@@ -12,7 +12,14 @@ typedef struct {
     vec3 eye, look, u, v;
 } camera;
 
-camera camera_make(const camera_desc *d);
+/* The camera for opt's image (width, height, compat). The image's shape sets
+ * the frame's, so that no image shape stretches the scene: the span the
+ * scene's frame gives its shorter side goes to the image's shorter side
+ * (pbrt's rule), which at the scene's own shape (the default size) is the
+ * scene's frame exactly. Under opt->compat the course's rule holds instead:
+ * the vertical span from fov and the horizontal from the scene's aspect,
+ * whatever the image's shape. */
+camera camera_make(const camera_desc *d, const prism_render_options *opt);
 /* x, y in [0,1]: x to the right, y up. The direction is normalized. */
 ray camera_ray(const camera *c, double x, double y);
 

@@ -111,7 +111,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     memset(&f, 0, sizeof f);
     f.s = s;
     f.opt = opt;
-    f.cam = camera_make(&s->camera);
+    f.cam = camera_make(&s->camera, opt);
     f.integ = render_integrator(s, opt);
     f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;

@@ -281,7 +281,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     sppm_ctx c;
     memset(&c, 0, sizeof c);
     c.s = s, c.opt = opt;
-    c.cam = camera_make(&s->camera);
+    c.cam = camera_make(&s->camera, opt);
     c.x0 = x0, c.y0 = y0, c.x1 = x1, c.y1 = y1;
     c.n_photons = (uint64_t)n_photons;
     if (!photon_source_init(&c.src, s, opt->max_depth))

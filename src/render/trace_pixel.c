@@ -27,7 +27,7 @@ prism_status prism_trace_pixel(const prism_scene *s, const prism_render_options 
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a ray tree");
     whitted w = render_integrator(s, opt);
     w.tree = t;
-    camera cam = camera_make(&s->camera);
+    camera cam = camera_make(&s->camera, opt);
     rgb c = pixel_sample_radiance(&w, &cam, opt, strata, x, y, k);
     ray_tree_finish(t, c);
     *out = t;

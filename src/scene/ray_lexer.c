@@ -7,11 +7,18 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "scene.h"
 
 void ray_lexer_init(ray_lexer *lx, const char *src, size_t len, const char *file, prism_error *err)
 {
+    /* A UTF-8 byte-order mark, as Windows editors write one, is no token:
+     * positions are counted from after it, as editors show them. */
+    if (len >= 3 && memcmp(src, "\xef\xbb\xbf", 3) == 0) {
+        src += 3;
+        len -= 3;
+    }
     lx->src = src;
     lx->len = len;
     lx->pos = 0;
@@ -47,6 +54,31 @@ static bool is_ident_char(int c) { return is_alpha(c) || is_digit(c) || c == '-'
 static bool lex_error(ray_lexer *lx, prism_status code, int line, int col, const char *fmt, const char *arg)
 {
     prism_set_error(lx->err, code, lx->file, line, col, fmt, arg);
+    return false;
+}
+
+/* The word a bad number token begins, in the user's terms: the run of
+ * number characters plus the letters and digits glued to it ("-inf",
+ * "1-2", "-x3"). */
+static bool number_error(ray_lexer *lx, const ray_token *tok, const char *run, size_t good)
+{
+    size_t n = strlen(run), k = n;
+    while (k < 40 && (is_ident_char(peekc(lx, k)) || peekc(lx, k) == '.'))
+        k++;
+    char word[64];
+    snprintf(word, sizeof word, "%.*s%s", (int)k, tok->start, k == 40 ? "..." : "");
+    const char *w = word + (word[0] == '-');
+    bool special = !strncasecmp(w, "inf", 3) || !strncasecmp(w, "nan", 3);
+    if (special)
+        prism_set_error(lx->err, PRISM_ERR_PARSE, lx->file, tok->line, tok->col,
+                        "expected a finite number, found '%s' (a .ray file has no infinities or NaN)", word);
+    else if (good == 0 || k > n)
+        prism_set_error(lx->err, PRISM_ERR_PARSE, lx->file, tok->line, tok->col,
+                        "expected a number, found '%s'", word);
+    else
+        prism_set_error(lx->err, PRISM_ERR_PARSE, lx->file, tok->line, tok->col,
+                        "expected a number, found '%s' ('%.*s' is a number, but no separator follows it)", word,
+                        (int)good, run);
     return false;
 }
 
@@ -119,12 +151,8 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
         buf[n] = '\0';
         char *end = NULL;
         double v = strtod(buf, &end);
-        if (end != buf + n) {
-            prism_set_error(lx->err, PRISM_ERR_PARSE, lx->file, tok->line, tok->col,
-                            "expected a number, found '%s' (only its first %d characters form a number)", buf,
-                            (int)(end - buf));
-            return false;
-        }
+        if (end != buf + n)
+            return number_error(lx, tok, buf, (size_t)(end - buf));
         if (!isfinite(v))
             return lex_error(lx, PRISM_ERR_RANGE, tok->line, tok->col, "expected a finite number, found '%s'", buf);
         tok->kind = RAY_TOK_NUMBER;

@@ -241,21 +241,21 @@ static const material_field mfields[] = {
 #define N_MFIELDS (sizeof mfields / sizeof mfields[0])
 _Static_assert(N_MFIELDS <= 64, "mat_block.set has one bit per material field");
 
+static const char *named_name(const void *user, uint32_t i) { return ((const parser *)user)->named[i].name; }
+
 static const named_material *find_named(const parser *p, const char *name)
 {
-    for (size_t i = p->n_named; i-- > 0;)
-        if (strcmp(p->named[i].name, name) == 0)
-            return &p->named[i];
-    return NULL;
+    long i = name_table_find(&p->named_index, name, named_name, p);
+    return i < 0 ? NULL : &p->named[i];
 }
 
 static bool register_named(parser *p, const char *name, const material *m)
 {
-    for (size_t i = 0; i < p->n_named; i++)
-        if (strcmp(p->named[i].name, name) == 0) {
-            p->named[i].m = *m; /* a redefinition replaces the old one */
-            return true;
-        }
+    named_material *old = (named_material *)find_named(p, name);
+    if (old) {
+        old->m = *m; /* a redefinition replaces the old one */
+        return true;
+    }
     if (p->n_named == p->cap_named) {
         size_t ncap = p->cap_named ? 2 * p->cap_named : 8;
         named_material *nn = realloc(p->named, ncap * sizeof *nn);
@@ -265,8 +265,10 @@ static bool register_named(parser *p, const char *name, const material *m)
         p->cap_named = ncap;
     }
     char *copy = strdup(name);
-    if (!copy)
+    if (!copy || !name_table_insert(&p->named_index, copy, (uint32_t)p->n_named)) {
+        free(copy);
         return rp_nomem(p);
+    }
     p->named[p->n_named].name = copy;
     p->named[p->n_named].m = *m;
     p->n_named++;
@@ -357,4 +359,5 @@ void rp_named_free(parser *p)
     free(p->named);
     p->named = NULL;
     p->n_named = p->cap_named = 0;
+    name_table_free(&p->named_index);
 }

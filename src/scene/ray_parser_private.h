@@ -13,6 +13,8 @@
 #include "ray_parser.h"
 #include "texture.h"
 
+#include "../base/name_table.h"
+
 #define PATH_CAP 4096
 
 /* A parsed material block: the material resolved against the parent it was
@@ -39,6 +41,7 @@ typedef struct {
     material defmat; /* the default material of the current scope */
     named_material *named;
     size_t n_named, cap_named;
+    name_table named_index; /* name -> index into named */
     texture_cache tex;
     int depth;
     int element_line; /* line of the element being parsed: an object's keyword (inspector) */

@@ -79,14 +79,17 @@ void texture_cache_free(texture_cache *c)
         free(c->paths[i]);
     free(c->paths);
     free(c->ids);
+    name_table_free(&c->index);
     memset(c, 0, sizeof *c);
 }
 
+static const char *cached_path(const void *user, uint32_t i) { return ((const texture_cache *)user)->paths[i]; }
+
 int texture_cache_load(texture_cache *c, scene *s, const char *path, prism_error *err)
 {
-    for (size_t i = 0; i < c->n; i++)
-        if (strcmp(c->paths[i], path) == 0)
-            return c->ids[i];
+    long known = name_table_find(&c->index, path, cached_path, c);
+    if (known >= 0)
+        return c->ids[known];
     if (c->n == c->cap) {
         size_t ncap = c->cap ? 2 * c->cap : 8;
         char **np = realloc(c->paths, ncap * sizeof *np);
@@ -106,6 +109,10 @@ int texture_cache_load(texture_cache *c, scene *s, const char *path, prism_error
     if (id < 0) {
         free(copy);
         return -1;
+    }
+    if (!name_table_insert(&c->index, copy, (uint32_t)c->n)) {
+        free(copy);
+        goto nomem;
     }
     c->paths[c->n] = copy;
     c->ids[c->n] = id;

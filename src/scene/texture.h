@@ -6,6 +6,7 @@
 
 #include <stddef.h>
 
+#include "../base/name_table.h"
 #include "../io/image_read.h"
 #include "scene.h"
 
@@ -23,6 +24,7 @@ typedef struct {
     char **paths;
     int *ids;
     size_t n, cap;
+    name_table index; /* path -> position in paths */
 } texture_cache;
 
 void texture_cache_init(texture_cache *c);

@@ -107,6 +107,17 @@ static void test_every_spelling_of_a_value_is_accepted(void **state)
     assert_int_equal(h, 8);
     assert_int_equal(run("render -w 16 -H 8 -q -o a.ppm %s", scene), 0);
     assert_int_equal(ppm_size("a.ppm", &w, &h), 0);
+    /* --height alone: the width follows from the scene's aspect (4:3 for the built-in scene). */
+    assert_int_equal(run("render -H 90 -q -o a.ppm"), 0);
+    assert_int_equal(ppm_size("a.ppm", &w, &h), 0);
+    assert_int_equal(w, 120);
+    assert_int_equal(h, 90);
+    /* Camera overrides are options like any other; a view that cannot exist is a usage error. */
+    assert_int_equal(run("render -w 16 -q -o a.ppm --eye=0,1,8 --look-at 0,0.5,0 --up=0,1,0 --fov 40"), 0);
+    assert_int_equal(ppm_size("a.ppm", &w, &h), 0);
+    assert_int_equal(run("render -w 16 -q -o a.ppm --eye=0,1,8 --look-at 0,1,8"), 2);
+    assert_int_equal(run("render -w 16 -q -o a.ppm --look-at 0,5,0 --up 0,1,0 --eye 0,0,0"), 2);
+    assert_non_null(strstr(err_text, "parallel"));
 }
 
 /* `--` ends the options: what follows is the scene, even when it starts with '-'. */

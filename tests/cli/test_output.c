@@ -64,7 +64,7 @@ static int run(const char *fmt, ...)
 /* Names in d that contain "tmp" or "probe": leftovers of a failed write. */
 static int leftovers(const char *d)
 {
-    char cmd[600];
+    char cmd[1000];
     snprintf(cmd, sizeof cmd, "ls -a '%s' | grep -q -e tmp -e probe", d);
     return system(cmd) == 0;
 }
@@ -133,9 +133,12 @@ static void expect_refused(const char *scene, const char *out, const char *word)
     double start = startup_seconds();
     print_message("-o %s refused in %.1f ms (best of 5; prism --version takes %.1f ms)\n", out, best * 1e3,
                   start * 1e3);
-    /* The refusal does no more than start and stop; under the sanitizers
-     * starting alone takes longer than 0.1 s, so there the start is subtracted. */
-    assert_true(best - (SANITIZED ? start : 0) < 0.1);
+    /* The refusal does no more than start and stop. Starting alone takes
+     * 40-100 ms on this shared machine under load (250-350 ms under the
+     * sanitizers), so the bound is on the time beyond the start; loading the
+     * dragon alone takes seconds, so any pass proves the order. */
+    assert_true(best - start < 0.1);
+    assert_true(SANITIZED || best < 0.25);
 }
 
 static void test_bad_output_paths_are_refused_before_the_work(void **state)
@@ -276,6 +279,69 @@ static void test_scene_without_lights_is_warned_about(void **state)
     assert_string_equal(err_text, "");
 }
 
+/* A write that fails for want of space: one line naming the cause, status 1,
+ * no file and no temporary file, for each format. On a 64 KiB tmpfs when
+ * one can be mounted (root), else on /dev/full (written in place). */
+static void test_full_disk_names_the_cause_and_leaves_nothing(void **state)
+{
+    (void)state;
+    char small[600];
+    snprintf(small, sizeof small, "%s/small", dir);
+    assert_int_equal(mkdir(small, 0700), 0);
+    int mounted = geteuid() == 0 && mount("prism-test", small, "tmpfs", 0, "size=64k") == 0;
+    const char *formats[] = {"png", "ppm", "pfm"};
+    for (int i = 0; i < 3; i++) {
+        char out[700];
+        if (mounted)
+            snprintf(out, sizeof out, "small/full.%s", formats[i]);
+        else
+            snprintf(out, sizeof out, "/dev/full -f %s", formats[i]);
+        /* 640x480: far more than 64 KiB in every format, PNG included */
+        int st = run("render -w 640 -H 480 -q -o %s", out);
+        if (st != 1 || pu_count_lines(err_text) != 1)
+            print_error("-o %s: status %d, stderr: %s", out, st, err_text);
+        assert_int_equal(st, 1);
+        assert_int_equal(pu_count_lines(err_text), 1);
+        assert_non_null(strstr(err_text, "prism: "));
+        assert_non_null(strstr(err_text, "No space left on device"));
+        assert_null(strstr(err_text, "libpng"));
+    }
+    if (mounted) {
+        assert_false(leftovers(small));
+        char cmd[700];
+        snprintf(cmd, sizeof cmd, "test -z \"$(ls -A %s)\"", small);
+        assert_int_equal(system(cmd), 0);
+        umount(small);
+    } else {
+        print_message("no tmpfs: tested on /dev/full only (no temporary file there to leave)\n");
+    }
+}
+
+/* A file-size limit (ulimit -f): SIGXFSZ does not kill prism; the write
+ * fails with EFBIG, named, status 1, and no temporary file is left. */
+static void test_file_size_limit_is_an_error_not_a_kill(void **state)
+{
+    (void)state;
+    const char *formats[] = {"png", "ppm", "pfm"};
+    for (int i = 0; i < 3; i++) {
+        char cmd[1200];
+        snprintf(cmd, sizeof cmd, "cd %s && (ulimit -f 16; exec %s render -w 640 -H 480 -q -o big.%s) 2>%s/stderr.txt",
+                 dir, PRISM_BIN, formats[i], dir);
+        int st = system(cmd);
+        snprintf(err_text, sizeof err_text, "%s", pu_slurp(in_dir("stderr.txt")));
+        if (!WIFEXITED(st) || WEXITSTATUS(st) != 1)
+            print_error("ulimit -f 16, .%s: wait status %#x, stderr: %s", formats[i], st, err_text);
+        assert_true(WIFEXITED(st));
+        assert_int_equal(WEXITSTATUS(st), 1);
+        assert_int_equal(pu_count_lines(err_text), 1);
+        assert_non_null(strstr(err_text, "File too large"));
+        char name[64];
+        snprintf(name, sizeof name, "big.%s", formats[i]);
+        assert_false(pu_exists(in_dir(name)));
+        assert_false(leftovers(dir));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -284,6 +350,8 @@ int main(void)
         cmocka_unit_test(test_devices_and_fifos_are_written_in_place),
         cmocka_unit_test(test_terminal_gets_progress_and_the_wrote_line),
         cmocka_unit_test(test_scene_without_lights_is_warned_about),
+        cmocka_unit_test(test_full_disk_names_the_cause_and_leaves_nothing),
+        cmocka_unit_test(test_file_size_limit_is_an_error_not_a_kill),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -46,7 +46,7 @@ static void test_prism_spreads_slit_and_red_deviates_least(void **state)
                 bx += x * p[2], by += y * p[2], bw += p[2];
         }
     assert_true(rw > 0 && bw > 0); /* both ends of the spectrum are there */
-    camera c = camera_make(&s->camera);
+    camera c = camera_make(&s->camera, &opt);
     /* The slit is the last object; the rays leave the exit face near (0.5, 0.29, 0). */
     const affine *f = &s->objects[s->n_objects - 1].xf.fwd;
     vec3 slit = v3(f->m[0][3], f->m[1][3], f->m[2][3]);

@@ -37,7 +37,10 @@ static double lum(const float *p) { return 0.2126 * p[0] + 0.7152 * p[1] + 0.072
 /* Pixel of world point p: solve p - eye = lambda (look + a u + b v). */
 static void project(const scene *s, int w, int h, vec3 p, int *px, int *py)
 {
-    camera c = camera_make(&s->camera);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h;
+    camera c = camera_make(&s->camera, &opt);
     vec3 d = v3_sub(p, c.eye);
     /* Cramer's rule on the columns look, u, v. */
     vec3 A = c.look, B = c.u, C = c.v;

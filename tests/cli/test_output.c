@@ -89,39 +89,42 @@ static const char *in_dir(const char *name)
 #define SANITIZED 0
 #endif
 
-/* Best of five wall-clock times of a command that does nothing: `prism --version`. */
-static double startup_seconds(void)
+/* Runs argv to its end; wall-clock and CPU (user + system) seconds of the child. */
+static int timed_run(char *const argv[], const char *err_path, double *wall, double *cpu)
 {
-    char *argv[] = {PRISM_BIN, "--version", NULL};
-    double best = 1e9;
-    for (int i = 0; i < 5; i++) {
-        double t0 = pu_now();
-        pid_t pid = pu_spawn(argv, NULL, NULL);
-        int ws;
-        waitpid(pid, &ws, 0);
-        double dt = pu_now() - t0;
-        best = dt < best ? dt : best;
-    }
-    return best;
+    double t0 = pu_now();
+    pid_t pid = pu_spawn(argv, NULL, err_path);
+    int ws = 0;
+    struct rusage ru;
+    memset(&ru, 0, sizeof ru);
+    pid_t r = wait4(pid, &ws, 0, &ru); /* blocking: pu_wait polls every 20 ms */
+    *wall = pu_now() - t0;
+    *cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
+           1e-6 * (double)ru.ru_stime.tv_usec;
+    if (r != pid)
+        return -1;
+    return WIFEXITED(ws) ? WEXITSTATUS(ws) : 128 + WTERMSIG(ws);
 }
 
-/* One refusal, timed: status 2, one line containing word, nothing created,
- * best of five under 0.1 s even with a 1-hour render's options. */
+/* One refusal, timed: status 2, one line containing word, nothing created.
+ * Timed with a 1-hour render's options on the dragon (whose loading alone
+ * takes seconds): best of five under 0.1 s of CPU time (wall-clock time on
+ * this shared machine at load 9-10 measures the scheduler: `prism --version`
+ * alone takes 40-100 ms there). Under the sanitizers, whose start alone
+ * costs about 0.08 s of CPU, the bound is on the CPU beyond `--version`'s. */
 static void expect_refused(const char *scene, const char *out, const char *word)
 {
     char *argv[] = {PRISM_BIN, "render",  (char *)scene, "--width", "16384", "--height", "16384", "--spp",
                     "65536",   "--quiet", "-o",          (char *)out, NULL};
+    char *version[] = {PRISM_BIN, "--version", NULL};
     char err_path[600];
     snprintf(err_path, sizeof err_path, "%s/err.txt", dir);
-    double best = 1e9;
+    double best_wall = 1e9, best_cpu = 1e9, base_cpu = 1e9;
     for (int i = 0; i < 5; i++) {
-        double t0 = pu_now();
-        pid_t pid = pu_spawn(argv, NULL, err_path);
-        int st = -1, ws;
-        if (waitpid(pid, &ws, 0) == pid) /* blocking: pu_wait polls every 20 ms */
-            st = WIFEXITED(ws) ? WEXITSTATUS(ws) : 128 + WTERMSIG(ws);
-        double dt = pu_now() - t0;
-        best = dt < best ? dt : best;
+        double wall, cpu;
+        int st = timed_run(argv, err_path, &wall, &cpu);
+        best_wall = wall < best_wall ? wall : best_wall;
+        best_cpu = cpu < best_cpu ? cpu : best_cpu;
         const char *e = pu_slurp(err_path);
         if (st != 2 || pu_count_lines(e) != 1 || !strstr(e, word))
             print_error("-o %s: status %d, stderr: %s", out, st, e);
@@ -129,16 +132,12 @@ static void expect_refused(const char *scene, const char *out, const char *word)
         assert_int_equal(pu_count_lines(e), 1);
         assert_non_null(strstr(e, "prism: "));
         assert_non_null(strstr(e, word));
+        assert_int_equal(timed_run(version, NULL, &wall, &cpu), 0);
+        base_cpu = cpu < base_cpu ? cpu : base_cpu;
     }
-    double start = startup_seconds();
-    print_message("-o %s refused in %.1f ms (best of 5; prism --version takes %.1f ms)\n", out, best * 1e3,
-                  start * 1e3);
-    /* The refusal does no more than start and stop. Starting alone takes
-     * 40-100 ms on this shared machine under load (250-350 ms under the
-     * sanitizers), so the bound is on the time beyond the start; loading the
-     * dragon alone takes seconds, so any pass proves the order. */
-    assert_true(best - start < 0.1);
-    assert_true(SANITIZED || best < 0.25);
+    print_message("-o %s refused in %.1f ms wall, %.1f ms CPU (best of 5; --version %.1f ms CPU)\n", out,
+                  best_wall * 1e3, best_cpu * 1e3, base_cpu * 1e3);
+    assert_true(best_cpu - (SANITIZED ? base_cpu : 0) < 0.1);
 }
 
 static void test_bad_output_paths_are_refused_before_the_work(void **state)

@@ -13,4 +13,9 @@ int cmd_info(int argc, char **argv);
 /* prism merge PART.pfm... -o FILE (merge.c) */
 int cmd_merge(int argc, char **argv);
 
+/* prism trace-pixel [OPTION]... SCENE X Y (cmd_trace_pixel.c) */
+int cmd_trace_pixel(int argc, char **argv);
+/* prism serve [OPTION]... SCENE (cmd_serve.c) */
+int cmd_serve(int argc, char **argv);
+
 #endif

@@ -23,9 +23,10 @@
  *    split and each child ray);
  *  - area lights (soft): sampled per light in local_shading, at the shading
  *    point si->hit.p with side->N_light; scene_shadow is the visibility;
- *  - a medium along camera-ray segments (rain): in transmittance() (and an
- *    in-scattered term beside it), which sees the segment (r, distance) and
- *    the path's medium, and in escape() for the infinite segment;
+ *  - rain (render/medium.h): through_rain() at the end of every segment in
+ *    air, a hit's or an escape's, dims what the ray brings by exp(-tau) and
+ *    adds the sunlight the drops scatter into it; shadow rays take the
+ *    rain's transmittance in local_shading;
  *  - photon gathering (photon): in trace() next to local_shading, at hits
  *    whose material is diffuse; photons are traced with the same optics
  *    (optics/interface.h: interface_scatter) and scene_trace().
@@ -40,6 +41,7 @@
 #include "course_model.h"
 #include "environment.h"
 #include "lights.h"
+#include "medium.h"
 #include "ray_tree.h"
 #include "surface_side.h"
 
@@ -110,6 +112,13 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
     return rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d));
 }
 
+/* Radiance L arriving from r(t) (t = INFINITY for an escape) as seen from
+ * r's origin through the scene's rain; paths inside an object see none. */
+static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+{
+    return ps->medium < 0 ? medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats) : L;
+}
+
 /* ---- local shading ------------------------------------------------------- */
 
 /* With caustics on, light through glass arrives as photons (render/sppm.h):
@@ -170,6 +179,7 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
             rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
                                 : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+            S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {
                 RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
                 continue;
@@ -268,7 +278,7 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
     if (hit)
         *hit = found;
     if (!found) {
-        rgb env = escape(w, r, ps);
+        rgb env = through_rain(w, r, ps, INFINITY, escape(w, r, ps));
         RAY_TREE_NOTE(w->tree, miss(w->tree, env));
         return env;
     }
@@ -285,7 +295,7 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
             L = rgb_add(L, scatter(w, r, &si, m, &side, ps, L));
     }
     rgb absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
-    L = rgb_mul(L, absorption);
+    L = through_rain(w, r, ps, si.hit.t, rgb_mul(L, absorption));
     RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
     return L;
 }

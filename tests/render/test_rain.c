@@ -144,7 +144,10 @@ static scene *bow_scene(const char *drops)
 /* Angle from the antisolar point of each row's centre ray (the camera's own rays). */
 static void row_angles(const scene *s, double *angle)
 {
-    camera cam = camera_make(&s->camera);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = BOW_W, opt.height = BOW_H;
+    camera cam = camera_make(&s->camera, &opt);
     for (int y = 0; y < BOW_H; y++) {
         ray r = camera_ray(&cam, 0.5, (BOW_H - 1 - y + 0.5) / BOW_H);
         angle[y] = acos(fmax(-1, fmin(1, -v3_normalize(r.dir).z)));

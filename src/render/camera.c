@@ -4,9 +4,13 @@
 #include <math.h>
 #include <stdbool.h>
 
+#include "course_model.h"
+
 camera camera_make(const camera_desc *d, const prism_render_options *opt)
 {
-    double h = d->fov_deg > 0 ? 2 * tan(d->fov_deg * M_PI / 360.0) : 1.0;
+    /* --compat converts the field of view with the course's PI (COURSE_PI). */
+    double pi = opt->compat ? COURSE_PI : M_PI;
+    double h = d->fov_deg > 0 ? 2 * tan(d->fov_deg * pi / 360.0) : 1.0;
     /* The frame's extents in units of h: the scene's own (aspect wide, 1
      * high) when the image has the scene's shape (to the pixel: the default
      * size is rounded from the aspect) or under the course's rule. */

@@ -59,7 +59,7 @@ static bool find_visible_point(const scene *s, ray r, int max_depth, uint64_t ke
     ray_kind kind = RAY_CAMERA;
     for (int depth = 0; depth <= max_depth; depth++) {
         surface_interaction si;
-        if (!scene_trace(s, &r, kind, &si, NULL))
+        if (!scene_trace(s, &r, kind, false, &si, NULL))
             return false;
         const surface_hit h = si.hit;
         if (medium >= 0) {

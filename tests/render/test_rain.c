@@ -336,7 +336,10 @@ static void test_readme_scene_shows_both_bows_and_the_dark_band(void **state)
     assert_true(s->n_media == 1 && s->n_lights == 1);
     const int W = 192, H = 108;
     prism_image *img = render(s, W, H, 1, 0);
-    camera cam = camera_make(&s->camera, false);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = W, opt.height = H; /* the rendered image's camera */
+    camera cam = camera_make(&s->camera, &opt);
     vec3 anti = s->lights[0].direction; /* where the sunlight goes: the antisolar point */
     double sum[4] = {0}, red[2] = {0}, blue[2] = {0};
     int n[4] = {0};

@@ -64,7 +64,7 @@ static int run(const char *fmt, ...)
 /* Names in d that contain "tmp" or "probe": leftovers of a failed write. */
 static int leftovers(const char *d)
 {
-    char cmd[600];
+    char cmd[1000];
     snprintf(cmd, sizeof cmd, "ls -a '%s' | grep -q -e tmp -e probe", d);
     return system(cmd) == 0;
 }
@@ -89,39 +89,42 @@ static const char *in_dir(const char *name)
 #define SANITIZED 0
 #endif
 
-/* Best of five wall-clock times of a command that does nothing: `prism --version`. */
-static double startup_seconds(void)
+/* Runs argv to its end; wall-clock and CPU (user + system) seconds of the child. */
+static int timed_run(char *const argv[], const char *err_path, double *wall, double *cpu)
 {
-    char *argv[] = {PRISM_BIN, "--version", NULL};
-    double best = 1e9;
-    for (int i = 0; i < 5; i++) {
-        double t0 = pu_now();
-        pid_t pid = pu_spawn(argv, NULL, NULL);
-        int ws;
-        waitpid(pid, &ws, 0);
-        double dt = pu_now() - t0;
-        best = dt < best ? dt : best;
-    }
-    return best;
+    double t0 = pu_now();
+    pid_t pid = pu_spawn(argv, NULL, err_path);
+    int ws = 0;
+    struct rusage ru;
+    memset(&ru, 0, sizeof ru);
+    pid_t r = wait4(pid, &ws, 0, &ru); /* blocking: pu_wait polls every 20 ms */
+    *wall = pu_now() - t0;
+    *cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
+           1e-6 * (double)ru.ru_stime.tv_usec;
+    if (r != pid)
+        return -1;
+    return WIFEXITED(ws) ? WEXITSTATUS(ws) : 128 + WTERMSIG(ws);
 }
 
-/* One refusal, timed: status 2, one line containing word, nothing created,
- * best of five under 0.1 s even with a 1-hour render's options. */
+/* One refusal, timed: status 2, one line containing word, nothing created.
+ * Timed with a 1-hour render's options on the dragon (whose loading alone
+ * takes seconds): best of five under 0.1 s of CPU time (wall-clock time on
+ * this shared machine at load 9-10 measures the scheduler: `prism --version`
+ * alone takes 40-100 ms there). Under the sanitizers, whose start alone
+ * costs about 0.08 s of CPU, the bound is on the CPU beyond `--version`'s. */
 static void expect_refused(const char *scene, const char *out, const char *word)
 {
     char *argv[] = {PRISM_BIN, "render",  (char *)scene, "--width", "16384", "--height", "16384", "--spp",
                     "65536",   "--quiet", "-o",          (char *)out, NULL};
+    char *version[] = {PRISM_BIN, "--version", NULL};
     char err_path[600];
     snprintf(err_path, sizeof err_path, "%s/err.txt", dir);
-    double best = 1e9;
+    double best_wall = 1e9, best_cpu = 1e9, base_cpu = 1e9;
     for (int i = 0; i < 5; i++) {
-        double t0 = pu_now();
-        pid_t pid = pu_spawn(argv, NULL, err_path);
-        int st = -1, ws;
-        if (waitpid(pid, &ws, 0) == pid) /* blocking: pu_wait polls every 20 ms */
-            st = WIFEXITED(ws) ? WEXITSTATUS(ws) : 128 + WTERMSIG(ws);
-        double dt = pu_now() - t0;
-        best = dt < best ? dt : best;
+        double wall, cpu;
+        int st = timed_run(argv, err_path, &wall, &cpu);
+        best_wall = wall < best_wall ? wall : best_wall;
+        best_cpu = cpu < best_cpu ? cpu : best_cpu;
         const char *e = pu_slurp(err_path);
         if (st != 2 || pu_count_lines(e) != 1 || !strstr(e, word))
             print_error("-o %s: status %d, stderr: %s", out, st, e);
@@ -129,13 +132,12 @@ static void expect_refused(const char *scene, const char *out, const char *word)
         assert_int_equal(pu_count_lines(e), 1);
         assert_non_null(strstr(e, "prism: "));
         assert_non_null(strstr(e, word));
+        assert_int_equal(timed_run(version, NULL, &wall, &cpu), 0);
+        base_cpu = cpu < base_cpu ? cpu : base_cpu;
     }
-    double start = startup_seconds();
-    print_message("-o %s refused in %.1f ms (best of 5; prism --version takes %.1f ms)\n", out, best * 1e3,
-                  start * 1e3);
-    /* The refusal does no more than start and stop; under the sanitizers
-     * starting alone takes longer than 0.1 s, so there the start is subtracted. */
-    assert_true(best - (SANITIZED ? start : 0) < 0.1);
+    print_message("-o %s refused in %.1f ms wall, %.1f ms CPU (best of 5; --version %.1f ms CPU)\n", out,
+                  best_wall * 1e3, best_cpu * 1e3, base_cpu * 1e3);
+    assert_true(best_cpu - (SANITIZED ? base_cpu : 0) < 0.1);
 }
 
 static void test_bad_output_paths_are_refused_before_the_work(void **state)
@@ -276,6 +278,69 @@ static void test_scene_without_lights_is_warned_about(void **state)
     assert_string_equal(err_text, "");
 }
 
+/* A write that fails for want of space: one line naming the cause, status 1,
+ * no file and no temporary file, for each format. On a 64 KiB tmpfs when
+ * one can be mounted (root), else on /dev/full (written in place). */
+static void test_full_disk_names_the_cause_and_leaves_nothing(void **state)
+{
+    (void)state;
+    char small[600];
+    snprintf(small, sizeof small, "%s/small", dir);
+    assert_int_equal(mkdir(small, 0700), 0);
+    int mounted = geteuid() == 0 && mount("prism-test", small, "tmpfs", 0, "size=64k") == 0;
+    const char *formats[] = {"png", "ppm", "pfm"};
+    for (int i = 0; i < 3; i++) {
+        char out[700];
+        if (mounted)
+            snprintf(out, sizeof out, "small/full.%s", formats[i]);
+        else
+            snprintf(out, sizeof out, "/dev/full -f %s", formats[i]);
+        /* 640x480: far more than 64 KiB in every format, PNG included */
+        int st = run("render -w 640 -H 480 -q -o %s", out);
+        if (st != 1 || pu_count_lines(err_text) != 1)
+            print_error("-o %s: status %d, stderr: %s", out, st, err_text);
+        assert_int_equal(st, 1);
+        assert_int_equal(pu_count_lines(err_text), 1);
+        assert_non_null(strstr(err_text, "prism: "));
+        assert_non_null(strstr(err_text, "No space left on device"));
+        assert_null(strstr(err_text, "libpng"));
+    }
+    if (mounted) {
+        assert_false(leftovers(small));
+        char cmd[700];
+        snprintf(cmd, sizeof cmd, "test -z \"$(ls -A %s)\"", small);
+        assert_int_equal(system(cmd), 0);
+        umount(small);
+    } else {
+        print_message("no tmpfs: tested on /dev/full only (no temporary file there to leave)\n");
+    }
+}
+
+/* A file-size limit (ulimit -f): SIGXFSZ does not kill prism; the write
+ * fails with EFBIG, named, status 1, and no temporary file is left. */
+static void test_file_size_limit_is_an_error_not_a_kill(void **state)
+{
+    (void)state;
+    const char *formats[] = {"png", "ppm", "pfm"};
+    for (int i = 0; i < 3; i++) {
+        char cmd[1200];
+        snprintf(cmd, sizeof cmd, "cd %s && (ulimit -f 16; exec %s render -w 640 -H 480 -q -o big.%s) 2>%s/stderr.txt",
+                 dir, PRISM_BIN, formats[i], dir);
+        int st = system(cmd);
+        snprintf(err_text, sizeof err_text, "%s", pu_slurp(in_dir("stderr.txt")));
+        if (!WIFEXITED(st) || WEXITSTATUS(st) != 1)
+            print_error("ulimit -f 16, .%s: wait status %#x, stderr: %s", formats[i], st, err_text);
+        assert_true(WIFEXITED(st));
+        assert_int_equal(WEXITSTATUS(st), 1);
+        assert_int_equal(pu_count_lines(err_text), 1);
+        assert_non_null(strstr(err_text, "File too large"));
+        char name[64];
+        snprintf(name, sizeof name, "big.%s", formats[i]);
+        assert_false(pu_exists(in_dir(name)));
+        assert_false(leftovers(dir));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -284,6 +349,8 @@ int main(void)
         cmocka_unit_test(test_devices_and_fifos_are_written_in_place),
         cmocka_unit_test(test_terminal_gets_progress_and_the_wrote_line),
         cmocka_unit_test(test_scene_without_lights_is_warned_about),
+        cmocka_unit_test(test_full_disk_names_the_cause_and_leaves_nothing),
+        cmocka_unit_test(test_file_size_limit_is_an_error_not_a_kill),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

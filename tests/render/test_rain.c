@@ -144,7 +144,10 @@ static scene *bow_scene(const char *drops)
 /* Angle from the antisolar point of each row's centre ray (the camera's own rays). */
 static void row_angles(const scene *s, double *angle)
 {
-    camera cam = camera_make(&s->camera, false);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = BOW_W, opt.height = BOW_H;
+    camera cam = camera_make(&s->camera, &opt);
     for (int y = 0; y < BOW_H; y++) {
         ray r = camera_ray(&cam, 0.5, (BOW_H - 1 - y + 0.5) / BOW_H);
         angle[y] = acos(fmax(-1, fmin(1, -v3_normalize(r.dir).z)));
@@ -333,7 +336,10 @@ static void test_readme_scene_shows_both_bows_and_the_dark_band(void **state)
     assert_true(s->n_media == 1 && s->n_lights == 1);
     const int W = 192, H = 108;
     prism_image *img = render(s, W, H, 1, 0);
-    camera cam = camera_make(&s->camera, false);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = W, opt.height = H; /* the rendered image's camera */
+    camera cam = camera_make(&s->camera, &opt);
     vec3 anti = s->lights[0].direction; /* where the sunlight goes: the antisolar point */
     double sum[4] = {0}, red[2] = {0}, blue[2] = {0};
     int n[4] = {0};

@@ -5,6 +5,7 @@
  * triangle kernel (mesh_bvh) is where speed matters. */
 #include "object_bvh.h"
 
+#include <emmintrin.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,6 +30,11 @@ struct object_bvh {
     size_t n_nodes;
     uint32_t *ids;
     size_t n_ids;
+    /* Few objects (n_ids <= OBJECT_BVH_FLAT_MAX): every object's box, in
+     * the order of ids (the tree's leaf order), as six columns lo x, y, z,
+     * hi x, y, z of n_flat (n_ids rounded up to even) for two-lane SSE2. */
+    double *flat;
+    size_t n_flat;
 };
 
 typedef struct {
@@ -145,6 +151,21 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
     bvh->n_nodes = b.n_nodes;
     bvh->ids = b.ids;
     bvh->n_ids = n;
+    if (n <= OBJECT_BVH_FLAT_MAX) {
+        size_t m = (n + 1) & ~(size_t)1;
+        bvh->flat = aligned_alloc(16, 6 * m * sizeof(double));
+        if (!bvh->flat) {
+            object_bvh_free(bvh);
+            return NULL;
+        }
+        bvh->n_flat = m;
+        for (size_t i = 0; i < m; i++) {
+            aabb bi = i < n ? bounds[b.ids[i]] : aabb_empty(); /* the padding lane misses (and is masked) */
+            double col[6] = {bi.lo.x, bi.lo.y, bi.lo.z, bi.hi.x, bi.hi.y, bi.hi.z};
+            for (int c = 0; c < 6; c++)
+                bvh->flat[c * m + i] = col[c];
+        }
+    }
     return bvh;
 }
 
@@ -154,6 +175,7 @@ void object_bvh_free(object_bvh *bvh)
         return;
     free(bvh->nodes);
     free(bvh->ids);
+    free(bvh->flat);
     free(bvh);
 }
 
@@ -270,4 +292,46 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
         }
     }
     return false;
+}
+
+bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
+
+size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                  double *t_entry)
+{
+    /* The slab test of slab_hit, two boxes per SSE2 instruction: the same
+     * operations in the same order, so the same answers bit for bit. */
+    const size_t m = bvh->n_flat;
+    /* trav_setup's values, kept in registers */
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
+    const double *col = bvh->flat;
+    const double *nx = col + (ix < 0 ? 3 : 0) * m, *fx = col + (ix < 0 ? 0 : 3) * m;
+    const double *ny = col + (iy < 0 ? 4 : 1) * m, *fy = col + (iy < 0 ? 1 : 4) * m;
+    const double *nz = col + (iz < 0 ? 5 : 2) * m, *fz = col + (iz < 0 ? 2 : 5) * m;
+    const __m128d ox = _mm_set1_pd(r->org.x), oy = _mm_set1_pd(r->org.y), oz = _mm_set1_pd(r->org.z);
+    const __m128d vx = _mm_set1_pd(ix), vy = _mm_set1_pd(iy), vz = _mm_set1_pd(iz);
+    const __m128d widen = _mm_set1_pd(1 + 2 * gamma_n(3)), tmax = _mm_set1_pd(t_max);
+    size_t k = 0;
+    for (size_t i = 0; i < m; i += 2) {
+        /* near > t0 ? near : t0 is max_pd(near, t0); far < t1 ? far : t1 is min_pd(far, t1) */
+        __m128d t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nx + i), ox), vx), _mm_setzero_pd());
+        __m128d t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fx + i), ox), vx), widen), tmax);
+        t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(ny + i), oy), vy), t0);
+        t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fy + i), oy), vy), widen), t1);
+        t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nz + i), oz), vz), t0);
+        t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fz + i), oz), vz), widen), t1);
+        int hit = _mm_movemask_pd(_mm_cmple_pd(t0, t1));
+        if (!hit)
+            continue;
+        double e[2];
+        _mm_storeu_pd(e, t0);
+        for (int l = 0; l < 2; l++) {
+            if ((hit >> l & 1) && i + (size_t)l < bvh->n_ids) {
+                ids[k] = bvh->ids[i + (size_t)l];
+                t_entry[k] = e[l];
+                k++;
+            }
+        }
+    }
+    return k;
 }

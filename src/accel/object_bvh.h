@@ -30,4 +30,18 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
 
 size_t object_bvh_node_count(const object_bvh *bvh);
 
+/* Up to this many objects the tree is not walked: every object's box is
+ * tested in one loop (docs/performance.md has the crossover). */
+#define OBJECT_BVH_FLAT_MAX 16
+
+/* Whether the flat test below serves this hierarchy. */
+bool object_bvh_is_flat(const object_bvh *bvh);
+
+/* Flat hierarchies only: the ids whose boxes the segment (0, t_max) of r
+ * meets, in the tree's leaf order (the order object_bvh_occluded visits
+ * them), with the parameter where the ray enters each box. ids and t_entry
+ * hold OBJECT_BVH_FLAT_MAX entries; returns how many were written. */
+size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                  double *t_entry);
+
 #endif

@@ -45,6 +45,10 @@ bool aabb_intersect(const aabb *box, const ray *r, double t_min, double t_max, d
 
 /* Unit shapes. All return false and leave *hit untouched on a miss. */
 bool sphere_intersect(const ray *r, double t_max, shape_hit *hit);  /* radius 1 at the origin */
+/* The same hit without its uv (0, 0): two libm calls fewer for the rays
+ * that never look at them (shadows, candidates); sphere_uv adds them. */
+bool sphere_intersect_geometry(const ray *r, double t_max, shape_hit *hit);
+void sphere_uv(vec3 p, double *u, double *v);
 bool box_intersect(const ray *r, double t_max, shape_hit *hit);     /* the cube [-0.5,0.5]^3 */
 bool square_intersect(const ray *r, double t_max, shape_hit *hit);  /* [-0.5,0.5]^2 at z=0, uv = (x+0.5, y+0.5) */
 bool plane_intersect(const ray *r, double t_max, shape_hit *hit);   /* z=0, infinite, uv = (x, y) */

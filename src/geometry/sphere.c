@@ -18,7 +18,26 @@ aabb sphere_bounds(void)
 /* Surface parameters: u = phi/(2 pi) with phi = atan2(y,x) in [0, 2 pi),
  * v = theta/pi with theta the angle from +z: v = 0 at the north pole (0,0,1),
  * v = 1 at the south pole. */
+void sphere_uv(vec3 p, double *u_out, double *v_out)
+{
+    double phi = atan2(p.y, p.x);
+    if (phi < 0)
+        phi += 2 * PRISM_PI;
+    double z = p.z < -1 ? -1 : p.z > 1 ? 1 : p.z;
+    double u = phi / (2 * PRISM_PI);
+    *u_out = u >= 1 ? 0 : u; /* phi just below 2 pi can round u up to 1 */
+    *v_out = acos(z) / PRISM_PI;
+}
+
 bool sphere_intersect(const ray *r, double t_max, shape_hit *hit)
+{
+    if (!sphere_intersect_geometry(r, t_max, hit))
+        return false;
+    sphere_uv(hit->p, &hit->u, &hit->v);
+    return true;
+}
+
+bool sphere_intersect_geometry(const ray *r, double t_max, shape_hit *hit)
 {
     vec3 f = r->org, d = r->dir;
     /* a t^2 + 2 b t + c = 0 with the half coefficient b. */
@@ -61,17 +80,11 @@ bool sphere_intersect(const ray *r, double t_max, shape_hit *hit)
      * the sphere leaves only the few roundings of the normalization
      * (pbrt-v4: gamma(5) |p|). */
     p = v3_scale(p, 1.0 / len_p);
-    double phi = atan2(p.y, p.x);
-    if (phi < 0)
-        phi += 2 * PRISM_PI;
-    double z = p.z < -1 ? -1 : p.z > 1 ? 1 : p.z;
-    double u = phi / (2 * PRISM_PI);
     hit->t = t;
     hit->p = p;
     hit->p_err = v3_scale(v3_abs(p), gamma_n(5));
     hit->n = p; /* unit to a few ulps after the reprojection */
-    hit->u = u >= 1 ? 0 : u; /* phi just below 2 pi can round u up to 1 */
-    hit->v = acos(z) / PRISM_PI;
+    hit->u = hit->v = 0;
     hit->part = 0;
     return true;
 }

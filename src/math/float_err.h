@@ -7,6 +7,8 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 #include "vec3.h"
 
@@ -18,8 +20,21 @@ static inline double gamma_n(int n) { return (n * PRISM_MACHINE_EPS) / (1 - n * 
 /* The same bound for single-precision (mesh kernel) arithmetic. */
 static inline double gamma_nf(int n) { return (n * (double)PRISM_MACHINE_EPS_F) / (1 - n * (double)PRISM_MACHINE_EPS_F); }
 
-static inline double next_up(double v) { return nextafter(v, INFINITY); }
-static inline double next_down(double v) { return nextafter(v, -INFINITY); }
+/* nextafter(v, +-INFINITY) by the bit pattern (pbrt-v4 NextFloatUp): the
+ * same results, +-0 and infinities included, without a libm call. */
+static inline double next_up(double v)
+{
+    if (!(v < INFINITY))
+        return v; /* +inf, NaN */
+    if (v == 0)
+        return DBL_TRUE_MIN;
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    bits = v > 0 ? bits + 1 : bits - 1;
+    memcpy(&v, &bits, sizeof v);
+    return v;
+}
+static inline double next_down(double v) { return -next_up(-v); }
 
 /* Error box of p = o + t*d, computed in double, with o and d exact and t exact.
  * Each component: one multiply and one add, so gamma(2)*(|o| + |t d|). */

@@ -32,7 +32,7 @@ static double intersect_object(const scene *s, const object *o, const ray *wr, d
     ray r = xf_ray_to_object(&o->xf, wr);
     bool hit = false;
     switch (o->kind) {
-    case OBJ_SPHERE: hit = sphere_intersect(&r, t_max, &oh->sh); break;
+    case OBJ_SPHERE: hit = sphere_intersect_geometry(&r, t_max, &oh->sh); break; /* uv: closest_hit */
     case OBJ_BOX: hit = box_intersect(&r, t_max, &oh->sh); break;
     case OBJ_SQUARE: hit = square_intersect(&r, t_max, &oh->sh); break;
     case OBJ_PLANE: hit = plane_intersect(&r, t_max, &oh->sh); break;
@@ -146,7 +146,25 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
     c.s = s;
     c.course_ties = course_ties;
     c.stats = stats;
-    object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
+    if (object_bvh_is_flat(a->bvh)) {
+        /* Few objects: their boxes in one loop, then the objects near first
+         * (stable, so equal entries keep the tree's leaf order). */
+        uint32_t ids[OBJECT_BVH_FLAT_MAX];
+        double entry[OBJECT_BVH_FLAT_MAX];
+        size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
+        for (size_t i = 1; i < k; i++) {
+            uint32_t id = ids[i];
+            double e = entry[i];
+            size_t j = i;
+            for (; j > 0 && entry[j - 1] > e; j--)
+                ids[j] = ids[j - 1], entry[j] = entry[j - 1];
+            ids[j] = id, entry[j] = e;
+        }
+        for (size_t i = 0; i < k && entry[i] <= t_max; i++)
+            visit_closest(&c, ids[i], r, &t_max);
+    } else {
+        object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
+    }
     if (c.found)
         t_max = c.best_t;
     for (size_t i = 0; i < a->n_unbounded; i++) {
@@ -180,6 +198,8 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
         hit->ns = v3_normalize(xf_normal(&o->xf, course_cone_normal(o, sh->p)));
     hit->ns_turned = false;
     hit->u = sh->u, hit->v = sh->v;
+    if (o->kind == OBJ_SPHERE)
+        sphere_uv(sh->p, &hit->u, &hit->v);
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
     hit->part = sh->part;
@@ -246,6 +266,17 @@ static double safe_log(double kt) { return log(fmax(kt, 1e-300)); }
 
 static rgb rgb_pow(rgb k, double e) { return rgb_make(pow(k.r, e), pow(k.g, e), pow(k.b, e)); }
 
+/* k^n for the crossing counts of surface transmission: 1 and 2 by multiplying
+ * (what pow gives for them, without the call). */
+static rgb rgb_pow_crossings(rgb k, int n)
+{
+    if (n == 1)
+        return k;
+    if (n == 2)
+        return rgb_mul(k, k);
+    return rgb_pow(k, n);
+}
+
 /* Whether the object at hit point hit/normal is entered by the ray direction. */
 static bool entering(const ray *r, vec3 n_obj) { return v3_dot(r->dir, n_obj) < 0; }
 
@@ -309,7 +340,7 @@ static void tint_shape(shadow_ctx *c, const object *o, const material *m, const 
         int crossings;
         double inside_t;
         walk_torus(o, wr, segment_end(c, o, wr), first, &crossings, &inside_t);
-        c->trans = rgb_mul(c->trans, m->transmission == TRANSMIT_SURFACE ? rgb_pow(kt, crossings)
+        c->trans = rgb_mul(c->trans, m->transmission == TRANSMIT_SURFACE ? rgb_pow_crossings(kt, crossings)
                                                                          : rgb_pow(kt, inside_t * c->dir_len));
         return;
     }
@@ -323,7 +354,7 @@ static void tint_shape(shadow_ctx *c, const object *o, const material *m, const 
             if (intersect_object(c->s, o, &back, t_end - first->t, &oh, false) < INFINITY)
                 crossings = 2;
         }
-        c->trans = rgb_mul(c->trans, rgb_pow(kt, crossings));
+        c->trans = rgb_mul(c->trans, rgb_pow_crossings(kt, crossings));
         return;
     }
     /* kt^distance: a zero-thickness surface has no inside to absorb in. */
@@ -446,9 +477,19 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
     for (size_t i = 0; i < a->n_unbounded; i++)
         if (visit_shadow(&c, a->unbounded[i], r, t_max))
             return rgb_gray(0);
-    if (object_bvh_occluded(a->bvh, r, t_max, visit_shadow_leaf, &c))
+    if (object_bvh_is_flat(a->bvh)) {
+        uint32_t ids[OBJECT_BVH_FLAT_MAX];
+        double entry[OBJECT_BVH_FLAT_MAX];
+        size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
+        for (size_t i = 0; i < k; i++)
+            if (visit_shadow_leaf(&c, ids[i], r, t_max))
+                return rgb_gray(0);
+    } else if (object_bvh_occluded(a->bvh, r, t_max, visit_shadow_leaf, &c)) {
         return rgb_gray(0);
+    }
     rgb lt = c.log_trans;
+    if (lt.r == 0 && lt.g == 0 && lt.b == 0)
+        return c.trans; /* no kt^distance mesh was crossed: exp(0) = 1 */
     /* Clamp at 0: rounding in the entry/exit sums must not amplify light. */
     return rgb_mul(c.trans, rgb_make(exp(fmin(0, lt.r)), exp(fmin(0, lt.g)), exp(fmin(0, lt.b))));
 }

@@ -144,6 +144,19 @@ static rgb caustic_shadow(const scene *s, const ray *r, double t_max, trace_stat
     return rgb_gray(1);
 }
 
+/* max(R.V, 0)^n, the Phong lobe; pow only where its value can matter: it
+ * is 0 behind the lobe (n > 0) and unused without a specular colour (then
+ * any finite value gives the same sum, so skip it for n >= 0 up to where
+ * rounding of R.V just above 1 could still overflow). */
+static double phong_lobe(double rv, double n, bool specular)
+{
+    if (n > 0 && !(rv > 0))
+        return 0;
+    if (!specular && n >= 0 && n <= 1e6)
+        return 0;
+    return pow(rv > 0 ? rv : 0, n);
+}
+
 static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side, vec3 V,
                          double lambda)
 {
@@ -191,7 +204,7 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
             vec3 R = reflect_dir(v3_neg(Ldir), N);
             double rv = v3_dot(R, V);
-            double spec = pow(rv > 0 ? rv : 0, m->scalar[MAT_SHININESS]);
+            double spec = phong_lobe(rv, m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS]));
             rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
             rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
             L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));

@@ -34,7 +34,11 @@ rgb texture_lookup(const texture *t, double u, double v)
 {
     if (t->kind == TEX_CHECKER) {
         /* Parity of floor(u c) + floor(v c); fmod keeps huge or negative sums exact. */
-        double sum = floor(u * t->checks_per_unit) + floor(v * t->checks_per_unit);
+        double fu = floor(u * t->checks_per_unit), fv = floor(v * t->checks_per_unit);
+        double sum = fu + fv;
+        /* Below 2^53 the sum is an exact integer: its parity is a bit. */
+        if (fabs(sum) < 9007199254740992.0 && fabs(fu) < 9007199254740992.0 && fabs(fv) < 9007199254740992.0)
+            return (((int64_t)fu + (int64_t)fv) & 1) == 0 ? t->even : t->odd;
         return fmod(sum, 2.0) == 0 ? t->even : t->odd;
     }
     if (!t->texels || t->width <= 0 || t->height <= 0 || !isfinite(u) || !isfinite(v))

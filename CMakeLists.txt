@@ -32,6 +32,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
+# Image output beyond PNG: OpenEXR's C library (libopenexr-dev) and libjpeg (libjpeg-dev).
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(JPEG REQUIRED)
 
 # One static library per module, so that a module and its tests build alone.
 # Dependencies point one way: render -> scene -> accel, optics, io -> geometry -> math.
@@ -56,7 +59,7 @@ prism_module(math prism_base)
 prism_module(geometry prism_math)
 prism_module(optics prism_math)
 prism_module(accel prism_geometry Threads::Threads)
-prism_module(io prism_base PkgConfig::PNG)
+prism_module(io prism_base PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG)
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
@@ -106,7 +109,8 @@ target_include_directories(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/src/cli)
 target_compile_definitions(prism_cli PRIVATE PRISM_THREE_DIR="${PRISM_THREE_DIR}")
 target_link_libraries(prism_cli PRIVATE PkgConfig::CJSON PkgConfig::MHD)
 
-# cmake --install: bin/prism, lib/libprism.so*, include/prism.h, lib/pkgconfig/prism.pc.
+# cmake --install: bin/prism, lib/libprism.so*, include/prism.h, lib/pkgconfig/prism.pc,
+# share/man/man1/prism.1.
 # prism.pc finds the prefix from its own place, so an installed tree can move.
 file(RELATIVE_PATH PRISM_PC_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
 configure_file(${CMAKE_SOURCE_DIR}/prism.pc.in ${CMAKE_BINARY_DIR}/prism.pc @ONLY)
@@ -115,6 +119,7 @@ install(TARGETS prism prism_cli
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${CMAKE_BINARY_DIR}/prism.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+install(FILES ${CMAKE_SOURCE_DIR}/docs/prism.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 
 # Tests: tests/<module>/test_*.c, one executable and one ctest target each,
 # linked against that module's library. tests/cli/ links everything and is told
@@ -161,9 +166,11 @@ add_test(NAME test_install COMMAND sh ${CMAKE_SOURCE_DIR}/tests/install/install_
          ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} "${prism_example_flags}")
 set_tests_properties(test_install PROPERTIES TIMEOUT 300)
 
-if(TARGET test_trace_pixel)
-  target_link_libraries(test_trace_pixel PRIVATE PkgConfig::CJSON)
-endif()
+foreach(t test_trace_pixel test_info)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE PkgConfig::CJSON)
+  endif()
+endforeach()
 
 # The inspector's page in headless Chromium (skips, status 77, without it).
 find_program(PRISM_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -191,7 +198,8 @@ if(NOT PRISM_SANITIZE)
                                ${CMAKE_SOURCE_DIR}/tests ${STB_INCLUDE_DIR})
     target_compile_options(test_cancel_tsan PRIVATE -fsanitize=thread -g -O1)
     target_link_options(test_cancel_tsan PRIVATE -fsanitize=thread)
-    target_link_libraries(test_cancel_tsan PRIVATE PkgConfig::PNG PkgConfig::CMOCKA Threads::Threads m)
+    target_link_libraries(test_cancel_tsan PRIVATE PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG PkgConfig::CMOCKA
+                          Threads::Threads m)
     add_test(NAME test_cancel_tsan COMMAND test_cancel_tsan)
     set_tests_properties(test_cancel_tsan PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66"
                          TIMEOUT 300)

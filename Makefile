@@ -2,7 +2,7 @@
 # prism.png; `make test` builds and runs every test.
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
-DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev libpng-dev libstb-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin \
+DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev libpng-dev libstb-dev libopenexr-dev libjpeg-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin \
                   libcjson-dev libmicrohttpd-dev libjs-three chromium chromium-driver python3-selenium
 
 .PHONY: all deps build run test asan fuzz clean

@@ -32,7 +32,8 @@ typedef enum {
     PRISM_ERR_RANGE,       /* a number or size outside what is allowed */
     PRISM_ERR_NOMEM,       /* an allocation failed */
     PRISM_ERR_INVALID_ARG, /* a caller passed something meaningless */
-    PRISM_ERR_INTERRUPTED  /* the render was cancelled */
+    PRISM_ERR_INTERRUPTED, /* the render was cancelled */
+    PRISM_ERR_LIMIT        /* an input would take the scene past the memory limit (prism_set_memory_limit) */
 } prism_status;
 
 /* Where and why a call failed. line/col are 1-based, 0 when not applicable.
@@ -87,6 +88,7 @@ typedef struct {
     double eye[3], look[3], up[3];           /* the camera as the scene gives it (raw vectors) */
     double fov_deg;                          /* full vertical angle of the scene's frame */
     double aspect;                           /* width / height the scene asks for */
+    size_t n_spot_lights, n_beam_lights, n_area_lights; /* the other kinds of n_lights */
 } prism_scene_info;
 
 PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *info);
@@ -151,7 +153,8 @@ PRISM_API prism_status prism_render(const prism_scene *scene, const prism_render
                                     prism_image **out, prism_error *err);
 PRISM_API prism_image *prism_image_create(int width, int height);
 PRISM_API void prism_image_free(prism_image *img);
-/* Writes by extension: .png (sRGB, 8 bit), .ppm (sRGB, 8 bit), .pfm (linear float).
+/* Writes by extension: .png (sRGB, 8 bit), .ppm (sRGB, 8 bit), .pfm (linear
+ * float), .exr (OpenEXR, linear half RGB), .jpg/.jpeg (sRGB, quality 90).
  * compat_quantize: store floor(255*clamp(c)) without sRGB encoding, as the
  * course renderer does. The file appears whole or not at all (temp + rename). */
 PRISM_API prism_status prism_image_write(const prism_image *img, const char *path, int compat_quantize,
@@ -161,7 +164,9 @@ PRISM_API prism_status prism_image_write(const prism_image *img, const char *pat
 typedef enum {
     PRISM_FORMAT_PNG = 0, /* sRGB, 8 bit */
     PRISM_FORMAT_PPM,     /* binary P6, sRGB, 8 bit */
-    PRISM_FORMAT_PFM      /* linear float RGB, little endian */
+    PRISM_FORMAT_PFM,     /* linear float RGB, little endian */
+    PRISM_FORMAT_EXR,     /* OpenEXR: linear RGB, half (or float: exr_float), ZIP-compressed scan lines */
+    PRISM_FORMAT_JPEG     /* JFIF, sRGB, 8 bit (jpeg_quality) */
 } prism_image_format;
 
 /* The format of a path's extension ("out.PNG") or of a bare name ("pfm"),
@@ -176,6 +181,8 @@ PRISM_API int prism_image_format_known(const char *path);
 typedef struct {
     int format;          /* a prism_image_format, or -1: by the path's extension */
     int compat_quantize; /* 8-bit formats: floor(255*clamp(c)), no sRGB curve (the course's output) */
+    int jpeg_quality;    /* JPEG: 1..100; 0 = 90 (from 90 up the colour is not subsampled) */
+    int exr_float;       /* OpenEXR: 32-bit float channels (default 16-bit half) */
 } prism_image_write_options;
 
 /* format -1, everything else 0. */
@@ -341,6 +348,18 @@ PRISM_API size_t prism_scene_mesh_triangles(const prism_scene *scene, size_t i, 
 PRISM_API size_t prism_scene_light_count(const prism_scene *scene);
 PRISM_API int prism_scene_light(const prism_scene *scene, size_t i, prism_light_info *out);
 PRISM_API void prism_scene_camera(const prism_scene *scene, prism_camera_info *out);
+
+/* ---- memory ----------------------------------------------------------- */
+
+/* The memory budget of one scene's decoded textures and meshes together.
+ * Every load that adds to a scene (prism_scene_load, _load_ray_text,
+ * prism_scene_set_cubemap) counts against its scene's total; a texture that
+ * would pass the limit is refused from its header, before it is decoded, a
+ * mesh once parsed, with PRISM_ERR_LIMIT naming the file. Process-wide, read
+ * when a scene is created. 0 restores the default: 4 GiB, or half the
+ * physical memory when that is less. */
+PRISM_API void prism_set_memory_limit(size_t bytes);
+PRISM_API size_t prism_memory_limit(void);
 
 /* ---- threads ----------------------------------------------------------- */
 

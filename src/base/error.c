@@ -44,6 +44,7 @@ const char *prism_status_string(prism_status s)
     case PRISM_ERR_NOMEM: return "out of memory";
     case PRISM_ERR_INVALID_ARG: return "invalid argument";
     case PRISM_ERR_INTERRUPTED: return "interrupted";
+    case PRISM_ERR_LIMIT: return "over the memory limit";
     }
     return "unknown error";
 }

@@ -8,6 +8,7 @@
 #include <getopt.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,7 +41,10 @@ void cli_report(const prism_error *err)
     for (char *c = msg; *c; c++)
         if (*c == '\n')
             *c = ' ';
-    cli_error("%s", msg);
+    if (err->code == PRISM_ERR_LIMIT)
+        cli_error("%s (raise it with --memory-limit)", msg);
+    else
+        cli_error("%s", msg);
 }
 
 int cli_exit_status(prism_status st, int writing)
@@ -320,4 +324,33 @@ int cli_parse_int4(const char *value, void *target, const char **why)
     char tail;
     *why = "four whole numbers X0,Y0,X1,Y1";
     return sscanf(value, "%d,%d,%d,%d%c", &r[0], &r[1], &r[2], &r[3], &tail) == 4 ? 0 : -1;
+}
+
+int cli_parse_size(const char *value, void *target, const char **why)
+{
+    *why = "a size in bytes such as 4G, 512M or 65536 (K, M, G, T: powers of 1024)";
+    char *end;
+    errno = 0;
+    double v = strtod(value, &end);
+    if (end == value || !isfinite(v) || !(v > 0) || value[0] == '-' || value[0] == '+')
+        return -1;
+    double scale = 1;
+    const char *units = "KMGT";
+    const char *u = *end ? strchr(units, *end & ~0x20) : NULL;
+    if (u) {
+        for (const char *p = units; p <= u; p++)
+            scale *= 1024;
+        end++;
+        if ((*end | 0x20) == 'i')
+            end++;
+    }
+    if ((*end | 0x20) == 'b')
+        end++;
+    if (*end)
+        return -1;
+    double bytes = floor(v * scale);
+    if (!(bytes >= 1) || bytes >= 18446744073709551615.0 || bytes > (double)SIZE_MAX)
+        return -1;
+    *(size_t *)target = (size_t)bytes;
+    return 0;
 }

@@ -100,8 +100,11 @@ void cli_print_help(const cli_command *cmd, void *out /* FILE * */);
 /* A usage error: "prism: <message> (try 'prism CMD --help')"; returns 2. */
 int cli_usage_error(const cli_command *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
-/* Parsers for CLI_CUSTOM: "X,Y,Z" into double[3]; "X0,Y0,X1,Y1" into int[4]. */
+/* Parsers for CLI_CUSTOM: "X,Y,Z" into double[3]; "X0,Y0,X1,Y1" into int[4];
+ * a size in bytes ("4G", "512M", "1.5G", "65536"; K M G T are powers of
+ * 1024, an optional B or iB may follow) into size_t, at least 1. */
 int cli_parse_vec3(const char *value, void *target, const char **why);
 int cli_parse_int4(const char *value, void *target, const char **why);
+int cli_parse_size(const char *value, void *target, const char **why);
 
 #endif

@@ -59,33 +59,6 @@ static void show_progress(void *user, int done, int total)
     fflush(stderr);
 }
 
-/* The image size: given, or derived from the scene's aspect ratio (width
- * alone or height alone keeps the scene's shape). Returns 0, or 2 after
- * printing why the size is impossible. */
-static int image_size(const prism_scene *scene, int builtin, int *width, int *height)
-{
-    double aspect = prism_scene_aspect(scene);
-    if (!(aspect > 0) || !isfinite(aspect))
-        aspect = 1;
-    /* Sizes derived from the aspect ratio are checked in double before they
-     * become ints: an absurd ratio is an error, not an overflow. */
-    double w = *width, h = *height;
-    if (!w && !h)
-        w = builtin ? 1280 : 512;
-    if (!w)
-        w = floor(h * aspect + 0.5);
-    if (!h)
-        h = floor(w / aspect + 0.5);
-    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
-        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
-                  "(use --width and --height)", aspect, w, h);
-        return CLI_EXIT_USAGE;
-    }
-    *width = (int)w;
-    *height = (int)h;
-    return 0;
-}
-
 /* What a user would want to know before looking at a black picture. */
 /* Stratified sampling takes a square number of samples: another --spp is
  * rounded to the nearest square, and --compat takes one ray per pixel. Both
@@ -122,10 +95,16 @@ static const char render_details[] =
     "and light, or - for a .ray scene on standard input. Without SCENE the built-in\n"
     "Whitted scene is rendered.\n"
     "\n"
-    "FILE's extension (.png .ppm .pfm) or --format chooses the format; - is standard\n"
-    "output (PNG unless --format says otherwise). FILE is checked before the scene is\n"
-    "read: a missing directory, a directory, a place where no file can be created or\n"
-    "an unknown extension is refused at once. FILE appears whole or not at all.\n"
+    "FILE's extension or --format chooses the format: .png, .ppm and .jpg/.jpeg\n"
+    "hold 8-bit sRGB, .pfm linear float RGB, .exr (OpenEXR) linear half RGB, or\n"
+    "float with --float. - is standard output (PNG unless --format says otherwise).\n"
+    "FILE is checked before the scene is read: a missing directory, a directory, a\n"
+    "place where no file can be created, an unknown extension or an option for\n"
+    "another format is refused at once. FILE appears whole or not at all.\n"
+    "\n"
+    "SIZE (--memory-limit) is bytes with an optional K, M, G or T (powers of 1024):\n"
+    "the budget for all decoded textures and meshes of the scene together (default\n"
+    "4G, or half the physical memory when that is less).\n"
     "\n"
     "Exit status: 0 written, 1 the machine failed (disk full, out of memory),\n"
     "2 bad options or bad input, 130 interrupted (an existing FILE is kept).\n";
@@ -135,12 +114,15 @@ int cmd_render(int argc, char **argv)
     const char *out_path = NULL, *cubemap = NULL, *format = NULL;
     prism_render_options opt;
     prism_render_options_default(&opt);
-    int width = 0, height = 0, quiet = 0;
+    int width = 0, height = 0, quiet = 0, quality = 0, exr_float = 0;
+    size_t memory_limit = 0;
     /* Camera overrides: NaN until given (the parsers accept finite numbers only). */
     prism_view view = {0, 0, 0, 0, {NAN, 0, 0}, {NAN, 0, 0}, {NAN, 0, 0}, NAN};
     const cli_option options[] = {
         CLI_STRING("output", 'o', "FILE", &out_path, "output image (default: SCENE's name with .png, or prism.png)"),
-        CLI_STRING("format", 'f', "FMT", &format, "png, ppm or pfm, whatever FILE's extension says"),
+        CLI_STRING("format", 'f', "FMT", &format, "png, ppm, pfm, exr or jpeg, whatever FILE's extension says"),
+        CLI_INT("quality", 0, "N", &quality, 1, 100, "JPEG quality (default 90)"),
+        CLI_FLAG("float", 0, &exr_float, "OpenEXR: 32-bit float channels (default 16-bit half)"),
         CLI_INT("width", 'w', "W", &width, 1, 65536, "image width (default 1280 built-in, 512 scene files)"),
         CLI_INT("height", 'H', "H", &height, 1, 65536, "image height (default: W / the scene's aspect ratio)"),
         CLI_INT("spp", 's', "N", &opt.spp, 1, 65536, "samples per pixel, stratified (default 1)"),
@@ -162,6 +144,8 @@ int cmd_render(int argc, char **argv)
         CLI_INT("passes", 0, "N", &opt.passes, 1, 1000000, "photon passes (default 32)"),
         CLI_POSITIVE("radius", 0, "R", &opt.radius, "starting gather radius in scene units (default: from the scene's size)"),
         CLI_POSITIVE("time", 0, "S", &opt.time_limit, "stop photon passes after S seconds (the last whole pass)"),
+        CLI_CUSTOM("memory-limit", 0, "SIZE", &memory_limit, cli_parse_size,
+                   "budget for decoded textures and meshes together (default 4G)"),
         CLI_FLAG("quiet", 'q', &quiet, "no progress bar and no closing line"),
         CLI_END,
     };
@@ -179,8 +163,9 @@ int cmd_render(int argc, char **argv)
     if (!out_path)
         out_path = output_default_name(scene_path, default_out, sizeof default_out);
     output_target out;
-    if ((status = output_check(&cmd, out_path, format, &out)) != 0)
+    if ((status = output_check(&cmd, out_path, format, quality, exr_float, &out)) != 0)
         return status;
+    prism_set_memory_limit(memory_limit);
 
     prism_error err = {0};
     prism_scene *scene = NULL;
@@ -207,7 +192,7 @@ int cmd_render(int argc, char **argv)
     }
     if (!mpi_requested())
         warn_about_scene(scene, scene_path);
-    if ((status = image_size(scene, !scene_path, &width, &height)) != 0) {
+    if ((status = output_image_size(scene, !scene_path, &width, &height)) != 0) {
         prism_scene_free(scene);
         return status;
     }
@@ -229,7 +214,9 @@ int cmd_render(int argc, char **argv)
     opt.cancel = &g_cancel;
 
     if (mpi_requested()) {
-        int rc = mpi_render(scene, &opt, out_path, quiet);
+        prism_image_write_options wo;
+        output_write_options(&out, &opt, &wo);
+        int rc = mpi_render(scene, &opt, &wo, out_path, quiet);
         prism_scene_free(scene);
         return rc;
     }

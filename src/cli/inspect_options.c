@@ -1,8 +1,8 @@
 /* inspect_options.c - render options for the inspector's commands
  * (inspect_options.h). */
 #include "inspect_options.h"
+#include "output.h"
 
-#include <math.h>
 #include <string.h>
 
 void inspect_options_default(inspect_options *io)
@@ -27,23 +27,12 @@ prism_status inspect_load_scene(const char *path, const inspect_options *io, pri
 int inspect_render_options(const prism_scene *scene, const inspect_options *io, prism_render_options *opt)
 {
     prism_render_options_default(opt);
-    double aspect = prism_scene_aspect(scene);
-    if (!(aspect > 0) || !isfinite(aspect))
-        aspect = 1;
-    double w = io->width, h = io->height;
-    if (!w && !h)
-        w = 512;
-    if (!w)
-        w = floor(h * aspect + 0.5);
-    if (!h)
-        h = floor(w / aspect + 0.5);
-    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
-        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
-                  "(use --width and --height)", aspect, w, h);
-        return CLI_EXIT_USAGE;
-    }
-    opt->width = (int)w;
-    opt->height = (int)h;
+    int width = io->width, height = io->height;
+    int status = output_image_size(scene, 0, &width, &height);
+    if (status)
+        return status;
+    opt->width = width;
+    opt->height = height;
     opt->spp = io->spp;
     opt->max_depth = io->depth;
     opt->compat = io->compat;

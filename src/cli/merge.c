@@ -107,11 +107,15 @@ static prism_status write_sidecar(const char *path, const part_info *p, prism_er
     return st;
 }
 
-prism_status region_write(const prism_image *img, const prism_render_options *opt, const char *path,
-                          prism_error *err)
+prism_status region_write(const prism_image *img, const prism_render_options *opt,
+                          const prism_image_write_options *wo, const char *path, prism_error *err)
 {
-    if (!region_is_set(opt) || !has_pfm_extension(path))
-        return prism_image_write(img, path, opt->compat, err);
+    if (!region_is_set(opt) || !has_pfm_extension(path)) {
+        prism_image_write_options defaults;
+        prism_image_write_options_default(&defaults);
+        defaults.compat_quantize = opt->compat;
+        return prism_image_write_with(img, path, wo ? wo : &defaults, err);
+    }
     part_info p = {opt->width,     opt->height,       opt->region[0],        opt->region[1],
                    opt->region[2], opt->region[3],    opt->spp,              opt->max_depth,
                    opt->compat ? 1 : 0, opt->min_weight, opt->spectral ? 1 : 0, opt->n_wavelengths,
@@ -323,7 +327,7 @@ int cmd_merge(int argc, char **argv)
 {
     const char *out_path = NULL;
     const cli_option options[] = {
-        CLI_STRING("output", 'o', "FILE", &out_path, "the merged image (.png .ppm .pfm), required"),
+        CLI_STRING("output", 'o', "FILE", &out_path, "the merged image (.png .ppm .pfm .exr .jpg), required"),
         CLI_END,
     };
     const cli_command cmd = {
@@ -339,7 +343,7 @@ int cmd_merge(int argc, char **argv)
     if (!out_path)
         return cli_usage_error(&cmd, "-o FILE is required: where to write the merged image");
     output_target out;
-    if ((status = output_check(&cmd, out_path, NULL, &out)) != 0)
+    if ((status = output_check(&cmd, out_path, NULL, 0, 0, &out)) != 0)
         return status;
     if (out.is_stream)
         return cli_usage_error(&cmd, "merge writes a file; '%s' is not one", out_path);

@@ -26,9 +26,10 @@ static int launcher_job_size(void)
 
 int mpi_requested(void) { return launcher_job_size() > 1; }
 
-int mpi_render(const prism_scene *scene, const prism_render_options *opt, const char *out_path, int quiet)
+int mpi_render(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
+               const char *out_path, int quiet)
 {
-    (void)scene, (void)opt, (void)out_path, (void)quiet;
+    (void)scene, (void)opt, (void)wo, (void)out_path, (void)quiet;
     fprintf(stderr, "prism: started as one of %d MPI processes, but this prism was built without MPI.\n"
                     "prism: install MPI and rebuild, e.g. 'apt-get install libopenmpi-dev openmpi-bin', then\n"
                     "prism: re-run cmake and the build; or split the frame with --region and 'prism merge'.\n",
@@ -422,8 +423,8 @@ static void shuffle(int *v, int n, uint64_t seed)
     }
 }
 
-static int run_master(const prism_scene *scene, const prism_render_options *opt, const char *out_path, int quiet,
-                      const rank_hello *hello, int n_ranks)
+static int run_master(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
+                      const char *out_path, int quiet, const rank_hello *hello, int n_ranks)
 {
     const double timeout = env_double("PRISM_MPI_TIMEOUT", DEFAULT_TIMEOUT);
     const double t_start = now_seconds();
@@ -565,7 +566,7 @@ static int run_master(const prism_scene *scene, const prism_render_options *opt,
     MPI_Wait(&req, MPI_STATUS_IGNORE);
     engine_stop(&e);
     prism_error err = {0};
-    prism_status st = region_write(m.img, opt, out_path, &err);
+    prism_status st = region_write(m.img, opt, wo, out_path, &err);
     int code = 0;
     if (st != PRISM_OK) {
         char msg[1200];
@@ -734,7 +735,8 @@ static void fill_hello(rank_hello *h, int ok, int threads, const char *msg)
 
 int mpi_requested(void) { return launcher_job_size() >= 1; }
 
-int mpi_render(const prism_scene *scene, const prism_render_options *opt, const char *out_path, int quiet)
+int mpi_render(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
+               const char *out_path, int quiet)
 {
     int rank = 0, size = 1;
     if (join_job(&rank, &size) != 0)
@@ -749,7 +751,7 @@ int mpi_render(const prism_scene *scene, const prism_render_options *opt, const 
     if (!hello_round(rank, size, &mine, all))
         code = 2;
     else if (rank == 0)
-        code = run_master(scene, opt, out_path, quiet, all, size);
+        code = run_master(scene, opt, wo, out_path, quiet, all, size);
     else
         code = run_worker(scene, opt, rank, mine.host, mine.threads);
     free(all);

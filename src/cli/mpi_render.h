@@ -14,11 +14,12 @@
 int mpi_requested(void);
 
 /* Renders opt's frame (or opt->region of it) across the job and, on rank 0,
- * writes it to out_path (a region as a mergeable part, see merge.h). Every
+ * writes it to out_path with wo (a region as a mergeable part, see merge.h). Every
  * rank must call it with the same scene file and options. Returns the exit
  * status: 0, 1 runtime failure (a rank died or went silent, I/O), 2 bad input
  * or no MPI, 130 interrupted. Nothing is written unless the whole frame is done. */
-int mpi_render(const prism_scene *scene, const prism_render_options *opt, const char *out_path, int quiet);
+int mpi_render(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
+               const char *out_path, int quiet);
 
 /* For a rank whose scene failed to load (msg says why): joins the job just to
  * let rank 0 report every such rank (host, message) once, then returns 2.

@@ -5,6 +5,7 @@
 #include "output.h"
 
 #include <errno.h>
+#include <math.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,6 +14,33 @@
 #include <unistd.h>
 
 #include "merge.h"
+
+/* The image size: given, or derived from the scene's aspect ratio (width
+ * alone or height alone keeps the scene's shape). Returns 0, or 2 after
+ * printing why the size is impossible. */
+int output_image_size(const prism_scene *scene, int builtin, int *width, int *height)
+{
+    double aspect = prism_scene_aspect(scene);
+    if (!(aspect > 0) || !isfinite(aspect))
+        aspect = 1;
+    /* Sizes derived from the aspect ratio are checked in double before they
+     * become ints: an absurd ratio is an error, not an overflow. */
+    double w = *width, h = *height;
+    if (!w && !h)
+        w = builtin ? 1280 : 512;
+    if (!w)
+        w = floor(h * aspect + 0.5);
+    if (!h)
+        h = floor(w / aspect + 0.5);
+    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
+        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
+                  "(use --width and --height)", aspect, w, h);
+        return CLI_EXIT_USAGE;
+    }
+    *width = (int)w;
+    *height = (int)h;
+    return 0;
+}
 
 const char *output_default_name(const char *scene_path, char *buf, size_t size)
 {
@@ -96,15 +124,30 @@ int output_check_file(const char *path, int *is_stream)
     return status;
 }
 
-int output_check(const cli_command *cmd, const char *path, const char *format_name, output_target *out)
+/* The encoder settings against the chosen format. */
+static int check_settings(const cli_command *cmd, const output_target *out)
+{
+    if (out->jpeg_quality && out->format != PRISM_FORMAT_JPEG)
+        return cli_usage_error(cmd, "--quality applies to JPEG output (.jpg, --format jpeg) only, not to %s",
+                               prism_image_format_name(out->format));
+    if (out->exr_float && out->format != PRISM_FORMAT_EXR)
+        return cli_usage_error(cmd, "--float applies to OpenEXR output (.exr, --format exr) only, not to %s",
+                               prism_image_format_name(out->format));
+    return 0;
+}
+
+int output_check(const cli_command *cmd, const char *path, const char *format_name, int jpeg_quality, int exr_float,
+                 output_target *out)
 {
     memset(out, 0, sizeof *out);
     out->path = path;
+    out->jpeg_quality = jpeg_quality;
+    out->exr_float = exr_float;
     out->is_stdout = !strcmp(path, "-");
     if (format_name) {
         out->format = prism_image_format_from_name(format_name);
         if (out->format < 0 || strchr(format_name, '.'))
-            return cli_usage_error(cmd, "unknown image format '%s' (use png, ppm or pfm)", format_name);
+            return cli_usage_error(cmd, "unknown image format '%s' (use png, ppm, pfm, exr or jpeg)", format_name);
     } else {
         out->format = out->is_stdout ? PRISM_FORMAT_PNG : prism_image_format_from_name(path);
     }
@@ -114,7 +157,7 @@ int output_check(const cli_command *cmd, const char *path, const char *format_na
             cli_error("will not write a binary image to a terminal; redirect standard output or use -o FILE");
             return CLI_EXIT_USAGE;
         }
-        return 0;
+        return check_settings(cmd, out);
     }
     int status = output_check_file(path, &out->is_stream);
     if (status)
@@ -123,23 +166,31 @@ int output_check(const cli_command *cmd, const char *path, const char *format_na
         const char *dot = strrchr(path, '.');
         const char *slash = strrchr(path, '/');
         if (dot && (!slash || dot > slash))
-            return cli_usage_error(cmd, "%s: unknown image format '%s' (use .png, .ppm or .pfm, or --format)", path,
+            return cli_usage_error(cmd, "%s: unknown image format '%s' (use .png, .ppm, .pfm, .exr or .jpg, or --format)",
+                                   path,
                                    dot);
-        return cli_usage_error(cmd, "%s: no extension to choose the image format by (use .png, .ppm or .pfm, "
-                               "or --format)", path);
+        return cli_usage_error(cmd, "%s: no extension to choose the image format by (use .png, .ppm, .pfm, .exr "
+                               "or .jpg, or --format)", path);
     }
     if (out->format < 0)
         out->format = PRISM_FORMAT_PNG;
-    return 0;
+    return check_settings(cmd, out);
+}
+
+void output_write_options(const output_target *out, const prism_render_options *opt, prism_image_write_options *wo)
+{
+    prism_image_write_options_default(wo);
+    wo->format = out->format;
+    wo->compat_quantize = opt->compat;
+    wo->jpeg_quality = out->jpeg_quality;
+    wo->exr_float = out->exr_float;
 }
 
 prism_status output_write(const output_target *out, const prism_image *img, const prism_render_options *opt,
                           prism_error *err)
 {
     prism_image_write_options wo;
-    prism_image_write_options_default(&wo);
-    wo.format = out->format;
-    wo.compat_quantize = opt->compat;
+    output_write_options(out, opt, &wo);
     if (out->is_stdout)
         return prism_image_write_stream(img, stdout, "standard output", &wo, err);
     if (out->is_stream) {
@@ -160,7 +211,7 @@ prism_status output_write(const output_target *out, const prism_image *img, cons
     }
     if (region_is_set(opt) && out->format == PRISM_FORMAT_PFM &&
         prism_image_format_from_name(out->path) == PRISM_FORMAT_PFM)
-        return region_write(img, opt, out->path, err);
+        return region_write(img, opt, &wo, out->path, err);
     return prism_image_write_with(img, out->path, &wo, err);
 }
 

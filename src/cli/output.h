@@ -15,7 +15,14 @@ typedef struct {
     int format;       /* prism_image_format */
     int is_stream;    /* standard output, a FIFO or a device: written in place, not through a temporary file */
     int is_stdout;
+    int jpeg_quality; /* 0: the default (90) */
+    int exr_float;    /* OpenEXR: float channels, not half */
 } output_target;
+
+/* The image size for a scene: width and height as given (0: not given), the
+ * missing one from the scene's aspect ratio; neither: 1280 wide for the
+ * built-in scene, 512 for scene files. Returns 0, or 2 after one line. */
+int output_image_size(const prism_scene *scene, int builtin, int *width, int *height);
 
 /* The default output for a scene: its file name with .png in the working
  * directory ("scenes/box.ray" -> "box.png"); "prism.png" without a scene or
@@ -30,8 +37,14 @@ int output_check_file(const char *path, int *is_stream);
 
 /* output_check_file plus the image format: format_name ("png", ...) or
  * path's extension; "-" is standard output (PNG by default, never a
- * terminal). Returns 0 with *out filled, or 2 after one line. */
-int output_check(const cli_command *cmd, const char *path, const char *format_name, output_target *out);
+ * terminal). The encoder settings must suit the format: a quality (> 0) only
+ * for JPEG, exr_float only for OpenEXR. Returns 0 with *out filled, or 2
+ * after one line. */
+int output_check(const cli_command *cmd, const char *path, const char *format_name, int jpeg_quality, int exr_float,
+                 output_target *out);
+
+/* The write options of a checked target for a render with opt. */
+void output_write_options(const output_target *out, const prism_render_options *opt, prism_image_write_options *wo);
 
 /* Writes a render (a region part with its record when opt->region is set
  * and the target is a .pfm file). */

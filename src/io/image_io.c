@@ -1,5 +1,5 @@
-/* image_io.c - writing frames (PNG via libpng, binary PPM, PFM) and reading
- * PFM back. Every write goes to a temporary file in the target's directory
+/* image_io.c - writing frames (PNG via libpng, binary PPM, PFM; OpenEXR and
+ * JPEG in image_exr.c and image_jpeg.c) and reading PFM back. Every write goes to a temporary file in the target's directory
  * and is renamed into place, so a failed or interrupted write never leaves a
  * truncated image. Encoding from linear radiance to 8 bits is here too. */
 #include <errno.h>
@@ -136,6 +136,8 @@ static void encode_row(const prism_image *img, int y, int compat, unsigned char 
         row[i] = srgb_code(src[i]);
 }
 
+void image_encode_row(const prism_image *img, int y, int compat, unsigned char *row) { encode_row(img, y, compat, row); }
+
 static const char *extension(const char *path)
 {
     const char *dot = strrchr(path, '.');
@@ -152,11 +154,8 @@ static int ext_is(const char *ext, const char *want)
 }
 
 /* Where a write stands: the first failing write's errno, kept before any
- * later call can overwrite errno. */
-typedef struct {
-    FILE *fp;
-    int failed_errno; /* 0 while every write succeeded */
-} sink;
+ * later call can overwrite errno (image_io.h). */
+typedef image_sink sink;
 
 static void sink_write(sink *k, const void *data, size_t n)
 {
@@ -166,6 +165,8 @@ static void sink_write(sink *k, const void *data, size_t n)
     if (fwrite(data, 1, n, k->fp) != n)
         k->failed_errno = errno ? errno : EIO;
 }
+
+void image_sink_write(image_sink *k, const void *data, size_t n) { sink_write(k, data, n); }
 
 static void sink_printf(sink *k, const char *fmt, int a, int b)
 {
@@ -265,7 +266,7 @@ static prism_status write_pfm(sink *k, const prism_image *img)
     return PRISM_OK;
 }
 
-static const char *const format_names[] = {"png", "ppm", "pfm"};
+static const char *const format_names[] = {"png", "ppm", "pfm", "exr", "jpeg"};
 enum { N_FORMATS = sizeof format_names / sizeof format_names[0] };
 
 int prism_image_format_from_name(const char *path_or_name)
@@ -276,7 +277,7 @@ int prism_image_format_from_name(const char *path_or_name)
     for (int f = 0; f < N_FORMATS; f++)
         if (ext_is(ext, format_names[f]))
             return f;
-    return -1;
+    return ext_is(ext, "jpg") ? PRISM_FORMAT_JPEG : -1;
 }
 
 const char *prism_image_format_name(int format)
@@ -301,10 +302,18 @@ prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const ch
         name = "(stream)";
     if (wo->format < 0 || wo->format >= N_FORMATS)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "unknown image format %d", wo->format);
+    if (wo->jpeg_quality < 0 || wo->jpeg_quality > 100)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "JPEG quality %d is outside 1..100",
+                               wo->jpeg_quality);
     sink k = {fp, 0};
-    prism_status st = wo->format == PRISM_FORMAT_PNG   ? write_png(&k, img, wo->compat_quantize, err, name)
-                      : wo->format == PRISM_FORMAT_PPM ? write_ppm(&k, img, wo->compat_quantize, err, name)
-                                                       : write_pfm(&k, img);
+    prism_status st;
+    switch (wo->format) {
+    case PRISM_FORMAT_PNG: st = write_png(&k, img, wo->compat_quantize, err, name); break;
+    case PRISM_FORMAT_PPM: st = write_ppm(&k, img, wo->compat_quantize, err, name); break;
+    case PRISM_FORMAT_PFM: st = write_pfm(&k, img); break;
+    case PRISM_FORMAT_EXR: st = image_write_exr(&k, img, wo->exr_float, name, err); break;
+    default: st = image_write_jpeg(&k, img, wo->compat_quantize, wo->jpeg_quality ? wo->jpeg_quality : 90, name, err);
+    }
     if (st == PRISM_OK && !k.failed_errno && fflush(fp) != 0)
         k.failed_errno = errno ? errno : EIO;
     if (st == PRISM_OK && k.failed_errno)
@@ -322,7 +331,7 @@ prism_status prism_image_write_with(const prism_image *img, const char *path, co
         o.format = prism_image_format_from_name(path);
     if (o.format < 0 || o.format >= N_FORMATS)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0,
-                               "unknown image format '.%s' (use .png, .ppm or .pfm)", extension(path));
+                               "unknown image format '.%s' (use .png, .ppm, .pfm, .exr or .jpg)", extension(path));
     size_t n = strlen(path) + 32;
     char *tmp = malloc(n);
     if (!tmp)

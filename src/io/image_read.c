@@ -142,7 +142,8 @@ static prism_status check_container(const char *path, unsigned char *d, size_t *
     return PRISM_OK;
 }
 
-prism_status image_read_rgb(const char *path, int *width, int *height, float **texels_out, prism_error *err)
+prism_status image_read_rgb(const char *path, memory_budget *budget, int *width, int *height, float **texels_out,
+                            prism_error *err)
 {
     *width = *height = 0;
     *texels_out = NULL;
@@ -177,16 +178,26 @@ prism_status image_read_rgb(const char *path, int *width, int *height, float **t
                         "expected a texture of at most %d x %d and %zu texels that its %zu bytes can hold, found "
                         "%d x %d", IMAGE_MAX_SIDE, IMAGE_MAX_SIDE, IMAGE_MAX_TEXELS, size, w, h);
     }
+    size_t bytes = (size_t)w * (size_t)h * 3 * sizeof(float);
+    char what[64];
+    snprintf(what, sizeof what, "a %d x %d texture", w, h);
+    if ((st = memory_budget_take(budget, bytes, path, what, err)) != PRISM_OK) {
+        free(file);
+        return st;
+    }
     int is16 = stbi_is_16_bit_from_memory(file, (int)size);
     void *data = is16 ? (void *)stbi_load_16_from_memory(file, (int)size, &w, &h, &comp, 3)
                       : (void *)stbi_load_from_memory(file, (int)size, &w, &h, &comp, 3);
     free(file);
-    if (!data)
+    if (!data) {
+        memory_budget_give(budget, bytes);
         return image_error(err, PRISM_ERR_IO, path, "cannot decode image: %s", stb_reason());
+    }
     size_t n = (size_t)w * (size_t)h * 3;
     float *texels = malloc(n * sizeof *texels);
     if (!texels) {
         stbi_image_free(data);
+        memory_budget_give(budget, bytes);
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory for a %d x %d texture", w, h);
     }
     if (is16) {

@@ -26,6 +26,8 @@ static bool texture_map(parser *p, int *id)
     prism_error terr;
     memset(&terr, 0, sizeof terr);
     *id = texture_cache_load(&p->tex, p->s, path, &terr);
+    if (*id < 0 && terr.code == PRISM_ERR_LIMIT)
+        return rp_error_at(p, terr.code, at.line, at.col, "texture \"%s\": %s", rel, terr.msg);
     if (*id < 0)
         return rp_error_at(p, terr.code, at.line, at.col, "expected a readable PNG or BMP texture, found \"%s\" (%s)",
                         rel, terr.msg);

@@ -244,6 +244,7 @@ static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const 
 {
     mesh *me = NULL;
     size_t nv;
+    bool from_file = d->file_mesh != NULL; /* its memory was taken when it was read */
     if (d->file_mesh) {
         me = d->file_mesh;
         d->file_mesh = NULL;
@@ -359,6 +360,12 @@ static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const 
             me->vertex_material[i] = (uint32_t)id;
         }
     }
+    prism_error berr;
+    memset(&berr, 0, sizeof berr);
+    if (!from_file && scene_take_mesh_memory(p->s, me, p->file, &berr) != PRISM_OK) {
+        mesh_free(me);
+        return rp_error_at(p, PRISM_ERR_LIMIT, p->tok.line, p->tok.col, "this trimesh: %s", berr.msg);
+    }
     int mi = scene_add_mesh(p->s, me);
     if (mi < 0) {
         mesh_free(me);
@@ -388,6 +395,12 @@ static bool trimesh_file(parser *p, trimesh_data *d)
         return rp_error_at(p, merr.code ? merr.code : PRISM_ERR_IO, at.line, at.col,
                         "expected a readable PLY or OBJ mesh, found \"%s\" (%s%s)", rel, merr.msg, where);
     }
+    if (scene_take_mesh_memory(p->s, me, path, &merr) != PRISM_OK) {
+        mesh_free(me);
+        return rp_error_at(p, PRISM_ERR_LIMIT, at.line, at.col, "mesh \"%s\": %s", rel, merr.msg);
+    }
+    if (d->file_mesh)
+        memory_budget_give(&p->s->budget, mesh_memory_bytes(d->file_mesh));
     mesh_free(d->file_mesh);
     d->file_mesh = me;
     return true;

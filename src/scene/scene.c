@@ -37,6 +37,7 @@ scene *scene_create(void)
     s->camera.aspect = 1;
     for (int i = 0; i < 6; i++)
         s->cubemap[i] = -1;
+    s->budget = memory_budget_make();
     return s;
 }
 
@@ -103,6 +104,19 @@ int scene_add_light(scene *s, const light *l)
 int scene_add_object(scene *s, const object *o) { SCENE_ADD(objects, n_objects, cap_objects, o); }
 int scene_add_texture(scene *s, texture *t) { SCENE_ADD(textures, n_textures, cap_textures, t); }
 int scene_add_mesh(scene *s, mesh *m) { SCENE_ADD(meshes, n_meshes, cap_meshes, &m); }
+
+size_t mesh_memory_bytes(const mesh *m)
+{
+    size_t per_vertex = 3 + (m->normals ? 3 : 0) + (m->uvs ? 2 : 0) + (m->vertex_material ? 1 : 0);
+    return m->n_vertices * per_vertex * 4 + m->n_triangles * 3 * sizeof(uint32_t);
+}
+
+prism_status scene_take_mesh_memory(scene *s, const mesh *m, const char *path, prism_error *err)
+{
+    char what[64];
+    snprintf(what, sizeof what, "a mesh of %zu triangles", m->n_triangles);
+    return memory_budget_take(&s->budget, mesh_memory_bytes(m), path, what, err);
+}
 
 
 

@@ -11,6 +11,7 @@
 
 #include "prism.h"
 #include "../base/error.h"
+#include "../base/memory_budget.h"
 #include "../math/color.h"
 #include "../math/transform.h"
 #include "../optics/dispersion.h"
@@ -145,6 +146,7 @@ struct prism_scene {
     struct rain_medium *media; size_t n_media, cap_media;
     struct droplet_phase **phase_cache; size_t n_phase_cache;
     size_t n_lights_prepared;
+    memory_budget budget; /* decoded textures and meshes, against prism_memory_limit() */
 };
 
 typedef struct prism_scene scene;
@@ -159,6 +161,10 @@ int scene_add_material(scene *s, const material *m);
 int scene_add_light(scene *s, const light *l); /* an area light also adds its disk object */
 int scene_add_object(scene *s, const object *o);
 int scene_add_mesh(scene *s, mesh *m);        /* takes ownership */
+/* The bytes of a mesh's arrays, and taking them from s's budget for the file
+ * path (PRISM_ERR_LIMIT with err filled when they do not fit). */
+size_t mesh_memory_bytes(const mesh *m);
+prism_status scene_take_mesh_memory(scene *s, const mesh *m, const char *path, prism_error *err);
 int scene_add_texture(scene *s, texture *t);  /* takes ownership of t->texels */
 
 /* Builds acceleration structures after the last add; calling it again after

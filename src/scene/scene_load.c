@@ -55,6 +55,11 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
         mesh_free(me);
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory");
     }
+    if ((st = scene_take_mesh_memory(s, me, path, err)) != PRISM_OK) {
+        mesh_free(me);
+        scene_free(s);
+        return st;
+    }
     const double fov = 40;
     /* Distance at which the bounding sphere fills the vertical field of view, plus 10%. */
     double dist = 1.1 * r / sin(0.5 * fov * M_PI / 180);

@@ -10,6 +10,9 @@
 const char *prism_object_kind_name(int kind)
 {
     const char *name = kind >= 0 && kind < PRISM_MAX_OBJECT_KINDS ? object_kind_name((object_kind)kind) : "";
+    /* Kinds the ray tree leaves unnamed (object_kind_name) still have a name here. */
+    if (!name[0])
+        name = kind == OBJ_TORUS ? "torus" : kind == OBJ_QUADRIC ? "quadric" : kind == OBJ_DISK ? "disk" : "";
     return name[0] ? name : "object";
 }
 
@@ -36,17 +39,20 @@ void prism_scene_get_info(const prism_scene *s, prism_scene_info *info)
             info->n_point_lights++;
         else if (s->lights[i].kind == LIGHT_DIRECTIONAL)
             info->n_directional_lights++;
+        else if (s->lights[i].kind == LIGHT_SPOT)
+            info->n_spot_lights++;
+        else if (s->lights[i].kind == LIGHT_BEAM)
+            info->n_beam_lights++;
+        else if (s->lights[i].kind == LIGHT_AREA)
+            info->n_area_lights++;
     }
     info->n_materials = s->n_materials;
     info->n_textures = s->n_textures;
     for (size_t i = 0; i < s->n_textures; i++)
         if (s->textures[i].kind == TEX_IMAGE)
             info->texture_bytes += (size_t)s->textures[i].width * (size_t)s->textures[i].height * 3 * sizeof(float);
-    for (size_t i = 0; i < s->n_meshes; i++) {
-        const mesh *m = s->meshes[i];
-        size_t per_vertex = 3 + (m->normals ? 3 : 0) + (m->uvs ? 2 : 0) + (m->vertex_material ? 1 : 0);
-        info->mesh_bytes += m->n_vertices * per_vertex * 4 + m->n_triangles * 3 * sizeof(uint32_t);
-    }
+    for (size_t i = 0; i < s->n_meshes; i++)
+        info->mesh_bytes += mesh_memory_bytes(s->meshes[i]);
     info->has_ambient = positive(s->ambient);
     info->has_cubemap = s->has_cubemap;
     info->bounds_lo[0] = info->bounds_lo[1] = info->bounds_lo[2] = INFINITY;

@@ -59,7 +59,7 @@ int texture_load(scene *s, const char *path, prism_error *err)
 {
     int w, h;
     float *texels;
-    if (image_read_rgb(path, &w, &h, &texels, err) != PRISM_OK)
+    if (image_read_rgb(path, &s->budget, &w, &h, &texels, err) != PRISM_OK)
         return -1;
     texture t;
     memset(&t, 0, sizeof t);
@@ -70,6 +70,7 @@ int texture_load(scene *s, const char *path, prism_error *err)
     int id = scene_add_texture(s, &t);
     if (id < 0) {
         free(texels);
+        memory_budget_give(&s->budget, (size_t)w * (size_t)h * 3 * sizeof(float));
         prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory adding a texture");
     }
     return id;

@@ -5,6 +5,7 @@
 #define PRISM_TESTS_PROC_UTIL_H
 
 #include <errno.h>
+#include <stdarg.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
@@ -135,6 +136,38 @@ static inline void pu_rmtree(const char *dir)
     if (system(cmd) != 0)
         fprintf(stderr, "could not remove %s\n", dir);
 }
+
+/* Runs `cd dir && PRISM_BIN ARGS` (printf-style) through the shell, standard
+ * input from /dev/null, standard output into out and standard error into err
+ * (each size bytes, truncated; NULL to drop it). ARGS may redirect any of
+ * them again (`> a.exr`, `< s.ray`): its redirections come last and win.
+ * Returns the exit status, -1 when the shell did not exit normally. Needs
+ * PRISM_BIN defined before this header is included. */
+#ifdef PRISM_BIN
+static inline int pu_prism_in(const char *dir, char *out, char *err, size_t size, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+static inline int pu_prism_in(const char *dir, char *out, char *err, size_t size, const char *fmt, ...)
+{
+    char args[2048], cmd[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof args, fmt, ap);
+    va_end(ap);
+    snprintf(cmd, sizeof cmd, "cd '%s' && timeout 300 %s </dev/null >'%s/.out.txt' 2>'%s/.err.txt' %s", dir, PRISM_BIN,
+             dir, dir, args);
+    int st = system(cmd);
+    char p[600];
+    if (out) {
+        snprintf(p, sizeof p, "%s/.out.txt", dir);
+        snprintf(out, size, "%s", pu_slurp(p));
+    }
+    if (err) {
+        snprintf(p, sizeof p, "%s/.err.txt", dir);
+        snprintf(err, size, "%s", pu_slurp(p));
+    }
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+#endif
 
 /* Full path of an executable found in PATH, or NULL. */
 static inline const char *pu_which(const char *name)

@@ -19,6 +19,7 @@ incdir=$(pkg-config --variable=includedir prism)
 [ -f "$incdir/prism.h" ] || fail "prism.h not in $incdir"
 [ -e "$libdir/libprism.so" ] || fail "libprism.so not in $libdir"
 [ "$(ls "$incdir")" = prism.h ] || fail "headers other than prism.h installed: $(ls "$incdir")"
+[ -f "$tmp/prefix/share/man/man1/prism.1" ] || fail "prism.1 not installed in share/man/man1"
 
 # The example sees the installed header and library only (no source tree).
 # shellcheck disable=SC2086

@@ -128,11 +128,11 @@ static void test_unknown_extension_is_rejected_without_a_file(void **state)
     (void)state;
     prism_image *img = gradient(2, 2);
     char path[300];
-    snprintf(path, sizeof path, "%s/x.jpg", dir);
+    snprintf(path, sizeof path, "%s/x.tga", dir);
     int before = count_files();
     prism_error err = {0};
     assert_int_equal(prism_image_write(img, path, 0, &err), PRISM_ERR_INVALID_ARG);
-    assert_non_null(strstr(err.msg, ".jpg"));
+    assert_non_null(strstr(err.msg, ".tga"));
     assert_int_equal(count_files(), before);
     prism_image_free(img);
 }

@@ -128,110 +128,113 @@ static int new_task(bctx *c)
     return t < MAX_TASKS ? t : -1;
 }
 
-static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
+/* Splits s into l and r by sp, or by the median where sp's partition
+ * cannot be made; *owned: a reference array the caller frees (or NULL). */
+static void split_in_two(bctx *c, const bset *s, split sp, bset *l, bset *r, bref **owned, int par)
 {
-    task_stats *ts = &c->stats[task];
-    if (atomic_load_explicit(&c->failed, memory_order_relaxed))
-        return MBVH_EMPTY;
-    split sp = find_split(c, s, depth, n_threads);
-    if (sp.kind == SPLIT_LEAF)
-        return make_leaf(c, ts, s, depth);
-
-    bset ch[MBVH_WIDTH8];
-    int is_leaf[MBVH_WIDTH8] = {0};
-    bref *owned[MBVH_WIDTH8 - 1];
-    int n_owned = 0, n_ch = 2;
-    bref *o;
-    /* The splits of the root node run on all threads (see do_split). */
-    int par = depth == 0 ? n_threads : 0;
-    if (!do_split(c, s, &sp, &ch[0], &ch[1], &o, par)) {
+    if (!do_split(c, s, &sp, l, r, owned, par)) {
         sp.kind = SPLIT_MEDIAN;
-        do_split(c, s, &sp, &ch[0], &ch[1], &o, par);
+        do_split(c, s, &sp, l, r, owned, par);
     }
-    if (o)
-        owned[n_owned++] = o;
-    /* Grow to 4 children by splitting the child of largest area. */
-    while (n_ch < c->width) {
+}
+
+/* A node's children while it grows: the sets, which of them stay leaves,
+ * and the reference arrays their splits made. */
+typedef struct {
+    bset ch[MBVH_WIDTH8];
+    int is_leaf[MBVH_WIDTH8];
+    int n;
+    bref *owned[MBVH_WIDTH8 - 1];
+    int n_owned;
+} children;
+
+static void children_free(children *k)
+{
+    for (int i = 0; i < k->n_owned; i++)
+        free(k->owned[i]);
+}
+
+/* Grows the node to c->width children by splitting the child of largest
+ * area while one can be split. */
+static void grow_children(bctx *c, children *k, int depth, int n_threads, int par)
+{
+    while (k->n < c->width) {
         int best = -1;
         float best_area = -1;
-        for (int i = 0; i < n_ch; i++) {
-            float ar = box_area(&ch[i].b);
-            if (!is_leaf[i] && ch[i].n > 1 && ar > best_area) {
+        for (int i = 0; i < k->n; i++) {
+            float ar = box_area(&k->ch[i].b);
+            if (!k->is_leaf[i] && k->ch[i].n > 1 && ar > best_area) {
                 best_area = ar;
                 best = i;
             }
         }
         if (best < 0)
             break;
-        split cs = find_split(c, &ch[best], depth + 1, n_threads);
+        split cs = find_split(c, &k->ch[best], depth + 1, n_threads);
         if (cs.kind == SPLIT_LEAF) {
-            is_leaf[best] = 1;
+            k->is_leaf[best] = 1;
             continue;
         }
         bset l, r;
-        if (!do_split(c, &ch[best], &cs, &l, &r, &o, par)) {
-            cs.kind = SPLIT_MEDIAN;
-            do_split(c, &ch[best], &cs, &l, &r, &o, par);
-        }
+        bref *o;
+        split_in_two(c, &k->ch[best], cs, &l, &r, &o, par);
         if (o)
-            owned[n_owned++] = o;
-        ch[best] = l;
-        ch[n_ch++] = r;
+            k->owned[k->n_owned++] = o;
+        k->ch[best] = l;
+        k->ch[k->n++] = r;
     }
+}
 
-    size_t me = take(&c->n_nodes, &ts->node_next, &ts->node_end, 1, NODE_CHUNK);
-    ts->n_nodes++;
-    if (me >= c->cap_nodes || me >= MBVH_LEAF_BIT) {
-        atomic_store(&c->failed, 1);
-        for (int i = 0; i < n_owned; i++)
-            free(owned[i]);
-        return MBVH_EMPTY;
-    }
-    ts->sah += TRAV_COST * box_area(&s->b);
-    uint32_t refs[MBVH_WIDTH8];
-
-    job_queue q = {.c = c, .sets = ch, .out = refs, .depth = depth + 1};
-    for (int i = 0; i < n_ch; i++) {
-        if (is_leaf[i]) {
-            refs[i] = make_leaf(c, ts, &ch[i], depth + 1);
+/* Builds every child of node set s into refs: the leaves here, the inner
+ * children as jobs of the pool (see job_queue). */
+static void build_children(bctx *c, int task, const bset *s, children *k, uint32_t *refs, int depth, int n_threads)
+{
+    task_stats *ts = &c->stats[task];
+    job_queue q = {.c = c, .sets = k->ch, .out = refs, .depth = depth + 1};
+    for (int i = 0; i < k->n; i++) {
+        if (k->is_leaf[i]) {
+            refs[i] = make_leaf(c, ts, &k->ch[i], depth + 1);
             continue;
         }
-        int k = q.n_jobs++;
-        for (; k > 0 && ch[q.order[k - 1]].n < ch[i].n; k--)
-            q.order[k] = q.order[k - 1];
-        q.order[k] = i;
+        int j = q.n_jobs++;
+        for (; j > 0 && k->ch[q.order[j - 1]].n < k->ch[i].n; j--)
+            q.order[j] = q.order[j - 1];
+        q.order[j] = i;
     }
     /* A job of more than its share of the references (Sponza's root: one
      * child of 211k of 262k) may use all the threads for its own children,
      * or the others would wait for it; the rest use their share. */
     int n_workers = 1;
-    for (int k = 0; k < q.n_jobs; k++)
-        q.threads[k] = 1;
+    for (int j = 0; j < q.n_jobs; j++)
+        q.threads[j] = 1;
     if (n_threads > 1 && s->n >= FORK_MIN_REFS) {
         n_workers = n_threads < q.n_jobs ? n_threads : q.n_jobs;
-        for (int k = 0; k < q.n_jobs; k++) {
+        for (int j = 0; j < q.n_jobs; j++) {
             int share = n_threads / n_workers;
-            q.threads[k] = ch[q.order[k]].n * (size_t)n_workers > s->n ? n_threads : share;
+            q.threads[j] = k->ch[q.order[j]].n * (size_t)n_workers > s->n ? n_threads : share;
         }
     }
     q.task[0] = task;
-    for (int k = 1; k < n_workers; k++) {
-        q.task[k] = new_task(c);
-        if (q.task[k] < 0) {
-            n_workers = k;
+    for (int j = 1; j < n_workers; j++) {
+        q.task[j] = new_task(c);
+        if (q.task[j] < 0) {
+            n_workers = j;
             break;
         }
     }
     parallel_for((size_t)q.n_jobs, n_workers, subtree_job, &q);
+}
 
-    /* Children in order of decreasing surface area. The any-hit traversal
-     * enters child 0 and stacks the others, so it visits the largest box
-     * first and then the rest from the smallest up. Measured against build
-     * order (each alternative built and timed): Sponza shadow rays 125 ->
-     * 79 ms, dragon and bunny -2 to -3%; largest to smallest throughout was
-     * slower than build order (155 ms), as was smallest first (121) or most
-     * triangles first (134). Closest-hit traversal sorts by distance. */
-    for (int i = 1; i < n_ch; i++) {
+/* Children in order of decreasing surface area. The any-hit traversal
+ * enters child 0 and stacks the others, so it visits the largest box
+ * first and then the rest from the smallest up. Measured against build
+ * order (each alternative built and timed): Sponza shadow rays 125 ->
+ * 79 ms, dragon and bunny -2 to -3%; largest to smallest throughout was
+ * slower than build order (155 ms), as was smallest first (121) or most
+ * triangles first (134). Closest-hit traversal sorts by distance. */
+static void sort_by_area(bset *ch, uint32_t *refs, int n)
+{
+    for (int i = 1; i < n; i++) {
         bset cs = ch[i];
         uint32_t cr = refs[i];
         float ca = box_area(&cs.b);
@@ -243,14 +246,19 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
         ch[j] = cs;
         refs[j] = cr;
     }
-    /* Both node types are SoA: box rows of `width` floats, then children. */
+}
+
+/* Writes node me: both node types are SoA, box rows of `width` floats, then
+ * the children and their triangle counts; unused slots hold empty boxes. */
+static void write_node(bctx *c, size_t me, const bset *ch, const uint32_t *refs, int n)
+{
     int w = c->width;
     char *nd = c->nodes + me * c->node_size;
     float *box = (float *)nd;
     uint32_t *child = (uint32_t *)(nd + 6 * (size_t)w * sizeof(float));
     uint32_t *ntris = child + w;
     for (int i = 0; i < w; i++) {
-        int used = i < n_ch && refs[i] != MBVH_EMPTY;
+        int used = i < n && refs[i] != MBVH_EMPTY;
         for (int a = 0; a < 3; a++) {
             box[(2 * a) * w + i] = used ? ch[i].b.lo[a] : INFINITY;
             box[(2 * a + 1) * w + i] = used ? ch[i].b.hi[a] : -INFINITY;
@@ -258,8 +266,39 @@ static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
         child[i] = used ? refs[i] : MBVH_EMPTY;
         ntris[i] = used && (refs[i] & MBVH_LEAF_BIT) ? (uint32_t)ch[i].n : 0;
     }
-    for (int i = 0; i < n_owned; i++)
-        free(owned[i]);
+}
+
+static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads)
+{
+    task_stats *ts = &c->stats[task];
+    if (atomic_load_explicit(&c->failed, memory_order_relaxed))
+        return MBVH_EMPTY;
+    split sp = find_split(c, s, depth, n_threads);
+    if (sp.kind == SPLIT_LEAF)
+        return make_leaf(c, ts, s, depth);
+
+    children k = {.n = 2};
+    bref *o;
+    /* The splits of the root node run on all threads (see do_split). */
+    int par = depth == 0 ? n_threads : 0;
+    split_in_two(c, s, sp, &k.ch[0], &k.ch[1], &o, par);
+    if (o)
+        k.owned[k.n_owned++] = o;
+    grow_children(c, &k, depth, n_threads, par);
+
+    size_t me = take(&c->n_nodes, &ts->node_next, &ts->node_end, 1, NODE_CHUNK);
+    ts->n_nodes++;
+    if (me >= c->cap_nodes || me >= MBVH_LEAF_BIT) {
+        atomic_store(&c->failed, 1);
+        children_free(&k);
+        return MBVH_EMPTY;
+    }
+    ts->sah += TRAV_COST * box_area(&s->b);
+    uint32_t refs[MBVH_WIDTH8];
+    build_children(c, task, s, &k, refs, depth, n_threads);
+    sort_by_area(k.ch, refs, k.n);
+    write_node(c, me, k.ch, refs, k.n);
+    children_free(&k);
     return (uint32_t)me;
 }
 
@@ -313,6 +352,117 @@ mesh_bvh *mesh_bvh_build(const float *positions, size_t n_vertices, const uint32
     return mesh_bvh_build_width(positions, n_vertices, indices, n_triangles, opt, 0, status);
 }
 
+/* The references of the finite triangles, packed to the front of refs
+ * (n_triangles slots) in triangle order; *n, their bounds *b and centroid
+ * bounds *cb. PRISM_ERR_INVALID_ARG for a vertex index out of range. */
+static prism_status make_references(const float *positions, size_t n_vertices, const uint32_t *indices,
+                                    size_t n_triangles, int n_threads, bref *refs, size_t *n, box3 *b, box3 *cb)
+{
+    ref_job rj = {.pos = positions, .idx = indices, .n_vertices = n_vertices, .n_triangles = n_triangles,
+                  .refs = refs};
+    int n_chunks = par_chunks(n_triangles, n_threads);
+    run_chunks(make_refs_chunk, &rj, n_chunks);
+    size_t m = 0;
+    vbox all = vbox_empty(), call = vbox_empty();
+    for (int k = 0; k < n_chunks; k++) {
+        if (rj.bad[k])
+            return PRISM_ERR_INVALID_ARG;
+        /* Chunks skipping a non-finite triangle leave a gap to close. */
+        size_t at = chunk_begin(n_triangles, k, n_chunks);
+        if (at != m)
+            memmove(refs + m, refs + at, rj.count[k] * sizeof *refs);
+        m += rj.count[k];
+        all = vbox_union(all, rj.b[k]);
+        call = vbox_union(call, rj.cb[k]);
+    }
+    *n = m;
+    *b = vbox_get(all);
+    *cb = vbox_get(call);
+    return PRISM_OK;
+}
+
+/* Reserves the node and block arrays for n references and a spatial-split
+ * budget, and the second reference array of the big partitions. */
+static bool reserve_arrays(bctx *c, bref *refs, size_t n, size_t budget)
+{
+    size_t max_refs = n + budget;
+    /* Worst cases: a node and a block per reference, plus the chunks' tails
+     * (reserved address space only, see big_map). */
+    c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
+    c->cap_blocks = max_refs + max_refs / 32 + MAX_TASKS * (BLOCK_CHUNK + MBVH_MAX_LEAF_TRIS / 4);
+    c->nodes = big_map(c->cap_nodes * c->node_size);
+    c->blocks = big_map(c->cap_blocks * sizeof *c->blocks);
+    if (!c->nodes || !c->blocks)
+        return false;
+    /* Without the second array the big sets are partitioned in place, as
+     * the small ones are. */
+    if (n >= PAR_MIN_REFS) {
+        c->pong = big_map(n * sizeof *refs);
+        c->ping = refs;
+        c->n_base = n;
+    }
+    return true;
+}
+
+/* Hands the built arrays over to bvh, trimmed to what they span (the
+ * chunks' tails included), with its root and bounds. */
+static void publish(mesh_bvh *bvh, bctx *c, uint32_t root, size_t n, box3 allb)
+{
+    size_t n_nodes = atomic_load(&c->n_nodes), n_blocks = atomic_load(&c->n_blocks);
+    n_nodes = n_nodes < c->cap_nodes ? n_nodes : c->cap_nodes;
+    n_blocks = n_blocks < c->cap_blocks ? n_blocks : c->cap_blocks;
+    big_map_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
+    big_map_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
+    bvh->width = c->width;
+    if (c->width == 8)
+        bvh->nodes8 = (mbvh_node8 *)c->nodes;
+    else
+        bvh->nodes = (mbvh_node *)c->nodes;
+    bvh->blocks = c->blocks;
+    c->nodes = NULL;
+    c->blocks = NULL;
+    bvh->n_nodes = n_nodes;
+    bvh->n_blocks = n_blocks;
+    bvh->root = root;
+    for (int a = 0; a < 3; a++) {
+        bvh->lo[a] = n ? allb.lo[a] : INFINITY;
+        bvh->hi[a] = n ? allb.hi[a] : -INFINITY;
+    }
+    float extent = 0;
+    for (int a = 0; a < 3; a++)
+        extent = n && allb.hi[a] - allb.lo[a] > extent ? allb.hi[a] - allb.lo[a] : extent;
+    bvh->fused_slack_max = extent * 0x1p-12f;
+    bvh->has_split_refs = atomic_load(&c->n_refs) > n;
+}
+
+/* The build tasks' statistics summed into bvh->stats; PRISM_ERR_RANGE if
+ * the tree is deeper than the traversal stacks hold. */
+static prism_status sum_stats(mesh_bvh *bvh, const bctx *c, size_t n_triangles)
+{
+    task_stats sum = {0};
+    int n_tasks = atomic_load(&c->n_tasks);
+    for (int i = 0; i < n_tasks && i < MAX_TASKS; i++) {
+        sum.sah += c->stats[i].sah;
+        sum.n_leaves += c->stats[i].n_leaves;
+        sum.n_nodes += c->stats[i].n_nodes;
+        if (c->stats[i].max_depth > sum.max_depth)
+            sum.max_depth = c->stats[i].max_depth;
+    }
+    /* The traversal stacks hold MBVH_STACK_SIZE entries: guaranteed by the
+     * median splits below MEDIAN_DEPTH, checked here all the same. */
+    if (sum.max_depth >= MBVH_MAX_DEPTH)
+        return PRISM_ERR_RANGE;
+    prism_accel_stats *ps = &bvh->stats;
+    ps->n_triangles = n_triangles;
+    ps->n_references = atomic_load(&c->n_refs);
+    ps->n_nodes = sum.n_nodes;
+    ps->n_leaves = sum.n_leaves;
+    ps->max_depth = sum.max_depth;
+    ps->sah_cost = c->root_area > 0 ? sum.sah / c->root_area : 0;
+    ps->bytes = sizeof *bvh + bvh->n_nodes * c->node_size + bvh->n_blocks * sizeof(mbvh_tri4);
+    return PRISM_OK;
+}
+
 mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const uint32_t *indices,
                                size_t n_triangles, const mesh_bvh_options *opt, int width, prism_status *status)
 {
@@ -341,47 +491,20 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     c->idx = indices;
     c->spatial = opt && opt->spatial_splits;
     /* 8-wide nodes need the AVX2 traversal; otherwise 4-wide SSE2. */
-    if (width != 4 && mesh_bvh_have_avx2())
-        width = 8;
-    else
-        width = 4;
-    c->width = width;
-    c->node_size = width == 8 ? sizeof(mbvh_node8) : sizeof(mbvh_node);
-
+    c->width = width != 4 && mesh_bvh_have_avx2() ? 8 : 4;
+    c->node_size = c->width == 8 ? sizeof(mbvh_node8) : sizeof(mbvh_node);
     int n_threads = parallel_thread_count(opt ? opt->n_threads : 0);
     if (n_threads > MAX_TASKS / 2)
         n_threads = MAX_TASKS / 2;
 
     /* References: one per triangle with finite vertices (others can never be hit). */
-    ref_job rj = {.pos = positions, .idx = indices, .n_vertices = n_vertices, .n_triangles = n_triangles,
-                  .refs = refs};
-    int n_chunks = par_chunks(n_triangles, n_threads);
-    run_chunks(make_refs_chunk, &rj, n_chunks);
-    size_t n = 0;
-    vbox all = vbox_empty(), call = vbox_empty();
-    for (int k = 0; k < n_chunks; k++) {
-        if (rj.bad[k]) {
-            st = PRISM_ERR_INVALID_ARG;
-            goto done;
-        }
-        /* Chunks skipping a non-finite triangle leave a gap to close. */
-        size_t at = chunk_begin(n_triangles, k, n_chunks);
-        if (at != n)
-            memmove(refs + n, refs + at, rj.count[k] * sizeof *refs);
-        n += rj.count[k];
-        all = vbox_union(all, rj.b[k]);
-        call = vbox_union(call, rj.cb[k]);
-    }
-    box3 allb = vbox_get(all);
+    size_t n;
+    box3 allb, centroids;
+    if ((st = make_references(positions, n_vertices, indices, n_triangles, n_threads, refs, &n, &allb,
+                              &centroids)) != PRISM_OK)
+        goto done;
     size_t budget = c->spatial ? (size_t)(SPLIT_BUDGET * (double)n) : 0;
-    size_t max_refs = n + budget;
-    /* Worst cases: a node and a block per reference, plus the chunks' tails
-     * (reserved address space only, see big_map). */
-    c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
-    c->cap_blocks = max_refs + max_refs / 32 + MAX_TASKS * (BLOCK_CHUNK + MBVH_MAX_LEAF_TRIS / 4);
-    c->nodes = big_map(c->cap_nodes * c->node_size);
-    c->blocks = big_map(c->cap_blocks * sizeof *c->blocks);
-    if (!c->nodes || !c->blocks) {
+    if (!reserve_arrays(c, refs, n, budget)) {
         st = PRISM_ERR_NOMEM;
         goto done;
     }
@@ -392,74 +515,18 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     atomic_init(&c->failed, 0);
     c->root_area = box_area(&allb);
 
-    /* The second reference array for the big sets' partitions (without it
-     * they are partitioned in place, as the small ones are). */
-    if (n >= PAR_MIN_REFS) {
-        c->pong = big_map(n * sizeof *refs);
-        c->ping = refs;
-        c->n_base = n;
-    }
-
     uint32_t root = MBVH_EMPTY;
     if (n > 0) {
-        bset s = {refs, n, allb, vbox_get(call), budget};
+        bset s = {refs, n, allb, centroids, budget};
         root = build_node(c, 0, &s, 0, n_threads);
     }
     if (atomic_load(&c->failed)) {
         st = PRISM_ERR_NOMEM;
         goto done;
     }
-    /* Extents (the chunks' tails included): what the arrays span. */
-    size_t n_nodes = atomic_load(&c->n_nodes), n_blocks = atomic_load(&c->n_blocks);
-    n_nodes = n_nodes < c->cap_nodes ? n_nodes : c->cap_nodes;
-    n_blocks = n_blocks < c->cap_blocks ? n_blocks : c->cap_blocks;
-    big_map_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
-    big_map_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
-    bvh->width = width;
-    bvh->avx512 = width == 8 && !(opt && opt->no_avx512) && mesh_bvh_have_avx512();
-    if (width == 8)
-        bvh->nodes8 = (mbvh_node8 *)c->nodes;
-    else
-        bvh->nodes = (mbvh_node *)c->nodes;
-    bvh->blocks = c->blocks;
-    c->nodes = NULL;
-    c->blocks = NULL;
-    bvh->n_nodes = n_nodes;
-    bvh->n_blocks = n_blocks;
-    bvh->root = root;
-    for (int a = 0; a < 3; a++) {
-        bvh->lo[a] = n ? allb.lo[a] : INFINITY;
-        bvh->hi[a] = n ? allb.hi[a] : -INFINITY;
-    }
-    float extent = 0;
-    for (int a = 0; a < 3; a++)
-        extent = n && allb.hi[a] - allb.lo[a] > extent ? allb.hi[a] - allb.lo[a] : extent;
-    bvh->fused_slack_max = extent * 0x1p-12f;
-    size_t n_refs = atomic_load(&c->n_refs);
-    bvh->has_split_refs = n_refs > n;
-    task_stats sum = {0};
-    int n_tasks = atomic_load(&c->n_tasks);
-    for (int i = 0; i < n_tasks && i < MAX_TASKS; i++) {
-        sum.sah += c->stats[i].sah;
-        sum.n_leaves += c->stats[i].n_leaves;
-        sum.n_nodes += c->stats[i].n_nodes;
-        if (c->stats[i].max_depth > sum.max_depth)
-            sum.max_depth = c->stats[i].max_depth;
-    }
-    /* The traversal stacks hold MBVH_STACK_SIZE entries: guaranteed by the
-     * median splits below MEDIAN_DEPTH, checked here all the same. */
-    if (sum.max_depth >= MBVH_MAX_DEPTH) {
-        st = PRISM_ERR_RANGE;
-        goto done;
-    }
-    prism_accel_stats *ps = &bvh->stats;
-    ps->n_triangles = n_triangles;
-    ps->n_references = n_refs;
-    ps->n_nodes = sum.n_nodes;
-    ps->n_leaves = sum.n_leaves;
-    ps->max_depth = sum.max_depth;
-    ps->sah_cost = c->root_area > 0 ? sum.sah / c->root_area : 0;
-    ps->bytes = sizeof *bvh + n_nodes * c->node_size + n_blocks * sizeof(mbvh_tri4);
+    publish(bvh, c, root, n, allb);
+    bvh->avx512 = c->width == 8 && !(opt && opt->no_avx512) && mesh_bvh_have_avx512();
+    st = sum_stats(bvh, c, n_triangles);
 
 done:
     if (c) {

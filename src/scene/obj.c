@@ -92,215 +92,260 @@ static uint64_t hash3(const corner *c)
     return h ^ (h >> 29);
 }
 
-prism_status obj_parse(const char *name, const char *data, size_t size, mesh **out, prism_error *err)
+/* The reader's state: what has been read so far, and where. */
+typedef struct {
+    const char *name; /* for messages */
+    prism_error *err;
+    int line;
+    const char *ls;   /* start of the current line (columns count from it) */
+    vec pos, tex, nrm; /* v, vt, vn as read */
+    vec tri;          /* three corners per triangle, in file order */
+    vec face;         /* the corners of the face being read */
+    int any_vt, any_vn, all_vn;
+} obj_reader;
+
+static prism_status obj_error(obj_reader *rd, int col, const char *msg)
 {
-    vec pos = {NULL, 0, 0, 3 * sizeof(float)}, tex = {NULL, 0, 0, 2 * sizeof(float)},
-        nrm = {NULL, 0, 0, 3 * sizeof(float)}, tri = {NULL, 0, 0, sizeof(corner)}, face = {NULL, 0, 0, sizeof(corner)};
-    slot *table = NULL;
-    mesh *m = NULL;
-    prism_status st = PRISM_OK;
-    int any_vt = 0, any_vn = 0, all_vn = 1, all_vt = 1;
-    *out = NULL;
-    const char *p = data, *end = data + size;
-    int line = 0;
-    while (p < end) {
-        const char *eol = memchr(p, '\n', (size_t)(end - p));
-        if (!eol)
-            eol = end;
-        line++;
-        const char *s = p, *ls = p;
-        p = eol < end ? eol + 1 : end;
+    return prism_set_error(rd->err, PRISM_ERR_PARSE, rd->name, rd->line, col, "%s", msg);
+}
+
+static prism_status obj_nomem(obj_reader *rd)
+{
+    return prism_set_error(rd->err, PRISM_ERR_NOMEM, rd->name, rd->line, 0, "out of memory");
+}
+
+static prism_status push(obj_reader *rd, vec *v, const void *x) { return vec_push(v, x) ? PRISM_OK : obj_nomem(rd); }
+
+/* "v x y z [w]", "vt u [v [w]]", "vn x y z": s is past the keyword. */
+static prism_status read_vertex(obj_reader *rd, const char *s, const char *eol)
+{
+    float v[4];
+    int col = 0, n = read_floats(&s, eol, v, 4, &col, rd->ls);
+    if (n < 0)
+        return obj_error(rd, col, "bad, non-finite or too large (beyond 1e12) vertex coordinate");
+    if (n < 3)
+        return obj_error(rd, (int)(s - rd->ls) + 1, "vertex needs x y z");
+    return push(rd, &rd->pos, v);
+}
+
+static prism_status read_texcoord(obj_reader *rd, const char *s, const char *eol)
+{
+    float v[3] = {0, 0, 0};
+    int col = 0, n = read_floats(&s, eol, v, 3, &col, rd->ls);
+    if (n < 1)
+        return obj_error(rd, n < 0 ? col : (int)(s - rd->ls) + 1, "bad texture coordinate");
+    return push(rd, &rd->tex, v);
+}
+
+static prism_status read_normal(obj_reader *rd, const char *s, const char *eol)
+{
+    float v[3];
+    int col = 0, n = read_floats(&s, eol, v, 3, &col, rd->ls);
+    if (n < 3)
+        return obj_error(rd, n < 0 ? col : (int)(s - rd->ls) + 1, "bad normal (needs x y z)");
+    return push(rd, &rd->nrm, v);
+}
+
+/* One index of a corner at *s (tok: the corner's start) into an array of
+ * count elements; the messages say what was wrong with it. */
+static prism_status read_index(obj_reader *rd, const char **s, const char *eol, const char *tok, size_t count,
+                               const char *bad, const char *out_of_range, int32_t *out)
+{
+    char *e;
+    long i = starts_int(*s, eol) ? strtol(*s, &e, 10) : (e = (char *)*s, 0);
+    if (e == *s || !resolve(i, count, out))
+        return obj_error(rd, (int)(tok - rd->ls) + 1, e == *s ? bad : out_of_range);
+    *s = e;
+    return PRISM_OK;
+}
+
+/* One face corner v, v/vt, v//vn or v/vt/vn at *s. */
+static prism_status read_corner(obj_reader *rd, const char **s, const char *eol, corner *c)
+{
+    const char *tok = *s;
+    prism_status st = read_index(rd, s, eol, tok, rd->pos.n, "bad face index", "vertex index out of range", &c->v);
+    if (st == PRISM_OK && *s < eol && **s == '/') {
+        (*s)++;
+        if (*s < eol && **s != '/')
+            st = read_index(rd, s, eol, tok, rd->tex.n, "bad texture index", "texture index out of range", &c->vt);
+        if (st == PRISM_OK && *s < eol && **s == '/') {
+            (*s)++;
+            st = read_index(rd, s, eol, tok, rd->nrm.n, "bad normal index", "normal index out of range", &c->vn);
+        }
+    }
+    if (st == PRISM_OK && *s < eol && !is_space(**s) && **s != '#')
+        st = obj_error(rd, (int)(*s - rd->ls) + 1, "unexpected character in face");
+    return st;
+}
+
+/* "f c1 c2 c3 ...": its corners, then its fan (0, j-1, j) in file order. */
+static prism_status read_face(obj_reader *rd, const char *s, const char *eol)
+{
+    rd->face.n = 0;
+    for (;;) {
         while (s < eol && is_space(*s))
             s++;
         if (s >= eol || *s == '#')
-            continue;
-        int col = 0;
-        if (s[0] == 'v' && s + 1 < eol && is_space(s[1])) {
-            float v[4];
-            s += 1;
-            int n = read_floats(&s, eol, v, 4, &col, ls);
-            if (n < 0) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, col,
-                                     "bad, non-finite or too large (beyond 1e12) vertex coordinate");
-                goto done;
-            }
-            if (n < 3) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, (int)(s - ls) + 1, "vertex needs x y z");
-                goto done;
-            }
-            if (!vec_push(&pos, v))
-                goto nomem;
-        } else if (s[0] == 'v' && s + 2 < eol && s[1] == 't' && is_space(s[2])) {
-            float v[3] = {0, 0, 0};
-            s += 2;
-            int n = read_floats(&s, eol, v, 3, &col, ls);
-            if (n < 1) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, n < 0 ? col : (int)(s - ls) + 1,
-                                     "bad texture coordinate");
-                goto done;
-            }
-            if (!vec_push(&tex, v))
-                goto nomem;
-        } else if (s[0] == 'v' && s + 2 < eol && s[1] == 'n' && is_space(s[2])) {
-            float v[3];
-            s += 2;
-            int n = read_floats(&s, eol, v, 3, &col, ls);
-            if (n < 3) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, n < 0 ? col : (int)(s - ls) + 1,
-                                     "bad normal (needs x y z)");
-                goto done;
-            }
-            if (!vec_push(&nrm, v))
-                goto nomem;
-        } else if (s[0] == 'f' && s + 1 < eol && is_space(s[1])) {
-            s += 1;
-            face.n = 0;
-            for (;;) {
-                while (s < eol && is_space(*s))
-                    s++;
-                if (s >= eol || *s == '#')
-                    break;
-                corner c = {-1, -1, -1};
-                const char *tok = s;
-                char *e;
-                long iv = starts_int(s, eol) ? strtol(s, &e, 10) : (e = (char *)s, 0);
-                if (e == s || !resolve(iv, pos.n, &c.v)) {
-                    st = prism_set_error(err, PRISM_ERR_PARSE, name, line, (int)(tok - ls) + 1,
-                                         e == s ? "bad face index" : "vertex index out of range");
-                    goto done;
-                }
-                s = e;
-                if (s < eol && *s == '/') {
-                    s++;
-                    if (s < eol && *s != '/') {
-                        long it = starts_int(s, eol) ? strtol(s, &e, 10) : (e = (char *)s, 0);
-                        if (e == s || !resolve(it, tex.n, &c.vt)) {
-                            st = prism_set_error(err, PRISM_ERR_PARSE, name, line, (int)(tok - ls) + 1,
-                                                 e == s ? "bad texture index" : "texture index out of range");
-                            goto done;
-                        }
-                        s = e;
-                    }
-                    if (s < eol && *s == '/') {
-                        s++;
-                        long in = starts_int(s, eol) ? strtol(s, &e, 10) : (e = (char *)s, 0);
-                        if (e == s || !resolve(in, nrm.n, &c.vn)) {
-                            st = prism_set_error(err, PRISM_ERR_PARSE, name, line, (int)(tok - ls) + 1,
-                                                 e == s ? "bad normal index" : "normal index out of range");
-                            goto done;
-                        }
-                        s = e;
-                    }
-                }
-                if (s < eol && !is_space(*s) && *s != '#') {
-                    st = prism_set_error(err, PRISM_ERR_PARSE, name, line, (int)(s - ls) + 1,
-                                         "unexpected character in face");
-                    goto done;
-                }
-                if (!vec_push(&face, &c))
-                    goto nomem;
-            }
-            if (face.n < 3) {
-                st = prism_set_error(err, PRISM_ERR_PARSE, name, line, 1, "face needs at least 3 vertices");
-                goto done;
-            }
-            const corner *fc = face.p;
-            for (size_t j = 0; j < face.n; j++) {
-                any_vt |= fc[j].vt >= 0;
-                any_vn |= fc[j].vn >= 0;
-                all_vt &= fc[j].vt >= 0;
-                all_vn &= fc[j].vn >= 0;
-            }
-            /* Fan in file order: (0, j-1, j). */
-            for (size_t j = 2; j < face.n; j++)
-                if (!vec_push(&tri, &fc[0]) || !vec_push(&tri, &fc[j - 1]) || !vec_push(&tri, &fc[j]))
-                    goto nomem;
-        }
-        /* Anything else is a statement this loader does not need. */
+            break;
+        corner c = {-1, -1, -1};
+        prism_status st = read_corner(rd, &s, eol, &c);
+        if (st != PRISM_OK)
+            return st;
+        if ((st = push(rd, &rd->face, &c)) != PRISM_OK)
+            return st;
     }
-    if (tri.n / 3 > UINT32_MAX || pos.n > UINT32_MAX) {
-        st = prism_set_error(err, PRISM_ERR_RANGE, name, 0, 0, "mesh too large");
+    if (rd->face.n < 3)
+        return obj_error(rd, 1, "face needs at least 3 vertices");
+    const corner *fc = rd->face.p;
+    for (size_t j = 0; j < rd->face.n; j++) {
+        rd->any_vt |= fc[j].vt >= 0;
+        rd->any_vn |= fc[j].vn >= 0;
+        rd->all_vn &= fc[j].vn >= 0;
+    }
+    for (size_t j = 2; j < rd->face.n; j++)
+        if (!vec_push(&rd->tri, &fc[0]) || !vec_push(&rd->tri, &fc[j - 1]) || !vec_push(&rd->tri, &fc[j]))
+            return obj_nomem(rd);
+    return PRISM_OK;
+}
+
+/* One line: a statement this loader reads, or one it does not need. */
+static prism_status read_line(obj_reader *rd, const char *s, const char *eol)
+{
+    while (s < eol && is_space(*s))
+        s++;
+    if (s >= eol || *s == '#')
+        return PRISM_OK;
+    if (s[0] == 'v' && s + 1 < eol && is_space(s[1]))
+        return read_vertex(rd, s + 1, eol);
+    if (s[0] == 'v' && s + 2 < eol && s[1] == 't' && is_space(s[2]))
+        return read_texcoord(rd, s + 2, eol);
+    if (s[0] == 'v' && s + 2 < eol && s[1] == 'n' && is_space(s[2]))
+        return read_normal(rd, s + 2, eol);
+    if (s[0] == 'f' && s + 1 < eol && is_space(s[1]))
+        return read_face(rd, s + 1, eol);
+    return PRISM_OK;
+}
+
+/* The mesh when every corner's vt and vn are unused: the file's vertices
+ * and indices as they are. */
+static mesh *mesh_indexed(const obj_reader *rd)
+{
+    mesh *m = mesh_create(rd->pos.n, rd->tri.n / 3);
+    if (!m)
+        return NULL;
+    if (rd->pos.n)
+        memcpy(m->positions, rd->pos.p, rd->pos.n * 3 * sizeof(float));
+    const corner *cs = rd->tri.p;
+    for (size_t i = 0; i < rd->tri.n; i++)
+        m->indices[i] = (uint32_t)cs[i].v;
+    return m;
+}
+
+/* Gives each distinct corner (v, vt, vn) its own vertex: open addressing,
+ * the table at most half full. idx[i] receives corner i's new vertex and
+ * uniq its corner; returns how many there are. */
+static size_t deindex_corners(const corner *cs, size_t n, int use_vt, int use_vn, slot *table, size_t cap,
+                              uint32_t *idx, corner *uniq)
+{
+    size_t n_uniq = 0;
+    for (size_t i = 0; i < n; i++) {
+        corner c = cs[i];
+        if (!use_vt)
+            c.vt = -1;
+        if (!use_vn)
+            c.vn = -1;
+        uint64_t kh = ((uint64_t)(uint32_t)(c.v + 1)) | ((uint64_t)(uint32_t)(c.vt + 1) << 32);
+        uint32_t kl = (uint32_t)(c.vn + 1);
+        size_t h = (size_t)hash3(&c) & (cap - 1);
+        while (table[h].key_hi && !(table[h].key_hi == kh && table[h].key_lo == kl))
+            h = (h + 1) & (cap - 1);
+        if (!table[h].key_hi) {
+            table[h].key_hi = kh;
+            table[h].key_lo = kl;
+            table[h].value = (uint32_t)n_uniq;
+            uniq[n_uniq++] = c;
+        }
+        idx[i] = table[h].value;
+    }
+    return n_uniq;
+}
+
+/* The mesh with texture coordinates and/or normals: one vertex per
+ * distinct corner. */
+static mesh *mesh_deindexed(const obj_reader *rd, int use_vt, int use_vn)
+{
+    size_t n = rd->tri.n, cap = 16;
+    while (cap < 2 * n)
+        cap *= 2;
+    slot *table = calloc(cap, sizeof *table);
+    uint32_t *idx = malloc((n ? n : 1) * sizeof *idx);
+    corner *uniq = malloc((n ? n : 1) * sizeof *uniq);
+    mesh *m = NULL;
+    if (!table || !idx || !uniq)
+        goto done;
+    size_t n_uniq = deindex_corners(rd->tri.p, n, use_vt, use_vn, table, cap, idx, uniq);
+    m = mesh_create(n_uniq, n / 3);
+    if (!m || (use_vt && !(m->uvs = malloc((n_uniq ? n_uniq : 1) * 2 * sizeof(float)))) ||
+        (use_vn && !(m->normals = malloc((n_uniq ? n_uniq : 1) * 3 * sizeof(float))))) {
+        mesh_free(m);
+        m = NULL;
         goto done;
     }
-    size_t n_tris = tri.n / 3;
-    const corner *cs = tri.p;
-    /* Normals only when every corner names one: a mix would leave holes. */
-    int use_vn = any_vn && all_vn, use_vt = any_vt;
-    (void)all_vt;
-    if (!use_vn && !use_vt) {
-        m = mesh_create(pos.n, n_tris);
-        if (!m)
-            goto nomem;
-        if (pos.n)
-            memcpy(m->positions, pos.p, pos.n * 3 * sizeof(float));
-        for (size_t i = 0; i < tri.n; i++)
-            m->indices[i] = (uint32_t)cs[i].v;
-    } else {
-        /* De-index: open addressing on (v, vt, vn), table at most half full. */
-        size_t cap = 16;
-        while (cap < 2 * tri.n)
-            cap *= 2;
-        table = calloc(cap, sizeof *table);
-        uint32_t *idx = malloc((tri.n ? tri.n : 1) * sizeof *idx);
-        corner *uniq = malloc((tri.n ? tri.n : 1) * sizeof *uniq);
-        if (!table || !idx || !uniq) {
-            free(idx);
-            free(uniq);
-            goto nomem;
+    const float *P = rd->pos.p, *T = rd->tex.p, *N = rd->nrm.p;
+    for (size_t k = 0; k < n_uniq; k++) {
+        memcpy(m->positions + 3 * k, P + 3 * (size_t)uniq[k].v, 3 * sizeof(float));
+        if (use_vt) {
+            m->uvs[2 * k] = uniq[k].vt >= 0 ? T[2 * (size_t)uniq[k].vt] : 0;
+            m->uvs[2 * k + 1] = uniq[k].vt >= 0 ? T[2 * (size_t)uniq[k].vt + 1] : 0;
         }
-        size_t n_uniq = 0;
-        for (size_t i = 0; i < tri.n; i++) {
-            corner c = cs[i];
-            if (!use_vt)
-                c.vt = -1;
-            if (!use_vn)
-                c.vn = -1;
-            uint64_t kh = ((uint64_t)(uint32_t)(c.v + 1)) | ((uint64_t)(uint32_t)(c.vt + 1) << 32);
-            uint32_t kl = (uint32_t)(c.vn + 1);
-            size_t h = (size_t)hash3(&c) & (cap - 1);
-            while (table[h].key_hi && !(table[h].key_hi == kh && table[h].key_lo == kl))
-                h = (h + 1) & (cap - 1);
-            if (!table[h].key_hi) {
-                table[h].key_hi = kh;
-                table[h].key_lo = kl;
-                table[h].value = (uint32_t)n_uniq;
-                uniq[n_uniq++] = c;
-            }
-            idx[i] = table[h].value;
-        }
-        m = mesh_create(n_uniq, n_tris);
-        if (!m || (use_vt && !(m->uvs = malloc((n_uniq ? n_uniq : 1) * 2 * sizeof(float)))) ||
-            (use_vn && !(m->normals = malloc((n_uniq ? n_uniq : 1) * 3 * sizeof(float))))) {
-            free(idx);
-            free(uniq);
-            goto nomem;
-        }
-        const float *P = pos.p, *T = tex.p, *N = nrm.p;
-        for (size_t k = 0; k < n_uniq; k++) {
-            memcpy(m->positions + 3 * k, P + 3 * (size_t)uniq[k].v, 3 * sizeof(float));
-            if (use_vt) {
-                m->uvs[2 * k] = uniq[k].vt >= 0 ? T[2 * (size_t)uniq[k].vt] : 0;
-                m->uvs[2 * k + 1] = uniq[k].vt >= 0 ? T[2 * (size_t)uniq[k].vt + 1] : 0;
-            }
-            if (use_vn)
-                memcpy(m->normals + 3 * k, N + 3 * (size_t)uniq[k].vn, 3 * sizeof(float));
-        }
-        memcpy(m->indices, idx, tri.n * sizeof *idx);
-        free(idx);
-        free(uniq);
+        if (use_vn)
+            memcpy(m->normals + 3 * k, N + 3 * (size_t)uniq[k].vn, 3 * sizeof(float));
     }
-    *out = m;
-    m = NULL;
-    goto done;
-nomem:
-    st = prism_set_error(err, PRISM_ERR_NOMEM, name, line, 0, "out of memory");
+    memcpy(m->indices, idx, n * sizeof *idx);
 done:
-    free(pos.p);
-    free(tex.p);
-    free(nrm.p);
-    free(tri.p);
-    free(face.p);
     free(table);
-    mesh_free(m);
+    free(idx);
+    free(uniq);
+    return m;
+}
+
+prism_status obj_parse(const char *name, const char *data, size_t size, mesh **out, prism_error *err)
+{
+    obj_reader rd = {.name = name,
+                     .err = err,
+                     .pos = {NULL, 0, 0, 3 * sizeof(float)},
+                     .tex = {NULL, 0, 0, 2 * sizeof(float)},
+                     .nrm = {NULL, 0, 0, 3 * sizeof(float)},
+                     .tri = {NULL, 0, 0, sizeof(corner)},
+                     .face = {NULL, 0, 0, sizeof(corner)},
+                     .all_vn = 1};
+    prism_status st = PRISM_OK;
+    *out = NULL;
+    const char *p = data, *end = data + size;
+    while (p < end && st == PRISM_OK) {
+        const char *eol = memchr(p, '\n', (size_t)(end - p));
+        if (!eol)
+            eol = end;
+        rd.line++;
+        rd.ls = p;
+        st = read_line(&rd, p, eol);
+        p = eol < end ? eol + 1 : end;
+    }
+    if (st == PRISM_OK && (rd.tri.n / 3 > UINT32_MAX || rd.pos.n > UINT32_MAX))
+        st = prism_set_error(err, PRISM_ERR_RANGE, name, 0, 0, "mesh too large");
+    if (st == PRISM_OK) {
+        /* Normals only when every corner names one: a mix would leave holes. */
+        int use_vn = rd.any_vn && rd.all_vn, use_vt = rd.any_vt;
+        mesh *m = !use_vn && !use_vt ? mesh_indexed(&rd) : mesh_deindexed(&rd, use_vt, use_vn);
+        if (m)
+            *out = m;
+        else
+            st = obj_nomem(&rd);
+    }
+    free(rd.pos.p);
+    free(rd.tex.p);
+    free(rd.nrm.p);
+    free(rd.tri.p);
+    free(rd.face.p);
     return st;
 }

@@ -239,126 +239,117 @@ static bool course_vertex_normals(mesh *me)
     return true;
 }
 
-/* Builds the mesh from the lists at the closing brace. */
-static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const transform *xf)
+/* The lists given in the block agree with its points, and every face
+ * index names one of them. */
+static bool lists_agree(parser *p, const trimesh_data *d, size_t nv)
 {
-    mesh *me = NULL;
-    size_t nv;
-    if (d->file_mesh) {
-        me = d->file_mesh;
-        d->file_mesh = NULL;
-        nv = me->n_vertices;
-        if (!count_matches(p, d, TM_MATERIALS, d->n_vmats, nv, "materials")) {
-            mesh_free(me);
-            return false;
-        }
-    } else {
-        nv = d->n_pts;
-        if (!count_matches(p, d, TM_NORMALS, d->n_normals, nv, "normals") ||
-            !count_matches(p, d, TM_TEXCOORDS, d->n_uvs, nv, "texture coordinates") ||
-            !count_matches(p, d, TM_MATERIALS, d->n_vmats, nv, "materials"))
-            return false;
-        for (size_t i = 0; i < d->n_idx; i++) {
-            if (d->idx[i] >= nv) {
-                int line, col;
-                ray_lexer_position(&p->lx, d->idx_at[i], &line, &col);
-                return rp_error_at(p, PRISM_ERR_RANGE, line, col,
-                                "expected a vertex index below %zu (the number of points), found %u", nv,
-                                (unsigned)d->idx[i]);
-            }
-        }
-        /* Fan triangulation from each face's first vertex; degenerate
-         * triangles (repeated vertex or zero area in float) are dropped. */
-        float *pos = malloc((nv ? nv : 1) * 3 * sizeof(float));
-        if (!pos)
-            return rp_nomem(p);
-        for (size_t i = 0; i < 3 * nv; i++)
-            pos[i] = (float)d->pts[i];
-        size_t n_tri = 0, k = 0;
-        for (size_t f = 0; f < d->n_faces; f++) {
-            n_tri += d->face_len[f] - 2;
-            k += d->face_len[f];
-        }
-        uint32_t *tri = malloc((n_tri ? n_tri : 1) * 3 * sizeof(uint32_t));
-        if (!tri) {
-            free(pos);
-            return rp_nomem(p);
-        }
-        size_t nt = 0;
-        k = 0;
-        for (size_t f = 0; f < d->n_faces; f++) {
-            const uint32_t *fi = d->idx + k;
-            for (uint32_t j = 1; j + 1 < d->face_len[f]; j++) {
-                uint32_t a = fi[0], b = fi[j], c = fi[j + 1];
-                if (a == b || b == c || a == c)
-                    continue;
-                const float *pa = pos + 3 * a, *pb = pos + 3 * b, *pc = pos + 3 * c;
-                double e1[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
-                double e2[3] = {pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]};
-                double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2],
-                       cz = e1[0] * e2[1] - e1[1] * e2[0];
-                if (cx == 0 && cy == 0 && cz == 0)
-                    continue;
-                tri[3 * nt] = a, tri[3 * nt + 1] = b, tri[3 * nt + 2] = c;
-                nt++;
-            }
-            k += d->face_len[f];
-        }
-        me = mesh_create(nv, nt);
-        if (!me) {
-            free(pos);
-            free(tri);
-            return rp_nomem(p);
-        }
-        memcpy(me->positions, pos, nv * 3 * sizeof(float));
-        memcpy(me->indices, tri, nt * 3 * sizeof(uint32_t));
-        free(pos);
-        free(tri);
-        if (d->seen[TM_NORMALS] && nv) {
-            me->normals = malloc(nv * 3 * sizeof(float));
-            if (!me->normals) {
-                mesh_free(me);
-                return rp_nomem(p);
-            }
-            for (size_t i = 0; i < 3 * nv; i++)
-                me->normals[i] = (float)d->normals[i];
-        }
-        if (d->seen[TM_TEXCOORDS] && nv) {
-            me->uvs = malloc(nv * 2 * sizeof(float));
-            if (!me->uvs) {
-                mesh_free(me);
-                return rp_nomem(p);
-            }
-            for (size_t i = 0; i < 2 * nv; i++)
-                me->uvs[i] = (float)d->uvs[i];
+    if (!count_matches(p, d, TM_NORMALS, d->n_normals, nv, "normals") ||
+        !count_matches(p, d, TM_TEXCOORDS, d->n_uvs, nv, "texture coordinates") ||
+        !count_matches(p, d, TM_MATERIALS, d->n_vmats, nv, "materials"))
+        return false;
+    for (size_t i = 0; i < d->n_idx; i++) {
+        if (d->idx[i] >= nv) {
+            int line, col;
+            ray_lexer_position(&p->lx, d->idx_at[i], &line, &col);
+            return rp_error_at(p, PRISM_ERR_RANGE, line, col,
+                               "expected a vertex index below %zu (the number of points), found %u", nv,
+                               (unsigned)d->idx[i]);
         }
     }
-    /* A mesh with no triangles left draws nothing: it is not added. */
-    if (me->n_triangles == 0) {
-        mesh_free(me);
+    return true;
+}
+
+/* A triangle that draws nothing: a repeated vertex, or zero area at the
+ * float positions the mesh stores. */
+static bool degenerate(const float *pos, uint32_t a, uint32_t b, uint32_t c)
+{
+    if (a == b || b == c || a == c)
         return true;
+    const float *pa = pos + 3 * a, *pb = pos + 3 * b, *pc = pos + 3 * c;
+    double e1[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
+    double e2[3] = {pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]};
+    double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2], cz = e1[0] * e2[1] - e1[1] * e2[0];
+    return cx == 0 && cy == 0 && cz == 0;
+}
+
+/* Fan triangulation from each face's first vertex into tri (room for every
+ * fan triangle), degenerate triangles dropped; returns how many remain. */
+static size_t fan_triangles(const trimesh_data *d, const float *pos, uint32_t *tri)
+{
+    size_t nt = 0, k = 0;
+    for (size_t f = 0; f < d->n_faces; f++) {
+        const uint32_t *fi = d->idx + k;
+        for (uint32_t j = 1; j + 1 < d->face_len[f]; j++) {
+            uint32_t a = fi[0], b = fi[j], c = fi[j + 1];
+            if (degenerate(pos, a, b, c))
+                continue;
+            tri[3 * nt] = a, tri[3 * nt + 1] = b, tri[3 * nt + 2] = c;
+            nt++;
+        }
+        k += d->face_len[f];
     }
-    if (d->gennormals && !course_vertex_normals(me)) {
+    return nt;
+}
+
+/* n doubles as a new float array (NULL when out of memory). */
+static float *floats_of(const double *v, size_t n)
+{
+    float *f = malloc((n ? n : 1) * sizeof(float));
+    if (f)
+        for (size_t i = 0; i < n; i++)
+            f[i] = (float)v[i];
+    return f;
+}
+
+/* The mesh of the block's own lists: positions and triangles, and the
+ * normals and texture coordinates when given. NULL when out of memory. */
+static mesh *mesh_of_lists(const trimesh_data *d)
+{
+    size_t nv = d->n_pts, n_fan = 0;
+    for (size_t f = 0; f < d->n_faces; f++)
+        n_fan += d->face_len[f] - 2;
+    float *pos = floats_of(d->pts, 3 * nv);
+    uint32_t *tri = malloc((n_fan ? n_fan : 1) * 3 * sizeof(uint32_t));
+    mesh *me = NULL;
+    if (pos && tri) {
+        size_t nt = fan_triangles(d, pos, tri);
+        if ((me = mesh_create(nv, nt)) != NULL) {
+            memcpy(me->positions, pos, nv * 3 * sizeof(float));
+            memcpy(me->indices, tri, nt * 3 * sizeof(uint32_t));
+        }
+    }
+    free(pos);
+    free(tri);
+    if (me && nv && ((d->seen[TM_NORMALS] && !(me->normals = floats_of(d->normals, 3 * nv))) ||
+                     (d->seen[TM_TEXCOORDS] && !(me->uvs = floats_of(d->uvs, 2 * nv))))) {
         mesh_free(me);
+        me = NULL;
+    }
+    return me;
+}
+
+/* Each vertex's material of the `materials` list, resolved against the
+ * mesh's material m and added to the scene. */
+static bool vertex_materials(parser *p, const trimesh_data *d, const material *m, mesh *me)
+{
+    size_t nv = me->n_vertices;
+    me->vertex_material = malloc(nv * sizeof(uint32_t));
+    if (!me->vertex_material)
         return rp_nomem(p);
-    }
-    if (d->seen[TM_MATERIALS] && nv) {
-        me->vertex_material = malloc(nv * sizeof(uint32_t));
-        if (!me->vertex_material) {
-            mesh_free(me);
+    for (size_t i = 0; i < nv; i++) {
+        material vm = rp_resolve_block(&d->vmats[i], m);
+        rp_finalize_material(&vm);
+        int id = scene_add_material(p->s, &vm);
+        if (id < 0)
             return rp_nomem(p);
-        }
-        for (size_t i = 0; i < nv; i++) {
-            material vm = rp_resolve_block(&d->vmats[i], m);
-            rp_finalize_material(&vm);
-            int id = scene_add_material(p->s, &vm);
-            if (id < 0) {
-                mesh_free(me);
-                return rp_nomem(p);
-            }
-            me->vertex_material[i] = (uint32_t)id;
-        }
+        me->vertex_material[i] = (uint32_t)id;
     }
+    return true;
+}
+
+/* The finished mesh me (owned) as an object of the scene. */
+static bool add_mesh_object(parser *p, mesh *me, const material *m, const transform *xf)
+{
     int mi = scene_add_mesh(p->s, me);
     if (mi < 0) {
         mesh_free(me);
@@ -370,6 +361,39 @@ static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const 
     o.xf = *xf;
     o.mesh = (uint32_t)mi;
     return rp_add_object(p, &o, m);
+}
+
+/* Builds the mesh from the lists (or the file) at the closing brace. */
+static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const transform *xf)
+{
+    mesh *me;
+    if (d->file_mesh) {
+        me = d->file_mesh;
+        d->file_mesh = NULL;
+        if (!count_matches(p, d, TM_MATERIALS, d->n_vmats, me->n_vertices, "materials")) {
+            mesh_free(me);
+            return false;
+        }
+    } else {
+        if (!lists_agree(p, d, d->n_pts))
+            return false;
+        if (!(me = mesh_of_lists(d)))
+            return rp_nomem(p);
+    }
+    /* A mesh with no triangles left draws nothing: it is not added. */
+    if (me->n_triangles == 0) {
+        mesh_free(me);
+        return true;
+    }
+    if (d->gennormals && !course_vertex_normals(me)) {
+        mesh_free(me);
+        return rp_nomem(p);
+    }
+    if (d->seen[TM_MATERIALS] && me->n_vertices && !vertex_materials(p, d, m, me)) {
+        mesh_free(me);
+        return false;
+    }
+    return add_mesh_object(p, me, m, xf);
 }
 
 static bool trimesh_file(parser *p, trimesh_data *d)

@@ -76,13 +76,14 @@ static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
 static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0.5 : x; }
 
 /* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
- * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face,
- * as in the course renderer (box.ray matches ref/ this way):
+ * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
+ * seen from outside, (u, v, n) is right-handed on every face, so a texture
+ * reads unmirrored on all six; v runs along the later of the two other axes:
  *   +x: (0.5+y, 0.5+z)   -x: (0.5-y, 0.5+z)
- *   +y: (0.5+x, 0.5+z)   -y: (0.5-x, 0.5+z)
+ *   +y: (0.5-x, 0.5+z)   -y: (0.5+x, 0.5+z)
  *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
- * (u flips on the -face so that opposite faces do not read mirrored from
- * outside along the axes' order). */
+ * (The course renderer's convention differs on the y faces; the course
+ * model applies it, render/course_model.c.) */
 bool box_intersect(const ray *r, double t_max, shape_hit *hit)
 {
     if (!ray_is_finite(r) || !(t_max > 0))
@@ -151,10 +152,12 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     e[axis] = 0;
     double nv[3] = {0, 0, 0};
     nv[axis] = (face & 1) ? 1.0 : -1.0;
-    /* The course's convention: the two other axes in increasing order
-     * (a, b), u = 0.5 + a on the +face and 0.5 - a on the -face, v = 0.5 + b. */
+    /* The two other axes in increasing order (a, b): v = 0.5 + b, and u runs
+     * along +a or -a, whichever makes u x v the outward normal (e_a x e_b is
+     * +x, -y, +z for the x, y, z faces). */
     int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
-    double u = (face & 1) ? 0.5 + c[a] : 0.5 - c[a], v = 0.5 + c[b];
+    bool u_along_a = ((face & 1) != 0) == (axis != 1);
+    double u = u_along_a ? 0.5 + c[a] : 0.5 - c[a], v = 0.5 + c[b];
     hit->t = t;
     hit->p = v3(c[0], c[1], c[2]);
     hit->p_err = v3(e[0], e[1], e[2]);

@@ -8,25 +8,18 @@
 
 #include "../math/float_err.h"
 
-/* The course renderer clamps radii so a pointed cone keeps a usable normal
- * at its tip and a zero-radius disc never divides by zero. */
-#define CONE_MIN_RADIUS 1e-4
-
 static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
 
-/* Radii clamped to the minimum; false for meaningless parameters. */
-static bool cone_params(double *r0, double *r1, double h)
+/* False for meaningless parameters: a radius below 0, or a radius or height
+ * that is not finite, or a height that is not positive. */
+static bool cone_params(double r0, double r1, double h)
 {
-    if (!(h > 0) || !isfinite(h) || isnan(*r0) || isnan(*r1) || !isfinite(*r0) || !isfinite(*r1))
-        return false;
-    *r0 = fmax(*r0, CONE_MIN_RADIUS);
-    *r1 = fmax(*r1, CONE_MIN_RADIUS);
-    return true;
+    return h > 0 && isfinite(h) && r0 >= 0 && r1 >= 0 && isfinite(r0) && isfinite(r1);
 }
 
 aabb cone_bounds(double r_bottom, double r_top, double height)
 {
-    if (!cone_params(&r_bottom, &r_top, height))
+    if (!cone_params(r_bottom, r_top, height))
         return aabb_empty();
     double rm = fmax(r_bottom, r_top);
     aabb b = {v3(-rm, -rm, 0), v3(rm, rm, height)};
@@ -50,8 +43,10 @@ static bool side_hit(const ray *r, double t, double r0, double k, double h, shap
     if (!(p.z >= 0 && p.z <= h))
         return false;
     double rad = sqrt(p.x * p.x + p.y * p.y);
-    double rz = r0 + k * p.z; /* > 0: interpolates two positive radii */
-    if (!(rad > 0))
+    double rz = r0 + k * p.z; /* >= 0: interpolates two radii >= 0 */
+    /* On the axis, or at a pointed end (rz = 0, the apex), the side has no
+     * normal: a set of measure zero, missed. */
+    if (!(rad > 0) || !(rz > 0))
         return false;
     /* Reproject xy onto the cone at this z, so the point sits on the surface
      * to a few roundings whatever the error of t. */
@@ -83,7 +78,8 @@ static bool side_hit(const ray *r, double t, double r0, double k, double h, shap
 
 static bool cap_hit(const ray *r, double zc, double rc, int part, double *t_best, shape_hit *hit)
 {
-    if (r->dir.z == 0)
+    /* A pointed end has no cap (a disc of radius 0 is a point). */
+    if (r->dir.z == 0 || !(rc > 0))
         return false;
     double t = (zc - r->org.z) / r->dir.z;
     if (!(t > 0 && t < *t_best))
@@ -104,13 +100,14 @@ static bool cap_hit(const ray *r, double zc, double rc, int part, double *t_best
 }
 
 /* uv: side (phi/(2 pi), z/height); caps ((x/r+1)/2, (y/r+1)/2).
- * part: 0 side, 1 bottom cap (z=0), 2 top cap (z=height). Radii below 1e-4
- * (including 0 and negative) are clamped to 1e-4; a non-positive or
- * non-finite height, or a non-finite radius, never hits. */
+ * part: 0 side, 1 bottom cap (z=0), 2 top cap (z=height). The radii are
+ * the surface's own: a radius of 0 is a pointed end (an apex, no cap); a
+ * negative or non-finite radius, or a non-positive or non-finite height,
+ * never hits. */
 bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, bool capped, double t_max,
                     shape_hit *hit)
 {
-    if (!cone_params(&r_bottom, &r_top, height))
+    if (!cone_params(r_bottom, r_top, height))
         return false;
     if (!v3_is_finite(r->org) || !v3_is_finite(r->dir) || !(t_max > 0))
         return false;
@@ -129,7 +126,7 @@ bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, 
     bool found = false;
     shape_hit h;
     /* Either root can be on the other nappe (radius < 0) or outside [0,h];
-     * side_hit's z test rejects both, as r(z) > 0 on [0,h]. */
+     * side_hit's z test rejects both, as r(z) >= 0 on [0,h]. */
     double roots[2];
     int n_roots = 0;
     if (a == 0) {

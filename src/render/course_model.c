@@ -83,13 +83,31 @@ bool course_cone_intersect(const object *o, const ray *r, double t_max, shape_hi
     return true;
 }
 
-vec3 course_cone_normal(const object *o, vec3 p)
+/* Twice the gradient's axial part: its cones shade as if their sides were
+ * steeper. (The radii are at least 1e-4, the .ray format's clamp.) */
+static vec3 course_cone_normal(const object *o, vec3 p)
 {
-    /* Twice the gradient's axial part: its cones shade as if their sides
-     * were steeper. The radii clamp is the course's too. */
-    double r0 = fmax(o->r_bottom, 1e-4), r1 = fmax(o->r_top, 1e-4);
+    double r0 = o->r_bottom, r1 = o->r_top;
     double k = (r1 - r0) / o->height, rz = r0 + k * p.z;
     return v3(p.x / rz, p.y / rz, -2 * k);
+}
+
+/* The course's box texture coordinates on face part at object point p. */
+static void course_box_uv(int part, vec3 p, double *u, double *v)
+{
+    int axis = part / 2, a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
+    double pa = v3_get(p, a), pb = v3_get(p, b);
+    double cu = (part & 1) ? 0.5 + pa : 0.5 - pa, cv = 0.5 + pb;
+    *u = cu < 0 ? 0 : cu > 1 ? 1 : cu;
+    *v = cv < 0 ? 0 : cv > 1 ? 1 : cv;
+}
+
+void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit)
+{
+    if (o->kind == OBJ_CONE && sh->part == 0)
+        hit->ns = v3_normalize(xf_normal(&o->xf, course_cone_normal(o, sh->p)));
+    else if (o->kind == OBJ_BOX)
+        course_box_uv(sh->part, sh->p, &hit->u, &hit->v);
 }
 
 /* ---- --compat: the course renderer's arithmetic -------------------------- */

@@ -37,9 +37,12 @@ rgb course_escape(rgb env, rgb kt);
  * (or none) the cone is missed, caps included. */
 bool course_cone_intersect(const object *o, const ray *r, double t_max, shape_hit *hit);
 
-/* The course's cone side shading normal (x, y, -2 r(z) r'(z)) at object
- * point p, unnormalized. */
-vec3 course_cone_normal(const object *o, vec3 p);
+/* The course's conventions on the hit sh of analytic object o, applied to
+ * hit (finished by the physical rules): the cone side's shading normal
+ * (x, y, -2 r(z) r'(z)), and the box's (u, v) per face, with (a, b) the
+ * other two axes in increasing order: u = 0.5 + a on the + face and
+ * 0.5 - a on the - face, v = 0.5 + b (geometry's differs on the y faces). */
+void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit);
 
 /* ---- --compat: the course renderer's arithmetic ---- */
 

@@ -176,10 +176,10 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
     hit->p_err = affine_point_error(&o->xf.fwd, sh->p, sh->p_err);
     hit->ng = v3_normalize(xf_normal(&o->xf, sh->n));
     hit->ns = hit->ng;
-    if (o->kind == OBJ_CONE && sh->part == 0 && s->materials[o->material].model == SHADING_COURSE)
-        hit->ns = v3_normalize(xf_normal(&o->xf, course_cone_normal(o, sh->p)));
     hit->ns_turned = false;
     hit->u = sh->u, hit->v = sh->v;
+    if (s->materials[o->material].model == SHADING_COURSE)
+        course_shape_hit(o, sh, hit);
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
     hit->part = sh->part;

@@ -32,11 +32,23 @@ static void test_box_axis_rays_hit_each_face_with_its_normal(void **state)
         c[axis] = 0.5 * s;
         assert_true(v3_near(h.p, v3(c[0], c[1], c[2]), 0));
         assert_true(v3_get(h.p_err, axis) == 0);
-        /* uv per face as documented in box.c (the course's convention): the
-         * other two axes a < b in order, u mirrored on the negative face. */
+        /* uv per face as documented in box.c: v = 0.5 + b for the other two
+         * axes a < b, and u = 0.5 +- a, the sign making (u, v, n) right-handed
+         * seen from outside. The directions in which u and v grow come from
+         * two more hits a step along a and along b (all exact in binary). */
         int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
-        double eu = (face & 1) ? 0.5 + c[a] : 0.5 - c[a], ev = 0.5 + c[b];
-        assert_true(h.u == eu && h.v == ev);
+        assert_true(h.v == 0.5 + c[b]);
+        assert_true(h.u == 0.5 + c[a] || h.u == 0.5 - c[a]);
+        const double step = 0.0625;
+        double ea[3] = {0, 0, 0}, eb[3] = {0, 0, 0};
+        ea[a] = 1, eb[b] = 1;
+        vec3 va = v3(ea[0], ea[1], ea[2]), vb = v3(eb[0], eb[1], eb[2]);
+        shape_hit ha, hb;
+        ray ra = ray_make(v3_add(r.org, v3_scale(va, step)), r.dir), rb = ray_make(v3_add(r.org, v3_scale(vb, step)), r.dir);
+        assert_true(box_intersect(&ra, INFINITY, &ha) && box_intersect(&rb, INFINITY, &hb));
+        vec3 grow_u = v3_add(v3_scale(va, (ha.u - h.u) / step), v3_scale(vb, (hb.u - h.u) / step));
+        vec3 grow_v = v3_add(v3_scale(va, (ha.v - h.v) / step), v3_scale(vb, (hb.v - h.v) / step));
+        assert_true(v3_near(v3_cross(grow_u, grow_v), v3(nv[0], nv[1], nv[2]), 0));
     }
 }
 
@@ -44,14 +56,14 @@ static void test_box_oblique_ray_hits_top_face_at_analytic_point(void **state)
 {
     (void)state;
     /* o = (0,2,0), d = (0.25,-1,0.125): y = 0.5 at t = 1.5, where
-     * x = 0.375, z = 0.1875 (inside), so face +y (3), uv = (x+.5, z+.5). */
+     * x = 0.375, z = 0.1875 (inside), so face +y (3), uv = (0.5-x, 0.5+z). */
     ray r = ray_make(v3(0, 2, 0), v3(0.25, -1, 0.125));
     shape_hit h;
     assert_true(box_intersect(&r, INFINITY, &h));
     assert_int_equal(h.part, 3);
     assert_true(h.t == 1.5);
     assert_true(v3_near(h.p, v3(0.375, 0.5, 0.1875), 0));
-    assert_true(h.u == 0.875 && h.v == 0.6875);
+    assert_true(h.u == 0.125 && h.v == 0.6875);
     /* The error box covers the exact point (here exact) and is small. */
     assert_true(h.p_err.x < 1e-14 && h.p_err.z < 1e-14 && h.p_err.y == 0);
 }

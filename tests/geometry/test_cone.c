@@ -1,7 +1,8 @@
 /* test_cone.c - the cone frustum (src/geometry/cone.c): exact side hits,
- * outward normals perpendicular to the generators, caps, the 1e-4 radius
- * clamp at a pointed end, agreement with the cylinder when r_bottom ==
- * r_top, bad parameters, and spawned rays. */
+ * outward normals perpendicular to the generators, caps, a true apex at a
+ * pointed end (the .ray format's 1e-4 clamp is the parser's), agreement
+ * with the cylinder when r_bottom == r_top, bad parameters, and spawned
+ * rays. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -88,25 +89,33 @@ static void test_cone_caps_hit_with_part_normal_and_uv(void **state)
     assert_false(cone_intersect(&down, 1, 0.5, 2, false, INFINITY, &h));
 }
 
-static void test_cone_pointed_end_is_clamped_disc_of_radius_1e4(void **state)
+static void test_cone_pointed_end_is_an_apex_without_cap(void **state)
 {
     (void)state;
-    /* r_top = 0 becomes 1e-4: straight down the axis, capped, the ray meets
-     * the tiny top disc at z = 1 (t = 2); the side's apex would be at
-     * z = 1/(1 - 1e-4) > height. Just outside the clamped radius it misses
-     * the disc and hits the side below it. */
+    /* r_top = 0 is the apex (0,0,1): no top disc. Straight down the axis,
+     * capped, the ray passes the apex (a point, missed) and meets the bottom
+     * disc from inside at z = 0 (t = 3). 2e-4 off the axis it meets the side
+     * where r(z) = 1 - z = 2e-4, at t = 3 - z = 2 + 2e-4, with the outward
+     * normal (1, 0, 1)/sqrt 2 of the 45-degree wall. */
     ray r = ray_make(v3(0, 0, 3), v3(0, 0, -1));
     shape_hit h;
     assert_true(cone_intersect(&r, 1, 0, 1, true, INFINITY, &h));
-    assert_int_equal(h.part, 2);
-    assert_true(h.t == 2);
+    assert_int_equal(h.part, 1);
+    assert_true(h.t == 3);
     ray off = ray_make(v3(2e-4, 0, 3), v3(0, 0, -1));
     assert_true(cone_intersect(&off, 1, 0, 1, true, INFINITY, &h));
     assert_int_equal(h.part, 0);
-    assert_true(h.t > 2);
-    /* Negative radii clamp too, and bounds reflect the clamp. */
-    aabb b = cone_bounds(-1, 0, 1);
-    assert_true(v3_near(b.hi, v3(1e-4, 1e-4, 1), 0));
+    assert_true(near_rel(h.t, 2 + 2e-4, 1e-12, 0));
+    assert_true(v3_near(h.n, v3(sqrt(0.5), 0, sqrt(0.5)), 1e-9));
+    /* Just above the apex nothing is left of the cone. */
+    ray above = ray_make(v3(-3, 0, 1 + 1e-9), v3(1, 0, 0));
+    assert_false(cone_intersect(&above, 1, 0, 1, true, INFINITY, &h));
+    /* Bounds are the surface's own: the wider end's radius. */
+    aabb b = cone_bounds(0, 0.5, 2);
+    assert_true(v3_near(b.lo, v3(-0.5, -0.5, 0), 0) && v3_near(b.hi, v3(0.5, 0.5, 2), 0));
+    /* Both radii 0: a line, never hit. */
+    ray across = ray_make(v3(-3, 0, 0.5), v3(1, 0, 0));
+    assert_false(cone_intersect(&across, 0, 0, 1, true, INFINITY, &h));
 }
 
 static void test_cone_with_equal_radii_matches_cylinder(void **state)
@@ -156,12 +165,16 @@ static void test_cone_bad_parameters_and_nan_miss(void **state)
     assert_false(cone_intersect(&r, 1, 1, NAN, true, INFINITY, &h));
     assert_false(cone_intersect(&r, NAN, 1, 1, true, INFINITY, &h));
     assert_false(cone_intersect(&r, 1, INFINITY, 1, true, INFINITY, &h));
+    assert_false(cone_intersect(&r, -1, 1, 1, true, INFINITY, &h)); /* a negative radius */
+    assert_false(cone_intersect(&r, 1, -1e-300, 1, true, INFINITY, &h));
     ray nan = ray_make(v3(-3, NAN, 0.5), v3(1, 0, 0));
     assert_false(cone_intersect(&nan, 1, 1, 1, true, INFINITY, &h));
     assert_false(cone_intersect(&r, 1, 1, 1, true, 2, &h)); /* t = 2, exclusive */
     assert_true(h.t == 4);
     aabb e = cone_bounds(1, 1, 0);
     assert_true(e.lo.x > e.hi.x); /* empty */
+    e = cone_bounds(-1, 0, 1);
+    assert_true(e.lo.x > e.hi.x);
 }
 
 static bool cone_fn(const void *ctx, const ray *r, double t_max, shape_hit *hit)
@@ -202,7 +215,7 @@ int main(void)
         cmocka_unit_test(test_cone_axis_ray_hits_side_exactly_with_tilted_normal),
         cmocka_unit_test(test_cone_normals_are_outward_and_perpendicular_to_generators),
         cmocka_unit_test(test_cone_caps_hit_with_part_normal_and_uv),
-        cmocka_unit_test(test_cone_pointed_end_is_clamped_disc_of_radius_1e4),
+        cmocka_unit_test(test_cone_pointed_end_is_an_apex_without_cap),
         cmocka_unit_test(test_cone_with_equal_radii_matches_cylinder),
         cmocka_unit_test(test_cone_ray_from_inside_hits_wall_outward),
         cmocka_unit_test(test_cone_bad_parameters_and_nan_miss),

@@ -213,6 +213,26 @@ static void test_shading_model_is_chosen_per_material(void **state)
     scene_free(s);
 }
 
+/* The box's (u, v) is the model's own too: on the +y face the course
+ * renderer's u runs along +x (box.ray matches ref/ with it), geometry's
+ * along -x, so that (u, v, n) is right-handed on every face. */
+static void test_box_uv_is_the_models_own(void **state)
+{
+    (void)state;
+    scene *s = scene_of("box { material = " COURSE "; }\ntranslate(0, 0, 5, box { material = " PHYSICAL "; })\n");
+    surface_interaction si;
+    /* Down onto the +y face at (x, z) = (0.25, 0.125) of each box. */
+    ray course = ray_make(v3(0.25, 3, 0.125), v3(0, -1, 0));
+    assert_true(scene_trace(s, &course, RAY_CAMERA, false, &si, NULL));
+    assert_int_equal(si.hit.part, 3);
+    assert_true(si.hit.u == 0.75 && si.hit.v == 0.625);
+    ray physical = ray_make(v3(0.25, 3, 5.125), v3(0, -1, 0));
+    assert_true(scene_trace(s, &physical, RAY_CAMERA, false, &si, NULL));
+    assert_int_equal(si.hit.part, 3);
+    assert_true(si.hit.u == 0.25 && si.hit.v == 0.625);
+    scene_free(s);
+}
+
 int main(void)
 {
     make_cases();
@@ -220,6 +240,7 @@ int main(void)
         cmocka_unit_test(test_physical_glass_ray_leaves_every_shape_by_snell),
         cmocka_unit_test(test_course_glass_keeps_the_course_answers),
         cmocka_unit_test(test_shading_model_is_chosen_per_material),
+        cmocka_unit_test(test_box_uv_is_the_models_own),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

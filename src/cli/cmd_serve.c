@@ -41,6 +41,13 @@
 #define SERVE_MAX_SPP 4096
 #define SERVE_MAX_URL 2048
 #define SERVE_MAX_HEADERS 16384
+/* libmicrohttpd keeps a request's line and headers in a per-connection pool
+ * and answers 414 or 431 itself when they do not fit: a large pool (memory
+ * is touched only as a request fills it) lets every request up to it reach
+ * the handler, which answers 400 past the limits above. At most
+ * SERVE_MAX_CONNECTIONS of them: 64 MiB in all. */
+#define SERVE_CONNECTION_MEMORY ((size_t)1 << 20)
+#define SERVE_MAX_CONNECTIONS 64
 #define SERVE_MAX_TRIANGLES 20000
 #define SERVE_POLL_NS 200000000L /* the scene file is looked at 5 times a second */
 
@@ -768,8 +775,8 @@ int cmd_serve(int argc, char **argv)
 
     struct MHD_Daemon *d = MHD_start_daemon(
         MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_AUTO, 0, NULL, NULL, handle, sv, MHD_OPTION_LISTEN_SOCKET, fd,
-        MHD_OPTION_THREAD_POOL_SIZE, 4, MHD_OPTION_CONNECTION_LIMIT, 64, MHD_OPTION_CONNECTION_TIMEOUT, 30,
-        MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)65536, MHD_OPTION_STRICT_FOR_CLIENT, 1,
+        MHD_OPTION_THREAD_POOL_SIZE, 4, MHD_OPTION_CONNECTION_LIMIT, SERVE_MAX_CONNECTIONS,
+        MHD_OPTION_CONNECTION_TIMEOUT, 30, MHD_OPTION_CONNECTION_MEMORY_LIMIT, SERVE_CONNECTION_MEMORY, MHD_OPTION_STRICT_FOR_CLIENT, 1,
         MHD_OPTION_UNESCAPE_CALLBACK, keep_escapes, NULL, MHD_OPTION_END);
     pthread_t render_thread, watch_thread;
     int threads_ok = d && pthread_create(&render_thread, NULL, render_loop, sv) == 0;

@@ -5,9 +5,10 @@
  *  - paths outside its own assets (/../../etc/passwd, absolute paths,
  *    encoded dots, //etc/passwd) are 404; its page, API and three.js are 200;
  *  - malformed requests (bad header line, no Host, unknown method, a body,
- *    a bad Content-Length) are 400, oversized ones 400 (or 414/431 from the
- *    HTTP library past its 64 KiB request buffer), an unparseable request
- *    line is dropped; after each it keeps serving;
+ *    a bad Content-Length) are 400, oversized ones (long URLs, long or many
+ *    headers, up to 600 KB) 400; past the 1 MiB request buffer the server
+ *    gives the HTTP library, the library's own 414/431; an unparseable
+ *    request line is dropped; after each it keeps serving;
  *  - 8 clients at once all get answers;
  *  - a scene edit during a render restarts it with the new scene; a broken
  *    edit shows FILE:LINE:COL: in /api/status and the server stays up; fixing
@@ -305,24 +306,37 @@ static void test_malformed_and_oversized_requests_are_refused(void **state)
     assert_true(code == 0 || code == 400);
     assert_still_serving(sv.port);
 
-    /* Oversized: a 30 KB URL and a 40 KB header reach the handler (400); past
-     * the 64 KiB request buffer the library answers 414 or 431 itself. */
-    size_t big = 300000;
+    /* Oversized: URLs, one long header and many headers up to 600 KB reach
+     * the handler (the server gives libmicrohttpd a 1 MiB request buffer),
+     * which answers 400; past that buffer (2 MB) the library answers 414 or
+     * 431 itself. Each time the server keeps serving. */
+    size_t big = 2100000;
     char *req = malloc(big + 200);
     assert_non_null(req);
-    const size_t sizes[] = {30000, 40000, 200000};
-    for (int which = 0; which < 2; which++)
-        for (int s = 0; s < 3; s++) {
+    const size_t sizes[] = {30000, 70000, 200000, 600000, 2000000};
+    for (int which = 0; which < 3; which++)
+        for (int s = 0; s < 5; s++) {
             int n;
             if (which == 0)
                 n = sprintf(req, "GET /%0*d HTTP/1.1\r\nHost: x\r\n\r\n", (int)sizes[s], 0);
-            else
+            else if (which == 1)
                 n = sprintf(req, "GET / HTTP/1.1\r\nHost: x\r\nX-Big: %0*d\r\n\r\n", (int)sizes[s], 0);
+            else {
+                if (sizes[s] > 200000)
+                    continue; /* each header's record takes pool space too */
+                n = sprintf(req, "GET / HTTP/1.1\r\nHost: x\r\n");
+                while ((size_t)n < sizes[s])
+                    n += sprintf(req + n, "X-%d: 0123456789012345678901234567890123456789\r\n", n);
+                n += sprintf(req + n, "\r\n");
+            }
             code = exchange(sv.port, req, (size_t)n, response, sizeof response);
-            if (sizes[s] < 65536 && which == 0)
+            if (sizes[s] < 1000000) {
+                if (code != 400)
+                    fprintf(stderr, "request kind %d of %zu bytes -> %d\n", which, sizes[s], code);
                 assert_int_equal(code, 400);
-            else
-                assert_true(code == 400 || code == 414 || code == 431);
+            } else {
+                assert_true(code == 414 || code == 431 || code == 400);
+            }
             assert_still_serving(sv.port);
         }
     free(req);

@@ -6,10 +6,13 @@ python3-selenium) loads the page of `prism serve scenes/whitted.ray`, waits
 for the render, clicks the pixel over the glass sphere's centre (found from
 the scene's camera and the sphere's placement in /api/scene) and checks that
 the table lists an eye ray hitting that sphere, a refracted ray and a shadow
-ray, that hovering a row highlights it, and that the 3D view drew the rays
-(pixels that change when the rays are hidden); then sets 4 spp in the form and
-looks at another sample of the pixel. Saves a screenshot as a test
-artifact. Exits 77 (skipped) with a message when Chromium, its driver or
+ray, that hovering a row highlights it and its ray (drawn wider), and that the
+3D view drew the rays (pixels that change when the rays are hidden); that at a
+desktop width (1400 px) the table is beside the 3D view and at 900 px below
+it; that the page names the scene as it was given (the server runs in the
+repository with `scenes/whitted.ray`); then sets 4 spp in the form and looks
+at another sample of the pixel. Saves a screenshot as a test artifact
+(ARTIFACT_DIR/inspector.png; docs/images/inspector.png is a copy of it). Exits 77 (skipped) with a message when Chromium, its driver or
 Selenium is missing.
 
 usage: test_inspector_browser.py PRISM_BIN SCENE ARTIFACT_DIR
@@ -61,8 +64,12 @@ def main():
     os.makedirs(artifacts, exist_ok=True)
 
     errlog = tempfile.NamedTemporaryFile(prefix="prism-serve-", suffix=".txt", delete=False)
-    server = subprocess.Popen([prism, "serve", scene, "--port", "0", "--width", "320"],
-                              stdout=subprocess.DEVNULL, stderr=errlog)
+    # The scene as a user names it: relative, from the repository (scenes/..).
+    scene = os.path.abspath(scene)
+    root = os.path.dirname(os.path.dirname(scene))
+    given = os.path.relpath(scene, root)
+    server = subprocess.Popen([os.path.abspath(prism), "serve", given, "--port", "0", "--width", "320"],
+                              stdout=subprocess.DEVNULL, stderr=errlog, cwd=root)
     port = None
     try:
         for _ in range(200):  # 20 s
@@ -76,7 +83,7 @@ def main():
             time.sleep(0.1)
         assert port, "the server printed no URL: " + open(errlog.name).read()
         base = "http://127.0.0.1:%d" % port
-        run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin)
+        run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, given)
     finally:
         server.send_signal(signal.SIGINT)
         try:
@@ -128,7 +135,12 @@ def wait_for(what, fn, seconds):
     raise AssertionError("timed out waiting for " + what)
 
 
-def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin):
+def rect(drv, element_id):
+    return drv.execute_script("const r = document.getElementById(arguments[0]).getBoundingClientRect();"
+                              "return [r.left, r.top, r.right, r.bottom];", element_id)
+
+
+def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, given):
     opts = Options()
     opts.binary_location = chromium
     for a in ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1200",
@@ -156,27 +168,48 @@ def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, 
         oy = (py + 0.5) / H * ch - ch / 2
         ActionChains(drv).move_to_element_with_offset(img, int(round(ox)), int(round(oy))).click().perform()
         wait_for("the tree", lambda: drv.execute_script(
-            "const t = window.prismInspector.state.tree; return t && t.pixel.x === %d && t.pixel.y === %d &&"
-            " document.querySelectorAll('#rays tbody tr').length === t.rays.length;" % (px, py)), 30)
+            "const t = window.prismInspector.state.tree; return t && Math.abs(t.pixel.x - %d) <= 1 &&"
+            " Math.abs(t.pixel.y - %d) <= 1 && document.querySelectorAll('#rays tbody tr').length === t.rays.length;"
+            % (px, py)), 30)  # whole CSS pixels: the click may land on a neighbour of the centre's pixel
+        px, py = drv.execute_script("const t = window.prismInspector.state.tree; return [t.pixel.x, t.pixel.y];")
         rows = drv.find_elements(By.CSS_SELECTOR, "#rays tbody tr")
         cells = [[td.text for td in r.find_elements(By.TAG_NAME, "td")] for r in rows]
         kinds = [r.get_attribute("data-kind") for r in rows]
         assert kinds[0] == "eye", kinds
-        assert ("sphere #%d" % glass_id) in cells[0][5], "the eye ray hits %r, not the glass sphere" % cells[0][5]
+        assert ("sphere #%d" % glass_id) in cells[0][2], "the eye ray hits %r, not the glass sphere" % cells[0][2]
         assert "refracted" in kinds, kinds
         assert "shadow" in kinds, kinds
-        # Hovering a row highlights its ray (the row too).
+        shown = drv.find_element(By.ID, "scene-name").text
+        assert shown == given, "the page names the scene %r, not %r as given" % (shown, given)
+        # At a desktop width the table is beside the 3D view, not below it.
+        view, table = rect(drv, "view"), rect(drv, "table-wrap")
+        assert table[0] >= view[2] and table[1] < view[3], ("table", table, "view", view)
+        # Hovering a row highlights its ray (the row too, and its numbers below).
         refr = rows[kinds.index("refracted")]
+        refr_id = int(refr.get_attribute("data-ray"))
+        width_before = drv.execute_script("return window.prismInspector.view.lineWidth(%d);" % refr_id)
         ActionChains(drv).move_to_element(refr).perform()
         wait_for("the highlight", lambda: "hover" in (refr.get_attribute("class") or ""), 5)
+        assert drv.execute_script("return window.prismInspector.view.highlighted;") == refr_id
+        width_on = drv.execute_script("return window.prismInspector.view.lineWidth(%d);" % refr_id)
+        assert width_on > width_before, (width_before, width_on)
+        detail = drv.find_element(By.ID, "ray-detail").text
+        assert detail.startswith("#%d refracted" % refr_id) and "n1" in detail, detail
         drawn = drv.execute_script("return window.prismInspector.view.raysDrawn;")
         changed = drv.execute_script("return window.prismInspector.view.rayPixelCount();")
         assert drawn == len(rows), (drawn, len(rows))
         assert changed > 200, "the rays changed only %d pixels of the 3D view" % changed
         ActionChains(drv).move_to_element(drv.find_element(By.ID, "tree-summary")).perform()
         wait_for("the highlight to go", lambda: "hover" not in (refr.get_attribute("class") or ""), 5)
+        ActionChains(drv).move_to_element(refr).perform()  # the screenshot shows a highlighted ray
+        wait_for("the highlight", lambda: "hover" in (refr.get_attribute("class") or ""), 5)
         shot = os.path.join(artifacts, "inspector.png")
         drv.save_screenshot(shot)
+        ActionChains(drv).move_to_element(drv.find_element(By.ID, "tree-summary")).perform()
+        # Narrower than a desktop: one column, the table below the 3D view.
+        drv.set_window_size(900, 1200)
+        wait_for("one column", lambda: rect(drv, "table-wrap")[1] >= rect(drv, "view")[3], 10)
+        drv.set_window_size(1400, 1200)
         print("clicked pixel (%d, %d) over sphere #%d: %d rays (%s), %d pixels of lines; screenshot %s"
               % (px, py, glass_id, len(rows), ", ".join(sorted(set(kinds))), changed, shot))
         # The options form: 4 spp restarts the render and the tree has 4 samples; the
@@ -196,6 +229,10 @@ def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, 
             "const s = window.prismInspector.state.status; return s.done && s.options.spp === 4;"), 90)
         severe = [l for l in drv.get_log("browser") if l["level"] == "SEVERE" and "favicon" not in l["message"]]
         assert not severe, severe
+    except BaseException:
+        drv.save_screenshot(os.path.join(artifacts, "inspector-failure.png"))
+        print("browser log:", drv.get_log("browser"))
+        raise
     finally:
         drv.quit()
 

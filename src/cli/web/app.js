@@ -5,7 +5,10 @@
 
 const KIND_COLOURS = {
   eye: 0xffffff, shadow: 0xffd400, reflected: 0x3fa9ff, refracted: 0x3dff6e, tir: 0xff3df2,
+  medium: 0x00e5d0, photon: 0xff8a00,
 };
+// Rays drawn in their kind's colour even without a hit.
+const ALWAYS_COLOURED = new Set(['shadow', 'medium', 'photon']);
 const MISS_COLOUR = 0x777777;
 const MAX_DRAWN_RAYS = 3000;
 
@@ -29,6 +32,7 @@ function fmtColour(c) {
   return '(' + c.map((x) => fmt(x)).join(', ') + ')';
 }
 function maxOf(c) { return c ? Math.max(c[0], c[1], c[2]) : 0; }
+function colourOfRay(ray) { return ray.hit || ALWAYS_COLOURED.has(ray.kind) ? KIND_COLOURS[ray.kind] : MISS_COLOUR; }
 
 // ---- status and image ------------------------------------------------------
 
@@ -142,25 +146,87 @@ async function loadTree() {
   view.showRays(t);
 }
 
+function vec(v) { return v ? '(' + v.map((x) => fmt(x)).join(', ') + ')' : ''; }
+
 function rowCells(ray) {
-  const hit = ray.hit;
-  const iface = ray.interface;
-  const light = ray.light;
-  let hits = hit ? hit.object_kind + ' #' + hit.object : ray.kind === 'shadow' ? 'light ' + light.index : 'background';
-  if (ray.kind === 'shadow' && hit) hits = 'blocked by ' + hit.object_kind + ' #' + hit.object;
-  const line = hit && hit.object_line ? hit.object_line + (hit.material_line ? ' (mat ' + hit.material_line + ')' : '') : '';
-  const side = hit && ray.kind !== 'shadow' ? (hit.entering ? 'outside' : 'inside') : '';
-  const terms = light ? 'S ' + fmtColour(light.transmittance) + ' N·L ' + fmt(light.n_dot_l) +
-    ' diffuse ' + fmtColour(light.diffuse) + ' specular ' + fmtColour(light.specular)
-    : ray.emission ? 'ke ' + fmtColour(ray.emission) + ' ambient ' + fmtColour(ray.ambient) : '';
+  const hit = ray.hit, iface = ray.interface, light = ray.light, med = ray.medium, ph = ray.photon;
+  let hits;
+  if (ray.kind === 'shadow') hits = hit ? 'blocked by ' + hit.object_kind + ' #' + hit.object : 'light ' + light.index;
+  else if (ray.kind === 'medium') hits = 'rain';
+  else if (ph && ph.role === 'gather') hits = 'caustic gather';
+  else hits = hit ? hit.object_kind + ' #' + hit.object : 'background';
+  if (hit && hit.object_line) hits += '\nline ' + hit.object_line + (hit.material_line ? ', mat ' + hit.material_line : '');
+  if (hit && ray.kind !== 'shadow' && ray.kind !== 'photon') hits += hit.entering ? ', outside' : ', inside';
+  let terms = '';
+  if (light) {
+    terms = 'S ' + fmtColour(light.transmittance) + ' N·L ' + fmt(light.n_dot_l) + '\ndiff ' +
+      fmtColour(light.diffuse) + ' spec ' + fmtColour(light.specular);
+  } else if (ray.kind === 'medium') {
+    terms = 'τ ' + fmt(med.optical_depth) + ' T ' + fmt(med.transmittance) + '\n' + med.samples + ' samples';
+  } else if (ph && ph.role === 'gather') {
+    terms = 'R ' + fmt(ph.radius) + ' N ' + fmt(ph.photons, 1) + '\nflux ' + fmtColour(ph.flux) +
+      '\nlast pass ' + ph.last_found + ' in R ' + fmt(ph.last_radius);
+  } else if (ph) {
+    terms = 'photon ' + ph.index + ' bounce ' + ph.bounce + '\npower ' + fmtColour(ph.power);
+  } else if (ray.emission) {
+    terms = 'ke ' + fmtColour(ray.emission) + ' amb ' + fmtColour(ray.ambient);
+    if (med) terms += '\nrain T ' + fmt(med.transmittance);
+  }
+  let kind = ray.kind + (ray.wavelength ? ' ' + fmt(ray.wavelength, 1) + ' nm' : '');
+  if (ray.kind !== 'eye') kind += '\nfrom #' + ray.parent;
+  const fw = ray.kind === 'eye' || ray.kind === 'shadow' || ray.kind === 'medium' || ray.kind === 'photon'
+    ? 'w ' + fmtColour(ray.weight) : 'f ' + fmtColour(ray.factor) + '\nw ' + fmtColour(ray.weight);
   return [
-    ray.id, ray.kind, ray.parent < 0 ? 'camera' : '#' + ray.parent, ray.depth,
-    ray.wavelength ? fmt(ray.wavelength, 1) : '', hits, line, fmt(ray.t), side,
-    iface ? fmt(iface.n1) + ' → ' + fmt(iface.n2) + (iface.tir ? ' TIR' : '') : '',
-    iface ? fmtColour(iface.fresnel_r) : '', iface ? fmtColour(iface.fresnel_t) : '',
-    ray.kind === 'eye' || ray.kind === 'shadow' ? '' : fmtColour(ray.factor), fmtColour(ray.weight), terms,
-    fmtColour(ray.radiance), fmtColour(ray.contribution),
+    ray.id, kind, hits, fmt(ray.t),
+    iface ? fmt(iface.n1) + ' → ' + fmt(iface.n2) + (iface.tir ? ' TIR' : '') + '\nR ' + fmtColour(iface.fresnel_r) +
+      ' T ' + fmtColour(iface.fresnel_t) : '',
+    fw, terms, fmtColour(ray.radiance), fmtColour(ray.contribution),
   ];
+}
+
+// Every number of one ray, for the box under the table.
+function detailOf(ray) {
+  const lines = ['#' + ray.id + ' ' + ray.kind + (ray.parent >= 0 ? ' (from #' + ray.parent + ')' : '') +
+    ', depth ' + ray.depth + (ray.wavelength ? ', ' + fmt(ray.wavelength, 1) + ' nm' : '')];
+  lines.push('origin ' + vec(ray.origin) + '  direction ' + vec(ray.direction) + '  t ' + fmt(ray.t));
+  if (ray.hit) {
+    const h = ray.hit;
+    lines.push(h.object_kind + ' #' + h.object + ' (line ' + h.object_line + '), material #' + h.material + ' (line ' +
+      h.material_line + '), ' + (h.entering ? 'from outside' : 'from inside'));
+    lines.push('point ' + vec(h.point) + '  Ng ' + vec(h.geometric_normal) + '  N ' + vec(h.shading_normal));
+  }
+  if (ray.interface) {
+    const i = ray.interface;
+    lines.push('n1 ' + fmt(i.n1) + ' → n2 ' + fmt(i.n2) + '  Fresnel R ' + fmtColour(i.fresnel_r) + ' T ' +
+      fmtColour(i.fresnel_t) + (i.tir ? '  total internal reflection' : ''));
+  }
+  if (ray.light) {
+    const l = ray.light;
+    lines.push('light ' + l.index + ': transmittance ' + fmtColour(l.transmittance) + ', N·L ' + fmt(l.n_dot_l) +
+      ', R·V ' + fmt(l.r_dot_v) + ', attenuation ' + fmt(l.attenuation) + ', diffuse ' + fmtColour(l.diffuse) +
+      ', specular ' + fmtColour(l.specular));
+  }
+  if (ray.medium) {
+    const m = ray.medium;
+    lines.push('rain: transmittance ' + fmt(m.transmittance) + (m.optical_depth !== undefined ? ', optical depth ' +
+      fmt(m.optical_depth) + ', ' + m.samples + ' samples, scattered in ' + fmtColour(m.inscatter) : ''));
+  }
+  if (ray.photon) {
+    const p = ray.photon;
+    if (p.role === 'gather') {
+      lines.push('caustic: ' + p.passes + ' passes of ' + p.photons_per_pass + ' photons; radius ' + fmt(p.radius) +
+        ', photons N ' + fmt(p.photons, 2) + ', flux ' + fmtColour(p.flux) + ' → adds ' + fmtColour(p.value));
+      lines.push('last pass: ' + p.last_found + ' photons within ' + fmt(p.last_radius) + ', flux ' +
+        fmtColour(p.last_flux) + '; ' + p.paths + ' of their paths shown');
+    } else {
+      lines.push('photon ' + p.index + ' of pass ' + p.pass + ', bounce ' + p.bounce + ', power ' + fmtColour(p.power));
+    }
+  }
+  if (ray.emission) lines.push('emission ' + fmtColour(ray.emission) + ', ambient ' + fmtColour(ray.ambient));
+  lines.push('weight ' + fmtColour(ray.weight) + ', factor ' + fmtColour(ray.factor) + ', radiance ' +
+    fmtColour(ray.radiance) + ', throughput ' + fmtColour(ray.throughput) + ', contributes ' +
+    fmtColour(ray.contribution));
+  return lines.join('\n');
 }
 
 function showTable(t) {
@@ -194,13 +260,12 @@ function showTable(t) {
       td.textContent = String(text);
       if (i === 1) {
         td.className = 'kind';
-        td.style.borderLeftColor = '#' + (ray.hit || ray.kind === 'shadow' ? KIND_COLOURS[ray.kind] : MISS_COLOUR)
-          .toString(16).padStart(6, '0');
+        td.style.borderLeftColor = '#' + colourOfRay(ray).toString(16).padStart(6, '0');
         td.style.paddingLeft = (6 + 12 * level) + 'px';
       }
       tr.appendChild(td);
     });
-    tr.addEventListener('mouseenter', () => view.highlight(ray.id));
+    tr.addEventListener('mouseenter', () => { view.highlight(ray.id); $('ray-detail').textContent = detailOf(ray); });
     tr.addEventListener('mouseleave', () => view.highlight(-1));
     body.appendChild(tr);
   }
@@ -214,7 +279,8 @@ const view = (() => {
   if (!window.THREE || !THREE.OrbitControls) {
     note.hidden = false;
     note.textContent = 'The 3D view needs three.js (Debian package libjs-three).';
-    return { showScene() {}, showRays() {}, highlight() {}, raysDrawn: 0, rayPixelCount: () => 0 };
+    return { showScene() {}, showRays() {}, highlight() {}, raysDrawn: 0, highlighted: -1, rayPixelCount: () => 0,
+      lineWidth: () => 0 };
   }
   const fat = !!(THREE.LineSegments2 && THREE.LineMaterial && THREE.LineSegmentsGeometry);
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
@@ -340,14 +406,18 @@ const view = (() => {
 
   function endOf(ray) {
     const o = ray.origin, d = ray.direction;
-    const t = ray.t === null ? extent * 1.5 : ray.t;
+    const t = ray.t === null ? (ray.kind === 'photon' ? 0.02 * extent : extent * 1.5) : ray.t;
     return [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
   }
 
-  function baseWidth(ray) { return (ray.kind === 'shadow' ? 1.2 : 1.5) + 4 * Math.min(1, maxOf(ray.weight)); }
+  function baseWidth(ray) {
+    if (ray.kind === 'photon') return ray.photon && ray.photon.role === 'gather' ? 4 : 1.2;
+    if (ray.kind === 'medium') return 3;
+    return (ray.kind === 'shadow' ? 1.2 : 1.5) + 4 * Math.min(1, maxOf(ray.weight));
+  }
 
   function makeLine(ray) {
-    const colour = ray.hit || ray.kind === 'shadow' ? KIND_COLOURS[ray.kind] : MISS_COLOUR;
+    const colour = colourOfRay(ray);
     const a = ray.origin, b = endOf(ray);
     let line;
     if (fat) {
@@ -373,7 +443,7 @@ const view = (() => {
       rays.add(l);
     }
     api.raysDrawn = rayLines.size;
-    highlighted = -1;
+    highlighted = api.highlighted = -1;
     frame(t);
     draw();
   }
@@ -383,7 +453,7 @@ const view = (() => {
     const box = new THREE.Box3();
     // The hit points: the eye ray comes in from outside the view.
     for (const ray of t.rays)
-      if (ray.kind !== 'shadow' && ray.hit)
+      if (ray.kind !== 'shadow' && ray.kind !== 'photon' && ray.hit)
         box.expandByPoint(new THREE.Vector3(ray.hit.point[0], ray.hit.point[1], ray.hit.point[2]));
     if (box.isEmpty()) return;
     const centre = box.getCenter(new THREE.Vector3());
@@ -399,6 +469,7 @@ const view = (() => {
 
   function highlight(id) {
     highlighted = id;
+    api.highlighted = id;
     for (const [rid, l] of rayLines) {
       const on = rid === id;
       const opacity = id < 0 || on ? 1 : 0.25;
@@ -427,7 +498,9 @@ const view = (() => {
     return n;
   }
 
-  const api = { showScene, showRays, highlight, raysDrawn: 0, rayPixelCount };
+  const api = { showScene, showRays, highlight, raysDrawn: 0, highlighted: -1, rayPixelCount, lineWidth };
+  // The drawn width of a ray's line (the highlighted one is wider).
+  function lineWidth(id) { const l = rayLines.get(id); return l ? l.material.linewidth : 0; }
   draw();
   return api;
 })();

@@ -243,8 +243,16 @@ typedef enum {
     PRISM_RAY_SHADOW,     /* towards a light (any-hit query, may pass transmissive blockers) */
     PRISM_RAY_REFLECTED,  /* mirror reflection */
     PRISM_RAY_REFRACTED,  /* Snell refraction (into or out of an object) */
-    PRISM_RAY_TIR         /* total internal reflection */
+    PRISM_RAY_TIR,        /* total internal reflection */
+    PRISM_RAY_MEDIUM,     /* the part of its parent inside one rain box: the light its drops scatter in */
+    PRISM_RAY_PHOTON      /* caustics (opt.caustics): a pixel's photon gather, or a segment of a photon's path */
 } prism_ray_kind;
+
+/* What a PRISM_RAY_PHOTON node is. */
+typedef enum {
+    PRISM_PHOTON_GATHER,  /* the pixel's caustic estimate at its visible point */
+    PRISM_PHOTON_SEGMENT  /* one straight piece of a photon's path from a light to the gather */
+} prism_photon_role;
 
 /* One ray of the tree. Colours are linear RGB; a ray traced at a single
  * wavelength (dispersion, --spectral) carries its value in all three
@@ -285,14 +293,36 @@ typedef struct {
     double radiance[3];
     double throughput[3];     /* factor from this ray's own terms to the sample */
     double contribution[3];
+    /* PRISM_RAY_MEDIUM (also medium_transmittance: e^-tau of this box, and
+     * inscatter: its drops' light as seen from its parent's origin) */
+    double optical_depth;     /* tau over the segment */
+    int medium_index, medium_samples; /* the rain box; its single-scattering samples */
+    /* PRISM_RAY_PHOTON */
+    prism_photon_role photon_role;
+    long photon_index;        /* segment: the photon's index in its pass; gather: -1 */
+    int photon_pass, photon_bounce; /* segment: its pass and bounce (0 leaves the light) */
+    double photon_power[3];   /* segment: its power on the segment (the light's power / photons in the pass) */
+    int gather_passes;        /* gather: passes, photons per pass */
+    long photons_per_pass;
+    double gather_radius, gather_photons, gather_flux[3]; /* the pixel's R, N and tau after the last pass */
+    double gather_value[3];   /* tau / (pi R^2 N_emitted): what the caustics add to the pixel */
+    double last_radius;       /* the last pass's gather radius, */
+    long last_found;          /* photons found in it, */
+    double last_flux[3];      /* their flux (the eye path's weight times kd times their power) */
+    int paths_shown;          /* photon paths of the last pass recorded as segments below the gather */
+    long paths_found;         /* photons of the last pass traced again that landed within last_radius (= last_found) */
 } prism_ray_node;
 
 typedef struct prism_ray_tree prism_ray_tree;
 
 /* The ray tree of sample k of pixel (x, y), x from the left, y from the top,
  * as prism_render with the same options traces it (width, height, spp,
- * max_depth, min_weight, compat, spectral, n_wavelengths; region, threads,
- * progress and cancel are ignored). k is in 0 .. prism_pixel_sample_count-1. */
+ * max_depth, min_weight, compat, spectral, n_wavelengths, and caustics with
+ * photons, passes, radius; region, threads, progress and cancel are
+ * ignored). k is in 0 .. prism_pixel_sample_count-1. With caustics the
+ * pixel's photon gather (the same for each sample) is a PRISM_RAY_PHOTON
+ * node: its passes are traced again for this one pixel, which takes as long
+ * as the render's photon passes. */
 PRISM_API prism_status prism_trace_pixel(const prism_scene *scene, const prism_render_options *opt, int x, int y,
                                          int k, prism_ray_tree **out, prism_error *err);
 /* How many samples prism_render takes per pixel with these options. */

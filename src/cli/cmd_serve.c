@@ -423,6 +423,7 @@ static cJSON *status_json(server *sv)
             cJSON_AddNumberToObject(o, "depth", sv->opt.max_depth);
             cJSON_AddBoolToObject(o, "compat", sv->opt.compat);
             cJSON_AddBoolToObject(o, "spectral", sv->opt.spectral);
+            cJSON_AddBoolToObject(o, "caustics", sv->opt.caustics);
             cJSON_AddNumberToObject(o, "wavelengths", sv->opt.n_wavelengths);
         }
     }

@@ -42,9 +42,80 @@ static void indent(FILE *out, int level)
         fputs("  ", out);
 }
 
+static void print_children(FILE *out, const prism_ray_tree *t, size_t i, int level);
+
+/* A rain box's segment of its parent: the light its drops scatter in. */
+static void print_medium(FILE *out, const prism_ray_node *n, size_t i, int level)
+{
+    indent(out, level);
+    fprintf(out, "#%zu medium: rain box %d\n", i, n->medium_index);
+    indent(out, level + 1);
+    print_vec(out, "enters at ", n->origin);
+    fprintf(out, ", %.6g through the rain, optical depth %.6g, transmittance %.6g\n", n->t, n->optical_depth,
+            n->medium_transmittance);
+    indent(out, level + 1);
+    fprintf(out, "single scattering: %d samples towards the sun", n->medium_samples);
+    print_value(out, ", scattered in ", n->inscatter);
+    print_value(out, ", contributes ", n->contribution);
+    fputc('\n', out);
+}
+
+/* The pixel's caustic gather, or one segment of a photon's path to it. */
+static void print_photon(FILE *out, const prism_ray_node *n, size_t i, int level)
+{
+    indent(out, level);
+    if (n->photon_role == PRISM_PHOTON_GATHER) {
+        fprintf(out, "#%zu photon gather (caustics): %d passes of %ld photons\n", i, n->gather_passes,
+                n->photons_per_pass);
+        indent(out, level + 1);
+        print_vec(out, "visible point ", n->origin);
+        print_vec(out, " N ", n->direction);
+        fputc('\n', out);
+        indent(out, level + 1);
+        fprintf(out, "last pass: %ld photons within radius %.6g", n->last_found, n->last_radius);
+        print_value(out, ", flux ", n->last_flux);
+        fprintf(out, "; traced again, %ld land there: %d of their paths below\n", n->paths_found, n->paths_shown);
+        indent(out, level + 1);
+        fprintf(out, "after all passes: radius R %.6g, photons N %.6g", n->gather_radius, n->gather_photons);
+        print_value(out, ", flux tau ", n->gather_flux);
+        fputc('\n', out);
+        indent(out, level + 1);
+        print_value(out, "tau / (pi R^2 N_emitted) = ", n->gather_value);
+        print_value(out, ", contributes ", n->contribution);
+        fputc('\n', out);
+        return;
+    }
+    fprintf(out, "#%zu photon %ld of pass %d, bounce %d", i, n->photon_index, n->photon_pass, n->photon_bounce);
+    if (n->wavelength > 0)
+        fprintf(out, " at %.1f nm", n->wavelength);
+    print_value(out, ", power ", n->photon_power);
+    fputc('\n', out);
+    indent(out, level + 1);
+    print_vec(out, "from ", n->origin);
+    print_vec(out, " dir ", n->direction);
+    if (n->hit) {
+        fprintf(out, "\n");
+        indent(out, level + 1);
+        fprintf(out, "hits %s #%d", n->object_kind, n->object);
+        if (n->object_line)
+            fprintf(out, " (line %d; material line %d)", n->object_line, n->material_line);
+        fprintf(out, " at t = %.6g", n->t);
+        print_vec(out, ", point ", n->point);
+    }
+    fputc('\n', out);
+}
+
 static void print_node(FILE *out, const prism_ray_tree *t, size_t i, int level)
 {
     const prism_ray_node *n = prism_ray_tree_node(t, i);
+    if (n->kind == PRISM_RAY_MEDIUM || n->kind == PRISM_RAY_PHOTON) {
+        if (n->kind == PRISM_RAY_MEDIUM)
+            print_medium(out, n, i, level);
+        else
+            print_photon(out, n, i, level);
+        print_children(out, t, i, level);
+        return;
+    }
     indent(out, level);
     fprintf(out, "#%zu %s", i, prism_ray_kind_name(n->kind));
     if (n->wavelength > 0)
@@ -114,6 +185,11 @@ static void print_node(FILE *out, const prism_ray_tree *t, size_t i, int level)
     print_value(out, "radiance ", n->radiance);
     print_value(out, ", contributes ", n->contribution);
     fputc('\n', out);
+    print_children(out, t, i, level);
+}
+
+static void print_children(FILE *out, const prism_ray_tree *t, size_t i, int level)
+{
     for (size_t c = i + 1; c < prism_ray_tree_count(t); c++)
         if (prism_ray_tree_node(t, c)->parent == (int)i)
             print_node(out, t, c, level + 1);

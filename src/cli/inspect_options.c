@@ -50,5 +50,9 @@ int inspect_render_options(const prism_scene *scene, const inspect_options *io, 
     opt->spectral = io->spectral;
     opt->n_wavelengths = io->n_wavelengths;
     opt->min_weight = io->min_weight;
+    opt->caustics = io->caustics;
+    opt->photons = io->photons;
+    opt->passes = io->passes;
+    opt->radius = io->radius;
     return 0;
 }

@@ -12,6 +12,9 @@ typedef struct {
     int spp, depth, compat, spectral, n_wavelengths;
     double min_weight;
     const char *cubemap;
+    int caustics, passes;   /* render's photon options */
+    long photons;
+    double radius;
 } inspect_options;
 
 void inspect_options_default(inspect_options *io);
@@ -26,7 +29,11 @@ void inspect_options_default(inspect_options *io);
         CLI_STRING("cubemap", 0, "FACE", &(io).cubemap, "environment cube map; the other five faces are found by name"), \
         CLI_FLAG("spectral", 0, &(io).spectral, "trace every path spectrally (default: past dispersive surfaces)"),   \
         CLI_INT("wavelengths", 0, "N", &(io).n_wavelengths, 1, 64, "wavelengths per spectral bundle (default 16)"),   \
-        CLI_DOUBLE("min-weight", 0, "W", &(io).min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)")
+        CLI_DOUBLE("min-weight", 0, "W", &(io).min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"), \
+        CLI_FLAG("caustics", 0, &(io).caustics, "add caustics by photon mapping (the pixel's gather joins the tree)"), \
+        CLI_LONG("photons", 0, "N", &(io).photons, 1, 4294967296.0, "photons per pass (default 200000)"),              \
+        CLI_INT("passes", 0, "N", &(io).passes, 1, 1000000, "photon passes (default 32)"),                            \
+        CLI_POSITIVE("radius", 0, "R", &(io).radius, "starting gather radius in scene units (default: from the scene's size)")
 
 /* Loads path (and the cube map). */
 prism_status inspect_load_scene(const char *path, const inspect_options *io, prism_scene **out, prism_error *err);

@@ -115,11 +115,40 @@ static cJSON *ray_json(const prism_ray_tree *tree, size_t i, int *ok)
             add_num(l, "attenuation", n->attenuation, ok);
         }
     }
-    if (n->medium_transmittance < 1 || n->inscatter[0] != 0 || n->inscatter[1] != 0 || n->inscatter[2] != 0) {
+    if (n->kind == PRISM_RAY_MEDIUM || n->medium_transmittance < 1 || n->inscatter[0] != 0 ||
+        n->inscatter[1] != 0 || n->inscatter[2] != 0) {
         cJSON *m = add_obj(r, "medium", ok);
         if (m) {
             add_num(m, "transmittance", n->medium_transmittance, ok);
             add_vec(m, "inscatter", n->inscatter, 3, ok);
+            if (n->kind == PRISM_RAY_MEDIUM) {
+                add_num(m, "index", n->medium_index, ok);
+                add_num(m, "optical_depth", n->optical_depth, ok);
+                add_num(m, "samples", n->medium_samples, ok);
+            }
+        }
+    }
+    if (n->kind == PRISM_RAY_PHOTON) {
+        cJSON *p = add_obj(r, "photon", ok);
+        if (p && n->photon_role == PRISM_PHOTON_GATHER) {
+            add_str(p, "role", "gather", ok);
+            add_num(p, "passes", n->gather_passes, ok);
+            add_num(p, "photons_per_pass", (double)n->photons_per_pass, ok);
+            add_num(p, "radius", n->gather_radius, ok);
+            add_num(p, "photons", n->gather_photons, ok);
+            add_vec(p, "flux", n->gather_flux, 3, ok);
+            add_vec(p, "value", n->gather_value, 3, ok);
+            add_num(p, "last_radius", n->last_radius, ok);
+            add_num(p, "last_found", (double)n->last_found, ok);
+            add_vec(p, "last_flux", n->last_flux, 3, ok);
+            add_num(p, "paths", n->paths_shown, ok);
+            add_num(p, "paths_found", (double)n->paths_found, ok);
+        } else if (p) {
+            add_str(p, "role", "segment", ok);
+            add_num(p, "index", (double)n->photon_index, ok);
+            add_num(p, "pass", n->photon_pass, ok);
+            add_num(p, "bounce", n->photon_bounce, ok);
+            add_vec(p, "power", n->photon_power, 3, ok);
         }
     }
     add_vec(r, "radiance", n->radiance, 3, ok);
@@ -152,6 +181,12 @@ cJSON *ray_tree_json(const prism_ray_tree *tree, const prism_render_options *opt
         add_bool(o, "compat", opt->compat, &ok);
         add_bool(o, "spectral", opt->spectral, &ok);
         add_num(o, "wavelengths", opt->n_wavelengths, &ok);
+        add_bool(o, "caustics", opt->caustics, &ok);
+        if (opt->caustics) {
+            add_num(o, "photons", (double)opt->photons, &ok);
+            add_num(o, "passes", opt->passes, &ok);
+            add_num(o, "radius", opt->radius, &ok);
+        }
     }
     double c[3];
     prism_ray_tree_radiance(tree, c);

@@ -8,7 +8,7 @@
 
 #include "prism.h"
 
-#define PRISM_RAY_TREE_SCHEMA "prism-ray-tree/1"
+#define PRISM_RAY_TREE_SCHEMA "prism-ray-tree/2"
 #define PRISM_SCENE_SCHEMA "prism-scene/1"
 
 /* {"schema": ..., "pixel": ..., "options": ..., "radiance": ..., "rays": [...]};

@@ -72,6 +72,61 @@ static rgb phase_colour(const rain_light *rl, const light *li, double theta, dou
     return rgb_make(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]));
 }
 
+/* The light medium i scatters into r (d its unit direction, inv the reciprocal) over its
+ * span a..b (in distance along r), as seen from r's origin. */
+static rgb medium_inscatter(const scene *s, size_t i, const ray *r, vec3 d, vec3 inv, double a, double b,
+                            double lambda, double jitter, trace_stats *stats)
+{
+    const rain_medium *m = &s->media[i];
+    rgb S = rgb_gray(0);
+    if (!m->lights)
+        return S;
+    double tau = m->sigma * (b - a);
+    double absorbed = -expm1(-tau); /* the share of the segment's light the drops take out */
+    int n = m->samples;
+    for (size_t l = 0; l < s->n_lights; l++) {
+        const rain_light *rl = &m->lights[l];
+        if (!rl->phase)
+            continue;
+        const light *li = &s->lights[l];
+        double c = fmax(-1, fmin(1, -v3_dot(li->direction, d)));
+        rgb p = phase_colour(rl, li, acos(c), lambda);
+        if (rgb_is_black(p))
+            continue;
+        vec3 to_light = v3_neg(li->direction);
+        vec3 inv_light = reciprocal(to_light);
+        double sum = 0;
+        rgb tinted = rgb_gray(0); /* samples whose light passes through transmissive objects */
+        for (int k = 0; k < n; k++) {
+            double u = (k + jitter) / n * absorbed;
+            double t = a - log1p(-u) / m->sigma;
+            vec3 x = v3_madd(r->org, d, t);
+            ray sr = ray_make(x, to_light);
+            rgb V = scene_shadow(s, &sr, INFINITY, -1, false, stats);
+            if (rgb_is_black(V))
+                continue;
+            double T = exp(-optical_depth(s, x, inv_light, INFINITY, (size_t)-1));
+            if (s->n_media > 1)
+                T *= exp(-optical_depth(s, r->org, inv, t, i));
+            if (V.r == 1 && V.g == 1 && V.b == 1)
+                sum += T;
+            else
+                tinted = rgb_madd(tinted, lambda > 0 ? rgb_gray(rgb_to_spectrum(V, lambda, SPECTRUM_REFLECTANCE)) : V, rgb_gray(T));
+        }
+        rgb gathered = rgb_add(rgb_gray(sum), tinted);
+        S = rgb_madd(S, rgb_mul(p, gathered), rgb_gray(absorbed / n));
+    }
+    return S;
+}
+
+/* The pixel sample's number, decorrelated from the wavelengths it also places. */
+static double segment_jitter(double jitter)
+{
+    uint64_t bits;
+    memcpy(&bits, &jitter, sizeof bits);
+    return sample_1d(bits, 0, 0);
+}
+
 rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, double lambda, double jitter,
                     trace_stats *stats)
 {
@@ -82,10 +137,7 @@ rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, doub
         return behind;
     vec3 d = v3_scale(r->dir, 1 / len), inv = reciprocal(d);
     double t_max = t_end * len;
-    /* The pixel sample's number, decorrelated from the wavelengths it also places. */
-    uint64_t bits;
-    memcpy(&bits, &jitter, sizeof bits);
-    jitter = sample_1d(bits, 0, 0);
+    jitter = segment_jitter(jitter);
     rgb S = rgb_gray(0);
     double tau_total = 0;
     for (size_t i = 0; i < s->n_media; i++) {
@@ -93,46 +145,32 @@ rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, doub
         double a, b;
         if (!(m->sigma > 0) || !box_span(m, r->org, inv, t_max, &a, &b))
             continue;
-        double tau = m->sigma * (b - a);
-        tau_total += tau;
-        if (!m->lights)
-            continue;
-        double absorbed = -expm1(-tau); /* the share of the segment's light the drops take out */
-        int n = m->samples;
-        for (size_t l = 0; l < s->n_lights; l++) {
-            const rain_light *rl = &m->lights[l];
-            if (!rl->phase)
-                continue;
-            const light *li = &s->lights[l];
-            double c = fmax(-1, fmin(1, -v3_dot(li->direction, d)));
-            rgb p = phase_colour(rl, li, acos(c), lambda);
-            if (rgb_is_black(p))
-                continue;
-            vec3 to_light = v3_neg(li->direction);
-            vec3 inv_light = reciprocal(to_light);
-            double sum = 0;
-            rgb tinted = rgb_gray(0); /* samples whose light passes through transmissive objects */
-            for (int k = 0; k < n; k++) {
-                double u = (k + jitter) / n * absorbed;
-                double t = a - log1p(-u) / m->sigma;
-                vec3 x = v3_madd(r->org, d, t);
-                ray sr = ray_make(x, to_light);
-                rgb V = scene_shadow(s, &sr, INFINITY, -1, false, stats);
-                if (rgb_is_black(V))
-                    continue;
-                double T = exp(-optical_depth(s, x, inv_light, INFINITY, (size_t)-1));
-                if (s->n_media > 1)
-                    T *= exp(-optical_depth(s, r->org, inv, t, i));
-                if (V.r == 1 && V.g == 1 && V.b == 1)
-                    sum += T;
-                else
-                    tinted = rgb_madd(tinted, lambda > 0 ? rgb_gray(rgb_to_spectrum(V, lambda, SPECTRUM_REFLECTANCE)) : V, rgb_gray(T));
-            }
-            rgb gathered = rgb_add(rgb_gray(sum), tinted);
-            S = rgb_madd(S, rgb_mul(p, gathered), rgb_gray(absorbed / n));
-        }
+        tau_total += m->sigma * (b - a);
+        S = rgb_add(S, medium_inscatter(s, i, r, d, inv, a, b, lambda, jitter, stats));
     }
     if (!(tau_total > 0))
         return rgb_add(behind, S);
     return rgb_add(rgb_scale(behind, exp(-tau_total)), S);
+}
+
+int medium_segments(const scene *s, const ray *r, double t_end, double lambda, double jitter, medium_segment *out,
+                    int max)
+{
+    double len = v3_length(r->dir);
+    if (!s->n_media || !(len > 0))
+        return 0;
+    vec3 d = v3_scale(r->dir, 1 / len), inv = reciprocal(d);
+    jitter = segment_jitter(jitter);
+    int n = 0;
+    for (size_t i = 0; i < s->n_media; i++) {
+        const rain_medium *m = &s->media[i];
+        double a, b;
+        if (!(m->sigma > 0) || !box_span(m, r->org, inv, t_end * len, &a, &b))
+            continue;
+        if (n < max)
+            out[n] = (medium_segment){i, a / len, b / len, m->sigma * (b - a), m->lights ? m->samples : 0,
+                                      medium_inscatter(s, i, r, d, inv, a, b, lambda, jitter, NULL)};
+        n++;
+    }
+    return n;
 }

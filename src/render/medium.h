@@ -22,6 +22,22 @@
 rgb medium_radiance(const scene *s, const ray *r, double t_end, rgb behind, double lambda, double jitter,
                     trace_stats *stats);
 
+/* One rain box's share of medium_radiance along r, for the inspector (ray_tree.h): where r
+ * crosses it (t0..t1 in units of |r.dir|), its optical depth there, its samples, and the
+ * light its drops scatter into r as seen from r's origin. */
+typedef struct {
+    size_t medium;
+    double t0, t1, tau;
+    int samples;
+    rgb inscatter;
+} medium_segment;
+
+/* The segments medium_radiance sums (same arguments), in the order of s->media; writes at
+ * most max and returns how many there are. Their inscatter sums to what medium_radiance adds
+ * to behind e^(-sum tau). */
+int medium_segments(const scene *s, const ray *r, double t_end, double lambda, double jitter, medium_segment *out,
+                    int max);
+
 /* The rain's (grey) transmittance along r over (0, t_max), t in units of |r.dir|. */
 double medium_transmittance(const scene *s, const ray *r, double t_max);
 

@@ -59,6 +59,7 @@ bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
 {
     ps->s = s;
     ps->max_depth = max_depth;
+    ps->observer = NULL;
     ps->bounds = light_bounds_of(s);
     ps->n_lights = 0;
     ps->lights = malloc((s->n_lights + 1) * sizeof *ps->lights);
@@ -167,7 +168,12 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
             surface_interaction si;
             if (stats)
                 stats->segments++;
-            if (!scene_trace(s, &r, kind, false, &si, NULL))
+            bool found = scene_trace(s, &r, kind, false, &si, NULL);
+            if (ps->observer)
+                ps->observer->segment(ps->observer, i, bounce, &r, found ? &si.hit : NULL,
+                                      f.spectral ? rgb_gray(f.power.r) : rgb_mul(f.power, l->color),
+                                      f.spectral ? f.lambda : 0);
+            if (!found)
                 break;
             const surface_hit h = si.hit;
             double seg = h.t * v3_length(r.dir);
@@ -192,6 +198,8 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
                              {(float)(pw.r * att), (float)(pw.g * att), (float)(pw.b * att)}};
                 if (!photon_list_push(out, &ph))
                     return false;
+                if (ps->observer)
+                    ps->observer->stored(ps->observer, i, &ph);
                 if (stats)
                     stats->stored++;
             }

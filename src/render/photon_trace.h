@@ -16,6 +16,7 @@
 
 #include "../scene/scene.h"
 #include "lights.h"
+#include "scene_trace.h"
 
 /* A stored photon. Like the eye path, a photon is RGB until it meets a
  * dispersive surface: all wavelengths of a path through mirrors and
@@ -40,6 +41,16 @@ typedef struct {
 
 void photon_list_free(photon_list *l);
 
+/* An observer of the photons traced, for the inspector (ray_tree.h), NULL
+ * in renders: segment() for every straight piece a photon travels (h NULL
+ * when it leaves the scene; power as photon.power would hold it there),
+ * stored() for every photon stored. */
+typedef struct photon_observer {
+    void (*segment)(struct photon_observer *o, uint64_t index, int bounce, const ray *r, const surface_hit *h,
+                    rgb power, double lambda);
+    void (*stored)(struct photon_observer *o, uint64_t index, const photon *p);
+} photon_observer;
+
 /* What photon_trace needs, prepared once per render. */
 typedef struct {
     const scene *s;
@@ -49,6 +60,7 @@ typedef struct {
     const light **lights;
     double *cdf;            /* light choice by power, n_lights + 1 entries */
     double *power;          /* light_power of each */
+    photon_observer *observer; /* NULL (photon_source_init) but in the inspector */
 } photon_source;
 
 /* Returns false when out of memory (or with no light that emits). */

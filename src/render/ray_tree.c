@@ -27,8 +27,11 @@ typedef struct {
     double medium_T; /* the rain's transmittance along the ray */
     rgb behind;     /* with rain: the radiance at the ray's far end, before it */
     rgb inscatter;  /* the light the rain scatters into the ray */
+    rgb segments_inscatter; /* the part of inscatter its PRISM_RAY_MEDIUM children carry */
     bool in_medium;
+    bool as_is;     /* own is added to the sample as is (a photon gather) */
     int bundle, k;  /* wavelength bundle this ray enters the spectrum by, its index there; -1 */
+    rgb M;          /* the weight of its radiance in the sample (set by ray_tree_finish) */
 } node_terms;
 
 typedef struct {
@@ -86,7 +89,7 @@ void prism_ray_tree_free(prism_ray_tree *t)
 
 const char *prism_ray_kind_name(prism_ray_kind kind)
 {
-    static const char *const names[] = {"eye", "shadow", "reflected", "refracted", "tir"};
+    static const char *const names[] = {"eye", "shadow", "reflected", "refracted", "tir", "medium", "photon"};
     return (unsigned)kind < sizeof names / sizeof names[0] ? names[kind] : "unknown";
 }
 
@@ -119,8 +122,11 @@ static int new_node(ray_tree *t, int parent)
     n->object_kind = "";
     n->t = INFINITY;
     put_rgb(n->factor, rgb_gray(1));
-    t->terms[i] = (node_terms){rgb_gray(0), rgb_gray(0), rgb_gray(1), 1, rgb_gray(0), rgb_gray(0), false, -1, -1};
+    t->terms[i] = (node_terms){rgb_gray(0), rgb_gray(0), rgb_gray(1), 1, rgb_gray(0), rgb_gray(0), rgb_gray(0),
+                               false, false, -1, -1, rgb_gray(0)};
     n->medium_transmittance = 1;
+    n->medium_index = -1;
+    n->photon_index = -1;
     return i;
 }
 
@@ -169,21 +175,27 @@ void ray_tree_begin(ray_tree *t, const ray *r, int depth, rgb weight, double lam
     }
 }
 
-void ray_tree_hit(ray_tree *t, const surface_hit *h, vec3 N, vec3 Ng, bool enter)
+void ray_tree_set_hit(ray_tree *t, int i, const surface_hit *h, double t_distance)
 {
-    int i = current(t);
-    if (i < 0)
-        return;
     prism_ray_node *n = &t->nodes[i];
     const object *o = &t->s->objects[h->object];
     n->hit = 1;
-    n->t = h->t * v3_length(v3(n->direction[0], n->direction[1], n->direction[2]));
+    n->t = t_distance;
     n->object = (int)h->object;
     n->material = (int)o->material;
     n->object_line = o->line;
     n->material_line = t->s->materials[o->material].line;
     n->object_kind = object_kind_name(o->kind);
     put3(n->point, h->p);
+}
+
+void ray_tree_hit(ray_tree *t, const surface_hit *h, vec3 N, vec3 Ng, bool enter)
+{
+    int i = current(t);
+    if (i < 0)
+        return;
+    prism_ray_node *n = &t->nodes[i];
+    ray_tree_set_hit(t, i, h, h->t * v3_length(v3(n->direction[0], n->direction[1], n->direction[2])));
     put3(n->geometric_normal, Ng);
     put3(n->shading_normal, N);
     n->entering = enter;
@@ -231,15 +243,7 @@ void ray_tree_shadow(ray_tree *t, int light, const ray *sr, double t_max, rgb S,
     surface_hit h;
     double len = v3_length(sr->dir);
     if (scene_intersect(t->s, sr, t_max, &h, NULL)) {
-        const object *o = &t->s->objects[h.object];
-        n->hit = 1;
-        n->t = h.t * len;
-        n->object = (int)h.object;
-        n->material = (int)o->material;
-        n->object_line = o->line;
-        n->material_line = t->s->materials[o->material].line;
-        n->object_kind = object_kind_name(o->kind);
-        put3(n->point, h.p);
+        ray_tree_set_hit(t, i, &h, h.t * len);
         put3(n->geometric_normal, h.ng);
         put3(n->shading_normal, h.ns);
         n->entering = v3_dot(sr->dir, h.ng) < 0;
@@ -302,7 +306,10 @@ static void pop(ray_tree *t, rgb L, rgb absorption)
     t->terms[i].absorption = absorption;
 }
 
-void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen)
+/* Rain boxes one ray can cross, recorded as segments (more are still summed). */
+#define RAY_TREE_MAX_SEGMENTS 16
+
+void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen, double lambda, double jitter)
 {
     int i = current(t);
     if (i < 0 || !t->s->n_media)
@@ -315,6 +322,33 @@ void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb se
     nt->in_medium = true;
     t->nodes[i].medium_transmittance = nt->medium_T;
     put_rgb(t->nodes[i].inscatter, nt->inscatter);
+    /* Each box's segment, its single scattering as its own node. */
+    medium_segment seg[RAY_TREE_MAX_SEGMENTS];
+    int n = medium_segments(t->s, r, t_end, lambda, jitter, seg, RAY_TREE_MAX_SEGMENTS);
+    double len = v3_length(r->dir);
+    for (int k = 0; k < n && k < RAY_TREE_MAX_SEGMENTS; k++) {
+        int c = new_node(t, i);
+        if (c < 0)
+            break;
+        prism_ray_node *m = &t->nodes[c], *p = &t->nodes[i];
+        m->kind = PRISM_RAY_MEDIUM;
+        m->depth = p->depth;
+        m->wavelength = p->wavelength;
+        put3(m->origin, v3_madd(r->org, r->dir, seg[k].t0));
+        put3(m->direction, v3_scale(r->dir, 1 / len));
+        memcpy(m->weight, p->weight, sizeof m->weight);
+        m->t = (seg[k].t1 - seg[k].t0) * len;
+        m->optical_depth = seg[k].tau;
+        m->medium_transmittance = exp(-seg[k].tau);
+        m->medium_index = (int)seg[k].medium;
+        m->medium_samples = seg[k].samples;
+        put_rgb(m->inscatter, seg[k].inscatter);
+        put_rgb(m->radiance, seg[k].inscatter);
+        t->terms[c].own = seg[k].inscatter;
+        t->terms[i].segments_inscatter = rgb_add(t->terms[i].segments_inscatter, seg[k].inscatter);
+        if (k == n - 1) /* all of them recorded: they carry all of it (to rounding) */
+            t->terms[i].segments_inscatter = nt->inscatter;
+    }
 }
 
 void ray_tree_miss(ray_tree *t, rgb env)
@@ -335,21 +369,47 @@ static rgb bundle_basis(const bundle *b, int k)
     return spectrum_bundle_to_rgb(b->lambdas, values, b->n);
 }
 
+int ray_tree_add(ray_tree *t, int parent, prism_ray_kind kind, rgb own)
+{
+    int i = new_node(t, parent);
+    if (i < 0)
+        return -1;
+    t->nodes[i].kind = kind;
+    t->terms[i].own = own;
+    t->terms[i].as_is = true;
+    return i;
+}
+
+prism_ray_node *ray_tree_at(ray_tree *t, int i) { return i >= 0 && (size_t)i < t->n ? &t->nodes[i] : NULL; }
+
 void ray_tree_finish(ray_tree *t, rgb radiance)
 {
     t->radiance = radiance;
     for (size_t i = 0; i < t->n; i++) {
         prism_ray_node *n = &t->nodes[i];
-        const node_terms *nt = &t->terms[i];
+        node_terms *nt = &t->terms[i];
+        if (nt->as_is) { /* a photon gather's value, or a photon's path (own 0) */
+            put_rgb(n->throughput, rgb_gray(rgb_max(nt->own) != 0));
+            put_rgb(n->contribution, nt->own);
+            continue;
+        }
         rgb ctx = n->parent >= 0 ? get_rgb(t->nodes[n->parent].throughput) : rgb_gray(1);
+        if (n->kind == PRISM_RAY_MEDIUM) { /* its light enters where its parent's radiance does */
+            ctx = t->terms[n->parent].M;
+            put_rgb(n->throughput, ctx);
+            put_rgb(n->contribution, rgb_mul(ctx, nt->own));
+            continue;
+        }
         if (nt->bundle >= 0)
             ctx = rgb_mul(ctx, bundle_basis(&t->bundles[nt->bundle], nt->k));
         /* radiance = T_rain (A (own + children)) + inscatter, weighted by M in the parent */
         rgb M = n->kind == PRISM_RAY_SHADOW ? ctx : rgb_mul(ctx, get_rgb(n->factor));
         rgb T = n->kind == PRISM_RAY_SHADOW ? ctx : rgb_scale(rgb_mul(M, nt->absorption), nt->medium_T);
+        nt->M = M;
         put_rgb(n->throughput, T);
         rgb c = rgb_add(rgb_mul(T, nt->own), rgb_mul(ctx, nt->extra));
-        put_rgb(n->contribution, rgb_add(c, rgb_mul(M, nt->inscatter)));
+        /* the rain's light: in the medium children, but for what they could not hold */
+        put_rgb(n->contribution, rgb_add(c, rgb_mul(M, rgb_sub(nt->inscatter, nt->segments_inscatter))));
     }
 }
 

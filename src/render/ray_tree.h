@@ -49,15 +49,33 @@ void ray_tree_extra(ray_tree *t, rgb extra);
  * wavelengths; their values become RGB by spectrum_bundle_to_rgb. */
 void ray_tree_bundle(ray_tree *t, const double *lambdas, int n);
 /* Rain along the current ray up to t_end: radiance `behind` from its end
- * arrives as `seen` (dimmed, plus the light the drops scatter in). */
-void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen);
+ * arrives as `seen` (dimmed, plus the light the drops scatter in), at
+ * wavelength lambda (0: RGB) with the sample's jitter (medium.h). Each rain
+ * box it crosses becomes a child of kind PRISM_RAY_MEDIUM. */
+void ray_tree_medium(ray_tree *t, const ray *r, double t_end, rgb behind, rgb seen, double lambda, double jitter);
 /* The current ray escaped with radiance env, and ends. */
 void ray_tree_miss(ray_tree *t, rgb env);
 /* The current ray ends returning L, which includes absorption A along it. */
 void ray_tree_end(ray_tree *t, rgb L, rgb absorption);
 
+/* After the eye ray, with caustics (ray_tree_caustics.c): the pixel's
+ * photon gather and the photon paths that reached it, as PRISM_RAY_PHOTON
+ * nodes. A node of the given kind under parent (-1 when the tree is full);
+ * own is what it adds to the sample, as is (a gather's value). */
+int ray_tree_add(ray_tree *t, int parent, prism_ray_kind kind, rgb own);
+prism_ray_node *ray_tree_at(ray_tree *t, int i);
+/* Fills a node's hit fields from a surface hit. */
+void ray_tree_set_hit(ray_tree *t, int i, const surface_hit *h, double t_distance);
+
+/* The pixel's caustics (opt->caustics): its SPPM estimate made again for
+ * this pixel, added as a gather node (*value: what it adds to each sample)
+ * with the paths of the last pass's photons it gathered below it. */
+prism_status ray_tree_add_caustics(ray_tree *t, const scene *s, const prism_render_options *opt, int x, int y,
+                                   rgb *value, prism_error *err);
+
 /* After the eye ray: computes throughputs and contributions; radiance is
- * the sample's colour as the integrator returned it. */
+ * the sample's colour as the integrator returned it (with caustics, plus
+ * the gather's value). */
 void ray_tree_finish(ray_tree *t, rgb radiance);
 
 #endif

@@ -122,6 +122,7 @@ typedef struct {
     /* pixels */
     pixel_state *px;
     uint64_t *row_gathered;
+    sppm_probe *probe;
 } sppm_ctx;
 
 static void trace_chunk(void *vctx, size_t chunk, int worker)
@@ -163,6 +164,19 @@ static void count_one(void *user, const gather_photon *q)
     (void)user, (void)q;
 }
 
+/* The probed pixel's gather of this pass (sppm_probe). */
+static void note_probe(sppm_probe *p, uint32_t pass, const visible_point *vp, double r, const gather_acc *a)
+{
+    p->visible = vp != NULL;
+    p->last_pass = pass;
+    p->last_found = vp ? a->m : 0;
+    p->last_radius = r;
+    if (vp) {
+        p->point = vp->p, p->normal = vp->n;
+        p->last_flux = rgb_mul(vp->beta, rgb_make(a->phi[0], a->phi[1], a->phi[2]));
+    }
+}
+
 static void gather_row(void *vctx, size_t row, int worker)
 {
     (void)worker;
@@ -176,8 +190,12 @@ static void gather_row(void *vctx, size_t row, int worker)
         uint64_t key = hash_mix64(pixel_id ^ ((uint64_t)c->pass << 40));
         double x = (px + sample_1d(key, 0, 0)) / W, y = ((H - 1 - py) + sample_1d(key, 0, 1)) / H;
         visible_point vp;
-        if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp))
+        bool probed = c->probe && px == c->probe->x && py == c->probe->y;
+        if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp)) {
+            if (probed)
+                note_probe(c->probe, c->pass, NULL, st->r, NULL);
             continue;
+        }
         gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
         if (st->n == 0) {
             /* A pixel's first photons: where they are dense, start from the
@@ -194,6 +212,8 @@ static void gather_row(void *vctx, size_t row, int worker)
                 st->r *= sqrt((double)SPPM_START_PHOTONS / (double)m);
         }
         photon_kdtree_gather(&c->tree, vp.p, st->r, 0, gather_one, &a);
+        if (probed)
+            note_probe(c->probe, c->pass, &vp, st->r, &a);
         gathered += a.m;
         if (a.m == 0)
             continue;
@@ -232,16 +252,19 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     if (opt->radius < 0 || !isfinite(opt->radius))
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "gather radius %g is not a positive number",
                                opt->radius);
-    sppm_stats st_local;
+    sppm_stats st_local = {0};
     if (!stats)
         stats = &st_local;
+    sppm_probe *probe = stats->probe;
     memset(stats, 0, sizeof *stats);
+    stats->probe = probe;
     sppm_ctx c;
     memset(&c, 0, sizeof c);
     c.s = s, c.opt = opt;
     c.cam = camera_make(&s->camera, opt);
     c.x0 = x0, c.y0 = y0, c.x1 = x1, c.y1 = y1;
     c.n_photons = (uint64_t)n_photons;
+    c.probe = probe && probe->x >= x0 && probe->x < x1 && probe->y >= y0 && probe->y < y1 ? probe : NULL;
     if (!photon_source_init(&c.src, s, opt->max_depth))
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon lights");
     if (!photon_source_any(&c.src)) {
@@ -318,6 +341,11 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     for (size_t i = 0; i < n_px; i++) {
         const pixel_state *p = &c.px[i];
         double norm = 1 / (M_PI * p->r * p->r * emitted);
+        if (c.probe && i == (size_t)(c.probe->y - y0) * (size_t)(x1 - x0) + (size_t)(c.probe->x - x0)) {
+            c.probe->radius = p->r, c.probe->photons = p->n;
+            c.probe->flux = rgb_make(p->tau[0], p->tau[1], p->tau[2]);
+            c.probe->value = rgb_scale(c.probe->flux, norm);
+        }
         float *dst = img->pixels + 3 * i;
         for (int k = 0; k < 3; k++) {
             double v = dst[k] + p->tau[k] * norm;

@@ -26,8 +26,24 @@
 #define SPPM_START_PHOTONS 100
 double sppm_default_radius(const scene *s, long photons_per_pass);
 
+/* One pixel's gather, for the inspector (ray_tree.h): point sppm_stats.probe
+ * at one with x, y set (a pixel of the region) and sppm_render fills it. */
+typedef struct {
+    int x, y;
+    bool visible;          /* the last pass found a visible point */
+    vec3 point, normal;    /* that pass's visible point */
+    double last_radius;    /* the radius it gathered in */
+    uint64_t last_found;   /* photons found there */
+    rgb last_flux;         /* their flux, times the eye path's weight */
+    uint32_t last_pass;    /* that pass's number (its photons' hash key) */
+    double radius, photons;/* R and N after the last pass */
+    rgb flux;              /* tau */
+    rgb value;             /* tau / (pi R^2 N_emitted): what the pixel gets */
+} sppm_probe;
+
 /* What a caustic render did, for tests and benchmarks. */
 typedef struct {
+    sppm_probe *probe;       /* NULL, or one pixel to report on (kept by sppm_render) */
     int passes;              /* passes completed */
     uint64_t photons_traced; /* photons emitted */
     uint64_t photons_stored;

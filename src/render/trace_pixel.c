@@ -1,6 +1,7 @@
 /* trace_pixel.c - prism_trace_pixel: one pixel sample traced again with the
  * recorder attached (ray_tree.h), with the frame's own sample positions and
- * integrator settings (pixel_sample.h). */
+ * integrator settings (pixel_sample.h); with caustics, the pixel's photon
+ * gather too (ray_tree_caustics.c). */
 #include <stdlib.h>
 
 #include "../base/error.h"
@@ -29,6 +30,15 @@ prism_status prism_trace_pixel(const prism_scene *s, const prism_render_options 
     w.tree = t;
     camera cam = camera_make(&s->camera, opt);
     rgb c = pixel_sample_radiance(&w, &cam, opt, strata, x, y, k);
+    if (opt->caustics) {
+        rgb caustic;
+        st = ray_tree_add_caustics(t, s, opt, x, y, &caustic, err);
+        if (st != PRISM_OK) {
+            prism_ray_tree_free(t);
+            return st;
+        }
+        c = rgb_add(c, caustic);
+    }
     ray_tree_finish(t, c);
     *out = t;
     return PRISM_OK;

@@ -119,7 +119,7 @@ static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, do
     if (ps->medium >= 0)
         return L;
     rgb seen = medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats);
-    RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen));
+    RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen, ps->lambda, w->lambda_jitter));
     return seen;
 }
 

@@ -108,8 +108,8 @@ static void vec(const cJSON *o, const char *name, int n, double *out)
 
 static int is_kind(const char *k)
 {
-    static const char *const kinds[] = {"eye", "shadow", "reflected", "refracted", "tir"};
-    for (size_t i = 0; i < 5; i++)
+    static const char *const kinds[] = {"eye", "shadow", "reflected", "refracted", "tir", "medium", "photon"};
+    for (size_t i = 0; i < 7; i++)
         if (!strcmp(k, kinds[i]))
             return 1;
     return 0;
@@ -118,7 +118,7 @@ static int is_kind(const char *k)
 /* Checks the schema of docs/inspector.md; returns the sum of the contributions. */
 static void check_schema(const cJSON *j, double sum[3], double colour[3])
 {
-    assert_string_equal(field(j, "schema")->valuestring, "prism-ray-tree/1");
+    assert_string_equal(field(j, "schema")->valuestring, "prism-ray-tree/2");
     const cJSON *px = field(j, "pixel");
     number(px, "x"), number(px, "y"), number(px, "sample"), number(px, "samples");
     const cJSON *o = field(j, "options");
@@ -171,6 +171,26 @@ static void check_schema(const cJSON *j, double sum[3], double colour[3])
         } else if (cJSON_IsObject(hit)) {
             vec(r, "emission", 3, NULL), vec(r, "ambient", 3, NULL);
         }
+        if (!strcmp(kind, "medium")) {
+            const cJSON *m = field(r, "medium");
+            number(m, "index"), number(m, "optical_depth"), number(m, "samples"), number(m, "transmittance");
+            vec(m, "inscatter", 3, NULL);
+            assert_true(cJSON_IsNumber(t) && cJSON_IsNull(hit));
+        }
+        if (!strcmp(kind, "photon")) {
+            const cJSON *p = field(r, "photon");
+            const char *role = field(p, "role")->valuestring;
+            assert_non_null(role);
+            if (!strcmp(role, "gather")) {
+                number(p, "passes"), number(p, "photons_per_pass"), number(p, "radius"), number(p, "photons");
+                number(p, "last_radius"), number(p, "last_found"), number(p, "paths"), number(p, "paths_found");
+                vec(p, "flux", 3, NULL), vec(p, "value", 3, NULL), vec(p, "last_flux", 3, NULL);
+            } else {
+                assert_string_equal(role, "segment");
+                number(p, "index"), number(p, "pass"), number(p, "bounce");
+                vec(p, "power", 3, NULL);
+            }
+        }
         const cJSON *f = cJSON_GetObjectItemCaseSensitive(r, "interface");
         if (f) {
             number(f, "n1"), number(f, "n2");
@@ -203,6 +223,21 @@ static void rendered_pixel(const char *scene, const char *opts, int x, int y, do
     prism_image_free(img);
 }
 
+/* The tree j of `args` has the schema, its contributions sum to its colour,
+ * and that is the pixel `prism render --region` writes (1e-6). */
+static void check_sum_rule(const cJSON *j, const char *args, const char *scene, const char *opts, int x, int y)
+{
+    double sum[3], colour[3], px[3];
+    check_schema(j, sum, colour);
+    rendered_pixel(scene, opts, x, y, px);
+    for (int k = 0; k < 3; k++) {
+        assert_true(fabs(sum[k] - colour[k]) <= 1e-6 * fmax(1, fabs(colour[k])));
+        double film = colour[k] > 0 ? colour[k] : 0;
+        if (!(fabs(film - px[k]) <= 1e-6 * fmax(1, film)))
+            fail_msg("%s: channel %d tree %.9g, render %.9g", args, k, film, px[k]);
+    }
+}
+
 static void test_json_schema_and_sum_rule(void **state)
 {
     (void)state;
@@ -218,19 +253,63 @@ static void test_json_schema_and_sum_rule(void **state)
                 snprintf(args, sizeof args, "trace-pixel %s %d %d %s", scenes[s], pixels[p][0], pixels[p][1],
                          option_sets[o]);
                 cJSON *j = run_json(args);
-                double sum[3], colour[3], px[3];
-                check_schema(j, sum, colour);
-                rendered_pixel(scenes[s], option_sets[o], pixels[p][0], pixels[p][1], px);
-                for (int k = 0; k < 3; k++) {
-                    assert_true(fabs(sum[k] - colour[k]) <= 1e-6 * fmax(1, fabs(colour[k])));
-                    double film = colour[k] > 0 ? colour[k] : 0;
-                    if (!(fabs(film - px[k]) <= 1e-6 * fmax(1, film)))
-                        fail_msg("%s: channel %d tree %.9g, render %.9g", args, k, film, px[k]);
-                }
+                check_sum_rule(j, args, scenes[s], option_sets[o], pixels[p][0], pixels[p][1]);
                 cJSON_Delete(j);
                 checked++;
             }
     assert_int_equal(checked, 32);
+}
+
+/* How many rays of a kind (and, for photons, a role) the tree has. */
+static int count_kind(const cJSON *j, const char *kind, const char *role)
+{
+    int n = 0;
+    const cJSON *r;
+    cJSON_ArrayForEach(r, field(j, "rays"))
+    {
+        if (strcmp(field(r, "kind")->valuestring, kind) != 0)
+            continue;
+        if (role && strcmp(field(field(r, "photon"), "role")->valuestring, role) != 0)
+            continue;
+        n++;
+    }
+    return n;
+}
+
+/* Caustics and rain through the JSON: the photon gather and its paths, the
+ * rain's segments; the sum rule against `render --region` with the same
+ * options (1e-6). */
+static void test_json_photons_and_rain(void **state)
+{
+    (void)state;
+    const char *caustic = PRISM_SOURCE_DIR "/scenes/caustic.ray", *rainbow = PRISM_SOURCE_DIR "/scenes/rainbow.ray";
+    const char *copt = "--width 64 --caustics --photons 20000 --passes 3";
+    const struct {
+        const char *scene, *opts;
+        int x, y;
+    } cases[] = {{caustic, copt, 16, 23}, {caustic, copt, 17, 24}, {caustic, copt, 32, 20}, {caustic, copt, 40, 30},
+                 {rainbow, "--width 64", 20, 10}, {rainbow, "--width 64", 40, 14}, {rainbow, "--width 64 --spectral --wavelengths 4", 30, 12}};
+    int gathers_with_paths = 0, segments = 0, media = 0;
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char args[1024];
+        snprintf(args, sizeof args, "trace-pixel %s %d %d %s", cases[i].scene, cases[i].x, cases[i].y, cases[i].opts);
+        cJSON *j = run_json(args);
+        check_sum_rule(j, args, cases[i].scene, cases[i].opts, cases[i].x, cases[i].y);
+        if (cases[i].scene == caustic) {
+            assert_int_equal(count_kind(j, "photon", "gather"), 1);
+            int seg = count_kind(j, "photon", "segment");
+            gathers_with_paths += seg > 0;
+            segments += seg;
+        } else {
+            assert_int_equal(count_kind(j, "photon", NULL), 0);
+            media += count_kind(j, "medium", NULL);
+        }
+        cJSON_Delete(j);
+    }
+    fprintf(stderr, "%d gathers with photon paths (%d segments), %d rain segments\n", gathers_with_paths, segments,
+            media);
+    assert_true(gathers_with_paths >= 1);
+    assert_true(media >= 3);
 }
 
 static const char glass_mirror[] =
@@ -345,6 +424,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_usage_errors),
         cmocka_unit_test(test_glass_then_mirror_chain),
+        cmocka_unit_test(test_json_photons_and_rain),
         cmocka_unit_test(test_json_schema_and_sum_rule),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

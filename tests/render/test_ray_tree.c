@@ -8,7 +8,16 @@
  *    eye -> refracted -> refracted -> reflected, with Snell's indices, a
  *    Fresnel split that sums to one, and the scene file's lines;
  *  - a ray inside glass hitting its surface beyond the critical angle is
- *    recorded as total internal reflection with R = 1. */
+ *    recorded as total internal reflection with R = 1;
+ *  - rain: each rain box a ray crosses is a medium node on the ray, whose
+ *    single scattering is its contribution, and the sum rule holds (one and
+ *    two boxes, scenes/rainbow.ray);
+ *  - caustics (scenes/caustic.ray, scenes/newton.ray): with photon mapping on,
+ *    the trees' mean is the pixel of a whole prism_render within 1e-6; the
+ *    photon gather's value is what it contributes; the photons of its last
+ *    pass traced again and found within its radius are as many as the gather
+ *    found, and each path shown runs from the light through mirrors or glass
+ *    to a point within the radius. */
 #include <dirent.h>
 #include <math.h>
 #include <setjmp.h>
@@ -355,12 +364,84 @@ static void test_course_mesh_tir_term_is_in_the_sum(void **state)
     unlink(path);
 }
 
+/* The medium nodes of t: each is a piece of its parent ray (same direction,
+ * starting on it), e^-tau is its transmittance, its light is its
+ * contribution weighted as its parent's radiance, and a ray's segments
+ * carry all of its rain light. Returns how many there are. */
+static int check_medium_nodes(const prism_ray_tree *t, int sunlit)
+{
+    int count = 0;
+    size_t n = prism_ray_tree_count(t);
+    for (size_t i = 0; i < n; i++) {
+        const prism_ray_node *r = prism_ray_tree_node(t, i);
+        double sum[3] = {0, 0, 0};
+        int segments = 0;
+        for (size_t j = i + 1; j < n; j++) {
+            const prism_ray_node *m = prism_ray_tree_node(t, j);
+            if (m->parent != (int)i || m->kind != PRISM_RAY_MEDIUM)
+                continue;
+            segments++;
+            assert_true(r->kind != PRISM_RAY_SHADOW && r->kind != PRISM_RAY_MEDIUM);
+            double along = 0;
+            for (int k = 0; k < 3; k++) {
+                assert_true(fabs(m->direction[k] - r->direction[k]) < 1e-12);
+                along += (m->origin[k] - r->origin[k]) * r->direction[k];
+            }
+            for (int k = 0; k < 3; k++)
+                assert_true(fabs(r->origin[k] + along * r->direction[k] - m->origin[k]) < 1e-6 * fmax(1, along));
+            assert_true(along >= -1e-9 && m->t > 0);
+            assert_true(!r->hit || along + m->t <= r->t * (1 + 1e-9) + 1e-9);
+            assert_true(fabs(m->medium_transmittance - exp(-m->optical_depth)) < 1e-12);
+            assert_true(m->medium_samples > 0 || !sunlit);
+            for (int k = 0; k < 3; k++) {
+                sum[k] += m->inscatter[k];
+                double want = m->throughput[k] * m->inscatter[k];
+                assert_true(fabs(m->contribution[k] - want) <= 1e-12 * fmax(1, fabs(want)));
+            }
+        }
+        count += segments;
+        if (segments)
+            for (int k = 0; k < 3; k++)
+                assert_true(fabs(sum[k] - r->inscatter[k]) <= 1e-9 * fmax(1, fabs(r->inscatter[k])));
+        if (sunlit && segments)
+            assert_true(max3(sum) > 0);
+    }
+    return count;
+}
+
+/* A scene from text (its file's path in *path). */
+static prism_scene *load_text_scene(const char **path, const char *text)
+{
+    *path = write_scene(text);
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    if (prism_scene_load(*path, &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    return s;
+}
+
+/* check_medium_nodes on sample 0 of pixel (x, y) at w x h and this depth. */
+static int medium_nodes_at(const prism_scene *s, int w, int h, int depth, int x, int y, int sunlit)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h, opt.max_depth = depth;
+    prism_ray_tree *t = NULL;
+    prism_error err = {0};
+    assert_int_equal(prism_trace_pixel(s, &opt, x, y, 0, &t, &err), PRISM_OK);
+    int n = check_medium_nodes(t, sunlit);
+    prism_ray_tree_free(t);
+    return n;
+}
+
 /* Rain (render/medium.h) between the camera and a floor: each segment in
  * air dims what lies behind it and adds the sunlight its drops scatter in. */
 static void test_rain_segments_are_in_the_sum(void **state)
 {
     (void)state;
-    const char *path = write_scene(
+    const char *path = NULL;
+    prism_scene *s = load_text_scene(
+        &path,
         "SBT-raytracer 1.0\n"
         "camera { position = (0, 1, 6); viewdir = (0, -0.2, -1); updir = (0, 1, 0); fov = 50; aspectratio = 1; }\n"
         "directional_light { direction = (0.3, -0.5, -1); color = (1, 1, 1); }\n"
@@ -368,33 +449,205 @@ static void test_rain_segments_are_in_the_sum(void **state)
         "translate(0, 0, -2, sphere { material = { diffuse = (0.6, 0.6, 0.6); reflective = (0.3, 0.3, 0.3); } });\n"
         "translate(0, -1, 0, rotate(1, 0, 0, -1.5707963, scale(40, 40, 1,\n"
         "  square { material = { diffuse = (0.4, 0.5, 0.3); } })));\n");
-    prism_scene *s = NULL;
-    prism_error err = {0};
-    prism_status st = prism_scene_load(path, &s, &err);
-    if (st != PRISM_OK)
-        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
     int bad = 0, in_rain = 0;
     const option_set sets[] = {{"rain", 0, 1, 3, 0, 16}, {"rain-spectral", 0, 1, 2, 1, 4}};
     for (size_t o = 0; o < 2; o++)
         for (int y = 1; y < 16; y += 3)
             for (int x = 1; x < 16; x += 3) {
                 bad |= check_pixel_size(path, s, &sets[o], x, y, 16, 16);
-                prism_render_options opt;
-                prism_render_options_default(&opt);
-                opt.width = 16, opt.height = 16;
-                prism_ray_tree *t = NULL;
-                assert_int_equal(prism_trace_pixel(s, &opt, x, y, 0, &t, &err), PRISM_OK);
-                for (size_t i = 0; i < prism_ray_tree_count(t); i++) {
-                    const prism_ray_node *n = prism_ray_tree_node(t, i);
-                    in_rain += n->medium_transmittance < 1 && n->inscatter[0] > 0;
-                }
-                prism_ray_tree_free(t);
+                in_rain += medium_nodes_at(s, 16, 16, 5, x, y, 1);
             }
     fprintf(stderr, "%d rays crossed rain\n", in_rain);
     assert_true(in_rain > 0);
     assert_false(bad);
     prism_scene_free(s);
     unlink(path);
+}
+
+/* Two rain boxes one behind the other: a ray through both has two medium
+ * nodes, and their light sums to the ray's; scenes/rainbow.ray too. */
+static void test_two_rain_boxes_and_the_rainbow(void **state)
+{
+    (void)state;
+    const char *path = NULL;
+    prism_scene *s = load_text_scene(
+        &path,
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0, 1, 6); viewdir = (0, -0.1, -1); updir = (0, 1, 0); fov = 50; aspectratio = 1; }\n"
+        "directional_light { direction = (0.3, -0.5, -1); color = (1, 1, 1); }\n"
+        "rain { min = (-20, -1, -2); max = (20, 10, 4); optical_depth = 0.3; index = 1.333; }\n"
+        "rain { min = (-20, -1, -12); max = (20, 10, -6); optical_depth = 0.5; index = 1.333; }\n"
+        "translate(0, 0, -20, scale(40, 40, 1, square { material = { diffuse = (0.4, 0.5, 0.3); } }));\n");
+    prism_error err = {0};
+    const option_set set = {"two-boxes", 0, 1, 3, 0, 16};
+    int bad = 0, two = 0;
+    for (int y = 2; y < 16; y += 4)
+        for (int x = 2; x < 16; x += 4) {
+            bad |= check_pixel_size(path, s, &set, x, y, 16, 16);
+            prism_render_options opt;
+            prism_render_options_default(&opt);
+            opt.width = 16, opt.height = 16, opt.max_depth = 3;
+            prism_ray_tree *t = NULL;
+            assert_int_equal(prism_trace_pixel(s, &opt, x, y, 0, &t, &err), PRISM_OK);
+            check_medium_nodes(t, 1);
+            int of_eye = 0;
+            for (size_t i = 1; i < prism_ray_tree_count(t); i++)
+                of_eye += prism_ray_tree_node(t, i)->parent == 0 && prism_ray_tree_node(t, i)->kind == PRISM_RAY_MEDIUM;
+            two += of_eye == 2;
+            prism_ray_tree_free(t);
+        }
+    assert_true(two > 0);
+    prism_scene_free(s);
+    unlink(path);
+    /* The README's rainbow: rain 600 m away, the sun behind the camera. */
+    assert_int_equal(prism_scene_load(PRISM_SOURCE_DIR "/scenes/rainbow.ray", &s, &err), PRISM_OK);
+    const option_set rb = {"rainbow", 0, 1, 3, 0, 16};
+    int in_rain = 0;
+    for (int y = 2; y < 23; y += 5)
+        for (int x = 3; x < 40; x += 9) {
+            bad |= check_pixel_size("scenes/rainbow.ray", s, &rb, x, y, 40, 23);
+            in_rain += medium_nodes_at(s, 40, 23, 3, x, y, 0);
+        }
+    fprintf(stderr, "rainbow: %d medium segments\n", in_rain);
+    assert_true(in_rain > 0);
+    prism_scene_free(s);
+    assert_false(bad);
+}
+
+/* The photon nodes of a caustic tree (see the file's comment); returns
+ * whether it has a gather that found photons. */
+static int check_photon_nodes(const prism_scene *s, const prism_ray_tree *t)
+{
+    int gathers = 0, found = 0;
+    size_t n = prism_ray_tree_count(t);
+    for (size_t i = 0; i < n; i++) {
+        const prism_ray_node *g = prism_ray_tree_node(t, i);
+        if (g->kind != PRISM_RAY_PHOTON || g->photon_role != PRISM_PHOTON_GATHER)
+            continue;
+        gathers++;
+        assert_true(g->parent >= 0);
+        for (int k = 0; k < 3; k++) {
+            assert_true(g->contribution[k] == g->gather_value[k]);
+            double want = g->gather_flux[k] / (M_PI * g->gather_radius * g->gather_radius *
+                                               (double)g->gather_passes * (double)g->photons_per_pass);
+            if (!(fabs(g->gather_value[k] - want) <= 1e-9 * fmax(1e-12, fabs(want))))
+                fail_msg("gather value %.9g, tau / (pi R^2 N_emitted) %.9g (R %g, passes %d, photons %ld)",
+                         g->gather_value[k], want, g->gather_radius, g->gather_passes, g->photons_per_pass);
+        }
+        assert_int_equal(g->paths_found, g->last_found);
+        assert_int_equal(g->paths_shown, g->last_found < 24 ? g->last_found : 24);
+        found += g->last_found > 0;
+        /* each path: from a light, through specular surfaces, to the gather */
+        int paths = 0;
+        for (size_t j = i + 1; j < n; j++) {
+            const prism_ray_node *p = prism_ray_tree_node(t, j);
+            if (p->parent != (int)i)
+                continue;
+            assert_int_equal(p->kind, PRISM_RAY_PHOTON);
+            assert_int_equal(p->photon_role, PRISM_PHOTON_SEGMENT);
+            assert_int_equal(p->photon_bounce, 0);
+            paths++;
+            const prism_ray_node *last = p;
+            int bounces = 0;
+            for (size_t q = j + 1; q < n; q++) {
+                const prism_ray_node *c = prism_ray_tree_node(t, q);
+                if (c->parent != index_of(t, last))
+                    continue;
+                assert_true(last->hit);
+                prism_object_info oi;
+                prism_scene_object(s, (size_t)last->object, &oi);
+                assert_true(max3(oi.reflective) > 0 || max3(oi.transmissive) > 0); /* specular on the way */
+                assert_int_equal(c->photon_bounce, last->photon_bounce + 1);
+                for (int k = 0; k < 3; k++) /* it leaves where the last one hit (offset off the surface) */
+                    if (!(fabs(c->origin[k] - last->point[k]) < 1e-4 * fmax(1, fabs(last->point[k]))))
+                        fail_msg("photon %ld bounce %d leaves from %.9g, not %.9g", c->photon_index, c->photon_bounce,
+                                 c->origin[k], last->point[k]);
+                last = c;
+                bounces++;
+            }
+            assert_true(bounces >= 1 && last->hit);
+            double d2 = 0;
+            for (int k = 0; k < 3; k++)
+                d2 += pow(last->point[k] - g->origin[k], 2);
+            assert_true(sqrt(d2) <= g->last_radius * (1 + 1e-6) + 1e-6);
+        }
+        assert_int_equal(paths, g->paths_shown);
+    }
+    assert_true(gathers <= 1);
+    return found;
+}
+
+/* Caustics: every sample's tree holds the pixel's gather, and their mean is
+ * the pixel of a whole render (not a region: the gather of one pixel is the
+ * one the full image makes). */
+static void test_caustics_are_in_the_tree(void **state)
+{
+    (void)state;
+    static const char *const scenes[] = {"caustic.ray", "newton.ray"};
+    int total_found = 0, bad = 0;
+    for (size_t sc = 0; sc < 2; sc++) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/scenes/%s", PRISM_SOURCE_DIR, scenes[sc]);
+        prism_scene *s = NULL;
+        prism_error err = {0};
+        assert_int_equal(prism_scene_load(path, &s, &err), PRISM_OK);
+        prism_render_options opt;
+        prism_render_options_default(&opt);
+        opt.width = 48, opt.height = 27, opt.caustics = 1, opt.photons = 20000, opt.passes = 3, opt.spp = 4;
+        prism_image *img = NULL;
+        assert_int_equal(prism_render(s, &opt, &img, &err), PRISM_OK);
+        /* the brightest pixels (the caustics) and a lattice */
+        int px[16][2], np = 0;
+        for (int y = 3; y < 27; y += 8)
+            for (int x = 4; x < 48; x += 14)
+                px[np][0] = x, px[np][1] = y, np++;
+        float top = -1;
+        for (int y = 0; y < 27; y++)
+            for (int x = 0; x < 48; x++) {
+                const float *v = img->pixels + 3 * ((size_t)y * 48 + x);
+                if (v[0] + v[1] + v[2] > top)
+                    top = v[0] + v[1] + v[2], px[np][0] = x, px[np][1] = y;
+            }
+        np++;
+        int n = prism_pixel_sample_count(&opt);
+        for (int p = 0; p < np; p++) {
+            int x = px[p][0], y = px[p][1];
+            double mean[3] = {0, 0, 0};
+            for (int k = 0; k < n; k++) {
+                prism_ray_tree *t = NULL;
+                assert_int_equal(prism_trace_pixel(s, &opt, x, y, k, &t, &err), PRISM_OK);
+                assert_false(prism_ray_tree_truncated(t));
+                double c[3], sum[3] = {0, 0, 0};
+                prism_ray_tree_radiance(t, c);
+                for (size_t i = 0; i < prism_ray_tree_count(t); i++)
+                    for (int ch = 0; ch < 3; ch++)
+                        sum[ch] += prism_ray_tree_node(t, i)->contribution[ch];
+                for (int ch = 0; ch < 3; ch++) {
+                    if (!(fabs(sum[ch] - c[ch]) <= 1e-6 * fmax(1, fabs(c[ch])))) {
+                        fprintf(stderr, "%s (%d,%d) sample %d: sum %.9g, sample %.9g\n", path, x, y, k, sum[ch], c[ch]);
+                        bad = 1;
+                    }
+                    mean[ch] += c[ch] / n;
+                }
+                if (k == 0)
+                    total_found += check_photon_nodes(s, t);
+                prism_ray_tree_free(t);
+            }
+            const float *v = img->pixels + 3 * ((size_t)y * 48 + x);
+            for (int ch = 0; ch < 3; ch++) {
+                double film = mean[ch] > 0 ? mean[ch] : 0;
+                if (!(fabs(film - v[ch]) <= 1e-6 * fmax(1, fabs(film)))) {
+                    fprintf(stderr, "%s (%d,%d) channel %d: trees %.9g, render %.9g\n", path, x, y, ch, film, v[ch]);
+                    bad = 1;
+                }
+            }
+        }
+        prism_image_free(img);
+        prism_scene_free(s);
+    }
+    fprintf(stderr, "caustics: %d pixels whose gather found photons\n", total_found);
+    assert_true(total_found >= 2);
+    assert_false(bad);
 }
 
 static void test_bad_pixel_and_sample_are_range_errors(void **state)
@@ -424,6 +677,8 @@ int main(void)
         cmocka_unit_test(test_total_internal_reflection_is_recorded),
         cmocka_unit_test(test_course_mesh_tir_term_is_in_the_sum),
         cmocka_unit_test(test_rain_segments_are_in_the_sum),
+        cmocka_unit_test(test_two_rain_boxes_and_the_rainbow),
+        cmocka_unit_test(test_caustics_are_in_the_tree),
         cmocka_unit_test(test_bad_pixel_and_sample_are_range_errors),
         cmocka_unit_test(test_sum_rule_on_every_scene),
     };

@@ -63,12 +63,26 @@ def main():
         skip("python3-selenium is not installed")
     os.makedirs(artifacts, exist_ok=True)
 
-    errlog = tempfile.NamedTemporaryFile(prefix="prism-serve-", suffix=".txt", delete=False)
     # The scene as a user names it: relative, from the repository (scenes/..).
     scene = os.path.abspath(scene)
     root = os.path.dirname(os.path.dirname(scene))
     given = os.path.relpath(scene, root)
-    server = subprocess.Popen([os.path.abspath(prism), "serve", given, "--port", "0", "--width", "320"],
+    tools = (webdriver, Options, Service, ActionChains, By, chromium, driver_bin)
+    with_server(prism, root, [given, "--width", "320"],
+                lambda base: run_browser(base, artifacts, *tools, given))
+    # Rain and photons have their own kinds, rows and colours in the view.
+    with_server(prism, root, ["scenes/rainbow.ray", "--width", "64"],
+                lambda base: check_kind_drawn(base, *tools, 20, 10, "medium", 0x00e5d0))
+    with_server(prism, root, ["scenes/caustic.ray", "--width", "64", "--caustics", "--photons", "20000",
+                              "--passes", "2"],
+                lambda base: check_kind_drawn(base, *tools, 16, 23, "photon", 0xff8a00))
+    print("ok")
+
+
+def with_server(prism, root, args, fn):
+    """Runs fn(base URL) against `prism serve ARGS` (from root); checks that SIGINT ends it with 130."""
+    errlog = tempfile.NamedTemporaryFile(prefix="prism-serve-", suffix=".txt", delete=False)
+    server = subprocess.Popen([os.path.abspath(prism), "serve"] + args + ["--port", "0"],
                               stdout=subprocess.DEVNULL, stderr=errlog, cwd=root)
     port = None
     try:
@@ -82,8 +96,7 @@ def main():
                 break
             time.sleep(0.1)
         assert port, "the server printed no URL: " + open(errlog.name).read()
-        base = "http://127.0.0.1:%d" % port
-        run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, given)
+        fn("http://127.0.0.1:%d" % port)
     finally:
         server.send_signal(signal.SIGINT)
         try:
@@ -93,7 +106,6 @@ def main():
             rc = -1
         os.unlink(errlog.name)
     assert rc == 130, "prism serve exited %s after SIGINT, not 130" % rc
-    print("ok")
 
 
 def glass_sphere_pixel(scene, width, height):
@@ -140,7 +152,8 @@ def rect(drv, element_id):
                               "return [r.left, r.top, r.right, r.bottom];", element_id)
 
 
-def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, given):
+def open_page(base, webdriver, Options, Service, chromium, driver_bin):
+    """Headless Chromium on the page, once the render is done and shown."""
     opts = Options()
     opts.binary_location = chromium
     for a in ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1200",
@@ -151,27 +164,62 @@ def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, 
     try:
         drv.set_page_load_timeout(30)
         drv.get(base + "/")
-        # The render: the image shown and the passes done.
         wait_for("the image", lambda: drv.execute_script(
             "const s = window.prismInspector && window.prismInspector.state.status;"
             "return s && s.done && document.getElementById('render').dataset.ready === '1' &&"
-            " document.getElementById('render').dataset.key === s.image_generation + '.' + s.image_pass;"), 90)
+            " document.getElementById('render').dataset.key === s.image_generation + '.' + s.image_pass;"), 120)
+    except BaseException:
+        drv.quit()
+        raise
+    return drv
+
+
+def click_pixel(drv, ActionChains, By, px, py):
+    """Clicks pixel (px, py) of the render and waits for its tree (or a neighbour's)."""
+    status = drv.execute_script("return window.prismInspector.state.status;")
+    W, H = status["options"]["width"], status["options"]["height"]
+    img = drv.find_element(By.ID, "render")
+    cw, ch = img.size["width"], img.size["height"]
+    # Selenium 4 offsets are from the element's centre.
+    ox = (px + 0.5) / W * cw - cw / 2
+    oy = (py + 0.5) / H * ch - ch / 2
+    ActionChains(drv).move_to_element_with_offset(img, int(round(ox)), int(round(oy))).click().perform()
+    wait_for("the tree", lambda: drv.execute_script(
+        "const t = window.prismInspector.state.tree; return t && Math.abs(t.pixel.x - %d) <= 1 &&"
+        " Math.abs(t.pixel.y - %d) <= 1 && document.querySelectorAll('#rays tbody tr').length === t.rays.length;"
+        % (px, py)), 60)  # whole CSS pixels: the click may land on a neighbour of the pixel
+    return drv.execute_script("const t = window.prismInspector.state.tree; return [t.pixel.x, t.pixel.y];")
+
+
+def check_kind_drawn(base, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, px, py, kind, colour):
+    """A pixel whose tree has rays of this kind: rows for them, lines of its colour in the view."""
+    drv = open_page(base, webdriver, Options, Service, chromium, driver_bin)
+    try:
+        click_pixel(drv, ActionChains, By, px, py)
+        rows = drv.find_elements(By.CSS_SELECTOR, "#rays tbody tr[data-kind=%s]" % kind)
+        assert rows, "no %s rows in the table" % kind
+        ids = [int(r.get_attribute("data-ray")) for r in rows]
+        colours = drv.execute_script("return arguments[0].map((id) => window.prismInspector.view.lineColour(id));", ids)
+        assert all(c == colour for c in colours), (kind, colours)
+        changed = drv.execute_script("return window.prismInspector.view.rayPixelCount();")
+        assert changed > 50, "the rays changed only %d pixels of the 3D view" % changed
+        print("%s: %d %s rows drawn in #%06x, %d pixels of lines" % (base, len(rows), kind, colour, changed))
+    except BaseException:
+        drv.save_screenshot(os.path.join(os.environ.get("TMPDIR", "/tmp"), "inspector-%s-failure.png" % kind))
+        raise
+    finally:
+        drv.quit()
+
+
+def run_browser(base, artifacts, webdriver, Options, Service, ActionChains, By, chromium, driver_bin, given):
+    drv = open_page(base, webdriver, Options, Service, chromium, driver_bin)
+    try:
         with urllib.request.urlopen(base + "/api/scene", timeout=10) as r:
             scene = json.load(r)
         status = drv.execute_script("return window.prismInspector.state.status;")
         W, H = status["options"]["width"], status["options"]["height"]
         glass_id, px, py = glass_sphere_pixel(scene, W, H)
-        img = drv.find_element(By.ID, "render")
-        cw, ch = img.size["width"], img.size["height"]
-        # Selenium 4 offsets are from the element's centre.
-        ox = (px + 0.5) / W * cw - cw / 2
-        oy = (py + 0.5) / H * ch - ch / 2
-        ActionChains(drv).move_to_element_with_offset(img, int(round(ox)), int(round(oy))).click().perform()
-        wait_for("the tree", lambda: drv.execute_script(
-            "const t = window.prismInspector.state.tree; return t && Math.abs(t.pixel.x - %d) <= 1 &&"
-            " Math.abs(t.pixel.y - %d) <= 1 && document.querySelectorAll('#rays tbody tr').length === t.rays.length;"
-            % (px, py)), 30)  # whole CSS pixels: the click may land on a neighbour of the centre's pixel
-        px, py = drv.execute_script("const t = window.prismInspector.state.tree; return [t.pixel.x, t.pixel.y];")
+        px, py = click_pixel(drv, ActionChains, By, px, py)
         rows = drv.find_elements(By.CSS_SELECTOR, "#rays tbody tr")
         cells = [[td.text for td in r.find_elements(By.TAG_NAME, "td")] for r in rows]
         kinds = [r.get_attribute("data-kind") for r in rows]

@@ -280,7 +280,7 @@ const view = (() => {
     note.hidden = false;
     note.textContent = 'The 3D view needs three.js (Debian package libjs-three).';
     return { showScene() {}, showRays() {}, highlight() {}, raysDrawn: 0, highlighted: -1, rayPixelCount: () => 0,
-      lineWidth: () => 0 };
+      lineWidth: () => 0, lineColour: () => -1 };
   }
   const fat = !!(THREE.LineSegments2 && THREE.LineMaterial && THREE.LineSegmentsGeometry);
   const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
@@ -498,7 +498,9 @@ const view = (() => {
     return n;
   }
 
-  const api = { showScene, showRays, highlight, raysDrawn: 0, highlighted: -1, rayPixelCount, lineWidth };
+  const api = { showScene, showRays, highlight, raysDrawn: 0, highlighted: -1, rayPixelCount, lineWidth, lineColour };
+  // The colour of a ray's line, as 0xRRGGBB (-1 when not drawn).
+  function lineColour(id) { const l = rayLines.get(id); return l ? l.material.color.getHex() : -1; }
   // The drawn width of a ray's line (the highlighted one is wider).
   function lineWidth(id) { const l = rayLines.get(id); return l ? l.material.linewidth : 0; }
   draw();

@@ -301,7 +301,8 @@ typedef struct {
     prism_photon_role photon_role;
     long photon_index;        /* segment: the photon's index in its pass; gather: -1 */
     int photon_pass, photon_bounce; /* segment: its pass and bounce (0 leaves the light) */
-    double photon_power[3];   /* segment: its power on the segment (the light's power / photons in the pass) */
+    double photon_power[3];   /* segment: its power there, before the light's distance falloff (the light's
+                                 power over the chance of choosing it; the estimate divides by photons emitted) */
     int gather_passes;        /* gather: passes, photons per pass */
     long photons_per_pass;
     double gather_radius, gather_photons, gather_flux[3]; /* the pixel's R, N and tau after the last pass */

@@ -43,7 +43,8 @@ void photon_list_free(photon_list *l);
 
 /* An observer of the photons traced, for the inspector (ray_tree.h), NULL
  * in renders: segment() for every straight piece a photon travels (h NULL
- * when it leaves the scene; power as photon.power would hold it there),
+ * when it leaves the scene; power as photon.power would hold it there,
+ * but for the light's distance attenuation),
  * stored() for every photon stored. */
 typedef struct photon_observer {
     void (*segment)(struct photon_observer *o, uint64_t index, int bounce, const ray *r, const surface_hit *h,

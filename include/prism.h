@@ -224,6 +224,25 @@ PRISM_API void prism_accel_intersect(const prism_accel *accel, const prism_ray_r
 PRISM_API void prism_accel_occluded(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                     uint8_t *occluded, int n_threads);
 
+/* Packets for coherent rays (the camera rays of a tile, shadow rays from
+ * nearby points towards one light): up to PRISM_PACKET_SIZE rays traced
+ * together (AVX2 where the CPU has it, else ray by ray), the same answers as
+ * the single-ray calls bit for bit. Bit i of active selects rays[i]; the
+ * outputs of inactive rays are left untouched. Incoherent rays gain nothing:
+ * trace those with the calls above. */
+#define PRISM_PACKET_SIZE 8
+PRISM_API void prism_accel_intersect_packet(const prism_accel *accel, const prism_ray_record *rays, unsigned active,
+                                            prism_hit_record *hits);
+PRISM_API void prism_accel_occluded_packet(const prism_accel *accel, const prism_ray_record *rays, unsigned active,
+                                           uint8_t *occluded);
+/* As prism_accel_intersect / _occluded, the records taken as packets of
+ * PRISM_PACKET_SIZE consecutive ones (in array order: the rays of a scanline
+ * or of a tile should be neighbours). */
+PRISM_API void prism_accel_intersect_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                             prism_hit_record *hits, int n_threads);
+PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                            uint8_t *occluded, int n_threads);
+
 typedef struct {
     size_t n_triangles;
     size_t n_references; /* triangle references in leaves (> n_triangles with spatial splits) */

@@ -330,6 +330,19 @@ typedef struct {
     float t;
 } stack_entry;
 
+/* The bound a leaf's scaled pre-test (T' <= bound * |det|) uses once a hit
+ * is held: a little beyond best.t, so that a triangle whose divided t ties
+ * best.t always reaches the exact (t, prim) comparison. With best.t itself,
+ * fl(best.t * |det|) may fall just below T' for a tie, and which of two tied
+ * triangles wins would depend on the order they are met (traversal order,
+ * packet or single ray). Before any hit it is tfar exactly. */
+static ALWAYS_INLINE float tie_bound(const lane_hit *best)
+{
+    if (best->prim == 0xffffffffu)
+        return best->t;
+    return best->t + fabsf(best->t) * 0x1p-20f;
+}
+
 /* Closest hit; with use_key, the closest strictly after (key_t, key_prim). */
 static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, float tfar, mesh_hit *hit, int use_key,
                            float key_t, uint32_t key_prim)
@@ -338,6 +351,7 @@ static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, flo
     int sp = 0;
     uint32_t ref = bvh->root;
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
+    float bound = tfar;
     int found = 0;
     __m128 tfar_v = _mm_set1_ps(tfar);
     if (ref == MBVH_EMPTY)
@@ -406,9 +420,10 @@ static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, flo
                 woop_setup(r);
             for (int b = 0; b < nb; b++) {
                 block_res res;
-                int m = block_test(blk + b, r->ko, &r->w, r->tnear, best.t, &res);
+                int m = block_test(blk + b, r->ko, &r->w, r->tnear, bound, &res);
                 if (m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim)) {
                     found = 1;
+                    bound = tie_bound(&best);
                     tfar_v = _mm_set1_ps(best.t);
                 }
             }

@@ -173,6 +173,47 @@ static AVX2_FN ALWAYS_INLINE int node8_hit_fused(const mbvh_node8 *n, const tray
     return _mm256_movemask_ps(*hit_out);
 }
 
+/* Woop's edge tests on 8 lanes: lanes whose U, V, W are all >= 0 or all
+ * <= 0 (NaN lanes fail both), lanes with one of them exactly zero, and those
+ * decided again in double (edge_fallback, in place). */
+static AVX2_FN ALWAYS_INLINE int edges_inside8(__m256 U, __m256 V, __m256 W)
+{
+    const __m256 zero = _mm256_setzero_ps();
+    __m256 pos = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_GE_OQ), _mm256_cmp_ps(V, zero, _CMP_GE_OQ)),
+                               _mm256_cmp_ps(W, zero, _CMP_GE_OQ));
+    __m256 neg = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_LE_OQ), _mm256_cmp_ps(V, zero, _CMP_LE_OQ)),
+                               _mm256_cmp_ps(W, zero, _CMP_LE_OQ));
+    return _mm256_movemask_ps(_mm256_or_ps(pos, neg));
+}
+
+static AVX2_FN ALWAYS_INLINE int edges_zero8(__m256 U, __m256 V, __m256 W)
+{
+    const __m256 zero = _mm256_setzero_ps();
+    return _mm256_movemask_ps(_mm256_or_ps(
+        _mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ), _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
+        _mm256_cmp_ps(W, zero, _CMP_EQ_OQ)));
+}
+
+static AVX2_FN void edge_fallback8(__m256 *U, __m256 *V, __m256 *W, __m256 ax, __m256 ay, __m256 bx, __m256 by,
+                                   __m256 cx, __m256 cy, int zl)
+{
+    _Alignas(32) float fu[8], fv[8], fw[8], fax[8], fay[8], fbx[8], fby[8], fcx[8], fcy[8];
+    _mm256_store_ps(fu, *U);
+    _mm256_store_ps(fv, *V);
+    _mm256_store_ps(fw, *W);
+    _mm256_store_ps(fax, ax);
+    _mm256_store_ps(fay, ay);
+    _mm256_store_ps(fbx, bx);
+    _mm256_store_ps(fby, by);
+    _mm256_store_ps(fcx, cx);
+    _mm256_store_ps(fcy, cy);
+    edge_fallback(fu, fv, fw, fax, fay, fbx, fby, fcx, fcy, zl & 15);
+    edge_fallback(fu + 4, fv + 4, fw + 4, fax + 4, fay + 4, fbx + 4, fby + 4, fcx + 4, fcy + 4, zl >> 4);
+    *U = _mm256_load_ps(fu);
+    *V = _mm256_load_ps(fv);
+    *W = _mm256_load_ps(fw);
+}
+
 /* Two consecutive blocks (8 triangles) in one pass of block_test's
  * arithmetic, lane for lane the same operations, so results are bitwise
  * those of the 4-wide test. */
@@ -200,37 +241,13 @@ static AVX2_FN ALWAYS_INLINE int block_test8(const mbvh_tri4 *blk, const tray *r
     __m256 V = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
     __m256 W = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
     const __m256 zero = _mm256_setzero_ps();
-    __m256 pos = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_GE_OQ), _mm256_cmp_ps(V, zero, _CMP_GE_OQ)),
-                               _mm256_cmp_ps(W, zero, _CMP_GE_OQ));
-    __m256 neg = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_LE_OQ), _mm256_cmp_ps(V, zero, _CMP_LE_OQ)),
-                               _mm256_cmp_ps(W, zero, _CMP_LE_OQ));
-    int m = _mm256_movemask_ps(_mm256_or_ps(pos, neg));
+    int m = edges_inside8(U, V, W);
     if (!m)
         return 0;
-    int zl = _mm256_movemask_ps(_mm256_or_ps(_mm256_or_ps(_mm256_cmp_ps(U, zero, _CMP_EQ_OQ),
-                                                          _mm256_cmp_ps(V, zero, _CMP_EQ_OQ)),
-                                             _mm256_cmp_ps(W, zero, _CMP_EQ_OQ))) & m;
+    int zl = edges_zero8(U, V, W) & m;
     if (zl) {
-        _Alignas(32) float fu[8], fv[8], fw[8], fax[8], fay[8], fbx[8], fby[8], fcx[8], fcy[8];
-        _mm256_store_ps(fu, U);
-        _mm256_store_ps(fv, V);
-        _mm256_store_ps(fw, W);
-        _mm256_store_ps(fax, ax);
-        _mm256_store_ps(fay, ay);
-        _mm256_store_ps(fbx, bx);
-        _mm256_store_ps(fby, by);
-        _mm256_store_ps(fcx, cx);
-        _mm256_store_ps(fcy, cy);
-        edge_fallback(fu, fv, fw, fax, fay, fbx, fby, fcx, fcy, zl & 15);
-        edge_fallback(fu + 4, fv + 4, fw + 4, fax + 4, fay + 4, fbx + 4, fby + 4, fcx + 4, fcy + 4, zl >> 4);
-        U = _mm256_load_ps(fu);
-        V = _mm256_load_ps(fv);
-        W = _mm256_load_ps(fw);
-        pos = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_GE_OQ), _mm256_cmp_ps(V, zero, _CMP_GE_OQ)),
-                            _mm256_cmp_ps(W, zero, _CMP_GE_OQ));
-        neg = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(U, zero, _CMP_LE_OQ), _mm256_cmp_ps(V, zero, _CMP_LE_OQ)),
-                            _mm256_cmp_ps(W, zero, _CMP_LE_OQ));
-        m = _mm256_movemask_ps(_mm256_or_ps(pos, neg));
+        edge_fallback8(&U, &V, &W, ax, ay, bx, by, cx, cy, zl);
+        m = edges_inside8(U, V, W);
         if (!m)
             return 0;
     }
@@ -329,16 +346,23 @@ static AVX2_FN ALWAYS_INLINE uint32_t push_sorted8(const mbvh_node8 *n, __m256 t
 
 /* fused: the node test is node8_hit_fused (fused_setup succeeded on qp),
  * and the bounds get its slack. */
+/* start: the subtree to search (the root, or a node where a packet handed the
+ * ray over, mesh_bvh_packet8.h); init: the best hit so far (NULL: none, the
+ * interval ends at tfar). Returns whether a better one was found. */
 static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
-                                                float tfar, mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
+                                                float tfar, mesh_hit *hit, int use_key, float key_t, uint32_t key_prim,
+                                                uint32_t start, const mesh_hit *init)
 {
     const float slack = fused ? _mm256_cvtss_f32(qp->slack) : 0;
     stack_entry stack[MBVH_STACK_SIZE];
     int sp = 0;
-    uint32_t ref = bvh->root;
+    uint32_t ref = start;
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
+    if (init)
+        best = (lane_hit){init->t, init->u, init->v, init->prim};
+    float bound = tie_bound(&best);
     int found = 0;
-    __m256 tfar_v = _mm256_set1_ps(tfar + slack);
+    __m256 tfar_v = _mm256_set1_ps(best.t + slack);
     if (ref == MBVH_EMPTY)
         return false;
     for (;;) {
@@ -384,16 +408,17 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
                 int hit_any;
                 if (b + 1 < nb) {
                     block_res8 res;
-                    int m = block_test8(blk + b, r, qp, best.t, &res);
+                    int m = block_test8(blk + b, r, qp, bound, &res);
                     hit_any = m && block_pick8(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 } else {
                     block_res res;
                     woop4 w = woop4_of(qp);
-                    int m = block_test(blk + b, r->ko, &w, r->tnear, best.t, &res);
+                    int m = block_test(blk + b, r->ko, &w, r->tnear, bound, &res);
                     hit_any = m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim);
                 }
                 if (hit_any) {
                     found = 1;
+                    bound = tie_bound(&best);
                     tfar_v = _mm256_set1_ps(best.t + slack);
                 }
             }
@@ -425,13 +450,13 @@ out:
 static AVX2_FN ALWAYS_INLINE bool closest8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                                  mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
 {
-    return closest8_body(bvh, r, q, 1, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_body(bvh, r, q, 1, tnear, tfar, hit, use_key, key_t, key_prim, bvh->root, NULL);
 }
 
 static AVX2_FN ALWAYS_INLINE bool closest8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                                  mesh_hit *hit, int use_key, float key_t, uint32_t key_prim)
 {
-    return closest8_body(bvh, r, q, 0, tnear, tfar, hit, use_key, key_t, key_prim);
+    return closest8_body(bvh, r, q, 0, tnear, tfar, hit, use_key, key_t, key_prim, bvh->root, NULL);
 }
 
 /* One closest-hit query from the caller's floats; with use_key, only hits
@@ -520,13 +545,14 @@ static const uint32_t compress_slots[256] = {SLOTS64_(0u), SLOTS64_(64u), SLOTS6
 #undef RANK_
 #undef BIT_
 
+/* start: the subtree to search (the root, or where a packet handed the ray over). */
 static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
-                                               float tfar, mesh_hit_filter filter, void *ctx)
+                                               float tfar, mesh_hit_filter filter, void *ctx, uint32_t start)
 {
     const float slack = fused ? _mm256_cvtss_f32(qp->slack) : 0;
     uint32_t stack[MBVH_STACK_SIZE];
     int sp = 0;
-    uint32_t ref = bvh->root;
+    uint32_t ref = start;
     __m256 tfar_v = _mm256_set1_ps(tfar + slack);
     if (ref == MBVH_EMPTY)
         return false;
@@ -564,13 +590,13 @@ static AVX2_FN ALWAYS_INLINE bool anyhit8_body(const mesh_bvh *bvh, tray *r, tra
 static AVX2_FN ALWAYS_INLINE bool anyhit8_fused(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                                 mesh_hit_filter filter, void *ctx)
 {
-    return anyhit8_body(bvh, r, q, 1, tnear, tfar, filter, ctx);
+    return anyhit8_body(bvh, r, q, 1, tnear, tfar, filter, ctx, bvh->root);
 }
 
 static AVX2_FN ALWAYS_INLINE bool anyhit8_plain(const mesh_bvh *bvh, tray *r, tray8 *q, float tnear, float tfar,
                                                 mesh_hit_filter filter, void *ctx)
 {
-    return anyhit8_body(bvh, r, q, 0, tnear, tfar, filter, ctx);
+    return anyhit8_body(bvh, r, q, 0, tnear, tfar, filter, ctx, bvh->root);
 }
 
 /* One any-hit query from the caller's floats, as closest8_query. */

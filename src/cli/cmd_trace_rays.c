@@ -94,13 +94,14 @@ static int write_atomic(const char *path, const void *data, size_t size, int is_
 int cmd_trace_rays(int argc, char **argv)
 {
     const char *out_path = NULL;
-    int occluded = 0, repeat = 1, n_threads = 1, spatial = 0;
+    int occluded = 0, repeat = 1, n_threads = 1, spatial = 0, packets = 0;
     const cli_option options[] = {
         CLI_STRING("output", 'o', "OUT", &out_path, "hit records (or occlusion bytes) to write (required)"),
         CLI_FLAG("occluded", 0, &occluded, "any-hit (shadow) queries: one byte per ray"),
         CLI_INT("repeat", 'r', "N", &repeat, 1, 1000000, "trace N times and report the fastest (default 1)"),
         CLI_INT("threads", 'j', "N", &n_threads, 0, 1024, "tracing threads, 0 = all cores (default 1)"),
         CLI_FLAG("spatial-splits", 0, &spatial, "build an SBVH (split references of straddling triangles)"),
+        CLI_FLAG("packets", 0, &packets, "trace 8 consecutive rays at a time as a packet (coherent rays)"),
         CLI_END,
     };
     const cli_command cmd = {
@@ -156,9 +157,9 @@ int cmd_trace_rays(int argc, char **argv)
     for (int r = 0; r < repeat; r++) {
         double s = now_s(), sc = cpu_s();
         if (occluded)
-            prism_accel_occluded(accel, rays, n, out, n_threads);
+            (packets ? prism_accel_occluded_packets : prism_accel_occluded)(accel, rays, n, out, n_threads);
         else
-            prism_accel_intersect(accel, rays, n, out, n_threads);
+            (packets ? prism_accel_intersect_packets : prism_accel_intersect)(accel, rays, n, out, n_threads);
         double dt = now_s() - s, dc = cpu_s() - sc;
         if (r == 0 || dt < best)
             best = dt;
@@ -167,10 +168,10 @@ int cmd_trace_rays(int argc, char **argv)
     }
     if ((code = write_atomic(out_path, out, n * rec, is_stream)) != 0)
         goto done;
-    printf("triangles=%zu rays=%zu build_ms=%.2f trace_ms=%.2f trace_cpu_ms=%.2f repeat=%d mrays_per_s=%.3f kind=%s threads=%d%s\n",
+    printf("triangles=%zu rays=%zu build_ms=%.2f trace_ms=%.2f trace_cpu_ms=%.2f repeat=%d mrays_per_s=%.3f kind=%s threads=%d%s%s\n",
            prism_mesh_triangle_count(mesh), n, 1e3 * build_s, 1e3 * best, 1e3 * best_cpu, repeat,
            best > 0 ? (double)n / best * 1e-6 : 0.0, occluded ? "occluded" : "closest", n_threads,
-           spatial ? " spatial_splits=1" : "");
+           spatial ? " spatial_splits=1" : "", packets ? " packets=8" : "");
 done:
     free(out);
     free(rays);

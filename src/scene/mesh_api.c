@@ -7,6 +7,7 @@
 #include <strings.h>
 
 #include "../accel/mesh_bvh.h"
+#include "../accel/mesh_bvh_packet.h"
 #include "mesh.h"
 #include "../base/file_read.h"
 #include "mesh_io.h"
@@ -93,10 +94,48 @@ typedef struct {
     size_t n;
     prism_hit_record *hits;
     uint8_t *occ;
+    int packets; /* PRISM_PACKET_SIZE consecutive records at a time */
 } batch;
+
+/* n <= PRISM_PACKET_SIZE records through the packet kernel. */
+static void trace_packet(const mesh_bvh *bvh, const prism_ray_record *rays, unsigned active, prism_hit_record *hits,
+                         uint8_t *occ)
+{
+    mesh_ray8 p;
+    memset(&p, 0, sizeof p); /* inactive lanes: read by the vector loads, never used */
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const prism_ray_record *r = &rays[i];
+        p.org[0][i] = r->ox, p.org[1][i] = r->oy, p.org[2][i] = r->oz;
+        p.dir[0][i] = r->dx, p.dir[1][i] = r->dy, p.dir[2][i] = r->dz;
+        p.tnear[i] = r->tnear, p.tfar[i] = r->tfar;
+    }
+    if (hits) {
+        mesh_hit h[MESH_PACKET_SIZE];
+        unsigned hit = mesh_bvh_intersect_packet(bvh, &p, active, h);
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            hits[i].t = (hit >> i) & 1 ? h[i].t : INFINITY;
+            hits[i].prim = (hit >> i) & 1 ? h[i].prim : 0xffffffffu;
+        }
+    } else {
+        unsigned o = mesh_bvh_occluded_packet(bvh, &p, active);
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            occ[i] = (o >> i) & 1;
+        }
+    }
+}
 
 static void trace_range(batch *b, size_t i0, size_t i1)
 {
+    if (b->packets) {
+        for (size_t i = i0; i < i1; i += MESH_PACKET_SIZE) {
+            size_t k = i1 - i < MESH_PACKET_SIZE ? i1 - i : MESH_PACKET_SIZE;
+            trace_packet(b->bvh, b->rays + i, (1u << k) - 1, b->hits ? b->hits + i : NULL, b->occ ? b->occ + i : NULL);
+        }
+        return;
+    }
     for (size_t i = i0; i < i1; i++) {
         const prism_ray_record *r = &b->rays[i];
         const float o[3] = {r->ox, r->oy, r->oz}, d[3] = {r->dx, r->dy, r->dz};
@@ -134,13 +173,39 @@ static void run_batch(batch *b, int n_threads)
 void prism_accel_intersect(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
                            int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, NULL};
+    batch b = {a->bvh, rays, n, hits, NULL, 0};
     run_batch(&b, n_threads);
 }
 
 void prism_accel_occluded(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
                           int n_threads)
 {
-    batch b = {a->bvh, rays, n, NULL, occluded};
+    batch b = {a->bvh, rays, n, NULL, occluded, 0};
+    run_batch(&b, n_threads);
+}
+
+void prism_accel_intersect_packet(const prism_accel *a, const prism_ray_record *rays, unsigned active,
+                                  prism_hit_record *hits)
+{
+    trace_packet(a->bvh, rays, active & ((1u << PRISM_PACKET_SIZE) - 1), hits, NULL);
+}
+
+void prism_accel_occluded_packet(const prism_accel *a, const prism_ray_record *rays, unsigned active,
+                                 uint8_t *occluded)
+{
+    trace_packet(a->bvh, rays, active & ((1u << PRISM_PACKET_SIZE) - 1), NULL, occluded);
+}
+
+void prism_accel_intersect_packets(const prism_accel *a, const prism_ray_record *rays, size_t n,
+                                   prism_hit_record *hits, int n_threads)
+{
+    batch b = {a->bvh, rays, n, hits, NULL, 1};
+    run_batch(&b, n_threads);
+}
+
+void prism_accel_occluded_packets(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
+                                  int n_threads)
+{
+    batch b = {a->bvh, rays, n, NULL, occluded, 1};
     run_batch(&b, n_threads);
 }

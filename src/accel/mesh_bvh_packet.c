@@ -1,0 +1,60 @@
+/* mesh_bvh_packet.c - dispatch of the packet queries: the AVX2 or
+ * AVX-512VL compilation of the packet traversal (mesh_bvh_packet8.h) on
+ * 8-wide BVHs, else ray by ray through the single-ray queries (the SSE2
+ * fallback: a 4-wide BVH means the CPU has no AVX2). */
+#include <stdatomic.h>
+
+#include "mesh_bvh_packet_private.h"
+
+static atomic_int force_single;
+
+void mesh_bvh_packet_force_single(int on) { atomic_store(&force_single, on ? 1 : 0); }
+
+bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    return bvh->width == 8 && !atomic_load_explicit(&force_single, memory_order_relaxed);
+#else
+    (void)bvh;
+    return false;
+#endif
+}
+
+unsigned mesh_bvh_intersect_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
+                                   mesh_hit hits[MESH_PACKET_SIZE])
+{
+    active &= (1u << MESH_PACKET_SIZE) - 1;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_is_simd(bvh))
+        return bvh->avx512 ? mbvh_intersect_packet8_avx512(bvh, rays, active, hits)
+                           : mbvh_intersect_packet8_avx2(bvh, rays, active, hits);
+#endif
+    unsigned found = 0;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const float o[3] = {rays->org[0][i], rays->org[1][i], rays->org[2][i]};
+        const float d[3] = {rays->dir[0][i], rays->dir[1][i], rays->dir[2][i]};
+        if (mesh_bvh_intersect(bvh, o, d, rays->tnear[i], rays->tfar[i], &hits[i]))
+            found |= 1u << i;
+    }
+    return found;
+}
+
+unsigned mesh_bvh_occluded_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active)
+{
+    active &= (1u << MESH_PACKET_SIZE) - 1;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_is_simd(bvh))
+        return bvh->avx512 ? mbvh_occluded_packet8_avx512(bvh, rays, active)
+                           : mbvh_occluded_packet8_avx2(bvh, rays, active);
+#endif
+    unsigned occ = 0;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const float o[3] = {rays->org[0][i], rays->org[1][i], rays->org[2][i]};
+        const float d[3] = {rays->dir[0][i], rays->dir[1][i], rays->dir[2][i]};
+        if (mesh_bvh_occluded(bvh, o, d, rays->tnear[i], rays->tfar[i], NULL, NULL))
+            occ |= 1u << i;
+    }
+    return occ;
+}

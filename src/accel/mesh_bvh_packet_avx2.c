@@ -1,0 +1,17 @@
+/* mesh_bvh_packet_avx2.c - the packet queries of mesh_bvh_packet8.h compiled
+ * for AVX2 + FMA, chosen at run time where the CPU has them. */
+#include "mesh_bvh_packet8.h"
+#include "mesh_bvh_packet_private.h"
+
+#ifdef MBVH_HAVE_AVX2_PATH
+AVX2_FN unsigned mbvh_intersect_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
+                                             mesh_hit hits[MESH_PACKET_SIZE])
+{
+    return pk8_intersect(bvh, rays, active, hits);
+}
+
+AVX2_FN unsigned mbvh_occluded_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active)
+{
+    return pk8_occluded(bvh, rays, active);
+}
+#endif

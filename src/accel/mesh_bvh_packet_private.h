@@ -1,0 +1,18 @@
+/* mesh_bvh_packet_private.h - the packet kernels each instruction-set file
+ * exports to the dispatch in mesh_bvh_packet.c (private to src/accel). */
+#ifndef PRISM_MESH_BVH_PACKET_PRIVATE_H
+#define PRISM_MESH_BVH_PACKET_PRIVATE_H
+
+#include "mesh_bvh_packet.h"
+#include "mesh_bvh_traverse.h"
+
+#ifdef MBVH_HAVE_AVX2_PATH
+unsigned mbvh_intersect_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
+                                     mesh_hit hits[MESH_PACKET_SIZE]);
+unsigned mbvh_occluded_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);
+unsigned mbvh_intersect_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
+                                       mesh_hit hits[MESH_PACKET_SIZE]);
+unsigned mbvh_occluded_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);
+#endif
+
+#endif

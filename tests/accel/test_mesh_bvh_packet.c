@@ -1,0 +1,452 @@
+/* test_mesh_bvh_packet.c - the packet queries (accel/mesh_bvh_packet.h)
+ * against the single-ray ones, bit for bit: t, u, v and prim of every closest
+ * hit, every occlusion answer, for every shape of the active mask, on random
+ * soups, rays starting inside boxes, parallel and axis-parallel rays, mixed
+ * and unusable lanes, ties between coincident triangles, empty packets and
+ * meshes, and the benchmark meshes' camera, shadow and diffuse rays. Each
+ * test runs on 4-wide nodes (the SSE2 fallback: ray by ray), on 8-wide nodes
+ * in their AVX-512VL and AVX2 compilations (the packet traversal), and with
+ * the packet traversal switched off on 8-wide nodes. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "accel/mesh_bvh.h"
+#include "accel/mesh_bvh_packet.h"
+#include "accel_fixtures.h"
+
+/* cmocka state: 4 = 4-wide nodes, 8 = 8-wide (AVX-512VL where the CPU has
+ * it), 80 = 8-wide in the AVX2 compilation, 81 = 8-wide with the packet
+ * traversal forced off (ray by ray). */
+static int kernel_of(void **state) { return state && *state ? *(int *)*state : 0; }
+
+static mesh_bvh *build_k(const soup *s, int spatial, void **state)
+{
+    int k = kernel_of(state);
+    mesh_bvh_options o = {spatial, 2, k == 80};
+    prism_status st = PRISM_ERR_IO;
+    mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, k == 4 ? 4 : 8, &st);
+    assert_non_null(b);
+    assert_int_equal(st, PRISM_OK);
+    mesh_bvh_packet_force_single(k == 81);
+    assert_true(mesh_bvh_packet_is_simd(b) == (k == 8 || k == 80));
+    return b;
+}
+
+typedef struct {
+    long packets, lanes, hits, occluded;
+} tally;
+
+static void set_lane(mesh_ray8 *R, int i, const float o[3], const float d[3], float tnear, float tfar)
+{
+    for (int a = 0; a < 3; a++) {
+        R->org[a][i] = o[a];
+        R->dir[a][i] = d[a];
+    }
+    R->tnear[i] = tnear;
+    R->tfar[i] = tfar;
+}
+
+/* One packet under one mask, both queries, against the single-ray ones lane
+ * by lane; outputs of inactive lanes must stay untouched. */
+static void check_packet(const mesh_bvh *b, const mesh_ray8 *R, unsigned mask, tally *t)
+{
+    mesh_hit ph[MESH_PACKET_SIZE];
+    memset(ph, 0xab, sizeof ph);
+    unsigned hm = mesh_bvh_intersect_packet(b, R, mask, ph);
+    unsigned om = mesh_bvh_occluded_packet(b, R, mask);
+    assert_int_equal(hm & ~mask, 0);
+    assert_int_equal(om & ~mask, 0);
+    t->packets++;
+    for (int i = 0; i < MESH_PACKET_SIZE; i++) {
+        if (!((mask >> i) & 1)) {
+            unsigned char untouched[sizeof(mesh_hit)];
+            memset(untouched, 0xab, sizeof untouched);
+            assert_memory_equal(&ph[i], untouched, sizeof untouched);
+            continue;
+        }
+        const float o[3] = {R->org[0][i], R->org[1][i], R->org[2][i]};
+        const float d[3] = {R->dir[0][i], R->dir[1][i], R->dir[2][i]};
+        mesh_hit sh;
+        bool hit = mesh_bvh_intersect(b, o, d, R->tnear[i], R->tfar[i], &sh);
+        bool occ = mesh_bvh_occluded(b, o, d, R->tnear[i], R->tfar[i], NULL, NULL);
+        t->lanes++;
+        assert_int_equal((hm >> i) & 1, hit);
+        assert_int_equal((om >> i) & 1, occ);
+        if (hit) {
+            if (memcmp(&ph[i], &sh, sizeof sh)) {
+                fprintf(stderr, "lane %d: packet t=%a u=%a v=%a prim=%u, single t=%a u=%a v=%a prim=%u\n", i,
+                        ph[i].t, ph[i].u, ph[i].v, ph[i].prim, sh.t, sh.u, sh.v, sh.prim);
+                fail();
+            }
+            t->hits++;
+        }
+        t->occluded += occ;
+    }
+}
+
+static void check_all_masks(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
+{
+    for (unsigned mask = 0; mask < 256; mask++)
+        check_packet(b, R, mask, t);
+}
+
+/* A coherent packet: origins within `spread` of o0, directions towards points
+ * within `aim_spread` of target. */
+static void coherent_packet(mesh_ray8 *R, rng *r, const double o0[3], double spread, const double target[3],
+                            double aim_spread, float tfar)
+{
+    for (int i = 0; i < MESH_PACKET_SIZE; i++) {
+        float o[3], d[3];
+        for (int a = 0; a < 3; a++) {
+            o[a] = (float)(o0[a] + spread * (rnd(r) - 0.5));
+            d[a] = (float)(target[a] + aim_spread * (rnd(r) - 0.5) - o[a]);
+        }
+        set_lane(R, i, o, d, 0, tfar);
+    }
+}
+
+static void test_random_rays_every_mask(void **state)
+{
+    soup s = random_soup(3000, 11);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {5};
+    tally t = {0};
+    mesh_ray8 R;
+    for (int p = 0; p < 48; p++) {
+        double o0[3] = {rnd(&r) * 3 - 1, rnd(&r) * 3 - 1, rnd(&r) * 3 - 1}, tg[3] = {rnd(&r), rnd(&r), rnd(&r)};
+        int kind = p % 3; /* coherent, loosely coherent, incoherent */
+        float tfar = p % 4 == 3 ? (float)(0.5 + rnd(&r)) : INFINITY;
+        coherent_packet(&R, &r, o0, kind == 0 ? 0.01 : kind == 1 ? 0.2 : 2.0, tg, kind == 0 ? 0.05 : 1.0, tfar);
+        check_all_masks(b, &R, &t);
+    }
+    assert_true(t.hits > 10000 && t.occluded > 10000);
+    assert_true(t.hits < t.lanes);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_rays_starting_inside_boxes(void **state)
+{
+    soup s = random_soup(4000, 12);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {6};
+    tally t = {0};
+    mesh_ray8 R;
+    for (int p = 0; p < 64; p++) {
+        double o0[3] = {0.2 + 0.6 * rnd(&r), 0.2 + 0.6 * rnd(&r), 0.2 + 0.6 * rnd(&r)};
+        double tg[3] = {rnd(&r) * 3 - 1, rnd(&r) * 3 - 1, rnd(&r) * 3 - 1};
+        coherent_packet(&R, &r, o0, 0.02, tg, 0.3, p & 1 ? 0.3f : INFINITY);
+        if (p & 2) /* some starting beyond tnear = 0 */
+            for (int i = 0; i < 8; i++)
+                R.tnear[i] = (float)(0.05 * rnd(&r));
+        for (unsigned mask = 0; mask < 256; mask += (p & 4) ? 1 : 17)
+            check_packet(b, &R, mask, &t);
+    }
+    assert_true(t.hits > 1000 && t.occluded > 1000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* All eight rays with one direction: oblique, along an axis (1/d infinite:
+ * those take the single-ray query), with one zero component, and in the
+ * planes of vertices (slab planes of leaf boxes). */
+static void test_parallel_rays(void **state)
+{
+    soup s = random_soup(2000, 13);
+    mesh_bvh *b = build_k(&s, 0, state);
+    tally t = {0};
+    mesh_ray8 R;
+    const float dirs[][3] = {{0.3f, -0.2f, 1}, {1, 0, 0}, {0, 0, -1}, {0, 1, 0}, {0.5f, 0, -1}, {0, -0.7f, 0.7f},
+                             {-1, -1, -1}, {1e-20f, 1, 0}};
+    rng r = {7};
+    for (size_t k = 0; k < sizeof dirs / sizeof dirs[0]; k++)
+        for (int p = 0; p < 24; p++) {
+            for (int i = 0; i < 8; i++) {
+                float o[3];
+                for (int a = 0; a < 3; a++)
+                    o[a] = (float)(0.1 + 0.8 * rnd(&r)) - 2 * dirs[k][a];
+                if (p % 3 == 0) { /* in a vertex's plane on every axis the ray does not move along */
+                    const float *v = s.pos + 3 * (size_t)(rnd(&r) * (double)s.nv);
+                    for (int a = 0; a < 3; a++)
+                        if (dirs[k][a] == 0)
+                            o[a] = v[a];
+                }
+                set_lane(&R, i, o, dirs[k], 0, INFINITY);
+            }
+            check_all_masks(b, &R, &t);
+        }
+    assert_true(t.hits > 1000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* Lanes the packet cannot take (NaN, Inf, zero direction, empty interval,
+ * other direction signs, other dominant axis) beside ones it can. */
+static void test_mixed_and_unusable_lanes(void **state)
+{
+    soup s = random_soup(2000, 14);
+    mesh_bvh *b = build_k(&s, 0, state);
+    tally t = {0};
+    mesh_ray8 R;
+    rng r = {8};
+    for (int p = 0; p < 40; p++) {
+        double o0[3] = {-0.5, 0.5, 0.5}, tg[3] = {0.5, 0.5, 0.5};
+        coherent_packet(&R, &r, o0, 0.05, tg, 0.8, INFINITY);
+        int lane = p % 8;
+        float o[3] = {R.org[0][lane], R.org[1][lane], R.org[2][lane]};
+        float d[3] = {R.dir[0][lane], R.dir[1][lane], R.dir[2][lane]};
+        switch (p % 5) {
+        case 0: d[1] = NAN; break;
+        case 1: o[2] = INFINITY; break;
+        case 2: d[0] = d[1] = d[2] = 0; break;
+        case 3: set_lane(&R, (lane + 1) % 8, o, d, 2.0f, 1.0f); break;
+        case 4: d[0] = -d[0]; d[1] = 3; break; /* other signs and axis */
+        }
+        set_lane(&R, lane, o, d, 0, INFINITY);
+        check_all_masks(b, &R, &t);
+    }
+    assert_true(t.hits > 1000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* Coincident triangles (the same triangle under four indices, scattered in
+ * the index order) and a fine grid whose diagonals many rays cross exactly:
+ * the least index wins among equal t, in packets as alone. */
+static void test_ties_resolve_as_single_rays(void **state)
+{
+    const int n = 24;
+    soup s = {malloc((size_t)(n + 1) * (n + 1) * 12 + 4 * 9 * 4), malloc((size_t)n * n * 2 * 12 + 4 * 12), 0, 0};
+    for (int i = 0; i <= n; i++)
+        for (int j = 0; j <= n; j++) {
+            float *v = s.pos + 3 * s.nv++;
+            v[0] = (float)i / n, v[1] = (float)j / n, v[2] = 0.5f;
+        }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            uint32_t a = (uint32_t)(i * (n + 1) + j), q[6] = {a, a + (uint32_t)n + 1, a + (uint32_t)n + 2,
+                                                              a, a + (uint32_t)n + 2, a + 1};
+            memcpy(s.idx + 3 * s.nt, q, sizeof q);
+            s.nt += 2;
+        }
+    uint32_t base = (uint32_t)s.nv;
+    const float tri[9] = {0.2f, 0.2f, 0.3f, 0.8f, 0.3f, 0.3f, 0.4f, 0.9f, 0.3f};
+    memcpy(s.pos + 3 * s.nv, tri, sizeof tri);
+    s.nv += 3;
+    for (int k = 0; k < 4; k++) {
+        uint32_t q[3] = {base, base + 1, base + 2};
+        size_t at = k == 0 ? s.nt : (size_t)k * 97; /* move a grid triangle to the end, the copy into its slot */
+        if (k) {
+            memcpy(s.idx + 3 * s.nt, s.idx + 3 * at, 12);
+            memcpy(s.idx + 3 * at, q, 12);
+        } else {
+            memcpy(s.idx + 3 * at, q, 12);
+        }
+        s.nt++;
+    }
+    mesh_bvh *b = build_k(&s, 0, state);
+    tally t = {0};
+    mesh_ray8 R;
+    rng r = {9};
+    for (int p = 0; p < 64; p++) {
+        for (int i = 0; i < 8; i++) {
+            /* Points on grid diagonals or edges, seen from above. */
+            float x = (float)((int)(rnd(&r) * n) + (p & 1 ? 0.5 : 0.0)) / n, y = p & 1 ? x : (float)((int)(rnd(&r) * n)) / n;
+            if (p & 2)
+                x = (float)(0.3 + 0.3 * rnd(&r)), y = (float)(0.3 + 0.3 * rnd(&r));
+            float o[3] = {0.5f, 0.5f, 2.0f}, d[3] = {x - 0.5f, y - 0.5f, -1.5f};
+            set_lane(&R, i, o, d, 0, INFINITY);
+        }
+        check_all_masks(b, &R, &t);
+    }
+    assert_true(t.hits > 10000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_empty_packets_and_empty_mesh(void **state)
+{
+    soup s = random_soup(500, 15);
+    mesh_bvh *b = build_k(&s, 0, state);
+    mesh_ray8 R;
+    rng r = {10};
+    double o0[3] = {0.5, 0.5, -1}, tg[3] = {0.5, 0.5, 0.5};
+    coherent_packet(&R, &r, o0, 0.1, tg, 0.5, INFINITY);
+    mesh_hit h[8];
+    memset(h, 0x5a, sizeof h);
+    unsigned char untouched[sizeof h];
+    memset(untouched, 0x5a, sizeof untouched);
+    assert_int_equal(mesh_bvh_intersect_packet(b, &R, 0, h), 0);
+    assert_int_equal(mesh_bvh_occluded_packet(b, &R, 0), 0);
+    assert_int_equal(mesh_bvh_intersect_packet(b, &R, 0xff00, h), 0); /* bits beyond the packet are ignored */
+    assert_memory_equal(h, untouched, sizeof h);
+    mesh_bvh_free(b);
+    soup_free(&s);
+    soup e = {NULL, NULL, 0, 0};
+    b = build_k(&e, 0, state);
+    assert_int_equal(mesh_bvh_intersect_packet(b, &R, 0xff, h), 0);
+    assert_int_equal(mesh_bvh_occluded_packet(b, &R, 0xff), 0);
+    mesh_bvh_free(b);
+}
+
+static void test_spatial_split_bvh(void **state)
+{
+    soup s = random_soup(3000, 16);
+    mesh_bvh *b = build_k(&s, 1, state);
+    rng r = {11};
+    tally t = {0};
+    mesh_ray8 R;
+    for (int p = 0; p < 24; p++) {
+        double o0[3] = {rnd(&r) * 3 - 1, rnd(&r) * 3 - 1, -1}, tg[3] = {rnd(&r), rnd(&r), rnd(&r)};
+        coherent_packet(&R, &r, o0, 0.02, tg, 0.1, INFINITY);
+        check_all_masks(b, &R, &t);
+    }
+    assert_true(t.hits > 1000);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* The benchmark meshes: a 192 x 192 camera in scanline order as
+ * shared/bench/embree/embree_rays.c frames it, then from each hit one shadow
+ * ray towards a point light and one cosine-distributed diffuse ray, each set
+ * in packets of 8 consecutive rays, every lane against the single-ray query. */
+static void bench_mesh(void **state, const char *name)
+{
+    char path[1024];
+    snprintf(path, sizeof path, "%s/data/meshes/%s.ply", PRISM_SHARED_DIR, name);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        fprintf(stderr, "skipping: %s not found (../shared absent?)\n", path);
+        skip();
+    }
+    fclose(f);
+    soup s = {NULL, NULL, 0, 0};
+    assert_true(read_bench_ply(path, &s));
+    mesh_bvh *b = build_k(&s, 0, state);
+    float lo[3], hi[3];
+    mesh_bvh_bounds(b, lo, hi);
+    double c[3], diag = 0;
+    for (int a = 0; a < 3; a++) {
+        c[a] = 0.5 * (lo[a] + hi[a]);
+        diag += (double)(hi[a] - lo[a]) * (hi[a] - lo[a]);
+    }
+    diag = sqrt(diag);
+    const int W = 192, H = 192;
+    double fw[3] = {0.3, 0.4, 1.0}, fl = sqrt(0.09 + 0.16 + 1.0), eye[3], up[3] = {0, 1, 0};
+    for (int a = 0; a < 3; a++) {
+        fw[a] /= fl;
+        eye[a] = c[a] + fw[a] * 0.8 * diag;
+    }
+    double fr[3] = {-fw[0], -fw[1], -fw[2]};
+    double rt[3] = {fr[1] * up[2] - fr[2] * up[1], fr[2] * up[0] - fr[0] * up[2], fr[0] * up[1] - fr[1] * up[0]};
+    double rl = sqrt(rt[0] * rt[0] + rt[1] * rt[1] + rt[2] * rt[2]);
+    for (int a = 0; a < 3; a++)
+        rt[a] /= rl;
+    double uv[3] = {rt[1] * fr[2] - rt[2] * fr[1], rt[2] * fr[0] - rt[0] * fr[2], rt[0] * fr[1] - rt[1] * fr[0]};
+    double th = tan(22.5 * M_PI / 180), light[3] = {c[0] + 0.5 * diag, c[1] + 1.5 * diag, c[2] + 0.7 * diag};
+    tally t = {0};
+    mesh_ray8 P, S, D;
+    int ns = 0;
+    rng r = {17};
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x += 8) {
+            for (int i = 0; i < 8; i++) {
+                double sx = (2 * (x + i + 0.5) / W - 1) * th, sy = (1 - 2 * (y + 0.5) / H) * th;
+                float o[3], d[3];
+                for (int a = 0; a < 3; a++) {
+                    o[a] = (float)eye[a];
+                    d[a] = (float)(fr[a] + sx * rt[a] + sy * uv[a]);
+                }
+                set_lane(&P, i, o, d, 0, INFINITY);
+            }
+            mesh_hit h[8];
+            unsigned hm = mesh_bvh_intersect_packet(b, &P, 0xff, h);
+            check_packet(b, &P, 0xff, &t);
+            check_packet(b, &P, 0x5a, &t);
+            for (unsigned m = hm; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                const uint32_t *ix = s.idx + 3 * (size_t)h[i].prim;
+                const float *A = s.pos + 3 * ix[0], *B = s.pos + 3 * ix[1], *C = s.pos + 3 * ix[2];
+                double e1[3], e2[3], n[3], q[3], dn = 0, nl;
+                for (int a = 0; a < 3; a++) {
+                    e1[a] = B[a] - A[a];
+                    e2[a] = C[a] - A[a];
+                }
+                n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+                n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+                n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+                nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+                if (!(nl > 0))
+                    continue;
+                for (int a = 0; a < 3; a++)
+                    dn += n[a] * P.dir[a][i];
+                float so[3], sd[3], dd[3];
+                double u1 = rnd(&r), u2 = rnd(&r), lz = sqrt(1 - u1), rr = sqrt(u1);
+                for (int a = 0; a < 3; a++) {
+                    n[a] = (dn > 0 ? -n[a] : n[a]) / nl;
+                    q[a] = P.org[a][i] + (double)h[i].t * P.dir[a][i] + n[a] * 1e-4 * diag;
+                    so[a] = (float)q[a];
+                    sd[a] = (float)(light[a] - q[a]);
+                    /* a direction in the hemisphere about n, not exactly cosine-weighted (enough here) */
+                    dd[a] = (float)(n[a] * lz + rr * cos(6.2831853 * u2) * (a == 0 ? 1 : 0) +
+                                    rr * sin(6.2831853 * u2) * (a == 1 ? 1 : 0));
+                }
+                set_lane(&S, ns, so, sd, 0, 0.9999f);
+                set_lane(&D, ns, so, dd, 0, INFINITY);
+                if (++ns == 8) {
+                    check_packet(b, &S, 0xff, &t);
+                    check_packet(b, &D, 0xff, &t);
+                    ns = 0;
+                }
+            }
+        }
+    assert_true(t.hits > W * H / 10);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+static void test_bench_bunny(void **state) { bench_mesh(state, "bunny"); }
+static void test_bench_sponza(void **state) { bench_mesh(state, "crytek_sponza"); }
+static void test_bench_dragon(void **state) { bench_mesh(state, "dragon"); }
+
+static int k4 = 4, k8 = 8, k8_avx2 = 80, k8_single = 81;
+
+int main(void)
+{
+#define T(name, k) cmocka_unit_test_prestate(name, &k)
+#define ALL_TESTS(k)                                  \
+    T(test_random_rays_every_mask, k),                \
+    T(test_rays_starting_inside_boxes, k),            \
+    T(test_parallel_rays, k),                         \
+    T(test_mixed_and_unusable_lanes, k),              \
+    T(test_ties_resolve_as_single_rays, k),           \
+    T(test_empty_packets_and_empty_mesh, k),          \
+    T(test_spatial_split_bvh, k),                     \
+    T(test_bench_bunny, k),                           \
+    T(test_bench_sponza, k),                          \
+    T(test_bench_dragon, k),
+    const struct CMUnitTest tests4[] = {ALL_TESTS(k4)};
+    const struct CMUnitTest tests8[] = {ALL_TESTS(k8)};
+    const struct CMUnitTest tests8_avx2[] = {ALL_TESTS(k8_avx2)};
+    const struct CMUnitTest tests8_single[] = {ALL_TESTS(k8_single)};
+    int failed = cmocka_run_group_tests_name("4-wide nodes: ray by ray (SSE2 fallback)", tests4, NULL, NULL);
+    if (!mesh_bvh_have_avx2()) {
+        fprintf(stderr, "skipping the packet traversal groups: this CPU has no AVX2\n");
+        return failed;
+    }
+    failed += cmocka_run_group_tests_name("8-wide nodes, packet traversal forced off", tests8_single, NULL, NULL);
+    if (mesh_bvh_have_avx512())
+        failed += cmocka_run_group_tests_name("8-wide packets (AVX-512VL)", tests8, NULL, NULL);
+    else
+        fprintf(stderr, "skipping the AVX-512VL packet group: this CPU has no AVX-512VL\n");
+    failed += cmocka_run_group_tests_name("8-wide packets (AVX2)", tests8_avx2, NULL, NULL);
+    return failed;
+}

@@ -87,14 +87,16 @@ static prism_status estimate_cost(const prism_scene *scene, const prism_render_o
             if (st != PRISM_OK)
                 return st;
             size_t n = prism_ray_tree_count(tree);
-            for (size_t k = 0; k < n; k++) {
-                prism_ray_kind kind = prism_ray_tree_node(tree, k)->kind;
-                counted[kind == PRISM_RAY_EYE         ? COST_EYE
-                        : kind == PRISM_RAY_SHADOW    ? COST_SHADOW
-                        : kind == PRISM_RAY_REFLECTED ? COST_REFLECTED
-                        : kind == PRISM_RAY_REFRACTED ? COST_REFRACTED
-                                                      : COST_TIR]++;
-            }
+            /* Medium nodes are stretches of their parent ray, not rays of their own. */
+            for (size_t k = 0; k < n; k++)
+                switch (prism_ray_tree_node(tree, k)->kind) {
+                case PRISM_RAY_EYE: counted[COST_EYE]++; break;
+                case PRISM_RAY_SHADOW: counted[COST_SHADOW]++; break;
+                case PRISM_RAY_REFLECTED: counted[COST_REFLECTED]++; break;
+                case PRISM_RAY_REFRACTED: counted[COST_REFRACTED]++; break;
+                case PRISM_RAY_TIR: counted[COST_TIR]++; break;
+                default: break;
+                }
             c->truncated += prism_ray_tree_truncated(tree) != 0;
             prism_ray_tree_free(tree);
             c->samples++;

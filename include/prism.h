@@ -93,6 +93,20 @@ PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *
 /* "sphere", "box", ...; "object" for a kind without a name. */
 PRISM_API const char *prism_object_kind_name(int kind);
 
+/* Where a scene's loading went, in wall seconds (prism_scene_get_timings):
+ * for `PRISM_TIMINGS=1 prism render` and benchmarks. parse excludes the
+ * meshes and textures it builds; a built-in scene reports zeros. */
+typedef struct {
+    double read;     /* reading the scene file */
+    double parse;    /* lexing and parsing */
+    double meshes;   /* triangulation, normals, per-vertex materials of inline meshes; PLY/OBJ files */
+    double textures; /* decoding texture and cube map images */
+    double bvh;      /* the triangle BVHs */
+    double prepare;  /* the object BVH and the rest of the scene's preparation */
+} prism_scene_timings;
+
+PRISM_API void prism_scene_get_timings(const prism_scene *scene, prism_scene_timings *out);
+
 /* Camera overrides (prism_scene_set_view); each has_ flag says whether its
  * field is given. eye and look_at are points, up a direction; without
  * look_at the view direction is kept. fov_deg is the full angle the scene's

@@ -117,6 +117,38 @@ static void warn_about_scene(const prism_scene *scene, const char *scene_path)
         cli_warn("%s has no objects: the image is the background only", name);
 }
 
+/* PRISM_TIMINGS=1 (any value but 0 or empty): one line on standard error
+ * saying where the run's time went, in seconds (docs/performance.md, "Course
+ * scenes"). startup is the CPU time the process had used when the command
+ * began (dynamic linking, library constructors); the scene's phases are the
+ * library's (prism_scene_get_timings); render (trace and shade) and write
+ * are the wall time of prism_render and of writing the image; total is wall
+ * time from the command's start. */
+static int timings_wanted(void)
+{
+    const char *v = getenv("PRISM_TIMINGS");
+    return v && v[0] && strcmp(v, "0") != 0;
+}
+
+static double cpu_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void print_timings(double startup_cpu, const struct timespec *start, const prism_scene *scene, double render,
+                          double write)
+{
+    prism_scene_timings t;
+    prism_scene_get_timings(scene, &t);
+    fprintf(stderr,
+            "timings: startup %.4f read %.4f parse %.4f meshes %.4f textures %.4f bvh %.4f prepare %.4f "
+            "render %.4f write %.4f total %.4f (cpu %.4f)\n",
+            startup_cpu, t.read, t.parse, t.meshes, t.textures, t.bvh, t.prepare, render, write,
+            seconds_since(start), cpu_seconds());
+}
+
 static const char render_details[] =
     "SCENE is a course scene (.ray), a mesh (.ply, .obj) framed by a default camera\n"
     "and light, or - for a .ray scene on standard input. Without SCENE the built-in\n"
@@ -132,6 +164,9 @@ static const char render_details[] =
 
 int cmd_render(int argc, char **argv)
 {
+    double startup_cpu = cpu_seconds();
+    struct timespec cmd_start;
+    clock_gettime(CLOCK_MONOTONIC, &cmd_start);
     const char *out_path = NULL, *cubemap = NULL, *format = NULL;
     prism_render_options opt;
     prism_render_options_default(&opt);
@@ -234,9 +269,18 @@ int cmd_render(int argc, char **argv)
         return rc;
     }
     prism_image *img = NULL;
+    struct timespec t_render;
+    clock_gettime(CLOCK_MONOTONIC, &t_render);
     st = prism_render(scene, &opt, &img, &err);
-    if (st == PRISM_OK)
+    double render_s = seconds_since(&t_render), write_s = 0;
+    if (st == PRISM_OK) {
+        struct timespec t_write;
+        clock_gettime(CLOCK_MONOTONIC, &t_write);
         st = output_write(&out, img, &opt, &err);
+        write_s = seconds_since(&t_write);
+    }
+    if (st == PRISM_OK && timings_wanted())
+        print_timings(startup_cpu, &cmd_start, scene, render_s, write_s);
     if (st != PRISM_OK) {
         if (opt.progress)
             fputc('\n', stderr);

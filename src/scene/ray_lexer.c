@@ -3,7 +3,9 @@
  * must convert (so `1-2` is an error, not 1) and the value must be finite. */
 #include "ray_lexer.h"
 
+#include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,7 +25,7 @@ void ray_lexer_init(ray_lexer *lx, const char *src, size_t len, const char *file
     lx->len = len;
     lx->pos = 0;
     lx->line = 1;
-    lx->col = 1;
+    lx->line_start = 0;
     lx->file = file;
     lx->err = err;
 }
@@ -33,23 +35,33 @@ static int peekc(const ray_lexer *lx, size_t ahead)
     return lx->pos + ahead < lx->len ? (unsigned char)lx->src[lx->pos + ahead] : -1;
 }
 
-static void advance(ray_lexer *lx)
-{
-    if (lx->pos >= lx->len)
-        return;
-    if (lx->src[lx->pos] == '\n') {
-        lx->line++;
-        lx->col = 1;
-    } else {
-        lx->col++;
-    }
-    lx->pos++;
-}
+/* Character classes of the lexical rules, one table lookup per byte. */
+enum { C_SPACE = 1, C_DIGIT = 2, C_NUMBER = 4, C_ALPHA = 8, C_IDENT = 16 };
+static const unsigned char char_class[256] = {
+    [' '] = C_SPACE, ['\t'] = C_SPACE, ['\n'] = C_SPACE, ['\r'] = C_SPACE, ['\f'] = C_SPACE, ['\v'] = C_SPACE,
+    ['0'] = C_DIGIT | C_NUMBER | C_IDENT, ['1'] = C_DIGIT | C_NUMBER | C_IDENT, ['2'] = C_DIGIT | C_NUMBER | C_IDENT,
+    ['3'] = C_DIGIT | C_NUMBER | C_IDENT, ['4'] = C_DIGIT | C_NUMBER | C_IDENT, ['5'] = C_DIGIT | C_NUMBER | C_IDENT,
+    ['6'] = C_DIGIT | C_NUMBER | C_IDENT, ['7'] = C_DIGIT | C_NUMBER | C_IDENT, ['8'] = C_DIGIT | C_NUMBER | C_IDENT,
+    ['9'] = C_DIGIT | C_NUMBER | C_IDENT, ['.'] = C_NUMBER, ['-'] = C_NUMBER | C_IDENT,
+    ['e'] = C_NUMBER | C_ALPHA | C_IDENT, ['_'] = C_ALPHA | C_IDENT,
+#define LETTER(c) [c] = C_ALPHA | C_IDENT
+    LETTER('a'), LETTER('b'), LETTER('c'), LETTER('d'), LETTER('f'), LETTER('g'), LETTER('h'), LETTER('i'),
+    LETTER('j'), LETTER('k'), LETTER('l'), LETTER('m'), LETTER('n'), LETTER('o'), LETTER('p'), LETTER('q'),
+    LETTER('r'), LETTER('s'), LETTER('t'), LETTER('u'), LETTER('v'), LETTER('w'), LETTER('x'), LETTER('y'),
+    LETTER('z'), LETTER('A'), LETTER('B'), LETTER('C'), LETTER('D'), LETTER('E'), LETTER('F'), LETTER('G'),
+    LETTER('H'), LETTER('I'), LETTER('J'), LETTER('K'), LETTER('L'), LETTER('M'), LETTER('N'), LETTER('O'),
+    LETTER('P'), LETTER('Q'), LETTER('R'), LETTER('S'), LETTER('T'), LETTER('U'), LETTER('V'), LETTER('W'),
+    LETTER('X'), LETTER('Y'), LETTER('Z'),
+#undef LETTER
+};
 
-static bool is_alpha(int c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
-static bool is_digit(int c) { return c >= '0' && c <= '9'; }
-static bool is_number_char(int c) { return is_digit(c) || c == '.' || c == 'e' || c == '-'; }
-static bool is_ident_char(int c) { return is_alpha(c) || is_digit(c) || c == '-'; }
+static bool is_class(int c, int cls) { return c >= 0 && (char_class[c] & cls) != 0; }
+static bool is_ident_char(int c) { return is_class(c, C_IDENT); }
+
+/* Moves pos forward by n bytes of the current line (no newline among them). */
+static void advance_on_line(ray_lexer *lx, size_t n) { lx->pos += n; }
+
+static int column(const ray_lexer *lx, size_t pos) { return (int)(pos - lx->line_start) + 1; }
 
 static bool lex_error(ray_lexer *lx, prism_status code, int line, int col, const char *fmt, const char *arg)
 {
@@ -85,32 +97,116 @@ static bool number_error(ray_lexer *lx, const ray_token *tok, const char *run, s
 /* Skips whitespace and both comment kinds; false on an unterminated block comment. */
 static bool skip_space(ray_lexer *lx)
 {
+    const char *src = lx->src;
+    size_t pos = lx->pos, len = lx->len;
     for (;;) {
-        int c = peekc(lx, 0);
-        if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v') {
-            advance(lx);
-        } else if (c == '/' && peekc(lx, 1) == '/') {
-            while (peekc(lx, 0) != -1 && peekc(lx, 0) != '\n')
-                advance(lx);
-        } else if (c == '/' && peekc(lx, 1) == '*') {
-            int line = lx->line, col = lx->col;
-            advance(lx);
-            advance(lx);
-            for (;;) {
-                if (peekc(lx, 0) == -1)
-                    return lex_error(lx, PRISM_ERR_PARSE, line, col, "expected '*/' closing this comment, found %s",
-                                     "end of file");
-                if (peekc(lx, 0) == '*' && peekc(lx, 1) == '/') {
-                    advance(lx);
-                    advance(lx);
-                    break;
-                }
-                advance(lx);
+        while (pos < len && (char_class[(unsigned char)src[pos]] & C_SPACE)) {
+            if (src[pos] == '\n') {
+                lx->line++;
+                lx->line_start = pos + 1;
             }
-        } else {
-            return true;
+            pos++;
+        }
+        if (pos + 1 >= len || src[pos] != '/' || (src[pos + 1] != '/' && src[pos + 1] != '*'))
+            break;
+        if (src[pos + 1] == '/') {
+            const char *nl = memchr(src + pos, '\n', len - pos);
+            pos = nl ? (size_t)(nl - src) : len;
+            continue;
+        }
+        int line = lx->line, col = column(lx, pos);
+        pos += 2;
+        for (;;) {
+            if (pos >= len) {
+                lx->pos = pos;
+                return lex_error(lx, PRISM_ERR_PARSE, line, col, "expected '*/' closing this comment, found %s",
+                                 "end of file");
+            }
+            if (src[pos] == '*' && pos + 1 < len && src[pos + 1] == '/') {
+                pos += 2;
+                break;
+            }
+            if (src[pos] == '\n') {
+                lx->line++;
+                lx->line_start = pos + 1;
+            }
+            pos++;
         }
     }
+    lx->pos = pos;
+    return true;
+}
+
+/* The powers of ten a double holds exactly: 10^k = 5^k 2^k with 5^22 < 2^53. */
+static const double exact_pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                     1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/* The number run s[0..n) as a double, when it has the form
+ * -?(D+(.D*)?|.D+)(e-?D+)? with at most 19 significant digits, the digits
+ * as an integer w <= 2^53 and the decimal exponent q in [-22, 22]: then w and
+ * 10^|q| are exact doubles and one multiplication or division rounds once,
+ * so the result is the correctly rounded value, as strtod's (Clinger 1990,
+ * "How to read floating point numbers accurately"). False for anything
+ * else (other forms, errors, more digits, far exponents): strtod decides. */
+bool ray_decimal_exact(const char *s, size_t n, double *out)
+{
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+    return false; /* wider intermediates (x87) would round twice */
+#endif
+    size_t i = 0;
+    bool neg = n > 0 && s[0] == '-';
+    i += neg;
+    uint64_t w = 0;
+    int digits = 0;    /* significant digits in w (leading zeros skipped) */
+    int exp10 = 0;     /* decimal exponent from the point */
+    size_t int_digits = 0, frac_digits = 0;
+    for (; i < n && s[i] >= '0' && s[i] <= '9'; i++, int_digits++) {
+        if (w == 0 && s[i] == '0')
+            continue;
+        if (++digits > 19)
+            return false;
+        w = 10 * w + (uint64_t)(s[i] - '0');
+    }
+    if (i < n && s[i] == '.') {
+        for (i++; i < n && s[i] >= '0' && s[i] <= '9'; i++, frac_digits++) {
+            exp10--;
+            if (w == 0 && s[i] == '0')
+                continue;
+            if (++digits > 19)
+                return false;
+            w = 10 * w + (uint64_t)(s[i] - '0');
+        }
+    }
+    if (int_digits + frac_digits == 0)
+        return false;
+    if (i < n && s[i] == 'e') {
+        i++;
+        bool eneg = i < n && s[i] == '-';
+        i += eneg;
+        size_t e0 = i;
+        int e = 0;
+        for (; i < n && s[i] >= '0' && s[i] <= '9'; i++) {
+            if (e > 10000)
+                return false;
+            e = 10 * e + (s[i] - '0');
+        }
+        if (i == e0)
+            return false;
+        exp10 += eneg ? -e : e;
+    }
+    if (i != n || w > ((uint64_t)1 << 53))
+        return false;
+    double v = (double)w;
+    if (w == 0)
+        v = 0;
+    else if (exp10 >= 0 && exp10 <= 22)
+        v *= exact_pow10[exp10];
+    else if (exp10 < 0 && exp10 >= -22)
+        v /= exact_pow10[-exp10];
+    else
+        return false;
+    *out = neg ? -v : v;
+    return true;
 }
 
 bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
@@ -119,7 +215,7 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
         return false;
     memset(tok, 0, sizeof *tok);
     tok->line = lx->line;
-    tok->col = lx->col;
+    tok->col = column(lx, lx->pos);
     tok->offset = lx->pos;
     tok->start = lx->src + lx->pos;
     int c = peekc(lx, 0);
@@ -127,44 +223,55 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
         tok->kind = RAY_TOK_EOF;
         return true;
     }
-    static const char punct[] = "(){},=;";
-    static const ray_token_kind punct_kind[] = {RAY_TOK_LPAREN, RAY_TOK_RPAREN, RAY_TOK_LBRACE, RAY_TOK_RBRACE,
-                                                RAY_TOK_COMMA,  RAY_TOK_EQUALS, RAY_TOK_SEMI};
-    const char *p = c ? strchr(punct, c) : NULL;
-    if (p) {
-        tok->kind = punct_kind[p - punct];
+    ray_token_kind punct;
+    switch (c) {
+    case '(': punct = RAY_TOK_LPAREN; break;
+    case ')': punct = RAY_TOK_RPAREN; break;
+    case '{': punct = RAY_TOK_LBRACE; break;
+    case '}': punct = RAY_TOK_RBRACE; break;
+    case ',': punct = RAY_TOK_COMMA; break;
+    case '=': punct = RAY_TOK_EQUALS; break;
+    case ';': punct = RAY_TOK_SEMI; break;
+    default: punct = RAY_TOK_EOF; break;
+    }
+    if (punct != RAY_TOK_EOF) {
+        tok->kind = punct;
         tok->len = 1;
-        advance(lx);
+        advance_on_line(lx, 1);
         return true;
     }
-    if (is_digit(c) || c == '-' || c == '.') {
+    size_t avail = lx->len - lx->pos;
+    if (is_class(c, C_DIGIT) || c == '-' || c == '.') {
         size_t n = 0;
-        while (is_number_char(peekc(lx, n)))
+        while (n < avail && (char_class[(unsigned char)tok->start[n]] & C_NUMBER))
             n++;
         if (n >= RAY_MAX_TOKEN) {
             prism_set_error(lx->err, PRISM_ERR_RANGE, lx->file, tok->line, tok->col,
                             "expected a number of at most %d characters, found one of %zu", RAY_MAX_TOKEN - 1, n);
             return false;
         }
-        char buf[RAY_MAX_TOKEN];
-        memcpy(buf, tok->start, n);
-        buf[n] = '\0';
-        char *end = NULL;
-        double v = strtod(buf, &end);
-        if (end != buf + n)
-            return number_error(lx, tok, buf, (size_t)(end - buf));
-        if (!isfinite(v))
-            return lex_error(lx, PRISM_ERR_RANGE, tok->line, tok->col, "expected a finite number, found '%s'", buf);
+        double v;
+        if (!ray_decimal_exact(tok->start, n, &v)) {
+            char buf[RAY_MAX_TOKEN];
+            memcpy(buf, tok->start, n);
+            buf[n] = '\0';
+            char *end = NULL;
+            v = strtod(buf, &end);
+            if (end != buf + n)
+                return number_error(lx, tok, buf, (size_t)(end - buf));
+            if (!isfinite(v))
+                return lex_error(lx, PRISM_ERR_RANGE, tok->line, tok->col, "expected a finite number, found '%s'",
+                                 buf);
+        }
         tok->kind = RAY_TOK_NUMBER;
         tok->number = v;
         tok->len = n;
-        for (size_t i = 0; i < n; i++)
-            advance(lx);
+        advance_on_line(lx, n);
         return true;
     }
-    if (is_alpha(c)) {
+    if (is_class(c, C_ALPHA)) {
         size_t n = 0;
-        while (is_ident_char(peekc(lx, n)))
+        while (n < avail && (char_class[(unsigned char)tok->start[n]] & C_IDENT))
             n++;
         if (n >= RAY_MAX_TOKEN) {
             prism_set_error(lx->err, PRISM_ERR_RANGE, lx->file, tok->line, tok->col,
@@ -174,8 +281,7 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
         }
         tok->kind = RAY_TOK_IDENT;
         tok->len = n;
-        for (size_t i = 0; i < n; i++)
-            advance(lx);
+        advance_on_line(lx, n);
         return true;
     }
     if (c == '"') {
@@ -198,8 +304,7 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
         tok->kind = RAY_TOK_STRING;
         tok->start = lx->src + lx->pos + 1;
         tok->len = n - 1;
-        for (size_t i = 0; i <= n; i++)
-            advance(lx);
+        advance_on_line(lx, n + 1);
         return true;
     }
     char what[32];

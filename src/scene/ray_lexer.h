@@ -40,7 +40,8 @@ typedef struct {
     const char *src; /* whole input; need not be NUL-terminated */
     size_t len;
     size_t pos;
-    int line, col;     /* of src[pos] */
+    int line;          /* of src[pos] */
+    size_t line_start; /* offset of that line's first byte: columns are pos - line_start + 1 */
     const char *file;  /* name used in errors */
     prism_error *err;
 } ray_lexer;
@@ -49,6 +50,11 @@ void ray_lexer_init(ray_lexer *lx, const char *src, size_t len, const char *file
 /* Reads the next token; false with *err filled (PRISM_ERR_PARSE or
  * PRISM_ERR_RANGE) on malformed input. After EOF it keeps returning EOF. */
 bool ray_lexer_next(ray_lexer *lx, ray_token *tok);
+/* The lexer's fast path for numbers: the whole run s[0..n) converted to
+ * exactly the double strtod gives, when the run is a plain decimal of at
+ * most 19 significant digits with a small exponent (most of any scene);
+ * false, with *out untouched, for every other run, which strtod decides. */
+bool ray_decimal_exact(const char *s, size_t n, double *out);
 /* "identifier 'foo'", "number 1.5", "'('", "end of file" ... into buf. */
 void ray_token_describe(const ray_token *t, char *buf, size_t size);
 /* Line and column of a byte offset (recomputed by scanning from the start). */

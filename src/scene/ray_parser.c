@@ -593,6 +593,7 @@ prism_status ray_parse_buffer(const char *text, size_t len, const char *name, co
     parser *p = calloc(1, sizeof *p);
     if (!p)
         return prism_set_error(err, PRISM_ERR_NOMEM, name, 0, 0, "out of memory");
+    double t0 = scene_clock();
     p->file = name ? name : "";
     p->dir = base_dir ? base_dir : "";
     ray_lexer_init(&p->lx, text ? text : "", len, p->file, &p->e);
@@ -613,6 +614,8 @@ prism_status ray_parse_buffer(const char *text, size_t len, const char *name, co
             *err = p->e;
         scene_free(p->s);
     } else {
+        prism_scene_timings *t = &p->s->timings;
+        t->parse = scene_clock() - t0 - t->meshes - t->textures;
         *out = p->s;
     }
     rp_named_free(p);
@@ -646,12 +649,16 @@ prism_status ray_parse_file(const char *path, scene **out, prism_error *err)
     *out = NULL;
     char *buf;
     size_t n;
+    double t0 = scene_clock();
     prism_status st = read_regular_file(path, "scene", RAY_MAX_FILE_BYTES, &buf, &n, err);
     if (st)
         return st;
+    double t_read = scene_clock() - t0;
     char dir[PATH_CAP];
     dir_of(path, dir, sizeof dir);
     st = ray_parse_buffer(buf, n, path, dir, out, err);
+    if (st == PRISM_OK)
+        (*out)->timings.read = t_read;
     free(buf);
     return st;
 }

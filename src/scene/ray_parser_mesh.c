@@ -381,7 +381,10 @@ static bool trimesh_file(parser *p, trimesh_data *d)
     prism_error merr;
     memset(&merr, 0, sizeof merr);
     mesh *me = NULL;
-    if (prism_mesh_load(path, &me, &merr) != PRISM_OK) {
+    double t0 = scene_clock();
+    prism_status st = prism_mesh_load(path, &me, &merr);
+    p->s->timings.meshes += scene_clock() - t0;
+    if (st != PRISM_OK) {
         char where[64] = "";
         if (merr.line > 0)
             snprintf(where, sizeof where, " at %d:%d", merr.line, merr.col > 0 ? merr.col : 1);
@@ -465,8 +468,13 @@ bool rp_trimesh(parser *p, const transform *xf)
             rp_accept(p, RAY_TOK_SEMI);
         ok = ok && !rp_failed(p);
     }
-    if (ok) {
-        ok = rp_next(p) && trimesh_finish(p, &d, &m, xf);
+    if (ok && rp_next(p)) {
+        double t0 = scene_clock();
+        ok = trimesh_finish(p, &d, &m, xf);
+        if (p->s)
+            p->s->timings.meshes += scene_clock() - t0;
+    } else {
+        ok = false;
     }
     trimesh_data_free(&d);
     return ok;

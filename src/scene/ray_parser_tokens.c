@@ -79,9 +79,12 @@ bool rp_number(parser *p, double *out, const char *what)
 bool rp_tuple(parser *p, double *v, int n, const char *what)
 {
     ray_token open = p->tok;
-    char buf[128];
-    snprintf(buf, sizeof buf, "'(' starting %s", what);
-    if (!rp_expect(p, RAY_TOK_LPAREN, buf))
+    if (p->tok.kind != RAY_TOK_LPAREN) {
+        char buf[128]; /* made only when needed: tuples are most of a mesh's tokens */
+        snprintf(buf, sizeof buf, "'(' starting %s", what);
+        return rp_expected(p, buf);
+    }
+    if (!rp_next(p))
         return false;
     int count = 0;
     if (p->tok.kind != RAY_TOK_RPAREN) {

@@ -8,6 +8,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <time.h>
 
 #include "prism.h"
 #include "../base/error.h"
@@ -145,9 +146,18 @@ struct prism_scene {
     struct rain_medium *media; size_t n_media, cap_media;
     struct droplet_phase **phase_cache; size_t n_phase_cache;
     size_t n_lights_prepared;
+    prism_scene_timings timings; /* filled by the loaders and scene_prepare */
 };
 
 typedef struct prism_scene scene;
+
+/* Monotonic wall seconds, for the loaders' timings. */
+static inline double scene_clock(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
 
 /* "sphere", "box", ...: the format's keyword for a kind. */
 const char *object_kind_name(object_kind k);

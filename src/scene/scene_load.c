@@ -27,6 +27,7 @@ static bool has_ext(const char *path, const char *ext)
 static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
 {
     mesh *me = NULL;
+    double t0 = scene_clock();
     prism_status st = prism_mesh_load(path, &me, err);
     if (st != PRISM_OK)
         return st;
@@ -116,8 +117,19 @@ static prism_status mesh_scene(const char *path, scene **out, prism_error *err)
         scene_free(s);
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory");
     }
+    s->timings.meshes = scene_clock() - t0;
     *out = s;
     return PRISM_OK;
+}
+
+void prism_scene_get_timings(const prism_scene *s, prism_scene_timings *out)
+{
+    if (!out)
+        return;
+    if (s)
+        *out = s->timings;
+    else
+        memset(out, 0, sizeof *out);
 }
 
 prism_status prism_scene_load(const char *path, prism_scene **out, prism_error *err)

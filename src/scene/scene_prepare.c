@@ -67,6 +67,7 @@ prism_status scene_prepare(scene *s, prism_error *err)
     free(s->accel_ids);
     s->accel = NULL;
     s->accel_ids = NULL;
+    double t0 = scene_clock();
     for (size_t i = 0; i < s->n_meshes; i++) {
         mesh *m = s->meshes[i];
         if (m->bvh)
@@ -78,6 +79,8 @@ prism_status scene_prepare(scene *s, prism_error *err)
             return prism_set_error(err, st ? st : PRISM_ERR_NOMEM, NULL, 0, 0, "cannot build the BVH of mesh %zu",
                                    i);
     }
+    double t1 = scene_clock();
+    s->timings.bvh += t1 - t0;
     scene_accel *a = calloc(1, sizeof *a);
     aabb *boxes = malloc((s->n_objects ? s->n_objects : 1) * sizeof *boxes);
     uint32_t *ids = malloc((s->n_objects ? s->n_objects : 1) * sizeof *ids);
@@ -109,5 +112,7 @@ prism_status scene_prepare(scene *s, prism_error *err)
     /* The BVH reports positions in boxes[]; keep the map to object ids. */
     s->accel = a;
     s->accel_ids = ids;
-    return rain_prepare(s, err);
+    prism_status st = rain_prepare(s, err);
+    s->timings.prepare += scene_clock() - t1;
+    return st;
 }

@@ -55,7 +55,10 @@ int texture_load(scene *s, const char *path, prism_error *err)
 {
     int w, h;
     float *texels;
-    if (image_read_rgb(path, &w, &h, &texels, err) != PRISM_OK)
+    double t0 = scene_clock();
+    prism_status st = image_read_rgb(path, &w, &h, &texels, err);
+    s->timings.textures += scene_clock() - t0;
+    if (st != PRISM_OK)
         return -1;
     texture t;
     memset(&t, 0, sizeof t);

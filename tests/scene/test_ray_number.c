@@ -1,0 +1,166 @@
+/* test_ray_number.c - the .ray lexer's fast number conversion
+ * (ray_decimal_exact in scene/ray_lexer.c) against the C library's strtod:
+ * whenever the fast path takes a number run, strtod must read the whole run
+ * and give the same double, bit for bit (the sign of zero included). Edge
+ * cases, random runs over the lexer's number alphabet [0-9.e-], and random
+ * doubles printed as the course's exporters print them; the plain decimals
+ * of a mesh must all take the fast path. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "scene/ray_lexer.h"
+
+static uint64_t rng_state = 0x9e3779b97f4a7c15u;
+
+static uint64_t next_u64(void) /* splitmix64: reproducible across runs */
+{
+    uint64_t z = (rng_state += 0x9e3779b97f4a7c15u);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
+    return z ^ (z >> 31);
+}
+
+static long n_fast, n_checked;
+
+/* If the fast path takes s, strtod agrees exactly. Returns whether it took it. */
+static int check_run(const char *s)
+{
+    size_t n = strlen(s);
+    double fast = 12345.678;
+    n_checked++;
+    if (!ray_decimal_exact(s, n, &fast)) {
+        assert_true(fast == 12345.678); /* untouched */
+        return 0;
+    }
+    n_fast++;
+    char *end = NULL;
+    double ref = strtod(s, &end);
+    if (end != s + n || memcmp(&ref, &fast, sizeof ref) != 0) {
+        print_error("'%s': fast %.17g, strtod %.17g (consumed %d of %zu)\n", s, fast, ref, (int)(end - s), n);
+        fail();
+    }
+    return 1;
+}
+
+static void test_edge_cases(void **state)
+{
+    (void)state;
+    static const char *const taken[] = {
+        "0", "-0", "0.", ".0", "-.0", "-0.", "00", "1", "-1", "5.", ".5", "-.5", "0.1", "0.2", "0.3", "-0.524042",
+        "0.684751", "9007199254740992", "-9007199254740992", "1e22", "1e-22", "-1e22", "1e0", "1e-0", "0e5", "123456789e-22", "1.5e3", "2.5e-3", "00000123.4500000", "0.0000000000000000000001",
+        "1e0000000000000000001", "999999999999999e7", "25.6", "128", "-3.14159265358979"};
+    for (size_t i = 0; i < sizeof taken / sizeof taken[0]; i++)
+        if (!check_run(taken[i])) {
+            print_error("'%s' should take the fast path\n", taken[i]);
+            fail();
+        }
+    /* Errors, and values the fast path must leave to strtod. */
+    static const char *const left[] = {
+        "", "-", ".", "-.", "e", "e5", "-e5", "1e", "1e-", "1-2", "--1", "1.2.3", "1e5e5", "1e5.", "1e-5-",
+        "1..", "..1", "1.e", ".e1", "-1-", "1e--5", "9007199254740993", "12345678901234567890",
+        "123456789012345678901", "1e23", "1e-23", "1.7976931348623157e308", "4.9e-324",
+        "2.2250738585072014e-308", "1e400", "1e-400", "0.00000000000000000000001", "1e99999999999",
+        "0e-99999999", "4503599627370497.5", "0.30000000000000004", "1.000000000000000000"};
+    for (size_t i = 0; i < sizeof left / sizeof left[0]; i++)
+        if (check_run(left[i])) {
+            print_error("'%s' should be left to strtod\n", left[i]);
+            fail();
+        }
+}
+
+/* Random runs of the number alphabet: every form, malformed ones included. */
+static void test_random_runs(void **state)
+{
+    (void)state;
+    static const char alphabet[] = "0123456789.-e000111999";
+    char buf[40];
+    long fast0 = n_fast;
+    for (int k = 0; k < 2000000; k++) {
+        int len = 1 + (int)(next_u64() % 24);
+        for (int i = 0; i < len; i++)
+            buf[i] = alphabet[next_u64() % (sizeof alphabet - 1)];
+        buf[len] = '\0';
+        check_run(buf);
+    }
+    assert_true(n_fast - fast0 > 10000); /* the check has teeth */
+}
+
+/* A printed double: %.Ng, %.Nf or %.Ne with the '+' of the exponent
+ * removed (the lexer's alphabet has none). */
+static void format_double(char *buf, size_t size, double v, int style, int prec)
+{
+    char tmp[512];
+    static const char *const fmts[] = {"%.*g", "%.*f", "%.*e"};
+    snprintf(tmp, sizeof tmp, fmts[style], prec, v);
+    size_t j = 0;
+    for (size_t i = 0; tmp[i] && j + 1 < size; i++)
+        if (tmp[i] != '+')
+            buf[j++] = tmp[i];
+    buf[j] = '\0';
+}
+
+static void test_random_doubles(void **state)
+{
+    (void)state;
+    char buf[600];
+    for (int k = 0; k < 1000000; k++) {
+        uint64_t bits = next_u64();
+        double v;
+        switch (k % 4) {
+        case 0: memcpy(&v, &bits, sizeof v); break;                     /* any double */
+        case 1: v = (double)(int64_t)bits / 9.2233720368547758e18 * 1e3; break; /* scene-sized */
+        case 2: v = ldexp((double)(bits >> 11), (int)(bits % 120) - 110); break; /* wide range */
+        default: v = (double)(int64_t)(bits >> 20) * 1e-6; break;       /* six decimals */
+        }
+        if (!isfinite(v))
+            continue;
+        int style = (int)(next_u64() % 3), prec = (int)(next_u64() % 20);
+        if (style == 1 && fabs(v) > 1e30)
+            style = 0;
+        format_double(buf, sizeof buf, v, style, prec);
+        check_run(buf);
+    }
+}
+
+/* What the course's exporters write: six decimals, the values of a mesh.
+ * Every one must take the fast path (that is the point of it). */
+static void test_mesh_values_are_fast(void **state)
+{
+    (void)state;
+    char buf[64];
+    for (int k = 0; k < 200000; k++) {
+        double v = ((double)(next_u64() % 20000001) - 10000000) * 1e-6 * (k % 2 ? 1 : 100);
+        snprintf(buf, sizeof buf, k % 3 ? "%f" : "%g", v);
+        if (!check_run(buf)) {
+            print_error("'%s' did not take the fast path\n", buf);
+            fail();
+        }
+    }
+}
+
+static void test_summary(void **state)
+{
+    (void)state;
+    print_message("checked %ld runs against strtod, %ld through the fast path\n", n_checked, n_fast);
+    assert_true(n_checked > 3000000);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_edge_cases),
+        cmocka_unit_test(test_random_runs),
+        cmocka_unit_test(test_random_doubles),
+        cmocka_unit_test(test_mesh_values_are_fast),
+        cmocka_unit_test(test_summary),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -104,7 +104,15 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/web_assets.c
 target_sources(prism_cli PRIVATE ${CMAKE_BINARY_DIR}/web_assets.c)
 target_include_directories(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/src/cli)
 target_compile_definitions(prism_cli PRIVATE PRISM_THREE_DIR="${PRISM_THREE_DIR}")
-target_link_libraries(prism_cli PRIVATE PkgConfig::CJSON PkgConfig::MHD)
+# libmicrohttpd is opened by `prism serve` (src/cli/mhd_runtime.c), not linked:
+# with its GnuTLS stack it cost every run ~4 ms of start-up.
+find_library(PRISM_MHD_LIBRARY NAMES microhttpd HINTS ${MHD_LIBRARY_DIRS} REQUIRED)
+get_filename_component(prism_mhd_real ${PRISM_MHD_LIBRARY} REALPATH)
+get_filename_component(prism_mhd_name ${prism_mhd_real} NAME)
+string(REGEX REPLACE "^(.*\\.so\\.[0-9]+).*$" "\\1" PRISM_MHD_SONAME ${prism_mhd_name})
+target_compile_definitions(prism_cli PRIVATE PRISM_MHD_SONAME="${PRISM_MHD_SONAME}")
+target_include_directories(prism_cli PRIVATE ${MHD_INCLUDE_DIRS})
+target_link_libraries(prism_cli PRIVATE PkgConfig::CJSON ${CMAKE_DL_LIBS})
 
 # cmake --install: bin/prism, lib/libprism.so*, include/prism.h, lib/pkgconfig/prism.pc.
 # prism.pc finds the prefix from its own place, so an installed tree can move.

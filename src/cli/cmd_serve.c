@@ -28,6 +28,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "inspect_options.h"
+#include "mhd_runtime.h"
 #include "prism.h"
 #include "ray_tree_json.h"
 #include "web_assets.h"
@@ -722,6 +723,11 @@ int cmd_serve(int argc, char **argv)
     if (io.width > SERVE_MAX_SIZE || io.height > SERVE_MAX_SIZE || io.spp > SERVE_MAX_SPP)
         return cli_usage_error(&cmd, "serve renders at most %dx%d pixels and %d spp", SERVE_MAX_SIZE, SERVE_MAX_SIZE,
                                SERVE_MAX_SPP);
+    char why[512];
+    if (mhd_runtime_load(why, sizeof why) != 0) {
+        cli_error("%s", why);
+        return CLI_EXIT_FAILURE;
+    }
 
     server *sv = calloc(1, sizeof *sv);
     if (!sv) {

@@ -55,6 +55,12 @@ static const unsigned char char_class[256] = {
 #undef LETTER
 };
 
+/* The token each punctuation byte is; RAY_TOK_EOF (0) for any other byte. */
+static const ray_token_kind punct_kind[256] = {
+    ['('] = RAY_TOK_LPAREN, [')'] = RAY_TOK_RPAREN, ['{'] = RAY_TOK_LBRACE, ['}'] = RAY_TOK_RBRACE,
+    [','] = RAY_TOK_COMMA,  ['='] = RAY_TOK_EQUALS, [';'] = RAY_TOK_SEMI,
+};
+
 static bool is_class(int c, int cls) { return c >= 0 && (char_class[c] & cls) != 0; }
 static bool is_ident_char(int c) { return is_class(c, C_IDENT); }
 
@@ -213,27 +219,17 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
 {
     if (!skip_space(lx))
         return false;
-    memset(tok, 0, sizeof *tok);
+    tok->kind = RAY_TOK_EOF;
+    tok->start = lx->src + lx->pos;
+    tok->len = 0;
+    tok->offset = lx->pos;
+    tok->number = 0;
     tok->line = lx->line;
     tok->col = column(lx, lx->pos);
-    tok->offset = lx->pos;
-    tok->start = lx->src + lx->pos;
     int c = peekc(lx, 0);
-    if (c == -1) {
-        tok->kind = RAY_TOK_EOF;
+    if (c == -1)
         return true;
-    }
-    ray_token_kind punct;
-    switch (c) {
-    case '(': punct = RAY_TOK_LPAREN; break;
-    case ')': punct = RAY_TOK_RPAREN; break;
-    case '{': punct = RAY_TOK_LBRACE; break;
-    case '}': punct = RAY_TOK_RBRACE; break;
-    case ',': punct = RAY_TOK_COMMA; break;
-    case '=': punct = RAY_TOK_EQUALS; break;
-    case ';': punct = RAY_TOK_SEMI; break;
-    default: punct = RAY_TOK_EOF; break;
-    }
+    ray_token_kind punct = punct_kind[c];
     if (punct != RAY_TOK_EOF) {
         tok->kind = punct;
         tok->len = 1;
@@ -345,5 +341,8 @@ void ray_lexer_position(const ray_lexer *lx, size_t offset, int *line, int *col)
 
 bool ray_token_is(const ray_token *tok, const char *word)
 {
-    return tok->kind == RAY_TOK_IDENT && strlen(word) == tok->len && memcmp(tok->start, word, tok->len) == 0;
+    /* The first byte rejects most keywords a parser tries in turn; strncmp
+     * then stops at word's end, which must be the token's. */
+    return tok->kind == RAY_TOK_IDENT && tok->start[0] == word[0] && strncmp(tok->start, word, tok->len) == 0 &&
+           word[tok->len] == '\0';
 }

@@ -255,10 +255,10 @@ static const material_field mfields[] = {
 #define N_MFIELDS (sizeof mfields / sizeof mfields[0])
 _Static_assert(N_MFIELDS <= 64, "mat_block.set has one bit per material field");
 
-static uint64_t field_bit(const char *name)
+static uint64_t field_bit(bool (*parse)(parser *, material *, int))
 {
     for (size_t f = 0; f < N_MFIELDS; f++)
-        if (strcmp(mfields[f].name, name) == 0)
+        if (mfields[f].parse == parse)
             return (uint64_t)1 << f;
     return 0;
 }
@@ -268,7 +268,7 @@ static uint64_t field_bit(const char *name)
  * `fresnel = none` the course's; otherwise it is inherited. */
 static void choose_model(material *m, uint64_t set)
 {
-    if ((set & field_bit("fresnel")) && !(set & field_bit("model")))
+    if ((set & field_bit(parse_fresnel)) && !(set & field_bit(parse_model)))
         m->model = m->fresnel == FRESNEL_NONE ? SHADING_COURSE : SHADING_PHYSICAL;
 }
 

@@ -142,9 +142,11 @@ bool rp_rgb_tuple(parser *p, rgb *out, const char *what)
 /* `=` after a field name. */
 bool rp_equals(parser *p, const ray_token *key)
 {
+    if (p->tok.kind == RAY_TOK_EQUALS)
+        return rp_next(p);
     char buf[96];
     snprintf(buf, sizeof buf, "'=' after '%.*s'", (int)(key->len > 40 ? 40 : key->len), key->start);
-    return rp_expect(p, RAY_TOK_EQUALS, buf);
+    return rp_expected(p, buf);
 }
 
 bool rp_boolean(parser *p, bool *out)

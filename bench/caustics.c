@@ -1,7 +1,8 @@
 /* caustics.c - benchmark of the caustic renderer (src/render/sppm.h), run by
  * bench/caustics.sh:
- *   caustics rate SCENE W H PHOTONS PASSES THREADS
- *       photons traced and photon-visible point pairs gathered per second;
+ *   caustics rate SCENE W H PHOTONS PASSES THREADS [kdtree|grid]
+ *       photons traced and photon-visible point pairs gathered per second,
+ *       and the search structure's build and gather time per pass;
  *   caustics rmse SCENE W H PHOTONS PASSES THREADS REF.pfm TARGET
  *       passes and seconds until the caustic image's RMSE against REF.pfm
  *       (the caustic part alone, from `caustics ref`) falls below TARGET;
@@ -22,11 +23,13 @@ static double now(void)
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+static sppm_config cfg;
+
 static prism_image *caustic_image(const scene *s, prism_render_options *opt, uint32_t first, sppm_stats *st)
 {
     prism_image *img = prism_image_create(opt->width, opt->height);
     prism_error err = {0};
-    if (!img || sppm_render(s, opt, 0, 0, opt->width, opt->height, first, img, st, &err) != PRISM_OK) {
+    if (!img || sppm_render_config(s, opt, &cfg, 0, 0, opt->width, opt->height, first, img, st, &err) != PRISM_OK) {
         fprintf(stderr, "caustics: %s\n", err.msg);
         exit(1);
     }
@@ -62,15 +65,24 @@ int main(int argc, char **argv)
     opt.photons = atol(argv[5]), opt.passes = atoi(argv[6]), opt.n_threads = atoi(argv[7]);
     opt.caustics = 1;
     sppm_stats st;
+    cfg = SPPM_CONFIG_DEFAULT;
     if (!strcmp(argv[1], "rate")) {
+        if (argc >= 9 && !strcmp(argv[8], "grid"))
+            cfg.store = SPPM_STORE_GRID;
         double t0 = now();
         prism_image *img = caustic_image(s, &opt, 0, &st);
-        double t = now() - t0;
-        printf("threads %d: %d passes in %.2f s; traced %.3f Mphotons/s (%.2f s), stored %.1f%%, gathered %.2f "
-               "M photon-pixel pairs/s (%.2f s)\n",
-               opt.n_threads, st.passes, t, st.photons_traced / st.seconds_photons * 1e-6, st.seconds_photons,
+        double t = now() - t0, k = 1.0 / st.passes;
+        /* Rates per CPU second would hide a lost core; they are per wall
+         * second, with the CPU seconds beside them (a loaded machine shows
+         * CPU << threads x wall). */
+        printf("threads %d, %s: %d passes in %.2f s wall; traced %.3f Mphotons/s (%.2f s wall, %.2f s CPU), stored "
+               "%.1f%%, gathered %.2f M photon-pixel pairs/s (%.2f s wall, %.2f s CPU); per pass: build %.1f ms "
+               "wall %.1f ms CPU, eye paths + gather %.1f ms wall %.1f ms CPU\n",
+               opt.n_threads, cfg.store == SPPM_STORE_GRID ? "grid" : "kdtree", st.passes, t,
+               st.photons_traced / st.seconds_photons * 1e-6, st.seconds_photons, st.cpu_photons,
                100.0 * st.photons_stored / st.photons_traced, st.photons_gathered / st.seconds_gather * 1e-6,
-               st.seconds_gather);
+               st.seconds_gather, st.cpu_gather, 1e3 * k * st.seconds_build, 1e3 * k * st.cpu_build,
+               1e3 * k * st.seconds_gather, 1e3 * k * st.cpu_gather);
         prism_image_free(img);
     } else if (!strcmp(argv[1], "ref") && argc >= 9) {
         prism_image *img = caustic_image(s, &opt, 100000, &st);

@@ -1,10 +1,13 @@
 #!/bin/sh
 # bench/caustics.sh - caustic rendering (issue 19): photons traced and
-# photon-pixel pairs gathered per second on 1 and 2 threads, and the time
-# to reach a given RMSE on scenes/caustic.ray (see bench/README.md).
+# photon-pixel pairs gathered per second on 1 and 2 threads; the photon
+# search structures (kd-tree, hash grid) on scenes/caustic.ray and
+# scenes/newton.ray, build and gather time per pass; and the time to reach
+# a given RMSE on scenes/caustic.ray (see bench/README.md).
 # Environment: BUILD (build dir), W, H (image), PHOTONS (per pass), PASSES,
 # ROUNDS (alternations of the 1- and 2-thread runs), TARGET (RMSE),
-# REF_PASSES (passes of the reference; 16x the longest run by default).
+# REF_PASSES (passes of the reference; 16x the longest run by default),
+# STORES=0 skips the search-structure comparison.
 set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${BUILD:-$ROOT/build-bench}
@@ -31,6 +34,19 @@ while [ $r -le "$ROUNDS" ]; do
     taskset -c 0,1 "$B" rate "$SCENE" "$W" "$H" "$PHOTONS" "$PASSES" 2
     r=$((r + 1))
 done
+if [ "${STORES:-1}" != 0 ]; then
+    echo "== search structures, 2 threads, $PHOTONS photons x $PASSES passes at ${W}x$H (kdtree, grid alternated)"
+    for sc in caustic newton; do
+        r=1
+        while [ $r -le "$ROUNDS" ]; do
+            for st in kdtree grid; do
+                printf '%s: ' "$sc"
+                "$B" rate "$ROOT/scenes/$sc.ray" "$W" "$H" "$PHOTONS" "$PASSES" 2 $st
+            done
+            r=$((r + 1))
+        done
+    done
+fi
 REF="$BUILD/caustic_ref_${W}x${H}_${PHOTONS}_$REF_PASSES.pfm"
 if [ ! -f "$REF" ]; then
     echo "== reference: $REF_PASSES passes (independent of the timed ones), 2 threads"

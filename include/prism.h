@@ -129,8 +129,8 @@ typedef struct {
      * shadow rays no longer pass transmissive surfaces and progress counts
      * photon passes. */
     int caustics;
-    long photons;            /* photons per pass (0 = 200000) */
-    int passes;              /* photon passes (0 = 32) */
+    long photons;            /* photons per pass (0 = 800000) */
+    int passes;              /* photon passes (0 = 8) */
     double radius;           /* starting gather radius in scene units; 0 = from the scene's size and photons */
     double time_limit;       /* seconds; > 0 stops after the last whole pass that ends within it */
     prism_progress_fn progress;

@@ -127,6 +127,17 @@ static vec3 around(vec3 w, double cos_t, double u)
     return v3_add(v3_scale(w, cos_t), v3_add(v3_scale(a, sin_t * cos(phi)), v3_scale(c, sin_t * sin(phi))));
 }
 
+/* A directional light's photon direction (spread over a visible sun's
+ * disk by u[2], u[3]) and a frame *a, *c across it. */
+static vec3 sun_direction(const light *l, const double u[4], vec3 *a, vec3 *c)
+{
+    vec3 d = l->direction;
+    if (l->angular_radius > 0)
+        d = around(d, 1 - u[2] * (1 - cos(l->angular_radius)), u[3]);
+    frame_of(d, a, c);
+    return d;
+}
+
 ray light_emit(const light *l, const light_bounds *b, const double u[4], double *weight)
 {
     *weight = 1;
@@ -142,12 +153,7 @@ ray light_emit(const light *l, const light_bounds *b, const double u[4], double 
         return ray_make(l->position, around(l->direction, cos_t, u[1]));
     }
     case LIGHT_DIRECTIONAL: {
-        /* A visible sun spreads its directions over its disk. */
-        vec3 d = l->direction;
-        if (l->angular_radius > 0)
-            d = around(d, 1 - u[2] * (1 - cos(l->angular_radius)), u[3]);
-        vec3 a, c;
-        frame_of(d, &a, &c);
+        vec3 a, c, d = sun_direction(l, u, &a, &c);
         double r = b->radius * sqrt(u[0]), phi = 2 * M_PI * u[1];
         vec3 org = v3_madd(b->centre, d, -2 * b->radius);
         org = v3_add(org, v3_add(v3_scale(a, r * cos(phi)), v3_scale(c, r * sin(phi))));
@@ -174,4 +180,110 @@ double light_photon_attenuation(const light *l, double dist)
     if (l->kind != LIGHT_POINT && l->kind != LIGHT_SPOT && l->kind != LIGHT_AREA)
         return 1;
     return course_attenuation(l, dist) * dist * dist;
+}
+
+/* A cone of directions from an origin towards one target sphere. */
+typedef struct {
+    vec3 axis;
+    double cos_max, solid_angle;
+} aim_cone;
+
+enum { AIM_MAX_TARGETS = 64 };
+
+/* The cones from org; false when org is inside a sphere (no cone). */
+static bool cones_from(vec3 org, const aim_target *t, size_t n, aim_cone *c, double *total)
+{
+    *total = 0;
+    for (size_t i = 0; i < n; i++) {
+        vec3 to = v3_sub(t[i].centre, org);
+        double d = v3_length(to);
+        if (!(d > t[i].radius * (1 + 1e-9)))
+            return false;
+        double sin_max = t[i].radius / d;
+        c[i].axis = v3_scale(to, 1 / d);
+        c[i].cos_max = sqrt(fmax(0, 1 - sin_max * sin_max));
+        c[i].solid_angle = 2 * M_PI * (1 - c[i].cos_max);
+        *total += c[i].solid_angle;
+    }
+    return true;
+}
+
+/* Index j with cdf weights w: the first whose running sum passes u * total. */
+static size_t pick(const double *w, size_t n, double total, double u)
+{
+    double at = u * total, sum = 0;
+    for (size_t i = 0; i + 1 < n; i++) {
+        sum += w[i];
+        if (at < sum)
+            return i;
+    }
+    return n - 1;
+}
+
+/* A direction from org into one of the cones, and its pdf's inverse
+ * (total / cones holding it); false when aiming does not pay. */
+static bool aim_direction(vec3 org, const aim_target *t, size_t n, const double u[5], vec3 *dir, double *inv_pdf)
+{
+    aim_cone c[AIM_MAX_TARGETS];
+    double w[AIM_MAX_TARGETS], total;
+    if (!cones_from(org, t, n, c, &total) || !(total < 2 * M_PI))
+        return false;
+    for (size_t i = 0; i < n; i++)
+        w[i] = c[i].solid_angle;
+    size_t j = pick(w, n, total, u[4]);
+    *dir = around(c[j].axis, 1 - u[0] * (1 - c[j].cos_max), u[1]);
+    int holding = 1; /* its own cone, whatever rounding says */
+    for (size_t i = 0; i < n; i++)
+        holding += i != j && v3_dot(*dir, c[i].axis) >= c[i].cos_max;
+    *inv_pdf = total / holding;
+    return true;
+}
+
+ray light_emit_aimed(const light *l, const light_bounds *b, const aim_target *t, size_t n_targets, const double u[5],
+                     double *weight)
+{
+    if (n_targets == 0 || n_targets > AIM_MAX_TARGETS)
+        return light_emit(l, b, u, weight);
+    vec3 dir;
+    double inv_pdf;
+    switch (l->kind) {
+    case LIGHT_POINT:
+    case LIGHT_AREA: {
+        vec3 org = l->kind == LIGHT_AREA ? light_disk_point(l, u[2], u[3]) : l->position;
+        if (!aim_direction(org, t, n_targets, u, &dir, &inv_pdf))
+            return light_emit(l, b, u, weight);
+        *weight = inv_pdf / (4 * M_PI);
+        return ray_make(org, dir);
+    }
+    case LIGHT_SPOT: {
+        if (!aim_direction(l->position, t, n_targets, u, &dir, &inv_pdf))
+            return light_emit(l, b, u, weight);
+        *weight = light_spot_profile(l, v3_dot(dir, l->direction)) * inv_pdf / spot_solid_angle(l);
+        return ray_make(l->position, dir);
+    }
+    case LIGHT_DIRECTIONAL: {
+        /* The spheres' shadows on a plane across the light's direction. */
+        vec3 a, c, d = sun_direction(l, u, &a, &c);
+        double w[AIM_MAX_TARGETS], total = 0;
+        for (size_t i = 0; i < n_targets; i++)
+            total += w[i] = M_PI * t[i].radius * t[i].radius;
+        if (!(total < M_PI * b->radius * b->radius))
+            return light_emit(l, b, u, weight);
+        size_t j = pick(w, n_targets, total, u[4]);
+        vec3 cj = v3_sub(t[j].centre, b->centre);
+        double r = t[j].radius * sqrt(u[0]), phi = 2 * M_PI * u[1];
+        double x = v3_dot(cj, a) + r * cos(phi), y = v3_dot(cj, c) + r * sin(phi);
+        int holding = 1;
+        for (size_t i = 0; i < n_targets; i++) {
+            vec3 ci = v3_sub(t[i].centre, b->centre);
+            double dx = x - v3_dot(ci, a), dy = y - v3_dot(ci, c);
+            holding += i != j && dx * dx + dy * dy <= t[i].radius * t[i].radius;
+        }
+        *weight = total / holding / (M_PI * b->radius * b->radius);
+        vec3 org = v3_madd(b->centre, d, -2 * b->radius);
+        return ray_make(v3_add(org, v3_add(v3_scale(a, x), v3_scale(c, y))), d);
+    }
+    case LIGHT_BEAM: break;
+    }
+    return light_emit(l, b, u, weight);
 }

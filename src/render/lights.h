@@ -46,6 +46,27 @@ double light_power(const light *l, const light_bounds *b);
  * uniformly, the cone profile over a spot's solid angle). */
 ray light_emit(const light *l, const light_bounds *b, const double u[4], double *weight);
 
+/* Photons aimed at what can make a caustic: the bounding spheres of the
+ * mirrors and glass (photon_trace.h). A photon whose first hit is a diffuse
+ * surface is never stored, and every direction whose first hit is a mirror
+ * or glass lies inside one of the spheres' cones (or disks, for a
+ * directional light), so a light may send its photons into those alone.
+ * light_emit_aimed picks a sphere in proportion to its solid angle (its
+ * disk's area) and a direction uniformly inside its cone; the pdf of a
+ * direction is then (cones holding it) / (sum of the cones' solid angles),
+ * and *weight is the light's emission over that pdf, as a share of
+ * light_power like light_emit's. Where aiming cannot win (the origin inside
+ * a sphere, or cones covering half the sky) it falls back to light_emit.
+ * Beams are never aimed (their aperture already is). u has five numbers:
+ * u[4] picks the sphere. */
+typedef struct {
+    vec3 centre;
+    double radius;
+} aim_target;
+
+ray light_emit_aimed(const light *l, const light_bounds *b, const aim_target *t, size_t n_targets, const double u[5],
+                     double *weight);
+
 /* What the course's attenuation does to a photon that has travelled dist
  * from a point or spot light: f(dist) dist^2, so that photons, whose density
  * falls as 1/dist^2, deposit the irradiance I f(dist) cos that the shadow

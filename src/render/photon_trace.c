@@ -5,6 +5,7 @@
 #include <stdlib.h>
 
 #include "../math/float_err.h"
+#include "../scene/scene_accel.h"
 #include "../optics/dispersion.h"
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
@@ -35,24 +36,81 @@ static bool photon_list_push(photon_list *l, const photon *p)
 
 enum { PILOT_PHOTONS = 1024 };
 
-/* How many of PILOT_PHOTONS photons of l first meet a surface that is a
- * mirror or transmissive (a fixed, hashed set of photons). */
-static int specular_first_hits(const photon_source *ps, const light *l)
+static bool specular(const material *m)
 {
-    int hits = 0;
+    return !rgb_is_black(m->color[MAT_KR]) || m->color_map[MAT_KR] >= 0 || material_is_transmissive(m);
+}
+
+/* The photon's random numbers for emission: direction (2), position on the
+ * light (2), the target sphere (1). */
+static void emission_numbers(uint64_t key, double u[5])
+{
+    for (int k = 0; k < 4; k++)
+        u[k] = sample_1d(key, 0, (uint32_t)(2 + k));
+    u[4] = sample_1d(key, 0, 6);
+}
+
+static ray emit(const photon_source *ps, const light *l, const double u[5], double *weight)
+{
+    return light_emit_aimed(l, &ps->bounds, ps->targets, ps->n_targets, u, weight);
+}
+
+/* The mean, over PILOT_PHOTONS photons of l (a fixed, hashed set), of their
+ * weight where the first surface they meet is a mirror or glass; *mean_w is
+ * the mean weight of all. */
+static double specular_first_share(const photon_source *ps, const light *l, double *mean_w)
+{
+    double hits = 0, all = 0;
     for (uint64_t j = 0; j < PILOT_PHOTONS; j++) {
         uint64_t key = ((uint64_t)0xffffff << 40) | j;
-        double u[4] = {sample_1d(key, 0, 2), sample_1d(key, 0, 3), sample_1d(key, 0, 4), sample_1d(key, 0, 5)};
-        double w;
-        ray r = light_emit(l, &ps->bounds, u, &w);
+        double u[5], w;
+        emission_numbers(key, u);
+        ray r = emit(ps, l, u, &w);
+        if (!(w > 0) || !isfinite(w))
+            continue;
+        all += w;
         surface_hit h;
-        if (!(w > 0) || !scene_intersect(ps->s, &r, INFINITY, &h, NULL))
+        if (!scene_intersect(ps->s, &r, INFINITY, &h, NULL))
             continue;
         material m;
         surface_material(ps->s, &h, &m);
-        hits += !rgb_is_black(m.color[MAT_KR]) || m.color_map[MAT_KR] >= 0 || material_is_transmissive(&m);
+        hits += specular(&m) ? w : 0;
     }
-    return hits;
+    *mean_w = all / PILOT_PHOTONS;
+    return hits / PILOT_PHOTONS;
+}
+
+/* The bounding spheres of every object that can reflect or transmit light
+ * (a mesh with materials per vertex counts if any of them can); none when
+ * one of them is unbounded. */
+static bool find_targets(photon_source *ps)
+{
+    const scene *s = ps->s;
+    ps->targets = malloc((s->n_objects ? s->n_objects : 1) * sizeof *ps->targets);
+    if (!ps->targets)
+        return false;
+    ps->n_targets = 0;
+    for (size_t i = 0; i < s->n_objects; i++) {
+        const object *o = &s->objects[i];
+        if (o->light_surface)
+            continue;
+        bool spec = specular(&s->materials[o->material]);
+        if (o->kind == OBJ_MESH && s->meshes[o->mesh]->vertex_material) {
+            const mesh *me = s->meshes[o->mesh];
+            for (size_t v = 0; v < me->n_vertices && !spec; v++)
+                spec = specular(&s->materials[me->vertex_material[v]]);
+        }
+        if (!spec)
+            continue;
+        aabb bb = object_world_bounds(s, o);
+        vec3 d = v3_sub(bb.hi, bb.lo);
+        if (!(isfinite(d.x) && isfinite(d.y) && isfinite(d.z)) || d.x < 0) {
+            ps->n_targets = 0; /* an unbounded mirror: no aiming */
+            return true;
+        }
+        ps->targets[ps->n_targets++] = (aim_target){v3_scale(v3_add(bb.lo, bb.hi), 0.5), 0.5 * v3_length(d)};
+    }
+    return true;
 }
 
 bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
@@ -60,11 +118,13 @@ bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
     ps->s = s;
     ps->max_depth = max_depth;
     ps->bounds = light_bounds_of(s);
+    ps->lambda_lo = PRISM_LAMBDA_MIN, ps->lambda_hi = PRISM_LAMBDA_MAX;
     ps->n_lights = 0;
+    ps->targets = NULL, ps->n_targets = 0;
     ps->lights = malloc((s->n_lights + 1) * sizeof *ps->lights);
     ps->cdf = malloc((s->n_lights + 1) * sizeof *ps->cdf);
     ps->power = malloc((s->n_lights + 1) * sizeof *ps->power);
-    if (!ps->lights || !ps->cdf || !ps->power) {
+    if (!ps->lights || !ps->cdf || !ps->power || !find_targets(ps)) {
         photon_source_free(ps);
         return false;
     }
@@ -74,9 +134,11 @@ bool photon_source_init(photon_source *ps, const scene *s, int max_depth)
         const light *l = &s->lights[i];
         double p = light_power(l, &ps->bounds);
         /* Chosen by the power that can make caustics: the brightest channel
-         * times the share of pilot photons whose first hit is a mirror or
-         * glass (plus one, so no light that might is left out). */
-        double choose = p * rgb_max(l->color) * (specular_first_hits(ps, l) + 1) / (PILOT_PHOTONS + 1);
+         * times the weighted share of pilot photons whose first hit is a
+         * mirror or glass (plus a pilot photon's worth, so no light that
+         * might is left out). */
+        double mean_w, share = specular_first_share(ps, l, &mean_w);
+        double choose = p * rgb_max(l->color) * (share + mean_w / PILOT_PHOTONS);
         if (!(choose > 0) || !isfinite(choose))
             continue;
         ps->lights[ps->n_lights] = l;
@@ -94,7 +156,9 @@ void photon_source_free(photon_source *ps)
     free(ps->lights);
     free(ps->cdf);
     free(ps->power);
+    free(ps->targets);
     ps->lights = NULL, ps->cdf = ps->power = NULL;
+    ps->targets = NULL, ps->n_targets = 0;
     ps->n_lights = 0;
 }
 
@@ -149,12 +213,12 @@ bool photon_trace_range(const photon_source *ps, uint32_t pass, uint64_t first, 
             li++;
         const light *l = ps->lights[li];
         double p_light = ps->cdf[li + 1] - ps->cdf[li];
-        double u[4] = {rnd(key, 0, 2), rnd(key, 0, 3), rnd(key, 0, 4), rnd(key, 0, 5)};
-        double weight;
-        ray r = light_emit(l, &ps->bounds, u, &weight);
+        double u[5], weight;
+        emission_numbers(key, u);
+        ray r = emit(ps, l, u, &weight);
         /* In RGB, power holds the path's weight; the light's colour joins
          * it when stored (or as a spectrum at a dispersive surface). */
-        flight f = {PRISM_LAMBDA_MIN + (i + rnd(key, 0, 1)) * (PRISM_LAMBDA_MAX - PRISM_LAMBDA_MIN) / n_pass, false,
+        flight f = {ps->lambda_lo + (i + rnd(key, 0, 1)) * (ps->lambda_hi - ps->lambda_lo) / n_pass, false,
                     rgb_gray(weight * ps->power[li] / p_light)};
         if (stats)
             stats->traced++;

@@ -49,6 +49,11 @@ typedef struct {
     const light **lights;
     double *cdf;            /* light choice by power, n_lights + 1 entries */
     double *power;          /* light_power of each */
+    aim_target *targets;    /* bounding spheres of the mirrors and glass (lights.h); */
+    size_t n_targets;       /* none when one is unbounded: photons are then not aimed */
+    /* The band the pass's wavelengths are stratified over: 380-780 nm, or a
+     * narrower one for tests that follow one band (sppm_config). */
+    double lambda_lo, lambda_hi;
 } photon_source;
 
 /* Returns false when out of memory (or with no light that emits). */

@@ -18,6 +18,7 @@
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "camera.h"
+#include "photon_grid.h"
 #include "photon_kdtree.h"
 #include "photon_trace.h"
 #include "sampler.h"
@@ -27,12 +28,14 @@
 
 enum { PHOTON_CHUNK = 8192 };
 
-static double now_seconds(void)
+static double clock_seconds(clockid_t id)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(id, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
+static double now_seconds(void) { return clock_seconds(CLOCK_MONOTONIC); }
+static double cpu_seconds(void) { return clock_seconds(CLOCK_PROCESS_CPUTIME_ID); }
 
 /* ---- visible points ----------------------------------------------------- */
 
@@ -118,7 +121,10 @@ typedef struct {
     photon_list *chunks;
     photon_stats *chunk_stats;
     atomic_int out_of_memory;
+    sppm_store store;
+    int start_photons; /* a pixel's first radius holds this many (sppm.h) */
     photon_kdtree tree;
+    photon_grid grid;
     /* pixels */
     pixel_state *px;
     uint64_t *row_gathered;
@@ -163,6 +169,39 @@ static void count_one(void *user, const gather_photon *q)
     (void)user, (void)q;
 }
 
+static size_t gather(const sppm_ctx *c, vec3 p, double r, size_t limit, photon_visit_fn visit, void *user)
+{
+    return c->store == SPPM_STORE_GRID ? photon_grid_gather(&c->grid, p, r, limit, visit, user)
+                                       : photon_kdtree_gather(&c->tree, p, r, limit, visit, user);
+}
+
+static int by_value(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : (x > y);
+}
+
+/* The grid's cube edge for a pass: the median radius of the pixels that
+ * have gathered photons (their radii are the ones that shrink), or the
+ * starting radius before any has. */
+static double grid_edge(const sppm_ctx *c, size_t n_px, double r0)
+{
+    double *r = malloc((n_px ? n_px : 1) * sizeof *r);
+    size_t m = 0;
+    if (!r)
+        return r0;
+    for (size_t i = 0; i < n_px; i++)
+        if (c->px[i].n > 0)
+            r[m++] = c->px[i].r;
+    double e = r0;
+    if (m) {
+        qsort(r, m, sizeof *r, by_value);
+        e = r[m / 2];
+    }
+    free(r);
+    return e;
+}
+
 static void gather_row(void *vctx, size_t row, int worker)
 {
     (void)worker;
@@ -181,19 +220,24 @@ static void gather_row(void *vctx, size_t row, int worker)
         gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
         if (st->n == 0) {
             /* A pixel's first photons: where they are dense, start from the
-             * radius that holds about SPPM_START_PHOTONS of them, so bright
+             * radius that holds about c->start_photons of them, so bright
              * caustics are not blurred by the scene-wide starting radius (nor
-             * slowed by gathering all of them): halve the radius while more
-             * than 4x that many are found, then narrow it as if they were
-             * spread evenly over the disk. */
-            size_t m;
-            while ((m = photon_kdtree_gather(&c->tree, vp.p, st->r, 4 * SPPM_START_PHOTONS, count_one, &a)) ==
-                   4 * SPPM_START_PHOTONS)
-                st->r *= 0.5;
-            if (m > SPPM_START_PHOTONS)
-                st->r *= sqrt((double)SPPM_START_PHOTONS / (double)m);
+             * slowed by gathering all of them). The tree finds that radius
+             * at once (the distance to the that-many-th nearest photon); on
+             * the grid the radius is halved while more than 4x that many are
+             * found, then narrowed as if they were spread evenly. */
+            if (c->store == SPPM_STORE_KDTREE) {
+                st->r = photon_kdtree_kth_distance(&c->tree, vp.p, st->r, c->start_photons);
+            } else {
+                size_t m;
+                while ((m = gather(c, vp.p, st->r, 4 * (size_t)c->start_photons, count_one, &a)) ==
+                       4 * (size_t)c->start_photons)
+                    st->r *= 0.5;
+                if (m > (size_t)c->start_photons)
+                    st->r *= sqrt((double)c->start_photons / (double)m);
+            }
         }
-        photon_kdtree_gather(&c->tree, vp.p, st->r, 0, gather_one, &a);
+        gather(c, vp.p, st->r, 0, gather_one, &a);
         gathered += a.m;
         if (a.m == 0)
             continue;
@@ -206,6 +250,12 @@ static void gather_row(void *vctx, size_t row, int worker)
         st->n = n_new;
     }
     c->row_gathered[row] = gathered;
+}
+
+int sppm_start_photons(long photons_per_pass)
+{
+    double k = SPPM_START_PHOTONS * fmax(1, (double)photons_per_pass / SPPM_START_BASE);
+    return k < SPPM_START_MAX ? (int)k : SPPM_START_MAX;
 }
 
 double sppm_default_radius(const scene *s, long photons_per_pass)
@@ -225,6 +275,14 @@ static void free_chunks(sppm_ctx *c, size_t n_chunks)
 prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0, int y0, int x1, int y1,
                          uint32_t first_pass, prism_image *img, sppm_stats *stats, prism_error *err)
 {
+    const sppm_config cfg = SPPM_CONFIG_DEFAULT;
+    return sppm_render_config(s, opt, &cfg, x0, y0, x1, y1, first_pass, img, stats, err);
+}
+
+prism_status sppm_render_config(const scene *s, const prism_render_options *opt, const sppm_config *cfg, int x0,
+                                int y0, int x1, int y1, uint32_t first_pass, prism_image *img, sppm_stats *stats,
+                                prism_error *err)
+{
     long n_photons = opt->photons > 0 ? opt->photons : SPPM_DEFAULT_PHOTONS;
     int passes = opt->passes > 0 ? opt->passes : SPPM_DEFAULT_PASSES;
     if (n_photons > ((long)1 << 32))
@@ -242,8 +300,12 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
     c.cam = camera_make(&s->camera, opt);
     c.x0 = x0, c.y0 = y0, c.x1 = x1, c.y1 = y1;
     c.n_photons = (uint64_t)n_photons;
+    c.store = cfg->store;
+    c.start_photons = sppm_start_photons(n_photons);
     if (!photon_source_init(&c.src, s, opt->max_depth))
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon lights");
+    if (cfg->lambda_hi > cfg->lambda_lo && cfg->lambda_lo > 0)
+        c.src.lambda_lo = cfg->lambda_lo, c.src.lambda_hi = cfg->lambda_hi;
     if (!photon_source_any(&c.src)) {
         photon_source_free(&c.src);
         return PRISM_OK; /* no light to send photons: no caustics */
@@ -273,7 +335,7 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             goto done;
         }
         c.pass = first_pass + (uint32_t)pass;
-        double t0 = now_seconds();
+        double t0 = now_seconds(), u0 = cpu_seconds();
         memset(c.chunk_stats, 0, n_chunks * sizeof *c.chunk_stats);
         for (size_t i = 0; i < n_chunks; i++)
             c.chunks[i].n = 0;
@@ -294,17 +356,21 @@ prism_status sppm_render(const scene *s, const prism_render_options *opt, int x0
             memcpy(merged + at, c.chunks[i].v, c.chunks[i].n * sizeof *merged);
             at += c.chunks[i].n;
         }
-        if (!photon_kdtree_build(&c.tree, merged, total)) {
+        double tb = now_seconds(), ub = cpu_seconds();
+        bool built = c.store == SPPM_STORE_GRID ? photon_grid_build(&c.grid, merged, total, grid_edge(&c, n_px, r0))
+                                                : photon_kdtree_build(&c.tree, merged, total);
+        if (!built) {
             status = prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon tree");
             goto done;
         }
-        double t1 = now_seconds();
+        double t1 = now_seconds(), u1 = cpu_seconds();
         parallel_for(rows, n_threads, gather_row, &c);
         for (size_t i = 0; i < rows; i++)
             stats->photons_gathered += c.row_gathered[i];
-        double t2 = now_seconds();
-        stats->seconds_photons += t1 - t0;
-        stats->seconds_gather += t2 - t1;
+        double t2 = now_seconds(), u2 = cpu_seconds();
+        stats->seconds_photons += tb - t0, stats->cpu_photons += ub - u0;
+        stats->seconds_build += t1 - tb, stats->cpu_build += u1 - ub;
+        stats->seconds_gather += t2 - t1, stats->cpu_gather += u2 - u1;
         stats->passes = pass + 1;
         if (opt->progress)
             opt->progress(opt->progress_user, pass + 1, passes);
@@ -330,6 +396,7 @@ done:
     free(c.chunks);
     free(c.chunk_stats);
     photon_kdtree_free(&c.tree);
+    photon_grid_free(&c.grid);
     free(c.px);
     free(c.row_gathered);
     photon_source_free(&c.src);

@@ -129,6 +129,69 @@ static void test_slab_passes_fresnel_transmission_of_both_faces(void **state)
     }
 }
 
+/* Flux per emitted photon, stored by N photons of the scene's one light;
+ * aimed at the mirrors and glass (the default) or sent everywhere. */
+static double flux_per_photon(const scene *s, uint64_t n, bool aimed, double *stored_share)
+{
+    photon_source ps;
+    assert_true(photon_source_init(&ps, s, 5));
+    if (!aimed)
+        ps.n_targets = 0;
+    photon_list pl = {0};
+    assert_true(photon_trace_range(&ps, 0, 0, n, n, &pl, NULL));
+    double sum = 0;
+    for (size_t i = 0; i < pl.n; i++)
+        sum += pl.v[i].power[0];
+    *stored_share = (double)pl.n / (double)n;
+    photon_list_free(&pl);
+    photon_source_free(&ps);
+    return sum / (double)n;
+}
+
+/* Photons aimed at the bounding spheres of the mirrors and glass carry the
+ * same flux to the floor as photons sent over the light's whole emission:
+ * a glass ball and a mirror ball whose cones from the light overlap, under
+ * a point light, a spot light and a directional light. The aimed photons
+ * (200000) all head for the balls; of the unaimed (3000000, 10000000 from
+ * the directional light) fewer reach them. */
+static void test_aimed_photons_carry_the_same_flux(void **state)
+{
+    (void)state;
+    for (int kind = 0; kind < 3; kind++) {
+        scene *s = scene_create();
+        material g = glass(1.5), w = white_diffuse(), mirror = material_default();
+        mirror.color[MAT_KR] = rgb_gray(0.9);
+        add(s, OBJ_SPHERE, place(v3(0, 0, 1), v3(1, 1, 1)), &g, false);
+        add(s, OBJ_SPHERE, place(v3(2.5, 0, 0.7), v3(0.7, 0.7, 0.7)), &mirror, false);
+        add(s, OBJ_SQUARE, place(v3(0, 0, 0), v3(40, 40, 1)), &w, false);
+        light l;
+        memset(&l, 0, sizeof l);
+        l.color = rgb_gray(1);
+        l.atten_quad = 1;
+        l.position = v3(-3, 0, 4);
+        if (kind == 0)
+            l.kind = LIGHT_POINT;
+        if (kind == 1) {
+            l.kind = LIGHT_SPOT;
+            l.direction = v3_normalize(v3(4, 0, -3.2));
+            l.cos_inner = cos(15 * M_PI / 180), l.cos_outer = cos(30 * M_PI / 180);
+        }
+        if (kind == 2)
+            l.kind = LIGHT_DIRECTIONAL, l.direction = v3_normalize(v3(0.6, 0.1, -1));
+        scene_add_light(s, &l);
+        prepare(s);
+        double share_aimed, share_all;
+        double aimed = flux_per_photon(s, 200000, true, &share_aimed);
+        double all = flux_per_photon(s, kind == 2 ? 10000000 : 3000000, false, &share_all);
+        const char *name[] = {"point", "spot", "directional"};
+        printf("%s light: flux per photon aimed %.6f (%.1f%% stored), everywhere %.6f (%.2f%% stored): %+.2f%%\n",
+               name[kind], aimed, 100 * share_aimed, all, 100 * share_all, 100 * (aimed / all - 1));
+        assert_true(share_aimed > 1.5 * share_all);
+        assert_true(fabs(aimed / all - 1) < 0.03);
+        scene_free(s);
+    }
+}
+
 /* A collimated beam (radius 0.05) along -z into a glass sphere of radius 1:
  * the power within 1e-4 of the axis, over planes z = -d, peaks at the
  * paraxial focus d = n r / (2 (n - 1)) (the beam's rim focuses 0.07%
@@ -226,6 +289,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_slab_passes_fresnel_transmission_of_both_faces),
         cmocka_unit_test(test_sphere_focuses_beam_at_paraxial_focus),
+        cmocka_unit_test(test_aimed_photons_carry_the_same_flux),
         cmocka_unit_test(test_caustics_same_bytes_on_any_thread_count),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,8 +1,9 @@
-/* test_photon_kdtree.c - the photons' kd-tree finds exactly the photons a
- * brute-force search finds within a radius, on scattered photons, photons on
- * a plane and heaps of photons at one point (ties at the splits), no more
- * than a limit when one is given, and each
- * photon's colour is its spectral power through the CIE path. */
+/* test_photon_kdtree.c - the photons' kd-tree and hash grid find exactly
+ * the photons a brute-force search finds within a radius, on scattered
+ * photons, photons on a plane and heaps of photons at one point (ties at the
+ * splits), no more than a limit when one is given; the tree's k-th nearest
+ * distance is the brute force's; and each photon's colour is its spectral
+ * power through the CIE path. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -13,6 +14,7 @@
 #include <cmocka.h>
 
 #include "optics/spectrum.h"
+#include "render/photon_grid.h"
 #include "render/photon_kdtree.h"
 #include "render/sampler.h"
 
@@ -28,10 +30,19 @@ static void count_one(void *user, const gather_photon *p)
     t->sum += p->rgb[0];
 }
 
+static int by_value(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : (x > y);
+}
+
 static void check_against_brute_force(const photon *ph, size_t n, double r, int queries)
 {
     photon_kdtree t = {0};
     assert_true(photon_kdtree_build(&t, ph, n));
+    photon_grid g = {0};
+    assert_true(photon_grid_build(&g, ph, n, 0.7 * r)); /* queries span 3-4 cubes a side */
+    double *d = malloc((n ? n : 1) * sizeof *d);
     for (int q = 0; q < queries; q++) {
         /* query points near photons, and a few anywhere */
         vec3 p = v3(sample_1d(q, 0, 0) * 2 - 1, sample_1d(q, 0, 1) * 2 - 1, sample_1d(q, 0, 2) * 2 - 1);
@@ -47,10 +58,29 @@ static void check_against_brute_force(const photon *ph, size_t n, double r, int 
         }
         assert_int_equal(got.count, want);
         assert_int_equal(found, want);
+        tally in_grid = {0, 0};
+        assert_int_equal(photon_grid_gather(&g, p, r, 0, count_one, &in_grid), want);
+        assert_int_equal(in_grid.count, want);
+        assert_int_equal(photon_grid_gather(&g, p, r, 5, count_one, &in_grid), want < 5 ? want : 5);
+        /* the k-th nearest: the brute force's k-th smallest distance (float
+         * rounding apart), or r when fewer than k lie within r */
+        const int k = 7;
+        for (size_t i = 0; i < n; i++) {
+            double dx = ph[i].p[0] - p.x, dy = ph[i].p[1] - p.y, dz = ph[i].p[2] - p.z;
+            d[i] = sqrt(dx * dx + dy * dy + dz * dz);
+        }
+        qsort(d, n, sizeof *d, by_value);
+        double kth = photon_kdtree_kth_distance(&t, p, r, k);
+        if (n >= (size_t)k && d[k - 1] < r * (1 - 1e-5))
+            assert_float_equal(kth, d[k - 1], 1e-5);
+        else if (n < (size_t)k || d[k - 1] > r * (1 + 1e-5))
+            assert_float_equal(kth, r, 0);
         /* with a limit: that many of them, no more */
         assert_int_equal(found_capped, want < 5 ? want : 5);
         assert_int_equal(capped.count, found_capped);
     }
+    free(d);
+    photon_grid_free(&g);
     photon_kdtree_free(&t);
 }
 

@@ -64,7 +64,7 @@ int main(int argc, char **argv)
     opt.width = atoi(argv[3]), opt.height = atoi(argv[4]);
     opt.photons = atol(argv[5]), opt.passes = atoi(argv[6]), opt.n_threads = atoi(argv[7]);
     opt.caustics = 1;
-    sppm_stats st;
+    sppm_stats st = {0};
     cfg = SPPM_CONFIG_DEFAULT;
     if (!strcmp(argv[1], "rate")) {
         if (argc >= 9 && !strcmp(argv[8], "grid"))

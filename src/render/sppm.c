@@ -128,6 +128,7 @@ typedef struct {
     /* pixels */
     pixel_state *px;
     uint64_t *row_gathered;
+    sppm_probe *probe;
 } sppm_ctx;
 
 static void trace_chunk(void *vctx, size_t chunk, int worker)
@@ -202,6 +203,19 @@ static double grid_edge(const sppm_ctx *c, size_t n_px, double r0)
     return e;
 }
 
+/* The probed pixel's gather of this pass (sppm_probe). */
+static void note_probe(sppm_probe *p, uint32_t pass, const visible_point *vp, double r, const gather_acc *a)
+{
+    p->visible = vp != NULL;
+    p->last_pass = pass;
+    p->last_found = vp ? a->m : 0;
+    p->last_radius = r;
+    if (vp) {
+        p->point = vp->p, p->normal = vp->n;
+        p->last_flux = rgb_mul(vp->beta, rgb_make(a->phi[0], a->phi[1], a->phi[2]));
+    }
+}
+
 static void gather_row(void *vctx, size_t row, int worker)
 {
     (void)worker;
@@ -215,8 +229,12 @@ static void gather_row(void *vctx, size_t row, int worker)
         uint64_t key = hash_mix64(pixel_id ^ ((uint64_t)c->pass << 40));
         double x = (px + sample_1d(key, 0, 0)) / W, y = ((H - 1 - py) + sample_1d(key, 0, 1)) / H;
         visible_point vp;
-        if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp))
+        bool probed = c->probe && px == c->probe->x && py == c->probe->y;
+        if (!find_visible_point(c->s, camera_ray(&c->cam, x, y), c->opt->max_depth, key, &vp)) {
+            if (probed)
+                note_probe(c->probe, c->pass, NULL, st->r, NULL);
             continue;
+        }
         gather_acc a = {&vp, vp.kd.r == vp.kd.g && vp.kd.g == vp.kd.b, {0, 0, 0}, 0};
         if (st->n == 0) {
             /* A pixel's first photons: where they are dense, start from the
@@ -238,6 +256,8 @@ static void gather_row(void *vctx, size_t row, int worker)
             }
         }
         gather(c, vp.p, st->r, 0, gather_one, &a);
+        if (probed)
+            note_probe(c->probe, c->pass, &vp, st->r, &a);
         gathered += a.m;
         if (a.m == 0)
             continue;
@@ -290,10 +310,12 @@ prism_status sppm_render_config(const scene *s, const prism_render_options *opt,
     if (opt->radius < 0 || !isfinite(opt->radius))
         return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "gather radius %g is not a positive number",
                                opt->radius);
-    sppm_stats st_local;
+    sppm_stats st_local = {0};
     if (!stats)
         stats = &st_local;
+    sppm_probe *probe = stats->probe;
     memset(stats, 0, sizeof *stats);
+    stats->probe = probe;
     sppm_ctx c;
     memset(&c, 0, sizeof c);
     c.s = s, c.opt = opt;
@@ -302,6 +324,7 @@ prism_status sppm_render_config(const scene *s, const prism_render_options *opt,
     c.n_photons = (uint64_t)n_photons;
     c.store = cfg->store;
     c.start_photons = sppm_start_photons(n_photons);
+    c.probe = probe && probe->x >= x0 && probe->x < x1 && probe->y >= y0 && probe->y < y1 ? probe : NULL;
     if (!photon_source_init(&c.src, s, opt->max_depth))
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for the photon lights");
     if (cfg->lambda_hi > cfg->lambda_lo && cfg->lambda_lo > 0)
@@ -384,6 +407,11 @@ prism_status sppm_render_config(const scene *s, const prism_render_options *opt,
     for (size_t i = 0; i < n_px; i++) {
         const pixel_state *p = &c.px[i];
         double norm = 1 / (M_PI * p->r * p->r * emitted);
+        if (c.probe && i == (size_t)(c.probe->y - y0) * (size_t)(x1 - x0) + (size_t)(c.probe->x - x0)) {
+            c.probe->radius = p->r, c.probe->photons = p->n;
+            c.probe->flux = rgb_make(p->tau[0], p->tau[1], p->tau[2]);
+            c.probe->value = rgb_scale(c.probe->flux, norm);
+        }
         float *dst = img->pixels + 3 * i;
         for (int k = 0; k < 3; k++) {
             double v = dst[k] + p->tau[k] * norm;

@@ -31,8 +31,8 @@ void inspect_options_default(inspect_options *io);
         CLI_INT("wavelengths", 0, "N", &(io).n_wavelengths, 1, 64, "wavelengths per spectral bundle (default 16)"),   \
         CLI_DOUBLE("min-weight", 0, "W", &(io).min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"), \
         CLI_FLAG("caustics", 0, &(io).caustics, "add caustics by photon mapping (the pixel's gather joins the tree)"), \
-        CLI_LONG("photons", 0, "N", &(io).photons, 1, 4294967296.0, "photons per pass (default 200000)"),              \
-        CLI_INT("passes", 0, "N", &(io).passes, 1, 1000000, "photon passes (default 32)"),                            \
+        CLI_LONG("photons", 0, "N", &(io).photons, 1, 4294967296.0, "photons per pass (default 800000)"),              \
+        CLI_INT("passes", 0, "N", &(io).passes, 1, 1000000, "photon passes (default 8)"),                             \
         CLI_POSITIVE("radius", 0, "R", &(io).radius, "starting gather radius in scene units (default: from the scene's size)")
 
 /* Loads path (and the cube map). */

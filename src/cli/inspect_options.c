@@ -18,6 +18,8 @@ void inspect_options_default(inspect_options *io)
 
 prism_status inspect_load_scene(const char *path, const inspect_options *io, prism_scene **out, prism_error *err)
 {
+    if (io->memory_limit)
+        prism_set_memory_limit(io->memory_limit);
     prism_status st = prism_scene_load(path, out, err);
     if (st == PRISM_OK && io->cubemap)
         st = prism_scene_set_cubemap(*out, io->cubemap, err);

@@ -15,6 +15,7 @@ typedef struct {
     int caustics, passes;   /* render's photon options */
     long photons;
     double radius;
+    size_t memory_limit;    /* --memory-limit; 0: the library's default */
 } inspect_options;
 
 void inspect_options_default(inspect_options *io);
@@ -33,9 +34,11 @@ void inspect_options_default(inspect_options *io);
         CLI_FLAG("caustics", 0, &(io).caustics, "add caustics by photon mapping (the pixel's gather joins the tree)"), \
         CLI_LONG("photons", 0, "N", &(io).photons, 1, 4294967296.0, "photons per pass (default 800000)"),              \
         CLI_INT("passes", 0, "N", &(io).passes, 1, 1000000, "photon passes (default 8)"),                             \
-        CLI_POSITIVE("radius", 0, "R", &(io).radius, "starting gather radius in scene units (default: from the scene's size)")
+        CLI_POSITIVE("radius", 0, "R", &(io).radius, "starting gather radius in scene units (default: from the scene's size)"), \
+        CLI_CUSTOM("memory-limit", 0, "SIZE", &(io).memory_limit, cli_parse_size,                                         \
+                   "budget for decoded textures and meshes together (default 4G)")
 
-/* Loads path (and the cube map). */
+/* Loads path (and the cube map), within io's memory limit when one is given. */
 prism_status inspect_load_scene(const char *path, const inspect_options *io, prism_scene **out, prism_error *err);
 
 /* prism_render_options for the scene: the image size from the aspect ratio

@@ -4,7 +4,8 @@
  * that crosses it is refused, before it is decoded, in one line naming it
  * (file: message, exit 2, the option to raise the limit), while a higher
  * limit renders; the cube map's faces and a mesh count too; the limit's
- * spellings; and the library's default (4 GiB or half the machine). */
+ * spellings; trace-pixel too; and the library's default (4 GiB or half the
+ * machine). */
 #include <png.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -161,6 +162,10 @@ static void test_the_texture_that_crosses_the_limit_is_named(void **state)
     assert_int_equal(run(NULL, "info three.ray --memory-limit 20M"), 2);
     assert_non_null(strstr(err_text, "texture \"t2.png\""));
     assert_int_equal(run(NULL, "info three.ray --memory-limit 1G"), 0);
+    /* So do the inspector's commands. */
+    assert_int_equal(run(NULL, "trace-pixel three.ray 1 1 --memory-limit 20M"), 2);
+    assert_non_null(strstr(err_text, "texture \"t2.png\""));
+    assert_int_equal(run(NULL, "trace-pixel three.ray 16 16 --memory-limit 40M"), 0);
 }
 
 static void test_cube_map_faces_count_against_the_scene(void **state)

@@ -65,12 +65,6 @@ typedef bool (*mesh_hit_filter)(void *ctx, const mesh_hit *hit);
 bool mesh_bvh_occluded(const mesh_bvh *bvh, const float org[3], const float dir[3], float tnear, float tfar,
                        mesh_hit_filter filter, void *ctx);
 
-/* The kernel's single-triangle test (watertight, Woop et al. 2013), with the
- * exact arithmetic of the 4-wide leaf test: a brute-force loop over it must
- * agree bit for bit with mesh_bvh_intersect. Fills t, u, v (prim = 0). */
-bool mesh_tri_intersect(const float v0[3], const float v1[3], const float v2[3], const float org[3],
-                        const float dir[3], float tnear, float tfar, mesh_hit *hit);
-
 /* Object-space bounds of all triangles. */
 void mesh_bvh_bounds(const mesh_bvh *bvh, float lo[3], float hi[3]);
 void mesh_bvh_stats(const mesh_bvh *bvh, prism_accel_stats *stats);

@@ -16,8 +16,8 @@ typedef struct {
     vec3 p;      /* object-space hit point */
     vec3 p_err;  /* absolute error bound on each component of p */
     vec3 n;      /* geometric normal, unit length; outward for closed shapes,
-                    +z for square and plane, (p1-p0)x(p2-p0) for triangles */
-    double u, v; /* surface parameters in [0,1] (barycentrics b1,b2 for triangles) */
+                    +z for square and plane */
+    double u, v; /* surface parameters in [0,1] */
     int part;    /* which piece was hit: box face 0..5 (-x,+x,-y,+y,-z,+z), cap 1/2 vs side 0 */
 } shape_hit;
 
@@ -57,11 +57,6 @@ bool cylinder_intersect(const ray *r, bool capped, double t_max, shape_hit *hit)
 /* along +z from radius r_bottom at z=0 to r_top at z=height; capped adds the end discs */
 bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, bool capped, double t_max,
                     shape_hit *hit);
-/* Watertight ray-triangle test (Woop, Benthin & Wald 2013): rays through a
- * shared edge or vertex hit exactly one of the triangles sharing it (or both,
- * never neither). u,v are the barycentrics of p1 and p2. */
-bool triangle_intersect(const ray *r, vec3 p0, vec3 p1, vec3 p2, double t_max, shape_hit *hit);
-
 /* The unit disk, radius 1 at z = 0, normal +z (an area light's surface). */
 bool disk_intersect(const ray *r, double t_max, shape_hit *hit);
 aabb disk_bounds(void);

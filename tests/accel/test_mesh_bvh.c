@@ -13,6 +13,7 @@
 
 #include <cmocka.h>
 
+#include "accel/kernel_triangle.h"
 #include "accel/mesh_bvh.h"
 #include "prism.h"
 
@@ -187,7 +188,7 @@ static bool brute(const soup *s, const float o[3], const float d[3], float tnear
     for (size_t t = 0; t < s->nt; t++) {
         mesh_hit h;
         const uint32_t *ix = s->idx + 3 * t;
-        if (mesh_tri_intersect(s->pos + 3 * ix[0], s->pos + 3 * ix[1], s->pos + 3 * ix[2], o, d, tnear, tfar, &h) &&
+        if (kernel_triangle(s->pos + 3 * ix[0], s->pos + 3 * ix[1], s->pos + 3 * ix[2], o, d, tnear, tfar, &h) &&
             (!found || h.t < best->t)) {
             *best = h;
             best->prim = (uint32_t)t;
@@ -618,7 +619,7 @@ static void check_filter(void **state, int spatial)
         for (size_t t = 0; t < s.nt; t++) {
             mesh_hit h;
             const uint32_t *ix = s.idx + 3 * t;
-            bool hit = mesh_tri_intersect(s.pos + 3 * ix[0], s.pos + 3 * ix[1], s.pos + 3 * ix[2], o, d, 0, INFINITY, &h);
+            bool hit = kernel_triangle(s.pos + 3 * ix[0], s.pos + 3 * ix[1], s.pos + 3 * ix[2], o, d, 0, INFINITY, &h);
             expected += hit;
             assert_true(count[t] <= 1);
             assert_int_equal(count[t], hit ? 1u : 0u);

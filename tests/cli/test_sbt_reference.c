@@ -2,7 +2,8 @@
  * grader's settings (`prism render SCENE --compat --depth 5 --width 512`) and
  * compares with the course renderer's output in shared/scenes/sbt/ref/
  * (FORMAT.md), plus the five ref_cubemap/ scenes with the autumn cube map.
- * Pass: PSNR >= 40 dB over the 8-bit RGB channels, PSNR = 10 log10(255^2 / MSE).
+ * Pass: PSNR >= 40 dB over the 8-bit RGB channels, PSNR = 10 log10(255^2 / MSE),
+ * and the cases in `identical` below the same pixels as the course's image.
  * Set PRISM_SBT_FILTER=substring to run a subset. One cmocka test per scene. */
 #include <dirent.h>
 #include <math.h>
@@ -40,6 +41,15 @@
 #define CUBEMAP SBT "/cubemaps/cubemap_autumn/autumn_positive_x.png"
 #define MIN_PSNR 40.0
 #define MAX_CASES 128
+
+/* The cases whose pixels equal the course's (infinite PSNR): each must stay so. */
+static const char *const identical[] = {
+    "box_png", "cone", "cylinder", "easy2", "hitchcock", "polymesh/dragon4", "polymesh/easy4",
+    "polymesh/sier", "polymesh/simple", "polymesh/z-polytest", "reflection", "reflection2", "scene_blank",
+    "scene_mirror", "simple/cyl_ambient", "simple/cyl_diff_spec", "simple/cyl_diffuse", "simple/cyl_emissive",
+    "simple/sphere_reflect", "simple/sphere_refract", "simple/sphere_refract5", "simple/sphere_refract6",
+    "simple/sphere_refract_simple", "sphere", "sphere1", "spheres", "spheres1", "trans"};
+#define N_IDENTICAL (sizeof identical / sizeof identical[0])
 
 typedef struct {
     char rel[256];   /* scene path relative to scenes/, without .ray */
@@ -105,6 +115,9 @@ static void test_reference_scene(void **state)
     unlink(out);
     if (!(c->psnr >= MIN_PSNR))
         fail_msg("%s%s: PSNR %.2f dB < %.0f dB", c->rel, c->cubemap ? " (cubemap)" : "", c->psnr, MIN_PSNR);
+    for (size_t i = 0; i < N_IDENTICAL && !c->cubemap; i++)
+        if (strcmp(c->rel, identical[i]) == 0 && c->psnr != INFINITY)
+            fail_msg("%s: PSNR %.2f dB, was identical to the course's image", c->rel, c->psnr);
 }
 
 /* Collects ref/<rel>.png (and ref_cubemap/<rel>.autumn.png) into cases. */
@@ -185,7 +198,19 @@ int main(void)
         tests[i].test_func = test_reference_scene;
         tests[i].initial_state = &cases[i];
     }
-    int failures = _cmocka_run_group_tests("sbt_reference", tests, (size_t)n_cases, NULL, NULL);
+    /* Every case of the list exists (unless filtered out): a renamed scene
+     * must not drop its identity check silently. */
+    int missing = 0;
+    for (size_t i = 0; i < N_IDENTICAL; i++) {
+        bool found = false;
+        for (int k = 0; k < n_cases && !found; k++)
+            found = !cases[k].cubemap && strcmp(cases[k].rel, identical[i]) == 0;
+        if (!found && (!filter || strstr(identical[i], filter))) {
+            fprintf(stderr, "identical case %s not found in %s\n", identical[i], SBT "/ref");
+            missing++;
+        }
+    }
+    int failures = _cmocka_run_group_tests("sbt_reference", tests, (size_t)n_cases, NULL, NULL) + missing;
     printf("\n%-34s %10s %8s  %s\n", "scene", "PSNR dB", "time s", "note");
     for (int i = 0; i < n_cases; i++) {
         const ref_case *c = &cases[i];
@@ -199,6 +224,10 @@ int main(void)
         printf("%-34s %10s %8.1f  %s%s\n", names[i], p, c->seconds, c->psnr >= 0 && c->psnr < MIN_PSNR ? "< 40 " : "",
                c->note);
     }
+    int n_inf = 0;
+    for (int i = 0; i < n_cases; i++)
+        n_inf += cases[i].psnr == INFINITY;
+    printf("%d cases, %d identical to the course's image (%zu required)\n", n_cases, n_inf, N_IDENTICAL);
     rmdir(out_dir);
     return failures;
 }

@@ -379,6 +379,13 @@ static bool trimesh_finish(parser *p, trimesh_data *d, const material *m, const 
             return false;
         if (!(me = mesh_of_lists(d)))
             return rp_nomem(p);
+        /* A file's mesh was taken from the memory budget when it was read (trimesh_file). */
+        prism_error berr;
+        memset(&berr, 0, sizeof berr);
+        if (scene_take_mesh_memory(p->s, me, p->file, &berr) != PRISM_OK) {
+            mesh_free(me);
+            return rp_error_at(p, PRISM_ERR_LIMIT, p->tok.line, p->tok.col, "this trimesh: %s", berr.msg);
+        }
     }
     /* A mesh with no triangles left draws nothing: it is not added. */
     if (me->n_triangles == 0) {
@@ -415,6 +422,12 @@ static bool trimesh_file(parser *p, trimesh_data *d)
         return rp_error_at(p, merr.code ? merr.code : PRISM_ERR_IO, at.line, at.col,
                         "expected a readable PLY or OBJ mesh, found \"%s\" (%s%s)", rel, merr.msg, where);
     }
+    if (scene_take_mesh_memory(p->s, me, path, &merr) != PRISM_OK) {
+        mesh_free(me);
+        return rp_error_at(p, PRISM_ERR_LIMIT, at.line, at.col, "mesh \"%s\": %s", rel, merr.msg);
+    }
+    if (d->file_mesh)
+        memory_budget_give(&p->s->budget, mesh_memory_bytes(d->file_mesh));
     mesh_free(d->file_mesh);
     d->file_mesh = me;
     return true;

@@ -1,98 +1,52 @@
 #!/bin/sh
-# bench/run.sh - ray-kernel benchmark: prism trace-rays against Embree 3 on
-# identical primary, diffuse and shadow rays (see bench/README.md).
-# Environment: BUILD (build dir), MESHES (dir), LIST (mesh names), RES (primary
-# rays per side), REPEAT (best of N), ROUNDS (alternations of prism and
-# Embree, best of all), SPATIAL=1 (also time --spatial-splits).
+# bench/run.sh - the triangle kernel against Embree 3, measured the way the
+# shared harness measures it (see bench/README.md): ../shared/bench/embree's
+# ray sets (`embree_rays gen`, 1024 x 1024), its tracer, and its
+# kernel_compare.sh (both sides pinned to one CPU, alternated per round,
+# median of ROUNDS rounds of best-of-5 wall time). Prism traces camera and
+# shadow rays as packets (trace-rays --packets) and diffuse rays one by one,
+# as a renderer would (bench/trace_rays_auto.sh); PACKETS=0 times single
+# rays throughout.
+# Environment: BUILD (build dir with bin prism, default build/), MESHES (mesh
+# dir), LIST (mesh names), ROUNDS (default 5), CPU (default 0), RES (default
+# 1024), OUT (ray sets and the Embree tracer, default $BUILD/bench-embree),
+# PACKETS (1).
 set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-BUILD=${BUILD:-$ROOT/build-bench}
-MESHES=${MESHES:-$ROOT/../shared/data/meshes}
+BUILD=${BUILD:-$ROOT/build}
+SHARED=${SHARED:-$ROOT/../shared}
+MESHES=${MESHES:-$SHARED/data/meshes}
 LIST=${LIST:-"bunny dragon crytek_sponza"}
-RES=${RES:-512}
-REPEAT=${REPEAT:-5}
-ROUNDS=${ROUNDS:-3}
-SPATIAL=${SPATIAL:-0}
-OUT=$BUILD/bench-out
-CC=${CC:-cc}
+ROUNDS=${ROUNDS:-5}
+CPU=${CPU:-0}
+RES=${RES:-1024}
+OUT=${OUT:-$BUILD/bench-embree}
+PACKETS=${PACKETS:-1}
+HARNESS=$SHARED/bench/embree
+[ -f "$HARNESS/kernel_compare.sh" ] || { echo "run.sh: $HARNESS not found (../shared)" >&2; exit 2; }
+[ -f /usr/include/embree3/rtcore.h ] || { echo "run.sh: needs libembree-dev (Embree 3)" >&2; exit 2; }
 mkdir -p "$OUT"
 
-echo "== building (RelWithDebInfo, -O2, no -march) in $BUILD"
+echo "== building prism (RelWithDebInfo, as make build) in $BUILD"
 cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$BUILD" --target prism_base prism_accel prism_scene >/dev/null
-LIBS="$BUILD/libprism_scene.a $BUILD/libprism_accel.a $BUILD/libprism_base.a -lm -lpthread"
-CFLAGS="-O2 -std=c11 -D_DEFAULT_SOURCE -D_POSIX_C_SOURCE=200809L -I$ROOT/include -I$ROOT/src"
+cmake --build "$BUILD" --target prism_cli -j2 >/dev/null
+# The harness's tracer, built as its README says.
+gcc -O2 -std=c11 -D_POSIX_C_SOURCE=200809L -o "$OUT/embree_rays" "$HARNESS/embree_rays.c" -lembree3 -lm
+
+for name in $LIST; do
+    [ -f "$OUT/rays/$name/shadow.rays" ] && continue
+    mkdir -p "$OUT/rays/$name"
+    echo "== ray sets for $name (embree_rays gen, $RES x $RES)"
+    "$OUT/embree_rays" gen "$MESHES/$name.ply" "$OUT/rays/$name" "$RES" "$RES"
+done
 
 PRISM="$BUILD/prism"
-cli_ok=0
-if cmake --build "$BUILD" --target prism_cli >/dev/null 2>&1; then
-    # A wired-in trace-rays answers a bare call with a usage error (exit 2).
-    rc=0; "$PRISM" trace-rays >/dev/null 2>&1 || rc=$?
-    [ "$rc" -eq 2 ] && cli_ok=1
-fi
-if [ "$cli_ok" = 0 ]; then
-    # The CLI may be mid-change: drive the same command code from a stand-in main.
-    PRISM="$OUT/prism-bench"
-    $CC $CFLAGS -I"$ROOT/src/cli" "$ROOT/bench/trace_main.c" "$ROOT/src/cli/cmd_trace_rays.c" \
-        "$ROOT/src/cli/cmd_info.c" -o "$PRISM" $LIBS
-fi
-$CC $CFLAGS "$ROOT/bench/gen_rays.c" -o "$OUT/gen_rays" $LIBS
-EMBREE=""
-if [ -f /usr/include/embree3/rtcore.h ] && \
-   $CC $CFLAGS "$ROOT/bench/embree_trace.c" -o "$OUT/embree_trace" $LIBS -lembree3 2>/dev/null; then
-    EMBREE="$OUT/embree_trace"
-else
-    echo "(Embree 3 not found: prism numbers only)"
-fi
-
-val() { echo "$1" | sed -n "s/.*$2=\([^ ]*\).*/\1/p"; }
-best() { awk -v k="$1" -v a="$2" -v b="$3" 'BEGIN { if (a == "") print b; else if (k == "max") print (b + 0 > a + 0 ? b : a); else print (b + 0 < a + 0 ? b : a) }'; }
-ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "-" }'; }
-
-printf "\n%-14s %-14s %8s %10s %10s %6s %7s %9s %9s %6s %s\n" mesh rays n prism_Mr/s embree_Mr/s ratio \
-    cpu_rat prism_bld embree_bld ratio mismatches
-for name in $LIST; do
-    mesh="$MESHES/$name.ply"
-    [ -f "$mesh" ] || { echo "missing $mesh"; continue; }
-    inside=""
-    case "$name" in *sponza*) inside="--inside" ;; esac
-    "$OUT/gen_rays" "$mesh" "$OUT/$name" "$RES" $inside >/dev/null
-    for kind in primary diffuse shadow; do
-        rays="$OUT/$name.$kind.rays"
-        if [ "$kind" = shadow ]; then flag=--occluded; ext=occ; else flag=""; ext=hits; fi
-        modes="plain"
-        [ "$SPATIAL" = 1 ] && modes="plain sbvh"
-        for mode in $modes; do
-            extra=""
-            [ "$mode" = sbvh ] && extra="--spatial-splits"
-            # ROUNDS alternations of prism and Embree, each best of REPEAT: a
-            # slow spell on the shared machine then hits both sides alike.
-            pm=0; pb=""; pc=""; em="-"; eb=""; ec=""; mm="-"
-            for round in $(seq "$ROUNDS"); do
-                p=$("$PRISM" trace-rays "$mesh" "$rays" -o "$OUT/$name.$kind.$mode.prism.$ext" $flag $extra --repeat "$REPEAT")
-                pm=$(best max "$pm" "$(val "$p" mrays_per_s)"); pb=$(best min "$pb" "$(val "$p" build_ms)")
-                pc=$(best min "$pc" "$(val "$p" trace_cpu_ms)"); n=$(val "$p" rays)
-                if [ -n "$EMBREE" ]; then
-                    e=$("$EMBREE" "$mesh" "$rays" -o "$OUT/$name.$kind.embree.$ext" $flag --repeat "$REPEAT")
-                    [ "$em" = "-" ] && em=0
-                    em=$(best max "$em" "$(val "$e" mrays_per_s)"); eb=$(best min "$eb" "$(val "$e" build_ms)")
-                    ec=$(best min "$ec" "$(val "$e" trace_cpu_ms)")
-                fi
-            done
-            if [ -n "$EMBREE" ]; then
-                mm=$("$OUT/gen_rays" compare "$OUT/$name.$kind.$mode.prism.$ext" "$OUT/$name.$kind.embree.$ext" |
-                     sed 's/mismatches=//')
-            else
-                eb="-"; ec="-"
-            fi
-            label=$kind; [ "$mode" = sbvh ] && label="$kind+sbvh"
-            printf "%-14s %-14s %8s %10s %10s %6s %7s %9s %9s %6s %s\n" "$name" "$label" "$n" "$pm" "$em" \
-                "$(ratio "$pm" "$em")" "$(ratio "$ec" "$pc")" "$pb" "$eb" "$(ratio "$eb" "$pb")" "$mm"
-        done
-    done
-done
+[ "$PACKETS" = 1 ] && PRISM="$ROOT/bench/trace_rays_auto.sh"
+PRISM_BIN="$BUILD/prism" MESHES="$LIST" "$HARNESS/kernel_compare.sh" "$PRISM" "$OUT/embree_rays" "$MESHES" "$OUT/rays" \
+    "$ROUNDS" "$CPU"
 echo
-echo "Mr/s: million rays per second (wall clock), one thread, best of $REPEAT x $ROUNDS rounds (prism and Embree"
-echo "alternating); cpu_rat: the same ratio from"
-echo "thread CPU time (robust when the machine is shared). *_bld: BVH build in ms (all cores for both)."
-echo "Build ratio is embree_ms / prism_ms (> 1 means prism builds faster); trace ratio is prism / embree."
+echo "Mrays/s: median over $ROUNDS rounds of each tracer's best of 5 passes (wall clock, one thread, CPU $CPU);"
+echo "e_sgl/e_strm/e_coh: Embree's rtcIntersect1/rtcOccluded1, rtcIntersect1M, and 1M with the coherent flag;"
+echo "p/sgl, p/best: min and median of the per-round ratios prism / Embree single and prism / Embree's best API."
+[ "$PACKETS" = 1 ] && echo "prism: primary and shadow rays as packets of 8 (trace-rays --packets), diffuse rays one by one."
+exit 0

@@ -3,6 +3,7 @@
  * 8-wide BVHs, else ray by ray through the single-ray queries (the SSE2
  * fallback: a 4-wide BVH means the CPU has no AVX2). */
 #include <stdatomic.h>
+#include <string.h>
 
 #include "mesh_bvh_packet_private.h"
 
@@ -18,6 +19,26 @@ bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh)
     (void)bvh;
     return false;
 #endif
+}
+
+void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (n == MESH_PACKET_SIZE && mesh_bvh_have_avx2()) {
+        mbvh_ray8_load_records_avx2(records, rays);
+        return;
+    }
+#endif
+    memset(rays, 0, sizeof *rays);
+    for (unsigned i = 0; i < n && i < MESH_PACKET_SIZE; i++) {
+        const float *r = records + 8 * i;
+        for (int a = 0; a < 3; a++) {
+            rays->org[a][i] = r[a];
+            rays->dir[a][i] = r[4 + a];
+        }
+        rays->tnear[i] = r[3];
+        rays->tfar[i] = r[7];
+    }
 }
 
 unsigned mesh_bvh_intersect_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,

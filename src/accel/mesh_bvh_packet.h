@@ -19,6 +19,11 @@ typedef struct {
     _Alignas(32) float tfar[MESH_PACKET_SIZE];
 } mesh_ray8;
 
+/* The first n (<= 8) of the ray records at `records` (8 floats each: ox oy
+ * oz tnear dx dy dz tfar, the layout of prism_ray_record) into lanes 0..n-1;
+ * the other lanes are zeroed. */
+void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n);
+
 /* Closest hits of the active rays (bit i of active = ray i). Returns the mask
  * of rays that hit; hits[i] is written for those only. */
 unsigned mesh_bvh_intersect_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,

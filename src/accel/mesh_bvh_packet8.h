@@ -29,6 +29,9 @@
 #ifndef PK_SWITCH
 #define PK_SWITCH 2
 #endif
+#ifndef PK_LANE_TESTS
+#define PK_LANE_TESTS 1
+#endif
 
 /* The packet: per-lane constants of the rays that travel together. */
 typedef struct {
@@ -266,6 +269,38 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_triangle(const mbvh_tri4 *blk, int j, 
     return m;
 }
 
+/* The triangles of a block (padding lanes have prim ~0). */
+static AVX2_FN ALWAYS_INLINE unsigned pk_block_tris(const mbvh_tri4 *blk)
+{
+    __m128i pad = _mm_cmpeq_epi32(_mm_load_si128((const __m128i *)blk->prim), _mm_set1_epi32(-1));
+    return ~(unsigned)_mm_movemask_ps(_mm_castsi128_ps(pad)) & 15u;
+}
+
+/* Eight ray records (ox oy oz tnear dx dy dz tfar, as prism_ray_record and
+ * shared/formats/rays.md) into a packet: one 8 x 8 transpose. */
+static AVX2_FN ALWAYS_INLINE void pk8_load_records(const float *rec, mesh_ray8 *out)
+{
+    __m256 r[8], t[8], u[8];
+    for (int i = 0; i < 8; i++)
+        r[i] = _mm256_loadu_ps(rec + 8 * i);
+    for (int i = 0; i < 8; i += 2) {
+        t[i] = _mm256_unpacklo_ps(r[i], r[i + 1]);
+        t[i + 1] = _mm256_unpackhi_ps(r[i], r[i + 1]);
+    }
+    for (int i = 0; i < 8; i += 4) {
+        u[i] = _mm256_shuffle_ps(t[i], t[i + 2], 0x44);
+        u[i + 1] = _mm256_shuffle_ps(t[i], t[i + 2], 0xee);
+        u[i + 2] = _mm256_shuffle_ps(t[i + 1], t[i + 3], 0x44);
+        u[i + 3] = _mm256_shuffle_ps(t[i + 1], t[i + 3], 0xee);
+    }
+    /* column k of the records: ox oy oz tnear dx dy dz tfar */
+    float *col[8] = {out->org[0], out->org[1], out->org[2], out->tnear, out->dir[0], out->dir[1], out->dir[2], out->tfar};
+    for (int k = 0; k < 4; k++) {
+        _mm256_store_ps(col[k], _mm256_permute2f128_ps(u[k], u[k + 4], 0x20));
+        _mm256_store_ps(col[k + 4], _mm256_permute2f128_ps(u[k], u[k + 4], 0x31));
+    }
+}
+
 /* One lane's ray as the single-ray query sets it up. */
 #define PK_LANE_RAY(R, i, o, d) \
     const float o[3] = {(R)->org[0][i], (R)->org[1][i], (R)->org[2][i]}; \
@@ -366,6 +401,7 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
             unsigned cmask[8];
             for (unsigned v = cand; v; v &= v - 1) {
                 int c = __builtin_ctz(v);
+#if PK_LANE_TESTS
                 __m256 tn;
                 __m256 hit = _mm256_and_ps(pk8_child(n, c, &p, tfar_v, &tn), lanev);
                 unsigned mc = (unsigned)_mm256_movemask_ps(hit);
@@ -373,6 +409,10 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
                     continue;
                 ctn[c] = _mm256_blendv_ps(inf, tn, hit);
                 cmask[c] = mc;
+#else
+                ctn[c] = _mm256_set1_ps(fkey[c]);
+                cmask[c] = cur;
+#endif
                 float kc = fkey[c];
                 /* insertion, far to near */
                 int j = k++;
@@ -402,10 +442,9 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
             if (!p.woop_ready)
                 pk8_woop(&p);
             for (int bi = 0; bi < nb; bi++)
-                for (int j = 0; j < 4; j++) {
+                for (unsigned tm = pk_block_tris(&blk[bi]); tm; tm &= tm - 1) {
+                    int j = __builtin_ctz(tm);
                     uint32_t prim = blk[bi].prim[j];
-                    if (prim == 0xffffffffu)
-                        continue;
                     __m256 Tp, adet, V, W;
                     unsigned m = pk8_triangle(&blk[bi], j, &p, cur, b.bound, &Tp, &adet, &V, &W);
                     if (!m)
@@ -540,9 +579,8 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_occluded(const mesh_bvh *bvh, const me
             if (!p.woop_ready)
                 pk8_woop(&p);
             for (int bi = 0; bi < nb && cur; bi++)
-                for (int j = 0; j < 4 && cur; j++) {
-                    if (blk[bi].prim[j] == 0xffffffffu)
-                        continue;
+                for (unsigned tm = pk_block_tris(&blk[bi]); tm && cur; tm &= tm - 1) {
+                    int j = __builtin_ctz(tm);
                     __m256 Tp, adet, V, W;
                     unsigned m = pk8_triangle(&blk[bi], j, &p, cur, p.tfar, &Tp, &adet, &V, &W);
                     if (!m)

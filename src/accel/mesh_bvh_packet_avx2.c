@@ -10,6 +10,11 @@ AVX2_FN unsigned mbvh_intersect_packet8_avx2(const mesh_bvh *bvh, const mesh_ray
     return pk8_intersect(bvh, rays, active, hits);
 }
 
+AVX2_FN void mbvh_ray8_load_records_avx2(const float *records, mesh_ray8 *rays)
+{
+    pk8_load_records(records, rays);
+}
+
 AVX2_FN unsigned mbvh_occluded_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active)
 {
     return pk8_occluded(bvh, rays, active);

@@ -10,6 +10,7 @@
 unsigned mbvh_intersect_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
                                      mesh_hit hits[MESH_PACKET_SIZE]);
 unsigned mbvh_occluded_packet8_avx2(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);
+void mbvh_ray8_load_records_avx2(const float *records, mesh_ray8 *rays);
 unsigned mbvh_intersect_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
                                        mesh_hit hits[MESH_PACKET_SIZE]);
 unsigned mbvh_occluded_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);

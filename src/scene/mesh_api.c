@@ -102,13 +102,18 @@ static void trace_packet(const mesh_bvh *bvh, const prism_ray_record *rays, unsi
                          uint8_t *occ)
 {
     mesh_ray8 p;
-    memset(&p, 0, sizeof p); /* inactive lanes: read by the vector loads, never used */
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        const prism_ray_record *r = &rays[i];
-        p.org[0][i] = r->ox, p.org[1][i] = r->oy, p.org[2][i] = r->oz;
-        p.dir[0][i] = r->dx, p.dir[1][i] = r->dy, p.dir[2][i] = r->dz;
-        p.tnear[i] = r->tnear, p.tfar[i] = r->tfar;
+    _Static_assert(sizeof(prism_ray_record) == 8 * sizeof(float), "records are 8 floats");
+    if (active == (1u << MESH_PACKET_SIZE) - 1) {
+        mesh_ray8_load(&p, &rays->ox, MESH_PACKET_SIZE);
+    } else {
+        memset(&p, 0, sizeof p);
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            const prism_ray_record *r = &rays[i];
+            p.org[0][i] = r->ox, p.org[1][i] = r->oy, p.org[2][i] = r->oz;
+            p.dir[0][i] = r->dx, p.dir[1][i] = r->dy, p.dir[2][i] = r->dz;
+            p.tnear[i] = r->tnear, p.tfar[i] = r->tfar;
+        }
     }
     if (hits) {
         mesh_hit h[MESH_PACKET_SIZE];

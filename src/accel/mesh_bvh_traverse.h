@@ -336,11 +336,11 @@ typedef struct {
  * fl(best.t * |det|) may fall just below T' for a tie, and which of two tied
  * triangles wins would depend on the order they are met (traversal order,
  * packet or single ray). Before any hit it is tfar exactly. */
+static ALWAYS_INLINE float tie_bound_held(float t) { return t + fabsf(t) * 0x1p-20f; }
+
 static ALWAYS_INLINE float tie_bound(const lane_hit *best)
 {
-    if (best->prim == 0xffffffffu)
-        return best->t;
-    return best->t + fabsf(best->t) * 0x1p-20f;
+    return best->prim == 0xffffffffu ? best->t : tie_bound_held(best->t);
 }
 
 /* Closest hit; with use_key, the closest strictly after (key_t, key_prim). */
@@ -423,7 +423,7 @@ static ALWAYS_INLINE bool closest(const mesh_bvh *bvh, tray *r, float tnear, flo
                 int m = block_test(blk + b, r->ko, &r->w, r->tnear, bound, &res);
                 if (m && block_pick(blk + b, &res, m, tnear, &best, use_key, key_t, key_prim)) {
                     found = 1;
-                    bound = tie_bound(&best);
+                    bound = tie_bound_held(best.t);
                     tfar_v = _mm_set1_ps(best.t);
                 }
             }

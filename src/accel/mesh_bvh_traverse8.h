@@ -194,7 +194,7 @@ static AVX2_FN ALWAYS_INLINE int edges_zero8(__m256 U, __m256 V, __m256 W)
         _mm256_cmp_ps(W, zero, _CMP_EQ_OQ)));
 }
 
-static AVX2_FN void edge_fallback8(__m256 *U, __m256 *V, __m256 *W, __m256 ax, __m256 ay, __m256 bx, __m256 by,
+static AVX2_FN ALWAYS_INLINE void edge_fallback8(__m256 *U, __m256 *V, __m256 *W, __m256 ax, __m256 ay, __m256 bx, __m256 by,
                                    __m256 cx, __m256 cy, int zl)
 {
     _Alignas(32) float fu[8], fv[8], fw[8], fax[8], fay[8], fbx[8], fby[8], fcx[8], fcy[8];
@@ -360,7 +360,7 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
     if (init)
         best = (lane_hit){init->t, init->u, init->v, init->prim};
-    float bound = tie_bound(&best);
+    float bound = init ? tie_bound(&best) : tfar;
     int found = 0;
     __m256 tfar_v = _mm256_set1_ps(best.t + slack);
     if (ref == MBVH_EMPTY)
@@ -418,7 +418,7 @@ static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tr
                 }
                 if (hit_any) {
                     found = 1;
-                    bound = tie_bound(&best);
+                    bound = tie_bound_held(best.t);
                     tfar_v = _mm256_set1_ps(best.t + slack);
                 }
             }

@@ -32,7 +32,8 @@ typedef enum {
     PRISM_ERR_RANGE,       /* a number or size outside what is allowed */
     PRISM_ERR_NOMEM,       /* an allocation failed */
     PRISM_ERR_INVALID_ARG, /* a caller passed something meaningless */
-    PRISM_ERR_INTERRUPTED  /* the render was cancelled */
+    PRISM_ERR_INTERRUPTED, /* the render was cancelled */
+    PRISM_ERR_LIMIT        /* an input would take the scene past the memory limit (prism_set_memory_limit) */
 } prism_status;
 
 /* Where and why a call failed. line/col are 1-based, 0 when not applicable.
@@ -87,11 +88,26 @@ typedef struct {
     double eye[3], look[3], up[3];           /* the camera as the scene gives it (raw vectors) */
     double fov_deg;                          /* full vertical angle of the scene's frame */
     double aspect;                           /* width / height the scene asks for */
+    size_t n_spot_lights, n_beam_lights, n_area_lights; /* the other kinds of n_lights */
 } prism_scene_info;
 
 PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *info);
 /* "sphere", "box", ...; "object" for a kind without a name. */
 PRISM_API const char *prism_object_kind_name(int kind);
+
+/* Where a scene's loading went, in wall seconds (prism_scene_get_timings):
+ * for `PRISM_TIMINGS=1 prism render` and benchmarks. parse excludes the
+ * meshes and textures it builds; a built-in scene reports zeros. */
+typedef struct {
+    double read;     /* reading the scene file */
+    double parse;    /* lexing and parsing */
+    double meshes;   /* triangulation, normals, per-vertex materials of inline meshes; PLY/OBJ files */
+    double textures; /* decoding texture and cube map images */
+    double bvh;      /* the triangle BVHs */
+    double prepare;  /* the object BVH and the rest of the scene's preparation */
+} prism_scene_timings;
+
+PRISM_API void prism_scene_get_timings(const prism_scene *scene, prism_scene_timings *out);
 
 /* Camera overrides (prism_scene_set_view); each has_ flag says whether its
  * field is given. eye and look_at are points, up a direction; without
@@ -129,8 +145,8 @@ typedef struct {
      * shadow rays no longer pass transmissive surfaces and progress counts
      * photon passes. */
     int caustics;
-    long photons;            /* photons per pass (0 = 200000) */
-    int passes;              /* photon passes (0 = 32) */
+    long photons;            /* photons per pass (0 = 800000) */
+    int passes;              /* photon passes (0 = 8) */
     double radius;           /* starting gather radius in scene units; 0 = from the scene's size and photons */
     double time_limit;       /* seconds; > 0 stops after the last whole pass that ends within it */
     prism_progress_fn progress;
@@ -151,7 +167,8 @@ PRISM_API prism_status prism_render(const prism_scene *scene, const prism_render
                                     prism_image **out, prism_error *err);
 PRISM_API prism_image *prism_image_create(int width, int height);
 PRISM_API void prism_image_free(prism_image *img);
-/* Writes by extension: .png (sRGB, 8 bit), .ppm (sRGB, 8 bit), .pfm (linear float).
+/* Writes by extension: .png (sRGB, 8 bit), .ppm (sRGB, 8 bit), .pfm (linear
+ * float), .exr (OpenEXR, linear half RGB), .jpg/.jpeg (sRGB, quality 90).
  * compat_quantize: store floor(255*clamp(c)) without sRGB encoding, as the
  * course renderer does. The file appears whole or not at all (temp + rename). */
 PRISM_API prism_status prism_image_write(const prism_image *img, const char *path, int compat_quantize,
@@ -161,7 +178,9 @@ PRISM_API prism_status prism_image_write(const prism_image *img, const char *pat
 typedef enum {
     PRISM_FORMAT_PNG = 0, /* sRGB, 8 bit */
     PRISM_FORMAT_PPM,     /* binary P6, sRGB, 8 bit */
-    PRISM_FORMAT_PFM      /* linear float RGB, little endian */
+    PRISM_FORMAT_PFM,     /* linear float RGB, little endian */
+    PRISM_FORMAT_EXR,     /* OpenEXR: linear RGB, half (or float: exr_float), ZIP-compressed scan lines */
+    PRISM_FORMAT_JPEG     /* JFIF, sRGB, 8 bit (jpeg_quality) */
 } prism_image_format;
 
 /* The format of a path's extension ("out.PNG") or of a bare name ("pfm"),
@@ -176,6 +195,8 @@ PRISM_API int prism_image_format_known(const char *path);
 typedef struct {
     int format;          /* a prism_image_format, or -1: by the path's extension */
     int compat_quantize; /* 8-bit formats: floor(255*clamp(c)), no sRGB curve (the course's output) */
+    int jpeg_quality;    /* JPEG: 1..100; 0 = 90 (from 90 up the colour is not subsampled) */
+    int exr_float;       /* OpenEXR: 32-bit float channels (default 16-bit half) */
 } prism_image_write_options;
 
 /* format -1, everything else 0. */
@@ -262,8 +283,16 @@ typedef enum {
     PRISM_RAY_SHADOW,     /* towards a light (any-hit query, may pass transmissive blockers) */
     PRISM_RAY_REFLECTED,  /* mirror reflection */
     PRISM_RAY_REFRACTED,  /* Snell refraction (into or out of an object) */
-    PRISM_RAY_TIR         /* total internal reflection */
+    PRISM_RAY_TIR,        /* total internal reflection */
+    PRISM_RAY_MEDIUM,     /* the part of its parent inside one rain box: the light its drops scatter in */
+    PRISM_RAY_PHOTON      /* caustics (opt.caustics): a pixel's photon gather, or a segment of a photon's path */
 } prism_ray_kind;
+
+/* What a PRISM_RAY_PHOTON node is. */
+typedef enum {
+    PRISM_PHOTON_GATHER,  /* the pixel's caustic estimate at its visible point */
+    PRISM_PHOTON_SEGMENT  /* one straight piece of a photon's path from a light to the gather */
+} prism_photon_role;
 
 /* One ray of the tree. Colours are linear RGB; a ray traced at a single
  * wavelength (dispersion, --spectral) carries its value in all three
@@ -304,14 +333,37 @@ typedef struct {
     double radiance[3];
     double throughput[3];     /* factor from this ray's own terms to the sample */
     double contribution[3];
+    /* PRISM_RAY_MEDIUM (also medium_transmittance: e^-tau of this box, and
+     * inscatter: its drops' light as seen from its parent's origin) */
+    double optical_depth;     /* tau over the segment */
+    int medium_index, medium_samples; /* the rain box; its single-scattering samples */
+    /* PRISM_RAY_PHOTON */
+    prism_photon_role photon_role;
+    long photon_index;        /* segment: the photon's index in its pass; gather: -1 */
+    int photon_pass, photon_bounce; /* segment: its pass and bounce (0 leaves the light) */
+    double photon_power[3];   /* segment: its power there, before the light's distance falloff (the light's
+                                 power over the chance of choosing it; the estimate divides by photons emitted) */
+    int gather_passes;        /* gather: passes, photons per pass */
+    long photons_per_pass;
+    double gather_radius, gather_photons, gather_flux[3]; /* the pixel's R, N and tau after the last pass */
+    double gather_value[3];   /* tau / (pi R^2 N_emitted): what the caustics add to the pixel */
+    double last_radius;       /* the last pass's gather radius, */
+    long last_found;          /* photons found in it, */
+    double last_flux[3];      /* their flux (the eye path's weight times kd times their power) */
+    int paths_shown;          /* photon paths of the last pass recorded as segments below the gather */
+    long paths_found;         /* photons of the last pass traced again that landed within last_radius (= last_found) */
 } prism_ray_node;
 
 typedef struct prism_ray_tree prism_ray_tree;
 
 /* The ray tree of sample k of pixel (x, y), x from the left, y from the top,
  * as prism_render with the same options traces it (width, height, spp,
- * max_depth, min_weight, compat, spectral, n_wavelengths; region, threads,
- * progress and cancel are ignored). k is in 0 .. prism_pixel_sample_count-1. */
+ * max_depth, min_weight, compat, spectral, n_wavelengths, and caustics with
+ * photons, passes, radius; region, threads, progress and cancel are
+ * ignored). k is in 0 .. prism_pixel_sample_count-1. With caustics the
+ * pixel's photon gather (the same for each sample) is a PRISM_RAY_PHOTON
+ * node: its passes are traced again for this one pixel, which takes as long
+ * as the render's photon passes. */
 PRISM_API prism_status prism_trace_pixel(const prism_scene *scene, const prism_render_options *opt, int x, int y,
                                          int k, prism_ray_tree **out, prism_error *err);
 /* How many samples prism_render takes per pixel with these options. */
@@ -360,6 +412,18 @@ PRISM_API size_t prism_scene_mesh_triangles(const prism_scene *scene, size_t i, 
 PRISM_API size_t prism_scene_light_count(const prism_scene *scene);
 PRISM_API int prism_scene_light(const prism_scene *scene, size_t i, prism_light_info *out);
 PRISM_API void prism_scene_camera(const prism_scene *scene, prism_camera_info *out);
+
+/* ---- memory ----------------------------------------------------------- */
+
+/* The memory budget of one scene's decoded textures and meshes together.
+ * Every load that adds to a scene (prism_scene_load, _load_ray_text,
+ * prism_scene_set_cubemap) counts against its scene's total; a texture that
+ * would pass the limit is refused from its header, before it is decoded, a
+ * mesh once parsed, with PRISM_ERR_LIMIT naming the file. Process-wide, read
+ * when a scene is created. 0 restores the default: 4 GiB, or half the
+ * physical memory when that is less. */
+PRISM_API void prism_set_memory_limit(size_t bytes);
+PRISM_API size_t prism_memory_limit(void);
 
 /* ---- threads ----------------------------------------------------------- */
 

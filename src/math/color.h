@@ -18,7 +18,10 @@ static inline rgb rgb_mul(rgb a, rgb b) { return rgb_make(a.r * b.r, a.g * b.g, 
 static inline rgb rgb_scale(rgb a, double s) { return rgb_make(a.r * s, a.g * s, a.b * s); }
 /* a + b*c, the shading accumulate */
 static inline rgb rgb_madd(rgb a, rgb b, rgb c) { return rgb_make(a.r + b.r * c.r, a.g + b.g * c.g, a.b + b.b * c.b); }
-static inline double rgb_max(rgb a) { return fmax(a.r, fmax(a.g, a.b)); }
+/* fmax's result, NaN rules and order of equal zeros included, without the
+ * libm call (glibc's fmax is maxsd after a NaN check). */
+static inline double fmax_inline(double a, double b) { return a > b || b != b ? a : b; }
+static inline double rgb_max(rgb a) { return fmax_inline(a.r, fmax_inline(a.g, a.b)); }
 static inline int rgb_is_black(rgb a) { return a.r == 0 && a.g == 0 && a.b == 0; }
 static inline double rgb_luminance(rgb a) { return 0.2126 * a.r + 0.7152 * a.g + 0.0722 * a.b; }
 

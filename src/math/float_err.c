@@ -4,7 +4,8 @@
 
 vec3 offset_ray_origin(vec3 p, vec3 p_err, vec3 n, vec3 w)
 {
-    double len = fmax(v3_length(n), DBL_MIN);
+    double len = v3_length(n);
+    len = len > DBL_MIN ? len : DBL_MIN; /* fmax(len, DBL_MIN), NaN included */
     /* The error box projected on the unit normal. */
     double d = v3_dot(v3_abs(n), p_err) / len;
     /* Why 2x: the origin itself is later rounded and re-transformed into object

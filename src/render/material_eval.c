@@ -27,9 +27,17 @@ void surface_material(const scene *s, const surface_hit *hit, material *out)
                   &s->materials[m->vertex_material[ix[2]]], 1 - hit->b1 - hit->b2, hit->b1, hit->b2);
         }
     }
-    for (int i = 0; i < MAT_N_COLORS; i++)
-        if (out->color_map[i] >= 0)
-            out->color[i] = texture_lookup(&s->textures[out->color_map[i]], hit->u, hit->v);
+    if (!material_has_maps(out))
+        return;
+    for (int i = 0; i < MAT_N_COLORS; i++) {
+        if (out->color_map[i] < 0)
+            continue;
+        /* One lookup per texture (a checker is often both ka and kd). */
+        int j = 0;
+        while (j < i && out->color_map[j] != out->color_map[i])
+            j++;
+        out->color[i] = j < i ? out->color[j] : texture_lookup(&s->textures[out->color_map[i]], hit->u, hit->v);
+    }
     for (int i = 0; i < MAT_N_SCALARS; i++) {
         if (out->scalar_map[i] >= 0) {
             rgb c = texture_lookup(&s->textures[out->scalar_map[i]], hit->u, hit->v);

@@ -142,7 +142,9 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
 {
     const scene_accel *a = s->accel;
     closest_ctx c;
-    memset(&c, 0, sizeof c);
+    c.best_object = 0;
+    c.best_t = 0;
+    c.found = false;
     c.s = s;
     c.course_ties = course_ties;
     c.stats = stats;
@@ -198,8 +200,8 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
         hit->ns = v3_normalize(xf_normal(&o->xf, course_cone_normal(o, sh->p)));
     hit->ns_turned = false;
     hit->u = sh->u, hit->v = sh->v;
-    if (o->kind == OBJ_SPHERE)
-        sphere_uv(sh->p, &hit->u, &hit->v);
+    if (o->kind == OBJ_SPHERE && material_has_maps(&s->materials[o->material]))
+        sphere_uv(sh->p, &hit->u, &hit->v); /* only textures read uv */
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;
     hit->part = sh->part;

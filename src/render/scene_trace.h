@@ -68,6 +68,18 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
 /* The material at a hit, with textures and per-vertex materials resolved. */
 void surface_material(const scene *s, const surface_hit *hit, material *out);
 
+/* Does the material read a texture (and so the hit's uv)? */
+static inline bool material_has_maps(const material *m)
+{
+    for (int i = 0; i < MAT_N_COLORS; i++)
+        if (m->color_map[i] >= 0)
+            return true;
+    for (int i = 0; i < MAT_N_SCALARS; i++)
+        if (m->scalar_map[i] >= 0)
+            return true;
+    return false;
+}
+
 /* Is the material transmissive (any kt channel > 0)? */
 static inline bool material_is_transmissive(const material *m)
 {

@@ -116,7 +116,7 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
  * r's origin through the scene's rain; paths inside an object see none. */
 static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
 {
-    if (ps->medium >= 0)
+    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
         return L;
     rgb seen = medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats);
     RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen));
@@ -176,10 +176,12 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
     for (size_t i = 0; i < s->n_lights; i++) {
         /* An area light is n point lights of colour I_L / n over its disk
          * (render/light_sample.h); any other light is its own one sample. */
-        int n_samples = light_sample_count(&s->lights[i], &w->light);
+        bool area = s->lights[i].kind == LIGHT_AREA;
+        int n_samples = area ? light_sample_count(&s->lights[i], &w->light) : 1;
         for (int k = 0; k < n_samples; k++) {
             light sample_light;
-            const light *li = light_sample(&s->lights[i], (uint32_t)i, &w->light, k, &sample_light);
+            const light *li = area ? light_sample(&s->lights[i], (uint32_t)i, &w->light, k, &sample_light)
+                                   : &s->lights[i];
             vec3 Ldir;
             double f_dist;
             if (!light_incident(li, h->p, &Ldir, &f_dist))
@@ -196,7 +198,8 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
             rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
                                 : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
-            S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
+            if (s->n_media)
+                S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {
                 RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
                 continue;

@@ -34,11 +34,16 @@ rgb texture_lookup(const texture *t, double u, double v)
 {
     if (t->kind == TEX_CHECKER) {
         /* Parity of floor(u c) + floor(v c); fmod keeps huge or negative sums exact. */
-        double fu = floor(u * t->checks_per_unit), fv = floor(v * t->checks_per_unit);
-        double sum = fu + fv;
-        /* Below 2^53 the sum is an exact integer: its parity is a bit. */
-        if (fabs(sum) < 9007199254740992.0 && fabs(fu) < 9007199254740992.0 && fabs(fv) < 9007199254740992.0)
-            return (((int64_t)fu + (int64_t)fv) & 1) == 0 ? t->even : t->odd;
+        double a = u * t->checks_per_unit, b = v * t->checks_per_unit;
+        /* Below 2^52 floor is a truncation and a step and the sum an exact
+         * integer: its parity is a bit (no floor or fmod call). */
+        if (fabs(a) < 4503599627370496.0 && fabs(b) < 4503599627370496.0) {
+            int64_t ia = (int64_t)a, ib = (int64_t)b;
+            ia -= (double)ia > a;
+            ib -= (double)ib > b;
+            return ((ia + ib) & 1) == 0 ? t->even : t->odd;
+        }
+        double sum = floor(a) + floor(b);
         return fmod(sum, 2.0) == 0 ? t->even : t->odd;
     }
     if (!t->texels || t->width <= 0 || t->height <= 0 || !isfinite(u) || !isfinite(v))

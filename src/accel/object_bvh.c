@@ -30,11 +30,12 @@ struct object_bvh {
     size_t n_nodes;
     uint32_t *ids;
     size_t n_ids;
-    /* Few objects (n_ids <= OBJECT_BVH_FLAT_MAX): every object's box, in
-     * the order of ids (the tree's leaf order), as six columns lo x, y, z,
-     * hi x, y, z of n_flat (n_ids rounded up to even) for two-lane SSE2. */
+    /* Few objects (n_ids <= OBJECT_BVH_FLAT_MAX): every object's box in the
+     * order of ids (lanes 0 .. n_ids-1), then every node's (from lane
+     * n_obj_lanes, n_ids rounded up to even), as six columns lo x, y, z, hi
+     * x, y, z of n_flat lanes, so one SSE2 loop does a ray's slab tests. */
     double *flat;
-    size_t n_flat;
+    size_t n_flat, n_obj_lanes;
 };
 
 typedef struct {
@@ -152,16 +153,24 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
     bvh->ids = b.ids;
     bvh->n_ids = n;
     if (n <= OBJECT_BVH_FLAT_MAX) {
-        size_t m = (n + 1) & ~(size_t)1;
+        size_t lanes = (n + 1) & ~(size_t)1, m = lanes + ((b.n_nodes + 1) & ~(size_t)1);
         bvh->flat = aligned_alloc(16, 6 * m * sizeof(double));
         if (!bvh->flat) {
             object_bvh_free(bvh);
             return NULL;
         }
         bvh->n_flat = m;
+        bvh->n_obj_lanes = lanes;
         for (size_t i = 0; i < m; i++) {
-            aabb bi = i < n ? bounds[b.ids[i]] : aabb_empty(); /* the padding lane misses (and is masked) */
-            double col[6] = {bi.lo.x, bi.lo.y, bi.lo.z, bi.hi.x, bi.hi.y, bi.hi.z};
+            aabb box = aabb_empty(); /* a padding lane, never looked at */
+            if (i < n) {
+                box = bounds[b.ids[i]];
+            } else if (i >= lanes && i - lanes < b.n_nodes) {
+                const node *nd = &b.nodes[i - lanes];
+                box.lo = v3(nd->lo[0], nd->lo[1], nd->lo[2]);
+                box.hi = v3(nd->hi[0], nd->hi[1], nd->hi[2]);
+            }
+            double col[6] = {box.lo.x, box.lo.y, box.lo.z, box.hi.x, box.hi.y, box.hi.z};
             for (int c = 0; c < 6; c++)
                 bvh->flat[c * m + i] = col[c];
         }
@@ -219,6 +228,28 @@ static bool slab_hit(const trav_ray *tr, const node *b, double t_max, double *t_
     return t0 <= t1;
 }
 
+/* The closest-hit walk's step at an interior node with children a, b (a
+ * first by the split axis): into the one the ray enters first, the other
+ * pushed; false when it enters neither. */
+static inline bool descend(uint32_t a, uint32_t b, bool ha, bool hb, double ta, double tb, uint32_t *stack, int *sp,
+                           uint32_t *cur)
+{
+    if (ha && hb) {
+        if (tb < ta) {
+            uint32_t t = a;
+            a = b, b = t;
+        }
+        stack[(*sp)++] = b;
+        *cur = a;
+        return true;
+    }
+    if (ha || hb) {
+        *cur = ha ? a : b;
+        return true;
+    }
+    return false;
+}
+
 bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, object_visit_fn visit, void *ctx)
 {
     if (!bvh->n_nodes)
@@ -245,17 +276,8 @@ bool object_bvh_intersect(const object_bvh *bvh, const ray *r, double t_max, obj
             double ta, tb;
             bool ha = slab_hit(&tr, &bvh->nodes[a], t_max, &ta);
             bool hb = slab_hit(&tr, &bvh->nodes[b], t_max, &tb);
-            if (ha && hb) {
-                if (tb < ta) {
-                    uint32_t t = a;
-                    a = b, b = t;
-                }
-                stack[sp++] = b;
-                cur = a;
+            if (descend(a, b, ha, hb, ta, tb, stack, &sp, &cur))
                 continue;
-            }
-            if (ha) { cur = a; continue; }
-            if (hb) { cur = b; continue; }
         }
         /* pop, skipping nodes that start beyond the current closest hit */
         for (;;) {
@@ -296,11 +318,12 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
 
 bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
 
-size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
-                                  double *t_entry)
+/* slab_hit for every node at once, two nodes per SSE2 instruction (the same
+ * operations in the same order, so the same answers bit for bit) over the
+ * first `lanes` lanes: bit i of the result whether lane i's box meets
+ * (0, t_max), entry[i] where the ray enters it. */
+static uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
-    /* The slab test of slab_hit, two boxes per SSE2 instruction: the same
-     * operations in the same order, so the same answers bit for bit. */
     const size_t m = bvh->n_flat;
     /* trav_setup's values, kept in registers */
     double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
@@ -311,8 +334,8 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
     const __m128d ox = _mm_set1_pd(r->org.x), oy = _mm_set1_pd(r->org.y), oz = _mm_set1_pd(r->org.z);
     const __m128d vx = _mm_set1_pd(ix), vy = _mm_set1_pd(iy), vz = _mm_set1_pd(iz);
     const __m128d widen = _mm_set1_pd(1 + 2 * gamma_n(3)), tmax = _mm_set1_pd(t_max);
-    size_t k = 0;
-    for (size_t i = 0; i < m; i += 2) {
+    uint64_t mask = 0;
+    for (size_t i = 0; i < lanes; i += 2) {
         /* near > t0 ? near : t0 is max_pd(near, t0); far < t1 ? far : t1 is min_pd(far, t1) */
         __m128d t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nx + i), ox), vx), _mm_setzero_pd());
         __m128d t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fx + i), ox), vx), widen), tmax);
@@ -320,18 +343,78 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
         t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fy + i), oy), vy), widen), t1);
         t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nz + i), oz), vz), t0);
         t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fz + i), oz), vz), widen), t1);
-        int hit = _mm_movemask_pd(_mm_cmple_pd(t0, t1));
-        if (!hit)
-            continue;
-        double e[2];
-        _mm_storeu_pd(e, t0);
-        for (int l = 0; l < 2; l++) {
-            if ((hit >> l & 1) && i + (size_t)l < bvh->n_ids) {
-                ids[k] = bvh->ids[i + (size_t)l];
-                t_entry[k] = e[l];
+        mask |= (uint64_t)_mm_movemask_pd(_mm_cmple_pd(t0, t1)) << i;
+        _mm_store_pd(entry + i, t0);
+    }
+    return mask;
+}
+
+size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                               bool *leaf_first)
+{
+    /* object_bvh_intersect's walk with every slab test done up front: a node
+     * it would enter with the closest hit so far at t is one whose box meets
+     * (0, t_max) and starts at or before t; the caller checks the second
+     * part at each leaf's first object (t only shrinks, and a box starts no
+     * earlier than its parent's, so the order below is the walk's). */
+    _Alignas(16) double entry_all[3 * OBJECT_BVH_FLAT_MAX + 2];
+    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry_all);
+    uint64_t own = all; /* bit i: object i of ids (its own box) */
+    uint64_t hit = all >> bvh->n_obj_lanes; /* bit i: node i */
+    const double *entry = entry_all + bvh->n_obj_lanes;
+    size_t k = 0;
+    if (!(hit & 1))
+        return 0;
+    uint32_t stack[2 * OBJECT_BVH_FLAT_MAX];
+    int sp = 0;
+    uint32_t cur = 0;
+    for (;;) {
+        const node *nd = &bvh->nodes[cur];
+        if (nd->count) {
+            /* An object whose own box the segment misses cannot be hit. */
+            bool first = true;
+            for (uint32_t i = 0; i < nd->count; i++) {
+                if (!(own >> (nd->offset + i) & 1))
+                    continue;
+                ids[k] = bvh->ids[nd->offset + i];
+                t_entry[k] = entry[cur];
+                leaf_first[k] = first;
+                first = false;
                 k++;
             }
+        } else {
+            uint32_t a = cur + 1, b = nd->offset;
+            double dx = r->dir.x, dy = r->dir.y, dz = r->dir.z;
+            double d = nd->axis == 0 ? dx : nd->axis == 1 ? dy : dz;
+            if (1.0 / d < 0) { /* trav_setup's neg[axis] */
+                uint32_t t = a;
+                a = b, b = t;
+            }
+            if (descend(a, b, hit >> a & 1, hit >> b & 1, entry[a], entry[b], stack, &sp, &cur))
+                continue;
         }
+        /* pop, skipping nodes the segment misses */
+        for (;;) {
+            if (sp == 0)
+                return k;
+            cur = stack[--sp];
+            if (hit >> cur & 1)
+                break;
+        }
+    }
+}
+
+size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                  double *t_entry)
+{
+    _Alignas(16) double entry[OBJECT_BVH_FLAT_MAX + 1];
+    uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
+    size_t k = 0;
+    for (; hit; hit &= hit - 1) {
+        int i = __builtin_ctzll(hit);
+        ids[k] = bvh->ids[i];
+        t_entry[k] = entry[i];
+        k++;
     }
     return k;
 }

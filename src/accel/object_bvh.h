@@ -30,17 +30,28 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
 
 size_t object_bvh_node_count(const object_bvh *bvh);
 
-/* Up to this many objects the tree is not walked: every object's box is
- * tested in one loop (docs/performance.md has the crossover). */
+/* Up to this many objects every object's and node's box is tested in one
+ * SIMD loop before the walk (docs/performance.md), and the walks below need
+ * no call per node or per object. */
 #define OBJECT_BVH_FLAT_MAX 16
 
-/* Whether the flat test below serves this hierarchy. */
+/* Whether the flat walks below serve this hierarchy. */
 bool object_bvh_is_flat(const object_bvh *bvh);
 
-/* Flat hierarchies only: the ids whose boxes the segment (0, t_max) of r
- * meets, in the tree's leaf order (the order object_bvh_occluded visits
- * them), with the parameter where the ray enters each box. ids and t_entry
- * hold OBJECT_BVH_FLAT_MAX entries; returns how many were written. */
+/* Closest hit, flat hierarchies only: the ids object_bvh_intersect could
+ * visit, in its order, each with the entry of its leaf's box and whether it
+ * is its leaf's first. The caller takes a leaf (its first id and the rest)
+ * only when that entry is <= the closest hit so far, as the tree walk would.
+ * The arrays hold OBJECT_BVH_FLAT_MAX entries; returns how many. */
+size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                               bool *leaf_first);
+
+/* Flat hierarchies only: the ids whose own boxes the segment (0, t_max)
+ * meets, in leaf order, with the parameter where the ray enters each box
+ * (OBJECT_BVH_FLAT_MAX at most). In this order they are what
+ * object_bvh_occluded visits (less those whose own box the ray misses).
+ * Tested near first, they find the closest hit with fewer tests than the
+ * tree's order; an exact tie between two objects may then go the other way. */
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry);
 

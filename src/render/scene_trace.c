@@ -148,9 +148,10 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
     c.s = s;
     c.course_ties = course_ties;
     c.stats = stats;
-    if (object_bvh_is_flat(a->bvh)) {
-        /* Few objects: their boxes in one loop, then the objects near first
-         * (stable, so equal entries keep the tree's leaf order). */
+    if (object_bvh_is_flat(a->bvh) && s->n_meshes == 0) {
+        /* Few analytic shapes (double precision: which object wins depends
+         * on the order only at an exact tie): their boxes in one loop, then
+         * the objects near first (stable, so equal entries keep leaf order). */
         uint32_t ids[OBJECT_BVH_FLAT_MAX];
         double entry[OBJECT_BVH_FLAT_MAX];
         size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
@@ -164,6 +165,21 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
         }
         for (size_t i = 0; i < k && entry[i] <= t_max; i++)
             visit_closest(&c, ids[i], r, &t_max);
+    } else if (object_bvh_is_flat(a->bvh)) {
+        /* With meshes (their kernel is single precision, so near ties
+         * depend on the order): the tree's visits in its order, all slab
+         * tests in one loop. */
+        uint32_t ids[OBJECT_BVH_FLAT_MAX];
+        double entry[OBJECT_BVH_FLAT_MAX];
+        bool first[OBJECT_BVH_FLAT_MAX];
+        size_t k = object_bvh_flat_closest(a->bvh, r, t_max, ids, entry, first);
+        bool take = false;
+        for (size_t i = 0; i < k; i++) {
+            if (first[i])
+                take = entry[i] <= t_max;
+            if (take)
+                visit_closest(&c, ids[i], r, &t_max);
+        }
     } else {
         object_bvh_intersect(a->bvh, r, t_max, visit_closest, &c);
     }

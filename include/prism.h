@@ -93,6 +93,20 @@ PRISM_API void prism_scene_get_info(const prism_scene *scene, prism_scene_info *
 /* "sphere", "box", ...; "object" for a kind without a name. */
 PRISM_API const char *prism_object_kind_name(int kind);
 
+/* Where a scene's loading went, in wall seconds (prism_scene_get_timings):
+ * for `PRISM_TIMINGS=1 prism render` and benchmarks. parse excludes the
+ * meshes and textures it builds; a built-in scene reports zeros. */
+typedef struct {
+    double read;     /* reading the scene file */
+    double parse;    /* lexing and parsing */
+    double meshes;   /* triangulation, normals, per-vertex materials of inline meshes; PLY/OBJ files */
+    double textures; /* decoding texture and cube map images */
+    double bvh;      /* the triangle BVHs */
+    double prepare;  /* the object BVH and the rest of the scene's preparation */
+} prism_scene_timings;
+
+PRISM_API void prism_scene_get_timings(const prism_scene *scene, prism_scene_timings *out);
+
 /* Camera overrides (prism_scene_set_view); each has_ flag says whether its
  * field is given. eye and look_at are points, up a direction; without
  * look_at the view direction is kept. fov_deg is the full angle the scene's
@@ -129,8 +143,8 @@ typedef struct {
      * shadow rays no longer pass transmissive surfaces and progress counts
      * photon passes. */
     int caustics;
-    long photons;            /* photons per pass (0 = 200000) */
-    int passes;              /* photon passes (0 = 32) */
+    long photons;            /* photons per pass (0 = 800000) */
+    int passes;              /* photon passes (0 = 8) */
     double radius;           /* starting gather radius in scene units; 0 = from the scene's size and photons */
     double time_limit;       /* seconds; > 0 stops after the last whole pass that ends within it */
     prism_progress_fn progress;
@@ -224,6 +238,25 @@ PRISM_API void prism_accel_intersect(const prism_accel *accel, const prism_ray_r
 PRISM_API void prism_accel_occluded(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                     uint8_t *occluded, int n_threads);
 
+/* Packets for coherent rays (the camera rays of a tile, shadow rays from
+ * nearby points towards one light): up to PRISM_PACKET_SIZE rays traced
+ * together (AVX2 where the CPU has it, else ray by ray), the same answers as
+ * the single-ray calls bit for bit. Bit i of active selects rays[i]; the
+ * outputs of inactive rays are left untouched. Incoherent rays gain nothing:
+ * trace those with the calls above. */
+#define PRISM_PACKET_SIZE 8
+PRISM_API void prism_accel_intersect_packet(const prism_accel *accel, const prism_ray_record *rays, unsigned active,
+                                            prism_hit_record *hits);
+PRISM_API void prism_accel_occluded_packet(const prism_accel *accel, const prism_ray_record *rays, unsigned active,
+                                           uint8_t *occluded);
+/* As prism_accel_intersect / _occluded, the records taken as packets of
+ * PRISM_PACKET_SIZE consecutive ones (in array order: the rays of a scanline
+ * or of a tile should be neighbours). */
+PRISM_API void prism_accel_intersect_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                             prism_hit_record *hits, int n_threads);
+PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                            uint8_t *occluded, int n_threads);
+
 typedef struct {
     size_t n_triangles;
     size_t n_references; /* triangle references in leaves (> n_triangles with spatial splits) */
@@ -243,8 +276,16 @@ typedef enum {
     PRISM_RAY_SHADOW,     /* towards a light (any-hit query, may pass transmissive blockers) */
     PRISM_RAY_REFLECTED,  /* mirror reflection */
     PRISM_RAY_REFRACTED,  /* Snell refraction (into or out of an object) */
-    PRISM_RAY_TIR         /* total internal reflection */
+    PRISM_RAY_TIR,        /* total internal reflection */
+    PRISM_RAY_MEDIUM,     /* the part of its parent inside one rain box: the light its drops scatter in */
+    PRISM_RAY_PHOTON      /* caustics (opt.caustics): a pixel's photon gather, or a segment of a photon's path */
 } prism_ray_kind;
+
+/* What a PRISM_RAY_PHOTON node is. */
+typedef enum {
+    PRISM_PHOTON_GATHER,  /* the pixel's caustic estimate at its visible point */
+    PRISM_PHOTON_SEGMENT  /* one straight piece of a photon's path from a light to the gather */
+} prism_photon_role;
 
 /* One ray of the tree. Colours are linear RGB; a ray traced at a single
  * wavelength (dispersion, --spectral) carries its value in all three
@@ -285,14 +326,37 @@ typedef struct {
     double radiance[3];
     double throughput[3];     /* factor from this ray's own terms to the sample */
     double contribution[3];
+    /* PRISM_RAY_MEDIUM (also medium_transmittance: e^-tau of this box, and
+     * inscatter: its drops' light as seen from its parent's origin) */
+    double optical_depth;     /* tau over the segment */
+    int medium_index, medium_samples; /* the rain box; its single-scattering samples */
+    /* PRISM_RAY_PHOTON */
+    prism_photon_role photon_role;
+    long photon_index;        /* segment: the photon's index in its pass; gather: -1 */
+    int photon_pass, photon_bounce; /* segment: its pass and bounce (0 leaves the light) */
+    double photon_power[3];   /* segment: its power there, before the light's distance falloff (the light's
+                                 power over the chance of choosing it; the estimate divides by photons emitted) */
+    int gather_passes;        /* gather: passes, photons per pass */
+    long photons_per_pass;
+    double gather_radius, gather_photons, gather_flux[3]; /* the pixel's R, N and tau after the last pass */
+    double gather_value[3];   /* tau / (pi R^2 N_emitted): what the caustics add to the pixel */
+    double last_radius;       /* the last pass's gather radius, */
+    long last_found;          /* photons found in it, */
+    double last_flux[3];      /* their flux (the eye path's weight times kd times their power) */
+    int paths_shown;          /* photon paths of the last pass recorded as segments below the gather */
+    long paths_found;         /* photons of the last pass traced again that landed within last_radius (= last_found) */
 } prism_ray_node;
 
 typedef struct prism_ray_tree prism_ray_tree;
 
 /* The ray tree of sample k of pixel (x, y), x from the left, y from the top,
  * as prism_render with the same options traces it (width, height, spp,
- * max_depth, min_weight, compat, spectral, n_wavelengths; region, threads,
- * progress and cancel are ignored). k is in 0 .. prism_pixel_sample_count-1. */
+ * max_depth, min_weight, compat, spectral, n_wavelengths, and caustics with
+ * photons, passes, radius; region, threads, progress and cancel are
+ * ignored). k is in 0 .. prism_pixel_sample_count-1. With caustics the
+ * pixel's photon gather (the same for each sample) is a PRISM_RAY_PHOTON
+ * node: its passes are traced again for this one pixel, which takes as long
+ * as the render's photon passes. */
 PRISM_API prism_status prism_trace_pixel(const prism_scene *scene, const prism_render_options *opt, int x, int y,
                                          int k, prism_ray_tree **out, prism_error *err);
 /* How many samples prism_render takes per pixel with these options. */

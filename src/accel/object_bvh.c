@@ -25,6 +25,9 @@ typedef struct {
     uint8_t axis;    /* split axis, for near-first ordering */
 } node;
 
+/* The flat walks keep one bit a lane: objects and nodes, each rounded up to even. */
+_Static_assert(3 * OBJECT_BVH_FLAT_MAX + 2 <= 64, "OBJECT_BVH_FLAT_MAX too large for a 64-bit lane mask");
+
 struct object_bvh {
     node *nodes;
     size_t n_nodes;

@@ -65,7 +65,7 @@ int texture_load(scene *s, const char *path, prism_error *err)
     int w, h;
     float *texels;
     double t0 = scene_clock();
-    prism_status st = image_read_rgb(path, &w, &h, &texels, err);
+    prism_status st = image_read_rgb(path, &s->budget, &w, &h, &texels, err);
     s->timings.textures += scene_clock() - t0;
     if (st != PRISM_OK)
         return -1;
@@ -78,6 +78,7 @@ int texture_load(scene *s, const char *path, prism_error *err)
     int id = scene_add_texture(s, &t);
     if (id < 0) {
         free(texels);
+        memory_budget_give(&s->budget, (size_t)w * (size_t)h * 3 * sizeof(float));
         prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory adding a texture");
     }
     return id;

@@ -134,6 +134,17 @@ course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, 
     return w0 == 0 || w1 == 0 || w2 == 0 ? COURSE_TRI_TIE : COURSE_TRI_HIT;
 }
 
+/* Whether the double test finds the BVH's hit h exactly on an edge. */
+static bool is_course_tie(const mesh *m, const ray *r, const mesh_hit *h)
+{
+    const uint32_t *ix = m->indices + 3 * (size_t)h->prim;
+    const float *a = m->positions + 3 * (size_t)ix[0], *b = m->positions + 3 * (size_t)ix[1],
+                *d = m->positions + 3 * (size_t)ix[2];
+    double t, b1, b2;
+    return course_triangle_test(v3(a[0], a[1], a[2]), v3(b[0], b[1], b[2]), v3(d[0], d[1], d[2]), r, &t, &b1, &b2) ==
+           COURSE_TRI_TIE;
+}
+
 typedef struct {
     const mesh *m;
     const ray *r;
@@ -145,12 +156,7 @@ typedef struct {
 static bool course_candidate(void *vctx, const mesh_hit *h)
 {
     course_mesh_ctx *c = vctx;
-    const uint32_t *ix = c->m->indices + 3 * (size_t)h->prim;
-    const float *a = c->m->positions + 3 * (size_t)ix[0], *b = c->m->positions + 3 * (size_t)ix[1],
-                *d = c->m->positions + 3 * (size_t)ix[2];
-    double t, b1, b2;
-    if (course_triangle_test(v3(a[0], a[1], a[2]), v3(b[0], b[1], b[2]), v3(d[0], d[1], d[2]), c->r, &t, &b1, &b2) ==
-        COURSE_TRI_TIE)
+    if (is_course_tie(c->m, c->r, h))
         return false;
     if (!c->found || h->t < c->best.t || (h->t == c->best.t && h->prim < c->best.prim)) {
         c->best = *h;
@@ -164,6 +170,19 @@ bool course_mesh_intersect(const mesh *m, const ray *r, double t_max, mesh_hit *
     float org[3] = {(float)r->org.x, (float)r->org.y, (float)r->org.z};
     float dir[3] = {(float)r->dir.x, (float)r->dir.y, (float)r->dir.z};
     float tfar = t_max < FLT_MAX ? (float)t_max : INFINITY;
+    /* The BVH's closest hit is the least (t, prim) of all its candidates:
+     * unless it is a tie, it is also the least of those that are not, the
+     * answer. Only a tie needs every candidate looked at (rare: the closest-
+     * hit query keeps the tracing cost of the physical path). */
+    mesh_hit h;
+    if (!mesh_bvh_intersect(m->bvh, org, dir, FLT_MIN, tfar, &h))
+        return false;
+    if (!is_course_tie(m, r, &h)) {
+        if (!(h.t < t_max))
+            return false;
+        *out = h;
+        return true;
+    }
     course_mesh_ctx c = {.m = m, .r = r, .t_max = t_max, .found = false};
     mesh_bvh_occluded(m->bvh, org, dir, FLT_MIN, tfar, course_candidate, &c);
     if (!c.found || !(c.best.t < t_max))

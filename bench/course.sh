@@ -11,7 +11,10 @@
 # cpu1 are the least user + system CPU seconds of a run (steadier than wall
 # time when the machine is shared).
 #
-# Usage: bench/course.sh [PRISM_BINARY]         (default build/prism)
+# Usage: bench/course.sh [PRISM_BINARY [BASELINE_BINARY]]   (default build/prism)
+# With a baseline, each run of PRISM_BINARY is followed by the same run of the
+# baseline (a before/after in one sitting) and the table adds the baseline's
+# medians and the speed-up (baseline median / median).
 # Environment: ROUNDS, FILTER (substring of the scene path), KEEP=DIR (keep
 # each scene's PNG there), SAME_AS=DIR (compare each PNG with DIR's, byte
 # for byte, and say which differ), TIMINGS=1 (one extra run per scene with
@@ -19,16 +22,18 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 prism="$(realpath "${1:-$root/build/prism}")"
+base="${2:+$(realpath "$2")}"
 sbt="$root/../shared/scenes/sbt"
 [ -d "$sbt/ref" ] || { echo "course scenes not found at $sbt" >&2; exit 2; }
 [ -x "$prism" ] || { echo "no prism binary at $prism" >&2; exit 2; }
 command -v taskset >/dev/null || { echo "taskset (util-linux) is needed" >&2; exit 2; }
-export PRISM="$prism" SBT="$sbt" ROUNDS="${ROUNDS:-5}" FILTER="${FILTER:-}" KEEP="${KEEP:-}" \
+[ -z "$base" ] || [ -x "$base" ] || { echo "no baseline binary at $base" >&2; exit 2; }
+export PRISM="$prism" BASE="$base" SBT="$sbt" ROUNDS="${ROUNDS:-5}" FILTER="${FILTER:-}" KEEP="${KEEP:-}" \
        SAME_AS="${SAME_AS:-}" TIMINGS="${TIMINGS:-}"
 exec python3 - <<'PY'
 import os, statistics, subprocess, sys, tempfile, time
 
-prism, sbt, rounds = os.environ["PRISM"], os.environ["SBT"], int(os.environ["ROUNDS"])
+prism, base, sbt, rounds = os.environ["PRISM"], os.environ["BASE"], os.environ["SBT"], int(os.environ["ROUNDS"])
 keep, same_as = os.environ["KEEP"], os.environ["SAME_AS"]
 # The course renderer's times from issue 17 (trimesh2: FORMAT.md's 330 s, which
 # the issue's ratio 993x also implies).
@@ -41,68 +46,89 @@ scenes = [s for s in scenes if os.environ["FILTER"] in s and os.path.exists(os.p
 out = tempfile.mkdtemp(prefix="prism_course_")
 if keep:
     os.makedirs(keep, exist_ok=True)
+binaries = [prism] + ([base] if base else [])
+wall = {(b, t): {s: [] for s in scenes} for b in binaries for t in (1, 2)}
+cpu = {(b, t): {s: [] for s in scenes} for b in binaries for t in (1, 2)}  # user + system seconds
 
-def run(scene, threads, pin, env=None):
+def run(binary, scene, threads, env=None):
     png = os.path.join(out, scene.replace("/", "_") + f".{threads}.png")
-    cmd = (["taskset", "-c", "0"] if pin else []) + [prism, "render", os.path.join(sbt, "scenes", scene + ".ray"),
-           "--compat", "--depth", "5", "--width", "512", "--threads", str(threads), "-o", png, "--quiet"]
+    cmd = (["taskset", "-c", "0"] if threads == 1 else []) + [binary, "render",
+           os.path.join(sbt, "scenes", scene + ".ray"), "--compat", "--depth", "5", "--width", "512",
+           "--threads", str(threads), "-o", png, "--quiet"]
     t0 = time.perf_counter()
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     err = p.stderr.read()
     _, status, ru = os.wait4(p.pid, 0)
     t = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    if p.returncode != 0:
-        sys.exit(f"{scene}: prism failed ({p.returncode}): {err.decode().strip()}")
-    cpu[threads].setdefault(scene, []).append(ru.ru_utime + ru.ru_stime)
-    return t, png, err.decode()
+    code = os.waitstatus_to_exitcode(status)
+    if code != 0:
+        sys.exit(f"{scene}: {binary} failed ({code}): {err.decode().strip()}")
+    if env is None:
+        wall[binary, threads][scene].append(t)
+        cpu[binary, threads][scene].append(ru.ru_utime + ru.ru_stime)
+    return png, err.decode()
 
-cpu = {1: {}, 2: {}}  # user + system seconds of each run
-t2 = {s: [] for s in scenes}
-t1 = {s: [] for s in scenes}
 for r in range(rounds):
     for s in scenes:
-        t, png2, _ = run(s, 2, False)
-        t2[s].append(t)
-        t, png1, _ = run(s, 1, True)
-        t1[s].append(t)
-        if r == 0:
-            a, b = open(png2, "rb").read(), open(png1, "rb").read()
-            if a != b:
-                sys.exit(f"{s}: 1 and 2 threads wrote different bytes")
-            if keep:
-                open(os.path.join(keep, s.replace("/", "_") + ".png"), "wb").write(a)
-            if same_as:
-                ref = os.path.join(same_as, s.replace("/", "_") + ".png")
-                if not os.path.exists(ref) or open(ref, "rb").read() != a:
-                    print(f"DIFFERS from {same_as}: {s}")
+        for threads in (2, 1):
+            for b in binaries:
+                png = run(b, s, threads)[0]
+                if r > 0 or b != prism:
+                    continue
+                data = open(png, "rb").read()
+                if threads == 2:
+                    first = data
+                    if keep:
+                        open(os.path.join(keep, s.replace("/", "_") + ".png"), "wb").write(data)
+                    if same_as:
+                        ref = os.path.join(same_as, s.replace("/", "_") + ".png")
+                        if not os.path.exists(ref) or open(ref, "rb").read() != data:
+                            print(f"DIFFERS from {same_as}: {s}")
+                elif data != first:
+                    sys.exit(f"{s}: 1 and 2 threads wrote different bytes")
 
+med = statistics.median
 print(f"prism render SCENE --compat --depth 5 --width 512 --quiet; wall seconds, start-up included; "
-      f"{rounds} rounds; {prism}")
-print(f"{'scene':<36} {'2t min':>7} {'2t med':>7} {'1t min':>7} {'1t med':>7} {'course':>7} {'ratio':>7} {'cpu2':>6} {'cpu1':>6}")
-tot2 = tot1 = 0.0
+      f"{rounds} rounds; 2 threads, and 1 thread pinned (taskset -c 0)")
+print(f"binary: {prism}" + (f"\nbaseline: {base}" if base else ""))
+hdr = f"{'scene':<30} {'2t min':>7} {'2t med':>7} {'1t min':>7} {'1t med':>7} {'cpu2':>6} {'course':>6} {'ratio':>6}"
+if base:
+    hdr += f" {'b 2t med':>8} {'b 1t med':>8} {'b cpu2':>6} {'x 2t':>5} {'x 1t':>5}"
+print(hdr)
+tot = {}
 for s in scenes:
-    m2, d2, m1, d1 = min(t2[s]), statistics.median(t2[s]), min(t1[s]), statistics.median(t1[s])
-    tot2 += d2
-    tot1 += d1
+    w2, w1 = wall[prism, 2][s], wall[prism, 1][s]
+    tot["new2"] = tot.get("new2", 0) + med(w2)
+    tot["new1"] = tot.get("new1", 0) + med(w1)
     c = course.get(s)
-    cs, rs = (f"{c:7.1f}", f"{c / d2:6.0f}x") if c else ("", "")
-    print(f"{s:<36} {m2:7.3f} {d2:7.3f} {m1:7.3f} {d1:7.3f} {cs:>7} {rs:>7} {min(cpu[2][s]):6.3f} {min(cpu[1][s]):6.3f}")
-print(f"{'sum of medians':<36} {'':7} {tot2:7.3f} {'':7} {tot1:7.3f}")
-slow = sorted(scenes, key=lambda s: -statistics.median(t2[s]))
-print("slowest at 2 threads:", ", ".join(f"{s} {statistics.median(t2[s]):.3f}" for s in slow[:5]))
-over = [s for s in slow[3:] if statistics.median(t2[s]) > 0.1]
-print("over 0.1 s (median, 2 threads) beyond the three slowest:", ", ".join(over) if over else "none")
+    cs, rs = (f"{c:6.1f}", f"{c / med(w2):5.0f}x") if c else ("", "")
+    line = (f"{s:<30} {min(w2):7.3f} {med(w2):7.3f} {min(w1):7.3f} {med(w1):7.3f} {min(cpu[prism, 2][s]):6.3f}"
+            f" {cs:>6} {rs:>6}")
+    if base:
+        b2, b1 = wall[base, 2][s], wall[base, 1][s]
+        tot["base2"] = tot.get("base2", 0) + med(b2)
+        tot["base1"] = tot.get("base1", 0) + med(b1)
+        line += (f" {med(b2):8.3f} {med(b1):8.3f} {min(cpu[base, 2][s]):6.3f} {med(b2) / med(w2):5.2f}"
+                 f" {med(b1) / med(w1):5.2f}")
+    print(line)
+line = f"{'sum of medians':<30} {'':7} {tot['new2']:7.3f} {'':7} {tot['new1']:7.3f}"
+if base:
+    line += f" {'':6} {'':6} {'':6} {tot['base2']:8.3f} {tot['base1']:8.3f}"
+print(line)
+slow = sorted(scenes, key=lambda s: -med(wall[prism, 2][s]))
+print("slowest at 2 threads:", ", ".join(f"{s} {med(wall[prism, 2][s]):.3f}" for s in slow[:5]))
+over = [s for s in slow[3:] if med(wall[prism, 2][s]) > 0.1]
+print(f"over 0.1 s (median, 2 threads) beyond the three slowest: {len(over)}", ", ".join(over[:12]),
+      "..." if len(over) > 12 else "")
 if os.environ["TIMINGS"]:
     n_t = int(os.environ["TIMINGS"]) if os.environ["TIMINGS"].isdigit() else 3
     top = int(os.environ.get("TIMINGS_TOP", "8"))
     print(f"\nPRISM_TIMINGS=1, 2 threads, least of {n_t} runs per phase (seconds; cpu = the process's CPU time):")
     env = dict(os.environ, PRISM_TIMINGS="1")
     for s in slow[:top]:
-        best = {}
-        order = []
+        best, order = {}, []
         for _ in range(n_t):
-            _, _, err = run(s, 2, False, env)
+            err = run(prism, s, 2, env)[1]
             line = [l for l in err.splitlines() if l.startswith("timings:")]
             if not line:
                 continue
@@ -111,7 +137,7 @@ if os.environ["TIMINGS"]:
                 if k not in best:
                     order.append(k)
                 best[k] = min(best.get(k, float("inf")), float(v))
-        print(f"{s:<28} " + " ".join(f"{k} {best[k]:.4f}" for k in order) if best else f"{s}: (no timings reported)")
+        print(f"{s:<24} " + " ".join(f"{k} {best[k]:.4f}" for k in order) if best else f"{s}: (no timings)")
 for f in os.listdir(out):
     os.unlink(os.path.join(out, f))
 os.rmdir(out)

@@ -100,19 +100,26 @@ static bool number_error(ray_lexer *lx, const ray_token *tok, const char *run, s
     return false;
 }
 
+/* The first non-blank at or after pos, counting the lines passed. */
+static size_t skip_blanks(const char *src, size_t pos, size_t len, int *line, size_t *line_start)
+{
+    while (pos < len && (char_class[(unsigned char)src[pos]] & C_SPACE)) {
+        if (src[pos] == '\n') {
+            (*line)++;
+            *line_start = pos + 1;
+        }
+        pos++;
+    }
+    return pos;
+}
+
 /* Skips whitespace and both comment kinds; false on an unterminated block comment. */
 static bool skip_space(ray_lexer *lx)
 {
     const char *src = lx->src;
     size_t pos = lx->pos, len = lx->len;
     for (;;) {
-        while (pos < len && (char_class[(unsigned char)src[pos]] & C_SPACE)) {
-            if (src[pos] == '\n') {
-                lx->line++;
-                lx->line_start = pos + 1;
-            }
-            pos++;
-        }
+        pos = skip_blanks(src, pos, len, &lx->line, &lx->line_start);
         if (pos + 1 >= len || src[pos] != '/' || (src[pos + 1] != '/' && src[pos + 1] != '*'))
             break;
         if (src[pos + 1] == '/') {
@@ -159,47 +166,47 @@ bool ray_decimal_exact(const char *s, size_t n, double *out)
 #if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
     return false; /* wider intermediates (x87) would round twice */
 #endif
-    size_t i = 0;
-    bool neg = n > 0 && s[0] == '-';
-    i += neg;
-    uint64_t w = 0;
-    int digits = 0;    /* significant digits in w (leading zeros skipped) */
-    int exp10 = 0;     /* decimal exponent from the point */
-    size_t int_digits = 0, frac_digits = 0;
-    for (; i < n && s[i] >= '0' && s[i] <= '9'; i++, int_digits++) {
-        if (w == 0 && s[i] == '0')
-            continue;
-        if (++digits > 19)
-            return false;
-        w = 10 * w + (uint64_t)(s[i] - '0');
+    const char *c = s, *end = s + n;
+    bool neg = c < end && *c == '-';
+    c += neg;
+    const char *int_start = c;
+    while (c < end && *c == '0') /* leading zeros are no significant digits */
+        c++;
+    const char *sig = c;
+    uint64_t w = 0; /* wraps past 19 digits, which are refused below */
+    while (c < end && (unsigned)(*c - '0') < 10)
+        w = 10 * w + (uint64_t)(*c++ - '0');
+    size_t int_len = (size_t)(c - int_start), n_sig = (size_t)(c - sig), frac_len = 0;
+    if (c < end && *c == '.') {
+        const char *frac = ++c;
+        if (n_sig == 0)
+            while (c < end && *c == '0')
+                c++;
+        const char *fsig = c;
+        while (c < end && (unsigned)(*c - '0') < 10)
+            w = 10 * w + (uint64_t)(*c++ - '0');
+        n_sig += (size_t)(c - fsig);
+        frac_len = (size_t)(c - frac);
     }
-    if (i < n && s[i] == '.') {
-        for (i++; i < n && s[i] >= '0' && s[i] <= '9'; i++, frac_digits++) {
-            exp10--;
-            if (w == 0 && s[i] == '0')
-                continue;
-            if (++digits > 19)
-                return false;
-            w = 10 * w + (uint64_t)(s[i] - '0');
-        }
-    }
-    if (int_digits + frac_digits == 0)
+    if (int_len + frac_len == 0 || n_sig > 19 || frac_len > 1000)
         return false;
-    if (i < n && s[i] == 'e') {
-        i++;
-        bool eneg = i < n && s[i] == '-';
-        i += eneg;
-        size_t e0 = i;
+    int exp10 = -(int)frac_len;
+    if (c < end && *c == 'e') {
+        c++;
+        bool eneg = c < end && *c == '-';
+        c += eneg;
+        const char *e0 = c;
         int e = 0;
-        for (; i < n && s[i] >= '0' && s[i] <= '9'; i++) {
+        for (; c < end && (unsigned)(*c - '0') < 10; c++) {
             if (e > 10000)
                 return false;
-            e = 10 * e + (s[i] - '0');
+            e = 10 * e + (*c - '0');
         }
-        if (i == e0)
+        if (c == e0)
             return false;
         exp10 += eneg ? -e : e;
     }
+    size_t i = (size_t)(c - s);
     if (i != n || w > ((uint64_t)1 << 53))
         return false;
     double v = (double)w;
@@ -213,6 +220,40 @@ bool ray_decimal_exact(const char *s, size_t n, double *out)
         return false;
     *out = neg ? -v : v;
     return true;
+}
+
+size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t max)
+{
+    const char *src = lx->src;
+    size_t pos = lx->pos, len = lx->len, line_start = lx->line_start, n = 0;
+    int line = lx->line;
+    for (;;) {
+        /* Blanks (a comment sends the list to the general path). */
+        pos = skip_blanks(src, pos, len, &line, &line_start);
+        if (pos >= len)
+            return 0;
+        if (n > 0) {
+            if (src[pos] == ')')
+                break;
+            if (src[pos] != ',')
+                return 0;
+            pos++;
+            pos = skip_blanks(src, pos, len, &line, &line_start);
+        }
+        size_t run = 0;
+        while (pos + run < len && (char_class[(unsigned char)src[pos + run]] & C_NUMBER))
+            run++;
+        if (n == max || run == 0 || run >= RAY_MAX_TOKEN || !ray_decimal_exact(src + pos, run, &out[n]))
+            return 0;
+        if (offsets)
+            offsets[n] = pos;
+        n++;
+        pos += run;
+    }
+    lx->pos = pos + 1;
+    lx->line = line;
+    lx->line_start = line_start;
+    return n;
 }
 
 bool ray_lexer_next(ray_lexer *lx, ray_token *tok)

@@ -55,6 +55,15 @@ bool ray_lexer_next(ray_lexer *lx, ray_token *tok);
  * most 19 significant digits with a small exponent (most of any scene);
  * false, with *out untouched, for every other run, which strtod decides. */
 bool ray_decimal_exact(const char *s, size_t n, double *out);
+/* The fast path for the number tuples that make most of a mesh, called
+ * just after a '(' token: reads NUMBER (',' NUMBER)* ')' of at most max
+ * numbers, each taken by ray_decimal_exact, with only blanks between (no
+ * comments), into out (and each number's byte offset into offsets, if not
+ * NULL), moves past the ')' and returns the count. Returns 0, the lexer
+ * untouched, for anything else: the caller then reads the tokens one by one
+ * and reports whatever is wrong exactly as before (as it does after putting
+ * back a copy of the lexer when it does not want the list it got). */
+size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t max);
 /* "identifier 'foo'", "number 1.5", "'('", "end of file" ... into buf. */
 void ray_token_describe(const ray_token *t, char *buf, size_t size);
 /* Line and column of a byte offset (recomputed by scanning from the start). */

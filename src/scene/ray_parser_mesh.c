@@ -142,12 +142,49 @@ static bool material_item(parser *p, trimesh_data *d)
     return true;
 }
 
+/* A face of 3 to 16 plain indices read straight from the source; false,
+ * with nothing consumed, for anything the general path must see (and
+ * report). Called at its '('; true also when memory or the token after
+ * the ')' failed (the parser's error is then set). */
+static bool fast_face(parser *p, trimesh_data *d)
+{
+    enum { MAX_FAST = 16 };
+    double v[MAX_FAST];
+    size_t at[MAX_FAST];
+    ray_lexer saved = p->lx;
+    size_t k = ray_lexer_number_list(&p->lx, v, at, MAX_FAST);
+    bool ok = k >= 3 && d->n_idx + k <= (size_t)RAY_MAX_LIST * 4;
+    for (size_t i = 0; ok && i < k; i++)
+        ok = v[i] >= 0 && v[i] == floor(v[i]) && v[i] < (double)UINT32_MAX;
+    if (ok) {
+        while (ok && d->n_idx + k > d->cap_idx)
+            ok = reserve(p, (void **)&d->idx, d->cap_idx, &d->cap_idx, sizeof(uint32_t));
+        while (ok && d->n_idx + k > d->cap_idx_at)
+            ok = reserve(p, (void **)&d->idx_at, d->cap_idx_at, &d->cap_idx_at, sizeof(size_t));
+        ok = ok && reserve(p, (void **)&d->face_len, d->n_faces, &d->cap_faces, sizeof(uint32_t));
+    }
+    if (!ok || !rp_next(p)) {
+        if (!rp_failed(p))
+            p->lx = saved;
+        return rp_failed(p);
+    }
+    for (size_t i = 0; i < k; i++) {
+        d->idx[d->n_idx] = (uint32_t)v[i];
+        d->idx_at[d->n_idx] = at[i];
+        d->n_idx++;
+    }
+    d->face_len[d->n_faces++] = (uint32_t)k;
+    return true;
+}
+
 /* ( i, j, k [, l ...] ): indices are checked against the points at '}'. */
 static bool face_item(parser *p, trimesh_data *d)
 {
     if (d->n_faces >= RAY_MAX_LIST)
         return list_too_long(p, "faces");
     ray_token open = p->tok;
+    if (open.kind == RAY_TOK_LPAREN && !rp_failed(p) && fast_face(p, d))
+        return !rp_failed(p);
     if (!rp_expect(p, RAY_TOK_LPAREN, "'(' starting a face (i,j,k,...)"))
         return false;
     uint32_t count = 0;

@@ -84,6 +84,14 @@ bool rp_tuple(parser *p, double *v, int n, const char *what)
         snprintf(buf, sizeof buf, "'(' starting %s", what);
         return rp_expected(p, buf);
     }
+    /* Most tuples are plain numbers: straight from the source (the general
+     * path below would read the same values). */
+    if (!rp_failed(p) && n > 0) {
+        ray_lexer saved = p->lx;
+        if (ray_lexer_number_list(&p->lx, v, NULL, (size_t)n) == (size_t)n)
+            return rp_next(p);
+        p->lx = saved;
+    }
     if (!rp_next(p))
         return false;
     int count = 0;

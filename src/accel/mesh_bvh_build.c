@@ -12,6 +12,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 #include "../base/big_malloc.h"
 #include "../base/parallel.h"
@@ -95,6 +96,24 @@ static uint32_t make_leaf(bctx *c, task_stats *ts, const bset *s, int depth)
 }
 
 static uint32_t build_node(bctx *c, int task, bset *s, int depth, int n_threads);
+
+/* Below this many triangles the build's arrays stay on 4 KiB pages. Huge
+ * pages pay for big trees (fewer faults while building, fewer TLB misses
+ * while tracing), but a small tree touches a few KiB of each array and the
+ * first touch of a huge page zeroes all 2 MiB of it: polymesh/turtle, 60
+ * meshes of a few dozen triangles, spent 85% of its 33 ms of loading in the
+ * kernel's clear_page (perf), 180 MB zeroed for trees of a few KiB. */
+#define HUGE_PAGE_MIN_TRIANGLES 65536
+
+static void *build_map(size_t bytes, size_t n_triangles)
+{
+    void *p = big_map(bytes);
+#ifdef MADV_NOHUGEPAGE
+    if (p && n_triangles < HUGE_PAGE_MIN_TRIANGLES)
+        madvise(p, bytes, MADV_NOHUGEPAGE); /* advice only, as big_map's */
+#endif
+    return p;
+}
 
 /* A node's inner children as jobs for a few threads: each thread takes the
  * next job, the largest first (longest-processing-time order), so a thread
@@ -390,14 +409,14 @@ static bool reserve_arrays(bctx *c, bref *refs, size_t n, size_t budget)
      * (reserved address space only, see big_map). */
     c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
     c->cap_blocks = max_refs + max_refs / 32 + MAX_TASKS * (BLOCK_CHUNK + MBVH_MAX_LEAF_TRIS / 4);
-    c->nodes = big_map(c->cap_nodes * c->node_size);
-    c->blocks = big_map(c->cap_blocks * sizeof *c->blocks);
+    c->nodes = build_map(c->cap_nodes * c->node_size, n);
+    c->blocks = build_map(c->cap_blocks * sizeof *c->blocks, n);
     if (!c->nodes || !c->blocks)
         return false;
     /* Without the second array the big sets are partitioned in place, as
      * the small ones are. */
     if (n >= PAR_MIN_REFS) {
-        c->pong = big_map(n * sizeof *refs);
+        c->pong = build_map(n * sizeof *refs, n);
         c->ping = refs;
         c->n_base = n;
     }
@@ -482,7 +501,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     bvh = calloc(1, sizeof *bvh);
     c = calloc(1, sizeof *c);
     refs_bytes = (n_triangles ? n_triangles : 1) * sizeof *refs;
-    refs = big_map(refs_bytes);
+    refs = build_map(refs_bytes, n_triangles);
     if (!bvh || !c || !refs) {
         st = PRISM_ERR_NOMEM;
         goto done;

@@ -59,33 +59,6 @@ static void show_progress(void *user, int done, int total)
     fflush(stderr);
 }
 
-/* The image size: given, or derived from the scene's aspect ratio (width
- * alone or height alone keeps the scene's shape). Returns 0, or 2 after
- * printing why the size is impossible. */
-static int image_size(const prism_scene *scene, int builtin, int *width, int *height)
-{
-    double aspect = prism_scene_aspect(scene);
-    if (!(aspect > 0) || !isfinite(aspect))
-        aspect = 1;
-    /* Sizes derived from the aspect ratio are checked in double before they
-     * become ints: an absurd ratio is an error, not an overflow. */
-    double w = *width, h = *height;
-    if (!w && !h)
-        w = builtin ? 1280 : 512;
-    if (!w)
-        w = floor(h * aspect + 0.5);
-    if (!h)
-        h = floor(w / aspect + 0.5);
-    if (!(w >= 1 && w <= 65536 && h >= 1 && h <= 65536)) {
-        cli_error("the scene's aspect ratio %g gives a %.0fx%.0f image; sizes must be 1..65536 "
-                  "(use --width and --height)", aspect, w, h);
-        return CLI_EXIT_USAGE;
-    }
-    *width = (int)w;
-    *height = (int)h;
-    return 0;
-}
-
 /* What a user would want to know before looking at a black picture. */
 /* Stratified sampling takes a square number of samples: another --spp is
  * rounded to the nearest square, and --compat takes one ray per pixel. Both
@@ -117,30 +90,74 @@ static void warn_about_scene(const prism_scene *scene, const char *scene_path)
         cli_warn("%s has no objects: the image is the background only", name);
 }
 
+/* PRISM_TIMINGS=1 (any value but 0 or empty): one line on standard error
+ * saying where the run's time went, in seconds (docs/performance.md, "Course
+ * scenes"). startup is the CPU time the process had used when the command
+ * began (dynamic linking, library constructors); the scene's phases are the
+ * library's (prism_scene_get_timings); render (trace and shade) and write
+ * are the wall time of prism_render and of writing the image; total is wall
+ * time from the command's start. */
+static int timings_wanted(void)
+{
+    const char *v = getenv("PRISM_TIMINGS");
+    return v && v[0] && strcmp(v, "0") != 0;
+}
+
+static double cpu_seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void print_timings(double startup_cpu, const struct timespec *start, const prism_scene *scene, double render,
+                          double write)
+{
+    prism_scene_timings t;
+    prism_scene_get_timings(scene, &t);
+    fprintf(stderr,
+            "timings: startup %.4f read %.4f parse %.4f meshes %.4f textures %.4f bvh %.4f prepare %.4f "
+            "render %.4f write %.4f total %.4f (cpu %.4f)\n",
+            startup_cpu, t.read, t.parse, t.meshes, t.textures, t.bvh, t.prepare, render, write,
+            seconds_since(start), cpu_seconds());
+}
+
 static const char render_details[] =
     "SCENE is a course scene (.ray), a mesh (.ply, .obj) framed by a default camera\n"
     "and light, or - for a .ray scene on standard input. Without SCENE the built-in\n"
     "Whitted scene is rendered.\n"
     "\n"
-    "FILE's extension (.png .ppm .pfm) or --format chooses the format; - is standard\n"
-    "output (PNG unless --format says otherwise). FILE is checked before the scene is\n"
-    "read: a missing directory, a directory, a place where no file can be created or\n"
-    "an unknown extension is refused at once. FILE appears whole or not at all.\n"
+    "FILE's extension or --format chooses the format: .png, .ppm and .jpg/.jpeg\n"
+    "hold 8-bit sRGB, .pfm linear float RGB, .exr (OpenEXR) linear half RGB, or\n"
+    "float with --float. - is standard output (PNG unless --format says otherwise).\n"
+    "FILE is checked before the scene is read: a missing directory, a directory, a\n"
+    "place where no file can be created, an unknown extension or an option for\n"
+    "another format is refused at once. FILE appears whole or not at all.\n"
+    "\n"
+    "SIZE (--memory-limit) is bytes with an optional K, M, G or T (powers of 1024):\n"
+    "the budget for all decoded textures and meshes of the scene together (default\n"
+    "4G, or half the physical memory when that is less).\n"
     "\n"
     "Exit status: 0 written, 1 the machine failed (disk full, out of memory),\n"
     "2 bad options or bad input, 130 interrupted (an existing FILE is kept).\n";
 
 int cmd_render(int argc, char **argv)
 {
+    double startup_cpu = cpu_seconds();
+    struct timespec cmd_start;
+    clock_gettime(CLOCK_MONOTONIC, &cmd_start);
     const char *out_path = NULL, *cubemap = NULL, *format = NULL;
     prism_render_options opt;
     prism_render_options_default(&opt);
-    int width = 0, height = 0, quiet = 0;
+    int width = 0, height = 0, quiet = 0, quality = 0, exr_float = 0;
+    size_t memory_limit = 0;
     /* Camera overrides: NaN until given (the parsers accept finite numbers only). */
     prism_view view = {0, 0, 0, 0, {NAN, 0, 0}, {NAN, 0, 0}, {NAN, 0, 0}, NAN};
     const cli_option options[] = {
         CLI_STRING("output", 'o', "FILE", &out_path, "output image (default: SCENE's name with .png, or prism.png)"),
-        CLI_STRING("format", 'f', "FMT", &format, "png, ppm or pfm, whatever FILE's extension says"),
+        CLI_STRING("format", 'f', "FMT", &format, "png, ppm, pfm, exr or jpeg, whatever FILE's extension says"),
+        CLI_INT("quality", 0, "N", &quality, 1, 100, "JPEG quality (default 90)"),
+        CLI_FLAG("float", 0, &exr_float, "OpenEXR: 32-bit float channels (default 16-bit half)"),
         CLI_INT("width", 'w', "W", &width, 1, 65536, "image width (default 1280 built-in, 512 scene files)"),
         CLI_INT("height", 'H', "H", &height, 1, 65536, "image height (default: W / the scene's aspect ratio)"),
         CLI_INT("spp", 's', "N", &opt.spp, 1, 65536, "samples per pixel, stratified (default 1)"),
@@ -158,10 +175,12 @@ int cmd_render(int argc, char **argv)
         CLI_INT("light-samples", 0, "N", &opt.light_samples, 1, 4096, "shadow rays per area light at each shading point (default 16)"),
         CLI_DOUBLE("min-weight", 0, "W", &opt.min_weight, 0, 1, "cut paths whose weight is below W (default 1/256)"),
         CLI_FLAG("caustics", 0, &opt.caustics, "add caustics by spectral progressive photon mapping"),
-        CLI_LONG("photons", 0, "N", &opt.photons, 1, 4294967296.0, "photons per pass (default 200000)"),
-        CLI_INT("passes", 0, "N", &opt.passes, 1, 1000000, "photon passes (default 32)"),
+        CLI_LONG("photons", 0, "N", &opt.photons, 1, 4294967296.0, "photons per pass (default 800000)"),
+        CLI_INT("passes", 0, "N", &opt.passes, 1, 1000000, "photon passes (default 8)"),
         CLI_POSITIVE("radius", 0, "R", &opt.radius, "starting gather radius in scene units (default: from the scene's size)"),
         CLI_POSITIVE("time", 0, "S", &opt.time_limit, "stop photon passes after S seconds (the last whole pass)"),
+        CLI_CUSTOM("memory-limit", 0, "SIZE", &memory_limit, cli_parse_size,
+                   "budget for decoded textures and meshes together (default 4G)"),
         CLI_FLAG("quiet", 'q', &quiet, "no progress bar and no closing line"),
         CLI_END,
     };
@@ -179,8 +198,9 @@ int cmd_render(int argc, char **argv)
     if (!out_path)
         out_path = output_default_name(scene_path, default_out, sizeof default_out);
     output_target out;
-    if ((status = output_check(&cmd, out_path, format, &out)) != 0)
+    if ((status = output_check(&cmd, out_path, format, quality, exr_float, &out)) != 0)
         return status;
+    prism_set_memory_limit(memory_limit);
 
     prism_error err = {0};
     prism_scene *scene = NULL;
@@ -207,7 +227,7 @@ int cmd_render(int argc, char **argv)
     }
     if (!mpi_requested())
         warn_about_scene(scene, scene_path);
-    if ((status = image_size(scene, !scene_path, &width, &height)) != 0) {
+    if ((status = output_image_size(scene, !scene_path, &width, &height)) != 0) {
         prism_scene_free(scene);
         return status;
     }
@@ -229,14 +249,25 @@ int cmd_render(int argc, char **argv)
     opt.cancel = &g_cancel;
 
     if (mpi_requested()) {
-        int rc = mpi_render(scene, &opt, out_path, quiet);
+        prism_image_write_options wo;
+        output_write_options(&out, &opt, &wo);
+        int rc = mpi_render(scene, &opt, &wo, out_path, quiet);
         prism_scene_free(scene);
         return rc;
     }
     prism_image *img = NULL;
+    struct timespec t_render;
+    clock_gettime(CLOCK_MONOTONIC, &t_render);
     st = prism_render(scene, &opt, &img, &err);
-    if (st == PRISM_OK)
+    double render_s = seconds_since(&t_render), write_s = 0;
+    if (st == PRISM_OK) {
+        struct timespec t_write;
+        clock_gettime(CLOCK_MONOTONIC, &t_write);
         st = output_write(&out, img, &opt, &err);
+        write_s = seconds_since(&t_write);
+    }
+    if (st == PRISM_OK && timings_wanted())
+        print_timings(startup_cpu, &cmd_start, scene, render_s, write_s);
     if (st != PRISM_OK) {
         if (opt.progress)
             fputc('\n', stderr);

@@ -119,6 +119,19 @@ static inline int pu_count_lines(const char *s)
     return n;
 }
 
+/* 1 in a build under AddressSanitizer (gcc or clang), whose start-up cost
+ * timing checks must allow for. */
+#if defined(__SANITIZE_ADDRESS__)
+#define PU_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PU_SANITIZED 1
+#endif
+#endif
+#ifndef PU_SANITIZED
+#define PU_SANITIZED 0
+#endif
+
 /* A fresh directory under /tmp for one test's files. */
 static inline void pu_tempdir(char *out, size_t size, const char *tag)
 {

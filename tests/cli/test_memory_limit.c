@@ -26,17 +26,6 @@
 static char dir[256];
 static char err_text[65536];
 
-#if defined(__SANITIZE_ADDRESS__)
-#define SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define SANITIZED 1
-#endif
-#endif
-#ifndef SANITIZED
-#define SANITIZED 0
-#endif
-
 static const char *in_dir(const char *name)
 {
     static char p[4][600];
@@ -151,7 +140,7 @@ static void test_the_texture_that_crosses_the_limit_is_named(void **state)
     assert_false(pu_exists(in_dir("out.png")));
     /* Refused from the header: the third texture was never decoded, so the
      * process stayed below what three decoded textures take. */
-    if (!SANITIZED)
+    if (!PU_SANITIZED)
         assert_true(rss < 36 * 1024 + 20 * 1024);
     /* A budget for all three renders. */
     st = run(&rss, "render three.ray -w 32 -q --memory-limit 40M -o out.png");

@@ -78,17 +78,6 @@ static const char *in_dir(const char *name)
     return p[k];
 }
 
-#if defined(__SANITIZE_ADDRESS__)
-#define SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define SANITIZED 1
-#endif
-#endif
-#ifndef SANITIZED
-#define SANITIZED 0
-#endif
-
 /* Runs argv to its end; wall-clock and CPU (user + system) seconds of the child. */
 static int timed_run(char *const argv[], const char *err_path, double *wall, double *cpu)
 {
@@ -137,7 +126,7 @@ static void expect_refused(const char *scene, const char *out, const char *word)
     }
     print_message("-o %s refused in %.1f ms wall, %.1f ms CPU (best of 5; --version %.1f ms CPU)\n", out,
                   best_wall * 1e3, best_cpu * 1e3, base_cpu * 1e3);
-    assert_true(best_cpu - (SANITIZED ? base_cpu : 0) < 0.1);
+    assert_true(best_cpu - (PU_SANITIZED ? base_cpu : 0) < 0.1);
 }
 
 static void test_bad_output_paths_are_refused_before_the_work(void **state)

@@ -16,6 +16,8 @@
 
 #include <cmocka.h>
 
+#include "cli/proc_util.h"
+
 #include "io/exr_read.h"
 #include "io/image_io.h"
 #include "prism.h"
@@ -25,17 +27,15 @@ static char dir[256];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/prism_test_exr_%ld", (long)getpid());
-    mkdir(dir, 0700);
-    return 0;
+    pu_tempdir(dir, sizeof dir, "exr");
+    return dir[0] ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    pu_rmtree(dir);
+    return 0;
 }
 
 /* Values a render holds and some it should not but may: zero, negatives,

@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "cli/proc_util.h"
+
 #include "io/image_io.h"
 #include "prism.h"
 
@@ -21,17 +23,15 @@ static char dir[256];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/prism_test_io_%ld", (long)getpid());
-    mkdir(dir, 0700);
-    return 0;
+    pu_tempdir(dir, sizeof dir, "io");
+    return dir[0] ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    pu_rmtree(dir);
+    return 0;
 }
 
 static prism_image *gradient(int w, int h)

@@ -16,6 +16,8 @@
 
 #include <cmocka.h>
 
+#include "cli/proc_util.h"
+
 #include "io/image_io.h"
 #include "io/jpeg_read.h"
 #include "prism.h"
@@ -25,17 +27,15 @@ static char dir[256];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/prism_test_jpeg_%ld", (long)getpid());
-    mkdir(dir, 0700);
-    return 0;
+    pu_tempdir(dir, sizeof dir, "jpeg");
+    return dir[0] ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    pu_rmtree(dir);
+    return 0;
 }
 
 /* Something like a render: smooth shading, a hard-edged disc, a checker. */

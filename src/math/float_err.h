@@ -50,4 +50,44 @@ static inline vec3 err_ray_point(vec3 o, vec3 d, double t)
  * coordinate is rounded one ulp further away (pbrt-v4 OffsetRayOrigin). */
 vec3 offset_ray_origin(vec3 p, vec3 p_err, vec3 n, vec3 w);
 
+/* The same origins for many rays leaving one point: the push along the
+ * normal (a square root and two divisions) is computed once, and each ray
+ * only picks its side and rounds. offset_frame_origin(f, n, w) is
+ * offset_ray_origin(p, p_err, n, w) bit for bit, for n = the frame's normal
+ * or its negation (the other side's geometric normal); for any other n it
+ * calls offset_ray_origin. */
+typedef struct {
+    vec3 p, p_err, n; /* as given to offset_frame_make */
+    vec3 offset;      /* the push along +n, before the side is chosen */
+} offset_frame;
+
+static inline offset_frame offset_frame_make(vec3 p, vec3 p_err, vec3 n)
+{
+    offset_frame f = {p, p_err, n, {0, 0, 0}};
+    double len = v3_length(n);
+    len = len > DBL_MIN ? len : DBL_MIN; /* offset_ray_origin's arithmetic, step for step */
+    double d = v3_dot(v3_abs(n), p_err) / len;
+    d *= 2.0;
+    f.offset = v3_scale(n, d / len);
+    return f;
+}
+
+static inline vec3 offset_frame_origin(const offset_frame *f, vec3 n, vec3 w)
+{
+    vec3 offset, neg = v3_neg(f->n);
+    if (!memcmp(&n, &f->n, sizeof n)) /* bit for bit: signed zeros decide po's */
+        offset = f->offset;
+    else if (!memcmp(&n, &neg, sizeof n))
+        offset = v3_neg(f->offset); /* (-n) (d / |n|), exactly */
+    else
+        return offset_ray_origin(f->p, f->p_err, n, w);
+    if (v3_dot(w, n) < 0)
+        offset = v3_neg(offset);
+    vec3 po = v3_add(f->p, offset);
+    if (offset.x > 0) po.x = next_up(po.x); else if (offset.x < 0) po.x = next_down(po.x);
+    if (offset.y > 0) po.y = next_up(po.y); else if (offset.y < 0) po.y = next_down(po.y);
+    if (offset.z > 0) po.z = next_up(po.z); else if (offset.z < 0) po.z = next_down(po.z);
+    return po;
+}
+
 #endif

@@ -11,11 +11,14 @@
 static rgb sun_disks(const scene *s, vec3 d)
 {
     rgb L = rgb_gray(0);
-    vec3 u = v3_normalize(d);
+    vec3 u = d;
+    bool unit = false;
     for (size_t i = 0; i < s->n_lights; i++) {
         const light *li = &s->lights[i];
         if (li->kind != LIGHT_DIRECTIONAL || !(li->angular_radius > 0))
             continue;
+        if (!unit) /* only where a sun is seen: most scenes have none */
+            u = v3_normalize(d), unit = true;
         double c = cos(li->angular_radius);
         if (v3_dot(u, v3_neg(li->direction)) >= c)
             L = rgb_add(L, rgb_scale(li->color, 1 / (2 * M_PI * (1 - c))));

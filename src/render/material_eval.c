@@ -3,6 +3,8 @@
  * materials blended barycentrically (as the course renderer does). */
 #include "scene_trace.h"
 
+#include "../scene/texture.h"
+
 static void blend(material *out, const material *a, const material *b, const material *c, double w0, double w1,
                   double w2)
 {
@@ -13,6 +15,18 @@ static void blend(material *out, const material *a, const material *b, const mat
     }
     for (int i = 0; i < MAT_N_SCALARS; i++)
         out->scalar[i] = a->scalar[i] * w0 + b->scalar[i] * w1 + c->scalar[i] * w2;
+}
+
+/* material_has_maps without its branches: some map id is >= 0 exactly when
+ * the AND of all of them has its sign bit clear. */
+static bool has_maps(const material *m)
+{
+    int all = -1;
+    for (int i = 0; i < MAT_N_COLORS; i++)
+        all &= m->color_map[i];
+    for (int i = 0; i < MAT_N_SCALARS; i++)
+        all &= m->scalar_map[i];
+    return all >= 0;
 }
 
 void surface_material(const scene *s, const surface_hit *hit, material *out)
@@ -27,16 +41,31 @@ void surface_material(const scene *s, const surface_hit *hit, material *out)
                   &s->materials[m->vertex_material[ix[2]]], 1 - hit->b1 - hit->b2, hit->b1, hit->b2);
         }
     }
-    if (!material_has_maps(out))
+    if (!has_maps(out))
         return;
+    int odd = -1; /* the parity of the last checker looked up, of size checks */
+    double checks = 0;
     for (int i = 0; i < MAT_N_COLORS; i++) {
-        if (out->color_map[i] < 0)
+        int id = out->color_map[i];
+        if (id < 0)
             continue;
-        /* One lookup per texture (a checker is often both ka and kd). */
+        /* One lookup per texture (a checker is often both ka and kd), and
+         * one parity for checkers of one size (ka and kd as two checkers). */
         int j = 0;
-        while (j < i && out->color_map[j] != out->color_map[i])
+        while (j < i && out->color_map[j] != id)
             j++;
-        out->color[i] = j < i ? out->color[j] : texture_lookup(&s->textures[out->color_map[i]], hit->u, hit->v);
+        if (j < i) {
+            out->color[i] = out->color[j];
+            continue;
+        }
+        const texture *t = &s->textures[id];
+        if (t->kind != TEX_CHECKER) {
+            out->color[i] = texture_lookup(t, hit->u, hit->v);
+            continue;
+        }
+        if (odd < 0 || checks != t->checks_per_unit)
+            odd = texture_checker_odd(t, hit->u, hit->v), checks = t->checks_per_unit;
+        out->color[i] = odd ? t->odd : t->even;
     }
     for (int i = 0; i < MAT_N_SCALARS; i++) {
         if (out->scalar_map[i] >= 0) {

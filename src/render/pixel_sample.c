@@ -2,6 +2,7 @@
 #include "pixel_sample.h"
 
 #include <math.h>
+#include <pthread.h>
 
 #include "../base/error.h"
 #include "sampler.h"
@@ -40,6 +41,36 @@ int prism_pixel_sample_count(const prism_render_options *opt)
     return n * n;
 }
 
+/* sample_key(k, dim) of the first samples, the same for every pixel:
+ * computed once per process. */
+enum { KEYED_SAMPLES = 256, KEYED_DIMS = 3 };
+static uint64_t sample_keys[KEYED_SAMPLES][KEYED_DIMS];
+static pthread_once_t sample_keys_once = PTHREAD_ONCE_INIT;
+
+static void sample_keys_init(void)
+{
+    for (uint32_t k = 0; k < KEYED_SAMPLES; k++)
+        for (uint32_t d = 0; d < KEYED_DIMS; d++)
+            sample_keys[k][d] = sample_key(k, d);
+}
+
+static uint64_t key_of(int k, int dim)
+{
+    return k < KEYED_SAMPLES ? sample_keys[k][dim] : sample_key((uint32_t)k, (uint32_t)dim);
+}
+
+/* Does anything of this render read the per-sample wavelength jitter? The
+ * spectral bundles (--spectral, dispersive materials) and the rain do. */
+static bool reads_lambda_jitter(const scene *s, const prism_render_options *opt)
+{
+    if (opt->spectral || s->n_media)
+        return true;
+    for (size_t i = 0; i < s->n_materials; i++)
+        if (s->materials[i].disp.kind != DISPERSION_NONE)
+            return true;
+    return false;
+}
+
 whitted render_integrator(const scene *s, const prism_render_options *opt)
 {
     whitted w = {0};
@@ -51,6 +82,8 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.course_ties = opt->compat != 0;
     w.light.per_light = opt->light_samples > 0 ? opt->light_samples : LIGHT_SAMPLES_DEFAULT;
     w.light.n_samples = (uint32_t)prism_pixel_sample_count(opt);
+    w.lambda_jitter_used = reads_lambda_jitter(s, opt);
+    pthread_once(&sample_keys_once, sample_keys_init); /* before any pixel_sample_radiance */
     return w;
 }
 
@@ -63,11 +96,11 @@ rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_re
     double jx, jy;
     if (opt->compat) {
         jx = 0, jy = 0; /* the course renderer: the pixel's lower-left corner */
+    } else if (n == 1) {
+        jx = jy = 0.5; /* one sample: the pixel centre */
     } else {
-        jx = (sx + sample_1d(pixel_id, (uint32_t)k, 0)) / n;
-        jy = (sy + sample_1d(pixel_id, (uint32_t)k, 1)) / n;
-        if (n == 1)
-            jx = jy = 0.5; /* one sample: the pixel centre */
+        jx = (sx + sample_1d_keyed(pixel_id, key_of(k, 0))) / n;
+        jy = (sy + sample_1d_keyed(pixel_id, key_of(k, 1))) / n;
     }
     /* y counted from the bottom row, as the camera expects */
     double x = (px + jx) / W;
@@ -76,7 +109,7 @@ rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_re
     /* Each sample jitters its own wavelength bundle: a copy of the
      * integrator settings carries it (no shared mutable state). */
     whitted integ = *base;
-    integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)k, 2);
+    integ.lambda_jitter = base->lambda_jitter_used ? sample_1d_keyed(pixel_id, key_of(k, 2)) : 0;
     integ.light.pixel = pixel_id;
     integ.light.sample = (uint32_t)k;
     return opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);

@@ -15,11 +15,24 @@ static inline uint64_t hash_mix64(uint64_t z)
     return z ^ (z >> 31);
 }
 
+/* The part of sample_1d's hash that does not depend on the pixel: the same
+ * for every pixel of a frame, so it can be computed once per (sample, dim). */
+static inline uint64_t sample_key(uint32_t sample, uint32_t dim)
+{
+    return hash_mix64(((uint64_t)sample << 32) | dim);
+}
+
+/* sample_1d(pixel, sample, dim) for key = sample_key(sample, dim). */
+static inline double sample_1d_keyed(uint64_t pixel, uint64_t key)
+{
+    uint64_t h = hash_mix64(pixel * 0x100000001b3ull ^ key);
+    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
 /* Uniform in [0,1) from the 53 high bits of the hash. */
 static inline double sample_1d(uint64_t pixel, uint32_t sample, uint32_t dim)
 {
-    uint64_t h = hash_mix64(pixel * 0x100000001b3ull ^ hash_mix64(((uint64_t)sample << 32) | dim));
-    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+    return sample_1d_keyed(pixel, sample_key(sample, dim));
 }
 
 #endif

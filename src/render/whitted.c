@@ -157,8 +157,8 @@ static double phong_lobe(double rv, double n, bool specular)
     return pow(rv > 0 ? rv : 0, n);
 }
 
-static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side, vec3 V,
-                         double lambda)
+static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
+                         const offset_frame *of, vec3 V, double lambda)
 {
     const scene *s = w->s;
     const surface_hit *h = &si->hit;
@@ -192,7 +192,7 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             else if (ndl <= 0)
                 continue;
             /* Shadow ray: leaves from the side of the surface the light is on. */
-            vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
+            vec3 org = offset_frame_origin(of, h->ng, Ldir);
             double t_max = light_shadow_distance(li, org, Ldir);
             ray sr = ray_make(org, Ldir);
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
@@ -229,9 +229,8 @@ static bool worth_tracing(rgb weight, rgb w, double min_weight)
  * RGB), weighted by the Fresnel split (optics/interface.h). local is the
  * hit's local shading, counted again where the side asks for it at TIR. */
 static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
-                   const surface_side *side, const path_state *ps, rgb local)
+                   const surface_side *side, const offset_frame *of, const path_state *ps, rgb local)
 {
-    const surface_hit *h = &si->hit;
     surface_optics so = surface_optics_of(m, side);
     double eta_out = m->index_outside, eta_in = interior_index(m, ps->lambda);
     double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
@@ -241,7 +240,7 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
     RAY_TREE_NOTE(w->tree, split(w->tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
     rgb L = rgb_gray(0);
     if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
-        ray rr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.reflected), ev.reflected);
+        ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
                            medium_after(si, side, false, ev.tir, ps->medium), ps->lambda, RAY_MIRROR};
         bool hit;
@@ -253,7 +252,7 @@ static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si
         }
     }
     if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
-        ray tr = ray_make(offset_ray_origin(h->p, h->p_err, side->Ng, ev.refracted), ev.refracted);
+        ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
                            medium_after(si, side, true, false, ps->medium), ps->lambda, RAY_REFRACTED};
         RAY_TREE_NOTE(w->tree, child(w->tree, PRISM_RAY_REFRACTED, ev.w_transmit));
@@ -271,7 +270,7 @@ static int bundle_size(const whitted *w)
 /* A dispersive interface met by an RGB path: from here on the path is a
  * bundle of stratified wavelengths, each refracted by its own index. */
 static rgb scatter_spectral(const whitted *w, const ray *r, const surface_interaction *si,
-                            const surface_side *side, const path_state *ps, rgb local)
+                            const surface_side *side, const offset_frame *of, const path_state *ps, rgb local)
 {
     int n = bundle_size(w);
     double lambdas[PRISM_MAX_WAVELENGTHS], values[PRISM_MAX_WAVELENGTHS];
@@ -283,7 +282,7 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
         material mk = si->material;
         material_at_lambda(&mk, lambdas[k]);
         pk.lambda = lambdas[k];
-        values[k] = scatter(w, r, si, &mk, side, &pk, rgb_gray(at_lambda(local, lambdas[k], SPECTRUM_ILLUMINANT).r)).r;
+        values[k] = scatter(w, r, si, &mk, side, of, &pk, rgb_gray(at_lambda(local, lambdas[k], SPECTRUM_ILLUMINANT).r)).r;
     }
     return spectrum_bundle_to_rgb(lambdas, values, n);
 }
@@ -306,13 +305,15 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
     surface_side side;
     surface_arrival(w->s, &si, r->dir, &side);
     RAY_TREE_NOTE(w->tree, hit(w->tree, &si.hit, side.N, side.Ng, side.enter));
-    rgb L = local_shading(w, &si, &side, v3_neg(r->dir), ps->lambda);
+    /* Every shadow, mirror and refracted ray of this hit leaves from it. */
+    offset_frame of = offset_frame_make(si.hit.p, si.hit.p_err, si.hit.ng);
+    rgb L = local_shading(w, &si, &side, &of, v3_neg(r->dir), ps->lambda);
     if (ps->depth < w->max_depth) {
         const material *m = &si.material;
         if (ps->lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
-            L = rgb_add(L, scatter_spectral(w, r, &si, &side, ps, L));
+            L = rgb_add(L, scatter_spectral(w, r, &si, &side, &of, ps, L));
         else
-            L = rgb_add(L, scatter(w, r, &si, m, &side, ps, L));
+            L = rgb_add(L, scatter(w, r, &si, m, &side, &of, ps, L));
     }
     rgb absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
     L = through_rain(w, r, ps, si.hit.t, rgb_mul(L, absorption));

@@ -22,6 +22,7 @@ typedef struct {
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
     light_sampling light;/* which pixel sample this is, for the area lights' strata */
     bool course_ties;    /* --compat: triangles decided as the course renderer does (scene_trace) */
+    bool lambda_jitter_used; /* pixel_sample.h: the render reads lambda_jitter (else it is not drawn) */
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

@@ -4,6 +4,7 @@
 #ifndef PRISM_TEXTURE_H
 #define PRISM_TEXTURE_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "../base/name_table.h"
@@ -18,6 +19,10 @@
  * course renderer uses raw values. Returns the texture id, or -1 with *err
  * filled (PRISM_ERR_IO, PRISM_ERR_RANGE or PRISM_ERR_NOMEM). */
 int texture_load(scene *s, const char *path, prism_error *err);
+
+/* A TEX_CHECKER's square at (u, v): true for t->odd, false for t->even
+ * (what texture_lookup picks). Checkers of one size share it. */
+bool texture_checker_odd(const texture *t, double u, double v);
 
 /* Path -> texture id, owned by one loader run. */
 typedef struct {

@@ -1,10 +1,13 @@
 /* test_float_err.c - error bounds and ray-origin offsetting
  * (src/math/float_err.h, float_err.c): gamma, err_ray_point against an
- * extended-precision reference, and offset_ray_origin's side and distance. */
+ * extended-precision reference, offset_ray_origin's side and distance, and
+ * offset_frame_origin's agreement with it. */
 #include <setjmp.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include <cmocka.h>
 
@@ -128,6 +131,52 @@ static void test_offset_ray_origin_non_unit_normal_gives_same_distance(void **st
     }
 }
 
+static bool same_bits(vec3 a, vec3 b) { return !memcmp(&a, &b, sizeof a); }
+
+/* One frame's origins against offset_ray_origin, bit for bit, for n, -n
+ * and an unrelated normal, and for w on both sides and in the plane. */
+static void check_frame(vec3 p, vec3 err, vec3 n, vec3 w)
+{
+    offset_frame f = offset_frame_make(p, err, n);
+    const vec3 normals[3] = {n, v3_neg(n), v3(n.y, n.z, n.x)};
+    const vec3 dirs[3] = {w, v3_neg(w), v3_cross(n, w)};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            assert_true(same_bits(offset_frame_origin(&f, normals[i], dirs[j]),
+                                  offset_ray_origin(p, err, normals[i], dirs[j])));
+}
+
+static void test_offset_frame_origin_is_offset_ray_origin_bit_for_bit(void **state)
+{
+    (void)state;
+    uint64_t s = 11;
+    for (int i = 0; i < 200000; i++) {
+        /* Points near and far, errors from none to large, normals of any
+         * length; some coordinates exactly zero (either sign), where the
+         * rounding steps start from zero. */
+        double scale = ldexp(1, (int)(rng_next(&s) % 80) - 40);
+        vec3 p = rng_vec(&s, scale), n = rng_vec(&s, ldexp(1, (int)(rng_next(&s) % 20) - 10));
+        vec3 err = v3_scale(v3_abs(rng_vec(&s, 1)), scale * ldexp(1, -(int)(rng_next(&s) % 60)));
+        vec3 w = rng_vec(&s, 1);
+        uint64_t zeros = rng_next(&s);
+        double *pc = &p.x, *nc = &n.x, *ec = &err.x;
+        for (int k = 0; k < 3; k++) {
+            if ((zeros >> k & 7) == 0)
+                pc[k] = (zeros >> (8 + k)) & 1 ? -0.0 : 0.0;
+            if ((zeros >> (16 + k) & 7) == 0)
+                nc[k] = (zeros >> (24 + k)) & 1 ? -0.0 : 0.0;
+            if ((zeros >> (32 + k) & 7) == 0)
+                ec[k] = 0;
+        }
+        check_frame(p, err, n, w);
+    }
+    /* Edges: a zero normal, a zero error, infinite and NaN coordinates. */
+    check_frame(v3(1, 2, 3), v3(1e-16, 1e-16, 1e-16), v3(0, 0, 0), v3(0, 1, 0));
+    check_frame(v3(-0.0, 0, 1), v3(0, 0, 0), v3(0, 0, 1), v3(0, 1, 1));
+    check_frame(v3(INFINITY, 1, -INFINITY), v3(1, 1, 1), v3(1, 1, 1), v3(1, -1, 0));
+    check_frame(v3(DBL_MAX, -DBL_MAX, DBL_TRUE_MIN), v3(1e300, 1e300, 1e-300), v3(1, -1, 1), v3(1, 0, 0));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -136,6 +185,7 @@ int main(void)
         cmocka_unit_test(test_offset_ray_origin_moves_to_side_of_w_by_projected_error),
         cmocka_unit_test(test_offset_ray_origin_zero_error_leaves_point),
         cmocka_unit_test(test_offset_ray_origin_non_unit_normal_gives_same_distance),
+        cmocka_unit_test(test_offset_frame_origin_is_offset_ray_origin_bit_for_bit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -88,6 +88,7 @@ endif()
 # The command-line client: sees include/prism.h only (and its own src/cli
 # files) and links libprism.so like any other program.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.c)
+list(FILTER cli_srcs EXCLUDE REGEX "/src/cli/mpi_(render|loader)\\.c$") # chosen in the MPI block below
 add_executable(prism_cli ${cli_srcs})
 set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism
                       INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
@@ -215,11 +216,29 @@ if(NOT PRISM_SANITIZE)
 endif()
 
 # MPI (issue 7): `mpirun -np N prism render ...`; without MPI the stub explains how to get it.
+# The front end (mpi_render.c) is the module prism-mpi.so, which the CLI opens
+# only under a launcher (mpi_loader.c): linking Open MPI cost every run ~2.5 ms.
+# It calls back into the executable for region_write (merge.c), exported for it.
 find_package(MPI COMPONENTS C)
 if(MPI_C_FOUND)
-  target_compile_definitions(prism_cli PRIVATE PRISM_HAVE_MPI=1)
-  target_link_libraries(prism_cli PRIVATE MPI::MPI_C Threads::Threads)
+  add_library(prism_mpi MODULE ${CMAKE_SOURCE_DIR}/src/cli/mpi_render.c)
+  set_target_properties(prism_mpi PROPERTIES PREFIX "" OUTPUT_NAME prism-mpi
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  target_compile_definitions(prism_mpi PRIVATE PRISM_HAVE_MPI=1)
+  target_compile_options(prism_mpi PRIVATE -fvisibility=default)
+  target_include_directories(prism_mpi PRIVATE ${CMAKE_SOURCE_DIR}/src/cli)
+  target_link_libraries(prism_mpi PRIVATE prism MPI::MPI_C Threads::Threads)
+  file(RELATIVE_PATH prism_mpi_rel ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_LIBDIR}/prism/prism-mpi.so)
+  target_sources(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/src/cli/mpi_loader.c)
+  target_compile_definitions(prism_cli PRIVATE PRISM_MPI_MODULE_REL="${prism_mpi_rel}")
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/src/cli/merge.c PROPERTIES COMPILE_OPTIONS -fvisibility=default)
+  target_link_options(prism_cli PRIVATE -Wl,--export-dynamic-symbol=region_write
+                      -Wl,--export-dynamic-symbol=region_is_set)
+  add_dependencies(prism_cli prism_mpi)
+  install(TARGETS prism_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/prism)
   if(TARGET test_mpi)
     target_compile_definitions(test_mpi PRIVATE PRISM_HAVE_MPI=1)
   endif()
+else()
+  target_sources(prism_cli PRIVATE ${CMAKE_SOURCE_DIR}/src/cli/mpi_render.c)
 endif()

@@ -4,27 +4,15 @@
  * rank, heartbeats and timeouts so a dead or vanished rank fails the job fast.
  * Without PRISM_HAVE_MPI only the detection and an install hint. docs/mpi.md. */
 #include "mpi_render.h"
+#include "mpi_launcher.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* Launchers announce the job size: Open MPI's mpirun, and PMI (MPICH/Hydra,
- * Intel MPI, Slurm's srun). */
-static int launcher_job_size(void)
-{
-    const char *vars[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"};
-    for (size_t i = 0; i < sizeof vars / sizeof vars[0]; i++) {
-        const char *v = getenv(vars[i]);
-        if (v && *v)
-            return atoi(v);
-    }
-    return 0;
-}
-
 #ifndef PRISM_HAVE_MPI
 
-int mpi_requested(void) { return launcher_job_size() > 1; }
+int mpi_requested(void) { return mpi_launcher_job_size() > 1; }
 
 int mpi_render(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
                const char *out_path, int quiet)
@@ -33,7 +21,7 @@ int mpi_render(const prism_scene *scene, const prism_render_options *opt, const 
     fprintf(stderr, "prism: started as one of %d MPI processes, but this prism was built without MPI.\n"
                     "prism: install MPI and rebuild, e.g. 'apt-get install libopenmpi-dev openmpi-bin', then\n"
                     "prism: re-run cmake and the build; or split the frame with --region and 'prism merge'.\n",
-            launcher_job_size());
+            mpi_launcher_job_size());
     return 2;
 }
 
@@ -733,7 +721,7 @@ static void fill_hello(rank_hello *h, int ok, int threads, const char *msg)
     snprintf(h->msg, sizeof h->msg, "%s", msg ? msg : "");
 }
 
-int mpi_requested(void) { return launcher_job_size() >= 1; }
+int mpi_requested(void) { return mpi_launcher_job_size() >= 1; }
 
 int mpi_render(const prism_scene *scene, const prism_render_options *opt, const prism_image_write_options *wo,
                const char *out_path, int quiet)

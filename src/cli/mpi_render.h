@@ -1,7 +1,9 @@
 /* mpi_render.h - one frame rendered across the ranks of an MPI job
  * (mpi_render.c): rank 0 hands out tiles and writes the image, every rank
- * renders with its own threads. Built with MPI when PRISM_HAVE_MPI is defined;
- * otherwise a stub that explains how to get it. Running it: docs/mpi.md. */
+ * renders with its own threads. Built with MPI when PRISM_HAVE_MPI is defined,
+ * as the module prism-mpi.so that the CLI opens only under a launcher
+ * (mpi_loader.c); otherwise a stub that explains how to get it. Running it:
+ * docs/mpi.md. */
 #ifndef PRISM_CLI_MPI_RENDER_H
 #define PRISM_CLI_MPI_RENDER_H
 

@@ -2,6 +2,7 @@
  * AVX-512VL compilation of the packet traversal (mesh_bvh_packet8.h) on
  * 8-wide BVHs, else ray by ray through the single-ray queries (the SSE2
  * fallback: a 4-wide BVH means the CPU has no AVX2). */
+#include <math.h>
 #include <stdatomic.h>
 #include <string.h>
 
@@ -78,4 +79,37 @@ unsigned mesh_bvh_occluded_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, un
             occ |= 1u << i;
     }
     return occ;
+}
+
+void mesh_bvh_intersect_records(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_is_simd(bvh)) {
+        (bvh->avx512 ? mbvh_intersect_records_avx512 : mbvh_intersect_records_avx2)(bvh, records, n, out);
+        return;
+    }
+#endif
+    for (size_t i = 0; i < n; i++) {
+        const float *r = records + 8 * i;
+        const float o[3] = {r[0], r[1], r[2]}, d[3] = {r[4], r[5], r[6]};
+        mesh_hit h;
+        int hit = mesh_bvh_intersect(bvh, o, d, r[3], r[7], &h);
+        out[i].t = hit ? h.t : INFINITY;
+        out[i].prim = hit ? h.prim : 0xffffffffu;
+    }
+}
+
+void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_is_simd(bvh)) {
+        (bvh->avx512 ? mbvh_occluded_records_avx512 : mbvh_occluded_records_avx2)(bvh, records, n, out);
+        return;
+    }
+#endif
+    for (size_t i = 0; i < n; i++) {
+        const float *r = records + 8 * i;
+        const float o[3] = {r[0], r[1], r[2]}, d[3] = {r[4], r[5], r[6]};
+        out[i] = mesh_bvh_occluded(bvh, o, d, r[3], r[7], NULL, NULL) ? 1 : 0;
+    }
 }

@@ -31,6 +31,20 @@ unsigned mesh_bvh_intersect_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, u
 /* Any hit in [tnear, tfar] (no filter): the mask of occluded active rays. */
 unsigned mesh_bvh_occluded_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);
 
+/* A hit record as prism_hit_record: t (+inf on a miss) and the triangle
+ * (0xffffffff on a miss). */
+typedef struct {
+    float t;
+    uint32_t prim;
+} mesh_hit_record;
+
+/* n ray records (as mesh_ray8_load) taken 8 consecutive ones at a time as
+ * packets (the rays of a scanline, of a tile, shadow rays of neighbouring
+ * points towards one light): their closest hits as (t, prim) records, or
+ * one byte per ray (1 = occluded). The answers of the single-ray queries. */
+void mesh_bvh_intersect_records(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
+void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
+
 /* Which implementation the packet queries take: 1 = the AVX2/AVX-512VL packet
  * traversal where the BVH is 8-wide and the CPU has it, 0 = ray by ray
  * through the single-ray queries (the SSE2 fallback, and what tests compare

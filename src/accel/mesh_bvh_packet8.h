@@ -55,12 +55,21 @@ static AVX2_FN ALWAYS_INLINE __m256 pk_lanes(unsigned m)
 
 static AVX2_FN ALWAYS_INLINE __m256 pk_abs(__m256 v) { return _mm256_andnot_ps(_mm256_set1_ps(-0.0f), v); }
 
-static AVX2_FN ALWAYS_INLINE float pk_hmin(__m256 v)
+/* The least and the greatest of v over the lanes of `in`, in every lane. */
+static AVX2_FN ALWAYS_INLINE __m256 pk_vmin(__m256 v, __m256 in)
 {
-    __m128 x = _mm_min_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
-    x = _mm_min_ps(x, _mm_shuffle_ps(x, x, _MM_SHUFFLE(1, 0, 3, 2)));
-    x = _mm_min_ps(x, _mm_shuffle_ps(x, x, _MM_SHUFFLE(2, 3, 0, 1)));
-    return _mm_cvtss_f32(x);
+    v = _mm256_blendv_ps(_mm256_set1_ps(INFINITY), v, in);
+    v = _mm256_min_ps(v, _mm256_permute2f128_ps(v, v, 1));
+    v = _mm256_min_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    return _mm256_min_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+}
+
+static AVX2_FN ALWAYS_INLINE __m256 pk_vmax(__m256 v, __m256 in)
+{
+    v = _mm256_blendv_ps(_mm256_set1_ps(-INFINITY), v, in);
+    v = _mm256_max_ps(v, _mm256_permute2f128_ps(v, v, 1));
+    v = _mm256_max_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    return _mm256_max_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
 }
 
 /* Sorts the rays into the packet and the rest. *packet: the lanes that
@@ -115,9 +124,18 @@ static AVX2_FN ALWAYS_INLINE void pk8_setup(const mesh_bvh *bvh, const mesh_ray8
                         (unsigned)_mm256_movemask_ps(d[2]),
                         (unsigned)_mm256_movemask_ps(_mm256_and_ps(gxy, _mm256_cmp_ps(ax, az, _CMP_GT_OQ))),
                         (unsigned)_mm256_movemask_ps(_mm256_andnot_ps(gxy, _mm256_cmp_ps(ay, az, _CMP_GT_OQ)))};
-    unsigned pk = 0;
+    unsigned pk = 0, mixed = 0;
     int bestc = 0;
-    for (unsigned rest = elig; rest && 2 * __builtin_popcount(pk) < __builtin_popcount(elig);) {
+    for (int k = 0; k < 5; k++)
+        mixed |= (bits[k] & elig) != 0 && (bits[k] & elig) != elig;
+    /* the common case, all eligible rays alike: what the search below finds */
+    if (!mixed && elig) {
+        int i0 = __builtin_ctz(elig);
+        pk = elig;
+        bestc = (int)(bits[0] >> i0 & 1) | (int)(bits[1] >> i0 & 1) << 1 | (int)(bits[2] >> i0 & 1) << 2 |
+                ((bits[3] >> i0) & 1 ? 0 : (bits[4] >> i0) & 1 ? 1 : 2) << 3;
+    }
+    for (unsigned rest = mixed ? elig : 0; rest && 2 * __builtin_popcount(pk) < __builtin_popcount(elig);) {
         int i0 = __builtin_ctz(rest);
         unsigned same = rest;
         for (int k = 0; k < 5; k++)
@@ -143,13 +161,13 @@ static AVX2_FN ALWAYS_INLINE void pk8_setup(const mesh_bvh *bvh, const mesh_ray8
     p->tfar = tf;
     const __m256 in = pk_lanes(pk);
     for (int a = 0; a < 3; a++) {
-        p->rmin[a] = _mm256_set1_ps(pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), rv[a], in)));
-        p->rmax[a] = _mm256_set1_ps(-pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), _mm256_sub_ps(zero, rv[a]), in)));
-        p->pmin[a] = _mm256_set1_ps(pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), pv[a], in)));
-        p->pmax[a] = _mm256_set1_ps(-pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), _mm256_sub_ps(zero, pv[a]), in)));
+        p->rmin[a] = pk_vmin(rv[a], in);
+        p->rmax[a] = pk_vmax(rv[a], in);
+        p->pmin[a] = pk_vmin(pv[a], in);
+        p->pmax[a] = pk_vmax(pv[a], in);
     }
-    p->tnear_min = _mm256_set1_ps(pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), tn, in)));
-    p->slack_max = _mm256_set1_ps(-pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY), _mm256_sub_ps(zero, slack), in)));
+    p->tnear_min = pk_vmin(tn, in);
+    p->slack_max = pk_vmax(slack, in);
     plane_rows(bestc & 7, sizeof(float) * MBVH_WIDTH8, p->near_, p->far_);
     static const uint8_t next[3] = {1, 2, 0};
     int kz = bestc >> 3, k1 = next[kz], k2 = next[k1];
@@ -280,25 +298,28 @@ static AVX2_FN ALWAYS_INLINE unsigned pk_block_tris(const mbvh_tri4 *blk)
  * shared/formats/rays.md) into a packet: one 8 x 8 transpose. */
 static AVX2_FN ALWAYS_INLINE void pk8_load_records(const float *rec, mesh_ray8 *out)
 {
-    __m256 r[8], t[8], u[8];
-    for (int i = 0; i < 8; i++)
-        r[i] = _mm256_loadu_ps(rec + 8 * i);
-    for (int i = 0; i < 8; i += 2) {
-        t[i] = _mm256_unpacklo_ps(r[i], r[i + 1]);
-        t[i + 1] = _mm256_unpackhi_ps(r[i], r[i + 1]);
-    }
-    for (int i = 0; i < 8; i += 4) {
-        u[i] = _mm256_shuffle_ps(t[i], t[i + 2], 0x44);
-        u[i + 1] = _mm256_shuffle_ps(t[i], t[i + 2], 0xee);
-        u[i + 2] = _mm256_shuffle_ps(t[i + 1], t[i + 3], 0x44);
-        u[i + 3] = _mm256_shuffle_ps(t[i + 1], t[i + 3], 0xee);
-    }
-    /* column k of the records: ox oy oz tnear dx dy dz tfar */
-    float *col[8] = {out->org[0], out->org[1], out->org[2], out->tnear, out->dir[0], out->dir[1], out->dir[2], out->tfar};
-    for (int k = 0; k < 4; k++) {
-        _mm256_store_ps(col[k], _mm256_permute2f128_ps(u[k], u[k + 4], 0x20));
-        _mm256_store_ps(col[k + 4], _mm256_permute2f128_ps(u[k], u[k + 4], 0x31));
-    }
+    /* r_i = record i; after the two 128-bit halves are paired, records i and i + 4 share a register */
+#define PK_PAIR(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(rec + 8 * (i))), \
+                                        _mm_loadu_ps(rec + 8 * ((i) + 4)), 1)
+#define PK_PAIR_HI(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(rec + 8 * (i) + 4)), \
+                                           _mm_loadu_ps(rec + 8 * ((i) + 4) + 4), 1)
+    /* lo: ox oy oz tnear of records (0,4) (1,5) (2,6) (3,7); hi: dx dy dz tfar */
+    __m256 l0 = PK_PAIR(0), l1 = PK_PAIR(1), l2 = PK_PAIR(2), l3 = PK_PAIR(3);
+    __m256 h0 = PK_PAIR_HI(0), h1 = PK_PAIR_HI(1), h2 = PK_PAIR_HI(2), h3 = PK_PAIR_HI(3);
+#undef PK_PAIR
+#undef PK_PAIR_HI
+    __m256 a = _mm256_unpacklo_ps(l0, l1), b = _mm256_unpackhi_ps(l0, l1);
+    __m256 c = _mm256_unpacklo_ps(l2, l3), d = _mm256_unpackhi_ps(l2, l3);
+    _mm256_store_ps(out->org[0], _mm256_shuffle_ps(a, c, 0x44));
+    _mm256_store_ps(out->org[1], _mm256_shuffle_ps(a, c, 0xee));
+    _mm256_store_ps(out->org[2], _mm256_shuffle_ps(b, d, 0x44));
+    _mm256_store_ps(out->tnear, _mm256_shuffle_ps(b, d, 0xee));
+    a = _mm256_unpacklo_ps(h0, h1), b = _mm256_unpackhi_ps(h0, h1);
+    c = _mm256_unpacklo_ps(h2, h3), d = _mm256_unpackhi_ps(h2, h3);
+    _mm256_store_ps(out->dir[0], _mm256_shuffle_ps(a, c, 0x44));
+    _mm256_store_ps(out->dir[1], _mm256_shuffle_ps(a, c, 0xee));
+    _mm256_store_ps(out->dir[2], _mm256_shuffle_ps(b, d, 0x44));
+    _mm256_store_ps(out->tfar, _mm256_shuffle_ps(b, d, 0xee));
 }
 
 /* One lane's ray as the single-ray query sets it up. */
@@ -319,9 +340,10 @@ typedef struct {
     uint32_t ref, lanes;
 } pk_entry;
 
-/* Finishes lane i of the packet ray by ray from node ref, with its best hit so far. */
+/* Finishes lane i of the packet ray by ray from node ref, with its best hit
+ * so far (and its u, v where uv is set). */
 static AVX2_FN ALWAYS_INLINE void pk8_lane_closest(const mesh_bvh *bvh, const mesh_ray8 *R, int i, uint32_t ref,
-                                                   pk_best *b)
+                                                   pk_best *b, const int uv)
 {
     PK_LANE_RAY(R, i, o, d);
     _Alignas(32) float t[8], V[8], W[8], D[8];
@@ -338,19 +360,21 @@ static AVX2_FN ALWAYS_INLINE void pk8_lane_closest(const mesh_bvh *bvh, const me
                      : closest8_body(bvh, &r, &q, 0, R->tnear[i], R->tfar[i], &h, 0, 0, 0, ref, &init);
     if (!found)
         return;
-    _mm256_store_ps(V, b->V);
-    _mm256_store_ps(W, b->W);
-    _mm256_store_ps(D, b->D);
     t[i] = h.t;
     prim[i] = h.prim;
-    V[i] = h.u;
-    W[i] = h.v;
-    D[i] = 1.0f;
     b->t = _mm256_load_ps(t);
     b->prim = _mm256_load_si256((const __m256i *)prim);
-    b->V = _mm256_load_ps(V);
-    b->W = _mm256_load_ps(W);
-    b->D = _mm256_load_ps(D);
+    if (uv) {
+        _mm256_store_ps(V, b->V);
+        _mm256_store_ps(W, b->W);
+        _mm256_store_ps(D, b->D);
+        V[i] = h.u;
+        W[i] = h.v;
+        D[i] = 1.0f;
+        b->V = _mm256_load_ps(V);
+        b->W = _mm256_load_ps(W);
+        b->D = _mm256_load_ps(D);
+    }
     lane_hit lh = {h.t, h.u, h.v, h.prim};
     _Alignas(32) float bd[8];
     _mm256_store_ps(bd, b->bound);
@@ -358,8 +382,9 @@ static AVX2_FN ALWAYS_INLINE void pk8_lane_closest(const mesh_bvh *bvh, const me
     b->bound = _mm256_load_ps(bd);
 }
 
+/* Closest hits; hits[i].u, .v are left 0 unless uv is set. */
 static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const mesh_ray8 *R, unsigned active,
-                                                    mesh_hit hits[MESH_PACKET_SIZE])
+                                                    mesh_hit hits[MESH_PACKET_SIZE], const int uv)
 {
     pk8 p;
     unsigned lanes, alone, found = 0;
@@ -376,6 +401,9 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
     pk_best b = {p.tfar, p.tfar, _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_set1_ps(1.0f),
                  _mm256_set1_epi32(-1)};
     __m256 tfar_v = _mm256_add_ps(b.t, p.slack);
+    const __m256 all_lanes = pk_lanes(lanes);
+    /* the frustum's far bound: the greatest of the packet's, updated as hits shorten the rays */
+    __m256 tfar_f = pk_vmax(tfar_v, all_lanes);
     const __m256 inf = _mm256_set1_ps(INFINITY);
     const __m256i sign = _mm256_set1_epi32((int)0x80000000u);
     pk_entry stack[MBVH_STACK_SIZE];
@@ -385,14 +413,15 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
         if (!(ref & MBVH_LEAF_BIT)) {
             if (__builtin_popcount(cur) <= PK_SWITCH) {
                 for (unsigned m = cur; m; m &= m - 1)
-                    pk8_lane_closest(bvh, R, __builtin_ctz(m), ref, &b);
+                    pk8_lane_closest(bvh, R, __builtin_ctz(m), ref, &b, uv);
                 tfar_v = _mm256_add_ps(b.t, p.slack);
+                tfar_f = pk_vmax(tfar_v, all_lanes);
                 goto pop;
             }
             const mbvh_node8 *n = &bvh->nodes8[ref];
             __m256 lanev = pk_lanes(cur);
             __m256 ftn;
-            unsigned cand = pk8_frustum(n, &p, _mm256_set1_ps(-pk_hmin(_mm256_blendv_ps(inf, _mm256_sub_ps(_mm256_setzero_ps(), tfar_v), lanev))), &ftn);
+            unsigned cand = pk8_frustum(n, &p, tfar_f, &ftn);
             _Alignas(32) float fkey[8];
             _mm256_store_ps(fkey, ftn);
             __m256 ctn[8];
@@ -462,13 +491,16 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_intersect(const mesh_bvh *bvh, const m
                     __m256 sel = pk_lanes(m);
                     b.t = _mm256_blendv_ps(b.t, t, sel);
                     b.prim = _mm256_castps_si256(_mm256_blendv_ps(_mm256_castsi256_ps(b.prim), _mm256_castsi256_ps(pv), sel));
-                    b.V = _mm256_blendv_ps(b.V, V, sel);
-                    b.W = _mm256_blendv_ps(b.W, W, sel);
-                    b.D = _mm256_blendv_ps(b.D, adet, sel);
+                    if (uv) {
+                        b.V = _mm256_blendv_ps(b.V, V, sel);
+                        b.W = _mm256_blendv_ps(b.W, W, sel);
+                        b.D = _mm256_blendv_ps(b.D, adet, sel);
+                    }
                     b.bound = _mm256_blendv_ps(
                         b.bound, _mm256_add_ps(t, _mm256_mul_ps(pk_abs(t), _mm256_set1_ps(0x1p-20f))), sel);
                 }
             tfar_v = _mm256_add_ps(b.t, p.slack);
+            tfar_f = pk_vmax(tfar_v, all_lanes);
         }
     pop:
         for (;;) {
@@ -496,8 +528,8 @@ out:;
         if (prim[i] == 0xffffffffu)
             continue;
         hits[i].t = t[i];
-        hits[i].u = V[i] / D[i];
-        hits[i].v = W[i] / D[i];
+        hits[i].u = uv ? V[i] / D[i] : 0.0f;
+        hits[i].v = uv ? W[i] / D[i] : 0.0f;
         hits[i].prim = prim[i];
         found |= 1u << i;
     }
@@ -520,9 +552,7 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_occluded(const mesh_bvh *bvh, const me
     if (!lanes || ref == MBVH_EMPTY)
         return occ;
     const __m256 tfar_v = _mm256_add_ps(p.tfar, p.slack);
-    const __m256 tfar_f = _mm256_set1_ps(-pk_hmin(_mm256_blendv_ps(_mm256_set1_ps(INFINITY),
-                                                                   _mm256_sub_ps(_mm256_setzero_ps(), tfar_v),
-                                                                   pk_lanes(lanes))));
+    const __m256 tfar_f = pk_vmax(tfar_v, pk_lanes(lanes));
     struct {
         uint32_t ref, lanes;
     } stack[MBVH_STACK_SIZE];
@@ -609,6 +639,45 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_occluded(const mesh_bvh *bvh, const me
     }
 out:
     return occ | done;
+}
+
+/* The next k (<= 8) of n ray records into a packet; the mask of its rays. */
+static AVX2_FN ALWAYS_INLINE unsigned pk8_load_next(const float *rec, size_t k, mesh_ray8 *R)
+{
+    if (k >= MESH_PACKET_SIZE) {
+        pk8_load_records(rec, R);
+        return (1u << MESH_PACKET_SIZE) - 1;
+    }
+    mesh_ray8_load(R, rec, (unsigned)k);
+    return (1u << k) - 1;
+}
+
+/* n records, 8 consecutive ones at a time, to (t, prim) records. */
+static AVX2_FN ALWAYS_INLINE void pk8_intersect_records(const mesh_bvh *bvh, const float *rec, size_t n,
+                                                        mesh_hit_record *out)
+{
+    mesh_ray8 R;
+    mesh_hit h[MESH_PACKET_SIZE];
+    for (size_t i = 0; i < n; i += MESH_PACKET_SIZE, rec += 8 * MESH_PACKET_SIZE, out += MESH_PACKET_SIZE) {
+        size_t k = n - i < MESH_PACKET_SIZE ? n - i : MESH_PACKET_SIZE;
+        unsigned f = pk8_intersect(bvh, &R, pk8_load_next(rec, k, &R), h, 0);
+        for (size_t j = 0; j < k; j++) {
+            int hit = (f >> j) & 1;
+            out[j].t = hit ? h[j].t : INFINITY;
+            out[j].prim = hit ? h[j].prim : 0xffffffffu;
+        }
+    }
+}
+
+static AVX2_FN ALWAYS_INLINE void pk8_occluded_records(const mesh_bvh *bvh, const float *rec, size_t n, uint8_t *out)
+{
+    mesh_ray8 R;
+    for (size_t i = 0; i < n; i += MESH_PACKET_SIZE, rec += 8 * MESH_PACKET_SIZE, out += MESH_PACKET_SIZE) {
+        size_t k = n - i < MESH_PACKET_SIZE ? n - i : MESH_PACKET_SIZE;
+        unsigned o = pk8_occluded(bvh, &R, pk8_load_next(rec, k, &R));
+        for (size_t j = 0; j < k; j++)
+            out[j] = (uint8_t)((o >> j) & 1);
+    }
 }
 
 #endif

@@ -14,6 +14,10 @@ void mbvh_ray8_load_records_avx2(const float *records, mesh_ray8 *rays);
 unsigned mbvh_intersect_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
                                        mesh_hit hits[MESH_PACKET_SIZE]);
 unsigned mbvh_occluded_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active);
+void mbvh_intersect_records_avx2(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
+void mbvh_occluded_records_avx2(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
+void mbvh_intersect_records_avx512(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
+void mbvh_occluded_records_avx512(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
 #endif
 
 #endif

@@ -2,6 +2,7 @@
  * prism_accel_*): file dispatch to ply.c/obj.c, and batch tracing of ray
  * records over the triangle BVH of accel/mesh_bvh.h on the thread pool. */
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -135,10 +136,13 @@ static void trace_packet(const mesh_bvh *bvh, const prism_ray_record *rays, unsi
 static void trace_range(batch *b, size_t i0, size_t i1)
 {
     if (b->packets) {
-        for (size_t i = i0; i < i1; i += MESH_PACKET_SIZE) {
-            size_t k = i1 - i < MESH_PACKET_SIZE ? i1 - i : MESH_PACKET_SIZE;
-            trace_packet(b->bvh, b->rays + i, (1u << k) - 1, b->hits ? b->hits + i : NULL, b->occ ? b->occ + i : NULL);
-        }
+        _Static_assert(sizeof(prism_hit_record) == sizeof(mesh_hit_record) &&
+                           offsetof(prism_hit_record, prim) == offsetof(mesh_hit_record, prim),
+                       "hit records have one layout");
+        if (b->hits)
+            mesh_bvh_intersect_records(b->bvh, &b->rays[i0].ox, i1 - i0, (mesh_hit_record *)(b->hits + i0));
+        else
+            mesh_bvh_occluded_records(b->bvh, &b->rays[i0].ox, i1 - i0, b->occ + i0);
         return;
     }
     for (size_t i = i0; i < i1; i++) {

@@ -3,7 +3,8 @@
  * hit, every occlusion answer, for every shape of the active mask, on random
  * soups, rays starting inside boxes, parallel and axis-parallel rays, mixed
  * and unusable lanes, ties between coincident triangles, empty packets and
- * meshes, and the benchmark meshes' camera, shadow and diffuse rays. Each
+ * meshes, and the benchmark meshes' camera, shadow and diffuse rays; the
+ * records entry points (streams of packets) likewise, with tails. Each
  * test runs on 4-wide nodes (the SSE2 fallback: ray by ray), on 8-wide nodes
  * in their AVX-512VL and AVX2 compilations (the packet traversal), and with
  * the packet traversal switched off on 8-wide nodes. */
@@ -54,14 +55,69 @@ static void set_lane(mesh_ray8 *R, int i, const float o[3], const float d[3], fl
     R->tfar[i] = tfar;
 }
 
+/* The records entry points (mesh_bvh_intersect_records / _occluded_records)
+ * on n ray records against the single-ray queries, record by record, t to
+ * the bit; the record after the last must stay untouched. */
+static void check_records(const mesh_bvh *b, const float *rec, size_t n)
+{
+    mesh_hit_record *out = malloc((n + 1) * sizeof *out);
+    uint8_t *occ = malloc(n + 1);
+    assert_non_null(out);
+    assert_non_null(occ);
+    memset(out, 0xab, (n + 1) * sizeof *out);
+    memset(occ, 0xab, n + 1);
+    mesh_bvh_intersect_records(b, rec, n, out);
+    mesh_bvh_occluded_records(b, rec, n, occ);
+    unsigned char untouched[sizeof *out];
+    memset(untouched, 0xab, sizeof untouched);
+    assert_memory_equal(&out[n], untouched, sizeof untouched);
+    assert_int_equal(occ[n], 0xab);
+    for (size_t i = 0; i < n; i++) {
+        const float *r = rec + 8 * i;
+        const float o[3] = {r[0], r[1], r[2]}, d[3] = {r[4], r[5], r[6]};
+        mesh_hit sh;
+        bool hit = mesh_bvh_intersect(b, o, d, r[3], r[7], &sh);
+        mesh_hit_record want = {hit ? sh.t : INFINITY, hit ? sh.prim : 0xffffffffu};
+        if (memcmp(&out[i], &want, sizeof want)) {
+            fprintf(stderr, "record %zu of %zu: t=%a prim=%u, single t=%a prim=%u\n", i, n, out[i].t, out[i].prim,
+                    want.t, want.prim);
+            fail();
+        }
+        assert_int_equal(occ[i], mesh_bvh_occluded(b, o, d, r[3], r[7], NULL, NULL) ? 1 : 0);
+    }
+    free(out);
+    free(occ);
+}
+
+/* Lanes 0..k-1 of a packet as ray records. */
+static void records_of(const mesh_ray8 *R, unsigned k, float *rec)
+{
+    for (unsigned i = 0; i < k; i++) {
+        float *r = rec + 8 * i;
+        for (int a = 0; a < 3; a++) {
+            r[a] = R->org[a][i];
+            r[4 + a] = R->dir[a][i];
+        }
+        r[3] = R->tnear[i];
+        r[7] = R->tfar[i];
+    }
+}
+
 /* One packet under one mask, both queries, against the single-ray ones lane
- * by lane; outputs of inactive lanes must stay untouched. */
+ * by lane; outputs of inactive lanes must stay untouched. A mask of the
+ * first k lanes also goes through the records entry points as k records. */
 static void check_packet(const mesh_bvh *b, const mesh_ray8 *R, unsigned mask, tally *t)
 {
     mesh_hit ph[MESH_PACKET_SIZE];
     memset(ph, 0xab, sizeof ph);
     unsigned hm = mesh_bvh_intersect_packet(b, R, mask, ph);
     unsigned om = mesh_bvh_occluded_packet(b, R, mask);
+    if ((mask & (mask + 1)) == 0) {
+        float rec[8 * MESH_PACKET_SIZE];
+        unsigned k = (unsigned)__builtin_popcount(mask);
+        records_of(R, k, rec);
+        check_records(b, rec, k);
+    }
     assert_int_equal(hm & ~mask, 0);
     assert_int_equal(om & ~mask, 0);
     t->packets++;
@@ -129,6 +185,40 @@ static void test_random_rays_every_mask(void **state)
     }
     assert_true(t.hits > 5000 && t.occluded > 5000);
     assert_true(t.hits < t.lanes);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* Streams of every length 0..41 (whole packets and tails), of coherent
+ * packets, of rays mixing directions, and of unusable records. */
+static void test_record_streams(void **state)
+{
+    soup s = random_soup(2000, 23);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {9};
+    enum { N = 41 };
+    float rec[8 * N];
+    for (int trial = 0; trial < 12; trial++) {
+        double o0[3] = {rnd(&r) * 3 - 1, rnd(&r) * 3 - 1, rnd(&r) * 3 - 1}, tg[3] = {rnd(&r), rnd(&r), rnd(&r)};
+        for (int i = 0; i < N; i++) {
+            double spread = trial % 3 == 0 ? 0.01 : trial % 3 == 1 ? 0.3 : 2.0;
+            float *q = rec + 8 * i;
+            for (int a = 0; a < 3; a++) {
+                q[a] = (float)(o0[a] + spread * (rnd(&r) - 0.5));
+                q[4 + a] = (float)(tg[a] + spread * (rnd(&r) - 0.5) - q[a]);
+            }
+            q[3] = trial % 4 == 1 ? 0.1f : 0.0f;
+            q[7] = trial % 4 == 2 ? (float)(0.3 + rnd(&r)) : INFINITY;
+        }
+        if (trial == 11) { /* unusable records among good ones: NaN, empty interval, zero direction */
+            rec[8 * 3 + 0] = NAN;
+            rec[8 * 9 + 3] = 2.0f, rec[8 * 9 + 7] = 1.0f;
+            rec[8 * 17 + 4] = rec[8 * 17 + 5] = rec[8 * 17 + 6] = 0.0f;
+        }
+        for (size_t n = 0; n <= N; n++)
+            check_records(b, rec, n);
+        check_records(b, rec + 8 * 5, N - 5); /* packets that start mid-stream */
+    }
     mesh_bvh_free(b);
     soup_free(&s);
 }
@@ -442,6 +532,7 @@ int main(void)
 #define T(name, k) cmocka_unit_test_prestate(name, &k)
 #define ALL_TESTS(k)                                  \
     T(test_random_rays_every_mask, k),                \
+    T(test_record_streams, k),                        \
     T(test_rays_starting_inside_boxes, k),            \
     T(test_parallel_rays, k),                         \
     T(test_mixed_and_unusable_lanes, k),              \

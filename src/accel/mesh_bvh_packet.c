@@ -30,16 +30,7 @@ void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n)
         return;
     }
 #endif
-    memset(rays, 0, sizeof *rays);
-    for (unsigned i = 0; i < n && i < MESH_PACKET_SIZE; i++) {
-        const float *r = records + 8 * i;
-        for (int a = 0; a < 3; a++) {
-            rays->org[a][i] = r[a];
-            rays->dir[a][i] = r[4 + a];
-        }
-        rays->tnear[i] = r[3];
-        rays->tfar[i] = r[7];
-    }
+    mesh_ray8_load_lanes(rays, records, n);
 }
 
 unsigned mesh_bvh_intersect_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,

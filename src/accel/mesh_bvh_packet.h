@@ -6,6 +6,8 @@
 #ifndef PRISM_MESH_BVH_PACKET_H
 #define PRISM_MESH_BVH_PACKET_H
 
+#include <string.h>
+
 #include "mesh_bvh.h"
 
 #define MESH_PACKET_SIZE 8
@@ -23,6 +25,20 @@ typedef struct {
  * oz tnear dx dy dz tfar, the layout of prism_ray_record) into lanes 0..n-1;
  * the other lanes are zeroed. */
 void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n);
+/* The same, one lane at a time (inlined where a kernel loads a stream's tail). */
+static inline void mesh_ray8_load_lanes(mesh_ray8 *rays, const float *records, unsigned n)
+{
+    memset(rays, 0, sizeof *rays);
+    for (unsigned i = 0; i < n && i < MESH_PACKET_SIZE; i++) {
+        const float *r = records + 8 * i;
+        for (int a = 0; a < 3; a++) {
+            rays->org[a][i] = r[a];
+            rays->dir[a][i] = r[4 + a];
+        }
+        rays->tnear[i] = r[3];
+        rays->tfar[i] = r[7];
+    }
+}
 
 /* Closest hits of the active rays (bit i of active = ray i). Returns the mask
  * of rays that hit; hits[i] is written for those only. */

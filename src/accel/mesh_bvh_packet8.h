@@ -648,7 +648,7 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_load_next(const float *rec, size_t k, 
         pk8_load_records(rec, R);
         return (1u << MESH_PACKET_SIZE) - 1;
     }
-    mesh_ray8_load(R, rec, (unsigned)k);
+    mesh_ray8_load_lanes(R, rec, (unsigned)k);
     return (1u << k) - 1;
 }
 

@@ -5,6 +5,8 @@
 #define PRISM_COLOR_H
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 typedef struct {
     double r, g, b;
@@ -22,7 +24,14 @@ static inline rgb rgb_madd(rgb a, rgb b, rgb c) { return rgb_make(a.r + b.r * c.
  * libm call (glibc's fmax is maxsd after a NaN check). */
 static inline double fmax_inline(double a, double b) { return a > b || b != b ? a : b; }
 static inline double rgb_max(rgb a) { return fmax_inline(a.r, fmax_inline(a.g, a.b)); }
-static inline int rgb_is_black(rgb a) { return a.r == 0 && a.g == 0 && a.b == 0; }
+/* All three == 0 (either zero): without the sign bits, the bit patterns are
+ * zero; a NaN or any other value leaves a bit set. One test, no branches. */
+static inline int rgb_is_black(rgb a)
+{
+    uint64_t r, g, b;
+    memcpy(&r, &a.r, sizeof r), memcpy(&g, &a.g, sizeof g), memcpy(&b, &a.b, sizeof b);
+    return ((r | g | b) << 1) == 0;
+}
 static inline double rgb_luminance(rgb a) { return 0.2126 * a.r + 0.7152 * a.g + 0.0722 * a.b; }
 
 #endif

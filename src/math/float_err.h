@@ -72,6 +72,9 @@ static inline offset_frame offset_frame_make(vec3 p, vec3 p_err, vec3 n)
     return f;
 }
 
+#if defined(__GNUC__)
+__attribute__((always_inline)) /* a call passes n and w through memory: more than the work */
+#endif
 static inline vec3 offset_frame_origin(const offset_frame *f, vec3 n, vec3 w)
 {
     vec3 offset, neg = v3_neg(f->n);

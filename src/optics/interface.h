@@ -47,10 +47,15 @@ typedef struct {
 static inline void interface_scatter(const surface_optics *o, vec3 dir, vec3 N, double eta_i, double eta_t,
                                      interface_event *ev)
 {
-    double cos_i = fmin(1, fabs(v3_dot(dir, N)));
+    double c = fabs(v3_dot(dir, N)), cos_i = c < 1 ? c : 1; /* fmin(1, c), NaN giving 1, without the call */
     ev->refracted = v3(0, 0, 0);
     ev->tir = o->transmissive && !refract_dir(dir, N, eta_i, eta_t, &ev->refracted);
     ev->reflected = reflect_dir(dir, N);
+    if (o->fresnel == FRESNEL_NONE && !ev->tir) { /* whitted_split's constant weights, without the call */
+        ev->w_reflect = o->kr;
+        ev->w_transmit = o->transmissive ? o->kt : rgb_gray(0);
+        return;
+    }
     whitted_split(o, cos_i, eta_i, eta_t, ev->tir, &ev->w_reflect, &ev->w_transmit);
 }
 

@@ -4,6 +4,7 @@
 #ifndef PRISM_OPTICS_REFLECT_REFRACT_H
 #define PRISM_OPTICS_REFLECT_REFRACT_H
 
+#include <math.h>
 #include <stdbool.h>
 
 #include "math/vec3.h"
@@ -23,7 +24,29 @@ static inline vec3 reflect_dir(vec3 d, vec3 n)
  * untouched, on total internal reflection (sin_t > 1); at exactly the critical angle the
  * result is the grazing (tangent) direction. On success *t_out is unit length, lies in the
  * plane of d and n, and points into the eta_t side. eta_i, eta_t > 0. */
-bool refract_dir(vec3 d, vec3 n, double eta_i, double eta_t, vec3 *t_out);
+static inline bool refract_dir(vec3 d, vec3 n, double eta_i, double eta_t, vec3 *t_out)
+{
+    double cos_i = -v3_dot(d, n);
+    if (cos_i < 0) { /* n was on the transmitted side: use the incident-side normal */
+        n = v3_neg(n);
+        cos_i = -cos_i;
+    }
+    if (cos_i > 1) /* |d.n| may exceed 1 by rounding; keep sin^2 >= 0 */
+        cos_i = 1;
+    double eta = eta_i / eta_t;
+    /* Snell: sin_t = eta sin_i, so sin_t^2 = eta^2 (1 - cos_i^2). */
+    double sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if (sin2_t > 1.0)
+        return false;
+    double cos_t = sqrt(1.0 - sin2_t);
+    /* Tangential part of t is eta times that of d (d + cos_i n); its normal part is
+     * -cos_t n. Sum: eta d + (eta cos_i - cos_t) n, unit when d and n are. */
+    vec3 t = v3_madd(v3_scale(d, eta), n, eta * cos_i - cos_t);
+    /* Renormalise: d and n are unit only to rounding, and callers chain many refractions. */
+    *t_out = v3_normalize(t);
+    return true;
+}
+
 
 /* Critical angle in radians, asin(eta_t / eta_i), for light going from eta_i into eta_t.
  * Total internal reflection exists only when eta_i > eta_t; otherwise returns NAN (test

@@ -7,12 +7,6 @@
 #include "../scene/scene_accel.h"
 #include "light_sample.h"
 
-static double course_attenuation(const light *l, double dist)
-{
-    double denom = l->atten_const + l->atten_linear * dist + l->atten_quad * dist * dist;
-    return denom > 1 ? 1 / denom : 1;
-}
-
 double light_spot_profile(const light *l, double cos_angle)
 {
     if (cos_angle >= l->cos_inner)
@@ -33,18 +27,14 @@ static bool in_aperture(const light *l, vec3 lateral)
     return fabs(v3_dot(lateral, l->slit_u)) <= 0.5 * l->slit_w && fabs(v3_dot(lateral, slit_v(l))) <= 0.5 * l->slit_h;
 }
 
-bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale)
+bool light_incident_any(const light *l, vec3 p, vec3 *to_light, double *scale)
 {
     switch (l->kind) {
     case LIGHT_POINT:
     case LIGHT_AREA: /* its centre; shading takes its samples (light_sample.h) */
     case LIGHT_SPOT: {
-        vec3 to = v3_sub(l->position, p);
-        double dist = v3_length(to);
-        if (!(dist > 0))
+        if (!light_incident_from(l, p, to_light, scale))
             return false;
-        *to_light = v3_scale(to, 1 / dist);
-        *scale = course_attenuation(l, dist);
         if (l->kind == LIGHT_SPOT)
             *scale *= light_spot_profile(l, -v3_dot(*to_light, l->direction));
         return *scale > 0;
@@ -66,17 +56,6 @@ bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale)
     return false;
 }
 
-double light_shadow_distance(const light *l, vec3 org, vec3 to_light)
-{
-    (void)to_light;
-    switch (l->kind) {
-    case LIGHT_POINT:
-    case LIGHT_AREA:
-    case LIGHT_SPOT: return v3_length(v3_sub(l->position, org));
-    case LIGHT_BEAM: return fmax(0, v3_dot(v3_sub(org, l->position), l->direction));
-    default: return INFINITY;
-    }
-}
 
 light_bounds light_bounds_of(const scene *s)
 {
@@ -179,7 +158,7 @@ double light_photon_attenuation(const light *l, double dist)
 {
     if (l->kind != LIGHT_POINT && l->kind != LIGHT_SPOT && l->kind != LIGHT_AREA)
         return 1;
-    return course_attenuation(l, dist) * dist * dist;
+    return light_course_attenuation(l, dist) * dist * dist;
 }
 
 /* A cone of directions from an origin towards one target sphere. */

@@ -6,6 +6,7 @@
 #ifndef PRISM_LIGHTS_H
 #define PRISM_LIGHTS_H
 
+#include <math.h>
 #include <stdbool.h>
 
 #include "../math/ray.h"
@@ -15,12 +16,50 @@
  * *scale is the course's distance attenuation f (point, spot) times the
  * spot's cone profile; a beam gives 1 inside its aperture's prism of light.
  * Returns false where l sends nothing to p. */
-bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale);
+bool light_incident_any(const light *l, vec3 p, vec3 *to_light, double *scale);
+
+/* The course's distance attenuation: 1 / (a + b d + c d^2) where that is below 1, else 1. */
+static inline double light_course_attenuation(const light *l, double dist)
+{
+    double denom = l->atten_const + l->atten_linear * dist + l->atten_quad * dist * dist;
+    return denom > 1 ? 1 / denom : 1;
+}
+
+/* The direction to a light with a position and its attenuation at p (the
+ * point light's whole answer; the spot's before its cone). */
+static inline bool light_incident_from(const light *l, vec3 p, vec3 *to_light, double *scale)
+{
+    vec3 to = v3_sub(l->position, p);
+    double dist = v3_length(to);
+    if (!(dist > 0))
+        return false;
+    *to_light = v3_scale(to, 1 / dist);
+    *scale = light_course_attenuation(l, dist);
+    return true;
+}
+
+/* light_incident_any, with the point light (the common case) inline. */
+static inline bool light_incident(const light *l, vec3 p, vec3 *to_light, double *scale)
+{
+    if (l->kind != LIGHT_POINT)
+        return light_incident_any(l, p, to_light, scale);
+    return light_incident_from(l, p, to_light, scale) && *scale > 0;
+}
 
 /* Length of the shadow ray from org towards the light along to_light:
  * the distance to a point or spot light, to a beam's aperture plane, or
  * infinity for a directional light. */
-double light_shadow_distance(const light *l, vec3 org, vec3 to_light);
+static inline double light_shadow_distance(const light *l, vec3 org, vec3 to_light)
+{
+    (void)to_light;
+    switch (l->kind) {
+    case LIGHT_POINT:
+    case LIGHT_AREA:
+    case LIGHT_SPOT: return v3_length(v3_sub(l->position, org));
+    case LIGHT_BEAM: return fmax(0, v3_dot(v3_sub(org, l->position), l->direction));
+    default: return INFINITY;
+    }
+}
 
 /* The spot's profile at cos_angle off its axis: 1 inside the inner cone, 0
  * outside the outer, smoothstep in cos between. */

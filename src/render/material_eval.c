@@ -21,12 +21,9 @@ static void blend(material *out, const material *a, const material *b, const mat
  * the AND of all of them has its sign bit clear. */
 static bool has_maps(const material *m)
 {
-    int all = -1;
-    for (int i = 0; i < MAT_N_COLORS; i++)
-        all &= m->color_map[i];
-    for (int i = 0; i < MAT_N_SCALARS; i++)
-        all &= m->scalar_map[i];
-    return all >= 0;
+    const int *c = m->color_map, *x = m->scalar_map;
+    _Static_assert(MAT_N_COLORS == 6 && MAT_N_SCALARS == 2, "has_maps reads every map");
+    return (c[0] & c[1] & c[2] & c[3] & c[4] & c[5] & x[0] & x[1]) >= 0;
 }
 
 void surface_material(const scene *s, const surface_hit *hit, material *out)

@@ -114,13 +114,18 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
 
 /* Radiance L arriving from r(t) (t = INFINITY for an escape) as seen from
  * r's origin through the scene's rain; paths inside an object see none. */
-static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+static rgb through_rain_slow(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
 {
-    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
-        return L;
     rgb seen = medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats);
     RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen, ps->lambda, w->lambda_jitter));
     return seen;
+}
+
+static inline rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+{
+    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
+        return L;
+    return through_rain_slow(w, r, ps, t, L);
 }
 
 /* ---- local shading ------------------------------------------------------- */
@@ -157,8 +162,16 @@ static double phong_lobe(double rv, double n, bool specular)
     return pow(rv > 0 ? rv : 0, n);
 }
 
-static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
-                         const offset_frame *of, vec3 V, double lambda)
+#if defined(__GNUC__)
+#define SPECIALISED static inline __attribute__((always_inline))
+#else
+#define SPECIALISED static inline
+#endif
+
+/* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
+ * folds away) and for a wavelength. */
+SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si, const surface_side *side,
+                                 const offset_frame *of, vec3 V, double lambda)
 {
     const scene *s = w->s;
     const surface_hit *h = &si->hit;
@@ -216,6 +229,12 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
         }
     }
     return L;
+}
+
+static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
+                         const offset_frame *of, vec3 V, double lambda)
+{
+    return lambda > 0 ? local_shading_at(w, si, side, of, V, lambda) : local_shading_at(w, si, side, of, V, 0);
 }
 
 /* ---- mirror and refracted rays ------------------------------------------- */
@@ -315,8 +334,12 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
         else
             L = rgb_add(L, scatter(w, r, &si, m, &side, &of, ps, L));
     }
-    rgb absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
-    L = through_rain(w, r, ps, si.hit.t, rgb_mul(L, absorption));
+    rgb absorption = rgb_gray(1);
+    if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
+        absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
+        L = rgb_mul(L, absorption);
+    }
+    L = through_rain(w, r, ps, si.hit.t, L);
     RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
     return L;
 }

@@ -205,9 +205,40 @@ static void test_photons_carry_each_lights_power(void **state)
     assert_float_equal(light_power(&ls[2], &bounds), 1.0, 1e-12);
 }
 
+/* The point light, inline in lights.h: the unit direction to it and the
+ * course's attenuation, against the formula; nothing at its own position. */
+static void test_point_light_direction_and_attenuation(void **state)
+{
+    (void)state;
+    const double atten[3][3] = {{1, 0, 0}, {0.25, 0.5, 0.125}, {0, 0, 1}};
+    for (int a = 0; a < 3; a++) {
+        light l;
+        memset(&l, 0, sizeof l);
+        l.kind = LIGHT_POINT;
+        l.position = v3(1, 2, -3);
+        l.atten_const = atten[a][0], l.atten_linear = atten[a][1], l.atten_quad = atten[a][2];
+        for (int i = 0; i < 2000; i++) {
+            vec3 p = v3(sample_1d(i, 0, 0) * 20 - 10, sample_1d(i, 0, 1) * 20 - 10, sample_1d(i, 0, 2) * 20 - 10);
+            vec3 to;
+            double f;
+            assert_true(light_incident(&l, p, &to, &f));
+            double d = v3_length(v3_sub(l.position, p));
+            double denom = l.atten_const + l.atten_linear * d + l.atten_quad * d * d;
+            assert_float_equal(f, denom > 1 ? 1 / denom : 1, 1e-15);
+            assert_float_equal(v3_dot(to, v3_scale(v3_sub(l.position, p), 1 / d)), 1, 1e-12);
+            assert_float_equal(v3_length(to), 1, 1e-12);
+            assert_float_equal(light_shadow_distance(&l, p, to), d, 1e-12 * d);
+        }
+        vec3 to;
+        double f;
+        assert_false(light_incident(&l, l.position, &to, &f));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_point_light_direction_and_attenuation),
         cmocka_unit_test(test_spot_and_beam_fields_parse),
         cmocka_unit_test(test_bad_aimed_lights_fail_at_their_position),
         cmocka_unit_test(test_spot_lights_its_cone_with_a_soft_edge),

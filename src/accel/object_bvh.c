@@ -421,3 +421,11 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
     }
     return k;
 }
+
+size_t object_bvh_flat_boxes(const object_bvh *bvh, const double **columns, size_t *stride, const uint32_t **leaves)
+{
+    *columns = bvh->flat;
+    *stride = bvh->n_flat;
+    *leaves = bvh->ids;
+    return bvh->flat ? bvh->n_ids : 0;
+}

@@ -55,4 +55,9 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry);
 
+/* Flat hierarchies only: the objects' boxes as flat_slabs tests them, for
+ * packets of rays (object_bvh_lanes.h): lane i (0 .. returned count - 1) is
+ * leaf leaves[i], its box lo x, y, z, hi x, y, z at columns[c * stride + i]. */
+size_t object_bvh_flat_boxes(const object_bvh *bvh, const double **columns, size_t *stride, const uint32_t **leaves);
+
 #endif

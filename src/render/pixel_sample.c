@@ -54,8 +54,9 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     return w;
 }
 
-rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
-                          int px, int py, int k)
+static inline __attribute__((always_inline)) ray setup(const whitted *base, const camera *cam,
+                                                        const prism_render_options *opt, int strata, int px, int py,
+                                                        int k, whitted *integ)
 {
     const int W = opt->width, H = opt->height, n = strata;
     uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
@@ -75,9 +76,23 @@ rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_re
     ray r = camera_ray(cam, x, y);
     /* Each sample jitters its own wavelength bundle: a copy of the
      * integrator settings carries it (no shared mutable state). */
-    whitted integ = *base;
-    integ.lambda_jitter = sample_1d(pixel_id, (uint32_t)k, 2);
-    integ.light.pixel = pixel_id;
-    integ.light.sample = (uint32_t)k;
+    *integ = *base;
+    integ->lambda_jitter = sample_1d(pixel_id, (uint32_t)k, 2);
+    integ->light.pixel = pixel_id;
+    integ->light.sample = (uint32_t)k;
+    return r;
+}
+
+ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int px,
+                       int py, int k, whitted *integ)
+{
+    return setup(base, cam, opt, strata, px, py, k, integ);
+}
+
+rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                          int px, int py, int k)
+{
+    whitted integ;
+    ray r = setup(base, cam, opt, strata, px, py, k, &integ);
     return opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
 }

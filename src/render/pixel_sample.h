@@ -17,6 +17,10 @@ prism_status render_options_check(const scene *s, const prism_render_options *op
 int pixel_strata(const prism_render_options *opt);
 /* The integrator settings of a frame (no recorder). */
 whitted render_integrator(const scene *s, const prism_render_options *opt);
+/* Sample k's eye ray, and in *integ base's settings for it (its
+ * wavelength jitter and light strata). */
+ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int px,
+                       int py, int k, whitted *integ);
 /* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k);

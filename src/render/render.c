@@ -9,9 +9,12 @@
 #include <string.h>
 
 #include "../base/parallel.h"
+#include "../math/float_err.h"
 #include "../scene/scene.h"
 #include "camera.h"
+#include "lights.h"
 #include "pixel_sample.h"
+#include "scene_trace_packet.h"
 #include "sppm.h"
 #include "whitted.h"
 
@@ -41,17 +44,18 @@ typedef struct {
     int x0, y0, x1, y1;       /* region */
     int tiles_x, n_tiles;
     int strata;               /* samples per pixel = strata^2 */
+    bool packets;             /* eye rays of 8 pixels at a time (render_row_packets) */
+    packet_scene packet;
+    int shadow_light;         /* the light whose shadow rays the packets trace ahead, -1: none */
     atomic_int cancelled;
     pthread_mutex_t progress_lock;
     int tiles_done;
 } frame;
 
-static void render_pixel(frame *f, int px, int py)
+/* The pixel's value from the sum of its samples. */
+static inline void store_pixel(frame *f, int px, int py, rgb sum)
 {
-    rgb sum = rgb_gray(0);
     int n = f->strata;
-    for (int k = 0; k < n * n; k++)
-        sum = rgb_add(sum, pixel_sample_radiance(&f->integ, &f->cam, f->opt, n, px, py, k));
     sum = rgb_scale(sum, 1.0 / (n * n));
     /* The film stores floats: NaN is black, anything larger is the largest float. */
     double c[3] = {sum.r, sum.g, sum.b};
@@ -60,6 +64,93 @@ static void render_pixel(frame *f, int px, int py)
     sum = rgb_make(c[0], c[1], c[2]);
     float *dst = f->img->pixels + 3 * ((size_t)(py - f->y0) * f->img->width + (px - f->x0));
     dst[0] = (float)sum.r, dst[1] = (float)sum.g, dst[2] = (float)sum.b;
+}
+
+static void render_pixel(frame *f, int px, int py)
+{
+    rgb sum = rgb_gray(0);
+    int n = f->strata;
+    for (int k = 0; k < n * n; k++)
+        sum = rgb_add(sum, pixel_sample_radiance(&f->integ, &f->cam, f->opt, n, px, py, k));
+    store_pixel(f, px, py, sum);
+}
+
+/* The shadow rays local shading will ask for first at the eye rays' hits
+ * (whitted.c: towards f->shadow_light, from the side the light is on), as
+ * one packet. A guess made here that shading does not follow costs only
+ * the ray: shading takes an answer only for the very ray it traces. */
+static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
+                                const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
+                                shadow_ahead ahead[SCENE_PACKET_SIZE])
+{
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        ahead[i].valid = false;
+    if (f->shadow_light < 0)
+        return;
+    const light *li = &f->s->lights[f->shadow_light];
+    ray sr[SCENE_PACKET_SIZE];
+    double t_max[SCENE_PACKET_SIZE];
+    int start[SCENE_PACKET_SIZE];
+    bool inside[SCENE_PACKET_SIZE];
+    unsigned want = 0;
+    for (unsigned m = found; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const surface_hit *h = &si[i].hit;
+        const material *mat = &si[i].material;
+        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
+            mat->color_map[MAT_KS] < 0)
+            continue; /* no direct light is reflected */
+        vec3 Ldir;
+        double f_dist;
+        if (!light_incident(li, h->p, &Ldir, &f_dist))
+            continue;
+        vec3 n_eye = v3_dot(h->ng, r[i].dir) < 0 ? h->ng : v3_neg(h->ng);
+        if (!material_is_transmissive(mat) && v3_dot(n_eye, Ldir) <= 0)
+            continue; /* lit from behind: an opaque surface's back */
+        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
+        sr[i] = ray_make(org, Ldir);
+        t_max[i] = light_shadow_distance(li, org, Ldir);
+        start[i] = (int)h->object;
+        inside[i] = v3_dot(Ldir, h->ng) < 0 && !h->flat;
+        want |= 1u << i;
+    }
+    if (!want)
+        return;
+    rgb answer[SCENE_PACKET_SIZE];
+    scene_shadow_packet(&f->packet, f->s, sr, t_max, start, inside, want, answer);
+    for (unsigned m = want; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        ahead[i] = (shadow_ahead){sr[i], t_max[i], start[i], inside[i], true, answer[i]};
+    }
+}
+
+/* Pixels x0 .. x1-1 (at most 8) of row y: sample k of every pixel as one
+ * packet of eye rays, and their first shadow rays as another; then each
+ * sample is shaded from its hit. The same sums in the same order as
+ * render_pixel, so the same bytes. */
+static void render_row_packets(frame *f, int x0, int x1, int y)
+{
+    rgb sum[SCENE_PACKET_SIZE];
+    int lanes = x1 - x0, n = f->strata;
+    unsigned active = (1u << lanes) - 1;
+    for (int i = 0; i < lanes; i++)
+        sum[i] = rgb_gray(0);
+    for (int k = 0; k < n * n; k++) {
+        whitted integ[SCENE_PACKET_SIZE];
+        ray r[SCENE_PACKET_SIZE];
+        for (int i = 0; i < lanes; i++)
+            r[i] = pixel_sample_setup(&f->integ, &f->cam, f->opt, n, x0 + i, y, k, &integ[i]);
+        surface_interaction si[SCENE_PACKET_SIZE];
+        unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
+        shadow_ahead ahead[SCENE_PACKET_SIZE];
+        trace_shadows_ahead(f, r, si, found, ahead);
+        for (int i = 0; i < lanes; i++) {
+            integ[i].shadows_ahead = &ahead[i];
+            sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
+        }
+    }
+    for (int i = 0; i < lanes; i++)
+        store_pixel(f, x0 + i, y, sum[i]);
 }
 
 static void render_tile(void *ctx, size_t tile, int worker)
@@ -75,9 +166,15 @@ static void render_tile(void *ctx, size_t tile, int worker)
     int t = (int)tile;
     int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
     int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
-    for (int y = ty; y < ey; y++)
+    for (int y = ty; y < ey; y++) {
+        if (f->packets) {
+            for (int x = tx; x < ex; x += SCENE_PACKET_SIZE)
+                render_row_packets(f, x, x + SCENE_PACKET_SIZE < ex ? x + SCENE_PACKET_SIZE : ex, y);
+            continue;
+        }
         for (int x = tx; x < ex; x++)
             render_pixel(f, x, y);
+    }
     pthread_mutex_lock(&f->progress_lock);
     f->tiles_done++;
     if (f->opt->progress && !f->opt->caustics) /* with caustics, progress counts passes (sppm.c) */
@@ -109,6 +206,15 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
     f.strata = pixel_strata(opt);
+    /* Spectral paths trace their eye ray per wavelength (whitted.c). */
+    packet_scene_make(s, &f.packet);
+    f.packets = false && f.packet.flat && !opt->spectral; /* not yet: they cost more than they save (the commit) */
+    f.shadow_light = -1;
+    for (size_t i = 0; i < s->n_lights && !opt->caustics; i++)
+        if (s->lights[i].kind != LIGHT_AREA) {
+            f.shadow_light = (int)i;
+            break;
+        }
     f.img = prism_image_create(x1 - x0, y1 - y0);
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,

@@ -11,22 +11,16 @@
 #include "../math/float_err.h"
 #include "../scene/scene_accel.h"
 #include "course_model.h"
+#include "scene_trace_private.h"
 
 /* ---- one object ---------------------------------------------------------- */
-
-typedef struct {
-    shape_hit sh;  /* analytic shapes */
-    mesh_hit mh;   /* meshes */
-} object_hit;
 
 static void to_float3(vec3 v, float out[3])
 {
     out[0] = (float)v.x, out[1] = (float)v.y, out[2] = (float)v.z;
 }
 
-/* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
- * and returns its t, else returns INFINITY. */
-static double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh,
+double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh,
                                bool course_ties)
 {
     ray r = xf_ray_to_object(&o->xf, wr);
@@ -137,6 +131,9 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
     h->flat = h->open = false;
 }
 
+static inline __attribute__((always_inline)) void finish_closest(const scene *s, uint32_t id, const object_hit *best,
+                                                                  double t, surface_hit *hit);
+
 static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_ties, surface_hit *hit,
                         trace_stats *stats)
 {
@@ -200,14 +197,21 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
     }
     if (!c.found)
         return false;
-    const object *o = &s->objects[c.best_object];
-    hit->object = c.best_object;
-    hit->t = t_max;
+    finish_closest(s, c.best_object, &c.best, t_max, hit);
+    return true;
+}
+
+static inline __attribute__((always_inline)) void finish_closest(const scene *s, uint32_t id, const object_hit *best,
+                                                                  double t, surface_hit *hit)
+{
+    const object *o = &s->objects[id];
+    hit->object = id;
+    hit->t = t;
     if (o->kind == OBJ_MESH) {
-        finish_mesh_hit(s, o, &c.best.mh, hit);
-        return true;
+        finish_mesh_hit(s, o, &best->mh, hit);
+        return;
     }
-    const shape_hit *sh = &c.best.sh;
+    const shape_hit *sh = &best->sh;
     hit->p = xf_point(&o->xf, sh->p);
     hit->p_err = affine_point_error(&o->xf.fwd, sh->p, sh->p_err);
     hit->ng = v3_normalize(xf_normal(&o->xf, sh->n));
@@ -224,7 +228,11 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
     hit->flat = o->kind == OBJ_SQUARE || o->kind == OBJ_PLANE || o->kind == OBJ_DISK;
     hit->open = hit->flat || ((o->kind == OBJ_CYLINDER || o->kind == OBJ_CONE) && !o->capped) ||
                 (o->kind == OBJ_QUADRIC && !quadric_is_closed(o->quadric));
-    return true;
+}
+
+void closest_finish(const scene *s, uint32_t id, const object_hit *best, double t, surface_hit *hit)
+{
+    finish_closest(s, id, best, t, hit);
 }
 
 /* Back faces passed before a hit is accepted anyway (a bound for
@@ -236,12 +244,11 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     return closest_hit(s, r, t_max, false, hit, stats);
 }
 
-bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
-                 trace_stats *stats)
+static inline __attribute__((always_inline)) bool finish_trace(const scene *s, const ray *r, ray_kind kind,
+                                                                bool course_ties, surface_interaction *si,
+                                                                trace_stats *stats)
 {
     surface_hit *h = &si->hit;
-    if (!closest_hit(s, r, INFINITY, course_ties, h, stats))
-        return false;
     if (s->materials[s->objects[h->object].material].model == SHADING_COURSE && !course_sees(s, h, r->dir, kind)) {
         /* Continue past the hidden face; t_skip is the part of the ray
          * (units of |dir|) spent passing such faces. */
@@ -263,6 +270,20 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, 
     si->medium_inside = (int)h->object;
     si->medium_outside = -1;
     return true;
+}
+
+bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
+                 trace_stats *stats)
+{
+    if (!closest_hit(s, r, INFINITY, course_ties, &si->hit, stats))
+        return false;
+    return finish_trace(s, r, kind, course_ties, si, stats);
+}
+
+bool scene_trace_finish(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
+                        trace_stats *stats)
+{
+    return finish_trace(s, r, kind, course_ties, si, stats);
 }
 
 /* ---- shadows ------------------------------------------------------------- */
@@ -484,8 +505,33 @@ static bool visit_shadow_leaf(void *vctx, uint32_t leaf, const ray *r, double t_
     return visit_shadow(vctx, c->s->accel_ids[leaf], r, t_max);
 }
 
+static inline __attribute__((always_inline)) rgb shadow_answer(const shadow_ctx *c);
+static inline __attribute__((always_inline)) rgb walk_shadow(const scene *s, const ray *r, double t_max,
+                                                              int start_object, bool start_inside,
+                                                              const uint32_t *leaves, size_t k, uint32_t known_miss,
+                                                              trace_stats *stats);
+
 rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                  trace_stats *stats)
+{
+    const scene_accel *a = s->accel;
+    if (object_bvh_is_flat(a->bvh)) {
+        uint32_t ids[OBJECT_BVH_FLAT_MAX];
+        double entry[OBJECT_BVH_FLAT_MAX];
+        size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
+        return walk_shadow(s, r, t_max, start_object, start_inside, ids, k, 0, stats);
+    }
+    return walk_shadow(s, r, t_max, start_object, start_inside, NULL, 0, 0, stats);
+}
+
+/* The walk of scene_shadow: the unbounded objects, then the k candidate
+ * leaves of a flat hierarchy (less those in known_miss) or, with leaves
+ * NULL, the tree's walk. */
+
+static inline __attribute__((always_inline)) rgb walk_shadow(const scene *s, const ray *r, double t_max,
+                                                              int start_object, bool start_inside,
+                                                              const uint32_t *leaves, size_t k, uint32_t known_miss,
+                                                              trace_stats *stats)
 {
     const scene_accel *a = s->accel;
     shadow_ctx c = {s, t_max, v3_length(r->dir), rgb_gray(1), rgb_gray(0), NULL, start_object, start_inside,
@@ -495,19 +541,31 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
     for (size_t i = 0; i < a->n_unbounded; i++)
         if (visit_shadow(&c, a->unbounded[i], r, t_max))
             return rgb_gray(0);
-    if (object_bvh_is_flat(a->bvh)) {
-        uint32_t ids[OBJECT_BVH_FLAT_MAX];
-        double entry[OBJECT_BVH_FLAT_MAX];
-        size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
-        for (size_t i = 0; i < k; i++)
-            if (visit_shadow_leaf(&c, ids[i], r, t_max))
-                return rgb_gray(0);
-    } else if (object_bvh_occluded(a->bvh, r, t_max, visit_shadow_leaf, &c)) {
-        return rgb_gray(0);
-    }
-    rgb lt = c.log_trans;
+    if (!leaves)
+        return object_bvh_occluded(a->bvh, r, t_max, visit_shadow_leaf, &c) ? rgb_gray(0) : shadow_answer(&c);
+    for (size_t i = 0; i < k; i++)
+        if (!(known_miss >> i & 1) && visit_shadow_leaf(&c, leaves[i], r, t_max))
+            return rgb_gray(0);
+    return shadow_answer(&c);
+}
+
+rgb shadow_walk(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
+                const uint32_t *leaves, size_t k, uint32_t known_miss, trace_stats *stats)
+{
+    return walk_shadow(s, r, t_max, start_object, start_inside, leaves, k, known_miss, stats);
+}
+
+static inline __attribute__((always_inline)) rgb shadow_answer(const shadow_ctx *c)
+{
+    rgb lt = c->log_trans;
     if (lt.r == 0 && lt.g == 0 && lt.b == 0)
-        return c.trans; /* no kt^distance mesh was crossed: exp(0) = 1 */
+        return c->trans; /* no kt^distance mesh was crossed: exp(0) = 1 */
     /* Clamp at 0: rounding in the entry/exit sums must not amplify light. */
-    return rgb_mul(c.trans, rgb_make(exp(fmin(0, lt.r)), exp(fmin(0, lt.g)), exp(fmin(0, lt.b))));
+    return rgb_mul(c->trans, rgb_make(exp(fmin(0, lt.r)), exp(fmin(0, lt.g)), exp(fmin(0, lt.b))));
+}
+
+bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object, bool start_inside)
+{
+    return ahead->valid && !memcmp(&ahead->r, r, sizeof *r) && !memcmp(&ahead->t_max, &t_max, sizeof t_max) &&
+           ahead->start_object == start_object && ahead->start_inside == start_inside;
 }

@@ -65,6 +65,33 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, 
 rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                  trace_stats *stats);
 
+/* A shadow ray traced ahead of shading (the eye packets', render/eye_packet.h):
+ * the arguments of scene_shadow and its answer. */
+typedef struct shadow_ahead {
+    ray r;
+    double t_max;
+    int start_object;
+    bool start_inside;
+    bool valid;
+    rgb answer;
+} shadow_ahead;
+
+/* Whether ahead holds these very arguments (bit for bit). */
+bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object, bool start_inside);
+
+/* scene_shadow(s, r, ...), or ahead's answer when it is for these
+ * arguments. ahead may be NULL. */
+static inline rgb scene_shadow_ahead(const shadow_ahead *ahead, const scene *s, const ray *r, double t_max,
+                                     int start_object, bool start_inside, trace_stats *stats)
+{
+    if (ahead && shadow_ahead_matches(ahead, r, t_max, start_object, start_inside)) {
+        if (stats)
+            stats->shadow_rays++;
+        return ahead->answer;
+    }
+    return scene_shadow(s, r, t_max, start_object, start_inside, stats);
+}
+
 /* The material at a hit, with textures and per-vertex materials resolved. */
 void surface_material(const scene *s, const surface_hit *hit, material *out);
 

@@ -197,7 +197,8 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             ray sr = ray_make(org, Ldir);
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
             rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
-                                : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+                                : scene_shadow_ahead(w->shadows_ahead, s, &sr, t_max, (int)h->object, inside,
+                                                     w->stats);
             if (s->n_media)
                 S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {
@@ -290,11 +291,20 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 /* ---- the recursion ------------------------------------------------------- */
 
+/* The eye ray's surface, found by the caller (whitted_radiance_hit). */
+static bool whitted_eye_given(const whitted *w, surface_interaction *si)
+{
+    if (w->eye_hit)
+        *si = *w->eye_hit;
+    return w->eye_hit != NULL;
+}
+
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
 {
     RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
     surface_interaction si;
-    bool found = scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
+    bool found = ps->depth == 0 && w->eye_given ? whitted_eye_given(w, &si)
+                                                : scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
     if (hit)
         *hit = found;
     if (!found) {
@@ -324,6 +334,14 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
 {
     path_state ps = {depth, weight, medium, 0, RAY_CAMERA};
     return trace(w, r, &ps, NULL);
+}
+
+rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interaction *si)
+{
+    whitted given = *w;
+    given.eye_given = true;
+    given.eye_hit = si;
+    return whitted_radiance(&given, r, 0, rgb_gray(1), -1);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)

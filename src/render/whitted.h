@@ -22,6 +22,12 @@ typedef struct {
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
     light_sampling light;/* which pixel sample this is, for the area lights' strata */
     bool course_ties;    /* --compat: triangles decided as the course renderer does (scene_trace) */
+    /* Found ahead by the renderer's eye packets (render/eye_packet.h): the
+     * eye ray's surface (whitted_radiance_hit) and shadow rays' answers
+     * (scene_trace.h); false / NULL otherwise. */
+    bool eye_given;
+    const surface_interaction *eye_hit;
+    const shadow_ahead *shadows_ahead;
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0
@@ -30,6 +36,11 @@ typedef struct {
  * it meets a dispersive interface, where it continues as a bundle of
  * wavelengths whose radiance is turned back into RGB (optics/spectrum.h). */
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium);
+
+/* whitted_radiance(w, r, 0, (1,1,1), -1) for an eye ray whose surface the
+ * caller has found already: si is what scene_trace(s, r, RAY_CAMERA,
+ * w->course_ties, ...) gives for r, NULL when it finds none. */
+rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interaction *si);
 
 /* The same path traced spectrally from the start: a bundle of wavelengths
  * at the eye (`--spectral`). */

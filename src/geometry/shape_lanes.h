@@ -1,0 +1,150 @@
+/* shape_lanes.h - the unit shapes' hit tests for several rays at once, one
+ * ray a SIMD lane (double precision), for the renderer's packets. Each is
+ * the single-ray test of sphere.c / square.c / plane.c with the same
+ * operations in the same order, so a lane's t is that test's t bit for bit;
+ * only t is computed (the caller finishes the winning hit with the single
+ * test). A miss is INFINITY; t_max is not applied (hits are in (0, inf)).
+ *
+ * Include with LANES_AVX2 defined for 4 lanes of AVX2 (its functions carry
+ * the target attribute, chosen at run time by the caller), without it for 2
+ * lanes of SSE2. */
+#ifndef PRISM_SHAPE_LANES_H
+#define PRISM_SHAPE_LANES_H
+
+#include <math.h>
+
+#ifdef LANES_AVX2
+#include <immintrin.h>
+#define LANES_W 4
+#define LANES_FN static inline __attribute__((always_inline, target("avx2")))
+typedef __m256d vd;
+#define vd_set1 _mm256_set1_pd
+#define vd_zero _mm256_setzero_pd
+#define vd_load _mm256_load_pd
+#define vd_store _mm256_store_pd
+#define vd_add _mm256_add_pd
+#define vd_sub _mm256_sub_pd
+#define vd_mul _mm256_mul_pd
+#define vd_div _mm256_div_pd
+#define vd_sqrt _mm256_sqrt_pd
+#define vd_max _mm256_max_pd
+#define vd_min _mm256_min_pd
+#define vd_and _mm256_and_pd
+#define vd_or _mm256_or_pd
+#define vd_andnot _mm256_andnot_pd /* ~a & b */
+#define vd_xor _mm256_xor_pd
+#define vd_lt(a, b) _mm256_cmp_pd(a, b, _CMP_LT_OQ)
+#define vd_le(a, b) _mm256_cmp_pd(a, b, _CMP_LE_OQ)
+#define vd_gt(a, b) _mm256_cmp_pd(a, b, _CMP_GT_OQ)
+#define vd_ge(a, b) _mm256_cmp_pd(a, b, _CMP_GE_OQ)
+#define vd_eq(a, b) _mm256_cmp_pd(a, b, _CMP_EQ_OQ)
+#define vd_neq(a, b) _mm256_cmp_pd(a, b, _CMP_NEQ_UQ)
+#define vd_blend(m, a, b) _mm256_blendv_pd(a, b, m) /* m ? b : a */
+#define vd_mask _mm256_movemask_pd
+#else
+#include <emmintrin.h>
+#define LANES_W 2
+#define LANES_FN static inline __attribute__((always_inline))
+typedef __m128d vd;
+#define vd_set1 _mm_set1_pd
+#define vd_zero _mm_setzero_pd
+#define vd_load _mm_load_pd
+#define vd_store _mm_store_pd
+#define vd_add _mm_add_pd
+#define vd_sub _mm_sub_pd
+#define vd_mul _mm_mul_pd
+#define vd_div _mm_div_pd
+#define vd_sqrt _mm_sqrt_pd
+#define vd_max _mm_max_pd
+#define vd_min _mm_min_pd
+#define vd_and _mm_and_pd
+#define vd_or _mm_or_pd
+#define vd_andnot _mm_andnot_pd
+#define vd_xor _mm_xor_pd
+#define vd_lt _mm_cmplt_pd
+#define vd_le _mm_cmple_pd
+#define vd_gt _mm_cmpgt_pd
+#define vd_ge _mm_cmpge_pd
+#define vd_eq _mm_cmpeq_pd
+#define vd_neq _mm_cmpneq_pd
+#define vd_blend(m, a, b) _mm_or_pd(_mm_and_pd(m, b), _mm_andnot_pd(m, a))
+#define vd_mask _mm_movemask_pd
+#endif
+
+/* A ray in lanes: origin and direction (object space). */
+typedef struct {
+    vd ox, oy, oz, dx, dy, dz;
+} ray_lanes;
+
+LANES_FN vd vd_abs(vd x) { return vd_andnot(vd_set1(-0.0), x); }
+LANES_FN vd vd_neg(vd x) { return vd_xor(vd_set1(-0.0), x); }
+/* |x| < inf for every component: isfinite, false for NaN. */
+LANES_FN vd vd_finite3(vd x, vd y, vd z)
+{
+    const vd inf = vd_set1(INFINITY);
+    return vd_and(vd_and(vd_lt(vd_abs(x), inf), vd_lt(vd_abs(y), inf)), vd_lt(vd_abs(z), inf));
+}
+/* a.x b.x + a.y b.y + a.z b.z, in v3_dot's order */
+LANES_FN vd vd_dot(vd ax, vd ay, vd az, vd bx, vd by, vd bz)
+{
+    return vd_add(vd_add(vd_mul(ax, bx), vd_mul(ay, by)), vd_mul(az, bz));
+}
+
+/* sphere_intersect_geometry's t (sphere.c). */
+LANES_FN vd sphere_t_lanes(const ray_lanes *r)
+{
+    vd a = vd_dot(r->dx, r->dy, r->dz, r->dx, r->dy, r->dz);
+    vd ok = vd_and(vd_and(vd_gt(a, vd_zero()), vd_lt(a, vd_set1(INFINITY))), vd_finite3(r->ox, r->oy, r->oz));
+    vd b = vd_dot(r->ox, r->oy, r->oz, r->dx, r->dy, r->dz);
+    vd c = vd_sub(vd_dot(r->ox, r->oy, r->oz, r->ox, r->oy, r->oz), vd_set1(1));
+    vd s = vd_div(vd_neg(b), a);
+    vd vx = vd_add(r->ox, vd_mul(r->dx, s)), vy = vd_add(r->oy, vd_mul(r->dy, s)), vz = vd_add(r->oz, vd_mul(r->dz, s));
+    vd len_v = vd_sqrt(vd_dot(vx, vy, vz, vx, vy, vz));
+    vd one = vd_set1(1);
+    vd disc = vd_mul(vd_mul(a, vd_sub(one, len_v)), vd_add(one, len_v));
+    ok = vd_and(ok, vd_ge(disc, vd_zero()));
+    vd root = vd_sqrt(disc);
+    vd sign = vd_set1(-0.0);
+    vd q = vd_neg(vd_add(b, vd_or(vd_andnot(sign, root), vd_and(sign, b)))); /* -(b + copysign(root, b)) */
+    ok = vd_andnot(vd_eq(q, vd_zero()), ok);
+    vd t0 = vd_div(q, a), t1 = vd_div(c, q);
+    vd swap = vd_gt(t0, t1);
+    vd lo = vd_blend(swap, t0, t1), hi = vd_blend(swap, t1, t0);
+    vd t = vd_blend(vd_gt(lo, vd_zero()), hi, lo); /* !(t > 0): the far root */
+    ok = vd_and(ok, vd_gt(t, vd_zero()));
+    vd px = vd_add(r->ox, vd_mul(r->dx, t)), py = vd_add(r->oy, vd_mul(r->dy, t)), pz = vd_add(r->oz, vd_mul(r->dz, t));
+    ok = vd_and(ok, vd_gt(vd_dot(px, py, pz, px, py, pz), vd_zero())); /* |p| > 0 */
+    return vd_blend(ok, vd_set1(INFINITY), t);
+}
+
+/* The plane z = 0 crossed at t > 0 (square.c, plane.c): t, its point's x
+ * and y, and whether the test gets that far. */
+LANES_FN vd plane_t_lanes(const ray_lanes *r, vd *px, vd *py)
+{
+    vd ok = vd_and(vd_neq(r->dz, vd_zero()), vd_and(vd_finite3(r->ox, r->oy, r->oz), vd_finite3(r->dx, r->dy, r->dz)));
+    vd t = vd_div(vd_neg(r->oz), r->dz);
+    ok = vd_and(ok, vd_gt(t, vd_zero()));
+    *px = vd_add(r->ox, vd_mul(r->dx, t));
+    *py = vd_add(r->oy, vd_mul(r->dy, t));
+    return vd_blend(ok, vd_set1(INFINITY), t);
+}
+
+/* square_intersect's t (square.c). */
+LANES_FN vd square_t_lanes(const ray_lanes *r)
+{
+    vd px, py, t = plane_t_lanes(r, &px, &py);
+    vd half = vd_set1(0.5);
+    vd in = vd_and(vd_le(vd_abs(px), half), vd_le(vd_abs(py), half));
+    return vd_blend(in, vd_set1(INFINITY), t);
+}
+
+/* plane_intersect's t (plane.c). */
+LANES_FN vd infinite_plane_t_lanes(const ray_lanes *r)
+{
+    vd px, py, t = plane_t_lanes(r, &px, &py);
+    const vd inf = vd_set1(INFINITY);
+    vd fin = vd_and(vd_lt(vd_abs(px), inf), vd_lt(vd_abs(py), inf));
+    return vd_blend(fin, inf, t);
+}
+
+#endif

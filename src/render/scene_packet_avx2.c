@@ -1,0 +1,5 @@
+/* scene_packet_avx2.c - the packet lanes (scene_packet_kernel.h) for AVX2:
+ * 4 rays an instruction, chosen at run time (scene_trace_packet.c). */
+#define LANES_AVX2
+#define PACKET_LANES_NAME packet_lanes_avx2
+#include "scene_packet_kernel.h"

@@ -1,0 +1,28 @@
+/* scene_packet_lanes.h - the SIMD part of the packet queries (private to
+ * src/render): for 8 rays, every flat object's box test and, for spheres
+ * and squares, the shape's t, in lanes. One body (scene_packet_kernel.h)
+ * compiled for AVX2 and for SSE2 (scene_packet_avx2.c, _sse2.c). */
+#ifndef PRISM_SCENE_PACKET_LANES_H
+#define PRISM_SCENE_PACKET_LANES_H
+
+#include <stdint.h>
+
+#include "scene_trace_packet.h"
+
+typedef struct {
+    _Alignas(32) double o[3][SCENE_PACKET_SIZE];
+    _Alignas(32) double d[3][SCENE_PACKET_SIZE];
+    _Alignas(32) double tmax[SCENE_PACKET_SIZE];
+} packet_rays;
+
+typedef struct {
+    _Alignas(32) double entry[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE]; /* where each ray enters the box */
+    _Alignas(32) double t[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];     /* spheres, squares: the hit's t, or inf */
+    uint8_t box[OBJECT_BVH_FLAT_MAX];                                 /* bit i: ray i meets the box */
+} packet_lanes;
+
+/* active: the rays wanted; the others' results are not looked at. */
+void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
+void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
+
+#endif

@@ -1,0 +1,323 @@
+/* scene_trace_packet.c - scene_trace and scene_shadow for packets of rays
+ * (scene_trace_packet.h). The lanes (scene_packet_lanes.h) give every ray's
+ * box tests and the t of its sphere and square tests; each ray then walks
+ * its candidates exactly as closest_hit / scene_shadow in scene_trace.c do
+ * (same order, same cut-offs), taking a lane's t where the single test
+ * would run, running the single test for other shapes, and waiting for the
+ * packet mesh query where it reaches a mesh. The winner is finished by the
+ * single-ray code. */
+#include "scene_trace_packet.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdatomic.h>
+#include <string.h>
+
+#include "../accel/mesh_bvh_packet.h"
+#include "../scene/scene_accel.h"
+#include "scene_packet_lanes.h"
+#include "scene_trace_private.h"
+
+static atomic_int force_sse2;
+
+void packet_force_sse2(int on) { atomic_store(&force_sse2, on ? 1 : 0); }
+
+void packet_scene_make(const scene *s, packet_scene *ps)
+{
+    memset(ps, 0, sizeof *ps);
+    const scene_accel *a = s->accel;
+    if (!a || !a->bvh || !object_bvh_is_flat(a->bvh))
+        return;
+    const double *col;
+    size_t stride;
+    const uint32_t *leaves;
+    size_t n = object_bvh_flat_boxes(a->bvh, &col, &stride, &leaves);
+    if (n == 0 || n > OBJECT_BVH_FLAT_MAX)
+        return;
+    ps->flat = true;
+#ifdef __x86_64__
+    ps->avx2 = __builtin_cpu_supports("avx2");
+#endif
+    ps->obj.n = n;
+    for (size_t j = 0; j < n; j++) {
+        for (int c = 0; c < 6; c++)
+            ps->obj.box[j][c] = col[c * stride + j];
+        ps->leaf[j] = leaves[j];
+        ps->lane_of_leaf[leaves[j]] = (int)j;
+        uint32_t id = s->accel_ids[leaves[j]];
+        ps->id[j] = id;
+        const object *o = &s->objects[id];
+        memcpy(ps->obj.inv[j], o->xf.inv.m, sizeof ps->obj.inv[j]);
+        ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
+                           : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
+                                                   : PACKET_SHAPE_OTHER;
+    }
+}
+
+static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *out)
+{
+    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        packet_lanes_avx2(&ps->obj, pr, active, out);
+    else
+        packet_lanes_sse2(&ps->obj, pr, active, out);
+}
+
+static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
+{
+    memset(pr, 0, sizeof *pr);
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        pr->o[0][i] = r[i].org.x, pr->o[1][i] = r[i].org.y, pr->o[2][i] = r[i].org.z;
+        pr->d[0][i] = r[i].dir.x, pr->d[1][i] = r[i].dir.y, pr->d[2][i] = r[i].dir.z;
+        pr->tmax[i] = t_max ? t_max[i] : INFINITY;
+    }
+}
+
+/* A mesh object's world ray as the single path hands it to the triangle
+ * kernel (intersect_object, visit_shadow): into object space, then floats. */
+static void mesh_lane(mesh_ray8 *mr, int i, const object *o, const ray *wr, double t_max)
+{
+    ray q = xf_ray_to_object(&o->xf, wr);
+    mr->org[0][i] = (float)q.org.x, mr->org[1][i] = (float)q.org.y, mr->org[2][i] = (float)q.org.z;
+    mr->dir[0][i] = (float)q.dir.x, mr->dir[1][i] = (float)q.dir.y, mr->dir[2][i] = (float)q.dir.z;
+    mr->tnear[i] = FLT_MIN;
+    mr->tfar[i] = t_max < FLT_MAX ? (float)t_max : INFINITY;
+}
+
+/* ---- closest hit --------------------------------------------------------- */
+
+/* One ray's walk over its candidates (closest_hit in scene_trace.c): sorted
+ * near first and cut once a box starts beyond the closest hit (no meshes),
+ * or the tree's order with its per-leaf rule (meshes). */
+typedef struct {
+    uint32_t lane[OBJECT_BVH_FLAT_MAX]; /* candidates, as object lanes */
+    double entry[OBJECT_BVH_FLAT_MAX];
+    bool first[OBJECT_BVH_FLAT_MAX];
+    size_t k, pos;
+    bool sorted, take;
+    double t_max;
+    int best;          /* object lane of the closest hit so far, -1: none */
+    bool best_lane_t;  /* its t came from the lanes (finish by the single test) */
+    object_hit oh;     /* else its test's answer */
+} walk;
+
+/* Advances w until it is done (returns -1) or stands at a mesh the packet
+ * kernel answers (returns its object lane). */
+static int walk_run(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r,
+                    bool course_ties)
+{
+    for (; w->pos < w->k; w->pos++) {
+        size_t p = w->pos;
+        if (w->sorted) {
+            if (!(w->entry[p] <= w->t_max))
+                break;
+        } else {
+            if (w->first[p])
+                w->take = w->entry[p] <= w->t_max;
+            if (!w->take)
+                continue;
+        }
+        uint32_t j = w->lane[p];
+        const object *o = &s->objects[ps->id[j]];
+        if (ps->obj.shape[j] != PACKET_SHAPE_OTHER) {
+            double t = pl->t[j][i];
+            if (t < w->t_max)
+                w->t_max = t, w->best = (int)j, w->best_lane_t = true;
+        } else if (o->kind == OBJ_MESH && !course_ties) {
+            return (int)j;
+        } else {
+            object_hit oh;
+            double t = intersect_object(s, o, r, w->t_max, &oh, course_ties);
+            if (t < w->t_max)
+                w->t_max = t, w->best = (int)j, w->best_lane_t = false, w->oh = oh;
+        }
+    }
+    w->pos = w->k;
+    return -1;
+}
+
+static void walk_start(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r)
+{
+    w->k = w->pos = 0;
+    w->take = false;
+    w->t_max = INFINITY;
+    w->best = -1;
+    w->sorted = s->n_meshes == 0;
+    if (w->sorted) {
+        /* object_bvh_flat_candidates' list in lane order, then closest_hit's
+         * stable insertion sort by entry */
+        for (size_t j = 0; j < ps->obj.n; j++) {
+            if (!(pl->box[j] >> i & 1))
+                continue;
+            double e = pl->entry[j][i];
+            size_t q = w->k++;
+            for (; q > 0 && w->entry[q - 1] > e; q--)
+                w->lane[q] = w->lane[q - 1], w->entry[q] = w->entry[q - 1];
+            w->lane[q] = (uint32_t)j, w->entry[q] = e;
+        }
+        return;
+    }
+    uint32_t leaves[OBJECT_BVH_FLAT_MAX];
+    w->k = object_bvh_flat_closest(s->accel->bvh, r, INFINITY, leaves, w->entry, w->first);
+    for (size_t p = 0; p < w->k; p++)
+        w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
+}
+
+unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
+                            ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE])
+{
+    active &= (1u << SCENE_PACKET_SIZE) - 1;
+    if (!ps->flat) {
+        unsigned found = 0;
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            if (scene_trace(s, &r[i], kind, course_ties, &si[i], NULL))
+                found |= 1u << i;
+        }
+        return found;
+    }
+    packet_rays pr;
+    packet_lanes pl;
+    load_rays(&pr, r, active, NULL);
+    run_lanes(ps, &pr, active, &pl);
+    walk w[SCENE_PACKET_SIZE];
+    int waiting[SCENE_PACKET_SIZE];
+    unsigned pending = 0;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        walk_start(&w[i], ps, s, &pl, i, &r[i]);
+        waiting[i] = walk_run(&w[i], ps, s, &pl, i, &r[i], course_ties);
+        if (waiting[i] >= 0)
+            pending |= 1u << i;
+    }
+    /* Rays standing at a mesh: the first one's mesh, for every ray at it, in
+     * one packet query; then those rays walk on. */
+    while (pending) {
+        int j = waiting[__builtin_ctz(pending)];
+        const object *o = &s->objects[ps->id[j]];
+        mesh_ray8 mr;
+        memset(&mr, 0, sizeof mr);
+        unsigned at = 0;
+        for (unsigned m = pending; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            if (waiting[i] == j) {
+                at |= 1u << i;
+                mesh_lane(&mr, i, o, &r[i], w[i].t_max);
+            }
+        }
+        mesh_hit mh[MESH_PACKET_SIZE];
+        unsigned hit = mesh_bvh_intersect_packet(s->meshes[o->mesh]->bvh, &mr, at, mh);
+        for (unsigned m = at; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            if (hit >> i & 1 && mh[i].t < w[i].t_max) {
+                w[i].t_max = mh[i].t, w[i].best = j, w[i].best_lane_t = false;
+                w[i].oh.mh = mh[i];
+            }
+            w[i].pos++;
+            waiting[i] = walk_run(&w[i], ps, s, &pl, i, &r[i], course_ties);
+            if (waiting[i] < 0)
+                pending &= ~(1u << i);
+        }
+    }
+    const scene_accel *a = s->accel;
+    unsigned found = 0;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        walk *wi = &w[i];
+        double t_max = wi->t_max;
+        uint32_t best_id = wi->best >= 0 ? ps->id[wi->best] : 0;
+        bool lane_t = wi->best >= 0 && wi->best_lane_t;
+        bool any = wi->best >= 0;
+        for (size_t u = 0; u < a->n_unbounded; u++) {
+            uint32_t id = a->unbounded[u];
+            object_hit oh;
+            double t = intersect_object(s, &s->objects[id], &r[i], t_max, &oh, course_ties);
+            if (t < t_max)
+                t_max = t, best_id = id, wi->oh = oh, lane_t = false, any = true;
+        }
+        if (!any)
+            continue;
+        if (lane_t) /* the lanes gave t only: the single test gives the rest (its t is the same) */
+            intersect_object(s, &s->objects[best_id], &r[i], INFINITY, &wi->oh, course_ties);
+        closest_finish(s, best_id, &wi->oh, t_max, &si[i].hit);
+        if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
+            found |= 1u << i;
+    }
+    return found;
+}
+
+/* ---- shadows ------------------------------------------------------------- */
+
+void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
+                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
+{
+    active &= (1u << SCENE_PACKET_SIZE) - 1;
+    if (!ps->flat) {
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            answer[i] = scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL);
+        }
+        return;
+    }
+    packet_rays pr;
+    packet_lanes pl;
+    load_rays(&pr, r, active, t_max);
+    run_lanes(ps, &pr, active, &pl);
+    /* Any opaque blocker makes the answer black, whatever else the ray
+     * passes (scene_shadow stops at the first): lanes and opaque meshes
+     * decide that first; the rest walk scene_shadow's candidates, less
+     * those the lanes already saw missed. */
+    unsigned black = 0;
+    uint32_t known_miss[SCENE_PACKET_SIZE] = {0};
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        unsigned on = pl.box[j] & active;
+        if (!on)
+            continue;
+        const object *o = &s->objects[ps->id[j]];
+        const material *mat = &s->materials[o->material];
+        bool opaque = !material_is_transmissive(mat) && !o->light_surface;
+        if (ps->obj.shape[j] != PACKET_SHAPE_OTHER) {
+            for (unsigned m = on; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                if (!(pl.t[j][i] < t_max[i]) || o->light_surface)
+                    known_miss[i] |= 1u << j;
+                else if (opaque)
+                    black |= 1u << i;
+            }
+        } else if (o->kind == OBJ_MESH && opaque) {
+            on &= ~black;
+            if (!on)
+                continue;
+            mesh_ray8 mr;
+            memset(&mr, 0, sizeof mr);
+            for (unsigned m = on; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                mesh_lane(&mr, i, o, &r[i], t_max[i]);
+            }
+            unsigned occ = mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
+            black |= occ;
+            for (unsigned m = on & ~occ; m; m &= m - 1)
+                known_miss[__builtin_ctz(m)] |= 1u << j;
+        }
+    }
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        if (black >> i & 1) {
+            answer[i] = rgb_gray(0);
+            continue;
+        }
+        /* object_bvh_flat_candidates' list: the lanes in order */
+        uint32_t leaves[OBJECT_BVH_FLAT_MAX];
+        uint32_t miss = 0;
+        size_t k = 0;
+        for (size_t j = 0; j < ps->obj.n; j++) {
+            if (!(pl.box[j] >> i & 1))
+                continue;
+            if (known_miss[i] >> j & 1)
+                miss |= 1u << k;
+            leaves[k++] = ps->leaf[j];
+        }
+        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
+    }
+}

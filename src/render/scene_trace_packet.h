@@ -1,0 +1,56 @@
+/* scene_trace_packet.h - scene_trace and scene_shadow for packets of up to
+ * 8 coherent rays (the eye rays of 8 neighbouring pixels, the shadow rays
+ * from their hits towards one light): every object's box and the sphere
+ * and square tests run with a ray in each SIMD lane (AVX2, or SSE2 where
+ * the CPU has no AVX2), meshes through the triangle BVH's packet kernel
+ * (accel/mesh_bvh_packet.h), the rest ray by ray. Each ray's answer is
+ * scene_trace's / scene_shadow's, bit for bit: the lanes compute the same
+ * numbers, and the winning hit is finished by the single-ray code. Serves
+ * flat object hierarchies (object_bvh_is_flat); elsewhere, and for the
+ * lanes a packet cannot decide, the single-ray queries run. */
+#ifndef PRISM_SCENE_TRACE_PACKET_H
+#define PRISM_SCENE_TRACE_PACKET_H
+
+#include "../accel/object_bvh.h"
+#include "scene_trace.h"
+
+#define SCENE_PACKET_SIZE 8
+
+/* What the lanes need of a scene's flat objects, made once per render. */
+typedef struct {
+    size_t n;                              /* objects in the flat hierarchy */
+    double box[OBJECT_BVH_FLAT_MAX][6];    /* world box: lo x, y, z, hi x, y, z */
+    double inv[OBJECT_BVH_FLAT_MAX][12];   /* world -> object, rows of 4 */
+    int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
+} packet_objects;
+
+typedef enum { PACKET_SHAPE_OTHER, PACKET_SHAPE_SPHERE, PACKET_SHAPE_SQUARE } packet_shape;
+
+typedef struct {
+    bool flat;                         /* packets serve this scene */
+    bool avx2;                         /* the lanes run on AVX2 */
+    packet_objects obj;
+    uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */
+    uint32_t id[OBJECT_BVH_FLAT_MAX];     /* lane -> object id */
+    int lane_of_leaf[OBJECT_BVH_FLAT_MAX];
+} packet_scene;
+
+/* The packet view of a prepared scene (flat false: packets do not serve it). */
+void packet_scene_make(const scene *s, packet_scene *ps);
+
+/* Which lanes' code the packets run (for tests): 1 = SSE2 even where the
+ * CPU has AVX2. Process-wide. */
+void packet_force_sse2(int on);
+
+/* scene_trace(s, &r[i], kind, course_ties, &si[i], NULL) for each ray i in
+ * active (bit i); returns the mask of those that found a surface. */
+unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
+                            ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE]);
+
+/* scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL)
+ * into answer[i] for each ray i in active. */
+void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
+                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE]);
+
+#endif

@@ -1,0 +1,35 @@
+/* scene_trace_private.h - the pieces of scene_trace.c that the packet
+ * queries (scene_trace_packet.c) share with it, so a packet's lanes end in
+ * the very code a single ray runs (private to src/render). */
+#ifndef PRISM_SCENE_TRACE_PRIVATE_H
+#define PRISM_SCENE_TRACE_PRIVATE_H
+
+#include "../accel/mesh_bvh.h"
+#include "scene_trace.h"
+
+typedef struct {
+    shape_hit sh;  /* analytic shapes */
+    mesh_hit mh;   /* meshes */
+} object_hit;
+
+/* Intersects object o with a world ray over (0, t_max); on a hit fills *oh
+ * and returns its t, else returns INFINITY. */
+double intersect_object(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh,
+                        bool course_ties);
+
+/* The closest hit's surface_hit from the winning object's test (id, *best,
+ * its t). */
+void closest_finish(const scene *s, uint32_t id, const object_hit *best, double t, surface_hit *hit);
+
+/* scene_trace once si->hit holds the closest hit along r: the faces the
+ * course model hides are passed, the material resolved. */
+bool scene_trace_finish(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
+                        trace_stats *stats);
+
+/* scene_shadow over a flat hierarchy, given its k candidate leaves (as
+ * object_bvh_flat_candidates lists them); bit i of known_miss: the ray is
+ * known to miss candidate i's object (its test is skipped). */
+rgb shadow_walk(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
+                const uint32_t *leaves, size_t k, uint32_t known_miss, trace_stats *stats);
+
+#endif

@@ -22,7 +22,8 @@ typedef struct {
     bool caustics;       /* shadow rays stop at glass: its light comes as photons (sppm.h) */
     light_sampling light;/* which pixel sample this is, for the area lights' strata */
     bool course_ties;    /* --compat: triangles decided as the course renderer does (scene_trace) */
-    /* Found ahead by the renderer's eye packets (render/eye_packet.h): the
+    bool lambda_jitter_used; /* pixel_sample.h: the render reads lambda_jitter (else it is not drawn) */
+    /* Found ahead by the renderer's eye packets (render.c, scene_trace_packet.h): the
      * eye ray's surface (whitted_radiance_hit) and shadow rays' answers
      * (scene_trace.h); false / NULL otherwise. */
     bool eye_given;

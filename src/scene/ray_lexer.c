@@ -222,6 +222,49 @@ bool ray_decimal_exact(const char *s, size_t n, double *out)
     return true;
 }
 
+/* The number a mesh is made of, -?D*(.D*)? and nothing more in its run,
+ * read in one pass from src[*pos]: the value ray_decimal_exact gives for
+ * that run (the same digits, checks and one rounding), and *pos moved past
+ * it; false with nothing moved for any other run (an exponent, a second
+ * '.' or '-', more digits or decimals than the exact path takes, a run as
+ * long as RAY_MAX_TOKEN), which the caller gives the general path. */
+static inline bool plain_decimal(const char *src, size_t len, size_t *pos, double *out)
+{
+#if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
+    return false; /* as ray_decimal_exact */
+#endif
+    size_t p = *pos;
+    bool neg = p < len && src[p] == '-';
+    p += neg;
+    const size_t int_start = p;
+    while (p < len && src[p] == '0')
+        p++;
+    const size_t sig = p;
+    uint64_t w = 0;
+    unsigned d;
+    while (p < len && (d = (unsigned)(src[p] - '0')) < 10)
+        w = 10 * w + d, p++;
+    size_t n_sig = p - sig, int_len = p - int_start, frac_len = 0;
+    if (p < len && src[p] == '.') {
+        const size_t frac = ++p;
+        if (n_sig == 0)
+            while (p < len && src[p] == '0')
+                p++;
+        const size_t fsig = p;
+        while (p < len && (d = (unsigned)(src[p] - '0')) < 10)
+            w = 10 * w + d, p++;
+        n_sig += p - fsig;
+        frac_len = p - frac;
+    }
+    if (int_len + frac_len == 0 || n_sig > 19 || frac_len > 22 || w > ((uint64_t)1 << 53) ||
+        p - *pos >= RAY_MAX_TOKEN || (p < len && (char_class[(unsigned char)src[p]] & C_NUMBER)))
+        return false;
+    double v = w == 0 ? 0 : (double)w / exact_pow10[frac_len]; /* 10^0 = 1: exact, as the other path's product */
+    *out = neg ? -v : v;
+    *pos = p;
+    return true;
+}
+
 size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t max)
 {
     const char *src = lx->src;
@@ -240,15 +283,20 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
             pos++;
             pos = skip_blanks(src, pos, len, &line, &line_start);
         }
-        size_t run = 0;
-        while (pos + run < len && (char_class[(unsigned char)src[pos + run]] & C_NUMBER))
-            run++;
-        if (n == max || run == 0 || run >= RAY_MAX_TOKEN || !ray_decimal_exact(src + pos, run, &out[n]))
+        if (n == max)
             return 0;
+        size_t start = pos;
+        if (!plain_decimal(src, len, &pos, &out[n])) {
+            size_t run = 0;
+            while (pos + run < len && (char_class[(unsigned char)src[pos + run]] & C_NUMBER))
+                run++;
+            if (run == 0 || run >= RAY_MAX_TOKEN || !ray_decimal_exact(src + pos, run, &out[n]))
+                return 0;
+            pos += run;
+        }
         if (offsets)
-            offsets[n] = pos;
+            offsets[n] = start;
         n++;
-        pos += run;
     }
     lx->pos = pos + 1;
     lx->line = line;

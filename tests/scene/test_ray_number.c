@@ -8,6 +8,7 @@
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -146,6 +147,86 @@ static void test_mesh_values_are_fast(void **state)
     }
 }
 
+/* ray_lexer_number_list (its one-pass reading of plain decimals, the run
+ * by run path for the rest) against ray_decimal_exact on each run: a list
+ * is taken whole, with the same doubles bit for bit and each number's
+ * offset, exactly when every run is one the exact path takes; otherwise
+ * the count is 0 and the lexer is untouched. */
+static void test_number_lists_agree_with_run_by_run(void **state)
+{
+    (void)state;
+    static const char alphabet[] = "0123456789.-e000111999";
+    static const char *const seps[] = {",", ", ", " ,", " ,\n  ", "\t,\t"};
+    char buf[4096];
+    long taken = 0, refused = 0;
+    for (int k = 0; k < 300000; k++) {
+        int n = 1 + (int)(next_u64() % 6);
+        size_t len = 0, starts[8], lens[8];
+        for (int i = 0; i < n; i++) {
+            if (i > 0) {
+                const char *sep = seps[next_u64() % 5];
+                memcpy(buf + len, sep, strlen(sep));
+                len += strlen(sep);
+            }
+            starts[i] = len;
+            uint64_t r = next_u64();
+            if (r % 4 == 0) { /* a mesh's six decimals */
+                len += (size_t)snprintf(buf + len, 64, "%f", ((double)(r >> 8 & 0xffffff) - 8e6) * 1e-6);
+            } else if (r % 4 == 1 && (r >> 40) % 3 == 0) { /* fractions of 18 to 26 decimals: 10^-22 is the last exact */
+                size_t f = 18 + (r >> 8) % 9;
+                len += (size_t)snprintf(buf + len, 64, "%s0.", (r >> 20) & 1 ? "-" : "");
+                for (size_t j = 0; j + 1 < f; j++)
+                    buf[len++] = (r >> 21) & 1 ? '0' : (char)('0' + next_u64() % 10);
+                buf[len++] = (char)('1' + next_u64() % 9);
+            } else if (r % 97 == 1) { /* runs as long as RAY_MAX_TOKEN and around it */
+                size_t z = RAY_MAX_TOKEN - 2 + (r >> 8) % 4;
+                memset(buf + len, '0', z);
+                buf[len + z] = '1';
+                len += z + 1;
+            } else {
+                int m = 1 + (int)((r >> 8) % 12);
+                for (int j = 0; j < m; j++)
+                    buf[len++] = alphabet[next_u64() % (sizeof alphabet - 1)];
+            }
+            lens[i] = len - starts[i];
+        }
+        bool closed = next_u64() % 16 != 0;
+        if (closed) {
+            memcpy(buf + len, " ) x", 4);
+            len += 4;
+        }
+        bool want_ok = closed;
+        double want[8];
+        for (int i = 0; i < n; i++)
+            want_ok = want_ok && lens[i] < RAY_MAX_TOKEN && ray_decimal_exact(buf + starts[i], lens[i], &want[i]);
+        ray_lexer lx;
+        prism_error err = {0};
+        ray_lexer_init(&lx, buf, len, "t", &err);
+        ray_lexer before = lx;
+        double got[8];
+        size_t at[8];
+        size_t count = ray_lexer_number_list(&lx, got, at, 8);
+        if (want_ok) {
+            taken++;
+            assert_int_equal(count, (size_t)n);
+            for (int i = 0; i < n; i++) {
+                if (memcmp(&got[i], &want[i], sizeof got[i]) != 0 || at[i] != starts[i]) {
+                    print_error("'%.*s' in '%.*s': %a at %zu, want %a at %zu\n", (int)lens[i], buf + starts[i],
+                                (int)len, buf, got[i], at[i], want[i], starts[i]);
+                    fail();
+                }
+            }
+            assert_int_equal(buf[lx.pos - 1], ')');
+        } else {
+            refused++;
+            assert_int_equal(count, 0);
+            assert_int_equal(lx.pos, before.pos);
+            assert_int_equal(lx.line, before.line);
+        }
+    }
+    assert_true(taken > 30000 && refused > 30000); /* both outcomes are exercised */
+}
+
 static void test_summary(void **state)
 {
     (void)state;
@@ -160,6 +241,7 @@ int main(void)
         cmocka_unit_test(test_random_runs),
         cmocka_unit_test(test_random_doubles),
         cmocka_unit_test(test_mesh_values_are_fast),
+        cmocka_unit_test(test_number_lists_agree_with_run_by_run),
         cmocka_unit_test(test_summary),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -114,13 +114,18 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
 
 /* Radiance L arriving from r(t) (t = INFINITY for an escape) as seen from
  * r's origin through the scene's rain; paths inside an object see none. */
-static rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+static rgb through_rain_slow(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
 {
-    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
-        return L;
     rgb seen = medium_radiance(w->s, r, t, L, ps->lambda, w->lambda_jitter, w->stats);
     RAY_TREE_NOTE(w->tree, medium(w->tree, r, t, L, seen, ps->lambda, w->lambda_jitter));
     return seen;
+}
+
+static inline rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+{
+    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
+        return L;
+    return through_rain_slow(w, r, ps, t, L);
 }
 
 /* ---- local shading ------------------------------------------------------- */
@@ -157,8 +162,16 @@ static double phong_lobe(double rv, double n, bool specular)
     return pow(rv > 0 ? rv : 0, n);
 }
 
-static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
-                         const offset_frame *of, vec3 V, double lambda)
+#if defined(__GNUC__)
+#define SPECIALISED static inline __attribute__((always_inline))
+#else
+#define SPECIALISED static inline
+#endif
+
+/* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
+ * folds away) and for a wavelength. */
+SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si, const surface_side *side,
+                                 const offset_frame *of, vec3 V, double lambda)
 {
     const scene *s = w->s;
     const surface_hit *h = &si->hit;
@@ -197,7 +210,8 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
             ray sr = ray_make(org, Ldir);
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
             rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
-                                : scene_shadow(s, &sr, t_max, (int)h->object, inside, w->stats);
+                                : scene_shadow_ahead(w->shadows_ahead, s, &sr, t_max, (int)h->object, inside,
+                                                     w->stats);
             if (s->n_media)
                 S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {
@@ -216,6 +230,12 @@ static rgb local_shading(const whitted *w, const surface_interaction *si, const 
         }
     }
     return L;
+}
+
+static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
+                         const offset_frame *of, vec3 V, double lambda)
+{
+    return lambda > 0 ? local_shading_at(w, si, side, of, V, lambda) : local_shading_at(w, si, side, of, V, 0);
 }
 
 /* ---- mirror and refracted rays ------------------------------------------- */
@@ -289,11 +309,20 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 /* ---- the recursion ------------------------------------------------------- */
 
+/* The eye ray's surface, found by the caller (whitted_radiance_hit). */
+static bool whitted_eye_given(const whitted *w, surface_interaction *si)
+{
+    if (w->eye_hit)
+        *si = *w->eye_hit;
+    return w->eye_hit != NULL;
+}
+
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
 {
     RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
     surface_interaction si;
-    bool found = scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
+    bool found = ps->depth == 0 && w->eye_given ? whitted_eye_given(w, &si)
+                                                : scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
     if (hit)
         *hit = found;
     if (!found) {
@@ -315,8 +344,12 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
         else
             L = rgb_add(L, scatter(w, r, &si, m, &side, &of, ps, L));
     }
-    rgb absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
-    L = through_rain(w, r, ps, si.hit.t, rgb_mul(L, absorption));
+    rgb absorption = rgb_gray(1);
+    if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
+        absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
+        L = rgb_mul(L, absorption);
+    }
+    L = through_rain(w, r, ps, si.hit.t, L);
     RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
     return L;
 }
@@ -325,6 +358,14 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
 {
     path_state ps = {depth, weight, medium, 0, RAY_CAMERA};
     return trace(w, r, &ps, NULL);
+}
+
+rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interaction *si)
+{
+    whitted given = *w;
+    given.eye_given = true;
+    given.eye_hit = si;
+    return whitted_radiance(&given, r, 0, rgb_gray(1), -1);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)

@@ -21,6 +21,15 @@ incdir=$(pkg-config --variable=includedir prism)
 [ "$(ls "$incdir")" = prism.h ] || fail "headers other than prism.h installed: $(ls "$incdir")"
 [ -f "$tmp/prefix/share/man/man1/prism.1" ] || fail "prism.1 not installed in share/man/man1"
 
+# The MPI front end is a module beside the library, opened only under a
+# launcher: prism itself must not need libmpi (its start-up cost, ~2.5 ms).
+if [ -e "$build/prism-mpi.so" ]; then
+    [ -f "$libdir/prism/prism-mpi.so" ] || fail "prism-mpi.so not installed in $libdir/prism"
+fi
+if command -v readelf >/dev/null; then
+    readelf -d "$tmp/prefix/bin/prism" | grep -q 'NEEDED.*libmpi' && fail "bin/prism links libmpi (the MPI front end belongs in prism-mpi.so)"
+fi
+
 # The example sees the installed header and library only (no source tree).
 # shellcheck disable=SC2086
 "$cc" -std=c11 -Wall -Wextra -Werror -pedantic $extra "$src/examples/render.c" $flags -lm \

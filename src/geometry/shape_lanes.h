@@ -13,6 +13,8 @@
 
 #include <math.h>
 
+#include "../math/float_err.h"
+
 #ifdef LANES_AVX2
 #include <immintrin.h>
 #define LANES_W 4
@@ -90,8 +92,9 @@ LANES_FN vd vd_dot(vd ax, vd ay, vd az, vd bx, vd by, vd bz)
     return vd_add(vd_add(vd_mul(ax, bx), vd_mul(ay, by)), vd_mul(az, bz));
 }
 
-/* sphere_intersect_geometry's t (sphere.c). */
-LANES_FN vd sphere_t_lanes(const ray_lanes *r)
+/* sphere_intersect_geometry's t (sphere.c), and its hit point (reprojected
+ * onto the sphere: also the normal) in p[0..2]. */
+LANES_FN vd sphere_t_lanes(const ray_lanes *r, vd p[3])
 {
     vd a = vd_dot(r->dx, r->dy, r->dz, r->dx, r->dy, r->dz);
     vd ok = vd_and(vd_and(vd_gt(a, vd_zero()), vd_lt(a, vd_set1(INFINITY))), vd_finite3(r->ox, r->oy, r->oz));
@@ -113,7 +116,10 @@ LANES_FN vd sphere_t_lanes(const ray_lanes *r)
     vd t = vd_blend(vd_gt(lo, vd_zero()), hi, lo); /* !(t > 0): the far root */
     ok = vd_and(ok, vd_gt(t, vd_zero()));
     vd px = vd_add(r->ox, vd_mul(r->dx, t)), py = vd_add(r->oy, vd_mul(r->dy, t)), pz = vd_add(r->oz, vd_mul(r->dz, t));
-    ok = vd_and(ok, vd_gt(vd_dot(px, py, pz, px, py, pz), vd_zero())); /* |p| > 0 */
+    vd len_p = vd_sqrt(vd_dot(px, py, pz, px, py, pz));
+    ok = vd_and(ok, vd_gt(len_p, vd_zero()));
+    vd inv = vd_div(one, len_p);
+    p[0] = vd_mul(px, inv), p[1] = vd_mul(py, inv), p[2] = vd_mul(pz, inv);
     return vd_blend(ok, vd_set1(INFINITY), t);
 }
 
@@ -129,12 +135,19 @@ LANES_FN vd plane_t_lanes(const ray_lanes *r, vd *px, vd *py)
     return vd_blend(ok, vd_set1(INFINITY), t);
 }
 
-/* square_intersect's t (square.c). */
-LANES_FN vd square_t_lanes(const ray_lanes *r)
+/* square_intersect's t (square.c), and its hit point's x, y with their
+ * error bounds in p[0..3]. */
+LANES_FN vd square_t_lanes(const ray_lanes *r, vd p[4])
 {
     vd px, py, t = plane_t_lanes(r, &px, &py);
     vd half = vd_set1(0.5);
     vd in = vd_and(vd_le(vd_abs(px), half), vd_le(vd_abs(py), half));
+    /* err_ray_point(o, d, t) + |d t| gamma(1), per axis */
+    const vd g1 = vd_set1(gamma_n(1)), g2 = vd_set1(gamma_n(2));
+    vd tdx = vd_abs(vd_mul(r->dx, t)), tdy = vd_abs(vd_mul(r->dy, t));
+    p[0] = px, p[1] = py;
+    p[2] = vd_add(vd_mul(vd_add(vd_abs(r->ox), tdx), g2), vd_mul(tdx, g1));
+    p[3] = vd_add(vd_mul(vd_add(vd_abs(r->oy), tdy), g2), vd_mul(tdy, g1));
     return vd_blend(in, vd_set1(INFINITY), t);
 }
 

@@ -20,6 +20,14 @@
 
 enum { TILE = 32 };
 
+static atomic_int packets_off, shadows_ahead_on;
+
+void render_packets(int eye, int shadows)
+{
+    atomic_store(&packets_off, !eye);
+    atomic_store(&shadows_ahead_on, shadows);
+}
+
 void prism_render_options_default(prism_render_options *opt)
 {
     memset(opt, 0, sizeof *opt);
@@ -120,7 +128,9 @@ static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
     scene_shadow_packet(&f->packet, f->s, sr, t_max, start, inside, want, answer);
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
-        ahead[i] = (shadow_ahead){sr[i], t_max[i], start[i], inside[i], true, answer[i]};
+        shadow_ahead *a = &ahead[i];
+        a->r = sr[i], a->t_max = t_max[i], a->start_object = start[i], a->start_inside = inside[i];
+        a->valid = true, a->answer = answer[i];
     }
 }
 
@@ -206,11 +216,17 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
     f.strata = pixel_strata(opt);
-    /* Spectral paths trace their eye ray per wavelength (whitted.c). */
+    /* Eye packets where they were measured to pay (docs/performance.md,
+     * "Whitted's scene: packets"): analytic shapes only; with meshes the
+     * per-ray walk in tree order and, under --compat, the course's
+     * triangle test per ray cost more than the packet saves. Spectral
+     * paths trace their eye ray per wavelength (whitted.c). */
     packet_scene_make(s, &f.packet);
-    f.packets = false && f.packet.flat && !opt->spectral; /* not yet: they cost more than they save (the commit) */
+    f.packets = f.packet.flat && s->n_meshes == 0 && !opt->spectral && !atomic_load(&packets_off);
+    /* Shadow rays ahead: measured to cost more than they save (shading
+     * sets its shadow ray up again), so only on request (tests). */
     f.shadow_light = -1;
-    for (size_t i = 0; i < s->n_lights && !opt->caustics; i++)
+    for (size_t i = 0; f.packets && atomic_load(&shadows_ahead_on) && i < s->n_lights && !opt->caustics; i++)
         if (s->lights[i].kind != LIGHT_AREA) {
             f.shadow_light = (int)i;
             break;

@@ -46,8 +46,16 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
             if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
                 continue;
             ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
-            vd t = obj->shape[j] == PACKET_SHAPE_SPHERE ? sphere_t_lanes(&q) : square_t_lanes(&q);
-            vd_store(out->t[j] + g, t);
+            vd p[4];
+            if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
+                vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
+                for (int c = 0; c < 3; c++)
+                    vd_store(out->p[c][j] + g, p[c]);
+            } else {
+                vd_store(out->t[j] + g, square_t_lanes(&q, p));
+                for (int c = 0; c < 4; c++)
+                    vd_store(out->p[c][j] + g, p[c]);
+            }
         }
     }
 }

@@ -18,6 +18,9 @@ typedef struct {
 typedef struct {
     _Alignas(32) double entry[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE]; /* where each ray enters the box */
     _Alignas(32) double t[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];     /* spheres, squares: the hit's t, or inf */
+    /* and the hit: a sphere's point (x, y, z), a square's x, y and their
+     * error bounds (shape_lanes.h) */
+    _Alignas(32) double p[4][OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];
     uint8_t box[OBJECT_BVH_FLAT_MAX];                                 /* bit i: ray i meets the box */
 } packet_lanes;
 

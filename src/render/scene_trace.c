@@ -563,9 +563,3 @@ static inline __attribute__((always_inline)) rgb shadow_answer(const shadow_ctx 
     /* Clamp at 0: rounding in the entry/exit sums must not amplify light. */
     return rgb_mul(c->trans, rgb_make(exp(fmin(0, lt.r)), exp(fmin(0, lt.g)), exp(fmin(0, lt.b))));
 }
-
-bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object, bool start_inside)
-{
-    return ahead->valid && !memcmp(&ahead->r, r, sizeof *r) && !memcmp(&ahead->t_max, &t_max, sizeof t_max) &&
-           ahead->start_object == start_object && ahead->start_inside == start_inside;
-}

@@ -7,6 +7,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "../math/color.h"
 #include "../math/ray.h"
@@ -77,7 +78,19 @@ typedef struct shadow_ahead {
 } shadow_ahead;
 
 /* Whether ahead holds these very arguments (bit for bit). */
-bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object, bool start_inside);
+static inline bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object,
+                                        bool start_inside)
+{
+    if (!ahead->valid || ahead->start_object != start_object || ahead->start_inside != start_inside)
+        return false;
+    uint64_t a[7], b[7];
+    memcpy(a, &ahead->r, sizeof ahead->r), memcpy(a + 6, &ahead->t_max, sizeof t_max);
+    memcpy(b, r, sizeof *r), memcpy(b + 6, &t_max, sizeof t_max);
+    uint64_t d = 0;
+    for (int i = 0; i < 7; i++)
+        d |= a[i] ^ b[i];
+    return d == 0;
+}
 
 /* scene_shadow(s, r, ...), or ahead's answer when it is for these
  * arguments. ahead may be NULL. */

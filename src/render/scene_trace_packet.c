@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "../accel/mesh_bvh_packet.h"
+#include "../math/float_err.h"
 #include "../scene/scene_accel.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_private.h"
@@ -62,14 +63,16 @@ static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned ac
         packet_lanes_sse2(&ps->obj, pr, active, out);
 }
 
+/* Lanes not in active repeat the first active ray (their answers are not
+ * looked at; this keeps them finite). */
 static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
-    memset(pr, 0, sizeof *pr);
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        pr->o[0][i] = r[i].org.x, pr->o[1][i] = r[i].org.y, pr->o[2][i] = r[i].org.z;
-        pr->d[0][i] = r[i].dir.x, pr->d[1][i] = r[i].dir.y, pr->d[2][i] = r[i].dir.z;
-        pr->tmax[i] = t_max ? t_max[i] : INFINITY;
+    int first = __builtin_ctz(active);
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+        int q = active >> i & 1 ? i : first;
+        pr->o[0][i] = r[q].org.x, pr->o[1][i] = r[q].org.y, pr->o[2][i] = r[q].org.z;
+        pr->d[0][i] = r[q].dir.x, pr->d[1][i] = r[q].dir.y, pr->d[2][i] = r[q].dir.z;
+        pr->tmax[i] = t_max ? t_max[q] : INFINITY;
     }
 }
 
@@ -163,6 +166,28 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
         w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
 }
 
+/* The shape_hit sphere_intersect_geometry / square_intersect give, from the
+ * lanes' t and point (object lane j, ray i). */
+static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, shape_hit *sh)
+{
+    sh->t = t;
+    sh->u = sh->v = 0;
+    sh->part = 0;
+    if (shape == PACKET_SHAPE_SPHERE) {
+        vec3 p = v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]);
+        sh->p = p;
+        sh->p_err = v3_scale(v3_abs(p), gamma_n(5));
+        sh->n = p;
+        return;
+    }
+    double x = pl->p[0][j][i], y = pl->p[1][j][i];
+    sh->p = v3(x, y, 0);
+    sh->p_err = v3(pl->p[2][j][i], pl->p[3][j][i], 0);
+    sh->n = v3(0, 0, 1);
+    sh->u = x + 0.5;
+    sh->v = y + 0.5;
+}
+
 unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
                             ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE])
 {
@@ -176,6 +201,8 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
         }
         return found;
     }
+    if (!active)
+        return 0;
     packet_rays pr;
     packet_lanes pl;
     load_rays(&pr, r, active, NULL);
@@ -237,8 +264,8 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
         }
         if (!any)
             continue;
-        if (lane_t) /* the lanes gave t only: the single test gives the rest (its t is the same) */
-            intersect_object(s, &s->objects[best_id], &r[i], INFINITY, &wi->oh, course_ties);
+        if (lane_t)
+            lane_hit(&pl, wi->best, i, ps->obj.shape[wi->best], t_max, &wi->oh.sh);
         closest_finish(s, best_id, &wi->oh, t_max, &si[i].hit);
         if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
             found |= 1u << i;
@@ -260,6 +287,8 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
         }
         return;
     }
+    if (!active)
+        return;
     packet_rays pr;
     packet_lanes pl;
     load_rays(&pr, r, active, t_max);
@@ -318,6 +347,10 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
                 miss |= 1u << k;
             leaves[k++] = ps->leaf[j];
         }
-        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
+        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
+        if (s->accel->n_unbounded == 0 && miss == (k < 32 ? (1u << k) - 1 : ~0u))
+            answer[i] = rgb_gray(1);
+        else
+            answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
     }
 }

@@ -35,6 +35,12 @@ typedef struct {
     int lane_of_leaf[OBJECT_BVH_FLAT_MAX];
 } packet_scene;
 
+/* Whether prism_render traces eye rays in packets where it would (eye) and
+ * the eye hits' first shadow rays ahead as packets (shadows; off unless
+ * asked for: docs/performance.md). Process-wide; for tests and
+ * measurements. Defaults: eye 1, shadows 0. Implemented in render.c. */
+void render_packets(int eye, int shadows);
+
 /* The packet view of a prepared scene (flat false: packets do not serve it). */
 void packet_scene_make(const scene *s, packet_scene *ps);
 

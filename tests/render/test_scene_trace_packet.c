@@ -1,0 +1,288 @@
+/* test_scene_trace_packet.c - the packet queries (render/scene_trace_packet.h)
+ * give the single-ray answers bit for bit: scene_trace_packet against
+ * scene_trace and scene_shadow_packet against scene_shadow, on the Whitted
+ * benchmark scene, Prism's own scenes, course scenes with meshes and the
+ * course's shapes, and a scene built to tie (two spheres and a square that
+ * meet); on camera packets (the renderer's), random rays from inside and
+ * outside, rays along the axes and grazing the square's plane; with masks
+ * of every shape and the empty one; on the AVX2 lanes and on the SSE2 ones.
+ * And whole renders: packets on and off give the same bytes. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "render/camera.h"
+#include "render/scene_trace_packet.h"
+#include "scene/ray_parser.h"
+#include "scene/scene_accel.h"
+
+#define SHARED PRISM_SHARED_DIR
+#define N_PACKETS 3000
+
+static uint64_t rng = 0x9e3779b97f4a7c15ull;
+static double uniform(void)
+{
+    rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
+    return (double)(rng >> 11) / 9007199254740992.0;
+}
+
+static vec3 random_dir(void)
+{
+    for (;;) {
+        vec3 d = v3(2 * uniform() - 1, 2 * uniform() - 1, 2 * uniform() - 1);
+        if (v3_length2(d) > 1e-6 && v3_length2(d) <= 1)
+            return v3_normalize(d);
+    }
+}
+
+/* A point in (a little beyond) the scene's bounds. */
+static vec3 random_point(const scene *s)
+{
+    aabb b = s->accel->world_bounds;
+    vec3 lo = b.lo, hi = b.hi;
+    /* huge floors: stay within a few units of the origin on such axes */
+    double c[3], l[3] = {lo.x, lo.y, lo.z}, h[3] = {hi.x, hi.y, hi.z};
+    for (int a = 0; a < 3; a++) {
+        double lo_a = fmax(l[a], -20), hi_a = fmin(h[a], 20);
+        if (!(lo_a < hi_a))
+            lo_a = -1, hi_a = 1;
+        double ext = hi_a - lo_a;
+        c[a] = lo_a - 0.1 * ext + 1.2 * ext * uniform();
+    }
+    return v3(c[0], c[1], c[2]);
+}
+
+static void expect_same_hit(const surface_interaction *a, const surface_interaction *b, const char *what)
+{
+    const surface_hit *x = &a->hit, *y = &b->hit;
+    bool same = !memcmp(&x->t, &y->t, sizeof x->t) && !memcmp(&x->p, &y->p, sizeof x->p) &&
+                !memcmp(&x->p_err, &y->p_err, sizeof x->p_err) && !memcmp(&x->ng, &y->ng, sizeof x->ng) &&
+                !memcmp(&x->ns, &y->ns, sizeof x->ns) && !memcmp(&x->u, &y->u, sizeof x->u) &&
+                !memcmp(&x->v, &y->v, sizeof x->v) && x->object == y->object && x->prim == y->prim &&
+                !memcmp(&x->b1, &y->b1, sizeof x->b1) && !memcmp(&x->b2, &y->b2, sizeof x->b2) &&
+                x->part == y->part && x->flat == y->flat && x->open == y->open && x->ns_turned == y->ns_turned &&
+                a->medium_inside == b->medium_inside && a->medium_outside == b->medium_outside &&
+                !memcmp(a->material.color, b->material.color, sizeof a->material.color) &&
+                !memcmp(a->material.scalar, b->material.scalar, sizeof a->material.scalar);
+    if (!same)
+        fail_msg("%s: packet hit differs: object %u t %.17g vs object %u t %.17g", what, x->object, x->t, y->object,
+                 y->t);
+}
+
+/* One packet of rays through both queries, closest hits and shadows. */
+static void check_packet(const packet_scene *ps, const scene *s, const ray r[8], unsigned active, bool course_ties,
+                         const char *what)
+{
+    surface_interaction got[8], want;
+    unsigned found = scene_trace_packet(ps, s, r, active, RAY_CAMERA, course_ties, got);
+    assert_int_equal(found & ~active, 0);
+    for (int i = 0; i < 8; i++) {
+        if (!(active >> i & 1))
+            continue;
+        bool hit = scene_trace(s, &r[i], RAY_CAMERA, course_ties, &want, NULL);
+        if (hit != (bool)(found >> i & 1))
+            fail_msg("%s: lane %d: packet says %s, single ray %s", what, i, found >> i & 1 ? "hit" : "miss",
+                     hit ? "hit" : "miss");
+        if (hit)
+            expect_same_hit(&got[i], &want, what);
+    }
+    /* Shadow rays: some from the hits towards a point, some free. */
+    ray sr[8];
+    double t_max[8];
+    int start[8];
+    bool inside[8];
+    vec3 light = random_point(s);
+    for (int i = 0; i < 8; i++) {
+        vec3 org = found >> i & 1 ? got[i].hit.p : r[i].org;
+        vec3 d = v3_sub(light, org);
+        if (i % 3 == 2) {
+            sr[i] = ray_make(org, r[i].dir);
+            t_max[i] = i % 2 ? INFINITY : 1 + 10 * uniform();
+        } else {
+            sr[i] = ray_make(org, v3_normalize(d));
+            t_max[i] = v3_length(d);
+        }
+        start[i] = found >> i & 1 ? (int)got[i].hit.object : -1;
+        inside[i] = uniform() < 0.3;
+    }
+    rgb ans[8];
+    for (int i = 0; i < 8; i++)
+        ans[i] = rgb_make(-7, -7, -7);
+    scene_shadow_packet(ps, s, sr, t_max, start, inside, active, ans);
+    for (int i = 0; i < 8; i++) {
+        if (!(active >> i & 1)) {
+            assert_true(ans[i].r == -7);
+            continue;
+        }
+        rgb w = scene_shadow(s, &sr[i], t_max[i], start[i], inside[i], NULL);
+        if (memcmp(&w, &ans[i], sizeof w))
+            fail_msg("%s: shadow lane %d: packet (%.17g %.17g %.17g), single (%.17g %.17g %.17g)", what, i,
+                     ans[i].r, ans[i].g, ans[i].b, w.r, w.g, w.b);
+    }
+}
+
+/* Camera packets as the renderer makes them (8 pixels of a row), random
+ * rays, axis rays and rays grazing z = 0 of some square; all masks. */
+static void check_scene(scene *s, bool course_ties, const char *what)
+{
+    packet_scene ps;
+    packet_scene_make(s, &ps);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 96, opt.height = 72;
+    camera cam = camera_make(&s->camera, &opt);
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (int n = 0; n < N_PACKETS; n++) {
+            ray r[8];
+            int kind = n % 4;
+            int px = (n * 8) % opt.width, py = (n * 8 / opt.width) % opt.height;
+            vec3 org = random_point(s);
+            for (int i = 0; i < 8; i++) {
+                if (kind <= 1) { /* the camera's */
+                    r[i] = camera_ray(&cam, (px + i + uniform()) / opt.width, (py + uniform()) / opt.height);
+                } else if (kind == 2) { /* random, from one point or from anywhere */
+                    r[i] = ray_make(n % 8 < 4 ? org : random_point(s), random_dir());
+                } else { /* along the axes and grazing the plane z = 0 of an object */
+                    vec3 d = i % 4 == 0   ? v3(1, 0, 0)
+                             : i % 4 == 1 ? v3(0, -1, 0)
+                             : i % 4 == 2 ? v3(0, 0, i < 4 ? 1 : -1)
+                                          : v3_normalize(v3(uniform() - 0.5, 1e-9 * (uniform() - 0.5), 1));
+                    r[i] = ray_make(random_point(s), d);
+                }
+            }
+            unsigned active = kind == 0 ? 0xff : (unsigned)(uniform() * 256);
+            check_packet(&ps, s, r, active, course_ties, what);
+        }
+        check_packet(&ps, s, (ray[8]){{{0, 0, 0}, {0, 0, 1}}}, 0, course_ties, what); /* the empty packet */
+    }
+    packet_force_sse2(0);
+}
+
+static scene *load(const char *path)
+{
+    scene *s = NULL;
+    prism_error err = {0};
+    if (ray_parse_file(path, &s, &err) != PRISM_OK)
+        return NULL;
+    if (scene_prepare(s, &err) != PRISM_OK) {
+        prism_scene_free(s);
+        return NULL;
+    }
+    return s;
+}
+
+static void check_file(const char *path, bool course_ties)
+{
+    scene *s = load(path);
+    if (!s) {
+        fprintf(stderr, "skipped: %s not readable\n", path);
+        skip();
+    }
+    check_scene(s, course_ties, path);
+    prism_scene_free(s);
+}
+
+static void test_whitted_benchmark(void **state)
+{
+    (void)state;
+    check_file(SHARED "/bench/povray/whitted.ray", false);
+}
+
+static void test_own_scenes(void **state)
+{
+    (void)state;
+    const char *names[] = {"whitted.ray", "prism.ray", "soft_shapes.ray", "caustic.ray", "rainbow.ray"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/scenes/%s", PRISM_SOURCE_DIR, names[i]);
+        check_file(path, false);
+    }
+}
+
+/* Meshes: the tree's order and the packet mesh kernel; --compat's ties. */
+static void test_course_scenes(void **state)
+{
+    (void)state;
+    const char *names[] = {"polymesh/dragon1.ray", "polymesh/trimesh1.ray", "cone.ray", "cylinder.ray", "box.ray",
+                           "reflection.ray", "easy2.ray", "hitchcock.ray"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, names[i]);
+        check_file(path, false);
+        check_file(path, true);
+    }
+}
+
+/* Exact ties and touching surfaces: two unit spheres that touch, a square
+ * through both centres, a glass sphere inside a box. */
+static void test_ties(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "translate(-1,0,0, sphere { material = { diffuse = (1,0,0); }; })\n"
+                       "translate(1,0,0, sphere { material = { diffuse = (0,1,0); transmissive = (0.5,0.5,0.5); }; })\n"
+                       "scale(4, square { material = { diffuse = (0,0,1); }; })\n"
+                       "translate(0,0,-1, scale(4, square { material = { diffuse = (1,1,0); }; }))\n"
+                       "translate(0,2,0, scale(1.5, box { material = { diffuse = (1,1,1); transmissive = (0.9,0.9,0.9); }; }))\n"
+                       "translate(0,2,0, scale(0.5, sphere { material = { diffuse = (1,1,1); }; }))\n"
+                       "translate(0,-2,0, cylinder { material = { diffuse = (1,1,1); }; })\n";
+    scene *s = NULL;
+    prism_error err = {0};
+    if (ray_parse_string(text, "ties.ray", &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+    packet_scene ps;
+    packet_scene_make(s, &ps);
+    assert_true(ps.flat);
+    check_scene(s, false, "ties");
+    prism_scene_free(s);
+}
+
+/* Whole renders: the renderer's eye packets (and the shadow rays ahead)
+ * change no byte. */
+static void test_render_same_bytes(void **state)
+{
+    (void)state;
+    scene *s = load(SHARED "/bench/povray/whitted.ray");
+    if (!s)
+        skip();
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 77, opt.height = 41, opt.spp = 4, opt.n_threads = 1;
+    prism_image *img[3];
+    prism_error err = {0};
+    int modes[3][2] = {{0, 0}, {1, 0}, {1, 1}};
+    for (int m = 0; m < 3; m++) {
+        render_packets(modes[m][0], modes[m][1]);
+        assert_int_equal(prism_render(s, &opt, &img[m], &err), PRISM_OK);
+    }
+    render_packets(1, 0);
+    size_t bytes = 3 * sizeof(float) * (size_t)opt.width * opt.height;
+    assert_memory_equal(img[0]->pixels, img[1]->pixels, bytes);
+    assert_memory_equal(img[0]->pixels, img[2]->pixels, bytes);
+    for (int m = 0; m < 3; m++)
+        prism_image_free(img[m]);
+    prism_scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_ties),
+        cmocka_unit_test(test_whitted_benchmark),
+        cmocka_unit_test(test_own_scenes),
+        cmocka_unit_test(test_course_scenes),
+        cmocka_unit_test(test_render_same_bytes),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -53,19 +53,20 @@ bool affine_invert(const affine *a, affine *out)
     return true;
 }
 
+/* One row of affine_point_error: pbrt-v4's error from the transform's own
+ * roundings on the exact point, plus the propagated input error (with one
+ * more rounding). */
+static inline double row_error(const double m[4], vec3 p, vec3 p_err)
+{
+    double own = gamma_n(3) * (fabs(m[0] * p.x) + fabs(m[1] * p.y) + fabs(m[2] * p.z) + fabs(m[3]));
+    double prop = (gamma_n(3) + 1) * (fabs(m[0]) * p_err.x + fabs(m[1]) * p_err.y + fabs(m[2]) * p_err.z);
+    return own + prop;
+}
+
 vec3 affine_point_error(const affine *a, vec3 p, vec3 p_err)
 {
-    /* pbrt-v4: error from the transform's own roundings on the exact point,
-     * plus the propagated input error (with one more rounding). */
-    double e[3];
-    for (int i = 0; i < 3; i++) {
-        double own = gamma_n(3) * (fabs(a->m[i][0] * p.x) + fabs(a->m[i][1] * p.y) +
-                                   fabs(a->m[i][2] * p.z) + fabs(a->m[i][3]));
-        double prop = (gamma_n(3) + 1) * (fabs(a->m[i][0]) * p_err.x + fabs(a->m[i][1]) * p_err.y +
-                                          fabs(a->m[i][2]) * p_err.z);
-        e[i] = own + prop;
-    }
-    return v3(e[0], e[1], e[2]);
+    /* Unrolled: on every hit, and the loop cost as much as the arithmetic. */
+    return v3(row_error(a->m[0], p, p_err), row_error(a->m[1], p, p_err), row_error(a->m[2], p, p_err));
 }
 
 transform xf_identity(void)

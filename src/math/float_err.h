@@ -77,13 +77,15 @@ __attribute__((always_inline)) /* a call passes n and w through memory: more tha
 #endif
 static inline vec3 offset_frame_origin(const offset_frame *f, vec3 n, vec3 w)
 {
-    vec3 offset, neg = v3_neg(f->n);
-    if (!memcmp(&n, &f->n, sizeof n)) /* bit for bit: signed zeros decide po's */
+    vec3 offset;
+    if (!memcmp(&n, &f->n, sizeof n)) { /* bit for bit: signed zeros decide po's */
         offset = f->offset;
-    else if (!memcmp(&n, &neg, sizeof n))
+    } else {
+        vec3 neg = v3_neg(f->n);
+        if (memcmp(&n, &neg, sizeof n))
+            return offset_ray_origin(f->p, f->p_err, n, w);
         offset = v3_neg(f->offset); /* (-n) (d / |n|), exactly */
-    else
-        return offset_ray_origin(f->p, f->p_err, n, w);
+    }
     if (v3_dot(w, n) < 0)
         offset = v3_neg(offset);
     vec3 po = v3_add(f->p, offset);

@@ -29,9 +29,3 @@ camera camera_make(const camera_desc *d, const prism_render_options *opt)
     c.v = v3_scale(d->up, h * up);
     return c;
 }
-
-ray camera_ray(const camera *c, double x, double y)
-{
-    vec3 dir = v3_add(c->look, v3_add(v3_scale(c->u, x - 0.5), v3_scale(c->v, y - 0.5)));
-    return ray_make(c->eye, v3_normalize(dir));
-}

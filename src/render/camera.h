@@ -22,6 +22,10 @@ typedef struct {
  * (COURSE_PI in course_model.h), as --compat reproduces its rays. */
 camera camera_make(const camera_desc *d, const prism_render_options *opt);
 /* x, y in [0,1]: x to the right, y up. The direction is normalized. */
-ray camera_ray(const camera *c, double x, double y);
+static inline ray camera_ray(const camera *c, double x, double y)
+{
+    vec3 dir = v3_add(c->look, v3_add(v3_scale(c->u, x - 0.5), v3_scale(c->v, y - 0.5)));
+    return ray_make(c->eye, v3_normalize(dir));
+}
 
 #endif

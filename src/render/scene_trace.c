@@ -303,7 +303,17 @@ typedef struct {
 
 static double safe_log(double kt) { return log(fmax(kt, 1e-300)); }
 
-static rgb rgb_pow(rgb k, double e) { return rgb_make(pow(k.r, e), pow(k.g, e), pow(k.b, e)); }
+/* One pow per distinct channel: grey filters (the common case) cost one call,
+ * with the same bits as three. */
+static bool same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+static rgb rgb_pow(rgb k, double e)
+{
+    double r = pow(k.r, e);
+    double g = same_bits(k.g, k.r) ? r : pow(k.g, e);
+    double b = same_bits(k.b, k.r) ? r : same_bits(k.b, k.g) ? g : pow(k.b, e);
+    return rgb_make(r, g, b);
+}
 
 /* k^n for the crossing counts of surface transmission: 1 and 2 by multiplying
  * (what pow gives for them, without the call). */

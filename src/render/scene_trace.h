@@ -7,6 +7,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "../math/color.h"
 #include "../math/ray.h"
@@ -64,6 +65,45 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, 
  * kt^distance transmission that begins inside a medium. */
 rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                  trace_stats *stats);
+
+/* A shadow ray traced ahead of shading (the eye packets', render/eye_packet.h):
+ * the arguments of scene_shadow and its answer. */
+typedef struct shadow_ahead {
+    ray r;
+    double t_max;
+    int start_object;
+    bool start_inside;
+    bool valid;
+    rgb answer;
+} shadow_ahead;
+
+/* Whether ahead holds these very arguments (bit for bit). */
+static inline bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object,
+                                        bool start_inside)
+{
+    if (!ahead->valid || ahead->start_object != start_object || ahead->start_inside != start_inside)
+        return false;
+    uint64_t a[7], b[7];
+    memcpy(a, &ahead->r, sizeof ahead->r), memcpy(a + 6, &ahead->t_max, sizeof t_max);
+    memcpy(b, r, sizeof *r), memcpy(b + 6, &t_max, sizeof t_max);
+    uint64_t d = 0;
+    for (int i = 0; i < 7; i++)
+        d |= a[i] ^ b[i];
+    return d == 0;
+}
+
+/* scene_shadow(s, r, ...), or ahead's answer when it is for these
+ * arguments. ahead may be NULL. */
+static inline rgb scene_shadow_ahead(const shadow_ahead *ahead, const scene *s, const ray *r, double t_max,
+                                     int start_object, bool start_inside, trace_stats *stats)
+{
+    if (ahead && shadow_ahead_matches(ahead, r, t_max, start_object, start_inside)) {
+        if (stats)
+            stats->shadow_rays++;
+        return ahead->answer;
+    }
+    return scene_shadow(s, r, t_max, start_object, start_inside, stats);
+}
 
 /* The material at a hit, with textures and per-vertex materials resolved. */
 void surface_material(const scene *s, const surface_hit *hit, material *out);

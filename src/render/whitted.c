@@ -309,20 +309,22 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 /* ---- the recursion ------------------------------------------------------- */
 
-/* The eye ray's surface, found by the caller (whitted_radiance_hit). */
-static bool whitted_eye_given(const whitted *w, surface_interaction *si)
-{
-    if (w->eye_hit)
-        *si = *w->eye_hit;
-    return w->eye_hit != NULL;
-}
-
-static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
+/* given (unless NULL) is the eye ray's surface found by the caller
+ * (whitted_radiance_hit): *given is that surface, or NULL for none. It is
+ * shaded where it lies, copied only to be resolved at a wavelength. */
+static rgb trace_from(const whitted *w, const ray *r, const path_state *ps, bool *hit,
+                      const surface_interaction *const *given)
 {
     RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
-    surface_interaction si;
-    bool found = ps->depth == 0 && w->eye_given ? whitted_eye_given(w, &si)
-                                                : scene_trace(w->s, r, ps->kind, w->course_ties, &si, w->stats);
+    surface_interaction own;
+    const surface_interaction *at = &own;
+    bool found;
+    if (given) {
+        at = *given;
+        found = at != NULL;
+    } else {
+        found = scene_trace(w->s, r, ps->kind, w->course_ties, &own, w->stats);
+    }
     if (hit)
         *hit = found;
     if (!found) {
@@ -330,28 +332,38 @@ static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit
         RAY_TREE_NOTE(w->tree, miss(w->tree, env));
         return env;
     }
-    material_at_lambda(&si.material, ps->lambda);
+    if (ps->lambda > 0) {
+        if (at != &own)
+            own = *at;
+        material_at_lambda(&own.material, ps->lambda);
+        at = &own;
+    }
     surface_side side;
-    surface_arrival(w->s, &si, r->dir, &side);
-    RAY_TREE_NOTE(w->tree, hit(w->tree, &si.hit, side.N, side.Ng, side.enter));
+    surface_arrival(w->s, at, r->dir, &side);
+    RAY_TREE_NOTE(w->tree, hit(w->tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
-    offset_frame of = offset_frame_make(si.hit.p, si.hit.p_err, si.hit.ng);
-    rgb L = local_shading(w, &si, &side, &of, v3_neg(r->dir), ps->lambda);
+    offset_frame of = offset_frame_make(at->hit.p, at->hit.p_err, at->hit.ng);
+    rgb L = local_shading(w, at, &side, &of, v3_neg(r->dir), ps->lambda);
     if (ps->depth < w->max_depth) {
-        const material *m = &si.material;
+        const material *m = &at->material;
         if (ps->lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
-            L = rgb_add(L, scatter_spectral(w, r, &si, &side, &of, ps, L));
+            L = rgb_add(L, scatter_spectral(w, r, at, &side, &of, ps, L));
         else
-            L = rgb_add(L, scatter(w, r, &si, m, &side, &of, ps, L));
+            L = rgb_add(L, scatter(w, r, at, m, &side, &of, ps, L));
     }
     rgb absorption = rgb_gray(1);
     if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
-        absorption = transmittance(w, ps, si.hit.t * v3_length(r->dir));
+        absorption = transmittance(w, ps, at->hit.t * v3_length(r->dir));
         L = rgb_mul(L, absorption);
     }
-    L = through_rain(w, r, ps, si.hit.t, L);
+    L = through_rain(w, r, ps, at->hit.t, L);
     RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
     return L;
+}
+
+static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)
+{
+    return trace_from(w, r, ps, hit, NULL);
 }
 
 rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int medium)
@@ -362,10 +374,8 @@ rgb whitted_radiance(const whitted *w, const ray *r, int depth, rgb weight, int 
 
 rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interaction *si)
 {
-    whitted given = *w;
-    given.eye_given = true;
-    given.eye_hit = si;
-    return whitted_radiance(&given, r, 0, rgb_gray(1), -1);
+    path_state ps = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
+    return trace_from(w, r, &ps, NULL, &si);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)

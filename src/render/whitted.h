@@ -23,11 +23,9 @@ typedef struct {
     light_sampling light;/* which pixel sample this is, for the area lights' strata */
     bool course_ties;    /* --compat: triangles decided as the course renderer does (scene_trace) */
     bool lambda_jitter_used; /* pixel_sample.h: the render reads lambda_jitter (else it is not drawn) */
-    /* Found ahead by the renderer's eye packets (render.c, scene_trace_packet.h): the
-     * eye ray's surface (whitted_radiance_hit) and shadow rays' answers
-     * (scene_trace.h); false / NULL otherwise. */
-    bool eye_given;
-    const surface_interaction *eye_hit;
+    /* Found ahead by the renderer's eye packets (render.c, scene_trace_packet.h):
+     * shadow rays' answers (scene_trace.h); NULL otherwise. (The eye ray's
+     * surface comes as whitted_radiance_hit's argument.) */
     const shadow_ahead *shadows_ahead;
 } whitted;
 

@@ -35,8 +35,6 @@ find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 # Image output beyond PNG: OpenEXR's C library (libopenexr-dev) and libjpeg (libjpeg-dev).
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(JPEG REQUIRED)
-# zlib: the PNG writer deflates the image data itself (src/io/image_io.c).
-find_package(ZLIB REQUIRED)
 
 # One static library per module, so that a module and its tests build alone.
 # Dependencies point one way: render -> scene -> accel, optics, io -> geometry -> math.
@@ -61,7 +59,7 @@ prism_module(math prism_base)
 prism_module(geometry prism_math)
 prism_module(optics prism_math)
 prism_module(accel prism_geometry Threads::Threads)
-prism_module(io prism_base PkgConfig::PNG ZLIB::ZLIB OpenEXR::OpenEXRCore JPEG::JPEG)
+prism_module(io prism_base PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG)
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
@@ -209,7 +207,7 @@ if(NOT PRISM_SANITIZE)
                                ${CMAKE_SOURCE_DIR}/tests ${STB_INCLUDE_DIR})
     target_compile_options(test_cancel_tsan PRIVATE -fsanitize=thread -g -O1)
     target_link_options(test_cancel_tsan PRIVATE -fsanitize=thread)
-    target_link_libraries(test_cancel_tsan PRIVATE PkgConfig::PNG ZLIB::ZLIB OpenEXR::OpenEXRCore JPEG::JPEG PkgConfig::CMOCKA
+    target_link_libraries(test_cancel_tsan PRIVATE PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG PkgConfig::CMOCKA
                           Threads::Threads m)
     add_test(NAME test_cancel_tsan COMMAND test_cancel_tsan)
     set_tests_properties(test_cancel_tsan PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66"

@@ -6,13 +6,11 @@
 #include <math.h>
 #include <png.h>
 #include <pthread.h>
-#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -228,142 +226,21 @@ static void png_on_write(png_structp png, png_bytep data, size_t n)
 
 static void png_on_flush(png_structp png) { (void)png; }
 
-/* The image data, as libpng would write it, in fewer instructions: each
- * row Sub-filtered (SIMD) and given to deflate with the parameters libpng
- * takes for IDAT (zlib level 3, Z_FILTERED as for any filter, windowBits
- * cut for images under 16 KiB), in the same calls (one Z_NO_FLUSH per row,
- * then an empty Z_FINISH), and cut into IDAT chunks when its 8192-byte
- * buffer fills (PNG_ZBUF_SIZE), so the file is the same bytes as libpng's
- * (tests/io/test_image_io.c compares them). libpng still writes the
- * signature and the chunks before the data. */
-enum { PNG_LEVEL = 3, PNG_IDAT_BUFFER = 8192 };
-
-typedef struct {
-    sink *k;
-    z_stream zs;
-    unsigned char out[PNG_IDAT_BUFFER];
-    uint64_t data_size; /* png_image_size(): filtered bytes, or 2^32 - 1 when large */
-    int chunks;         /* IDAT chunks written */
-} idat_writer;
-
-static void put_be32(unsigned char *p, uint32_t v)
-{
-    p[0] = (unsigned char)(v >> 24), p[1] = (unsigned char)(v >> 16), p[2] = (unsigned char)(v >> 8);
-    p[3] = (unsigned char)v;
-}
-
-static void write_chunk(sink *k, const char *type, const unsigned char *data, uint32_t n)
-{
-    unsigned char head[8], tail[4];
-    put_be32(head, n);
-    memcpy(head + 4, type, 4);
-    uLong crc = crc32(0, head + 4, 4);
-    if (n > 0) /* crc32(c, NULL, 0) is not c but the initial value */
-        crc = crc32(crc, data, n);
-    put_be32(tail, (uint32_t)crc);
-    sink_write(k, head, 8);
-    sink_write(k, data, n);
-    sink_write(k, tail, 4);
-}
-
-/* libpng's optimize_cmf: the first chunk's zlib header names the least
- * window that holds a small image. */
-static void optimize_cmf(unsigned char *data, uint64_t data_size)
-{
-    unsigned cmf = data[0];
-    if (data_size > 16384 || (cmf & 0x0f) != 8 || (cmf & 0xf0) > 0x70)
-        return;
-    unsigned cinfo = cmf >> 4, half = 1u << (cinfo + 7);
-    if (data_size > half)
-        return;
-    do {
-        half >>= 1;
-        --cinfo;
-    } while (cinfo > 0 && data_size <= half);
-    cmf = (cmf & 0x0f) | (cinfo << 4);
-    data[0] = (unsigned char)cmf;
-    unsigned tmp = data[1] & 0xe0;
-    tmp += 0x1f - ((cmf << 8) + tmp) % 0x1f;
-    data[1] = (unsigned char)tmp;
-}
-
-static void idat_emit(idat_writer *w, uInt size)
-{
-    if (w->chunks == 0)
-        optimize_cmf(w->out, w->data_size);
-    if (size > 0)
-        write_chunk(w->k, "IDAT", w->out, size);
-    w->chunks++;
-    w->zs.next_out = w->out;
-    w->zs.avail_out = PNG_IDAT_BUFFER;
-}
-
-/* One deflate call sequence as png_compress_IDAT makes it; false on a zlib error. */
-static bool idat_deflate(idat_writer *w, unsigned char *in, size_t n, int flush)
-{
-    w->zs.next_in = in;
-    w->zs.avail_in = (uInt)n;
-    for (;;) {
-        int ret = deflate(&w->zs, flush);
-        if (w->zs.avail_out == 0) {
-            idat_emit(w, PNG_IDAT_BUFFER);
-            if (ret == Z_OK && flush != Z_NO_FLUSH)
-                continue;
-        }
-        if (ret == Z_OK && flush == Z_NO_FLUSH && w->zs.avail_in == 0)
-            return true;
-        if (ret == Z_OK && flush == Z_NO_FLUSH)
-            continue;
-        if (ret == Z_STREAM_END && flush == Z_FINISH) {
-            uInt size = PNG_IDAT_BUFFER - w->zs.avail_out;
-            if (size > 0)
-                idat_emit(w, size);
-            return true;
-        }
-        return false;
-    }
-}
-
-/* dst = the filter type byte and the Sub filter of row's n bytes (3 a
- * pixel); no filter (type 0) for a one-pixel-wide image, as libpng does. */
-static void sub_filter(const unsigned char *row, size_t n, unsigned char *dst)
-{
-    if (n == 3) {
-        dst[0] = 0; /* PNG_FILTER_VALUE_NONE */
-        memcpy(dst + 1, row, 3);
-        return;
-    }
-    dst[0] = 1; /* PNG_FILTER_VALUE_SUB */
-    dst++;
-    size_t i = 0;
-    for (; i < 3 && i < n; i++)
-        dst[i] = row[i];
-#if defined(__SSE2__)
-    for (; i + 16 <= n; i += 16)
-        _mm_storeu_si128((__m128i *)(dst + i), _mm_sub_epi8(_mm_loadu_si128((const __m128i *)(row + i)),
-                                                            _mm_loadu_si128((const __m128i *)(row + i - 3))));
-#endif
-    for (; i < n; i++)
-        dst[i] = (unsigned char)(row[i] - row[i - 3]);
-}
-
 static prism_status write_png(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
 {
     png_ctx ctx = {k, ""};
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
     png_infop info = png ? png_create_info_struct(png) : NULL;
-    size_t row_bytes = (size_t)img->width * 3;
-    unsigned char *row = malloc(row_bytes), *filtered = malloc(row_bytes + 1);
-    idat_writer *w = calloc(1, sizeof *w);
-    if (!png || !info || !row || !filtered || !w) {
+    unsigned char *row = malloc((size_t)img->width * 3);
+    if (!png || !info || !row) {
         png_destroy_write_struct(&png, &info);
-        free(row), free(filtered), free(w);
+        free(row);
         return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
     }
     /* libpng reports errors by longjmp; everything it can fail on is behind this. */
     if (setjmp(png_jmpbuf(png))) {
         png_destroy_write_struct(&png, &info);
-        free(row), free(filtered), free(w);
+        free(row);
         if (k->failed_errno)
             return PRISM_OK; /* the caller names the write error */
         return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: %s", ctx.msg);
@@ -373,41 +250,20 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, prism
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     if (!compat)
         png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    png_write_info(png, info);
-    png_destroy_write_struct(&png, &info);
-
     /* zlib level 3 with the Sub filter: a third of the default's time (the
      * encoder runs alone after the render threads) for 4-17% larger files
      * (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB). */
-    w->k = k;
-    w->data_size = row_bytes < 32768 && img->height < 32768 ? (row_bytes + 1) * (uint64_t)img->height : 0xffffffffu;
-    int window_bits = 15;
-    if (w->data_size <= 16384)
-        for (unsigned half = 1u << (window_bits - 1); w->data_size + 262 <= half; half >>= 1)
-            window_bits--;
-    prism_status st = PRISM_OK;
-    int strategy = img->width == 1 ? Z_DEFAULT_STRATEGY : Z_FILTERED; /* libpng's for no filter, for a filter */
-    if (deflateInit2(&w->zs, PNG_LEVEL, Z_DEFLATED, window_bits, 8, strategy) != Z_OK) {
-        st = prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
-    } else {
-        w->zs.next_out = w->out;
-        w->zs.avail_out = PNG_IDAT_BUFFER;
-        bool ok = true;
-        for (int y = 0; ok && y < img->height && !k->failed_errno; y++) {
-            encode_row(img, y, compat, row);
-            sub_filter(row, row_bytes, filtered);
-            ok = idat_deflate(w, filtered, row_bytes + 1, Z_NO_FLUSH);
-        }
-        ok = ok && idat_deflate(w, NULL, 0, Z_FINISH);
-        if (!ok && !k->failed_errno)
-            st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: zlib: %s",
-                                 w->zs.msg ? w->zs.msg : "error");
-        else
-            write_chunk(k, "IEND", NULL, 0);
-        deflateEnd(&w->zs);
+    png_set_compression_level(png, 3);
+    png_set_filter(png, 0, PNG_FILTER_SUB);
+    png_write_info(png, info);
+    for (int y = 0; y < img->height; y++) {
+        encode_row(img, y, compat, row);
+        png_write_row(png, row);
     }
-    free(row), free(filtered), free(w);
-    return st;
+    png_write_end(png, NULL);
+    png_destroy_write_struct(&png, &info);
+    free(row);
+    return PRISM_OK;
 }
 
 static prism_status write_ppm(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)

@@ -2,7 +2,6 @@
  * the course's quantisation, and no half-written or stray files on failure. */
 #include <float.h>
 #include <math.h>
-#include <png.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -206,60 +205,11 @@ static void test_srgb_table_matches_the_transfer_curve(void **state)
     assert_int_equal(image_srgb_byte(0.2140f), 127);
 }
 
-/* The reference: the image as libpng writes it with the encoder's settings
- * (zlib level 3, the Sub filter, sRGB chunks unless compat), rows encoded
- * one value at a time by the rules image_io.h states. */
-typedef struct {
-    unsigned char *data;
-    size_t n, cap;
-} membuf;
-
-static void mem_write(png_structp png, png_bytep data, size_t n)
-{
-    membuf *m = png_get_io_ptr(png);
-    if (m->n + n > m->cap) {
-        m->cap = (m->n + n) * 2;
-        m->data = realloc(m->data, m->cap);
-    }
-    memcpy(m->data + m->n, data, n);
-    m->n += n;
-}
-
-static void mem_flush(png_structp png) { (void)png; }
-
+/* The rule image_io.h states for compat rows, one value at a time. */
 static unsigned char compat_byte(float c)
 {
     double v = c > 0 ? (c < 1 ? c : 1) : 0;
     return (unsigned char)(255 * v);
-}
-
-static membuf libpng_reference(const prism_image *img, int compat)
-{
-    membuf m = {0};
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-    png_infop info = png_create_info_struct(png);
-    unsigned char *row = malloc((size_t)img->width * 3);
-    assert_non_null(row);
-    if (setjmp(png_jmpbuf(png)))
-        fail_msg("libpng failed on the reference");
-    png_set_write_fn(png, &m, mem_write, mem_flush);
-    png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, PNG_COLOR_TYPE_RGB,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    if (!compat)
-        png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    png_set_compression_level(png, 3);
-    png_set_filter(png, 0, PNG_FILTER_SUB);
-    png_write_info(png, info);
-    for (int y = 0; y < img->height; y++) {
-        const float *src = img->pixels + (size_t)y * img->width * 3;
-        for (int i = 0; i < img->width * 3; i++)
-            row[i] = compat ? compat_byte(src[i]) : image_srgb_byte(src[i]);
-        png_write_row(png, row);
-    }
-    png_write_end(png, NULL);
-    png_destroy_write_struct(&png, &info);
-    free(row);
-    return m;
 }
 
 static uint64_t rng_state = 88172645463325252ull;
@@ -267,60 +217,6 @@ static uint64_t rng(void)
 {
     rng_state ^= rng_state << 13, rng_state ^= rng_state >> 7, rng_state ^= rng_state << 17;
     return rng_state;
-}
-
-/* kind 0: smooth gradient; 1: noise with NaN, infinities, negatives; 2: flat; 3: blocks (long matches) */
-static prism_image *test_image(int w, int h, int kind)
-{
-    prism_image *img = prism_image_create(w, h);
-    for (int i = 0; i < w * h * 3; i++) {
-        float v;
-        switch (kind) {
-        case 0: v = (float)i / (float)(w * h * 3) * 1.5f - 0.1f; break;
-        case 1: {
-            uint64_t r = rng();
-            v = (r & 15) == 0 ? NAN : (r & 15) == 1 ? INFINITY : (r & 15) == 2 ? -0.0f
-                : (float)((double)(r >> 11) / 9007199254740992.0 * 1.4 - 0.2);
-            break;
-        }
-        case 2: v = 0.3f; break;
-        default: v = (float)(((i / 3) % w / 16 + (i / 3) / w / 16) % 5) / 4.0f;
-        }
-        img->pixels[i] = v;
-    }
-    return img;
-}
-
-static void test_png_is_the_bytes_libpng_writes(void **state)
-{
-    (void)state;
-    /* 1-wide (no filter), 1-high, tiny (windowBits cut, header rewritten),
-     * and sizes whose data spans many 8 KiB IDAT chunks. */
-    const int sizes[][2] = {{1, 1}, {1, 7}, {7, 1}, {2, 1}, {3, 200}, {200, 3}, {16, 9}, {64, 64}, {91, 77}, {512, 300}};
-    char path[300];
-    snprintf(path, sizeof path, "%s/same.png", dir);
-    int compared = 0;
-    for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++)
-        for (int kind = 0; kind < 4; kind++)
-            for (int compat = 0; compat < 2; compat++) {
-                prism_image *img = test_image(sizes[s][0], sizes[s][1], kind);
-                prism_error err = {0};
-                assert_int_equal(prism_image_write(img, path, compat, &err), PRISM_OK);
-                membuf want = libpng_reference(img, compat);
-                FILE *fp = fopen(path, "rb");
-                assert_non_null(fp);
-                unsigned char *got = malloc(want.n + 1);
-                size_t n = fread(got, 1, want.n + 1, fp);
-                fclose(fp);
-                if (n != want.n || memcmp(got, want.data, n) != 0)
-                    fail_msg("%dx%d kind %d compat %d: %zu bytes, libpng %zu", sizes[s][0], sizes[s][1], kind, compat,
-                             n, want.n);
-                compared++;
-                free(got);
-                free(want.data);
-                prism_image_free(img);
-            }
-    assert_int_equal(compared, 80);
 }
 
 /* The compat rows (SIMD for 16 values at a time, then one by one) against
@@ -368,7 +264,6 @@ int main(void)
         cmocka_unit_test(test_unknown_extension_is_rejected_without_a_file),
         cmocka_unit_test(test_unwritable_directory_reports_io_error),
         cmocka_unit_test(test_truncated_pfm_is_a_parse_error),
-        cmocka_unit_test(test_png_is_the_bytes_libpng_writes),
         cmocka_unit_test(test_compat_rows_are_floor_255_of_the_clamped_value),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -32,6 +32,19 @@ static inline int rgb_is_black(rgb a)
     memcpy(&r, &a.r, sizeof r), memcpy(&g, &a.g, sizeof g), memcpy(&b, &a.b, sizeof b);
     return ((r | g | b) << 1) == 0;
 }
+/* f applied to each channel, once per distinct channel (by bit pattern):
+ * grey colours cost one call of a libm function, with the bits of three. */
+static inline int same_double_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+static inline rgb rgb_map_distinct(rgb k, double (*f)(double, double), double e)
+{
+    double r = f(k.r, e);
+    double g = same_double_bits(k.g, k.r) ? r : f(k.g, e);
+    double b = same_double_bits(k.b, k.r) ? r : same_double_bits(k.b, k.g) ? g : f(k.b, e);
+    return rgb_make(r, g, b);
+}
+/* k^e per channel (pow once per distinct channel). */
+static inline rgb rgb_pow(rgb k, double e) { return rgb_map_distinct(k, pow, e); }
+
 static inline double rgb_luminance(rgb a) { return 0.2126 * a.r + 0.7152 * a.g + 0.0722 * a.b; }
 
 #endif

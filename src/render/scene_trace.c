@@ -301,19 +301,9 @@ typedef struct {
     trace_stats *stats;
 } shadow_ctx;
 
-static double safe_log(double kt) { return log(fmax(kt, 1e-300)); }
-
-/* One pow per distinct channel: grey filters (the common case) cost one call,
- * with the same bits as three. */
-static bool same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
-
-static rgb rgb_pow(rgb k, double e)
-{
-    double r = pow(k.r, e);
-    double g = same_bits(k.g, k.r) ? r : pow(k.g, e);
-    double b = same_bits(k.b, k.r) ? r : same_bits(k.b, k.g) ? g : pow(k.b, e);
-    return rgb_make(r, g, b);
-}
+/* len ln kt, kt floored at 1e-300 (NaN too, as fmax did); once per distinct channel. */
+static double len_log(double kt, double len) { return len * log(kt > 1e-300 ? kt : 1e-300); }
+static rgb rgb_len_log(rgb kt, double len) { return rgb_map_distinct(kt, len_log, len); }
 
 /* k^n for the crossing counts of surface transmission: 1 and 2 by multiplying
  * (what pow gives for them, without the call). */
@@ -462,7 +452,7 @@ static bool filter_mesh_distance(void *vctx, const mesh_hit *h)
      * 0 keeps the sum finite for a light at infinity. */
     double t_ref = isfinite(c->t_max) ? c->t_max : 0;
     double len = (t_ref - h->t) * c->dir_len * sign;
-    c->log_trans = rgb_add(c->log_trans, rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
+    c->log_trans = rgb_add(c->log_trans, rgb_len_log(kt, len));
     return false;
 }
 
@@ -495,7 +485,7 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
                 rgb kt = m->color[MAT_KT];
                 double len = (isfinite(c->t_max) ? c->t_max : 0) * c->dir_len;
                 c->log_trans = rgb_add(c->log_trans,
-                                       rgb_make(len * safe_log(kt.r), len * safe_log(kt.g), len * safe_log(kt.b)));
+                                       rgb_len_log(kt, len));
             }
         }
         return c->blocked = rgb_max(c->trans) <= 0;

@@ -109,7 +109,7 @@ static rgb transmittance(const whitted *w, const path_state *ps, double d)
     if (med->transmission != TRANSMIT_DISTANCE)
         return rgb_gray(1);
     rgb kt = at_lambda(med->color[MAT_KT], ps->lambda, SPECTRUM_REFLECTANCE);
-    return rgb_make(pow(kt.r, d), pow(kt.g, d), pow(kt.b, d));
+    return rgb_pow(kt, d);
 }
 
 /* Radiance L arriving from r(t) (t = INFINITY for an escape) as seen from

@@ -140,6 +140,16 @@ static inline void pu_tempdir(char *out, size_t size, const char *tag)
         out[0] = 0;
 }
 
+/* dir/name, in one of 8 rotating buffers: up to 8 such paths can be in use at once. */
+static inline const char *pu_path_in(const char *dir, const char *name)
+{
+    static char bufs[8][600];
+    static int k;
+    char *b = bufs[k++ % 8];
+    snprintf(b, sizeof bufs[0], "%s/%s", dir, name);
+    return b;
+}
+
 static inline void pu_rmtree(const char *dir)
 {
     if (!dir[0])

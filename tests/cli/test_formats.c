@@ -42,14 +42,7 @@ static int teardown(void **state)
 
 #define run(...) pu_prism_in(dir, NULL, err_text, sizeof err_text, __VA_ARGS__)
 
-static const char *in_dir(const char *name)
-{
-    static char p[4][600];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(p[k], sizeof p[k], "%s/%s", dir, name);
-    return p[k];
-}
+static const char *in_dir(const char *name) { return pu_path_in(dir, name); }
 
 #define RENDER "render -q -w 320 -H 240"
 

@@ -26,14 +26,7 @@
 static char dir[256];
 static char err_text[65536];
 
-static const char *in_dir(const char *name)
-{
-    static char p[4][600];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(p[k], sizeof p[k], "%s/%s", dir, name);
-    return p[k];
-}
+static const char *in_dir(const char *name) { return pu_path_in(dir, name); }
 
 /* A side x side 1-bit grey PNG of stripes: a few KiB that decode to side^2 * 12 bytes. */
 static void write_1bit_png(const char *path, int side)

@@ -42,14 +42,7 @@ static int teardown(void **state)
     return 0;
 }
 
-static const char *in_dir(const fixture *f, const char *name)
-{
-    static char bufs[8][512];
-    static int k;
-    char *b = bufs[k++ % 8];
-    snprintf(b, 512, "%s/%s", f->dir, name);
-    return b;
-}
+static const char *in_dir(const fixture *f, const char *name) { return pu_path_in(f->dir, name); }
 
 #ifdef PRISM_HAVE_MPI
 

@@ -69,14 +69,7 @@ static int leftovers(const char *d)
     return system(cmd) == 0;
 }
 
-static const char *in_dir(const char *name)
-{
-    static char p[4][600];
-    static int k;
-    k = (k + 1) % 4;
-    snprintf(p[k], sizeof p[k], "%s/%s", dir, name);
-    return p[k];
-}
+static const char *in_dir(const char *name) { return pu_path_in(dir, name); }
 
 /* Runs argv to its end; wall-clock and CPU (user + system) seconds of the child. */
 static int timed_run(char *const argv[], const char *err_path, double *wall, double *cpu)

@@ -48,5 +48,5 @@ echo
 echo "Mrays/s: median over $ROUNDS rounds of each tracer's best of 5 passes (wall clock, one thread, CPU $CPU);"
 echo "e_sgl/e_strm/e_coh: Embree's rtcIntersect1/rtcOccluded1, rtcIntersect1M, and 1M with the coherent flag;"
 echo "p/sgl, p/best: min and median of the per-round ratios prism / Embree single and prism / Embree's best API."
-[ "$PACKETS" = 1 ] && echo "prism: primary and shadow rays as packets of 8 (trace-rays --packets), diffuse rays one by one."
+[ "$PACKETS" = 1 ] && echo "prism: primary and shadow rays as packets of 16 on AVX-512, else 8 (trace-rays --packets), diffuse rays one by one."
 exit 0

@@ -1,7 +1,7 @@
 #!/bin/sh
 # bench/trace_rays_auto.sh - `prism trace-rays` as a renderer would trace the
 # shared harness's ray sets: camera rays (primary.rays) and shadow rays
-# towards one light (shadow.rays) as packets of 8 consecutive rays
+# towards one light (shadow.rays) as packets of 16 (AVX-512) or 8 consecutive rays
 # (--packets), incoherent diffuse rays one by one. Called by
 # kernel_compare.sh in place of the prism binary (bench/run.sh); PRISM_BIN
 # names the binary.

@@ -257,12 +257,16 @@ PRISM_API void prism_accel_intersect_packet(const prism_accel *accel, const pris
 PRISM_API void prism_accel_occluded_packet(const prism_accel *accel, const prism_ray_record *rays, unsigned active,
                                            uint8_t *occluded);
 /* As prism_accel_intersect / _occluded, the records taken as packets of
- * PRISM_PACKET_SIZE consecutive ones (in array order: the rays of a scanline
- * or of a tile should be neighbours). */
+ * consecutive ones (in array order: the rays of a scanline or of a tile
+ * should be neighbours): 16 rays where the CPU has AVX-512, else
+ * PRISM_PACKET_SIZE (prism_accel_packet_width). */
 PRISM_API void prism_accel_intersect_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                              prism_hit_record *hits, int n_threads);
 PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                             uint8_t *occluded, int n_threads);
+/* The rays per packet of the two calls above on this machine: 16, 8, or 1
+ * (no packet kernel: ray by ray). */
+PRISM_API int prism_accel_packet_width(const prism_accel *accel);
 
 typedef struct {
     size_t n_triangles;

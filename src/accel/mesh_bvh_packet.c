@@ -1,7 +1,9 @@
-/* mesh_bvh_packet.c - dispatch of the packet queries: the AVX2 or
- * AVX-512VL compilation of the packet traversal (mesh_bvh_packet8.h) on
- * 8-wide BVHs, else ray by ray through the single-ray queries (the SSE2
- * fallback: a 4-wide BVH means the CPU has no AVX2). */
+/* mesh_bvh_packet.c - dispatch of the packet queries: the 16-lane AVX-512
+ * packet traversal (mesh_bvh_packet16_avx512.c) where the BVH runs its
+ * AVX-512 compilation, the AVX2 or AVX-512VL compilation of the 8-lane one
+ * (mesh_bvh_packet8.h) on other 8-wide BVHs, else ray by ray through the
+ * single-ray queries (the SSE2 fallback: a 4-wide BVH means the CPU has no
+ * AVX2). */
 #include <math.h>
 #include <stdatomic.h>
 #include <string.h>
@@ -9,8 +11,10 @@
 #include "mesh_bvh_packet_private.h"
 
 static atomic_int force_single;
+static atomic_int max_width = 16;
 
 void mesh_bvh_packet_force_single(int on) { atomic_store(&force_single, on ? 1 : 0); }
+void mesh_bvh_packet_max_width(int lanes) { atomic_store(&max_width, lanes >= 16 ? 16 : 8); }
 
 bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh)
 {
@@ -20,6 +24,13 @@ bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh)
     (void)bvh;
     return false;
 #endif
+}
+
+int mesh_bvh_packet_width(const mesh_bvh *bvh)
+{
+    if (!mesh_bvh_packet_is_simd(bvh))
+        return 1;
+    return bvh->avx512 && atomic_load_explicit(&max_width, memory_order_relaxed) == 16 ? 16 : 8;
 }
 
 void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n)
@@ -72,9 +83,57 @@ unsigned mesh_bvh_occluded_packet(const mesh_bvh *bvh, const mesh_ray8 *rays, un
     return occ;
 }
 
+/* A 16-ray packet as two of 8 (lanes 8..15 shifted down). */
+static void split16(const mesh_ray16 *R, int h, mesh_ray8 *P)
+{
+    for (int a = 0; a < 3; a++) {
+        memcpy(P->org[a], R->org[a] + h, sizeof P->org[a]);
+        memcpy(P->dir[a], R->dir[a] + h, sizeof P->dir[a]);
+    }
+    memcpy(P->tnear, R->tnear + h, sizeof P->tnear);
+    memcpy(P->tfar, R->tfar + h, sizeof P->tfar);
+}
+
+unsigned mesh_bvh_intersect_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active,
+                                     mesh_hit hits[MESH_PACKET16_SIZE])
+{
+    active &= (1u << MESH_PACKET16_SIZE) - 1;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_width(bvh) == 16)
+        return mbvh_intersect_packet16_avx512(bvh, rays, active, hits);
+#endif
+    unsigned found = 0;
+    for (int h = 0; h < MESH_PACKET16_SIZE; h += MESH_PACKET_SIZE) {
+        mesh_ray8 P;
+        split16(rays, h, &P);
+        found |= mesh_bvh_intersect_packet(bvh, &P, (active >> h) & 0xffu, hits + h) << h;
+    }
+    return found;
+}
+
+unsigned mesh_bvh_occluded_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active)
+{
+    active &= (1u << MESH_PACKET16_SIZE) - 1;
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_width(bvh) == 16)
+        return mbvh_occluded_packet16_avx512(bvh, rays, active);
+#endif
+    unsigned occ = 0;
+    for (int h = 0; h < MESH_PACKET16_SIZE; h += MESH_PACKET_SIZE) {
+        mesh_ray8 P;
+        split16(rays, h, &P);
+        occ |= mesh_bvh_occluded_packet(bvh, &P, (active >> h) & 0xffu) << h;
+    }
+    return occ;
+}
+
 void mesh_bvh_intersect_records(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out)
 {
 #ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_width(bvh) == 16) {
+        mbvh_intersect_records16_avx512(bvh, records, n, out);
+        return;
+    }
     if (mesh_bvh_packet_is_simd(bvh)) {
         (bvh->avx512 ? mbvh_intersect_records_avx512 : mbvh_intersect_records_avx2)(bvh, records, n, out);
         return;
@@ -93,6 +152,10 @@ void mesh_bvh_intersect_records(const mesh_bvh *bvh, const float *records, size_
 void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out)
 {
 #ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_width(bvh) == 16) {
+        mbvh_occluded_records16_avx512(bvh, records, n, out);
+        return;
+    }
     if (mesh_bvh_packet_is_simd(bvh)) {
         (bvh->avx512 ? mbvh_occluded_records_avx512 : mbvh_occluded_records_avx2)(bvh, records, n, out);
         return;

@@ -25,19 +25,27 @@ typedef struct {
  * oz tnear dx dy dz tfar, the layout of prism_ray_record) into lanes 0..n-1;
  * the other lanes are zeroed. */
 void mesh_ray8_load(mesh_ray8 *rays, const float *records, unsigned n);
+/* Records into lanes one at a time: lane i of rows org[0..2] (row 0..2),
+ * dir[0..2] (3..5), tnear (6), tfar (7), each row `width` floats apart. */
+static inline void mesh_rays_load_lanes(float *rows, unsigned width, const float *records, unsigned n)
+{
+    memset(rows, 0, 8 * width * sizeof(float));
+    for (unsigned i = 0; i < n && i < width; i++) {
+        const float *r = records + 8 * i;
+        for (int a = 0; a < 3; a++) {
+            rows[a * width + i] = r[a];
+            rows[(3 + a) * width + i] = r[4 + a];
+        }
+        rows[6 * width + i] = r[3];
+        rows[7 * width + i] = r[7];
+    }
+}
+_Static_assert(sizeof(mesh_ray8) == 8 * MESH_PACKET_SIZE * sizeof(float), "mesh_ray8: 8 rows, no padding");
+
 /* The same, one lane at a time (inlined where a kernel loads a stream's tail). */
 static inline void mesh_ray8_load_lanes(mesh_ray8 *rays, const float *records, unsigned n)
 {
-    memset(rays, 0, sizeof *rays);
-    for (unsigned i = 0; i < n && i < MESH_PACKET_SIZE; i++) {
-        const float *r = records + 8 * i;
-        for (int a = 0; a < 3; a++) {
-            rays->org[a][i] = r[a];
-            rays->dir[a][i] = r[4 + a];
-        }
-        rays->tnear[i] = r[3];
-        rays->tfar[i] = r[7];
-    }
+    mesh_rays_load_lanes((float *)(void *)rays, MESH_PACKET_SIZE, records, n);
 }
 
 /* Closest hits of the active rays (bit i of active = ray i). Returns the mask
@@ -61,6 +69,30 @@ typedef struct {
 void mesh_bvh_intersect_records(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
 void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
 
+/* Packets of 16 rays: on CPUs with AVX-512F one packet in the 16 lanes of
+ * a 512-bit vector (mesh_bvh_packet16_avx512.c), elsewhere two packets of
+ * 8. The same answers as the single-ray queries. */
+#define MESH_PACKET16_SIZE 16
+
+typedef struct {
+    _Alignas(64) float org[3][MESH_PACKET16_SIZE];
+    _Alignas(64) float dir[3][MESH_PACKET16_SIZE];
+    _Alignas(64) float tnear[MESH_PACKET16_SIZE];
+    _Alignas(64) float tfar[MESH_PACKET16_SIZE];
+} mesh_ray16;
+
+/* The first n (<= 16) ray records into lanes 0..n-1, the rest zeroed. */
+_Static_assert(sizeof(mesh_ray16) == 8 * MESH_PACKET16_SIZE * sizeof(float), "mesh_ray16: 8 rows, no padding");
+static inline void mesh_ray16_load_lanes(mesh_ray16 *rays, const float *records, unsigned n)
+{
+    mesh_rays_load_lanes((float *)(void *)rays, MESH_PACKET16_SIZE, records, n);
+}
+
+/* As mesh_bvh_intersect_packet / _occluded_packet, bit i of active = ray i. */
+unsigned mesh_bvh_intersect_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active,
+                                     mesh_hit hits[MESH_PACKET16_SIZE]);
+unsigned mesh_bvh_occluded_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active);
+
 /* Which implementation the packet queries take: 1 = the AVX2/AVX-512VL packet
  * traversal where the BVH is 8-wide and the CPU has it, 0 = ray by ray
  * through the single-ray queries (the SSE2 fallback, and what tests compare
@@ -68,5 +100,12 @@ void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t
 void mesh_bvh_packet_force_single(int on);
 /* Whether packet queries on this BVH run the packet traversal. */
 bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh);
+/* The widest packet the records entry points and the 16-ray queries use:
+ * 16 (the default: 16 lanes where the BVH runs its AVX-512 compilation, else
+ * 8) or 8 (packets of 8 throughout). Process-wide; for tests and benchmarks. */
+void mesh_bvh_packet_max_width(int lanes);
+/* The lanes of a packet the records entry points run on this BVH: 16, 8, or
+ * 1 (ray by ray). */
+int mesh_bvh_packet_width(const mesh_bvh *bvh);
 
 #endif

@@ -72,6 +72,56 @@ static AVX2_FN ALWAYS_INLINE __m256 pk_vmax(__m256 v, __m256 in)
     return _mm256_max_ps(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
 }
 
+/* Of the eligible rays (elig), those that share the node rows (direction
+ * signs, bits[0..2]) and Woop axes (bits[3..4]) of the first one, or the
+ * most common such pattern if those are fewer than half; *bestc: that
+ * pattern (signs in bits 0-2, kz above). Scalar, shared by the 8- and
+ * 16-lane packets. */
+static ALWAYS_INLINE unsigned pk_choose(const unsigned bits[5], unsigned elig, int *bestc_out)
+{
+    unsigned pk = 0, mixed = 0;
+    int bestc = 0;
+    for (int k = 0; k < 5; k++)
+        mixed |= (bits[k] & elig) != 0 && (bits[k] & elig) != elig;
+    /* the common case, all eligible rays alike: what the search below finds */
+    if (!mixed && elig) {
+        int i0 = __builtin_ctz(elig);
+        pk = elig;
+        bestc = (int)(bits[0] >> i0 & 1) | (int)(bits[1] >> i0 & 1) << 1 | (int)(bits[2] >> i0 & 1) << 2 |
+                ((bits[3] >> i0) & 1 ? 0 : (bits[4] >> i0) & 1 ? 1 : 2) << 3;
+    }
+    for (unsigned rest = mixed ? elig : 0; rest && 2 * __builtin_popcount(pk) < __builtin_popcount(elig);) {
+        int i0 = __builtin_ctz(rest);
+        unsigned same = rest;
+        for (int k = 0; k < 5; k++)
+            same &= ((bits[k] >> i0) & 1) ? bits[k] : ~bits[k];
+        if (__builtin_popcount(same) > __builtin_popcount(pk)) {
+            pk = same;
+            bestc = (int)(bits[0] >> i0 & 1) | (int)(bits[1] >> i0 & 1) << 1 | (int)(bits[2] >> i0 & 1) << 2 |
+                    ((bits[3] >> i0) & 1 ? 0 : (bits[4] >> i0) & 1 ? 1 : 2) << 3;
+        }
+        rest &= ~same;
+    }
+    *bestc_out = bestc;
+    return pk;
+}
+
+/* The node rows and Woop axes (kx, ky, kz and their vertex rows) of a
+ * pattern chosen by pk_choose. */
+static ALWAYS_INLINE void pk_axes(int bestc, size_t near_[3], size_t far_[3], int *kx, int *ky, int *kz, size_t ko[3])
+{
+    plane_rows(bestc & 7, sizeof(float) * MBVH_WIDTH8, near_, far_);
+    static const uint8_t next[3] = {1, 2, 0};
+    int z = bestc >> 3, k1 = next[z], k2 = next[k1];
+    int flip = (bestc >> z) & 1; /* d_kz < 0: its largest component is not zero */
+    *kz = z;
+    *kx = flip ? k2 : k1;
+    *ky = flip ? k1 : k2;
+    ko[0] = (size_t)*kx * sizeof(float) * MBVH_WIDTH;
+    ko[1] = (size_t)*ky * sizeof(float) * MBVH_WIDTH;
+    ko[2] = (size_t)*kz * sizeof(float) * MBVH_WIDTH;
+}
+
 /* Sorts the rays into the packet and the rest. *packet: the lanes that
  * travel together; *alone: active, usable rays that take the single-ray
  * query (other sign pattern or shear axis, or no fused test). Unusable rays
@@ -124,29 +174,8 @@ static AVX2_FN ALWAYS_INLINE void pk8_setup(const mesh_bvh *bvh, const mesh_ray8
                         (unsigned)_mm256_movemask_ps(d[2]),
                         (unsigned)_mm256_movemask_ps(_mm256_and_ps(gxy, _mm256_cmp_ps(ax, az, _CMP_GT_OQ))),
                         (unsigned)_mm256_movemask_ps(_mm256_andnot_ps(gxy, _mm256_cmp_ps(ay, az, _CMP_GT_OQ)))};
-    unsigned pk = 0, mixed = 0;
     int bestc = 0;
-    for (int k = 0; k < 5; k++)
-        mixed |= (bits[k] & elig) != 0 && (bits[k] & elig) != elig;
-    /* the common case, all eligible rays alike: what the search below finds */
-    if (!mixed && elig) {
-        int i0 = __builtin_ctz(elig);
-        pk = elig;
-        bestc = (int)(bits[0] >> i0 & 1) | (int)(bits[1] >> i0 & 1) << 1 | (int)(bits[2] >> i0 & 1) << 2 |
-                ((bits[3] >> i0) & 1 ? 0 : (bits[4] >> i0) & 1 ? 1 : 2) << 3;
-    }
-    for (unsigned rest = mixed ? elig : 0; rest && 2 * __builtin_popcount(pk) < __builtin_popcount(elig);) {
-        int i0 = __builtin_ctz(rest);
-        unsigned same = rest;
-        for (int k = 0; k < 5; k++)
-            same &= ((bits[k] >> i0) & 1) ? bits[k] : ~bits[k];
-        if (__builtin_popcount(same) > __builtin_popcount(pk)) {
-            pk = same;
-            bestc = (int)(bits[0] >> i0 & 1) | (int)(bits[1] >> i0 & 1) << 1 | (int)(bits[2] >> i0 & 1) << 2 |
-                    ((bits[3] >> i0) & 1 ? 0 : (bits[4] >> i0) & 1 ? 1 : 2) << 3;
-        }
-        rest &= ~same;
-    }
+    unsigned pk = pk_choose(bits, elig, &bestc);
     if (__builtin_popcount(pk) <= PK_SWITCH)
         pk = 0;
     *packet = pk;
@@ -168,16 +197,7 @@ static AVX2_FN ALWAYS_INLINE void pk8_setup(const mesh_bvh *bvh, const mesh_ray8
     }
     p->tnear_min = pk_vmin(tn, in);
     p->slack_max = pk_vmax(slack, in);
-    plane_rows(bestc & 7, sizeof(float) * MBVH_WIDTH8, p->near_, p->far_);
-    static const uint8_t next[3] = {1, 2, 0};
-    int kz = bestc >> 3, k1 = next[kz], k2 = next[k1];
-    int flip = (bestc >> kz) & 1; /* d_kz < 0: its largest component is not zero */
-    p->kz = kz;
-    p->kx = flip ? k2 : k1;
-    p->ky = flip ? k1 : k2;
-    p->ko[0] = (size_t)p->kx * sizeof(float) * MBVH_WIDTH;
-    p->ko[1] = (size_t)p->ky * sizeof(float) * MBVH_WIDTH;
-    p->ko[2] = (size_t)p->kz * sizeof(float) * MBVH_WIDTH;
+    pk_axes(bestc, p->near_, p->far_, &p->kx, &p->ky, &p->kz, p->ko);
 }
 
 /* woop_axes' constants for every lane: the same divisions, lane by lane. */
@@ -295,8 +315,10 @@ static AVX2_FN ALWAYS_INLINE unsigned pk_block_tris(const mbvh_tri4 *blk)
 }
 
 /* Eight ray records (ox oy oz tnear dx dy dz tfar, as prism_ray_record and
- * shared/formats/rays.md) into a packet: one 8 x 8 transpose. */
-static AVX2_FN ALWAYS_INLINE void pk8_load_records(const float *rec, mesh_ray8 *out)
+ * shared/formats/rays.md) into 8 lanes: one 8 x 8 transpose, each row
+ * stored (aligned) at its own address. */
+static AVX2_FN ALWAYS_INLINE void pk_transpose8(const float *rec, float *ox, float *oy, float *oz, float *tnear,
+                                                float *dx, float *dy, float *dz, float *tfar)
 {
     /* r_i = record i; after the two 128-bit halves are paired, records i and i + 4 share a register */
 #define PK_PAIR(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(rec + 8 * (i))), \
@@ -310,16 +332,22 @@ static AVX2_FN ALWAYS_INLINE void pk8_load_records(const float *rec, mesh_ray8 *
 #undef PK_PAIR_HI
     __m256 a = _mm256_unpacklo_ps(l0, l1), b = _mm256_unpackhi_ps(l0, l1);
     __m256 c = _mm256_unpacklo_ps(l2, l3), d = _mm256_unpackhi_ps(l2, l3);
-    _mm256_store_ps(out->org[0], _mm256_shuffle_ps(a, c, 0x44));
-    _mm256_store_ps(out->org[1], _mm256_shuffle_ps(a, c, 0xee));
-    _mm256_store_ps(out->org[2], _mm256_shuffle_ps(b, d, 0x44));
-    _mm256_store_ps(out->tnear, _mm256_shuffle_ps(b, d, 0xee));
+    _mm256_store_ps(ox, _mm256_shuffle_ps(a, c, 0x44));
+    _mm256_store_ps(oy, _mm256_shuffle_ps(a, c, 0xee));
+    _mm256_store_ps(oz, _mm256_shuffle_ps(b, d, 0x44));
+    _mm256_store_ps(tnear, _mm256_shuffle_ps(b, d, 0xee));
     a = _mm256_unpacklo_ps(h0, h1), b = _mm256_unpackhi_ps(h0, h1);
     c = _mm256_unpacklo_ps(h2, h3), d = _mm256_unpackhi_ps(h2, h3);
-    _mm256_store_ps(out->dir[0], _mm256_shuffle_ps(a, c, 0x44));
-    _mm256_store_ps(out->dir[1], _mm256_shuffle_ps(a, c, 0xee));
-    _mm256_store_ps(out->dir[2], _mm256_shuffle_ps(b, d, 0x44));
-    _mm256_store_ps(out->tfar, _mm256_shuffle_ps(b, d, 0xee));
+    _mm256_store_ps(dx, _mm256_shuffle_ps(a, c, 0x44));
+    _mm256_store_ps(dy, _mm256_shuffle_ps(a, c, 0xee));
+    _mm256_store_ps(dz, _mm256_shuffle_ps(b, d, 0x44));
+    _mm256_store_ps(tfar, _mm256_shuffle_ps(b, d, 0xee));
+}
+
+static AVX2_FN ALWAYS_INLINE void pk8_load_records(const float *rec, mesh_ray8 *out)
+{
+    pk_transpose8(rec, out->org[0], out->org[1], out->org[2], out->tnear, out->dir[0], out->dir[1], out->dir[2],
+                  out->tfar);
 }
 
 /* One lane's ray as the single-ray query sets it up. */
@@ -340,6 +368,32 @@ typedef struct {
     uint32_t ref, lanes;
 } pk_entry;
 
+/* A packet lane finished ray by ray below node ref (the single-ray query
+ * from there, its closest hit so far in init): whether it found a closer
+ * hit (*h), or any hit. */
+static AVX2_FN ALWAYS_INLINE bool pk_lane_finish_closest(const mesh_bvh *bvh, const float o[3], const float d[3],
+                                                         float tnear, float tfar, uint32_t ref, const mesh_hit *init,
+                                                         mesh_hit *h)
+{
+    tray r;
+    tray8 q;
+    if (!ray8_setup_direct(&q, &r, o, d, tnear, tfar))
+        return false; /* not reached: packet lanes are usable */
+    return fused_setup(bvh, &q, &r) ? closest8_body(bvh, &r, &q, 1, tnear, tfar, h, 0, 0, 0, ref, init)
+                                    : closest8_body(bvh, &r, &q, 0, tnear, tfar, h, 0, 0, 0, ref, init);
+}
+
+static AVX2_FN ALWAYS_INLINE bool pk_lane_finish_any(const mesh_bvh *bvh, const float o[3], const float d[3],
+                                                     float tnear, float tfar, uint32_t ref)
+{
+    tray r;
+    tray8 q;
+    if (!ray8_setup_direct(&q, &r, o, d, tnear, tfar))
+        return false; /* not reached: packet lanes are usable */
+    return fused_setup(bvh, &q, &r) ? anyhit8_body(bvh, &r, &q, 1, tnear, tfar, NULL, NULL, ref)
+                                    : anyhit8_body(bvh, &r, &q, 0, tnear, tfar, NULL, NULL, ref);
+}
+
 /* Finishes lane i of the packet ray by ray from node ref, with its best hit
  * so far (and its u, v where uv is set). */
 static AVX2_FN ALWAYS_INLINE void pk8_lane_closest(const mesh_bvh *bvh, const mesh_ray8 *R, int i, uint32_t ref,
@@ -351,14 +405,7 @@ static AVX2_FN ALWAYS_INLINE void pk8_lane_closest(const mesh_bvh *bvh, const me
     _mm256_store_ps(t, b->t);
     _mm256_store_si256((__m256i *)prim, b->prim);
     mesh_hit init = {t[i], 0, 0, prim[i]}, h;
-    tray r;
-    tray8 q;
-    if (!ray8_setup_direct(&q, &r, o, d, R->tnear[i], R->tfar[i]))
-        return; /* not reached: packet lanes are usable */
-    bool found = fused_setup(bvh, &q, &r)
-                     ? closest8_body(bvh, &r, &q, 1, R->tnear[i], R->tfar[i], &h, 0, 0, 0, ref, &init)
-                     : closest8_body(bvh, &r, &q, 0, R->tnear[i], R->tfar[i], &h, 0, 0, 0, ref, &init);
-    if (!found)
+    if (!pk_lane_finish_closest(bvh, o, d, R->tnear[i], R->tfar[i], ref, &init, &h))
         return;
     t[i] = h.t;
     prim[i] = h.prim;
@@ -564,14 +611,7 @@ static AVX2_FN ALWAYS_INLINE unsigned pk8_occluded(const mesh_bvh *bvh, const me
                 for (unsigned m = cur; m; m &= m - 1) {
                     int i = __builtin_ctz(m);
                     PK_LANE_RAY(R, i, o, d);
-                    tray r;
-                    tray8 q;
-                    if (!ray8_setup_direct(&q, &r, o, d, R->tnear[i], R->tfar[i]))
-                        continue; /* not reached: packet lanes are usable */
-                    bool hit = fused_setup(bvh, &q, &r)
-                                   ? anyhit8_body(bvh, &r, &q, 1, R->tnear[i], R->tfar[i], NULL, NULL, ref)
-                                   : anyhit8_body(bvh, &r, &q, 0, R->tnear[i], R->tfar[i], NULL, NULL, ref);
-                    if (hit)
+                    if (pk_lane_finish_any(bvh, o, d, R->tnear[i], R->tfar[i], ref))
                         done |= 1u << i;
                 }
                 if (done == lanes)

@@ -18,6 +18,12 @@ void mbvh_intersect_records_avx2(const mesh_bvh *bvh, const float *records, size
 void mbvh_occluded_records_avx2(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
 void mbvh_intersect_records_avx512(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
 void mbvh_occluded_records_avx512(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
+/* 16 lanes (mesh_bvh_packet16_avx512.c) */
+unsigned mbvh_intersect_packet16_avx512(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active,
+                                        mesh_hit hits[MESH_PACKET16_SIZE]);
+unsigned mbvh_occluded_packet16_avx512(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active);
+void mbvh_intersect_records16_avx512(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
+void mbvh_occluded_records16_avx512(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
 #endif
 
 #endif

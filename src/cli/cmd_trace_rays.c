@@ -101,7 +101,7 @@ int cmd_trace_rays(int argc, char **argv)
         CLI_INT("repeat", 'r', "N", &repeat, 1, 1000000, "trace N times and report the fastest (default 1)"),
         CLI_INT("threads", 'j', "N", &n_threads, 0, 1024, "tracing threads, 0 = all cores (default 1)"),
         CLI_FLAG("spatial-splits", 0, &spatial, "build an SBVH (split references of straddling triangles)"),
-        CLI_FLAG("packets", 0, &packets, "trace 8 consecutive rays at a time as a packet (coherent rays)"),
+        CLI_FLAG("packets", 0, &packets, "trace 16 (AVX-512) or 8 consecutive rays at a time as a packet (coherent rays)"),
         CLI_END,
     };
     const cli_command cmd = {
@@ -168,10 +168,13 @@ int cmd_trace_rays(int argc, char **argv)
     }
     if ((code = write_atomic(out_path, out, n * rec, is_stream)) != 0)
         goto done;
+    char pk[32] = "";
+    if (packets)
+        snprintf(pk, sizeof pk, " packets=%d", prism_accel_packet_width(accel));
     printf("triangles=%zu rays=%zu build_ms=%.2f trace_ms=%.2f trace_cpu_ms=%.2f repeat=%d mrays_per_s=%.3f kind=%s threads=%d%s%s\n",
            prism_mesh_triangle_count(mesh), n, 1e3 * build_s, 1e3 * best, 1e3 * best_cpu, repeat,
            best > 0 ? (double)n / best * 1e-6 : 0.0, occluded ? "occluded" : "closest", n_threads,
-           spatial ? " spatial_splits=1" : "", packets ? " packets=8" : "");
+           spatial ? " spatial_splits=1" : "", pk);
 done:
     free(out);
     free(rays);

@@ -218,3 +218,5 @@ void prism_accel_occluded_packets(const prism_accel *a, const prism_ray_record *
     batch b = {a->bvh, rays, n, NULL, occluded, 1};
     run_batch(&b, n_threads);
 }
+
+int prism_accel_packet_width(const prism_accel *a) { return mesh_bvh_packet_width(a->bvh); }

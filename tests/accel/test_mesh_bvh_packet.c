@@ -7,7 +7,10 @@
  * records entry points (streams of packets) likewise, with tails. Each
  * test runs on 4-wide nodes (the SSE2 fallback: ray by ray), on 8-wide nodes
  * in their AVX-512VL and AVX2 compilations (the packet traversal), and with
- * the packet traversal switched off on 8-wide nodes. */
+ * the packet traversal switched off on 8-wide nodes, and on 8-wide nodes with
+ * packets of 16 (the AVX-512 16-lane kernel where the CPU has AVX-512F; two
+ * packets of 8 in every other group): every 8-ray packet checked is also
+ * checked widened to 16 rays under 16-bit masks of many shapes. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -24,7 +27,8 @@
 #include "accel_fixtures.h"
 
 /* cmocka state: 4 = 4-wide nodes, 8 = 8-wide (AVX-512VL where the CPU has
- * it), 80 = 8-wide in the AVX2 compilation, 81 = 8-wide with the packet
+ * it) with packets of 8 throughout, 16 = 8-wide with the 16-lane AVX-512
+ * packets, 80 = 8-wide in the AVX2 compilation, 81 = 8-wide with the packet
  * traversal forced off (ray by ray). */
 static int kernel_of(void **state) { return state && *state ? *(int *)*state : 0; }
 
@@ -32,12 +36,15 @@ static mesh_bvh *build_k(const soup *s, int spatial, void **state)
 {
     int k = kernel_of(state);
     mesh_bvh_options o = {spatial, 2, k == 80};
+    mesh_bvh_packet_max_width(k == 16 ? 16 : 8);
     prism_status st = PRISM_ERR_IO;
     mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, k == 4 ? 4 : 8, &st);
     assert_non_null(b);
     assert_int_equal(st, PRISM_OK);
     mesh_bvh_packet_force_single(k == 81);
-    assert_true(mesh_bvh_packet_is_simd(b) == (k == 8 || k == 80));
+    assert_true(mesh_bvh_packet_is_simd(b) == (k == 8 || k == 16 || k == 80));
+    if (s->nt)
+        assert_int_equal(mesh_bvh_packet_width(b), k == 16 ? 16 : k == 8 || k == 80 ? 8 : 1);
     return b;
 }
 
@@ -103,6 +110,35 @@ static void records_of(const mesh_ray8 *R, unsigned k, float *rec)
     }
 }
 
+/* Lane i of a packet's answers (hit mask hm, occlusion mask om, hit ph)
+ * against the single-ray queries on its ray, t, u, v and prim to the bit. */
+static void check_lane(const mesh_bvh *b, const float o[3], const float d[3], float tnear, float tfar, int i,
+                       unsigned hm, unsigned om, const mesh_hit *ph, tally *t)
+{
+    mesh_hit sh;
+    bool hit = mesh_bvh_intersect(b, o, d, tnear, tfar, &sh);
+    bool occ = mesh_bvh_occluded(b, o, d, tnear, tfar, NULL, NULL);
+    t->lanes++;
+    assert_int_equal((hm >> i) & 1, hit);
+    assert_int_equal((om >> i) & 1, occ);
+    if (hit) {
+        if (memcmp(ph, &sh, sizeof sh)) {
+            fprintf(stderr, "lane %d: packet t=%a u=%a v=%a prim=%u, single t=%a u=%a v=%a prim=%u\n", i, ph->t,
+                    ph->u, ph->v, ph->prim, sh.t, sh.u, sh.v, sh.prim);
+            fail();
+        }
+        t->hits++;
+    }
+    t->occluded += occ;
+}
+
+static void assert_untouched(const mesh_hit *h)
+{
+    unsigned char untouched[sizeof(mesh_hit)];
+    memset(untouched, 0xab, sizeof untouched);
+    assert_memory_equal(h, untouched, sizeof untouched);
+}
+
 /* One packet under one mask, both queries, against the single-ray ones lane
  * by lane; outputs of inactive lanes must stay untouched. A mask of the
  * first k lanes also goes through the records entry points as k records. */
@@ -122,36 +158,105 @@ static void check_packet(const mesh_bvh *b, const mesh_ray8 *R, unsigned mask, t
     assert_int_equal(om & ~mask, 0);
     t->packets++;
     for (int i = 0; i < MESH_PACKET_SIZE; i++) {
-        if (!((mask >> i) & 1)) {
-            unsigned char untouched[sizeof(mesh_hit)];
-            memset(untouched, 0xab, sizeof untouched);
-            assert_memory_equal(&ph[i], untouched, sizeof untouched);
-            continue;
-        }
         const float o[3] = {R->org[0][i], R->org[1][i], R->org[2][i]};
         const float d[3] = {R->dir[0][i], R->dir[1][i], R->dir[2][i]};
-        mesh_hit sh;
-        bool hit = mesh_bvh_intersect(b, o, d, R->tnear[i], R->tfar[i], &sh);
-        bool occ = mesh_bvh_occluded(b, o, d, R->tnear[i], R->tfar[i], NULL, NULL);
-        t->lanes++;
-        assert_int_equal((hm >> i) & 1, hit);
-        assert_int_equal((om >> i) & 1, occ);
-        if (hit) {
-            if (memcmp(&ph[i], &sh, sizeof sh)) {
-                fprintf(stderr, "lane %d: packet t=%a u=%a v=%a prim=%u, single t=%a u=%a v=%a prim=%u\n", i,
-                        ph[i].t, ph[i].u, ph[i].v, ph[i].prim, sh.t, sh.u, sh.v, sh.prim);
-                fail();
-            }
-            t->hits++;
-        }
-        t->occluded += occ;
+        if (!((mask >> i) & 1))
+            assert_untouched(&ph[i]);
+        else
+            check_lane(b, o, d, R->tnear[i], R->tfar[i], i, hm, om, &ph[i], t);
     }
+}
+
+/* A 16-ray packet under one 16-bit mask against the single-ray queries,
+ * lane by lane (t, u, v, prim); inactive lanes' outputs stay untouched. */
+static void check_packet16(const mesh_bvh *b, const mesh_ray16 *R, unsigned mask, tally *t)
+{
+    mesh_hit ph[MESH_PACKET16_SIZE];
+    memset(ph, 0xab, sizeof ph);
+    unsigned hm = mesh_bvh_intersect_packet16(b, R, mask, ph);
+    unsigned om = mesh_bvh_occluded_packet16(b, R, mask);
+    assert_int_equal(hm & ~mask, 0);
+    assert_int_equal(om & ~mask, 0);
+    t->packets++;
+    for (int i = 0; i < MESH_PACKET16_SIZE; i++) {
+        const float o[3] = {R->org[0][i], R->org[1][i], R->org[2][i]};
+        const float d[3] = {R->dir[0][i], R->dir[1][i], R->dir[2][i]};
+        if (!((mask >> i) & 1))
+            assert_untouched(&ph[i]);
+        else
+            check_lane(b, o, d, R->tnear[i], R->tfar[i], i, hm, om, &ph[i], t);
+    }
+}
+
+/* Lane i of an 8-ray packet into lane j of a 16-ray one. */
+static void copy_lane16(mesh_ray16 *W, int j, const mesh_ray8 *R, int i)
+{
+    for (int a = 0; a < 3; a++) {
+        W->org[a][j] = R->org[a][i];
+        W->dir[a][j] = R->dir[a][i];
+    }
+    W->tnear[j] = R->tnear[i];
+    W->tfar[j] = R->tfar[i];
+}
+
+/* Two 8-ray packets as one of 16 (A in lanes 0..7, B in 8..15). */
+static void widen16(mesh_ray16 *W, const mesh_ray8 *A, const mesh_ray8 *B)
+{
+    for (int i = 0; i < 8; i++) {
+        copy_lane16(W, i, A, i);
+        copy_lane16(W, 8 + i, B, i);
+    }
+}
+
+/* A packet of 8 widened to 16 (lanes 8..15: its lanes in another order),
+ * under 16-bit masks of many shapes: every 8-bit mask in both halves,
+ * every single lane, every prefix and suffix. */
+static void check_masks16(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
+{
+    mesh_ray16 W;
+    for (int i = 0; i < 8; i++) {
+        copy_lane16(&W, i, R, i);
+        copy_lane16(&W, 8 + i, R, (5 * i + 3) % 8);
+    }
+    for (unsigned m = 0; m < 256; m += 1 + (m & 2)) {
+        unsigned rev = 0;
+        for (int i = 0; i < 8; i++)
+            rev |= ((m >> i) & 1u) << (7 - i);
+        check_packet16(b, &W, m | rev << 8, t);
+    }
+    for (int i = 0; i <= 16; i++) {
+        check_packet16(b, &W, (1u << i) >> 1, t);
+        check_packet16(b, &W, ((1u << i) - 1) & 0xffffu, t);
+        check_packet16(b, &W, 0xffffu & ~((1u << i) - 1), t);
+    }
+    check_packet16(b, &W, 0xffff0000u, t); /* bits beyond the packet are ignored */
 }
 
 static void check_all_masks(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
 {
     for (unsigned mask = 0; mask < 256; mask++)
         check_packet(b, R, mask, t);
+    check_masks16(b, R, t);
+}
+
+/* Bench packets of 8 gathered in pairs and checked as packets of 16. */
+typedef struct {
+    mesh_ray8 first;
+    int have;
+} pair16;
+
+static void pair16_add(const mesh_bvh *b, pair16 *q, const mesh_ray8 *R, tally *t)
+{
+    if (!q->have) {
+        q->first = *R;
+        q->have = 1;
+        return;
+    }
+    mesh_ray16 W;
+    widen16(&W, &q->first, R);
+    check_packet16(b, &W, 0xffff, t);
+    check_packet16(b, &W, 0x3cc3, t);
+    q->have = 0;
 }
 
 /* A coherent packet: origins within `spread` of o0, directions towards points
@@ -378,12 +483,31 @@ static void test_empty_packets_and_empty_mesh(void **state)
     assert_int_equal(mesh_bvh_occluded_packet(b, &R, 0), 0);
     assert_int_equal(mesh_bvh_intersect_packet(b, &R, 0xff00, h), 0); /* bits beyond the packet are ignored */
     assert_memory_equal(h, untouched, sizeof h);
+    mesh_ray16 W;
+    widen16(&W, &R, &R);
+    mesh_hit h16[16];
+    memset(h16, 0x5a, sizeof h16);
+    unsigned char untouched16[sizeof h16];
+    memset(untouched16, 0x5a, sizeof untouched16);
+    assert_int_equal(mesh_bvh_intersect_packet16(b, &W, 0, h16), 0);
+    assert_int_equal(mesh_bvh_occluded_packet16(b, &W, 0), 0);
+    assert_int_equal(mesh_bvh_intersect_packet16(b, &W, 0xffff0000u, h16), 0);
+    assert_memory_equal(h16, untouched16, sizeof h16);
     mesh_bvh_free(b);
     soup_free(&s);
     soup e = {NULL, NULL, 0, 0};
     b = build_k(&e, 0, state);
     assert_int_equal(mesh_bvh_intersect_packet(b, &R, 0xff, h), 0);
     assert_int_equal(mesh_bvh_occluded_packet(b, &R, 0xff), 0);
+    assert_int_equal(mesh_bvh_intersect_packet16(b, &W, 0xffff, h16), 0);
+    assert_int_equal(mesh_bvh_occluded_packet16(b, &W, 0xffff), 0);
+    float rec[8 * 16];
+    for (int i = 0; i < 16; i++) {
+        const float q[8] = {W.org[0][i], W.org[1][i], W.org[2][i], W.tnear[i],
+                            W.dir[0][i], W.dir[1][i], W.dir[2][i], W.tfar[i]};
+        memcpy(rec + 8 * i, q, sizeof q);
+    }
+    check_records(b, rec, 16);
     mesh_bvh_free(b);
 }
 
@@ -444,6 +568,7 @@ static void bench_mesh(void **state, const char *name)
     double th = tan(22.5 * M_PI / 180), light[3] = {c[0] + 0.5 * diag, c[1] + 1.5 * diag, c[2] + 0.7 * diag};
     tally t = {0};
     mesh_ray8 P, S, D;
+    pair16 P16 = {.have = 0}, S16 = {.have = 0}, D16 = {.have = 0};
     int ns = 0;
     rng r = {17};
     for (int y = 0; y < H; y++)
@@ -461,6 +586,7 @@ static void bench_mesh(void **state, const char *name)
             unsigned hm = mesh_bvh_intersect_packet(b, &P, 0xff, h);
             check_packet(b, &P, 0xff, &t);
             check_packet(b, &P, 0x5a, &t);
+            pair16_add(b, &P16, &P, &t);
             for (unsigned m = hm; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 const uint32_t *ix = s.idx + 3 * (size_t)h[i].prim;
@@ -494,6 +620,8 @@ static void bench_mesh(void **state, const char *name)
                 if (++ns == 8) {
                     check_packet(b, &S, 0xff, &t);
                     check_packet(b, &D, 0xff, &t);
+                    pair16_add(b, &S16, &S, &t);
+                    pair16_add(b, &D16, &D, &t);
                     ns = 0;
                 }
             }
@@ -525,7 +653,7 @@ static void test_bench_dragon(void **state)
 #endif
 }
 
-static int k4 = 4, k8 = 8, k8_avx2 = 80, k8_single = 81;
+static int k4 = 4, k8 = 8, k16 = 16, k8_avx2 = 80, k8_single = 81;
 
 int main(void)
 {
@@ -544,6 +672,7 @@ int main(void)
     T(test_bench_dragon, k),
     const struct CMUnitTest tests4[] = {ALL_TESTS(k4)};
     const struct CMUnitTest tests8[] = {ALL_TESTS(k8)};
+    const struct CMUnitTest tests16[] = {ALL_TESTS(k16)};
     const struct CMUnitTest tests8_avx2[] = {ALL_TESTS(k8_avx2)};
     const struct CMUnitTest tests8_single[] = {ALL_TESTS(k8_single)};
     int failed = cmocka_run_group_tests_name("4-wide nodes: ray by ray (SSE2 fallback)", tests4, NULL, NULL);
@@ -552,10 +681,12 @@ int main(void)
         return failed;
     }
     failed += cmocka_run_group_tests_name("8-wide nodes, packet traversal forced off", tests8_single, NULL, NULL);
-    if (mesh_bvh_have_avx512())
+    if (mesh_bvh_have_avx512()) {
+        failed += cmocka_run_group_tests_name("16-lane packets (AVX-512)", tests16, NULL, NULL);
         failed += cmocka_run_group_tests_name("8-wide packets (AVX-512VL)", tests8, NULL, NULL);
-    else
-        fprintf(stderr, "skipping the AVX-512VL packet group: this CPU has no AVX-512VL\n");
+    } else {
+        fprintf(stderr, "skipping the AVX-512 packet groups: this CPU has no AVX-512F/VL\n");
+    }
     failed += cmocka_run_group_tests_name("8-wide packets (AVX2)", tests8_avx2, NULL, NULL);
     return failed;
 }

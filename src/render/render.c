@@ -20,12 +20,12 @@
 
 enum { TILE = 32 };
 
-static atomic_int packets_off, shadows_ahead_on;
+static atomic_int packets_off, shadows_ahead_off;
 
 void render_packets(int eye, int shadows)
 {
     atomic_store(&packets_off, !eye);
-    atomic_store(&shadows_ahead_on, shadows);
+    atomic_store(&shadows_ahead_off, !shadows);
 }
 
 void prism_render_options_default(prism_render_options *opt)
@@ -84,17 +84,14 @@ static void render_pixel(frame *f, int px, int py)
 }
 
 /* The shadow rays local shading will ask for first at the eye rays' hits
- * (whitted.c: towards f->shadow_light, from the side the light is on), as
- * one packet. A guess made here that shading does not follow costs only
- * the ray: shading takes an answer only for the very ray it traces. */
+ * (whitted.c: towards f->shadow_light, from the side the light is on), set
+ * up as shading sets them up and traced as one packet; shading takes each
+ * (shadow_ahead_for) instead of computing it again. Where this guesses that
+ * shading traces no ray, shading still does whatever it does. */
 static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
                                 const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
                                 shadow_ahead ahead[SCENE_PACKET_SIZE])
 {
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        ahead[i].valid = false;
-    if (f->shadow_light < 0)
-        return;
     const light *li = &f->s->lights[f->shadow_light];
     ray sr[SCENE_PACKET_SIZE];
     double t_max[SCENE_PACKET_SIZE];
@@ -105,21 +102,26 @@ static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
         int i = __builtin_ctz(m);
         const surface_hit *h = &si[i].hit;
         const material *mat = &si[i].material;
+        shadow_ahead *a = &ahead[i];
         if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
             mat->color_map[MAT_KS] < 0)
-            continue; /* no direct light is reflected */
-        vec3 Ldir;
-        double f_dist;
-        if (!light_incident(li, h->p, &Ldir, &f_dist))
+            continue; /* no direct light is reflected: shading asks for none */
+        a->si = &si[i];
+        a->light = (size_t)f->shadow_light;
+        a->traced = false;
+        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
+        if (!a->incident)
             continue;
-        vec3 n_eye = v3_dot(h->ng, r[i].dir) < 0 ? h->ng : v3_neg(h->ng);
-        if (!material_is_transmissive(mat) && v3_dot(n_eye, Ldir) <= 0)
+        vec3 Ldir = a->to_light;
+        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
+        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
             continue; /* lit from behind: an opaque surface's back */
-        vec3 org = offset_ray_origin(h->p, h->p_err, h->ng, Ldir);
+        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
+        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
         start[i] = (int)h->object;
-        inside[i] = v3_dot(Ldir, h->ng) < 0 && !h->flat;
+        inside[i] = dn < 0 && !h->flat;
         want |= 1u << i;
     }
     if (!want)
@@ -129,8 +131,8 @@ static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         shadow_ahead *a = &ahead[i];
-        a->r = sr[i], a->t_max = t_max[i], a->start_object = start[i], a->start_inside = inside[i];
-        a->valid = true, a->answer = answer[i];
+        a->traced = true;
+        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
     }
 }
 
@@ -153,7 +155,10 @@ static void render_row_packets(frame *f, int x0, int x1, int y)
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];
-        trace_shadows_ahead(f, r, si, found, ahead);
+        for (int i = 0; i < lanes; i++)
+            ahead[i].si = NULL;
+        if (f->shadow_light >= 0)
+            trace_shadows_ahead(f, r, si, found, ahead);
         for (int i = 0; i < lanes; i++) {
             integ[i].shadows_ahead = &ahead[i];
             sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
@@ -223,11 +228,12 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
      * paths trace their eye ray per wavelength (whitted.c). */
     packet_scene_make(s, &f.packet);
     f.packets = f.packet.flat && s->n_meshes == 0 && !opt->spectral && !atomic_load(&packets_off);
-    /* Shadow rays ahead: measured to cost more than they save (shading
-     * sets its shadow ray up again), so only on request (tests). */
+    /* The eye hits' first shadow rays towards the first point or
+     * directional light, as packets ahead of shading (trace_shadows_ahead);
+     * not with caustics, whose shadow rays stop at glass. */
     f.shadow_light = -1;
-    for (size_t i = 0; f.packets && atomic_load(&shadows_ahead_on) && i < s->n_lights && !opt->caustics; i++)
-        if (s->lights[i].kind != LIGHT_AREA) {
+    for (size_t i = 0; f.packets && !atomic_load(&shadows_ahead_off) && !opt->caustics && i < s->n_lights; i++)
+        if (s->lights[i].kind == LIGHT_POINT || s->lights[i].kind == LIGHT_DIRECTIONAL) {
             f.shadow_light = (int)i;
             break;
         }

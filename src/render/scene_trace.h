@@ -66,43 +66,36 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, 
 rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                  trace_stats *stats);
 
-/* A shadow ray traced ahead of shading (the eye packets', render/eye_packet.h):
- * the arguments of scene_shadow and its answer. */
+/* An eye hit's shadow ray towards one light, set up and traced ahead of
+ * shading together with the other eye hits' of a packet (render.c): what
+ * local shading would compute for that light at that hit, bit for bit, so
+ * shading takes it instead of computing it again (whitted.c). */
 typedef struct shadow_ahead {
-    ray r;
-    double t_max;
-    int start_object;
-    bool start_inside;
-    bool valid;
-    rgb answer;
+    const surface_interaction *si; /* the eye hit it was made for; NULL: none */
+    size_t light;                  /* index into scene->lights (a point or directional light) */
+    bool incident;                 /* light_incident(light, si->hit.p, &to_light, &scale) */
+    bool traced;                   /* r was traced; false: shading sets up and traces its own */
+    vec3 to_light;
+    double scale;
+    ray r;                         /* offset_ray_origin(p, p_err, ng, to_light), to_light */
+    double t_max;                  /* light_shadow_distance(light, r.org, to_light) */
+    rgb answer;                    /* scene_shadow(r, t_max, hit.object, to_light . ng < 0 && !hit.flat) */
 } shadow_ahead;
 
-/* Whether ahead holds these very arguments (bit for bit). */
-static inline bool shadow_ahead_matches(const shadow_ahead *ahead, const ray *r, double t_max, int start_object,
-                                        bool start_inside)
+/* ahead, where it was made for the hit si and light number light; else NULL
+ * (ahead may be NULL). */
+static inline const shadow_ahead *shadow_ahead_for(const shadow_ahead *ahead, const surface_interaction *si,
+                                                   size_t light)
 {
-    if (!ahead->valid || ahead->start_object != start_object || ahead->start_inside != start_inside)
-        return false;
-    uint64_t a[7], b[7];
-    memcpy(a, &ahead->r, sizeof ahead->r), memcpy(a + 6, &ahead->t_max, sizeof t_max);
-    memcpy(b, r, sizeof *r), memcpy(b + 6, &t_max, sizeof t_max);
-    uint64_t d = 0;
-    for (int i = 0; i < 7; i++)
-        d |= a[i] ^ b[i];
-    return d == 0;
+    return ahead && ahead->si == si && ahead->light == light ? ahead : NULL;
 }
 
-/* scene_shadow(s, r, ...), or ahead's answer when it is for these
- * arguments. ahead may be NULL. */
-static inline rgb scene_shadow_ahead(const shadow_ahead *ahead, const scene *s, const ray *r, double t_max,
-                                     int start_object, bool start_inside, trace_stats *stats)
+/* light_incident's answer as ahead holds it. */
+static inline bool shadow_ahead_incident(const shadow_ahead *ahead, vec3 *to_light, double *scale)
 {
-    if (ahead && shadow_ahead_matches(ahead, r, t_max, start_object, start_inside)) {
-        if (stats)
-            stats->shadow_rays++;
-        return ahead->answer;
-    }
-    return scene_shadow(s, r, t_max, start_object, start_inside, stats);
+    *to_light = ahead->to_light;
+    *scale = ahead->scale;
+    return ahead->incident;
 }
 
 /* The material at a hit, with textures and per-vertex materials resolved. */

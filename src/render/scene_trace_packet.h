@@ -36,9 +36,8 @@ typedef struct {
 } packet_scene;
 
 /* Whether prism_render traces eye rays in packets where it would (eye) and
- * the eye hits' first shadow rays ahead as packets (shadows; off unless
- * asked for: docs/performance.md). Process-wide; for tests and
- * measurements. Defaults: eye 1, shadows 0. Implemented in render.c. */
+ * the eye hits' first shadow rays ahead as packets (shadows). Process-wide;
+ * for tests and measurements. Defaults: both 1. Implemented in render.c. */
 void render_packets(int eye, int shadows);
 
 /* The packet view of a prepared scene (flat false: packets do not serve it). */

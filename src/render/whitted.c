@@ -168,6 +168,27 @@ static double phong_lobe(double rv, double n, bool specular)
 #define SPECIALISED static inline
 #endif
 
+/* The shadow ray from hit h towards li along Ldir (it leaves from the side
+ * of the surface the light is on) into *sr, *t_max, and the light it lets
+ * through; or, where the eye packets traced it ahead (render.c), that ray
+ * and its answer: the same bits. */
+SPECIALISED rgb shadow_towards(const whitted *w, const shadow_ahead *ahead, const surface_hit *h,
+                           const offset_frame *of, const light *li, vec3 Ldir, ray *sr, double *t_max)
+{
+    if (ahead && ahead->traced) {
+        *sr = ahead->r, *t_max = ahead->t_max;
+        if (w->stats)
+            w->stats->shadow_rays++;
+        return ahead->answer;
+    }
+    vec3 org = offset_frame_origin(of, h->ng, Ldir);
+    *t_max = light_shadow_distance(li, org, Ldir);
+    *sr = ray_make(org, Ldir);
+    bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
+    return w->caustics ? caustic_shadow(w->s, sr, *t_max, w->stats)
+                       : scene_shadow(w->s, sr, *t_max, (int)h->object, inside, w->stats);
+}
+
 /* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
  * folds away) and for a wavelength. */
 SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si, const surface_side *side,
@@ -195,23 +216,20 @@ SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si
             light sample_light;
             const light *li = area ? light_sample(&s->lights[i], (uint32_t)i, &w->light, k, &sample_light)
                                    : &s->lights[i];
+            /* The eye packets' shadow ray towards this light, where render.c set it up ahead. */
+            const shadow_ahead *ahead = area ? NULL : shadow_ahead_for(w->shadows_ahead, si, i);
             vec3 Ldir;
             double f_dist;
-            if (!light_incident(li, h->p, &Ldir, &f_dist))
+            if (!(ahead ? shadow_ahead_incident(ahead, &Ldir, &f_dist) : light_incident(li, h->p, &Ldir, &f_dist)))
                 continue;
             double ndl = v3_dot(N, Ldir);
             if (transmissive)
                 ndl = fabs(ndl);
             else if (ndl <= 0)
                 continue;
-            /* Shadow ray: leaves from the side of the surface the light is on. */
-            vec3 org = offset_frame_origin(of, h->ng, Ldir);
-            double t_max = light_shadow_distance(li, org, Ldir);
-            ray sr = ray_make(org, Ldir);
-            bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-            rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
-                                : scene_shadow_ahead(w->shadows_ahead, s, &sr, t_max, (int)h->object, inside,
-                                                     w->stats);
+            ray sr;
+            double t_max;
+            rgb S = shadow_towards(w, ahead, h, of, li, Ldir, &sr, &t_max);
             if (s->n_media)
                 S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {

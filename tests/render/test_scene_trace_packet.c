@@ -248,31 +248,57 @@ static void test_ties(void **state)
     prism_scene_free(s);
 }
 
-/* Whole renders: the renderer's eye packets (and the shadow rays ahead)
- * change no byte. */
+/* Whole renders of path at w x h, spp, depth: packets off, eye packets
+ * only, eye packets and the shadow rays ahead (the default), and the default
+ * again on 2 threads: the same bytes. */
+static void check_render_same_bytes(const char *path, int w, int h, int spp, int depth, bool compat)
+{
+    scene *s = load(path);
+    if (!s) {
+        fprintf(stderr, "skipped: %s not readable\n", path);
+        return;
+    }
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h, opt.spp = spp, opt.max_depth = depth, opt.n_threads = 1;
+    opt.compat = compat;
+    prism_image *img[4];
+    prism_error err = {0};
+    int modes[4][3] = {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {1, 1, 2}};
+    for (int m = 0; m < 4; m++) {
+        render_packets(modes[m][0], modes[m][1]);
+        opt.n_threads = modes[m][2];
+        assert_int_equal(prism_render(s, &opt, &img[m], &err), PRISM_OK);
+    }
+    render_packets(1, 1);
+    size_t bytes = 3 * sizeof(float) * (size_t)opt.width * opt.height;
+    for (int m = 1; m < 4; m++)
+        if (memcmp(img[0]->pixels, img[m]->pixels, bytes))
+            fail_msg("%s: packet mode %d changes the image", path, m);
+    for (int m = 0; m < 4; m++)
+        prism_image_free(img[m]);
+    prism_scene_free(s);
+}
+
+/* The Whitted scene (a point light through glass), Prism's own scenes and
+ * course scenes (point and directional lights, transmissive occluders that
+ * tint, several lights, --compat). */
 static void test_render_same_bytes(void **state)
 {
     (void)state;
-    scene *s = load(SHARED "/bench/povray/whitted.ray");
-    if (!s)
+    if (!fopen(SHARED "/bench/povray/whitted.ray", "r"))
         skip();
-    prism_render_options opt;
-    prism_render_options_default(&opt);
-    opt.width = 77, opt.height = 41, opt.spp = 4, opt.n_threads = 1;
-    prism_image *img[3];
-    prism_error err = {0};
-    int modes[3][2] = {{0, 0}, {1, 0}, {1, 1}};
-    for (int m = 0; m < 3; m++) {
-        render_packets(modes[m][0], modes[m][1]);
-        assert_int_equal(prism_render(s, &opt, &img[m], &err), PRISM_OK);
+    check_render_same_bytes(SHARED "/bench/povray/whitted.ray", 77, 41, 4, 5, false);
+    const char *course[] = {"sphere_box.ray", "trans.ray", "spheres.ray", "easy2.ray", "reflection.ray",
+                            "hitchcock.ray", "simple/box_cyl_transp_shadow.ray", "simple/box_dist_atten.ray",
+                            "simple/texture_map.ray", "torus/torii.ray", "quad/quad_ellipsoid.ray",
+                            "soft/soft1.ray"};
+    for (size_t i = 0; i < sizeof course / sizeof *course; i++) {
+        char path[512];
+        snprintf(path, sizeof path, SHARED "/scenes/sbt/scenes/%s", course[i]);
+        check_render_same_bytes(path, 64, 48, 1, 5, true);
+        check_render_same_bytes(path, 40, 30, 4, 3, false);
     }
-    render_packets(1, 0);
-    size_t bytes = 3 * sizeof(float) * (size_t)opt.width * opt.height;
-    assert_memory_equal(img[0]->pixels, img[1]->pixels, bytes);
-    assert_memory_equal(img[0]->pixels, img[2]->pixels, bytes);
-    for (int m = 0; m < 3; m++)
-        prism_image_free(img[m]);
-    prism_scene_free(s);
 }
 
 int main(void)

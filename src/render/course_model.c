@@ -112,37 +112,61 @@ void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit)
 
 /* ---- --compat: the course renderer's arithmetic -------------------------- */
 
-course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, double *t, double *b1, double *b2)
+/* The course's plane hit and edge functions, shared by the full test and
+ * the tie check so that both decide with the very same operations. False
+ * where the ray is parallel to the plane. */
+static inline __attribute__((always_inline)) bool course_edge_functions(vec3 p0, vec3 p1, vec3 p2, const ray *r, vec3 *n_out, double *t,
+                                         double w[3])
 {
     vec3 e1 = v3_sub(p1, p0), e2 = v3_sub(p2, p0);
     vec3 n = v3_cross(e1, e2);
     double denom = v3_dot(n, r->dir);
     if (denom == 0)
-        return COURSE_TRI_MISS;
+        return false;
     double th = v3_dot(n, v3_sub(p0, r->org)) / denom;
     vec3 p = ray_at(r, th);
     /* Edge functions: n . ((b - a) x (p - a)) for each edge a -> b. */
-    double w2 = v3_dot(n, v3_cross(e1, v3_sub(p, p0)));
-    double w0 = v3_dot(n, v3_cross(v3_sub(p2, p1), v3_sub(p, p1)));
-    double w1 = v3_dot(n, v3_cross(v3_sub(p0, p2), v3_sub(p, p2)));
-    if (w0 < 0 || w1 < 0 || w2 < 0 || !(w0 + w1 + w2 > 0))
+    w[2] = v3_dot(n, v3_cross(e1, v3_sub(p, p0)));
+    w[0] = v3_dot(n, v3_cross(v3_sub(p2, p1), v3_sub(p, p1)));
+    w[1] = v3_dot(n, v3_cross(v3_sub(p0, p2), v3_sub(p, p2)));
+    *n_out = n;
+    *t = th;
+    return true;
+}
+
+course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, double *t, double *b1, double *b2)
+{
+    vec3 n;
+    double th, w[3];
+    if (!course_edge_functions(p0, p1, p2, r, &n, &th, w))
+        return COURSE_TRI_MISS;
+    if (w[0] < 0 || w[1] < 0 || w[2] < 0 || !(w[0] + w[1] + w[2] > 0))
         return COURSE_TRI_MISS;
     *t = th;
     double nn = v3_dot(n, n);
-    *b1 = w1 / nn;
-    *b2 = w2 / nn;
-    return w0 == 0 || w1 == 0 || w2 == 0 ? COURSE_TRI_TIE : COURSE_TRI_HIT;
+    *b1 = w[1] / nn;
+    *b2 = w[2] / nn;
+    return w[0] == 0 || w[1] == 0 || w[2] == 0 ? COURSE_TRI_TIE : COURSE_TRI_HIT;
+}
+
+bool course_triangle_tie(const float *q0, const float *q1, const float *q2, const ray *r)
+{
+    vec3 n;
+    double th, w[3];
+    if (!course_edge_functions(v3(q0[0], q0[1], q0[2]), v3(q1[0], q1[1], q1[2]), v3(q2[0], q2[1], q2[2]), r, &n,
+                               &th, w))
+        return false;
+    /* A tie: inside or on every edge, on at least one, not degenerate. */
+    return (w[0] == 0 || w[1] == 0 || w[2] == 0) && w[0] >= 0 && w[1] >= 0 && w[2] >= 0 &&
+           w[0] + w[1] + w[2] > 0;
 }
 
 /* Whether the double test finds the BVH's hit h exactly on an edge. */
 static bool is_course_tie(const mesh *m, const ray *r, const mesh_hit *h)
 {
     const uint32_t *ix = m->indices + 3 * (size_t)h->prim;
-    const float *a = m->positions + 3 * (size_t)ix[0], *b = m->positions + 3 * (size_t)ix[1],
-                *d = m->positions + 3 * (size_t)ix[2];
-    double t, b1, b2;
-    return course_triangle_test(v3(a[0], a[1], a[2]), v3(b[0], b[1], b[2]), v3(d[0], d[1], d[2]), r, &t, &b1, &b2) ==
-           COURSE_TRI_TIE;
+    return course_triangle_tie(m->positions + 3 * (size_t)ix[0], m->positions + 3 * (size_t)ix[1],
+                               m->positions + 3 * (size_t)ix[2], r);
 }
 
 typedef struct {

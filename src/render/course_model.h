@@ -56,6 +56,9 @@ void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit);
  * edge (an edge function exactly 0) is outside. */
 typedef enum { COURSE_TRI_MISS, COURSE_TRI_TIE, COURSE_TRI_HIT } course_tri_result;
 course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, double *t, double *b1, double *b2);
+/* Whether course_triangle_test on the float vertices q0, q1, q2 (x, y, z)
+ * gives COURSE_TRI_TIE, without the barycentrics. */
+bool course_triangle_tie(const float *q0, const float *q1, const float *q2, const ray *r);
 
 /* Closest hit of an object-space ray on mesh m over (0, t_max) with the
  * course's tie rule: the single-precision BVH proposes every triangle it

@@ -12,6 +12,7 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 
 #include <cmocka.h>
@@ -130,11 +131,71 @@ static void test_compat_triangle_edge_ties_fall_outside(void **state)
     scene_free(s);
 }
 
+/* xorshift64*: the same stream on every machine. */
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+static double uniform(void)
+{
+    rng_state ^= rng_state >> 12, rng_state ^= rng_state << 25, rng_state ^= rng_state >> 27;
+    return (double)((rng_state * 0x2545f4914f6cdd1dull) >> 11) / 9007199254740992.0;
+}
+
+/* A coordinate on a grid of 1/4 in [-2, 2] (ties are exact there) or any float. */
+static float coordinate(bool grid) { return grid ? (float)(floor(uniform() * 17) / 4 - 2) : (float)(uniform() * 4 - 2); }
+
+/* course_triangle_tie (the mesh path's check) against course_triangle_test
+ * == COURSE_TRI_TIE: random triangles and rays, many aimed exactly at an
+ * edge, a vertex or the triangle's plane, on grids where edge functions
+ * are exactly 0, and degenerate triangles. */
+static void test_course_triangle_tie_agrees_with_the_full_test(void **state)
+{
+    (void)state;
+    int counts[3] = {0, 0, 0}, ties_checked = 0;
+    for (int i = 0; i < 400000; i++) {
+        bool grid = i % 2 == 0;
+        float q[3][3];
+        for (int v = 0; v < 3; v++)
+            for (int k = 0; k < 3; k++)
+                q[v][k] = coordinate(grid);
+        if (i % 97 == 0) /* degenerate: two equal vertices */
+            for (int k = 0; k < 3; k++)
+                q[2][k] = q[1][k];
+        vec3 p[3];
+        for (int v = 0; v < 3; v++)
+            p[v] = v3(q[v][0], q[v][1], q[v][2]);
+        /* The aim: a point on an edge (at a grid fraction), a vertex, or inside. */
+        double a = floor(uniform() * 5) / 4, b = uniform();
+        int e = (int)(uniform() * 3);
+        vec3 from = p[e], to = p[(e + 1) % 3];
+        vec3 aim;
+        switch (i % 4) {
+        case 0: aim = v3_add(from, v3_scale(v3_sub(to, from), a)); break;
+        case 1: aim = from; break;
+        case 2: aim = v3_add(v3_add(v3_scale(p[0], 1 - b), v3_scale(p[1], b * (1 - a))), v3_scale(p[2], b * a)); break;
+        default: aim = v3(coordinate(grid), coordinate(grid), coordinate(grid)); break;
+        }
+        vec3 org = v3(coordinate(grid), coordinate(grid), coordinate(grid) + (grid ? 4 : 0));
+        vec3 dir = i % 8 == 3 ? v3(1, 0, 0) : v3_sub(aim, org);
+        ray r = ray_make(org, dir);
+        double t, b1, b2;
+        course_tri_result want = course_triangle_test(p[0], p[1], p[2], &r, &t, &b1, &b2);
+        counts[want]++;
+        bool got = course_triangle_tie(q[0], q[1], q[2], &r);
+        if (got != (want == COURSE_TRI_TIE))
+            fail_msg("case %d: course_triangle_tie %d, course_triangle_test %d", i, got, want);
+        ties_checked += got;
+    }
+    /* Every outcome occurs often, ties included. */
+    assert_true(counts[COURSE_TRI_MISS] > 10000);
+    assert_true(counts[COURSE_TRI_HIT] > 10000);
+    assert_true(ties_checked > 10000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compat_fov_uses_the_course_pi),
         cmocka_unit_test(test_compat_triangle_edge_ties_fall_outside),
+        cmocka_unit_test(test_course_triangle_tie_agrees_with_the_full_test),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -264,7 +264,12 @@ PRISM_API void prism_accel_intersect_packets(const prism_accel *accel, const pri
                                              prism_hit_record *hits, int n_threads);
 PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                             uint8_t *occluded, int n_threads);
-/* The rays per packet of the two calls above on this machine: 16, 8, or 1
+/* As prism_accel_occluded, for incoherent rays (diffuse bounces, shadow rays
+ * of scattered points): sorted by direction octant into streams of 32 rays
+ * that traverse the BVH together, each ray tested on its own. */
+PRISM_API void prism_accel_occluded_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                           uint8_t *occluded, int n_threads);
+/* The rays per packet of prism_accel_*_packets on this machine: 16, 8, or 1
  * (no packet kernel: ray by ray). */
 PRISM_API int prism_accel_packet_width(const prism_accel *accel);
 

@@ -167,3 +167,14 @@ void mesh_bvh_occluded_records(const mesh_bvh *bvh, const float *records, size_t
         out[i] = mesh_bvh_occluded(bvh, o, d, r[3], r[7], NULL, NULL) ? 1 : 0;
     }
 }
+
+void mesh_bvh_occluded_stream(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out)
+{
+#ifdef MBVH_HAVE_AVX2_PATH
+    if (mesh_bvh_packet_is_simd(bvh)) {
+        mbvh_occluded_stream_avx2(bvh, records, n, out);
+        return;
+    }
+#endif
+    mesh_bvh_occluded_records(bvh, records, n, out); /* ray by ray here */
+}

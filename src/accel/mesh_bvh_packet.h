@@ -93,6 +93,12 @@ unsigned mesh_bvh_intersect_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays
                                      mesh_hit hits[MESH_PACKET16_SIZE]);
 unsigned mesh_bvh_occluded_packet16(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active);
 
+/* n ray records as streams of incoherent rays (mesh_bvh_packet_stream.c):
+ * sorted by direction octant into streams of 32 that traverse the BVH
+ * together, each ray tested on its own; one byte per ray (1 = occluded),
+ * the single-ray answers. Ray by ray where the BVH is 4-wide. */
+void mesh_bvh_occluded_stream(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
+
 /* Which implementation the packet queries take: 1 = the AVX2/AVX-512VL packet
  * traversal where the BVH is 8-wide and the CPU has it, 0 = ray by ray
  * through the single-ray queries (the SSE2 fallback, and what tests compare

@@ -24,6 +24,8 @@ unsigned mbvh_intersect_packet16_avx512(const mesh_bvh *bvh, const mesh_ray16 *r
 unsigned mbvh_occluded_packet16_avx512(const mesh_bvh *bvh, const mesh_ray16 *rays, unsigned active);
 void mbvh_intersect_records16_avx512(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out);
 void mbvh_occluded_records16_avx512(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
+/* streams of incoherent rays (mesh_bvh_packet_stream.c) */
+void mbvh_occluded_stream_avx2(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out);
 #endif
 
 #endif

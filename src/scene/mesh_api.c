@@ -95,7 +95,7 @@ typedef struct {
     size_t n;
     prism_hit_record *hits;
     uint8_t *occ;
-    int packets; /* PRISM_PACKET_SIZE consecutive records at a time */
+    int packets; /* 1: packets of consecutive records; 2: any-hit streams */
 } batch;
 
 /* n <= PRISM_PACKET_SIZE records through the packet kernel. */
@@ -142,7 +142,8 @@ static void trace_range(batch *b, size_t i0, size_t i1)
         if (b->hits)
             mesh_bvh_intersect_records(b->bvh, &b->rays[i0].ox, i1 - i0, (mesh_hit_record *)(b->hits + i0));
         else
-            mesh_bvh_occluded_records(b->bvh, &b->rays[i0].ox, i1 - i0, b->occ + i0);
+            (b->packets == 2 ? mesh_bvh_occluded_stream : mesh_bvh_occluded_records)(b->bvh, &b->rays[i0].ox,
+                                                                                     i1 - i0, b->occ + i0);
         return;
     }
     for (size_t i = i0; i < i1; i++) {
@@ -216,6 +217,13 @@ void prism_accel_occluded_packets(const prism_accel *a, const prism_ray_record *
                                   int n_threads)
 {
     batch b = {a->bvh, rays, n, NULL, occluded, 1};
+    run_batch(&b, n_threads);
+}
+
+void prism_accel_occluded_stream(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
+                                  int n_threads)
+{
+    batch b = {a->bvh, rays, n, NULL, occluded, 2};
     run_batch(&b, n_threads);
 }
 

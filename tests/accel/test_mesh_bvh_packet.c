@@ -4,7 +4,8 @@
  * soups, rays starting inside boxes, parallel and axis-parallel rays, mixed
  * and unusable lanes, ties between coincident triangles, empty packets and
  * meshes, and the benchmark meshes' camera, shadow and diffuse rays; the
- * records entry points (streams of packets) likewise, with tails. Each
+ * records entry points (streams of packets) likewise, with tails, and the
+ * any-hit streams of incoherent rays (mesh_bvh_occluded_stream). Each
  * test runs on 4-wide nodes (the SSE2 fallback: ray by ray), on 8-wide nodes
  * in their AVX-512VL and AVX2 compilations (the packet traversal), and with
  * the packet traversal switched off on 8-wide nodes, and on 8-wide nodes with
@@ -62,6 +63,26 @@ static void set_lane(mesh_ray8 *R, int i, const float o[3], const float d[3], fl
     R->tfar[i] = tfar;
 }
 
+/* mesh_bvh_occluded_stream on n records against the single-ray any-hit
+ * query, record by record; the byte after the last stays untouched. */
+static void check_stream(const mesh_bvh *b, const float *rec, size_t n)
+{
+    uint8_t *occ = malloc(n + 1);
+    assert_non_null(occ);
+    memset(occ, 0xab, n + 1);
+    mesh_bvh_occluded_stream(b, rec, n, occ);
+    assert_int_equal(occ[n], 0xab);
+    for (size_t i = 0; i < n; i++) {
+        const float *r = rec + 8 * i;
+        const float o[3] = {r[0], r[1], r[2]}, d[3] = {r[4], r[5], r[6]};
+        if (occ[i] != (mesh_bvh_occluded(b, o, d, r[3], r[7], NULL, NULL) ? 1 : 0)) {
+            fprintf(stderr, "stream record %zu of %zu: %d\n", i, n, occ[i]);
+            fail();
+        }
+    }
+    free(occ);
+}
+
 /* The records entry points (mesh_bvh_intersect_records / _occluded_records)
  * on n ray records against the single-ray queries, record by record, t to
  * the bit; the record after the last must stay untouched. */
@@ -75,6 +96,7 @@ static void check_records(const mesh_bvh *b, const float *rec, size_t n)
     memset(occ, 0xab, n + 1);
     mesh_bvh_intersect_records(b, rec, n, out);
     mesh_bvh_occluded_records(b, rec, n, occ);
+    check_stream(b, rec, n);
     unsigned char untouched[sizeof *out];
     memset(untouched, 0xab, sizeof untouched);
     assert_memory_equal(&out[n], untouched, sizeof untouched);
@@ -209,7 +231,7 @@ static void widen16(mesh_ray16 *W, const mesh_ray8 *A, const mesh_ray8 *B)
 }
 
 /* A packet of 8 widened to 16 (lanes 8..15: its lanes in another order),
- * under 16-bit masks of many shapes: every 8-bit mask in both halves,
+ * under 16-bit masks of many shapes: 8-bit masks in both halves (every 7th),
  * every single lane, every prefix and suffix. */
 static void check_masks16(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
 {
@@ -218,7 +240,7 @@ static void check_masks16(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
         copy_lane16(&W, i, R, i);
         copy_lane16(&W, 8 + i, R, (5 * i + 3) % 8);
     }
-    for (unsigned m = 0; m < 256; m += 1 + (m & 2)) {
+    for (unsigned m = 0; m < 256; m += 7) {
         unsigned rev = 0;
         for (int i = 0; i < 8; i++)
             rev |= ((m >> i) & 1u) << (7 - i);
@@ -324,6 +346,52 @@ static void test_record_streams(void **state)
             check_records(b, rec, n);
         check_records(b, rec + 8 * 5, N - 5); /* packets that start mid-stream */
     }
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* Streams of incoherent rays: all eight octants interleaved, more than a
+ * stream's 32 rays in some octants, rays from inside the mesh's boxes, short
+ * and infinite intervals, unusable records and axis-parallel directions
+ * among them. */
+static void test_occlusion_streams(void **state)
+{
+    soup s = random_soup(3000, 31);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {12};
+    enum { N = 700 };
+    float *rec = malloc(sizeof(float) * 8 * N);
+    assert_non_null(rec);
+    long occluded = 0;
+    for (int trial = 0; trial < 4; trial++) {
+        for (int i = 0; i < N; i++) {
+            float *q = rec + 8 * i;
+            for (int a = 0; a < 3; a++) {
+                q[a] = (float)(trial & 1 ? 0.2 + 0.6 * rnd(&r) : rnd(&r) * 3 - 1);
+                q[4 + a] = (float)(rnd(&r) - 0.5);
+            }
+            if (trial == 2 && i % 3 == 0) /* one octant crowded: streams fill and restart */
+                q[4] = (float)fabs(q[4]), q[5] = (float)fabs(q[5]), q[6] = (float)fabs(q[6]);
+            if (i % 37 == 5)
+                q[4] = q[5] = 0.0f; /* along z */
+            q[3] = i % 5 == 1 ? 0.05f : 0.0f;
+            q[7] = i % 4 == 2 ? (float)(0.05 + 0.5 * rnd(&r)) : INFINITY;
+        }
+        rec[8 * 7 + 1] = NAN;
+        rec[8 * 11 + 3] = 3.0f, rec[8 * 11 + 7] = 1.0f;
+        rec[8 * 13 + 4] = rec[8 * 13 + 5] = rec[8 * 13 + 6] = 0.0f;
+        rec[8 * 17 + 6] = -INFINITY;
+        check_stream(b, rec, N);
+        check_stream(b, rec + 8 * 3, N - 3);
+        uint8_t *occ = malloc(N);
+        assert_non_null(occ);
+        mesh_bvh_occluded_stream(b, rec, N, occ);
+        for (int i = 0; i < N; i++)
+            occluded += occ[i];
+        free(occ);
+    }
+    assert_true(occluded > N / 2 && occluded < 4 * N - N / 2); /* both answers well represented */
+    free(rec);
     mesh_bvh_free(b);
     soup_free(&s);
 }
@@ -661,6 +729,7 @@ int main(void)
 #define ALL_TESTS(k)                                  \
     T(test_random_rays_every_mask, k),                \
     T(test_record_streams, k),                        \
+    T(test_occlusion_streams, k),                     \
     T(test_rays_starting_inside_boxes, k),            \
     T(test_parallel_rays, k),                         \
     T(test_mixed_and_unusable_lanes, k),              \

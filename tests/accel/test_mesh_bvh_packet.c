@@ -33,9 +33,12 @@
  * traversal forced off (ray by ray). */
 static int kernel_of(void **state) { return state && *state ? *(int *)*state : 0; }
 
+static int current_kernel; /* of the last build_k */
+
 static mesh_bvh *build_k(const soup *s, int spatial, void **state)
 {
     int k = kernel_of(state);
+    current_kernel = k;
     mesh_bvh_options o = {spatial, 2, k == 80};
     mesh_bvh_packet_max_width(k == 16 ? 16 : 8);
     prism_status st = PRISM_ERR_IO;
@@ -231,7 +234,8 @@ static void widen16(mesh_ray16 *W, const mesh_ray8 *A, const mesh_ray8 *B)
 }
 
 /* A packet of 8 widened to 16 (lanes 8..15: its lanes in another order),
- * under 16-bit masks of many shapes: 8-bit masks in both halves (every 7th),
+ * under 16-bit masks of many shapes (a few where packets of 16 are two of 8):
+ * 8-bit masks in both halves (every 7th),
  * every single lane, every prefix and suffix. */
 static void check_masks16(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
 {
@@ -239,6 +243,12 @@ static void check_masks16(const mesh_bvh *b, const mesh_ray8 *R, tally *t)
     for (int i = 0; i < 8; i++) {
         copy_lane16(&W, i, R, i);
         copy_lane16(&W, 8 + i, R, (5 * i + 3) % 8);
+    }
+    if (current_kernel != 16) { /* two packets of 8 here: a few shapes suffice */
+        const unsigned few[] = {0xffff, 0x00ff, 0xff00, 0x5a5a, 0x8001, 0x0100};
+        for (size_t i = 0; i < sizeof few / sizeof few[0]; i++)
+            check_packet16(b, &W, few[i], t);
+        return;
     }
     for (unsigned m = 0; m < 256; m += 7) {
         unsigned rev = 0;

@@ -44,6 +44,9 @@ typedef struct {
 } interface_event;
 
 /* Inline so that a caller using only some of the outputs pays for those. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
 static inline void interface_scatter(const surface_optics *o, vec3 dir, vec3 N, double eta_i, double eta_t,
                                      interface_event *ev)
 {

@@ -28,6 +28,16 @@ static rgb sun_disks(const scene *s, vec3 d)
 
 static rgb cube_or_background(const scene *s, vec3 d);
 
+bool environment_is_background(const scene *s)
+{
+    if (s->has_cubemap)
+        return false;
+    for (size_t i = 0; i < s->n_lights; i++)
+        if (s->lights[i].kind == LIGHT_DIRECTIONAL && s->lights[i].angular_radius > 0)
+            return false;
+    return true;
+}
+
 rgb environment_radiance(const scene *s, vec3 d) { return rgb_add(cube_or_background(s, d), sun_disks(s, d)); }
 
 static rgb cube_or_background(const scene *s, vec3 d)

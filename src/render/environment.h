@@ -7,4 +7,8 @@
 /* d need not be unit length. */
 rgb environment_radiance(const scene *s, vec3 d);
 
+/* Is environment_radiance the background colour plus black for every d (no
+ * cube map, no directional light with a visible disk)? */
+bool environment_is_background(const scene *s);
+
 #endif

@@ -40,19 +40,22 @@ void surface_material(const scene *s, const surface_hit *hit, material *out)
     }
     if (!has_maps(out))
         return;
+    const int *map = out->color_map;
+    /* bit i: colour i reads a texture (its id's sign bit clear) */
+    unsigned mapped = ((~(unsigned)map[0] >> 31) | (~(unsigned)map[1] >> 31) << 1 | (~(unsigned)map[2] >> 31) << 2 |
+                       (~(unsigned)map[3] >> 31) << 3 | (~(unsigned)map[4] >> 31) << 4 |
+                       (~(unsigned)map[5] >> 31) << 5);
     int odd = -1; /* the parity of the last checker looked up, of size checks */
     double checks = 0;
-    for (int i = 0; i < MAT_N_COLORS; i++) {
-        int id = out->color_map[i];
-        if (id < 0)
-            continue;
+    for (unsigned left = mapped; left; left &= left - 1) {
+        int i = __builtin_ctz(left), id = map[i];
         /* One lookup per texture (a checker is often both ka and kd), and
          * one parity for checkers of one size (ka and kd as two checkers). */
-        int j = 0;
-        while (j < i && out->color_map[j] != id)
-            j++;
-        if (j < i) {
-            out->color[i] = out->color[j];
+        unsigned before = mapped & ((1u << i) - 1);
+        while (before && map[__builtin_ctz(before)] != id)
+            before &= before - 1;
+        if (before) {
+            out->color[i] = out->color[__builtin_ctz(before)];
             continue;
         }
         const texture *t = &s->textures[id];

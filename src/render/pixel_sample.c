@@ -5,6 +5,7 @@
 #include <pthread.h>
 
 #include "../base/error.h"
+#include "environment.h"
 #include "sampler.h"
 
 prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err)
@@ -83,6 +84,7 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.light.per_light = opt->light_samples > 0 ? opt->light_samples : LIGHT_SAMPLES_DEFAULT;
     w.light.n_samples = (uint32_t)prism_pixel_sample_count(opt);
     w.lambda_jitter_used = reads_lambda_jitter(s, opt);
+    w.background_only = environment_is_background(s);
     pthread_once(&sample_keys_once, sample_keys_init); /* before any pixel_sample_radiance */
     return w;
 }

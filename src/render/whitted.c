@@ -78,16 +78,29 @@ typedef struct {
 
 /* *hit (unless NULL) tells whether r met a surface. */
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit);
+/* trace() for a plain path (path_is_plain): the same code compiled with no
+ * recorder, no caustics, no rain and RGB, so none of their tests is made. */
+static rgb trace_plain(const whitted *w, const ray *r, const path_state *ps, bool *hit);
+
+/* Is this path plain: RGB, in a render without recorder, caustics or rain?
+ * Its children stay plain, unless a dispersive interface splits it into
+ * wavelengths (scatter_spectral, which takes the general path). */
+static inline bool path_is_plain(const whitted *w, const path_state *ps)
+{
+    return !w->tree && !w->caustics && !w->s->n_media && !(ps->lambda > 0);
+}
 
 /* ---- where the shading model decides ------------------------------------ */
 
 /* Radiance of a ray leaving the scene, after the rest of its path through
  * the medium it is in: kt^infinity physically (nothing, unless kt = 1),
  * kt^-1 in the course model. */
-static rgb escape(const whitted *w, const ray *r, const path_state *ps)
+static inline rgb escape(const whitted *w, const ray *r, const path_state *ps)
 {
     const scene *s = w->s;
-    rgb env = at_lambda(environment_radiance(s, r->dir), ps->lambda, SPECTRUM_ILLUMINANT);
+    /* (environment_radiance adds the suns' black to the background) */
+    rgb env = at_lambda(w->background_only ? rgb_add(s->background, rgb_gray(0)) : environment_radiance(s, r->dir),
+                        ps->lambda, SPECTRUM_ILLUMINANT);
     if (ps->medium < 0)
         return env;
     const material *med = &s->materials[s->objects[ps->medium].material];
@@ -121,9 +134,9 @@ static rgb through_rain_slow(const whitted *w, const ray *r, const path_state *p
     return seen;
 }
 
-static inline rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L)
+static inline rgb through_rain(const whitted *w, const ray *r, const path_state *ps, double t, rgb L, bool plain)
 {
-    if (ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
+    if (plain || ps->medium >= 0 || !w->s->n_media) /* (the tree notes no medium without rain either) */
         return L;
     return through_rain_slow(w, r, ps, t, L);
 }
@@ -171,15 +184,17 @@ static double phong_lobe(double rv, double n, bool specular)
 /* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
  * folds away) and for a wavelength. */
 SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si, const surface_side *side,
-                                 const offset_frame *of, vec3 V, double lambda)
+                                 const offset_frame *of, vec3 V, double lambda, bool plain)
 {
     const scene *s = w->s;
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    bool caustics = !plain && w->caustics, media = !plain && s->n_media;
     const surface_hit *h = &si->hit;
     const material *m = &si->material;
     vec3 N = side->N_light;
     rgb ambient = rgb_mul(m->color[MAT_KA], at_lambda(s->ambient, lambda, SPECTRUM_ILLUMINANT));
     rgb L = rgb_add(m->color[MAT_KE], ambient);
-    RAY_TREE_NOTE(w->tree, local(w->tree, m->color[MAT_KE], ambient));
+    RAY_TREE_NOTE(tree, local(tree, m->color[MAT_KE], ambient));
     bool transmissive = material_is_transmissive(m);
     /* A surface with no diffuse or specular term reflects no light directly:
      * skip its shadow rays (clear glass, water drops). Only for speed. */
@@ -209,13 +224,13 @@ SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si
             double t_max = light_shadow_distance(li, org, Ldir);
             ray sr = ray_make(org, Ldir);
             bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
-            rgb S = w->caustics ? caustic_shadow(s, &sr, t_max, w->stats)
+            rgb S = caustics ? caustic_shadow(s, &sr, t_max, w->stats)
                                 : scene_shadow_ahead(w->shadows_ahead, s, &sr, t_max, (int)h->object, inside,
                                                      w->stats);
-            if (s->n_media)
+            if (media)
                 S = rgb_scale(S, medium_transmittance(s, &sr, t_max));
             if (rgb_is_black(S)) {
-                RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
+                RAY_TREE_NOTE(tree, shadow(tree, (int)i, &sr, t_max, S, S, S, S, ndl, 0, f_dist));
                 continue;
             }
             S = at_lambda(S, lambda, SPECTRUM_REFLECTANCE);
@@ -225,22 +240,25 @@ SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si
             rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
             rgb Il = at_lambda(li->color, lambda, SPECTRUM_ILLUMINANT);
             L = rgb_add(L, rgb_scale(rgb_mul(rgb_mul(S, Il), term), f_dist));
-            RAY_TREE_NOTE(w->tree, shadow(w->tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
+            RAY_TREE_NOTE(tree, shadow(tree, (int)i, &sr, t_max, S, Il, rgb_scale(m->color[MAT_KD], ndl),
                                           rgb_scale(m->color[MAT_KS], spec), ndl, rv, f_dist));
         }
     }
     return L;
 }
 
-static rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
-                         const offset_frame *of, vec3 V, double lambda)
+SPECIALISED rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
+                              const offset_frame *of, vec3 V, double lambda, bool plain)
 {
-    return lambda > 0 ? local_shading_at(w, si, side, of, V, lambda) : local_shading_at(w, si, side, of, V, 0);
+    if (plain)
+        return local_shading_at(w, si, side, of, V, 0, true);
+    return lambda > 0 ? local_shading_at(w, si, side, of, V, lambda, false)
+                      : local_shading_at(w, si, side, of, V, 0, false);
 }
 
 /* ---- mirror and refracted rays ------------------------------------------- */
 
-static bool worth_tracing(rgb weight, rgb w, double min_weight)
+SPECIALISED bool worth_tracing(rgb weight, rgb w, double min_weight)
 {
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
@@ -248,37 +266,47 @@ static bool worth_tracing(rgb weight, rgb w, double min_weight)
 /* Mirror reflection and Snell refraction at a hit, at one wavelength (or
  * RGB), weighted by the Fresnel split (optics/interface.h). local is the
  * hit's local shading, counted again where the side asks for it at TIR. */
-static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
-                   const surface_side *side, const offset_frame *of, const path_state *ps, rgb local)
+SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
+                           const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
+                           bool plain)
 {
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    double lambda = plain ? 0 : ps->lambda;
     surface_optics so = surface_optics_of(m, side);
-    double eta_out = m->index_outside, eta_in = interior_index(m, ps->lambda);
+    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
     double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
     interface_event ev;
     interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
     bool tir_inside = ev.tir && side->tir_stays_inside;
-    RAY_TREE_NOTE(w->tree, split(w->tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
+    RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
     rgb L = rgb_gray(0);
     if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
         ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
-                           medium_after(si, side, false, ev.tir, ps->medium), ps->lambda, RAY_MIRROR};
+                           medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
         bool hit;
-        RAY_TREE_NOTE(w->tree, child(w->tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
-        L = rgb_madd(L, ev.w_reflect, trace(w, &rr, &next, &hit));
+        RAY_TREE_NOTE(tree, child(tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
+        L = rgb_madd(L, ev.w_reflect, (plain ? trace_plain : trace)(w, &rr, &next, &hit));
         if (tir_inside && hit) {
             L = rgb_add(L, local);
-            RAY_TREE_NOTE(w->tree, extra(w->tree, local));
+            RAY_TREE_NOTE(tree, extra(tree, local));
         }
     }
     if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
         ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
-                           medium_after(si, side, true, false, ps->medium), ps->lambda, RAY_REFRACTED};
-        RAY_TREE_NOTE(w->tree, child(w->tree, PRISM_RAY_REFRACTED, ev.w_transmit));
-        L = rgb_madd(L, ev.w_transmit, trace(w, &tr, &next, NULL));
+                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
+        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, ev.w_transmit));
+        L = rgb_madd(L, ev.w_transmit, (plain ? trace_plain : trace)(w, &tr, &next, NULL));
     }
     return L;
+}
+
+/* scatter_at for any path (the spectral bundles call it per wavelength). */
+static rgb scatter(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
+                   const surface_side *side, const offset_frame *of, const path_state *ps, rgb local)
+{
+    return scatter_at(w, r, si, m, side, of, ps, local, false);
 }
 
 static int bundle_size(const whitted *w)
@@ -312,10 +340,12 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 /* given (unless NULL) is the eye ray's surface found by the caller
  * (whitted_radiance_hit): *given is that surface, or NULL for none. It is
  * shaded where it lies, copied only to be resolved at a wavelength. */
-static rgb trace_from(const whitted *w, const ray *r, const path_state *ps, bool *hit,
-                      const surface_interaction *const *given)
+SPECIALISED rgb trace_at(const whitted *w, const ray *r, const path_state *ps, bool *hit,
+                         const surface_interaction *const *given, bool plain)
 {
-    RAY_TREE_NOTE(w->tree, begin(w->tree, r, ps->depth, ps->weight, ps->lambda));
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    double lambda = plain ? 0 : ps->lambda;
+    RAY_TREE_NOTE(tree, begin(tree, r, ps->depth, ps->weight, lambda));
     surface_interaction own;
     const surface_interaction *at = &own;
     bool found;
@@ -328,37 +358,48 @@ static rgb trace_from(const whitted *w, const ray *r, const path_state *ps, bool
     if (hit)
         *hit = found;
     if (!found) {
-        rgb env = through_rain(w, r, ps, INFINITY, escape(w, r, ps));
-        RAY_TREE_NOTE(w->tree, miss(w->tree, env));
+        rgb env = through_rain(w, r, ps, INFINITY, escape(w, r, ps), plain);
+        RAY_TREE_NOTE(tree, miss(tree, env));
         return env;
     }
-    if (ps->lambda > 0) {
+    if (lambda > 0) {
         if (at != &own)
             own = *at;
-        material_at_lambda(&own.material, ps->lambda);
+        material_at_lambda(&own.material, lambda);
         at = &own;
     }
     surface_side side;
     surface_arrival(w->s, at, r->dir, &side);
-    RAY_TREE_NOTE(w->tree, hit(w->tree, &at->hit, side.N, side.Ng, side.enter));
+    RAY_TREE_NOTE(tree, hit(tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
     offset_frame of = offset_frame_make(at->hit.p, at->hit.p_err, at->hit.ng);
-    rgb L = local_shading(w, at, &side, &of, v3_neg(r->dir), ps->lambda);
+    rgb L = local_shading(w, at, &side, &of, v3_neg(r->dir), lambda, plain);
     if (ps->depth < w->max_depth) {
         const material *m = &at->material;
-        if (ps->lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
+        if (lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
             L = rgb_add(L, scatter_spectral(w, r, at, &side, &of, ps, L));
         else
-            L = rgb_add(L, scatter(w, r, at, m, &side, &of, ps, L));
+            L = rgb_add(L, scatter_at(w, r, at, m, &side, &of, ps, L, plain));
     }
     rgb absorption = rgb_gray(1);
     if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
         absorption = transmittance(w, ps, at->hit.t * v3_length(r->dir));
         L = rgb_mul(L, absorption);
     }
-    L = through_rain(w, r, ps, at->hit.t, L);
-    RAY_TREE_NOTE(w->tree, end(w->tree, L, absorption));
+    L = through_rain(w, r, ps, at->hit.t, L, plain);
+    RAY_TREE_NOTE(tree, end(tree, L, absorption));
     return L;
+}
+
+static rgb trace_from(const whitted *w, const ray *r, const path_state *ps, bool *hit,
+                      const surface_interaction *const *given)
+{
+    return path_is_plain(w, ps) ? trace_at(w, r, ps, hit, given, true) : trace_at(w, r, ps, hit, given, false);
+}
+
+static rgb trace_plain(const whitted *w, const ray *r, const path_state *ps, bool *hit)
+{
+    return trace_at(w, r, ps, hit, NULL, true);
 }
 
 static rgb trace(const whitted *w, const ray *r, const path_state *ps, bool *hit)

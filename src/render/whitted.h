@@ -27,6 +27,9 @@ typedef struct {
      * shadow rays' answers (scene_trace.h); NULL otherwise. (The eye ray's
      * surface comes as whitted_radiance_hit's argument.) */
     const shadow_ahead *shadows_ahead;
+    /* The environment is the background colour alone (no cube map, no
+     * visible sun): set by render_integrator; false asks environment.c. */
+    bool background_only;
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

@@ -30,18 +30,9 @@ static rgb texel(const texture *t, int x, int row_from_bottom)
     return rgb_make(p[0], p[1], p[2]);
 }
 
-bool texture_checker_odd(const texture *t, double u, double v)
+bool texture_checker_odd_far(double a, double b)
 {
-    /* Parity of floor(u c) + floor(v c); fmod keeps huge or negative sums exact. */
-    double a = u * t->checks_per_unit, b = v * t->checks_per_unit;
-    /* Below 2^52 floor is a truncation and a step and the sum an exact
-     * integer: its parity is a bit (no floor or fmod call). */
-    if (fabs(a) < 4503599627370496.0 && fabs(b) < 4503599627370496.0) {
-        int64_t ia = (int64_t)a, ib = (int64_t)b;
-        ia -= (double)ia > a;
-        ib -= (double)ib > b;
-        return ((ia + ib) & 1) != 0;
-    }
+    /* fmod keeps huge or negative sums exact. */
     double sum = floor(a) + floor(b);
     return fmod(sum, 2.0) != 0;
 }

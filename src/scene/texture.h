@@ -4,8 +4,10 @@
 #ifndef PRISM_TEXTURE_H
 #define PRISM_TEXTURE_H
 
+#include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "../base/name_table.h"
 #include "../io/image_read.h"
@@ -20,9 +22,25 @@
  * filled (PRISM_ERR_IO, PRISM_ERR_RANGE or PRISM_ERR_NOMEM). */
 int texture_load(scene *s, const char *path, prism_error *err);
 
+/* texture_checker_odd where u or v times the checks reaches 2^52. */
+bool texture_checker_odd_far(double a, double b);
+
 /* A TEX_CHECKER's square at (u, v): true for t->odd, false for t->even
- * (what texture_lookup picks). Checkers of one size share it. */
-bool texture_checker_odd(const texture *t, double u, double v);
+ * (what texture_lookup picks). Checkers of one size share it. Inline: the
+ * near case is a few instructions, on every hit of a checkered surface. */
+static inline bool texture_checker_odd(const texture *t, double u, double v)
+{
+    /* Parity of floor(u c) + floor(v c). Below 2^52 floor is a truncation
+     * and a step and the sum an exact integer: its parity is a bit. */
+    double a = u * t->checks_per_unit, b = v * t->checks_per_unit;
+    if (fabs(a) < 4503599627370496.0 && fabs(b) < 4503599627370496.0) {
+        int64_t ia = (int64_t)a, ib = (int64_t)b;
+        ia -= (double)ia > a;
+        ib -= (double)ib > b;
+        return ((ia + ib) & 1) != 0;
+    }
+    return texture_checker_odd_far(a, b);
+}
 
 /* Path -> texture id, owned by one loader run. */
 typedef struct {

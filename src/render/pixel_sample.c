@@ -124,6 +124,13 @@ ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_rende
     return setup(base, cam, opt, strata, px, py, k, integ);
 }
 
+void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                            int x0, int lanes, int py, int k, ray *r, whitted *integ)
+{
+    for (int i = 0; i < lanes; i++)
+        r[i] = setup(base, cam, opt, strata, x0 + i, py, k, &integ[i]);
+}
+
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k)
 {

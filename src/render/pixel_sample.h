@@ -21,6 +21,10 @@ whitted render_integrator(const scene *s, const prism_render_options *opt);
  * wavelength jitter and light strata). */
 ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int px,
                        int py, int k, whitted *integ);
+/* pixel_sample_setup of pixels x0 .. x0+lanes-1 of row py into r[i] and
+ * integ[i]: one call for a packet's eye rays. */
+void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                            int x0, int lanes, int py, int k, ray *r, whitted *integ);
 /* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k);

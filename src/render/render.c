@@ -150,8 +150,7 @@ static void render_row_packets(frame *f, int x0, int x1, int y)
     for (int k = 0; k < n * n; k++) {
         whitted integ[SCENE_PACKET_SIZE];
         ray r[SCENE_PACKET_SIZE];
-        for (int i = 0; i < lanes; i++)
-            r[i] = pixel_sample_setup(&f->integ, &f->cam, f->opt, n, x0 + i, y, k, &integ[i]);
+        pixel_sample_setup_row(&f->integ, &f->cam, f->opt, n, x0, lanes, y, k, r, integ);
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];

@@ -304,6 +304,15 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
     return n;
 }
 
+bool ray_lexer_take(ray_lexer *lx, char c)
+{
+    lx->pos = skip_blanks(lx->src, lx->pos, lx->len, &lx->line, &lx->line_start);
+    if (lx->pos >= lx->len || lx->src[lx->pos] != c)
+        return false;
+    lx->pos++;
+    return true;
+}
+
 bool ray_lexer_next(ray_lexer *lx, ray_token *tok)
 {
     if (!skip_space(lx))

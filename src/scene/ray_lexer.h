@@ -64,6 +64,11 @@ bool ray_decimal_exact(const char *s, size_t n, double *out);
  * and reports whatever is wrong exactly as before (as it does after putting
  * back a copy of the lexer when it does not want the list it got). */
 size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t max);
+/* Skips blanks (not comments) and then the character c if it comes next:
+ * true when it did (the lexer just after it), false otherwise (the lexer
+ * after the blanks). For the fast paths over lists, which put back a copy
+ * of the lexer when they stop. */
+bool ray_lexer_take(ray_lexer *lx, char c);
 /* "identifier 'foo'", "number 1.5", "'('", "end of file" ... into buf. */
 void ray_token_describe(const ray_token *t, char *buf, size_t size);
 /* Line and column of a byte offset (recomputed by scanning from the start). */

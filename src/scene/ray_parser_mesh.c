@@ -66,8 +66,36 @@ static bool list_too_long(parser *p, const char *what)
                     (unsigned)RAY_MAX_LIST, what);
 }
 
-/* '(' item, item, ... ')' calling item(p, d) for each. */
-static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data *), const char *what)
+/* Called just after a ',' token (p->tok): the items that follow as
+ * ", (item)" with only blanks around, each read whole by fast (from just
+ * after its '(' to just past its ')'; false, with nothing kept, for an item
+ * it does not take), are read straight from the source. Stops with p->tok
+ * the ',' before the first item fast did not take, or the token after the
+ * last item when no ',' follows it. False only when the parser failed. */
+static bool fast_run(parser *p, trimesh_data *d, bool (*fast)(parser *, trimesh_data *))
+{
+    for (;;) {
+        ray_lexer saved = p->lx;
+        if (!ray_lexer_take(&p->lx, '(') || !fast(p, d)) {
+            if (rp_failed(p))
+                return false;
+            p->lx = saved;
+            return true;
+        }
+        if (!ray_lexer_take(&p->lx, ','))
+            return rp_next(p);
+        size_t at = p->lx.pos - 1;
+        p->tok.start = p->lx.src + at;
+        p->tok.offset = at;
+        p->tok.line = p->lx.line;
+        p->tok.col = (int)(at - p->lx.line_start) + 1;
+    }
+}
+
+/* '(' item, item, ... ')' calling item(p, d) for each, and fast_run with
+ * fast (if not NULL) after each ','. */
+static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data *),
+                 bool (*fast)(parser *, trimesh_data *), const char *what)
 {
     char buf[96];
     snprintf(buf, sizeof buf, "'(' starting the list of %s", what);
@@ -77,6 +105,8 @@ static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data
         return true;
     for (;;) {
         if (!item(p, d))
+            return false;
+        if (fast && p->tok.kind == RAY_TOK_COMMA && !rp_failed(p) && !fast_run(p, d, fast))
             return false;
         if (rp_accept(p, RAY_TOK_COMMA))
             continue;
@@ -113,6 +143,28 @@ static bool tuple_item(parser *p, double **arr, size_t *n, size_t *cap, int arit
     return true;
 }
 
+/* fast_run's reader of a plain tuple of arity numbers within the mesh range. */
+static bool fast_tuple(parser *p, double **arr, size_t *n, size_t *cap, int arity)
+{
+    if (*n >= RAY_MAX_LIST || !reserve(p, (void **)arr, *n, cap, (size_t)arity * sizeof(double)))
+        return false;
+    double *v = *arr + (size_t)arity * *n;
+    if (ray_lexer_number_list(&p->lx, v, NULL, (size_t)arity) != (size_t)arity)
+        return false;
+    for (int i = 0; i < arity; i++)
+        if (fabs(v[i]) > 1e12)
+            return false;
+    (*n)++;
+    return true;
+}
+
+static bool fast_point(parser *p, trimesh_data *d) { return fast_tuple(p, &d->pts, &d->n_pts, &d->cap_pts, 3); }
+static bool fast_normal(parser *p, trimesh_data *d)
+{
+    return fast_tuple(p, &d->normals, &d->n_normals, &d->cap_normals, 3);
+}
+static bool fast_uv(parser *p, trimesh_data *d) { return fast_tuple(p, &d->uvs, &d->n_uvs, &d->cap_uvs, 2); }
+
 static bool point_item(parser *p, trimesh_data *d)
 {
     return tuple_item(p, &d->pts, &d->n_pts, &d->cap_pts, 3, "points", "a point (x,y,z)");
@@ -142,16 +194,17 @@ static bool material_item(parser *p, trimesh_data *d)
     return true;
 }
 
-/* A face of 3 to 16 plain indices read straight from the source; false,
- * with nothing consumed, for anything the general path must see (and
- * report). Called at its '('; true also when memory or the token after
- * the ')' failed (the parser's error is then set). */
-static bool fast_face(parser *p, trimesh_data *d)
+/* A face of 3 to 16 plain indices read straight from the source, the lexer
+ * just after its '(': true with the lexer past its ')'; false for anything
+ * the general path must see (and report), the lexer then to be put back
+ * (the parser's error set only when memory failed). */
+static bool fast_face_indices(parser *p, trimesh_data *d)
 {
     enum { MAX_FAST = 16 };
     double v[MAX_FAST];
     size_t at[MAX_FAST];
-    ray_lexer saved = p->lx;
+    if (d->n_faces >= RAY_MAX_LIST)
+        return false;
     size_t k = ray_lexer_number_list(&p->lx, v, at, MAX_FAST);
     bool ok = k >= 3 && d->n_idx + k <= (size_t)RAY_MAX_LIST * 4;
     for (size_t i = 0; ok && i < k; i++)
@@ -163,17 +216,29 @@ static bool fast_face(parser *p, trimesh_data *d)
             ok = reserve(p, (void **)&d->idx_at, d->cap_idx_at, &d->cap_idx_at, sizeof(size_t));
         ok = ok && reserve(p, (void **)&d->face_len, d->n_faces, &d->cap_faces, sizeof(uint32_t));
     }
-    if (!ok || !rp_next(p)) {
-        if (!rp_failed(p))
-            p->lx = saved;
-        return rp_failed(p);
-    }
+    if (!ok)
+        return false;
     for (size_t i = 0; i < k; i++) {
         d->idx[d->n_idx] = (uint32_t)v[i];
         d->idx_at[d->n_idx] = at[i];
         d->n_idx++;
     }
     d->face_len[d->n_faces++] = (uint32_t)k;
+    return true;
+}
+
+/* fast_face_indices at a face's '(' token, then the token after its ')';
+ * false, with nothing consumed, for anything the general path must see;
+ * true also when memory or that token failed (the parser's error is set). */
+static bool fast_face(parser *p, trimesh_data *d)
+{
+    ray_lexer saved = p->lx;
+    if (!fast_face_indices(p, d)) {
+        if (!rp_failed(p))
+            p->lx = saved;
+        return rp_failed(p);
+    }
+    rp_next(p);
     return true;
 }
 
@@ -531,11 +596,11 @@ bool rp_trimesh(parser *p, const transform *xf)
             break;
         }
         switch (which) {
-        case TM_POINTS: ok = list(p, &d, point_item, "points"); break;
-        case TM_FACES: ok = list(p, &d, face_item, "faces"); break;
-        case TM_NORMALS: ok = list(p, &d, normal_item, "normals"); break;
-        case TM_TEXCOORDS: ok = list(p, &d, uv_item, "texture coordinates"); break;
-        case TM_MATERIALS: ok = list(p, &d, material_item, "materials"); break;
+        case TM_POINTS: ok = list(p, &d, point_item, fast_point, "points"); break;
+        case TM_FACES: ok = list(p, &d, face_item, fast_face_indices, "faces"); break;
+        case TM_NORMALS: ok = list(p, &d, normal_item, fast_normal, "normals"); break;
+        case TM_TEXCOORDS: ok = list(p, &d, uv_item, fast_uv, "texture coordinates"); break;
+        case TM_MATERIALS: ok = list(p, &d, material_item, NULL, "materials"); break;
         default: ok = trimesh_file(p, &d); break;
         }
         if (ok)

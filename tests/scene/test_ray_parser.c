@@ -896,6 +896,138 @@ static void test_scene_load_dispatches_ray_files(void **state)
     assert_string_equal(err.file, "/nonexistent/x.ray");
 }
 
+/* A trimesh of n points (plain decimals), n-2 fan faces, normals and
+ * texture coordinates, with sep between list items and between a tuple's
+ * numbers, and every odd_every-th item (odd_every > 0) written for the
+ * general path only: after a comment, its numbers with an exponent (the
+ * same values: both paths round correctly). */
+static char *grid_mesh_text(int n, const char *sep, int odd_every)
+{
+    size_t cap = (size_t)n * 400 + 1000, len = 0;
+    char *t = malloc(cap);
+    assert_non_null(t);
+#define ADD(...) (len += (size_t)snprintf(t + len, cap - len, __VA_ARGS__))
+    ADD(HDR "trimesh {\n points = (");
+    for (int i = 0; i < n; i++) {
+        const char *comma = i ? "," : "", *gap = i ? sep : "";
+        if (odd_every > 0 && i % odd_every == odd_every - 1)
+            ADD("%s%s/* odd */(%d%02de-2,%s%d5e-1,%s-%d125e-3)", comma, gap, i % 7, i % 100, sep, i / 7, sep, i % 3);
+        else
+            ADD("%s%s(%d.%02d,%s%d.5,%s-%d.125)", comma, gap, i % 7, i % 100, sep, i / 7, sep, i % 3);
+    }
+    ADD(");\n faces = (");
+    for (int i = 1; i + 1 < n; i++) {
+        const char *comma = i > 1 ? "," : "", *gap = i > 1 ? sep : "";
+        if (odd_every > 0 && i % odd_every == 0)
+            ADD("%s%s// odd\n(0,%s%de0,%s%d)", comma, gap, sep, i, sep, i + 1);
+        else
+            ADD("%s%s(0,%s%d,%s%d)", comma, gap, sep, i, sep, i + 1);
+    }
+    ADD(");\n normals = (");
+    for (int i = 0; i < n; i++)
+        ADD("%s%s(0,%s%s,%s0)", i ? "," : "", i ? sep : "", sep,
+            odd_every > 0 && i % odd_every == 1 ? "10e-1" : "1", sep);
+    ADD(");\n texcoords = (");
+    for (int i = 0; i < n; i++)
+        ADD("%s%s(%d.5,%s%s)", i ? "," : "", i ? sep : "", i % 5, sep,
+            odd_every > 0 && i % odd_every == 2 ? "/* odd */0.5" : "0.5");
+    ADD(");\n}\n");
+#undef ADD
+    assert_true(len < cap);
+    return t;
+}
+
+/* The lists' fast path (runs of plain items read straight from the source)
+ * gives the mesh the general path gives: the same floats and indices whether
+ * the items are plain, spread over lines, or broken by items only the
+ * general path reads. */
+static void test_trimesh_lists_read_the_same_in_any_layout(void **state)
+{
+    (void)state;
+    const int n = 300;
+    const char *seps[] = {"", " ", "\n  ", " \t\r\n"};
+    scene *ref = NULL;
+    for (int k = 0; k < 8; k++) {
+        char *text = grid_mesh_text(n, seps[k % 4], k < 4 ? 0 : 2 + k);
+        scene *s = parse_ok(text);
+        free(text);
+        assert_int_equal(s->n_meshes, 1);
+        const mesh *m = s->meshes[0];
+        assert_int_equal(m->n_vertices, n);
+        assert_true(m->n_triangles > (size_t)n / 2); /* degenerate ones dropped */
+        assert_non_null(m->normals);
+        assert_non_null(m->uvs);
+        if (!ref) {
+            ref = s;
+            assert_true(m->positions[3 * 5] == 5.05f && m->positions[3 * 9 + 1] == 1.5f);
+            continue;
+        }
+        const mesh *r = ref->meshes[0];
+        assert_memory_equal(m->positions, r->positions, 3 * m->n_vertices * sizeof(float));
+        assert_memory_equal(m->indices, r->indices, 3 * m->n_triangles * sizeof(uint32_t));
+        assert_memory_equal(m->normals, r->normals, 3 * m->n_vertices * sizeof(float));
+        assert_memory_equal(m->uvs, r->uvs, 2 * m->n_vertices * sizeof(float));
+        scene_free(s);
+    }
+    scene_free(ref);
+}
+
+/* Errors after long runs of plain items keep the general path's place and
+ * message: the run stops before the item it cannot take. */
+static void test_trimesh_errors_inside_long_lists_keep_their_place(void **state)
+{
+    (void)state;
+    char *plain = malloc(20000);
+    assert_non_null(plain);
+    size_t len = 0;
+    for (int i = 0; i < 200; i++)
+        len += (size_t)snprintf(plain + len, 20000 - len, "%s(%d.5,%d.25,-1.0)%s", i ? "," : "", i, i % 9,
+                                i % 40 == 39 ? "\n" : " ");
+    struct {
+        const char *bad, *marker;
+        prism_status code;
+    } cases[] = {
+        {",(7,8)", "(7,8)", PRISM_ERR_PARSE},                         /* too few numbers */
+        {",(1,2,3,4)", "(1,2,3,4)", PRISM_ERR_PARSE},                 /* too many */
+        {",(20000000000000.0,0,0)", "(20000000000000.0", PRISM_ERR_RANGE}, /* beyond the mesh range */
+        {" (4,5,6)", "(4,5,6)", PRISM_ERR_PARSE},                     /* no ',' */
+        {",(4,5,x)", "x)", PRISM_ERR_PARSE},                          /* not a number */
+        {",(4,5,1-2)", "1-2", PRISM_ERR_PARSE},                       /* a number the course reads otherwise */
+        {",\n\n  (4,,6)", ",6)", PRISM_ERR_PARSE},                    /* lines after the run */
+    };
+    char text[24000];
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        snprintf(text, sizeof text, HDR "trimesh {\n points = (%s%s,(0,0,0));\n faces = ((0,1,2));\n}\n", plain,
+                 cases[c].bad);
+        parse_fails_at(text, cases[c].marker, cases[c].code);
+    }
+    /* Faces: a negative and a fractional index after a run, and an early end. */
+    char faces[8000];
+    len = 0;
+    for (int i = 0; i < 150; i++)
+        len += (size_t)snprintf(faces + len, sizeof faces - len, "%s(0,%d,%d)%s", i ? "," : "", i % 3 + 1, i % 3 + 2,
+                                i % 50 == 49 ? "\n" : "");
+    const char *points = "points = ((0,0,0),(1,0,0),(0,1,0),(1,1,0),(2,2,0));";
+    snprintf(text, sizeof text, HDR "trimesh { %s\n faces = (%s,(0,-1,2)); }\n", points, faces);
+    parse_fails_at(text, "-1", PRISM_ERR_RANGE);
+    snprintf(text, sizeof text, HDR "trimesh { %s\n faces = (%s,(0,1.5,2)); }\n", points, faces);
+    parse_fails_at(text, "1.5", PRISM_ERR_RANGE);
+    snprintf(text, sizeof text, HDR "trimesh { %s\n faces = (%s,(0,1)); }\n", points, faces);
+    parse_fails_at(text, "(0,1))", PRISM_ERR_PARSE);
+    snprintf(text, sizeof text, HDR "trimesh { %s\n faces = (%s,(0,1,9)); }\n", points, faces);
+    parse_fails_at(text, "9)", PRISM_ERR_RANGE);
+    snprintf(text, sizeof text, HDR "trimesh { %s\n faces = (%s,", points, faces);
+    size_t end = strlen(text);
+    int line = 1;
+    for (size_t i = 0; i < end; i++)
+        line += text[i] == '\n';
+    prism_error err = {0};
+    scene *s = NULL;
+    assert_int_not_equal(ray_parse_string(text, "inline.ray", &s, &err), PRISM_OK);
+    assert_int_equal(err.line, line);
+    free(plain);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -949,6 +1081,8 @@ int main(void)
         cmocka_unit_test(test_unterminated_comment_fails_at_opening),
         cmocka_unit_test(test_unterminated_string_fails_at_quote),
         cmocka_unit_test(test_early_end_of_file_fails_at_end),
+        cmocka_unit_test(test_trimesh_lists_read_the_same_in_any_layout),
+        cmocka_unit_test(test_trimesh_errors_inside_long_lists_keep_their_place),
         cmocka_unit_test(test_unreadable_texture_fails_at_file_name),
         cmocka_unit_test(test_deep_nesting_is_capped_without_crash),
         cmocka_unit_test(test_stray_semicolons_and_optional_separators),

@@ -407,6 +407,17 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
     }
 }
 
+bool object_bvh_flat_single(const object_bvh *bvh)
+{
+    if (!bvh->flat || bvh->n_ids != 1 || bvh->n_nodes != 1 || bvh->nodes[0].count != 1)
+        return false;
+    /* the root's box is the object's, bit for bit (lane 0 and lane n_obj_lanes) */
+    for (int c = 0; c < 6; c++)
+        if (memcmp(&bvh->flat[c * bvh->n_flat], &bvh->flat[c * bvh->n_flat + bvh->n_obj_lanes], sizeof(double)))
+            return false;
+    return true;
+}
+
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry)
 {

@@ -46,6 +46,11 @@ bool object_bvh_is_flat(const object_bvh *bvh);
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first);
 
+/* Whether the hierarchy is flat, one leaf of one object whose box is the
+ * leaf's bit for bit: then object_bvh_flat_closest lists that object, with
+ * its own box's entry and first = true, exactly when its own box is met. */
+bool object_bvh_flat_single(const object_bvh *bvh);
+
 /* Flat hierarchies only: the ids whose own boxes the segment (0, t_max)
  * meets, in leaf order, with the parameter where the ray enters each box
  * (OBJECT_BVH_FLAT_MAX at most). In this order they are what

@@ -52,7 +52,7 @@ typedef struct {
     int x0, y0, x1, y1;       /* region */
     int tiles_x, n_tiles;
     int strata;               /* samples per pixel = strata^2 */
-    bool packets;             /* eye rays of 8 pixels at a time (render_row_packets) */
+    bool packets;             /* eye rays of 8 pixels at a time (render_packet) */
     packet_scene packet;
     int shadow_light;         /* the light whose shadow rays the packets trace ahead, -1: none */
     atomic_int cancelled;
@@ -136,14 +136,14 @@ static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
     }
 }
 
-/* Pixels x0 .. x1-1 (at most 8) of row y: sample k of every pixel as one
- * packet of eye rays, and their first shadow rays as another; then each
- * sample is shaded from its hit. The same sums in the same order as
- * render_pixel, so the same bytes. */
-static void render_row_packets(frame *f, int x0, int x1, int y)
+/* The pixels (px[i], py[i]) for i < lanes (at most 8): sample k of every
+ * pixel as one packet of eye rays, and their first shadow rays as another;
+ * then each sample is shaded from its hit. The same sums in the same order
+ * as render_pixel, so the same bytes. */
+static void render_packet(frame *f, const int px[SCENE_PACKET_SIZE], const int py[SCENE_PACKET_SIZE], int lanes)
 {
     rgb sum[SCENE_PACKET_SIZE];
-    int lanes = x1 - x0, n = f->strata;
+    int n = f->strata;
     unsigned active = (1u << lanes) - 1;
     for (int i = 0; i < lanes; i++)
         sum[i] = rgb_gray(0);
@@ -151,7 +151,7 @@ static void render_row_packets(frame *f, int x0, int x1, int y)
         whitted integ[SCENE_PACKET_SIZE];
         ray r[SCENE_PACKET_SIZE];
         for (int i = 0; i < lanes; i++)
-            r[i] = pixel_sample_setup(&f->integ, &f->cam, f->opt, n, x0 + i, y, k, &integ[i]);
+            r[i] = pixel_sample_setup(&f->integ, &f->cam, f->opt, n, px[i], py[i], k, &integ[i]);
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];
@@ -165,7 +165,24 @@ static void render_row_packets(frame *f, int x0, int x1, int y)
         }
     }
     for (int i = 0; i < lanes; i++)
-        store_pixel(f, x0 + i, y, sum[i]);
+        store_pixel(f, px[i], py[i], sum[i]);
+}
+
+/* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of 4 pixels of 2
+ * rows (fewer at the tile's edges): more of a packet's rays meet the same
+ * mesh nodes than in 8 pixels of one row (docs/performance.md, "Renderer
+ * packets (session 4)"). */
+static void render_tile_packets(frame *f, int tx, int ty, int ex, int ey)
+{
+    enum { COLS = 4, ROWS = SCENE_PACKET_SIZE / COLS };
+    for (int y = ty; y < ey; y += ROWS)
+        for (int x = tx; x < ex; x += COLS) {
+            int px[SCENE_PACKET_SIZE], py[SCENE_PACKET_SIZE], lanes = 0;
+            for (int v = y; v < y + ROWS && v < ey; v++)
+                for (int u = x; u < x + COLS && u < ex; u++)
+                    px[lanes] = u, py[lanes] = v, lanes++;
+            render_packet(f, px, py, lanes);
+        }
 }
 
 static void render_tile(void *ctx, size_t tile, int worker)
@@ -181,15 +198,12 @@ static void render_tile(void *ctx, size_t tile, int worker)
     int t = (int)tile;
     int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
     int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
-    for (int y = ty; y < ey; y++) {
-        if (f->packets) {
-            for (int x = tx; x < ex; x += SCENE_PACKET_SIZE)
-                render_row_packets(f, x, x + SCENE_PACKET_SIZE < ex ? x + SCENE_PACKET_SIZE : ex, y);
-            continue;
-        }
-        for (int x = tx; x < ex; x++)
-            render_pixel(f, x, y);
-    }
+    if (f->packets)
+        render_tile_packets(f, tx, ty, ex, ey);
+    else
+        for (int y = ty; y < ey; y++)
+            for (int x = tx; x < ex; x++)
+                render_pixel(f, x, y);
     pthread_mutex_lock(&f->progress_lock);
     f->tiles_done++;
     if (f->opt->progress && !f->opt->caustics) /* with caustics, progress counts passes (sppm.c) */
@@ -221,20 +235,21 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
     f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
     f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
     f.strata = pixel_strata(opt);
-    /* Eye packets where they were measured to pay (docs/performance.md,
-     * "Whitted's scene: packets"): analytic shapes only; with meshes the
-     * per-ray walk in tree order and, under --compat, the course's
-     * triangle test per ray cost more than the packet saves. Spectral
-     * paths trace their eye ray per wavelength (whitted.c). */
+    /* Eye packets for flat hierarchies (<= 16 objects), meshes included,
+     * not for spectral paths (they trace their eye ray per wavelength,
+     * whitted.c). The eye hits' first shadow rays towards the first point or
+     * directional light go ahead of shading as packets too: without meshes
+     * (the lanes test every shape), and with meshes only for a directional
+     * light, whose parallel rays stay coherent in the triangle kernel (point
+     * lights' measured a loss there: docs/performance.md, "Renderer packets
+     * (session 4)"); not with caustics, whose shadow rays stop at glass. */
     packet_scene_make(s, &f.packet);
-    f.packets = f.packet.flat && s->n_meshes == 0 && !opt->spectral && !atomic_load(&packets_off);
-    /* The eye hits' first shadow rays towards the first point or
-     * directional light, as packets ahead of shading (trace_shadows_ahead);
-     * not with caustics, whose shadow rays stop at glass. */
+    f.packets = f.packet.flat && !opt->spectral && !atomic_load(&packets_off);
     f.shadow_light = -1;
     for (size_t i = 0; f.packets && !atomic_load(&shadows_ahead_off) && !opt->caustics && i < s->n_lights; i++)
         if (s->lights[i].kind == LIGHT_POINT || s->lights[i].kind == LIGHT_DIRECTIONAL) {
-            f.shadow_light = (int)i;
+            if (s->n_meshes == 0 || s->lights[i].kind == LIGHT_DIRECTIONAL)
+                f.shadow_light = (int)i;
             break;
         }
     f.img = prism_image_create(x1 - x0, y1 - y0);

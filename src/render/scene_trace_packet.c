@@ -16,6 +16,7 @@
 #include "../accel/mesh_bvh_packet.h"
 #include "../math/float_err.h"
 #include "../scene/scene_accel.h"
+#include "course_model.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_private.h"
 
@@ -36,6 +37,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     if (n == 0 || n > OBJECT_BVH_FLAT_MAX)
         return;
     ps->flat = true;
+    ps->single = object_bvh_flat_single(a->bvh);
 #ifdef __x86_64__
     ps->avx2 = __builtin_cpu_supports("avx2");
 #endif
@@ -52,7 +54,12 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                                                    : PACKET_SHAPE_OTHER;
+        ps->closest_lanes |= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
     }
+    /* With meshes the walk takes the tree's order from object_bvh_flat_closest
+     * (walk_start), not the lanes' boxes: the lanes serve closest hits only
+     * for spheres and squares, a single object, or a scene without meshes. */
+    ps->closest_lanes |= ps->single || s->n_meshes == 0;
 }
 
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *out)
@@ -77,10 +84,13 @@ static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned 
 }
 
 /* A mesh object's world ray as the single path hands it to the triangle
- * kernel (intersect_object, visit_shadow): into object space, then floats. */
-static void mesh_lane(mesh_ray8 *mr, int i, const object *o, const ray *wr, double t_max)
+ * kernel (intersect_object, visit_shadow): into object space (*q), then
+ * floats. */
+static void mesh_lane(mesh_ray8 *mr, int i, const object *o, const ray *wr, double t_max, ray *q_out)
 {
     ray q = xf_ray_to_object(&o->xf, wr);
+    if (q_out)
+        *q_out = q;
     mr->org[0][i] = (float)q.org.x, mr->org[1][i] = (float)q.org.y, mr->org[2][i] = (float)q.org.z;
     mr->dir[0][i] = (float)q.dir.x, mr->dir[1][i] = (float)q.dir.y, mr->dir[2][i] = (float)q.dir.z;
     mr->tnear[i] = FLT_MIN;
@@ -126,7 +136,7 @@ static int walk_run(walk *w, const packet_scene *ps, const scene *s, const packe
             double t = pl->t[j][i];
             if (t < w->t_max)
                 w->t_max = t, w->best = (int)j, w->best_lane_t = true;
-        } else if (o->kind == OBJ_MESH && !course_ties) {
+        } else if (o->kind == OBJ_MESH) {
             return (int)j;
         } else {
             object_hit oh;
@@ -158,6 +168,11 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
                 w->lane[q] = w->lane[q - 1], w->entry[q] = w->entry[q - 1];
             w->lane[q] = (uint32_t)j, w->entry[q] = e;
         }
+        return;
+    }
+    if (ps->single) { /* object_bvh_flat_closest's list from the lane's box test */
+        if (pl->box[0] >> i & 1)
+            w->lane[0] = 0, w->entry[0] = pl->entry[0][i], w->first[0] = true, w->k = 1;
         return;
     }
     uint32_t leaves[OBJECT_BVH_FLAT_MAX];
@@ -205,8 +220,10 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
         return 0;
     packet_rays pr;
     packet_lanes pl;
-    load_rays(&pr, r, active, NULL);
-    run_lanes(ps, &pr, active, &pl);
+    if (ps->closest_lanes) {
+        load_rays(&pr, r, active, NULL);
+        run_lanes(ps, &pr, active, &pl);
+    }
     walk w[SCENE_PACKET_SIZE];
     int waiting[SCENE_PACKET_SIZE];
     unsigned pending = 0;
@@ -222,20 +239,35 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
     while (pending) {
         int j = waiting[__builtin_ctz(pending)];
         const object *o = &s->objects[ps->id[j]];
+        const mesh *me = s->meshes[o->mesh];
         mesh_ray8 mr;
         memset(&mr, 0, sizeof mr);
+        ray q[SCENE_PACKET_SIZE];
         unsigned at = 0;
         for (unsigned m = pending; m; m &= m - 1) {
             int i = __builtin_ctz(m);
             if (waiting[i] == j) {
                 at |= 1u << i;
-                mesh_lane(&mr, i, o, &r[i], w[i].t_max);
+                mesh_lane(&mr, i, o, &r[i], w[i].t_max, &q[i]);
             }
         }
         mesh_hit mh[MESH_PACKET_SIZE];
-        unsigned hit = mesh_bvh_intersect_packet(s->meshes[o->mesh]->bvh, &mr, at, mh);
+        unsigned hit = mesh_bvh_intersect_packet(me->bvh, &mr, at, mh);
         for (unsigned m = at; m; m &= m - 1) {
             int i = __builtin_ctz(m);
+            if (hit >> i & 1 && course_ties) {
+                /* course_mesh_intersect: the BVH's closest hit stands unless
+                 * the course's double test finds it on an edge; then (rarely)
+                 * the whole course query decides. */
+                const uint32_t *ix = me->indices + 3 * (size_t)mh[i].prim;
+                if (course_triangle_tie(me->positions + 3 * (size_t)ix[0], me->positions + 3 * (size_t)ix[1],
+                                        me->positions + 3 * (size_t)ix[2], &q[i])) {
+                    hit &= ~(1u << i);
+                    mesh_hit c;
+                    if (course_mesh_intersect(me, &q[i], w[i].t_max, &c))
+                        hit |= 1u << i, mh[i] = c;
+                }
+            }
             if (hit >> i & 1 && mh[i].t < w[i].t_max) {
                 w[i].t_max = mh[i].t, w[i].best = j, w[i].best_lane_t = false;
                 w[i].oh.mh = mh[i];
@@ -322,7 +354,7 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
             memset(&mr, 0, sizeof mr);
             for (unsigned m = on; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
-                mesh_lane(&mr, i, o, &r[i], t_max[i]);
+                mesh_lane(&mr, i, o, &r[i], t_max[i], NULL);
             }
             unsigned occ = mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
             black |= occ;

@@ -29,6 +29,8 @@ typedef enum { PACKET_SHAPE_OTHER, PACKET_SHAPE_SPHERE, PACKET_SHAPE_SQUARE } pa
 typedef struct {
     bool flat;                         /* packets serve this scene */
     bool avx2;                         /* the lanes run on AVX2 */
+    bool single;                       /* one object, one leaf (object_bvh_flat_single) */
+    bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
     packet_objects obj;
     uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */
     uint32_t id[OBJECT_BVH_FLAT_MAX];     /* lane -> object id */

@@ -5,8 +5,10 @@
  * course's shapes, and a scene built to tie (two spheres and a square that
  * meet); on camera packets (the renderer's), random rays from inside and
  * outside, rays along the axes and grazing the square's plane; with masks
- * of every shape and the empty one; on the AVX2 lanes and on the SSE2 ones.
- * And whole renders: packets on and off give the same bytes. */
+ * of every shape and the empty one; on the AVX2 lanes and on the SSE2 ones;
+ * --compat's edge ties on a mesh. And whole renders, with and without
+ * meshes: packets on and off, shadows ahead on and off, 1 and 2 threads
+ * give the same bytes. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -221,6 +223,19 @@ static void test_course_scenes(void **state)
     }
 }
 
+/* A scene from .ray text, prepared, with its packet view (flat). */
+static scene *parse_flat(const char *text, const char *name, packet_scene *ps)
+{
+    scene *s = NULL;
+    prism_error err = {0};
+    if (ray_parse_string(text, name, &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+    packet_scene_make(s, ps);
+    assert_true(ps->flat);
+    return s;
+}
+
 /* Exact ties and touching surfaces: two unit spheres that touch, a square
  * through both centres, a glass sphere inside a box. */
 static void test_ties(void **state)
@@ -236,16 +251,18 @@ static void test_ties(void **state)
                        "translate(0,2,0, scale(1.5, box { material = { diffuse = (1,1,1); transmissive = (0.9,0.9,0.9); }; }))\n"
                        "translate(0,2,0, scale(0.5, sphere { material = { diffuse = (1,1,1); }; }))\n"
                        "translate(0,-2,0, cylinder { material = { diffuse = (1,1,1); }; })\n";
-    scene *s = NULL;
-    prism_error err = {0};
-    if (ray_parse_string(text, "ties.ray", &s, &err) != PRISM_OK)
-        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
-    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
     packet_scene ps;
-    packet_scene_make(s, &ps);
-    assert_true(ps.flat);
+    scene *s = parse_flat(text, "ties.ray", &ps);
     check_scene(s, false, "ties");
     prism_scene_free(s);
+}
+
+static bool readable(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (f)
+        fclose(f);
+    return f != NULL;
 }
 
 /* Whole renders of path at w x h, spp, depth: packets off, eye packets
@@ -253,8 +270,9 @@ static void test_ties(void **state)
  * again on 2 threads: the same bytes. */
 static void check_render_same_bytes(const char *path, int w, int h, int spp, int depth, bool compat)
 {
-    scene *s = load(path);
-    if (!s) {
+    scene *s = NULL;
+    prism_error lerr = {0};
+    if (prism_scene_load(path, &s, &lerr) != PRISM_OK) {
         fprintf(stderr, "skipped: %s not readable\n", path);
         return;
     }
@@ -286,7 +304,7 @@ static void check_render_same_bytes(const char *path, int w, int h, int spp, int
 static void test_render_same_bytes(void **state)
 {
     (void)state;
-    if (!fopen(SHARED "/bench/povray/whitted.ray", "r"))
+    if (!readable(SHARED "/bench/povray/whitted.ray"))
         skip();
     check_render_same_bytes(SHARED "/bench/povray/whitted.ray", 77, 41, 4, 5, false);
     const char *course[] = {"sphere_box.ray", "trans.ray", "spheres.ray", "easy2.ray", "reflection.ray",
@@ -301,6 +319,63 @@ static void test_render_same_bytes(void **state)
     }
 }
 
+/* Meshes: eye packets through the triangle kernel's packets (and, under
+ * --compat, the course's tie rule per lane); shadows ahead for a
+ * directional first light (dragon1), not for a point light (trimesh1);
+ * meshes with analytic shapes (easy4, simple); one object alone (dragon1,
+ * bunny.ply: the single-leaf walk); 4x2 packets clipped at odd sizes. */
+static void test_render_meshes_same_bytes(void **state)
+{
+    (void)state;
+    if (!readable(SHARED "/scenes/sbt/scenes/polymesh/dragon1.ray"))
+        skip();
+    const char *course[] = {"dragon1.ray", "trimesh1.ray", "trimesh3.ray", "easy4.ray", "simple.ray", "easy3.ray"};
+    for (size_t i = 0; i < sizeof course / sizeof *course; i++) {
+        char path[512];
+        snprintf(path, sizeof path, SHARED "/scenes/sbt/scenes/polymesh/%s", course[i]);
+        check_render_same_bytes(path, 61, 45, 1, 5, true);
+        check_render_same_bytes(path, 37, 29, 4, 3, false);
+    }
+    check_render_same_bytes(SHARED "/data/meshes/bunny.ply", 45, 35, 4, 3, false);
+}
+
+/* --compat's tie rule in the packets: a square of two triangles sharing
+ * the diagonal x = y, rays straight down exactly onto the diagonal, its
+ * ends and the outer edges (the course's double test finds them on an
+ * edge: a tie, decided by the whole course query), and beside them. */
+static void test_compat_ties_packets(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                       "directional_light { direction = (0.3, -0.2, -1); color = (1,1,1); }\n"
+                       "polymesh { points = ((-1,-1,0), (1,-1,0), (1,1,0), (-1,1,0));\n"
+                       "  faces = ((0,1,2), (0,2,3)); material = { diffuse = (1,1,1); }; }\n"
+                       "translate(0.5,0,-1, sphere { material = { diffuse = (1,0,0); }; })\n";
+    packet_scene ps;
+    scene *s = parse_flat(text, "tie_mesh.ray", &ps);
+    const double at[] = {-1, -0.75, -0.5, -0.25, 0, 0.125, 0.25, 0.5, 0.75, 1};
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (int n = 0; n < 400; n++) {
+            ray r[8];
+            for (int i = 0; i < 8; i++) {
+                double a = at[(n + 3 * i) % 10], b = at[(7 * n + i) % 10];
+                vec3 o = n % 4 == 0   ? v3(a, a, 3)              /* on the diagonal */
+                         : n % 4 == 1 ? v3(a, i % 2 ? 1 : -1, 3) /* on an outer edge */
+                         : n % 4 == 2 ? v3(a, b, 3)              /* grid points, some on edges */
+                                      : v3(a + 1e-9 * (uniform() - 0.5), a, 3);
+                r[i] = ray_make(o, v3(0, 0, -1));
+            }
+            unsigned active = n % 3 == 0 ? 0xff : (unsigned)(uniform() * 256);
+            check_packet(&ps, s, r, active, true, "tie_mesh.ray");
+            check_packet(&ps, s, r, active, false, "tie_mesh.ray");
+        }
+    }
+    packet_force_sse2(0);
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -309,6 +384,8 @@ int main(void)
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),
         cmocka_unit_test(test_render_same_bytes),
+        cmocka_unit_test(test_render_meshes_same_bytes),
+        cmocka_unit_test(test_compat_ties_packets),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

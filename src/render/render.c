@@ -53,6 +53,7 @@ typedef struct {
     int tiles_x, n_tiles;
     int strata;               /* samples per pixel = strata^2 */
     bool packets;             /* eye rays of 8 pixels at a time (render_packet) */
+    int packet_cols;          /* a packet's pixels: 8 of one row, or 4 of 2 rows */
     packet_scene packet;
     int shadow_light;         /* the light whose shadow rays the packets trace ahead, -1: none */
     atomic_int cancelled;
@@ -136,22 +137,22 @@ static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
     }
 }
 
-/* The pixels (px[i], py[i]) for i < lanes (at most 8): sample k of every
- * pixel as one packet of eye rays, and their first shadow rays as another;
- * then each sample is shaded from its hit. The same sums in the same order
- * as render_pixel, so the same bytes. */
-static void render_packet(frame *f, const int px[SCENE_PACKET_SIZE], const int py[SCENE_PACKET_SIZE], int lanes)
+/* The nx x ny pixels from (x0, y0) (nx * ny <= 8; lane i is pixel x0 + i % nx
+ * of row y0 + i / nx): sample k of every pixel as one packet of eye rays, and
+ * their first shadow rays as another; then each sample is shaded from its
+ * hit. The same sums in the same order as render_pixel, so the same bytes. */
+static void render_packet(frame *f, int x0, int y0, int nx, int ny)
 {
     rgb sum[SCENE_PACKET_SIZE];
-    int n = f->strata;
+    int n = f->strata, lanes = nx * ny;
     unsigned active = (1u << lanes) - 1;
     for (int i = 0; i < lanes; i++)
         sum[i] = rgb_gray(0);
     for (int k = 0; k < n * n; k++) {
         whitted integ[SCENE_PACKET_SIZE];
         ray r[SCENE_PACKET_SIZE];
-        for (int i = 0; i < lanes; i++)
-            r[i] = pixel_sample_setup(&f->integ, &f->cam, f->opt, n, px[i], py[i], k, &integ[i]);
+        for (int v = 0; v < ny; v++)
+            pixel_sample_setup_row(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx);
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];
@@ -164,25 +165,19 @@ static void render_packet(frame *f, const int px[SCENE_PACKET_SIZE], const int p
             sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
         }
     }
-    for (int i = 0; i < lanes; i++)
-        store_pixel(f, px[i], py[i], sum[i]);
+    for (int v = 0; v < ny; v++)
+        for (int u = 0; u < nx; u++)
+            store_pixel(f, x0 + u, y0 + v, sum[v * nx + u]);
 }
 
-/* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of 4 pixels of 2
- * rows (fewer at the tile's edges): more of a packet's rays meet the same
- * mesh nodes than in 8 pixels of one row (docs/performance.md, "Renderer
- * packets (session 4)"). */
+/* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of f->packet_cols
+ * pixels of 8 / f->packet_cols rows (fewer at the tile's edges). */
 static void render_tile_packets(frame *f, int tx, int ty, int ex, int ey)
 {
-    enum { COLS = 4, ROWS = SCENE_PACKET_SIZE / COLS };
-    for (int y = ty; y < ey; y += ROWS)
-        for (int x = tx; x < ex; x += COLS) {
-            int px[SCENE_PACKET_SIZE], py[SCENE_PACKET_SIZE], lanes = 0;
-            for (int v = y; v < y + ROWS && v < ey; v++)
-                for (int u = x; u < x + COLS && u < ex; u++)
-                    px[lanes] = u, py[lanes] = v, lanes++;
-            render_packet(f, px, py, lanes);
-        }
+    int cols = f->packet_cols, rows = SCENE_PACKET_SIZE / cols;
+    for (int y = ty; y < ey; y += rows)
+        for (int x = tx; x < ex; x += cols)
+            render_packet(f, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
 }
 
 static void render_tile(void *ctx, size_t tile, int worker)
@@ -245,6 +240,9 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
      * (session 4)"); not with caustics, whose shadow rays stop at glass. */
     packet_scene_make(s, &f.packet);
     f.packets = f.packet.flat && !opt->spectral && !atomic_load(&packets_off);
+    /* With meshes 4x2 pixels: more of a packet's rays meet the same mesh
+     * nodes than 8 of one row do; without, one row sets up in one call. */
+    f.packet_cols = s->n_meshes ? 4 : 8;
     f.shadow_light = -1;
     for (size_t i = 0; f.packets && !atomic_load(&shadows_ahead_off) && !opt->caustics && i < s->n_lights; i++)
         if (s->lights[i].kind == LIGHT_POINT || s->lights[i].kind == LIGHT_DIRECTIONAL) {

@@ -89,21 +89,33 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     return w;
 }
 
-static inline __attribute__((always_inline)) ray setup(const whitted *base, const camera *cam,
-                                                        const prism_render_options *opt, int strata, int px, int py,
-                                                        int k, whitted *integ)
+/* What every pixel's sample k of a frame shares: read once for a row. */
+typedef struct {
+    int W, H, n, k;
+    bool compat;
+    uint64_t key[KEYED_DIMS]; /* sample_key(k, dim) */
+} sample_frame;
+
+static sample_frame sample_frame_of(const prism_render_options *opt, int strata, int k)
 {
-    const int W = opt->width, H = opt->height, n = strata;
+    sample_frame f = {opt->width, opt->height, strata, k, opt->compat != 0, {key_of(k, 0), key_of(k, 1), key_of(k, 2)}};
+    return f;
+}
+
+static inline __attribute__((always_inline)) ray setup(const whitted *base, const camera *cam, const sample_frame *f,
+                                                        int px, int py, whitted *integ)
+{
+    const int W = f->W, H = f->H, n = f->n, k = f->k;
     uint64_t pixel_id = (uint64_t)py * (uint64_t)W + (uint64_t)px;
     int sx = k % n, sy = k / n;
     double jx, jy;
-    if (opt->compat) {
+    if (f->compat) {
         jx = 0, jy = 0; /* the course renderer: the pixel's lower-left corner */
     } else if (n == 1) {
         jx = jy = 0.5; /* one sample: the pixel centre */
     } else {
-        jx = (sx + sample_1d_keyed(pixel_id, key_of(k, 0))) / n;
-        jy = (sy + sample_1d_keyed(pixel_id, key_of(k, 1))) / n;
+        jx = (sx + sample_1d_keyed(pixel_id, f->key[0])) / n;
+        jy = (sy + sample_1d_keyed(pixel_id, f->key[1])) / n;
     }
     /* y counted from the bottom row, as the camera expects */
     double x = (px + jx) / W;
@@ -112,7 +124,7 @@ static inline __attribute__((always_inline)) ray setup(const whitted *base, cons
     /* Each sample jitters its own wavelength bundle: a copy of the
      * integrator settings carries it (no shared mutable state). */
     *integ = *base;
-    integ->lambda_jitter = base->lambda_jitter_used ? sample_1d_keyed(pixel_id, key_of(k, 2)) : 0;
+    integ->lambda_jitter = base->lambda_jitter_used ? sample_1d_keyed(pixel_id, f->key[2]) : 0;
     integ->light.pixel = pixel_id;
     integ->light.sample = (uint32_t)k;
     return r;
@@ -121,20 +133,23 @@ static inline __attribute__((always_inline)) ray setup(const whitted *base, cons
 ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int px,
                        int py, int k, whitted *integ)
 {
-    return setup(base, cam, opt, strata, px, py, k, integ);
+    sample_frame f = sample_frame_of(opt, strata, k);
+    return setup(base, cam, &f, px, py, integ);
 }
 
 void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                             int x0, int lanes, int py, int k, ray *r, whitted *integ)
 {
+    const sample_frame f = sample_frame_of(opt, strata, k);
+    const camera c = *cam; /* (locals: the stores to r and integ cannot alias them) */
     for (int i = 0; i < lanes; i++)
-        r[i] = setup(base, cam, opt, strata, x0 + i, py, k, &integ[i]);
+        r[i] = setup(base, &c, &f, x0 + i, py, &integ[i]);
 }
 
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k)
 {
     whitted integ;
-    ray r = setup(base, cam, opt, strata, px, py, k, &integ);
+    ray r = pixel_sample_setup(base, cam, opt, strata, px, py, k, &integ);
     return opt->spectral ? whitted_radiance_spectral(&integ, &r) : whitted_radiance(&integ, &r, 0, rgb_gray(1), -1);
 }

@@ -78,11 +78,16 @@ __attribute__((always_inline)) /* a call passes n and w through memory: more tha
 static inline vec3 offset_frame_origin(const offset_frame *f, vec3 n, vec3 w)
 {
     vec3 offset;
-    if (!memcmp(&n, &f->n, sizeof n)) { /* bit for bit: signed zeros decide po's */
+    /* n is f->n or its negation bit for bit (signed zeros decide po's):
+     * the bit patterns' differences are 0 or the sign bits alone. */
+    const uint64_t sign = UINT64_C(1) << 63;
+    uint64_t a[3], b[3];
+    memcpy(a, &n, sizeof a), memcpy(b, &f->n, sizeof b);
+    uint64_t dx = a[0] ^ b[0], dy = a[1] ^ b[1], dz = a[2] ^ b[2];
+    if ((dx | dy | dz) == 0) {
         offset = f->offset;
     } else {
-        vec3 neg = v3_neg(f->n);
-        if (memcmp(&n, &neg, sizeof n))
+        if (((dx ^ sign) | (dy ^ sign) | (dz ^ sign)) != 0)
             return offset_ray_origin(f->p, f->p_err, n, w);
         offset = v3_neg(f->offset); /* (-n) (d / |n|), exactly */
     }

@@ -134,13 +134,15 @@ static void test_offset_ray_origin_non_unit_normal_gives_same_distance(void **st
 static bool same_bits(vec3 a, vec3 b) { return !memcmp(&a, &b, sizeof a); }
 
 /* One frame's origins against offset_ray_origin, bit for bit, for n, -n
- * and an unrelated normal, and for w on both sides and in the plane. */
+ * and other normals, and for w on both sides and in the plane. */
 static void check_frame(vec3 p, vec3 err, vec3 n, vec3 w)
 {
     offset_frame f = offset_frame_make(p, err, n);
-    const vec3 normals[3] = {n, v3_neg(n), v3(n.y, n.z, n.x)};
+    /* the frame's normal, its negation, and normals that are neither: one
+     * or two of the signs flipped, the coordinates turned */
+    const vec3 normals[5] = {n, v3_neg(n), v3(-n.x, n.y, n.z), v3(n.x, -n.y, -n.z), v3(n.y, n.z, n.x)};
     const vec3 dirs[3] = {w, v3_neg(w), v3_cross(n, w)};
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < 5; i++)
         for (int j = 0; j < 3; j++)
             assert_true(same_bits(offset_frame_origin(&f, normals[i], dirs[j]),
                                   offset_ray_origin(p, err, normals[i], dirs[j])));

@@ -23,6 +23,13 @@
 #ifndef PK16_SWITCH
 #define PK16_SWITCH 2
 #endif
+/* An any-hit leaf at most this many rays reach is tested ray by ray (the
+ * single-ray leaf test, 8 triangles a pass) instead of one triangle at a
+ * time across 16 lanes: shadow sets 1.6-2.9% faster at 1; at 2 even, at 4
+ * slower; for closest hits slower even at 1. */
+#ifndef PK16_LEAF_SWITCH
+#define PK16_LEAF_SWITCH 1
+#endif
 
 typedef struct {
     __m512 org[3], rdir[3], ordir[3], slack, tnear, tfar;
@@ -515,6 +522,17 @@ static AVX512_FN ALWAYS_INLINE unsigned pk16_occluded(const mesh_bvh *bvh, const
             cur = next_lanes;
             continue;
         } else if (ref != MBVH_EMPTY) {
+            if (__builtin_popcount(cur) <= PK16_LEAF_SWITCH) {
+                for (unsigned m = cur; m; m &= m - 1) {
+                    int i = __builtin_ctz(m);
+                    PK16_LANE_RAY(R, i, o, d);
+                    if (pk_lane_finish_any(bvh, o, d, R->tnear[i], R->tfar[i], ref))
+                        done |= 1u << i;
+                }
+                if (done == lanes)
+                    break;
+                goto pop;
+            }
             const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
             int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
             if (!p.woop_ready)

@@ -10,21 +10,21 @@
 AVX512_FN unsigned mbvh_intersect_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active,
                                                  mesh_hit hits[MESH_PACKET_SIZE])
 {
-    return pk8_intersect(bvh, rays, active, hits, 1);
+    return pk_intersect(bvh, rays, active, hits, 1);
 }
 
 AVX512_FN unsigned mbvh_occluded_packet8_avx512(const mesh_bvh *bvh, const mesh_ray8 *rays, unsigned active)
 {
-    return pk8_occluded(bvh, rays, active);
+    return pk_occluded(bvh, rays, active);
 }
 AVX512_FN void mbvh_intersect_records_avx512(const mesh_bvh *bvh, const float *records, size_t n,
                                              mesh_hit_record *out)
 {
-    pk8_intersect_records(bvh, records, n, out);
+    pk_intersect_records(bvh, records, n, out);
 }
 
 AVX512_FN void mbvh_occluded_records_avx512(const mesh_bvh *bvh, const float *records, size_t n, uint8_t *out)
 {
-    pk8_occluded_records(bvh, records, n, out);
+    pk_occluded_records(bvh, records, n, out);
 }
 #endif

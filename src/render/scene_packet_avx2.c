@@ -2,4 +2,5 @@
  * 4 rays an instruction, chosen at run time (scene_trace_packet.c). */
 #define LANES_AVX2
 #define PACKET_LANES_NAME packet_lanes_avx2
+#define PACKET_FINISH_NAME packet_finish_avx2
 #include "scene_packet_kernel.h"

@@ -59,3 +59,69 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         }
     }
 }
+
+/* One row of affine_point_error (transform.c), same order. */
+LANES_FN vd row_error_lanes(const double m[4], vd px, vd py, vd pz, vd ex, vd ey, vd ez)
+{
+    vd m0 = vd_set1(m[0]), m1 = vd_set1(m[1]), m2 = vd_set1(m[2]);
+    vd own = vd_add(vd_add(vd_add(vd_abs(vd_mul(m0, px)), vd_abs(vd_mul(m1, py))), vd_abs(vd_mul(m2, pz))),
+                    vd_set1(fabs(m[3])));
+    vd prop = vd_add(vd_add(vd_mul(vd_abs(m0), ex), vd_mul(vd_abs(m1), ey)), vd_mul(vd_abs(m2), ez));
+    return vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), prop));
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        vd wp[3], we[3], wn[3];
+        for (int c = 0; c < 3; c++)
+            wp[c] = we[c] = wn[c] = vd_zero();
+        vd w = vd_load(win + g);
+        for (size_t j = 0; j < obj->n; j++) {
+            if (!(wins[j] >> g & ((1u << LANES_W) - 1)))
+                continue;
+            vd sel = vd_eq(w, vd_set1((double)j));
+            /* the object-space hit (lane_hit in scene_trace_packet.c) */
+            vd p[3], e[3], n[3];
+            if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
+                const vd g5 = vd_set1(gamma_n(5));
+                for (int c = 0; c < 3; c++)
+                    p[c] = n[c] = vd_load(pl->p[c][j] + g), e[c] = vd_mul(vd_abs(p[c]), g5);
+            } else {
+                p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
+                e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
+                n[0] = n[1] = vd_zero(), n[2] = vd_set1(1);
+            }
+            const double *f = obj->fwd[j], *iv = obj->inv[j];
+            vd q[3], qe[3], qn[3];
+            for (int c = 0; c < 3; c++) {
+                const double *m = f + 4 * c;
+                q[c] = vd_add(vd_add(vd_add(vd_mul(vd_set1(m[0]), p[0]), vd_mul(vd_set1(m[1]), p[1])),
+                                     vd_mul(vd_set1(m[2]), p[2])),
+                              vd_set1(m[3]));
+                qe[c] = row_error_lanes(m, p[0], p[1], p[2], e[0], e[1], e[2]);
+                /* xf_normal: the inverse's transpose */
+                qn[c] = vd_add(vd_add(vd_mul(vd_set1(iv[c]), n[0]), vd_mul(vd_set1(iv[4 + c]), n[1])),
+                               vd_mul(vd_set1(iv[8 + c]), n[2]));
+            }
+            /* v3_normalize */
+            vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
+            vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+            for (int c = 0; c < 3; c++) {
+                qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+                wp[c] = vd_blend(sel, wp[c], q[c]);
+                we[c] = vd_blend(sel, we[c], qe[c]);
+                wn[c] = vd_blend(sel, wn[c], qn[c]);
+            }
+        }
+        for (int c = 0; c < 3; c++) {
+            vd_store(out->p[c] + g, wp[c]);
+            vd_store(out->p_err[c] + g, we[c]);
+            vd_store(out->ng[c] + g, wn[c]);
+        }
+    }
+}

@@ -28,4 +28,21 @@ typedef struct {
 void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
 void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
 
+/* The closest hits finished in world space, a ray a lane: what
+ * closest_finish (scene_trace.c) computes from the winning sphere's or
+ * square's object-space hit, with the same operations in the same order. */
+typedef struct {
+    _Alignas(32) double p[3][SCENE_PACKET_SIZE];     /* xf_point */
+    _Alignas(32) double p_err[3][SCENE_PACKET_SIZE]; /* affine_point_error */
+    _Alignas(32) double ng[3][SCENE_PACKET_SIZE];    /* v3_normalize(xf_normal) */
+} packet_finish;
+
+/* win[i]: the object lane whose hit ray i takes (as a double; -1: none,
+ * that lane's result is not looked at); wins[j]: bit i set where win[i] is
+ * j. Every winner is a sphere or a square. */
+void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+
 #endif

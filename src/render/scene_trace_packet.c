@@ -51,6 +51,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         ps->id[j] = id;
         const object *o = &s->objects[id];
         memcpy(ps->obj.inv[j], o->xf.inv.m, sizeof ps->obj.inv[j]);
+        memcpy(ps->obj.fwd[j], o->xf.fwd.m, sizeof ps->obj.fwd[j]);
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                                                    : PACKET_SHAPE_OTHER;
@@ -60,6 +61,9 @@ void packet_scene_make(const scene *s, packet_scene *ps)
      * (walk_start), not the lanes' boxes: the lanes serve closest hits only
      * for spheres and squares, a single object, or a scene without meshes. */
     ps->closest_lanes |= ps->single || s->n_meshes == 0;
+    ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
+    for (size_t j = 0; j < n; j++)
+        ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
 }
 
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *out)
@@ -72,6 +76,15 @@ static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned ac
 
 /* Lanes not in active repeat the first active ray (their answers are not
  * looked at; this keeps them finite). */
+static void run_finish(const packet_scene *ps, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                       const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        packet_finish_avx2(&ps->obj, pl, win, wins, out);
+    else
+        packet_finish_sse2(&ps->obj, pl, win, wins, out);
+}
+
 static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
     int first = __builtin_ctz(active);
@@ -203,6 +216,97 @@ static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, 
     sh->v = y + 0.5;
 }
 
+/* closest_hit's walk for a scene of spheres and squares only, from the
+ * lanes: the candidates sorted near first (stable), visited while they
+ * start before the closest hit so far. Returns the winner's object lane
+ * (-1: none) and its t in *t. */
+static int analytic_closest(const packet_scene *ps, const packet_lanes *pl, int i, double *t)
+{
+    uint32_t lane[OBJECT_BVH_FLAT_MAX];
+    double entry[OBJECT_BVH_FLAT_MAX];
+    size_t k = 0;
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        if (!(pl->box[j] >> i & 1))
+            continue;
+        double e = pl->entry[j][i];
+        size_t q = k++;
+        for (; q > 0 && entry[q - 1] > e; q--)
+            lane[q] = lane[q - 1], entry[q] = entry[q - 1];
+        lane[q] = (uint32_t)j, entry[q] = e;
+    }
+    double t_max = INFINITY;
+    int best = -1;
+    for (size_t p = 0; p < k && entry[p] <= t_max; p++) {
+        double tj = pl->t[lane[p]][i];
+        if (tj < t_max)
+            t_max = tj, best = (int)lane[p];
+    }
+    *t = t_max;
+    return best;
+}
+
+/* scene_trace_packet where ps->analytic: the hits found and finished in the
+ * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
+ * for a sphere or a square, then scene_trace_finish. */
+static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
+                               ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE])
+{
+    packet_rays pr;
+    packet_lanes pl;
+    load_rays(&pr, r, active, NULL);
+    run_lanes(ps, &pr, active, &pl);
+    _Alignas(32) double win[SCENE_PACKET_SIZE];
+    double t[SCENE_PACKET_SIZE];
+    uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0};
+    unsigned hit = 0;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+        int j = active >> i & 1 ? analytic_closest(ps, &pl, i, &t[i]) : -1;
+        win[i] = j;
+        if (j >= 0)
+            wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
+    }
+    if (!hit)
+        return 0;
+    packet_finish pf;
+    run_finish(ps, &pl, win, wins, &pf);
+    unsigned found = 0;
+    for (unsigned m = hit; m; m &= m - 1) {
+        int i = __builtin_ctz(m), j = (int)win[i];
+        uint32_t id = ps->id[j];
+        const object *o = &s->objects[id];
+        surface_hit *h = &si[i].hit;
+        h->object = id;
+        h->t = t[i];
+        h->p = v3(pf.p[0][i], pf.p[1][i], pf.p[2][i]);
+        h->p_err = v3(pf.p_err[0][i], pf.p_err[1][i], pf.p_err[2][i]);
+        h->ng = v3(pf.ng[0][i], pf.ng[1][i], pf.ng[2][i]);
+        h->ns = h->ng;
+        h->ns_turned = false;
+        h->prim = 0;
+        h->b1 = h->b2 = 0;
+        h->part = 0;
+        const material *mat = &s->materials[o->material];
+        if (ps->obj.shape[j] == PACKET_SHAPE_SPHERE) {
+            h->u = h->v = 0;
+            if (material_has_maps(mat))
+                sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
+            h->flat = h->open = false;
+        } else {
+            h->u = pl.p[0][j][i] + 0.5;
+            h->v = pl.p[1][j][i] + 0.5;
+            h->flat = h->open = true;
+        }
+        if (mat->model == SHADING_COURSE) {
+            shape_hit sh;
+            lane_hit(&pl, j, i, ps->obj.shape[j], t[i], &sh);
+            course_shape_hit(o, &sh, h);
+        }
+        if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
+            found |= 1u << i;
+    }
+    return found;
+}
+
 unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
                             ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE])
 {
@@ -218,6 +322,8 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
     }
     if (!active)
         return 0;
+    if (ps->analytic)
+        return trace_analytic(ps, s, r, active, kind, course_ties, si);
     packet_rays pr;
     packet_lanes pl;
     if (ps->closest_lanes) {

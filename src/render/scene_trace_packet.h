@@ -21,6 +21,7 @@ typedef struct {
     size_t n;                              /* objects in the flat hierarchy */
     double box[OBJECT_BVH_FLAT_MAX][6];    /* world box: lo x, y, z, hi x, y, z */
     double inv[OBJECT_BVH_FLAT_MAX][12];   /* world -> object, rows of 4 */
+    double fwd[OBJECT_BVH_FLAT_MAX][12];   /* object -> world, rows of 4 */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
 } packet_objects;
 
@@ -31,6 +32,8 @@ typedef struct {
     bool avx2;                         /* the lanes run on AVX2 */
     bool single;                       /* one object, one leaf (object_bvh_flat_single) */
     bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
+    bool analytic;                     /* only spheres and squares, no unbounded objects: closest
+                                          hits are found and finished in the lanes */
     packet_objects obj;
     uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */
     uint32_t id[OBJECT_BVH_FLAT_MAX];     /* lane -> object id */

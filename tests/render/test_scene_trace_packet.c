@@ -257,6 +257,35 @@ static void test_ties(void **state)
     prism_scene_free(s);
 }
 
+/* Spheres and squares only (closest hits found and finished in the lanes,
+ * packet_scene.analytic): touching spheres, a checkered sphere (its uv),
+ * squares through their centres, rotated and unevenly scaled shapes, a
+ * checkered floor. */
+static void test_analytic(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0.3,1.5,6); viewdir = (0,-0.2,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "translate(-1,0,0, sphere { material = { diffuse = checker((1,0,0), (0,0,1), 7); }; })\n"
+                       "translate(1,0,0, sphere { material = { diffuse = (0,1,0); transmissive = (0.5,0.5,0.5); "
+                       "index = 1.5; }; })\n"
+                       "scale(4, square { material = { diffuse = (0,0,1); reflective = (0.3,0.3,0.3); }; })\n"
+                       "translate(0,1.5,-1, rotate(1,1,0,0.7, scale(2,0.5,1.3, sphere { material = { "
+                       "specular = (1,1,1); shininess = 30; diffuse = (0.2,0.2,0.2); }; })))\n"
+                       "translate(0,2,0.5, rotate(0.2,1,0.3,1.1, scale(1.7,0.6,1, square { material = { "
+                       "diffuse = (1,1,0); }; })))\n"
+                       "translate(0,-1,0, rotate(1,0,0,-1.5707963267948966, scale(100,100,1, square { material = { "
+                       "ambient = checker((0.1,0,0), (0,0.1,0), 300); diffuse = checker((0.9,0,0), (0,0.9,0), 300); "
+                       "}; })))\n";
+    packet_scene ps;
+    scene *s = parse_flat(text, "analytic.ray", &ps);
+    assert_true(ps.analytic);
+    check_scene(s, false, "analytic");
+    check_scene(s, true, "analytic --compat");
+    prism_scene_free(s);
+}
+
 static bool readable(const char *path)
 {
     FILE *f = fopen(path, "r");
@@ -380,6 +409,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ties),
+        cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

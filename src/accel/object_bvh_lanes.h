@@ -6,6 +6,7 @@
 #define PRISM_OBJECT_BVH_LANES_H
 
 #include "../math/float_err.h"
+#include "../math/lane_const.h"
 
 /* The rays' side of the slab test: origin, 1/dir, and t_max. */
 typedef struct {
@@ -25,11 +26,11 @@ LANES_FN slab_lanes slab_lanes_make(vd ox, vd oy, vd oz, vd dx, vd dy, vd dz, vd
 
 /* box: lo x, y, z, hi x, y, z. Lanes whose segment (0, tmax) meets it have
  * their bit set in the result; *entry gets where each enters. */
-LANES_FN int slab_lanes_hit(const slab_lanes *s, const double box[6], vd *entry)
+LANES_FN int slab_lanes_hit(const slab_lanes *s, const lane_const box[6], vd *entry)
 {
     const vd widen = vd_set1(1 + 2 * gamma_n(3));
-    vd lx = vd_set1(box[0]), ly = vd_set1(box[1]), lz = vd_set1(box[2]);
-    vd hx = vd_set1(box[3]), hy = vd_set1(box[4]), hz = vd_set1(box[5]);
+    vd lx = vd_load(box[0].v), ly = vd_load(box[1].v), lz = vd_load(box[2].v);
+    vd hx = vd_load(box[3].v), hy = vd_load(box[4].v), hz = vd_load(box[5].v);
     vd nx = vd_blend(s->negx, lx, hx), fx = vd_blend(s->negx, hx, lx);
     vd ny = vd_blend(s->negy, ly, hy), fy = vd_blend(s->negy, hy, ly);
     vd nz = vd_blend(s->negz, lz, hz), fz = vd_blend(s->negz, hz, lz);

@@ -93,7 +93,9 @@ LANES_FN vd vd_dot(vd ax, vd ay, vd az, vd bx, vd by, vd bz)
 }
 
 /* sphere_intersect_geometry's t (sphere.c), and its hit point (reprojected
- * onto the sphere: also the normal) in p[0..2]. */
+ * onto the sphere: also the normal) in p[0..2] unless p is NULL (t alone:
+ * the point's length is still checked, as its square: sqrt(x) > 0 exactly
+ * where x > 0). */
 LANES_FN vd sphere_t_lanes(const ray_lanes *r, vd p[3])
 {
     vd a = vd_dot(r->dx, r->dy, r->dz, r->dx, r->dy, r->dz);
@@ -116,7 +118,10 @@ LANES_FN vd sphere_t_lanes(const ray_lanes *r, vd p[3])
     vd t = vd_blend(vd_gt(lo, vd_zero()), hi, lo); /* !(t > 0): the far root */
     ok = vd_and(ok, vd_gt(t, vd_zero()));
     vd px = vd_add(r->ox, vd_mul(r->dx, t)), py = vd_add(r->oy, vd_mul(r->dy, t)), pz = vd_add(r->oz, vd_mul(r->dz, t));
-    vd len_p = vd_sqrt(vd_dot(px, py, pz, px, py, pz));
+    vd len2_p = vd_dot(px, py, pz, px, py, pz);
+    if (!p)
+        return vd_blend(vd_and(ok, vd_gt(len2_p, vd_zero())), vd_set1(INFINITY), t);
+    vd len_p = vd_sqrt(len2_p);
     ok = vd_and(ok, vd_gt(len_p, vd_zero()));
     vd inv = vd_div(one, len_p);
     p[0] = vd_mul(px, inv), p[1] = vd_mul(py, inv), p[2] = vd_mul(pz, inv);
@@ -136,12 +141,14 @@ LANES_FN vd plane_t_lanes(const ray_lanes *r, vd *px, vd *py)
 }
 
 /* square_intersect's t (square.c), and its hit point's x, y with their
- * error bounds in p[0..3]. */
+ * error bounds in p[0..3] unless p is NULL. */
 LANES_FN vd square_t_lanes(const ray_lanes *r, vd p[4])
 {
     vd px, py, t = plane_t_lanes(r, &px, &py);
     vd half = vd_set1(0.5);
     vd in = vd_and(vd_le(vd_abs(px), half), vd_le(vd_abs(py), half));
+    if (!p)
+        return vd_blend(in, vd_set1(INFINITY), t);
     /* err_ray_point(o, d, t) + |d t| gamma(1), per axis */
     const vd g1 = vd_set1(gamma_n(1)), g2 = vd_set1(gamma_n(2));
     vd tdx = vd_abs(vd_mul(r->dx, t)), tdy = vd_abs(vd_mul(r->dy, t));

@@ -6,20 +6,18 @@
 #include "scene_packet_lanes.h"
 
 /* affine_point / affine_vector of a world ray into object space, same order. */
-LANES_FN ray_lanes to_object_lanes(const double m[12], vd ox, vd oy, vd oz, vd dx, vd dy, vd dz)
+#define LC(c) vd_load((c).v) /* a lane_const, read where an operand is */
+
+LANES_FN ray_lanes to_object_lanes(const lane_const m[12], vd ox, vd oy, vd oz, vd dx, vd dy, vd dz)
 {
     ray_lanes q;
-#define APPLY(a, b, c, x, y, z) vd_add(vd_add(vd_mul(a, x), vd_mul(b, y)), vd_mul(c, z))
-    vd a0, a1, a2;
-    a0 = vd_set1(m[0]), a1 = vd_set1(m[1]), a2 = vd_set1(m[2]);
-    q.ox = vd_add(APPLY(a0, a1, a2, ox, oy, oz), vd_set1(m[3]));
-    q.dx = APPLY(a0, a1, a2, dx, dy, dz);
-    a0 = vd_set1(m[4]), a1 = vd_set1(m[5]), a2 = vd_set1(m[6]);
-    q.oy = vd_add(APPLY(a0, a1, a2, ox, oy, oz), vd_set1(m[7]));
-    q.dy = APPLY(a0, a1, a2, dx, dy, dz);
-    a0 = vd_set1(m[8]), a1 = vd_set1(m[9]), a2 = vd_set1(m[10]);
-    q.oz = vd_add(APPLY(a0, a1, a2, ox, oy, oz), vd_set1(m[11]));
-    q.dz = APPLY(a0, a1, a2, dx, dy, dz);
+#define APPLY(r, x, y, z) vd_add(vd_add(vd_mul(LC(m[r]), x), vd_mul(LC(m[r + 1]), y)), vd_mul(LC(m[r + 2]), z))
+    q.ox = vd_add(APPLY(0, ox, oy, oz), LC(m[3]));
+    q.dx = APPLY(0, dx, dy, dz);
+    q.oy = vd_add(APPLY(4, ox, oy, oz), LC(m[7]));
+    q.dy = APPLY(4, dx, dy, dz);
+    q.oz = vd_add(APPLY(8, ox, oy, oz), LC(m[11]));
+    q.dz = APPLY(8, dx, dy, dz);
 #undef APPLY
     return q;
 }
@@ -27,7 +25,8 @@ LANES_FN ray_lanes to_object_lanes(const double m[12], vd ox, vd oy, vd oz, vd d
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
-void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out)
+void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                       packet_lanes *out)
 {
     for (size_t j = 0; j < obj->n; j++)
         out->box[j] = 0;
@@ -48,10 +47,18 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
             ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
             vd p[4];
             if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
+                if (!points) {
+                    vd_store(out->t[j] + g, sphere_t_lanes(&q, NULL));
+                    continue;
+                }
                 vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
                 for (int c = 0; c < 3; c++)
                     vd_store(out->p[c][j] + g, p[c]);
             } else {
+                if (!points) {
+                    vd_store(out->t[j] + g, square_t_lanes(&q, NULL));
+                    continue;
+                }
                 vd_store(out->t[j] + g, square_t_lanes(&q, p));
                 for (int c = 0; c < 4; c++)
                     vd_store(out->p[c][j] + g, p[c]);
@@ -60,13 +67,13 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
     }
 }
 
-/* One row of affine_point_error (transform.c), same order. */
-LANES_FN vd row_error_lanes(const double m[4], vd px, vd py, vd pz, vd ex, vd ey, vd ez)
+/* One row of affine_point_error (transform.c), same order: m, |m| the row. */
+LANES_FN vd row_error_lanes(const lane_const m[4], const lane_const am[4], vd px, vd py, vd pz, vd ex, vd ey, vd ez)
 {
-    vd m0 = vd_set1(m[0]), m1 = vd_set1(m[1]), m2 = vd_set1(m[2]);
-    vd own = vd_add(vd_add(vd_add(vd_abs(vd_mul(m0, px)), vd_abs(vd_mul(m1, py))), vd_abs(vd_mul(m2, pz))),
-                    vd_set1(fabs(m[3])));
-    vd prop = vd_add(vd_add(vd_mul(vd_abs(m0), ex), vd_mul(vd_abs(m1), ey)), vd_mul(vd_abs(m2), ez));
+    vd own = vd_add(vd_add(vd_add(vd_abs(vd_mul(LC(m[0]), px)), vd_abs(vd_mul(LC(m[1]), py))),
+                           vd_abs(vd_mul(LC(m[2]), pz))),
+                    LC(am[3]));
+    vd prop = vd_add(vd_add(vd_mul(LC(am[0]), ex), vd_mul(LC(am[1]), ey)), vd_mul(LC(am[2]), ez));
     return vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), prop));
 }
 
@@ -96,17 +103,15 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
                 n[0] = n[1] = vd_zero(), n[2] = vd_set1(1);
             }
-            const double *f = obj->fwd[j], *iv = obj->inv[j];
+            const lane_const *iv = obj->inv[j];
             vd q[3], qe[3], qn[3];
             for (int c = 0; c < 3; c++) {
-                const double *m = f + 4 * c;
-                q[c] = vd_add(vd_add(vd_add(vd_mul(vd_set1(m[0]), p[0]), vd_mul(vd_set1(m[1]), p[1])),
-                                     vd_mul(vd_set1(m[2]), p[2])),
-                              vd_set1(m[3]));
-                qe[c] = row_error_lanes(m, p[0], p[1], p[2], e[0], e[1], e[2]);
+                const lane_const *m = obj->fwd[j] + 4 * c;
+                q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
+                              LC(m[3]));
+                qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
                 /* xf_normal: the inverse's transpose */
-                qn[c] = vd_add(vd_add(vd_mul(vd_set1(iv[c]), n[0]), vd_mul(vd_set1(iv[4 + c]), n[1])),
-                               vd_mul(vd_set1(iv[8 + c]), n[2]));
+                qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
             }
             /* v3_normalize */
             vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));

@@ -24,9 +24,12 @@ typedef struct {
     uint8_t box[OBJECT_BVH_FLAT_MAX];                                 /* bit i: ray i meets the box */
 } packet_lanes;
 
-/* active: the rays wanted; the others' results are not looked at. */
-void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
-void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *out);
+/* active: the rays wanted; the others' results are not looked at. points:
+ * the hits' points too (p), else t alone (shadow rays). */
+void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                       packet_lanes *out);
+void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                       packet_lanes *out);
 
 /* The closest hits finished in world space, a ray a lane: what
  * closest_finish (scene_trace.c) computes from the winning sphere's or

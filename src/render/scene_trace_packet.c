@@ -44,14 +44,17 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->obj.n = n;
     for (size_t j = 0; j < n; j++) {
         for (int c = 0; c < 6; c++)
-            ps->obj.box[j][c] = col[c * stride + j];
+            ps->obj.box[j][c] = lane_const_of(col[c * stride + j]);
         ps->leaf[j] = leaves[j];
         ps->lane_of_leaf[leaves[j]] = (int)j;
         uint32_t id = s->accel_ids[leaves[j]];
         ps->id[j] = id;
         const object *o = &s->objects[id];
-        memcpy(ps->obj.inv[j], o->xf.inv.m, sizeof ps->obj.inv[j]);
-        memcpy(ps->obj.fwd[j], o->xf.fwd.m, sizeof ps->obj.fwd[j]);
+        for (int c = 0; c < 12; c++) {
+            ps->obj.inv[j][c] = lane_const_of(o->xf.inv.m[c / 4][c % 4]);
+            ps->obj.fwd[j][c] = lane_const_of(o->xf.fwd.m[c / 4][c % 4]);
+            ps->obj.fwd_abs[j][c] = lane_const_of(fabs(o->xf.fwd.m[c / 4][c % 4]));
+        }
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                                                    : PACKET_SHAPE_OTHER;
@@ -66,12 +69,12 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
 }
 
-static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *out)
+static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, bool points, packet_lanes *out)
 {
     if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
-        packet_lanes_avx2(&ps->obj, pr, active, out);
+        packet_lanes_avx2(&ps->obj, pr, active, points, out);
     else
-        packet_lanes_sse2(&ps->obj, pr, active, out);
+        packet_lanes_sse2(&ps->obj, pr, active, points, out);
 }
 
 /* Lanes not in active repeat the first active ray (their answers are not
@@ -254,7 +257,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
     packet_rays pr;
     packet_lanes pl;
     load_rays(&pr, r, active, NULL);
-    run_lanes(ps, &pr, active, &pl);
+    run_lanes(ps, &pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE];
     double t[SCENE_PACKET_SIZE];
     uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0};
@@ -328,7 +331,7 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
     packet_lanes pl;
     if (ps->closest_lanes) {
         load_rays(&pr, r, active, NULL);
-        run_lanes(ps, &pr, active, &pl);
+        run_lanes(ps, &pr, active, true, &pl);
     }
     walk w[SCENE_PACKET_SIZE];
     int waiting[SCENE_PACKET_SIZE];
@@ -430,7 +433,7 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     packet_rays pr;
     packet_lanes pl;
     load_rays(&pr, r, active, t_max);
-    run_lanes(ps, &pr, active, &pl);
+    run_lanes(ps, &pr, active, false, &pl);
     /* Any opaque blocker makes the answer black, whatever else the ray
      * passes (scene_shadow stops at the first): lanes and opaque meshes
      * decide that first; the rest walk scene_shadow's candidates, less

@@ -12,6 +12,7 @@
 #define PRISM_SCENE_TRACE_PACKET_H
 
 #include "../accel/object_bvh.h"
+#include "../math/lane_const.h"
 #include "scene_trace.h"
 
 #define SCENE_PACKET_SIZE 8
@@ -19,9 +20,10 @@
 /* What the lanes need of a scene's flat objects, made once per render. */
 typedef struct {
     size_t n;                              /* objects in the flat hierarchy */
-    double box[OBJECT_BVH_FLAT_MAX][6];    /* world box: lo x, y, z, hi x, y, z */
-    double inv[OBJECT_BVH_FLAT_MAX][12];   /* world -> object, rows of 4 */
-    double fwd[OBJECT_BVH_FLAT_MAX][12];   /* object -> world, rows of 4 */
+    lane_const box[OBJECT_BVH_FLAT_MAX][6];     /* world box: lo x, y, z, hi x, y, z */
+    lane_const inv[OBJECT_BVH_FLAT_MAX][12];    /* world -> object, rows of 4 */
+    lane_const fwd[OBJECT_BVH_FLAT_MAX][12];    /* object -> world, rows of 4 */
+    lane_const fwd_abs[OBJECT_BVH_FLAT_MAX][12]; /* |fwd| (the error boxes) */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
 } packet_objects;
 

@@ -283,6 +283,39 @@ static void test_analytic(void **state)
     assert_true(ps.analytic);
     check_scene(s, false, "analytic");
     check_scene(s, true, "analytic --compat");
+    /* Far origins straight at the first sphere's centre: o + t d rounds to
+     * the centre itself, which the single test calls a miss (a zero-length
+     * point); the shadow lanes, which skip the point, must too. */
+    ray far[8];
+    unsigned miss_far = 0;
+    for (int i = 0; i < 8; i++) {
+        double x = ldexp(1.0, 50 + i);
+        far[i] = ray_make(v3(-1 + x, 0, 0), v3(-1, 0, 0));
+        surface_interaction si;
+        if (!scene_trace(s, &far[i], RAY_CAMERA, false, &si, NULL))
+            miss_far |= 1u << i;
+    }
+    assert_int_not_equal(miss_far, 0); /* the case is there */
+    double t_max[8];
+    int start[8];
+    bool inside[8];
+    for (int i = 0; i < 8; i++)
+        t_max[i] = INFINITY, start[i] = -1, inside[i] = false;
+    rgb ans[8];
+    packet_force_sse2(0);
+    scene_shadow_packet(&ps, s, far, t_max, start, inside, 0xff, ans);
+    for (int i = 0; i < 8; i++) {
+        rgb w = scene_shadow(s, &far[i], t_max[i], start[i], inside[i], NULL);
+        assert_memory_equal(&w, &ans[i], sizeof w);
+    }
+    packet_force_sse2(1);
+    scene_shadow_packet(&ps, s, far, t_max, start, inside, 0xff, ans);
+    for (int i = 0; i < 8; i++) {
+        rgb w = scene_shadow(s, &far[i], t_max[i], start[i], inside[i], NULL);
+        assert_memory_equal(&w, &ans[i], sizeof w);
+    }
+    packet_force_sse2(0);
+    check_packet(&ps, s, far, 0xff, false, "analytic, far origins");
     prism_scene_free(s);
 }
 

@@ -7,10 +7,16 @@
 
 #include <emmintrin.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "../math/float_err.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define OBJECT_BVH_AVX2 1
+#endif
 
 enum {
     N_BINS = 16,    /* SAH buckets per axis */
@@ -26,7 +32,7 @@ typedef struct {
 } node;
 
 /* The flat walks keep one bit a lane: objects and nodes, each rounded up to even. */
-_Static_assert(3 * OBJECT_BVH_FLAT_MAX + 2 <= 64, "OBJECT_BVH_FLAT_MAX too large for a 64-bit lane mask");
+_Static_assert(3 * OBJECT_BVH_FLAT_MAX + 4 <= 64, "OBJECT_BVH_FLAT_MAX too large for a 64-bit lane mask");
 
 struct object_bvh {
     node *nodes;
@@ -34,12 +40,27 @@ struct object_bvh {
     uint32_t *ids;
     size_t n_ids;
     /* Few objects (n_ids <= OBJECT_BVH_FLAT_MAX): every object's box in the
-     * order of ids (lanes 0 .. n_ids-1), then every node's (from lane
-     * n_obj_lanes, n_ids rounded up to even), as six columns lo x, y, z, hi
-     * x, y, z of n_flat lanes, so one SSE2 loop does a ray's slab tests. */
+     * order of ids (lanes 0 .. n_ids-1), then the nodes' (from lane
+     * n_obj_lanes, n_ids rounded up to even; node_lane says where each
+     * node's box is), as six columns lo x, y, z, hi
+     * x, y, z of n_flat lanes (a multiple of FLAT_PAD), so one SIMD loop
+     * does a ray's slab tests: AVX2, 4 lanes an instruction, where the CPU
+     * has it, else SSE2, 2 lanes. */
     double *flat;
     size_t n_flat, n_obj_lanes;
+    uint8_t node_lane[2 * OBJECT_BVH_FLAT_MAX]; /* node i's lane in flat */
+    bool avx2;
 };
+
+/* Lanes a column is padded to: the AVX2 loop reads 4 at a time. */
+enum { FLAT_PAD = 4 };
+
+/* Room for every lane of a flat hierarchy, padding included. */
+#define FLAT_LANES_MAX (3 * OBJECT_BVH_FLAT_MAX + FLAT_PAD)
+
+static atomic_int force_sse2;
+
+void object_bvh_force_sse2(bool on) { atomic_store(&force_sse2, on ? 1 : 0); }
 
 typedef struct {
     const aabb *bounds;
@@ -156,26 +177,46 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
     bvh->ids = b.ids;
     bvh->n_ids = n;
     if (n <= OBJECT_BVH_FLAT_MAX) {
-        size_t lanes = (n + 1) & ~(size_t)1, m = lanes + ((b.n_nodes + 1) & ~(size_t)1);
-        bvh->flat = aligned_alloc(16, 6 * m * sizeof(double));
+        /* A leaf of one object whose box is that object's, bit for bit (the
+         * usual leaf), shares the object's lane; other nodes get their own. */
+        size_t lanes = (n + 1) & ~(size_t)1, m = lanes;
+        for (size_t i = 0; i < b.n_nodes; i++) {
+            const node *nd = &b.nodes[i];
+            const aabb *ob = nd->count == 1 ? &bounds[b.ids[nd->offset]] : NULL;
+            double own[6] = {0};
+            if (ob)
+                own[0] = ob->lo.x, own[1] = ob->lo.y, own[2] = ob->lo.z, own[3] = ob->hi.x, own[4] = ob->hi.y,
+                own[5] = ob->hi.z;
+            if (ob && !memcmp(own, nd->lo, sizeof(double[3])) && !memcmp(own + 3, nd->hi, sizeof(double[3])))
+                bvh->node_lane[i] = (uint8_t)nd->offset;
+            else
+                bvh->node_lane[i] = (uint8_t)m++;
+        }
+        m = (m + FLAT_PAD - 1) / FLAT_PAD * FLAT_PAD;
+        bvh->flat = aligned_alloc(32, 6 * m * sizeof(double));
         if (!bvh->flat) {
             object_bvh_free(bvh);
             return NULL;
         }
         bvh->n_flat = m;
         bvh->n_obj_lanes = lanes;
+#ifdef OBJECT_BVH_AVX2
+        bvh->avx2 = __builtin_cpu_supports("avx2");
+#endif
         for (size_t i = 0; i < m; i++) {
             aabb box = aabb_empty(); /* a padding lane, never looked at */
-            if (i < n) {
+            if (i < n)
                 box = bounds[b.ids[i]];
-            } else if (i >= lanes && i - lanes < b.n_nodes) {
-                const node *nd = &b.nodes[i - lanes];
-                box.lo = v3(nd->lo[0], nd->lo[1], nd->lo[2]);
-                box.hi = v3(nd->hi[0], nd->hi[1], nd->hi[2]);
-            }
-            double col[6] = {box.lo.x, box.lo.y, box.lo.z, box.hi.x, box.hi.y, box.hi.z};
             for (int c = 0; c < 6; c++)
-                bvh->flat[c * m + i] = col[c];
+                bvh->flat[c * m + i] = c < 3 ? v3_get(box.lo, c) : v3_get(box.hi, c - 3);
+        }
+        for (size_t i = 0; i < b.n_nodes; i++) {
+            const node *nd = &b.nodes[i];
+            size_t l = bvh->node_lane[i];
+            if (l < lanes)
+                continue;
+            for (int c = 0; c < 3; c++)
+                bvh->flat[c * m + l] = nd->lo[c], bvh->flat[(c + 3) * m + l] = nd->hi[c];
         }
     }
     return bvh;
@@ -321,35 +362,59 @@ bool object_bvh_occluded(const object_bvh *bvh, const ray *r, double t_max, obje
 
 bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
 
-/* slab_hit for every node at once, two nodes per SSE2 instruction (the same
- * operations in the same order, so the same answers bit for bit) over the
- * first `lanes` lanes: bit i of the result whether lane i's box meets
- * (0, t_max), entry[i] where the ray enters it. */
-static uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
-{
-    const size_t m = bvh->n_flat;
-    /* trav_setup's values, kept in registers */
-    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
-    const double *col = bvh->flat;
-    const double *nx = col + (ix < 0 ? 3 : 0) * m, *fx = col + (ix < 0 ? 0 : 3) * m;
-    const double *ny = col + (iy < 0 ? 4 : 1) * m, *fy = col + (iy < 0 ? 1 : 4) * m;
-    const double *nz = col + (iz < 0 ? 5 : 2) * m, *fz = col + (iz < 0 ? 2 : 5) * m;
-    const __m128d ox = _mm_set1_pd(r->org.x), oy = _mm_set1_pd(r->org.y), oz = _mm_set1_pd(r->org.z);
-    const __m128d vx = _mm_set1_pd(ix), vy = _mm_set1_pd(iy), vz = _mm_set1_pd(iz);
-    const __m128d widen = _mm_set1_pd(1 + 2 * gamma_n(3)), tmax = _mm_set1_pd(t_max);
-    uint64_t mask = 0;
-    for (size_t i = 0; i < lanes; i += 2) {
-        /* near > t0 ? near : t0 is max_pd(near, t0); far < t1 ? far : t1 is min_pd(far, t1) */
-        __m128d t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nx + i), ox), vx), _mm_setzero_pd());
-        __m128d t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fx + i), ox), vx), widen), tmax);
-        t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(ny + i), oy), vy), t0);
-        t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fy + i), oy), vy), widen), t1);
-        t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(nz + i), oz), vz), t0);
-        t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(_mm_load_pd(fz + i), oz), vz), widen), t1);
-        mask |= (uint64_t)_mm_movemask_pd(_mm_cmple_pd(t0, t1)) << i;
-        _mm_store_pd(entry + i, t0);
-    }
+/* slab_hit for every lane at once, W lanes an instruction (the same
+ * operations in the same order on each lane, so the same answers bit for
+ * bit; no FMA, the product's own rounding is part of the answer) over the
+ * first `lanes` lanes, rounded up to W: bit i of the result whether lane i's
+ * box meets (0, t_max), entry[i] where the ray enters it. near > t0 ? near :
+ * t0 is max(near, t0) and far < t1 ? far : t1 is min(far, t1), NaNs
+ * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4). */
+#define FLAT_SLABS_BODY(VT, P, W, CMPLE)                                                                          \
+    const size_t m = bvh->n_flat;                                                                               \
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z; /* trav_setup's values */            \
+    const double *col = bvh->flat;                                                                              \
+    const double *nx = col + (ix < 0 ? 3 : 0) * m, *fx = col + (ix < 0 ? 0 : 3) * m;                            \
+    const double *ny = col + (iy < 0 ? 4 : 1) * m, *fy = col + (iy < 0 ? 1 : 4) * m;                            \
+    const double *nz = col + (iz < 0 ? 5 : 2) * m, *fz = col + (iz < 0 ? 2 : 5) * m;                            \
+    const VT ox = P##_set1_pd(r->org.x), oy = P##_set1_pd(r->org.y), oz = P##_set1_pd(r->org.z);                \
+    const VT vx = P##_set1_pd(ix), vy = P##_set1_pd(iy), vz = P##_set1_pd(iz);                                  \
+    const VT widen = P##_set1_pd(1 + 2 * gamma_n(3)), tmax = P##_set1_pd(t_max);                                \
+    uint64_t mask = 0;                                                                                          \
+    for (size_t i = 0; i < lanes; i += W) {                                                                     \
+        VT t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(nx + i), ox), vx), P##_setzero_pd());              \
+        VT t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(fx + i), ox), vx), widen), tmax);       \
+        t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(ny + i), oy), vy), t0);                               \
+        t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(fy + i), oy), vy), widen), t1);            \
+        t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(nz + i), oz), vz), t0);                               \
+        t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(fz + i), oz), vz), widen), t1);            \
+        mask |= (uint64_t)P##_movemask_pd(CMPLE(t0, t1)) << i;                                                  \
+        P##_storeu_pd(entry + i, t0);                                                                           \
+    }                                                                                                           \
     return mask;
+
+static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
+{
+    FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd)
+}
+
+#ifdef OBJECT_BVH_AVX2
+#define AVX2_CMPLE(a, b) _mm256_cmp_pd(a, b, _CMP_LE_OQ)
+__attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh *bvh, size_t lanes, const ray *r,
+                                                                double t_max, double *entry)
+{
+    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE)
+}
+#endif
+
+/* The slab tests of the first `lanes` lanes; entry needs room for lanes
+ * rounded up to FLAT_PAD. */
+static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
+{
+#ifdef OBJECT_BVH_AVX2
+    if (bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        return flat_slabs_avx2(bvh, lanes, r, t_max, entry);
+#endif
+    return flat_slabs_sse2(bvh, lanes, r, t_max, entry);
 }
 
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
@@ -360,14 +425,14 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
      * (0, t_max) and starts at or before t; the caller checks the second
      * part at each leaf's first object (t only shrinks, and a box starts no
      * earlier than its parent's, so the order below is the walk's). */
-    _Alignas(16) double entry_all[3 * OBJECT_BVH_FLAT_MAX + 2];
-    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry_all);
-    uint64_t own = all; /* bit i: object i of ids (its own box) */
-    uint64_t hit = all >> bvh->n_obj_lanes; /* bit i: node i */
-    const double *entry = entry_all + bvh->n_obj_lanes;
+    _Alignas(32) double entry[FLAT_LANES_MAX];
+    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry); /* bit i: lane i */
+    const uint8_t *lane = bvh->node_lane;
     size_t k = 0;
-    if (!(hit & 1))
+    if (!(all >> lane[0] & 1))
         return 0;
+    /* trav_setup's neg[axis], once a ray */
+    const bool neg[3] = {1.0 / r->dir.x < 0, 1.0 / r->dir.y < 0, 1.0 / r->dir.z < 0};
     uint32_t stack[2 * OBJECT_BVH_FLAT_MAX];
     int sp = 0;
     uint32_t cur = 0;
@@ -377,23 +442,22 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
             /* An object whose own box the segment misses cannot be hit. */
             bool first = true;
             for (uint32_t i = 0; i < nd->count; i++) {
-                if (!(own >> (nd->offset + i) & 1))
+                if (!(all >> (nd->offset + i) & 1))
                     continue;
                 ids[k] = bvh->ids[nd->offset + i];
-                t_entry[k] = entry[cur];
+                t_entry[k] = entry[lane[cur]];
                 leaf_first[k] = first;
                 first = false;
                 k++;
             }
         } else {
             uint32_t a = cur + 1, b = nd->offset;
-            double dx = r->dir.x, dy = r->dir.y, dz = r->dir.z;
-            double d = nd->axis == 0 ? dx : nd->axis == 1 ? dy : dz;
-            if (1.0 / d < 0) { /* trav_setup's neg[axis] */
+            if (neg[nd->axis]) {
                 uint32_t t = a;
                 a = b, b = t;
             }
-            if (descend(a, b, hit >> a & 1, hit >> b & 1, entry[a], entry[b], stack, &sp, &cur))
+            if (descend(a, b, all >> lane[a] & 1, all >> lane[b] & 1, entry[lane[a]], entry[lane[b]], stack, &sp,
+                        &cur))
                 continue;
         }
         /* pop, skipping nodes the segment misses */
@@ -401,7 +465,7 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
             if (sp == 0)
                 return k;
             cur = stack[--sp];
-            if (hit >> cur & 1)
+            if (all >> lane[cur] & 1)
                 break;
         }
     }
@@ -409,19 +473,14 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
 
 bool object_bvh_flat_single(const object_bvh *bvh)
 {
-    if (!bvh->flat || bvh->n_ids != 1 || bvh->n_nodes != 1 || bvh->nodes[0].count != 1)
-        return false;
-    /* the root's box is the object's, bit for bit (lane 0 and lane n_obj_lanes) */
-    for (int c = 0; c < 6; c++)
-        if (memcmp(&bvh->flat[c * bvh->n_flat], &bvh->flat[c * bvh->n_flat + bvh->n_obj_lanes], sizeof(double)))
-            return false;
-    return true;
+    /* the root shares the object's lane: its box is the object's, bit for bit */
+    return bvh->flat && bvh->n_ids == 1 && bvh->n_nodes == 1 && bvh->nodes[0].count == 1 && bvh->node_lane[0] == 0;
 }
 
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry)
 {
-    _Alignas(16) double entry[OBJECT_BVH_FLAT_MAX + 1];
+    _Alignas(32) double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
     uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
     size_t k = 0;
     for (; hit; hit &= hit - 1) {

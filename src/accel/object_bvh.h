@@ -35,6 +35,10 @@ size_t object_bvh_node_count(const object_bvh *bvh);
  * no call per node or per object. */
 #define OBJECT_BVH_FLAT_MAX 16
 
+/* Tests only: run the flat walks' box tests in SSE2 even where the CPU has
+ * AVX2 (both give the same bits). */
+void object_bvh_force_sse2(bool on);
+
 /* Whether the flat walks below serve this hierarchy. */
 bool object_bvh_is_flat(const object_bvh *bvh);
 

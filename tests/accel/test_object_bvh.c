@@ -1,0 +1,256 @@
+/* test_object_bvh.c - the object level (accel/object_bvh.h): the flat walks
+ * of small hierarchies against the tree walk they replace and against a
+ * scalar slab test, the same bits from the SSE2 and AVX2 box tests, and the
+ * leaves that share their object's lane. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "accel/object_bvh.h"
+#include "math/float_err.h"
+
+static uint64_t rng_state = 0x9e3779b97f4a7c15ull;
+
+static double uniform(void)
+{
+    rng_state ^= rng_state << 13, rng_state ^= rng_state >> 7, rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static double range(double a, double b) { return a + (b - a) * uniform(); }
+
+/* The walks' slab test written out once more, one box at a time. */
+static bool ref_slab(const aabb *b, const ray *r, double t_max, double *entry)
+{
+    double lo[3] = {b->lo.x, b->lo.y, b->lo.z}, hi[3] = {b->hi.x, b->hi.y, b->hi.z};
+    double o[3] = {r->org.x, r->org.y, r->org.z}, d[3] = {r->dir.x, r->dir.y, r->dir.z};
+    double t0 = 0, t1 = t_max;
+    for (int a = 0; a < 3; a++) {
+        double inv = 1.0 / d[a];
+        bool neg = inv < 0;
+        double near = ((neg ? hi[a] : lo[a]) - o[a]) * inv;
+        double far = ((neg ? lo[a] : hi[a]) - o[a]) * inv;
+        far *= 1 + 2 * gamma_n(3);
+        t0 = near > t0 ? near : t0;
+        t1 = far < t1 ? far : t1;
+    }
+    *entry = t0;
+    return t0 <= t1;
+}
+
+/* Scenes of a few boxes: random, duplicated, flat (zero extent on an axis),
+ * touching along a plane, nested. */
+static size_t make_boxes(aabb *b, size_t n, int kind)
+{
+    for (size_t i = 0; i < n; i++) {
+        vec3 c = v3(range(-4, 4), range(-4, 4), range(-4, 4));
+        vec3 e = v3(range(0.05, 2), range(0.05, 2), range(0.05, 2));
+        if (kind == 1 && i % 3 == 2)
+            b[i] = b[i - 1]; /* the same box twice */
+        else
+            b[i] = (aabb){v3_sub(c, e), v3_add(c, e)};
+        if (kind == 2 && i % 2)
+            b[i].hi.y = b[i].lo.y; /* flat */
+        if (kind == 3) { /* a row of boxes meeting on planes x = i */
+            b[i].lo.x = (double)i - 8, b[i].hi.x = (double)i - 7;
+            b[i].lo.y = b[i].lo.z = -1, b[i].hi.y = b[i].hi.z = 1;
+        }
+        if (kind == 4 && i > 0) /* each inside the one before */
+            b[i] = (aabb){v3_add(b[i - 1].lo, v3(0.1, 0.1, 0.1)), v3_sub(b[i - 1].hi, v3(0.05, 0.1, 0.05))};
+    }
+    return n;
+}
+
+/* Rays from outside and inside, with zero and negative-zero direction
+ * components, and origins on the boxes' planes. */
+static ray make_ray(const aabb *b, size_t n, int i)
+{
+    vec3 o = v3(range(-8, 8), range(-8, 8), range(-8, 8));
+    vec3 target = v3(range(-4, 4), range(-4, 4), range(-4, 4));
+    if (i % 5 == 1) /* at a box's corner plane */
+        o.x = b[(size_t)i % n].lo.x;
+    vec3 d = v3_sub(target, o);
+    if (i % 7 == 3)
+        d.y = 0;
+    if (i % 11 == 4)
+        d.z = -0.0;
+    if (i % 13 == 6) { /* along an axis, from one of the boxes' planes on another */
+        const aabb *bb = &b[(size_t)i % n];
+        int along = i % 3, on = (i / 3) % 3;
+        on = on == along ? (on + 1) % 3 : on;
+        double sd = i % 2 ? 1 : -1;
+        d = v3(along == 0 ? sd : 0, along == 1 ? sd : 0, along == 2 ? sd : 0);
+        double plane = i % 4 < 2 ? v3_get(bb->lo, on) : v3_get(bb->hi, on);
+        o = v3(on == 0 ? plane : o.x, on == 1 ? plane : o.y, on == 2 ? plane : o.z);
+    }
+    return ray_make(o, d);
+}
+
+/* The tree walk's visits with a made-up hit per object (at or after its own
+ * box's entry, or none): returns the sequence of objects it visits whose own
+ * box the ray meets (visits of the others cannot hit). */
+typedef struct {
+    const aabb *b;
+    const double *hit_t;
+    const ray *r;
+    double t0;
+    uint32_t seq[64];
+    size_t n_seq;
+} tree_ctx;
+
+static bool tree_visit(void *vctx, uint32_t id, const ray *r, double *t_max)
+{
+    tree_ctx *c = vctx;
+    double e;
+    (void)r;
+    if (!ref_slab(&c->b[id], c->r, c->t0, &e))
+        return false;
+    c->seq[c->n_seq++] = id;
+    if (c->hit_t[id] < *t_max) {
+        *t_max = c->hit_t[id];
+        return true;
+    }
+    return false;
+}
+
+static void check_scene(const aabb *b, size_t n, int rays, size_t *taken_total)
+{
+    object_bvh *bvh = object_bvh_build(b, n);
+    assert_non_null(bvh);
+    assert_true(object_bvh_is_flat(bvh));
+    double hit_t[OBJECT_BVH_FLAT_MAX];
+    for (int i = 0; i < rays; i++) {
+        ray r = make_ray(b, n, i);
+        double t_max = i % 4 == 0 ? range(0.5, 12) : INFINITY;
+        for (size_t j = 0; j < n; j++) {
+            double e;
+            bool own = ref_slab(&b[j], &r, t_max, &e);
+            hit_t[j] = own && uniform() < 0.6 ? e + range(0, 3) : INFINITY;
+            if (own && i % 9 == 0)
+                hit_t[j] = e; /* a hit exactly at the box's entry */
+        }
+        tree_ctx tc = {b, hit_t, &r, t_max, {0}, 0};
+        object_bvh_intersect(bvh, &r, t_max, tree_visit, &tc);
+
+        for (int sse2 = 0; sse2 < 2; sse2++) {
+            object_bvh_force_sse2(sse2);
+            uint32_t ids[OBJECT_BVH_FLAT_MAX];
+            double entry[OBJECT_BVH_FLAT_MAX];
+            bool first[OBJECT_BVH_FLAT_MAX];
+            size_t k = object_bvh_flat_closest(bvh, &r, t_max, ids, entry, first);
+            /* the caller's rule (closest_hit): a leaf is taken when its entry
+             * is at or before the closest hit so far */
+            uint32_t seq[OBJECT_BVH_FLAT_MAX];
+            size_t n_seq = 0;
+            double t = t_max;
+            bool take = false;
+            for (size_t p = 0; p < k; p++) {
+                double e;
+                assert_true(ref_slab(&b[ids[p]], &r, t_max, &e)); /* only objects whose own box is met */
+                if (first[p])
+                    take = entry[p] <= t;
+                if (!take)
+                    continue;
+                seq[n_seq++] = ids[p];
+                if (hit_t[ids[p]] < t)
+                    t = hit_t[ids[p]];
+            }
+            assert_int_equal(n_seq, tc.n_seq);
+            for (size_t p = 0; p < n_seq; p++)
+                assert_int_equal(seq[p], tc.seq[p]);
+            *taken_total += n_seq;
+
+            /* candidates: the objects whose own box the segment meets, in
+             * the build's leaf order, with their entries bit for bit */
+            size_t kc = object_bvh_flat_candidates(bvh, &r, t_max, ids, entry);
+            const double *col;
+            size_t stride;
+            const uint32_t *leaves;
+            assert_int_equal(object_bvh_flat_boxes(bvh, &col, &stride, &leaves), n);
+            size_t q = 0;
+            for (size_t l = 0; l < n; l++) {
+                double e;
+                if (!ref_slab(&b[leaves[l]], &r, t_max, &e))
+                    continue;
+                assert_true(q < kc);
+                assert_int_equal(ids[q], leaves[l]);
+                assert_memory_equal(&e, &entry[q], sizeof e);
+                q++;
+            }
+            assert_int_equal(q, kc);
+        }
+        object_bvh_force_sse2(false);
+    }
+    object_bvh_free(bvh);
+}
+
+static void flat_walks_match_the_tree(void **state)
+{
+    (void)state;
+    aabb b[OBJECT_BVH_FLAT_MAX];
+    size_t taken = 0;
+    for (int kind = 0; kind < 5; kind++)
+        for (size_t n = 1; n <= OBJECT_BVH_FLAT_MAX; n++) {
+            make_boxes(b, n, kind);
+            check_scene(b, n, 400, &taken);
+        }
+    assert_true(taken > 10000); /* the walks did take many leaves */
+}
+
+/* The candidates come in the order of the build's ids, which is also the
+ * tree's leaf order; flat_single holds for one box and only then. */
+static void single_and_order(void **state)
+{
+    (void)state;
+    aabb one = {v3(-1, -1, -1), v3(1, 2, 3)};
+    object_bvh *bvh = object_bvh_build(&one, 1);
+    assert_true(object_bvh_flat_single(bvh));
+    uint32_t ids[OBJECT_BVH_FLAT_MAX];
+    double entry[OBJECT_BVH_FLAT_MAX];
+    bool first[OBJECT_BVH_FLAT_MAX];
+    ray r = ray_make(v3(0, 0, -10), v3(0, 0, 1));
+    assert_int_equal(object_bvh_flat_closest(bvh, &r, INFINITY, ids, entry, first), 1);
+    assert_true(first[0]);
+    assert_true(fabs(entry[0] - 9) < 1e-12);
+    ray away = ray_make(v3(0, 0, -10), v3(0, 0, -1));
+    assert_int_equal(object_bvh_flat_closest(bvh, &away, INFINITY, ids, entry, first), 0);
+    object_bvh_free(bvh);
+
+    aabb two[2] = {one, {v3(4, 4, 4), v3(5, 5, 5)}};
+    bvh = object_bvh_build(two, 2);
+    assert_false(object_bvh_flat_single(bvh));
+    object_bvh_free(bvh);
+
+    /* a row of 16 unit boxes along x, looked at from both ends: the near
+     * box first either way, each object once */
+    aabb row[OBJECT_BVH_FLAT_MAX];
+    make_boxes(row, OBJECT_BVH_FLAT_MAX, 3);
+    bvh = object_bvh_build(row, OBJECT_BVH_FLAT_MAX);
+    for (int dir = -1; dir <= 1; dir += 2) {
+        ray q = ray_make(v3(-20.0 * dir, 0.25, 0.5), v3(dir, 0, 0));
+        size_t k = object_bvh_flat_closest(bvh, &q, INFINITY, ids, entry, first);
+        assert_int_equal(k, OBJECT_BVH_FLAT_MAX);
+        assert_int_equal(ids[0], dir > 0 ? 0 : OBJECT_BVH_FLAT_MAX - 1);
+        uint32_t seen = 0;
+        for (size_t p = 0; p < k; p++)
+            seen |= 1u << ids[p];
+        assert_int_equal(seen, 0xffffu);
+    }
+    object_bvh_free(bvh);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(flat_walks_match_the_tree),
+        cmocka_unit_test(single_and_order),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

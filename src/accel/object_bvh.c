@@ -411,7 +411,8 @@ __attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh
 static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
 #ifdef OBJECT_BVH_AVX2
-    if (bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+    /* two lanes are one SSE2 step: AVX2 would not save an instruction */
+    if (lanes > 2 && bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
         return flat_slabs_avx2(bvh, lanes, r, t_max, entry);
 #endif
     return flat_slabs_sse2(bvh, lanes, r, t_max, entry);
@@ -425,7 +426,7 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
      * (0, t_max) and starts at or before t; the caller checks the second
      * part at each leaf's first object (t only shrinks, and a box starts no
      * earlier than its parent's, so the order below is the walk's). */
-    _Alignas(32) double entry[FLAT_LANES_MAX];
+    double entry[FLAT_LANES_MAX];
     uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry); /* bit i: lane i */
     const uint8_t *lane = bvh->node_lane;
     size_t k = 0;
@@ -480,7 +481,7 @@ bool object_bvh_flat_single(const object_bvh *bvh)
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry)
 {
-    _Alignas(32) double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
+    double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
     uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
     size_t k = 0;
     for (; hit; hit &= hit - 1) {

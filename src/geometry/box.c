@@ -84,6 +84,39 @@ static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0
  *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
  * (The course renderer's convention differs on the y faces; the course
  * model applies it, render/course_model.c.) */
+/* One axis of box_intersect's slab loop: false when the ray is parallel to
+ * the slab and outside it. Written out per axis (no loop over v3_get) so the
+ * running values stay in registers; the same operations in the same order. */
+static inline __attribute__((always_inline)) bool box_slab(double o, double d, int axis, double *t_near,
+                                                          int *face_near, double *t_far, int *face_far,
+                                                          double *t_far_wide)
+{
+    if (d == 0)
+        return !(o < -0.5 || o > 0.5);
+    double inv = 1.0 / d;
+    double ta = slab_t(-0.5, o, inv), tb = slab_t(0.5, o, inv);
+    int fa = 2 * axis, fb = 2 * axis + 1;
+    if (ta > tb) {
+        double tmp = ta;
+        ta = tb;
+        tb = tmp;
+        fa = 2 * axis + 1;
+        fb = 2 * axis;
+    }
+    if (ta > *t_near) {
+        *t_near = ta;
+        *face_near = fa;
+    }
+    if (tb < *t_far) {
+        *t_far = tb;
+        *face_far = fb;
+    }
+    double wide = tb * (1 + 2 * gamma_n(3));
+    if (wide < *t_far_wide)
+        *t_far_wide = wide;
+    return true;
+}
+
 bool box_intersect(const ray *r, double t_max, shape_hit *hit)
 {
     if (!ray_is_finite(r) || !(t_max > 0))
@@ -93,35 +126,10 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     /* The exit widened like aabb_intersect, so rounding at an edge never opens
      * a crack between two faces; the reported t is the unwidened one. */
     double t_far_wide = INFINITY;
-    for (int axis = 0; axis < 3; axis++) {
-        double o = v3_get(r->org, axis), d = v3_get(r->dir, axis);
-        if (d == 0) {
-            if (o < -0.5 || o > 0.5)
-                return false;
-            continue;
-        }
-        double inv = 1.0 / d;
-        double ta = slab_t(-0.5, o, inv), tb = slab_t(0.5, o, inv);
-        int fa = 2 * axis, fb = 2 * axis + 1;
-        if (ta > tb) {
-            double tmp = ta;
-            ta = tb;
-            tb = tmp;
-            fa = 2 * axis + 1;
-            fb = 2 * axis;
-        }
-        if (ta > t_near) {
-            t_near = ta;
-            face_near = fa;
-        }
-        if (tb < t_far) {
-            t_far = tb;
-            face_far = fb;
-        }
-        double wide = tb * (1 + 2 * gamma_n(3));
-        if (wide < t_far_wide)
-            t_far_wide = wide;
-    }
+    if (!box_slab(r->org.x, r->dir.x, 0, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
+        !box_slab(r->org.y, r->dir.y, 1, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
+        !box_slab(r->org.z, r->dir.z, 2, &t_near, &face_near, &t_far, &face_far, &t_far_wide))
+        return false;
     /* face_near < 0: the ray is parallel to all three slabs (zero direction). */
     if (face_near < 0 || t_near > t_far_wide)
         return false;

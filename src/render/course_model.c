@@ -4,6 +4,12 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdatomic.h>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define COURSE_TIE_AVX2 1
+#endif
 
 bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
 {
@@ -112,19 +118,32 @@ void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit)
 
 /* ---- --compat: the course renderer's arithmetic -------------------------- */
 
-/* The course's plane hit and edge functions, shared by the full test and
+/* The course's plane hit: the normal n = (p1 - p0) x (p2 - p0), the ray
+ * parameter and point where the ray meets the plane; false where the ray is
+ * parallel to it. */
+static inline __attribute__((always_inline)) bool course_plane_hit(vec3 p0, vec3 p1, vec3 p2, const ray *r,
+                                                                   vec3 *n_out, double *t, vec3 *p)
+{
+    vec3 n = v3_cross(v3_sub(p1, p0), v3_sub(p2, p0));
+    double denom = v3_dot(n, r->dir);
+    if (denom == 0)
+        return false;
+    *t = v3_dot(n, v3_sub(p0, r->org)) / denom;
+    *p = ray_at(r, *t);
+    *n_out = n;
+    return true;
+}
+
+/* The course's edge functions at its plane hit, shared by the full test and
  * the tie check so that both decide with the very same operations. False
  * where the ray is parallel to the plane. */
 static inline __attribute__((always_inline)) bool course_edge_functions(vec3 p0, vec3 p1, vec3 p2, const ray *r, vec3 *n_out, double *t,
                                          double w[3])
 {
-    vec3 e1 = v3_sub(p1, p0), e2 = v3_sub(p2, p0);
-    vec3 n = v3_cross(e1, e2);
-    double denom = v3_dot(n, r->dir);
-    if (denom == 0)
+    vec3 e1 = v3_sub(p1, p0), n, p;
+    double th;
+    if (!course_plane_hit(p0, p1, p2, r, &n, &th, &p))
         return false;
-    double th = v3_dot(n, v3_sub(p0, r->org)) / denom;
-    vec3 p = ray_at(r, th);
     /* Edge functions: n . ((b - a) x (p - a)) for each edge a -> b. */
     w[2] = v3_dot(n, v3_cross(e1, v3_sub(p, p0)));
     w[0] = v3_dot(n, v3_cross(v3_sub(p2, p1), v3_sub(p, p1)));
@@ -149,7 +168,7 @@ course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, 
     return w[0] == 0 || w[1] == 0 || w[2] == 0 ? COURSE_TRI_TIE : COURSE_TRI_HIT;
 }
 
-bool course_triangle_tie(const float *q0, const float *q1, const float *q2, const ray *r)
+static bool course_triangle_tie_scalar(const float *q0, const float *q1, const float *q2, const ray *r)
 {
     vec3 n;
     double th, w[3];
@@ -159,6 +178,57 @@ bool course_triangle_tie(const float *q0, const float *q1, const float *q2, cons
     /* A tie: inside or on every edge, on at least one, not degenerate. */
     return (w[0] == 0 || w[1] == 0 || w[2] == 0) && w[0] >= 0 && w[1] >= 0 && w[2] >= 0 &&
            w[0] + w[1] + w[2] > 0;
+}
+
+#ifdef COURSE_TIE_AVX2
+/* course_triangle_tie_scalar with the three edge functions side by side in
+ * AVX2 lanes (lane 0: edge p0 -> p1, w[2]; lane 1: p1 -> p2, w[0]; lane 2:
+ * p2 -> p0, w[1]; lane 3 repeats lane 0): every lane does the scalar
+ * code's operations in its order (no FMA), so the same bits. */
+__attribute__((target("avx2"))) static bool course_triangle_tie_avx2(const float *q0, const float *q1,
+                                                                     const float *q2, const ray *r)
+{
+    vec3 p0 = v3(q0[0], q0[1], q0[2]), p1 = v3(q1[0], q1[1], q1[2]), p2 = v3(q2[0], q2[1], q2[2]), n, p;
+    double th;
+    if (!course_plane_hit(p0, p1, p2, r, &n, &th, &p))
+        return false;
+    /* a = b - a_vertex (the edge), b = p - a_vertex, per lane */
+    __m256d cx = _mm256_set_pd(p0.x, p2.x, p1.x, p0.x), cy = _mm256_set_pd(p0.y, p2.y, p1.y, p0.y),
+            cz = _mm256_set_pd(p0.z, p2.z, p1.z, p0.z);
+    __m256d nxt_x = _mm256_set_pd(p1.x, p0.x, p2.x, p1.x), nxt_y = _mm256_set_pd(p1.y, p0.y, p2.y, p1.y),
+            nxt_z = _mm256_set_pd(p1.z, p0.z, p2.z, p1.z);
+    __m256d ax = _mm256_sub_pd(nxt_x, cx), ay = _mm256_sub_pd(nxt_y, cy), az = _mm256_sub_pd(nxt_z, cz);
+    __m256d bx = _mm256_sub_pd(_mm256_set1_pd(p.x), cx), by = _mm256_sub_pd(_mm256_set1_pd(p.y), cy),
+            bz = _mm256_sub_pd(_mm256_set1_pd(p.z), cz);
+    /* v3_cross(a, b), then v3_dot(n, .) left to right */
+    __m256d kx = _mm256_sub_pd(_mm256_mul_pd(ay, bz), _mm256_mul_pd(az, by));
+    __m256d ky = _mm256_sub_pd(_mm256_mul_pd(az, bx), _mm256_mul_pd(ax, bz));
+    __m256d kz = _mm256_sub_pd(_mm256_mul_pd(ax, by), _mm256_mul_pd(ay, bx));
+    __m256d w = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(n.x), kx), _mm256_mul_pd(_mm256_set1_pd(n.y), ky)),
+        _mm256_mul_pd(_mm256_set1_pd(n.z), kz));
+    __m256d zero = _mm256_setzero_pd();
+    int on_edge = _mm256_movemask_pd(_mm256_cmp_pd(w, zero, _CMP_EQ_OQ));
+    int inside = _mm256_movemask_pd(_mm256_cmp_pd(w, zero, _CMP_GE_OQ));
+    if (!on_edge || inside != 15)
+        return false;
+    double lane[4];
+    _mm256_storeu_pd(lane, w);
+    return lane[1] + lane[2] + lane[0] > 0; /* w[0] + w[1] + w[2] */
+}
+#endif
+
+static atomic_int tie_force_scalar;
+
+void course_tie_force_scalar(bool on) { atomic_store(&tie_force_scalar, on ? 1 : 0); }
+
+bool course_triangle_tie(const float *q0, const float *q1, const float *q2, const ray *r)
+{
+#ifdef COURSE_TIE_AVX2
+    if (__builtin_cpu_supports("avx2") && !atomic_load_explicit(&tie_force_scalar, memory_order_relaxed))
+        return course_triangle_tie_avx2(q0, q1, q2, r);
+#endif
+    return course_triangle_tie_scalar(q0, q1, q2, r);
 }
 
 /* Whether the double test finds the BVH's hit h exactly on an edge. */

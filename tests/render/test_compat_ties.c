@@ -142,8 +142,8 @@ static double uniform(void)
 /* A coordinate on a grid of 1/4 in [-2, 2] (ties are exact there) or any float. */
 static float coordinate(bool grid) { return grid ? (float)(floor(uniform() * 17) / 4 - 2) : (float)(uniform() * 4 - 2); }
 
-/* course_triangle_tie (the mesh path's check) against course_triangle_test
- * == COURSE_TRI_TIE: random triangles and rays, many aimed exactly at an
+/* course_triangle_tie (the mesh path's check; its SIMD and scalar forms)
+ * against course_triangle_test == COURSE_TRI_TIE: random triangles and rays, many aimed exactly at an
  * edge, a vertex or the triangle's plane, on grids where edge functions
  * are exactly 0, and degenerate triangles. */
 static void test_course_triangle_tie_agrees_with_the_full_test(void **state)
@@ -182,6 +182,11 @@ static void test_course_triangle_tie_agrees_with_the_full_test(void **state)
         bool got = course_triangle_tie(q[0], q[1], q[2], &r);
         if (got != (want == COURSE_TRI_TIE))
             fail_msg("case %d: course_triangle_tie %d, course_triangle_test %d", i, got, want);
+        course_tie_force_scalar(true); /* and without its SIMD lanes */
+        bool scalar = course_triangle_tie(q[0], q[1], q[2], &r);
+        course_tie_force_scalar(false);
+        if (scalar != got)
+            fail_msg("case %d: course_triangle_tie scalar %d, lanes %d", i, scalar, got);
         ties_checked += got;
     }
     /* Every outcome occurs often, ties included. */

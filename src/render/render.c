@@ -56,6 +56,7 @@ typedef struct {
     int packet_cols;          /* a packet's pixels: 8 of one row, or 4 of 2 rows */
     packet_scene packet;
     int shadow_light;         /* the light whose shadow rays the packets trace ahead, -1: none */
+    bool packet_recursion;    /* the eye hits' recursion as packets too (whitted_radiance_packet) */
     atomic_int cancelled;
     pthread_mutex_t progress_lock;
     int tiles_done;
@@ -84,59 +85,6 @@ static void render_pixel(frame *f, int px, int py)
     store_pixel(f, px, py, sum);
 }
 
-/* The shadow rays local shading will ask for first at the eye rays' hits
- * (whitted.c: towards f->shadow_light, from the side the light is on), set
- * up as shading sets them up and traced as one packet; shading takes each
- * (shadow_ahead_for) instead of computing it again. Where this guesses that
- * shading traces no ray, shading still does whatever it does. */
-static void trace_shadows_ahead(const frame *f, const ray r[SCENE_PACKET_SIZE],
-                                const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
-                                shadow_ahead ahead[SCENE_PACKET_SIZE])
-{
-    const light *li = &f->s->lights[f->shadow_light];
-    ray sr[SCENE_PACKET_SIZE];
-    double t_max[SCENE_PACKET_SIZE];
-    int start[SCENE_PACKET_SIZE];
-    bool inside[SCENE_PACKET_SIZE];
-    unsigned want = 0;
-    for (unsigned m = found; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        const surface_hit *h = &si[i].hit;
-        const material *mat = &si[i].material;
-        shadow_ahead *a = &ahead[i];
-        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
-            mat->color_map[MAT_KS] < 0)
-            continue; /* no direct light is reflected: shading asks for none */
-        a->si = &si[i];
-        a->light = (size_t)f->shadow_light;
-        a->traced = false;
-        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
-        if (!a->incident)
-            continue;
-        vec3 Ldir = a->to_light;
-        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
-        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
-            continue; /* lit from behind: an opaque surface's back */
-        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
-        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
-        sr[i] = ray_make(org, Ldir);
-        t_max[i] = light_shadow_distance(li, org, Ldir);
-        start[i] = (int)h->object;
-        inside[i] = dn < 0 && !h->flat;
-        want |= 1u << i;
-    }
-    if (!want)
-        return;
-    rgb answer[SCENE_PACKET_SIZE];
-    scene_shadow_packet(&f->packet, f->s, sr, t_max, start, inside, want, answer);
-    for (unsigned m = want; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        shadow_ahead *a = &ahead[i];
-        a->traced = true;
-        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
-    }
-}
-
 /* The nx x ny pixels from (x0, y0) (nx * ny <= 8; lane i is pixel x0 + i % nx
  * of row y0 + i / nx): sample k of every pixel as one packet of eye rays, and
  * their first shadow rays as another; then each sample is shaded from its
@@ -159,10 +107,17 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
-            trace_shadows_ahead(f, r, si, found, ahead);
-        for (int i = 0; i < lanes; i++) {
+            whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, si, found, ahead);
+        for (int i = 0; i < lanes; i++)
             integ[i].shadows_ahead = &ahead[i];
-            sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
+        if (f->packet_recursion) {
+            rgb L[SCENE_PACKET_SIZE];
+            whitted_radiance_packet(integ, &f->packet, f->shadow_light, r, si, found, active, L);
+            for (int i = 0; i < lanes; i++)
+                sum[i] = rgb_add(sum[i], L[i]);
+        } else {
+            for (int i = 0; i < lanes; i++)
+                sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
         }
     }
     for (int v = 0; v < ny; v++)
@@ -250,6 +205,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
                 f.shadow_light = (int)i;
             break;
         }
+    f.packet_recursion = f.packets && whitted_packet_serves(&f.integ);
     f.img = prism_image_create(x1 - x0, y1 - y0);
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,

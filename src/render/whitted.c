@@ -34,6 +34,7 @@
 #include "whitted.h"
 
 #include <math.h>
+#include <stdatomic.h>
 
 #include "../math/float_err.h"
 #include "../optics/reflect_refract.h"
@@ -205,8 +206,8 @@ SPECIALISED rgb shadow_towards(const whitted *w, const shadow_ahead *ahead, cons
 
 /* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
  * folds away) and for a wavelength. */
-SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si, const surface_side *side,
-                                 const offset_frame *of, vec3 V, double lambda, bool plain)
+SPECIALISED rgb local_shading_at(const whitted *w, const shadow_ahead *aheads, const surface_interaction *si,
+                                 const surface_side *side, const offset_frame *of, vec3 V, double lambda, bool plain)
 {
     const scene *s = w->s;
     struct prism_ray_tree *tree = plain ? NULL : w->tree;
@@ -233,7 +234,7 @@ SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si
             const light *li = area ? light_sample(&s->lights[i], (uint32_t)i, &w->light, k, &sample_light)
                                    : &s->lights[i];
             /* The eye packets' shadow ray towards this light, where render.c set it up ahead. */
-            const shadow_ahead *ahead = area ? NULL : shadow_ahead_for(w->shadows_ahead, si, i);
+            const shadow_ahead *ahead = area ? NULL : shadow_ahead_for(aheads, si, i);
             vec3 Ldir;
             double f_dist;
             if (!(ahead ? shadow_ahead_incident(ahead, &Ldir, &f_dist) : light_incident(li, h->p, &Ldir, &f_dist)))
@@ -266,13 +267,13 @@ SPECIALISED rgb local_shading_at(const whitted *w, const surface_interaction *si
     return L;
 }
 
-SPECIALISED rgb local_shading(const whitted *w, const surface_interaction *si, const surface_side *side,
-                              const offset_frame *of, vec3 V, double lambda, bool plain)
+SPECIALISED rgb local_shading(const whitted *w, const shadow_ahead *aheads, const surface_interaction *si,
+                              const surface_side *side, const offset_frame *of, vec3 V, double lambda, bool plain)
 {
     if (plain)
-        return local_shading_at(w, si, side, of, V, 0, true);
-    return lambda > 0 ? local_shading_at(w, si, side, of, V, lambda, false)
-                      : local_shading_at(w, si, side, of, V, 0, false);
+        return local_shading_at(w, aheads, si, side, of, V, 0, true);
+    return lambda > 0 ? local_shading_at(w, aheads, si, side, of, V, lambda, false)
+                      : local_shading_at(w, aheads, si, side, of, V, 0, false);
 }
 
 /* ---- mirror and refracted rays ------------------------------------------- */
@@ -282,12 +283,21 @@ SPECIALISED bool worth_tracing(rgb weight, rgb w, double min_weight)
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
-/* Mirror reflection and Snell refraction at a hit, at one wavelength (or
- * RGB), weighted by the Fresnel split (optics/interface.h). local is the
- * hit's local shading, counted again where the side asks for it at TIR. */
-SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
-                           const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
-                           bool plain)
+/* The mirror and refracted rays a hit sends on, at one wavelength (or
+ * RGB), each with its Fresnel weight (optics/interface.h), where worth
+ * tracing: [0] the mirror ray, [1] the refracted ray. */
+typedef struct {
+    bool has[2];
+    ray r[2];
+    path_state next[2];
+    rgb w[2];
+    bool tir;        /* the mirror ray is total internal reflection */
+    bool tir_inside; /* ... staying inside, where the local shading counts again */
+} scatter_rays;
+
+SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
+                                 const surface_side *side, const offset_frame *of, const path_state *ps, bool plain,
+                                 scatter_rays *sc)
 {
     struct prism_ray_tree *tree = plain ? NULL : w->tree;
     double lambda = plain ? 0 : ps->lambda;
@@ -296,27 +306,50 @@ SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interac
     double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
     interface_event ev;
     interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
-    bool tir_inside = ev.tir && side->tir_stays_inside;
+    sc->tir = ev.tir;
+    sc->tir_inside = ev.tir && side->tir_stays_inside;
     RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
-    rgb L = rgb_gray(0);
-    if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
-        ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
+    sc->has[0] = worth_tracing(ps->weight, ev.w_reflect, w->min_weight);
+    if (sc->has[0]) {
+        sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
                            medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
+        sc->next[0] = next;
+        sc->w[0] = ev.w_reflect;
+    }
+    sc->has[1] = so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight);
+    if (sc->has[1]) {
+        sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
+                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
+        sc->next[1] = next;
+        sc->w[1] = ev.w_transmit;
+    }
+}
+
+/* Mirror reflection and Snell refraction at a hit: scatter_rays_at's rays
+ * traced and weighted. local is the hit's local shading, counted again
+ * where the side asks for it at TIR. */
+SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
+                           const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
+                           bool plain)
+{
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    scatter_rays sc;
+    scatter_rays_at(w, r, si, m, side, of, ps, plain, &sc);
+    rgb L = rgb_gray(0);
+    if (sc.has[0]) {
         bool hit;
-        RAY_TREE_NOTE(tree, child(tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
-        L = rgb_madd(L, ev.w_reflect, (plain ? trace_plain : trace)(w, &rr, &next, &hit));
-        if (tir_inside && hit) {
+        RAY_TREE_NOTE(tree, child(tree, sc.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, sc.w[0]));
+        L = rgb_madd(L, sc.w[0], (plain ? trace_plain : trace)(w, &sc.r[0], &sc.next[0], &hit));
+        if (sc.tir_inside && hit) {
             L = rgb_add(L, local);
             RAY_TREE_NOTE(tree, extra(tree, local));
         }
     }
-    if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
-        ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
-        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
-                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
-        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, ev.w_transmit));
-        L = rgb_madd(L, ev.w_transmit, (plain ? trace_plain : trace)(w, &tr, &next, NULL));
+    if (sc.has[1]) {
+        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, sc.w[1]));
+        L = rgb_madd(L, sc.w[1], (plain ? trace_plain : trace)(w, &sc.r[1], &sc.next[1], NULL));
     }
     return L;
 }
@@ -392,7 +425,7 @@ SPECIALISED rgb trace_at(const whitted *w, const ray *r, const path_state *ps, b
     RAY_TREE_NOTE(tree, hit(tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
     offset_frame of = offset_frame_make(at->hit.p, at->hit.p_err, at->hit.ng);
-    rgb L = local_shading(w, at, &side, &of, v3_neg(r->dir), lambda, plain);
+    rgb L = local_shading(w, w->shadows_ahead, at, &side, &of, v3_neg(r->dir), lambda, plain);
     if (ps->depth < w->max_depth) {
         const material *m = &at->material;
         if (lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
@@ -449,4 +482,239 @@ rgb whitted_radiance_spectral(const whitted *w, const ray *r)
         values[k] = trace(w, r, &ps, NULL).r;
     }
     return spectrum_bundle_to_rgb(lambdas, values, n);
+}
+
+/* ---- the recursion over a packet of eye hits ----------------------------- */
+
+static atomic_int packet_recursion_off;
+
+void whitted_packet_recursion(int on) { atomic_store(&packet_recursion_off, !on); }
+
+bool whitted_packet_serves(const whitted *w)
+{
+    return !atomic_load_explicit(&packet_recursion_off, memory_order_relaxed) && !w->tree && !w->caustics &&
+           !w->s->n_media && !w->stats;
+}
+
+void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
+                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
+                           shadow_ahead ahead[SCENE_PACKET_SIZE])
+{
+    const light *li = &s->lights[light_index];
+    ray sr[SCENE_PACKET_SIZE];
+    double t_max[SCENE_PACKET_SIZE];
+    int start[SCENE_PACKET_SIZE];
+    bool inside[SCENE_PACKET_SIZE];
+    unsigned want = 0;
+    for (unsigned m = found; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const surface_hit *h = &si[i].hit;
+        const material *mat = &si[i].material;
+        shadow_ahead *a = &ahead[i];
+        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
+            mat->color_map[MAT_KS] < 0)
+            continue; /* no direct light is reflected: shading asks for none */
+        a->si = &si[i];
+        a->light = (size_t)light_index;
+        a->traced = false;
+        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
+        if (!a->incident)
+            continue;
+        vec3 Ldir = a->to_light;
+        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
+        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
+            continue; /* lit from behind: an opaque surface's back */
+        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
+        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
+        sr[i] = ray_make(org, Ldir);
+        t_max[i] = light_shadow_distance(li, org, Ldir);
+        start[i] = (int)h->object;
+        inside[i] = dn < 0 && !h->flat;
+        want |= 1u << i;
+    }
+    if (!want)
+        return;
+    rgb answer[SCENE_PACKET_SIZE];
+    scene_shadow_packet(pk, s, sr, t_max, start, inside, want, answer);
+    for (unsigned m = want; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        shadow_ahead *a = &ahead[i];
+        a->traced = true;
+        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
+    }
+}
+
+/* The packet's recursion generation by generation: a wave is up to
+ * WAVE_MAX rays of one generation (of any lanes), traced as packets of 8
+ * rays of one kind; each hit is shaded as trace_at shades it, and its mirror
+ * and refracted rays make the next wave, whose radiance comes back before
+ * the hits' own is summed, in trace_at's order of operations: the same bits. */
+enum { WAVE_MAX = 16 };
+/* Shadow rays ahead for runs of at least this many rays (fewer traced as a
+ * packet measured no faster than shading's own). */
+enum { WAVE_SHADOW_RUN = 4 };
+
+typedef struct {
+    const whitted *w; /* per lane */
+    const packet_scene *pk;
+    int shadow_light;
+} wave_ctx;
+
+/* The rays of a wave: the mirror rays first, then the refracted rays. */
+typedef struct {
+    int n;
+    ray r[2 * WAVE_MAX + SCENE_PACKET_SIZE]; /* (room for a packet's unread lanes) */
+    path_state ps[2 * WAVE_MAX];
+    int lane[2 * WAVE_MAX];
+} wave_rays;
+
+/* What trace_at keeps of a hit while its children are traced. */
+typedef struct {
+    bool scattered;  /* below the depth limit: L = local + the children's sum */
+    bool direct;     /* that sum was computed by the recursion, in sum */
+    bool tir_inside; /* scatter_rays.tir_inside */
+    bool absorbs;    /* inside a medium: L *= absorption */
+    int child[2];    /* scatter_rays' rays in the next wave, -1: not traced */
+    rgb w[2];
+    rgb local, sum, absorption;
+} wave_hit;
+
+/* trace_at's plain path for ray r at surface si up to its children, which
+ * go to *mirror and *refr (their indices there in h->child). */
+static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int lane, const surface_interaction *si,
+                       const shadow_ahead *aheads, wave_hit *h, wave_rays *mirror, wave_rays *refr)
+{
+    surface_side side;
+    surface_arrival(w->s, si, r->dir, &side);
+    offset_frame of = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
+    rgb L = local_shading_at(w, aheads, si, &side, &of, v3_neg(r->dir), 0, true);
+    h->local = L;
+    h->scattered = ps->depth < w->max_depth;
+    h->direct = false;
+    h->child[0] = h->child[1] = -1;
+    if (h->scattered) {
+        const material *m = &si->material;
+        if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
+            h->direct = true;
+            h->sum = scatter_spectral(w, r, si, &side, &of, ps, L);
+        } else {
+            scatter_rays sc;
+            scatter_rays_at(w, r, si, m, &side, &of, ps, true, &sc);
+            h->tir_inside = sc.tir_inside;
+            wave_rays *to[2] = {mirror, refr};
+            for (int c = 0; c < 2; c++)
+                if (sc.has[c]) {
+                    wave_rays *q = to[c];
+                    h->child[c] = q->n;
+                    q->r[q->n] = sc.r[c], q->ps[q->n] = sc.next[c], q->lane[q->n] = lane;
+                    q->n++;
+                    h->w[c] = sc.w[c];
+                }
+        }
+    }
+    h->absorbs = ps->medium >= 0;
+    if (h->absorbs)
+        h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
+}
+
+static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
+                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit);
+
+/* The next wave (mirror rays, then refracted rays) in runs of WAVE_MAX. */
+static void wave_next(const wave_ctx *c, wave_rays *mirror, const wave_rays *refr, rgb *L, bool *hit)
+{
+    for (int k = 0; k < refr->n; k++) {
+        int q = mirror->n + k;
+        mirror->r[q] = refr->r[k], mirror->ps[q] = refr->ps[k], mirror->lane[q] = refr->lane[k];
+    }
+    int n = mirror->n + refr->n;
+    for (int off = 0; off < n; off += WAVE_MAX)
+        wave_run(c, mirror->r + off, mirror->ps + off, mirror->lane + off, n - off < WAVE_MAX ? n - off : WAVE_MAX,
+                 NULL, 0, L + off, hit + off);
+}
+
+/* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
+ * lane[k]) and whether it met a surface; given (unless NULL): the rays'
+ * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
+static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
+                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit)
+{
+    const whitted *w0 = &c->w[lane[0]];
+    surface_interaction own[WAVE_MAX];
+    shadow_ahead ahead[WAVE_MAX];
+    const surface_interaction *si = given ? given : own;
+    unsigned found = given_found;
+    if (!given) {
+        /* runs of one kind, 8 rays at most */
+        found = 0;
+        for (int k0 = 0, k1; k0 < n; k0 = k1) {
+            for (k1 = k0 + 1; k1 < n && k1 - k0 < SCENE_PACKET_SIZE && ps[k1].kind == ps[k0].kind; k1++)
+                ;
+            unsigned mask = (1u << (k1 - k0)) - 1;
+            unsigned f = scene_trace_packet(c->pk, w0->s, r + k0, mask, ps[k0].kind, w0->course_ties, own + k0);
+            for (int k = k0; k < k1; k++)
+                ahead[k].si = NULL;
+            if (c->shadow_light >= 0 && f && k1 - k0 >= WAVE_SHADOW_RUN)
+                whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r + k0, own + k0, f, ahead + k0);
+            found |= f << k0;
+        }
+    }
+    wave_hit h[WAVE_MAX];
+    wave_rays mirror, refr;
+    mirror.n = refr.n = 0;
+    for (int k = 0; k < n; k++) {
+        hit[k] = found >> k & 1;
+        const whitted *w = &c->w[lane[k]];
+        if (hit[k])
+            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : &ahead[k], &h[k], &mirror, &refr);
+        else
+            out[k] = escape(w, &r[k], &ps[k]);
+    }
+    rgb cL[2 * WAVE_MAX];
+    bool chit[2 * WAVE_MAX];
+    if (mirror.n + refr.n)
+        wave_next(c, &mirror, &refr, cL, chit);
+    int m0 = mirror.n; /* where the refracted rays begin (wave_next appended them) */
+    for (int k = 0; k < n; k++) {
+        if (!hit[k])
+            continue;
+        const wave_hit *hk = &h[k];
+        rgb L = hk->local;
+        if (hk->scattered) {
+            rgb S;
+            if (hk->direct) {
+                S = hk->sum;
+            } else {
+                S = rgb_gray(0);
+                if (hk->child[0] >= 0) {
+                    S = rgb_madd(S, hk->w[0], cL[hk->child[0]]);
+                    if (hk->tir_inside && chit[hk->child[0]])
+                        S = rgb_add(S, L);
+                }
+                if (hk->child[1] >= 0)
+                    S = rgb_madd(S, hk->w[1], cL[m0 + hk->child[1]]);
+            }
+            L = rgb_add(L, S);
+        }
+        if (hk->absorbs)
+            L = rgb_mul(L, hk->absorption);
+        out[k] = L;
+    }
+}
+
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk, int shadow_light,
+                             const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                             unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
+{
+    wave_ctx c = {w, pk, shadow_light};
+    /* the active lanes are 0 .. n-1 (render.c's packets) */
+    int n = __builtin_popcount(active);
+    path_state ps[SCENE_PACKET_SIZE];
+    int lane[SCENE_PACKET_SIZE];
+    for (int i = 0; i < n; i++) {
+        path_state p = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
+        ps[i] = p, lane[i] = i;
+    }
+    bool hit[SCENE_PACKET_SIZE];
+    wave_run(&c, r, ps, lane, n, si, found, out, hit);
 }

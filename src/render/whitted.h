@@ -10,6 +10,7 @@
 #include "../scene/scene.h"
 #include "light_sample.h"
 #include "scene_trace.h"
+#include "scene_trace_packet.h"
 
 typedef struct {
     const scene *s;
@@ -47,5 +48,37 @@ rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interacti
 /* The same path traced spectrally from the start: a bundle of wavelengths
  * at the eye (`--spectral`). */
 rgb whitted_radiance_spectral(const whitted *w, const ray *r);
+
+/* ---- packets of eye hits (render.c) ---- */
+
+/* Does whitted_radiance_packet serve paths of w: RGB, no recorder, no
+ * caustics, no rain, no counters (and not switched off)? */
+bool whitted_packet_serves(const whitted *w);
+
+/* Whether whitted_radiance_packet serves where it would. Process-wide; for
+ * tests and measurements. Default: 1. */
+void whitted_packet_recursion(int on);
+
+/* whitted_radiance_hit(&w[i], &r[i], found bit i ? &si[i] : NULL) into
+ * out[i] for each lane i in active (lanes 0 .. n-1), with the eye packet's hits si (and
+ * w[i].shadows_ahead) as given: the recursion's mirror and refracted rays
+ * traced generation by generation as packets (scene_trace_packet), their
+ * first shadow rays towards light shadow_light (-1: none) as packets too
+ * (whitted_shadows_ahead); the same bits. Every w[i] must be served
+ * (whitted_packet_serves) and share the scene and the depth. */
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk, int shadow_light,
+                             const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                             unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
+
+/* The shadow rays local shading will ask for first at the hits si (bit i
+ * of found) of rays r, towards the point or directional light light_index
+ * (from the side the light is on), set up as shading sets them up and
+ * traced as one packet into ahead[i]; shading takes each (shadow_ahead_for)
+ * instead of computing it again. Where this guesses that shading traces no
+ * ray, shading still does whatever it does. ahead[i].si must be NULL on
+ * entry. */
+void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
+                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
+                           shadow_ahead ahead[SCENE_PACKET_SIZE]);
 
 #endif

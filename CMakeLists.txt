@@ -62,7 +62,8 @@ prism_module(accel prism_geometry Threads::Threads)
 # The AVX-512 compilation of the single-ray kernel runs only on AVX-512 CPUs:
 # tuned for one (same instructions' results, bit for bit), diffuse rays 1.5-3.5%
 # faster than with the generic tuning (bench/README.md, session 4).
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_traverse_avx512.c PROPERTIES
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_traverse_avx512.c
+                            ${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_stream_closest_avx512.c PROPERTIES
                             COMPILE_OPTIONS -mtune=icelake-server)
 prism_module(io prism_base PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG)
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})

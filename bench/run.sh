@@ -4,7 +4,7 @@
 # ray sets (`embree_rays gen`, 1024 x 1024), its tracer, and its
 # kernel_compare.sh (both sides pinned to one CPU, alternated per round,
 # median of ROUNDS rounds of best-of-5 wall time). Prism traces camera and
-# shadow rays as packets (trace-rays --packets) and diffuse rays one by one,
+# shadow rays as packets (trace-rays --packets) and diffuse rays as a closest-hit stream (--stream),
 # as a renderer would (bench/trace_rays_auto.sh); PACKETS=0 times single
 # rays throughout.
 # Environment: BUILD (build dir with bin prism, default build/), MESHES (mesh
@@ -48,5 +48,5 @@ echo
 echo "Mrays/s: median over $ROUNDS rounds of each tracer's best of 5 passes (wall clock, one thread, CPU $CPU);"
 echo "e_sgl/e_strm/e_coh: Embree's rtcIntersect1/rtcOccluded1, rtcIntersect1M, and 1M with the coherent flag;"
 echo "p/sgl, p/best: min and median of the per-round ratios prism / Embree single and prism / Embree's best API."
-[ "$PACKETS" = 1 ] && echo "prism: primary and shadow rays as packets of 16 on AVX-512, else 8 (trace-rays --packets), diffuse rays one by one."
+[ "$PACKETS" = 1 ] && echo "prism: primary and shadow rays as packets of 16 on AVX-512, else 8 (trace-rays --packets), diffuse rays as a closest-hit stream (trace-rays --stream)."
 exit 0

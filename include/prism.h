@@ -267,6 +267,11 @@ PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const pris
 /* As prism_accel_occluded, for incoherent rays (diffuse bounces, shadow rays
  * of scattered points): sorted by direction octant into streams of 32 rays
  * that traverse the BVH together, each ray tested on its own. */
+/* As prism_accel_intersect, for incoherent rays: the rays' setup made for 16
+ * rays at a time in vector lanes, each ray then traced on its own; the same
+ * closest hits bit for bit. */
+PRISM_API void prism_accel_intersect_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,
+                                            prism_hit_record *hits, int n_threads);
 PRISM_API void prism_accel_occluded_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                            uint8_t *occluded, int n_threads);
 /* The rays per packet of prism_accel_*_packets on this machine: 16, 8, or 1

@@ -102,7 +102,7 @@ int cmd_trace_rays(int argc, char **argv)
         CLI_INT("threads", 'j', "N", &n_threads, 0, 1024, "tracing threads, 0 = all cores (default 1)"),
         CLI_FLAG("spatial-splits", 0, &spatial, "build an SBVH (split references of straddling triangles)"),
         CLI_FLAG("packets", 0, &packets, "trace 16 (AVX-512) or 8 consecutive rays at a time as a packet (coherent rays)"),
-        CLI_FLAG("stream", 0, &stream, "with --occluded: streams of 32 rays of one direction octant (incoherent rays)"),
+        CLI_FLAG("stream", 0, &stream, "incoherent rays as streams (any-hit: 32 rays of one direction octant)"),
         CLI_END,
     };
     const cli_command cmd = {
@@ -116,8 +116,8 @@ int cmd_trace_rays(int argc, char **argv)
     const char *mesh_path = argv[first], *rays_path = argv[first + 1];
     if (!out_path)
         return cli_usage_error(&cmd, "trace-rays needs -o OUT");
-    if (stream && (!occluded || packets))
-        return cli_usage_error(&cmd, "--stream goes with --occluded and without --packets");
+    if (stream && packets)
+        return cli_usage_error(&cmd, "--stream and --packets exclude each other");
     int is_stream;
     if ((status = output_check_file(out_path, &is_stream)) != 0)
         return status;
@@ -164,7 +164,9 @@ int cmd_trace_rays(int argc, char **argv)
              : packets ? prism_accel_occluded_packets
                        : prism_accel_occluded)(accel, rays, n, out, n_threads);
         else
-            (packets ? prism_accel_intersect_packets : prism_accel_intersect)(accel, rays, n, out, n_threads);
+            (stream    ? prism_accel_intersect_stream
+             : packets ? prism_accel_intersect_packets
+                       : prism_accel_intersect)(accel, rays, n, out, n_threads);
         double dt = now_s() - s, dc = cpu_s() - sc;
         if (r == 0 || dt < best)
             best = dt;
@@ -177,7 +179,7 @@ int cmd_trace_rays(int argc, char **argv)
     if (packets)
         snprintf(pk, sizeof pk, " packets=%d", prism_accel_packet_width(accel));
     if (stream)
-        snprintf(pk, sizeof pk, " stream=32");
+        snprintf(pk, sizeof pk, " stream=%d", occluded ? 32 : 16);
     printf("triangles=%zu rays=%zu build_ms=%.2f trace_ms=%.2f trace_cpu_ms=%.2f repeat=%d mrays_per_s=%.3f kind=%s threads=%d%s%s\n",
            prism_mesh_triangle_count(mesh), n, 1e3 * build_s, 1e3 * best, 1e3 * best_cpu, repeat,
            best > 0 ? (double)n / best * 1e-6 : 0.0, occluded ? "occluded" : "closest", n_threads,

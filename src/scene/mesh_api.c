@@ -9,6 +9,7 @@
 
 #include "../accel/mesh_bvh.h"
 #include "../accel/mesh_bvh_packet.h"
+#include "../accel/mesh_bvh_stream.h"
 #include "mesh.h"
 #include "../base/file_read.h"
 #include "mesh_io.h"
@@ -95,7 +96,7 @@ typedef struct {
     size_t n;
     prism_hit_record *hits;
     uint8_t *occ;
-    int packets; /* 1: packets of consecutive records; 2: any-hit streams */
+    int packets; /* 1: packets of consecutive records; 2: streams of incoherent rays */
 } batch;
 
 /* n <= PRISM_PACKET_SIZE records through the packet kernel. */
@@ -140,7 +141,8 @@ static void trace_range(batch *b, size_t i0, size_t i1)
                            offsetof(prism_hit_record, prim) == offsetof(mesh_hit_record, prim),
                        "hit records have one layout");
         if (b->hits)
-            mesh_bvh_intersect_records(b->bvh, &b->rays[i0].ox, i1 - i0, (mesh_hit_record *)(b->hits + i0));
+            (b->packets == 2 ? mesh_bvh_intersect_stream : mesh_bvh_intersect_records)(
+                b->bvh, &b->rays[i0].ox, i1 - i0, (mesh_hit_record *)(b->hits + i0));
         else
             (b->packets == 2 ? mesh_bvh_occluded_stream : mesh_bvh_occluded_records)(b->bvh, &b->rays[i0].ox,
                                                                                      i1 - i0, b->occ + i0);
@@ -217,6 +219,13 @@ void prism_accel_occluded_packets(const prism_accel *a, const prism_ray_record *
                                   int n_threads)
 {
     batch b = {a->bvh, rays, n, NULL, occluded, 1};
+    run_batch(&b, n_threads);
+}
+
+void prism_accel_intersect_stream(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
+                                  int n_threads)
+{
+    batch b = {a->bvh, rays, n, hits, NULL, 2};
     run_batch(&b, n_threads);
 }
 

@@ -186,7 +186,7 @@ static void test_usage_errors_in_every_command(void **state)
         "render a.ray b.ray",  "render --min-weight=-inf", "render --min-weight=nan", "render --region=1,2,3",
         "info",                "info --bogus x.ply",   "info a.ply b.ply",      "trace-rays",
         "trace-rays m.ply",    "trace-rays m.ply r.rays", "trace-rays --repeat=0 m.ply r.rays -o o",
-        "trace-rays --stream m.ply r.rays -o o", "trace-rays --stream --occluded --packets m.ply r.rays -o o",
+        "trace-rays --stream --packets m.ply r.rays -o o", "trace-rays --stream --occluded --packets m.ply r.rays -o o",
         "merge",               "merge a.pfm",          "merge --output",        "frobnicate",
         "--bogus",             "help frobnicate",
     };

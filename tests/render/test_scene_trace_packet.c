@@ -257,6 +257,68 @@ static void test_ties(void **state)
     prism_scene_free(s);
 }
 
+/* Spheres and squares only (closest hits found and finished in the lanes,
+ * packet_scene.analytic): touching spheres, a checkered sphere (its uv),
+ * squares through their centres, rotated and unevenly scaled shapes, a
+ * checkered floor. */
+static void test_analytic(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0.3,1.5,6); viewdir = (0,-0.2,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "translate(-1,0,0, sphere { material = { diffuse = checker((1,0,0), (0,0,1), 7); }; })\n"
+                       "translate(1,0,0, sphere { material = { diffuse = (0,1,0); transmissive = (0.5,0.5,0.5); "
+                       "index = 1.5; }; })\n"
+                       "scale(4, square { material = { diffuse = (0,0,1); reflective = (0.3,0.3,0.3); }; })\n"
+                       "translate(0,1.5,-1, rotate(1,1,0,0.7, scale(2,0.5,1.3, sphere { material = { "
+                       "specular = (1,1,1); shininess = 30; diffuse = (0.2,0.2,0.2); }; })))\n"
+                       "translate(0,2,0.5, rotate(0.2,1,0.3,1.1, scale(1.7,0.6,1, square { material = { "
+                       "diffuse = (1,1,0); }; })))\n"
+                       "translate(0,-1,0, rotate(1,0,0,-1.5707963267948966, scale(100,100,1, square { material = { "
+                       "ambient = checker((0.1,0,0), (0,0.1,0), 300); diffuse = checker((0.9,0,0), (0,0.9,0), 300); "
+                       "}; })))\n";
+    packet_scene ps;
+    scene *s = parse_flat(text, "analytic.ray", &ps);
+    assert_true(ps.analytic);
+    check_scene(s, false, "analytic");
+    check_scene(s, true, "analytic --compat");
+    /* Far origins straight at the first sphere's centre: o + t d rounds to
+     * the centre itself, which the single test calls a miss (a zero-length
+     * point); the shadow lanes, which skip the point, must too. */
+    ray far[8];
+    unsigned miss_far = 0;
+    for (int i = 0; i < 8; i++) {
+        double x = ldexp(1.0, 50 + i);
+        far[i] = ray_make(v3(-1 + x, 0, 0), v3(-1, 0, 0));
+        surface_interaction si;
+        if (!scene_trace(s, &far[i], RAY_CAMERA, false, &si, NULL))
+            miss_far |= 1u << i;
+    }
+    assert_int_not_equal(miss_far, 0); /* the case is there */
+    double t_max[8];
+    int start[8];
+    bool inside[8];
+    for (int i = 0; i < 8; i++)
+        t_max[i] = INFINITY, start[i] = -1, inside[i] = false;
+    rgb ans[8];
+    packet_force_sse2(0);
+    scene_shadow_packet(&ps, s, far, t_max, start, inside, 0xff, ans);
+    for (int i = 0; i < 8; i++) {
+        rgb w = scene_shadow(s, &far[i], t_max[i], start[i], inside[i], NULL);
+        assert_memory_equal(&w, &ans[i], sizeof w);
+    }
+    packet_force_sse2(1);
+    scene_shadow_packet(&ps, s, far, t_max, start, inside, 0xff, ans);
+    for (int i = 0; i < 8; i++) {
+        rgb w = scene_shadow(s, &far[i], t_max[i], start[i], inside[i], NULL);
+        assert_memory_equal(&w, &ans[i], sizeof w);
+    }
+    packet_force_sse2(0);
+    check_packet(&ps, s, far, 0xff, false, "analytic, far origins");
+    prism_scene_free(s);
+}
+
 static bool readable(const char *path)
 {
     FILE *f = fopen(path, "r");
@@ -380,6 +442,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ties),
+        cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

@@ -24,9 +24,10 @@ LANES_FN slab_lanes slab_lanes_make(vd ox, vd oy, vd oz, vd dx, vd dy, vd dz, vd
     return s;
 }
 
-/* box: lo x, y, z, hi x, y, z. Lanes whose segment (0, tmax) meets it have
- * their bit set in the result; *entry gets where each enters. */
-LANES_FN int slab_lanes_hit(const slab_lanes *s, const lane_const box[6], vd *entry)
+/* box: lo x, y, z, hi x, y, z. Lanes whose segment (0, tmax) meets it are
+ * set in *meets (all ones) and have their bit set in the result; *entry gets
+ * where each enters. */
+LANES_FN int slab_lanes_hit(const slab_lanes *s, const lane_const box[6], vd *entry, vd *meets)
 {
     const vd widen = vd_set1(1 + 2 * gamma_n(3));
     vd lx = vd_load(box[0].v), ly = vd_load(box[1].v), lz = vd_load(box[2].v);
@@ -41,7 +42,8 @@ LANES_FN int slab_lanes_hit(const slab_lanes *s, const lane_const box[6], vd *en
     t0 = vd_max(vd_mul(vd_sub(nz, s->oz), s->iz), t0);
     t1 = vd_min(vd_mul(vd_mul(vd_sub(fz, s->oz), s->iz), widen), t1);
     *entry = t0;
-    return vd_mask(vd_le(t0, t1));
+    *meets = vd_le(t0, t1);
+    return vd_mask(*meets);
 }
 
 #endif

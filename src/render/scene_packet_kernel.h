@@ -38,9 +38,10 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
         slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
         for (size_t j = 0; j < obj->n; j++) {
-            vd entry;
-            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry);
+            vd entry, meets;
+            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
             vd_store(out->entry[j] + g, entry);
+            vd_store(out->meets[j] + g, meets);
             out->box[j] |= (uint8_t)(hit << g);
             if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
                 continue;
@@ -127,6 +128,62 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
             vd_store(out->p[c] + g, wp[c]);
             vd_store(out->p_err[c] + g, we[c]);
             vd_store(out->ng[c] + g, wn[c]);
+        }
+    }
+}
+
+/* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
+ * where it is inlined, so the loops unroll into registers). */
+LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
+{
+    const vd inf = vd_set1(INFINITY);
+    vd e[PACKET_WALK_MAX], tj[PACKET_WALK_MAX], box[PACKET_WALK_MAX];
+#pragma GCC unroll 4
+    for (size_t j = 0; j < n; j++)
+        e[j] = vd_load(pl->entry[j] + g), tj[j] = vd_load(pl->t[j] + g), box[j] = vd_load(pl->meets[j] + g);
+    vd best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
+#pragma GCC unroll 4
+    for (size_t b = 0; b < n; b++) {
+        /* the least t of the candidates sorted before b (equal entries: the
+         * lower object first) */
+        vd m = inf;
+#pragma GCC unroll 4
+        for (size_t a = 0; a < n; a++) {
+            if (a == b)
+                continue;
+            vd before = vd_and(box[a], a < b ? vd_le(e[a], e[b]) : vd_lt(e[a], e[b]));
+            m = vd_blend(before, m, vd_min(m, tj[a]));
+        }
+        vd visited = vd_and(box[b], vd_le(e[b], m));
+        /* b (after the current best in object order) wins by a smaller t,
+         * or an equal one where it comes first in the walk */
+        vd beats = vd_or(vd_lt(tj[b], best_t), vd_and(vd_eq(tj[b], best_t), vd_lt(e[b], best_e)));
+        vd take = vd_and(visited, beats);
+        best_t = vd_blend(take, best_t, tj[b]);
+        best_e = vd_blend(take, best_e, e[b]);
+        best = vd_blend(take, best, vd_set1((double)b));
+    }
+    vd_store(win + g, best);
+    vd_store(t + g, best_t);
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE])
+{
+    _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        if (!(active >> g & ((1u << LANES_W) - 1))) {
+            vd_store(win + g, vd_set1(-1));
+            continue;
+        }
+        switch (obj->n) {
+        case 1: closest_group(pl, g, 1, win, t); break;
+        case 2: closest_group(pl, g, 2, win, t); break;
+        case 3: closest_group(pl, g, 3, win, t); break;
+        default: closest_group(pl, g, 4, win, t); break;
         }
     }
 }

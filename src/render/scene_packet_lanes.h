@@ -21,6 +21,7 @@ typedef struct {
     /* and the hit: a sphere's point (x, y, z), a square's x, y and their
      * error bounds (shape_lanes.h) */
     _Alignas(32) double p[4][OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];
+    _Alignas(32) double meets[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE]; /* all ones: ray i meets the box */
     uint8_t box[OBJECT_BVH_FLAT_MAX];                                 /* bit i: ray i meets the box */
 } packet_lanes;
 
@@ -30,6 +31,20 @@ void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned
                        packet_lanes *out);
 void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
                        packet_lanes *out);
+
+/* closest_hit's walk over a flat scene of spheres and squares (at most
+ * PACKET_WALK_MAX objects) from the lanes, a ray a lane: the candidates
+ * (boxes met) visited near first (stable in object order) while they start
+ * before the closest hit so far; win[i] the winner's object lane (-1: none)
+ * and t[i] its t, for the rays in active. The same winner and t as that
+ * walk: object b is visited exactly when its entry is at most every t of
+ * the candidates before it, and the winner is the first visited one of
+ * least t. */
+#define PACKET_WALK_MAX 4
+void packet_closest_avx2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE]);
+void packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE]);
 
 /* The closest hits finished in world space, a ray a lane: what
  * closest_finish (scene_trace.c) computes from the winning sphere's or

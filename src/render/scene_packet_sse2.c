@@ -2,4 +2,5 @@
  * the x86-64 baseline: 2 rays an instruction. */
 #define PACKET_LANES_NAME packet_lanes_sse2
 #define PACKET_FINISH_NAME packet_finish_sse2
+#define PACKET_CLOSEST_NAME packet_closest_sse2
 #include "scene_packet_kernel.h"

@@ -88,6 +88,15 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
 }
 
+static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active, double win[SCENE_PACKET_SIZE],
+                        double t[SCENE_PACKET_SIZE])
+{
+    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        packet_closest_avx2(&ps->obj, pl, active, win, t);
+    else
+        packet_closest_sse2(&ps->obj, pl, active, win, t);
+}
+
 static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
     int first = __builtin_ctz(active);
@@ -258,16 +267,23 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
     packet_lanes pl;
     load_rays(&pr, r, active, NULL);
     run_lanes(ps, &pr, active, true, &pl);
-    _Alignas(32) double win[SCENE_PACKET_SIZE];
-    double t[SCENE_PACKET_SIZE];
+    _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
+    if (ps->obj.n <= PACKET_WALK_MAX) {
+        run_closest(ps, &pl, active, win, t);
+    } else {
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            win[i] = active >> i & 1 ? analytic_closest(ps, &pl, i, &t[i]) : -1;
+    }
     uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0};
     unsigned hit = 0;
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
-        int j = active >> i & 1 ? analytic_closest(ps, &pl, i, &t[i]) : -1;
-        win[i] = j;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m), j = (int)win[i];
         if (j >= 0)
             wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
     }
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        if (!(hit >> i & 1))
+            win[i] = -1; /* the finish lanes select by it */
     if (!hit)
         return 0;
     packet_finish pf;

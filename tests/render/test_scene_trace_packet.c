@@ -21,6 +21,7 @@
 #include <cmocka.h>
 
 #include "render/camera.h"
+#include "render/scene_packet_lanes.h"
 #include "render/scene_trace_packet.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
@@ -319,6 +320,111 @@ static void test_analytic(void **state)
     prism_scene_free(s);
 }
 
+/* Few enough spheres and squares for the lanes' walk (PACKET_WALK_MAX):
+ * touching spheres, squares through their centres and along their meeting
+ * plane, equal boxes (exact ties of entry and of t). */
+static void test_analytic_walk(void **state)
+{
+    (void)state;
+    const char *texts[] = {
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "translate(-1,0,0, sphere { material = { diffuse = (1,0,0); }; })\n"
+        "translate(1,0,0, sphere { material = { diffuse = (0,1,0); }; })\n"
+        "scale(4, square { material = { diffuse = (0,0,1); }; })\n"
+        "rotate(0,1,0,1.5707963267948966, scale(4, square { material = { diffuse = (1,1,0); }; }))\n",
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "sphere { material = { diffuse = (1,0,0); }; }\n"
+        "sphere { material = { diffuse = (0,1,0); }; }\n"
+        "translate(0,0,1, scale(2, square { material = { diffuse = (0,0,1); }; }))\n",
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "scale(3, square { material = { diffuse = (0,0,1); }; })\n"
+        "translate(0,0,0.5, scale(0.5, sphere { material = { diffuse = (1,0,0); }; }))\n",
+        "SBT-raytracer 1.0\n"
+        "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "translate(0.3,0.2,0, sphere { material = { diffuse = (1,0,0); }; })\n",
+    };
+    for (size_t k = 0; k < sizeof texts / sizeof texts[0]; k++) {
+        packet_scene ps;
+        scene *s = parse_flat(texts[k], "walk.ray", &ps);
+        assert_true(ps.analytic);
+        assert_true(ps.obj.n <= PACKET_WALK_MAX);
+        check_scene(s, false, "analytic walk");
+        prism_scene_free(s);
+    }
+}
+
+/* closest_hit's walk as scene_trace.c runs it: candidates in object order,
+ * stably sorted by entry, visited while they start at or before the
+ * closest t so far. */
+static int reference_walk(const packet_lanes *pl, size_t n, int i, double *t_out)
+{
+    size_t lane[PACKET_WALK_MAX], k = 0;
+    double entry[PACKET_WALK_MAX];
+    for (size_t j = 0; j < n; j++) {
+        if (!(pl->box[j] >> i & 1))
+            continue;
+        size_t q = k++;
+        for (; q > 0 && entry[q - 1] > pl->entry[j][i]; q--)
+            lane[q] = lane[q - 1], entry[q] = entry[q - 1];
+        lane[q] = j, entry[q] = pl->entry[j][i];
+    }
+    double t_max = INFINITY;
+    int best = -1;
+    for (size_t p = 0; p < k && entry[p] <= t_max; p++)
+        if (pl->t[lane[p]][i] < t_max)
+            t_max = pl->t[lane[p]][i], best = (int)lane[p];
+    *t_out = t_max;
+    return best;
+}
+
+/* The lanes' walk (packet_closest_*) against it, on entries and t drawn
+ * from a few values (ties everywhere, hits before their box's entry as
+ * rounding can give them, misses), every object count, random masks. */
+static void test_walk_lanes(void **state)
+{
+    (void)state;
+    const double values[] = {0, 0.5, 1, 1, 2, 3, INFINITY};
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        if (!sse2 && !__builtin_cpu_supports("avx2"))
+            continue;
+        for (int c = 0; c < 40000; c++) {
+            packet_objects obj;
+            memset(&obj, 0, sizeof obj);
+            obj.n = 1 + (size_t)(uniform() * PACKET_WALK_MAX);
+            static packet_lanes pl;
+            for (size_t j = 0; j < obj.n; j++) {
+                pl.box[j] = 0;
+                for (int i = 0; i < 8; i++) {
+                    bool meets = uniform() < 0.8;
+                    pl.box[j] |= (uint8_t)(meets << i);
+                    uint64_t bits = meets ? ~0ull : 0;
+                    memcpy(&pl.meets[j][i], &bits, sizeof bits);
+                    pl.entry[j][i] = values[(int)(uniform() * 6)];
+                    pl.t[j][i] = values[(int)(uniform() * 7)];
+                }
+            }
+            unsigned active = c % 4 ? 0xff : (unsigned)(uniform() * 256);
+            _Alignas(32) double win[8], t[8];
+            if (sse2)
+                packet_closest_sse2(&obj, &pl, active, win, t);
+            else
+                packet_closest_avx2(&obj, &pl, active, win, t);
+            for (int i = 0; i < 8; i++) {
+                if (!(active >> i & 1))
+                    continue;
+                double t_ref;
+                int ref = reference_walk(&pl, obj.n, i, &t_ref);
+                if ((int)win[i] != ref || (ref >= 0 && t[i] != t_ref))
+                    fail_msg("%s walk, %zu objects, lane %d: object %d t %g, the reference %d t %g",
+                             sse2 ? "SSE2" : "AVX2", obj.n, i, (int)win[i], t[i], ref, t_ref);
+            }
+        }
+    }
+}
+
 static bool readable(const char *path)
 {
     FILE *f = fopen(path, "r");
@@ -443,6 +549,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_analytic),
+        cmocka_unit_test(test_analytic_walk),
+        cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

@@ -47,7 +47,7 @@
 #include <x86intrin.h>
 static unsigned long long pks_node[2][PK_LANES + 1], pks_leaf[2][PK_LANES + 1], pks_switch[2][PK_LANES + 1];
 static unsigned long long pks_packets[2], pks_rays[2], pks_alone[2], pks_tri[2], pks_tri_lanes[2], pks_cand[2];
-static unsigned long long pks_cyc_all[2], pks_cyc_finish[2], pks_cyc_alone[2];
+static unsigned long long pks_cyc_leaf[2], pks_cyc_setup[2], pks_cyc_all[2], pks_cyc_finish[2], pks_cyc_alone[2];
 static void __attribute__((destructor)) pks_print(void)
 {
     for (int k = 0; k < 2; k++) {
@@ -67,6 +67,8 @@ static void __attribute__((destructor)) pks_print(void)
         fprintf(stderr, "pkstats cycles: all %.1f M, finishing ray by ray %.1f M (%.1f%%), alone rays %.1f M (%.1f%%)\n",
                 pks_cyc_all[k] * 1e-6, pks_cyc_finish[k] * 1e-6, 100.0 * pks_cyc_finish[k] / pks_cyc_all[k],
                 pks_cyc_alone[k] * 1e-6, 100.0 * pks_cyc_alone[k] / pks_cyc_all[k]);
+        fprintf(stderr, "pkstats cycles: setup %.1f%%, leaves (packet) %.1f%%\n", 100.0 * pks_cyc_setup[k] / pks_cyc_all[k],
+                100.0 * pks_cyc_leaf[k] / pks_cyc_all[k]);
         fprintf(stderr, "pkstats active lanes: node visits / leaf visits / switch events\n");
         for (int i = 0; i <= PK_LANES; i++)
             fprintf(stderr, "  %2d %12llu %12llu %12llu\n", i, pks_node[k][i], pks_leaf[k][i], pks_switch[k][i]);
@@ -74,9 +76,11 @@ static void __attribute__((destructor)) pks_print(void)
 }
 #define PKS(x) (x)
 #define PKS_START unsigned long long pks_t0 = __rdtsc()
+#define PKS_CLOCK(v) unsigned long long v = __rdtsc()
 #else
 #define PKS(x) ((void)0)
 #define PKS_START ((void)0)
+#define PKS_CLOCK(v) ((void)0)
 #endif
 /* a packet node visit by lanes cur, cand: the children its frustum let through */
 
@@ -385,25 +389,25 @@ static PK_FN PK_COLD_INLINE void pk_edge_fallback(pkvf *U, pkvf *V, pkvf *W, pkv
     *W = pkv_load(f[2]);
 }
 
-/* Woop's test of triangle j of blk for every lane, block_test's arithmetic
- * lane for lane. Returns the lanes of `lanes` that pass with
- * tnear |det| <= T' <= bound |det|, and T', |det| (and V', W' where uv) of
- * every lane. */
-static PK_FN ALWAYS_INLINE unsigned pk_triangle(const mbvh_tri4 *blk, int j, const pk_packet *p, unsigned lanes,
-                                                pkvf bound, pkvf *Tp_o, pkvf *adet_o, pkvf *V_o, pkvf *W_o,
-                                                const int uv)
+/* Woop's test lane by lane (block_test's arithmetic): the vertices a, b, c
+ * on the axes kx, ky, kz (va[0..2] ...) against the shear (s: sx, sy, sz;
+ * ok: the origin on kx, ky, kz). Vectors by value, not in arrays, so that
+ * GCC keeps them in registers. Returns the lanes of `lanes` that pass with
+ * tnear |det| <= T' <= bound |det|, and T', |det| (and V', W' where uv). */
+#define PK_WOOP_ARGS pkvf vax, pkvf vay, pkvf vaz, pkvf vbx, pkvf vby, pkvf vbz, pkvf vcx, pkvf vcy, pkvf vcz, \
+                     pkvf sx, pkvf sy, pkvf sz, pkvf okx, pkvf oky, pkvf okz
+static PK_FN ALWAYS_INLINE unsigned pk_woop_test(PK_WOOP_ARGS, pkvf tnear, pkvf bound, unsigned lanes, pkvf *Tp_o,
+                                                 pkvf *adet_o, pkvf *V_o, pkvf *W_o, const int uv)
 {
-#define VTX(vi, k) pkv_bcast((const float *)((const char *)blk->v[vi] + p->ko[k]) + j)
-    pkvf az = pkv_sub(VTX(0, 2), p->okz);
-    pkvf bz = pkv_sub(VTX(1, 2), p->okz);
-    pkvf cz = pkv_sub(VTX(2, 2), p->okz);
-    pkvf ax = pkv_sub(pkv_sub(VTX(0, 0), p->okx), pkv_mul(p->sx, az));
-    pkvf ay = pkv_sub(pkv_sub(VTX(0, 1), p->oky), pkv_mul(p->sy, az));
-    pkvf bx = pkv_sub(pkv_sub(VTX(1, 0), p->okx), pkv_mul(p->sx, bz));
-    pkvf by = pkv_sub(pkv_sub(VTX(1, 1), p->oky), pkv_mul(p->sy, bz));
-    pkvf cx = pkv_sub(pkv_sub(VTX(2, 0), p->okx), pkv_mul(p->sx, cz));
-    pkvf cy = pkv_sub(pkv_sub(VTX(2, 1), p->oky), pkv_mul(p->sy, cz));
-#undef VTX
+    pkvf az = pkv_sub(vaz, okz);
+    pkvf bz = pkv_sub(vbz, okz);
+    pkvf cz = pkv_sub(vcz, okz);
+    pkvf ax = pkv_sub(pkv_sub(vax, okx), pkv_mul(sx, az));
+    pkvf ay = pkv_sub(pkv_sub(vay, oky), pkv_mul(sy, az));
+    pkvf bx = pkv_sub(pkv_sub(vbx, okx), pkv_mul(sx, bz));
+    pkvf by = pkv_sub(pkv_sub(vby, oky), pkv_mul(sy, bz));
+    pkvf cx = pkv_sub(pkv_sub(vcx, okx), pkv_mul(sx, cz));
+    pkvf cy = pkv_sub(pkv_sub(vcy, oky), pkv_mul(sy, cz));
     pkvf U = pkv_sub(pkv_mul(cx, by), pkv_mul(cy, bx));
     pkvf V = pkv_sub(pkv_mul(ax, cy), pkv_mul(ay, cx));
     pkvf W = pkv_sub(pkv_mul(bx, ay), pkv_mul(by, ax));
@@ -418,12 +422,11 @@ static PK_FN ALWAYS_INLINE unsigned pk_triangle(const mbvh_tri4 *blk, int j, con
             return 0;
     }
     pkvf det = pkv_add(pkv_add(U, V), W);
-    pkvf T = pkv_add(pkv_add(pkv_mul(U, pkv_mul(p->sz, az)), pkv_mul(V, pkv_mul(p->sz, bz))),
-                     pkv_mul(W, pkv_mul(p->sz, cz)));
+    pkvf T = pkv_add(pkv_add(pkv_mul(U, pkv_mul(sz, az)), pkv_mul(V, pkv_mul(sz, bz))), pkv_mul(W, pkv_mul(sz, cz)));
     pkvf dsign = pkv_signbit(det);
     pkvf Tp = pkv_xor(T, dsign);
     pkvf adet = pkv_xor(det, dsign);
-    pkvm ok = pkv_cmp_in(pkm_start(m), Tp, pkv_mul(p->tnear, adet), _CMP_GE_OQ);
+    pkvm ok = pkv_cmp_in(pkm_start(m), Tp, pkv_mul(tnear, adet), _CMP_GE_OQ);
     ok = pkv_cmp_in(ok, Tp, pkv_mul(bound, adet), _CMP_LE_OQ);
     ok = pkv_cmp_in(ok, det, pkv_zero(), _CMP_NEQ_UQ);
     m &= pkm_bits(ok);
@@ -435,6 +438,66 @@ static PK_FN ALWAYS_INLINE unsigned pk_triangle(const mbvh_tri4 *blk, int j, con
     }
     return m;
 }
+
+/* Woop's test of triangle j of blk for every lane. */
+static PK_FN ALWAYS_INLINE unsigned pk_triangle(const mbvh_tri4 *blk, int j, const pk_packet *p, unsigned lanes,
+                                                pkvf bound, pkvf *Tp_o, pkvf *adet_o, pkvf *V_o, pkvf *W_o,
+                                                const int uv)
+{
+#define VTX(vi, k) pkv_bcast((const float *)((const char *)blk->v[vi] + p->ko[k]) + j)
+    return pk_woop_test(VTX(0, 0), VTX(0, 1), VTX(0, 2), VTX(1, 0), VTX(1, 1), VTX(1, 2), VTX(2, 0), VTX(2, 1),
+                        VTX(2, 2), p->sx, p->sy, p->sz, p->okx, p->oky, p->okz, p->tnear, bound, lanes, Tp_o, adet_o,
+                        V_o, W_o, uv);
+#undef VTX
+}
+
+#if PK_LANES == 16
+/* An any-hit leaf reached by few of the packet's rays: two rays against
+ * eight triangles (two blocks) per 16-lane vector, lanes 0-7 ray a, lanes
+ * 8-15 ray b, instead of one triangle against all 16 lanes at a time. Each
+ * (ray, triangle) lane does pk_triangle's arithmetic (the ray's shear and
+ * bounds, the triangle's vertex rows), so the answers are the same. Returns
+ * the rays of cur with a hit in [tnear, tfar]. */
+static PK_FN ALWAYS_INLINE unsigned pk_leaf_any_pairs(const mbvh_tri4 *blk, int nb, const pk_packet *p, unsigned cur)
+{
+    unsigned hit = 0;
+    for (int bi = 0; bi < nb && cur; bi += 2) {
+        const int two = bi + 1 < nb;
+        const unsigned tv = pk_block_tris(&blk[bi]) | (two ? pk_block_tris(&blk[bi + 1]) << 4 : 0u);
+        const __mmask16 tris = (__mmask16)(tv | tv << 8);
+        __m512 v[3][3]; /* vertex vi, axis ko[k]: 8 triangles, in both halves */
+        for (int vi = 0; vi < 3; vi++)
+            for (int k = 0; k < 3; k++) {
+                __m128 lo = _mm_load_ps((const float *)((const char *)blk[bi].v[vi] + p->ko[k]));
+                __m128 hi = two ? _mm_load_ps((const float *)((const char *)blk[bi + 1].v[vi] + p->ko[k]))
+                                : _mm_setzero_ps();
+                __m256 r8 = _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1);
+                v[vi][k] = _mm512_castpd_ps(_mm512_broadcast_f64x4(_mm256_castps_pd(r8)));
+            }
+        for (unsigned rest = cur; rest;) {
+            int a = __builtin_ctz(rest);
+            rest &= rest - 1;
+            int b = rest ? __builtin_ctz(rest) : a;
+            rest &= rest ? rest - 1 : 0;
+            const __m512i idx = _mm512_mask_blend_epi32(0xff00, _mm512_set1_epi32(a), _mm512_set1_epi32(b));
+#define LANES_OF(x) _mm512_permutexvar_ps(idx, p->x)
+            const pkvf tnear = LANES_OF(tnear), tfar = LANES_OF(tfar);
+            pkvf Tp, adet, V, W;
+            unsigned m = pk_woop_test(v[0][0], v[0][1], v[0][2], v[1][0], v[1][1], v[1][2], v[2][0], v[2][1], v[2][2],
+                                      LANES_OF(sx), LANES_OF(sy), LANES_OF(sz), LANES_OF(okx), LANES_OF(oky),
+                                      LANES_OF(okz), tnear, tfar, tris, &Tp, &adet, &V, &W, 0);
+#undef LANES_OF
+            if (!m)
+                continue;
+            pkvf t = pkv_div(Tp, adet);
+            unsigned h = pkm_bits(pkv_cmp_in(pkv_cmp_in(pkm_start(m), t, tnear, _CMP_GE_OQ), t, tfar, _CMP_LE_OQ)) & m;
+            hit |= (h & 0xffu ? 1u << a : 0u) | (h >> 8 ? 1u << b : 0u);
+        }
+        cur &= ~hit;
+    }
+    return hit;
+}
+#endif
 
 /* The next k (<= PK_LANES) of n ray records into a packet (whole packets
  * by 8 x 8 transposes); the mask of its rays. */
@@ -470,7 +533,9 @@ static PK_FN ALWAYS_INLINE unsigned pk_begin(const mesh_bvh *bvh, const pk_rays 
                                              unsigned *lanes, mesh_hit *hits)
 {
     unsigned alone, hit = 0;
+    PKS_CLOCK(pks_ts);
     pk_setup(bvh, R, active, p, lanes, &alone);
+    PKS(pks_cyc_setup[!hits] += __rdtsc() - pks_ts);
     PKS(pks_packets[!hits]++);
     PKS(pks_rays[!hits] += (unsigned)__builtin_popcount(*lanes | alone));
     PKS(pks_alone[!hits] += (unsigned)__builtin_popcount(alone));
@@ -721,10 +786,23 @@ static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_ra
                     break;
                 goto pop;
             }
+            PKS_CLOCK(pks_tl);
             const mbvh_tri4 *blk = &bvh->blocks[ref & MBVH_BLOCK_MASK];
             int nb = (int)((ref >> MBVH_BLOCK_SHIFT) & 3) + 1;
             if (!p.woop_ready)
                 pk_woop(&p);
+#if PK_LANES == 16
+            /* ray pairs against 8 triangles a pass where that takes no more
+             * passes than the packet's one triangle at a time */
+            int ntri = 0;
+            for (int bi = 0; bi < nb; bi++)
+                ntri += __builtin_popcount(pk_block_tris(&blk[bi]));
+            if ((__builtin_popcount(cur) + 1) / 2 * ((nb + 1) / 2) <= ntri) {
+                unsigned h = pk_leaf_any_pairs(blk, nb, &p, cur);
+                done |= h;
+                cur = 0;
+            } else
+#endif
             for (int bi = 0; bi < nb && cur; bi++)
                 for (unsigned tm = pk_block_tris(&blk[bi]); tm && cur; tm &= tm - 1) {
                     int j = __builtin_ctz(tm);
@@ -738,6 +816,7 @@ static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_ra
                     done |= m;
                     cur &= ~m;
                 }
+            PKS(pks_cyc_leaf[1] += __rdtsc() - pks_tl);
             if (done == lanes)
                 break;
         }

@@ -12,6 +12,9 @@
 #include <math.h>
 #include <stdatomic.h>
 #include <string.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include "../accel/mesh_bvh_packet.h"
 #include "../math/float_err.h"
@@ -100,11 +103,29 @@ static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned
 static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
     int first = __builtin_ctz(active);
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
-        int q = active >> i & 1 ? i : first;
-        pr->o[0][i] = r[q].org.x, pr->o[1][i] = r[q].org.y, pr->o[2][i] = r[q].org.z;
-        pr->d[0][i] = r[q].dir.x, pr->d[1][i] = r[q].dir.y, pr->d[2][i] = r[q].dir.z;
-        pr->tmax[i] = t_max ? t_max[q] : INFINITY;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i += 2) {
+        int qa = active >> i & 1 ? i : first, qb = active >> (i + 1) & 1 ? i + 1 : first;
+#ifdef __SSE2__
+        /* two rays' six coordinates as three pairs each, interleaved */
+        _Static_assert(sizeof(ray) == 6 * sizeof(double), "a ray is its six coordinates");
+        const double *a = &r[qa].org.x, *b = &r[qb].org.x;
+        __m128d a0 = _mm_loadu_pd(a), a1 = _mm_loadu_pd(a + 2), a2 = _mm_loadu_pd(a + 4);
+        __m128d b0 = _mm_loadu_pd(b), b1 = _mm_loadu_pd(b + 2), b2 = _mm_loadu_pd(b + 4);
+        _mm_store_pd(pr->o[0] + i, _mm_unpacklo_pd(a0, b0));
+        _mm_store_pd(pr->o[1] + i, _mm_unpackhi_pd(a0, b0));
+        _mm_store_pd(pr->o[2] + i, _mm_unpacklo_pd(a1, b1));
+        _mm_store_pd(pr->d[0] + i, _mm_unpackhi_pd(a1, b1));
+        _mm_store_pd(pr->d[1] + i, _mm_unpacklo_pd(a2, b2));
+        _mm_store_pd(pr->d[2] + i, _mm_unpackhi_pd(a2, b2));
+#else
+        for (int k = 0; k < 2; k++) {
+            const ray *q = &r[k ? qb : qa];
+            pr->o[0][i + k] = q->org.x, pr->o[1][i + k] = q->org.y, pr->o[2][i + k] = q->org.z;
+            pr->d[0][i + k] = q->dir.x, pr->d[1][i + k] = q->dir.y, pr->d[2][i + k] = q->dir.z;
+        }
+#endif
+        pr->tmax[i] = t_max ? t_max[qa] : INFINITY;
+        pr->tmax[i + 1] = t_max ? t_max[qb] : INFINITY;
     }
 }
 
@@ -432,6 +453,32 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
 
 /* ---- shadows ------------------------------------------------------------- */
 
+/* The 8x8 bit matrix in x (byte r, bit c) transposed (Hacker's Delight 7-3). */
+static uint64_t transpose8(uint64_t x)
+{
+    uint64_t t;
+    t = (x ^ (x >> 7)) & 0x00AA00AA00AA00AAull, x ^= t ^ (t << 7);
+    t = (x ^ (x >> 14)) & 0x0000CCCC0000CCCCull, x ^= t ^ (t << 14);
+    t = (x ^ (x >> 28)) & 0x00000000F0F0F0F0ull, x ^= t ^ (t << 28);
+    return x;
+}
+
+/* box[j] bit i (ray i meets object j's box) as cand[i] bit j. */
+static void candidates_of_rays(const uint8_t box[OBJECT_BVH_FLAT_MAX], size_t n, uint32_t cand[SCENE_PACKET_SIZE])
+{
+    _Static_assert(SCENE_PACKET_SIZE == 8 && OBJECT_BVH_FLAT_MAX <= 16, "two 8x8 bit blocks");
+    uint64_t lo = 0, hi = 0;
+    for (size_t j = 0; j < n; j++) {
+        if (j < 8)
+            lo |= (uint64_t)box[j] << (8 * j);
+        else
+            hi |= (uint64_t)box[j] << (8 * (j - 8));
+    }
+    lo = transpose8(lo), hi = n > 8 ? transpose8(hi) : 0;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        cand[i] = (uint32_t)(lo >> (8 * i) & 0xff) | (uint32_t)(hi >> (8 * i) & 0xff) << 8;
+}
+
 void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
@@ -487,27 +534,29 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
                 known_miss[__builtin_ctz(m)] |= 1u << j;
         }
     }
+    uint32_t cand[SCENE_PACKET_SIZE];
+    candidates_of_rays(pl.box, ps->obj.n, cand);
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (black >> i & 1) {
             answer[i] = rgb_gray(0);
             continue;
         }
+        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
+        if (s->accel->n_unbounded == 0 && !(cand[i] & ~known_miss[i])) {
+            answer[i] = rgb_gray(1);
+            continue;
+        }
         /* object_bvh_flat_candidates' list: the lanes in order */
         uint32_t leaves[OBJECT_BVH_FLAT_MAX];
         uint32_t miss = 0;
         size_t k = 0;
-        for (size_t j = 0; j < ps->obj.n; j++) {
-            if (!(pl.box[j] >> i & 1))
-                continue;
+        for (uint32_t c = cand[i]; c; c &= c - 1) {
+            int j = __builtin_ctz(c);
             if (known_miss[i] >> j & 1)
                 miss |= 1u << k;
             leaves[k++] = ps->leaf[j];
         }
-        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
-        if (s->accel->n_unbounded == 0 && miss == (k < 32 ? (1u << k) - 1 : ~0u))
-            answer[i] = rgb_gray(1);
-        else
-            answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
+        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
     }
 }

@@ -112,7 +112,7 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
             integ[i].shadows_ahead = &ahead[i];
         if (f->packet_recursion) {
             rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_packet(integ, &f->packet, f->shadow_light, r, si, found, active, L);
+            whitted_radiance_packet(integ, &f->packet, r, si, found, active, L);
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {
@@ -205,7 +205,10 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
                 f.shadow_light = (int)i;
             break;
         }
-    f.packet_recursion = f.packets && whitted_packet_serves(&f.integ);
+    /* The recursion over packets without meshes: with them the refracted
+     * rays diverge in the triangle kernel's packets and lost (dragon4 -6%,
+     * docs/performance.md "Whitted's scene: secondary packets (session 5)"). */
+    f.packet_recursion = f.packets && s->n_meshes == 0 && whitted_packet_serves(&f.integ);
     f.img = prism_image_create(x1 - x0, y1 - y0);
     if (!f.img)
         return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "../math/color.h"
+#include "../math/float_err.h"
 #include "../math/ray.h"
 #include "../scene/scene.h"
 
@@ -73,6 +74,7 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
 typedef struct shadow_ahead {
     const surface_interaction *si; /* the eye hit it was made for; NULL: none */
     size_t light;                  /* index into scene->lights (a point or directional light) */
+    offset_frame of;               /* offset_frame_make(hit.p, hit.p_err, hit.ng): shading's too */
     bool incident;                 /* light_incident(light, si->hit.p, &to_light, &scale) */
     bool traced;                   /* r was traced; false: shading sets up and traces its own */
     vec3 to_light;

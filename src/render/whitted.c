@@ -389,6 +389,17 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 /* ---- the recursion ------------------------------------------------------- */
 
+/* The frame every ray of hit si leaves from: made ahead with its shadow
+ * ray (whitted_shadows_ahead), else made into *own. */
+SPECIALISED const offset_frame *hit_frame(const shadow_ahead *aheads, const surface_interaction *si,
+                                          offset_frame *own)
+{
+    if (aheads && aheads->si == si)
+        return &aheads->of;
+    *own = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
+    return own;
+}
+
 /* given (unless NULL) is the eye ray's surface found by the caller
  * (whitted_radiance_hit): *given is that surface, or NULL for none. It is
  * shaded where it lies, copied only to be resolved at a wavelength. */
@@ -424,14 +435,15 @@ SPECIALISED rgb trace_at(const whitted *w, const ray *r, const path_state *ps, b
     surface_arrival(w->s, at, r->dir, &side);
     RAY_TREE_NOTE(tree, hit(tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
-    offset_frame of = offset_frame_make(at->hit.p, at->hit.p_err, at->hit.ng);
-    rgb L = local_shading(w, w->shadows_ahead, at, &side, &of, v3_neg(r->dir), lambda, plain);
+    offset_frame own_frame;
+    const offset_frame *of = hit_frame(w->shadows_ahead, at, &own_frame);
+    rgb L = local_shading(w, w->shadows_ahead, at, &side, of, v3_neg(r->dir), lambda, plain);
     if (ps->depth < w->max_depth) {
         const material *m = &at->material;
         if (lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
-            L = rgb_add(L, scatter_spectral(w, r, at, &side, &of, ps, L));
+            L = rgb_add(L, scatter_spectral(w, r, at, &side, of, ps, L));
         else
-            L = rgb_add(L, scatter_at(w, r, at, m, &side, &of, ps, L, plain));
+            L = rgb_add(L, scatter_at(w, r, at, m, &side, of, ps, L, plain));
     }
     rgb absorption = rgb_gray(1);
     if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
@@ -517,6 +529,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         a->si = &si[i];
         a->light = (size_t)light_index;
         a->traced = false;
+        a->of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
         a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
         if (!a->incident)
             continue;
@@ -524,8 +537,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
         if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
             continue; /* lit from behind: an opaque surface's back */
-        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
-        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
+        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
         start[i] = (int)h->object;
@@ -548,16 +560,14 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
  * WAVE_MAX rays of one generation (of any lanes), traced as packets of 8
  * rays of one kind; each hit is shaded as trace_at shades it, and its mirror
  * and refracted rays make the next wave, whose radiance comes back before
- * the hits' own is summed, in trace_at's order of operations: the same bits. */
+ * the hits' own is summed, in trace_at's order of operations: the same bits.
+ * The secondary hits' shadow rays are shading's own: traced ahead as
+ * packets they measured no faster (docs/performance.md, session 5). */
 enum { WAVE_MAX = 16 };
-/* Shadow rays ahead for runs of at least this many rays (fewer traced as a
- * packet measured no faster than shading's own). */
-enum { WAVE_SHADOW_RUN = 4 };
 
 typedef struct {
     const whitted *w; /* per lane */
     const packet_scene *pk;
-    int shadow_light;
 } wave_ctx;
 
 /* The rays of a wave: the mirror rays first, then the refracted rays. */
@@ -586,8 +596,9 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
 {
     surface_side side;
     surface_arrival(w->s, si, r->dir, &side);
-    offset_frame of = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
-    rgb L = local_shading_at(w, aheads, si, &side, &of, v3_neg(r->dir), 0, true);
+    offset_frame own;
+    const offset_frame *of = hit_frame(aheads, si, &own);
+    rgb L = local_shading_at(w, aheads, si, &side, of, v3_neg(r->dir), 0, true);
     h->local = L;
     h->scattered = ps->depth < w->max_depth;
     h->direct = false;
@@ -596,10 +607,10 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
         const material *m = &si->material;
         if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
             h->direct = true;
-            h->sum = scatter_spectral(w, r, si, &side, &of, ps, L);
+            h->sum = scatter_spectral(w, r, si, &side, of, ps, L);
         } else {
             scatter_rays sc;
-            scatter_rays_at(w, r, si, m, &side, &of, ps, true, &sc);
+            scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
             h->tir_inside = sc.tir_inside;
             wave_rays *to[2] = {mirror, refr};
             for (int c = 0; c < 2; c++)
@@ -641,7 +652,6 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
 {
     const whitted *w0 = &c->w[lane[0]];
     surface_interaction own[WAVE_MAX];
-    shadow_ahead ahead[WAVE_MAX];
     const surface_interaction *si = given ? given : own;
     unsigned found = given_found;
     if (!given) {
@@ -652,10 +662,6 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
                 ;
             unsigned mask = (1u << (k1 - k0)) - 1;
             unsigned f = scene_trace_packet(c->pk, w0->s, r + k0, mask, ps[k0].kind, w0->course_ties, own + k0);
-            for (int k = k0; k < k1; k++)
-                ahead[k].si = NULL;
-            if (c->shadow_light >= 0 && f && k1 - k0 >= WAVE_SHADOW_RUN)
-                whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r + k0, own + k0, f, ahead + k0);
             found |= f << k0;
         }
     }
@@ -666,7 +672,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
         hit[k] = found >> k & 1;
         const whitted *w = &c->w[lane[k]];
         if (hit[k])
-            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : &ahead[k], &h[k], &mirror, &refr);
+            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : NULL, &h[k], &mirror, &refr);
         else
             out[k] = escape(w, &r[k], &ps[k]);
     }
@@ -702,11 +708,11 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     }
 }
 
-void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk, int shadow_light,
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, shadow_light};
+    wave_ctx c = {w, pk};
     /* the active lanes are 0 .. n-1 (render.c's packets) */
     int n = __builtin_popcount(active);
     path_state ps[SCENE_PACKET_SIZE];

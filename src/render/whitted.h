@@ -60,13 +60,12 @@ bool whitted_packet_serves(const whitted *w);
 void whitted_packet_recursion(int on);
 
 /* whitted_radiance_hit(&w[i], &r[i], found bit i ? &si[i] : NULL) into
- * out[i] for each lane i in active (lanes 0 .. n-1), with the eye packet's hits si (and
- * w[i].shadows_ahead) as given: the recursion's mirror and refracted rays
- * traced generation by generation as packets (scene_trace_packet), their
- * first shadow rays towards light shadow_light (-1: none) as packets too
- * (whitted_shadows_ahead); the same bits. Every w[i] must be served
- * (whitted_packet_serves) and share the scene and the depth. */
-void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk, int shadow_light,
+ * out[i] for each lane i in active (lanes 0 .. n-1), with the eye packet's
+ * hits si (and w[i].shadows_ahead) as given: the recursion's mirror and
+ * refracted rays traced generation by generation as packets
+ * (scene_trace_packet); the same bits. Every w[i] must be served
+ * (whitted_packet_serves) and share the scene and the settings. */
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
 

@@ -134,7 +134,7 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, doubl
         for (int i = 0; i < lanes; i++)
             w[i].shadows_ahead = &ahead[i];
         rgb got[SCENE_PACKET_SIZE];
-        whitted_radiance_packet(w, &pk, light, r, si, found, active, got);
+        whitted_radiance_packet(w, &pk, r, si, found, active, got);
         for (int i = 0; i < lanes; i++) {
             rgb want = whitted_radiance_hit(&w[i], &r[i], found >> i & 1 ? &si[i] : NULL);
             if (!same_bits(got[i], want))

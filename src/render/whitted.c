@@ -283,6 +283,21 @@ SPECIALISED bool worth_tracing(rgb weight, rgb w, double min_weight)
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
+/* The Fresnel split at a hit (optics/interface.h), at one wavelength (or
+ * RGB): *ev, and the surface's optics seen from the side. */
+SPECIALISED surface_optics scatter_event(const whitted *w, const ray *r, const material *m, const surface_side *side,
+                                         double lambda, bool plain, interface_event *ev)
+{
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    surface_optics so = surface_optics_of(m, side);
+    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
+    double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
+    interface_scatter(&so, r->dir, side->N, eta_i, eta_t, ev);
+    RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev->w_reflect, ev->w_transmit, ev->tir));
+    (void)tree;
+    return so;
+}
+
 /* The mirror and refracted rays a hit sends on, at one wavelength (or
  * RGB), each with its Fresnel weight (optics/interface.h), where worth
  * tracing: [0] the mirror ray, [1] the refracted ray. */
@@ -299,16 +314,11 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
                                  const surface_side *side, const offset_frame *of, const path_state *ps, bool plain,
                                  scatter_rays *sc)
 {
-    struct prism_ray_tree *tree = plain ? NULL : w->tree;
     double lambda = plain ? 0 : ps->lambda;
-    surface_optics so = surface_optics_of(m, side);
-    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
-    double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
     interface_event ev;
-    interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
+    surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
     sc->tir = ev.tir;
     sc->tir_inside = ev.tir && side->tir_stays_inside;
-    RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
     sc->has[0] = worth_tracing(ps->weight, ev.w_reflect, w->min_weight);
     if (sc->has[0]) {
         sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
@@ -329,27 +339,36 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
 
 /* Mirror reflection and Snell refraction at a hit: scatter_rays_at's rays
  * traced and weighted. local is the hit's local shading, counted again
- * where the side asks for it at TIR. */
+ * where the side asks for it at TIR. (Written out rather than through
+ * scatter_rays: the struct's stores cost the recursion 0.3-1%.) */
 SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
                            const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
                            bool plain)
 {
     struct prism_ray_tree *tree = plain ? NULL : w->tree;
-    scatter_rays sc;
-    scatter_rays_at(w, r, si, m, side, of, ps, plain, &sc);
+    double lambda = plain ? 0 : ps->lambda;
+    interface_event ev;
+    surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
+    bool tir_inside = ev.tir && side->tir_stays_inside;
     rgb L = rgb_gray(0);
-    if (sc.has[0]) {
+    if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
+        ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
+                           medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
         bool hit;
-        RAY_TREE_NOTE(tree, child(tree, sc.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, sc.w[0]));
-        L = rgb_madd(L, sc.w[0], (plain ? trace_plain : trace)(w, &sc.r[0], &sc.next[0], &hit));
-        if (sc.tir_inside && hit) {
+        RAY_TREE_NOTE(tree, child(tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
+        L = rgb_madd(L, ev.w_reflect, (plain ? trace_plain : trace)(w, &rr, &next, &hit));
+        if (tir_inside && hit) {
             L = rgb_add(L, local);
             RAY_TREE_NOTE(tree, extra(tree, local));
         }
     }
-    if (sc.has[1]) {
-        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, sc.w[1]));
-        L = rgb_madd(L, sc.w[1], (plain ? trace_plain : trace)(w, &sc.r[1], &sc.next[1], NULL));
+    if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
+        ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
+                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
+        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, ev.w_transmit));
+        L = rgb_madd(L, ev.w_transmit, (plain ? trace_plain : trace)(w, &tr, &next, NULL));
     }
     return L;
 }

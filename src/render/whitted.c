@@ -575,26 +575,27 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     }
 }
 
-/* The packet's recursion generation by generation: a wave is up to
- * WAVE_MAX rays of one generation (of any lanes), traced as packets of 8
- * rays of one kind; each hit is shaded as trace_at shades it, and its mirror
- * and refracted rays make the next wave, whose radiance comes back before
- * the hits' own is summed, in trace_at's order of operations: the same bits.
+/* The packet's recursion generation by generation: a wave is up to 8 rays
+ * of one generation (of any lanes) and one kind, traced as one packet; each
+ * hit is shaded as trace_at shades it, its mirror rays make one wave and its
+ * refracted rays another (so no wave has more rays than the eye packet),
+ * whose radiance comes back before the hits' own is summed, in trace_at's
+ * order of operations: the same bits.
  * The secondary hits' shadow rays are shading's own: traced ahead as
  * packets they measured no faster (docs/performance.md, session 5). */
-enum { WAVE_MAX = 16 };
+enum { WAVE_MAX = SCENE_PACKET_SIZE };
 
 typedef struct {
     const whitted *w; /* per lane */
     const packet_scene *pk;
 } wave_ctx;
 
-/* The rays of a wave: the mirror rays first, then the refracted rays. */
+/* The mirror or the refracted rays a wave sends on (one of each a hit at most). */
 typedef struct {
     int n;
-    ray r[2 * WAVE_MAX + SCENE_PACKET_SIZE]; /* (room for a packet's unread lanes) */
-    path_state ps[2 * WAVE_MAX];
-    int lane[2 * WAVE_MAX];
+    ray r[WAVE_MAX];
+    path_state ps[WAVE_MAX];
+    int lane[WAVE_MAX];
 } wave_rays;
 
 /* What trace_at keeps of a hit while its children are traced. */
@@ -647,22 +648,6 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
 
-static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
-                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit);
-
-/* The next wave (mirror rays, then refracted rays) in runs of WAVE_MAX. */
-static void wave_next(const wave_ctx *c, wave_rays *mirror, const wave_rays *refr, rgb *L, bool *hit)
-{
-    for (int k = 0; k < refr->n; k++) {
-        int q = mirror->n + k;
-        mirror->r[q] = refr->r[k], mirror->ps[q] = refr->ps[k], mirror->lane[q] = refr->lane[k];
-    }
-    int n = mirror->n + refr->n;
-    for (int off = 0; off < n; off += WAVE_MAX)
-        wave_run(c, mirror->r + off, mirror->ps + off, mirror->lane + off, n - off < WAVE_MAX ? n - off : WAVE_MAX,
-                 NULL, 0, L + off, hit + off);
-}
-
 /* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
  * lane[k]) and whether it met a surface; given (unless NULL): the rays'
  * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
@@ -674,7 +659,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     const surface_interaction *si = given ? given : own;
     unsigned found = given_found;
     if (!given) {
-        /* runs of one kind, 8 rays at most */
+        /* runs of one kind (one run but for a caller's mixed wave) */
         found = 0;
         for (int k0 = 0, k1; k0 < n; k0 = k1) {
             for (k1 = k0 + 1; k1 < n && k1 - k0 < SCENE_PACKET_SIZE && ps[k1].kind == ps[k0].kind; k1++)
@@ -695,11 +680,14 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
         else
             out[k] = escape(w, &r[k], &ps[k]);
     }
+    /* the next wave: the mirror rays, then the refracted rays */
     rgb cL[2 * WAVE_MAX];
     bool chit[2 * WAVE_MAX];
-    if (mirror.n + refr.n)
-        wave_next(c, &mirror, &refr, cL, chit);
-    int m0 = mirror.n; /* where the refracted rays begin (wave_next appended them) */
+    if (mirror.n)
+        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, cL, chit);
+    int m0 = mirror.n; /* where the refracted rays' answers begin */
+    if (refr.n)
+        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, cL + m0, chit + m0);
     for (int k = 0; k < n; k++) {
         if (!hit[k])
             continue;

@@ -4,7 +4,7 @@
  * single recursion's answers bit for bit (whitted_radiance_hit per lane):
  * lane by lane on random and camera packets of every size, with and without
  * the shadow rays ahead, on the Whitted scene, a deep scene of physical
- * glass (waves wider than one run), Prism's own scenes and course scenes
+ * glass (every hit splits), Prism's own scenes and course scenes
  * with meshes; and whole renders with the packet recursion on and off, on 1
  * and 2 threads, the same bytes. */
 #include <math.h>
@@ -35,7 +35,7 @@ static double uniform(void)
 static bool same_bits(rgb a, rgb b) { return memcmp(&a, &b, sizeof a) == 0; }
 
 /* A physical glass sphere in a box of mirrors with glass slabs: every hit
- * sends a mirror and a refracted ray (inside too), so waves outgrow one run. */
+ * sends a mirror and a refracted ray (inside too): full waves of both kinds. */
 static const char deep_scene[] =
     "SBT-raytracer 1.0\n"
     "camera { position = (0, 0, 6); viewdir = (0, 0, -1); updir = (0, 1, 0); fov = 60; }\n"
@@ -183,7 +183,7 @@ static void test_whitted_scene(void **state)
     prism_scene_free(s);
 }
 
-/* Waves wider than WAVE_MAX, the depth limit, tiny weight cut-offs. */
+/* Full waves of both kinds down to the depth limit, tiny weight cut-offs. */
 static void test_deep_glass(void **state)
 {
     (void)state;

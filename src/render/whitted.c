@@ -303,8 +303,8 @@ SPECIALISED surface_optics scatter_event(const whitted *w, const ray *r, const m
  * tracing: [0] the mirror ray, [1] the refracted ray. */
 typedef struct {
     bool has[2];
-    ray r[2];
-    path_state next[2];
+    ray *r[2];           /* where the caller wants each ray written */
+    path_state *next[2]; /* ... and its state */
     rgb w[2];
     bool tir;        /* the mirror ray is total internal reflection */
     bool tir_inside; /* ... staying inside, where the local shading counts again */
@@ -321,18 +321,18 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
     sc->tir_inside = ev.tir && side->tir_stays_inside;
     sc->has[0] = worth_tracing(ps->weight, ev.w_reflect, w->min_weight);
     if (sc->has[0]) {
-        sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
+        *sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
                            medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
-        sc->next[0] = next;
+        *sc->next[0] = next;
         sc->w[0] = ev.w_reflect;
     }
     sc->has[1] = so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight);
     if (sc->has[1]) {
-        sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
+        *sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
                            medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
-        sc->next[1] = next;
+        *sc->next[1] = next;
         sc->w[1] = ev.w_transmit;
     }
 }
@@ -630,15 +630,16 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
             h->sum = scatter_spectral(w, r, si, &side, of, ps, L);
         } else {
             scatter_rays sc;
+            wave_rays *to[2] = {mirror, refr};
+            for (int c = 0; c < 2; c++)
+                sc.r[c] = &to[c]->r[to[c]->n], sc.next[c] = &to[c]->ps[to[c]->n];
             scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
             h->tir_inside = sc.tir_inside;
-            wave_rays *to[2] = {mirror, refr};
             for (int c = 0; c < 2; c++)
                 if (sc.has[c]) {
                     wave_rays *q = to[c];
                     h->child[c] = q->n;
-                    q->r[q->n] = sc.r[c], q->ps[q->n] = sc.next[c], q->lane[q->n] = lane;
-                    q->n++;
+                    q->lane[q->n++] = lane;
                     h->w[c] = sc.w[c];
                 }
         }

@@ -283,13 +283,28 @@ SPECIALISED bool worth_tracing(rgb weight, rgb w, double min_weight)
     return rgb_max(rgb_mul(weight, w)) >= min_weight && rgb_max(w) > 0;
 }
 
+/* The Fresnel split at a hit (optics/interface.h), at one wavelength (or
+ * RGB): *ev, and the surface's optics seen from the side. */
+SPECIALISED surface_optics scatter_event(const whitted *w, const ray *r, const material *m, const surface_side *side,
+                                         double lambda, bool plain, interface_event *ev)
+{
+    struct prism_ray_tree *tree = plain ? NULL : w->tree;
+    surface_optics so = surface_optics_of(m, side);
+    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
+    double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
+    interface_scatter(&so, r->dir, side->N, eta_i, eta_t, ev);
+    RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev->w_reflect, ev->w_transmit, ev->tir));
+    (void)tree;
+    return so;
+}
+
 /* The mirror and refracted rays a hit sends on, at one wavelength (or
  * RGB), each with its Fresnel weight (optics/interface.h), where worth
  * tracing: [0] the mirror ray, [1] the refracted ray. */
 typedef struct {
     bool has[2];
-    ray r[2];
-    path_state next[2];
+    ray *r[2];           /* where the caller wants each ray written */
+    path_state *next[2]; /* ... and its state */
     rgb w[2];
     bool tir;        /* the mirror ray is total internal reflection */
     bool tir_inside; /* ... staying inside, where the local shading counts again */
@@ -299,57 +314,61 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
                                  const surface_side *side, const offset_frame *of, const path_state *ps, bool plain,
                                  scatter_rays *sc)
 {
-    struct prism_ray_tree *tree = plain ? NULL : w->tree;
     double lambda = plain ? 0 : ps->lambda;
-    surface_optics so = surface_optics_of(m, side);
-    double eta_out = m->index_outside, eta_in = interior_index(m, lambda);
-    double eta_i = side->enter ? eta_out : eta_in, eta_t = side->enter ? eta_in : eta_out;
     interface_event ev;
-    interface_scatter(&so, r->dir, side->N, eta_i, eta_t, &ev);
+    surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
     sc->tir = ev.tir;
     sc->tir_inside = ev.tir && side->tir_stays_inside;
-    RAY_TREE_NOTE(tree, split(tree, eta_i, eta_t, ev.w_reflect, ev.w_transmit, ev.tir));
     sc->has[0] = worth_tracing(ps->weight, ev.w_reflect, w->min_weight);
     if (sc->has[0]) {
-        sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
+        *sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
                            medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
-        sc->next[0] = next;
+        *sc->next[0] = next;
         sc->w[0] = ev.w_reflect;
     }
     sc->has[1] = so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight);
     if (sc->has[1]) {
-        sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
+        *sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
         path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
                            medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
-        sc->next[1] = next;
+        *sc->next[1] = next;
         sc->w[1] = ev.w_transmit;
     }
 }
 
 /* Mirror reflection and Snell refraction at a hit: scatter_rays_at's rays
  * traced and weighted. local is the hit's local shading, counted again
- * where the side asks for it at TIR. */
+ * where the side asks for it at TIR. (Written out rather than through
+ * scatter_rays: the struct's stores cost the recursion 0.3-1%.) */
 SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
                            const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
                            bool plain)
 {
     struct prism_ray_tree *tree = plain ? NULL : w->tree;
-    scatter_rays sc;
-    scatter_rays_at(w, r, si, m, side, of, ps, plain, &sc);
+    double lambda = plain ? 0 : ps->lambda;
+    interface_event ev;
+    surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
+    bool tir_inside = ev.tir && side->tir_stays_inside;
     rgb L = rgb_gray(0);
-    if (sc.has[0]) {
+    if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
+        ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
+                           medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
         bool hit;
-        RAY_TREE_NOTE(tree, child(tree, sc.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, sc.w[0]));
-        L = rgb_madd(L, sc.w[0], (plain ? trace_plain : trace)(w, &sc.r[0], &sc.next[0], &hit));
-        if (sc.tir_inside && hit) {
+        RAY_TREE_NOTE(tree, child(tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
+        L = rgb_madd(L, ev.w_reflect, (plain ? trace_plain : trace)(w, &rr, &next, &hit));
+        if (tir_inside && hit) {
             L = rgb_add(L, local);
             RAY_TREE_NOTE(tree, extra(tree, local));
         }
     }
-    if (sc.has[1]) {
-        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, sc.w[1]));
-        L = rgb_madd(L, sc.w[1], (plain ? trace_plain : trace)(w, &sc.r[1], &sc.next[1], NULL));
+    if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
+        ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
+        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
+                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
+        RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, ev.w_transmit));
+        L = rgb_madd(L, ev.w_transmit, (plain ? trace_plain : trace)(w, &tr, &next, NULL));
     }
     return L;
 }
@@ -389,6 +408,17 @@ static rgb scatter_spectral(const whitted *w, const ray *r, const surface_intera
 
 /* ---- the recursion ------------------------------------------------------- */
 
+/* The frame every ray of hit si leaves from: made ahead with its shadow
+ * ray (whitted_shadows_ahead), else made into *own. */
+SPECIALISED const offset_frame *hit_frame(const shadow_ahead *aheads, const surface_interaction *si,
+                                          offset_frame *own)
+{
+    if (aheads && aheads->si == si)
+        return &aheads->of;
+    *own = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
+    return own;
+}
+
 /* given (unless NULL) is the eye ray's surface found by the caller
  * (whitted_radiance_hit): *given is that surface, or NULL for none. It is
  * shaded where it lies, copied only to be resolved at a wavelength. */
@@ -424,14 +454,15 @@ SPECIALISED rgb trace_at(const whitted *w, const ray *r, const path_state *ps, b
     surface_arrival(w->s, at, r->dir, &side);
     RAY_TREE_NOTE(tree, hit(tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
-    offset_frame of = offset_frame_make(at->hit.p, at->hit.p_err, at->hit.ng);
-    rgb L = local_shading(w, w->shadows_ahead, at, &side, &of, v3_neg(r->dir), lambda, plain);
+    offset_frame own_frame;
+    const offset_frame *of = hit_frame(w->shadows_ahead, at, &own_frame);
+    rgb L = local_shading(w, w->shadows_ahead, at, &side, of, v3_neg(r->dir), lambda, plain);
     if (ps->depth < w->max_depth) {
         const material *m = &at->material;
         if (lambda <= 0 && m->disp.kind != DISPERSION_NONE && material_is_transmissive(m))
-            L = rgb_add(L, scatter_spectral(w, r, at, &side, &of, ps, L));
+            L = rgb_add(L, scatter_spectral(w, r, at, &side, of, ps, L));
         else
-            L = rgb_add(L, scatter_at(w, r, at, m, &side, &of, ps, L, plain));
+            L = rgb_add(L, scatter_at(w, r, at, m, &side, of, ps, L, plain));
     }
     rgb absorption = rgb_gray(1);
     if (ps->medium >= 0) { /* (in air the product with 1 is L itself) */
@@ -517,6 +548,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         a->si = &si[i];
         a->light = (size_t)light_index;
         a->traced = false;
+        a->of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
         a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
         if (!a->incident)
             continue;
@@ -524,8 +556,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
         if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
             continue; /* lit from behind: an opaque surface's back */
-        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
-        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
+        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
         start[i] = (int)h->object;
@@ -544,28 +575,27 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     }
 }
 
-/* The packet's recursion generation by generation: a wave is up to
- * WAVE_MAX rays of one generation (of any lanes), traced as packets of 8
- * rays of one kind; each hit is shaded as trace_at shades it, and its mirror
- * and refracted rays make the next wave, whose radiance comes back before
- * the hits' own is summed, in trace_at's order of operations: the same bits. */
-enum { WAVE_MAX = 16 };
-/* Shadow rays ahead for runs of at least this many rays (fewer traced as a
- * packet measured no faster than shading's own). */
-enum { WAVE_SHADOW_RUN = 4 };
+/* The packet's recursion generation by generation: a wave is up to 8 rays
+ * of one generation (of any lanes) and one kind, traced as one packet; each
+ * hit is shaded as trace_at shades it, its mirror rays make one wave and its
+ * refracted rays another (so no wave has more rays than the eye packet),
+ * whose radiance comes back before the hits' own is summed, in trace_at's
+ * order of operations: the same bits.
+ * The secondary hits' shadow rays are shading's own: traced ahead as
+ * packets they measured no faster (docs/performance.md, session 5). */
+enum { WAVE_MAX = SCENE_PACKET_SIZE };
 
 typedef struct {
     const whitted *w; /* per lane */
     const packet_scene *pk;
-    int shadow_light;
 } wave_ctx;
 
-/* The rays of a wave: the mirror rays first, then the refracted rays. */
+/* The mirror or the refracted rays a wave sends on (one of each a hit at most). */
 typedef struct {
     int n;
-    ray r[2 * WAVE_MAX + SCENE_PACKET_SIZE]; /* (room for a packet's unread lanes) */
-    path_state ps[2 * WAVE_MAX];
-    int lane[2 * WAVE_MAX];
+    ray r[WAVE_MAX];
+    path_state ps[WAVE_MAX];
+    int lane[WAVE_MAX];
 } wave_rays;
 
 /* What trace_at keeps of a hit while its children are traced. */
@@ -586,8 +616,9 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
 {
     surface_side side;
     surface_arrival(w->s, si, r->dir, &side);
-    offset_frame of = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
-    rgb L = local_shading_at(w, aheads, si, &side, &of, v3_neg(r->dir), 0, true);
+    offset_frame own;
+    const offset_frame *of = hit_frame(aheads, si, &own);
+    rgb L = local_shading_at(w, aheads, si, &side, of, v3_neg(r->dir), 0, true);
     h->local = L;
     h->scattered = ps->depth < w->max_depth;
     h->direct = false;
@@ -596,18 +627,19 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
         const material *m = &si->material;
         if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
             h->direct = true;
-            h->sum = scatter_spectral(w, r, si, &side, &of, ps, L);
+            h->sum = scatter_spectral(w, r, si, &side, of, ps, L);
         } else {
             scatter_rays sc;
-            scatter_rays_at(w, r, si, m, &side, &of, ps, true, &sc);
-            h->tir_inside = sc.tir_inside;
             wave_rays *to[2] = {mirror, refr};
+            for (int c = 0; c < 2; c++)
+                sc.r[c] = &to[c]->r[to[c]->n], sc.next[c] = &to[c]->ps[to[c]->n];
+            scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
+            h->tir_inside = sc.tir_inside;
             for (int c = 0; c < 2; c++)
                 if (sc.has[c]) {
                     wave_rays *q = to[c];
                     h->child[c] = q->n;
-                    q->r[q->n] = sc.r[c], q->ps[q->n] = sc.next[c], q->lane[q->n] = lane;
-                    q->n++;
+                    q->lane[q->n++] = lane;
                     h->w[c] = sc.w[c];
                 }
         }
@@ -615,22 +647,6 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
     h->absorbs = ps->medium >= 0;
     if (h->absorbs)
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
-}
-
-static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
-                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit);
-
-/* The next wave (mirror rays, then refracted rays) in runs of WAVE_MAX. */
-static void wave_next(const wave_ctx *c, wave_rays *mirror, const wave_rays *refr, rgb *L, bool *hit)
-{
-    for (int k = 0; k < refr->n; k++) {
-        int q = mirror->n + k;
-        mirror->r[q] = refr->r[k], mirror->ps[q] = refr->ps[k], mirror->lane[q] = refr->lane[k];
-    }
-    int n = mirror->n + refr->n;
-    for (int off = 0; off < n; off += WAVE_MAX)
-        wave_run(c, mirror->r + off, mirror->ps + off, mirror->lane + off, n - off < WAVE_MAX ? n - off : WAVE_MAX,
-                 NULL, 0, L + off, hit + off);
 }
 
 /* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
@@ -641,21 +657,16 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
 {
     const whitted *w0 = &c->w[lane[0]];
     surface_interaction own[WAVE_MAX];
-    shadow_ahead ahead[WAVE_MAX];
     const surface_interaction *si = given ? given : own;
     unsigned found = given_found;
     if (!given) {
-        /* runs of one kind, 8 rays at most */
+        /* runs of one kind (one run but for a caller's mixed wave) */
         found = 0;
         for (int k0 = 0, k1; k0 < n; k0 = k1) {
             for (k1 = k0 + 1; k1 < n && k1 - k0 < SCENE_PACKET_SIZE && ps[k1].kind == ps[k0].kind; k1++)
                 ;
             unsigned mask = (1u << (k1 - k0)) - 1;
             unsigned f = scene_trace_packet(c->pk, w0->s, r + k0, mask, ps[k0].kind, w0->course_ties, own + k0);
-            for (int k = k0; k < k1; k++)
-                ahead[k].si = NULL;
-            if (c->shadow_light >= 0 && f && k1 - k0 >= WAVE_SHADOW_RUN)
-                whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r + k0, own + k0, f, ahead + k0);
             found |= f << k0;
         }
     }
@@ -666,15 +677,18 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
         hit[k] = found >> k & 1;
         const whitted *w = &c->w[lane[k]];
         if (hit[k])
-            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : &ahead[k], &h[k], &mirror, &refr);
+            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : NULL, &h[k], &mirror, &refr);
         else
             out[k] = escape(w, &r[k], &ps[k]);
     }
+    /* the next wave: the mirror rays, then the refracted rays */
     rgb cL[2 * WAVE_MAX];
     bool chit[2 * WAVE_MAX];
-    if (mirror.n + refr.n)
-        wave_next(c, &mirror, &refr, cL, chit);
-    int m0 = mirror.n; /* where the refracted rays begin (wave_next appended them) */
+    if (mirror.n)
+        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, cL, chit);
+    int m0 = mirror.n; /* where the refracted rays' answers begin */
+    if (refr.n)
+        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, cL + m0, chit + m0);
     for (int k = 0; k < n; k++) {
         if (!hit[k])
             continue;
@@ -702,11 +716,11 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     }
 }
 
-void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk, int shadow_light,
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, shadow_light};
+    wave_ctx c = {w, pk};
     /* the active lanes are 0 .. n-1 (render.c's packets) */
     int n = __builtin_popcount(active);
     path_state ps[SCENE_PACKET_SIZE];

@@ -26,6 +26,7 @@
 #include "accel/mesh_bvh.h"
 #include "accel/mesh_bvh_packet.h"
 #include "accel_fixtures.h"
+#include "bench_fixtures.h"
 
 /* cmocka state: 4 = 4-wide nodes, 8 = 8-wide (AVX-512VL where the CPU has
  * it) with packets of 8 throughout, 16 = 8-wide with the 16-lane AVX-512
@@ -612,38 +613,13 @@ static void test_spatial_split_bvh(void **state)
  * in packets of 8 consecutive rays, every lane against the single-ray query. */
 static void bench_mesh(void **state, const char *name)
 {
-    char path[1024];
-    snprintf(path, sizeof path, "%s/data/meshes/%s.ply", PRISM_SHARED_DIR, name);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        fprintf(stderr, "skipping: %s not found (../shared absent?)\n", path);
-        skip();
-    }
-    fclose(f);
-    soup s = {NULL, NULL, 0, 0};
-    assert_true(read_bench_ply(path, &s));
+    soup s;
+    bench_soup(name, &s);
     mesh_bvh *b = build_k(&s, 0, state);
-    float lo[3], hi[3];
-    mesh_bvh_bounds(b, lo, hi);
-    double c[3], diag = 0;
-    for (int a = 0; a < 3; a++) {
-        c[a] = 0.5 * (lo[a] + hi[a]);
-        diag += (double)(hi[a] - lo[a]) * (hi[a] - lo[a]);
-    }
-    diag = sqrt(diag);
+    bench_view v = bench_frame(b);
     const int W = 128, H = 128;
-    double fw[3] = {0.3, 0.4, 1.0}, fl = sqrt(0.09 + 0.16 + 1.0), eye[3], up[3] = {0, 1, 0};
-    for (int a = 0; a < 3; a++) {
-        fw[a] /= fl;
-        eye[a] = c[a] + fw[a] * 0.8 * diag;
-    }
-    double fr[3] = {-fw[0], -fw[1], -fw[2]};
-    double rt[3] = {fr[1] * up[2] - fr[2] * up[1], fr[2] * up[0] - fr[0] * up[2], fr[0] * up[1] - fr[1] * up[0]};
-    double rl = sqrt(rt[0] * rt[0] + rt[1] * rt[1] + rt[2] * rt[2]);
-    for (int a = 0; a < 3; a++)
-        rt[a] /= rl;
-    double uv[3] = {rt[1] * fr[2] - rt[2] * fr[1], rt[2] * fr[0] - rt[0] * fr[2], rt[0] * fr[1] - rt[1] * fr[0]};
-    double th = tan(22.5 * M_PI / 180), light[3] = {c[0] + 0.5 * diag, c[1] + 1.5 * diag, c[2] + 0.7 * diag};
+    const double *c = v.centre, diag = v.diag;
+    double light[3] = {c[0] + 0.5 * diag, c[1] + 1.5 * diag, c[2] + 0.7 * diag};
     tally t = {0};
     mesh_ray8 P, S, D;
     pair16 P16 = {.have = 0}, S16 = {.have = 0}, D16 = {.have = 0};
@@ -652,12 +628,8 @@ static void bench_mesh(void **state, const char *name)
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x += 8) {
             for (int i = 0; i < 8; i++) {
-                double sx = (2 * (x + i + 0.5) / W - 1) * th, sy = (1 - 2 * (y + 0.5) / H) * th;
                 float o[3], d[3];
-                for (int a = 0; a < 3; a++) {
-                    o[a] = (float)eye[a];
-                    d[a] = (float)(fr[a] + sx * rt[a] + sy * uv[a]);
-                }
+                bench_camera_ray(&v, x + i, y, W, H, o, d);
                 set_lane(&P, i, o, d, 0, INFINITY);
             }
             mesh_hit h[8];
@@ -667,25 +639,13 @@ static void bench_mesh(void **state, const char *name)
             pair16_add(b, &P16, &P, &t);
             for (unsigned m = hm; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
-                const uint32_t *ix = s.idx + 3 * (size_t)h[i].prim;
-                const float *A = s.pos + 3 * ix[0], *B = s.pos + 3 * ix[1], *C = s.pos + 3 * ix[2];
-                double e1[3], e2[3], n[3], q[3], dn = 0, nl;
-                for (int a = 0; a < 3; a++) {
-                    e1[a] = B[a] - A[a];
-                    e2[a] = C[a] - A[a];
-                }
-                n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-                n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-                n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-                nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-                if (!(nl > 0))
+                const float pd[3] = {P.dir[0][i], P.dir[1][i], P.dir[2][i]};
+                double n[3], q[3];
+                if (!bench_hit_normal(&s, h[i].prim, pd, n))
                     continue;
-                for (int a = 0; a < 3; a++)
-                    dn += n[a] * P.dir[a][i];
                 float so[3], sd[3], dd[3];
                 double u1 = rnd(&r), u2 = rnd(&r), lz = sqrt(1 - u1), rr = sqrt(u1);
                 for (int a = 0; a < 3; a++) {
-                    n[a] = (dn > 0 ? -n[a] : n[a]) / nl;
                     q[a] = P.org[a][i] + (double)h[i].t * P.dir[a][i] + n[a] * 1e-4 * diag;
                     so[a] = (float)q[a];
                     sd[a] = (float)(light[a] - q[a]);
@@ -711,24 +671,11 @@ static void bench_mesh(void **state, const char *name)
 
 static void test_bench_bunny(void **state) { bench_mesh(state, "bunny"); }
 static void test_bench_sponza(void **state) { bench_mesh(state, "crytek_sponza"); }
-/* Under the sanitizers the dragon's build alone takes minutes: bunny and
- * Sponza stand for it there. */
-#if defined(__SANITIZE_ADDRESS__)
-#define PK_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define PK_SANITIZED 1
-#endif
-#endif
 static void test_bench_dragon(void **state)
 {
-#ifdef PK_SANITIZED
-    (void)state;
-    fprintf(stderr, "skipping: the dragon (871k triangles) under the sanitizers\n");
-    skip();
-#else
+    if (bench_dragon_skipped())
+        skip();
     bench_mesh(state, "dragon");
-#endif
 }
 
 static int k4 = 4, k8 = 8, k16 = 16, k8_avx2 = 80, k8_single = 81;

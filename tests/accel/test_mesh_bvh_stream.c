@@ -23,6 +23,7 @@
 #include "accel/mesh_bvh.h"
 #include "accel/mesh_bvh_stream.h"
 #include "accel_fixtures.h"
+#include "bench_fixtures.h"
 
 /* cmocka state: 4 = 4-wide nodes, 8 = 8-wide (AVX-512 where the CPU has
  * it), 80 = 8-wide in the AVX2 compilation. */
@@ -253,49 +254,18 @@ static void test_spatial_split_bvh(void **state)
  * the incoherent set the stream is for. */
 static void bench_mesh(void **state, const char *name)
 {
-    char path[1024];
-    snprintf(path, sizeof path, "%s/data/meshes/%s.ply", PRISM_SHARED_DIR, name);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        fprintf(stderr, "skipping: %s not found (../shared absent?)\n", path);
-        skip();
-    }
-    fclose(f);
-    soup s = {NULL, NULL, 0, 0};
-    assert_true(read_bench_ply(path, &s));
+    soup s;
+    bench_soup(name, &s);
     mesh_bvh *b = build_k(&s, 0, state);
-    float lo[3], hi[3];
-    mesh_bvh_bounds(b, lo, hi);
-    double c[3], diag = 0;
-    for (int a = 0; a < 3; a++) {
-        c[a] = 0.5 * (lo[a] + hi[a]);
-        diag += (double)(hi[a] - lo[a]) * (hi[a] - lo[a]);
-    }
-    diag = sqrt(diag);
+    bench_view v = bench_frame(b);
     enum { W = 96, H = 96 };
-    double fw[3] = {0.3, 0.4, 1.0}, fl = sqrt(0.09 + 0.16 + 1.0), eye[3], up[3] = {0, 1, 0};
-    for (int a = 0; a < 3; a++) {
-        fw[a] /= fl;
-        eye[a] = c[a] + fw[a] * 0.8 * diag;
-    }
-    double fr[3] = {-fw[0], -fw[1], -fw[2]};
-    double rt[3] = {fr[1] * up[2] - fr[2] * up[1], fr[2] * up[0] - fr[0] * up[2], fr[0] * up[1] - fr[1] * up[0]};
-    double rl = sqrt(rt[0] * rt[0] + rt[1] * rt[1] + rt[2] * rt[2]);
-    for (int a = 0; a < 3; a++)
-        rt[a] /= rl;
-    double uv[3] = {rt[1] * fr[2] - rt[2] * fr[1], rt[2] * fr[0] - rt[0] * fr[2], rt[0] * fr[1] - rt[1] * fr[0]};
-    double th = tan(22.5 * M_PI / 180);
     float *cam = malloc(sizeof(float) * 8 * W * H), *dif = malloc(sizeof(float) * 8 * W * H);
     assert_non_null(cam);
     assert_non_null(dif);
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
             float *q = cam + 8 * ((size_t)y * W + (size_t)x);
-            double sx = (2 * (x + 0.5) / W - 1) * th, sy = (1 - 2 * (y + 0.5) / H) * th;
-            for (int a = 0; a < 3; a++) {
-                q[a] = (float)eye[a];
-                q[4 + a] = (float)(fr[a] + sx * rt[a] + sy * uv[a]);
-            }
+            bench_camera_ray(&v, x, y, W, H, q, q + 4);
             q[3] = 0.0f, q[7] = INFINITY;
         }
     assert_true(check_stream(b, cam, (size_t)W * H) > W * H / 10);
@@ -305,33 +275,17 @@ static void bench_mesh(void **state, const char *name)
         const float *q = cam + 8 * i;
         const float o[3] = {q[0], q[1], q[2]}, d[3] = {q[4], q[5], q[6]};
         mesh_hit h;
-        if (!mesh_bvh_intersect(b, o, d, 0.0f, INFINITY, &h))
+        double n[3];
+        if (!mesh_bvh_intersect(b, o, d, 0.0f, INFINITY, &h) || !bench_hit_normal(&s, h.prim, d, n))
             continue;
-        const uint32_t *ix = s.idx + 3 * (size_t)h.prim;
-        const float *A = s.pos + 3 * ix[0], *B = s.pos + 3 * ix[1], *C = s.pos + 3 * ix[2];
-        double e1[3], e2[3], n[3], dn = 0, nl;
-        for (int a = 0; a < 3; a++) {
-            e1[a] = B[a] - A[a];
-            e2[a] = C[a] - A[a];
-        }
-        n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-        n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-        n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-        nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        if (!(nl > 0))
-            continue;
-        for (int a = 0; a < 3; a++)
-            dn += n[a] * d[a];
         /* a direction in the hemisphere about n: a random one, flipped into it */
-        double v[3] = {rnd(&r) - 0.5, rnd(&r) - 0.5, rnd(&r) - 0.5}, vn = 0;
-        for (int a = 0; a < 3; a++) {
-            n[a] = (dn > 0 ? -n[a] : n[a]) / nl;
-            vn += v[a] * n[a];
-        }
+        double u[3] = {rnd(&r) - 0.5, rnd(&r) - 0.5, rnd(&r) - 0.5}, un = 0;
+        for (int a = 0; a < 3; a++)
+            un += u[a] * n[a];
         float *p = dif + 8 * nd++;
         for (int a = 0; a < 3; a++) {
-            p[a] = (float)(o[a] + (double)h.t * d[a] + n[a] * 1e-4 * diag);
-            p[4 + a] = (float)(vn < 0 ? v[a] - 2 * vn * n[a] : v[a]);
+            p[a] = (float)(o[a] + (double)h.t * d[a] + n[a] * 1e-4 * v.diag);
+            p[4 + a] = (float)(un < 0 ? u[a] - 2 * un * n[a] : u[a]);
         }
         p[3] = 0.0f, p[7] = INFINITY;
     }
@@ -346,22 +300,11 @@ static void bench_mesh(void **state, const char *name)
 
 static void test_bench_bunny(void **state) { bench_mesh(state, "bunny"); }
 static void test_bench_sponza(void **state) { bench_mesh(state, "crytek_sponza"); }
-#if defined(__SANITIZE_ADDRESS__)
-#define SC_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define SC_SANITIZED 1
-#endif
-#endif
 static void test_bench_dragon(void **state)
 {
-#ifdef SC_SANITIZED
-    (void)state;
-    fprintf(stderr, "skipping: the dragon (871k triangles) under the sanitizers\n");
-    skip();
-#else
+    if (bench_dragon_skipped())
+        skip();
     bench_mesh(state, "dragon");
-#endif
 }
 
 static int k4 = 4, k8 = 8, k8_avx2 = 80;

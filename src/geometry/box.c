@@ -75,15 +75,6 @@ aabb box_bounds(void)
 static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
 static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0.5 : x; }
 
-/* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
- * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
- * seen from outside, (u, v, n) is right-handed on every face, so a texture
- * reads unmirrored on all six; v runs along the later of the two other axes:
- *   +x: (0.5+y, 0.5+z)   -x: (0.5-y, 0.5+z)
- *   +y: (0.5-x, 0.5+z)   -y: (0.5+x, 0.5+z)
- *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
- * (The course renderer's convention differs on the y faces; the course
- * model applies it, render/course_model.c.) */
 /* One axis of box_intersect's slab loop: false when the ray is parallel to
  * the slab and outside it. Written out per axis (no loop over v3_get) so the
  * running values stay in registers; the same operations in the same order. */
@@ -117,6 +108,15 @@ static inline __attribute__((always_inline)) bool box_slab(double o, double d, i
     return true;
 }
 
+/* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
+ * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
+ * seen from outside, (u, v, n) is right-handed on every face, so a texture
+ * reads unmirrored on all six; v runs along the later of the two other axes:
+ *   +x: (0.5+y, 0.5+z)   -x: (0.5-y, 0.5+z)
+ *   +y: (0.5-x, 0.5+z)   -y: (0.5+x, 0.5+z)
+ *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
+ * (The course renderer's convention differs on the y faces; the course
+ * model applies it, render/course_model.c.) */
 bool box_intersect(const ray *r, double t_max, shape_hit *hit)
 {
     if (!ray_is_finite(r) || !(t_max > 0))

@@ -72,9 +72,15 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
 }
 
+/* The AVX2 compilation of the lane kernels, unless a test forces SSE2. */
+static inline bool lanes_avx2(const packet_scene *ps)
+{
+    return ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed);
+}
+
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, bool points, packet_lanes *out)
 {
-    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+    if (lanes_avx2(ps))
         packet_lanes_avx2(&ps->obj, pr, active, points, out);
     else
         packet_lanes_sse2(&ps->obj, pr, active, points, out);
@@ -85,7 +91,7 @@ static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned ac
 static void run_finish(const packet_scene *ps, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+    if (lanes_avx2(ps))
         packet_finish_avx2(&ps->obj, pl, win, wins, out);
     else
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
@@ -94,7 +100,7 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
 static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active, double win[SCENE_PACKET_SIZE],
                         double t[SCENE_PACKET_SIZE])
 {
-    if (ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+    if (lanes_avx2(ps))
         packet_closest_avx2(&ps->obj, pl, active, win, t);
     else
         packet_closest_sse2(&ps->obj, pl, active, win, t);

@@ -298,6 +298,19 @@ SPECIALISED surface_optics scatter_event(const whitted *w, const ray *r, const m
     return so;
 }
 
+/* The mirror (refract false) or refracted ray of a hit along dir, of
+ * Fresnel weight wt, and its state; tir: the mirror ray is total internal
+ * reflection. */
+SPECIALISED void child_ray(const surface_interaction *si, const surface_side *side, const offset_frame *of,
+                           const path_state *ps, vec3 dir, rgb wt, bool refract, bool tir, double lambda, ray *out,
+                           path_state *next)
+{
+    *out = ray_make(offset_frame_origin(of, side->Ng, dir), dir);
+    path_state n = {ps->depth + 1, rgb_mul(ps->weight, wt), medium_after(si, side, refract, tir, ps->medium), lambda,
+                    refract ? RAY_REFRACTED : RAY_MIRROR};
+    *next = n;
+}
+
 /* The mirror and refracted rays a hit sends on, at one wavelength (or
  * RGB), each with its Fresnel weight (optics/interface.h), where worth
  * tracing: [0] the mirror ray, [1] the refracted ray. */
@@ -321,26 +334,20 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
     sc->tir_inside = ev.tir && side->tir_stays_inside;
     sc->has[0] = worth_tracing(ps->weight, ev.w_reflect, w->min_weight);
     if (sc->has[0]) {
-        *sc->r[0] = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
-        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
-                           medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
-        *sc->next[0] = next;
+        child_ray(si, side, of, ps, ev.reflected, ev.w_reflect, false, ev.tir, lambda, sc->r[0], sc->next[0]);
         sc->w[0] = ev.w_reflect;
     }
     sc->has[1] = so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight);
     if (sc->has[1]) {
-        *sc->r[1] = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
-        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
-                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
-        *sc->next[1] = next;
+        child_ray(si, side, of, ps, ev.refracted, ev.w_transmit, true, false, lambda, sc->r[1], sc->next[1]);
         sc->w[1] = ev.w_transmit;
     }
 }
 
 /* Mirror reflection and Snell refraction at a hit: scatter_rays_at's rays
  * traced and weighted. local is the hit's local shading, counted again
- * where the side asks for it at TIR. (Written out rather than through
- * scatter_rays: the struct's stores cost the recursion 0.3-1%.) */
+ * where the side asks for it at TIR. (Not through scatter_rays: the
+ * struct's stores cost the recursion 0.3-1%.) */
 SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interaction *si, const material *m,
                            const surface_side *side, const offset_frame *of, const path_state *ps, rgb local,
                            bool plain)
@@ -352,9 +359,9 @@ SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interac
     bool tir_inside = ev.tir && side->tir_stays_inside;
     rgb L = rgb_gray(0);
     if (worth_tracing(ps->weight, ev.w_reflect, w->min_weight)) {
-        ray rr = ray_make(offset_frame_origin(of, side->Ng, ev.reflected), ev.reflected);
-        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_reflect),
-                           medium_after(si, side, false, ev.tir, ps->medium), lambda, RAY_MIRROR};
+        ray rr;
+        path_state next;
+        child_ray(si, side, of, ps, ev.reflected, ev.w_reflect, false, ev.tir, lambda, &rr, &next);
         bool hit;
         RAY_TREE_NOTE(tree, child(tree, ev.tir ? PRISM_RAY_TIR : PRISM_RAY_REFLECTED, ev.w_reflect));
         L = rgb_madd(L, ev.w_reflect, (plain ? trace_plain : trace)(w, &rr, &next, &hit));
@@ -364,9 +371,9 @@ SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interac
         }
     }
     if (so.transmissive && !ev.tir && worth_tracing(ps->weight, ev.w_transmit, w->min_weight)) {
-        ray tr = ray_make(offset_frame_origin(of, side->Ng, ev.refracted), ev.refracted);
-        path_state next = {ps->depth + 1, rgb_mul(ps->weight, ev.w_transmit),
-                           medium_after(si, side, true, false, ps->medium), lambda, RAY_REFRACTED};
+        ray tr;
+        path_state next;
+        child_ray(si, side, of, ps, ev.refracted, ev.w_transmit, true, false, lambda, &tr, &next);
         RAY_TREE_NOTE(tree, child(tree, PRISM_RAY_REFRACTED, ev.w_transmit));
         L = rgb_madd(L, ev.w_transmit, (plain ? trace_plain : trace)(w, &tr, &next, NULL));
     }

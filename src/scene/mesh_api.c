@@ -90,13 +90,17 @@ void prism_accel_get_stats(const prism_accel *a, prism_accel_stats *stats) { mes
 
 #define CHUNK 1024 /* rays per work item: large enough to amortize the atomic */
 
+/* How a batch of records is traced: ray by ray, as packets of consecutive
+ * records (coherent rays), or as streams (incoherent rays). */
+typedef enum { BATCH_SINGLE, BATCH_PACKETS, BATCH_STREAM } batch_mode;
+
 typedef struct {
     const mesh_bvh *bvh;
     const prism_ray_record *rays;
     size_t n;
     prism_hit_record *hits;
     uint8_t *occ;
-    int packets; /* 1: packets of consecutive records; 2: streams of incoherent rays */
+    batch_mode mode;
 } batch;
 
 /* n <= PRISM_PACKET_SIZE records through the packet kernel. */
@@ -136,16 +140,17 @@ static void trace_packet(const mesh_bvh *bvh, const prism_ray_record *rays, unsi
 
 static void trace_range(batch *b, size_t i0, size_t i1)
 {
-    if (b->packets) {
+    if (b->mode != BATCH_SINGLE) {
         _Static_assert(sizeof(prism_hit_record) == sizeof(mesh_hit_record) &&
                            offsetof(prism_hit_record, prim) == offsetof(mesh_hit_record, prim),
                        "hit records have one layout");
+        const float *rec = &b->rays[i0].ox;
+        bool stream = b->mode == BATCH_STREAM;
         if (b->hits)
-            (b->packets == 2 ? mesh_bvh_intersect_stream : mesh_bvh_intersect_records)(
-                b->bvh, &b->rays[i0].ox, i1 - i0, (mesh_hit_record *)(b->hits + i0));
+            (stream ? mesh_bvh_intersect_stream : mesh_bvh_intersect_records)(b->bvh, rec, i1 - i0,
+                                                                             (mesh_hit_record *)(b->hits + i0));
         else
-            (b->packets == 2 ? mesh_bvh_occluded_stream : mesh_bvh_occluded_records)(b->bvh, &b->rays[i0].ox,
-                                                                                     i1 - i0, b->occ + i0);
+            (stream ? mesh_bvh_occluded_stream : mesh_bvh_occluded_records)(b->bvh, rec, i1 - i0, b->occ + i0);
         return;
     }
     for (size_t i = i0; i < i1; i++) {
@@ -174,26 +179,26 @@ static void batch_job(void *ctx, size_t job, int worker)
     trace_range(b, i0, i1);
 }
 
-static void run_batch(batch *b, int n_threads)
+static void run_batch(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
+                      uint8_t *occ, batch_mode mode, int n_threads)
 {
+    batch b = {a->bvh, rays, n, hits, occ, mode};
     n_threads = parallel_thread_count(n_threads);
     if (n_threads > 64)
         n_threads = 64;
-    parallel_for((b->n + CHUNK - 1) / CHUNK, n_threads, batch_job, b);
+    parallel_for((n + CHUNK - 1) / CHUNK, n_threads, batch_job, &b);
 }
 
 void prism_accel_intersect(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
                            int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, NULL, 0};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, hits, NULL, BATCH_SINGLE, n_threads);
 }
 
 void prism_accel_occluded(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
                           int n_threads)
 {
-    batch b = {a->bvh, rays, n, NULL, occluded, 0};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, NULL, occluded, BATCH_SINGLE, n_threads);
 }
 
 void prism_accel_intersect_packet(const prism_accel *a, const prism_ray_record *rays, unsigned active,
@@ -211,29 +216,25 @@ void prism_accel_occluded_packet(const prism_accel *a, const prism_ray_record *r
 void prism_accel_intersect_packets(const prism_accel *a, const prism_ray_record *rays, size_t n,
                                    prism_hit_record *hits, int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, NULL, 1};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, hits, NULL, BATCH_PACKETS, n_threads);
 }
 
 void prism_accel_occluded_packets(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
                                   int n_threads)
 {
-    batch b = {a->bvh, rays, n, NULL, occluded, 1};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, NULL, occluded, BATCH_PACKETS, n_threads);
 }
 
 void prism_accel_intersect_stream(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
                                   int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, NULL, 2};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, hits, NULL, BATCH_STREAM, n_threads);
 }
 
 void prism_accel_occluded_stream(const prism_accel *a, const prism_ray_record *rays, size_t n, uint8_t *occluded,
                                   int n_threads)
 {
-    batch b = {a->bvh, rays, n, NULL, occluded, 2};
-    run_batch(&b, n_threads);
+    run_batch(a, rays, n, NULL, occluded, BATCH_STREAM, n_threads);
 }
 
 int prism_accel_packet_width(const prism_accel *a) { return mesh_bvh_packet_width(a->bvh); }

@@ -204,8 +204,7 @@ static void test_repository_scenes(void **state)
         char path[512];
         snprintf(path, sizeof path, PRISM_SOURCE_DIR "/scenes/%s.ray", names[i]);
         prism_scene *s = load(path);
-        if (!s)
-            continue;
+        assert_non_null(s); /* the repository's own scenes are always there */
         compare_packets(s, 120, 5, 1.0 / 256, false);
         check_render_same_bytes(s, 48, 36, 1, 5, false, names[i]);
         prism_scene_free(s);

@@ -15,6 +15,9 @@ static atomic_int max_width = 16;
 
 void mesh_bvh_packet_force_single(int on) { atomic_store(&force_single, on ? 1 : 0); }
 void mesh_bvh_packet_max_width(int lanes) { atomic_store(&max_width, lanes >= 16 ? 16 : 8); }
+static atomic_int sort_mode;
+void mesh_bvh_packet_sort_mode(int mode) { atomic_store(&sort_mode, mode > 0 ? 1 : mode < 0 ? -1 : 0); }
+int mesh_bvh_packet_sorting(void) { return atomic_load_explicit(&sort_mode, memory_order_relaxed); }
 
 bool mesh_bvh_packet_is_simd(const mesh_bvh *bvh)
 {

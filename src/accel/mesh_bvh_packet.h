@@ -113,5 +113,11 @@ void mesh_bvh_packet_max_width(int lanes);
 /* The lanes of a packet the records entry points run on this BVH: 16, 8, or
  * 1 (ray by ray). */
 int mesh_bvh_packet_width(const mesh_bvh *bvh);
+/* Whether the 16-lane any-hit records entry point regroups its rays by
+ * origin (mesh_bvh_packet_order.h): 0 = where a probe of the first rays
+ * finds divergent packets (the default), 1 = always, -1 = never.
+ * Process-wide; for tests and benchmarks. */
+void mesh_bvh_packet_sort_mode(int mode);
+int mesh_bvh_packet_sorting(void);
 
 #endif

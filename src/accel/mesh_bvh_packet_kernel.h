@@ -37,6 +37,11 @@
 #ifndef PK_SWITCH
 #define PK_SWITCH 2
 #endif
+/* Any-hit records regrouped by origin in windows of this many (0: never;
+ * pk_occluded_records). */
+#ifndef PK_SORT_WINDOW
+#define PK_SORT_WINDOW 0
+#endif
 
 /* Counters of an instrumented build (-DPK_STATS; never in the shipped
  * kernel): per query kind (0 closest, 1 any hit), node and leaf visits of the
@@ -46,8 +51,8 @@
 #include <stdio.h>
 #include <x86intrin.h>
 static unsigned long long pks_node[2][PK_LANES + 1], pks_leaf[2][PK_LANES + 1], pks_switch[2][PK_LANES + 1];
-static unsigned long long pks_packets[2], pks_rays[2], pks_alone[2], pks_tri[2], pks_tri_lanes[2], pks_cand[2];
-static unsigned long long pks_cyc_leaf[2], pks_cyc_setup[2], pks_cyc_all[2], pks_cyc_finish[2], pks_cyc_alone[2];
+static unsigned long long pks_packets[2], pks_rays[2], pks_alone[2], pks_tri[2], pks_tri_lanes[2], pks_cand[2], pks_hitc[2];
+static unsigned long long pks_cyc_leaf[2], pks_cyc_setup[2], pks_cyc_all[2], pks_cyc_finish[2], pks_cyc_alone[2], pks_cyc_sort, pks_cyc_sorted;
 static void __attribute__((destructor)) pks_print(void)
 {
     for (int k = 0; k < 2; k++) {
@@ -59,14 +64,15 @@ static void __attribute__((destructor)) pks_print(void)
             wn += pks_node[k][i] * (unsigned)i, wl += pks_leaf[k][i] * (unsigned)i;
         }
         fprintf(stderr, "pkstats %d lanes, %s: packets %llu rays %llu alone %llu | node visits %llu (%.2f lanes avg), "
-                "frustum-passed children %.2f/node | leaf visits %llu (%.2f lanes avg), "
+                "frustum-passed children %.2f/node (hit by a lane %.2f) | leaf visits %llu (%.2f lanes avg), "
                 "tri tests %llu (%.2f lanes avg) | switch events %llu\n",
                 PK_LANES, k ? "any" : "closest", pks_packets[k], pks_rays[k], pks_alone[k], nn, nn ? (double)wn / nn : 0,
-                nn ? (double)pks_cand[k] / nn : 0, nl, nl ? (double)wl / nl : 0,
+                nn ? (double)pks_cand[k] / nn : 0, nn ? (double)pks_hitc[k] / nn : 0, nl, nl ? (double)wl / nl : 0,
                 pks_tri[k], pks_tri[k] ? (double)pks_tri_lanes[k] / pks_tri[k] : 0, ns);
         fprintf(stderr, "pkstats cycles: all %.1f M, finishing ray by ray %.1f M (%.1f%%), alone rays %.1f M (%.1f%%)\n",
                 pks_cyc_all[k] * 1e-6, pks_cyc_finish[k] * 1e-6, 100.0 * pks_cyc_finish[k] / pks_cyc_all[k],
                 pks_cyc_alone[k] * 1e-6, 100.0 * pks_cyc_alone[k] / pks_cyc_all[k]);
+        fprintf(stderr, "pkstats sort cycles %.1f M, sorted windows %.1f M\n", pks_cyc_sort * 1e-6, pks_cyc_sorted * 1e-6);
         fprintf(stderr, "pkstats cycles: setup %.1f%%, leaves (packet) %.1f%%\n", 100.0 * pks_cyc_setup[k] / pks_cyc_all[k],
                 100.0 * pks_cyc_leaf[k] / pks_cyc_all[k]);
         fprintf(stderr, "pkstats active lanes: node visits / leaf visits / switch events\n");
@@ -145,14 +151,17 @@ static AVX2_FN ALWAYS_INLINE unsigned pk_block_tris(const mbvh_tri4 *blk)
 /* Eight ray records (ox oy oz tnear dx dy dz tfar, as prism_ray_record and
  * shared/formats/rays.md) into 8 lanes: one 8 x 8 transpose, each row
  * stored (aligned) at its own address. */
-static AVX2_FN ALWAYS_INLINE void pk_transpose8(const float *rec, float *ox, float *oy, float *oz, float *tnear,
-                                                float *dx, float *dy, float *dz, float *tfar)
+/* Lanes 0-3 from the four records at lo, lanes 4-7 from those at hi, each
+ * `stride` floats after the one before (8: consecutive records). */
+static AVX2_FN ALWAYS_INLINE void pk_transpose4x2(const float *lo, const float *hi, size_t stride, float *ox,
+                                                  float *oy, float *oz, float *tnear, float *dx, float *dy, float *dz,
+                                                  float *tfar)
 {
-    /* r_i = record i; after the two 128-bit halves are paired, records i and i + 4 share a register */
-#define PK_PAIR(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(rec + 8 * (i))), \
-                                        _mm_loadu_ps(rec + 8 * ((i) + 4)), 1)
-#define PK_PAIR_HI(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(rec + 8 * (i) + 4)), \
-                                           _mm_loadu_ps(rec + 8 * ((i) + 4) + 4), 1)
+    /* after the two 128-bit halves are paired, records lo[i] and hi[i] share a register */
+#define PK_PAIR(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(lo + stride * (i))), \
+                                        _mm_loadu_ps(hi + stride * (i)), 1)
+#define PK_PAIR_HI(i) _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(lo + stride * (i) + 4)), \
+                                           _mm_loadu_ps(hi + stride * (i) + 4), 1)
     /* lo: ox oy oz tnear of records (0,4) (1,5) (2,6) (3,7); hi: dx dy dz tfar */
     __m256 l0 = PK_PAIR(0), l1 = PK_PAIR(1), l2 = PK_PAIR(2), l3 = PK_PAIR(3);
     __m256 h0 = PK_PAIR_HI(0), h1 = PK_PAIR_HI(1), h2 = PK_PAIR_HI(2), h3 = PK_PAIR_HI(3);
@@ -170,6 +179,12 @@ static AVX2_FN ALWAYS_INLINE void pk_transpose8(const float *rec, float *ox, flo
     _mm256_store_ps(dy, _mm256_shuffle_ps(a, c, 0xee));
     _mm256_store_ps(dz, _mm256_shuffle_ps(b, d, 0x44));
     _mm256_store_ps(tfar, _mm256_shuffle_ps(b, d, 0xee));
+}
+
+static AVX2_FN ALWAYS_INLINE void pk_transpose8(const float *rec, float *ox, float *oy, float *oz, float *tnear,
+                                                float *dx, float *dy, float *dz, float *tfar)
+{
+    pk_transpose4x2(rec, rec + 32, 8, ox, oy, oz, tnear, dx, dy, dz, tfar);
 }
 
 /* One lane's ray as the single-ray query sets it up. */
@@ -730,8 +745,10 @@ static PK_FN ALWAYS_INLINE unsigned pk_lanes_finish_any(const mesh_bvh *bvh, con
     return hit;
 }
 
-/* Any hit: lanes leave the packet as they find one. */
-static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_rays *R, unsigned active)
+/* Any hit: lanes leave the packet as they find one. *nodes: plus the
+ * packet's node visits. */
+static PK_FN ALWAYS_INLINE unsigned pk_occluded_n(const mesh_bvh *bvh, const pk_rays *R, unsigned active,
+                                                  unsigned *nodes)
 {
     pk_packet p;
     unsigned lanes, occ = pk_begin(bvh, R, active, &p, &lanes, NULL);
@@ -755,6 +772,7 @@ static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_ra
             }
             const mbvh_node8 *n = &bvh->nodes8[ref];
             __m256 ftn;
+            ++*nodes;
             unsigned valid = pk_node_frustum(n, &p, tfar_f, cur, 1, &ftn);
             const pkvm lanev = pkm_of(cur);
             uint32_t next = MBVH_EMPTY;
@@ -765,6 +783,7 @@ static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_ra
                 unsigned mc = pkm_bits(pk_child(n, c, &p, tfar_v, lanev, &tn));
                 if (!mc)
                     continue;
+                PKS(pks_hitc[1]++);
                 if (next_lanes) {
                     stack[sp].ref = next;
                     stack[sp].lanes = next_lanes;
@@ -837,6 +856,12 @@ out:
     return occ | done;
 }
 
+static PK_FN ALWAYS_INLINE unsigned pk_occluded(const mesh_bvh *bvh, const pk_rays *R, unsigned active)
+{
+    unsigned nodes = 0; /* not read: compiled out */
+    return pk_occluded_n(bvh, R, active, &nodes);
+}
+
 /* n records, PK_LANES consecutive ones at a time, to (t, prim) records. */
 static PK_FN ALWAYS_INLINE void pk_intersect_records(const mesh_bvh *bvh, const float *rec, size_t n,
                                                      mesh_hit_record *out)
@@ -856,7 +881,13 @@ static PK_FN ALWAYS_INLINE void pk_intersect_records(const mesh_bvh *bvh, const 
     }
 }
 
-static PK_FN ALWAYS_INLINE void pk_occluded_records(const mesh_bvh *bvh, const float *rec, size_t n, uint8_t *out)
+/* The records loops below are each a function of their own: inlined into
+ * one, their copies of the traversal compiled worse (bunny and Sponza
+ * shadow rays 2-4% slower). */
+#define PK_LOOP_FN static PK_FN __attribute__((noinline))
+
+/* n records as they come, PK_LANES at a time. */
+PK_LOOP_FN void pk_occluded_run(const mesh_bvh *bvh, const float *rec, size_t n, uint8_t *out)
 {
     pk_rays R;
     for (size_t i = 0; i < n; i += PK_LANES, rec += 8 * PK_LANES, out += PK_LANES) {
@@ -867,6 +898,127 @@ static PK_FN ALWAYS_INLINE void pk_occluded_records(const mesh_bvh *bvh, const f
         for (size_t j = 0; j < k; j++)
             out[j] = (uint8_t)((o >> j) & 1);
     }
+}
+
+#if PK_SORT_WINDOW
+#include "mesh_bvh_packet_order.h"
+enum { PK_RUN = 4, PK_RUNS = PK_SORT_WINDOW / PK_RUN, PK_PACKET_RUNS = PK_LANES / PK_RUN };
+
+/* k <= PK_LANES records rec[ids[0..k-1]] as one packet (through a copy:
+ * the few packets of a window that are not PK_PACKET_RUNS whole runs). */
+PK_LOOP_FN void pk_occluded_gathered(const mesh_bvh *bvh, const float *rec, const uint16_t *ids,
+                                                     size_t k, uint8_t *out)
+{
+    _Alignas(64) float pack[8 * PK_LANES];
+    pk_rays R;
+    for (size_t j = 0; j < k; j++)
+        memcpy(pack + 8 * j, rec + 8 * (size_t)ids[j], 8 * sizeof(float));
+    unsigned o = pk_occluded(bvh, &R, pk_load_next(pack, k, &R));
+    for (size_t j = 0; j < k; j++)
+        out[ids[j]] = (uint8_t)((o >> j) & 1);
+}
+
+/* n <= PK_SORT_WINDOW records regrouped by origin (mesh_bvh_packet_order.h):
+ * runs of PK_RUN consecutive records (neighbours on a scanline) sorted by
+ * the first one's key, PK_PACKET_RUNS nearby runs a packet (about 4 x 4
+ * pixels where the records are rows of pixels), loaded straight from the
+ * records. */
+PK_LOOP_FN void pk_occluded_sorted(const mesh_bvh *bvh, const float *rec, size_t n, uint8_t *out)
+{
+    uint32_t key[PK_RUNS];
+    uint16_t order[PK_RUNS], tmp[PK_RUNS], ids[PK_LANES];
+    PKS_START;
+    const size_t runs = (n + PK_RUN - 1) / PK_RUN, whole = n / PK_RUN;
+    pko_keys(rec, runs, 8 * PK_RUN, key);
+    pko_sort(key, runs, order, tmp);
+    PKS(pks_cyc_sort += __rdtsc() - pks_t0);
+    pk_rays R;
+    size_t k = 0;
+    for (size_t q = 0; q < runs; q += PK_PACKET_RUNS) {
+        int full = q + PK_PACKET_RUNS <= runs;
+        for (int j = 0; j < PK_PACKET_RUNS && full; j++)
+            full = order[q + j] < whole;
+        if (full) {
+            const float *run[PK_PACKET_RUNS];
+            for (int j = 0; j < PK_PACKET_RUNS; j++)
+                run[j] = rec + 8 * PK_RUN * (size_t)order[q + j];
+            for (int h = 0; h < PK_LANES; h += 8)
+                pk_transpose4x2(run[h / PK_RUN], run[h / PK_RUN + 1], 8, R.org[0] + h, R.org[1] + h, R.org[2] + h,
+                                R.tnear + h, R.dir[0] + h, R.dir[1] + h, R.dir[2] + h, R.tfar + h);
+            PKS_CLOCK(pks_tp);
+            unsigned o = pk_occluded(bvh, &R, (unsigned)((1ull << PK_LANES) - 1));
+            PKS(pks_cyc_all[1] += __rdtsc() - pks_tp);
+            for (int j = 0; j < PK_PACKET_RUNS; j++) {
+                /* the run's PK_RUN (4) bytes: bit i of the nibble to byte i */
+                uint32_t b = (o >> (PK_RUN * j)) & 15u;
+                b = (b | b << 7 | b << 14 | b << 21) & 0x01010101u;
+                memcpy(out + (size_t)order[q + j] * PK_RUN, &b, PK_RUN);
+            }
+            continue;
+        }
+        /* the window's last runs and its short one, PK_LANES records at a time */
+        for (size_t e = q; e < runs && e < q + PK_PACKET_RUNS; e++) {
+            size_t r0 = (size_t)order[e] * PK_RUN, r1 = r0 + PK_RUN < n ? r0 + PK_RUN : n;
+            for (size_t r = r0; r < r1; r++)
+                ids[k++] = (uint16_t)r;
+        }
+        if (k > PK_LANES - PK_RUN || q + PK_PACKET_RUNS >= runs) {
+            size_t m = k < PK_LANES ? k : PK_LANES;
+            pk_occluded_gathered(bvh, rec, ids, m, out);
+            memmove(ids, ids + m, (k - m) * sizeof *ids);
+            k -= m;
+        }
+    }
+    if (k)
+        pk_occluded_gathered(bvh, rec, ids, k, out);
+}
+
+/* The first PK_SORT_PROBE records as they come: their packets' node visits. */
+PK_LOOP_FN unsigned pk_occluded_probe(const mesh_bvh *bvh, const float *rec, uint8_t *out)
+{
+    pk_rays R;
+    unsigned nodes = 0;
+    for (size_t i = 0; i < PK_SORT_PROBE; i += PK_LANES) {
+        unsigned o = pk_occluded_n(bvh, &R, pk_load_next(rec + 8 * i, PK_LANES, &R), &nodes);
+        for (size_t j = 0; j < PK_LANES; j++)
+            out[i + j] = (uint8_t)((o >> j) & 1);
+    }
+    return nodes;
+}
+#endif
+
+/* n records to occlusion bytes. Where PK_SORT_WINDOW is set, the first
+ * PK_SORT_PROBE go as they come, counting their packets' node visits; if
+ * those are more than PK_SORT_NODES a packet (divergent packets: the
+ * dragon's 10.6-15.4 in each work item, the bunny's 6.2-10.3, Sponza's
+ * 1.0-9.8), the rest go in
+ * windows regrouped by origin (pk_occluded_sorted), else as they come.
+ * Sorting costs about as much as it saves on the bunny and more on Sponza,
+ * whose packets already share their nodes. */
+static PK_FN ALWAYS_INLINE void pk_occluded_records(const mesh_bvh *bvh, const float *rec, size_t n, uint8_t *out)
+{
+#if PK_SORT_WINDOW
+    const int mode = mesh_bvh_packet_sorting();
+    if (mode > 0 || (mode == 0 && n >= 2 * PK_SORT_PROBE)) {
+        int sort = 1;
+        if (mode == 0) {
+            unsigned nodes = pk_occluded_probe(bvh, rec, out);
+#ifdef PK_STATS
+            fprintf(stderr, "pko probe %.2f nodes a packet\n", (double)nodes / (PK_SORT_PROBE / PK_LANES));
+#endif
+            rec += 8 * PK_SORT_PROBE;
+            out += PK_SORT_PROBE;
+            n -= PK_SORT_PROBE;
+            sort = (double)nodes > PK_SORT_NODES * (PK_SORT_PROBE / PK_LANES);
+        }
+        if (sort) {
+            for (size_t i = 0; i < n; i += PK_SORT_WINDOW)
+                pk_occluded_sorted(bvh, rec + 8 * i, n - i < PK_SORT_WINDOW ? n - i : PK_SORT_WINDOW, out + i);
+            return;
+        }
+    }
+#endif
+    pk_occluded_run(bvh, rec, n, out);
 }
 
 #endif

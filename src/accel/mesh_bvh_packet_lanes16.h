@@ -24,6 +24,18 @@ typedef __mmask16 pkvm;
 #ifndef PK_LEAF_SWITCH
 #define PK_LEAF_SWITCH 1
 #endif
+/* Any-hit records regrouped by origin (pk_occluded_records): windows of
+ * PK_SORT_WINDOW records after a probe of PK_SORT_PROBE that took more than
+ * PK_SORT_NODES node visits a packet. */
+#ifndef PK_SORT_WINDOW
+#define PK_SORT_WINDOW 8192
+#endif
+#ifndef PK_SORT_PROBE
+#define PK_SORT_PROBE 1024
+#endif
+#ifndef PK_SORT_NODES
+#define PK_SORT_NODES 10.5
+#endif
 /* The rarely taken paths (a lane finished ray by ray, the edge fallback in
  * double): calls, kept out of the traversal's registers. */
 #define PK_COLD_INLINE

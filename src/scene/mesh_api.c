@@ -89,6 +89,10 @@ void prism_accel_get_stats(const prism_accel *a, prism_accel_stats *stats) { mes
 /* ---- batch tracing ---- */
 
 #define CHUNK 1024 /* rays per work item: large enough to amortize the atomic */
+/* Any-hit packets: the kernel regroups windows of several scanlines by
+ * origin (mesh_bvh_packet_order.h), which needs work items of several
+ * windows. */
+#define OCCLUDED_PACKETS_CHUNK 32768
 
 /* How a batch of records is traced: ray by ray, as packets of consecutive
  * records (coherent rays), or as streams (incoherent rays). */
@@ -101,6 +105,7 @@ typedef struct {
     prism_hit_record *hits;
     uint8_t *occ;
     batch_mode mode;
+    size_t chunk; /* records per work item */
 } batch;
 
 /* n <= PRISM_PACKET_SIZE records through the packet kernel. */
@@ -175,18 +180,18 @@ static void batch_job(void *ctx, size_t job, int worker)
 {
     (void)worker;
     batch *b = ctx;
-    size_t i0 = job * CHUNK, i1 = i0 + CHUNK < b->n ? i0 + CHUNK : b->n;
+    size_t i0 = job * b->chunk, i1 = i0 + b->chunk < b->n ? i0 + b->chunk : b->n;
     trace_range(b, i0, i1);
 }
 
 static void run_batch(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,
                       uint8_t *occ, batch_mode mode, int n_threads)
 {
-    batch b = {a->bvh, rays, n, hits, occ, mode};
+    batch b = {a->bvh, rays, n, hits, occ, mode, occ && mode == BATCH_PACKETS ? OCCLUDED_PACKETS_CHUNK : CHUNK};
     n_threads = parallel_thread_count(n_threads);
     if (n_threads > 64)
         n_threads = 64;
-    parallel_for((n + CHUNK - 1) / CHUNK, n_threads, batch_job, &b);
+    parallel_for((n + b.chunk - 1) / b.chunk, n_threads, batch_job, &b);
 }
 
 void prism_accel_intersect(const prism_accel *a, const prism_ray_record *rays, size_t n, prism_hit_record *hits,

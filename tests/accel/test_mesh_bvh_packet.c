@@ -11,7 +11,10 @@
  * the packet traversal switched off on 8-wide nodes, and on 8-wide nodes with
  * packets of 16 (the AVX-512 16-lane kernel where the CPU has AVX-512F; two
  * packets of 8 in every other group): every 8-ray packet checked is also
- * checked widened to 16 rays under 16-bit masks of many shapes. */
+ * checked widened to 16 rays under 16-bit masks of many shapes; and once more
+ * with the 16-lane any-hit records always regrouped by origin
+ * (mesh_bvh_packet_order.h), which long record streams exercise in every
+ * group. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -41,7 +44,10 @@ static mesh_bvh *build_k(const soup *s, int spatial, void **state)
     int k = kernel_of(state);
     current_kernel = k;
     mesh_bvh_options o = {spatial, 2, k == 80};
-    mesh_bvh_packet_max_width(k == 16 ? 16 : 8);
+    mesh_bvh_packet_max_width(k == 16 || k == 161 ? 16 : 8);
+    mesh_bvh_packet_sort_mode(k == 161 ? 1 : 0);
+    if (k == 161)
+        k = 16; /* 16-lane packets, any-hit records always regrouped */
     prism_status st = PRISM_ERR_IO;
     mesh_bvh *b = mesh_bvh_build_width(s->pos, s->nv, s->idx, s->nt, &o, k == 4 ? 4 : 8, &st);
     assert_non_null(b);
@@ -407,6 +413,80 @@ static void test_occlusion_streams(void **state)
     soup_free(&s);
 }
 
+/* Long any-hit record streams, which the 16-lane kernel regroups by origin
+ * in windows (always in the group that forces it, where its probe finds
+ * divergent packets otherwise): more than two windows, lengths that leave
+ * short runs and part packets, all octants, rays in scanline order and in
+ * random order, from inside the mesh's boxes, unusable records among them;
+ * every answer against the single-ray query. */
+static void test_regrouped_records(void **state)
+{
+    soup s = random_soup(4000, 41);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {44};
+    enum { N = 17003 };
+    float *rec = malloc(sizeof(float) * 8 * N);
+    assert_non_null(rec);
+    for (int trial = 0; trial < 3; trial++) {
+        const double light[3] = {0.4, 3.0, 0.7};
+        for (int i = 0; i < N; i++) {
+            float *q = rec + 8 * i;
+            if (trial == 0) { /* rows of a grid of origins towards a point light, as a renderer's shadow rays */
+                int x = i % 181, y = i / 181;
+                double o[3] = {-1 + 3.0 * x / 181, -1 + 3.0 * (y % 50) / 50, 0.3 + 0.2 * sin(0.1 * x + 0.3 * y)};
+                for (int a = 0; a < 3; a++) {
+                    q[a] = (float)o[a];
+                    q[4 + a] = (float)(light[a] - o[a]);
+                }
+                q[3] = 0.0f, q[7] = 0.9999f;
+            } else { /* random origins and directions, every octant */
+                for (int a = 0; a < 3; a++) {
+                    q[a] = (float)(trial == 1 ? rnd(&r) * 3 - 1 : 0.2 + 0.6 * rnd(&r));
+                    q[4 + a] = (float)(rnd(&r) - 0.5);
+                }
+                q[3] = i % 5 == 1 ? 0.05f : 0.0f;
+                q[7] = i % 4 == 2 ? (float)(0.05 + 0.5 * rnd(&r)) : INFINITY;
+            }
+        }
+        for (int i = 5; i < N; i += 997) { /* unusable records: NaN, empty interval, zero direction, inf */
+            rec[8 * i + 1] = NAN;
+            rec[8 * (i + 1) + 3] = 3.0f, rec[8 * (i + 1) + 7] = 1.0f;
+            rec[8 * (i + 2) + 4] = rec[8 * (i + 2) + 5] = rec[8 * (i + 2) + 6] = 0.0f;
+            rec[8 * (i + 3) + 6] = -INFINITY;
+        }
+        uint8_t *occ = malloc(N + 1), *want = malloc(N);
+        assert_non_null(occ);
+        assert_non_null(want);
+        long occluded = 0;
+        for (int i = 0; i < N; i++) {
+            const float *q = rec + 8 * i;
+            const float o[3] = {q[0], q[1], q[2]}, d[3] = {q[4], q[5], q[6]};
+            want[i] = mesh_bvh_occluded(b, o, d, q[3], q[7], NULL, NULL) ? 1 : 0;
+            occluded += want[i];
+        }
+        assert_true(occluded > N / 20 && occluded < N - N / 20); /* both answers well represented */
+        static const size_t starts[] = {0, 3, 1026}, lens[] = {N, 8192 + 4096 + 1, 2 * 8192, 2049, 2048 + 16 * 5 + 3};
+        for (size_t si = 0; si < sizeof starts / sizeof *starts; si++)
+            for (size_t li = 0; li < sizeof lens / sizeof *lens; li++) {
+                size_t s0 = starts[si], n = lens[li] < N - s0 ? lens[li] : N - s0;
+                memset(occ, 0xab, N + 1);
+                mesh_bvh_occluded_records(b, rec + 8 * s0, n, occ);
+                assert_int_equal(occ[n], 0xab);
+                for (size_t i = 0; i < n; i++)
+                    if (occ[i] != want[s0 + i]) {
+                        fprintf(stderr, "trial %d, records %zu..%zu: record %zu: %d, single %d\n", trial, s0,
+                                s0 + n, s0 + i, occ[i], want[s0 + i]);
+                        fail();
+                    }
+            }
+        free(occ);
+        free(want);
+    }
+    free(rec);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
 static void test_rays_starting_inside_boxes(void **state)
 {
     soup s = random_soup(4000, 12);
@@ -678,7 +758,7 @@ static void test_bench_dragon(void **state)
     bench_mesh(state, "dragon");
 }
 
-static int k4 = 4, k8 = 8, k16 = 16, k8_avx2 = 80, k8_single = 81;
+static int k4 = 4, k8 = 8, k16 = 16, k16_sorted = 161, k8_avx2 = 80, k8_single = 81;
 
 int main(void)
 {
@@ -687,6 +767,7 @@ int main(void)
     T(test_random_rays_every_mask, k),                \
     T(test_record_streams, k),                        \
     T(test_occlusion_streams, k),                     \
+    T(test_regrouped_records, k),                     \
     T(test_rays_starting_inside_boxes, k),            \
     T(test_parallel_rays, k),                         \
     T(test_mixed_and_unusable_lanes, k),              \
@@ -699,6 +780,7 @@ int main(void)
     const struct CMUnitTest tests4[] = {ALL_TESTS(k4)};
     const struct CMUnitTest tests8[] = {ALL_TESTS(k8)};
     const struct CMUnitTest tests16[] = {ALL_TESTS(k16)};
+    const struct CMUnitTest tests16_sorted[] = {ALL_TESTS(k16_sorted)};
     const struct CMUnitTest tests8_avx2[] = {ALL_TESTS(k8_avx2)};
     const struct CMUnitTest tests8_single[] = {ALL_TESTS(k8_single)};
     int failed = cmocka_run_group_tests_name("4-wide nodes: ray by ray (SSE2 fallback)", tests4, NULL, NULL);
@@ -709,6 +791,8 @@ int main(void)
     failed += cmocka_run_group_tests_name("8-wide nodes, packet traversal forced off", tests8_single, NULL, NULL);
     if (mesh_bvh_have_avx512()) {
         failed += cmocka_run_group_tests_name("16-lane packets (AVX-512)", tests16, NULL, NULL);
+        failed += cmocka_run_group_tests_name("16-lane packets, any-hit records always regrouped", tests16_sorted,
+                                              NULL, NULL);
         failed += cmocka_run_group_tests_name("8-wide packets (AVX-512VL)", tests8, NULL, NULL);
     } else {
         fprintf(stderr, "skipping the AVX-512 packet groups: this CPU has no AVX-512F/VL\n");

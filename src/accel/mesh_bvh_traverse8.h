@@ -348,14 +348,21 @@ static AVX2_FN ALWAYS_INLINE uint32_t push_sorted8(const mbvh_node8 *n, __m256 t
  * and the bounds get its slack. */
 /* start: the subtree to search (the root, or a node where a packet handed the
  * ray over, mesh_bvh_packet8.h); init: the best hit so far (NULL: none, the
- * interval ends at tfar). Returns whether a better one was found. */
-static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
-                                                float tfar, mesh_hit *hit, int use_key, float key_t, uint32_t key_prim,
-                                                uint32_t start, const mesh_hit *init)
+ * interval ends at tfar); seed: nseed more subtrees to search after start,
+ * as stack entries (the last is popped first; the closest-hit stream's
+ * shared descent hands a ray over with them, mesh_bvh_stream_hybrid.h).
+ * nseed + 7 * (the tree's depth) + 8 must fit MBVH_STACK_SIZE. Returns
+ * whether a better hit than init was found. */
+static AVX2_FN ALWAYS_INLINE bool closest8_seeded(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused,
+                                                  float tnear, float tfar, mesh_hit *hit, int use_key, float key_t,
+                                                  uint32_t key_prim, uint32_t start, const mesh_hit *init,
+                                                  const stack_entry *seed, int nseed)
 {
     const float slack = fused ? _mm256_cvtss_f32(qp->slack) : 0;
     stack_entry stack[MBVH_STACK_SIZE];
     int sp = 0;
+    for (; sp < nseed; sp++)
+        stack[sp] = seed[sp];
     uint32_t ref = start;
     lane_hit best = {tfar, 0, 0, 0xffffffffu};
     if (init)
@@ -440,6 +447,13 @@ out:
     hit->v = best.v;
     hit->prim = best.prim;
     return true;
+}
+
+static AVX2_FN ALWAYS_INLINE bool closest8_body(const mesh_bvh *bvh, tray *r, tray8 *qp, const int fused, float tnear,
+                                                float tfar, mesh_hit *hit, int use_key, float key_t, uint32_t key_prim,
+                                                uint32_t start, const mesh_hit *init)
+{
+    return closest8_seeded(bvh, r, qp, fused, tnear, tfar, hit, use_key, key_t, key_prim, start, init, NULL, 0);
 }
 
 /* One loop per node test, not one loop choosing the test per node: that

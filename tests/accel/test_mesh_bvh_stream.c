@@ -6,8 +6,10 @@
  * axis-parallel rays (1/d infinite: the unfused box test), origins far off
  * (the fused test's slack too large), tnear > 0, short intervals, unusable
  * records (NaN, Inf, empty interval, zero direction), coincident triangles
- * (the tie rule), an empty mesh, and the benchmark meshes' camera and diffuse
- * rays. Each test runs on 4-wide nodes (ray by ray), on 8-wide nodes in their
+ * (the tie rule), an empty mesh, bundles of rays that go down the tree
+ * together (the AVX-512 stream's shared descent: rays of several octants in
+ * one bundle, rays handed over at every depth, rays with more entries than
+ * it keeps), and the benchmark meshes' camera and diffuse rays. Each test runs on 4-wide nodes (ray by ray), on 8-wide nodes in their
  * AVX-512 compilation where the CPU has it, and in their AVX2 compilation. */
 #include <math.h>
 #include <setjmp.h>
@@ -223,6 +225,104 @@ static void test_ties(void **state)
     soup_free(&s);
 }
 
+/* Bundles of 16 rays that share their first nodes, so that the 16 go down
+ * the tree together (mesh_bvh_stream_hybrid.h) and leave it at every depth:
+ * nearly one origin and direction, directions straddling the axis planes
+ * (rays of several octants in one bundle), origins inside the boxes, short
+ * intervals (each ray's t_max its own), some rays unusable or without the
+ * fused test (far off) among the others. */
+static void test_bundles(void **state)
+{
+    soup s = random_soup(5000, 53);
+    mesh_bvh *b = build_k(&s, 0, state);
+    rng r = {31};
+    enum { N = 16 * 40 };
+    float *rec = malloc(sizeof(float) * 8 * N);
+    assert_non_null(rec);
+    long hits = 0, rays = 0;
+    for (int trial = 0; trial < 24; trial++) {
+        double spread = trial % 3 == 0 ? 1e-3 : trial % 3 == 1 ? 0.05 : 0.4; /* direction spread */
+        for (int g = 0; g < N / 16; g++) {
+            double o[3], d[3];
+            for (int a = 0; a < 3; a++) {
+                o[a] = trial & 4 ? 0.2 + 0.6 * rnd(&r) : -0.5 + 2.0 * rnd(&r); /* inside the soup, or around */
+                d[a] = rnd(&r) - 0.5;
+            }
+            if (trial & 8) /* along an axis: the bundle straddles two planes of signs */
+                d[g % 3] = 0, d[(g + 1) % 3] = 0, d[(g + 2) % 3] = g & 1 ? 1 : -1;
+            for (int i = 0; i < 16; i++) {
+                float *q = rec + 8 * (16 * g + i);
+                for (int a = 0; a < 3; a++) {
+                    q[a] = (float)(o[a] + 1e-3 * (rnd(&r) - 0.5));
+                    q[4 + a] = (float)(d[a] + spread * (rnd(&r) - 0.5));
+                }
+                q[3] = i % 7 == 3 ? 0.1f : 0.0f;
+                q[7] = i % 5 == 1 ? (float)(0.05 + 0.3 * rnd(&r)) : INFINITY;
+                if (trial & 16 && i == 5) /* far off: no fused test */
+                    for (int a = 0; a < 3; a++)
+                        q[a] -= 1e6f * q[4 + a];
+                if (trial & 16 && i == 9)
+                    q[6] = NAN;
+            }
+        }
+        hits += check_stream(b, rec, N);
+        hits += check_stream(b, rec + 8 * 7, N - 7); /* bundles split across groups */
+        rays += 2 * N - 7;
+    }
+    assert_true(hits > rays / 10 && hits < rays - rays / 10);
+    free(rec);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
+/* A row of small triangles along x, bundles of rays along it: a ray enters
+ * hundreds of leaves' boxes, more than the shared descent keeps for a ray
+ * (such rays start again from the root); and bundles across the row. */
+static void test_row_of_leaves(void **state)
+{
+    enum { T = 4000 };
+    soup s = {malloc(sizeof(float) * 9 * T), malloc(sizeof(uint32_t) * 3 * T), 3 * T, T};
+    assert_non_null(s.pos);
+    assert_non_null(s.idx);
+    rng r = {37};
+    for (int t = 0; t < T; t++) {
+        double x = (double)t / T, y = 0.5 + 0.01 * (rnd(&r) - 0.5), z = 0.5 + 0.01 * (rnd(&r) - 0.5);
+        float v[3][3] = {{(float)x, (float)(y - 0.02), (float)(z - 0.02)},
+                         {(float)x, (float)(y + 0.02), (float)(z - 0.01)},
+                         {(float)(x + 0.2 / T), (float)(y - 0.01), (float)(z + 0.02)}};
+        memcpy(s.pos + 9 * t, v, sizeof v);
+        for (int k = 0; k < 3; k++)
+            s.idx[3 * t + k] = (uint32_t)(3 * t + k);
+    }
+    mesh_bvh *b = build_k(&s, 0, state);
+    enum { N = 16 * 12 };
+    float rec[8 * N];
+    long hits = 0;
+    for (int trial = 0; trial < 6; trial++) {
+        for (int i = 0; i < N; i++) {
+            float *q = rec + 8 * i;
+            int along = trial < 4;
+            double sgn = trial & 1 ? -1.0 : 1.0;
+            /* slopes of 0.004-0.006 (not tinier: the rays keep the fused
+             * test), through the row's middle at x = 0.5 */
+            double dy = (i & 1 ? 1 : -1) * (0.004 + 0.002 * rnd(&r)), dz = (i & 2 ? 1 : -1) * (0.004 + 0.002 * rnd(&r));
+            double x0 = along ? 0.5 - sgn : rnd(&r);
+            q[0] = (float)x0;
+            q[1] = (float)(0.5 + 0.002 * (rnd(&r) - 0.5) - (along ? dy * sgn : 1.0));
+            q[2] = (float)(0.5 + 0.002 * (rnd(&r) - 0.5) - (along ? dz * sgn : 0.0));
+            q[4] = (float)(along ? sgn : dz);
+            q[5] = (float)(along ? dy : 1.0);
+            q[6] = (float)dz;
+            q[3] = 0.0f;
+            q[7] = trial == 2 && i % 2 ? 1.2f : INFINITY;
+        }
+        hits += check_stream(b, rec, N);
+    }
+    assert_true(hits > N);
+    mesh_bvh_free(b);
+    soup_free(&s);
+}
+
 static void test_empty_mesh_and_stream(void **state)
 {
     soup s = {NULL, NULL, 0, 0};
@@ -317,6 +417,8 @@ int main(void)
     T(test_long_streams, k),                \
     T(test_parallel_and_far_rays, k),       \
     T(test_ties, k),                        \
+    T(test_bundles, k),                     \
+    T(test_row_of_leaves, k),               \
     T(test_empty_mesh_and_stream, k),       \
     T(test_spatial_split_bvh, k),           \
     T(test_bench_bunny, k),                 \

@@ -145,6 +145,12 @@ static void check_scene(const aabb *b, size_t n, int rays, size_t *taken_total)
             double entry[OBJECT_BVH_FLAT_MAX];
             bool first[OBJECT_BVH_FLAT_MAX];
             size_t k = object_bvh_flat_closest(bvh, &r, t_max, ids, entry, first);
+            if (object_bvh_flat_single(bvh)) { /* its own scalar path: the lanes' bits */
+                double e;
+                assert_int_equal(k, ref_slab(&b[0], &r, t_max, &e));
+                if (k)
+                    assert_memory_equal(&e, &entry[0], sizeof e);
+            }
             /* the caller's rule (closest_hit): a leaf is taken when its entry
              * is at or before the closest hit so far */
             uint32_t seq[OBJECT_BVH_FLAT_MAX];
@@ -221,6 +227,34 @@ static void single_and_order(void **state)
     assert_true(fabs(entry[0] - 9) < 1e-12);
     ray away = ray_make(v3(0, 0, -10), v3(0, 0, -1));
     assert_int_equal(object_bvh_flat_closest(bvh, &away, INFINITY, ids, entry, first), 0);
+    /* rays aimed at the box's corners and edges, where the far side's
+     * widening decides: the one-object path gives the lanes' answer */
+    int grazing = 0;
+    for (int i = 0; i < 20000; i++) {
+        vec3 o = v3(range(-9, 9), range(-9, 9), range(-9, 9));
+        vec3 c = v3(i & 1 ? one.hi.x : one.lo.x, i & 2 ? one.hi.y : one.lo.y, i & 4 ? one.hi.z : one.lo.z);
+        if (i & 8)
+            c.z = range(one.lo.z, one.hi.z); /* an edge */
+        ray q = ray_make(o, v3_sub(c, o));
+        double e, t_max = i % 3 ? INFINITY : range(0.5, 1.5);
+        bool want = ref_slab(&one, &q, t_max, &e);
+        double plain0 = 0, plain1 = t_max; /* the same test without the widening */
+        for (int a = 0; a < 3; a++) {
+            double inv = 1.0 / v3_get(q.dir, a), lo = v3_get(one.lo, a), hi = v3_get(one.hi, a);
+            double near = ((inv < 0 ? hi : lo) - v3_get(q.org, a)) * inv, far = ((inv < 0 ? lo : hi) - v3_get(q.org, a)) * inv;
+            plain0 = near > plain0 ? near : plain0;
+            plain1 = far < plain1 ? far : plain1;
+        }
+        grazing += want && !(plain0 <= plain1);
+        assert_int_equal(object_bvh_flat_closest(bvh, &q, t_max, ids, entry, first), want);
+        if (want)
+            assert_memory_equal(&e, &entry[0], sizeof e);
+        assert_int_equal(object_bvh_flat_candidates(bvh, &q, t_max, ids, entry), want);
+        if (want)
+            assert_memory_equal(&e, &entry[0], sizeof e);
+    }
+    assert_true(grazing > 0); /* the widening did decide some */
+
     object_bvh_free(bvh);
 
     aabb two[2] = {one, {v3(4, 4, 4), v3(5, 5, 5)}};

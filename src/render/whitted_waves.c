@@ -1,0 +1,227 @@
+/* whitted_waves.c - Whitted's recursion over a packet of eye hits
+ * (whitted.h: whitted_radiance_packet): the eye hits' first shadow rays set
+ * up and traced ahead as packets, then the mirror and refracted rays traced
+ * generation by generation as waves through scene_trace_packet, each hit
+ * shaded by the recursion's own code (whitted_shading.h) and summed in its
+ * order of operations, so the pixels keep their bits. */
+#include "whitted.h"
+
+#include <stdatomic.h>
+
+#include "whitted_shading.h"
+
+static atomic_int packet_recursion_off;
+
+void whitted_packet_recursion(int on) { atomic_store(&packet_recursion_off, !on); }
+
+bool whitted_packet_serves(const whitted *w)
+{
+    return !atomic_load_explicit(&packet_recursion_off, memory_order_relaxed) && !w->tree && !w->caustics &&
+           !w->s->n_media && !w->stats;
+}
+
+void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
+                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
+                           shadow_ahead ahead[SCENE_PACKET_SIZE])
+{
+    const light *li = &s->lights[light_index];
+    ray sr[SCENE_PACKET_SIZE];
+    double t_max[SCENE_PACKET_SIZE];
+    int start[SCENE_PACKET_SIZE];
+    bool inside[SCENE_PACKET_SIZE];
+    unsigned want = 0;
+    for (unsigned m = found; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const surface_hit *h = &si[i].hit;
+        const material *mat = &si[i].material;
+        shadow_ahead *a = &ahead[i];
+        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
+            mat->color_map[MAT_KS] < 0)
+            continue; /* no direct light is reflected: shading asks for none */
+        a->si = &si[i];
+        a->light = (size_t)light_index;
+        a->traced = false;
+        a->of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
+        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
+        if (!a->incident)
+            continue;
+        vec3 Ldir = a->to_light;
+        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
+        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
+            continue; /* lit from behind: an opaque surface's back */
+        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
+        sr[i] = ray_make(org, Ldir);
+        t_max[i] = light_shadow_distance(li, org, Ldir);
+        start[i] = (int)h->object;
+        inside[i] = dn < 0 && !h->flat;
+        want |= 1u << i;
+    }
+    if (!want)
+        return;
+    rgb answer[SCENE_PACKET_SIZE];
+    scene_shadow_packet(pk, s, sr, t_max, start, inside, want, answer);
+    for (unsigned m = want; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        shadow_ahead *a = &ahead[i];
+        a->traced = true;
+        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
+    }
+}
+
+/* The packet's recursion generation by generation: a wave is up to 8 rays
+ * of one generation (of any lanes) and one kind, traced as one packet; each
+ * hit is shaded as trace_at shades it, its mirror rays make one wave and its
+ * refracted rays another (so no wave has more rays than the eye packet),
+ * whose radiance comes back before the hits' own is summed, in trace_at's
+ * order of operations: the same bits.
+ * The secondary hits' shadow rays are shading's own: traced ahead as
+ * packets they measured no faster (docs/performance.md, session 5). */
+enum { WAVE_MAX = SCENE_PACKET_SIZE };
+
+typedef struct {
+    const whitted *w; /* per lane */
+    const packet_scene *pk;
+} wave_ctx;
+
+/* The mirror or the refracted rays a wave sends on (one of each a hit at most). */
+typedef struct {
+    int n;
+    ray r[WAVE_MAX];
+    path_state ps[WAVE_MAX];
+    int lane[WAVE_MAX];
+} wave_rays;
+
+/* What trace_at keeps of a hit while its children are traced. */
+typedef struct {
+    bool scattered;  /* below the depth limit: L = local + the children's sum */
+    bool direct;     /* that sum was computed by the recursion, in sum */
+    bool tir_inside; /* scatter_rays.tir_inside */
+    bool absorbs;    /* inside a medium: L *= absorption */
+    int child[2];    /* scatter_rays' rays in the next wave, -1: not traced */
+    rgb w[2];
+    rgb local, sum, absorption;
+} wave_hit;
+
+/* trace_at's plain path for ray r at surface si up to its children, which
+ * go to *mirror and *refr (their indices there in h->child). */
+static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int lane, const surface_interaction *si,
+                       const shadow_ahead *aheads, wave_hit *h, wave_rays *mirror, wave_rays *refr)
+{
+    surface_side side;
+    surface_arrival(w->s, si, r->dir, &side);
+    offset_frame own;
+    const offset_frame *of = hit_frame(aheads, si, &own);
+    rgb L = local_shading_at(w, aheads, si, &side, of, v3_neg(r->dir), 0, true);
+    h->local = L;
+    h->scattered = ps->depth < w->max_depth;
+    h->direct = false;
+    h->child[0] = h->child[1] = -1;
+    if (h->scattered) {
+        const material *m = &si->material;
+        if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
+            h->direct = true;
+            h->sum = whitted_scatter_spectral(w, r, si, &side, of, ps, L);
+        } else {
+            scatter_rays sc;
+            wave_rays *to[2] = {mirror, refr};
+            for (int c = 0; c < 2; c++)
+                sc.r[c] = &to[c]->r[to[c]->n], sc.next[c] = &to[c]->ps[to[c]->n];
+            scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
+            h->tir_inside = sc.tir_inside;
+            for (int c = 0; c < 2; c++)
+                if (sc.has[c]) {
+                    wave_rays *q = to[c];
+                    h->child[c] = q->n;
+                    q->lane[q->n++] = lane;
+                    h->w[c] = sc.w[c];
+                }
+        }
+    }
+    h->absorbs = ps->medium >= 0;
+    if (h->absorbs)
+        h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
+}
+
+/* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
+ * lane[k]) and whether it met a surface; given (unless NULL): the rays'
+ * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
+static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
+                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit)
+{
+    const whitted *w0 = &c->w[lane[0]];
+    surface_interaction own[WAVE_MAX];
+    const surface_interaction *si = given ? given : own;
+    unsigned found = given_found;
+    if (!given) {
+        /* runs of one kind (one run but for a caller's mixed wave) */
+        found = 0;
+        for (int k0 = 0, k1; k0 < n; k0 = k1) {
+            for (k1 = k0 + 1; k1 < n && k1 - k0 < SCENE_PACKET_SIZE && ps[k1].kind == ps[k0].kind; k1++)
+                ;
+            unsigned mask = (1u << (k1 - k0)) - 1;
+            unsigned f = scene_trace_packet(c->pk, w0->s, r + k0, mask, ps[k0].kind, w0->course_ties, own + k0);
+            found |= f << k0;
+        }
+    }
+    wave_hit h[WAVE_MAX];
+    wave_rays mirror, refr;
+    mirror.n = refr.n = 0;
+    for (int k = 0; k < n; k++) {
+        hit[k] = found >> k & 1;
+        const whitted *w = &c->w[lane[k]];
+        if (hit[k])
+            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : NULL, &h[k], &mirror, &refr);
+        else
+            out[k] = escape(w, &r[k], &ps[k]);
+    }
+    /* the next wave: the mirror rays, then the refracted rays */
+    rgb cL[2 * WAVE_MAX];
+    bool chit[2 * WAVE_MAX];
+    if (mirror.n)
+        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, cL, chit);
+    int m0 = mirror.n; /* where the refracted rays' answers begin */
+    if (refr.n)
+        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, cL + m0, chit + m0);
+    for (int k = 0; k < n; k++) {
+        if (!hit[k])
+            continue;
+        const wave_hit *hk = &h[k];
+        rgb L = hk->local;
+        if (hk->scattered) {
+            rgb S;
+            if (hk->direct) {
+                S = hk->sum;
+            } else {
+                S = rgb_gray(0);
+                if (hk->child[0] >= 0) {
+                    S = rgb_madd(S, hk->w[0], cL[hk->child[0]]);
+                    if (hk->tir_inside && chit[hk->child[0]])
+                        S = rgb_add(S, L);
+                }
+                if (hk->child[1] >= 0)
+                    S = rgb_madd(S, hk->w[1], cL[m0 + hk->child[1]]);
+            }
+            L = rgb_add(L, S);
+        }
+        if (hk->absorbs)
+            L = rgb_mul(L, hk->absorption);
+        out[k] = L;
+    }
+}
+
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                             const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                             unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
+{
+    wave_ctx c = {w, pk};
+    /* the active lanes are 0 .. n-1 (render.c's packets) */
+    int n = __builtin_popcount(active);
+    path_state ps[SCENE_PACKET_SIZE];
+    int lane[SCENE_PACKET_SIZE];
+    for (int i = 0; i < n; i++) {
+        path_state p = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
+        ps[i] = p, lane[i] = i;
+    }
+    bool hit[SCENE_PACKET_SIZE];
+    wave_run(&c, r, ps, lane, n, si, found, out, hit);
+}

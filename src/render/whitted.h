@@ -80,4 +80,9 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
                            const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
                            shadow_ahead ahead[SCENE_PACKET_SIZE]);
 
+/* 1: the packets' shading set-up lane by lane in scalar code; 0 (default):
+ * in SIMD lanes (AVX2) where the CPU and the packet scene have them. The
+ * same bits either way. Process-wide; for tests and measurements. */
+void whitted_lanes_scalar(int on);
+
 #endif

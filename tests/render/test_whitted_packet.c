@@ -242,6 +242,123 @@ static void test_course_scenes(void **state)
         skip();
 }
 
+/* Bit for bit, NaNs equal to NaNs (their payloads are the compiler's order). */
+static bool same_double(double a, double b) { return (isnan(a) && isnan(b)) || memcmp(&a, &b, sizeof a) == 0; }
+static bool same_vec(vec3 a, vec3 b) { return same_double(a.x, b.x) && same_double(a.y, b.y) && same_double(a.z, b.z); }
+
+/* One lane's shadow set-up from the SIMD lanes against the scalar code. */
+static void check_ahead_lane(const shadow_ahead *a, const shadow_ahead *b, int p, int i)
+{
+    if (a->si != b->si)
+        fail_msg("case %d lane %d: si %p vs %p", p, i, (const void *)a->si, (const void *)b->si);
+    if (!a->si)
+        return;
+    bool same = a->light == b->light && a->traced == b->traced && same_vec(a->of.p, b->of.p) &&
+                same_vec(a->of.p_err, b->of.p_err) && same_vec(a->of.n, b->of.n) &&
+                same_vec(a->of.offset, b->of.offset) && a->incident == b->incident;
+    if (same && a->incident)
+        same = same_vec(a->to_light, b->to_light) && same_double(a->scale, b->scale);
+    if (same && a->traced)
+        same = same_vec(a->r.org, b->r.org) && same_vec(a->r.dir, b->r.dir) && same_double(a->t_max, b->t_max) &&
+               same_double(a->answer.r, b->answer.r) && same_double(a->answer.g, b->answer.g) &&
+               same_double(a->answer.b, b->answer.b);
+    if (!same)
+        fail_msg("case %d lane %d: lanes (traced %d, org %.17g %.17g %.17g, t_max %.17g, offset %.17g %.17g %.17g), "
+                 "scalar (traced %d, org %.17g %.17g %.17g, t_max %.17g, offset %.17g %.17g %.17g)",
+                 p, i, a->traced, a->r.org.x, a->r.org.y, a->r.org.z, a->t_max, a->of.offset.x, a->of.offset.y,
+                 a->of.offset.z, b->traced, b->r.org.x, b->r.org.y, b->r.org.z, b->t_max, b->of.offset.x,
+                 b->of.offset.y, b->of.offset.z);
+}
+
+/* A value for hit coordinates: mostly ordinary, sometimes an edge. */
+static double edgy(double scale)
+{
+    static const double edges[] = {0.0, -0.0, 1.0, -1.0, 0.5, 1e-300, -1e-300, 4.9e-324, 1e300, -1e300, INFINITY,
+                                   -INFINITY};
+    double u = uniform();
+    if (u < 0.08)
+        return edges[(int)(uniform() * (sizeof edges / sizeof *edges))];
+    return (uniform() * 2 - 1) * scale;
+}
+
+/* whitted_shadows_ahead in SIMD lanes against the scalar set-up, lane by
+ * lane, on hits made up around every object of the scene: random points,
+ * normals and error boxes (edges: zeros of both signs, tiny, huge, infinite
+ * values; the point on the light; pushes landing on 0), both sides, every
+ * material of the scene, with the attenuation varied. */
+static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
+{
+    packet_scene pk;
+    packet_scene_make(s, &pk);
+    int li_index = first_light(s);
+    if (!pk.flat || li_index < 0)
+        return;
+    light *li = &s->lights[li_index];
+    const light saved = *li;
+    for (int p = 0; p < n_cases; p++) {
+        if (p % 50 == 49) { /* other attenuations: below and above 1 */
+            li->atten_const = uniform() * 2, li->atten_linear = uniform() * 0.5, li->atten_quad = uniform() * 0.1;
+        }
+        ray r[SCENE_PACKET_SIZE];
+        surface_interaction si[SCENE_PACKET_SIZE];
+        memset(si, 0, sizeof si);
+        unsigned found = 0;
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+            if (uniform() < 0.85)
+                found |= 1u << i;
+            surface_hit *h = &si[i].hit;
+            h->object = (uint32_t)(uniform() * s->n_objects);
+            si[i].material = s->materials[s->objects[h->object].material];
+            double big = uniform() < 0.5 ? 1 : 50;
+            h->p = v3(edgy(big), edgy(big), edgy(big));
+            h->p_err = v3(fabs(edgy(1e-12)), fabs(edgy(1e-12)), fabs(edgy(1e-12)));
+            h->ng = v3_normalize(v3(uniform() * 2 - 1, uniform() * 2 - 1, uniform() * 2 - 1));
+            int c = (int)(uniform() * 10);
+            if (c == 0) { /* an axis normal and a push that lands exactly on 0 */
+                h->ng = v3(0, uniform() < 0.5 ? 1 : -1, 0);
+                h->p_err = v3(0, 0x1p-20, 0);
+                h->p = v3(uniform(), (uniform() < 0.5 ? 2 : -2) * 0x1p-20, uniform());
+            } else if (c == 1) {
+                h->p = li->position; /* no direction to the light */
+            } else if (c == 2) {
+                h->ng = v3(edgy(1), edgy(1), edgy(1)); /* not unit, maybe zero or infinite */
+            } else if (c == 3) {
+                h->p_err = v3(0, 0, 0);
+            }
+            h->ns = h->ng;
+            h->flat = uniform() < 0.3;
+            h->t = uniform() * 10;
+            r[i] = ray_make(s->camera.position, v3_normalize(v3_sub(h->p, s->camera.position)));
+            if (uniform() < 0.2)
+                r[i].dir = v3_neg(r[i].dir);
+        }
+        shadow_ahead lanes[SCENE_PACKET_SIZE], scalar[SCENE_PACKET_SIZE];
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            lanes[i].si = scalar[i].si = NULL;
+        whitted_lanes_scalar(0);
+        whitted_shadows_ahead(s, &pk, li_index, r, si, found, lanes);
+        whitted_lanes_scalar(1);
+        whitted_shadows_ahead(s, &pk, li_index, r, si, found, scalar);
+        whitted_lanes_scalar(0);
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            check_ahead_lane(&lanes[i], &scalar[i], p, i);
+    }
+    *li = saved;
+}
+
+static void test_shadows_ahead_lanes(void **state)
+{
+    (void)state;
+    prism_scene *s = load(SHARED "/bench/povray/whitted.ray");
+    if (s) {
+        check_shadows_ahead_lanes(s, 4000);
+        prism_scene_free(s);
+    }
+    s = load_text(deep_scene);
+    check_shadows_ahead_lanes(s, 4000);
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -249,6 +366,7 @@ int main(void)
         cmocka_unit_test(test_deep_glass),
         cmocka_unit_test(test_repository_scenes),
         cmocka_unit_test(test_course_scenes),
+        cmocka_unit_test(test_shadows_ahead_lanes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

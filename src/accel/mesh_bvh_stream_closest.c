@@ -5,11 +5,12 @@
 #include "mesh_bvh_stream.h"
 #define SC_VW 8
 #include "mesh_bvh_stream_closest.h"
+#include "mesh_bvh_stream_hybrid.h"
 
 #ifdef MBVH_HAVE_AVX2_PATH
 AVX2_FN void mbvh_intersect_stream_avx2(const mesh_bvh *bvh, const float *records, size_t n, mesh_hit_record *out)
 {
-    sc_intersect_stream(bvh, records, n, out);
+    sh_intersect_stream(bvh, records, n, out);
 }
 #endif
 

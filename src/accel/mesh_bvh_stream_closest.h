@@ -1,11 +1,13 @@
 /* mesh_bvh_stream_closest.h - closest hits of a stream of incoherent rays
- * (private to src/accel): the rays' setup done for 16 rays at a time in
- * vector lanes (usability, 1/d, the fused slab test's o/d and slack, Woop's
- * shear), then each ray through the single-ray traversal (closest8_body)
- * with its constants already made. The setup and the call around it are
- * about a fifth of a diffuse ray's instructions in the single-ray query
- * (bench/README.md, "Streams (issue 18, session 5)"). Inlined into
- * mesh_bvh_stream_closest.c (AVX2) and mesh_bvh_stream_closest_avx512.c.
+ * (private to src/accel), part 1: the rays' setup done for 16 rays at a
+ * time in vector lanes (usability, 1/d, the fused slab test's o/d and
+ * slack, Woop's shear), and a lane through the single-ray traversal
+ * (closest8_body) with its constants already made. The setup and the call
+ * around it are about a fifth of a diffuse ray's instructions in the
+ * single-ray query (bench/README.md, "Streams (issue 18, session 5)").
+ * Part 2, the 16 rays' shared descent of the tree's first levels, is
+ * mesh_bvh_stream_hybrid.h. Inlined into mesh_bvh_stream_closest.c (AVX2)
+ * and mesh_bvh_stream_closest_avx512.c.
  *
  * The answers are the single-ray query's, bit for bit: each lane computes
  * what ray8_setup_direct, fused_setup and woop_axes compute, in the same
@@ -176,21 +178,6 @@ static AVX2_FN NOINLINE int sc_trace(const mesh_bvh *bvh, const sc_rays *S, int 
                        : closest8_body(bvh, &r, &q, 0, S->tn[i], S->tf[i], h, 0, 0, 0, bvh->root, NULL);
 }
 
-/* n records, SC_LANES consecutive ones at a time. */
-static AVX2_FN ALWAYS_INLINE void sc_intersect_stream(const mesh_bvh *bvh, const float *rec, size_t n, mesh_hit_record *out)
-{
-    sc_rays S;
-    for (size_t i0 = 0; i0 < n; i0 += SC_LANES, rec += 8 * SC_LANES, out += SC_LANES) {
-        int k = n - i0 < SC_LANES ? (int)(n - i0) : SC_LANES;
-        sc_load(&S, rec, k);
-        sc_setup(&S, bvh->fused_slack_max);
-        for (int i = 0; i < k; i++) {
-            mesh_hit h;
-            int hit = S.usable[i] && sc_trace(bvh, &S, i, &h);
-            sc_write(&out[i], hit, &h);
-        }
-    }
-}
 #endif
 
 #endif

@@ -3,10 +3,12 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 
 #include "../base/error.h"
 #include "environment.h"
 #include "sampler.h"
+#include "scene_packet_lanes.h"
 
 prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err)
 {
@@ -140,10 +142,55 @@ ray pixel_sample_setup(const whitted *base, const camera *cam, const prism_rende
 void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                             int x0, int lanes, int py, int k, ray *r, whitted *integ)
 {
-    const sample_frame f = sample_frame_of(opt, strata, k);
-    const camera c = *cam; /* (locals: the stores to r and integ cannot alias them) */
     for (int i = 0; i < lanes; i++)
-        r[i] = setup(base, &c, &f, x0 + i, py, &integ[i]);
+        integ[i] = *base;
+    pixel_sample_row(base, cam, opt, strata, x0, lanes, py, k, r, integ);
+}
+
+/* The lanes' kernel: AVX2 where the CPU has it, unless a test forces SSE2. */
+static atomic_int camera_force_sse2;
+
+void pixel_sample_force_sse2(int on) { atomic_store(&camera_force_sse2, on ? 1 : 0); }
+
+void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
+                      int lanes, int py, int k, ray *r, whitted *integ)
+{
+    const sample_frame f = sample_frame_of(opt, strata, k);
+    packet_camera_in in;
+    for (int c = 0; c < 3; c++)
+        in.look[c] = (&cam->look.x)[c], in.u[c] = (&cam->u.x)[c], in.v[c] = (&cam->v.x)[c];
+    in.sx = k % f.n, in.sy = k / f.n, in.n = f.n;
+    in.W = f.W, in.H = f.H, in.row = f.H - 1 - py;
+    in.mode = f.compat ? CAMERA_CORNER : f.n == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
+    bool avx2 = __builtin_cpu_supports("avx2") && !atomic_load_explicit(&camera_force_sse2, memory_order_relaxed);
+    for (int i0 = 0; i0 < lanes; i0 += SCENE_PACKET_SIZE) {
+        int m = lanes - i0 < SCENE_PACKET_SIZE ? lanes - i0 : SCENE_PACKET_SIZE;
+        uint64_t pixel_id[SCENE_PACKET_SIZE];
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+            int px = x0 + i0 + (i < m ? i : 0); /* unused lanes repeat the first */
+            pixel_id[i] = (uint64_t)py * (uint64_t)f.W + (uint64_t)px;
+            in.px[i] = px;
+            in.jitter[0][i] = in.jitter[1][i] = 0;
+        }
+        if (in.mode == CAMERA_JITTER)
+            for (int i = 0; i < m; i++) {
+                in.jitter[0][i] = sample_1d_keyed(pixel_id[i], f.key[0]);
+                in.jitter[1][i] = sample_1d_keyed(pixel_id[i], f.key[1]);
+            }
+        _Alignas(32) double dir[3][SCENE_PACKET_SIZE];
+        if (avx2)
+            packet_camera_avx2(&in, dir);
+        else
+            packet_camera_sse2(&in, dir);
+        for (int i = 0; i < m; i++) {
+            whitted *w = &integ[i0 + i];
+            r[i0 + i] = ray_make(cam->eye, v3(dir[0][i], dir[1][i], dir[2][i]));
+            /* setup's per-sample settings */
+            w->lambda_jitter = base->lambda_jitter_used ? sample_1d_keyed(pixel_id[i], f.key[2]) : 0;
+            w->light.pixel = pixel_id[i];
+            w->light.sample = (uint32_t)k;
+        }
+    }
 }
 
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,

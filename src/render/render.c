@@ -94,13 +94,13 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
     rgb sum[SCENE_PACKET_SIZE];
     int n = f->strata, lanes = nx * ny;
     unsigned active = (1u << lanes) - 1;
+    whitted integ[SCENE_PACKET_SIZE];
     for (int i = 0; i < lanes; i++)
-        sum[i] = rgb_gray(0);
+        sum[i] = rgb_gray(0), integ[i] = f->integ;
     for (int k = 0; k < n * n; k++) {
-        whitted integ[SCENE_PACKET_SIZE];
         ray r[SCENE_PACKET_SIZE];
         for (int v = 0; v < ny; v++)
-            pixel_sample_setup_row(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx);
+            pixel_sample_row(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx);
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];

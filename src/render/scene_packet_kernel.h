@@ -187,3 +187,111 @@ void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsi
         }
     }
 }
+
+/* next_up / next_down (float_err.h) of x where step is +1 / -1 (all-ones
+ * masks up, down; neither: x itself), as integer steps of the bit pattern:
+ * for x finite and not zero (*special gets the lanes that step another
+ * kind of x). */
+LANES_FN vd step_ulp_lanes(vd x, vd up, vd down, vd *special)
+{
+    const vd zero = vd_zero();
+    vd pos = vd_gt(x, zero), neg = vd_lt(x, zero);
+    vd steps = vd_or(up, down);
+    /* plain: |x| in (0, inf); not a zero, an infinity or NaN */
+    vd plain = vd_and(vd_lt(vd_abs(x), vd_set1(INFINITY)), vd_or(pos, neg));
+    *special = vd_or(*special, vd_andnot(plain, steps));
+    /* magnitude up (+1 on the bits): up from a positive, down from a negative */
+    vd inc = vd_or(vd_and(up, pos), vd_and(down, neg));
+    vd dec = vd_or(vd_and(up, neg), vd_and(down, pos));
+#ifdef LANES_AVX2
+    __m256i b = _mm256_castpd_si256(x);
+    b = _mm256_sub_epi64(b, _mm256_castpd_si256(inc)); /* all ones: -1 */
+    b = _mm256_add_epi64(b, _mm256_castpd_si256(dec));
+    return _mm256_castsi256_pd(b);
+#else
+    __m128i b = _mm_castpd_si128(x);
+    b = _mm_sub_epi64(b, _mm_castpd_si128(inc));
+    b = _mm_add_epi64(b, _mm_castpd_si128(dec));
+    return _mm_castsi128_pd(b);
+#endif
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_AHEAD_NAME(const packet_ahead_in *in, const double light[6], packet_ahead_out *out)
+{
+    out->scalar = 0;
+    const vd zero = vd_zero(), one = vd_set1(1);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        vd p[3], e[3], n[3];
+        for (int c = 0; c < 3; c++)
+            p[c] = vd_load(in->p[c] + g), e[c] = vd_load(in->e[c] + g), n[c] = vd_load(in->n[c] + g);
+        /* offset_frame_make */
+        vd len = vd_sqrt(vd_dot(n[0], n[1], n[2], n[0], n[1], n[2]));
+        len = vd_blend(vd_gt(len, vd_set1(DBL_MIN)), vd_set1(DBL_MIN), len);
+        vd d = vd_div(vd_dot(vd_abs(n[0]), vd_abs(n[1]), vd_abs(n[2]), e[0], e[1], e[2]), len);
+        d = vd_mul(d, vd_set1(2.0));
+        vd s = vd_div(d, len);
+        vd off[3];
+        for (int c = 0; c < 3; c++)
+            off[c] = vd_mul(n[c], s), vd_store(out->offset[c] + g, off[c]);
+        /* light_incident_from */
+        vd to[3];
+        for (int c = 0; c < 3; c++)
+            to[c] = vd_sub(vd_set1(light[c]), p[c]);
+        vd dist = vd_sqrt(vd_dot(to[0], to[1], to[2], to[0], to[1], to[2]));
+        vd inv = vd_div(one, dist);
+        vd l[3];
+        for (int c = 0; c < 3; c++)
+            l[c] = vd_mul(to[c], inv), vd_store(out->to_light[c] + g, l[c]);
+        vd denom = vd_add(vd_add(vd_set1(light[3]), vd_mul(vd_set1(light[4]), dist)),
+                          vd_mul(vd_mul(vd_set1(light[5]), dist), dist));
+        vd_store(out->dist + g, dist);
+        vd_store(out->scale + g, vd_blend(vd_gt(denom, one), one, vd_div(one, denom)));
+        /* offset_frame_origin(f, n, to_light): the push to the light's side, rounded outwards */
+        vd dn = vd_dot(l[0], l[1], l[2], n[0], n[1], n[2]);
+        vd_store(out->dn + g, dn);
+        vd flip = vd_lt(dn, zero), special = zero;
+        vd o[3];
+        for (int c = 0; c < 3; c++) {
+            vd oc = vd_blend(flip, off[c], vd_neg(off[c]));
+            vd po = vd_add(p[c], oc);
+            o[c] = step_ulp_lanes(po, vd_gt(oc, zero), vd_lt(oc, zero), &special);
+            vd_store(out->org[c] + g, o[c]);
+        }
+        out->scalar |= (unsigned)vd_mask(special) << g;
+        /* light_shadow_distance: |light - org| */
+        for (int c = 0; c < 3; c++)
+            to[c] = vd_sub(vd_set1(light[c]), o[c]);
+        vd_store(out->t_max + g, vd_sqrt(vd_dot(to[0], to[1], to[2], to[0], to[1], to[2])));
+    }
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
+{
+    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H), row = vd_set1(in->row);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        vd jx, jy;
+        if (in->mode == CAMERA_JITTER) {
+            const vd n = vd_set1(in->n);
+            jx = vd_div(vd_add(vd_set1(in->sx), vd_load(in->jitter[0] + g)), n);
+            jy = vd_div(vd_add(vd_set1(in->sy), vd_load(in->jitter[1] + g)), n);
+        } else {
+            jx = jy = in->mode == CAMERA_CENTRE ? half : vd_zero();
+        }
+        vd x = vd_sub(vd_div(vd_add(vd_load(in->px + g), jx), W), half);
+        vd y = vd_sub(vd_div(vd_add(row, jy), H), half);
+        /* look + (u (x - 0.5) + v (y - 0.5)), then v3_normalize */
+        vd d[3];
+        for (int c = 0; c < 3; c++)
+            d[c] = vd_add(vd_set1(in->look[c]), vd_add(vd_mul(vd_set1(in->u[c]), x), vd_mul(vd_set1(in->v[c]), y)));
+        vd len = vd_sqrt(vd_dot(d[0], d[1], d[2], d[0], d[1], d[2]));
+        vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+        for (int c = 0; c < 3; c++)
+            vd_store(dir[c] + g, vd_blend(pos, d[c], vd_mul(d[c], inv)));
+    }
+}

@@ -9,6 +9,9 @@
 
 #include "scene_trace_packet.h"
 
+/* Whether the lane kernels run their AVX2 compilation (else SSE2's). */
+bool packet_lanes_avx2_chosen(const packet_scene *ps);
+
 typedef struct {
     _Alignas(32) double o[3][SCENE_PACKET_SIZE];
     _Alignas(32) double d[3][SCENE_PACKET_SIZE];
@@ -62,5 +65,50 @@ void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+
+/* The eye hits' shadow rays towards one point light, set up in lanes
+ * (whitted_shadows_ahead, scene_packet_ahead.c): what offset_frame_make,
+ * light_incident, offset_frame_origin and light_shadow_distance compute for
+ * each hit, with the same operations in the same order. */
+typedef struct {
+    _Alignas(32) double p[3][SCENE_PACKET_SIZE];   /* the hit point */
+    _Alignas(32) double e[3][SCENE_PACKET_SIZE];   /* its error box */
+    _Alignas(32) double n[3][SCENE_PACKET_SIZE];   /* the geometric normal */
+} packet_ahead_in;
+
+typedef struct {
+    _Alignas(32) double offset[3][SCENE_PACKET_SIZE];   /* offset_frame_make's push along +n */
+    _Alignas(32) double to_light[3][SCENE_PACKET_SIZE]; /* light_incident_from's direction */
+    _Alignas(32) double dist[SCENE_PACKET_SIZE];        /* ... the distance (incident where > 0) */
+    _Alignas(32) double scale[SCENE_PACKET_SIZE];       /* ... the attenuation */
+    _Alignas(32) double dn[SCENE_PACKET_SIZE];          /* v3_dot(n, to_light) */
+    _Alignas(32) double org[3][SCENE_PACKET_SIZE];      /* offset_frame_origin(n, to_light) */
+    _Alignas(32) double t_max[SCENE_PACKET_SIZE];       /* light_shadow_distance(org) */
+    unsigned scalar; /* lanes whose origin rounds a zero, an infinity or a NaN: org and t_max not set */
+} packet_ahead_out;
+
+/* light: position x, y, z and the attenuation's constant, linear and
+ * quadratic coefficients. Every lane is computed (fill unused ones with a
+ * used lane's values). */
+void packet_ahead_avx2(const packet_ahead_in *in, const double light[6], packet_ahead_out *out);
+void packet_ahead_sse2(const packet_ahead_in *in, const double light[6], packet_ahead_out *out);
+
+/* A row of eye rays' directions in lanes (pixel_sample_setup_row,
+ * pixel_sample.c): the sample's place in its pixel, the image coordinates
+ * and camera_ray's direction, normalized, with the same operations in the
+ * same order as pixel_sample_setup and camera_ray. */
+typedef enum { CAMERA_JITTER, CAMERA_CENTRE, CAMERA_CORNER } packet_camera_mode;
+
+typedef struct {
+    double look[3], u[3], v[3]; /* the camera's */
+    double sx, sy, n;           /* the sample's stratum and the strata per axis */
+    double W, H, row;           /* the image's size; row = H - 1 - py (y counts from the bottom) */
+    packet_camera_mode mode;    /* jittered in the stratum, the pixel's centre, its corner (--compat) */
+    _Alignas(32) double px[SCENE_PACKET_SIZE];      /* each lane's pixel column */
+    _Alignas(32) double jitter[2][SCENE_PACKET_SIZE]; /* CAMERA_JITTER: the sample's x, y in [0, 1) */
+} packet_camera_in;
+
+void packet_camera_avx2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
+void packet_camera_sse2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
 
 #endif

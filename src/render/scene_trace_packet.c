@@ -78,6 +78,8 @@ static inline bool lanes_avx2(const packet_scene *ps)
     return ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed);
 }
 
+bool packet_lanes_avx2_chosen(const packet_scene *ps) { return lanes_avx2(ps); }
+
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, bool points, packet_lanes *out)
 {
     if (lanes_avx2(ps))

@@ -534,54 +534,6 @@ bool whitted_packet_serves(const whitted *w)
            !w->s->n_media && !w->stats;
 }
 
-void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
-                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
-                           shadow_ahead ahead[SCENE_PACKET_SIZE])
-{
-    const light *li = &s->lights[light_index];
-    ray sr[SCENE_PACKET_SIZE];
-    double t_max[SCENE_PACKET_SIZE];
-    int start[SCENE_PACKET_SIZE];
-    bool inside[SCENE_PACKET_SIZE];
-    unsigned want = 0;
-    for (unsigned m = found; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        const surface_hit *h = &si[i].hit;
-        const material *mat = &si[i].material;
-        shadow_ahead *a = &ahead[i];
-        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
-            mat->color_map[MAT_KS] < 0)
-            continue; /* no direct light is reflected: shading asks for none */
-        a->si = &si[i];
-        a->light = (size_t)light_index;
-        a->traced = false;
-        a->of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
-        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
-        if (!a->incident)
-            continue;
-        vec3 Ldir = a->to_light;
-        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
-        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
-            continue; /* lit from behind: an opaque surface's back */
-        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
-        sr[i] = ray_make(org, Ldir);
-        t_max[i] = light_shadow_distance(li, org, Ldir);
-        start[i] = (int)h->object;
-        inside[i] = dn < 0 && !h->flat;
-        want |= 1u << i;
-    }
-    if (!want)
-        return;
-    rgb answer[SCENE_PACKET_SIZE];
-    scene_shadow_packet(pk, s, sr, t_max, start, inside, want, answer);
-    for (unsigned m = want; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        shadow_ahead *a = &ahead[i];
-        a->traced = true;
-        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
-    }
-}
-
 /* The packet's recursion generation by generation: a wave is up to 8 rays
  * of one generation (of any lanes) and one kind, traced as one packet; each
  * hit is shaded as trace_at shades it, its mirror rays make one wave and its

@@ -21,10 +21,12 @@
 #include <cmocka.h>
 
 #include "render/camera.h"
+#include "render/lights.h"
 #include "render/scene_packet_lanes.h"
 #include "render/scene_trace_packet.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
+#include "render/whitted.h"
 
 #define SHARED PRISM_SHARED_DIR
 #define N_PACKETS 3000
@@ -79,8 +81,94 @@ static void expect_same_hit(const surface_interaction *a, const surface_interact
                  y->t);
 }
 
+/* whitted_shadows_ahead as the single-ray code computes it, hit by hit
+ * (offset_frame_make, light_incident, offset_frame_origin,
+ * light_shadow_distance, scene_shadow): the reference for its lanes. */
+static void reference_ahead(const scene *s, int light_index, const ray r[8], const surface_interaction si[8],
+                            unsigned found, shadow_ahead ahead[8])
+{
+    const light *li = &s->lights[light_index];
+    for (unsigned m = found; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        const surface_hit *h = &si[i].hit;
+        const material *mat = &si[i].material;
+        shadow_ahead *a = &ahead[i];
+        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
+            mat->color_map[MAT_KS] < 0)
+            continue;
+        a->si = &si[i];
+        a->light = (size_t)light_index;
+        a->traced = false;
+        a->of = offset_frame_make(h->p, h->p_err, h->ng);
+        a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
+        if (!a->incident)
+            continue;
+        vec3 Ldir = a->to_light;
+        double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
+        if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
+            continue;
+        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
+        a->r = ray_make(org, Ldir);
+        a->t_max = light_shadow_distance(li, org, Ldir);
+        a->answer = scene_shadow(s, &a->r, a->t_max, (int)h->object, dn < 0 && !h->flat, NULL);
+        a->traced = true;
+    }
+}
+
+/* whitted_shadows_ahead against reference_ahead, field by field, bit for bit. */
+static void check_ahead(const packet_scene *ps, const scene *s, int light_index, const ray r[8],
+                        const surface_interaction si[8], unsigned found, const char *what)
+{
+    shadow_ahead got[8], want[8];
+    for (int i = 0; i < 8; i++)
+        got[i].si = want[i].si = NULL;
+    whitted_shadows_ahead(s, ps, light_index, r, si, found, got);
+    reference_ahead(s, light_index, r, si, found, want);
+    for (int i = 0; i < 8; i++) {
+        const shadow_ahead *g = &got[i], *w = &want[i];
+        if (g->si != w->si)
+            fail_msg("%s: ahead lane %d: made %d, reference %d", what, i, g->si != NULL, w->si != NULL);
+        if (!w->si)
+            continue;
+        bool same = g->light == w->light && g->incident == w->incident && g->traced == w->traced &&
+                    !memcmp(&g->of, &w->of, sizeof g->of);
+        if (same && w->incident)
+            same = !memcmp(&g->to_light, &w->to_light, sizeof g->to_light) &&
+                   !memcmp(&g->scale, &w->scale, sizeof g->scale);
+        if (same && w->traced)
+            same = !memcmp(&g->r, &w->r, sizeof g->r) && !memcmp(&g->t_max, &w->t_max, sizeof g->t_max) &&
+                   !memcmp(&g->answer, &w->answer, sizeof g->answer);
+        if (!same)
+            fail_msg("%s: ahead lane %d differs (incident %d/%d, traced %d/%d, org %.17g %.17g %.17g vs %.17g %.17g "
+                     "%.17g, t_max %.17g vs %.17g)",
+                     what, i, g->incident, w->incident, g->traced, w->traced, g->r.org.x, g->r.org.y, g->r.org.z,
+                     w->r.org.x, w->r.org.y, w->r.org.z, g->t_max, w->t_max);
+    }
+}
+
+/* The shadows ahead of a packet's hits towards every point and directional
+ * light of the scene, point lights moved to a random place (restored after). */
+static void check_aheads(const packet_scene *ps, scene *s, const ray r[8], const surface_interaction si[8],
+                         unsigned found, const char *what)
+{
+    for (size_t k = 0; k < s->n_lights; k++) {
+        light *li = &s->lights[k];
+        if (li->kind != LIGHT_POINT && li->kind != LIGHT_DIRECTIONAL)
+            continue;
+        check_ahead(ps, s, (int)k, r, si, found, what);
+        if (li->kind == LIGHT_POINT) {
+            vec3 was = li->position;
+            li->position = random_point(s);
+            check_ahead(ps, s, (int)k, r, si, found, what);
+            li->position = si[0].hit.p; /* a light on a hit: a zero distance there */
+            check_ahead(ps, s, (int)k, r, si, found, what);
+            li->position = was;
+        }
+    }
+}
+
 /* One packet of rays through both queries, closest hits and shadows. */
-static void check_packet(const packet_scene *ps, const scene *s, const ray r[8], unsigned active, bool course_ties,
+static void check_packet(const packet_scene *ps, scene *s, const ray r[8], unsigned active, bool course_ties,
                          const char *what)
 {
     surface_interaction got[8], want;
@@ -96,6 +184,8 @@ static void check_packet(const packet_scene *ps, const scene *s, const ray r[8],
         if (hit)
             expect_same_hit(&got[i], &want, what);
     }
+    if (found)
+        check_aheads(ps, s, r, got, found, what);
     /* Shadow rays: some from the hits towards a point, some free. */
     ray sr[8];
     double t_max[8];
@@ -317,6 +407,67 @@ static void test_analytic(void **state)
     }
     packet_force_sse2(0);
     check_packet(&ps, s, far, 0xff, false, "analytic, far origins");
+    prism_scene_free(s);
+}
+
+/* Shadows ahead of made-up hits: origins that round from zero up and down
+ * (the lanes hand them to the single code: packet_ahead_out.scalar), a
+ * denormal point, zero error boxes, a zero and a long normal, an opaque
+ * surface lit from behind; AVX2 and SSE2 lanes. */
+static void test_ahead_edges(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (5, -5, 3); color = (1,1,1); }\n"
+                       "translate(0.2,0.1,-3, sphere { material = { diffuse = (1,0,0); }; })\n"
+                       "translate(3,-3,2, sphere { material = { diffuse = (0.1,0.1,0.1); transmissive = (0.5,0.5,0.5); "
+                       "index = 1.5; }; })\n";
+    packet_scene ps;
+    scene *s = parse_flat(text, "ahead.ray", &ps);
+    surface_interaction si[8];
+    ray r[8];
+    surface_interaction base;
+    assert_true(scene_trace(s, &(ray){{0.2, 0.1, 6}, {0, 0, -1}}, RAY_CAMERA, false, &base, NULL));
+    const struct {
+        vec3 p, e, n;
+    } hits[8] = {
+        {{-1, 0.3, 0.2}, {0.5, 0, 0}, {1, 0, 0}},              /* x: -1 + 1 = 0, rounded up */
+        {{0.2, 0.5, 0.1}, {0, 0.25, 0}, {0, -2, 0}},           /* y: 0.5 - 0.5 = 0, rounded down */
+        {{4.9406564584124654e-324, 0, 0}, {1e-300, 1e-300, 0}, {0.6, 0.8, 0}}, /* a denormal point */
+        {{0.1, 0.2, 0.3}, {0, 0, 0}, {0, 0, 1}},               /* no error: no push, no rounding */
+        {{0, 0, 0}, {1e-9, 1e-9, 1e-9}, {0, 0, 1}},            /* zeros that do not step */
+        {{0.3, 0.3, 0.3}, {1e-9, 1e-9, 1e-9}, {0, 0, 0}},      /* a zero normal */
+        {{0.1, 0.1, 0.1}, {1e-9, 1e-9, 1e-9}, {-1, 1, 0}},     /* opaque, lit from behind */
+        {{0.2, -0.1, 0.4}, {1e-12, 2e-12, 3e-12}, {0.3, -0.4, 0.866}},
+    };
+    packet_ahead_in in;
+    for (int i = 0; i < 8; i++) {
+        si[i] = base;
+        si[i].hit.p = hits[i].p, si[i].hit.p_err = hits[i].e, si[i].hit.ng = hits[i].n;
+        r[i] = ray_make(v3(0, 0, 6), v3_normalize(v3_sub(hits[i].p, v3(0, 0, 6))));
+        if (i == 6)
+            r[i].dir = v3_normalize(v3(1, -1, 0)); /* meets ng head on: the light (+x, -y) is behind */
+        for (int c = 0; c < 3; c++)
+            in.p[c][i] = (&hits[i].p.x)[c], in.e[c][i] = (&hits[i].e.x)[c], in.n[c][i] = (&hits[i].n.x)[c];
+    }
+    const light *li = &s->lights[0];
+    const double lc[6] = {li->position.x, li->position.y, li->position.z, li->atten_const, li->atten_linear,
+                          li->atten_quad};
+    packet_ahead_out out;
+    packet_ahead_sse2(&in, lc, &out);
+    assert_int_equal(out.scalar, 0x3); /* the two zero roundings, and only they */
+    if (__builtin_cpu_supports("avx2")) {
+        packet_ahead_avx2(&in, lc, &out);
+        assert_int_equal(out.scalar, 0x3);
+    }
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (unsigned found = 1; found < 256; found += 3)
+            check_ahead(&ps, s, 0, r, si, found, "made-up hits");
+        check_ahead(&ps, s, 0, r, si, 0xff, "made-up hits");
+    }
+    packet_force_sse2(0);
     prism_scene_free(s);
 }
 
@@ -550,6 +701,7 @@ int main(void)
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
+        cmocka_unit_test(test_ahead_edges),
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),

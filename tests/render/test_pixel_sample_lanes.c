@@ -1,0 +1,136 @@
+/* test_pixel_sample_lanes.c - a packet's eye rays made in SIMD lanes
+ * (pixel_sample_row, render/pixel_sample.h) are pixel_sample_setup's, bit
+ * for bit, with the same per-sample settings: jittered strata, one sample
+ * (the pixel's centre) and --compat (its corner); sample numbers past the
+ * keyed table; rows of 1 to 20 pixels (more than one packet's width);
+ * odd image shapes and cameras; AVX2 and SSE2 lanes. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "render/camera.h"
+#include "render/pixel_sample.h"
+#include "scene/ray_parser.h"
+#include "scene/scene_accel.h"
+
+static scene *parse(const char *text)
+{
+    scene *s = NULL;
+    prism_error err = {0};
+    if (ray_parse_string(text, "camera.ray", &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    assert_int_equal(scene_prepare(s, &err), PRISM_OK);
+    return s;
+}
+
+static void expect_same_sample(const ray *a, const whitted *wa, const ray *b, const whitted *wb, const char *what,
+                               int px, int py, int k)
+{
+    if (memcmp(a, b, sizeof *a))
+        fail_msg("%s: pixel (%d, %d) sample %d: lanes dir (%.17g %.17g %.17g), single (%.17g %.17g %.17g)", what, px,
+                 py, k, a->dir.x, a->dir.y, a->dir.z, b->dir.x, b->dir.y, b->dir.z);
+    assert_memory_equal(&wa->lambda_jitter, &wb->lambda_jitter, sizeof wa->lambda_jitter);
+    assert_true(wa->light.pixel == wb->light.pixel);
+    assert_true(wa->light.sample == wb->light.sample);
+    assert_true(wa->light.n_samples == wb->light.n_samples && wa->s == wb->s && wa->max_depth == wb->max_depth);
+}
+
+/* Every row of a small image (and a few of a big one) for samples ks. */
+static void check_frame(const scene *s, prism_render_options *opt, const char *what)
+{
+    camera cam = camera_make(&s->camera, opt);
+    whitted base = render_integrator(s, opt);
+    int n = pixel_strata(opt);
+    const int ks[] = {0, 1, n * n - 1, 255, 256, 300};
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        pixel_sample_force_sse2(sse2);
+        for (size_t q = 0; q < sizeof ks / sizeof ks[0]; q++) {
+            int k = ks[q];
+            for (int py = 0; py < opt->height; py += 1 + opt->height / 7)
+                for (int lanes = 1; lanes <= 20 && lanes <= opt->width; lanes += lanes < 9 ? 1 : 5) {
+                    int x0 = (py * 7 + lanes) % (opt->width - lanes + 1);
+                    ray r[20], want;
+                    whitted w[20], ww;
+                    for (int i = 0; i < lanes; i++)
+                        w[i] = base;
+                    pixel_sample_row(&base, &cam, opt, n, x0, lanes, py, k, r, w);
+                    for (int i = 0; i < lanes; i++) {
+                        want = pixel_sample_setup(&base, &cam, opt, n, x0 + i, py, k, &ww);
+                        expect_same_sample(&r[i], &w[i], &want, &ww, what, x0 + i, py, k);
+                    }
+                    /* the copying form */
+                    pixel_sample_setup_row(&base, &cam, opt, n, x0, lanes, py, k, r, w);
+                    for (int i = 0; i < lanes; i++) {
+                        want = pixel_sample_setup(&base, &cam, opt, n, x0 + i, py, k, &ww);
+                        expect_same_sample(&r[i], &w[i], &want, &ww, what, x0 + i, py, k);
+                        assert_memory_equal(&w[i], &ww, sizeof ww);
+                    }
+                }
+        }
+    }
+    pixel_sample_force_sse2(0);
+}
+
+static void test_rows_match_single_samples(void **state)
+{
+    (void)state;
+    const char *cameras[] = {
+        "camera { position = (0, 1.2, 4.5); viewdir = (0, -0.06651901052377393, -0.997785157856609); "
+        "updir = (0, 0.997785157856609, -0.06651901052377393); fov = 38.55260281805282; aspectratio = 1.3333333333333333; }",
+        "camera { position = (3,-2,7); viewdir = (-0.3,0.2,-1); updir = (0.1,1,0.3); fov = 71; aspectratio = 0.6; }",
+        "camera { position = (0,0,0); viewdir = (0,0,-1); updir = (0,1,0); fov = 1; }",
+    };
+    const int sizes[][3] = {{160, 120, 9}, {37, 23, 4}, {8, 8, 1}, {1, 5, 16}, {20, 3, 2}, {65536, 2, 9}};
+    for (size_t c = 0; c < sizeof cameras / sizeof cameras[0]; c++) {
+        char text[1024];
+        snprintf(text, sizeof text, "SBT-raytracer 1.0\n%s\nsphere { material = { diffuse = (1,1,1); } }\n",
+                 cameras[c]);
+        scene *s = parse(text);
+        for (size_t z = 0; z < sizeof sizes / sizeof sizes[0]; z++)
+            for (int compat = 0; compat < 2; compat++) {
+                prism_render_options opt;
+                prism_render_options_default(&opt);
+                opt.width = sizes[z][0], opt.height = sizes[z][1], opt.spp = sizes[z][2], opt.compat = compat;
+                char what[128];
+                snprintf(what, sizeof what, "camera %zu, %dx%d, %d spp%s", c, opt.width, opt.height, opt.spp,
+                         compat ? ", compat" : "");
+                check_frame(s, &opt, what);
+            }
+        prism_scene_free(s);
+    }
+}
+
+/* A scene that reads the wavelength jitter (a dispersive glass): the lanes
+ * draw it as the single sample does. */
+static void test_rows_with_wavelength_jitter(void **state)
+{
+    (void)state;
+    scene *s = parse("SBT-raytracer 1.0\ncamera { position = (0,0,5); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                     "sphere { material = { transmissive = (1,1,1); index = 1.5; abbe = 30; } }\n");
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 40, opt.height = 30, opt.spp = 4;
+    whitted base = render_integrator(s, &opt);
+    if (!base.lambda_jitter_used) {
+        prism_scene_free(s);
+        fail_msg("the scene should read the wavelength jitter");
+    }
+    check_frame(s, &opt, "dispersive");
+    prism_scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_rows_match_single_samples),
+        cmocka_unit_test(test_rows_with_wavelength_jitter),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

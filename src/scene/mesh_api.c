@@ -21,13 +21,12 @@ static prism_status load_with(const char *path,
                               prism_status (*parse)(const char *, const char *, size_t, mesh **, prism_error *),
                               mesh **out, prism_error *err)
 {
-    char *data;
-    size_t size;
-    prism_status st = read_regular_file(path, "mesh", MESH_MAX_FILE_BYTES, &data, &size, err);
+    file_view v;
+    prism_status st = file_view_open(path, "mesh", MESH_MAX_FILE_BYTES, &v, err);
     if (st)
         return st;
-    st = parse(path, data, size, out, err);
-    free(data);
+    st = parse(path, v.data, v.size, out, err);
+    file_view_close(&v);
     return st;
 }
 

@@ -647,18 +647,17 @@ prism_status ray_parse_file(const char *path, scene **out, prism_error *err)
     if (!path || !out)
         return prism_set_error(err, PRISM_ERR_INVALID_ARG, "", 0, 0, "ray_parse_file: NULL argument");
     *out = NULL;
-    char *buf;
-    size_t n;
+    file_view v;
     double t0 = scene_clock();
-    prism_status st = read_regular_file(path, "scene", RAY_MAX_FILE_BYTES, &buf, &n, err);
+    prism_status st = file_view_open(path, "scene", RAY_MAX_FILE_BYTES, &v, err);
     if (st)
         return st;
     double t_read = scene_clock() - t0;
     char dir[PATH_CAP];
     dir_of(path, dir, sizeof dir);
-    st = ray_parse_buffer(buf, n, path, dir, out, err);
+    st = ray_parse_buffer(v.data, v.size, path, dir, out, err);
     if (st == PRISM_OK)
         (*out)->timings.read = t_read;
-    free(buf);
+    file_view_close(&v);
     return st;
 }

@@ -43,6 +43,8 @@ bool course_cone_intersect(const object *o, const ray *r, double t_max, shape_hi
  * other two axes in increasing order: u = 0.5 + a on the + face and
  * 0.5 - a on the - face, v = 0.5 + b (geometry's differs on the y faces). */
 void course_shape_hit(const object *o, const shape_hit *sh, surface_hit *hit);
+/* Whether course_shape_hit changes anything on o's hits (cones and boxes). */
+static inline bool course_shape_hit_applies(const object *o) { return o->kind == OBJ_CONE || o->kind == OBJ_BOX; }
 
 /* ---- --compat: the course renderer's arithmetic ---- */
 

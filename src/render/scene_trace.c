@@ -220,7 +220,7 @@ static inline __attribute__((always_inline)) void finish_closest(const scene *s,
     hit->u = sh->u, hit->v = sh->v;
     if (o->kind == OBJ_SPHERE && material_has_maps(&s->materials[o->material]))
         sphere_uv(sh->p, &hit->u, &hit->v); /* only textures read uv */
-    if (s->materials[o->material].model == SHADING_COURSE)
+    if (s->materials[o->material].model == SHADING_COURSE && course_shape_hit_applies(o))
         course_shape_hit(o, sh, hit);
     hit->prim = 0;
     hit->b1 = hit->b2 = 0;

@@ -342,7 +342,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
             h->v = pl.p[1][j][i] + 0.5;
             h->flat = h->open = true;
         }
-        if (mat->model == SHADING_COURSE) {
+        if (mat->model == SHADING_COURSE && course_shape_hit_applies(o)) { /* (not for spheres, squares) */
             shape_hit sh;
             lane_hit(&pl, j, i, ps->obj.shape[j], t[i], &sh);
             course_shape_hit(o, &sh, h);

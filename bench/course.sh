@@ -16,8 +16,9 @@
 # baseline (a before/after in one sitting) and the table adds the baseline's
 # medians and the speed-up (baseline median / median).
 # Environment: ROUNDS, FILTER (substring of the scene path), KEEP=DIR (keep
-# each scene's PNG there), SAME_AS=DIR (compare each PNG with DIR's, byte
-# for byte, and say which differ), TIMINGS=1 (one extra run per scene with
+# each scene's PNG there), SAME_AS=DIR (compare each PNG's pixels with DIR's,
+# decoded: the files' bytes may differ; say which differ), TIMINGS=1 (one extra
+# run per scene with
 # PRISM_TIMINGS=1: the phases the library reports).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -31,7 +32,7 @@ command -v taskset >/dev/null || { echo "taskset (util-linux) is needed" >&2; ex
 export PRISM="$prism" BASE="$base" SBT="$sbt" ROUNDS="${ROUNDS:-5}" FILTER="${FILTER:-}" KEEP="${KEEP:-}" \
        SAME_AS="${SAME_AS:-}" TIMINGS="${TIMINGS:-}"
 exec python3 - <<'PY'
-import os, statistics, subprocess, sys, tempfile, time
+import os, statistics, subprocess, sys, tempfile, time, zlib
 
 prism, base, sbt, rounds = os.environ["PRISM"], os.environ["BASE"], os.environ["SBT"], int(os.environ["ROUNDS"])
 keep, same_as = os.environ["KEEP"], os.environ["SAME_AS"]
@@ -49,6 +50,56 @@ if keep:
 binaries = [prism] + ([base] if base else [])
 wall = {(b, t): {s: [] for s in scenes} for b in binaries for t in (1, 2)}
 cpu = {(b, t): {s: [] for s in scenes} for b in binaries for t in (1, 2)}  # user + system seconds
+
+def png_rows(data):
+    """A PNG's size, colour format and filtered rows (zlib's inflate of the
+    IDAT stream), or None if it is not a PNG this can read."""
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        return None
+    pos, idat, hdr = 8, [], None
+    while pos + 8 <= len(data):
+        n = int.from_bytes(data[pos:pos + 4], "big")
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            hdr = body[:13]
+        elif kind == b"IDAT":
+            idat.append(body)
+        pos += 12 + n
+    if hdr is None or hdr[12] != 0:  # no interlacing expected
+        return None
+    return hdr, zlib.decompress(b"".join(idat))
+
+def unfilter(hdr, raw):
+    w, h = int.from_bytes(hdr[0:4], "big"), int.from_bytes(hdr[4:8], "big")
+    bpp = {0: 1, 2: 3, 4: 2, 6: 4}[hdr[9]] * hdr[8] // 8
+    stride, prev, out = w * bpp, bytearray(w * bpp), []
+    for y in range(h):
+        f, row = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = row[i - bpp] if i >= bpp else 0
+            b, c = prev[i], prev[i - bpp] if i >= bpp else 0
+            if f == 1:
+                row[i] = (row[i] + a) & 255
+            elif f == 2:
+                row[i] = (row[i] + b) & 255
+            elif f == 3:
+                row[i] = (row[i] + (a + b) // 2) & 255
+            elif f == 4:
+                pa, pb, pc = abs(b - c), abs(a - c), abs(a + b - 2 * c)
+                row[i] = (row[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        out.append(bytes(row))
+        prev = row
+    return b"".join(out)
+
+def same_pixels(a, b):
+    """Whether two PNG files hold the same pixels (their bytes may differ:
+    zlib level, chunking). Equal inflated streams need no unfiltering."""
+    if a == b:
+        return True
+    ra, rb = png_rows(a), png_rows(b)
+    if ra is None or rb is None or ra[0] != rb[0]:
+        return False
+    return ra[1] == rb[1] or unfilter(*ra) == unfilter(*rb)
 
 def run(binary, scene, threads, env=None):
     png = os.path.join(out, scene.replace("/", "_") + f".{threads}.png")
@@ -82,7 +133,7 @@ for r in range(rounds):
                         open(os.path.join(keep, s.replace("/", "_") + ".png"), "wb").write(data)
                     if same_as:
                         ref = os.path.join(same_as, s.replace("/", "_") + ".png")
-                        if not os.path.exists(ref) or open(ref, "rb").read() != data:
+                        if not os.path.exists(ref) or not same_pixels(open(ref, "rb").read(), data):
                             print(f"DIFFERS from {same_as}: {s}")
                 elif data != first:
                     sys.exit(f"{s}: 1 and 2 threads wrote different bytes")

@@ -250,10 +250,12 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, prism
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     if (!compat)
         png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    /* zlib level 3 with the Sub filter: a third of the default's time (the
-     * encoder runs alone after the render threads) for 4-17% larger files
-     * (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB). */
-    png_set_compression_level(png, 3);
+    /* zlib level 2 with the Sub filter: the encoder runs alone after the
+     * render threads. Level 3 was a third of the default's time for 4-17%
+     * larger files (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB); level 2
+     * deflates the 67 course images in 0.71 of level 3's time for 9% more
+     * bytes in all (docs/performance.md, "Course scenes (session 6)"). */
+    png_set_compression_level(png, 2);
     png_set_filter(png, 0, PNG_FILTER_SUB);
     png_write_info(png, info);
     for (int y = 0; y < img->height; y++) {

@@ -187,3 +187,31 @@ void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsi
         }
     }
 }
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
+{
+    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H), row = vd_set1(in->row);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        vd jx, jy;
+        if (in->mode == CAMERA_JITTER) {
+            const vd n = vd_set1(in->n);
+            jx = vd_div(vd_add(vd_set1(in->sx), vd_load(in->jitter[0] + g)), n);
+            jy = vd_div(vd_add(vd_set1(in->sy), vd_load(in->jitter[1] + g)), n);
+        } else {
+            jx = jy = in->mode == CAMERA_CENTRE ? half : vd_zero();
+        }
+        vd x = vd_sub(vd_div(vd_add(vd_load(in->px + g), jx), W), half);
+        vd y = vd_sub(vd_div(vd_add(row, jy), H), half);
+        /* look + (u (x - 0.5) + v (y - 0.5)), then v3_normalize */
+        vd d[3];
+        for (int c = 0; c < 3; c++)
+            d[c] = vd_add(vd_set1(in->look[c]), vd_add(vd_mul(vd_set1(in->u[c]), x), vd_mul(vd_set1(in->v[c]), y)));
+        vd len = vd_sqrt(vd_dot(d[0], d[1], d[2], d[0], d[1], d[2]));
+        vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+        for (int c = 0; c < 3; c++)
+            vd_store(dir[c] + g, vd_blend(pos, d[c], vd_mul(d[c], inv)));
+    }
+}

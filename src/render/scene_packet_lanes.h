@@ -63,4 +63,22 @@ void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
+/* A row of eye rays' directions in lanes (pixel_sample_setup_row,
+ * pixel_sample.c): the sample's place in its pixel, the image coordinates
+ * and camera_ray's direction, normalized, with the same operations in the
+ * same order as pixel_sample_setup and camera_ray. */
+typedef enum { CAMERA_JITTER, CAMERA_CENTRE, CAMERA_CORNER } packet_camera_mode;
+
+typedef struct {
+    double look[3], u[3], v[3]; /* the camera's */
+    double sx, sy, n;           /* the sample's stratum and the strata per axis */
+    double W, H, row;           /* the image's size; row = H - 1 - py (y counts from the bottom) */
+    packet_camera_mode mode;    /* jittered in the stratum, the pixel's centre, its corner (--compat) */
+    _Alignas(32) double px[SCENE_PACKET_SIZE];      /* each lane's pixel column */
+    _Alignas(32) double jitter[2][SCENE_PACKET_SIZE]; /* CAMERA_JITTER: the sample's x, y in [0, 1) */
+} packet_camera_in;
+
+void packet_camera_avx2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
+void packet_camera_sse2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
+
 #endif

@@ -91,9 +91,9 @@ rgb whitted_caustic_shadow(const scene *s, const ray *r, double t_max, trace_sta
  * rounding of R.V just above 1 could still overflow). */
 static inline double phong_lobe(double rv, double n, bool specular)
 {
-    if (n > 0 && !(rv > 0))
+    if (!specular && n >= 0 && n <= 1e6) /* (first: then rv is not needed) */
         return 0;
-    if (!specular && n >= 0 && n <= 1e6)
+    if (n > 0 && !(rv > 0))
         return 0;
     return pow(rv > 0 ? rv : 0, n);
 }
@@ -241,6 +241,14 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
                                  scatter_rays *sc)
 {
     double lambda = plain ? 0 : ps->lambda;
+    if (plain && m->fresnel == FRESNEL_NONE && !material_is_transmissive(m) &&
+        !worth_tracing(ps->weight, side->reflects ? m->color[MAT_KR] : rgb_gray(0), w->min_weight)) {
+        /* opaque, of a constant reflectance too weak to follow (a matte
+         * floor): interface_scatter's answer, without its directions */
+        sc->tir = sc->tir_inside = false;
+        sc->has[0] = sc->has[1] = false;
+        return;
+    }
     interface_event ev;
     surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
     sc->tir = ev.tir;

@@ -30,6 +30,7 @@ endif()
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
 # Image output beyond PNG: OpenEXR's C library (libopenexr-dev) and libjpeg (libjpeg-dev).
@@ -65,7 +66,7 @@ prism_module(accel prism_geometry Threads::Threads)
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_traverse_avx512.c
                             ${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_stream_closest_avx512.c PROPERTIES
                             COMPILE_OPTIONS -mtune=icelake-server)
-prism_module(io prism_base PkgConfig::PNG OpenEXR::OpenEXRCore JPEG::JPEG)
+prism_module(io prism_base PkgConfig::PNG PkgConfig::ZLIB OpenEXR::OpenEXRCore JPEG::JPEG)
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)

@@ -197,6 +197,7 @@ typedef struct {
     int compat_quantize; /* 8-bit formats: floor(255*clamp(c)), no sRGB curve (the course's output) */
     int jpeg_quality;    /* JPEG: 1..100; 0 = 90 (from 90 up the colour is not subsampled) */
     int exr_float;       /* OpenEXR: 32-bit float channels (default 16-bit half) */
+    int n_threads;       /* PNG: threads deflating (0 = all cores); the bytes do not depend on it */
 } prism_image_write_options;
 
 /* format -1, everything else 0. */

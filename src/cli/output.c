@@ -184,6 +184,7 @@ void output_write_options(const output_target *out, const prism_render_options *
     wo->compat_quantize = opt->compat;
     wo->jpeg_quality = out->jpeg_quality;
     wo->exr_float = out->exr_float;
+    wo->n_threads = opt->n_threads;
 }
 
 prism_status output_write(const output_target *out, const prism_image *img, const prism_render_options *opt,

@@ -5,18 +5,21 @@
 #include <errno.h>
 #include <math.h>
 #include <png.h>
+#include <stdbool.h>
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
 #include "../base/error.h"
+#include "../base/parallel.h"
 #include "image_io.h"
 
 prism_image *prism_image_create(int width, int height)
@@ -226,46 +229,130 @@ static void png_on_write(png_structp png, png_bytep data, size_t n)
 
 static void png_on_flush(png_structp png) { (void)png; }
 
-static prism_status write_png(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
+/* ---- PNG: the image data deflated in bands, on several threads ---------- */
+
+/* The rows are cut into PNG_BANDS bands of whole rows, each filtered (Sub)
+ * and deflated by its own zlib stream: every band but the last ends on a
+ * byte boundary (Z_SYNC_FLUSH), so the raw deflate outputs put one after
+ * the other are one valid stream (pigz's method), whose Adler-32 is
+ * combined from the bands'. Back-references never cross a band: a few
+ * bytes more than one stream. The bands are a function of the image alone,
+ * not of the thread count, so any thread count writes the same bytes.
+ * libpng writes every chunk (IHDR ..., the IDAT data, IEND).
+ * Level 2 with the Sub filter: level 3 was a third of the default's time
+ * for 4-17% larger files (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB);
+ * level 2 deflates the 67 course images in 0.71 of level 3's time for 9%
+ * more bytes (docs/performance.md, "Course scenes (session 6)"). */
+enum { PNG_BANDS = 2, PNG_LEVEL = 2 };
+
+typedef struct {
+    const prism_image *img;
+    int compat;
+    int y0[PNG_BANDS + 1]; /* band b: rows y0[b] .. y0[b + 1] - 1 */
+    unsigned char *out[PNG_BANDS];
+    size_t out_len[PNG_BANDS];
+    uLong adler[PNG_BANDS];
+    bool failed;
+} png_bands;
+
+/* Band b: its rows encoded, Sub-filtered and deflated (raw, PNG_LEVEL) a
+ * row at a time, as libpng does: no band-sized buffer of fresh pages. */
+static void png_band(void *ctx, size_t job, int worker)
 {
-    png_ctx ctx = {k, ""};
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
-    png_infop info = png ? png_create_info_struct(png) : NULL;
-    unsigned char *row = malloc((size_t)img->width * 3);
-    if (!png || !info || !row) {
-        png_destroy_write_struct(&png, &info);
-        free(row);
-        return prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
+    (void)worker;
+    png_bands *pb = ctx;
+    int b = (int)job, w = pb->img->width, y0 = pb->y0[b], y1 = pb->y0[b + 1];
+    size_t stride = (size_t)w * 3 + 1;
+    unsigned char *row = malloc(stride), *f = malloc(stride);
+    z_stream z;
+    memset(&z, 0, sizeof z);
+    bool ok = row && f && deflateInit2(&z, PNG_LEVEL, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) == Z_OK;
+    /* Room for all of it (pages not written to are never touched); rows
+     * are far below zlib's uInt counts (the width is limited). */
+    size_t cap = ok ? deflateBound(&z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
+    pb->out[b] = ok ? malloc(cap) : NULL;
+    ok = pb->out[b] != NULL;
+    uLong adler = adler32(0, NULL, 0);
+    z.next_out = pb->out[b];
+    for (int y = y0; ok && y <= y1; y++) {
+        int flush = Z_NO_FLUSH;
+        if (y < y1) {
+            encode_row(pb->img, y, pb->compat, row);
+            f[0] = 1; /* Sub: each byte less the one a pixel to its left */
+            memcpy(f + 1, row, 3);
+            for (size_t i = 3; i < stride - 1; i++)
+                f[1 + i] = (unsigned char)(row[i] - row[i - 3]);
+            adler = adler32_z(adler, f, stride);
+            z.next_in = f, z.avail_in = (uInt)stride;
+        } else {
+            flush = b == PNG_BANDS - 1 ? Z_FINISH : Z_SYNC_FLUSH;
+        }
+        size_t room = cap - (size_t)(z.next_out - pb->out[b]);
+        z.avail_out = room > UINT32_MAX ? UINT32_MAX : (uInt)room;
+        int rc = deflate(&z, flush);
+        ok = z.avail_in == 0 && z.avail_out > 0 && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK);
     }
-    /* libpng reports errors by longjmp; everything it can fail on is behind this. */
-    if (setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        free(row);
-        if (k->failed_errno)
-            return PRISM_OK; /* the caller names the write error */
-        return prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: %s", ctx.msg);
-    }
-    png_set_write_fn(png, &ctx, png_on_write, png_on_flush);
-    png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, PNG_COLOR_TYPE_RGB,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    if (!compat)
-        png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    /* zlib level 2 with the Sub filter: the encoder runs alone after the
-     * render threads. Level 3 was a third of the default's time for 4-17%
-     * larger files (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB); level 2
-     * deflates the 67 course images in 0.71 of level 3's time for 9% more
-     * bytes in all (docs/performance.md, "Course scenes (session 6)"). */
-    png_set_compression_level(png, 2);
-    png_set_filter(png, 0, PNG_FILTER_SUB);
-    png_write_info(png, info);
-    for (int y = 0; y < img->height; y++) {
-        encode_row(img, y, compat, row);
-        png_write_row(png, row);
-    }
-    png_write_end(png, NULL);
-    png_destroy_write_struct(&png, &info);
+    pb->out_len[b] = ok ? (size_t)(z.next_out - pb->out[b]) : 0;
+    pb->adler[b] = adler;
+    deflateEnd(&z);
+    if (!ok)
+        pb->failed = true; /* only ever set to true; read after the join */
     free(row);
-    return PRISM_OK;
+    free(f);
+}
+
+static prism_status write_png(sink *k, const prism_image *img, int compat, int n_threads, prism_error *err,
+                              const char *path)
+{
+    png_bands pb;
+    memset(&pb, 0, sizeof pb);
+    pb.img = img, pb.compat = compat;
+    for (int b = 0; b <= PNG_BANDS; b++)
+        pb.y0[b] = (int)((long long)img->height * b / PNG_BANDS);
+    parallel_for(PNG_BANDS, n_threads, png_band, &pb);
+    /* The zlib stream: header (32 KiB window; FLEVEL 1, as zlib writes it
+     * for level 2), the bands, the Adler-32 of all filtered rows. */
+    unsigned char head[2] = {0x78, 0x5e}, tail[4];
+    size_t len = sizeof head + sizeof tail;
+    uLong adler = pb.adler[0];
+    for (int b = 0; b < PNG_BANDS; b++) {
+        len += pb.out_len[b];
+        if (b > 0)
+            adler = adler32_combine(adler, pb.adler[b],
+                                    (z_off_t)(((size_t)img->width * 3 + 1) * (size_t)(pb.y0[b + 1] - pb.y0[b])));
+    }
+    for (int i = 0; i < 4; i++)
+        tail[i] = (unsigned char)(adler >> (24 - 8 * i));
+    png_ctx ctx = {k, ""};
+    png_structp png =
+        pb.failed ? NULL : png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
+    png_infop info = png ? png_create_info_struct(png) : NULL;
+    prism_status st = PRISM_OK;
+    if (!png || !info || len > PNG_UINT_31_MAX) {
+        st = prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
+    } else if (setjmp(png_jmpbuf(png))) {
+        /* libpng reports errors by longjmp; everything it can fail on is in the branch below */
+        if (!k->failed_errno) /* else the caller names the write error */
+            st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: %s", ctx.msg);
+    } else {
+        png_set_write_fn(png, &ctx, png_on_write, png_on_flush);
+        png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, PNG_COLOR_TYPE_RGB,
+                     PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+        if (!compat)
+            png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+        png_write_info(png, info);
+        png_write_chunk_start(png, (png_const_bytep) "IDAT", (png_uint_32)len);
+        png_write_chunk_data(png, head, sizeof head);
+        for (int b = 0; b < PNG_BANDS; b++)
+            png_write_chunk_data(png, pb.out[b], pb.out_len[b]);
+        png_write_chunk_data(png, tail, sizeof tail);
+        png_write_chunk_end(png);
+        png_write_chunk(png, (png_const_bytep) "IEND", NULL, 0);
+    }
+    png_destroy_write_struct(&png, &info);
+    for (int b = 0; b < PNG_BANDS; b++)
+        free(pb.out[b]);
+    return st;
 }
 
 static prism_status write_ppm(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
@@ -333,7 +420,7 @@ prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const ch
     sink k = {fp, 0};
     prism_status st;
     switch (wo->format) {
-    case PRISM_FORMAT_PNG: st = write_png(&k, img, wo->compat_quantize, err, name); break;
+    case PRISM_FORMAT_PNG: st = write_png(&k, img, wo->compat_quantize, wo->n_threads, err, name); break;
     case PRISM_FORMAT_PPM: st = write_ppm(&k, img, wo->compat_quantize, err, name); break;
     case PRISM_FORMAT_PFM: st = write_pfm(&k, img); break;
     case PRISM_FORMAT_EXR: st = image_write_exr(&k, img, wo->exr_float, name, err); break;

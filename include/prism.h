@@ -269,8 +269,8 @@ PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const pris
  * of scattered points): sorted by direction octant into streams of 32 rays
  * that traverse the BVH together, each ray tested on its own. */
 /* As prism_accel_intersect, for incoherent rays: the rays' setup made for 16
- * rays at a time in vector lanes, each ray then traced on its own; the same
- * closest hits bit for bit. */
+ * rays at a time in vector lanes, the 16 down the tree's first levels
+ * together, then each ray on its own; the same closest hits bit for bit. */
 PRISM_API void prism_accel_intersect_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                             prism_hit_record *hits, int n_threads);
 PRISM_API void prism_accel_occluded_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,

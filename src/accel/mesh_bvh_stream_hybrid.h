@@ -166,29 +166,31 @@ static SH_FN ALWAYS_INLINE unsigned sh_descend(const mesh_bvh *bvh, const sc_ray
     while (sp) {
         sh_entry e = stack[--sp];
         const mbvh_node8 *n = &bvh->nodes8[e.ref];
+        /* All 8 children first, without a branch (an empty slot's inverted
+         * box lets no lane in), then what their lanes do. */
+        _Alignas(64) float t[MBVH_WIDTH8][SC_LANES];
+        unsigned ms[MBVH_WIDTH8];
         for (int c = 0; c < MBVH_WIDTH8; c++) {
-            uint32_t child = n->child[c];
-            if (child == MBVH_EMPTY)
-                continue;
             sh_tv tn;
-            unsigned m = sh_child(n, c, &L, e.lanes, &tn);
+            ms[c] = sh_child(n, c, &L, e.lanes, &tn);
+            sh_store_t(t[c], tn);
+        }
+        for (int c = 0; c < MBVH_WIDTH8; c++) {
+            unsigned m = ms[c];
             if (!m)
                 continue;
+            uint32_t child = n->child[c];
             if (!(child & MBVH_LEAF_BIT) && __builtin_popcount(m) > SH_SWITCH) {
                 stack[sp++] = (sh_entry){child, m};
                 continue;
             }
-            _Alignas(64) float t[SC_LANES];
-            sh_store_t(t, tn);
             for (; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
-                int k = Q->n[i];
-                if (k == cap) {
-                    overflow |= 1u << i;
-                    continue;
-                }
-                Q->e[i][k] = (stack_entry){child, t[i]};
-                Q->n[i] = k + 1;
+                int k = Q->n[i], full = k == cap;
+                /* a full lane's entries are dropped: it starts again from the root */
+                Q->e[i][k - full] = (stack_entry){child, t[c][i]};
+                Q->n[i] = k + !full;
+                overflow |= (unsigned)full << i;
             }
         }
     }

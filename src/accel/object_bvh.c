@@ -374,7 +374,7 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
  * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4). */
 #define FLAT_SLABS_BODY(VT, P, W, CMPLE)                                                                          \
     const size_t m = bvh->n_flat;                                                                               \
-    const double ix = inv[0], iy = inv[1], iz = inv[2];                                                         \
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z; /* trav_setup's values */            \
     const double *col = bvh->flat;                                                                              \
     const double *nx = col + (ix < 0 ? 3 : 0) * m, *fx = col + (ix < 0 ? 0 : 3) * m;                            \
     const double *ny = col + (iy < 0 ? 4 : 1) * m, *fy = col + (iy < 0 ? 1 : 4) * m;                            \
@@ -395,8 +395,7 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
     }                                                                                                           \
     return mask;
 
-static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, const double inv[3], double t_max,
-                                double *entry)
+static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
     FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd)
 }
@@ -404,44 +403,45 @@ static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *
 #ifdef OBJECT_BVH_AVX2
 #define AVX2_CMPLE(a, b) _mm256_cmp_pd(a, b, _CMP_LE_OQ)
 __attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh *bvh, size_t lanes, const ray *r,
-                                                                const double inv[3], double t_max, double *entry)
+                                                                double t_max, double *entry)
 {
     FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE)
 }
 #endif
 
-/* The slab tests of the first `lanes` lanes (inv: trav_setup's 1/dir);
- * entry needs room for lanes rounded up to FLAT_PAD. */
-static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, const double inv[3], double t_max,
-                                  double *entry)
+/* The slab tests of the first `lanes` lanes; entry needs room for lanes
+ * rounded up to FLAT_PAD. */
+static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
 #ifdef OBJECT_BVH_AVX2
     /* two lanes are one SSE2 step: AVX2 would not save an instruction */
     if (lanes > 2 && bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
-        return flat_slabs_avx2(bvh, lanes, r, inv, t_max, entry);
+        return flat_slabs_avx2(bvh, lanes, r, t_max, entry);
 #endif
-    return flat_slabs_sse2(bvh, lanes, r, inv, t_max, entry);
+    return flat_slabs_sse2(bvh, lanes, r, t_max, entry);
+}
+
+/* One axis of lane_slab. */
+static inline void slab_axis(double lo, double hi, double o, double inv, double *t0, double *t1)
+{
+    bool neg = inv < 0;
+    double near = ((neg ? hi : lo) - o) * inv, far = ((neg ? lo : hi) - o) * inv * (1 + 2 * gamma_n(3));
+    *t0 = near > *t0 ? near : *t0;
+    *t1 = far < *t1 ? far : *t1;
 }
 
 /* One lane of flat_slabs, in scalar code: the same operations in the same
  * order (x > y ? x : y is max_pd's answer, NaNs included; likewise min), so
  * the same bits. For a hierarchy of one object, whose set-up would cost
  * more than its one box test. */
-static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, const double inv[3], double t_max,
-                             double *entry)
+static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, double t_max, double *entry)
 {
     const size_t m = bvh->n_flat;
-    const double *col = bvh->flat;
-    const double o[3] = {r->org.x, r->org.y, r->org.z};
-    const double widen = 1 + 2 * gamma_n(3);
+    const double *col = bvh->flat + i;
     double t0 = 0, t1 = t_max;
-    for (int a = 0; a < 3; a++) {
-        bool neg = inv[a] < 0;
-        double near = (col[(size_t)(neg ? a + 3 : a) * m + i] - o[a]) * inv[a];
-        double far = (col[(size_t)(neg ? a : a + 3) * m + i] - o[a]) * inv[a] * widen;
-        t0 = near > t0 ? near : t0;
-        t1 = far < t1 ? far : t1;
-    }
+    slab_axis(col[0], col[3 * m], r->org.x, 1.0 / r->dir.x, &t0, &t1);
+    slab_axis(col[m], col[4 * m], r->org.y, 1.0 / r->dir.y, &t0, &t1);
+    slab_axis(col[2 * m], col[5 * m], r->org.z, 1.0 / r->dir.z, &t0, &t1);
     *entry = t0;
     return t0 <= t1;
 }
@@ -454,23 +454,22 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
      * (0, t_max) and starts at or before t; the caller checks the second
      * part at each leaf's first object (t only shrinks, and a box starts no
      * earlier than its parent's, so the order below is the walk's). */
-    const double inv[3] = {1.0 / r->dir.x, 1.0 / r->dir.y, 1.0 / r->dir.z}; /* trav_setup's values */
     if (bvh->single) {
         /* the root is a leaf of one object sharing its lane */
-        if (!lane_slab(bvh, 0, r, inv, t_max, t_entry))
+        if (!lane_slab(bvh, 0, r, t_max, t_entry))
             return 0;
         ids[0] = bvh->ids[0];
         leaf_first[0] = true;
         return 1;
     }
     double entry[FLAT_LANES_MAX];
-    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, inv, t_max, entry); /* bit i: lane i */
+    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry); /* bit i: lane i */
     const uint8_t *lane = bvh->node_lane;
     size_t k = 0;
     if (!(all >> lane[0] & 1))
         return 0;
     /* trav_setup's neg[axis], once a ray */
-    const bool neg[3] = {inv[0] < 0, inv[1] < 0, inv[2] < 0};
+    const bool neg[3] = {1.0 / r->dir.x < 0, 1.0 / r->dir.y < 0, 1.0 / r->dir.z < 0};
     uint32_t stack[2 * OBJECT_BVH_FLAT_MAX];
     int sp = 0;
     uint32_t cur = 0;
@@ -514,15 +513,14 @@ bool object_bvh_flat_single(const object_bvh *bvh) { return bvh->single; }
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry)
 {
-    const double inv[3] = {1.0 / r->dir.x, 1.0 / r->dir.y, 1.0 / r->dir.z};
     if (bvh->n_ids == 1) {
-        if (!lane_slab(bvh, 0, r, inv, t_max, t_entry))
+        if (!lane_slab(bvh, 0, r, t_max, t_entry))
             return 0;
         ids[0] = bvh->ids[0];
         return 1;
     }
     double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
-    uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, inv, t_max, entry) & ((1ull << bvh->n_ids) - 1);
+    uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
     size_t k = 0;
     for (; hit; hit &= hit - 1) {
         int i = __builtin_ctzll(hit);

@@ -456,6 +456,22 @@ static bool filter_mesh_distance(void *vctx, const mesh_hit *h)
     return false;
 }
 
+/* Whether square_intersect surely misses: its plane crossing's t from the
+ * object-space z alone (xf_ray_to_object's z row, the same operations), not
+ * in (0, t_max), or no crossing. Where this says no, the whole test decides. */
+static inline bool square_misses(const object *o, const ray *wr, double t_max)
+{
+    const double *m = o->xf.inv.m[2];
+    double oz = m[0] * wr->org.x + m[1] * wr->org.y + m[2] * wr->org.z + m[3];
+    double dz = m[0] * wr->dir.x + m[1] * wr->dir.y + m[2] * wr->dir.z;
+    if (dz == 0)
+        return true;
+    double t = -oz / dz;
+    return !(t > 0 && t < t_max);
+}
+
+bool shadow_square_misses(const object *o, const ray *wr, double t_max) { return square_misses(o, wr, t_max); }
+
 static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
 {
     shadow_ctx *c = vctx;
@@ -490,6 +506,8 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
         }
         return c->blocked = rgb_max(c->trans) <= 0;
     }
+    if (o->kind == OBJ_SQUARE && square_misses(o, r, t_max))
+        return false; /* (a shadow ray leaving a floor: its own square, behind it) */
     object_hit oh;
     if (intersect_object(c->s, o, r, t_max, &oh, false) == INFINITY)
         return false;

@@ -32,4 +32,9 @@ bool scene_trace_finish(const scene *s, const ray *r, ray_kind kind, bool course
 rgb shadow_walk(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                 const uint32_t *leaves, size_t k, uint32_t known_miss, trace_stats *stats);
 
+/* True only where square_intersect misses object o (a square) along the
+ * world ray wr over (0, t_max): from the plane crossing alone (shadow rays
+ * skip the rest of the test there). */
+bool shadow_square_misses(const object *o, const ray *wr, double t_max);
+
 #endif

@@ -9,6 +9,7 @@
 #include <cmocka.h>
 
 #include "render/scene_trace.h"
+#include "render/scene_trace_private.h"
 
 static int add_sphere(scene *s, vec3 c, double r, int mat)
 {
@@ -187,6 +188,53 @@ static void test_torus_tints_by_its_two_chords(void **state)
     }
 }
 
+static uint64_t rng = 0x2545f4914f6cdd1dull;
+static double uniform(void)
+{
+    rng ^= rng << 13, rng ^= rng >> 7, rng ^= rng << 17;
+    return (double)(rng >> 11) / 9007199254740992.0;
+}
+
+/* The shadow walk's early miss for squares (shadow_square_misses) says miss
+ * only where square_intersect misses: random transforms, rays from the
+ * plane's either side, in it, parallel to it, from points on it (offset
+ * and not), t_max short and infinite, non-finite coordinates. */
+static void test_square_early_miss_only_where_the_test_misses(void **state)
+{
+    (void)state;
+    int said = 0, hits = 0;
+    for (int n = 0; n < 200000; n++) {
+        object o = {0};
+        o.kind = OBJ_SQUARE;
+        vec3 axis = v3(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+        transform rot = xf_rotate(v3_length(axis) > 0 ? axis : v3(1, 0, 0), 6.3 * uniform());
+        transform sc = xf_scale(v3(0.1 + 10 * uniform(), 0.1 + 10 * uniform(), 1));
+        transform tr = xf_translate(v3(4 * uniform() - 2, 4 * uniform() - 2, 4 * uniform() - 2));
+        transform rs = xf_compose(&rot, &sc);
+        o.xf = n % 5 == 0 ? xf_identity() : xf_compose(&tr, &rs);
+        vec3 org = v3(6 * uniform() - 3, 6 * uniform() - 3, 6 * uniform() - 3);
+        vec3 dir = v3(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+        switch (n % 7) {
+        case 0: org = xf_point(&o.xf, v3(uniform() - 0.5, uniform() - 0.5, 0)); break;     /* on it */
+        case 1: org = xf_point(&o.xf, v3(uniform() - 0.5, uniform() - 0.5, 1e-12)); break; /* just off */
+        case 2: dir = xf_vector(&o.xf, v3(uniform() - 0.5, uniform() - 0.5, 0)); break;   /* parallel */
+        case 3: org.x = n % 2 ? INFINITY : NAN; break;
+        case 4: dir = v3(0, 0, 0); break;
+        default: break;
+        }
+        double t_max = n % 3 == 0 ? INFINITY : 10 * uniform();
+        ray wr = ray_make(org, dir);
+        ray q = ray_make(affine_point(&o.xf.inv, org), affine_vector(&o.xf.inv, dir));
+        shape_hit h;
+        bool hit = square_intersect(&q, t_max, &h);
+        bool miss = shadow_square_misses(&o, &wr, t_max);
+        if (miss && hit)
+            fail_msg("case %d: early miss, but square_intersect hits at t %.17g", n, h.t);
+        said += miss, hits += hit;
+    }
+    assert_true(said > 50000 && hits > 5000); /* both answers were asked for */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -199,6 +247,7 @@ int main(void)
         cmocka_unit_test(test_light_inside_medium_counts_distance_from_entry),
         cmocka_unit_test(test_flat_transmissive_square_casts_no_distance_shadow),
         cmocka_unit_test(test_opaque_behind_transmissive_blocks),
+        cmocka_unit_test(test_square_early_miss_only_where_the_test_misses),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -72,8 +72,8 @@ prism_status read_regular_file(const char *path, const char *what, size_t max_by
 {
     *data = NULL;
     *size = 0;
-    size_t n;
-    int fd;
+    size_t n = 0;
+    int fd = -1;
     prism_status st = open_regular(path, what, max_bytes, &fd, &n, err);
     if (st)
         return st;
@@ -85,8 +85,8 @@ prism_status file_view_open(const char *path, const char *what, size_t max_bytes
     v->data = NULL;
     v->size = 0;
     v->mapped = false;
-    size_t n;
-    int fd;
+    size_t n = 0;
+    int fd = -1;
     prism_status st = open_regular(path, what, max_bytes, &fd, &n, err);
     if (st)
         return st;

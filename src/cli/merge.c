@@ -16,7 +16,7 @@
 #include <string.h>
 #include <unistd.h>
 
-enum { SIDECAR_VERSION = 1 };
+enum { SIDECAR_VERSION = 2 };
 
 typedef struct {
     int frame_w, frame_h; /* the whole image, pixels */
@@ -24,6 +24,10 @@ typedef struct {
     int spp, depth, compat;  /* the flags that change pixels ... */
     double min_weight;
     int spectral, n_wavelengths;
+    int light_samples;
+    int caustics, passes; /* with caustics off these and the next two are 0 */
+    long photons;
+    double radius, time_limit;
     uint64_t hash;        /* FNV-1a 64 of the pixel floats, bottom row first (PFM order) */
 } part_info;
 
@@ -92,9 +96,11 @@ static prism_status write_sidecar(const char *path, const part_info *p, prism_er
         /* %a: the weight exactly, so equal flags compare equal */
         fprintf(fp,
                 "prism-region %d\nframe %d %d\nregion %d %d %d %d\nspp %d\ndepth %d\nmin-weight %a\n"
-                "spectral %d\nwavelengths %d\ncompat %d\nfnv1a64 %016" PRIx64 "\n",
+                "spectral %d\nwavelengths %d\ncompat %d\nlight-samples %d\ncaustics %d %ld %d %a %a\n"
+                "fnv1a64 %016" PRIx64 "\n",
                 SIDECAR_VERSION, p->frame_w, p->frame_h, p->x0, p->y0, p->x1, p->y1, p->spp, p->depth,
-                p->min_weight, p->spectral, p->n_wavelengths, p->compat, p->hash);
+                p->min_weight, p->spectral, p->n_wavelengths, p->compat, p->light_samples, p->caustics, p->photons,
+                p->passes, p->radius, p->time_limit, p->hash);
         int bad = ferror(fp);
         if (fclose(fp) != 0 || bad)
             st = fail(err, PRISM_ERR_IO, path, "write failed: %s", strerror(errno));
@@ -119,7 +125,14 @@ prism_status region_write(const prism_image *img, const prism_render_options *op
     part_info p = {opt->width,     opt->height,       opt->region[0],        opt->region[1],
                    opt->region[2], opt->region[3],    opt->spp,              opt->max_depth,
                    opt->compat ? 1 : 0, opt->min_weight, opt->spectral ? 1 : 0, opt->n_wavelengths,
-                   pixel_hash(img)};
+                   opt->light_samples, .hash = pixel_hash(img)};
+    if (opt->caustics) { /* the photon settings change pixels only with caustics on */
+        p.caustics = 1;
+        p.photons = opt->photons;
+        p.passes = opt->passes;
+        p.radius = opt->radius;
+        p.time_limit = opt->time_limit;
+    }
     if (img->width != p.x1 - p.x0 || img->height != p.y1 - p.y0)
         return fail(err, PRISM_ERR_INVALID_ARG, path, "image is %dx%d but the region %d,%d,%d,%d is %dx%d",
                     img->width, img->height, p.x0, p.y0, p.x1, p.y1, p.x1 - p.x0, p.y1 - p.y0);
@@ -161,12 +174,13 @@ static prism_status read_sidecar(const char *part, part_info *p, prism_error *er
     memset(p, 0, sizeof *p);
     int got = sscanf(buf,
                      "prism-region %d frame %d %d region %d %d %d %d spp %d depth %d min-weight %lf spectral %d "
-                     "wavelengths %d compat %d fnv1a64 %" SCNx64 "%n",
+                     "wavelengths %d compat %d light-samples %d caustics %d %ld %d %lf %lf fnv1a64 %" SCNx64 "%n",
                      &version, &p->frame_w, &p->frame_h, &p->x0, &p->y0, &p->x1, &p->y1, &p->spp, &p->depth,
-                     &p->min_weight, &p->spectral, &p->n_wavelengths, &p->compat, &p->hash, &used);
+                     &p->min_weight, &p->spectral, &p->n_wavelengths, &p->compat, &p->light_samples, &p->caustics,
+                     &p->photons, &p->passes, &p->radius, &p->time_limit, &p->hash, &used);
     if (got < 1 || version != SIDECAR_VERSION)
         st = fail(err, PRISM_ERR_PARSE, side, "not a prism region record (version %d expected)", SIDECAR_VERSION);
-    else if (got != 14 || buf[used] != '\n' || buf[used + 1] != 0)
+    else if (got != 20 || buf[used] != '\n' || buf[used + 1] != 0)
         st = fail(err, PRISM_ERR_PARSE, side, "malformed region record");
     else if (p->frame_w < 1 || p->frame_h < 1 || p->frame_w > 65536 || p->frame_h > 65536 || p->x0 < 0 ||
              p->y0 < 0 || p->x0 >= p->x1 || p->y0 >= p->y1 || p->x1 > p->frame_w || p->y1 > p->frame_h)
@@ -265,14 +279,20 @@ static int same_render(const part_info *a, const part_info *b)
 {
     return a->frame_w == b->frame_w && a->frame_h == b->frame_h && a->spp == b->spp && a->depth == b->depth &&
            a->min_weight == b->min_weight && a->spectral == b->spectral && a->n_wavelengths == b->n_wavelengths &&
-           a->compat == b->compat;
+           a->compat == b->compat && a->light_samples == b->light_samples && a->caustics == b->caustics &&
+           a->photons == b->photons && a->passes == b->passes && a->radius == b->radius &&
+           a->time_limit == b->time_limit;
 }
 
 static void describe(const part_info *p, char *buf, size_t size)
 {
-    snprintf(buf, size, "a %dx%d frame with --spp %d --depth %d --min-weight %g%s --wavelengths %d%s", p->frame_w,
-             p->frame_h, p->spp, p->depth, p->min_weight, p->spectral ? " --spectral" : "", p->n_wavelengths,
-             p->compat ? " --compat" : "");
+    int n = snprintf(buf, size, "a %dx%d frame with --spp %d --depth %d --min-weight %g%s --wavelengths %d%s "
+                     "--light-samples %d", p->frame_w, p->frame_h, p->spp, p->depth, p->min_weight,
+                     p->spectral ? " --spectral" : "", p->n_wavelengths, p->compat ? " --compat" : "",
+                     p->light_samples);
+    if (p->caustics && n >= 0 && (size_t)n < size) /* 0: the option was not given */
+        snprintf(buf + n, size - (size_t)n, " --caustics --photons %ld --passes %d --radius %g --time %g",
+                 p->photons, p->passes, p->radius, p->time_limit);
 }
 
 static prism_status merge_parts(char **names, int n, const char *out_path, prism_error *err)
@@ -287,7 +307,7 @@ static prism_status merge_parts(char **names, int n, const char *out_path, prism
         else
             st = read_sidecar(names[i], &p[i], err);
         if (st == PRISM_OK && i > 0 && !same_render(&p[i], &p[0])) {
-            char a[200], b[200];
+            char a[320], b[320];
             describe(&p[i], a, sizeof a), describe(&p[0], b, sizeof b);
             st = fail(err, PRISM_ERR_INVALID_ARG, names[i], "part of %s, but %s is of %s; parts must come from one "
                       "render command", a, names[0], b);

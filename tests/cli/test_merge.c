@@ -189,15 +189,48 @@ static void test_merge_with_overlapping_parts_reports_the_overlap(void **state)
     free_parts(parts, 4);
 }
 
+/* The three parts, the last rendered again with one more flag: merge must
+ * refuse them as parts of different render commands, naming the flag. */
+static void expect_refused_with_flag(const fixture *f, char *flag, char *value, const char *needle)
+{
+    char *parts[3];
+    render_parts(f, parts, 0);
+    char *argv[] = {PRISM_BIN, "render", "--width", W,  "--height", H,        flag, value, "--quiet",
+                    "--region", "0,50,160,120", "-o",  parts[2], NULL};
+    assert_int_equal(pu_run(argv, NULL, NULL, 120), 0);
+    expect_merge_error(f, parts, 3, needle);
+    expect_merge_error(f, parts, 3, "parts must come from one render command");
+    free_parts(parts, 3);
+}
+
 static void test_merge_of_parts_with_different_spp_is_refused(void **state)
+{
+    expect_refused_with_flag(*state, "--spp", "9", "--spp 9");
+}
+
+/* --light-samples changes the pixels of scenes with area lights (the default
+ * scene has none, but the record cannot know that), so it is part of the
+ * render command the record pins down. */
+static void test_merge_of_parts_with_different_light_samples_is_refused(void **state)
+{
+    expect_refused_with_flag(*state, "--light-samples", "4", "--light-samples 4");
+}
+
+/* A record of the first format (no light-samples or caustics lines) says too
+ * little to be merged safely. */
+static void test_merge_of_a_version_1_record_is_refused(void **state)
 {
     fixture *f = *state;
     char *parts[3];
     render_parts(f, parts, 0);
-    char *argv[] = {PRISM_BIN, "render", "--width", W,  "--height", H,        "--spp", "9", "--quiet",
-                    "--region", "0,50,160,120", "-o",  parts[2], NULL};
-    assert_int_equal(pu_run(argv, NULL, NULL, 120), 0);
-    expect_merge_error(f, parts, 3, "parts must come from one render command");
+    char side[4096];
+    snprintf(side, sizeof side, "%s.region", parts[1]);
+    FILE *fp = fopen(side, "w");
+    assert_non_null(fp);
+    fprintf(fp, "prism-region 1\nframe 160 120\nregion 100 0 160 50\nspp 1\ndepth 5\nmin-weight 0x1p-8\n"
+                "spectral 0\nwavelengths 16\ncompat 0\nfnv1a64 0000000000000000\n");
+    fclose(fp);
+    expect_merge_error(f, parts, 3, "version 2 expected");
     free_parts(parts, 3);
 }
 
@@ -250,6 +283,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_merge_with_a_missing_part_reports_the_gap, setup, teardown),
         cmocka_unit_test_setup_teardown(test_merge_with_overlapping_parts_reports_the_overlap, setup, teardown),
         cmocka_unit_test_setup_teardown(test_merge_of_parts_with_different_spp_is_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_merge_of_parts_with_different_light_samples_is_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_merge_of_a_version_1_record_is_refused, setup, teardown),
         cmocka_unit_test_setup_teardown(test_merge_of_a_pfm_without_region_record_is_refused, setup, teardown),
         cmocka_unit_test_setup_teardown(test_merge_of_a_part_rewritten_after_its_record_is_refused, setup,
                                         teardown),

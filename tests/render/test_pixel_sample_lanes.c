@@ -82,8 +82,8 @@ static void test_rows_match_single_samples(void **state)
 {
     (void)state;
     const char *cameras[] = {
-        "camera { position = (0, 1.2, 4.5); viewdir = (0, -0.06651901052377393, -0.997785157856609); "
-        "updir = (0, 0.997785157856609, -0.06651901052377393); fov = 38.55260281805282; aspectratio = 1.3333333333333333; }",
+        ("camera { position = (0, 1.2, 4.5); viewdir = (0, -0.06651901052377393, -0.997785157856609); "
+         "updir = (0, 0.997785157856609, -0.06651901052377393); fov = 38.55260281805282; aspectratio = 1.3333333333333333; }"),
         "camera { position = (3,-2,7); viewdir = (-0.3,0.2,-1); updir = (0.1,1,0.3); fov = 71; aspectratio = 0.6; }",
         "camera { position = (0,0,0); viewdir = (0,0,-1); updir = (0,1,0); fov = 1; }",
     };

@@ -197,6 +197,7 @@ typedef struct {
     int compat_quantize; /* 8-bit formats: floor(255*clamp(c)), no sRGB curve (the course's output) */
     int jpeg_quality;    /* JPEG: 1..100; 0 = 90 (from 90 up the colour is not subsampled) */
     int exr_float;       /* OpenEXR: 32-bit float channels (default 16-bit half) */
+    int n_threads;       /* PNG: threads deflating (0 = all cores); the bytes do not depend on it */
 } prism_image_write_options;
 
 /* format -1, everything else 0. */
@@ -268,8 +269,8 @@ PRISM_API void prism_accel_occluded_packets(const prism_accel *accel, const pris
  * of scattered points): sorted by direction octant into streams of 32 rays
  * that traverse the BVH together, each ray tested on its own. */
 /* As prism_accel_intersect, for incoherent rays: the rays' setup made for 16
- * rays at a time in vector lanes, each ray then traced on its own; the same
- * closest hits bit for bit. */
+ * rays at a time in vector lanes, the 16 down the tree's first levels
+ * together, then each ray on its own; the same closest hits bit for bit. */
 PRISM_API void prism_accel_intersect_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,
                                             prism_hit_record *hits, int n_threads);
 PRISM_API void prism_accel_occluded_stream(const prism_accel *accel, const prism_ray_record *rays, size_t n,

@@ -50,6 +50,7 @@ struct object_bvh {
     size_t n_flat, n_obj_lanes;
     uint8_t node_lane[2 * OBJECT_BVH_FLAT_MAX]; /* node i's lane in flat */
     bool avx2;
+    bool single; /* object_bvh_flat_single */
 };
 
 /* Lanes a column is padded to: the AVX2 loop reads 4 at a time. */
@@ -218,6 +219,8 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
             for (int c = 0; c < 3; c++)
                 bvh->flat[c * m + l] = nd->lo[c], bvh->flat[(c + 3) * m + l] = nd->hi[c];
         }
+        /* the root shares the object's lane: its box is the object's, bit for bit */
+        bvh->single = n == 1 && b.n_nodes == 1 && b.nodes[0].count == 1 && bvh->node_lane[0] == 0;
     }
     return bvh;
 }
@@ -418,6 +421,31 @@ static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray
     return flat_slabs_sse2(bvh, lanes, r, t_max, entry);
 }
 
+/* One axis of lane_slab. */
+static inline void slab_axis(double lo, double hi, double o, double inv, double *t0, double *t1)
+{
+    bool neg = inv < 0;
+    double near = ((neg ? hi : lo) - o) * inv, far = ((neg ? lo : hi) - o) * inv * (1 + 2 * gamma_n(3));
+    *t0 = near > *t0 ? near : *t0;
+    *t1 = far < *t1 ? far : *t1;
+}
+
+/* One lane of flat_slabs, in scalar code: the same operations in the same
+ * order (x > y ? x : y is max_pd's answer, NaNs included; likewise min), so
+ * the same bits. For a hierarchy of one object, whose set-up would cost
+ * more than its one box test. */
+static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, double t_max, double *entry)
+{
+    const size_t m = bvh->n_flat;
+    const double *col = bvh->flat + i;
+    double t0 = 0, t1 = t_max;
+    slab_axis(col[0], col[3 * m], r->org.x, 1.0 / r->dir.x, &t0, &t1);
+    slab_axis(col[m], col[4 * m], r->org.y, 1.0 / r->dir.y, &t0, &t1);
+    slab_axis(col[2 * m], col[5 * m], r->org.z, 1.0 / r->dir.z, &t0, &t1);
+    *entry = t0;
+    return t0 <= t1;
+}
+
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first)
 {
@@ -426,6 +454,14 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
      * (0, t_max) and starts at or before t; the caller checks the second
      * part at each leaf's first object (t only shrinks, and a box starts no
      * earlier than its parent's, so the order below is the walk's). */
+    if (bvh->single) {
+        /* the root is a leaf of one object sharing its lane */
+        if (!lane_slab(bvh, 0, r, t_max, t_entry))
+            return 0;
+        ids[0] = bvh->ids[0];
+        leaf_first[0] = true;
+        return 1;
+    }
     double entry[FLAT_LANES_MAX];
     uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry); /* bit i: lane i */
     const uint8_t *lane = bvh->node_lane;
@@ -472,15 +508,17 @@ size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max
     }
 }
 
-bool object_bvh_flat_single(const object_bvh *bvh)
-{
-    /* the root shares the object's lane: its box is the object's, bit for bit */
-    return bvh->flat && bvh->n_ids == 1 && bvh->n_nodes == 1 && bvh->nodes[0].count == 1 && bvh->node_lane[0] == 0;
-}
+bool object_bvh_flat_single(const object_bvh *bvh) { return bvh->single; }
 
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry)
 {
+    if (bvh->n_ids == 1) {
+        if (!lane_slab(bvh, 0, r, t_max, t_entry))
+            return 0;
+        ids[0] = bvh->ids[0];
+        return 1;
+    }
     double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
     uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
     size_t k = 0;

@@ -19,6 +19,8 @@
 /* Visibility of back faces: eye and mirror rays do not see a mesh from
  * behind; refracted rays see a transmissive mesh from inside. */
 bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind);
+/* Whether course_sees can hide o's faces at all (only meshes' back faces). */
+static inline bool course_may_hide(const object *o) { return o->kind == OBJ_MESH; }
 
 /* Which side a ray arrives from and the normals to shade with: the side is
  * decided by the course's shading normal (a smooth mesh's raw interpolated

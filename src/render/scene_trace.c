@@ -249,7 +249,8 @@ static inline __attribute__((always_inline)) bool finish_trace(const scene *s, c
                                                                 trace_stats *stats)
 {
     surface_hit *h = &si->hit;
-    if (s->materials[s->objects[h->object].material].model == SHADING_COURSE && !course_sees(s, h, r->dir, kind)) {
+    const object *o = &s->objects[h->object];
+    if (course_may_hide(o) && s->materials[o->material].model == SHADING_COURSE && !course_sees(s, h, r->dir, kind)) {
         /* Continue past the hidden face; t_skip is the part of the ray
          * (units of |dir|) spent passing such faces. */
         double t_skip = 0;

@@ -244,6 +244,9 @@ static void png_on_flush(png_structp png) { (void)png; }
  * level 2 deflates the 67 course images in 0.71 of level 3's time for 9%
  * more bytes (docs/performance.md, "Course scenes (session 6)"). */
 enum { PNG_BANDS = 2, PNG_LEVEL = 2 };
+/* The zlib stream goes in IDAT chunks of at most this many bytes (a chunk's
+ * length has 31 bits; readers stream chunks of this size easily). */
+enum { PNG_IDAT_MAX = 1 << 18 };
 
 typedef struct {
     const prism_image *img;
@@ -328,7 +331,7 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, int n
         pb.failed ? NULL : png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
     png_infop info = png ? png_create_info_struct(png) : NULL;
     prism_status st = PRISM_OK;
-    if (!png || !info || len > PNG_UINT_31_MAX) {
+    if (!png || !info) {
         st = prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
     } else if (setjmp(png_jmpbuf(png))) {
         /* libpng reports errors by longjmp; everything it can fail on is in the branch below */
@@ -341,12 +344,26 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, int n
         if (!compat)
             png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
         png_write_info(png, info);
-        png_write_chunk_start(png, (png_const_bytep) "IDAT", (png_uint_32)len);
-        png_write_chunk_data(png, head, sizeof head);
+        /* the stream's pieces (header, bands, Adler-32) cut into chunks */
+        const unsigned char *piece[PNG_BANDS + 2] = {head};
+        size_t piece_len[PNG_BANDS + 2] = {sizeof head};
         for (int b = 0; b < PNG_BANDS; b++)
-            png_write_chunk_data(png, pb.out[b], pb.out_len[b]);
-        png_write_chunk_data(png, tail, sizeof tail);
-        png_write_chunk_end(png);
+            piece[b + 1] = pb.out[b], piece_len[b + 1] = pb.out_len[b];
+        piece[PNG_BANDS + 1] = tail, piece_len[PNG_BANDS + 1] = sizeof tail;
+        size_t p = 0, off = 0;
+        for (size_t done = 0; done < len;) {
+            size_t chunk = len - done < PNG_IDAT_MAX ? len - done : PNG_IDAT_MAX;
+            png_write_chunk_start(png, (png_const_bytep) "IDAT", (png_uint_32)chunk);
+            for (size_t left = chunk; left;) {
+                size_t n = piece_len[p] - off < left ? piece_len[p] - off : left;
+                png_write_chunk_data(png, piece[p] + off, n);
+                left -= n, off += n;
+                if (off == piece_len[p])
+                    p++, off = 0;
+            }
+            png_write_chunk_end(png);
+            done += chunk;
+        }
         png_write_chunk(png, (png_const_bytep) "IEND", NULL, 0);
     }
     png_destroy_write_struct(&png, &info);

@@ -56,8 +56,11 @@ static uint32_t be32(const unsigned char *p)
 
 /* The rows the file holds: chunks walked (CRC checked), IDAT inflated,
  * the Sub filter undone; the caller frees. */
+static int idat_chunks; /* in the last file file_rows read */
+
 static unsigned char *file_rows(const unsigned char *d, size_t n, int w, int h)
 {
+    idat_chunks = 0;
     assert_memory_equal(d, "\x89PNG\r\n\x1a\n", 8);
     unsigned char *z = malloc(n);
     size_t zn = 0, pos = 8;
@@ -71,6 +74,7 @@ static unsigned char *file_rows(const unsigned char *d, size_t n, int w, int h)
             assert_int_equal(be32(d + pos + 12), (uint32_t)h);
         } else if (!memcmp(d + pos + 4, "IDAT", 4)) {
             memcpy(z + zn, d + pos + 8, len), zn += len;
+            idat_chunks++;
         } else if (!memcmp(d + pos + 4, "IEND", 4)) {
             seen_end = 1;
         }
@@ -133,6 +137,9 @@ static void rows_threads_and_libpng_agree(void **state)
                 if (!first) {
                     first = d, first_n = n;
                     unsigned char *rows = file_rows(d, n, w, h), *want = malloc((size_t)w * 3);
+                    /* the 512x512 image's stream is longer than one chunk holds (256 KiB) */
+                    if (w == 512)
+                        assert_true(idat_chunks >= 2);
                     for (int y = 0; y < h; y++) {
                         image_encode_row(img, y, compat, want);
                         assert_memory_equal(rows + (size_t)y * w * 3, want, (size_t)w * 3);

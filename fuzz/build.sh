@@ -14,7 +14,7 @@ for d in /usr/include/stb /usr/local/include/stb /usr/include; do
     [ -f "$d/stb_image.h" ] && { stb_dir="$d"; break; }
 done
 [ -n "$stb_dir" ] || { echo "fuzz/build.sh: stb_image.h not found (apt-get install libstb-dev)" >&2; exit 2; }
-# src/io writes OpenEXR and JPEG: their headers and libraries.
+# src/io writes OpenEXR and JPEG (their headers and libraries) and deflates PNG data with zlib.
 exr_cflags=$(pkg-config --cflags OpenEXR 2>/dev/null) ||
     { echo "fuzz/build.sh: OpenEXR not found (apt-get install libopenexr-dev)" >&2; exit 2; }
 [ -f /usr/include/jpeglib.h ] || [ -f /usr/local/include/jpeglib.h ] ||
@@ -26,7 +26,7 @@ cflags=(-std=c11 -g -O1 -Wall -Wextra -Werror -ffp-contract=off -fno-omit-frame-
         -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -DPRISM_FUZZING -DFUZZ_ASSETS_DIR="\"$here/assets/\""
         -I"$root/include" -I"$root/src" -I"$stb_dir" $exr_cflags
         -fsanitize=address,undefined -fno-sanitize-recover=all)
-libs=(-lpng -lOpenEXRCore -ljpeg -lm -lpthread)
+libs=(-lpng -lz -lOpenEXRCore -ljpeg -lm -lpthread)
 
 mkdir -p "$out/obj"
 targets=("$@")

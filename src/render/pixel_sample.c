@@ -3,12 +3,12 @@
 
 #include <math.h>
 #include <pthread.h>
-#include <stdatomic.h>
 
 #include "../base/error.h"
 #include "environment.h"
 #include "sampler.h"
 #include "scene_packet_lanes.h"
+#include "scene_trace_packet.h"
 
 prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err)
 {
@@ -147,11 +147,6 @@ void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_
     pixel_sample_row(base, cam, opt, strata, x0, lanes, py, k, r, integ);
 }
 
-/* The lanes' kernel: AVX2 where the CPU has it, unless a test forces SSE2. */
-static atomic_int camera_force_sse2;
-
-void pixel_sample_force_sse2(int on) { atomic_store(&camera_force_sse2, on ? 1 : 0); }
-
 void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
                       int lanes, int py, int k, ray *r, whitted *integ)
 {
@@ -162,7 +157,7 @@ void pixel_sample_row(const whitted *base, const camera *cam, const prism_render
     in.sx = k % f.n, in.sy = k / f.n, in.n = f.n;
     in.W = f.W, in.H = f.H, in.row = f.H - 1 - py;
     in.mode = f.compat ? CAMERA_CORNER : f.n == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
-    bool avx2 = __builtin_cpu_supports("avx2") && !atomic_load_explicit(&camera_force_sse2, memory_order_relaxed);
+    bool avx2 = packet_kernels_use_avx2();
     for (int i0 = 0; i0 < lanes; i0 += SCENE_PACKET_SIZE) {
         int m = lanes - i0 < SCENE_PACKET_SIZE ? lanes - i0 : SCENE_PACKET_SIZE;
         uint64_t pixel_id[SCENE_PACKET_SIZE];

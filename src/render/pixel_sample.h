@@ -31,9 +31,6 @@ void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_
  * lanes, the same bits as pixel_sample_setup's. */
 void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
                       int lanes, int py, int k, ray *r, whitted *integ);
-/* Which compilation of the lanes pixel_sample_row runs (for tests): 1 =
- * SSE2 even where the CPU has AVX2. Process-wide. */
-void pixel_sample_force_sse2(int on);
 /* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k);

@@ -27,6 +27,15 @@ static atomic_int force_sse2;
 
 void packet_force_sse2(int on) { atomic_store(&force_sse2, on ? 1 : 0); }
 
+bool packet_kernels_use_avx2(void)
+{
+#ifdef __x86_64__
+    return __builtin_cpu_supports("avx2") && !atomic_load_explicit(&force_sse2, memory_order_relaxed);
+#else
+    return false;
+#endif
+}
+
 void packet_scene_make(const scene *s, packet_scene *ps)
 {
     memset(ps, 0, sizeof *ps);

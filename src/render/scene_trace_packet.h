@@ -53,6 +53,9 @@ void packet_scene_make(const scene *s, packet_scene *ps);
 /* Which lanes' code the packets run (for tests): 1 = SSE2 even where the
  * CPU has AVX2. Process-wide. */
 void packet_force_sse2(int on);
+/* Whether the lanes' AVX2 compilation runs (the CPU has it and no test
+ * forces SSE2): the one choice for every caller of the lane kernels. */
+bool packet_kernels_use_avx2(void);
 
 /* scene_trace(s, &r[i], kind, course_ties, &si[i], NULL) for each ray i in
  * active (bit i); returns the mask of those that found a surface. */

@@ -17,6 +17,7 @@
 
 #include "render/camera.h"
 #include "render/pixel_sample.h"
+#include "render/scene_trace_packet.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
 
@@ -50,7 +51,7 @@ static void check_frame(const scene *s, prism_render_options *opt, const char *w
     int n = pixel_strata(opt);
     const int ks[] = {0, 1, n * n - 1, 255, 256, 300};
     for (int sse2 = 0; sse2 < 2; sse2++) {
-        pixel_sample_force_sse2(sse2);
+        packet_force_sse2(sse2);
         for (size_t q = 0; q < sizeof ks / sizeof ks[0]; q++) {
             int k = ks[q];
             for (int py = 0; py < opt->height; py += 1 + opt->height / 7)
@@ -75,7 +76,7 @@ static void check_frame(const scene *s, prism_render_options *opt, const char *w
                 }
         }
     }
-    pixel_sample_force_sse2(0);
+    packet_force_sse2(0);
 }
 
 static void test_rows_match_single_samples(void **state)

@@ -136,6 +136,7 @@ static void finish_mesh_hit(const scene *s, const object *o, const mesh_hit *mh,
 static inline __attribute__((always_inline)) void finish_closest(const scene *s, uint32_t id, const object_hit *best,
                                                                   double t, surface_hit *hit);
 
+
 static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_ties, surface_hit *hit,
                         trace_stats *stats)
 {
@@ -146,7 +147,8 @@ static bool closest_hit(const scene *s, const ray *r, double t_max, bool course_
         uint32_t leaf;
         double entry;
         bool first;
-        if (!object_bvh_flat_closest(a->bvh, r, t_max, &leaf, &entry, &first) || !(entry <= t_max))
+        if (!scene_single_box_takes(a, r, t_max) &&
+            (!object_bvh_flat_closest(a->bvh, r, t_max, &leaf, &entry, &first) || !(entry <= t_max)))
             return false;
         uint32_t id = (uint32_t)a->single_mesh;
         const object *o = &s->objects[id];

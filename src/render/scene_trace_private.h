@@ -6,6 +6,7 @@
 #define PRISM_SCENE_TRACE_PRIVATE_H
 
 #include "../accel/mesh_bvh.h"
+#include "../scene/scene_accel.h"
 #include "scene_trace.h"
 
 /* A world-space vector in float, for the single-precision mesh kernels. */
@@ -51,5 +52,19 @@ rgb shadow_walk_hits(const scene *s, const ray *r, double t_max, int start_objec
  * world ray wr over (0, t_max): from the plane crossing alone (shadow rays
  * skip the rest of the test there). */
 bool shadow_square_misses(const object *o, const ray *wr, double t_max);
+
+/* Whether a one-mesh scene's (scene_accel.single_mesh >= 0) box test
+ * (object_bvh_flat_closest's lane_slab on the box world_bounds is, bit for
+ * bit) surely passes with entry 0: the
+ * origin inside the closed box makes every near plane's distance <= 0 or NaN
+ * and every far one's >= 0 or NaN, which leave (0, t_max) as they are; so
+ * rays leaving the mesh's own surface (every ray after the eye hit) skip its
+ * three divisions. A NaN origin or t_max < 0 takes the test. */
+static inline bool scene_single_box_takes(const scene_accel *a, const ray *r, double t_max)
+{
+    const aabb *b = &a->world_bounds;
+    return r->org.x >= b->lo.x && r->org.x <= b->hi.x && r->org.y >= b->lo.y && r->org.y <= b->hi.y &&
+           r->org.z >= b->lo.z && r->org.z <= b->hi.z && t_max >= 0;
+}
 
 #endif

@@ -135,6 +135,23 @@ SPECIALISED rgb shadow_towards(const whitted *w, const shadow_ahead *ahead, cons
                     : scene_shadow(w->s, sr, *t_max, (int)h->object, inside, w->stats);
 }
 
+/* Whether light Il at distance factor f_dist adds nothing to L through any
+ * finite shadow answer S: local_shading_at's term kd ndl + ks spec is 0 in
+ * every channel, so S Il term f_dist is +-0, and L + (+-0) is L bit for bit
+ * where no channel of L is -0 (Il and f_dist finite: no 0 * inf). Then the
+ * shadow ray is not traced (an RGB plain path only). */
+static inline bool lights_nothing(const material *m, vec3 N, vec3 Ldir, vec3 V, double ndl, rgb L, rgb Il,
+                                  double f_dist)
+{
+    vec3 R = reflect_dir(v3_neg(Ldir), N);
+    double spec = phong_lobe(v3_dot(R, V), m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS]));
+    if (spec != 0)
+        return false;
+    rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
+    return rgb_is_black(term) && isfinite(Il.r + Il.g + Il.b) && isfinite(f_dist) &&
+           !(L.r == 0 && signbit(L.r)) && !(L.g == 0 && signbit(L.g)) && !(L.b == 0 && signbit(L.b));
+}
+
 /* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda
  * folds away) and for a wavelength. */
 SPECIALISED rgb local_shading_at(const whitted *w, const shadow_ahead *aheads, const surface_interaction *si,
@@ -175,6 +192,9 @@ SPECIALISED rgb local_shading_at(const whitted *w, const shadow_ahead *aheads, c
                 ndl = fabs(ndl);
             else if (ndl <= 0)
                 continue;
+            if (plain && !media && !w->stats && !(ahead && ahead->traced) && rgb_is_black(m->color[MAT_KD]) &&
+                lights_nothing(m, N, Ldir, V, ndl, L, li->color, f_dist))
+                continue; /* its term is 0: the shadow ray cannot change L (clear glass with a tight lobe) */
             ray sr;
             double t_max;
             rgb S = shadow_towards(w, ahead, h, of, li, Ldir, &sr, &t_max, caustics);

@@ -16,9 +16,11 @@
 
 #include <cmocka.h>
 
+#include "accel/object_bvh.h"
 #include "render/object_space.h"
 #include "render/scene_trace.h"
 #include "render/scene_trace_packet.h"
+#include "render/scene_trace_private.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
 
@@ -271,6 +273,65 @@ static void test_single_mesh_ties(void **state)
     prism_scene_free(s);
 }
 
+/* The one-mesh path's short cut past its box test (scene_single_box_takes):
+ * wherever it is taken, object_bvh_flat_closest's test on that box passes
+ * with entry 0 (the answer the path then assumes); origins inside, on the
+ * faces and corners of the box and just outside, directions with zero,
+ * signed-zero, infinite and NaN components, t_max from -1 to infinity. */
+static void check_single_box(scene *s)
+{
+    assert_true(s->accel->single_mesh >= 0);
+    aabb b = s->accel->world_bounds;
+    long taken = 0, n = 0;
+    for (long k = 0; k < 400000; k++) {
+        double o[3], d[3];
+        for (int a = 0; a < 3; a++) {
+            double lo = v3_get(b.lo, a), hi = v3_get(b.hi, a);
+            uint64_t pick = next_bits() % 8;
+            o[a] = pick == 0 ? lo : pick == 1 ? hi : pick == 2 ? nextafter(lo, -INFINITY)
+                 : pick == 3 ? nextafter(hi, INFINITY) : lo + (hi - lo) * (1.1 * uniform() - 0.05);
+            pick = next_bits() % 16;
+            d[a] = pick == 0 ? 0.0 : pick == 1 ? -0.0 : pick == 2 ? INFINITY : pick == 3 ? -INFINITY
+                 : pick == 4 ? NAN : 2 * uniform() - 1;
+        }
+        static const double tmax[] = {INFINITY, 1e300, 1.0, 1e-300, 0.0, -0.0, -1e-300, -1.0, NAN};
+        double t_max = k % 2 ? INFINITY : tmax[next_bits() % (sizeof tmax / sizeof *tmax)];
+        ray r = ray_make(v3(o[0], o[1], o[2]), v3(d[0], d[1], d[2]));
+        n++;
+        if (!scene_single_box_takes(s->accel, &r, t_max))
+            continue;
+        taken++;
+        uint32_t id;
+        double entry = -1;
+        bool first;
+        if (object_bvh_flat_closest(s->accel->bvh, &r, t_max, &id, &entry, &first) != 1 || !(entry <= t_max) ||
+            entry != 0 || signbit(entry))
+            fail_msg("case %ld: the short cut is taken where the box test gives entry %.17g (t_max %.17g)", k,
+                     entry, t_max);
+    }
+    assert_true(taken > n / 4 && taken < n); /* both sides are reached */
+}
+
+static void test_single_box_short_cut(void **state)
+{
+    (void)state;
+    scene *s = parse("SBT-raytracer 1.0\n"
+                     "camera { position = (0.5,0.5,3); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                     "polymesh { points = ((0,0,-0.5),(1,0,0),(1,1,0.25),(0,1,0)); faces = ((0,1,2),(0,2,3)); "
+                     "material = { diffuse = (1,1,1); } }\n");
+    check_single_box(s);
+    prism_scene_free(s);
+    char path[512];
+    snprintf(path, sizeof path, "%s/scenes/sbt/scenes/polymesh/dragon1.ray", SHARED);
+    prism_error err = {0};
+    if (prism_scene_load(path, &s, &err) != PRISM_OK) {
+        fprintf(stderr, "skipped: %s not readable\n", path);
+        skip();
+    }
+    check_single_box(s);
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -278,6 +339,7 @@ int main(void)
         cmocka_unit_test(test_prepare_marks_identity),
         cmocka_unit_test(test_course_mesh_scenes),
         cmocka_unit_test(test_single_mesh_ties),
+        cmocka_unit_test(test_single_box_short_cut),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

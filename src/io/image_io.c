@@ -18,9 +18,22 @@
 #include <emmintrin.h>
 #endif
 
+#include "../base/big_malloc.h"
 #include "../base/error.h"
 #include "../base/parallel.h"
 #include "image_io.h"
+
+/* Frames of a megabyte or more are mapped on 2 MiB pages (big_map: zero,
+ * like calloc): the renderer's threads first touch every pixel, and one
+ * fault per 4 KiB page cost more than the render of a small course scene
+ * spends on it (docs/performance.md, "Course scenes: many meshes"). The size
+ * is rounded up to whole huge pages so the last one is huge too. */
+#define IMAGE_MAP_MIN ((size_t)1 << 20)
+#define IMAGE_MAP_UNIT ((size_t)2 << 20)
+
+static size_t image_bytes(const prism_image *img) { return (size_t)img->width * (size_t)img->height * 3 * sizeof(float); }
+
+static size_t image_map_bytes(size_t bytes) { return (bytes + IMAGE_MAP_UNIT - 1) / IMAGE_MAP_UNIT * IMAGE_MAP_UNIT; }
 
 prism_image *prism_image_create(int width, int height)
 {
@@ -31,7 +44,11 @@ prism_image *prism_image_create(int width, int height)
         return NULL;
     img->width = width;
     img->height = height;
-    img->pixels = calloc((size_t)width * height * 3, sizeof(float));
+    size_t bytes = image_bytes(img);
+    if (bytes >= IMAGE_MAP_MIN && bytes <= SIZE_MAX - IMAGE_MAP_UNIT)
+        img->pixels = big_map(image_map_bytes(bytes));
+    else
+        img->pixels = calloc((size_t)width * height * 3, sizeof(float));
     if (!img->pixels) {
         free(img);
         return NULL;
@@ -43,7 +60,11 @@ void prism_image_free(prism_image *img)
 {
     if (!img)
         return;
-    free(img->pixels);
+    size_t bytes = image_bytes(img);
+    if (bytes >= IMAGE_MAP_MIN && bytes <= SIZE_MAX - IMAGE_MAP_UNIT)
+        big_map_free(img->pixels, image_map_bytes(bytes));
+    else
+        free(img->pixels);
     free(img);
 }
 
@@ -518,7 +539,7 @@ prism_status prism_image_read_pfm(const char *path, prism_image **out, prism_err
             if (st == PRISM_OK)
                 *out = img;
             else
-                free(img->pixels), free(img);
+                prism_image_free(img);
         }
     }
     fclose(fp);

@@ -9,6 +9,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "heap.h"
 #include "prism.h"
 
 typedef struct {
@@ -51,6 +52,7 @@ static const command *find_command(const char *name)
 
 int main(int argc, char **argv)
 {
+    cli_heap_setup();
     /* A file-size limit (ulimit -f) must end in a clean error (EFBIG) that
      * removes the temporary file, not a kill by SIGXFSZ that leaves it. */
     signal(SIGXFSZ, SIG_IGN);

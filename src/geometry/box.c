@@ -23,44 +23,48 @@ static inline double slab_t(double plane, double o, double inv)
  * direction would give inf-inf. */
 static inline bool ray_is_finite(const ray *r) { return v3_is_finite(r->org) && v3_is_finite(r->dir); }
 
+/* One axis of aabb_intersect: false when the ray misses the slab or the
+ * interval so far. Written out per axis (no loop over v3_get) so the running
+ * values stay in registers; the same operations in the same order. */
+static inline __attribute__((always_inline)) bool aabb_slab(double o, double d, double lo, double hi, double *lo_t,
+                                                           double *hi_t)
+{
+    /* An empty (or NaN) slab contains nothing; without this check the swap
+     * below would turn lo > hi into an interval covering the whole ray. */
+    if (!(lo <= hi))
+        return false;
+    /* Parallel to the slab (d is 0 or -0): 1/d = +-inf would give 0*inf =
+     * NaN for an origin on a plane. Decide directly: inside iff the origin
+     * lies in the closed slab, for every t (the interval stays as it was). */
+    if (d == 0)
+        return !(o < lo || o > hi);
+    double inv = 1.0 / d;
+    double tn = slab_t(lo, o, inv), tf = slab_t(hi, o, inv);
+    if (tn > tf) {
+        double tmp = tn;
+        tn = tf;
+        tf = tmp;
+    }
+    /* Each t carries 3 roundings (subtract, reciprocal, multiply); widening
+     * the exit by 2*gamma(3) keeps a grazing true hit from being lost. */
+    tf *= 1 + 2 * gamma_n(3);
+    if (tn > *lo_t)
+        *lo_t = tn;
+    if (tf < *hi_t)
+        *hi_t = tf;
+    /* Boxes behind the origin end up here: their exit is below t_min. */
+    return !(*lo_t > *hi_t);
+}
+
 bool aabb_intersect(const aabb *box, const ray *r, double t_min, double t_max, double *t0, double *t1)
 {
     if (!ray_is_finite(r) || !(t_min <= t_max))
         return false;
     double lo_t = t_min, hi_t = t_max;
-    for (int axis = 0; axis < 3; axis++) {
-        double o = v3_get(r->org, axis), d = v3_get(r->dir, axis);
-        double lo = v3_get(box->lo, axis), hi = v3_get(box->hi, axis);
-        /* An empty (or NaN) slab contains nothing; without this check the swap
-         * below would turn lo > hi into an interval covering the whole ray. */
-        if (!(lo <= hi))
-            return false;
-        if (d == 0) {
-            /* Parallel to the slab (d is 0 or -0): 1/d = +-inf would give
-             * 0*inf = NaN for an origin on a plane. Decide directly: inside iff
-             * the origin lies in the closed slab, for every t. */
-            if (o < lo || o > hi)
-                return false;
-            continue;
-        }
-        double inv = 1.0 / d;
-        double tn = slab_t(lo, o, inv), tf = slab_t(hi, o, inv);
-        if (tn > tf) {
-            double tmp = tn;
-            tn = tf;
-            tf = tmp;
-        }
-        /* Each t carries 3 roundings (subtract, reciprocal, multiply); widening
-         * the exit by 2*gamma(3) keeps a grazing true hit from being lost. */
-        tf *= 1 + 2 * gamma_n(3);
-        if (tn > lo_t)
-            lo_t = tn;
-        if (tf < hi_t)
-            hi_t = tf;
-        /* Boxes behind the origin end up here: their exit is below t_min. */
-        if (lo_t > hi_t)
-            return false;
-    }
+    if (!aabb_slab(r->org.x, r->dir.x, box->lo.x, box->hi.x, &lo_t, &hi_t) ||
+        !aabb_slab(r->org.y, r->dir.y, box->lo.y, box->hi.y, &lo_t, &hi_t) ||
+        !aabb_slab(r->org.z, r->dir.z, box->lo.z, box->hi.z, &lo_t, &hi_t))
+        return false;
     *t0 = lo_t;
     *t1 = hi_t;
     return true;
@@ -108,6 +112,31 @@ static inline __attribute__((always_inline)) bool box_slab(double o, double d, i
     return true;
 }
 
+/* The rest of a hit on face (shape.h's numbering) at t, given its point p
+ * (on the face: the face's coordinate exact, the others clamped into it)
+ * and p's error bound: the normal, uv and part. */
+static inline __attribute__((always_inline)) void box_face_hit_inline(int face, double t, vec3 p, vec3 p_err,
+                                                                      shape_hit *hit)
+{
+    int axis = face / 2;
+    double c[3] = {p.x, p.y, p.z};
+    double nv[3] = {0, 0, 0};
+    nv[axis] = (face & 1) ? 1.0 : -1.0;
+    /* The two other axes in increasing order (a, b): v = 0.5 + b, and u runs
+     * along +a or -a, whichever makes u x v the outward normal (e_a x e_b is
+     * +x, -y, +z for the x, y, z faces). */
+    int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
+    bool u_along_a = ((face & 1) != 0) == (axis != 1);
+    double u = u_along_a ? 0.5 + c[a] : 0.5 - c[a], v = 0.5 + c[b];
+    hit->t = t;
+    hit->p = p;
+    hit->p_err = p_err;
+    hit->n = v3(nv[0], nv[1], nv[2]);
+    hit->u = clamp01(u);
+    hit->v = clamp01(v);
+    hit->part = face;
+}
+
 /* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
  * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
  * seen from outside, (u, v, n) is right-handed on every face, so a texture
@@ -145,8 +174,6 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     } else {
         return false;
     }
-    int axis = face / 2;
-    double side = (face & 1) ? 0.5 : -0.5;
     vec3 p = ray_at(r, t);
     /* t has 3 roundings; its uncertainty moves p along the ray. */
     vec3 err = v3_add(err_ray_point(r->org, r->dir, t), v3_scale(v3_abs(v3_scale(r->dir, t)), gamma_n(4)));
@@ -154,24 +181,16 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
      * error along the normal is 0. The others are clamped into the face
      * (at an edge rounding may leave them an ulp outside); clamping into an
      * interval that holds the true value never increases the error. */
+    int axis = face / 2;
     double c[3] = {clamp_half(p.x), clamp_half(p.y), clamp_half(p.z)};
     double e[3] = {err.x, err.y, err.z};
-    c[axis] = side;
+    c[axis] = (face & 1) ? 0.5 : -0.5;
     e[axis] = 0;
-    double nv[3] = {0, 0, 0};
-    nv[axis] = (face & 1) ? 1.0 : -1.0;
-    /* The two other axes in increasing order (a, b): v = 0.5 + b, and u runs
-     * along +a or -a, whichever makes u x v the outward normal (e_a x e_b is
-     * +x, -y, +z for the x, y, z faces). */
-    int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;
-    bool u_along_a = ((face & 1) != 0) == (axis != 1);
-    double u = u_along_a ? 0.5 + c[a] : 0.5 - c[a], v = 0.5 + c[b];
-    hit->t = t;
-    hit->p = v3(c[0], c[1], c[2]);
-    hit->p_err = v3(e[0], e[1], e[2]);
-    hit->n = v3(nv[0], nv[1], nv[2]);
-    hit->u = clamp01(u);
-    hit->v = clamp01(v);
-    hit->part = face;
+    box_face_hit_inline(face, t, v3(c[0], c[1], c[2]), v3(e[0], e[1], e[2]), hit);
     return true;
+}
+
+void box_face_hit(int face, double t, vec3 p, vec3 p_err, shape_hit *hit)
+{
+    box_face_hit_inline(face, t, p, p_err, hit);
 }

@@ -3,6 +3,7 @@
  * and LANES_AVX2 for the AVX2 one. */
 #include <string.h>
 
+#include "../geometry/box_lanes.h"
 #include "../geometry/shape_lanes.h"
 #include "../accel/object_bvh_lanes.h"
 #include "scene_packet_lanes.h"
@@ -47,7 +48,7 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
             if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
                 continue;
             ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
-            vd p[4];
+            vd p[4], p6[6];
             if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
                 if (!points) {
                     vd_store(out->t[j] + g, sphere_t_lanes(&q, NULL));
@@ -56,6 +57,15 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
                 vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
                 for (int c = 0; c < 3; c++)
                     vd_store(out->p[c][j] + g, p[c]);
+            } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
+                vd face, t = box_t_lanes(&q, &face);
+                vd_store(out->t[j] + g, t);
+                if (!points)
+                    continue;
+                box_point_lanes(&q, t, face, p6);
+                for (int c = 0; c < 6; c++)
+                    vd_store(out->p[c][j] + g, p6[c]);
+                vd_store(out->p[6][j] + g, face);
             } else {
                 if (!points) {
                     vd_store(out->t[j] + g, square_t_lanes(&q, NULL));
@@ -100,6 +110,10 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 const vd g5 = vd_set1(gamma_n(5));
                 for (int c = 0; c < 3; c++)
                     p[c] = n[c] = vd_load(pl->p[c][j] + g), e[c] = vd_mul(vd_abs(p[c]), g5);
+            } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
+                for (int c = 0; c < 3; c++)
+                    p[c] = vd_load(pl->p[c][j] + g), e[c] = vd_load(pl->p[3 + c][j] + g);
+                box_normal_lanes(vd_load(pl->p[6][j] + g), n);
             } else {
                 p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();

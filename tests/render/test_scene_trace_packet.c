@@ -250,6 +250,17 @@ static void test_ties(void **state)
     prism_scene_free(s);
 }
 
+/* A scene the lanes find and finish every closest hit of (analytic), from
+ * .ray text: checked with and without --compat's ties. */
+static scene *check_analytic_text(const char *text, const char *what, packet_scene *ps)
+{
+    scene *s = parse_flat(text, what, ps);
+    assert_true(ps->analytic);
+    check_scene(s, false, what);
+    check_scene(s, true, what);
+    return s;
+}
+
 /* Spheres and squares only (closest hits found and finished in the lanes,
  * packet_scene.analytic): touching spheres, a checkered sphere (its uv),
  * squares through their centres, rotated and unevenly scaled shapes, a
@@ -272,10 +283,7 @@ static void test_analytic(void **state)
                        "ambient = checker((0.1,0,0), (0,0.1,0), 300); diffuse = checker((0.9,0,0), (0,0.9,0), 300); "
                        "}; })))\n";
     packet_scene ps;
-    scene *s = parse_flat(text, "analytic.ray", &ps);
-    assert_true(ps.analytic);
-    check_scene(s, false, "analytic");
-    check_scene(s, true, "analytic --compat");
+    scene *s = check_analytic_text(text, "analytic", &ps);
     /* Far origins straight at the first sphere's centre: o + t d rounds to
      * the centre itself, which the single test calls a miss (a zero-length
      * point); the shadow lanes, which skip the point, must too. */
@@ -422,6 +430,41 @@ static void test_analytic_walk(void **state)
         assert_true(ps.obj.n <= PACKET_WALK_MAX);
         check_scene(s, false, "analytic walk");
         prism_scene_free(s);
+    }
+}
+
+/* Boxes in the lanes (box_lanes.h; packet_scene.analytic with spheres and
+ * squares): rotated, unevenly scaled and touching boxes (exact ties of
+ * entry, t and faces), a sphere inside a glass box, a box under a square's
+ * plane, checkered boxes (their uv: box_intersect's for the physical
+ * model, the course's for its own) and the course's textured boxes; closest hits and the shadow walk through glass boxes. */
+static void test_boxes(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0.3,1.5,6); viewdir = (0,-0.2,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "rotate(1,1,1,1.5, box { material = { diffuse = (0.8,0.8,0.3); transmissive = (0.5,0.6,0.7); "
+                       "index = 1.3; }; })\n"
+                       "scale(0.7, sphere { material = { diffuse = (0.5,0.5,0.9); transmissive = (0.9,0.9,0.9); "
+                       "index = 1.8; }; })\n"
+                       "translate(1,0,0, box { material = { diffuse = checker((1,0,0), (0,0,1), 0.25); }; })\n"
+                       "translate(2,0,0, box { material = { diffuse = (0,1,0); }; })\n"
+                       "translate(0.5,2,-1, rotate(0,1,0,0.6, box { material = { model = physical; "
+                       "diffuse = checker((1,1,1), (0,0,0), 0.125); }; }))\n"
+                       "translate(-1.5,1,0.2, rotate(0.3,1,0.2,0.9, scale(1.5,0.4,0.8, box { material = { "
+                       "diffuse = (1,1,0); specular = (1,1,1); shininess = 20; }; })))\n"
+                       "translate(0,-0.5,0, rotate(1,0,0,-1.5707963267948966, scale(10,10,1, square { material = { "
+                       "diffuse = (0.9,0.9,0.9); }; })))\n"
+                       "translate(-2,-1,-1, scale(2, box { material = { diffuse = (0.2,0.2,0.2); "
+                       "transmissive = (0.8,0.7,0.6); transmission = distance; }; }))\n";
+    packet_scene ps;
+    prism_scene_free(check_analytic_text(text, "boxes", &ps));
+    const char *names[] = {"sphere_box.ray", "texture_box.ray", "box_png.ray", "texture_box_png.ray"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, names[i]);
+        check_file(path, true);
     }
 }
 
@@ -619,6 +662,7 @@ int main(void)
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
+        cmocka_unit_test(test_boxes),
         cmocka_unit_test(test_glass_walk),
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_whitted_benchmark),

@@ -41,6 +41,11 @@ bool packet_kernels_use_avx2(void)
 void packet_scene_make(const scene *s, packet_scene *ps)
 {
     memset(ps, 0, sizeof *ps);
+    for (size_t i = 0; i < s->n_materials; i++) {
+        const material *m = &s->materials[i];
+        ps->some_kd_black |= rgb_is_black(m->color[MAT_KD]) && m->color_map[MAT_KD] < 0 &&
+                             (!rgb_is_black(m->color[MAT_KS]) || m->color_map[MAT_KS] >= 0);
+    }
     const scene_accel *a = s->accel;
     if (!a || !a->bvh || !object_bvh_is_flat(a->bvh))
         return;

@@ -36,6 +36,7 @@ typedef struct {
     bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
     bool analytic;                     /* only spheres, squares, boxes, no unbounded objects: closest
                                           hits are found and finished in the lanes */
+    bool some_kd_black;                /* a material has no kd (nor its map) but a ks (whitted_shadows_ahead) */
     packet_objects obj;
     uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */
     uint32_t id[OBJECT_BVH_FLAT_MAX];     /* lane -> object id */

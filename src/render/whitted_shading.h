@@ -104,6 +104,23 @@ static inline double phong_lobe(double rv, double n, bool specular)
 #define SPECIALISED static inline
 #endif
 
+/* Whether light Il at distance factor f_dist adds nothing to L through any
+ * finite shadow answer S: local_shading_at's term kd ndl + ks spec is 0 in
+ * every channel, so S Il term f_dist is +-0, and L + (+-0) is L bit for bit
+ * where no channel of L is -0 (Il and f_dist finite: no 0 * inf). Then the
+ * shadow ray is not traced (an RGB plain path only). */
+static inline bool lights_nothing(const material *m, vec3 N, vec3 Ldir, vec3 V, double ndl, rgb L, rgb Il,
+                                  double f_dist)
+{
+    vec3 R = reflect_dir(v3_neg(Ldir), N);
+    double spec = phong_lobe(v3_dot(R, V), m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS]));
+    if (spec != 0)
+        return false;
+    rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
+    return rgb_is_black(term) && isfinite(Il.r + Il.g + Il.b) && isfinite(f_dist) &&
+           !(L.r == 0 && signbit(L.r)) && !(L.g == 0 && signbit(L.g)) && !(L.b == 0 && signbit(L.b));
+}
+
 /* surface_arrival with the course's side inline (the physical one a call). */
 SPECIALISED void arrival_at(const scene *s, const surface_interaction *si, vec3 dir, surface_side *side)
 {
@@ -111,6 +128,26 @@ SPECIALISED void arrival_at(const scene *s, const surface_interaction *si, vec3 
         course_side_at(s, si, dir, side);
     else
         surface_arrival(s, si, dir, side);
+}
+
+/* Whether local_shading_at, shading si (met by a ray along dir) in RGB,
+ * certainly traces no shadow ray towards li along Ldir with distance factor
+ * f_dist: the side is unlit, an opaque surface turns its normal away, or
+ * the term is 0 (lights_nothing, with L its emission and ambient). The eye
+ * packets' shadows ahead leave such rays out (whitted_shadows.c); shading
+ * traces any ray it needs that was not traced ahead, so this only saves work. */
+SPECIALISED bool shading_skips_light(const scene *s, const surface_interaction *si, vec3 dir, const light *li,
+                                     vec3 Ldir, double f_dist)
+{
+    surface_side side;
+    arrival_at(s, si, dir, &side);
+    const material *m = si->mat;
+    double ndl = v3_dot(side.N_light, Ldir);
+    if (!side.lit || (!material_is_transmissive(m) && ndl <= 0))
+        return true;
+    rgb L = rgb_add(m->color[MAT_KE], rgb_mul(m->color[MAT_KA], s->ambient));
+    return rgb_is_black(m->color[MAT_KD]) &&
+           lights_nothing(m, side.N_light, Ldir, v3_neg(dir), fabs(ndl), L, li->color, f_dist);
 }
 
 /* The shadow ray from hit h towards li along Ldir (it leaves from the side
@@ -133,23 +170,6 @@ SPECIALISED rgb shadow_towards(const whitted *w, const shadow_ahead *ahead, cons
     bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
     return caustics ? whitted_caustic_shadow(w->s, sr, *t_max, w->stats)
                     : scene_shadow(w->s, sr, *t_max, (int)h->object, inside, w->stats);
-}
-
-/* Whether light Il at distance factor f_dist adds nothing to L through any
- * finite shadow answer S: local_shading_at's term kd ndl + ks spec is 0 in
- * every channel, so S Il term f_dist is +-0, and L + (+-0) is L bit for bit
- * where no channel of L is -0 (Il and f_dist finite: no 0 * inf). Then the
- * shadow ray is not traced (an RGB plain path only). */
-static inline bool lights_nothing(const material *m, vec3 N, vec3 Ldir, vec3 V, double ndl, rgb L, rgb Il,
-                                  double f_dist)
-{
-    vec3 R = reflect_dir(v3_neg(Ldir), N);
-    double spec = phong_lobe(v3_dot(R, V), m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS]));
-    if (spec != 0)
-        return false;
-    rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
-    return rgb_is_black(term) && isfinite(Il.r + Il.g + Il.b) && isfinite(f_dist) &&
-           !(L.r == 0 && signbit(L.r)) && !(L.g == 0 && signbit(L.g)) && !(L.b == 0 && signbit(L.b));
 }
 
 /* Inlined twice by local_shading: for RGB (lambda = 0, every at_lambda

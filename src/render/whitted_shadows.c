@@ -195,6 +195,12 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     else
 #endif
         want = shadow_setup_scalar(li, r, si, lit, ahead, sr, t_max, inside);
+    for (unsigned m = pk->some_kd_black ? want : 0; m; m &= m - 1) { /* rays shading would not trace: left out */
+        int i = __builtin_ctz(m);
+        if (rgb_is_black(si[i].mat->color[MAT_KD]) &&
+            shading_skips_light(s, &si[i], r[i].dir, li, ahead[i].to_light, ahead[i].scale))
+            want &= ~(1u << i);
+    }
     if (!want)
         return;
     rgb answer[SCENE_PACKET_SIZE];

@@ -21,6 +21,7 @@
 
 #include "render/camera.h"
 #include "render/pixel_sample.h"
+#include "render/surface_side.h"
 #include "render/whitted.h"
 
 #define SHARED PRISM_SHARED_DIR
@@ -360,6 +361,85 @@ static void test_shadows_ahead_lanes(void **state)
     prism_scene_free(s);
 }
 
+/* The shadow rays ahead left out (whitted_shadows_ahead, shading_skips_light)
+ * are ones shading cannot use: on camera packets of a scene with clear glass
+ * (no diffuse term) under a point light (the set-up in lanes) and on
+ * dragon5 (a directional light), every lane lit, incident and not traced
+ * is unlit, an opaque back, or has a term kd ndl + ks (R.V)^n of exactly 0
+ * (pow here, not phong_lobe), so its light adds nothing whatever the shadow
+ * answer; and some are left out. (That shading traces any ray it needs is
+ * test_whitted_packet's compare_packets.) */
+static int check_left_out(const prism_scene *s, bool compat)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 96, opt.height = 72, opt.spp = 1, opt.compat = compat;
+    packet_scene pk;
+    packet_scene_make(s, &pk);
+    whitted base = render_integrator(s, &opt);
+    int li_index = first_light(s);
+    assert_true(pk.flat && li_index >= 0 && pk.some_kd_black);
+    const light *li = &s->lights[li_index];
+    camera cam = camera_make(&s->camera, &opt);
+    int left_out = 0;
+    for (int y = 0; y < opt.height; y++)
+        for (int x0 = 0; x0 < opt.width; x0 += SCENE_PACKET_SIZE) {
+            ray r[SCENE_PACKET_SIZE];
+            whitted w[SCENE_PACKET_SIZE];
+            pixel_sample_setup_row(&base, &cam, &opt, 1, x0, SCENE_PACKET_SIZE, y, 0, r, w);
+            surface_interaction si[SCENE_PACKET_SIZE];
+            unsigned found = scene_trace_packet(&pk, s, r, 0xff, RAY_CAMERA, base.course_ties, si);
+            shadow_ahead ahead[SCENE_PACKET_SIZE];
+            for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+                ahead[i].si = NULL;
+            whitted_shadows_ahead(s, &pk, li_index, r, si, found, ahead);
+            for (unsigned m = found; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                const shadow_ahead *a = &ahead[i];
+                if (!a->si || !a->incident || a->traced)
+                    continue;
+                const material *mat = si[i].mat;
+                surface_side side;
+                surface_arrival(s, &si[i], r[i].dir, &side);
+                double ndl = v3_dot(side.N_light, a->to_light);
+                if (!side.lit || (!material_is_transmissive(mat) && ndl <= 0))
+                    continue; /* shading traces none here */
+                const surface_hit *h = &si[i].hit;
+                double dn = v3_dot(h->ng, a->to_light), de = v3_dot(h->ng, r[i].dir);
+                if (!material_is_transmissive(mat) && (de < 0 ? dn <= 0 : dn >= 0))
+                    continue; /* an opaque surface lit from behind: the set-up's own rule */
+                vec3 R = v3_sub(v3_scale(side.N_light, 2 * v3_dot(side.N_light, a->to_light)), a->to_light);
+                double rv = v3_dot(R, v3_neg(r[i].dir));
+                double spec = pow(rv > 0 ? rv : 0, mat->scalar[MAT_SHININESS]);
+                rgb term = rgb_add(rgb_scale(mat->color[MAT_KD], fabs(ndl)), rgb_scale(mat->color[MAT_KS], spec));
+                if (!rgb_is_black(rgb_scale(rgb_mul(term, li->color), a->scale)))
+                    fail_msg("pixel (%d, %d): a shadow ray left out with a term (%g %g %g)", x0 + i, y, term.r, term.g,
+                             term.b);
+                left_out++;
+            }
+        }
+    return left_out;
+}
+
+static void test_shadows_ahead_left_out(void **state)
+{
+    (void)state;
+    prism_scene *s = load_text("SBT-raytracer 1.0\n"
+                               "camera { position = (0, 0, 4); viewdir = (0, 0, -1); updir = (0, 1, 0); fov = 50; }\n"
+                               "point_light { position = (2, 3, 4); color = (1, 1, 1); }\n"
+                               "sphere { material = { specular = (0.9, 0.9, 0.9); shininess = 60;"
+                               " transmissive = (0.8, 0.8, 0.8); index = 1.5; } }\n"
+                               "translate(0, -1.2, 0, rotate(1, 0, 0, -1.5707963267948966, scale(8, square {"
+                               " material = { diffuse = (0.6, 0.6, 0.6); } })))\n");
+    assert_true(check_left_out(s, false) > 100);
+    prism_scene_free(s);
+    s = load(SHARED "/scenes/sbt/scenes/polymesh/dragon5.ray");
+    if (!s)
+        return;
+    assert_true(check_left_out(s, true) > 100);
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -368,6 +448,7 @@ int main(void)
         cmocka_unit_test(test_repository_scenes),
         cmocka_unit_test(test_course_scenes),
         cmocka_unit_test(test_shadows_ahead_lanes),
+        cmocka_unit_test(test_shadows_ahead_left_out),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -3,6 +3,10 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <string.h>
+#ifdef __x86_64__
+#include <immintrin.h>
+#endif
 
 #include "../base/error.h"
 #include "environment.h"
@@ -147,8 +151,75 @@ void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_
     pixel_sample_row(base, cam, opt, strata, x0, lanes, py, k, r, integ);
 }
 
+/* sample_1d_keyed(pixel[i], key) for the 8 lanes: splitmix64's multiplies
+ * by constants as 32-bit halves (AVX2 has no 64-bit multiply), the 53 high
+ * bits to double in two exact halves and the exact scaling by 2^-53, so each
+ * lane has sample_1d_keyed's bits. */
+#ifdef __x86_64__
+__attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key,
+                                                         double out[SCENE_PACKET_SIZE])
+{
+    /* a * c mod 2^64 for a constant c: lo*lo + ((hi*lo + lo*hi) << 32) */
+#define MUL64(a, c)                                                                                                   \
+    _mm256_add_epi64(_mm256_mul_epu32(a, _mm256_set1_epi64x((long long)(c))),                                       \
+                     _mm256_slli_epi64(_mm256_add_epi64(_mm256_mul_epu32(_mm256_srli_epi64(a, 32),                   \
+                                                                         _mm256_set1_epi64x((long long)(c))),       \
+                                                        _mm256_mul_epu32(a, _mm256_set1_epi64x((long long)((c) >> 32)))), \
+                                       32))
+    const __m256i k = _mm256_set1_epi64x((long long)key);
+    const __m256i exp52 = _mm256_set1_epi64x(0x4330000000000000ll); /* 2^52 as a double's bits */
+    const __m256d two52 = _mm256_set1_pd(4503599627370496.0), two32 = _mm256_set1_pd(4294967296.0);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
+        __m256i z = _mm256_loadu_si256((const __m256i *)(pixel + g));
+        z = _mm256_xor_si256(MUL64(z, 0x100000001b3ull), k);
+        z = _mm256_add_epi64(z, _mm256_set1_epi64x((long long)0x9e3779b97f4a7c15ull));
+        z = _mm256_xor_si256(z, _mm256_srli_epi64(z, 30));
+        z = MUL64(z, 0xbf58476d1ce4e5b9ull);
+        z = _mm256_xor_si256(z, _mm256_srli_epi64(z, 27));
+        z = MUL64(z, 0x94d049bb133111ebull);
+        z = _mm256_xor_si256(z, _mm256_srli_epi64(z, 31));
+        __m256i h = _mm256_srli_epi64(z, 11); /* < 2^53 */
+        /* each 32-bit half exactly (2^52 + half - 2^52), then hi 2^32 + lo: exact */
+        __m256d lo = _mm256_sub_pd(
+            _mm256_castsi256_pd(_mm256_or_si256(_mm256_and_si256(h, _mm256_set1_epi64x(0xffffffffll)), exp52)), two52);
+        __m256d hi = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64(h, 32), exp52)), two52);
+        __m256d v = _mm256_add_pd(_mm256_mul_pd(hi, two32), lo);
+        _mm256_storeu_pd(out + g, _mm256_mul_pd(v, _mm256_set1_pd(1.0 / 9007199254740992.0)));
+    }
+#undef MUL64
+}
+#endif
+
+enum { JITTER_SCALAR, JITTER_AVX2 };
+
+static void jitter_lanes(int kind, const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, int n,
+                         double out[SCENE_PACKET_SIZE])
+{
+#ifdef __x86_64__
+    if (kind == JITTER_AVX2) {
+        jitter_avx2(pixel, key, out);
+        return;
+    }
+#endif
+    (void)kind;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        out[i] = i < n ? sample_1d_keyed(pixel[i], key) : 0;
+}
+
+void pixel_jitter_lanes(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, int n, double out[SCENE_PACKET_SIZE],
+                        int kind)
+{
+    jitter_lanes(kind < 0 ? (packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR) : kind, pixel, key, n, out);
+}
+
 void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
                       int lanes, int py, int k, ray *r, whitted *integ)
+{
+    pixel_sample_row_lanes(base, cam, opt, strata, x0, lanes, py, k, r, integ, NULL, 0);
+}
+
+void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                            int x0, int lanes, int py, int k, ray *r, whitted *integ, packet_rays *pr, int lane0)
 {
     const sample_frame f = sample_frame_of(opt, strata, k);
     packet_camera_in in;
@@ -158,6 +229,7 @@ void pixel_sample_row(const whitted *base, const camera *cam, const prism_render
     in.W = f.W, in.H = f.H, in.row = f.H - 1 - py;
     in.mode = f.compat ? CAMERA_CORNER : f.n == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
     bool avx2 = packet_kernels_use_avx2();
+    int jk = avx2 ? JITTER_AVX2 : JITTER_SCALAR;
     for (int i0 = 0; i0 < lanes; i0 += SCENE_PACKET_SIZE) {
         int m = lanes - i0 < SCENE_PACKET_SIZE ? lanes - i0 : SCENE_PACKET_SIZE;
         uint64_t pixel_id[SCENE_PACKET_SIZE];
@@ -165,23 +237,37 @@ void pixel_sample_row(const whitted *base, const camera *cam, const prism_render
             int px = x0 + i0 + (i < m ? i : 0); /* unused lanes repeat the first */
             pixel_id[i] = (uint64_t)py * (uint64_t)f.W + (uint64_t)px;
             in.px[i] = px;
-            in.jitter[0][i] = in.jitter[1][i] = 0;
         }
-        if (in.mode == CAMERA_JITTER)
-            for (int i = 0; i < m; i++) {
-                in.jitter[0][i] = sample_1d_keyed(pixel_id[i], f.key[0]);
-                in.jitter[1][i] = sample_1d_keyed(pixel_id[i], f.key[1]);
-            }
+        if (in.mode == CAMERA_JITTER) {
+            jitter_lanes(jk, pixel_id, f.key[0], m, in.jitter[0]);
+            jitter_lanes(jk, pixel_id, f.key[1], m, in.jitter[1]);
+        }
         _Alignas(32) double dir[3][SCENE_PACKET_SIZE];
         if (avx2)
             packet_camera_avx2(&in, dir);
         else
             packet_camera_sse2(&in, dir);
+        if (pr) {
+            const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
+            if (m == SCENE_PACKET_SIZE && lane0 == 0) {
+                memcpy(pr->d, dir, sizeof dir);
+                for (int c = 0; c < 3; c++)
+                    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+                        pr->o[c][i] = eye[c];
+            } else {
+                for (int c = 0; c < 3; c++)
+                    for (int i = 0; i < m; i++)
+                        pr->d[c][lane0 + i] = dir[c][i], pr->o[c][lane0 + i] = eye[c];
+            }
+        }
+        double lambda_jitter[SCENE_PACKET_SIZE] = {0};
+        if (base->lambda_jitter_used)
+            jitter_lanes(jk, pixel_id, f.key[2], m, lambda_jitter);
         for (int i = 0; i < m; i++) {
             whitted *w = &integ[i0 + i];
             r[i0 + i] = ray_make(cam->eye, v3(dir[0][i], dir[1][i], dir[2][i]));
             /* setup's per-sample settings */
-            w->lambda_jitter = base->lambda_jitter_used ? sample_1d_keyed(pixel_id[i], f.key[2]) : 0;
+            w->lambda_jitter = lambda_jitter[i];
             w->light.pixel = pixel_id[i];
             w->light.sample = (uint32_t)k;
         }

@@ -29,8 +29,20 @@ void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_
  * packet's, copied once): only each sample's own (its wavelength jitter
  * and light strata) are written. The rays' directions are made in SIMD
  * lanes, the same bits as pixel_sample_setup's. */
+struct packet_rays;
 void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
                       int lanes, int py, int k, ray *r, whitted *integ);
+/* pixel_sample_row, with the rays also written into lanes lane0 ..
+ * lane0 + lanes - 1 of pr (origins and directions; lane0 + lanes <= 8):
+ * a packet's eye rays as the packet queries read them. */
+void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
+                            int x0, int lanes, int py, int k, ray *r, whitted *integ, struct packet_rays *pr,
+                            int lane0);
+/* sample_1d_keyed(pixel[i], key) into out[i] for i < n (n <= 8; the other
+ * lanes get finite values), in SIMD lanes where the packet kernels run
+ * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0
+ * scalar, 1 AVX2 (the caller checks the CPU has it). */
+void pixel_jitter_lanes(const uint64_t pixel[8], uint64_t key, int n, double out[8], int kind);
 /* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k);

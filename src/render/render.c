@@ -14,6 +14,7 @@
 #include "camera.h"
 #include "lights.h"
 #include "pixel_sample.h"
+#include "scene_packet_lanes.h"
 #include "scene_trace_packet.h"
 #include "sppm.h"
 #include "whitted.h"
@@ -99,10 +100,14 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
         sum[i] = rgb_gray(0), integ[i] = f->integ;
     for (int k = 0; k < n * n; k++) {
         ray r[SCENE_PACKET_SIZE];
+        packet_rays pr;
         for (int v = 0; v < ny; v++)
-            pixel_sample_row(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx);
+            pixel_sample_row_lanes(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx, &pr,
+                                   v * nx);
+        packet_rays_complete(&pr, lanes);
         surface_interaction si[SCENE_PACKET_SIZE];
-        unsigned found = scene_trace_packet(&f->packet, f->s, r, active, RAY_CAMERA, f->integ.course_ties, si);
+        unsigned found =
+            scene_trace_packet_lanes(&f->packet, f->s, r, &pr, active, RAY_CAMERA, f->integ.course_ties, si);
         shadow_ahead ahead[SCENE_PACKET_SIZE];
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;

@@ -9,7 +9,7 @@
 
 #include "scene_trace_packet.h"
 
-typedef struct {
+typedef struct packet_rays {
     _Alignas(32) double o[3][SCENE_PACKET_SIZE];
     _Alignas(32) double d[3][SCENE_PACKET_SIZE];
     _Alignas(32) double tmax[SCENE_PACKET_SIZE];

@@ -150,6 +150,15 @@ static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned 
     }
 }
 
+void packet_rays_complete(packet_rays *pr, int n)
+{
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        pr->tmax[i] = INFINITY;
+    for (int c = 0; c < 3; c++)
+        for (int i = n; i < SCENE_PACKET_SIZE; i++)
+            pr->o[c][i] = pr->o[c][0], pr->d[c][i] = pr->d[c][0];
+}
+
 /* A mesh object's world ray as the single path hands it to the triangle
  * kernel (intersect_object, visit_shadow): into object space (*q), then
  * floats. */
@@ -302,13 +311,15 @@ static int analytic_closest(const packet_scene *ps, const packet_lanes *pl, int 
 /* scene_trace_packet where ps->analytic: the hits found and finished in the
  * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
  * for a sphere or a square, then what scene_trace_finish does for them. */
-static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
-                               surface_interaction si[SCENE_PACKET_SIZE])
+static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                               const packet_rays *given, unsigned active, surface_interaction si[SCENE_PACKET_SIZE])
 {
-    packet_rays pr;
+    packet_rays own;
     packet_lanes pl;
-    load_rays(&pr, r, active, NULL);
-    run_lanes(ps, &pr, active, true, &pl);
+    const packet_rays *pr = given;
+    if (!pr)
+        load_rays(&own, r, active, NULL), pr = &own;
+    run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
     if (ps->obj.n <= PACKET_WALK_MAX) {
         run_closest(ps, &pl, active, win, t);
@@ -376,6 +387,13 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
 unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
                             ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE])
 {
+    return scene_trace_packet_lanes(ps, s, r, NULL, active, kind, course_ties, si);
+}
+
+unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                  const packet_rays *given, unsigned active, ray_kind kind, bool course_ties,
+                                  surface_interaction si[SCENE_PACKET_SIZE])
+{
     active &= (1u << SCENE_PACKET_SIZE) - 1;
     if (!ps->flat) {
         unsigned found = 0;
@@ -389,12 +407,14 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
     if (!active)
         return 0;
     if (ps->analytic)
-        return trace_analytic(ps, s, r, active, si); /* (no course ties: no meshes) */
-    packet_rays pr;
+        return trace_analytic(ps, s, r, given, active, si); /* (no course ties: no meshes) */
+    packet_rays own;
     packet_lanes pl;
     if (ps->closest_lanes) {
-        load_rays(&pr, r, active, NULL);
-        run_lanes(ps, &pr, active, true, &pl);
+        const packet_rays *pr = given;
+        if (!pr)
+            load_rays(&own, r, active, NULL), pr = &own;
+        run_lanes(ps, pr, active, true, &pl);
     }
     walk w[SCENE_PACKET_SIZE];
     int waiting[SCENE_PACKET_SIZE];

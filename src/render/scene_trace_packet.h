@@ -72,6 +72,19 @@ bool packet_kernels_use_avx2(void);
 unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
                             ray_kind kind, bool course_ties, surface_interaction si[SCENE_PACKET_SIZE]);
 
+/* scene_trace_packet with the rays also given in lanes (scene_packet_lanes.h:
+ * pr holds r's coordinates in the lanes of active, tmax infinite, any finite
+ * ray in the other lanes; NULL: made from r): the kernels read pr instead of
+ * a transposition of r. */
+struct packet_rays;
+/* Makes pr, whose lanes 0 .. n-1 hold rays (origins, directions), what
+ * scene_trace_packet_lanes reads: lanes n.. repeat lane 0, every tmax
+ * infinite. */
+void packet_rays_complete(struct packet_rays *pr, int n);
+unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                  const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
+                                  surface_interaction si[SCENE_PACKET_SIZE]);
+
 /* scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL)
  * into answer[i] for each ray i in active. */
 void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],

@@ -17,6 +17,8 @@
 
 #include "render/camera.h"
 #include "render/pixel_sample.h"
+#include "render/scene_packet_lanes.h"
+#include "render/sampler.h"
 #include "render/scene_trace_packet.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
@@ -65,6 +67,22 @@ static void check_frame(const scene *s, prism_render_options *opt, const char *w
                     for (int i = 0; i < lanes; i++) {
                         want = pixel_sample_setup(&base, &cam, opt, n, x0 + i, py, k, &ww);
                         expect_same_sample(&r[i], &w[i], &want, &ww, what, x0 + i, py, k);
+                    }
+                    /* the form that writes lanes too, at each place in a packet */
+                    for (int lane0 = 0; lane0 + lanes <= 8; lane0 += 1 + lanes % 3) {
+                        packet_rays pr;
+                        memset(&pr, 0, sizeof pr);
+                        ray rl[8];
+                        whitted wl[8];
+                        for (int i = 0; i < lanes; i++)
+                            wl[i] = base;
+                        pixel_sample_row_lanes(&base, &cam, opt, n, x0, lanes, py, k, rl, wl, &pr, lane0);
+                        for (int i = 0; i < lanes; i++) {
+                            expect_same_sample(&rl[i], &wl[i], &r[i], &w[i], what, x0 + i, py, k);
+                            double lane[6] = {pr.o[0][lane0 + i], pr.o[1][lane0 + i], pr.o[2][lane0 + i],
+                                              pr.d[0][lane0 + i], pr.d[1][lane0 + i], pr.d[2][lane0 + i]};
+                            assert_memory_equal(lane, &r[i], sizeof lane);
+                        }
                     }
                     /* the copying form */
                     pixel_sample_setup_row(&base, &cam, opt, n, x0, lanes, py, k, r, w);
@@ -127,11 +145,47 @@ static void test_rows_with_wavelength_jitter(void **state)
     prism_scene_free(s);
 }
 
+/* The jitter lanes against sample_1d_keyed bit for bit: random and edge
+ * pixel ids and keys (all bits set, powers of two, the hashes whose 53 bits
+ * straddle the 32-bit halves the AVX2 conversion splits at), every count. */
+static void test_jitter_lanes_match_scalar(void **state)
+{
+    (void)state;
+    uint64_t z = 12345;
+    const uint64_t edges[] = {0, 1, 2, 0xffffffffull, 0x100000000ull, 0x7fffffffffffffffull, 0x8000000000000000ull,
+                              ~0ull, 0x100000001b3ull, 0x9e3779b97f4a7c15ull};
+    size_t n_edges = sizeof edges / sizeof edges[0];
+    int kinds = packet_kernels_use_avx2() ? 2 : 1;
+    for (int round = 0; round < 20000; round++) {
+        uint64_t pixel[8], key;
+        for (int i = 0; i < 8; i++) {
+            z = hash_mix64(z);
+            pixel[i] = round < 64 ? edges[(size_t)(round + i) % n_edges] : round & 1 ? z : z >> (z & 63);
+        }
+        z = hash_mix64(z);
+        key = round < 64 ? edges[(size_t)round % n_edges] : z;
+        int n = 1 + round % 8;
+        for (int kind = 0; kind < kinds; kind++) {
+            double out[8];
+            pixel_jitter_lanes(pixel, key, n, out, kind);
+            for (int i = 0; i < n; i++) {
+                double want = sample_1d_keyed(pixel[i], key);
+                if (memcmp(&out[i], &want, sizeof want))
+                    fail_msg("kind %d, pixel %#llx key %#llx: %.17g, want %.17g", kind, (unsigned long long)pixel[i],
+                             (unsigned long long)key, out[i], want);
+            }
+            for (int i = n; i < 8; i++)
+                assert_true(out[i] >= 0 && out[i] < 1);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rows_match_single_samples),
         cmocka_unit_test(test_rows_with_wavelength_jitter),
+        cmocka_unit_test(test_jitter_lanes_match_scalar),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

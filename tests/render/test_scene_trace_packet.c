@@ -100,6 +100,23 @@ static void check_packet(const packet_scene *ps, const scene *s, const ray r[8],
         if (hit)
             expect_same_hit(&got[i], &want, what);
     }
+    /* The same query from rays given in lanes (scene_trace_packet_lanes), the
+     * lanes outside active holding other finite rays: the same hits. */
+    packet_rays pr;
+    for (int i = 0; i < 8; i++) {
+        const ray *q = active >> i & 1 ? &r[i] : &r[(i + 3) % 8];
+        pr.o[0][i] = q->org.x, pr.o[1][i] = q->org.y, pr.o[2][i] = q->org.z;
+        pr.d[0][i] = -q->dir.y, pr.d[1][i] = q->dir.x, pr.d[2][i] = q->dir.z;
+        if (active >> i & 1)
+            pr.d[0][i] = q->dir.x, pr.d[1][i] = q->dir.y;
+    }
+    packet_rays_complete(&pr, 8);
+    surface_interaction got_lanes[8];
+    unsigned found_lanes = scene_trace_packet_lanes(ps, s, r, &pr, active, RAY_CAMERA, course_ties, got_lanes);
+    assert_int_equal(found_lanes, found);
+    for (int i = 0; i < 8; i++)
+        if (found >> i & 1)
+            expect_same_hit(&got_lanes[i], &got[i], what);
     /* Shadow rays: some from the hits towards a point, some free. */
     ray sr[8];
     double t_max[8];

@@ -21,7 +21,13 @@ static inline double slab_t(double plane, double o, double inv)
 /* A ray with any non-finite component cannot meaningfully hit: NaN would make
  * every comparison false (a silent hit with NaN t), and an infinite origin or
  * direction would give inf-inf. */
-static inline bool ray_is_finite(const ray *r) { return v3_is_finite(r->org) && v3_is_finite(r->dir); }
+static inline bool ray_is_finite(const ray *r)
+{
+    /* x - x is 0 for finite x and NaN for inf or NaN: the sum is 0 exactly
+     * when all six are finite (v3_is_finite's answer without six branches). */
+    const vec3 o = r->org, d = r->dir;
+    return (o.x - o.x) + (o.y - o.y) + (o.z - o.z) + (d.x - d.x) + (d.y - d.y) + (d.z - d.z) == 0;
+}
 
 /* One axis of aabb_intersect: false when the ray misses the slab or the
  * interval so far. Written out per axis (no loop over v3_get) so the running
@@ -83,8 +89,7 @@ static inline double clamp_half(double x) { return x < -0.5 ? -0.5 : x > 0.5 ? 0
  * the slab and outside it. Written out per axis (no loop over v3_get) so the
  * running values stay in registers; the same operations in the same order. */
 static inline __attribute__((always_inline)) bool box_slab(double o, double d, int axis, double *t_near,
-                                                          int *face_near, double *t_far, int *face_far,
-                                                          double *t_far_wide)
+                                                          int *face_near, double *t_far, int *face_far)
 {
     if (d == 0)
         return !(o < -0.5 || o > 0.5);
@@ -106,9 +111,6 @@ static inline __attribute__((always_inline)) bool box_slab(double o, double d, i
         *t_far = tb;
         *face_far = fb;
     }
-    double wide = tb * (1 + 2 * gamma_n(3));
-    if (wide < *t_far_wide)
-        *t_far_wide = wide;
     return true;
 }
 
@@ -137,6 +139,25 @@ static inline __attribute__((always_inline)) void box_face_hit_inline(int face, 
     hit->part = face;
 }
 
+/* box_intersect's hit on face at t: the point on the face, its error
+ * bound, then box_face_hit_inline. */
+static inline __attribute__((always_inline)) void box_hit_at(const ray *r, double t, int face, shape_hit *hit)
+{
+    vec3 p = ray_at(r, t);
+    /* t has 3 roundings; its uncertainty moves p along the ray. */
+    vec3 err = v3_add(err_ray_point(r->org, r->dir, t), v3_scale(v3_abs(v3_scale(r->dir, t)), gamma_n(4)));
+    /* The hit lies on the face plane exactly: set that coordinate so the
+     * error along the normal is 0. The others are clamped into the face
+     * (at an edge rounding may leave them an ulp outside); clamping into an
+     * interval that holds the true value never increases the error. */
+    int axis = face / 2;
+    double c[3] = {clamp_half(p.x), clamp_half(p.y), clamp_half(p.z)};
+    double e[3] = {err.x, err.y, err.z};
+    c[axis] = (face & 1) ? 0.5 : -0.5;
+    e[axis] = 0;
+    box_face_hit_inline(face, t, v3(c[0], c[1], c[2]), v3(e[0], e[1], e[2]), hit);
+}
+
 /* The unit cube. Faces are numbered as in shape.h: 2*axis for the -face,
  * 2*axis+1 for the +face (-x,+x,-y,+y,-z,+z). Surface parameters per face:
  * seen from outside, (u, v, n) is right-handed on every face, so a texture
@@ -152,13 +173,15 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
         return false;
     double t_near = -INFINITY, t_far = INFINITY;
     int face_near = -1, face_far = -1;
-    /* The exit widened like aabb_intersect, so rounding at an edge never opens
-     * a crack between two faces; the reported t is the unwidened one. */
-    double t_far_wide = INFINITY;
-    if (!box_slab(r->org.x, r->dir.x, 0, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
-        !box_slab(r->org.y, r->dir.y, 1, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
-        !box_slab(r->org.z, r->dir.z, 2, &t_near, &face_near, &t_far, &face_far, &t_far_wide))
+    if (!box_slab(r->org.x, r->dir.x, 0, &t_near, &face_near, &t_far, &face_far) ||
+        !box_slab(r->org.y, r->dir.y, 1, &t_near, &face_near, &t_far, &face_far) ||
+        !box_slab(r->org.z, r->dir.z, 2, &t_near, &face_near, &t_far, &face_far))
         return false;
+    /* The exit widened like aabb_intersect, so rounding at an edge never opens
+     * a crack between two faces; the reported t is the unwidened one. (The
+     * least exit widened is the least of the widened exits: rounding x * c
+     * is monotonic in x for c > 0.) */
+    double t_far_wide = t_far * (1 + 2 * gamma_n(3));
     /* face_near < 0: the ray is parallel to all three slabs (zero direction). */
     if (face_near < 0 || t_near > t_far_wide)
         return false;
@@ -174,23 +197,27 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     } else {
         return false;
     }
-    vec3 p = ray_at(r, t);
-    /* t has 3 roundings; its uncertainty moves p along the ray. */
-    vec3 err = v3_add(err_ray_point(r->org, r->dir, t), v3_scale(v3_abs(v3_scale(r->dir, t)), gamma_n(4)));
-    /* The hit lies on the face plane exactly: set that coordinate so the
-     * error along the normal is 0. The others are clamped into the face
-     * (at an edge rounding may leave them an ulp outside); clamping into an
-     * interval that holds the true value never increases the error. */
-    int axis = face / 2;
-    double c[3] = {clamp_half(p.x), clamp_half(p.y), clamp_half(p.z)};
-    double e[3] = {err.x, err.y, err.z};
-    c[axis] = (face & 1) ? 0.5 : -0.5;
-    e[axis] = 0;
-    box_face_hit_inline(face, t, v3(c[0], c[1], c[2]), v3(e[0], e[1], e[2]), hit);
+    /* The tail once per face: with the face a constant the other axes'
+     * indices fold and the face axis' clamp and error are never computed. */
+    switch (face) {
+    case 0: box_hit_at(r, t, 0, hit); break;
+    case 1: box_hit_at(r, t, 1, hit); break;
+    case 2: box_hit_at(r, t, 2, hit); break;
+    case 3: box_hit_at(r, t, 3, hit); break;
+    case 4: box_hit_at(r, t, 4, hit); break;
+    default: box_hit_at(r, t, 5, hit); break;
+    }
     return true;
 }
 
 void box_face_hit(int face, double t, vec3 p, vec3 p_err, shape_hit *hit)
 {
-    box_face_hit_inline(face, t, p, p_err, hit);
+    switch (face) { /* (constant faces, as in box_intersect) */
+    case 0: box_face_hit_inline(0, t, p, p_err, hit); break;
+    case 1: box_face_hit_inline(1, t, p, p_err, hit); break;
+    case 2: box_face_hit_inline(2, t, p, p_err, hit); break;
+    case 3: box_face_hit_inline(3, t, p, p_err, hit); break;
+    case 4: box_face_hit_inline(4, t, p, p_err, hit); break;
+    default: box_face_hit_inline(5, t, p, p_err, hit); break;
+    }
 }

@@ -21,11 +21,10 @@ LANES_FN vd box_slab_t_lanes(vd plane, vd o, vd inv)
     return vd_blend(vd_eq(delta, vd_zero()), vd_mul(delta, inv), vd_zero());
 }
 
-/* One axis of box_slab: where d != 0 the entry, exit and widened exit are
+/* One axis of box_slab: where d != 0 the entry and exit are
  * taken where strictly beyond the running ones; where d == 0 nothing is,
  * and the lane stays in only when o is inside the slab. */
-LANES_FN void box_slab_lanes(vd o, vd d, double axis, vd *ok, vd *t_near, vd *f_near, vd *t_far, vd *f_far,
-                             vd *t_far_wide)
+LANES_FN void box_slab_lanes(vd o, vd d, double axis, vd *ok, vd *t_near, vd *f_near, vd *t_far, vd *f_far)
 {
     const vd half = vd_set1(0.5), neg_half = vd_set1(-0.5);
     vd slab = vd_neq(d, vd_zero());
@@ -42,8 +41,6 @@ LANES_FN void box_slab_lanes(vd o, vd d, double axis, vd *ok, vd *t_near, vd *f_
     vd take_far = vd_and(slab, vd_lt(hi, *t_far));
     *t_far = vd_blend(take_far, *t_far, hi);
     *f_far = vd_blend(take_far, *f_far, fhi);
-    vd wide = vd_mul(hi, vd_set1(1 + 2 * gamma_n(3)));
-    *t_far_wide = vd_blend(vd_and(slab, vd_lt(wide, *t_far_wide)), *t_far_wide, wide);
 }
 
 /* box_intersect's t (INFINITY: a miss) and face in *face. */
@@ -51,15 +48,15 @@ LANES_FN vd box_t_lanes(const ray_lanes *r, vd *face)
 {
     const vd inf = vd_set1(INFINITY), zero = vd_zero();
     vd ok = vd_and(vd_finite3(r->ox, r->oy, r->oz), vd_finite3(r->dx, r->dy, r->dz));
-    vd t_near = vd_set1(-INFINITY), t_far = inf, t_far_wide = inf;
+    vd t_near = vd_set1(-INFINITY), t_far = inf;
     vd f_near = vd_set1(-1), f_far = vd_set1(-1);
-    box_slab_lanes(r->ox, r->dx, 0, &ok, &t_near, &f_near, &t_far, &f_far, &t_far_wide);
-    box_slab_lanes(r->oy, r->dy, 1, &ok, &t_near, &f_near, &t_far, &f_far, &t_far_wide);
-    box_slab_lanes(r->oz, r->dz, 2, &ok, &t_near, &f_near, &t_far, &f_far, &t_far_wide);
+    box_slab_lanes(r->ox, r->dx, 0, &ok, &t_near, &f_near, &t_far, &f_far);
+    box_slab_lanes(r->oy, r->dy, 1, &ok, &t_near, &f_near, &t_far, &f_far);
+    box_slab_lanes(r->oz, r->dz, 2, &ok, &t_near, &f_near, &t_far, &f_far);
     /* a face entered (not parallel to all three slabs), the entry not past
-     * the widened exit */
+     * the widened exit (box_intersect's: the least exit widened) */
     ok = vd_and(ok, vd_ge(f_near, zero));
-    ok = vd_andnot(vd_gt(t_near, t_far_wide), ok);
+    ok = vd_andnot(vd_gt(t_near, vd_mul(t_far, vd_set1(1 + 2 * gamma_n(3)))), ok);
     /* the entry ahead, else (origin inside or on the cube) the exit */
     vd enter = vd_and(vd_gt(t_near, zero), vd_lt(t_near, inf));
     vd leave = vd_and(vd_and(vd_gt(t_far, zero), vd_lt(t_far, inf)), vd_le(t_near, zero));

@@ -290,7 +290,11 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
     if (object_bvh_is_flat(a->bvh)) {
         uint32_t ids[OBJECT_BVH_FLAT_MAX];
         double entry[OBJECT_BVH_FLAT_MAX];
-        size_t k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
+        size_t k;
+        if (a->single_mesh >= 0 && scene_single_box_takes(a, r, t_max))
+            ids[0] = 0, k = 1; /* its one box (leaf 0), surely met: rays leaving the mesh */
+        else
+            k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
         if (k == 0 && a->n_unbounded == 0) {
             /* nothing in the way: the walk's answer, its starting (1,1,1) */
             if (stats)

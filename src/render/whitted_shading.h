@@ -89,11 +89,13 @@ rgb whitted_caustic_shadow(const scene *s, const ray *r, double t_max, trace_sta
  * is 0 behind the lobe (n > 0) and unused without a specular colour (then
  * any finite value gives the same sum, so skip it for n >= 0 up to where
  * rounding of R.V just above 1 could still overflow). */
+static inline bool phong_lobe_zero(double rv, double n, bool specular)
+{
+    return (!specular && n >= 0 && n <= 1e6) || (n > 0 && !(rv > 0));
+}
 static inline double phong_lobe(double rv, double n, bool specular)
 {
-    if (!specular && n >= 0 && n <= 1e6) /* (first: then rv is not needed) */
-        return 0;
-    if (n > 0 && !(rv > 0))
+    if (phong_lobe_zero(rv, n, specular)) /* (first: then rv is not needed) */
         return 0;
     return pow(rv > 0 ? rv : 0, n);
 }
@@ -112,10 +114,13 @@ static inline double phong_lobe(double rv, double n, bool specular)
 static inline bool lights_nothing(const material *m, vec3 N, vec3 Ldir, vec3 V, double ndl, rgb L, rgb Il,
                                   double f_dist)
 {
+    /* the lobe where phong_lobe gives 0 without its pow (the pow is left to
+     * shading: where R.V > 0 this says no, the lobe's rare underflow to 0
+     * included) */
     vec3 R = reflect_dir(v3_neg(Ldir), N);
-    double spec = phong_lobe(v3_dot(R, V), m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS]));
-    if (spec != 0)
+    if (!phong_lobe_zero(v3_dot(R, V), m->scalar[MAT_SHININESS], !rgb_is_black(m->color[MAT_KS])))
         return false;
+    double spec = 0;
     rgb term = rgb_add(rgb_scale(m->color[MAT_KD], ndl), rgb_scale(m->color[MAT_KS], spec));
     return rgb_is_black(term) && isfinite(Il.r + Il.g + Il.b) && isfinite(f_dist) &&
            !(L.r == 0 && signbit(L.r)) && !(L.g == 0 && signbit(L.g)) && !(L.b == 0 && signbit(L.b));
@@ -192,6 +197,8 @@ SPECIALISED rgb local_shading_at(const whitted *w, const shadow_ahead *aheads, c
     if (!side->lit || (rgb_is_black(m->color[MAT_KD]) && rgb_is_black(m->color[MAT_KS]) &&
                        m->color_map[MAT_KD] < 0 && m->color_map[MAT_KS] < 0))
         return L;
+    /* no diffuse term: a light may add nothing (lights_nothing) */
+    const bool clear = plain && !media && !w->stats && rgb_is_black(m->color[MAT_KD]);
     for (size_t i = 0; i < s->n_lights; i++) {
         /* An area light is n point lights of colour I_L / n over its disk
          * (render/light_sample.h); any other light is its own one sample. */
@@ -212,8 +219,7 @@ SPECIALISED rgb local_shading_at(const whitted *w, const shadow_ahead *aheads, c
                 ndl = fabs(ndl);
             else if (ndl <= 0)
                 continue;
-            if (plain && !media && !w->stats && !(ahead && ahead->traced) && rgb_is_black(m->color[MAT_KD]) &&
-                lights_nothing(m, N, Ldir, V, ndl, L, li->color, f_dist))
+            if (clear && !(ahead && ahead->traced) && lights_nothing(m, N, Ldir, V, ndl, L, li->color, f_dist))
                 continue; /* its term is 0: the shadow ray cannot change L (clear glass with a tight lobe) */
             ray sr;
             double t_max;

@@ -275,7 +275,8 @@ static void test_single_mesh_ties(void **state)
 
 /* The one-mesh path's short cut past its box test (scene_single_box_takes):
  * wherever it is taken, object_bvh_flat_closest's test on that box passes
- * with entry 0 (the answer the path then assumes); origins inside, on the
+ * with entry 0 (the answer the path then assumes) and
+ * object_bvh_flat_candidates lists leaf 0 alone (scene_shadow's); origins inside, on the
  * faces and corners of the box and just outside, directions with zero,
  * signed-zero, infinite and NaN components, t_max from -1 to infinity. */
 static void check_single_box(scene *s)
@@ -308,6 +309,11 @@ static void check_single_box(scene *s)
             entry != 0 || signbit(entry))
             fail_msg("case %ld: the short cut is taken where the box test gives entry %.17g (t_max %.17g)", k,
                      entry, t_max);
+        /* scene_shadow's use: the candidate list it stands for is leaf 0 alone */
+        uint32_t leaf = 99;
+        if (object_bvh_flat_candidates(s->accel->bvh, &r, t_max, &leaf, &entry) != 1 || leaf != 0 ||
+            s->accel_ids[0] != (uint32_t)s->accel->single_mesh)
+            fail_msg("case %ld: the shadow walk's one candidate is not leaf 0", k);
     }
     assert_true(taken > n / 4 && taken < n); /* both sides are reached */
 }

@@ -409,6 +409,31 @@ __attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh
 }
 #endif
 
+/* FLAT_SLABS_BODY's two first lanes, one SSE2 step, inline: for the
+ * candidates of two objects (trimesh3's shadow rays), where the general
+ * loop's set-up cost more than its one step. The same operations on the
+ * same operands, so the same bits. */
+static inline uint64_t flat_slabs2(const object_bvh *bvh, const ray *r, double t_max, double *entry)
+{
+    const size_t m = bvh->n_flat;
+    const double *col = bvh->flat;
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
+    const __m128d widen = _mm_set1_pd(1 + 2 * gamma_n(3));
+    __m128d nx = _mm_load_pd(col + (ix < 0 ? 3 : 0) * m), fx = _mm_load_pd(col + (ix < 0 ? 0 : 3) * m);
+    __m128d ny = _mm_load_pd(col + (iy < 0 ? 4 : 1) * m), fy = _mm_load_pd(col + (iy < 0 ? 1 : 4) * m);
+    __m128d nz = _mm_load_pd(col + (iz < 0 ? 5 : 2) * m), fz = _mm_load_pd(col + (iz < 0 ? 2 : 5) * m);
+    __m128d ox = _mm_set1_pd(r->org.x), oy = _mm_set1_pd(r->org.y), oz = _mm_set1_pd(r->org.z);
+    __m128d vx = _mm_set1_pd(ix), vy = _mm_set1_pd(iy), vz = _mm_set1_pd(iz);
+    __m128d t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(nx, ox), vx), _mm_setzero_pd());
+    __m128d t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(fx, ox), vx), widen), _mm_set1_pd(t_max));
+    t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(ny, oy), vy), t0);
+    t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(fy, oy), vy), widen), t1);
+    t0 = _mm_max_pd(_mm_mul_pd(_mm_sub_pd(nz, oz), vz), t0);
+    t1 = _mm_min_pd(_mm_mul_pd(_mm_mul_pd(_mm_sub_pd(fz, oz), vz), widen), t1);
+    _mm_storeu_pd(entry, t0);
+    return (uint64_t)_mm_movemask_pd(_mm_cmple_pd(t0, t1));
+}
+
 /* The slab tests of the first `lanes` lanes; entry needs room for lanes
  * rounded up to FLAT_PAD. */
 static inline uint64_t flat_slabs(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
@@ -520,7 +545,9 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
         return 1;
     }
     double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
-    uint64_t hit = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((1ull << bvh->n_ids) - 1);
+    uint64_t hit = (bvh->n_obj_lanes == 2 ? flat_slabs2(bvh, r, t_max, entry)
+                                          : flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry)) &
+                   ((1ull << bvh->n_ids) - 1);
     size_t k = 0;
     for (; hit; hit &= hit - 1) {
         int i = __builtin_ctzll(hit);

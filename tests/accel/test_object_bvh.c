@@ -120,6 +120,31 @@ static bool tree_visit(void *vctx, uint32_t id, const ray *r, double *t_max)
     return false;
 }
 
+/* candidates: the objects whose own box the segment meets, in the build's
+ * leaf order, with their entries bit for bit; returns how many. */
+static size_t check_candidates(const object_bvh *bvh, const aabb *b, size_t n, const ray *r, double t_max)
+{
+    uint32_t ids[OBJECT_BVH_FLAT_MAX];
+    double entry[OBJECT_BVH_FLAT_MAX];
+    size_t kc = object_bvh_flat_candidates(bvh, r, t_max, ids, entry);
+    const double *col;
+    size_t stride;
+    const uint32_t *leaves;
+    assert_int_equal(object_bvh_flat_boxes(bvh, &col, &stride, &leaves), n);
+    size_t q = 0;
+    for (size_t l = 0; l < n; l++) {
+        double e;
+        if (!ref_slab(&b[leaves[l]], r, t_max, &e))
+            continue;
+        assert_true(q < kc);
+        assert_int_equal(ids[q], leaves[l]);
+        assert_memory_equal(&e, &entry[q], sizeof e);
+        q++;
+    }
+    assert_int_equal(q, kc);
+    return kc;
+}
+
 static void check_scene(const aabb *b, size_t n, int rays, size_t *taken_total)
 {
     object_bvh *bvh = object_bvh_build(b, n);
@@ -173,24 +198,7 @@ static void check_scene(const aabb *b, size_t n, int rays, size_t *taken_total)
                 assert_int_equal(seq[p], tc.seq[p]);
             *taken_total += n_seq;
 
-            /* candidates: the objects whose own box the segment meets, in
-             * the build's leaf order, with their entries bit for bit */
-            size_t kc = object_bvh_flat_candidates(bvh, &r, t_max, ids, entry);
-            const double *col;
-            size_t stride;
-            const uint32_t *leaves;
-            assert_int_equal(object_bvh_flat_boxes(bvh, &col, &stride, &leaves), n);
-            size_t q = 0;
-            for (size_t l = 0; l < n; l++) {
-                double e;
-                if (!ref_slab(&b[leaves[l]], &r, t_max, &e))
-                    continue;
-                assert_true(q < kc);
-                assert_int_equal(ids[q], leaves[l]);
-                assert_memory_equal(&e, &entry[q], sizeof e);
-                q++;
-            }
-            assert_int_equal(q, kc);
+            check_candidates(bvh, b, n, &r, t_max);
         }
         object_bvh_force_sse2(false);
     }
@@ -280,11 +288,44 @@ static void single_and_order(void **state)
     object_bvh_free(bvh);
 }
 
+/* Rays lying in a box's face plane with a zero direction component there
+ * (0 * inf = NaN in that slab, which the test must ignore), for two, three
+ * and eight boxes (the candidates' two-lane and general paths): the
+ * candidates against ref_slab bit for bit. */
+static void rays_in_face_planes(void **state)
+{
+    (void)state;
+    const size_t sizes[3] = {2, 3, 8};
+    size_t met = 0;
+    for (int si = 0; si < 3; si++) {
+        size_t n = sizes[si];
+        aabb b[8];
+        make_boxes(b, n, 0);
+        object_bvh *bvh = object_bvh_build(b, n);
+        for (int i = 0; i < 6000; i++) {
+            const aabb *bb = &b[(size_t)i % n];
+            int on = i % 3, along = (on + 1 + (i / 3) % 2) % 3;
+            double plane = (i / 6) % 2 ? v3_get(bb->hi, on) : v3_get(bb->lo, on);
+            vec3 o = v3(range(-3, 3), range(-3, 3), range(-3, 3));
+            o = v3(on == 0 ? plane : o.x, on == 1 ? plane : o.y, on == 2 ? plane : o.z);
+            double sd = (i / 12) % 2 ? 1 : -1, zero = (i / 24) % 2 ? -0.0 : 0.0;
+            vec3 d = v3(range(-1, 1), range(-1, 1), range(-1, 1));
+            d = v3(on == 0 ? zero : along == 0 ? sd : d.x, on == 1 ? zero : along == 1 ? sd : d.y,
+                   on == 2 ? zero : along == 2 ? sd : d.z);
+            ray r = ray_make(o, d);
+            met += check_candidates(bvh, b, n, &r, INFINITY);
+        }
+        object_bvh_free(bvh);
+    }
+    assert_true(met > 2000); /* many such rays do meet a box */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(flat_walks_match_the_tree),
         cmocka_unit_test(single_and_order),
+        cmocka_unit_test(rays_in_face_planes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -28,12 +28,27 @@ void cli_heap_setup(void)
     if (!mallopt(M_MMAP_THRESHOLD, 32 << 20) || !mallopt(M_TRIM_THRESHOLD, INT32_MAX) ||
         !mallopt(M_TOP_PAD, 64 << 20))
         return;
-    /* The first block grows the heap by the pad; the whole-huge-page part
-     * of it from there on is the heap's future. */
+    /* The heap starts at the program break, anywhere in a 2 MiB page. The
+     * break is moved to one small page before a boundary, so that the
+     * first block below (whose headers are the heap's first writes) lands
+     * in that small page and all that follows the boundary can be huge: a
+     * range whose first small page has been touched is no longer filled by
+     * a huge page. glibc takes the break as it finds it; the gap is never
+     * touched. */
+    char *start = sbrk(0);
+    long page = sysconf(_SC_PAGESIZE);
+    if (start == (void *)-1 || page <= 0 || (uintptr_t)page >= HUGE_PAGE)
+        return;
+    uintptr_t want = (((uintptr_t)start + (uintptr_t)page + HUGE_PAGE - 1) & ~(HUGE_PAGE - 1)) - (uintptr_t)page;
+    if (want > (uintptr_t)start && sbrk((intptr_t)(want - (uintptr_t)start)) != (void *)-1)
+        start = (char *)want;
+    /* The first block grows the heap by the pad: the whole huge pages from
+     * there to the new break are the heap's future. */
     void *first = malloc(1);
     void *end = sbrk(0);
     if (first && end != (void *)-1) {
-        uintptr_t lo = ((uintptr_t)first + HUGE_PAGE - 1) & ~(HUGE_PAGE - 1), hi = (uintptr_t)end & ~(HUGE_PAGE - 1);
+        uintptr_t from = (uintptr_t)first < (uintptr_t)start ? (uintptr_t)first : (uintptr_t)start;
+        uintptr_t lo = (from + HUGE_PAGE - 1) & ~(HUGE_PAGE - 1), hi = (uintptr_t)end & ~(HUGE_PAGE - 1);
         if (hi > lo)
             madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
     }

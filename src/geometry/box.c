@@ -117,10 +117,11 @@ static inline __attribute__((always_inline)) bool box_slab(double o, double d, i
  *   +z: (0.5+x, 0.5+y)   -z: (0.5-x, 0.5+y)
  * (The course renderer's convention differs on the y faces; the course
  * model applies it, render/course_model.c.) */
-bool box_intersect(const ray *r, double t_max, shape_hit *hit)
+/* The cube's first crossing in (0, t_max): its face (-1: none) and *t_out. */
+static inline __attribute__((always_inline)) int box_first_face(const ray *r, double t_max, double *t_out)
 {
     if (!ray_is_finite(r) || !(t_max > 0))
-        return false;
+        return -1;
     double t_near = -INFINITY, t_far = INFINITY;
     int face_near = -1, face_far = -1;
     /* The exit widened like aabb_intersect, so rounding at an edge never opens
@@ -129,22 +130,28 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     if (!box_slab(r->org.x, r->dir.x, 0, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
         !box_slab(r->org.y, r->dir.y, 1, &t_near, &face_near, &t_far, &face_far, &t_far_wide) ||
         !box_slab(r->org.z, r->dir.z, 2, &t_near, &face_near, &t_far, &face_far, &t_far_wide))
-        return false;
+        return -1;
     /* face_near < 0: the ray is parallel to all three slabs (zero direction). */
     if (face_near < 0 || t_near > t_far_wide)
-        return false;
-    double t;
-    int face;
+        return -1;
     if (t_near > 0 && t_near < t_max) {
-        t = t_near;
-        face = face_near;
-    } else if (t_far > 0 && t_far < t_max && t_near <= 0) {
-        /* Origin inside (or on) the cube: the exit is the hit. */
-        t = t_far;
-        face = face_far;
-    } else {
-        return false;
+        *t_out = t_near;
+        return face_near;
     }
+    if (t_far > 0 && t_far < t_max && t_near <= 0) {
+        /* Origin inside (or on) the cube: the exit is the hit. */
+        *t_out = t_far;
+        return face_far;
+    }
+    return -1;
+}
+
+bool box_intersect(const ray *r, double t_max, shape_hit *hit)
+{
+    double t;
+    int face = box_first_face(r, t_max, &t);
+    if (face < 0)
+        return false;
     int axis = face / 2;
     double side = (face & 1) ? 0.5 : -0.5;
     vec3 p = ray_at(r, t);
@@ -172,6 +179,23 @@ bool box_intersect(const ray *r, double t_max, shape_hit *hit)
     hit->n = v3(nv[0], nv[1], nv[2]);
     hit->u = clamp01(u);
     hit->v = clamp01(v);
+    hit->part = face;
+    return true;
+}
+
+/* box_intersect's t and normal (and face) alone, the same bits: for shadow
+ * rays, which ask only where the ray first crosses the cube and from which
+ * side, not the point, its error bound or the surface parameters. */
+bool box_intersect_side(const ray *r, double t_max, shape_hit *hit)
+{
+    double t;
+    int face = box_first_face(r, t_max, &t);
+    if (face < 0)
+        return false;
+    hit->t = t;
+    double nv[3] = {0, 0, 0};
+    nv[face / 2] = (face & 1) ? 1.0 : -1.0;
+    hit->n = v3(nv[0], nv[1], nv[2]);
     hit->part = face;
     return true;
 }

@@ -50,6 +50,9 @@ bool sphere_intersect(const ray *r, double t_max, shape_hit *hit);  /* radius 1 
 bool sphere_intersect_geometry(const ray *r, double t_max, shape_hit *hit);
 void sphere_uv(vec3 p, double *u, double *v);
 bool box_intersect(const ray *r, double t_max, shape_hit *hit);     /* the cube [-0.5,0.5]^3 */
+/* box_intersect's t, n and part alone (the same bits; p, p_err, uv not
+ * written): the any-hit test of shadow rays. */
+bool box_intersect_side(const ray *r, double t_max, shape_hit *hit);
 bool square_intersect(const ray *r, double t_max, shape_hit *hit);  /* [-0.5,0.5]^2 at z=0, uv = (x+0.5, y+0.5) */
 bool plane_intersect(const ray *r, double t_max, shape_hit *hit);   /* z=0, infinite, uv = (x, y) */
 /* radius 1 about +z, z in [0,1]; capped adds the discs at z=0 and z=1 */

@@ -9,6 +9,7 @@
 #include "../accel/mesh_bvh.h"
 #include "../math/float_err.h"
 #include "../scene/scene_accel.h"
+#include "object_space.h"
 #include "scene_trace_private.h"
 
 /* ---- shadows ------------------------------------------------------------- */
@@ -54,6 +55,17 @@ static inline rgb rgb_pow_crossings(rgb k, int n)
     return rgb_pow(k, n);
 }
 
+/* intersect_object for shadow rays, which read only the hit's t and normal:
+ * a box without its point, error bound and uv (box_intersect_side). */
+static inline double shadow_intersect(const scene *s, const object *o, const ray *wr, double t_max, object_hit *oh)
+{
+    if (o->kind == OBJ_BOX) {
+        ray r = object_ray(o, wr);
+        return box_intersect_side(&r, t_max, &oh->sh) ? oh->sh.t : INFINITY;
+    }
+    return intersect_object(s, o, wr, t_max, oh, false);
+}
+
 /* Whether the object at hit point hit/normal is entered by the ray direction. */
 static bool entering(const ray *r, vec3 n_obj) { return v3_dot(r->dir, n_obj) < 0; }
 
@@ -61,7 +73,7 @@ static bool entering(const ray *r, vec3 n_obj) { return v3_dot(r->dir, n_obj) < 
  * light at infinity a point past the object's bounds (a ray parameter
  * of infinity would turn the backward ray's origin into inf/NaN and the
  * chord into kt^inf = 0: directional lights through glass gave black). */
-static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
+static double segment_end_obj(const shadow_ctx *c, const object *o, const ray *r_obj)
 {
     if (isfinite(c->t_max))
         return c->t_max;
@@ -75,11 +87,19 @@ static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
     case OBJ_QUADRIC: b = quadric_bounds(o->quadric); break;
     default: b = square_bounds(); break;
     }
-    ray r_obj = xf_ray_to_object(&o->xf, wr);
     double t0, t1;
-    if (!aabb_intersect(&b, &r_obj, 0, INFINITY, &t0, &t1))
+    if (!aabb_intersect(&b, r_obj, 0, INFINITY, &t0, &t1))
         return 1;
     return 2 * t1 + 1;
+}
+
+/* segment_end for the world ray wr (its object-space ray made here). */
+static double segment_end(const shadow_ctx *c, const object *o, const ray *wr)
+{
+    if (isfinite(c->t_max))
+        return c->t_max;
+    ray r_obj = xf_ray_to_object(&o->xf, wr);
+    return segment_end_obj(c, o, &r_obj);
 }
 
 /* The torus is not convex: a shadow segment may cross it four times. Its
@@ -129,7 +149,7 @@ static inline __attribute__((always_inline)) void tint_shape(shadow_ctx *c, cons
             double t_end = segment_end(c, o, wr);
             ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
             object_hit oh;
-            if (intersect_object(c->s, o, &back, t_end - first->t, &oh, false) < INFINITY) {
+            if (shadow_intersect(c->s, o, &back, t_end - first->t, &oh) < INFINITY) {
                 c->trans = rgb_mul(c->trans, rgb_pow_crossings(kt, 2));
                 return;
             }
@@ -137,19 +157,25 @@ static inline __attribute__((always_inline)) void tint_shape(shadow_ctx *c, cons
         c->trans = rgb_mul(c->trans, kt); /* (rgb_pow_crossings(kt, 1)) */
         return;
     }
-    double t_end = flat ? 0 : segment_end(c, o, wr);
     /* kt^distance: a zero-thickness surface has no inside to absorb in. */
     if (flat)
         return;
     double chord;
-    ray r_obj = xf_ray_to_object(&o->xf, wr);
-    if (entering(&r_obj, first->n)) {
+    /* (the object-space direction alone decides entering: the ray's own
+     * transform, its origin and the segment's end only for an entering ray) */
+    if (entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, wr->dir)}, first->n)) {
+        double t_end = c->t_max;
+        if (!isfinite(t_end)) {
+            ray r_obj = xf_ray_to_object(&o->xf, wr);
+            t_end = segment_end_obj(c, o, &r_obj);
+        }
         ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
         object_hit oh;
-        double tb = intersect_object(c->s, o, &back, t_end, &oh, false);
-        ray back_obj = xf_ray_to_object(&o->xf, &back);
+        double tb = shadow_intersect(c->s, o, &back, t_end, &oh);
         /* The light end is outside iff the backward ray enters the solid. */
-        double t_exit = (tb < INFINITY && entering(&back_obj, oh.sh.n)) ? t_end - tb : t_end;
+        double t_exit = (tb < INFINITY && entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, back.dir)}, oh.sh.n))
+                            ? t_end - tb
+                            : t_end;
         chord = fmax(0, t_exit - first->t);
     } else {
         chord = first->t; /* the ray starts inside */
@@ -248,7 +274,7 @@ static bool visit_shadow(void *vctx, uint32_t id, const ray *r, double t_max)
     if (o->kind == OBJ_SQUARE && square_misses(o, r, t_max))
         return false; /* (a shadow ray leaving a floor: its own square, behind it) */
     object_hit oh;
-    if (intersect_object(c->s, o, r, t_max, &oh, false) == INFINITY)
+    if (shadow_intersect(c->s, o, r, t_max, &oh) == INFINITY)
         return false;
     if (!transmissive)
         return c->blocked = true;

@@ -5,6 +5,7 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <string.h>
 
 #include <cmocka.h>
 
@@ -278,6 +279,120 @@ static void test_meshes_absorb_each_by_its_own_kt(void **state)
     prism_scene_free(s);
 }
 
+/* ---- the lean any-hit pieces against the full tests they replace -------- */
+
+static double between(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+
+/* A ray with awkward cases mixed in: axis-parallel directions, zero
+ * components of either sign, origins on the faces' planes, origins far
+ * (reach times far) aimed back at the cube. */
+static ray awkward_ray(int i, double reach, double far)
+{
+    vec3 o = v3(between(-reach, reach), between(-reach, reach), between(-reach, reach));
+    vec3 d = v3(between(-1, 1), between(-1, 1), between(-1, 1));
+    switch (i % 11) {
+    case 1: d.x = 0; break;
+    case 2: d.y = -0.0, d.z = 0; break;
+    case 3: o.x = 0.5; break;
+    case 4: o.y = -0.5, d.y = 0; break;
+    case 5: o = v3_scale(o, far); d = v3_add(v3_neg(o), d); break;
+    case 6: d = v3(0, 0, i & 16 ? 1 : -1); break;
+    case 7: o = v3(0.5, between(-0.5, 0.5), -0.5); break;
+    default: break;
+    }
+    return ray_make(o, d);
+}
+
+static void test_box_side_is_box_intersect_without_the_rest(void **state)
+{
+    (void)state;
+    int hits = 0;
+    for (int i = 0; i < 400000; i++) {
+        ray r = awkward_ray(i, i & 1 ? 0.8 : 3, 1e17);
+        double t_max = i % 3 == 0 ? INFINITY : between(0, 6);
+        shape_hit full, side;
+        bool a = box_intersect(&r, t_max, &full), b = box_intersect_side(&r, t_max, &side);
+        if (a != b)
+            fail_msg("ray %d: box_intersect %d, box_intersect_side %d", i, a, b);
+        if (!a)
+            continue;
+        hits++;
+        if (memcmp(&full.t, &side.t, sizeof full.t) || memcmp(&full.n, &side.n, sizeof full.n) || full.part != side.part)
+            fail_msg("ray %d: t %.17g / %.17g, part %d / %d", i, full.t, side.t, full.part, side.part);
+    }
+    assert_true(hits > 100000);
+}
+
+/* The tint of one transmissive object the plain way: full hits, the
+ * object-space rays made anew for each question (the walk before it
+ * learned to skip them). */
+static rgb plain_tint(const scene *s, const ray *wr, double t_max)
+{
+    const object *o = &s->objects[0];
+    const material *m = &s->materials[o->material];
+    object_hit oh;
+    if (intersect_object(s, o, wr, t_max, &oh, false) == INFINITY)
+        return rgb_gray(1);
+    rgb kt = m->color[MAT_KT];
+    ray r_obj = xf_ray_to_object(&o->xf, wr);
+    double t_end = t_max;
+    if (!isfinite(t_end)) {
+        aabb b = o->kind == OBJ_BOX ? box_bounds() : sphere_bounds();
+        double t0, t1;
+        t_end = aabb_intersect(&b, &r_obj, 0, INFINITY, &t0, &t1) ? 2 * t1 + 1 : 1;
+    }
+    bool in = v3_dot(r_obj.dir, oh.sh.n) < 0;
+    ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
+    object_hit bh;
+    if (m->transmission == TRANSMIT_SURFACE)
+        return in && intersect_object(s, o, &back, t_end - oh.sh.t, &bh, false) < INFINITY ? rgb_mul(kt, kt) : kt;
+    double chord = oh.sh.t;
+    if (in) {
+        double tb = intersect_object(s, o, &back, t_end, &bh, false);
+        ray back_obj = xf_ray_to_object(&o->xf, &back);
+        double t_exit = tb < INFINITY && v3_dot(back_obj.dir, bh.sh.n) < 0 ? t_end - tb : t_end;
+        chord = fmax(0, t_exit - oh.sh.t);
+    }
+    return rgb_pow(kt, chord * v3_length(wr->dir));
+}
+
+/* sphere_box's two glass solids (a rotated box, a scaled sphere), each
+ * alone, both transmission models, lights near and at infinity: the walk's
+ * answer has the plain computation's bits on rays from inside, outside and
+ * on the faces' planes. */
+static void test_glass_tints_match_the_plain_computation(void **state)
+{
+    (void)state;
+    for (int kind = 0; kind < 2; kind++)
+        for (int model = 0; model < 2; model++) {
+            scene *s = scene_create();
+            int glass = add_material(s, rgb_make(0.5, 0.5, 0.7), model ? TRANSMIT_SURFACE : TRANSMIT_DISTANCE);
+            object o = {0};
+            o.kind = kind ? OBJ_BOX : OBJ_SPHERE;
+            transform rot = xf_rotate(v3(1, 1, 1), 1.5), sc = xf_scale(v3(0.707106781187, 0.9, 1.3));
+            transform mv = xf_translate(v3(0.1, -0.2, 0.05)), rs = xf_compose(&rot, &sc);
+            o.xf = xf_compose(&mv, &rs);
+            o.material = (uint32_t)glass;
+            scene_add_object(s, &o);
+            prepare(s);
+            int tinted = 0, twice = 0;
+            for (int i = 0; i < 60000; i++) {
+                ray r = awkward_ray(i, i & 1 ? 0.6 : 2.5, 1e4); /* (1e17: the hierarchy's boxes decide) */
+                double t_max = i % 2 ? INFINITY : between(0.1, 4);
+                rgb want = plain_tint(s, &r, t_max), got = scene_shadow(s, &r, t_max, -1, false, NULL);
+                if (memcmp(&want, &got, sizeof want))
+                    fail_msg("%s %s ray %d: %.17g, want %.17g", kind ? "box" : "sphere", model ? "surface" : "distance",
+                             i, got.r, want.r);
+                tinted += want.r < 1;
+                twice += want.r == 0.25;
+            }
+            assert_true(tinted > 10000);
+            if (model)
+                assert_true(twice > 1000);
+            scene_free(s);
+        }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -292,6 +407,8 @@ int main(void)
         cmocka_unit_test(test_flat_transmissive_square_casts_no_distance_shadow),
         cmocka_unit_test(test_opaque_behind_transmissive_blocks),
         cmocka_unit_test(test_square_early_miss_only_where_the_test_misses),
+        cmocka_unit_test(test_box_side_is_box_intersect_without_the_rest),
+        cmocka_unit_test(test_glass_tints_match_the_plain_computation),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

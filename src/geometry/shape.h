@@ -50,6 +50,9 @@ bool sphere_intersect(const ray *r, double t_max, shape_hit *hit);  /* radius 1 
 bool sphere_intersect_geometry(const ray *r, double t_max, shape_hit *hit);
 void sphere_uv(vec3 p, double *u, double *v);
 bool box_intersect(const ray *r, double t_max, shape_hit *hit);     /* the cube [-0.5,0.5]^3 */
+/* box_intersect's t, n and part alone (the same bits; p, p_err, uv not
+ * written): the any-hit test of shadow rays. */
+bool box_intersect_side(const ray *r, double t_max, shape_hit *hit);
 /* box_intersect's hit on face at t from its point p and error bound p_err
  * (as box_intersect makes them): the normal, uv and part added. For the
  * packet lanes (geometry/box_lanes.h), which compute t, face, p, p_err. */

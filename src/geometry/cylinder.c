@@ -17,6 +17,39 @@ aabb cylinder_bounds(void)
 
 static inline double clamp01(double x) { return x < 0 ? 0 : x > 1 ? 1 : x; }
 
+/* The rest of a hit on part (0 side, 1 bottom cap, 2 top cap) at t, given
+ * its point p (on the side: reprojected onto radius 1; on a cap: its plane
+ * coordinate exact) and p's error bound: the normal, uv and part. */
+static inline __attribute__((always_inline)) void part_hit(int part, double t, vec3 p, vec3 p_err, shape_hit *hit)
+{
+    hit->t = t;
+    hit->p = p;
+    hit->p_err = p_err;
+    if (part == 0) {
+        double phi = atan2(p.y, p.x);
+        if (phi < 0)
+            phi += 2 * PRISM_PI;
+        double u = phi / (2 * PRISM_PI);
+        hit->n = v3(p.x, p.y, 0);
+        hit->u = u >= 1 ? 0 : u;
+        hit->v = p.z;
+    } else {
+        hit->n = v3(0, 0, part == 2 ? 1 : -1);
+        /* Cap uv: the disc's bounding square mapped to [0,1]^2. */
+        hit->u = clamp01(0.5 * (p.x + 1));
+        hit->v = clamp01(0.5 * (p.y + 1));
+    }
+    hit->part = part;
+}
+
+void cylinder_part_hit(int part, double t, vec3 p, vec3 p_err, shape_hit *hit)
+{
+    if (part == 0)
+        part_hit(0, t, p, p_err, hit);
+    else
+        part_hit(part, t, p, p_err, hit);
+}
+
 /* Side hit at ray parameter t, or false if it lies outside z in [0,1]. */
 static bool side_hit(const ray *r, double t, shape_hit *hit)
 {
@@ -34,17 +67,7 @@ static bool side_hit(const ray *r, double t, shape_hit *hit)
     p.x *= s;
     p.y *= s;
     double ez = gamma_n(2) * fabs(r->org.z) + gamma_n(8) * fabs(r->dir.z * t);
-    double phi = atan2(p.y, p.x);
-    if (phi < 0)
-        phi += 2 * PRISM_PI;
-    double u = phi / (2 * PRISM_PI);
-    hit->t = t;
-    hit->p = p;
-    hit->p_err = v3(gamma_n(3) * fabs(p.x), gamma_n(3) * fabs(p.y), ez);
-    hit->n = v3(p.x, p.y, 0);
-    hit->u = u >= 1 ? 0 : u;
-    hit->v = p.z;
-    hit->part = 0;
+    part_hit(0, t, p, v3(gamma_n(3) * fabs(p.x), gamma_n(3) * fabs(p.y), ez), hit);
     return true;
 }
 
@@ -63,14 +86,7 @@ static bool cap_hit(const ray *r, double zc, int part, double *t_best, shape_hit
      * roundings of t (subtract, divide). */
     vec3 err = v3_add(err_ray_point(r->org, r->dir, t), v3_scale(v3_abs(v3_scale(r->dir, t)), gamma_n(2)));
     *t_best = t;
-    hit->t = t;
-    hit->p = v3(p.x, p.y, zc);
-    hit->p_err = v3(err.x, err.y, 0);
-    hit->n = v3(0, 0, zc > 0 ? 1 : -1);
-    /* Cap uv: the disc's bounding square mapped to [0,1]^2. */
-    hit->u = clamp01(0.5 * (p.x + 1));
-    hit->v = clamp01(0.5 * (p.y + 1));
-    hit->part = part;
+    part_hit(part, t, v3(p.x, p.y, zc), v3(err.x, err.y, 0), hit);
     return true;
 }
 

@@ -58,6 +58,10 @@ bool square_intersect(const ray *r, double t_max, shape_hit *hit);  /* [-0.5,0.5
 bool plane_intersect(const ray *r, double t_max, shape_hit *hit);   /* z=0, infinite, uv = (x, y) */
 /* radius 1 about +z, z in [0,1]; capped adds the discs at z=0 and z=1 */
 bool cylinder_intersect(const ray *r, bool capped, double t_max, shape_hit *hit);
+/* cylinder_intersect's hit on part (0 side, 1 bottom, 2 top) at t from its
+ * point and error bound (as cylinder_intersect makes them): normal, uv and
+ * part added. For the packet lanes (geometry/cylinder_lanes.h). */
+void cylinder_part_hit(int part, double t, vec3 p, vec3 p_err, shape_hit *hit);
 /* along +z from radius r_bottom at z=0 to r_top at z=height; capped adds the end discs */
 bool cone_intersect(const ray *r, double r_bottom, double r_top, double height, bool capped, double t_max,
                     shape_hit *hit);

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "../geometry/box_lanes.h"
+#include "../geometry/cylinder_lanes.h"
 #include "../geometry/shape_lanes.h"
 #include "../accel/object_bvh_lanes.h"
 #include "scene_packet_lanes.h"
@@ -57,6 +58,14 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
                 vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
                 for (int c = 0; c < 3; c++)
                     vd_store(out->p[c][j] + g, p[c]);
+            } else if (obj->shape[j] == PACKET_SHAPE_CYLINDER || obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER) {
+                vd part, t = cylinder_t_lanes(&q, obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER, &part, p6);
+                vd_store(out->t[j] + g, t);
+                if (!points)
+                    continue;
+                for (int c = 0; c < 6; c++)
+                    vd_store(out->p[c][j] + g, p6[c]);
+                vd_store(out->p[6][j] + g, part);
             } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
                 vd face, t = box_t_lanes(&q, &face);
                 vd_store(out->t[j] + g, t);
@@ -110,10 +119,13 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 const vd g5 = vd_set1(gamma_n(5));
                 for (int c = 0; c < 3; c++)
                     p[c] = n[c] = vd_load(pl->p[c][j] + g), e[c] = vd_mul(vd_abs(p[c]), g5);
-            } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
+            } else if (obj->shape[j] != PACKET_SHAPE_SQUARE) { /* a box or a cylinder */
                 for (int c = 0; c < 3; c++)
                     p[c] = vd_load(pl->p[c][j] + g), e[c] = vd_load(pl->p[3 + c][j] + g);
-                box_normal_lanes(vd_load(pl->p[6][j] + g), n);
+                if (obj->shape[j] == PACKET_SHAPE_BOX)
+                    box_normal_lanes(vd_load(pl->p[6][j] + g), n);
+                else
+                    cylinder_normal_lanes(vd_load(pl->p[6][j] + g), p, n);
             } else {
                 p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();

@@ -1,6 +1,6 @@
 /* scene_packet_lanes.h - the SIMD part of the packet queries (private to
  * src/render): for 8 rays, every flat object's box test and, for spheres,
- * squares and boxes, the shape's t, in lanes. One body (scene_packet_kernel.h)
+ * squares, boxes and cylinders, the shape's t, in lanes. One body (scene_packet_kernel.h)
  * compiled for AVX2 and for SSE2 (scene_packet_avx2.c, _sse2.c). */
 #ifndef PRISM_SCENE_PACKET_LANES_H
 #define PRISM_SCENE_PACKET_LANES_H
@@ -15,14 +15,14 @@ typedef struct {
     _Alignas(32) double tmax[SCENE_PACKET_SIZE];
 } packet_rays;
 
-#define PACKET_HIT_ROWS 7 /* the box's: x, y, z, their errors, the face */
+#define PACKET_HIT_ROWS 7 /* a box's or cylinder's: x, y, z, their errors, the face or part */
 
 typedef struct {
     _Alignas(32) double entry[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE]; /* where each ray enters the box */
     _Alignas(32) double t[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];     /* spheres, squares: the hit's t, or inf */
     /* and the hit: a sphere's point (x, y, z), a square's x, y and their
-     * error bounds (shape_lanes.h), a box's point, its error bound and the
-     * face (box_lanes.h) */
+     * error bounds (shape_lanes.h), a box's or cylinder's point, its error
+     * bound and the face or part (box_lanes.h, cylinder_lanes.h) */
     _Alignas(32) double p[PACKET_HIT_ROWS][OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE];
     _Alignas(32) double meets[OBJECT_BVH_FLAT_MAX][SCENE_PACKET_SIZE]; /* all ones: ray i meets the box */
     uint8_t box[OBJECT_BVH_FLAT_MAX];                                 /* bit i: ray i meets the box */
@@ -50,8 +50,8 @@ void packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, unsi
                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE]);
 
 /* The closest hits finished in world space, a ray a lane: what
- * closest_finish (scene_trace.c) computes from the winning sphere's,
- * square's or box's object-space hit, with the same operations in the same order. */
+ * closest_finish (scene_trace.c) computes from the winning lane shape's
+ * object-space hit, with the same operations in the same order. */
 typedef struct {
     _Alignas(32) double p[3][SCENE_PACKET_SIZE];     /* xf_point */
     _Alignas(32) double p_err[3][SCENE_PACKET_SIZE]; /* affine_point_error */
@@ -60,7 +60,7 @@ typedef struct {
 
 /* win[i]: the object lane whose hit ray i takes (as a double; -1: none,
  * that lane's result is not looked at); wins[j]: bit i set where win[i] is
- * j. Every winner is a sphere, a square or a box. */
+ * j. Every winner is a lane shape (not PACKET_SHAPE_OTHER). */
 void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],

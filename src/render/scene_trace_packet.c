@@ -72,6 +72,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                            : o->kind == OBJ_BOX    ? PACKET_SHAPE_BOX
+                           : o->kind == OBJ_CYLINDER ? (o->capped ? PACKET_SHAPE_CAPPED_CYLINDER : PACKET_SHAPE_CYLINDER)
                                                    : PACKET_SHAPE_OTHER;
         ps->closest_lanes |= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
         const material *mat = &s->materials[o->material];
@@ -81,7 +82,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     }
     /* With meshes the walk takes the tree's order from object_bvh_flat_closest
      * (walk_start), not the lanes' boxes: the lanes serve closest hits only
-     * for spheres, squares and boxes, a single object, or a scene without meshes. */
+     * for the lanes' shapes, a single object, or a scene without meshes. */
     ps->closest_lanes |= ps->single || s->n_meshes == 0;
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
@@ -249,8 +250,8 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
         w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
 }
 
-/* The shape_hit sphere_intersect_geometry / square_intersect / box_intersect
- * give, from the lanes' t and point (object lane j, ray i). */
+/* The shape_hit sphere_intersect_geometry / square_intersect / box_intersect /
+ * cylinder_intersect give, from the lanes' t and point (object lane j, ray i). */
 static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, shape_hit *sh)
 {
     sh->t = t;
@@ -259,6 +260,11 @@ static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, 
     if (shape == PACKET_SHAPE_BOX) {
         box_face_hit((int)pl->p[6][j][i], t, v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]),
                      v3(pl->p[3][j][i], pl->p[4][j][i], pl->p[5][j][i]), sh);
+        return;
+    }
+    if (shape == PACKET_SHAPE_CYLINDER || shape == PACKET_SHAPE_CAPPED_CYLINDER) {
+        cylinder_part_hit((int)pl->p[6][j][i], t, v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]),
+                          v3(pl->p[3][j][i], pl->p[4][j][i], pl->p[5][j][i]), sh);
         return;
     }
     if (shape == PACKET_SHAPE_SPHERE) {
@@ -276,7 +282,7 @@ static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, 
     sh->v = y + 0.5;
 }
 
-/* closest_hit's walk for a scene of spheres, squares and boxes only, from the
+/* closest_hit's walk for a scene of the lanes' shapes only, from the
  * lanes: the candidates sorted near first (stable), visited while they
  * start before the closest hit so far. Returns the winner's object lane
  * (-1: none) and its t in *t. */
@@ -307,7 +313,7 @@ static int analytic_closest(const packet_scene *ps, const packet_lanes *pl, int 
 
 /* scene_trace_packet where ps->analytic: the hits found and finished in the
  * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
- * for a sphere, a square or a box, then what scene_trace_finish does for them. */
+ * for the lanes' shapes, then what scene_trace_finish does for them. */
 static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE], unsigned active,
                                surface_interaction si[SCENE_PACKET_SIZE])
 {
@@ -358,13 +364,24 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
                 sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
             h->flat = h->open = false;
         } else if (ps->obj.shape[j] == PACKET_SHAPE_BOX) {
+            int face = (int)pl.p[6][j][i];
+            h->part = face;
+            h->flat = h->open = false;
+            if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
+                shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
+                course_shape_hit(o, &sh, h);
+            } else {
+                shape_hit sh;
+                lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
+                h->u = sh.u, h->v = sh.v;
+            }
+        } else if (ps->obj.shape[j] != PACKET_SHAPE_SQUARE) { /* a cylinder */
             shape_hit sh;
-            lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
+            lane_hit(&pl, j, i, ps->obj.shape[j], t[i], &sh);
             h->u = sh.u, h->v = sh.v;
             h->part = sh.part;
-            h->flat = h->open = false;
-            if (mat->model == SHADING_COURSE) /* course_shape_hit_applies: the course's uv */
-                course_shape_hit(o, &sh, h);
+            h->flat = false;
+            h->open = ps->obj.shape[j] == PACKET_SHAPE_CYLINDER;
         } else {
             h->u = pl.p[0][j][i] + 0.5;
             h->v = pl.p[1][j][i] + 0.5;

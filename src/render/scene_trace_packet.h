@@ -1,7 +1,7 @@
 /* scene_trace_packet.h - scene_trace and scene_shadow for packets of up to
  * 8 coherent rays (the eye rays of 8 neighbouring pixels, the shadow rays
  * from their hits towards one light): every object's box and the sphere,
- * square and box tests run with a ray in each SIMD lane (AVX2, or SSE2 where
+ * square, box and cylinder tests run with a ray in each SIMD lane (AVX2, or SSE2 where
  * the CPU has no AVX2), meshes through the triangle BVH's packet kernel
  * (accel/mesh_bvh_packet.h), the rest ray by ray. Each ray's answer is
  * scene_trace's / scene_shadow's, bit for bit: the lanes compute the same
@@ -27,14 +27,21 @@ typedef struct {
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
 } packet_objects;
 
-typedef enum { PACKET_SHAPE_OTHER, PACKET_SHAPE_SPHERE, PACKET_SHAPE_SQUARE, PACKET_SHAPE_BOX } packet_shape;
+typedef enum {
+    PACKET_SHAPE_OTHER,
+    PACKET_SHAPE_SPHERE,
+    PACKET_SHAPE_SQUARE,
+    PACKET_SHAPE_BOX,
+    PACKET_SHAPE_CYLINDER,       /* open */
+    PACKET_SHAPE_CAPPED_CYLINDER /* with its end discs */
+} packet_shape;
 
 typedef struct {
     bool flat;                         /* packets serve this scene */
     bool avx2;                         /* the lanes run on AVX2 */
     bool single;                       /* one object, one leaf (object_bvh_flat_single) */
     bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
-    bool analytic;                     /* only spheres, squares, boxes, no unbounded objects: closest
+    bool analytic;                     /* only spheres, squares, boxes, cylinders, no unbounded objects: closest
                                           hits are found and finished in the lanes */
     packet_objects obj;
     uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */

@@ -468,6 +468,39 @@ static void test_boxes(void **state)
     }
 }
 
+/* Cylinders in the lanes (cylinder_lanes.h): open and capped, rotated and
+ * unevenly scaled, a glass one (the shadow walk), a physical checkered one
+ * (its uv), one standing on a box's face and one through a sphere; course
+ * scenes with cylinders. */
+static void test_cylinders(void **state)
+{
+    (void)state;
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0.3,1.5,6); viewdir = (0,-0.2,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "rotate(1,0,0,-1.5707963267948966, cylinder { capped = false; material = { "
+                       "diffuse = (0.8,0.3,0.3); }; })\n"
+                       "translate(1.5,0,0, rotate(1,1,0,0.8, scale(0.5,0.7,2, cylinder { material = { "
+                       "diffuse = (0.2,0.2,0.2); transmissive = (0.7,0.8,0.9); index = 1.4; }; })))\n"
+                       "translate(-1.5,0.5,0, cylinder { material = { model = physical; "
+                       "diffuse = checker((1,1,1), (0,0,0), 0.25); }; })\n"
+                       "translate(0,-1,0, scale(3,1,3, box { material = { diffuse = (0.5,0.5,0.5); }; }))\n"
+                       "translate(0,-0.5,1.5, rotate(1,0,0,-1.5707963267948966, scale(0.3,0.3,1, cylinder { "
+                       "material = { diffuse = (0,1,0); }; })))\n"
+                       "translate(-0.5,1.5,0.5, scale(0.6, sphere { material = { diffuse = (0,0,1); }; }))\n"
+                       "translate(-0.5,1.5,0.5, rotate(0,1,0,0.4, scale(0.2,0.2,2, cylinder { capped = false; "
+                       "material = { diffuse = (1,1,0); transmissive = (0.5,0.5,0.5); }; })))\n";
+    packet_scene ps;
+    prism_scene_free(check_analytic_text(text, "cylinders", &ps));
+    const char *names[] = {"cylinder.ray", "simple/sphere_refract3.ray", "simple/cylinder_refract.ray",
+                           "simple/box_cyl_transp_shadow.ray", "simple/texture_map.ray"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, names[i]);
+        check_file(path, true);
+    }
+}
+
 /* closest_hit's walk as scene_trace.c runs it: candidates in object order,
  * stably sorted by entry, visited while they start at or before the
  * closest t so far. */
@@ -663,6 +696,7 @@ int main(void)
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
         cmocka_unit_test(test_boxes),
+        cmocka_unit_test(test_cylinders),
         cmocka_unit_test(test_glass_walk),
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_whitted_benchmark),

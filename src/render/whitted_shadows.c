@@ -75,8 +75,10 @@ AVX2 __m256d step_away4(__m256d v, __m256d o)
     return _mm256_blendv_pd(moved, tiny, _mm256_andnot_pd(nonzero, _mm256_and_pd(move, _mm256_cmp_pd(v, zero, _CMP_EQ_OQ))));
 }
 
-/* shadow_setup_scalar for a point light, four lanes at a time: the same
- * operations in the same order per lane, so the same bits. */
+/* shadow_setup_scalar for a point or a directional light, four lanes at a
+ * time: the same operations in the same order per lane, so the same bits
+ * (a directional light: light_incident_any's -direction, scale 1, always
+ * incident; light_shadow_distance's infinity). */
 __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *li, const ray *r,
                                                                   const surface_interaction *si, unsigned lit,
                                                                   shadow_ahead *ahead, ray *sr, double *t_max,
@@ -85,7 +87,8 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
     int idx[SCENE_PACKET_SIZE], n = 0;
     for (unsigned m = lit; m; m &= m - 1)
         idx[n++] = __builtin_ctz(m);
-    const v3x4 lpos = splat4(li->position);
+    const bool directional = li->kind == LIGHT_DIRECTIONAL;
+    const v3x4 lpos = splat4(li->position), ldir_dir = splat4(v3_neg(li->direction));
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);
     unsigned want = 0;
     for (int g = 0; g < n; g += 4) {
@@ -109,15 +112,19 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         __m256d d = _mm256_div_pd(dot4(absn, pe), len);
         d = _mm256_mul_pd(d, _mm256_set1_pd(2.0));
         v3x4 offset = scale4(ng, _mm256_div_pd(d, len));
-        /* light_incident_from and the course's attenuation */
-        v3x4 to = sub4(lpos, p);
-        __m256d dist = _mm256_sqrt_pd(dot4(to, to));
-        v3x4 ldir = scale4(to, _mm256_div_pd(one, dist));
-        __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_set1_pd(li->atten_const),
-                                                    _mm256_mul_pd(_mm256_set1_pd(li->atten_linear), dist)),
-                                      _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(li->atten_quad), dist), dist));
-        __m256d scale = _mm256_blendv_pd(one, _mm256_div_pd(one, denom), _mm256_cmp_pd(denom, one, _CMP_GT_OQ));
-        __m256d incident = _mm256_and_pd(_mm256_cmp_pd(dist, zero, _CMP_GT_OQ), _mm256_cmp_pd(scale, zero, _CMP_GT_OQ));
+        v3x4 ldir = ldir_dir;
+        __m256d scale = one, incident = _mm256_cmp_pd(one, one, _CMP_EQ_OQ);
+        if (!directional) {
+            /* light_incident_from and the course's attenuation */
+            v3x4 to = sub4(lpos, p);
+            __m256d dist = _mm256_sqrt_pd(dot4(to, to));
+            ldir = scale4(to, _mm256_div_pd(one, dist));
+            __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_set1_pd(li->atten_const),
+                                                        _mm256_mul_pd(_mm256_set1_pd(li->atten_linear), dist)),
+                                          _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(li->atten_quad), dist), dist));
+            scale = _mm256_blendv_pd(one, _mm256_div_pd(one, denom), _mm256_cmp_pd(denom, one, _CMP_GT_OQ));
+            incident = _mm256_and_pd(_mm256_cmp_pd(dist, zero, _CMP_GT_OQ), _mm256_cmp_pd(scale, zero, _CMP_GT_OQ));
+        }
         /* the side the light is on */
         __m256d dn = dot4(ng, ldir), de = dot4(ng, dir);
         __m256d dn_neg = _mm256_cmp_pd(dn, zero, _CMP_LT_OQ);
@@ -129,8 +136,11 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
                      _mm256_blendv_pd(offset.z, _mm256_xor_pd(offset.z, sign), dn_neg)};
         v3x4 org = {step_away4(_mm256_add_pd(p.x, push.x), push.x), step_away4(_mm256_add_pd(p.y, push.y), push.y),
                     step_away4(_mm256_add_pd(p.z, push.z), push.z)};
-        v3x4 tl = sub4(lpos, org);
-        __m256d len_shadow = _mm256_sqrt_pd(dot4(tl, tl));
+        __m256d len_shadow = _mm256_set1_pd(INFINITY);
+        if (!directional) {
+            v3x4 tl = sub4(lpos, org);
+            len_shadow = _mm256_sqrt_pd(dot4(tl, tl));
+        }
         double o[3][4], of[3][4], l[3][4], sc[4], tm[4];
         _mm256_storeu_pd(o[0], org.x), _mm256_storeu_pd(o[1], org.y), _mm256_storeu_pd(o[2], org.z);
         _mm256_storeu_pd(of[0], offset.x), _mm256_storeu_pd(of[1], offset.y), _mm256_storeu_pd(of[2], offset.z);
@@ -190,7 +200,8 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     }
     unsigned want;
 #ifdef SHADOW_LANES_AVX2
-    if (li->kind == LIGHT_POINT && pk->avx2 && !atomic_load_explicit(&lanes_scalar, memory_order_relaxed))
+    if ((li->kind == LIGHT_POINT || li->kind == LIGHT_DIRECTIONAL) && pk->avx2 &&
+        !atomic_load_explicit(&lanes_scalar, memory_order_relaxed))
         want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside);
     else
 #endif
@@ -219,5 +230,8 @@ bool whitted_secondary_shadows_pay(const scene *s, const packet_scene *pk, int l
      * in lanes and the lanes' hits feeding the glass walk beat shading's
      * single rays; the scalar set-up, or shapes the lanes do not test, lose. */
     bool lanes = pk->avx2 && !atomic_load_explicit(&lanes_scalar, memory_order_relaxed);
-    return light_index >= 0 && s->lights[light_index].kind == LIGHT_POINT && lanes && pk->analytic;
+    if (light_index < 0 || !pk->analytic || !lanes)
+        return false;
+    light_kind kind = s->lights[light_index].kind;
+    return kind == LIGHT_POINT || kind == LIGHT_DIRECTIONAL;
 }

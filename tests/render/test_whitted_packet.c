@@ -283,7 +283,8 @@ static double edgy(double scale)
 }
 
 /* whitted_shadows_ahead in SIMD lanes against the scalar set-up, lane by
- * lane, on hits made up around every object of the scene: random points,
+ * lane, under the scene's point light and a directional one, on hits made
+ * up around every object of the scene: random points,
  * normals and error boxes (edges: zeros of both signs, tiny, huge, infinite
  * values; the point on the light; pushes landing on 0), both sides, every
  * material of the scene, with the attenuation varied. */
@@ -300,6 +301,11 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
         if (p % 50 == 49) { /* other attenuations: below and above 1 */
             li->atten_const = uniform() * 2, li->atten_linear = uniform() * 0.5, li->atten_quad = uniform() * 0.1;
         }
+        /* every third packet under a directional light (its set-up in lanes too) */
+        li->kind = p % 3 == 2 ? LIGHT_DIRECTIONAL : saved.kind;
+        if (li->kind == LIGHT_DIRECTIONAL)
+            li->direction = p % 7 == 0 ? v3(0, 0, p % 2 ? 1 : -1)
+                                       : v3_normalize(v3(uniform() * 2 - 1, uniform() * 2 - 1, uniform() * 2 - 1));
         ray r[SCENE_PACKET_SIZE];
         surface_interaction si[SCENE_PACKET_SIZE];
         memset(si, 0, sizeof si);

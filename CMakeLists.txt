@@ -72,9 +72,14 @@ prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
 # The packets' closest hits and the waves' shading at -O3 (the same
 # operations, -ffp-contract=off holds: the same bits); measured in
-# docs/performance.md, "Whitted's scene: hits as arrays (session 7)".
+# docs/performance.md, "Whitted's scene: hits as arrays (session 7)" and
+# "(session 8)" (the lane kernels, the pixel sample and the frame).
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/render/scene_trace_packet.c
-                            ${CMAKE_SOURCE_DIR}/src/render/whitted_waves.c PROPERTIES
+                            ${CMAKE_SOURCE_DIR}/src/render/whitted_waves.c
+                            ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/scene_packet_sse2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/pixel_sample.c
+                            ${CMAKE_SOURCE_DIR}/src/render/render.c PROPERTIES
                             COMPILE_OPTIONS $<$<CONFIG:RelWithDebInfo,Release>:-O3>)
 
 # libprism.so: every module's objects; only what include/prism.h marks

@@ -137,6 +137,26 @@ static void *build_map(size_t bytes, size_t n_triangles)
     return p;
 }
 
+/* The references are scratch, freed when the tree is built: a small tree's
+ * come from malloc, so a scene of many small meshes reuses one block (and,
+ * in the prism command, the heap's huge pages) instead of faulting in a
+ * fresh mapping for each mesh. 64-byte aligned, as the vector loads want. */
+static bref *refs_alloc(size_t bytes, size_t n_triangles)
+{
+    if (n_triangles >= HUGE_PAGE_MIN_TRIANGLES)
+        return build_map(bytes, n_triangles);
+    void *p = NULL;
+    return posix_memalign(&p, 64, bytes) == 0 ? p : NULL;
+}
+
+static void refs_free(bref *refs, size_t bytes, size_t n_triangles)
+{
+    if (n_triangles >= HUGE_PAGE_MIN_TRIANGLES)
+        big_map_free(refs, bytes);
+    else
+        free(refs);
+}
+
 /* A node's inner children as jobs for a few threads: each thread takes the
  * next job, the largest first (longest-processing-time order), so a thread
  * that finishes early takes more. Handing each of two threads a fixed half of
@@ -523,7 +543,7 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
     bvh = calloc(1, sizeof *bvh);
     c = calloc(1, sizeof *c);
     refs_bytes = (n_triangles ? n_triangles : 1) * sizeof *refs;
-    refs = build_map(refs_bytes, n_triangles);
+    refs = refs_alloc(refs_bytes, n_triangles);
     if (!bvh || !c || !refs) {
         st = PRISM_ERR_NOMEM;
         goto done;
@@ -576,7 +596,7 @@ done:
         big_map_free(c->blocks, c->cap_blocks * sizeof *c->blocks);
         free(c);
     }
-    big_map_free(refs, refs_bytes);
+    refs_free(refs, refs_bytes, n_triangles);
     if (st != PRISM_OK) {
         mesh_bvh_free(bvh);
         bvh = NULL;

@@ -15,6 +15,9 @@
 #ifdef __SSE2__
 #include <emmintrin.h>
 #endif
+#ifdef __x86_64__
+#include <immintrin.h>
+#endif
 
 #include "../accel/mesh_bvh_packet.h"
 #include "../math/float_err.h"
@@ -128,9 +131,45 @@ static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned
         packet_closest_sse2(&ps->obj, pl, active, win, t);
 }
 
+#ifdef __x86_64__
+/* load_rays' transposition four rays at a time in AVX2 registers: each ray's
+ * org and dir.x as one load, its dir.y, dir.z as another (moves only: the
+ * same bits). */
+__attribute__((target("avx2"))) static void load_rays_avx2(packet_rays *pr, const ray r[SCENE_PACKET_SIZE],
+                                                            const int q[SCENE_PACKET_SIZE])
+{
+    for (int i = 0; i < SCENE_PACKET_SIZE; i += 4) {
+        const double *a = &r[q[i]].org.x, *b = &r[q[i + 1]].org.x, *c = &r[q[i + 2]].org.x,
+                     *d = &r[q[i + 3]].org.x;
+        __m256d va = _mm256_loadu_pd(a), vb = _mm256_loadu_pd(b), vc = _mm256_loadu_pd(c), vd = _mm256_loadu_pd(d);
+        __m256d t0 = _mm256_unpacklo_pd(va, vb), t1 = _mm256_unpackhi_pd(va, vb); /* a0 b0 a2 b2, a1 b1 a3 b3 */
+        __m256d t2 = _mm256_unpacklo_pd(vc, vd), t3 = _mm256_unpackhi_pd(vc, vd);
+        _mm256_store_pd(pr->o[0] + i, _mm256_permute2f128_pd(t0, t2, 0x20));
+        _mm256_store_pd(pr->o[2] + i, _mm256_permute2f128_pd(t0, t2, 0x31));
+        _mm256_store_pd(pr->o[1] + i, _mm256_permute2f128_pd(t1, t3, 0x20));
+        _mm256_store_pd(pr->d[0] + i, _mm256_permute2f128_pd(t1, t3, 0x31));
+        __m256d ac = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(a + 4)), _mm_loadu_pd(c + 4), 1);
+        __m256d bd = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(b + 4)), _mm_loadu_pd(d + 4), 1);
+        _mm256_store_pd(pr->d[1] + i, _mm256_unpacklo_pd(ac, bd));
+        _mm256_store_pd(pr->d[2] + i, _mm256_unpackhi_pd(ac, bd));
+    }
+}
+#endif
+
 static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
     int first = __builtin_ctz(active);
+#ifdef __x86_64__
+    if (packet_kernels_use_avx2()) {
+        int q[SCENE_PACKET_SIZE];
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+            q[i] = active >> i & 1 ? i : first;
+            pr->tmax[i] = t_max ? t_max[q[i]] : INFINITY;
+        }
+        load_rays_avx2(pr, r, q);
+        return;
+    }
+#endif
     for (int i = 0; i < SCENE_PACKET_SIZE; i += 2) {
         int qa = active >> i & 1 ? i : first, qb = active >> (i + 1) & 1 ? i + 1 : first;
 #ifdef __SSE2__

@@ -61,16 +61,16 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
             } else if (obj->shape[j] == PACKET_SHAPE_CYLINDER || obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER) {
                 vd part, t = cylinder_t_lanes(&q, obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER, &part, p6);
                 vd_store(out->t[j] + g, t);
-                if (!points)
-                    continue;
+                if (!points || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
+                    continue; /* (the rows are read only where t is finite) */
                 for (int c = 0; c < 6; c++)
                     vd_store(out->p[c][j] + g, p6[c]);
                 vd_store(out->p[6][j] + g, part);
             } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
                 vd face, t = box_t_lanes(&q, &face);
                 vd_store(out->t[j] + g, t);
-                if (!points)
-                    continue;
+                if (!points || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
+                    continue; /* (the rows are read only where t is finite) */
                 box_point_lanes(&q, t, face, p6);
                 for (int c = 0; c < 6; c++)
                     vd_store(out->p[c][j] + g, p6[c]);

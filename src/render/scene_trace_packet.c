@@ -27,6 +27,7 @@
 #include "object_space.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_private.h"
+#include "shadow_lanes.h"
 
 static atomic_int force_sse2;
 
@@ -95,6 +96,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
+    packet_shadow_make(s, ps);
 }
 
 /* The AVX2 compilation of the lane kernels, unless a test forces SSE2. */
@@ -610,6 +612,19 @@ static inline unsigned lanes_below(const double t[SCENE_PACKET_SIZE], const doub
     return m;
 }
 
+void packet_shadow_make(const scene *s, packet_scene *ps)
+{
+    packet_shadow *sh = &ps->shadow;
+    memset(sh, 0, sizeof *sh);
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        const object *o = &s->objects[ps->id[j]];
+        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
+            sh->other |= 1u << j;
+        else if (material_is_transmissive(&s->materials[o->material]))
+            sh->points |= 1u << j;
+    }
+}
+
 void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
@@ -624,16 +639,19 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     }
     if (!active)
         return;
-    /* Transmissive spheres and squares: their lanes' hits feed the walk
-     * (shadow_walk_hits), so the lanes give the points too. */
-    bool points = false;
-    for (size_t j = 0; j < ps->obj.n; j++)
-        points |= ps->obj.shape[j] != PACKET_SHAPE_OTHER &&
-                  material_is_transmissive(&s->materials[s->objects[ps->id[j]].material]);
     packet_rays pr;
-    packet_lanes pl;
     load_rays(&pr, r, active, t_max);
-    run_lanes(ps, &pr, active, points, &pl);
+    bool unbounded = s->accel->n_unbounded > 0;
+    const uint32_t keep = (1u << ps->obj.n) - 1; /* (n <= OBJECT_BVH_FLAT_MAX) */
+    /* Transmissive lane shapes: their lanes' hits feed the walk
+     * (shadow_walk_hits), so the lanes give their points too. */
+    const bool points = ps->shadow.points != 0;
+    const uint32_t other = ps->shadow.other;
+    packet_lanes pl;
+    if (lanes_avx2(ps))
+        shadow_lanes_avx2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+    else
+        shadow_lanes_sse2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
     /* Any opaque blocker makes the answer black, whatever else the ray
      * passes (scene_shadow stops at the first): lanes and opaque meshes
      * decide that first; the rest walk scene_shadow's candidates, less
@@ -641,11 +659,9 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
      * still visits object j. */
     unsigned black = 0;
     uint8_t remain[OBJECT_BVH_FLAT_MAX];
-    uint32_t other = 0; /* objects without lanes' hits */
-    for (size_t j = 0; j < ps->obj.n; j++) {
-        remain[j] = 0;
-        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
-            other |= 1u << j;
+    memset(remain, 0, sizeof remain);
+    for (uint32_t km = keep; km; km &= km - 1) {
+        int j = __builtin_ctz(km);
         unsigned on = pl.box[j] & active;
         if (!on)
             continue;
@@ -677,7 +693,7 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     }
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
-    bool have_cand = false, unbounded = s->accel->n_unbounded > 0;
+    bool have_cand = false;
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (black >> i & 1) {
@@ -702,7 +718,9 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
             answer[i] = shadow_walk_hits(s, &r[i], t_max[i], start_object[i], start_inside[i], ids, hits, k, NULL);
             continue;
         }
-        /* object_bvh_flat_candidates' list: the lanes in order */
+        /* object_bvh_flat_candidates' list: the lanes in order (objects
+         * the cull dropped or whose box bits the lanes left clear are
+         * misses, which the walk would skip) */
         if (!have_cand)
             candidates_of_rays(pl.box, ps->obj.n, cand), have_cand = true;
         uint32_t leaves[OBJECT_BVH_FLAT_MAX];

@@ -36,6 +36,12 @@ typedef enum {
     PACKET_SHAPE_CAPPED_CYLINDER /* with its end discs */
 } packet_shape;
 
+/* What the shadow packets need of the flat objects (scene_shadow_packet). */
+typedef struct {
+    uint32_t points;                      /* lane shapes that let light through: their hits feed the walk */
+    uint32_t other;                       /* objects without lane shapes */
+} packet_shadow;
+
 typedef struct {
     bool flat;                         /* packets serve this scene */
     bool avx2;                         /* the lanes run on AVX2 */
@@ -52,6 +58,7 @@ typedef struct {
     int mat_form[OBJECT_BVH_FLAT_MAX];                   /* packet_material_form */
     const texture *checker[OBJECT_BVH_FLAT_MAX];         /* PACKET_MATERIAL_CHECKER: its parity */
     material checker_mat[OBJECT_BVH_FLAT_MAX][2];        /* ... and the material on even, odd squares */
+    packet_shadow shadow;                                /* packet_shadow_make */
 } packet_scene;
 
 typedef enum {
@@ -92,6 +99,9 @@ void packet_rays_complete(struct packet_rays *pr, int n);
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                   const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE]);
+
+/* ps->shadow for the flat objects of ps (packet_scene_make). */
+void packet_shadow_make(const scene *s, packet_scene *ps);
 
 /* scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL)
  * into answer[i] for each ray i in active. */

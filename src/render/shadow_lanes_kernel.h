@@ -1,0 +1,105 @@
+/* shadow_lanes_kernel.h - the body of shadow_lanes_avx2 / shadow_lanes_sse2
+ * (shadow_lanes.h), included once by each with SHADOW_LANES_NAME set, and
+ * LANES_AVX2 for the AVX2 one. The same box and shape tests as the closest
+ * hits' lanes (scene_packet_kernel.h: the same operations, so the same
+ * bits), for the objects the caller kept only, points only where asked, and
+ * a square whose plane no lane crosses ahead decided from its z row. */
+#include <string.h>
+
+#include "../geometry/box_lanes.h"
+#include "../geometry/cylinder_lanes.h"
+#include "../geometry/shape_lanes.h"
+#include "../accel/object_bvh_lanes.h"
+#include "shadow_lanes.h"
+
+#define SL_LC(c) vd_load((c).v)
+#define SL_ROW(m, r, x, y, z) \
+    vd_add(vd_add(vd_mul(SL_LC(m[r]), x), vd_mul(SL_LC(m[r + 1]), y)), vd_mul(SL_LC(m[r + 2]), z))
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
+                       uint32_t points, packet_lanes *out)
+{
+    memset(out->box, 0, sizeof out->box);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        unsigned want = active >> g & ((1u << LANES_W) - 1);
+        if (!want)
+            continue;
+        vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
+        vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
+        slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
+        for (uint32_t om = objects; om; om &= om - 1) {
+            int j = __builtin_ctz(om);
+            const lane_const *m = obj->inv[j];
+            const int shape = obj->shape[j];
+            ray_lanes q;
+            if (shape == PACKET_SHAPE_SQUARE) {
+                /* plane_t_lanes' crossing from the object-space z row alone
+                 * (to_object_lanes' operations): where no wanted lane has
+                 * t > 0 the square's t is INFINITY in all of them; its box
+                 * bits are left clear (a known miss to the walk) */
+                q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
+                q.dz = SL_ROW(m, 8, dx, dy, dz);
+                vd t = vd_div(vd_neg(q.oz), q.dz);
+                if (!(vd_mask(vd_gt(t, vd_zero())) & want)) {
+                    vd_store(out->t[j] + g, vd_set1(INFINITY));
+                    continue;
+                }
+            }
+            vd entry, meets;
+            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
+            out->box[j] |= (uint8_t)(hit << g);
+            if (!(hit & want) || shape == PACKET_SHAPE_OTHER)
+                continue;
+            q.ox = vd_add(SL_ROW(m, 0, ox, oy, oz), SL_LC(m[3]));
+            q.dx = SL_ROW(m, 0, dx, dy, dz);
+            q.oy = vd_add(SL_ROW(m, 4, ox, oy, oz), SL_LC(m[7]));
+            q.dy = SL_ROW(m, 4, dx, dy, dz);
+            if (shape != PACKET_SHAPE_SQUARE) {
+                q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
+                q.dz = SL_ROW(m, 8, dx, dy, dz);
+            }
+            const bool pts = points >> j & 1;
+            vd p[4], p6[6];
+            if (shape == PACKET_SHAPE_SPHERE) {
+                if (!pts) {
+                    vd_store(out->t[j] + g, sphere_t_lanes(&q, NULL));
+                    continue;
+                }
+                vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
+                for (int c = 0; c < 3; c++)
+                    vd_store(out->p[c][j] + g, p[c]);
+            } else if (shape == PACKET_SHAPE_CYLINDER || shape == PACKET_SHAPE_CAPPED_CYLINDER) {
+                vd part, t = cylinder_t_lanes(&q, shape == PACKET_SHAPE_CAPPED_CYLINDER, &part, p6);
+                vd_store(out->t[j] + g, t);
+                if (!pts || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
+                    continue;
+                for (int c = 0; c < 6; c++)
+                    vd_store(out->p[c][j] + g, p6[c]);
+                vd_store(out->p[6][j] + g, part);
+            } else if (shape == PACKET_SHAPE_BOX) {
+                vd face, t = box_t_lanes(&q, &face);
+                vd_store(out->t[j] + g, t);
+                if (!pts || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
+                    continue;
+                box_point_lanes(&q, t, face, p6);
+                for (int c = 0; c < 6; c++)
+                    vd_store(out->p[c][j] + g, p6[c]);
+                vd_store(out->p[6][j] + g, face);
+            } else {
+                if (!pts) {
+                    vd_store(out->t[j] + g, square_t_lanes(&q, NULL));
+                    continue;
+                }
+                vd_store(out->t[j] + g, square_t_lanes(&q, p));
+                for (int c = 0; c < 4; c++)
+                    vd_store(out->p[c][j] + g, p[c]);
+            }
+        }
+    }
+}
+
+#undef SL_ROW
+#undef SL_LC

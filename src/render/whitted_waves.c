@@ -8,7 +8,7 @@
 
 #include <stdatomic.h>
 
-#include "whitted_shading.h"
+#include "whitted_lanes.h"
 
 static atomic_int packet_recursion_off;
 
@@ -38,6 +38,7 @@ typedef struct {
     const whitted *w; /* per lane */
     const packet_scene *pk;
     int shadow_light; /* the light the hits' shadows go ahead to (-1: none) */
+    bool lanes;       /* the hits the lanes serve are shaded four at a time (whitted_lanes.h) */
 } wave_ctx;
 
 /* The mirror or the refracted rays a wave sends on (one of each a hit at most). */
@@ -99,6 +100,37 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
 
+/* wave_shade's answers for a hit the lanes shaded (lane j of *ls): the
+ * local shading, its children appended to *mirror and *refr. */
+static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, const path_state *ps, int lane,
+                           const surface_interaction *si, const ray *r, wave_hit *h, wave_rays *mirror,
+                           wave_rays *refr)
+{
+    h->local = rgb_make(ls->L[0][j], ls->L[1][j], ls->L[2][j]);
+    h->scattered = ps->depth < w->max_depth;
+    h->direct = false;
+    h->tir_inside = false; /* (no TIR stays inside off these surfaces) */
+    h->child[0] = h->child[1] = -1;
+    for (int c = 0; c < 2; c++) {
+        if (!(ls->has[c] >> j & 1))
+            continue;
+        wave_rays *q = c ? refr : mirror;
+        int i = q->n++;
+        q->r[i] = ray_make(v3(ls->org[c][0][j], ls->org[c][1][j], ls->org[c][2][j]),
+                           v3(ls->dir[c][0][j], ls->dir[c][1][j], ls->dir[c][2][j]));
+        int medium = !c ? ps->medium : ls->enter >> j & 1 ? si->medium_inside : si->medium_outside;
+        path_state next = {ps->depth + 1, rgb_make(ls->weight[c][0][j], ls->weight[c][1][j], ls->weight[c][2][j]),
+                           medium, 0, c ? RAY_REFRACTED : RAY_MIRROR};
+        q->ps[i] = next;
+        q->lane[i] = lane;
+        h->child[c] = i;
+        h->w[c] = rgb_make(ls->w[c][0][j], ls->w[c][1][j], ls->w[c][2][j]);
+    }
+    h->absorbs = ps->medium >= 0;
+    if (h->absorbs)
+        h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
+}
+
 /* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
  * lane[k]) and whether it met a surface; given (unless NULL): the rays'
  * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
@@ -130,10 +162,39 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
     mirror.n = refr.n = 0;
+    /* the hits the lanes serve, four at a time, ahead of the loop that
+     * hands out the children in the hits' order */
+    unsigned served = 0;
+    lane_shading ls[WAVE_MAX / SHADE_LANES];
+    int slot[WAVE_MAX];
+    if (c->lanes) {
+        lane_hits in;
+        in.n = 0;
+        int groups = 0;
+        for (int k = 0; k < n; k++) {
+            if (!(found >> k & 1) || !whitted_lanes_serve_hit(w0->s, &si[k]))
+                continue;
+            const whitted *w = &c->w[lane[k]];
+            int j = in.n++;
+            in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
+            in.ahead[j] = given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL;
+            slot[k] = groups * SHADE_LANES + j;
+            served |= 1u << k;
+            if (in.n == SHADE_LANES) {
+                whitted_shade_lanes(w0, &in, &ls[groups++]);
+                in.n = 0;
+            }
+        }
+        if (in.n)
+            whitted_shade_lanes(w0, &in, &ls[groups]);
+    }
     for (int k = 0; k < n; k++) {
         hit[k] = found >> k & 1;
         const whitted *w = &c->w[lane[k]];
-        if (hit[k])
+        if (served >> k & 1)
+            wave_take_lane(w, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
+                           &h[k], &mirror, &refr);
+        else if (hit[k])
             wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
                        &mirror, &refr);
         else
@@ -178,7 +239,7 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, -1};
+    wave_ctx c = {w, pk, -1, whitted_lanes_serve_scene(w->s)};
     for (unsigned m = active; m; m &= m - 1) {
         const shadow_ahead *a = w[__builtin_ctz(m)].shadows_ahead;
         if (a && a->si) {

@@ -6,7 +6,8 @@
  * the shadow rays ahead, on the Whitted scene, a deep scene of physical
  * glass (every hit splits), Prism's own scenes and course scenes
  * with meshes; and whole renders with the packet recursion on and off, on 1
- * and 2 threads, the same bytes. */
+ * and 2 threads, the same bytes. The waves' shading in lanes
+ * (whitted_lanes.h) on every kind of hit it serves: the same answers. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -23,6 +24,7 @@
 #include "render/pixel_sample.h"
 #include "render/surface_side.h"
 #include "render/whitted.h"
+#include "render/whitted_lanes.h"
 
 #define SHARED PRISM_SHARED_DIR
 
@@ -446,6 +448,80 @@ static void test_shadows_ahead_left_out(void **state)
     prism_scene_free(s);
 }
 
+/* Every kind of hit the waves' shading lanes serve (whitted_lanes.h): glass
+ * of surface and distance transmission seen from outside and inside (the
+ * camera inside a sphere: TIR), a clear glass (no kd: lights_nothing), a
+ * mirror, emission, shininess 0, fractional and large, a checkered floor (an
+ * open square: always entered), boxes and a cylinder, a point, a spot and a
+ * directional light, an index below the outside's; and hits it does not
+ * serve (a cone, a Schlick glass) in the same waves. */
+static const char lanes_scene[] =
+    "SBT-raytracer 1.0\n"
+    "camera { position = (0.2, 0.6, 0.3); viewdir = (0, -0.2, -1); updir = (0, 1, 0); fov = 100; }\n"
+    "background { color = (0.25, 0.4, 0.8); }\n"
+    "ambient_light { color = (0.3, 0.3, 0.3); }\n"
+    "point_light { position = (-2, 5, 3); color = (1, 0.9, 0.8); constant_attenuation_coeff = 0.5;"
+    " linear_attenuation_coeff = 0.1; quadratic_attenuation_coeff = 0.02; }\n"
+    "directional_light { direction = (0.4, -1, -0.3); color = (0.3, 0.3, 0.4); }\n"
+    "spot_light { position = (2, 4, 1); direction = (-0.3, -1, -0.4); color = (0.5, 0.5, 0.5); angle = 40; falloff = 6; }\n"
+    "translate(0, 0.5, 0, scale(1.4, sphere { material = { diffuse = (0.02, 0.02, 0.02);"
+    " specular = (0.7, 0.7, 0.7); shininess = 64; reflective = (0.1, 0.1, 0.1);"
+    " transmissive = (0.9, 0.85, 0.9); transmission = surface; index = 1.5; } }))\n"
+    "translate(-1.8, 0.4, -2, scale(0.7, sphere { material = { specular = (0.9, 0.9, 0.9); shininess = 0.5;"
+    " transmissive = (0.8, 0.9, 0.95); index = 1.33; } }))\n"
+    "translate(1.9, 0.3, -2.2, scale(0.6, sphere { material = { diffuse = (0.01, 0.01, 0.01);"
+    " specular = (0.9, 0.9, 0.9); shininess = 200; reflective = (0.85, 0.85, 0.85); emissive = (0.05, 0, 0); } }))\n"
+    "translate(0.3, 0.3, -3.5, scale(0.8, sphere { material = { diffuse = (0.3, 0.3, 0.3); shininess = 0;"
+    " specular = (0.2, 0.2, 0.2); reflective = (0.3, 0.2, 0.1); transmissive = (0.5, 0.5, 0.5); index = 0.8; } }))\n"
+    "translate(-1, -0.2, -1.2, scale(0.5, box { material = { diffuse = (0.2, 0.5, 0.2); reflective = (0.3, 0.3, 0.3);"
+    " transmissive = (0.6, 0.6, 0.6); index = 1.2; } }))\n"
+    "translate(1.2, -0.3, -0.8, scale(0.3, 0.3, 0.6, cylinder { material = { diffuse = (0.5, 0.2, 0.2);"
+    " specular = (0.4, 0.4, 0.4); shininess = 12.5; reflective = (0.4, 0.4, 0.4); } }))\n"
+    "translate(-2.4, -0.3, -0.5, scale(0.4, 0.4, 0.8, cone { material = { diffuse = (0.4, 0.4, 0.1);"
+    " reflective = (0.5, 0.5, 0.5); } }))\n"
+    "translate(2.3, 0.6, 0.2, scale(0.5, sphere { material = { diffuse = (0.05, 0.05, 0.05);"
+    " transmissive = (0.9, 0.9, 0.9); index = 1.6; fresnel = schlick; } }))\n"
+    "translate(0, -0.5, 0, rotate(1, 0, 0, -1.5707963267948966, scale(30, 30, 1, square { material = {"
+    " ambient = checker((0.1, 0.01, 0.01), (0.1, 0.1, 0.02), 40);"
+    " diffuse = checker((0.9, 0.09, 0.09), (0.9, 0.9, 0.18), 40); reflective = (0.2, 0.2, 0.2); } })))\n";
+
+/* Whole renders with the shading lanes off and on: the same bytes. */
+static void check_lanes_same_bytes(const prism_scene *s, int w, int h, int spp, int depth, double min_weight,
+                                   const char *name)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h, opt.spp = spp, opt.max_depth = depth, opt.min_weight = min_weight;
+    prism_image *img[2];
+    prism_error err = {0};
+    for (int m = 0; m < 2; m++) {
+        whitted_shading_lanes(m);
+        assert_int_equal(prism_render(s, &opt, &img[m], &err), PRISM_OK);
+    }
+    whitted_shading_lanes(1);
+    if (memcmp(img[0]->pixels, img[1]->pixels, 3 * sizeof(float) * (size_t)w * h))
+        fail_msg("%s: the shading lanes change the image", name);
+    for (int m = 0; m < 2; m++)
+        prism_image_free(img[m]);
+}
+
+static void test_shading_lanes(void **state)
+{
+    (void)state;
+    prism_scene *s = load_text(lanes_scene);
+    double weights[] = {1.0 / 256, 0.05, 0.3, 1e-9};
+    for (int d = 0; d <= 8; d++)
+        assert_true(compare_packets(s, d < 2 ? 60 : 150, d, weights[d % 4], false) > 0);
+    check_lanes_same_bytes(s, 64, 48, 4, 6, 1.0 / 256, "lanes scene");
+    check_lanes_same_bytes(s, 40, 30, 1, 12, 1e-9, "lanes scene, deep");
+    prism_scene_free(s);
+    s = load(SHARED "/bench/povray/whitted.ray");
+    if (s) {
+        check_lanes_same_bytes(s, 80, 60, 4, 5, 1.0 / 256, "whitted.ray");
+        prism_scene_free(s);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -455,6 +531,7 @@ int main(void)
         cmocka_unit_test(test_course_scenes),
         cmocka_unit_test(test_shadows_ahead_lanes),
         cmocka_unit_test(test_shadows_ahead_left_out),
+        cmocka_unit_test(test_shading_lanes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,332 @@
+/* whitted_lanes.c - the waves' shading in AVX2 lanes (whitted_lanes.h):
+ * wave_shade's plain path (whitted_waves.c, whitted_shading.h) for four
+ * hits at once. Each lane does the scalar code's operations in the scalar
+ * code's order (no FMA: -ffp-contract=off, and target("avx2") enables
+ * none); its decisions become masks and blends; the Phong lobe's pow and
+ * any shadow ray not traced ahead stay scalar, per lane, as in
+ * local_shading_at. */
+#include "whitted_lanes.h"
+
+#include <float.h>
+#include <stdatomic.h>
+
+static atomic_int lanes_off;
+
+void whitted_shading_lanes(int on) { atomic_store(&lanes_off, !on); }
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+
+bool whitted_lanes_serve_scene(const scene *s)
+{
+    if (atomic_load_explicit(&lanes_off, memory_order_relaxed) || !packet_kernels_use_avx2())
+        return false;
+    for (size_t i = 0; i < s->n_lights; i++)
+        if (s->lights[i].kind == LIGHT_AREA)
+            return false;
+    return true;
+}
+
+#define LANE __attribute__((target("avx2"), always_inline)) static inline
+
+typedef __m256d d4;
+typedef struct {
+    d4 x, y, z;
+} v4;
+
+LANE d4 add(d4 a, d4 b) { return _mm256_add_pd(a, b); }
+LANE d4 mul(d4 a, d4 b) { return _mm256_mul_pd(a, b); }
+LANE d4 splat(double v) { return _mm256_set1_pd(v); }
+LANE d4 sel(d4 m, d4 yes, d4 no) { return _mm256_blendv_pd(no, yes, m); }
+LANE d4 neg(d4 a) { return _mm256_xor_pd(a, _mm256_set1_pd(-0.0)); }
+LANE d4 dabs(d4 a) { return _mm256_andnot_pd(_mm256_set1_pd(-0.0), a); }
+LANE d4 lt(d4 a, d4 b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+LANE d4 gt(d4 a, d4 b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+LANE v4 v4add(v4 a, v4 b) { return (v4){add(a.x, b.x), add(a.y, b.y), add(a.z, b.z)}; }
+LANE v4 v4mul(v4 a, v4 b) { return (v4){mul(a.x, b.x), mul(a.y, b.y), mul(a.z, b.z)}; }
+LANE v4 v4scale(v4 a, d4 k) { return (v4){mul(a.x, k), mul(a.y, k), mul(a.z, k)}; }
+LANE v4 v4neg(v4 a) { return (v4){neg(a.x), neg(a.y), neg(a.z)}; }
+LANE v4 v4sel(d4 m, v4 yes, v4 no) { return (v4){sel(m, yes.x, no.x), sel(m, yes.y, no.y), sel(m, yes.z, no.z)}; }
+LANE v4 v4splat(rgb c) { return (v4){splat(c.r), splat(c.g), splat(c.b)}; }
+/* v3_dot's order */
+LANE d4 dot(v4 a, v4 b) { return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z)); }
+/* v3_madd(a, b, s): a + b s */
+LANE v4 madd(v4 a, v4 b, d4 s) { return (v4){add(a.x, mul(b.x, s)), add(a.y, mul(b.y, s)), add(a.z, mul(b.z, s))}; }
+/* reflect_dir(d, n) */
+LANE v4 reflect4(v4 d, v4 n) { return madd(d, n, mul(splat(-2.0), dot(d, n))); }
+/* rgb_is_black: all three bit patterns zero but for the sign */
+LANE d4 black(v4 c)
+{
+    __m256i b = _mm256_castpd_si256(_mm256_or_pd(_mm256_or_pd(c.x, c.y), c.z));
+    return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(b, 1), _mm256_setzero_si256()));
+}
+/* fmax_inline(a, b): a > b || b != b ? a : b */
+LANE d4 fmax4(d4 a, d4 b) { return sel(_mm256_or_pd(gt(a, b), _mm256_cmp_pd(b, b, _CMP_UNORD_Q)), a, b); }
+/* rgb_max */
+LANE d4 cmax(v4 c) { return fmax4(c.x, fmax4(c.y, c.z)); }
+/* worth_tracing(weight, w, min_weight) */
+LANE d4 worth(v4 weight, v4 w, d4 min_weight)
+{
+    return _mm256_and_pd(_mm256_cmp_pd(cmax(v4mul(weight, w)), min_weight, _CMP_GE_OQ),
+                         gt(cmax(w), _mm256_setzero_pd()));
+}
+/* bit j of b as lane j's mask */
+LANE d4 mask_of(unsigned b)
+{
+    const __m256i bit = _mm256_set_epi64x(8, 4, 2, 1);
+    return _mm256_castsi256_pd(
+        _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x((long long)b), bit), bit));
+}
+LANE unsigned bits_of(d4 m) { return (unsigned)_mm256_movemask_pd(m); }
+
+/* next_up(u) by the bit pattern (float_err.h): +inf and NaN stay, +-0 gives
+ * the smallest subnormal, else one step of the pattern towards +inf. */
+LANE d4 next_up4(d4 u)
+{
+    __m256i b = _mm256_castpd_si256(u), up = _mm256_castpd_si256(gt(u, _mm256_setzero_pd()));
+    /* b - 1 - 2 up: b + 1 where u > 0 (up = -1), b - 1 elsewhere */
+    d4 r = _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_sub_epi64(b, _mm256_set1_epi64x(1)), _mm256_add_epi64(up, up)));
+    r = sel(_mm256_cmp_pd(u, _mm256_setzero_pd(), _CMP_EQ_OQ), splat(DBL_TRUE_MIN), r);
+    return sel(_mm256_cmp_pd(u, splat(INFINITY), _CMP_NLT_UQ), u, r);
+}
+/* offset_frame_origin's rounding: next_up(v) where o > 0, next_down(v) =
+ * -next_up(-v) where o < 0, v where o is 0 or NaN. */
+LANE d4 round_away(d4 v, d4 o)
+{
+    d4 down = lt(o, _mm256_setzero_pd());
+    d4 flip = _mm256_and_pd(down, splat(-0.0));
+    d4 r = _mm256_xor_pd(next_up4(_mm256_xor_pd(v, flip)), flip);
+    return sel(_mm256_or_pd(down, gt(o, _mm256_setzero_pd())), r, v);
+}
+/* offset_frame_origin(of, Ng, w) for the side's Ng = +-of.n: the push os
+ * (of.offset turned to the side), turned to w's side, added and rounded. */
+LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
+{
+    v4 o = v4sel(lt(dot(w, Ng), _mm256_setzero_pd()), v4neg(os), os);
+    v4 po = v4add(p, o);
+    return (v4){round_away(po.x, o.x), round_away(po.y, o.y), round_away(po.z, o.z)};
+}
+
+/* Lane gathers: a field of each lane's struct. */
+#define G4(e0, e1, e2, e3) _mm256_set_pd((e3), (e2), (e1), (e0))
+#define GV(a, f) ((v4){G4(a[0]->f.x, a[1]->f.x, a[2]->f.x, a[3]->f.x), G4(a[0]->f.y, a[1]->f.y, a[2]->f.y, a[3]->f.y), \
+                       G4(a[0]->f.z, a[1]->f.z, a[2]->f.z, a[3]->f.z)})
+#define GC(a, f) ((v4){G4(a[0]->f.r, a[1]->f.r, a[2]->f.r, a[3]->f.r), G4(a[0]->f.g, a[1]->f.g, a[2]->f.g, a[3]->f.g), \
+                       G4(a[0]->f.b, a[1]->f.b, a[2]->f.b, a[3]->f.b)})
+/* a material colour: one broadcast where the four lanes share the material */
+#define MC(i) (same ? v4splat(m[0]->color[i]) : GC(m, color[i]))
+#define MS(f) (same ? splat(m[0]->f) : G4(m[0]->f, m[1]->f, m[2]->f, m[3]->f))
+
+LANE void store4(double out[3][SHADE_LANES], v4 v)
+{
+    _mm256_store_pd(out[0], v.x), _mm256_store_pd(out[1], v.y), _mm256_store_pd(out[2], v.z);
+}
+LANE vec3 lane3(const double a[3][SHADE_LANES], int j) { return v3(a[0][j], a[1][j], a[2][j]); }
+
+__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out)
+{
+    const scene *s = w->s;
+    const surface_interaction *si[SHADE_LANES];
+    const surface_hit *h[SHADE_LANES];
+    const material *m[SHADE_LANES];
+    const ray *r[SHADE_LANES];
+    const path_state *ps[SHADE_LANES];
+    unsigned transm = 0, lights_on = 0, clear = 0, spec_on = 0, surface = 0, scat = 0, open = 0;
+    for (int j = 0; j < SHADE_LANES; j++) {
+        int k = j < in->n ? j : 0;
+        si[j] = in->si[k], h[j] = &si[j]->hit, m[j] = si[j]->mat, r[j] = in->r[k], ps[j] = in->ps[k];
+        const material *mj = m[j];
+        unsigned b = j < in->n ? 1u << j : 0;
+        bool kd_black = rgb_is_black(mj->color[MAT_KD]), ks_black = rgb_is_black(mj->color[MAT_KS]);
+        if (material_is_transmissive(mj))
+            transm |= b;
+        /* local_shading_at: a surface with no diffuse or specular term reflects no light directly */
+        if (!(kd_black && ks_black && mj->color_map[MAT_KD] < 0 && mj->color_map[MAT_KS] < 0))
+            lights_on |= b;
+        if (kd_black)
+            clear |= b;
+        if (!ks_black)
+            spec_on |= b;
+        if (mj->transmission == TRANSMIT_SURFACE)
+            surface |= b;
+        if (ps[j]->depth < w->max_depth)
+            scat |= b;
+        if (h[j]->open)
+            open |= b;
+    }
+    const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
+    const d4 zero = _mm256_setzero_pd();
+    const d4 transm_m = mask_of(transm);
+
+    /* the side (course_side_at without a course shading normal: lit, no TIR staying inside) */
+    v4 dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng), p = GV(h, p), pe = GV(h, p_err);
+    v4 V = v4neg(dir);
+    d4 front = lt(dot(dir, ns), zero);
+    d4 enter = _mm256_or_pd(front, mask_of(open));
+    v4 N = v4sel(front, ns, v4neg(ns)), Ng = v4sel(front, ng, v4neg(ng));
+
+    /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
+    d4 len = _mm256_sqrt_pd(dot(ng, ng));
+    len = sel(gt(len, splat(DBL_MIN)), len, splat(DBL_MIN));
+    d4 dd = _mm256_div_pd(dot((v4){dabs(ng.x), dabs(ng.y), dabs(ng.z)}, pe), len);
+    dd = mul(dd, splat(2.0));
+    v4 off = v4scale(ng, _mm256_div_pd(dd, len));
+    v4 os = v4sel(front, off, v4neg(off));
+
+    /* local shading: emission and ambient, then each light */
+    v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), v4splat(s->ambient)));
+    if (lights_on) {
+        v4 kd = MC(MAT_KD), ks = MC(MAT_KS);
+        d4 shin = MS(scalar[MAT_SHININESS]);
+        const d4 spec_m = mask_of(spec_on);
+        for (size_t i = 0; i < s->n_lights; i++) {
+            const light *li = &s->lights[i];
+            _Alignas(32) double ld[3][SHADE_LANES], fd[SHADE_LANES], ans[3][SHADE_LANES];
+            const shadow_ahead *a[SHADE_LANES];
+            unsigned inc = 0, traced = 0;
+            for (int j = 0; j < SHADE_LANES; j++) {
+                a[j] = shadow_ahead_for(j < in->n ? in->ahead[j] : in->ahead[0], si[j], i);
+                vec3 to = v3(0, 0, 0);
+                double f = 0;
+                bool ok;
+                if (a[j]) {
+                    ok = shadow_ahead_incident(a[j], &to, &f);
+                    if (a[j]->traced) {
+                        traced |= 1u << j;
+                        ans[0][j] = a[j]->answer.r, ans[1][j] = a[j]->answer.g, ans[2][j] = a[j]->answer.b;
+                    }
+                } else {
+                    ok = light_incident(li, h[j]->p, &to, &f);
+                }
+                if (ok)
+                    inc |= 1u << j;
+                ld[0][j] = to.x, ld[1][j] = to.y, ld[2][j] = to.z, fd[j] = f;
+            }
+            unsigned act = lights_on & inc;
+            if (!act)
+                continue;
+            v4 Ld = {_mm256_load_pd(ld[0]), _mm256_load_pd(ld[1]), _mm256_load_pd(ld[2])};
+            d4 f_dist = _mm256_load_pd(fd);
+            d4 ndl = dot(N, Ld);
+            /* transmissive: |N.L|; else a light behind (ndl <= 0) adds nothing */
+            act &= transm | bits_of(_mm256_cmp_pd(ndl, zero, _CMP_NLE_UQ));
+            ndl = sel(transm_m, dabs(ndl), ndl);
+            if (!act)
+                continue;
+            /* shadow rays not traced ahead: as local_shading_at traces them */
+            unsigned need = act & ~traced;
+            if (need) {
+                _Alignas(32) double nl[3][SHADE_LANES], lv[3][SHADE_LANES], nd[SHADE_LANES];
+                store4(nl, N), store4(lv, L), _mm256_store_pd(nd, ndl);
+                for (unsigned q = need; q; q &= q - 1) {
+                    int j = __builtin_ctz(q);
+                    vec3 Ldir = lane3(ld, j);
+                    if ((clear >> j & 1) && lights_nothing(m[j], lane3(nl, j), Ldir, v3_neg(r[j]->dir), nd[j],
+                                                           rgb_make(lv[0][j], lv[1][j], lv[2][j]), li->color, fd[j])) {
+                        act &= ~(1u << j);
+                        continue;
+                    }
+                    offset_frame of = offset_frame_make(h[j]->p, h[j]->p_err, h[j]->ng);
+                    ray sr;
+                    double t_max;
+                    rgb S = shadow_towards(w, a[j], h[j], &of, li, Ldir, &sr, &t_max, false);
+                    ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
+                }
+            }
+            for (int j = 0; j < SHADE_LANES; j++)
+                if (!(act >> j & 1))
+                    ans[0][j] = ans[1][j] = ans[2][j] = 0;
+            v4 S = {_mm256_load_pd(ans[0]), _mm256_load_pd(ans[1]), _mm256_load_pd(ans[2])};
+            act &= ~bits_of(black(S));
+            if (!act)
+                continue;
+            /* the Phong lobe: 0 where phong_lobe_zero, else pow per lane */
+            v4 R = reflect4(v4neg(Ld), N);
+            d4 rv = dot(R, V);
+            d4 lobe_zero = _mm256_or_pd(
+                _mm256_andnot_pd(spec_m, _mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
+                                                       _mm256_cmp_pd(shin, splat(1e6), _CMP_LE_OQ))),
+                _mm256_and_pd(gt(shin, zero), _mm256_cmp_pd(rv, zero, _CMP_NGT_UQ)));
+            _Alignas(32) double spec[SHADE_LANES] = {0, 0, 0, 0}, rvs[SHADE_LANES], ns4[SHADE_LANES];
+            unsigned lobes = act & ~bits_of(lobe_zero);
+            if (lobes) {
+                _mm256_store_pd(rvs, rv), _mm256_store_pd(ns4, shin);
+                for (unsigned q = lobes; q; q &= q - 1) {
+                    int j = __builtin_ctz(q);
+                    spec[j] = pow(rvs[j] > 0 ? rvs[j] : 0, ns4[j]);
+                }
+            }
+            d4 sp = _mm256_load_pd(spec);
+            v4 term = v4add(v4scale(kd, ndl), v4scale(ks, sp));
+            v4 add_L = v4scale(v4mul(v4mul(S, v4splat(li->color)), term), f_dist);
+            L = v4sel(mask_of(act), v4add(L, add_L), L);
+        }
+    }
+    store4(out->L, L);
+    out->enter = bits_of(enter);
+    out->has[0] = out->has[1] = 0;
+    if (!scat)
+        return;
+
+    /* the split (constant Fresnel: interface_scatter without whitted_split's call, TIR's kt joining kr) */
+    d4 reflects = enter;
+    v4 wr = v4sel(reflects, MC(MAT_KR), (v4){zero, zero, zero});
+    v4 wt = {zero, zero, zero}, refracted = {zero, zero, zero};
+    d4 tir = zero;
+    unsigned refr = scat & transm;
+    if (refr) {
+        d4 surf = mask_of(surface), one = splat(1);
+        v4 kt = MC(MAT_KT);
+        kt = v4sel(surf, kt, (v4){one, one, one});
+        d4 eta_out = MS(index_outside), eta_in = MS(scalar[MAT_INDEX]);
+        d4 eta_i = sel(enter, eta_out, eta_in), eta_t = sel(enter, eta_in, eta_out);
+        /* refract_dir(dir, N, eta_i, eta_t) */
+        d4 cos_i = neg(dot(dir, N));
+        d4 turn = lt(cos_i, zero);
+        v4 n = v4sel(turn, v4neg(N), N);
+        cos_i = sel(turn, neg(cos_i), cos_i);
+        cos_i = sel(gt(cos_i, one), one, cos_i);
+        d4 eta = _mm256_div_pd(eta_i, eta_t);
+        d4 sin2_t = mul(mul(eta, eta), _mm256_sub_pd(one, mul(cos_i, cos_i)));
+        tir = _mm256_and_pd(transm_m, gt(sin2_t, one));
+        d4 cos_t = _mm256_sqrt_pd(_mm256_sub_pd(one, sin2_t));
+        v4 t = madd(v4scale(dir, eta), n, _mm256_sub_pd(mul(eta, cos_i), cos_t));
+        d4 tl = _mm256_sqrt_pd(dot(t, t));
+        refracted = v4sel(gt(tl, zero), v4scale(t, _mm256_div_pd(one, tl)), t);
+        wt = v4sel(transm_m, kt, wt);
+        wr = v4sel(tir, v4add(wr, wt), wr);
+        wt = v4sel(tir, (v4){zero, zero, zero}, wt);
+    }
+    v4 reflected = reflect4(dir, N);
+    v4 weight = GC(ps, weight);
+    d4 min_weight = splat(w->min_weight);
+    out->has[0] = scat & bits_of(worth(weight, wr, min_weight));
+    out->has[1] = refr & ~bits_of(tir) & bits_of(worth(weight, wt, min_weight));
+    if (out->has[0]) {
+        store4(out->org[0], origin4(p, os, Ng, reflected));
+        store4(out->dir[0], reflected);
+        store4(out->w[0], wr);
+        store4(out->weight[0], v4mul(weight, wr));
+    }
+    if (out->has[1]) {
+        store4(out->org[1], origin4(p, os, Ng, refracted));
+        store4(out->dir[1], refracted);
+        store4(out->w[1], wt);
+        store4(out->weight[1], v4mul(weight, wt));
+    }
+}
+
+#else
+
+bool whitted_lanes_serve_scene(const scene *s)
+{
+    (void)s;
+    return false;
+}
+
+void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out)
+{
+    (void)w, (void)in, (void)out;
+}
+
+#endif

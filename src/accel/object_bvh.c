@@ -558,6 +558,63 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
     return k;
 }
 
+/* The root lane's slab test of FLAT_SLABS_BODY for several rays a vector:
+ * the same operations on the same operands in the same order per ray (the
+ * near and far planes picked by the sign test `1/d < 0` of trav_setup, as a
+ * compare, not the sign bit, so a NaN's sign does not pick), so the same
+ * bits. One body for SSE2 (W = 2, blend by masks) and AVX2 (W = 4). */
+#define ROOT_PACKET_BODY(VT, P, W, SELECT, CMPLT, CMPLE)                                                          \
+    const size_t m = bvh->n_flat, l = bvh->node_lane[0];                                                        \
+    const double *col = bvh->flat;                                                                              \
+    const VT widen = P##_set1_pd(1 + 2 * gamma_n(3)), tmax = P##_set1_pd(t_max), zero = P##_setzero_pd();       \
+    const VT one = P##_set1_pd(1.0);                                                                            \
+    VT lo[3], hi[3];                                                                                            \
+    for (int a = 0; a < 3; a++)                                                                                 \
+        lo[a] = P##_set1_pd(col[a * m + l]), hi[a] = P##_set1_pd(col[(a + 3) * m + l]);                         \
+    unsigned mask = 0;                                                                                          \
+    for (int i = 0; i < 8; i += W) {                                                                            \
+        if (!(active >> i & ((1u << W) - 1)))                                                                   \
+            continue;                                                                                           \
+        VT t0 = zero, t1 = tmax;                                                                                \
+        for (int a = 0; a < 3; a++) {                                                                           \
+            VT org = P##_loadu_pd(&o[a][i]), inv = P##_div_pd(one, P##_loadu_pd(&d[a][i]));                     \
+            VT neg = CMPLT(inv, zero);                                                                          \
+            VT near = SELECT(lo[a], hi[a], neg), far = SELECT(hi[a], lo[a], neg);                               \
+            t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(near, org), inv), t0);                                        \
+            t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(far, org), inv), widen), t1);                      \
+        }                                                                                                       \
+        mask |= (unsigned)P##_movemask_pd(CMPLE(t0, t1)) << i;                                                  \
+    }                                                                                                           \
+    return mask & active;
+
+#define SSE2_SELECT(a, b, m) _mm_or_pd(_mm_and_pd(m, b), _mm_andnot_pd(m, a))
+#define SSE2_CMPLT(a, b) _mm_cmplt_pd(a, b)
+static unsigned root_packet_sse2(const object_bvh *bvh, const double o[3][8], const double d[3][8], unsigned active,
+                                 double t_max)
+{
+    ROOT_PACKET_BODY(__m128d, _mm, 2, SSE2_SELECT, SSE2_CMPLT, _mm_cmple_pd)
+}
+
+#ifdef OBJECT_BVH_AVX2
+#define AVX2_SELECT(a, b, m) _mm256_blendv_pd(a, b, m)
+#define AVX2_CMPLT(a, b) _mm256_cmp_pd(a, b, _CMP_LT_OQ)
+__attribute__((target("avx2"))) static unsigned root_packet_avx2(const object_bvh *bvh, const double o[3][8],
+                                                                 const double d[3][8], unsigned active, double t_max)
+{
+    ROOT_PACKET_BODY(__m256d, _mm256, 4, AVX2_SELECT, AVX2_CMPLT, AVX2_CMPLE)
+}
+#endif
+
+unsigned object_bvh_flat_root_packet(const object_bvh *bvh, const double o[3][8], const double d[3][8],
+                                     unsigned active, double t_max)
+{
+#ifdef OBJECT_BVH_AVX2
+    if (bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        return root_packet_avx2(bvh, o, d, active, t_max);
+#endif
+    return root_packet_sse2(bvh, o, d, active, t_max);
+}
+
 size_t object_bvh_flat_boxes(const object_bvh *bvh, const double **columns, size_t *stride, const uint32_t **leaves)
 {
     *columns = bvh->flat;

@@ -64,6 +64,15 @@ bool object_bvh_flat_single(const object_bvh *bvh);
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry);
 
+/* Flat hierarchies only, up to 8 rays (origins o[axis][i], directions
+ * d[axis][i], i in active): bit i of the answer whether ray i meets the
+ * root's box on (0, t_max), bit for bit the root's answer in
+ * object_bvh_flat_closest(bvh, ray i, t_max, ...) (which lists nothing for
+ * a ray whose root box is missed). AVX2 4 rays an instruction where the CPU
+ * has it, else SSE2. */
+unsigned object_bvh_flat_root_packet(const object_bvh *bvh, const double o[3][8], const double d[3][8],
+                                     unsigned active, double t_max);
+
 /* Flat hierarchies only: the objects' boxes as flat_slabs tests them, for
  * packets of rays (object_bvh_lanes.h): lane i (0 .. returned count - 1) is
  * leaf leaves[i], its box lo x, y, z, hi x, y, z at columns[c * stride + i]. */

@@ -480,8 +480,8 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         return trace_analytic(ps, s, r, given, active, si); /* (no course ties: no meshes) */
     packet_rays own;
     packet_lanes pl;
+    const packet_rays *pr = given;
     if (ps->closest_lanes) {
-        const packet_rays *pr = given;
         if (!pr)
             load_rays(&own, r, active, NULL), pr = &own;
         run_lanes(ps, pr, active, true, &pl);
@@ -489,8 +489,22 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     walk w[SCENE_PACKET_SIZE];
     int waiting[SCENE_PACKET_SIZE];
     unsigned pending = 0;
+    /* With meshes (and not one object alone) each ray's walk comes from
+     * object_bvh_flat_closest, which lists nothing when the root's box is
+     * missed: that test for the whole packet first, in vector lanes
+     * (trimesh1: 41% of its eye rays escape), then the walks of the rest. */
+    unsigned meets = active;
+    if (s->n_meshes && !ps->single) {
+        if (!pr)
+            load_rays(&own, r, active, NULL), pr = &own;
+        meets = object_bvh_flat_root_packet(s->accel->bvh, pr->o, pr->d, active, INFINITY);
+    }
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
+        if (!(meets >> i & 1)) {
+            w[i].k = w[i].pos = 0, w[i].t_max = INFINITY, w[i].best = -1;
+            continue;
+        }
         walk_start(&w[i], ps, s, &pl, i, &r[i]);
         waiting[i] = walk_run(&w[i], ps, s, &pl, i, &r[i], course_ties);
         if (waiting[i] >= 0)

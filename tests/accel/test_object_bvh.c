@@ -320,12 +320,79 @@ static void rays_in_face_planes(void **state)
     assert_true(met > 2000); /* many such rays do meet a box */
 }
 
+/* object_bvh_flat_root_packet against ref_slab on the root's box (the
+ * union of all boxes, bit for bit) for packets of 8 rays, every mask of
+ * active rays, SSE2 and AVX2; a ray whose root box is missed has an empty
+ * object_bvh_flat_closest list. Rays with NaN and infinite components too
+ * (the sign of a NaN must not pick a plane). */
+static void root_packet_matches_the_slab_test(void **state)
+{
+    (void)state;
+    size_t met = 0, missed = 0;
+    for (int scene = 0; scene < 40; scene++) {
+        size_t n = 2 + (size_t)scene % 9;
+        aabb b[16];
+        make_boxes(b, n, scene % 5);
+        object_bvh *bvh = object_bvh_build(b, n);
+        aabb root = b[0];
+        for (size_t j = 1; j < n; j++)
+            root = aabb_union(root, b[j]);
+        for (int p = 0; p < 300; p++) {
+            double o[3][8], d[3][8];
+            ray r[8];
+            for (int i = 0; i < 8; i++) {
+                r[i] = make_ray(b, n, p * 8 + i);
+                if ((p + i) % 17 == 5)
+                    r[i].dir.x = (p % 2 ? -1 : 1) * NAN;
+                if ((p + i) % 19 == 7)
+                    r[i].dir.y = (p % 2 ? -1 : 1) * INFINITY;
+                if ((p + i) % 23 == 9)
+                    r[i].org.z = root.hi.z; /* on the root's plane */
+                if ((p + i) % 3 == 2) { /* through a corner of the root: the widening decides */
+                    int c = (p + i) % 8;
+                    vec3 k = v3(c & 1 ? root.hi.x : root.lo.x, c & 2 ? root.hi.y : root.lo.y,
+                                c & 4 ? root.hi.z : root.lo.z);
+                    r[i].dir = v3_sub(k, r[i].org);
+                }
+                o[0][i] = r[i].org.x, o[1][i] = r[i].org.y, o[2][i] = r[i].org.z;
+                d[0][i] = r[i].dir.x, d[1][i] = r[i].dir.y, d[2][i] = r[i].dir.z;
+            }
+            double t_max = p % 4 == 3 ? range(0.1, 3) : INFINITY;
+            unsigned active = p % 5 == 4 ? (unsigned)(uniform() * 256) : 0xffu;
+            unsigned want = 0;
+            for (int i = 0; i < 8; i++) {
+                double e;
+                want |= (unsigned)ref_slab(&root, &r[i], t_max, &e) << i;
+            }
+            want &= active;
+            for (int sse2 = 0; sse2 < 2; sse2++) {
+                object_bvh_force_sse2(sse2);
+                assert_int_equal(object_bvh_flat_root_packet(bvh, o, d, active, t_max), want);
+            }
+            object_bvh_force_sse2(false);
+            for (int i = 0; i < 8; i++) {
+                uint32_t ids[OBJECT_BVH_FLAT_MAX];
+                double entry[OBJECT_BVH_FLAT_MAX];
+                bool first[OBJECT_BVH_FLAT_MAX];
+                size_t k = object_bvh_flat_closest(bvh, &r[i], t_max, ids, entry, first);
+                if (!(want >> i & 1) && active >> i & 1)
+                    assert_int_equal(k, 0), missed++;
+                else if (active >> i & 1)
+                    met++;
+            }
+        }
+        object_bvh_free(bvh);
+    }
+    assert_true(met > 10000 && missed > 10000); /* both answers are common */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(flat_walks_match_the_tree),
         cmocka_unit_test(single_and_order),
         cmocka_unit_test(rays_in_face_planes),
+        cmocka_unit_test(root_packet_matches_the_slab_test),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -102,20 +102,40 @@ static float float_of_bits(uint32_t b)
     return f;
 }
 
+static unsigned char code_of_bits(uint32_t b) { return image_srgb_byte_exact(float_of_bits(b)); }
+
+/* The least float bits in [0, SRGB_ONE_BITS] whose exact code is >= k (1 <=
+ * k <= 255; code(0) = 0 < k <= 255 = code(1)): a bracket around the inverse
+ * curve's value, widened by doubling steps until it holds, then bisection;
+ * the same answer as bisecting all of [0, 1], with ~6 pow calls, not 30. */
+static uint32_t srgb_least_bits(int k)
+{
+    double s = (k - 0.5) / 255, c = s <= 0.04045 ? s / 12.92 : pow((s + 0.055) / 1.055, 2.4);
+    float g = (float)c;
+    uint32_t guess;
+    memcpy(&guess, &g, 4);
+    if (guess > SRGB_ONE_BITS)
+        guess = SRGB_ONE_BITS;
+    uint32_t lo = guess, hi = guess; /* until code(lo) < k <= code(hi) */
+    for (uint32_t step = 1; lo > 0 && code_of_bits(lo) >= k; step *= 2)
+        lo = lo > step ? lo - step : 0;
+    for (uint32_t step = 1; hi < SRGB_ONE_BITS && code_of_bits(hi) < k; step *= 2)
+        hi = SRGB_ONE_BITS - hi > step ? hi + step : SRGB_ONE_BITS;
+    while (hi - lo > 1) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (code_of_bits(mid) >= k)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    return hi;
+}
+
 static void srgb_table_init(void)
 {
     srgb_threshold[0] = 0;
-    for (int k = 1; k < 256; k++) {
-        uint32_t lo = 0, hi = SRGB_ONE_BITS; /* code(0) = 0 < k <= 255 = code(1) */
-        while (lo < hi) {
-            uint32_t mid = lo + (hi - lo) / 2;
-            if (image_srgb_byte_exact(float_of_bits(mid)) >= k)
-                hi = mid;
-            else
-                lo = mid + 1;
-        }
-        srgb_threshold[k] = float_of_bits(lo);
-    }
+    for (int k = 1; k < 256; k++)
+        srgb_threshold[k] = float_of_bits(srgb_least_bits(k));
     int k = 0;
     for (uint32_t i = 0; i <= SRGB_ONE_BITS >> SRGB_BUCKET_SHIFT; i++) {
         float start = float_of_bits(i << SRGB_BUCKET_SHIFT);
@@ -279,6 +299,22 @@ typedef struct {
     bool failed;
 } png_bands;
 
+/* PNG's Sub filter of a row of n >= 3 bytes (RGB): each byte less the one
+ * a pixel to its left, 16 at a time (the scalar loop was a quarter of a
+ * course image's write, callgrind). */
+static void sub_filter(const unsigned char *restrict row, size_t n, unsigned char *restrict out)
+{
+    memcpy(out, row, 3);
+    size_t i = 3;
+#if defined(__SSE2__)
+    for (; i + 16 <= n; i += 16)
+        _mm_storeu_si128((__m128i *)(out + i), _mm_sub_epi8(_mm_loadu_si128((const __m128i *)(row + i)),
+                                                            _mm_loadu_si128((const __m128i *)(row + i - 3))));
+#endif
+    for (; i < n; i++)
+        out[i] = (unsigned char)(row[i] - row[i - 3]);
+}
+
 /* Band b: its rows encoded, Sub-filtered and deflated (raw, PNG_LEVEL) a
  * row at a time, as libpng does: no band-sized buffer of fresh pages. */
 static void png_band(void *ctx, size_t job, int worker)
@@ -302,10 +338,8 @@ static void png_band(void *ctx, size_t job, int worker)
         int flush = Z_NO_FLUSH;
         if (y < y1) {
             encode_row(pb->img, y, pb->compat, row);
-            f[0] = 1; /* Sub: each byte less the one a pixel to its left */
-            memcpy(f + 1, row, 3);
-            for (size_t i = 3; i < stride - 1; i++)
-                f[1 + i] = (unsigned char)(row[i] - row[i - 3]);
+            f[0] = 1; /* Sub */
+            sub_filter(row, stride - 1, f + 1);
             adler = adler32_z(adler, f, stride);
             z.next_in = f, z.avail_in = (uInt)stride;
         } else {

@@ -151,12 +151,12 @@ void pixel_sample_setup_row(const whitted *base, const camera *cam, const prism_
     pixel_sample_row(base, cam, opt, strata, x0, lanes, py, k, r, integ);
 }
 
-/* sample_1d_keyed(pixel[i], key) for the 8 lanes: splitmix64's multiplies
- * by constants as 32-bit halves (AVX2 has no 64-bit multiply), the 53 high
+/* sample_1d_mixed(pm[i], key) for the 8 lanes: splitmix64's multiplies by
+ * constants as 32-bit halves (AVX2 has no 64-bit multiply), the 53 high
  * bits to double in two exact halves and the exact scaling by 2^-53, so each
  * lane has sample_1d_keyed's bits. */
 #ifdef __x86_64__
-__attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key,
+__attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pm[SCENE_PACKET_SIZE], uint64_t key,
                                                          double out[SCENE_PACKET_SIZE])
 {
     /* a * c mod 2^64 for a constant c: lo*lo + ((hi*lo + lo*hi) << 32) */
@@ -170,8 +170,7 @@ __attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pixel[SCE
     const __m256i exp52 = _mm256_set1_epi64x(0x4330000000000000ll); /* 2^52 as a double's bits */
     const __m256d two52 = _mm256_set1_pd(4503599627370496.0), two32 = _mm256_set1_pd(4294967296.0);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
-        __m256i z = _mm256_loadu_si256((const __m256i *)(pixel + g));
-        z = _mm256_xor_si256(MUL64(z, 0x100000001b3ull), k);
+        __m256i z = _mm256_xor_si256(_mm256_loadu_si256((const __m256i *)(pm + g)), k);
         z = _mm256_add_epi64(z, _mm256_set1_epi64x((long long)0x9e3779b97f4a7c15ull));
         z = _mm256_xor_si256(z, _mm256_srli_epi64(z, 30));
         z = MUL64(z, 0xbf58476d1ce4e5b9ull);
@@ -192,24 +191,111 @@ __attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pixel[SCE
 
 enum { JITTER_SCALAR, JITTER_AVX2 };
 
-static void jitter_lanes(int kind, const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, int n,
+/* out[i] = sample_1d_mixed(pm[i], key) for i < n (all 8 lanes with AVX2). */
+static void jitter_lanes(int kind, const uint64_t pm[SCENE_PACKET_SIZE], uint64_t key, int n,
                          double out[SCENE_PACKET_SIZE])
 {
 #ifdef __x86_64__
     if (kind == JITTER_AVX2) {
-        jitter_avx2(pixel, key, out);
+        jitter_avx2(pm, key, out);
         return;
     }
 #endif
     (void)kind;
     for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        out[i] = i < n ? sample_1d_keyed(pixel[i], key) : 0;
+        out[i] = i < n ? sample_1d_mixed(pm[i], key) : 0;
 }
 
 void pixel_jitter_lanes(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, int n, double out[SCENE_PACKET_SIZE],
                         int kind)
 {
-    jitter_lanes(kind < 0 ? (packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR) : kind, pixel, key, n, out);
+    uint64_t pm[SCENE_PACKET_SIZE];
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        pm[i] = sample_pixel_mul(pixel[i]);
+    jitter_lanes(kind < 0 ? (packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR) : kind, pm, key, n, out);
+}
+
+void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
+                        int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, packet_rays *pr)
+{
+    pp->base = base;
+    pp->n = strata, pp->nx = nx, pp->ny = ny, pp->lanes = nx * ny;
+    pp->jitter_kind = packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+        int u = i < pp->lanes ? i % nx : 0, v = i < pp->lanes ? i / nx : 0; /* unused lanes repeat the first */
+        pp->pixel_id[i] = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)(x0 + u);
+        pp->pixel_mul[i] = sample_pixel_mul(pp->pixel_id[i]);
+    }
+    for (int v = 0; v < ny; v++) {
+        packet_camera_in *in = &pp->in[v];
+        memset(in, 0, sizeof *in);
+        for (int c = 0; c < 3; c++)
+            in->look[c] = (&cam->look.x)[c], in->u[c] = (&cam->u.x)[c], in->v[c] = (&cam->v.x)[c];
+        in->n = strata;
+        in->W = opt->width, in->H = opt->height, in->row = opt->height - 1 - (y0 + v);
+        in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            in->px[i] = x0 + (i < nx ? i : 0);
+    }
+    const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
+    for (int c = 0; c < 3; c++)
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            pr->o[c][i] = eye[c], pr->d[c][i] = 0;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        pr->tmax[i] = INFINITY;
+    for (int i = 0; i < pp->lanes; i++) {
+        r[i].org = cam->eye;
+        integ[i].lambda_jitter = 0;
+        integ[i].light.pixel = pp->pixel_id[i];
+    }
+}
+
+void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, packet_rays *pr)
+{
+    const int n = pp->n, nx = pp->nx, ny = pp->ny, lanes = pp->lanes;
+    const bool avx2 = pp->jitter_kind == JITTER_AVX2;
+    if (pp->in[0].mode == CAMERA_JITTER) {
+        /* one row: the jitter straight into its camera input; else by rows */
+        _Alignas(32) double j[2][SCENE_PACKET_SIZE];
+        double *jx = ny == 1 ? pp->in[0].jitter[0] : j[0], *jy = ny == 1 ? pp->in[0].jitter[1] : j[1];
+        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 0), lanes, jx);
+        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 1), lanes, jy);
+        for (int v = 0; ny > 1 && v < ny; v++)
+            for (int i = 0; i < nx; i++)
+                pp->in[v].jitter[0][i] = jx[v * nx + i], pp->in[v].jitter[1][i] = jy[v * nx + i];
+    }
+    for (int v = 0; v < ny; v++) {
+        packet_camera_in *in = &pp->in[v];
+        in->sx = k % n, in->sy = k / n;
+        if (ny == 1 && lanes == SCENE_PACKET_SIZE) {
+            if (avx2)
+                packet_camera_avx2(in, pr->d);
+            else
+                packet_camera_sse2(in, pr->d);
+            break;
+        }
+        _Alignas(32) double dir[3][SCENE_PACKET_SIZE];
+        if (avx2)
+            packet_camera_avx2(in, dir);
+        else
+            packet_camera_sse2(in, dir);
+        for (int c = 0; c < 3; c++)
+            for (int i = 0; i < nx; i++)
+                pr->d[c][v * nx + i] = dir[c][i];
+    }
+    for (int c = 0; c < 3; c++)
+        for (int i = lanes; i < SCENE_PACKET_SIZE; i++)
+            pr->d[c][i] = pr->d[c][0];
+    for (int i = 0; i < lanes; i++) {
+        r[i].dir = v3(pr->d[0][i], pr->d[1][i], pr->d[2][i]);
+        integ[i].light.sample = (uint32_t)k;
+    }
+    if (pp->base->lambda_jitter_used) {
+        double lambda_jitter[SCENE_PACKET_SIZE];
+        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 2), lanes, lambda_jitter);
+        for (int i = 0; i < lanes; i++)
+            integ[i].lambda_jitter = lambda_jitter[i];
+    }
 }
 
 void pixel_sample_row(const whitted *base, const camera *cam, const prism_render_options *opt, int strata, int x0,
@@ -221,56 +307,15 @@ void pixel_sample_row(const whitted *base, const camera *cam, const prism_render
 void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                             int x0, int lanes, int py, int k, ray *r, whitted *integ, packet_rays *pr, int lane0)
 {
-    const sample_frame f = sample_frame_of(opt, strata, k);
-    packet_camera_in in;
-    for (int c = 0; c < 3; c++)
-        in.look[c] = (&cam->look.x)[c], in.u[c] = (&cam->u.x)[c], in.v[c] = (&cam->v.x)[c];
-    in.sx = k % f.n, in.sy = k / f.n, in.n = f.n;
-    in.W = f.W, in.H = f.H, in.row = f.H - 1 - py;
-    in.mode = f.compat ? CAMERA_CORNER : f.n == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
-    bool avx2 = packet_kernels_use_avx2();
-    int jk = avx2 ? JITTER_AVX2 : JITTER_SCALAR;
     for (int i0 = 0; i0 < lanes; i0 += SCENE_PACKET_SIZE) {
         int m = lanes - i0 < SCENE_PACKET_SIZE ? lanes - i0 : SCENE_PACKET_SIZE;
-        uint64_t pixel_id[SCENE_PACKET_SIZE];
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
-            int px = x0 + i0 + (i < m ? i : 0); /* unused lanes repeat the first */
-            pixel_id[i] = (uint64_t)py * (uint64_t)f.W + (uint64_t)px;
-            in.px[i] = px;
-        }
-        if (in.mode == CAMERA_JITTER) {
-            jitter_lanes(jk, pixel_id, f.key[0], m, in.jitter[0]);
-            jitter_lanes(jk, pixel_id, f.key[1], m, in.jitter[1]);
-        }
-        _Alignas(32) double dir[3][SCENE_PACKET_SIZE];
-        if (avx2)
-            packet_camera_avx2(&in, dir);
-        else
-            packet_camera_sse2(&in, dir);
-        if (pr) {
-            const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
-            if (m == SCENE_PACKET_SIZE && lane0 == 0) {
-                memcpy(pr->d, dir, sizeof dir);
-                for (int c = 0; c < 3; c++)
-                    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-                        pr->o[c][i] = eye[c];
-            } else {
-                for (int c = 0; c < 3; c++)
-                    for (int i = 0; i < m; i++)
-                        pr->d[c][lane0 + i] = dir[c][i], pr->o[c][lane0 + i] = eye[c];
-            }
-        }
-        double lambda_jitter[SCENE_PACKET_SIZE] = {0};
-        if (base->lambda_jitter_used)
-            jitter_lanes(jk, pixel_id, f.key[2], m, lambda_jitter);
-        for (int i = 0; i < m; i++) {
-            whitted *w = &integ[i0 + i];
-            r[i0 + i] = ray_make(cam->eye, v3(dir[0][i], dir[1][i], dir[2][i]));
-            /* setup's per-sample settings */
-            w->lambda_jitter = lambda_jitter[i];
-            w->light.pixel = pixel_id[i];
-            w->light.sample = (uint32_t)k;
-        }
+        pixel_packet pp;
+        packet_rays own;
+        pixel_packet_begin(&pp, base, cam, opt, strata, x0 + i0, m, py, 1, r + i0, integ + i0, &own);
+        pixel_packet_sample(&pp, k, r + i0, integ + i0, &own);
+        for (int c = 0; c < 3 && pr; c++)
+            for (int i = 0; i < m; i++)
+                pr->o[c][lane0 + i] = own.o[c][i], pr->d[c][lane0 + i] = own.d[c][i];
     }
 }
 

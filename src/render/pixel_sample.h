@@ -9,6 +9,7 @@
 #include "../math/ray.h"
 #include "../scene/scene.h"
 #include "camera.h"
+#include "scene_packet_lanes.h"
 #include "whitted.h"
 
 /* Size, spp, depth and wavelength limits, and a prepared scene. */
@@ -38,6 +39,25 @@ void pixel_sample_row(const whitted *base, const camera *cam, const prism_render
 void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                             int x0, int lanes, int py, int k, ray *r, whitted *integ, struct packet_rays *pr,
                             int lane0);
+/* A packet's eye rays sample after sample (render_packet): the nx x ny
+ * pixels from (x0, y0), lane i the pixel x0 + i % nx of row y0 + i / nx
+ * (nx * ny <= 8). pixel_packet_begin sets up what every sample shares: the
+ * rays' origins in r and in pr (every lane; tmax infinite), each integ[i]'s
+ * pixel (integ[i] hold base's settings already); pixel_packet_sample then
+ * writes sample k's directions into r and pr (lanes nx * ny .. 7 repeat
+ * lane 0, as packet_rays_complete makes them) and its settings into integ:
+ * the same bits as pixel_sample_setup of each pixel. base, and what r,
+ * integ and pr point to, must stay in place between the calls. */
+typedef struct pixel_packet {
+    const whitted *base;
+    int n, nx, ny, lanes, jitter_kind;
+    _Alignas(32) uint64_t pixel_id[SCENE_PACKET_SIZE];  /* py W + px of each lane */
+    _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul of it */
+    packet_camera_in in[SCENE_PACKET_SIZE];             /* a row's camera kernel input */
+} pixel_packet;
+void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
+                        int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, struct packet_rays *pr);
+void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, struct packet_rays *pr);
 /* sample_1d_keyed(pixel[i], key) into out[i] for i < n (n <= 8; the other
  * lanes get finite values), in SIMD lanes where the packet kernels run
  * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0

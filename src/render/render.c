@@ -96,25 +96,24 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
     int n = f->strata, lanes = nx * ny;
     unsigned active = (1u << lanes) - 1;
     whitted integ[SCENE_PACKET_SIZE];
-    for (int i = 0; i < lanes; i++)
+    ray r[SCENE_PACKET_SIZE];
+    packet_rays pr;
+    shadow_ahead ahead[SCENE_PACKET_SIZE];
+    for (int i = 0; i < lanes; i++) {
         sum[i] = rgb_gray(0), integ[i] = f->integ;
+        integ[i].shadows_ahead = &ahead[i];
+    }
+    pixel_packet pp;
+    pixel_packet_begin(&pp, &f->integ, &f->cam, f->opt, n, x0, nx, y0, ny, r, integ, &pr);
     for (int k = 0; k < n * n; k++) {
-        ray r[SCENE_PACKET_SIZE];
-        packet_rays pr;
-        for (int v = 0; v < ny; v++)
-            pixel_sample_row_lanes(&f->integ, &f->cam, f->opt, n, x0, nx, y0 + v, k, r + v * nx, integ + v * nx, &pr,
-                                   v * nx);
-        packet_rays_complete(&pr, lanes);
+        pixel_packet_sample(&pp, k, r, integ, &pr);
         surface_interaction si[SCENE_PACKET_SIZE];
         unsigned found =
             scene_trace_packet_lanes(&f->packet, f->s, r, &pr, active, RAY_CAMERA, f->integ.course_ties, si);
-        shadow_ahead ahead[SCENE_PACKET_SIZE];
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
             whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, si, found, ahead);
-        for (int i = 0; i < lanes; i++)
-            integ[i].shadows_ahead = &ahead[i];
         if (f->packet_recursion) {
             rgb L[SCENE_PACKET_SIZE];
             whitted_radiance_packet(integ, &f->packet, r, si, found, active, L);

@@ -22,11 +22,23 @@ static inline uint64_t sample_key(uint32_t sample, uint32_t dim)
     return hash_mix64(((uint64_t)sample << 32) | dim);
 }
 
+/* The part of sample_1d's hash that depends on the pixel alone: the same
+ * for every sample and dimension of a pixel. */
+#define SAMPLE_PIXEL_PRIME 0x100000001b3ull
+static inline uint64_t sample_pixel_mul(uint64_t pixel) { return pixel * SAMPLE_PIXEL_PRIME; }
+
+/* sample_1d(pixel, sample, dim) for pixel_mul = sample_pixel_mul(pixel),
+ * key = sample_key(sample, dim). */
+static inline double sample_1d_mixed(uint64_t pixel_mul, uint64_t key)
+{
+    uint64_t h = hash_mix64(pixel_mul ^ key);
+    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
 /* sample_1d(pixel, sample, dim) for key = sample_key(sample, dim). */
 static inline double sample_1d_keyed(uint64_t pixel, uint64_t key)
 {
-    uint64_t h = hash_mix64(pixel * 0x100000001b3ull ^ key);
-    return (double)(h >> 11) * (1.0 / 9007199254740992.0);
+    return sample_1d_mixed(sample_pixel_mul(pixel), key);
 }
 
 /* Uniform in [0,1) from the 53 high bits of the hash. */

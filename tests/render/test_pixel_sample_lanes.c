@@ -3,7 +3,9 @@
  * for bit, with the same per-sample settings: jittered strata, one sample
  * (the pixel's centre) and --compat (its corner); sample numbers past the
  * keyed table; rows of 1 to 20 pixels (more than one packet's width);
- * odd image shapes and cameras; AVX2 and SSE2 lanes. */
+ * odd image shapes and cameras; AVX2 and SSE2 lanes; and a packet's
+ * samples one after another (pixel_packet_begin / _sample), in blocks of
+ * one and two rows. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -97,6 +99,55 @@ static void check_frame(const scene *s, prism_render_options *opt, const char *w
     packet_force_sse2(0);
 }
 
+/* A packet's samples one after the other (pixel_packet_begin, then
+ * pixel_packet_sample for every k, as render_packet takes them): nx x ny
+ * blocks of one and two rows, whole and cut at a tile's edge, each lane
+ * pixel_sample_setup's ray and settings; pr's lanes the rays, those past
+ * the block lane 0's, tmax infinite. */
+static void check_packets(const scene *s, prism_render_options *opt, const char *what)
+{
+    camera cam = camera_make(&s->camera, opt);
+    whitted base = render_integrator(s, opt);
+    int n = pixel_strata(opt);
+    const int shapes[][2] = {{8, 1}, {4, 2}, {3, 2}, {1, 2}, {5, 1}, {1, 1}, {2, 4}, {1, 8}};
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (size_t q = 0; q < sizeof shapes / sizeof shapes[0]; q++) {
+            int nx = shapes[q][0], ny = shapes[q][1];
+            if (nx > opt->width || ny > opt->height)
+                continue;
+            for (int y0 = 0; y0 + ny <= opt->height; y0 += 1 + opt->height / 5) {
+                int x0 = (y0 * 5 + nx) % (opt->width - nx + 1);
+                ray r[8];
+                whitted w[8];
+                packet_rays pr;
+                memset(&pr, 0x55, sizeof pr);
+                for (int i = 0; i < nx * ny; i++)
+                    w[i] = base;
+                pixel_packet pp;
+                pixel_packet_begin(&pp, &base, &cam, opt, n, x0, nx, y0, ny, r, w, &pr);
+                int last = n * n < 12 ? n * n : 12;
+                for (int k = 0; k < last; k++) {
+                    pixel_packet_sample(&pp, k, r, w, &pr);
+                    for (int i = 0; i < 8; i++) {
+                        int lane = i < nx * ny ? i : 0, px = x0 + lane % nx, py = y0 + lane / nx;
+                        whitted ww;
+                        ray want = pixel_sample_setup(&base, &cam, opt, n, px, py, k, &ww);
+                        if (i == lane)
+                            expect_same_sample(&r[i], &w[i], &want, &ww, what, px, py, k);
+                        double got[6] = {pr.o[0][i], pr.o[1][i], pr.o[2][i], pr.d[0][i], pr.d[1][i], pr.d[2][i]};
+                        if (memcmp(got, &want, sizeof got))
+                            fail_msg("%s: %dx%d packet at (%d, %d), lane %d sample %d: not the pixel's ray", what, nx,
+                                     ny, x0, y0, i, k);
+                        assert_true(isinf(pr.tmax[i]) && pr.tmax[i] > 0);
+                    }
+                }
+            }
+        }
+    }
+    packet_force_sse2(0);
+}
+
 static void test_rows_match_single_samples(void **state)
 {
     (void)state;
@@ -121,6 +172,7 @@ static void test_rows_match_single_samples(void **state)
                 snprintf(what, sizeof what, "camera %zu, %dx%d, %d spp%s", c, opt.width, opt.height, opt.spp,
                          compat ? ", compat" : "");
                 check_frame(s, &opt, what);
+                check_packets(s, &opt, what);
             }
         prism_scene_free(s);
     }
@@ -142,6 +194,7 @@ static void test_rows_with_wavelength_jitter(void **state)
         fail_msg("the scene should read the wavelength jitter");
     }
     check_frame(s, &opt, "dispersive");
+    check_packets(s, &opt, "dispersive packets");
     prism_scene_free(s);
 }
 

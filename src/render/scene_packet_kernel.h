@@ -161,7 +161,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
 
 /* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
  * where it is inlined, so the loops unroll into registers). */
-LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
+LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
 {
     const vd inf = vd_set1(INFINITY);
     vd e[PACKET_WALK_MAX], tj[PACKET_WALK_MAX], box[PACKET_WALK_MAX];
@@ -192,27 +192,39 @@ LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win
     }
     vd_store(win + g, best);
     vd_store(t + g, best_t);
+    /* the winners' masks, object j in byte j */
+    uint32_t wins = 0;
+#pragma GCC unroll 4
+    for (size_t j = 0; j < n; j++)
+        wins |= (uint32_t)vd_mask(vd_eq(best, vd_set1((double)j))) << (8 * j + g);
+    return wins;
 }
 
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
-void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE])
+unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
+    uint32_t all = 0;
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         if (!(active >> g & ((1u << LANES_W) - 1))) {
             vd_store(win + g, vd_set1(-1));
             continue;
         }
         switch (obj->n) {
-        case 1: closest_group(pl, g, 1, win, t); break;
-        case 2: closest_group(pl, g, 2, win, t); break;
-        case 3: closest_group(pl, g, 3, win, t); break;
-        default: closest_group(pl, g, 4, win, t); break;
+        case 1: all |= closest_group(pl, g, 1, win, t); break;
+        case 2: all |= closest_group(pl, g, 2, win, t); break;
+        case 3: all |= closest_group(pl, g, 3, win, t); break;
+        default: all |= closest_group(pl, g, 4, win, t); break;
         }
     }
+    all &= active * 0x01010101u;
+    memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */
+    uint32_t hit = all | all >> 16;
+    return (hit | hit >> 8) & 0xff;
 }
 
 #ifdef LANES_AVX2

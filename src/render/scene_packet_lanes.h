@@ -42,12 +42,15 @@ void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned
  * and t[i] its t, for the rays in active. The same winner and t as that
  * walk: object b is visited exactly when its entry is at most every t of
  * the candidates before it, and the winner is the first visited one of
- * least t. */
+ * least t. Returns the rays of active that hit (win[i] >= 0); wins[j] gets
+ * bit i where ray i of active has win[i] == j. */
 #define PACKET_WALK_MAX 4
-void packet_closest_avx2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE]);
-void packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE]);
+unsigned packet_closest_avx2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX]);
+unsigned packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX]);
 
 /* The closest hits finished in world space, a ray a lane: what
  * closest_finish (scene_trace.c) computes from the winning lane shape's
@@ -58,9 +61,10 @@ typedef struct {
     _Alignas(32) double ng[3][SCENE_PACKET_SIZE];    /* v3_normalize(xf_normal) */
 } packet_finish;
 
-/* win[i]: the object lane whose hit ray i takes (as a double; -1: none,
- * that lane's result is not looked at); wins[j]: bit i set where win[i] is
- * j. Every winner is a lane shape (not PACKET_SHAPE_OTHER). */
+/* wins[j]: bit i set where ray i takes object lane j's hit; win[i]: that
+ * j, as a double, for every ray in some wins[j] (other lanes' results,
+ * whatever their win, are not looked at). Every winner is a lane shape (not
+ * PACKET_SHAPE_OTHER). */
 void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],

@@ -122,13 +122,12 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
 }
 
-static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active, double win[SCENE_PACKET_SIZE],
-                        double t[SCENE_PACKET_SIZE])
+static unsigned run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active,
+                            double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE], uint8_t wins[PACKET_WALK_MAX])
 {
     if (lanes_avx2(ps))
-        packet_closest_avx2(&ps->obj, pl, active, win, t);
-    else
-        packet_closest_sse2(&ps->obj, pl, active, win, t);
+        return packet_closest_avx2(&ps->obj, pl, active, win, t, wins);
+    return packet_closest_sse2(&ps->obj, pl, active, win, t, wins);
 }
 
 #ifdef __x86_64__
@@ -364,9 +363,88 @@ static int analytic_closest(const packet_scene *ps, const packet_lanes *pl, int 
     return best;
 }
 
+#ifdef __x86_64__
+/* texture_checker_odd(t, x + 0.5, y + 0.5) for the lanes of m (x, y the
+ * square hits' rows): the same products, their floors (exact), and the
+ * parity of their sum (exact below 2^53) as floor(s / 2) != s / 2. Lanes
+ * where |u c| or |v c| reaches 2^52 (or is not a number) are left in *far
+ * for texture_checker_odd. */
+__attribute__((target("avx2"))) static unsigned checker_odd_avx2(const texture *tx, const double *x, const double *y,
+                                                                  unsigned m, unsigned *far)
+{
+    const __m256d half = _mm256_set1_pd(0.5), c = _mm256_set1_pd(tx->checks_per_unit);
+    const __m256d big = _mm256_set1_pd(4503599627370496.0), sign = _mm256_set1_pd(-0.0);
+    unsigned odd = 0, out = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
+        if (!(m >> g & 15))
+            continue;
+        __m256d a = _mm256_mul_pd(_mm256_add_pd(_mm256_load_pd(x + g), half), c);
+        __m256d b = _mm256_mul_pd(_mm256_add_pd(_mm256_load_pd(y + g), half), c);
+        __m256d near = _mm256_and_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, a), big, _CMP_LT_OQ),
+                                     _mm256_cmp_pd(_mm256_andnot_pd(sign, b), big, _CMP_LT_OQ));
+        __m256d sum = _mm256_add_pd(_mm256_floor_pd(a), _mm256_floor_pd(b));
+        __m256d h = _mm256_mul_pd(sum, half);
+        __m256d is_odd = _mm256_and_pd(near, _mm256_cmp_pd(_mm256_floor_pd(h), h, _CMP_NEQ_OQ));
+        odd |= (unsigned)_mm256_movemask_pd(is_odd) << g;
+        out |= (unsigned)(~_mm256_movemask_pd(near) & 15) << g;
+    }
+    *far = out & m;
+    return odd & m;
+}
+#endif
+
+/* The odd squares of a checkered square's hits (rays m, object lane j). */
+static unsigned square_checker_odd(const packet_scene *ps, const packet_lanes *pl, int j, unsigned m)
+{
+    const texture *tx = ps->checker[j];
+    unsigned odd = 0, far = m;
+#ifdef __x86_64__
+    if (lanes_avx2(ps))
+        odd = checker_odd_avx2(tx, pl->p[0][j], pl->p[1][j], m, &far);
+#endif
+    for (; far; far &= far - 1) {
+        int i = __builtin_ctz(far);
+        odd |= (unsigned)texture_checker_odd(tx, pl->p[0][j][i] + 0.5, pl->p[1][j][i] + 0.5) << i;
+    }
+    return odd;
+}
+
+/* What every analytic hit of object id gets from the finish (ray i). */
+static inline __attribute__((always_inline)) void finished_hit(surface_interaction *x, const packet_finish *pf,
+                                                               const double *t, int i, uint32_t id)
+{
+    surface_hit *h = &x->hit;
+    h->t = t[i];
+    h->p = v3(pf->p[0][i], pf->p[1][i], pf->p[2][i]);
+    h->p_err = v3(pf->p_err[0][i], pf->p_err[1][i], pf->p_err[2][i]);
+    h->ng = v3(pf->ng[0][i], pf->ng[1][i], pf->ng[2][i]);
+    h->ns = h->ng;
+    h->ns_turned = false;
+    h->object = id;
+    h->prim = 0;
+    h->b1 = h->b2 = 0;
+    h->part = 0;
+    /* scene_trace_finish: analytic shapes hide no face (course_may_hide) */
+    x->medium_inside = (int)id;
+    x->medium_outside = -1;
+}
+
+/* The material a hit of object lane j shades with: by reference where the
+ * hit resolves nothing (scene_trace_finish's part for analytic shapes). */
+static inline const material *lane_material(const packet_scene *ps, const scene *s, int j, const material *mat,
+                                            surface_interaction *x)
+{
+    int form = ps->mat_form[j];
+    return form == PACKET_MATERIAL_OWN       ? mat
+           : form == PACKET_MATERIAL_CHECKER ? &ps->checker_mat[j][texture_checker_odd(ps->checker[j], x->hit.u, x->hit.v)]
+                                             : surface_material_ref(s, &x->hit, &x->material);
+}
+
 /* scene_trace_packet where ps->analytic: the hits found and finished in the
  * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
- * for the lanes' shapes, then what scene_trace_finish does for them. */
+ * for the lanes' shapes, then what scene_trace_finish does for them. Written
+ * out object by object: the shape, the material's form and the constants of
+ * a hit are the object's. */
 static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                const packet_rays *given, unsigned active, surface_interaction si[SCENE_PACKET_SIZE])
 {
@@ -377,79 +455,90 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
         load_rays(&own, r, active, NULL), pr = &own;
     run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
-    if (ps->obj.n <= PACKET_WALK_MAX) {
-        run_closest(ps, &pl, active, win, t);
-    } else {
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            win[i] = active >> i & 1 ? analytic_closest(ps, &pl, i, &t[i]) : -1;
-    }
-    uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0};
+    uint8_t wins[OBJECT_BVH_FLAT_MAX];
     unsigned hit = 0;
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m), j = (int)win[i];
-        if (j >= 0)
-            wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
+    if (ps->obj.n <= PACKET_WALK_MAX) {
+        hit = run_closest(ps, &pl, active, win, t, wins);
+    } else {
+        memset(wins, 0, sizeof wins);
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m), j = analytic_closest(ps, &pl, i, &t[i]);
+            win[i] = j;
+            if (j >= 0)
+                wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
+        }
     }
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        if (!(hit >> i & 1))
-            win[i] = -1; /* the finish lanes select by it */
     if (!hit)
         return 0;
     packet_finish pf;
     run_finish(ps, &pl, win, wins, &pf);
-    for (unsigned m = hit; m; m &= m - 1) {
-        int i = __builtin_ctz(m), j = (int)win[i];
+    for (int j = 0; j < (int)ps->obj.n; j++) {
+        unsigned mj = wins[j];
+        if (!mj)
+            continue;
         uint32_t id = ps->id[j];
         const object *o = &s->objects[id];
-        surface_hit *h = &si[i].hit;
-        h->object = id;
-        h->t = t[i];
-        h->p = v3(pf.p[0][i], pf.p[1][i], pf.p[2][i]);
-        h->p_err = v3(pf.p_err[0][i], pf.p_err[1][i], pf.p_err[2][i]);
-        h->ng = v3(pf.ng[0][i], pf.ng[1][i], pf.ng[2][i]);
-        h->ns = h->ng;
-        h->ns_turned = false;
-        h->prim = 0;
-        h->b1 = h->b2 = 0;
-        h->part = 0;
         const material *mat = &s->materials[o->material];
-        if (ps->obj.shape[j] == PACKET_SHAPE_SPHERE) {
-            h->u = h->v = 0;
-            if (ps->mat_form[j] != PACKET_MATERIAL_OWN) /* material_has_maps */
-                sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
-            h->flat = h->open = false;
-        } else if (ps->obj.shape[j] == PACKET_SHAPE_BOX) {
-            int face = (int)pl.p[6][j][i];
-            h->part = face;
-            h->flat = h->open = false;
-            if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
-                shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
-                course_shape_hit(o, &sh, h);
-            } else {
-                shape_hit sh;
-                lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
-                h->u = sh.u, h->v = sh.v;
+        int shape = ps->obj.shape[j];
+        if (shape == PACKET_SHAPE_SQUARE) {
+            bool checker = ps->mat_form[j] == PACKET_MATERIAL_CHECKER;
+            unsigned odd = checker ? square_checker_odd(ps, &pl, j, mj) : 0;
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                x->hit.u = pl.p[0][j][i] + 0.5;
+                x->hit.v = pl.p[1][j][i] + 0.5;
+                x->hit.flat = x->hit.open = true;
+                x->mat = checker ? &ps->checker_mat[j][odd >> i & 1] : lane_material(ps, s, j, mat, x);
             }
-        } else if (ps->obj.shape[j] != PACKET_SHAPE_SQUARE) { /* a cylinder */
-            shape_hit sh;
-            lane_hit(&pl, j, i, ps->obj.shape[j], t[i], &sh);
-            h->u = sh.u, h->v = sh.v;
-            h->part = sh.part;
-            h->flat = false;
-            h->open = ps->obj.shape[j] == PACKET_SHAPE_CYLINDER;
-        } else {
-            h->u = pl.p[0][j][i] + 0.5;
-            h->v = pl.p[1][j][i] + 0.5;
-            h->flat = h->open = true;
+        } else if (shape == PACKET_SHAPE_SPHERE) {
+            bool uv = ps->mat_form[j] != PACKET_MATERIAL_OWN; /* material_has_maps */
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                h->u = h->v = 0;
+                if (uv)
+                    sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
+                h->flat = h->open = false;
+                x->mat = uv ? lane_material(ps, s, j, mat, x) : mat;
+            }
+        } else if (shape == PACKET_SHAPE_BOX) {
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                int face = (int)pl.p[6][j][i];
+                h->part = face;
+                h->flat = h->open = false;
+                if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
+                    shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
+                    course_shape_hit(o, &sh, h);
+                } else {
+                    shape_hit sh;
+                    lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
+                    h->u = sh.u, h->v = sh.v;
+                }
+                x->mat = lane_material(ps, s, j, mat, x);
+            }
+        } else { /* a cylinder */
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                shape_hit sh;
+                lane_hit(&pl, j, i, shape, t[i], &sh);
+                h->u = sh.u, h->v = sh.v;
+                h->part = sh.part;
+                h->flat = false;
+                h->open = shape == PACKET_SHAPE_CYLINDER;
+                x->mat = lane_material(ps, s, j, mat, x);
+            }
         }
-        /* scene_trace_finish: analytic shapes hide no face (course_may_hide);
-         * the material by reference where the hit resolves nothing */
-        int form = ps->mat_form[j];
-        si[i].mat = form == PACKET_MATERIAL_OWN       ? mat
-                    : form == PACKET_MATERIAL_CHECKER ? &ps->checker_mat[j][texture_checker_odd(ps->checker[j], h->u, h->v)]
-                                                      : surface_material_ref(s, h, &si[i].material);
-        si[i].medium_inside = (int)id;
-        si[i].medium_outside = -1;
     }
     return hit;
 }

@@ -570,10 +570,12 @@ static void test_walk_lanes(void **state)
             }
             unsigned active = c % 4 ? 0xff : (unsigned)(uniform() * 256);
             _Alignas(32) double win[8], t[8];
-            if (sse2)
-                packet_closest_sse2(&obj, &pl, active, win, t);
-            else
-                packet_closest_avx2(&obj, &pl, active, win, t);
+            uint8_t wins[PACKET_WALK_MAX];
+            memset(wins, 0xa5, sizeof wins); /* all set by the walk */
+            unsigned hit = sse2 ? packet_closest_sse2(&obj, &pl, active, win, t, wins)
+                                : packet_closest_avx2(&obj, &pl, active, win, t, wins);
+            unsigned hit_ref = 0;
+            uint8_t wins_ref[PACKET_WALK_MAX] = {0};
             for (int i = 0; i < 8; i++) {
                 if (!(active >> i & 1))
                     continue;
@@ -582,7 +584,12 @@ static void test_walk_lanes(void **state)
                 if ((int)win[i] != ref || (ref >= 0 && t[i] != t_ref))
                     fail_msg("%s walk, %zu objects, lane %d: object %d t %g, the reference %d t %g",
                              sse2 ? "SSE2" : "AVX2", obj.n, i, (int)win[i], t[i], ref, t_ref);
+                if (ref >= 0)
+                    hit_ref |= 1u << i, wins_ref[ref] |= (uint8_t)(1u << i);
             }
+            if (hit != hit_ref || memcmp(wins, wins_ref, sizeof wins))
+                fail_msg("%s walk, %zu objects, active %#x: hit mask %#x, the reference %#x (or the winners' masks)",
+                         sse2 ? "SSE2" : "AVX2", obj.n, active, hit, hit_ref);
         }
     }
 }

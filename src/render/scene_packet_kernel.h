@@ -26,6 +26,30 @@ LANES_FN ray_lanes to_object_lanes(const lane_const m[12], vd ox, vd oy, vd oz, 
     return q;
 }
 
+/* slab_lanes_hit (accel/object_bvh_lanes.h) with each plane's t computed
+ * as (o - plane) (-1/d) (ninv: the -1/d) instead of (plane - o) (1/d):
+ * the box is then a memory operand of the subtraction and the blends pick
+ * among computed t, two instructions an axis fewer. The values are the
+ * same but for the sign of a zero, which neither the entry (a max with +0
+ * first, which keeps +0 on ties) nor the comparison sees. */
+LANES_FN int slab_hit_lanes(const slab_lanes *s, vd nix, vd niy, vd niz, const lane_const box[6], vd *entry,
+                            vd *meets)
+{
+    const vd widen = vd_set1(1 + 2 * gamma_n(3));
+    vd lx = vd_mul(vd_sub(s->ox, LC(box[0])), nix), hx = vd_mul(vd_sub(s->ox, LC(box[3])), nix);
+    vd ly = vd_mul(vd_sub(s->oy, LC(box[1])), niy), hy = vd_mul(vd_sub(s->oy, LC(box[4])), niy);
+    vd lz = vd_mul(vd_sub(s->oz, LC(box[2])), niz), hz = vd_mul(vd_sub(s->oz, LC(box[5])), niz);
+    vd t0 = vd_max(vd_blend(s->negx, lx, hx), vd_zero());
+    vd t1 = vd_min(vd_mul(vd_blend(s->negx, hx, lx), widen), s->tmax);
+    t0 = vd_max(vd_blend(s->negy, ly, hy), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negy, hy, ly), widen), t1);
+    t0 = vd_max(vd_blend(s->negz, lz, hz), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negz, hz, lz), widen), t1);
+    *entry = t0;
+    *meets = vd_le(t0, t1);
+    return vd_mask(*meets);
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -40,9 +64,10 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
         vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
         slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
+        vd nix = vd_neg(sl.ix), niy = vd_neg(sl.iy), niz = vd_neg(sl.iz);
         for (size_t j = 0; j < obj->n; j++) {
             vd entry, meets;
-            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
+            unsigned hit = (unsigned)slab_hit_lanes(&sl, nix, niy, niz, obj->box[j], &entry, &meets);
             vd_store(out->entry[j] + g, entry);
             vd_store(out->meets[j] + g, meets);
             out->box[j] |= (uint8_t)(hit << g);

@@ -518,6 +518,117 @@ static void test_cylinders(void **state)
     }
 }
 
+/* A coordinate that meets the box planes often: a plane of object lane j
+ * (lo or hi on axis a), a point near the scene, or a signed zero. */
+static double edge_coordinate(const packet_scene *ps, int a, const vec3 *near)
+{
+    double u = uniform();
+    if (u < 0.35) {
+        size_t j = (size_t)(uniform() * (double)ps->obj.n);
+        return ps->obj.box[j][a + (uniform() < 0.5 ? 0 : 3)].v[0];
+    }
+    if (u < 0.4)
+        return uniform() < 0.5 ? 0.0 : -0.0;
+    return a == 0 ? near->x : a == 1 ? near->y : near->z;
+}
+
+/* The lanes' box tests (packet_lanes_*: which boxes each ray meets and where
+ * it enters them, bit for bit) against object_bvh_flat_candidates (the
+ * single ray's flat_slabs) on the rays that try them hardest: origins on
+ * the boxes' planes, direction components of +0, -0, tiny and huge, rays
+ * along the axes, finite and infinite t_max, shared and scattered origins,
+ * every mask. */
+static void check_box_lanes(const scene *s, const char *what)
+{
+    packet_scene ps;
+    packet_scene_make(s, &ps);
+    if (!ps.flat)
+        return;
+    static packet_lanes pl;
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        if (!sse2 && !__builtin_cpu_supports("avx2"))
+            continue;
+        for (int n = 0; n < 20000; n++) {
+            packet_rays pr;
+            vec3 shared = random_point(s);
+            ray r[8];
+            double t_max[8];
+            for (int i = 0; i < 8; i++) {
+                vec3 near = n % 3 ? shared : random_point(s);
+                vec3 o = n % 5 == 0 ? near
+                                    : v3(edge_coordinate(&ps, 0, &near), edge_coordinate(&ps, 1, &near),
+                                         edge_coordinate(&ps, 2, &near));
+                vec3 d = random_dir();
+                double c[3] = {d.x, d.y, d.z};
+                for (int a = 0; a < 3; a++) {
+                    double u = uniform();
+                    c[a] = u < 0.1 ? 0.0 : u < 0.2 ? -0.0 : u < 0.25 ? c[a] * 1e-300 : u < 0.3 ? c[a] * 1e300 : c[a];
+                }
+                if (!(c[0] != 0 || c[1] != 0 || c[2] != 0))
+                    c[n % 3] = n % 2 ? 1 : -1;
+                r[i] = ray_make(o, v3(c[0], c[1], c[2]));
+                t_max[i] = uniform() < 0.5 ? INFINITY : 0.1 + 30 * uniform();
+                pr.o[0][i] = o.x, pr.o[1][i] = o.y, pr.o[2][i] = o.z;
+                pr.d[0][i] = c[0], pr.d[1][i] = c[1], pr.d[2][i] = c[2];
+                pr.tmax[i] = t_max[i];
+            }
+            unsigned active = n % 4 ? 0xff : (unsigned)(uniform() * 256);
+            bool points = n % 2;
+            if (sse2)
+                packet_lanes_sse2(&ps.obj, &pr, active, points, &pl);
+            else
+                packet_lanes_avx2(&ps.obj, &pr, active, points, &pl);
+            for (int i = 0; i < 8; i++) {
+                if (!(active >> i & 1))
+                    continue;
+                uint32_t ids[OBJECT_BVH_FLAT_MAX];
+                double entry[OBJECT_BVH_FLAT_MAX];
+                size_t k = object_bvh_flat_candidates(s->accel->bvh, &r[i], t_max[i], ids, entry);
+                unsigned met = 0;
+                for (size_t q = 0; q < k; q++) {
+                    int j = ps.lane_of_leaf[ids[q]];
+                    met |= 1u << j;
+                    if (memcmp(&entry[q], &pl.entry[j][i], sizeof(double)))
+                        fail_msg("%s, %s lanes, packet %d ray %d, object lane %d: entry %a, the single ray's %a", what,
+                                 sse2 ? "SSE2" : "AVX2", n, i, j, pl.entry[j][i], entry[q]);
+                }
+                for (size_t j = 0; j < ps.obj.n; j++) {
+                    uint64_t bits;
+                    memcpy(&bits, &pl.meets[j][i], sizeof bits);
+                    bool lane = pl.box[j] >> i & 1;
+                    if (lane != (bool)(met >> j & 1) || bits != (lane ? ~0ull : 0))
+                        fail_msg("%s, %s lanes, packet %d ray %d (o %a %a %a, d %a %a %a, t_max %g), object lane %zu: "
+                                 "the lanes %s its box, the single ray %s",
+                                 what, sse2 ? "SSE2" : "AVX2", n, i, r[i].org.x, r[i].org.y, r[i].org.z, r[i].dir.x,
+                                 r[i].dir.y, r[i].dir.z, t_max[i], j, lane ? "meet" : "miss",
+                                 met >> j & 1 ? "meets it" : "misses it");
+                }
+            }
+        }
+    }
+}
+
+static void test_box_lanes(void **state)
+{
+    (void)state;
+    const char *paths[] = {SHARED "/bench/povray/whitted.ray", SHARED "/scenes/sbt/scenes/hitchcock.ray",
+                           SHARED "/scenes/sbt/scenes/sphere_box.ray", SHARED "/scenes/sbt/scenes/easy2.ray"};
+    int done = 0;
+    for (size_t p = 0; p < sizeof paths / sizeof paths[0]; p++) {
+        scene *s = NULL;
+        prism_error err = {0};
+        if (prism_scene_load(paths[p], &s, &err) != PRISM_OK) {
+            fprintf(stderr, "skipped: %s not readable\n", paths[p]);
+            continue;
+        }
+        check_box_lanes(s, paths[p]);
+        prism_scene_free(s);
+        done++;
+    }
+    if (!done)
+        skip();
+}
+
 /* closest_hit's walk as scene_trace.c runs it: candidates in object order,
  * stably sorted by entry, visited while they start at or before the
  * closest t so far. */
@@ -723,6 +834,7 @@ int main(void)
         cmocka_unit_test(test_cylinders),
         cmocka_unit_test(test_glass_walk),
         cmocka_unit_test(test_walk_lanes),
+        cmocka_unit_test(test_box_lanes),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

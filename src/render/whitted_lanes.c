@@ -135,8 +135,17 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     for (int j = 0; j < SHADE_LANES; j++) {
         int k = j < in->n ? j : 0;
         si[j] = in->si[k], h[j] = &si[j]->hit, m[j] = si[j]->mat, r[j] = in->r[k], ps[j] = in->ps[k];
-        const material *mj = m[j];
         unsigned b = j < in->n ? 1u << j : 0;
+        if (ps[j]->depth < w->max_depth)
+            scat |= b;
+        if (h[j]->open)
+            open |= b;
+    }
+    const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
+    /* the material's decisions, once where the lanes share it */
+    for (int j = 0; j < (same ? 1 : SHADE_LANES); j++) {
+        const material *mj = m[j];
+        unsigned b = same ? (1u << in->n) - 1 : j < in->n ? 1u << j : 0;
         bool kd_black = rgb_is_black(mj->color[MAT_KD]), ks_black = rgb_is_black(mj->color[MAT_KS]);
         if (material_is_transmissive(mj))
             transm |= b;
@@ -149,12 +158,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             spec_on |= b;
         if (mj->transmission == TRANSMIT_SURFACE)
             surface |= b;
-        if (ps[j]->depth < w->max_depth)
-            scat |= b;
-        if (h[j]->open)
-            open |= b;
     }
-    const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
     const d4 zero = _mm256_setzero_pd();
     const d4 transm_m = mask_of(transm);
 
@@ -183,9 +187,19 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             const light *li = &s->lights[i];
             _Alignas(32) double ld[3][SHADE_LANES], fd[SHADE_LANES], ans[3][SHADE_LANES];
             const shadow_ahead *a[SHADE_LANES];
-            unsigned inc = 0, traced = 0;
+            unsigned inc = 0, traced = 0, ahead = 0;
             for (int j = 0; j < SHADE_LANES; j++) {
                 a[j] = shadow_ahead_for(j < in->n ? in->ahead[j] : in->ahead[0], si[j], i);
+                if (a[j] && a[j]->traced)
+                    ahead |= 1u << j;
+            }
+            if (ahead == 0xf) {
+                /* every lane's ray traced ahead (the common case): its answers as they are */
+                for (int j = 0; j < SHADE_LANES; j++)
+                    inc |= (unsigned)a[j]->incident << j;
+                traced = 0xf;
+            }
+            for (int j = 0; ahead != 0xf && j < SHADE_LANES; j++) {
                 vec3 to = v3(0, 0, 0);
                 double f = 0;
                 bool ok;
@@ -205,8 +219,12 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             unsigned act = lights_on & inc;
             if (!act)
                 continue;
-            v4 Ld = {_mm256_load_pd(ld[0]), _mm256_load_pd(ld[1]), _mm256_load_pd(ld[2])};
-            d4 f_dist = _mm256_load_pd(fd);
+            v4 Ld;
+            d4 f_dist;
+            if (ahead == 0xf)
+                Ld = GV(a, to_light), f_dist = G4(a[0]->scale, a[1]->scale, a[2]->scale, a[3]->scale);
+            else
+                Ld = (v4){_mm256_load_pd(ld[0]), _mm256_load_pd(ld[1]), _mm256_load_pd(ld[2])}, f_dist = _mm256_load_pd(fd);
             d4 ndl = dot(N, Ld);
             /* transmissive: |N.L|; else a light behind (ndl <= 0) adds nothing */
             act &= transm | bits_of(_mm256_cmp_pd(ndl, zero, _CMP_NLE_UQ));
@@ -233,10 +251,15 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
                     ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
                 }
             }
-            for (int j = 0; j < SHADE_LANES; j++)
-                if (!(act >> j & 1))
-                    ans[0][j] = ans[1][j] = ans[2][j] = 0;
-            v4 S = {_mm256_load_pd(ans[0]), _mm256_load_pd(ans[1]), _mm256_load_pd(ans[2])};
+            v4 S;
+            if (ahead == 0xf) {
+                S = GC(a, answer);
+            } else {
+                for (int j = 0; j < SHADE_LANES; j++)
+                    if (!(act >> j & 1))
+                        ans[0][j] = ans[1][j] = ans[2][j] = 0;
+                S = (v4){_mm256_load_pd(ans[0]), _mm256_load_pd(ans[1]), _mm256_load_pd(ans[2])};
+            }
             act &= ~bits_of(black(S));
             if (!act)
                 continue;

@@ -1,0 +1,241 @@
+/* test_whitted_lanes.c - the waves' shading in lanes (whitted_lanes.h)
+ * against the scalar shading it replaces (whitted_shading.h: the side,
+ * local_shading_at with its shadow rays, scatter_rays_at), bit for bit: the
+ * local shading, which children are sent, their origins, directions,
+ * Fresnel and path weights, on real hits of every kind the lanes serve and
+ * on edited ones (an origin coordinate rounding from exactly 0, no error
+ * box, a normal at right angles to the ray, zero components of either
+ * sign, |dir . N| above 1), at every path weight from cut off to full, every depth, in calls
+ * of 1 to 4 lanes. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "render/pixel_sample.h"
+#include "render/whitted_lanes.h"
+
+/* splitmix64's stream, as doubles in [0, 1) */
+static uint64_t stream = 12345;
+static double uniform(void)
+{
+    uint64_t z = (stream += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return (double)((z ^ (z >> 31)) >> 11) * 0x1p-53;
+}
+
+static bool same(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+/* Glass of both transmission kinds and of an index below the outside's
+ * (TIR from outside, where kr counts), a clear glass, a mirror, a box, a
+ * cylinder, a checkered floor (open), three kinds of light. */
+static const char scene_text[] =
+    "SBT-raytracer 1.0\n"
+    "camera { position = (0, 1, 4); viewdir = (0, -0.2, -1); updir = (0, 1, 0); fov = 60; }\n"
+    "background { color = (0.25, 0.4, 0.8); }\n"
+    "ambient_light { color = (0.3, 0.3, 0.3); }\n"
+    "point_light { position = (-2, 5, 3); color = (1, 0.9, 0.8); constant_attenuation_coeff = 0.5;"
+    " linear_attenuation_coeff = 0.1; quadratic_attenuation_coeff = 0.02; }\n"
+    "directional_light { direction = (0.4, -1, -0.3); color = (0.3, 0.3, 0.4); }\n"
+    "spot_light { position = (2, 4, 1); direction = (-0.3, -1, -0.4); color = (0.5, 0.5, 0.5); angle = 40; }\n"
+    "translate(0, 0.5, 0, scale(1.2, sphere { material = { diffuse = (0.02, 0.02, 0.02);"
+    " specular = (0.7, 0.7, 0.7); shininess = 64; reflective = (0.1, 0.1, 0.1);"
+    " transmissive = (0.9, 0.85, 0.9); transmission = surface; index = 1.5; } }))\n"
+    "translate(-1.8, 0.4, -2, scale(0.7, sphere { material = { specular = (0.9, 0.9, 0.9); shininess = 0.5;"
+    " transmissive = (0.8, 0.9, 0.95); index = 1.33; } }))\n"
+    "translate(1.9, 0.3, -2.2, scale(0.6, sphere { material = { diffuse = (0.01, 0.01, 0.01);"
+    " specular = (0.9, 0.9, 0.9); shininess = 200; reflective = (0.85, 0.85, 0.85); emissive = (0.05, 0, 0); } }))\n"
+    "translate(0.3, 0.3, -3.5, scale(0.8, sphere { material = { diffuse = (0.3, 0.3, 0.3); specular = (0.2, 0.2, 0.2);"
+    " reflective = (0.3, 0.2, 0.1); transmissive = (0.5, 0.5, 0.5); index = 0.8; } }))\n"
+    "translate(-1, -0.2, -1.2, scale(0.5, box { material = { diffuse = (0.2, 0.5, 0.2); reflective = (0.3, 0.3, 0.3);"
+    " transmissive = (0.6, 0.6, 0.6); index = 1.2; } }))\n"
+    "translate(1.2, -0.3, -0.8, scale(0.3, 0.3, 0.6, cylinder { material = { diffuse = (0.5, 0.2, 0.2);"
+    " specular = (0.4, 0.4, 0.4); shininess = 12.5; reflective = (0.4, 0.4, 0.4); } }))\n"
+    "translate(0, -0.5, 0, rotate(1, 0, 0, -1.5707963267948966, scale(30, 30, 1, square { material = {"
+    " ambient = checker((0.1, 0.01, 0.01), (0.1, 0.1, 0.02), 40);"
+    " diffuse = checker((0.9, 0.09, 0.09), (0.9, 0.9, 0.18), 40); reflective = (0.2, 0.2, 0.2); } })))\n";
+
+static prism_scene *load_text(const char *text)
+{
+    prism_scene *s = NULL;
+    prism_error err = {0};
+    if (prism_scene_load_ray_text(text, strlen(text), "lanes.ray", NULL, &s, &err) != PRISM_OK)
+        fail_msg("%s:%d:%d: %s", err.file, err.line, err.col, err.msg);
+    return s;
+}
+
+typedef struct {
+    ray r;
+    path_state ps;
+    surface_interaction si;
+} case_hit;
+
+/* A hit of a random ray from around the scene, served by the lanes, then
+ * edited by `edit` (0: none). False where the ray finds no such hit. */
+static bool make_case(const scene *s, int edit, case_hit *c)
+{
+    vec3 o = v3(uniform() * 6 - 3, uniform() * 3 - 0.4, uniform() * 6 - 4);
+    vec3 d = v3_normalize(v3(uniform() * 2 - 1, uniform() * 2 - 1, uniform() * 2 - 1));
+    c->r = ray_make(o, d);
+    ray_kind kind = uniform() < 0.5 ? RAY_MIRROR : RAY_REFRACTED;
+    if (!scene_trace(s, &c->r, kind, false, &c->si, NULL) || !whitted_lanes_serve_hit(s, &c->si))
+        return false;
+    surface_hit *h = &c->si.hit;
+    offset_frame of = offset_frame_make(h->p, h->p_err, h->ng);
+    switch (edit) {
+    case 1: /* an origin coordinate p + offset exactly 0 on one side */
+        h->p.x = -of.offset.x, h->p.y = of.offset.y;
+        break;
+    case 2: /* no error box: no push, no rounding */
+        h->p_err = v3(0, 0, 0);
+        break;
+    case 3: /* the shading normal at right angles to the ray: seen from behind */
+        h->ns = v3_normalize(v3_cross(d, v3_cross(h->ns, d)));
+        break;
+    case 4: /* zero components of both signs */
+        h->ng = v3_normalize(v3(0, h->ng.y < 0 ? -1 : 1, -0.0));
+        h->ns = v3(-0.0, h->ng.y, 0);
+        break;
+    case 5: /* |dir . N| just above 1 by rounding (refract_dir clamps it) */
+        h->ns = v3_scale(v3_neg(d), 1 + 4e-16);
+        break;
+    }
+    static const double weights[] = {1, 0.5, 0.02, 1.0 / 256, 1.0 / 300, 1e-3};
+    double wt = weights[(int)(uniform() * 6)];
+    c->ps.depth = (int)(uniform() * 6);
+    c->ps.weight = rgb_make(wt, wt * (uniform() < 0.5 ? 1 : 0.3), wt);
+    c->ps.medium = uniform() < 0.3 ? (int)h->object : -1;
+    c->ps.lambda = 0;
+    c->ps.kind = kind;
+    return true;
+}
+
+static bool same_vec(const double a[3][SHADE_LANES], int j, vec3 v)
+{
+    return same(a[0][j], v.x) && same(a[1][j], v.y) && same(a[2][j], v.z);
+}
+
+/* lane j of *out against the scalar shading of case c */
+static void check_lane(const whitted *w, const case_hit *c, const lane_shading *out, int j, int id)
+{
+    const surface_interaction *si = &c->si;
+    surface_side side;
+    arrival_at(w->s, si, c->r.dir, &side);
+    offset_frame own;
+    const offset_frame *of = hit_frame(NULL, si, &own);
+    rgb L = local_shading_at(w, NULL, si, &side, of, v3_neg(c->r.dir), 0, true);
+    if (!same(L.r, out->L[0][j]) || !same(L.g, out->L[1][j]) || !same(L.b, out->L[2][j]))
+        fail_msg("case %d lane %d: local (%.17g %.17g %.17g), lanes (%.17g %.17g %.17g)", id, j, L.r, L.g, L.b,
+                 out->L[0][j], out->L[1][j], out->L[2][j]);
+    scatter_rays sc = {{false, false}, {NULL, NULL}, {NULL, NULL}, {{0, 0, 0}, {0, 0, 0}}, false, false};
+    ray cr[2];
+    path_state cn[2];
+    for (int k = 0; k < 2; k++)
+        sc.r[k] = &cr[k], sc.next[k] = &cn[k];
+    if (c->ps.depth < w->max_depth)
+        scatter_rays_at(w, &c->r, si, si->mat, &side, of, &c->ps, true, &sc);
+    assert_false(sc.tir_inside);
+    assert_int_equal(side.enter, out->enter >> j & 1);
+    for (int k = 0; k < 2; k++) {
+        if (sc.has[k] != (out->has[k] >> j & 1))
+            fail_msg("case %d lane %d: child %d sent %d, lanes %d", id, j, k, sc.has[k], out->has[k] >> j & 1);
+        if (!sc.has[k])
+            continue;
+        if (!same_vec(out->org[k], j, cr[k].org) || !same_vec(out->dir[k], j, cr[k].dir))
+            fail_msg("case %d lane %d: child %d ray (%.17g %.17g %.17g) (%.17g %.17g %.17g), lanes (%.17g %.17g "
+                     "%.17g) (%.17g %.17g %.17g)",
+                     id, j, k, cr[k].org.x, cr[k].org.y, cr[k].org.z, cr[k].dir.x, cr[k].dir.y, cr[k].dir.z,
+                     out->org[k][0][j], out->org[k][1][j], out->org[k][2][j], out->dir[k][0][j], out->dir[k][1][j],
+                     out->dir[k][2][j]);
+        vec3 wk = v3(sc.w[k].r, sc.w[k].g, sc.w[k].b), pw = v3(cn[k].weight.r, cn[k].weight.g, cn[k].weight.b);
+        if (!same_vec(out->w[k], j, wk) || !same_vec(out->weight[k], j, pw))
+            fail_msg("case %d lane %d: child %d weights differ", id, j, k);
+        int medium = k ? (side.enter ? si->medium_inside : si->medium_outside) : c->ps.medium;
+        assert_int_equal(cn[k].medium, medium);
+    }
+}
+
+static void test_lanes_against_scalar(void **state)
+{
+    (void)state;
+    if (!packet_kernels_use_avx2()) {
+        print_message("skipped: no AVX2\n");
+        skip();
+    }
+    prism_scene *s = load_text(scene_text);
+    assert_true(whitted_lanes_serve_scene(s));
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    whitted w = render_integrator(s, &opt);
+    enum { N_CASES = 4000 };
+    static case_hit cases[N_CASES];
+    int n = 0, tried = 0, kinds[6] = {0}, children[2] = {0};
+    while (n < N_CASES && tried++ < 200 * N_CASES) {
+        int edit = n % 6;
+        if (make_case(s, edit, &cases[n]))
+            kinds[edit]++, n++;
+    }
+    assert_int_equal(n, N_CASES);
+    for (int i = 0; i < n;) {
+        lane_hits in;
+        in.n = 1 + (i / 7) % SHADE_LANES; /* calls of 1 .. 4 lanes */
+        if (in.n > n - i)
+            in.n = n - i;
+        for (int j = 0; j < in.n; j++) {
+            case_hit *c = &cases[i + j];
+            in.r[j] = &c->r, in.ps[j] = &c->ps, in.si[j] = &c->si, in.ahead[j] = NULL;
+        }
+        lane_shading out;
+        whitted_shade_lanes(&w, &in, &out);
+        for (int j = 0; j < in.n; j++) {
+            check_lane(&w, &cases[i + j], &out, j, i + j);
+            children[0] += out.has[0] >> j & 1, children[1] += out.has[1] >> j & 1;
+        }
+        i += in.n;
+    }
+    for (int k = 0; k < 6; k++)
+        assert_true(kinds[k] > N_CASES / 7);
+    /* both children were set up often, and some hits sent none */
+    assert_true(children[0] > n / 10 && children[1] > n / 20 && children[0] < n);
+    prism_scene_free(s);
+}
+
+/* The lanes stand aside where they do not serve: off by the switch, and
+ * for hits of meshes, cones, Fresnel or dispersive materials. */
+static void test_lanes_serve(void **state)
+{
+    (void)state;
+    prism_scene *s = load_text(scene_text);
+    whitted_shading_lanes(0);
+    assert_false(whitted_lanes_serve_scene(s));
+    whitted_shading_lanes(1);
+    assert_int_equal(whitted_lanes_serve_scene(s), packet_kernels_use_avx2());
+    surface_interaction si;
+    memset(&si, 0, sizeof si);
+    si.material = s->materials[s->objects[0].material];
+    si.mat = &si.material;
+    si.hit.object = 0;
+    assert_true(whitted_lanes_serve_hit(s, &si));
+    si.material.fresnel = FRESNEL_SCHLICK;
+    assert_false(whitted_lanes_serve_hit(s, &si));
+    si.material.fresnel = FRESNEL_NONE, si.material.model = SHADING_PHYSICAL;
+    assert_false(whitted_lanes_serve_hit(s, &si));
+    prism_scene_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_lanes_against_scalar),
+        cmocka_unit_test(test_lanes_serve),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

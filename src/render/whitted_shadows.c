@@ -5,6 +5,7 @@
 #include "whitted.h"
 
 #include <float.h>
+#include <stddef.h>
 #include <stdatomic.h>
 
 #include "whitted_shading.h"
@@ -30,6 +31,7 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
+        a->r = sr[i], a->t_max = t_max[i];
         inside[i] = dn < 0 && !h->flat;
         want |= 1u << i;
     }
@@ -45,6 +47,23 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
 typedef struct {
     __m256d x, y, z;
 } v3x4;
+
+/* The 4x4 matrix of rows a, b, c, d transposed: out[j] = (a[j], b[j], c[j], d[j]). */
+AVX2 void transpose4(__m256d a, __m256d b, __m256d c, __m256d d, __m256d out[4])
+{
+    __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b); /* a0 b0 a2 b2, a1 b1 a3 b3 */
+    __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);
+    out[0] = _mm256_permute2f128_pd(t0, t2, 0x20), out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+    out[2] = _mm256_permute2f128_pd(t0, t2, 0x31), out[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+/* (the layouts the rows are stored into) */
+_Static_assert(offsetof(offset_frame, p_err) == 3 * sizeof(double) && offsetof(offset_frame, n) == 6 * sizeof(double) &&
+                   offsetof(offset_frame, offset) == 9 * sizeof(double) && sizeof(offset_frame) == 12 * sizeof(double),
+               "an offset frame is its twelve doubles");
+_Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light) + 3 * sizeof(double),
+               "to_light, then scale");
+_Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, then its direction");
 
 AVX2 __m256d dot4(v3x4 a, v3x4 b) /* v3_dot's order */
 {
@@ -141,29 +160,37 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             v3x4 tl = sub4(lpos, org);
             len_shadow = _mm256_sqrt_pd(dot4(tl, tl));
         }
-        double o[3][4], of[3][4], l[3][4], sc[4], tm[4];
-        _mm256_storeu_pd(o[0], org.x), _mm256_storeu_pd(o[1], org.y), _mm256_storeu_pd(o[2], org.z);
-        _mm256_storeu_pd(of[0], offset.x), _mm256_storeu_pd(of[1], offset.y), _mm256_storeu_pd(of[2], offset.z);
-        _mm256_storeu_pd(l[0], ldir.x), _mm256_storeu_pd(l[1], ldir.y), _mm256_storeu_pd(l[2], ldir.z);
-        _mm256_storeu_pd(sc, scale), _mm256_storeu_pd(tm, len_shadow);
+        /* Each lane's records as four-double rows (a 4x4 transposition of
+         * the lanes), stored whole: the frame (p, p_err, n, offset), the
+         * light's direction and scale, the shadow ray. A short group's
+         * repeated lanes write their first lane's values again. */
+        __m256d fr[3][4], ls[4], ro[4];
+        transpose4(p.x, p.y, p.z, pe.x, fr[0]);
+        transpose4(pe.y, pe.z, ng.x, ng.y, fr[1]);
+        transpose4(ng.z, offset.x, offset.y, offset.z, fr[2]);
+        transpose4(ldir.x, ldir.y, ldir.z, scale, ls);
+        transpose4(org.x, org.y, org.z, ldir.x, ro);
+        double tm[4];
+        _mm256_storeu_pd(tm, len_shadow);
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
                  neg = (unsigned)_mm256_movemask_pd(dn_neg);
+        for (int j = 0; j < 4; j++) {
+            int i = k[j];
+            shadow_ahead *a = &ahead[i];
+            double *f = &a->of.p.x;
+            _mm256_storeu_pd(f, fr[0][j]), _mm256_storeu_pd(f + 4, fr[1][j]), _mm256_storeu_pd(f + 8, fr[2][j]);
+            _mm256_storeu_pd(&a->to_light.x, ls[j]);
+            __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
+            _mm256_storeu_pd(&a->r.org.x, ro[j]), _mm_storeu_pd(&a->r.dir.y, dyz);
+            _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz);
+            a->t_max = t_max[i] = tm[j];
+            a->incident = inc >> j & 1;
+        }
         for (int j = 0; j < 4 && g + j < n; j++) {
             int i = k[j];
-            const surface_hit *h = &si[i].hit;
-            shadow_ahead *a = &ahead[i];
-            offset_frame f = {h->p, h->p_err, h->ng, {of[0][j], of[1][j], of[2][j]}};
-            a->of = f;
-            a->incident = inc >> j & 1;
-            a->to_light = v3(l[0][j], l[1][j], l[2][j]);
-            a->scale = sc[j];
-            if (!a->incident)
-                continue;
-            if (!material_is_transmissive(si[i].mat) && (bk >> j & 1))
-                continue; /* lit from behind: an opaque surface's back */
-            sr[i] = ray_make(v3(o[0][j], o[1][j], o[2][j]), a->to_light);
-            t_max[i] = tm[j];
-            inside[i] = (neg >> j & 1) && !h->flat;
+            if (!(inc >> j & 1) || (!material_is_transmissive(si[i].mat) && (bk >> j & 1)))
+                continue; /* not lit, or lit from behind: an opaque surface's back */
+            inside[i] = (neg >> j & 1) && !si[i].hit.flat;
             want |= 1u << i;
         }
     }
@@ -198,6 +225,8 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         start[i] = (int)si[i].hit.object;
         lit |= 1u << i;
     }
+    if (!lit)
+        return;
     unsigned want;
 #ifdef SHADOW_LANES_AVX2
     if ((li->kind == LIGHT_POINT || li->kind == LIGHT_DIRECTIONAL) && pk->avx2 &&
@@ -219,8 +248,8 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         shadow_ahead *a = &ahead[i];
-        a->traced = true;
-        a->r = sr[i], a->t_max = t_max[i], a->answer = answer[i];
+        a->traced = true; /* (the set-up wrote r and t_max) */
+        a->answer = answer[i];
     }
 }
 

@@ -219,73 +219,50 @@ void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam
                         int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, packet_rays *pr)
 {
     pp->base = base;
-    pp->n = strata, pp->nx = nx, pp->ny = ny, pp->lanes = nx * ny;
+    pp->n = strata, pp->lanes = nx * ny;
     pp->jitter_kind = packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR;
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
-        int u = i < pp->lanes ? i % nx : 0, v = i < pp->lanes ? i / nx : 0; /* unused lanes repeat the first */
-        pp->pixel_id[i] = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)(x0 + u);
-        pp->pixel_mul[i] = sample_pixel_mul(pp->pixel_id[i]);
-    }
-    for (int v = 0; v < ny; v++) {
-        packet_camera_in *in = &pp->in[v];
-        memset(in, 0, sizeof *in);
-        for (int c = 0; c < 3; c++)
-            in->look[c] = (&cam->look.x)[c], in->u[c] = (&cam->u.x)[c], in->v[c] = (&cam->v.x)[c];
-        in->n = strata;
-        in->W = opt->width, in->H = opt->height, in->row = opt->height - 1 - (y0 + v);
-        in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            in->px[i] = x0 + (i < nx ? i : 0);
-    }
+    packet_camera_in *in = &pp->in;
+    for (int c = 0; c < 3; c++)
+        in->look[c] = (&cam->look.x)[c], in->u[c] = (&cam->u.x)[c], in->v[c] = (&cam->v.x)[c];
+    in->n = strata;
+    in->W = opt->width, in->H = opt->height;
+    in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
+    int lane = 0;
+    for (int v = 0; v < ny; v++)
+        for (int u = 0; u < nx; u++, lane++) {
+            uint64_t pixel_id = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)(x0 + u);
+            pp->pixel_mul[lane] = sample_pixel_mul(pixel_id);
+            in->px[lane] = x0 + u, in->row[lane] = opt->height - 1 - (y0 + v);
+            r[lane].org = cam->eye;
+            integ[lane].lambda_jitter = 0;
+            integ[lane].light.pixel = pixel_id;
+        }
+    /* Lanes past the block are lane 0 again, its pixel and so its jitter:
+     * the kernel makes them lane 0's ray, as packet_rays_complete would. */
+    for (; lane < SCENE_PACKET_SIZE; lane++)
+        pp->pixel_mul[lane] = pp->pixel_mul[0], in->px[lane] = in->px[0], in->row[lane] = in->row[0];
+    /* in->jitter: every lane written by each sample in CAMERA_JITTER, read in no other mode */
     const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
     for (int c = 0; c < 3; c++)
         for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            pr->o[c][i] = eye[c], pr->d[c][i] = 0;
+            pr->o[c][i] = eye[c];
     for (int i = 0; i < SCENE_PACKET_SIZE; i++)
         pr->tmax[i] = INFINITY;
-    for (int i = 0; i < pp->lanes; i++) {
-        r[i].org = cam->eye;
-        integ[i].lambda_jitter = 0;
-        integ[i].light.pixel = pp->pixel_id[i];
-    }
 }
 
 void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, packet_rays *pr)
 {
-    const int n = pp->n, nx = pp->nx, ny = pp->ny, lanes = pp->lanes;
-    const bool avx2 = pp->jitter_kind == JITTER_AVX2;
-    if (pp->in[0].mode == CAMERA_JITTER) {
-        /* one row: the jitter straight into its camera input; else by rows */
-        _Alignas(32) double j[2][SCENE_PACKET_SIZE];
-        double *jx = ny == 1 ? pp->in[0].jitter[0] : j[0], *jy = ny == 1 ? pp->in[0].jitter[1] : j[1];
-        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 0), lanes, jx);
-        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 1), lanes, jy);
-        for (int v = 0; ny > 1 && v < ny; v++)
-            for (int i = 0; i < nx; i++)
-                pp->in[v].jitter[0][i] = jx[v * nx + i], pp->in[v].jitter[1][i] = jy[v * nx + i];
+    const int n = pp->n, lanes = pp->lanes;
+    packet_camera_in *in = &pp->in;
+    if (in->mode == CAMERA_JITTER) {
+        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 0), SCENE_PACKET_SIZE, in->jitter[0]);
+        jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 1), SCENE_PACKET_SIZE, in->jitter[1]);
     }
-    for (int v = 0; v < ny; v++) {
-        packet_camera_in *in = &pp->in[v];
-        in->sx = k % n, in->sy = k / n;
-        if (ny == 1 && lanes == SCENE_PACKET_SIZE) {
-            if (avx2)
-                packet_camera_avx2(in, pr->d);
-            else
-                packet_camera_sse2(in, pr->d);
-            break;
-        }
-        _Alignas(32) double dir[3][SCENE_PACKET_SIZE];
-        if (avx2)
-            packet_camera_avx2(in, dir);
-        else
-            packet_camera_sse2(in, dir);
-        for (int c = 0; c < 3; c++)
-            for (int i = 0; i < nx; i++)
-                pr->d[c][v * nx + i] = dir[c][i];
-    }
-    for (int c = 0; c < 3; c++)
-        for (int i = lanes; i < SCENE_PACKET_SIZE; i++)
-            pr->d[c][i] = pr->d[c][0];
+    in->sx = k % n, in->sy = k / n;
+    if (pp->jitter_kind == JITTER_AVX2)
+        packet_camera_avx2(in, pr->d);
+    else
+        packet_camera_sse2(in, pr->d);
     for (int i = 0; i < lanes; i++) {
         r[i].dir = v3(pr->d[0][i], pr->d[1][i], pr->d[2][i]);
         integ[i].light.sample = (uint32_t)k;

@@ -50,10 +50,9 @@ void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_
  * integ and pr point to, must stay in place between the calls. */
 typedef struct pixel_packet {
     const whitted *base;
-    int n, nx, ny, lanes, jitter_kind;
-    _Alignas(32) uint64_t pixel_id[SCENE_PACKET_SIZE];  /* py W + px of each lane */
-    _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul of it */
-    packet_camera_in in[SCENE_PACKET_SIZE];             /* a row's camera kernel input */
+    int n, lanes, jitter_kind;
+    _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul(py W + px) of each lane */
+    packet_camera_in in;                                /* the camera kernel's input, lane by lane */
 } pixel_packet;
 void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
                         int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, struct packet_rays *pr);

@@ -220,7 +220,7 @@ __attribute__((target("avx2")))
 #endif
 void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
 {
-    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H), row = vd_set1(in->row);
+    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         vd jx, jy;
         if (in->mode == CAMERA_JITTER) {
@@ -231,7 +231,7 @@ void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_S
             jx = jy = in->mode == CAMERA_CENTRE ? half : vd_zero();
         }
         vd x = vd_sub(vd_div(vd_add(vd_load(in->px + g), jx), W), half);
-        vd y = vd_sub(vd_div(vd_add(row, jy), H), half);
+        vd y = vd_sub(vd_div(vd_add(vd_load(in->row + g), jy), H), half);
         /* look + (u (x - 0.5) + v (y - 0.5)), then v3_normalize */
         vd d[3];
         for (int c = 0; c < 3; c++)

@@ -75,7 +75,8 @@ typedef enum { CAMERA_JITTER, CAMERA_CENTRE, CAMERA_CORNER } packet_camera_mode;
 typedef struct {
     double look[3], u[3], v[3]; /* the camera's */
     double sx, sy, n;           /* the sample's stratum and the strata per axis */
-    double W, H, row;           /* the image's size; row = H - 1 - py (y counts from the bottom) */
+    double W, H;                /* the image's size */
+    _Alignas(32) double row[SCENE_PACKET_SIZE];     /* each lane's H - 1 - py (y counts from the bottom) */
     packet_camera_mode mode;    /* jittered in the stratum, the pixel's centre, its corner (--compat) */
     _Alignas(32) double px[SCENE_PACKET_SIZE];      /* each lane's pixel column */
     _Alignas(32) double jitter[2][SCENE_PACKET_SIZE]; /* CAMERA_JITTER: the sample's x, y in [0, 1) */

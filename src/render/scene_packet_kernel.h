@@ -26,6 +26,30 @@ LANES_FN ray_lanes to_object_lanes(const lane_const m[12], vd ox, vd oy, vd oz, 
     return q;
 }
 
+/* slab_lanes_hit (accel/object_bvh_lanes.h) with each plane's t computed
+ * as (o - plane) (-1/d) (ninv: the -1/d) instead of (plane - o) (1/d):
+ * the box is then a memory operand of the subtraction and the blends pick
+ * among computed t, two instructions an axis fewer. The values are the
+ * same but for the sign of a zero, which neither the entry (a max with +0
+ * first, which keeps +0 on ties) nor the comparison sees. */
+LANES_FN int slab_hit_lanes(const slab_lanes *s, vd nix, vd niy, vd niz, const lane_const box[6], vd *entry,
+                            vd *meets)
+{
+    const vd widen = vd_set1(1 + 2 * gamma_n(3));
+    vd lx = vd_mul(vd_sub(s->ox, LC(box[0])), nix), hx = vd_mul(vd_sub(s->ox, LC(box[3])), nix);
+    vd ly = vd_mul(vd_sub(s->oy, LC(box[1])), niy), hy = vd_mul(vd_sub(s->oy, LC(box[4])), niy);
+    vd lz = vd_mul(vd_sub(s->oz, LC(box[2])), niz), hz = vd_mul(vd_sub(s->oz, LC(box[5])), niz);
+    vd t0 = vd_max(vd_blend(s->negx, lx, hx), vd_zero());
+    vd t1 = vd_min(vd_mul(vd_blend(s->negx, hx, lx), widen), s->tmax);
+    t0 = vd_max(vd_blend(s->negy, ly, hy), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negy, hy, ly), widen), t1);
+    t0 = vd_max(vd_blend(s->negz, lz, hz), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negz, hz, lz), widen), t1);
+    *entry = t0;
+    *meets = vd_le(t0, t1);
+    return vd_mask(*meets);
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -40,9 +64,10 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
         vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
         slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
+        vd nix = vd_neg(sl.ix), niy = vd_neg(sl.iy), niz = vd_neg(sl.iz);
         for (size_t j = 0; j < obj->n; j++) {
             vd entry, meets;
-            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
+            unsigned hit = (unsigned)slab_hit_lanes(&sl, nix, niy, niz, obj->box[j], &entry, &meets);
             vd_store(out->entry[j] + g, entry);
             vd_store(out->meets[j] + g, meets);
             out->box[j] |= (uint8_t)(hit << g);
@@ -161,7 +186,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
 
 /* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
  * where it is inlined, so the loops unroll into registers). */
-LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
+LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
 {
     const vd inf = vd_set1(INFINITY);
     vd e[PACKET_WALK_MAX], tj[PACKET_WALK_MAX], box[PACKET_WALK_MAX];
@@ -192,27 +217,39 @@ LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win
     }
     vd_store(win + g, best);
     vd_store(t + g, best_t);
+    /* the winners' masks, object j in byte j */
+    uint32_t wins = 0;
+#pragma GCC unroll 4
+    for (size_t j = 0; j < n; j++)
+        wins |= (uint32_t)vd_mask(vd_eq(best, vd_set1((double)j))) << (8 * j + g);
+    return wins;
 }
 
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
-void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE])
+unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
+    uint32_t all = 0;
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         if (!(active >> g & ((1u << LANES_W) - 1))) {
             vd_store(win + g, vd_set1(-1));
             continue;
         }
         switch (obj->n) {
-        case 1: closest_group(pl, g, 1, win, t); break;
-        case 2: closest_group(pl, g, 2, win, t); break;
-        case 3: closest_group(pl, g, 3, win, t); break;
-        default: closest_group(pl, g, 4, win, t); break;
+        case 1: all |= closest_group(pl, g, 1, win, t); break;
+        case 2: all |= closest_group(pl, g, 2, win, t); break;
+        case 3: all |= closest_group(pl, g, 3, win, t); break;
+        default: all |= closest_group(pl, g, 4, win, t); break;
         }
     }
+    all &= active * 0x01010101u;
+    memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */
+    uint32_t hit = all | all >> 16;
+    return (hit | hit >> 8) & 0xff;
 }
 
 #ifdef LANES_AVX2

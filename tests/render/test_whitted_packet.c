@@ -6,7 +6,8 @@
  * the shadow rays ahead, on the Whitted scene, a deep scene of physical
  * glass (every hit splits), Prism's own scenes and course scenes
  * with meshes; and whole renders with the packet recursion on and off, on 1
- * and 2 threads, the same bytes. */
+ * and 2 threads, the same bytes. The waves' shading in lanes
+ * (whitted_lanes.h) on every kind of hit it serves: the same answers. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -23,6 +24,7 @@
 #include "render/pixel_sample.h"
 #include "render/surface_side.h"
 #include "render/whitted.h"
+#include "render/whitted_lanes.h"
 
 #define SHARED PRISM_SHARED_DIR
 
@@ -446,6 +448,83 @@ static void test_shadows_ahead_left_out(void **state)
     prism_scene_free(s);
 }
 
+/* Every kind of hit the waves' shading lanes serve (whitted_lanes.h): glass
+ * of surface and distance transmission seen from outside and inside (the
+ * camera inside a sphere: TIR), a clear glass (no kd: lights_nothing), a
+ * mirror, emission, shininess 0, fractional and large, a checkered floor (an
+ * open square: always entered), boxes and a cylinder, a point, a spot and a
+ * directional light, an index below the outside's; and hits it does not
+ * serve (a cone, a Schlick glass) in the same waves. */
+static const char lanes_scene[] =
+    "SBT-raytracer 1.0\n"
+    "camera { position = (0.2, 0.6, 0.3); viewdir = (0, -0.2, -1); updir = (0, 1, 0); fov = 100; }\n"
+    "background { color = (0.3, 0.45, 0.7); }\n"
+    "ambient_light { color = (0.2, 0.25, 0.3); }\n"
+    "spot_light { position = (1.5, 3, 2); direction = (-0.2, -1, -0.5); color = (0.6, 0.5, 0.5); angle = 35; falloff = 4; }\n"
+    "point_light { position = (-1, 4, 2); color = (0.9, 0.9, 1); quadratic_attenuation_coeff = 0.05; }\n"
+    "directional_light { direction = (-0.3, -1, -0.6); color = (0.25, 0.3, 0.3); }\n"
+    "translate(0, -0.5, 0, rotate(1, 0, 0, -1.5707963267948966, scale(20, 20, 1, square { material = {"
+    " diffuse = checker((0.8, 0.1, 0.1), (0.8, 0.8, 0.2), 30); ambient = checker((0.08, 0.01, 0.01),"
+    " (0.08, 0.08, 0.02), 30); reflective = (0.25, 0.25, 0.25); } })))\n"
+    /* the camera inside this one: inside hits, TIR */
+    "translate(0.1, 0.4, 0.1, scale(1.3, sphere { material = { transmissive = (0.92, 0.88, 0.9);"
+    " reflective = (0.08, 0.08, 0.08); index = 1.45; transmission = surface; specular = (0.6, 0.6, 0.6);"
+    " shininess = 80; diffuse = (0.03, 0.03, 0.03); } }))\n"
+    /* an index below the outside's: TIR from outside, where kr counts */
+    "translate(-0.2, 0.2, -3.2, scale(0.9, sphere { material = { index = 0.75; transmissive = (0.6, 0.6, 0.6);"
+    " reflective = (0.2, 0.3, 0.1); specular = (0.3, 0.3, 0.3); diffuse = (0.25, 0.25, 0.25); } }))\n"
+    "translate(1.7, 0.2, -1.9, scale(0.5, sphere { material = { reflective = (0.9, 0.9, 0.9); shininess = 150;"
+    " specular = (0.8, 0.8, 0.8); emissive = (0, 0.04, 0); diffuse = (0.02, 0.02, 0.02); } }))\n"
+    /* clear glass: no kd */
+    "translate(-1.6, 0.3, -1.8, scale(0.6, sphere { material = { transmissive = (0.85, 0.9, 0.9); index = 1.3;"
+    " specular = (0.8, 0.8, 0.8); shininess = 0.7; } }))\n"
+    "translate(1.1, -0.2, -0.9, scale(0.35, 0.35, 0.5, cylinder { material = { reflective = (0.35, 0.35, 0.35);"
+    " shininess = 10; specular = (0.5, 0.5, 0.5); diffuse = (0.4, 0.25, 0.2); } }))\n"
+    "translate(-0.9, -0.25, -1.1, scale(0.45, box { material = { index = 1.25; transmissive = (0.5, 0.7, 0.5);"
+    " reflective = (0.25, 0.25, 0.25); diffuse = (0.15, 0.4, 0.15); } }))\n"
+    /* not served: a cone and a Schlick glass in the same waves */
+    "translate(-2.2, -0.3, -0.6, scale(0.4, 0.4, 0.7, cone { material = { reflective = (0.4, 0.4, 0.4);"
+    " diffuse = (0.3, 0.3, 0.1); } }))\n"
+    "translate(2.1, 0.5, 0.1, scale(0.45, sphere { material = { fresnel = schlick; index = 1.55;"
+    " transmissive = (0.9, 0.9, 0.9); diffuse = (0.04, 0.04, 0.04); } }))\n";
+
+/* Whole renders with the shading lanes off and on: the same bytes. */
+static void check_lanes_same_bytes(const prism_scene *s, int w, int h, int spp, int depth, double min_weight,
+                                   const char *name)
+{
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = w, opt.height = h, opt.spp = spp, opt.max_depth = depth, opt.min_weight = min_weight;
+    prism_image *img[2];
+    prism_error err = {0};
+    for (int m = 0; m < 2; m++) {
+        whitted_shading_lanes(m);
+        assert_int_equal(prism_render(s, &opt, &img[m], &err), PRISM_OK);
+    }
+    whitted_shading_lanes(1);
+    if (memcmp(img[0]->pixels, img[1]->pixels, 3 * sizeof(float) * (size_t)w * h))
+        fail_msg("%s: the shading lanes change the image", name);
+    for (int m = 0; m < 2; m++)
+        prism_image_free(img[m]);
+}
+
+static void test_shading_lanes(void **state)
+{
+    (void)state;
+    prism_scene *s = load_text(lanes_scene);
+    double weights[] = {1.0 / 256, 0.05, 0.3, 1e-9};
+    for (int d = 0; d <= 8; d++)
+        assert_true(compare_packets(s, d < 2 ? 60 : 150, d, weights[d % 4], false) > 0);
+    check_lanes_same_bytes(s, 64, 48, 4, 6, 1.0 / 256, "lanes scene");
+    check_lanes_same_bytes(s, 40, 30, 1, 12, 1e-9, "lanes scene, deep");
+    prism_scene_free(s);
+    s = load(SHARED "/bench/povray/whitted.ray");
+    if (s) {
+        check_lanes_same_bytes(s, 80, 60, 4, 5, 1.0 / 256, "whitted.ray");
+        prism_scene_free(s);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -455,6 +534,7 @@ int main(void)
         cmocka_unit_test(test_course_scenes),
         cmocka_unit_test(test_shadows_ahead_lanes),
         cmocka_unit_test(test_shadows_ahead_left_out),
+        cmocka_unit_test(test_shading_lanes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

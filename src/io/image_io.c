@@ -17,6 +17,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#ifdef __x86_64__
+#include <immintrin.h>
+#endif
 
 #include "../base/big_malloc.h"
 #include "../base/error.h"
@@ -91,8 +94,11 @@ unsigned char image_srgb_byte_exact(float c) { return (unsigned char)floor(255 *
  * render threads are done, become a load and a compare each. */
 #define SRGB_BUCKET_SHIFT 15
 #define SRGB_ONE_BITS 0x3f800000u /* 1.0f */
-static float srgb_threshold[256];
-static unsigned char srgb_bucket[(SRGB_ONE_BITS >> SRGB_BUCKET_SHIFT) + 1];
+/* threshold[256] is infinity and the buckets have 3 bytes to spare: the
+ * AVX2 lookup reads 4 bytes at a bucket and the threshold past code 255. */
+static float srgb_threshold[257];
+static unsigned char srgb_bucket[(SRGB_ONE_BITS >> SRGB_BUCKET_SHIFT) + 1 + 3];
+static bool srgb_avx2; /* the CPU has AVX2: rows are looked up 8 values at a time */
 static pthread_once_t srgb_once = PTHREAD_ONCE_INIT;
 
 static float float_of_bits(uint32_t b)
@@ -143,6 +149,10 @@ static void srgb_table_init(void)
             k++;
         srgb_bucket[i] = (unsigned char)k;
     }
+    srgb_threshold[256] = INFINITY;
+#ifdef __x86_64__
+    srgb_avx2 = __builtin_cpu_supports("avx2");
+#endif
 }
 
 /* The table lookup; the tables must be initialized (srgb_once). */
@@ -165,6 +175,41 @@ unsigned char image_srgb_byte(float c)
     pthread_once(&srgb_once, srgb_table_init);
     return srgb_code(c);
 }
+
+/* srgb_code of n values, 8 at a time: a lane outside (0, 1) is 255 from 1
+ * up, else 0 (NaN too); inside, its bucket's code, then steps up while it
+ * is at or above the next threshold, all lanes together (a step is rare:
+ * a bucket spans little more than a code). The same bytes as srgb_code. */
+#ifdef __x86_64__
+__attribute__((target("avx2"))) static void srgb_row_avx2(const float *src, int n, unsigned char *row)
+{
+    const __m256i zero = _mm256_setzero_si256(), one_bits = _mm256_set1_epi32((int)SRGB_ONE_BITS);
+    const __m256i byte = _mm256_set1_epi32(0xff), c255 = _mm256_set1_epi32(255);
+    const __m256 one = _mm256_set1_ps(1);
+    int i = 0;
+    for (; i + 8 <= n; i += 8) {
+        __m256 c = _mm256_loadu_ps(src + i);
+        __m256i bits = _mm256_castps_si256(c);
+        /* positive floats order as their bits, as signed integers too */
+        __m256i inside = _mm256_and_si256(_mm256_cmpgt_epi32(bits, zero), _mm256_cmpgt_epi32(one_bits, bits));
+        __m256i idx = _mm256_srli_epi32(_mm256_and_si256(bits, inside), SRGB_BUCKET_SHIFT);
+        __m256i k = _mm256_and_si256(_mm256_i32gather_epi32((const int *)(const void *)srgb_bucket, idx, 1), byte);
+        for (;;) {
+            __m256 next = _mm256_i32gather_ps(srgb_threshold + 1, k, 4);
+            __m256i up = _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(c, next, _CMP_GE_OQ)), inside);
+            if (_mm256_testz_si256(up, up))
+                break;
+            k = _mm256_sub_epi32(k, up);
+        }
+        __m256i high = _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(c, one, _CMP_GE_OQ)), c255);
+        k = _mm256_blendv_epi8(high, k, inside);
+        __m128i w = _mm_packus_epi32(_mm256_castsi256_si128(k), _mm256_extracti128_si256(k, 1));
+        _mm_storel_epi64((__m128i *)(void *)(row + i), _mm_packus_epi16(w, w));
+    }
+    for (; i < n; i++)
+        row[i] = srgb_code(src[i]);
+}
+#endif
 
 /* Row y of img as 8-bit RGB: sRGB codes, or with compat the course
  * renderer's clamp to [0,1] and floor(255 c), no transfer curve. */
@@ -199,6 +244,12 @@ static void encode_row(const prism_image *img, int y, int compat, unsigned char 
         return;
     }
     pthread_once(&srgb_once, srgb_table_init);
+#ifdef __x86_64__
+    if (srgb_avx2) {
+        srgb_row_avx2(src, n, row);
+        return;
+    }
+#endif
     for (int i = 0; i < n; i++)
         row[i] = srgb_code(src[i]);
 }

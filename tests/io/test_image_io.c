@@ -254,10 +254,75 @@ static void test_compat_rows_are_floor_255_of_the_clamped_value(void **state)
     }
 }
 
+/* sRGB rows (8 values at a time in AVX2 where the CPU has it, the rest one
+ * by one) against the transfer curve itself: every float within 300 ulps
+ * of each code step, floats of any bits, values spread over (0, 1) and the
+ * special ones, in rows of many widths. */
+static void test_srgb_rows_match_the_transfer_curve(void **state)
+{
+    (void)state;
+    const float special[] = {NAN, -NAN, INFINITY, -INFINITY, -0.0f, 0.0f, 1.0f, 0.99999994f, 1.0000001f, FLT_MIN,
+                             -FLT_MIN, 1e-45f, 0.5f, 0.0031308f, 0.04045f, 0.2140411f, 1e-30f, 3.0f};
+    const int n_special = (int)(sizeof special / sizeof special[0]);
+    enum { NEAR = 300 };
+    float *near = malloc(sizeof(float) * 255 * (2 * NEAR + 1));
+    int n_near = 0;
+    for (int k = 1; k < 256; k++) {
+        double v = (k - 0.5) / 255;
+        float g = (float)(v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4));
+        uint32_t gb;
+        memcpy(&gb, &g, 4);
+        for (int d = -NEAR; d <= NEAR; d++) {
+            uint32_t b = gb + (uint32_t)d;
+            memcpy(&near[n_near++], &b, 4);
+        }
+    }
+    size_t checked = 0;
+    for (int w = 1; w <= 61; w += 4) {
+        prism_image *img = prism_image_create(w, 120);
+        for (int i = 0; i < w * 120 * 3; i++) {
+            uint64_t r = rng();
+            uint32_t bits = (uint32_t)(r >> 32);
+            switch (r % 4) {
+            case 0: img->pixels[i] = special[(r >> 8) % (uint64_t)n_special]; break;
+            case 1: img->pixels[i] = near[(r >> 8) % (uint64_t)n_near]; break;
+            default:
+                if (r % 4 == 2)
+                    bits %= 0x3f800001u; /* a float of [0, 1] */
+                memcpy(&img->pixels[i], &bits, 4);
+            }
+        }
+        unsigned char *row = malloc((size_t)w * 3);
+        for (int y = 0; y < 120; y++) {
+            image_encode_row(img, y, 0, row);
+            for (int i = 0; i < w * 3; i++, checked++) {
+                float c = img->pixels[(size_t)y * w * 3 + i];
+                if (row[i] != image_srgb_byte_exact(c))
+                    fail_msg("width %d, value %a: %d, want %d", w, (double)c, row[i], image_srgb_byte_exact(c));
+            }
+        }
+        free(row);
+        prism_image_free(img);
+    }
+    /* every float next to every step, in one long row */
+    prism_image *img = prism_image_create(n_near / 3, 1);
+    memcpy(img->pixels, near, sizeof(float) * (size_t)(n_near / 3 * 3));
+    unsigned char *row = malloc((size_t)n_near);
+    image_encode_row(img, 0, 0, row);
+    for (int i = 0; i < n_near / 3 * 3; i++, checked++)
+        if (row[i] != image_srgb_byte_exact(near[i]))
+            fail_msg("value %a: %d, want %d", (double)near[i], row[i], image_srgb_byte_exact(near[i]));
+    free(row);
+    prism_image_free(img);
+    free(near);
+    assert_true(checked > 300000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_srgb_table_matches_the_transfer_curve),
+        cmocka_unit_test(test_srgb_rows_match_the_transfer_curve),
         cmocka_unit_test(test_pfm_round_trip_is_exact),
         cmocka_unit_test(test_ppm_compat_stores_floor_255_clamped),
         cmocka_unit_test(test_png_has_signature_and_no_temp_file_remains),

@@ -194,6 +194,24 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
     for (size_t j = 0; j < n; j++)
         e[j] = vd_load(pl->entry[j] + g), tj[j] = vd_load(pl->t[j] + g), box[j] = vd_load(pl->meets[j] + g);
     vd best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
+    /* First the candidate w of least t, first in the walk's order where t
+     * ties. When its box starts at or before its hit (e[w] <= t[w], as a
+     * hit inside its box does), the walk reaches it (every candidate
+     * sorted before it has a larger t, and an entry at most e[w]) and
+     * takes it, and nothing after it beats it: w is the walk's answer. */
+#pragma GCC unroll 4
+    for (size_t b = 0; b < n; b++) {
+        vd beats = vd_or(vd_lt(tj[b], best_t), vd_and(vd_eq(tj[b], best_t), vd_lt(e[b], best_e)));
+        vd take = vd_and(box[b], beats);
+        best_t = vd_blend(take, best_t, tj[b]);
+        best_e = vd_blend(take, best_e, e[b]);
+        best = vd_blend(take, best, vd_set1((double)b));
+    }
+    vd settled = vd_or(vd_le(best_e, best_t), vd_lt(best, vd_zero()));
+    if (vd_mask(settled) == (1 << LANES_W) - 1)
+        goto done;
+    /* else the walk itself */
+    best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
 #pragma GCC unroll 4
     for (size_t b = 0; b < n; b++) {
         /* the least t of the candidates sorted before b (equal entries: the
@@ -215,6 +233,7 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
         best_e = vd_blend(take, best_e, e[b]);
         best = vd_blend(take, best, vd_set1((double)b));
     }
+done:
     vd_store(win + g, best);
     vd_store(t + g, best_t);
     /* the winners' masks, object j in byte j */

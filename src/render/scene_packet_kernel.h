@@ -154,7 +154,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
             } else {
                 p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
-                n[0] = n[1] = vd_zero(), n[2] = vd_set1(1);
+                n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
             }
             const lane_const *iv = obj->inv[j];
             vd q[3], qe[3], qn[3];
@@ -163,14 +163,21 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
                               LC(m[3]));
                 qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
-                /* xf_normal: the inverse's transpose */
-                qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
             }
-            /* v3_normalize */
-            vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
-            vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+            if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
+                for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
+                    qn[c] = LC(obj->square_ng[j][c]);
+            } else {
+                for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
+                    qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])),
+                                   vd_mul(LC(iv[8 + c]), n[2]));
+                /* v3_normalize */
+                vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
+                vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+                for (int c = 0; c < 3; c++)
+                    qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+            }
             for (int c = 0; c < 3; c++) {
-                qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
                 wp[c] = vd_blend(sel, wp[c], q[c]);
                 we[c] = vd_blend(sel, we[c], qe[c]);
                 wn[c] = vd_blend(sel, wn[c], qn[c]);

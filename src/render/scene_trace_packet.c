@@ -41,6 +41,18 @@ bool packet_kernels_use_avx2(void)
 #endif
 }
 
+void packet_square_normal(const transform *xf, double ng[3])
+{
+    const double n[3] = {0, 0, 1};
+    double q[3];
+    for (int c = 0; c < 3; c++) /* the inverse's transpose, the lanes' order */
+        q[c] = (xf->inv.m[0][c] * n[0] + xf->inv.m[1][c] * n[1]) + xf->inv.m[2][c] * n[2];
+    double len = sqrt((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]);
+    double inv = 1.0 / len;
+    for (int c = 0; c < 3; c++)
+        ng[c] = len > 0 ? q[c] * inv : q[c];
+}
+
 void packet_scene_make(const scene *s, packet_scene *ps)
 {
     memset(ps, 0, sizeof *ps);
@@ -82,6 +94,12 @@ void packet_scene_make(const scene *s, packet_scene *ps)
                            : o->kind == OBJ_BOX    ? PACKET_SHAPE_BOX
                            : o->kind == OBJ_CYLINDER ? (o->capped ? PACKET_SHAPE_CAPPED_CYLINDER : PACKET_SHAPE_CYLINDER)
                                                    : PACKET_SHAPE_OTHER;
+        if (ps->obj.shape[j] == PACKET_SHAPE_SQUARE) {
+            double ng[3];
+            packet_square_normal(&o->xf, ng);
+            for (int c = 0; c < 3; c++)
+                ps->obj.square_ng[j][c] = lane_const_of(ng[c]);
+        }
         ps->closest_lanes |= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
         const material *mat = &s->materials[o->material];
         ps->mat_form[j] = o->kind == OBJ_MESH || material_has_maps(mat) ? PACKET_MATERIAL_RESOLVE : PACKET_MATERIAL_OWN;

@@ -25,6 +25,7 @@ typedef struct {
     lane_const fwd[OBJECT_BVH_FLAT_MAX][12];    /* object -> world, rows of 4 */
     lane_const fwd_abs[OBJECT_BVH_FLAT_MAX][12]; /* |fwd| (the error boxes) */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
+    lane_const square_ng[OBJECT_BVH_FLAT_MAX][3]; /* a square's world normal, every hit's (packet_square_normal) */
 } packet_objects;
 
 typedef enum {
@@ -64,6 +65,11 @@ typedef enum {
  * the eye hits' first shadow rays ahead as packets (shadows). Process-wide;
  * for tests and measurements. Defaults: both 1. Implemented in render.c. */
 void render_packets(int eye, int shadows);
+
+/* A square's world normal as packet_finish_* computes it for each hit
+ * (closest_finish's v3_normalize(xf_normal) of (0, 0, 1), its operations
+ * in its order): the same for every hit, so made once. */
+void packet_square_normal(const transform *xf, double ng[3]);
 
 /* The packet view of a prepared scene (flat false: packets do not serve it). */
 void packet_scene_make(const scene *s, packet_scene *ps);

@@ -812,6 +812,17 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
             remain[j] = (uint8_t)on;
         }
     }
+    unsigned walks = 0;
+    for (size_t j = 0; j < ps->obj.n; j++)
+        walks |= remain[j];
+    if (!unbounded && !(walks & ~black)) {
+        /* no walk left: black where blocked, else each walk's starting (1,1,1) */
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            answer[i] = rgb_gray(black >> i & 1 ? 0 : 1);
+        }
+        return;
+    }
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
     bool have_cand = false;

@@ -251,6 +251,20 @@ done:
     return wins;
 }
 
+/* closest_group over the packet's groups (those without an active ray:
+ * no winner). */
+LANES_FN uint32_t closest_groups(const packet_lanes *pl, unsigned active, size_t n, double *win, double *t)
+{
+    uint32_t all = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        if (!(active >> g & ((1u << LANES_W) - 1)))
+            vd_store(win + g, vd_set1(-1));
+        else
+            all |= closest_group(pl, g, n, win, t);
+    }
+    return all;
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -259,18 +273,12 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
                              uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
-    uint32_t all = 0;
-    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
-        if (!(active >> g & ((1u << LANES_W) - 1))) {
-            vd_store(win + g, vd_set1(-1));
-            continue;
-        }
-        switch (obj->n) {
-        case 1: all |= closest_group(pl, g, 1, win, t); break;
-        case 2: all |= closest_group(pl, g, 2, win, t); break;
-        case 3: all |= closest_group(pl, g, 3, win, t); break;
-        default: all |= closest_group(pl, g, 4, win, t); break;
-        }
+    uint32_t all;
+    switch (obj->n) { /* once a packet: each case's groups unrolled for its count */
+    case 1: all = closest_groups(pl, active, 1, win, t); break;
+    case 2: all = closest_groups(pl, active, 2, win, t); break;
+    case 3: all = closest_groups(pl, active, 3, win, t); break;
+    default: all = closest_groups(pl, active, 4, win, t); break;
     }
     all &= active * 0x01010101u;
     memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */

@@ -123,6 +123,74 @@ LANE void store4(double out[3][SHADE_LANES], v4 v)
 }
 LANE vec3 lane3(const double a[3][SHADE_LANES], int j) { return v3(a[0][j], a[1][j], a[2][j]); }
 
+/* wave_shade's split and children for the lanes in scat (scatter_rays_at
+ * with constant Fresnel: interface_scatter without whitted_split's call,
+ * TIR's kt joining kr). */
+__attribute__((target("avx2"), always_inline)) static inline void shade_split(const whitted *w, const material *const *m,
+                                                                 bool same, const path_state *const *ps,
+                                                                 const surface_hit *const *h, unsigned scat,
+                                                                 unsigned transm, unsigned surface, v4 dir, v4 ns,
+                                                                 v4 ng, v4 N, d4 front, d4 enter, lane_shading *out)
+{
+    (void)ns;
+    const d4 zero = _mm256_setzero_pd(), transm_m = mask_of(transm);
+    d4 reflects = enter;
+    v4 wr = v4sel(reflects, MC(MAT_KR), (v4){zero, zero, zero});
+    v4 wt = {zero, zero, zero}, refracted = {zero, zero, zero};
+    d4 tir = zero;
+    unsigned refr = scat & transm;
+    if (refr) {
+        d4 surf = mask_of(surface), one = splat(1);
+        v4 kt = MC(MAT_KT);
+        kt = v4sel(surf, kt, (v4){one, one, one});
+        d4 eta_out = MS(index_outside), eta_in = MS(scalar[MAT_INDEX]);
+        d4 eta_i = sel(enter, eta_out, eta_in), eta_t = sel(enter, eta_in, eta_out);
+        /* refract_dir(dir, N, eta_i, eta_t) */
+        d4 cos_i = neg(dot(dir, N));
+        d4 turn = lt(cos_i, zero);
+        v4 n = v4sel(turn, v4neg(N), N);
+        cos_i = sel(turn, neg(cos_i), cos_i);
+        cos_i = sel(gt(cos_i, one), one, cos_i);
+        d4 eta = _mm256_div_pd(eta_i, eta_t);
+        d4 sin2_t = mul(mul(eta, eta), _mm256_sub_pd(one, mul(cos_i, cos_i)));
+        tir = _mm256_and_pd(transm_m, gt(sin2_t, one));
+        d4 cos_t = _mm256_sqrt_pd(_mm256_sub_pd(one, sin2_t));
+        v4 t = madd(v4scale(dir, eta), n, _mm256_sub_pd(mul(eta, cos_i), cos_t));
+        d4 tl = _mm256_sqrt_pd(dot(t, t));
+        refracted = v4sel(gt(tl, zero), v4scale(t, _mm256_div_pd(one, tl)), t);
+        wt = v4sel(transm_m, kt, wt);
+        wr = v4sel(tir, v4add(wr, wt), wr);
+        wt = v4sel(tir, (v4){zero, zero, zero}, wt);
+    }
+    v4 reflected = reflect4(dir, N);
+    v4 weight = GC(ps, weight);
+    d4 min_weight = splat(w->min_weight);
+    out->has[0] = scat & bits_of(worth(weight, wr, min_weight));
+    out->has[1] = refr & ~bits_of(tir) & bits_of(worth(weight, wt, min_weight));
+    if (!(out->has[0] | out->has[1]))
+        return;
+    /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
+    v4 p = GV(h, p), pe = GV(h, p_err);
+    d4 len = _mm256_sqrt_pd(dot(ng, ng));
+    len = sel(gt(len, splat(DBL_MIN)), len, splat(DBL_MIN));
+    d4 dd = _mm256_div_pd(dot((v4){dabs(ng.x), dabs(ng.y), dabs(ng.z)}, pe), len);
+    dd = mul(dd, splat(2.0));
+    v4 off = v4scale(ng, _mm256_div_pd(dd, len));
+    v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
+    if (out->has[0]) {
+        store4(out->org[0], origin4(p, os, Ng, reflected));
+        store4(out->dir[0], reflected);
+        store4(out->w[0], wr);
+        store4(out->weight[0], v4mul(weight, wr));
+    }
+    if (out->has[1]) {
+        store4(out->org[1], origin4(p, os, Ng, refracted));
+        store4(out->dir[1], refracted);
+        store4(out->w[1], wt);
+        store4(out->weight[1], v4mul(weight, wt));
+    }
+}
+
 __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out)
 {
     const scene *s = w->s;
@@ -163,20 +231,16 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const d4 transm_m = mask_of(transm);
 
     /* the side (course_side_at without a course shading normal: lit, no TIR staying inside) */
-    v4 dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng), p = GV(h, p), pe = GV(h, p_err);
-    v4 V = v4neg(dir);
+    v4 dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng);
     d4 front = lt(dot(dir, ns), zero);
     d4 enter = _mm256_or_pd(front, mask_of(open));
-    v4 N = v4sel(front, ns, v4neg(ns)), Ng = v4sel(front, ng, v4neg(ng));
+    v4 N = v4sel(front, ns, v4neg(ns));
+    out->enter = bits_of(enter);
+    out->has[0] = out->has[1] = 0;
+    if (scat)
+        shade_split(w, m, same, ps, h, scat, transm, surface, dir, ns, ng, N, front, enter, out);
 
-    /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
-    d4 len = _mm256_sqrt_pd(dot(ng, ng));
-    len = sel(gt(len, splat(DBL_MIN)), len, splat(DBL_MIN));
-    d4 dd = _mm256_div_pd(dot((v4){dabs(ng.x), dabs(ng.y), dabs(ng.z)}, pe), len);
-    dd = mul(dd, splat(2.0));
-    v4 off = v4scale(ng, _mm256_div_pd(dd, len));
-    v4 os = v4sel(front, off, v4neg(off));
-
+    v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */
     v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), v4splat(s->ambient)));
     if (lights_on) {
@@ -286,57 +350,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
         }
     }
     store4(out->L, L);
-    out->enter = bits_of(enter);
-    out->has[0] = out->has[1] = 0;
-    if (!scat)
-        return;
 
-    /* the split (constant Fresnel: interface_scatter without whitted_split's call, TIR's kt joining kr) */
-    d4 reflects = enter;
-    v4 wr = v4sel(reflects, MC(MAT_KR), (v4){zero, zero, zero});
-    v4 wt = {zero, zero, zero}, refracted = {zero, zero, zero};
-    d4 tir = zero;
-    unsigned refr = scat & transm;
-    if (refr) {
-        d4 surf = mask_of(surface), one = splat(1);
-        v4 kt = MC(MAT_KT);
-        kt = v4sel(surf, kt, (v4){one, one, one});
-        d4 eta_out = MS(index_outside), eta_in = MS(scalar[MAT_INDEX]);
-        d4 eta_i = sel(enter, eta_out, eta_in), eta_t = sel(enter, eta_in, eta_out);
-        /* refract_dir(dir, N, eta_i, eta_t) */
-        d4 cos_i = neg(dot(dir, N));
-        d4 turn = lt(cos_i, zero);
-        v4 n = v4sel(turn, v4neg(N), N);
-        cos_i = sel(turn, neg(cos_i), cos_i);
-        cos_i = sel(gt(cos_i, one), one, cos_i);
-        d4 eta = _mm256_div_pd(eta_i, eta_t);
-        d4 sin2_t = mul(mul(eta, eta), _mm256_sub_pd(one, mul(cos_i, cos_i)));
-        tir = _mm256_and_pd(transm_m, gt(sin2_t, one));
-        d4 cos_t = _mm256_sqrt_pd(_mm256_sub_pd(one, sin2_t));
-        v4 t = madd(v4scale(dir, eta), n, _mm256_sub_pd(mul(eta, cos_i), cos_t));
-        d4 tl = _mm256_sqrt_pd(dot(t, t));
-        refracted = v4sel(gt(tl, zero), v4scale(t, _mm256_div_pd(one, tl)), t);
-        wt = v4sel(transm_m, kt, wt);
-        wr = v4sel(tir, v4add(wr, wt), wr);
-        wt = v4sel(tir, (v4){zero, zero, zero}, wt);
-    }
-    v4 reflected = reflect4(dir, N);
-    v4 weight = GC(ps, weight);
-    d4 min_weight = splat(w->min_weight);
-    out->has[0] = scat & bits_of(worth(weight, wr, min_weight));
-    out->has[1] = refr & ~bits_of(tir) & bits_of(worth(weight, wt, min_weight));
-    if (out->has[0]) {
-        store4(out->org[0], origin4(p, os, Ng, reflected));
-        store4(out->dir[0], reflected);
-        store4(out->w[0], wr);
-        store4(out->weight[0], v4mul(weight, wr));
-    }
-    if (out->has[1]) {
-        store4(out->org[1], origin4(p, os, Ng, refracted));
-        store4(out->dir[1], refracted);
-        store4(out->w[1], wt);
-        store4(out->weight[1], v4mul(weight, wt));
-    }
 }
 
 #else

@@ -28,8 +28,14 @@ bool whitted_packet_serves(const whitted *w)
  * order of operations: the same bits.
  * The secondary hits' shadow rays towards the eye hits' light go ahead as
  * packets too for waves of WAVE_AHEAD_MIN hits or more, where that pays
- * (whitted_secondary_shadows_pay). */
+ * (whitted_secondary_shadows_pay). The hits the shading lanes serve
+ * (whitted_lanes.h) are shaded four at a time, a last group of fewer than
+ * LANES_MIN by the scalar code (docs/performance.md, "shading in lanes
+ * (session 9)"). */
 enum { WAVE_MAX = SCENE_PACKET_SIZE };
+#ifndef LANES_MIN
+#define LANES_MIN 3
+#endif
 #ifndef WAVE_AHEAD_MIN
 #define WAVE_AHEAD_MIN 4
 #endif
@@ -185,8 +191,11 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
                 in.n = 0;
             }
         }
-        if (in.n)
+        if (in.n >= LANES_MIN)
             whitted_shade_lanes(w0, &in, &ls[groups]);
+        else /* a hit or two alone: the scalar code is cheaper */
+            for (int j = 0; j < in.n; j++)
+                served &= ~(1u << (int)(in.si[j] - si));
     }
     for (int k = 0; k < n; k++) {
         hit[k] = found >> k & 1;

@@ -26,6 +26,30 @@ LANES_FN ray_lanes to_object_lanes(const lane_const m[12], vd ox, vd oy, vd oz, 
     return q;
 }
 
+/* slab_lanes_hit (accel/object_bvh_lanes.h) with each plane's t computed
+ * as (o - plane) (-1/d) (ninv: the -1/d) instead of (plane - o) (1/d):
+ * the box is then a memory operand of the subtraction and the blends pick
+ * among computed t, two instructions an axis fewer. The values are the
+ * same but for the sign of a zero, which neither the entry (a max with +0
+ * first, which keeps +0 on ties) nor the comparison sees. */
+LANES_FN int slab_hit_lanes(const slab_lanes *s, vd nix, vd niy, vd niz, const lane_const box[6], vd *entry,
+                            vd *meets)
+{
+    const vd widen = vd_set1(1 + 2 * gamma_n(3));
+    vd lx = vd_mul(vd_sub(s->ox, LC(box[0])), nix), hx = vd_mul(vd_sub(s->ox, LC(box[3])), nix);
+    vd ly = vd_mul(vd_sub(s->oy, LC(box[1])), niy), hy = vd_mul(vd_sub(s->oy, LC(box[4])), niy);
+    vd lz = vd_mul(vd_sub(s->oz, LC(box[2])), niz), hz = vd_mul(vd_sub(s->oz, LC(box[5])), niz);
+    vd t0 = vd_max(vd_blend(s->negx, lx, hx), vd_zero());
+    vd t1 = vd_min(vd_mul(vd_blend(s->negx, hx, lx), widen), s->tmax);
+    t0 = vd_max(vd_blend(s->negy, ly, hy), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negy, hy, ly), widen), t1);
+    t0 = vd_max(vd_blend(s->negz, lz, hz), t0);
+    t1 = vd_min(vd_mul(vd_blend(s->negz, hz, lz), widen), t1);
+    *entry = t0;
+    *meets = vd_le(t0, t1);
+    return vd_mask(*meets);
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -40,9 +64,10 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
         vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
         slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
+        vd nix = vd_neg(sl.ix), niy = vd_neg(sl.iy), niz = vd_neg(sl.iz);
         for (size_t j = 0; j < obj->n; j++) {
             vd entry, meets;
-            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
+            unsigned hit = (unsigned)slab_hit_lanes(&sl, nix, niy, niz, obj->box[j], &entry, &meets);
             vd_store(out->entry[j] + g, entry);
             vd_store(out->meets[j] + g, meets);
             out->box[j] |= (uint8_t)(hit << g);
@@ -129,7 +154,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
             } else {
                 p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
-                n[0] = n[1] = vd_zero(), n[2] = vd_set1(1);
+                n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
             }
             const lane_const *iv = obj->inv[j];
             vd q[3], qe[3], qn[3];
@@ -138,14 +163,21 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
                               LC(m[3]));
                 qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
-                /* xf_normal: the inverse's transpose */
-                qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
             }
-            /* v3_normalize */
-            vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
-            vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+            if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
+                for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
+                    qn[c] = LC(obj->square_ng[j][c]);
+            } else {
+                for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
+                    qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])),
+                                   vd_mul(LC(iv[8 + c]), n[2]));
+                /* v3_normalize */
+                vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
+                vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+                for (int c = 0; c < 3; c++)
+                    qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+            }
             for (int c = 0; c < 3; c++) {
-                qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
                 wp[c] = vd_blend(sel, wp[c], q[c]);
                 we[c] = vd_blend(sel, we[c], qe[c]);
                 wn[c] = vd_blend(sel, wn[c], qn[c]);
@@ -161,7 +193,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
 
 /* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
  * where it is inlined, so the loops unroll into registers). */
-LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
+LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
 {
     const vd inf = vd_set1(INFINITY);
     vd e[PACKET_WALK_MAX], tj[PACKET_WALK_MAX], box[PACKET_WALK_MAX];
@@ -169,6 +201,24 @@ LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win
     for (size_t j = 0; j < n; j++)
         e[j] = vd_load(pl->entry[j] + g), tj[j] = vd_load(pl->t[j] + g), box[j] = vd_load(pl->meets[j] + g);
     vd best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
+    /* First the candidate w of least t, first in the walk's order where t
+     * ties. When its box starts at or before its hit (e[w] <= t[w], as a
+     * hit inside its box does), the walk reaches it (every candidate
+     * sorted before it has a larger t, and an entry at most e[w]) and
+     * takes it, and nothing after it beats it: w is the walk's answer. */
+#pragma GCC unroll 4
+    for (size_t b = 0; b < n; b++) {
+        vd beats = vd_or(vd_lt(tj[b], best_t), vd_and(vd_eq(tj[b], best_t), vd_lt(e[b], best_e)));
+        vd take = vd_and(box[b], beats);
+        best_t = vd_blend(take, best_t, tj[b]);
+        best_e = vd_blend(take, best_e, e[b]);
+        best = vd_blend(take, best, vd_set1((double)b));
+    }
+    vd settled = vd_or(vd_le(best_e, best_t), vd_lt(best, vd_zero()));
+    if (vd_mask(settled) == (1 << LANES_W) - 1)
+        goto done;
+    /* else the walk itself */
+    best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
 #pragma GCC unroll 4
     for (size_t b = 0; b < n; b++) {
         /* the least t of the candidates sorted before b (equal entries: the
@@ -190,29 +240,42 @@ LANES_FN void closest_group(const packet_lanes *pl, int g, size_t n, double *win
         best_e = vd_blend(take, best_e, e[b]);
         best = vd_blend(take, best, vd_set1((double)b));
     }
+done:
     vd_store(win + g, best);
     vd_store(t + g, best_t);
+    /* the winners' masks, object j in byte j */
+    uint32_t wins = 0;
+#pragma GCC unroll 4
+    for (size_t j = 0; j < n; j++)
+        wins |= (uint32_t)vd_mask(vd_eq(best, vd_set1((double)j))) << (8 * j + g);
+    return wins;
 }
 
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
-void PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE])
+unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
+    uint32_t all = 0;
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         if (!(active >> g & ((1u << LANES_W) - 1))) {
             vd_store(win + g, vd_set1(-1));
             continue;
         }
         switch (obj->n) {
-        case 1: closest_group(pl, g, 1, win, t); break;
-        case 2: closest_group(pl, g, 2, win, t); break;
-        case 3: closest_group(pl, g, 3, win, t); break;
-        default: closest_group(pl, g, 4, win, t); break;
+        case 1: all |= closest_group(pl, g, 1, win, t); break;
+        case 2: all |= closest_group(pl, g, 2, win, t); break;
+        case 3: all |= closest_group(pl, g, 3, win, t); break;
+        default: all |= closest_group(pl, g, 4, win, t); break;
         }
     }
+    all &= active * 0x01010101u;
+    memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */
+    uint32_t hit = all | all >> 16;
+    return (hit | hit >> 8) & 0xff;
 }
 
 #ifdef LANES_AVX2
@@ -220,7 +283,7 @@ __attribute__((target("avx2")))
 #endif
 void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
 {
-    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H), row = vd_set1(in->row);
+    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         vd jx, jy;
         if (in->mode == CAMERA_JITTER) {
@@ -231,7 +294,7 @@ void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_S
             jx = jy = in->mode == CAMERA_CENTRE ? half : vd_zero();
         }
         vd x = vd_sub(vd_div(vd_add(vd_load(in->px + g), jx), W), half);
-        vd y = vd_sub(vd_div(vd_add(row, jy), H), half);
+        vd y = vd_sub(vd_div(vd_add(vd_load(in->row + g), jy), H), half);
         /* look + (u (x - 0.5) + v (y - 0.5)), then v3_normalize */
         vd d[3];
         for (int c = 0; c < 3; c++)

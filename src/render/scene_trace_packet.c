@@ -27,6 +27,7 @@
 #include "object_space.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_private.h"
+#include "shadow_lanes.h"
 
 static atomic_int force_sse2;
 
@@ -39,6 +40,18 @@ bool packet_kernels_use_avx2(void)
 #else
     return false;
 #endif
+}
+
+void packet_square_normal(const transform *xf, double ng[3])
+{
+    const double n[3] = {0, 0, 1};
+    double q[3];
+    for (int c = 0; c < 3; c++) /* the inverse's transpose, the lanes' order */
+        q[c] = (xf->inv.m[0][c] * n[0] + xf->inv.m[1][c] * n[1]) + xf->inv.m[2][c] * n[2];
+    double len = sqrt((q[0] * q[0] + q[1] * q[1]) + q[2] * q[2]);
+    double inv = 1.0 / len;
+    for (int c = 0; c < 3; c++)
+        ng[c] = len > 0 ? q[c] * inv : q[c];
 }
 
 void packet_scene_make(const scene *s, packet_scene *ps)
@@ -82,6 +95,12 @@ void packet_scene_make(const scene *s, packet_scene *ps)
                            : o->kind == OBJ_BOX    ? PACKET_SHAPE_BOX
                            : o->kind == OBJ_CYLINDER ? (o->capped ? PACKET_SHAPE_CAPPED_CYLINDER : PACKET_SHAPE_CYLINDER)
                                                    : PACKET_SHAPE_OTHER;
+        if (ps->obj.shape[j] == PACKET_SHAPE_SQUARE) {
+            double ng[3];
+            packet_square_normal(&o->xf, ng);
+            for (int c = 0; c < 3; c++)
+                ps->obj.square_ng[j][c] = lane_const_of(ng[c]);
+        }
         ps->closest_lanes |= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
         const material *mat = &s->materials[o->material];
         ps->mat_form[j] = o->kind == OBJ_MESH || material_has_maps(mat) ? PACKET_MATERIAL_RESOLVE : PACKET_MATERIAL_OWN;
@@ -95,6 +114,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
+    packet_shadow_make(s, ps);
 }
 
 /* The AVX2 compilation of the lane kernels, unless a test forces SSE2. */
@@ -122,13 +142,12 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
 }
 
-static void run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active, double win[SCENE_PACKET_SIZE],
-                        double t[SCENE_PACKET_SIZE])
+static unsigned run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active,
+                            double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE], uint8_t wins[PACKET_WALK_MAX])
 {
     if (lanes_avx2(ps))
-        packet_closest_avx2(&ps->obj, pl, active, win, t);
-    else
-        packet_closest_sse2(&ps->obj, pl, active, win, t);
+        return packet_closest_avx2(&ps->obj, pl, active, win, t, wins);
+    return packet_closest_sse2(&ps->obj, pl, active, win, t, wins);
 }
 
 #ifdef __x86_64__
@@ -364,9 +383,88 @@ static int analytic_closest(const packet_scene *ps, const packet_lanes *pl, int 
     return best;
 }
 
+#ifdef __x86_64__
+/* texture_checker_odd(t, x + 0.5, y + 0.5) for the lanes of m (x, y the
+ * square hits' rows): the same products, their floors (exact), and the
+ * parity of their sum (exact below 2^53) as floor(s / 2) != s / 2. Lanes
+ * where |u c| or |v c| reaches 2^52 (or is not a number) are left in *far
+ * for texture_checker_odd. */
+__attribute__((target("avx2"))) static unsigned checker_odd_avx2(const texture *tx, const double *x, const double *y,
+                                                                  unsigned m, unsigned *far)
+{
+    const __m256d half = _mm256_set1_pd(0.5), c = _mm256_set1_pd(tx->checks_per_unit);
+    const __m256d big = _mm256_set1_pd(4503599627370496.0), sign = _mm256_set1_pd(-0.0);
+    unsigned odd = 0, out = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
+        if (!(m >> g & 15))
+            continue;
+        __m256d a = _mm256_mul_pd(_mm256_add_pd(_mm256_load_pd(x + g), half), c);
+        __m256d b = _mm256_mul_pd(_mm256_add_pd(_mm256_load_pd(y + g), half), c);
+        __m256d near = _mm256_and_pd(_mm256_cmp_pd(_mm256_andnot_pd(sign, a), big, _CMP_LT_OQ),
+                                     _mm256_cmp_pd(_mm256_andnot_pd(sign, b), big, _CMP_LT_OQ));
+        __m256d sum = _mm256_add_pd(_mm256_floor_pd(a), _mm256_floor_pd(b));
+        __m256d h = _mm256_mul_pd(sum, half);
+        __m256d is_odd = _mm256_and_pd(near, _mm256_cmp_pd(_mm256_floor_pd(h), h, _CMP_NEQ_OQ));
+        odd |= (unsigned)_mm256_movemask_pd(is_odd) << g;
+        out |= (unsigned)(~_mm256_movemask_pd(near) & 15) << g;
+    }
+    *far = out & m;
+    return odd & m;
+}
+#endif
+
+/* The odd squares of a checkered square's hits (rays m, object lane j). */
+static unsigned square_checker_odd(const packet_scene *ps, const packet_lanes *pl, int j, unsigned m)
+{
+    const texture *tx = ps->checker[j];
+    unsigned odd = 0, far = m;
+#ifdef __x86_64__
+    if (lanes_avx2(ps))
+        odd = checker_odd_avx2(tx, pl->p[0][j], pl->p[1][j], m, &far);
+#endif
+    for (; far; far &= far - 1) {
+        int i = __builtin_ctz(far);
+        odd |= (unsigned)texture_checker_odd(tx, pl->p[0][j][i] + 0.5, pl->p[1][j][i] + 0.5) << i;
+    }
+    return odd;
+}
+
+/* What every analytic hit of object id gets from the finish (ray i). */
+static inline __attribute__((always_inline)) void finished_hit(surface_interaction *x, const packet_finish *pf,
+                                                               const double *t, int i, uint32_t id)
+{
+    surface_hit *h = &x->hit;
+    h->t = t[i];
+    h->p = v3(pf->p[0][i], pf->p[1][i], pf->p[2][i]);
+    h->p_err = v3(pf->p_err[0][i], pf->p_err[1][i], pf->p_err[2][i]);
+    h->ng = v3(pf->ng[0][i], pf->ng[1][i], pf->ng[2][i]);
+    h->ns = h->ng;
+    h->ns_turned = false;
+    h->object = id;
+    h->prim = 0;
+    h->b1 = h->b2 = 0;
+    h->part = 0;
+    /* scene_trace_finish: analytic shapes hide no face (course_may_hide) */
+    x->medium_inside = (int)id;
+    x->medium_outside = -1;
+}
+
+/* The material a hit of object lane j shades with: by reference where the
+ * hit resolves nothing (scene_trace_finish's part for analytic shapes). */
+static inline const material *lane_material(const packet_scene *ps, const scene *s, int j, const material *mat,
+                                            surface_interaction *x)
+{
+    int form = ps->mat_form[j];
+    return form == PACKET_MATERIAL_OWN       ? mat
+           : form == PACKET_MATERIAL_CHECKER ? &ps->checker_mat[j][texture_checker_odd(ps->checker[j], x->hit.u, x->hit.v)]
+                                             : surface_material_ref(s, &x->hit, &x->material);
+}
+
 /* scene_trace_packet where ps->analytic: the hits found and finished in the
  * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
- * for the lanes' shapes, then what scene_trace_finish does for them. */
+ * for the lanes' shapes, then what scene_trace_finish does for them. Written
+ * out object by object: the shape, the material's form and the constants of
+ * a hit are the object's. */
 static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                const packet_rays *given, unsigned active, surface_interaction si[SCENE_PACKET_SIZE])
 {
@@ -377,79 +475,90 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
         load_rays(&own, r, active, NULL), pr = &own;
     run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
-    if (ps->obj.n <= PACKET_WALK_MAX) {
-        run_closest(ps, &pl, active, win, t);
-    } else {
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            win[i] = active >> i & 1 ? analytic_closest(ps, &pl, i, &t[i]) : -1;
-    }
-    uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0};
+    uint8_t wins[OBJECT_BVH_FLAT_MAX];
     unsigned hit = 0;
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m), j = (int)win[i];
-        if (j >= 0)
-            wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
+    if (ps->obj.n <= PACKET_WALK_MAX) {
+        hit = run_closest(ps, &pl, active, win, t, wins);
+    } else {
+        memset(wins, 0, sizeof wins);
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m), j = analytic_closest(ps, &pl, i, &t[i]);
+            win[i] = j;
+            if (j >= 0)
+                wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
+        }
     }
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        if (!(hit >> i & 1))
-            win[i] = -1; /* the finish lanes select by it */
     if (!hit)
         return 0;
     packet_finish pf;
     run_finish(ps, &pl, win, wins, &pf);
-    for (unsigned m = hit; m; m &= m - 1) {
-        int i = __builtin_ctz(m), j = (int)win[i];
+    for (int j = 0; j < (int)ps->obj.n; j++) {
+        unsigned mj = wins[j];
+        if (!mj)
+            continue;
         uint32_t id = ps->id[j];
         const object *o = &s->objects[id];
-        surface_hit *h = &si[i].hit;
-        h->object = id;
-        h->t = t[i];
-        h->p = v3(pf.p[0][i], pf.p[1][i], pf.p[2][i]);
-        h->p_err = v3(pf.p_err[0][i], pf.p_err[1][i], pf.p_err[2][i]);
-        h->ng = v3(pf.ng[0][i], pf.ng[1][i], pf.ng[2][i]);
-        h->ns = h->ng;
-        h->ns_turned = false;
-        h->prim = 0;
-        h->b1 = h->b2 = 0;
-        h->part = 0;
         const material *mat = &s->materials[o->material];
-        if (ps->obj.shape[j] == PACKET_SHAPE_SPHERE) {
-            h->u = h->v = 0;
-            if (ps->mat_form[j] != PACKET_MATERIAL_OWN) /* material_has_maps */
-                sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
-            h->flat = h->open = false;
-        } else if (ps->obj.shape[j] == PACKET_SHAPE_BOX) {
-            int face = (int)pl.p[6][j][i];
-            h->part = face;
-            h->flat = h->open = false;
-            if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
-                shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
-                course_shape_hit(o, &sh, h);
-            } else {
-                shape_hit sh;
-                lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
-                h->u = sh.u, h->v = sh.v;
+        int shape = ps->obj.shape[j];
+        if (shape == PACKET_SHAPE_SQUARE) {
+            bool checker = ps->mat_form[j] == PACKET_MATERIAL_CHECKER;
+            unsigned odd = checker ? square_checker_odd(ps, &pl, j, mj) : 0;
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                x->hit.u = pl.p[0][j][i] + 0.5;
+                x->hit.v = pl.p[1][j][i] + 0.5;
+                x->hit.flat = x->hit.open = true;
+                x->mat = checker ? &ps->checker_mat[j][odd >> i & 1] : lane_material(ps, s, j, mat, x);
             }
-        } else if (ps->obj.shape[j] != PACKET_SHAPE_SQUARE) { /* a cylinder */
-            shape_hit sh;
-            lane_hit(&pl, j, i, ps->obj.shape[j], t[i], &sh);
-            h->u = sh.u, h->v = sh.v;
-            h->part = sh.part;
-            h->flat = false;
-            h->open = ps->obj.shape[j] == PACKET_SHAPE_CYLINDER;
-        } else {
-            h->u = pl.p[0][j][i] + 0.5;
-            h->v = pl.p[1][j][i] + 0.5;
-            h->flat = h->open = true;
+        } else if (shape == PACKET_SHAPE_SPHERE) {
+            bool uv = ps->mat_form[j] != PACKET_MATERIAL_OWN; /* material_has_maps */
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                h->u = h->v = 0;
+                if (uv)
+                    sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
+                h->flat = h->open = false;
+                x->mat = uv ? lane_material(ps, s, j, mat, x) : mat;
+            }
+        } else if (shape == PACKET_SHAPE_BOX) {
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                int face = (int)pl.p[6][j][i];
+                h->part = face;
+                h->flat = h->open = false;
+                if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
+                    shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
+                    course_shape_hit(o, &sh, h);
+                } else {
+                    shape_hit sh;
+                    lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
+                    h->u = sh.u, h->v = sh.v;
+                }
+                x->mat = lane_material(ps, s, j, mat, x);
+            }
+        } else { /* a cylinder */
+            for (unsigned m = mj; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                surface_interaction *x = &si[i];
+                finished_hit(x, &pf, t, i, id);
+                surface_hit *h = &x->hit;
+                shape_hit sh;
+                lane_hit(&pl, j, i, shape, t[i], &sh);
+                h->u = sh.u, h->v = sh.v;
+                h->part = sh.part;
+                h->flat = false;
+                h->open = shape == PACKET_SHAPE_CYLINDER;
+                x->mat = lane_material(ps, s, j, mat, x);
+            }
         }
-        /* scene_trace_finish: analytic shapes hide no face (course_may_hide);
-         * the material by reference where the hit resolves nothing */
-        int form = ps->mat_form[j];
-        si[i].mat = form == PACKET_MATERIAL_OWN       ? mat
-                    : form == PACKET_MATERIAL_CHECKER ? &ps->checker_mat[j][texture_checker_odd(ps->checker[j], h->u, h->v)]
-                                                      : surface_material_ref(s, h, &si[i].material);
-        si[i].medium_inside = (int)id;
-        si[i].medium_outside = -1;
     }
     return hit;
 }
@@ -624,6 +733,19 @@ static inline unsigned lanes_below(const double t[SCENE_PACKET_SIZE], const doub
     return m;
 }
 
+void packet_shadow_make(const scene *s, packet_scene *ps)
+{
+    packet_shadow *sh = &ps->shadow;
+    memset(sh, 0, sizeof *sh);
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        const object *o = &s->objects[ps->id[j]];
+        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
+            sh->other |= 1u << j;
+        else if (material_is_transmissive(&s->materials[o->material]))
+            sh->points |= 1u << j;
+    }
+}
+
 void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
@@ -638,16 +760,19 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     }
     if (!active)
         return;
-    /* Transmissive spheres and squares: their lanes' hits feed the walk
-     * (shadow_walk_hits), so the lanes give the points too. */
-    bool points = false;
-    for (size_t j = 0; j < ps->obj.n; j++)
-        points |= ps->obj.shape[j] != PACKET_SHAPE_OTHER &&
-                  material_is_transmissive(&s->materials[s->objects[ps->id[j]].material]);
     packet_rays pr;
-    packet_lanes pl;
     load_rays(&pr, r, active, t_max);
-    run_lanes(ps, &pr, active, points, &pl);
+    bool unbounded = s->accel->n_unbounded > 0;
+    const uint32_t keep = (1u << ps->obj.n) - 1; /* (n <= OBJECT_BVH_FLAT_MAX) */
+    /* Transmissive lane shapes: their lanes' hits feed the walk
+     * (shadow_walk_hits), so the lanes give their points too. */
+    const bool points = ps->shadow.points != 0;
+    const uint32_t other = ps->shadow.other;
+    packet_lanes pl;
+    if (lanes_avx2(ps))
+        shadow_lanes_avx2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+    else
+        shadow_lanes_sse2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
     /* Any opaque blocker makes the answer black, whatever else the ray
      * passes (scene_shadow stops at the first): lanes and opaque meshes
      * decide that first; the rest walk scene_shadow's candidates, less
@@ -655,11 +780,9 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
      * still visits object j. */
     unsigned black = 0;
     uint8_t remain[OBJECT_BVH_FLAT_MAX];
-    uint32_t other = 0; /* objects without lanes' hits */
-    for (size_t j = 0; j < ps->obj.n; j++) {
-        remain[j] = 0;
-        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
-            other |= 1u << j;
+    memset(remain, 0, sizeof remain);
+    for (uint32_t km = keep; km; km &= km - 1) {
+        int j = __builtin_ctz(km);
         unsigned on = pl.box[j] & active;
         if (!on)
             continue;
@@ -691,7 +814,7 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     }
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
-    bool have_cand = false, unbounded = s->accel->n_unbounded > 0;
+    bool have_cand = false;
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (black >> i & 1) {
@@ -716,7 +839,9 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
             answer[i] = shadow_walk_hits(s, &r[i], t_max[i], start_object[i], start_inside[i], ids, hits, k, NULL);
             continue;
         }
-        /* object_bvh_flat_candidates' list: the lanes in order */
+        /* object_bvh_flat_candidates' list: the lanes in order (objects
+         * the cull dropped or whose box bits the lanes left clear are
+         * misses, which the walk would skip) */
         if (!have_cand)
             candidates_of_rays(pl.box, ps->obj.n, cand), have_cand = true;
         uint32_t leaves[OBJECT_BVH_FLAT_MAX];

@@ -25,6 +25,7 @@ typedef struct {
     lane_const fwd[OBJECT_BVH_FLAT_MAX][12];    /* object -> world, rows of 4 */
     lane_const fwd_abs[OBJECT_BVH_FLAT_MAX][12]; /* |fwd| (the error boxes) */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
+    lane_const square_ng[OBJECT_BVH_FLAT_MAX][3]; /* a square's world normal, every hit's (packet_square_normal) */
 } packet_objects;
 
 typedef enum {
@@ -35,6 +36,12 @@ typedef enum {
     PACKET_SHAPE_CYLINDER,       /* open */
     PACKET_SHAPE_CAPPED_CYLINDER /* with its end discs */
 } packet_shape;
+
+/* What the shadow packets need of the flat objects (scene_shadow_packet). */
+typedef struct {
+    uint32_t points;                      /* lane shapes that let light through: their hits feed the walk */
+    uint32_t other;                       /* objects without lane shapes */
+} packet_shadow;
 
 typedef struct {
     bool flat;                         /* packets serve this scene */
@@ -52,6 +59,7 @@ typedef struct {
     int mat_form[OBJECT_BVH_FLAT_MAX];                   /* packet_material_form */
     const texture *checker[OBJECT_BVH_FLAT_MAX];         /* PACKET_MATERIAL_CHECKER: its parity */
     material checker_mat[OBJECT_BVH_FLAT_MAX][2];        /* ... and the material on even, odd squares */
+    packet_shadow shadow;                                /* packet_shadow_make */
 } packet_scene;
 
 typedef enum {
@@ -64,6 +72,11 @@ typedef enum {
  * the eye hits' first shadow rays ahead as packets (shadows). Process-wide;
  * for tests and measurements. Defaults: both 1. Implemented in render.c. */
 void render_packets(int eye, int shadows);
+
+/* A square's world normal as packet_finish_* computes it for each hit
+ * (closest_finish's v3_normalize(xf_normal) of (0, 0, 1), its operations
+ * in its order): the same for every hit, so made once. */
+void packet_square_normal(const transform *xf, double ng[3]);
 
 /* The packet view of a prepared scene (flat false: packets do not serve it). */
 void packet_scene_make(const scene *s, packet_scene *ps);
@@ -92,6 +105,9 @@ void packet_rays_complete(struct packet_rays *pr, int n);
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                   const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE]);
+
+/* ps->shadow for the flat objects of ps (packet_scene_make). */
+void packet_shadow_make(const scene *s, packet_scene *ps);
 
 /* scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL)
  * into answer[i] for each ray i in active. */

@@ -180,10 +180,9 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
         for (int k = 0; k < n; k++) {
             if (!(found >> k & 1) || !whitted_lanes_serve_hit(w0->s, &si[k]))
                 continue;
-            const whitted *w = &c->w[lane[k]];
             int j = in.n++;
             in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
-            in.ahead[j] = given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL;
+            in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : ahead_on ? &ahead[k] : NULL;
             slot[k] = groups * SHADE_LANES + j;
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
@@ -199,11 +198,13 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     }
     for (int k = 0; k < n; k++) {
         hit[k] = found >> k & 1;
-        const whitted *w = &c->w[lane[k]];
-        if (served >> k & 1)
-            wave_take_lane(w, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
+        if (served >> k & 1) { /* (w0: every lane's scene and settings are the same) */
+            wave_take_lane(w0, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
                            &h[k], &mirror, &refr);
-        else if (hit[k])
+            continue;
+        }
+        const whitted *w = &c->w[lane[k]];
+        if (hit[k])
             wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
                        &mirror, &refr);
         else

@@ -154,7 +154,7 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
             } else {
                 p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
                 e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
-                n[0] = n[1] = vd_zero(), n[2] = vd_set1(1);
+                n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
             }
             const lane_const *iv = obj->inv[j];
             vd q[3], qe[3], qn[3];
@@ -163,14 +163,21 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                 q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
                               LC(m[3]));
                 qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
-                /* xf_normal: the inverse's transpose */
-                qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
             }
-            /* v3_normalize */
-            vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
-            vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+            if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
+                for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
+                    qn[c] = LC(obj->square_ng[j][c]);
+            } else {
+                for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
+                    qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])),
+                                   vd_mul(LC(iv[8 + c]), n[2]));
+                /* v3_normalize */
+                vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
+                vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+                for (int c = 0; c < 3; c++)
+                    qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+            }
             for (int c = 0; c < 3; c++) {
-                qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
                 wp[c] = vd_blend(sel, wp[c], q[c]);
                 we[c] = vd_blend(sel, we[c], qe[c]);
                 wn[c] = vd_blend(sel, wn[c], qn[c]);
@@ -194,6 +201,24 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
     for (size_t j = 0; j < n; j++)
         e[j] = vd_load(pl->entry[j] + g), tj[j] = vd_load(pl->t[j] + g), box[j] = vd_load(pl->meets[j] + g);
     vd best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
+    /* First the candidate w of least t, first in the walk's order where t
+     * ties. When its box starts at or before its hit (e[w] <= t[w], as a
+     * hit inside its box does), the walk reaches it (every candidate
+     * sorted before it has a larger t, and an entry at most e[w]) and
+     * takes it, and nothing after it beats it: w is the walk's answer. */
+#pragma GCC unroll 4
+    for (size_t b = 0; b < n; b++) {
+        vd beats = vd_or(vd_lt(tj[b], best_t), vd_and(vd_eq(tj[b], best_t), vd_lt(e[b], best_e)));
+        vd take = vd_and(box[b], beats);
+        best_t = vd_blend(take, best_t, tj[b]);
+        best_e = vd_blend(take, best_e, e[b]);
+        best = vd_blend(take, best, vd_set1((double)b));
+    }
+    vd settled = vd_or(vd_le(best_e, best_t), vd_lt(best, vd_zero()));
+    if (vd_mask(settled) == (1 << LANES_W) - 1)
+        goto done;
+    /* else the walk itself */
+    best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
 #pragma GCC unroll 4
     for (size_t b = 0; b < n; b++) {
         /* the least t of the candidates sorted before b (equal entries: the
@@ -215,6 +240,7 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
         best_e = vd_blend(take, best_e, e[b]);
         best = vd_blend(take, best, vd_set1((double)b));
     }
+done:
     vd_store(win + g, best);
     vd_store(t + g, best_t);
     /* the winners' masks, object j in byte j */
@@ -257,7 +283,7 @@ __attribute__((target("avx2")))
 #endif
 void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
 {
-    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H), row = vd_set1(in->row);
+    const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         vd jx, jy;
         if (in->mode == CAMERA_JITTER) {
@@ -268,7 +294,7 @@ void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_S
             jx = jy = in->mode == CAMERA_CENTRE ? half : vd_zero();
         }
         vd x = vd_sub(vd_div(vd_add(vd_load(in->px + g), jx), W), half);
-        vd y = vd_sub(vd_div(vd_add(row, jy), H), half);
+        vd y = vd_sub(vd_div(vd_add(vd_load(in->row + g), jy), H), half);
         /* look + (u (x - 0.5) + v (y - 0.5)), then v3_normalize */
         vd d[3];
         for (int c = 0; c < 3; c++)

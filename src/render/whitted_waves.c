@@ -28,8 +28,14 @@ bool whitted_packet_serves(const whitted *w)
  * order of operations: the same bits.
  * The secondary hits' shadow rays towards the eye hits' light go ahead as
  * packets too for waves of WAVE_AHEAD_MIN hits or more, where that pays
- * (whitted_secondary_shadows_pay). */
+ * (whitted_secondary_shadows_pay). The hits the shading lanes serve
+ * (whitted_lanes.h) are shaded four at a time, a last group of fewer than
+ * LANES_MIN by the scalar code (docs/performance.md, "shading in lanes
+ * (session 9)"). */
 enum { WAVE_MAX = SCENE_PACKET_SIZE };
+#ifndef LANES_MIN
+#define LANES_MIN 3
+#endif
 #ifndef WAVE_AHEAD_MIN
 #define WAVE_AHEAD_MIN 4
 #endif
@@ -174,10 +180,9 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
         for (int k = 0; k < n; k++) {
             if (!(found >> k & 1) || !whitted_lanes_serve_hit(w0->s, &si[k]))
                 continue;
-            const whitted *w = &c->w[lane[k]];
             int j = in.n++;
             in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
-            in.ahead[j] = given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL;
+            in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : ahead_on ? &ahead[k] : NULL;
             slot[k] = groups * SHADE_LANES + j;
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
@@ -185,16 +190,21 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
                 in.n = 0;
             }
         }
-        if (in.n)
+        if (in.n >= LANES_MIN)
             whitted_shade_lanes(w0, &in, &ls[groups]);
+        else /* a hit or two alone: the scalar code is cheaper */
+            for (int j = 0; j < in.n; j++)
+                served &= ~(1u << (int)(in.si[j] - si));
     }
     for (int k = 0; k < n; k++) {
         hit[k] = found >> k & 1;
-        const whitted *w = &c->w[lane[k]];
-        if (served >> k & 1)
-            wave_take_lane(w, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
+        if (served >> k & 1) { /* (w0: every lane's scene and settings are the same) */
+            wave_take_lane(w0, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
                            &h[k], &mirror, &refr);
-        else if (hit[k])
+            continue;
+        }
+        const whitted *w = &c->w[lane[k]];
+        if (hit[k])
             wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
                        &mirror, &refr);
         else

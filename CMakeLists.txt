@@ -70,15 +70,19 @@ prism_module(io prism_base PkgConfig::PNG PkgConfig::ZLIB OpenEXR::OpenEXRCore J
 target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
-# The packets' closest hits and the waves' shading at -O3 (the same
+# The packets' closest hits and shadows and the waves' shading at -O3 (the same
 # operations, -ffp-contract=off holds: the same bits); measured in
 # docs/performance.md, "Whitted's scene: hits as arrays (session 7)" and
-# "(session 8)" (the lane kernels, the pixel sample and the frame).
+# "(session 8)" (the lane kernels, the pixel sample and the frame) and
+# "Shadow rays (session 9)" (the shadows ahead and their lanes).
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/render/scene_trace_packet.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_waves.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_lanes.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx2.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_sse2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/shadow_lanes_avx2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/shadow_lanes_sse2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/whitted_shadows.c
                             ${CMAKE_SOURCE_DIR}/src/render/pixel_sample.c
                             ${CMAKE_SOURCE_DIR}/src/render/render.c PROPERTIES
                             COMPILE_OPTIONS $<$<CONFIG:RelWithDebInfo,Release>:-O3>)

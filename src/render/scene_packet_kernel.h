@@ -3,10 +3,9 @@
  * and LANES_AVX2 for the AVX2 one. */
 #include <string.h>
 
-#include "../geometry/box_lanes.h"
-#include "../geometry/cylinder_lanes.h"
 #include "../geometry/shape_lanes.h"
 #include "../accel/object_bvh_lanes.h"
+#include "packet_shape_lanes.h"
 #include "scene_packet_lanes.h"
 
 /* affine_point / affine_vector of a world ray into object space, same order. */
@@ -74,41 +73,7 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
             if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
                 continue;
             ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
-            vd p[4], p6[6];
-            if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
-                if (!points) {
-                    vd_store(out->t[j] + g, sphere_t_lanes(&q, NULL));
-                    continue;
-                }
-                vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
-                for (int c = 0; c < 3; c++)
-                    vd_store(out->p[c][j] + g, p[c]);
-            } else if (obj->shape[j] == PACKET_SHAPE_CYLINDER || obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER) {
-                vd part, t = cylinder_t_lanes(&q, obj->shape[j] == PACKET_SHAPE_CAPPED_CYLINDER, &part, p6);
-                vd_store(out->t[j] + g, t);
-                if (!points || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
-                    continue; /* (the rows are read only where t is finite) */
-                for (int c = 0; c < 6; c++)
-                    vd_store(out->p[c][j] + g, p6[c]);
-                vd_store(out->p[6][j] + g, part);
-            } else if (obj->shape[j] == PACKET_SHAPE_BOX) {
-                vd face, t = box_t_lanes(&q, &face);
-                vd_store(out->t[j] + g, t);
-                if (!points || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
-                    continue; /* (the rows are read only where t is finite) */
-                box_point_lanes(&q, t, face, p6);
-                for (int c = 0; c < 6; c++)
-                    vd_store(out->p[c][j] + g, p6[c]);
-                vd_store(out->p[6][j] + g, face);
-            } else {
-                if (!points) {
-                    vd_store(out->t[j] + g, square_t_lanes(&q, NULL));
-                    continue;
-                }
-                vd_store(out->t[j] + g, square_t_lanes(&q, p));
-                for (int c = 0; c < 4; c++)
-                    vd_store(out->p[c][j] + g, p[c]);
-            }
+            packet_shape_lanes(obj->shape[j], &q, points, out, j, g);
         }
     }
 }

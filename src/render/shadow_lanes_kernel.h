@@ -6,10 +6,9 @@
  * a square whose plane no lane crosses ahead decided from its z row. */
 #include <string.h>
 
-#include "../geometry/box_lanes.h"
-#include "../geometry/cylinder_lanes.h"
 #include "../geometry/shape_lanes.h"
 #include "../accel/object_bvh_lanes.h"
+#include "packet_shape_lanes.h"
 #include "shadow_lanes.h"
 
 #define SL_LC(c) vd_load((c).v)
@@ -61,42 +60,7 @@ void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
                 q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
                 q.dz = SL_ROW(m, 8, dx, dy, dz);
             }
-            const bool pts = points >> j & 1;
-            vd p[4], p6[6];
-            if (shape == PACKET_SHAPE_SPHERE) {
-                if (!pts) {
-                    vd_store(out->t[j] + g, sphere_t_lanes(&q, NULL));
-                    continue;
-                }
-                vd_store(out->t[j] + g, sphere_t_lanes(&q, p));
-                for (int c = 0; c < 3; c++)
-                    vd_store(out->p[c][j] + g, p[c]);
-            } else if (shape == PACKET_SHAPE_CYLINDER || shape == PACKET_SHAPE_CAPPED_CYLINDER) {
-                vd part, t = cylinder_t_lanes(&q, shape == PACKET_SHAPE_CAPPED_CYLINDER, &part, p6);
-                vd_store(out->t[j] + g, t);
-                if (!pts || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
-                    continue;
-                for (int c = 0; c < 6; c++)
-                    vd_store(out->p[c][j] + g, p6[c]);
-                vd_store(out->p[6][j] + g, part);
-            } else if (shape == PACKET_SHAPE_BOX) {
-                vd face, t = box_t_lanes(&q, &face);
-                vd_store(out->t[j] + g, t);
-                if (!pts || !vd_mask(vd_lt(t, vd_set1(INFINITY))))
-                    continue;
-                box_point_lanes(&q, t, face, p6);
-                for (int c = 0; c < 6; c++)
-                    vd_store(out->p[c][j] + g, p6[c]);
-                vd_store(out->p[6][j] + g, face);
-            } else {
-                if (!pts) {
-                    vd_store(out->t[j] + g, square_t_lanes(&q, NULL));
-                    continue;
-                }
-                vd_store(out->t[j] + g, square_t_lanes(&q, p));
-                for (int c = 0; c < 4; c++)
-                    vd_store(out->p[c][j] + g, p[c]);
-            }
+            packet_shape_lanes(shape, &q, points >> j & 1, out, (size_t)j, g);
         }
     }
 }

@@ -76,6 +76,7 @@ prism_module(render prism_scene Threads::Threads)
 # "(session 8)" (the lane kernels, the pixel sample and the frame) and
 # "Shadow rays (session 9)" (the shadows ahead and their lanes).
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/render/scene_trace_packet.c
+                            ${CMAKE_SOURCE_DIR}/src/render/scene_shadow_packet.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_waves.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_lanes.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx2.c

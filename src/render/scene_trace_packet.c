@@ -1,5 +1,5 @@
-/* scene_trace_packet.c - scene_trace and scene_shadow for packets of rays
- * (scene_trace_packet.h). The lanes (scene_packet_lanes.h) give every ray's
+/* scene_trace_packet.c - scene_trace for packets of rays
+ * (scene_trace_packet.h; their shadow rays: scene_shadow_packet.c). The lanes (scene_packet_lanes.h) give every ray's
  * box tests and the t of its sphere and square tests; each ray then walks
  * its candidates exactly as closest_hit / scene_shadow in scene_trace.c do
  * (same order, same cut-offs), taking a lane's t where the single test
@@ -26,17 +26,17 @@
 #include "course_model.h"
 #include "object_space.h"
 #include "scene_packet_lanes.h"
+#include "scene_packet_private.h"
 #include "scene_trace_private.h"
-#include "shadow_lanes.h"
 
-static atomic_int force_sse2;
+atomic_int packet_sse2_forced;
 
-void packet_force_sse2(int on) { atomic_store(&force_sse2, on ? 1 : 0); }
+void packet_force_sse2(int on) { atomic_store(&packet_sse2_forced, on ? 1 : 0); }
 
 bool packet_kernels_use_avx2(void)
 {
 #ifdef __x86_64__
-    return __builtin_cpu_supports("avx2") && !atomic_load_explicit(&force_sse2, memory_order_relaxed);
+    return __builtin_cpu_supports("avx2") && !atomic_load_explicit(&packet_sse2_forced, memory_order_relaxed);
 #else
     return false;
 #endif
@@ -117,15 +117,9 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     packet_shadow_make(s, ps);
 }
 
-/* The AVX2 compilation of the lane kernels, unless a test forces SSE2. */
-static inline bool lanes_avx2(const packet_scene *ps)
-{
-    return ps->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed);
-}
-
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, bool points, packet_lanes *out)
 {
-    if (lanes_avx2(ps))
+    if (packet_lanes_avx2_on(ps))
         packet_lanes_avx2(&ps->obj, pr, active, points, out);
     else
         packet_lanes_sse2(&ps->obj, pr, active, points, out);
@@ -136,7 +130,7 @@ static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned ac
 static void run_finish(const packet_scene *ps, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    if (lanes_avx2(ps))
+    if (packet_lanes_avx2_on(ps))
         packet_finish_avx2(&ps->obj, pl, win, wins, out);
     else
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
@@ -145,7 +139,7 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
 static unsigned run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active,
                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE], uint8_t wins[PACKET_WALK_MAX])
 {
-    if (lanes_avx2(ps))
+    if (packet_lanes_avx2_on(ps))
         return packet_closest_avx2(&ps->obj, pl, active, win, t, wins);
     return packet_closest_sse2(&ps->obj, pl, active, win, t, wins);
 }
@@ -175,7 +169,7 @@ __attribute__((target("avx2"))) static void load_rays_avx2(packet_rays *pr, cons
 }
 #endif
 
-static void load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
+void packet_load_rays(packet_rays *pr, const ray r[SCENE_PACKET_SIZE], unsigned active, const double *t_max)
 {
     int first = __builtin_ctz(active);
 #ifdef __x86_64__
@@ -222,20 +216,6 @@ void packet_rays_complete(packet_rays *pr, int n)
     for (int c = 0; c < 3; c++)
         for (int i = n; i < SCENE_PACKET_SIZE; i++)
             pr->o[c][i] = pr->o[c][0], pr->d[c][i] = pr->d[c][0];
-}
-
-/* A mesh object's world ray as the single path hands it to the triangle
- * kernel (intersect_object, visit_shadow): into object space (*q), then
- * floats. */
-static void mesh_lane(mesh_ray8 *mr, int i, const object *o, const ray *wr, double t_max, ray *q_out)
-{
-    ray q = object_ray(o, wr);
-    if (q_out)
-        *q_out = q;
-    mr->org[0][i] = (float)q.org.x, mr->org[1][i] = (float)q.org.y, mr->org[2][i] = (float)q.org.z;
-    mr->dir[0][i] = (float)q.dir.x, mr->dir[1][i] = (float)q.dir.y, mr->dir[2][i] = (float)q.dir.z;
-    mr->tnear[i] = FLT_MIN;
-    mr->tfar[i] = t_max < FLT_MAX ? (float)t_max : INFINITY;
 }
 
 /* ---- closest hit --------------------------------------------------------- */
@@ -322,38 +302,6 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
         w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
 }
 
-/* The shape_hit sphere_intersect_geometry / square_intersect / box_intersect /
- * cylinder_intersect give, from the lanes' t and point (object lane j, ray i). */
-static void lane_hit(const packet_lanes *pl, int j, int i, int shape, double t, shape_hit *sh)
-{
-    sh->t = t;
-    sh->u = sh->v = 0;
-    sh->part = 0;
-    if (shape == PACKET_SHAPE_BOX) {
-        box_face_hit((int)pl->p[6][j][i], t, v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]),
-                     v3(pl->p[3][j][i], pl->p[4][j][i], pl->p[5][j][i]), sh);
-        return;
-    }
-    if (shape == PACKET_SHAPE_CYLINDER || shape == PACKET_SHAPE_CAPPED_CYLINDER) {
-        cylinder_part_hit((int)pl->p[6][j][i], t, v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]),
-                          v3(pl->p[3][j][i], pl->p[4][j][i], pl->p[5][j][i]), sh);
-        return;
-    }
-    if (shape == PACKET_SHAPE_SPHERE) {
-        vec3 p = v3(pl->p[0][j][i], pl->p[1][j][i], pl->p[2][j][i]);
-        sh->p = p;
-        sh->p_err = v3_scale(v3_abs(p), gamma_n(5));
-        sh->n = p;
-        return;
-    }
-    double x = pl->p[0][j][i], y = pl->p[1][j][i];
-    sh->p = v3(x, y, 0);
-    sh->p_err = v3(pl->p[2][j][i], pl->p[3][j][i], 0);
-    sh->n = v3(0, 0, 1);
-    sh->u = x + 0.5;
-    sh->v = y + 0.5;
-}
-
 /* closest_hit's walk for a scene of the lanes' shapes only, from the
  * lanes: the candidates sorted near first (stable), visited while they
  * start before the closest hit so far. Returns the winner's object lane
@@ -419,7 +367,7 @@ static unsigned square_checker_odd(const packet_scene *ps, const packet_lanes *p
     const texture *tx = ps->checker[j];
     unsigned odd = 0, far = m;
 #ifdef __x86_64__
-    if (lanes_avx2(ps))
+    if (packet_lanes_avx2_on(ps))
         odd = checker_odd_avx2(tx, pl->p[0][j], pl->p[1][j], m, &far);
 #endif
     for (; far; far &= far - 1) {
@@ -472,7 +420,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
     packet_lanes pl;
     const packet_rays *pr = given;
     if (!pr)
-        load_rays(&own, r, active, NULL), pr = &own;
+        packet_load_rays(&own, r, active, NULL), pr = &own;
     run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
     uint8_t wins[OBJECT_BVH_FLAT_MAX];
@@ -539,7 +487,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
                     course_shape_hit(o, &sh, h);
                 } else {
                     shape_hit sh;
-                    lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
+                    packet_lane_hit(&pl, j, i, PACKET_SHAPE_BOX, t[i], &sh);
                     h->u = sh.u, h->v = sh.v;
                 }
                 x->mat = lane_material(ps, s, j, mat, x);
@@ -551,7 +499,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
                 finished_hit(x, &pf, t, i, id);
                 surface_hit *h = &x->hit;
                 shape_hit sh;
-                lane_hit(&pl, j, i, shape, t[i], &sh);
+                packet_lane_hit(&pl, j, i, shape, t[i], &sh);
                 h->u = sh.u, h->v = sh.v;
                 h->part = sh.part;
                 h->flat = false;
@@ -592,7 +540,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     const packet_rays *pr = given;
     if (ps->closest_lanes) {
         if (!pr)
-            load_rays(&own, r, active, NULL), pr = &own;
+            packet_load_rays(&own, r, active, NULL), pr = &own;
         run_lanes(ps, pr, active, true, &pl);
     }
     walk w[SCENE_PACKET_SIZE];
@@ -605,7 +553,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     unsigned meets = active;
     if (s->n_meshes && !ps->single) {
         if (!pr)
-            load_rays(&own, r, active, NULL), pr = &own;
+            packet_load_rays(&own, r, active, NULL), pr = &own;
         meets = object_bvh_flat_root_packet(s->accel->bvh, pr->o, pr->d, active, INFINITY);
     }
     for (unsigned m = active; m; m &= m - 1) {
@@ -633,7 +581,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
             int i = __builtin_ctz(m);
             if (waiting[i] == j) {
                 at |= 1u << i;
-                mesh_lane(&mr, i, o, &r[i], w[i].t_max, &q[i]);
+                packet_mesh_lane(&mr, i, o, &r[i], w[i].t_max, &q[i]);
             }
         }
         mesh_hit mh[MESH_PACKET_SIZE];
@@ -682,188 +630,10 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         if (!any)
             continue;
         if (lane_t)
-            lane_hit(&pl, wi->best, i, ps->obj.shape[wi->best], t_max, &wi->oh.sh);
+            packet_lane_hit(&pl, wi->best, i, ps->obj.shape[wi->best], t_max, &wi->oh.sh);
         closest_finish(s, best_id, &wi->oh, t_max, &si[i].hit);
         if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
             found |= 1u << i;
     }
     return found;
-}
-
-/* ---- shadows ------------------------------------------------------------- */
-
-/* The 8x8 bit matrix in x (byte r, bit c) transposed (Hacker's Delight 7-3). */
-static uint64_t transpose8(uint64_t x)
-{
-    uint64_t t;
-    t = (x ^ (x >> 7)) & 0x00AA00AA00AA00AAull, x ^= t ^ (t << 7);
-    t = (x ^ (x >> 14)) & 0x0000CCCC0000CCCCull, x ^= t ^ (t << 14);
-    t = (x ^ (x >> 28)) & 0x00000000F0F0F0F0ull, x ^= t ^ (t << 28);
-    return x;
-}
-
-/* box[j] bit i (ray i meets object j's box) as cand[i] bit j. */
-static void candidates_of_rays(const uint8_t box[OBJECT_BVH_FLAT_MAX], size_t n, uint32_t cand[SCENE_PACKET_SIZE])
-{
-    _Static_assert(SCENE_PACKET_SIZE == 8 && OBJECT_BVH_FLAT_MAX <= 16, "two 8x8 bit blocks");
-    uint64_t lo = 0, hi = 0;
-    for (size_t j = 0; j < n; j++) {
-        if (j < 8)
-            lo |= (uint64_t)box[j] << (8 * j);
-        else
-            hi |= (uint64_t)box[j] << (8 * (j - 8));
-    }
-    lo = transpose8(lo);
-    if (n <= 8) {
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            cand[i] = (uint32_t)(lo >> (8 * i) & 0xff);
-        return;
-    }
-    hi = transpose8(hi);
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        cand[i] = (uint32_t)(lo >> (8 * i) & 0xff) | (uint32_t)(hi >> (8 * i) & 0xff) << 8;
-}
-
-/* The lanes i with t[i] < t_max[i], as bits. */
-static inline unsigned lanes_below(const double t[SCENE_PACKET_SIZE], const double t_max[SCENE_PACKET_SIZE])
-{
-    unsigned m = 0;
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        m |= (unsigned)(t[i] < t_max[i]) << i;
-    return m;
-}
-
-void packet_shadow_make(const scene *s, packet_scene *ps)
-{
-    packet_shadow *sh = &ps->shadow;
-    memset(sh, 0, sizeof *sh);
-    for (size_t j = 0; j < ps->obj.n; j++) {
-        const object *o = &s->objects[ps->id[j]];
-        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
-            sh->other |= 1u << j;
-        else if (material_is_transmissive(&s->materials[o->material]))
-            sh->points |= 1u << j;
-    }
-}
-
-void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
-                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
-{
-    active &= (1u << SCENE_PACKET_SIZE) - 1;
-    if (!ps->flat) {
-        for (unsigned m = active; m; m &= m - 1) {
-            int i = __builtin_ctz(m);
-            answer[i] = scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL);
-        }
-        return;
-    }
-    if (!active)
-        return;
-    packet_rays pr;
-    load_rays(&pr, r, active, t_max);
-    bool unbounded = s->accel->n_unbounded > 0;
-    const uint32_t keep = (1u << ps->obj.n) - 1; /* (n <= OBJECT_BVH_FLAT_MAX) */
-    /* Transmissive lane shapes: their lanes' hits feed the walk
-     * (shadow_walk_hits), so the lanes give their points too. */
-    const bool points = ps->shadow.points != 0;
-    const uint32_t other = ps->shadow.other;
-    packet_lanes pl;
-    if (lanes_avx2(ps))
-        shadow_lanes_avx2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
-    else
-        shadow_lanes_sse2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
-    /* Any opaque blocker makes the answer black, whatever else the ray
-     * passes (scene_shadow stops at the first): lanes and opaque meshes
-     * decide that first; the rest walk scene_shadow's candidates, less
-     * those the lanes already saw missed: remain[j], the rays whose walk
-     * still visits object j. */
-    unsigned black = 0;
-    uint8_t remain[OBJECT_BVH_FLAT_MAX];
-    memset(remain, 0, sizeof remain);
-    for (uint32_t km = keep; km; km &= km - 1) {
-        int j = __builtin_ctz(km);
-        unsigned on = pl.box[j] & active;
-        if (!on)
-            continue;
-        const object *o = &s->objects[ps->id[j]];
-        const material *mat = &s->materials[o->material];
-        bool opaque = !material_is_transmissive(mat) && !o->light_surface;
-        if (ps->obj.shape[j] != PACKET_SHAPE_OTHER) {
-            if (o->light_surface)
-                continue; /* (it casts no shadow) */
-            unsigned hit = lanes_below(pl.t[j], t_max) & on;
-            if (opaque)
-                black |= hit;
-            else
-                remain[j] = (uint8_t)hit;
-        } else if (o->kind == OBJ_MESH && opaque) {
-            on &= ~black;
-            if (!on)
-                continue;
-            mesh_ray8 mr;
-            memset(&mr, 0, sizeof mr);
-            for (unsigned m = on; m; m &= m - 1) {
-                int i = __builtin_ctz(m);
-                mesh_lane(&mr, i, o, &r[i], t_max[i], NULL);
-            }
-            black |= mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
-        } else {
-            remain[j] = (uint8_t)on;
-        }
-    }
-    unsigned walks = 0;
-    for (size_t j = 0; j < ps->obj.n; j++)
-        walks |= remain[j];
-    if (!unbounded && !(walks & ~black)) {
-        /* no walk left: black where blocked, else each walk's starting (1,1,1) */
-        for (unsigned m = active; m; m &= m - 1) {
-            int i = __builtin_ctz(m);
-            answer[i] = rgb_gray(black >> i & 1 ? 0 : 1);
-        }
-        return;
-    }
-    uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
-    candidates_of_rays(remain, ps->obj.n, left);
-    bool have_cand = false;
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        if (black >> i & 1) {
-            answer[i] = rgb_gray(0);
-            continue;
-        }
-        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
-        if (!unbounded && !left[i]) {
-            answer[i] = rgb_gray(1);
-            continue;
-        }
-        if (points && !unbounded && !(left[i] & other)) {
-            /* what the walk meets are lanes' hits (the rest it would miss) */
-            uint32_t ids[OBJECT_BVH_FLAT_MAX];
-            shape_hit hits[OBJECT_BVH_FLAT_MAX];
-            size_t k = 0;
-            for (uint32_t c = left[i]; c; c &= c - 1, k++) {
-                int j = __builtin_ctz(c);
-                ids[k] = ps->id[j];
-                lane_hit(&pl, j, i, ps->obj.shape[j], pl.t[j][i], &hits[k]);
-            }
-            answer[i] = shadow_walk_hits(s, &r[i], t_max[i], start_object[i], start_inside[i], ids, hits, k, NULL);
-            continue;
-        }
-        /* object_bvh_flat_candidates' list: the lanes in order (objects
-         * the cull dropped or whose box bits the lanes left clear are
-         * misses, which the walk would skip) */
-        if (!have_cand)
-            candidates_of_rays(pl.box, ps->obj.n, cand), have_cand = true;
-        uint32_t leaves[OBJECT_BVH_FLAT_MAX];
-        uint32_t miss = 0;
-        size_t k = 0;
-        for (uint32_t c = cand[i]; c; c &= c - 1) {
-            int j = __builtin_ctz(c);
-            if (!(left[i] >> j & 1))
-                miss |= 1u << k;
-            leaves[k++] = ps->leaf[j];
-        }
-        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
-    }
 }

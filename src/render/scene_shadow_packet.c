@@ -1,0 +1,192 @@
+/* scene_shadow_packet.c - scene_shadow for packets of rays
+ * (scene_trace_packet.h): the lanes (shadow_lanes.h) decide every opaque
+ * lane shape and opaque mesh blocker at once; the rays left walk
+ * scene_shadow's candidates with the lanes' hits (shadow_walk_hits) or
+ * through the single-ray walk (shadow_walk), so each answer is
+ * scene_shadow's, bit for bit. */
+#include "scene_trace_packet.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "../accel/mesh_bvh_packet.h"
+#include "../scene/scene_accel.h"
+#include "scene_packet_private.h"
+#include "scene_trace_private.h"
+#include "shadow_lanes.h"
+
+/* The 8x8 bit matrix in x (byte r, bit c) transposed (Hacker's Delight 7-3). */
+static uint64_t transpose8(uint64_t x)
+{
+    uint64_t t;
+    t = (x ^ (x >> 7)) & 0x00AA00AA00AA00AAull, x ^= t ^ (t << 7);
+    t = (x ^ (x >> 14)) & 0x0000CCCC0000CCCCull, x ^= t ^ (t << 14);
+    t = (x ^ (x >> 28)) & 0x00000000F0F0F0F0ull, x ^= t ^ (t << 28);
+    return x;
+}
+
+/* box[j] bit i (ray i meets object j's box) as cand[i] bit j. */
+static void candidates_of_rays(const uint8_t box[OBJECT_BVH_FLAT_MAX], size_t n, uint32_t cand[SCENE_PACKET_SIZE])
+{
+    _Static_assert(SCENE_PACKET_SIZE == 8 && OBJECT_BVH_FLAT_MAX <= 16, "two 8x8 bit blocks");
+    uint64_t lo = 0, hi = 0;
+    for (size_t j = 0; j < n; j++) {
+        if (j < 8)
+            lo |= (uint64_t)box[j] << (8 * j);
+        else
+            hi |= (uint64_t)box[j] << (8 * (j - 8));
+    }
+    lo = transpose8(lo);
+    if (n <= 8) {
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            cand[i] = (uint32_t)(lo >> (8 * i) & 0xff);
+        return;
+    }
+    hi = transpose8(hi);
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        cand[i] = (uint32_t)(lo >> (8 * i) & 0xff) | (uint32_t)(hi >> (8 * i) & 0xff) << 8;
+}
+
+/* The lanes i with t[i] < t_max[i], as bits. */
+static inline unsigned lanes_below(const double t[SCENE_PACKET_SIZE], const double t_max[SCENE_PACKET_SIZE])
+{
+    unsigned m = 0;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        m |= (unsigned)(t[i] < t_max[i]) << i;
+    return m;
+}
+
+void packet_shadow_make(const scene *s, packet_scene *ps)
+{
+    packet_shadow *sh = &ps->shadow;
+    memset(sh, 0, sizeof *sh);
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        const object *o = &s->objects[ps->id[j]];
+        if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
+            sh->other |= 1u << j;
+        else if (material_is_transmissive(&s->materials[o->material]))
+            sh->points |= 1u << j;
+    }
+}
+
+void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
+                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
+{
+    active &= (1u << SCENE_PACKET_SIZE) - 1;
+    if (!ps->flat) {
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            answer[i] = scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL);
+        }
+        return;
+    }
+    if (!active)
+        return;
+    packet_rays pr;
+    packet_load_rays(&pr, r, active, t_max);
+    bool unbounded = s->accel->n_unbounded > 0;
+    const uint32_t keep = (1u << ps->obj.n) - 1; /* (n <= OBJECT_BVH_FLAT_MAX) */
+    /* Transmissive lane shapes: their lanes' hits feed the walk
+     * (shadow_walk_hits), so the lanes give their points too. */
+    const bool points = ps->shadow.points != 0;
+    const uint32_t other = ps->shadow.other;
+    packet_lanes pl;
+    if (packet_lanes_avx2_on(ps))
+        shadow_lanes_avx2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+    else
+        shadow_lanes_sse2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+    /* Any opaque blocker makes the answer black, whatever else the ray
+     * passes (scene_shadow stops at the first): lanes and opaque meshes
+     * decide that first; the rest walk scene_shadow's candidates, less
+     * those the lanes already saw missed: remain[j], the rays whose walk
+     * still visits object j. */
+    unsigned black = 0;
+    uint8_t remain[OBJECT_BVH_FLAT_MAX];
+    memset(remain, 0, sizeof remain);
+    for (uint32_t km = keep; km; km &= km - 1) {
+        int j = __builtin_ctz(km);
+        unsigned on = pl.box[j] & active;
+        if (!on)
+            continue;
+        const object *o = &s->objects[ps->id[j]];
+        const material *mat = &s->materials[o->material];
+        bool opaque = !material_is_transmissive(mat) && !o->light_surface;
+        if (ps->obj.shape[j] != PACKET_SHAPE_OTHER) {
+            if (o->light_surface)
+                continue; /* (it casts no shadow) */
+            unsigned hit = lanes_below(pl.t[j], t_max) & on;
+            if (opaque)
+                black |= hit;
+            else
+                remain[j] = (uint8_t)hit;
+        } else if (o->kind == OBJ_MESH && opaque) {
+            on &= ~black;
+            if (!on)
+                continue;
+            mesh_ray8 mr;
+            memset(&mr, 0, sizeof mr);
+            for (unsigned m = on; m; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                packet_mesh_lane(&mr, i, o, &r[i], t_max[i], NULL);
+            }
+            black |= mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
+        } else {
+            remain[j] = (uint8_t)on;
+        }
+    }
+    unsigned walks = 0;
+    for (size_t j = 0; j < ps->obj.n; j++)
+        walks |= remain[j];
+    if (!unbounded && !(walks & ~black)) {
+        /* no walk left: black where blocked, else each walk's starting (1,1,1) */
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            answer[i] = rgb_gray(black >> i & 1 ? 0 : 1);
+        }
+        return;
+    }
+    uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
+    candidates_of_rays(remain, ps->obj.n, left);
+    bool have_cand = false;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        if (black >> i & 1) {
+            answer[i] = rgb_gray(0);
+            continue;
+        }
+        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
+        if (!unbounded && !left[i]) {
+            answer[i] = rgb_gray(1);
+            continue;
+        }
+        if (points && !unbounded && !(left[i] & other)) {
+            /* what the walk meets are lanes' hits (the rest it would miss) */
+            uint32_t ids[OBJECT_BVH_FLAT_MAX];
+            shape_hit hits[OBJECT_BVH_FLAT_MAX];
+            size_t k = 0;
+            for (uint32_t c = left[i]; c; c &= c - 1, k++) {
+                int j = __builtin_ctz(c);
+                ids[k] = ps->id[j];
+                packet_lane_hit(&pl, j, i, ps->obj.shape[j], pl.t[j][i], &hits[k]);
+            }
+            answer[i] = shadow_walk_hits(s, &r[i], t_max[i], start_object[i], start_inside[i], ids, hits, k, NULL);
+            continue;
+        }
+        /* object_bvh_flat_candidates' list: the lanes in order (objects
+         * the cull dropped or whose box bits the lanes left clear are
+         * misses, which the walk would skip) */
+        if (!have_cand)
+            candidates_of_rays(pl.box, ps->obj.n, cand), have_cand = true;
+        uint32_t leaves[OBJECT_BVH_FLAT_MAX];
+        uint32_t miss = 0;
+        size_t k = 0;
+        for (uint32_t c = cand[i]; c; c &= c - 1) {
+            int j = __builtin_ctz(c);
+            if (!(left[i] >> j & 1))
+                miss |= 1u << k;
+            leaves[k++] = ps->leaf[j];
+        }
+        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
+    }
+}

@@ -11,6 +11,73 @@
 #include "../geometry/shape_lanes.h"
 #include "scene_packet_lanes.h"
 
+/* A bound on a regular group's origins and -1/d (the plane t's factors). */
+#define PACKET_REGULAR_BOUND 1e290
+
+/* Whether every lane of a group is regular: |o| and |-1/d| at most
+ * PACKET_REGULAR_BOUND (so finite, and each |d| at least about 1e-290) and
+ * -1/d nonzero (d finite). (An underflow of the product, or an overflow of
+ * the sum, only sends a regular group the general way.) For such rays no
+ * plane t of an ordered box is NaN, which slab_regular_lanes needs, and
+ * object_ray_diag_lanes' folding holds. */
+LANES_FN bool regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz)
+{
+    vd sum = vd_add(vd_add(vd_add(vd_abs(ox), vd_abs(oy)), vd_add(vd_abs(oz), vd_abs(nix))),
+                    vd_add(vd_abs(niy), vd_abs(niz)));
+    vd prod = vd_mul(vd_mul(nix, niy), niz);
+    return vd_mask(vd_and(vd_le(sum, vd_set1(PACKET_REGULAR_BOUND)), vd_neq(prod, vd_zero()))) ==
+           (1 << LANES_W) - 1;
+}
+
+/* The slab test of scene_packet_kernel.h's slab_hit_lanes (each plane's t
+ * as (o - plane)(-1/d)) for regular rays (regular_lanes) and an ordered box
+ * (lo <= hi on each axis): the same entry bits and meets without blends.
+ * No plane t is NaN, so on each axis the near plane's t (the blend's pick
+ * by the sign of d) is the smaller of the two (fl(o - lo) >= fl(o - hi),
+ * times -1/d), the far one the larger; where the two are equal they are the
+ * same double but for a zero's sign, which the entry (a max that starts
+ * from +0 and keeps its second operand on ties) never shows. The exit is
+ * the least far t times widen, then against t_max: a positive factor keeps
+ * the order of its operands (rounding is monotonic), so the least of the
+ * products is the product of the least; the comparison does not see a
+ * zero's sign. */
+LANES_FN int slab_regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz, vd tmax, const lane_const box[6],
+                                vd *entry, vd *meets)
+{
+    vd lx = vd_mul(vd_sub(ox, vd_load(box[0].v)), nix), hx = vd_mul(vd_sub(ox, vd_load(box[3].v)), nix);
+    vd t0 = vd_max(vd_min(lx, hx), vd_zero());
+    vd far = vd_max(lx, hx);
+    vd ly = vd_mul(vd_sub(oy, vd_load(box[1].v)), niy), hy = vd_mul(vd_sub(oy, vd_load(box[4].v)), niy);
+    t0 = vd_max(vd_min(ly, hy), t0);
+    far = vd_min(vd_max(ly, hy), far);
+    vd lz = vd_mul(vd_sub(oz, vd_load(box[2].v)), niz), hz = vd_mul(vd_sub(oz, vd_load(box[5].v)), niz);
+    t0 = vd_max(vd_min(lz, hz), t0);
+    far = vd_min(vd_max(lz, hz), far);
+    vd t1 = vd_min(vd_mul(far, vd_set1(1 + 2 * gamma_n(3))), tmax);
+    *entry = t0;
+    *meets = vd_le(t0, t1);
+    return vd_mask(*meets);
+}
+
+/* to_object_lanes (scene_packet_kernel.h) for an inverse that is a
+ * diagonal and a translation (packet_objects.inv_diag: every other entry
+ * +-0, no translation -0, each diagonal entry's size in [1e-10, 1e10]) and
+ * regular rays: each row's zero products (+-0, the rays finite) leave its
+ * one product as it is where that is not zero, and a direction's is not
+ * (|d| >= 1e-290); an origin's zero becomes the translation's, or +0 from
+ * a translation +0, either way. The same bits. */
+LANES_FN ray_lanes object_ray_diag_lanes(const lane_const m[12], vd ox, vd oy, vd oz, vd dx, vd dy, vd dz)
+{
+    ray_lanes q;
+    q.ox = vd_add(vd_mul(vd_load(m[0].v), ox), vd_load(m[3].v));
+    q.dx = vd_mul(vd_load(m[0].v), dx);
+    q.oy = vd_add(vd_mul(vd_load(m[5].v), oy), vd_load(m[7].v));
+    q.dy = vd_mul(vd_load(m[5].v), dy);
+    q.oz = vd_add(vd_mul(vd_load(m[10].v), oz), vd_load(m[11].v));
+    q.dz = vd_mul(vd_load(m[10].v), dz);
+    return q;
+}
+
 /* Object j's t for the rays q (lanes g ..) into out->t[j], and with points
  * its hit rows into out->p (a sphere's point, a square's point and uv, a
  * cylinder's or box's point, normal and part or face), read only where t

@@ -49,6 +49,35 @@ LANES_FN int slab_hit_lanes(const slab_lanes *s, vd nix, vd niy, vd niz, const l
     return vd_mask(*meets);
 }
 
+/* One group's box tests and shape tests; regular: the rays are regular
+ * and the boxes ordered (slab_regular_lanes, object_ray_diag_lanes), else
+ * sl the general slab test's. (Inlined with regular a constant.) */
+LANES_FN void lanes_group(const packet_objects *obj, const packet_rays *r, int g, unsigned want, bool points,
+                          bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz, packet_lanes *out)
+{
+    vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
+    vd tmax = vd_load(r->tmax + g);
+    for (size_t j = 0; j < obj->n; j++) {
+        vd entry, meets;
+        unsigned hit = regular ? (unsigned)slab_regular_lanes(ox, oy, oz, nix, niy, niz, tmax, obj->box[j], &entry,
+                                                              &meets)
+                               : (unsigned)slab_hit_lanes(sl, nix, niy, niz, obj->box[j], &entry, &meets);
+        vd_store(out->entry[j] + g, entry);
+        vd_store(out->meets[j] + g, meets);
+        out->box[j] |= (uint8_t)(hit << g);
+        if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
+            continue;
+        vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
+        if (regular && obj->inv_diag >> j & 1 && obj->shape[j] == PACKET_SHAPE_SPHERE) {
+            ray_lanes q = object_ray_diag_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
+            packet_shape_lanes(PACKET_SHAPE_SPHERE, &q, points, out, j, g);
+        } else {
+            ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
+            packet_shape_lanes(obj->shape[j], &q, points, out, j, g);
+        }
+    }
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -56,24 +85,23 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
                        packet_lanes *out)
 {
     memset(out->box, 0, sizeof out->box); /* (a constant size: two stores, not a call) */
+    const vd one = vd_set1(1.0);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         unsigned want = active >> g & ((1u << LANES_W) - 1);
         if (!want)
             continue;
-        vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
-        vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
-        slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
-        vd nix = vd_neg(sl.ix), niy = vd_neg(sl.iy), niz = vd_neg(sl.iz);
-        for (size_t j = 0; j < obj->n; j++) {
-            vd entry, meets;
-            unsigned hit = (unsigned)slab_hit_lanes(&sl, nix, niy, niz, obj->box[j], &entry, &meets);
-            vd_store(out->entry[j] + g, entry);
-            vd_store(out->meets[j] + g, meets);
-            out->box[j] |= (uint8_t)(hit << g);
-            if (!(hit & want) || obj->shape[j] == PACKET_SHAPE_OTHER)
-                continue;
-            ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
-            packet_shape_lanes(obj->shape[j], &q, points, out, j, g);
+        vd ix = vd_div(one, vd_load(r->d[0] + g)), iy = vd_div(one, vd_load(r->d[1] + g));
+        vd iz = vd_div(one, vd_load(r->d[2] + g));
+        vd nix = vd_neg(ix), niy = vd_neg(iy), niz = vd_neg(iz);
+        if (obj->boxes_ordered &&
+            regular_lanes(vd_load(r->o[0] + g), vd_load(r->o[1] + g), vd_load(r->o[2] + g), nix, niy, niz)) {
+            lanes_group(obj, r, g, want, points, true, NULL, nix, niy, niz, out);
+        } else {
+            /* slab_lanes_make's, from the quotients made above */
+            slab_lanes sl = {.ox = vd_load(r->o[0] + g), .oy = vd_load(r->o[1] + g), .oz = vd_load(r->o[2] + g),
+                             .ix = ix, .iy = iy, .iz = iz, .tmax = vd_load(r->tmax + g),
+                             .negx = vd_lt(ix, vd_zero()), .negy = vd_lt(iy, vd_zero()), .negz = vd_lt(iz, vd_zero())};
+            lanes_group(obj, r, g, want, points, false, &sl, nix, niy, niz, out);
         }
     }
 }

@@ -54,6 +54,24 @@ void packet_square_normal(const transform *xf, double ng[3])
         ng[c] = len > 0 ? q[c] * inv : q[c];
 }
 
+/* Whether the 3x4 rows m are a diagonal and a translation the lanes fold
+ * (packet_shape_lanes.h's object_ray_diag_lanes): every other entry +-0, no
+ * translation -0, each diagonal entry's size in [1e-10, 1e10]. */
+static bool diag_rows(const double m[3][4])
+{
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < 3; c++)
+            if (c != r && m[r][c] != 0)
+                return false;
+        double d = fabs(m[r][r]);
+        if (!(d >= 1e-10 && d <= 1e10))
+            return false;
+        if (m[r][3] == 0 && signbit(m[r][3]))
+            return false;
+    }
+    return true;
+}
+
 void packet_scene_make(const scene *s, packet_scene *ps)
 {
     memset(ps, 0, sizeof *ps);
@@ -77,9 +95,12 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->avx2 = __builtin_cpu_supports("avx2");
 #endif
     ps->obj.n = n;
+    ps->obj.boxes_ordered = true;
     for (size_t j = 0; j < n; j++) {
         for (int c = 0; c < 6; c++)
             ps->obj.box[j][c] = lane_const_of(col[c * stride + j]);
+        for (int c = 0; c < 3; c++)
+            ps->obj.boxes_ordered &= col[c * stride + j] <= col[(c + 3) * stride + j];
         ps->leaf[j] = leaves[j];
         ps->lane_of_leaf[leaves[j]] = (int)j;
         uint32_t id = s->accel_ids[leaves[j]];
@@ -90,6 +111,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
             ps->obj.fwd[j][c] = lane_const_of(o->xf.fwd.m[c / 4][c % 4]);
             ps->obj.fwd_abs[j][c] = lane_const_of(fabs(o->xf.fwd.m[c / 4][c % 4]));
         }
+        ps->obj.inv_diag |= (uint32_t)diag_rows(o->xf.inv.m) << j;
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                            : o->kind == OBJ_BOX    ? PACKET_SHAPE_BOX

@@ -26,6 +26,8 @@ typedef struct {
     lane_const fwd_abs[OBJECT_BVH_FLAT_MAX][12]; /* |fwd| (the error boxes) */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
     lane_const square_ng[OBJECT_BVH_FLAT_MAX][3]; /* a square's world normal, every hit's (packet_square_normal) */
+    bool boxes_ordered;      /* every box has lo <= hi on each axis (none NaN): the lanes' regular slab test */
+    uint32_t inv_diag;       /* bit j: object j's inverse is a diagonal and a translation (packet_shape_lanes.h) */
 } packet_objects;
 
 typedef enum {

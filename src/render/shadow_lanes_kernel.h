@@ -15,43 +15,46 @@
 #define SL_ROW(m, r, x, y, z) \
     vd_add(vd_add(vd_mul(SL_LC(m[r]), x), vd_mul(SL_LC(m[r + 1]), y)), vd_mul(SL_LC(m[r + 2]), z))
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
-void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
-                       uint32_t points, packet_lanes *out)
+/* One group's tests (regular: the rays regular and the boxes ordered, the
+ * box test slab_regular_lanes' and diagonal inverses folded; else sl's,
+ * slab_lanes_hit; inlined with regular a constant). */
+LANES_FN void shadow_group(const packet_objects *obj, const packet_rays *r, int g, unsigned want, uint32_t objects,
+                           uint32_t points, bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz,
+                           packet_lanes *out)
 {
-    memset(out->box, 0, sizeof out->box);
-    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
-        unsigned want = active >> g & ((1u << LANES_W) - 1);
-        if (!want)
-            continue;
-        vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
-        vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
-        slab_lanes sl = slab_lanes_make(ox, oy, oz, dx, dy, dz, vd_load(r->tmax + g));
-        for (uint32_t om = objects; om; om &= om - 1) {
-            int j = __builtin_ctz(om);
-            const lane_const *m = obj->inv[j];
-            const int shape = obj->shape[j];
-            ray_lanes q;
-            if (shape == PACKET_SHAPE_SQUARE) {
-                /* plane_t_lanes' crossing from the object-space z row alone
-                 * (to_object_lanes' operations): where no wanted lane has
-                 * t > 0 the square's t is INFINITY in all of them; its box
-                 * bits are left clear (a known miss to the walk) */
-                q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
-                q.dz = SL_ROW(m, 8, dx, dy, dz);
-                vd t = vd_div(vd_neg(q.oz), q.dz);
-                if (!(vd_mask(vd_gt(t, vd_zero())) & want)) {
-                    vd_store(out->t[j] + g, vd_set1(INFINITY));
-                    continue;
-                }
-            }
-            vd entry, meets;
-            unsigned hit = (unsigned)slab_lanes_hit(&sl, obj->box[j], &entry, &meets);
-            out->box[j] |= (uint8_t)(hit << g);
-            if (!(hit & want) || shape == PACKET_SHAPE_OTHER)
+    vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
+    vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
+    vd tmax = vd_load(r->tmax + g);
+    for (uint32_t om = objects; om; om &= om - 1) {
+        int j = __builtin_ctz(om);
+        const lane_const *m = obj->inv[j];
+        const int shape = obj->shape[j];
+        ray_lanes q;
+        if (shape == PACKET_SHAPE_SQUARE) {
+            /* plane_t_lanes' crossing from the object-space z row alone
+             * (to_object_lanes' operations): where no wanted lane has
+             * t > 0 the square's t is INFINITY in all of them; its box
+             * bits are left clear (a known miss to the walk) */
+            q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
+            q.dz = SL_ROW(m, 8, dx, dy, dz);
+            vd t = vd_div(vd_neg(q.oz), q.dz);
+            if (!(vd_mask(vd_gt(t, vd_zero())) & want)) {
+                vd_store(out->t[j] + g, vd_set1(INFINITY));
                 continue;
+            }
+        }
+        vd entry, meets;
+        unsigned hit = regular ? (unsigned)slab_regular_lanes(ox, oy, oz, nix, niy, niz, tmax, obj->box[j], &entry,
+                                                              &meets)
+                               : (unsigned)slab_lanes_hit(sl, obj->box[j], &entry, &meets);
+        out->box[j] |= (uint8_t)(hit << g);
+        if (!(hit & want) || shape == PACKET_SHAPE_OTHER)
+            continue;
+        if (regular && obj->inv_diag >> j & 1 && shape == PACKET_SHAPE_SPHERE) {
+            q = object_ray_diag_lanes(m, ox, oy, oz, dx, dy, dz);
+            packet_shape_lanes(PACKET_SHAPE_SPHERE, &q, points >> j & 1, out, (size_t)j, g);
+            continue;
+        } else {
             q.ox = vd_add(SL_ROW(m, 0, ox, oy, oz), SL_LC(m[3]));
             q.dx = SL_ROW(m, 0, dx, dy, dz);
             q.oy = vd_add(SL_ROW(m, 4, ox, oy, oz), SL_LC(m[7]));
@@ -60,7 +63,34 @@ void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
                 q.oz = vd_add(SL_ROW(m, 8, ox, oy, oz), SL_LC(m[11]));
                 q.dz = SL_ROW(m, 8, dx, dy, dz);
             }
-            packet_shape_lanes(shape, &q, points >> j & 1, out, (size_t)j, g);
+        }
+        packet_shape_lanes(shape, &q, points >> j & 1, out, (size_t)j, g);
+    }
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
+                       uint32_t points, packet_lanes *out)
+{
+    memset(out->box, 0, sizeof out->box);
+    const vd one = vd_set1(1.0);
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        unsigned want = active >> g & ((1u << LANES_W) - 1);
+        if (!want)
+            continue;
+        vd ix = vd_div(one, vd_load(r->d[0] + g)), iy = vd_div(one, vd_load(r->d[1] + g));
+        vd iz = vd_div(one, vd_load(r->d[2] + g));
+        vd nix = vd_neg(ix), niy = vd_neg(iy), niz = vd_neg(iz);
+        if (obj->boxes_ordered &&
+            regular_lanes(vd_load(r->o[0] + g), vd_load(r->o[1] + g), vd_load(r->o[2] + g), nix, niy, niz)) {
+            shadow_group(obj, r, g, want, objects, points, true, NULL, nix, niy, niz, out);
+        } else {
+            slab_lanes sl = {.ox = vd_load(r->o[0] + g), .oy = vd_load(r->o[1] + g), .oz = vd_load(r->o[2] + g),
+                             .ix = ix, .iy = iy, .iz = iz, .tmax = vd_load(r->tmax + g),
+                             .negx = vd_lt(ix, vd_zero()), .negy = vd_lt(iy, vd_zero()), .negz = vd_lt(iz, vd_zero())};
+            shadow_group(obj, r, g, want, objects, points, false, &sl, nix, niy, niz, out);
         }
     }
 }

@@ -538,7 +538,7 @@ static double edge_coordinate(const packet_scene *ps, int a, const vec3 *near)
  * the boxes' planes, direction components of +0, -0, tiny and huge, rays
  * along the axes, finite and infinite t_max, shared and scattered origins,
  * every mask. */
-static void check_box_lanes(const scene *s, const char *what)
+static void check_box_lanes(const scene *s, bool regular, const char *what)
 {
     packet_scene ps;
     packet_scene_make(s, &ps);
@@ -559,10 +559,23 @@ static void check_box_lanes(const scene *s, const char *what)
                                     : v3(edge_coordinate(&ps, 0, &near), edge_coordinate(&ps, 1, &near),
                                          edge_coordinate(&ps, 2, &near));
                 vec3 d = random_dir();
+                if (regular && uniform() < 0.3) { /* at a box's corner: entry and exit meet there (the widening) */
+                    size_t j = (size_t)(uniform() * (double)ps.obj.n);
+                    vec3 corner = v3(ps.obj.box[j][uniform() < 0.5 ? 0 : 3].v[0],
+                                     ps.obj.box[j][uniform() < 0.5 ? 1 : 4].v[0],
+                                     ps.obj.box[j][uniform() < 0.5 ? 2 : 5].v[0]);
+                    vec3 to = v3_sub(corner, o);
+                    if (v3_length2(to) > 1e-12 && v3_length2(to) < 1e12)
+                        d = v3_normalize(to);
+                }
                 double c[3] = {d.x, d.y, d.z};
                 for (int a = 0; a < 3; a++) {
                     double u = uniform();
-                    c[a] = u < 0.1 ? 0.0 : u < 0.2 ? -0.0 : u < 0.25 ? c[a] * 1e-300 : u < 0.3 ? c[a] * 1e300 : c[a];
+                    if (regular) /* the lanes' regular groups (no zero, tiny down to 1e-290), a few others */
+                        c[a] = u < 0.1 ? c[a] * 1e-280 : u < 0.15 ? c[a] * 1e-289 : u < 0.2 ? c[a] * 1e280
+                               : u < 0.205 ? -0.0 : c[a];
+                    else
+                        c[a] = u < 0.1 ? 0.0 : u < 0.2 ? -0.0 : u < 0.25 ? c[a] * 1e-300 : u < 0.3 ? c[a] * 1e300 : c[a];
                 }
                 if (!(c[0] != 0 || c[1] != 0 || c[2] != 0))
                     c[n % 3] = n % 2 ? 1 : -1;
@@ -621,7 +634,8 @@ static void test_box_lanes(void **state)
             fprintf(stderr, "skipped: %s not readable\n", paths[p]);
             continue;
         }
-        check_box_lanes(s, paths[p]);
+        check_box_lanes(s, false, paths[p]);
+        check_box_lanes(s, true, paths[p]);
         prism_scene_free(s);
         done++;
     }
@@ -824,6 +838,84 @@ static void test_compat_ties_packets(void **state)
     prism_scene_free(s);
 }
 
+/* A coordinate for the lanes' regular groups that meets the folded
+ * objects' edge cases: an object's centre (its translation), a box plane,
+ * +-0, or near the scene. */
+static double regular_coordinate(const packet_scene *ps, int a, const vec3 *near)
+{
+    double u = uniform();
+    size_t j = (size_t)(uniform() * (double)ps->obj.n);
+    if (u < 0.2)
+        return ps->obj.fwd[j][4 * a + 3].v[0];
+    if (u < 0.3)
+        return ps->obj.box[j][a + (uniform() < 0.5 ? 0 : 3)].v[0];
+    if (u < 0.4)
+        return uniform() < 0.5 ? 0.0 : -0.0;
+    return a == 0 ? near->x : a == 1 ? near->y : near->z;
+}
+
+/* The closest hits and shadows of packets whose groups take the lanes'
+ * regular path (slab_regular_lanes, object_ray_diag_lanes: scenes of
+ * translated and scaled spheres), against the single ray: origins at the
+ * objects' centres, on their boxes' planes and at +-0, directions aimed
+ * at an object's centre with components at +-1e-280 and 1e-289, beside
+ * irregular lanes (zero components) in some packets. */
+static void test_regular_packets(void **state)
+{
+    (void)state;
+    const char *paths[] = {SHARED "/bench/povray/whitted.ray", SHARED "/scenes/sbt/scenes/sphere_box.ray",
+                           SHARED "/scenes/sbt/scenes/spheres.ray", SHARED "/scenes/sbt/scenes/reflection.ray"};
+    int done = 0;
+    for (size_t f = 0; f < sizeof paths / sizeof paths[0]; f++) {
+        scene *s = NULL;
+        prism_error err = {0};
+        if (prism_scene_load(paths[f], &s, &err) != PRISM_OK) {
+            fprintf(stderr, "skipped: %s not readable\n", paths[f]);
+            continue;
+        }
+        packet_scene ps;
+        packet_scene_make(s, &ps);
+        if (!ps.flat) {
+            prism_scene_free(s);
+            continue;
+        }
+        assert_true(ps.obj.boxes_ordered);
+        for (int sse2 = 0; sse2 < 2; sse2++) {
+            packet_force_sse2(sse2);
+            for (int n = 0; n < 4000; n++) {
+                ray r[8];
+                vec3 shared = random_point(s);
+                for (int i = 0; i < 8; i++) {
+                    vec3 near = n % 3 ? shared : random_point(s);
+                    vec3 o = v3(regular_coordinate(&ps, 0, &near), regular_coordinate(&ps, 1, &near),
+                                regular_coordinate(&ps, 2, &near));
+                    size_t j = (size_t)(uniform() * (double)ps.obj.n);
+                    vec3 at = v3(ps.obj.fwd[j][3].v[0], ps.obj.fwd[j][7].v[0], ps.obj.fwd[j][11].v[0]);
+                    vec3 d = v3_sub(at, o);
+                    if (!(v3_length2(d) > 1e-12) || n % 5 == 0)
+                        d = random_dir();
+                    d = v3_normalize(v3_add(d, v3_scale(random_dir(), 0.3 * uniform())));
+                    double c[3] = {d.x, d.y, d.z};
+                    for (int a = 0; a < 3; a++) {
+                        double u = uniform();
+                        c[a] = u < 0.1 ? copysign(1e-280, c[a]) : u < 0.13 ? -1e-289 : c[a];
+                        if (n % 7 == 0 && i == 5 && a == 1)
+                            c[a] = n % 2 ? 0.0 : -0.0; /* an irregular lane: its group the general way */
+                    }
+                    r[i] = ray_make(o, v3(c[0], c[1], c[2]));
+                }
+                unsigned active = n % 4 ? 0xff : (unsigned)(uniform() * 256);
+                check_packet(&ps, s, r, active, false, paths[f]);
+            }
+        }
+        packet_force_sse2(0);
+        prism_scene_free(s);
+        done++;
+    }
+    if (!done)
+        skip();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -835,6 +927,7 @@ int main(void)
         cmocka_unit_test(test_glass_walk),
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_box_lanes),
+        cmocka_unit_test(test_regular_packets),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

@@ -7,7 +7,6 @@
  * local_shading_at. */
 #include "whitted_lanes.h"
 
-#include <float.h>
 #include <stdatomic.h>
 
 static atomic_int lanes_off;
@@ -15,7 +14,7 @@ static atomic_int lanes_off;
 void whitted_shading_lanes(int on) { atomic_store(&lanes_off, !on); }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
+#include "vec_lanes.h"
 
 bool whitted_lanes_serve_scene(const scene *s)
 {
@@ -27,29 +26,7 @@ bool whitted_lanes_serve_scene(const scene *s)
     return true;
 }
 
-#define LANE __attribute__((target("avx2"), always_inline)) static inline
-
-typedef __m256d d4;
-typedef struct {
-    d4 x, y, z;
-} v4;
-
-LANE d4 add(d4 a, d4 b) { return _mm256_add_pd(a, b); }
-LANE d4 mul(d4 a, d4 b) { return _mm256_mul_pd(a, b); }
-LANE d4 splat(double v) { return _mm256_set1_pd(v); }
-LANE d4 sel(d4 m, d4 yes, d4 no) { return _mm256_blendv_pd(no, yes, m); }
-LANE d4 neg(d4 a) { return _mm256_xor_pd(a, _mm256_set1_pd(-0.0)); }
-LANE d4 dabs(d4 a) { return _mm256_andnot_pd(_mm256_set1_pd(-0.0), a); }
-LANE d4 lt(d4 a, d4 b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
-LANE d4 gt(d4 a, d4 b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
-LANE v4 v4add(v4 a, v4 b) { return (v4){add(a.x, b.x), add(a.y, b.y), add(a.z, b.z)}; }
-LANE v4 v4mul(v4 a, v4 b) { return (v4){mul(a.x, b.x), mul(a.y, b.y), mul(a.z, b.z)}; }
-LANE v4 v4scale(v4 a, d4 k) { return (v4){mul(a.x, k), mul(a.y, k), mul(a.z, k)}; }
-LANE v4 v4neg(v4 a) { return (v4){neg(a.x), neg(a.y), neg(a.z)}; }
-LANE v4 v4sel(d4 m, v4 yes, v4 no) { return (v4){sel(m, yes.x, no.x), sel(m, yes.y, no.y), sel(m, yes.z, no.z)}; }
-LANE v4 v4splat(rgb c) { return (v4){splat(c.r), splat(c.g), splat(c.b)}; }
-/* v3_dot's order */
-LANE d4 dot(v4 a, v4 b) { return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z)); }
+LANE v4 rgb4(rgb c) { return (v4){splat(c.r), splat(c.g), splat(c.b)}; }
 /* v3_madd(a, b, s): a + b s */
 LANE v4 madd(v4 a, v4 b, d4 s) { return (v4){add(a.x, mul(b.x, s)), add(a.y, mul(b.y, s)), add(a.z, mul(b.z, s))}; }
 /* reflect_dir(d, n) */
@@ -79,32 +56,12 @@ LANE d4 mask_of(unsigned b)
 }
 LANE unsigned bits_of(d4 m) { return (unsigned)_mm256_movemask_pd(m); }
 
-/* next_up(u) by the bit pattern (float_err.h): +inf and NaN stay, +-0 gives
- * the smallest subnormal, else one step of the pattern towards +inf. */
-LANE d4 next_up4(d4 u)
-{
-    __m256i b = _mm256_castpd_si256(u), up = _mm256_castpd_si256(gt(u, _mm256_setzero_pd()));
-    /* b - 1 - 2 up: b + 1 where u > 0 (up = -1), b - 1 elsewhere */
-    d4 r = _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_sub_epi64(b, _mm256_set1_epi64x(1)), _mm256_add_epi64(up, up)));
-    r = sel(_mm256_cmp_pd(u, _mm256_setzero_pd(), _CMP_EQ_OQ), splat(DBL_TRUE_MIN), r);
-    return sel(_mm256_cmp_pd(u, splat(INFINITY), _CMP_NLT_UQ), u, r);
-}
-/* offset_frame_origin's rounding: next_up(v) where o > 0, next_down(v) =
- * -next_up(-v) where o < 0, v where o is 0 or NaN. */
-LANE d4 round_away(d4 v, d4 o)
-{
-    d4 down = lt(o, _mm256_setzero_pd());
-    d4 flip = _mm256_and_pd(down, splat(-0.0));
-    d4 r = _mm256_xor_pd(next_up4(_mm256_xor_pd(v, flip)), flip);
-    return sel(_mm256_or_pd(down, gt(o, _mm256_setzero_pd())), r, v);
-}
 /* offset_frame_origin(of, Ng, w) for the side's Ng = +-of.n: the push os
  * (of.offset turned to the side), turned to w's side, added and rounded. */
 LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 {
     v4 o = v4sel(lt(dot(w, Ng), _mm256_setzero_pd()), v4neg(os), os);
-    v4 po = v4add(p, o);
-    return (v4){round_away(po.x, o.x), round_away(po.y, o.y), round_away(po.z, o.z)};
+    return push_away4(p, o);
 }
 
 /* Lane gathers: a field of each lane's struct. */
@@ -114,7 +71,7 @@ LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 #define GC(a, f) ((v4){G4(a[0]->f.r, a[1]->f.r, a[2]->f.r, a[3]->f.r), G4(a[0]->f.g, a[1]->f.g, a[2]->f.g, a[3]->f.g), \
                        G4(a[0]->f.b, a[1]->f.b, a[2]->f.b, a[3]->f.b)})
 /* a material colour: one broadcast where the four lanes share the material */
-#define MC(i) (same ? v4splat(m[0]->color[i]) : GC(m, color[i]))
+#define MC(i) (same ? rgb4(m[0]->color[i]) : GC(m, color[i]))
 #define MS(f) (same ? splat(m[0]->f) : G4(m[0]->f, m[1]->f, m[2]->f, m[3]->f))
 
 LANE void store4(double out[3][SHADE_LANES], v4 v)
@@ -171,11 +128,7 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
         return;
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
     v4 p = GV(h, p), pe = GV(h, p_err);
-    d4 len = _mm256_sqrt_pd(dot(ng, ng));
-    len = sel(gt(len, splat(DBL_MIN)), len, splat(DBL_MIN));
-    d4 dd = _mm256_div_pd(dot((v4){dabs(ng.x), dabs(ng.y), dabs(ng.z)}, pe), len);
-    dd = mul(dd, splat(2.0));
-    v4 off = v4scale(ng, _mm256_div_pd(dd, len));
+    v4 off = frame_offset4(pe, ng);
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
     if (out->has[0]) {
         store4(out->org[0], origin4(p, os, Ng, reflected));
@@ -242,7 +195,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
 
     v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */
-    v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), v4splat(s->ambient)));
+    v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), rgb4(s->ambient)));
     if (lights_on) {
         v4 kd = MC(MAT_KD), ks = MC(MAT_KS);
         d4 shin = MS(scalar[MAT_SHININESS]);
@@ -345,7 +298,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             }
             d4 sp = _mm256_load_pd(spec);
             v4 term = v4add(v4scale(kd, ndl), v4scale(ks, sp));
-            v4 add_L = v4scale(v4mul(v4mul(S, v4splat(li->color)), term), f_dist);
+            v4 add_L = v4scale(v4mul(v4mul(S, rgb4(li->color)), term), f_dist);
             L = v4sel(mask_of(act), v4add(L, add_L), L);
         }
     }

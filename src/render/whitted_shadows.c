@@ -4,7 +4,6 @@
  * (scene_shadow_packet), so shading takes their answers with the same bits. */
 #include "whitted.h"
 
-#include <float.h>
 #include <stddef.h>
 #include <stdatomic.h>
 
@@ -40,16 +39,11 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define SHADOW_LANES_AVX2 1
-#include <immintrin.h>
 
-#define AVX2 __attribute__((target("avx2"), always_inline)) static inline
-
-typedef struct {
-    __m256d x, y, z;
-} v3x4;
+#include "vec_lanes.h"
 
 /* The 4x4 matrix of rows a, b, c, d transposed: out[j] = (a[j], b[j], c[j], d[j]). */
-AVX2 void transpose4(__m256d a, __m256d b, __m256d c, __m256d d, __m256d out[4])
+LANE void transpose4(__m256d a, __m256d b, __m256d c, __m256d d, __m256d out[4])
 {
     __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b); /* a0 b0 a2 b2, a1 b1 a3 b3 */
     __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);
@@ -65,35 +59,6 @@ _Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light)
                "to_light, then scale");
 _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, then its direction");
 
-AVX2 __m256d dot4(v3x4 a, v3x4 b) /* v3_dot's order */
-{
-    return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
-}
-AVX2 v3x4 sub4(v3x4 a, v3x4 b) { return (v3x4){_mm256_sub_pd(a.x, b.x), _mm256_sub_pd(a.y, b.y), _mm256_sub_pd(a.z, b.z)}; }
-AVX2 v3x4 scale4(v3x4 a, __m256d k) { return (v3x4){_mm256_mul_pd(a.x, k), _mm256_mul_pd(a.y, k), _mm256_mul_pd(a.z, k)}; }
-AVX2 v3x4 splat4(vec3 v) { return (v3x4){_mm256_set1_pd(v.x), _mm256_set1_pd(v.y), _mm256_set1_pd(v.z)}; }
-
-/* v one ulp away from 0 towards o's sign (next_up where o > 0, next_down
- * where o < 0, v where o is 0 or NaN), by the bit pattern as next_up. */
-AVX2 __m256d step_away4(__m256d v, __m256d o)
-{
-    const __m256d zero = _mm256_setzero_pd();
-    __m256d up = _mm256_cmp_pd(o, zero, _CMP_GT_OQ), down = _mm256_cmp_pd(o, zero, _CMP_LT_OQ);
-    __m256d move = _mm256_or_pd(up, down);
-    __m256d same = _mm256_or_pd(_mm256_and_pd(up, _mm256_cmp_pd(v, zero, _CMP_GT_OQ)),
-                                _mm256_and_pd(down, _mm256_cmp_pd(v, zero, _CMP_LT_OQ)));
-    __m256d abs = _mm256_andnot_pd(_mm256_set1_pd(-0.0), v);
-    __m256d grow = _mm256_and_pd(same, _mm256_cmp_pd(abs, _mm256_set1_pd(INFINITY), _CMP_LT_OQ));
-    __m256d nonzero = _mm256_cmp_pd(v, zero, _CMP_NEQ_OQ); /* (false for NaN: it stays) */
-    __m256d shrink = _mm256_andnot_pd(same, _mm256_and_pd(move, nonzero));
-    /* masks are -1: +1 where it grows, -1 where it shrinks */
-    __m256i bits = _mm256_add_epi64(_mm256_castpd_si256(v), _mm256_sub_epi64(_mm256_castpd_si256(shrink),
-                                                                                _mm256_castpd_si256(grow)));
-    __m256d moved = _mm256_castsi256_pd(bits);
-    __m256d tiny = _mm256_blendv_pd(_mm256_set1_pd(-DBL_TRUE_MIN), _mm256_set1_pd(DBL_TRUE_MIN), up);
-    return _mm256_blendv_pd(moved, tiny, _mm256_andnot_pd(nonzero, _mm256_and_pd(move, _mm256_cmp_pd(v, zero, _CMP_EQ_OQ))));
-}
-
 /* shadow_setup_scalar for a point or a directional light, four lanes at a
  * time: the same operations in the same order per lane, so the same bits
  * (a directional light: light_incident_any's -direction, scale 1, always
@@ -107,7 +72,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
     for (unsigned m = lit; m; m &= m - 1)
         idx[n++] = __builtin_ctz(m);
     const bool directional = li->kind == LIGHT_DIRECTIONAL;
-    const v3x4 lpos = splat4(li->position), ldir_dir = splat4(v3_neg(li->direction));
+    const v4 lpos = v4splat(li->position), ldir_dir = v4splat(v3_neg(li->direction));
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);
     unsigned want = 0;
     for (int g = 0; g < n; g += 4) {
@@ -116,28 +81,22 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             k[j] = idx[g + j < n ? g + j : g]; /* a short group repeats its first lane */
         const surface_hit *h0 = &si[k[0]].hit, *h1 = &si[k[1]].hit, *h2 = &si[k[2]].hit, *h3 = &si[k[3]].hit;
 #define GATHER(f) _mm256_set_pd(h3->f, h2->f, h1->f, h0->f)
-        v3x4 p = {GATHER(p.x), GATHER(p.y), GATHER(p.z)};
-        v3x4 pe = {GATHER(p_err.x), GATHER(p_err.y), GATHER(p_err.z)};
-        v3x4 ng = {GATHER(ng.x), GATHER(ng.y), GATHER(ng.z)};
+        v4 p = {GATHER(p.x), GATHER(p.y), GATHER(p.z)};
+        v4 pe = {GATHER(p_err.x), GATHER(p_err.y), GATHER(p_err.z)};
+        v4 ng = {GATHER(ng.x), GATHER(ng.y), GATHER(ng.z)};
 #undef GATHER
-        v3x4 dir = {_mm256_set_pd(r[k[3]].dir.x, r[k[2]].dir.x, r[k[1]].dir.x, r[k[0]].dir.x),
-                    _mm256_set_pd(r[k[3]].dir.y, r[k[2]].dir.y, r[k[1]].dir.y, r[k[0]].dir.y),
-                    _mm256_set_pd(r[k[3]].dir.z, r[k[2]].dir.z, r[k[1]].dir.z, r[k[0]].dir.z)};
+        v4 dir = {_mm256_set_pd(r[k[3]].dir.x, r[k[2]].dir.x, r[k[1]].dir.x, r[k[0]].dir.x),
+                  _mm256_set_pd(r[k[3]].dir.y, r[k[2]].dir.y, r[k[1]].dir.y, r[k[0]].dir.y),
+                  _mm256_set_pd(r[k[3]].dir.z, r[k[2]].dir.z, r[k[1]].dir.z, r[k[0]].dir.z)};
         /* offset_frame_make */
-        __m256d len = _mm256_sqrt_pd(dot4(ng, ng));
-        len = _mm256_blendv_pd(_mm256_set1_pd(DBL_MIN), len, _mm256_cmp_pd(len, _mm256_set1_pd(DBL_MIN), _CMP_GT_OQ));
-        const __m256d sign = _mm256_set1_pd(-0.0);
-        v3x4 absn = {_mm256_andnot_pd(sign, ng.x), _mm256_andnot_pd(sign, ng.y), _mm256_andnot_pd(sign, ng.z)};
-        __m256d d = _mm256_div_pd(dot4(absn, pe), len);
-        d = _mm256_mul_pd(d, _mm256_set1_pd(2.0));
-        v3x4 offset = scale4(ng, _mm256_div_pd(d, len));
-        v3x4 ldir = ldir_dir;
+        v4 offset = frame_offset4(pe, ng);
+        v4 ldir = ldir_dir;
         __m256d scale = one, incident = _mm256_cmp_pd(one, one, _CMP_EQ_OQ);
         if (!directional) {
             /* light_incident_from and the course's attenuation */
-            v3x4 to = sub4(lpos, p);
-            __m256d dist = _mm256_sqrt_pd(dot4(to, to));
-            ldir = scale4(to, _mm256_div_pd(one, dist));
+            v4 to = v4sub(lpos, p);
+            __m256d dist = _mm256_sqrt_pd(dot(to, to));
+            ldir = v4scale(to, _mm256_div_pd(one, dist));
             __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_set1_pd(li->atten_const),
                                                         _mm256_mul_pd(_mm256_set1_pd(li->atten_linear), dist)),
                                           _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(li->atten_quad), dist), dist));
@@ -145,20 +104,17 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             incident = _mm256_and_pd(_mm256_cmp_pd(dist, zero, _CMP_GT_OQ), _mm256_cmp_pd(scale, zero, _CMP_GT_OQ));
         }
         /* the side the light is on */
-        __m256d dn = dot4(ng, ldir), de = dot4(ng, dir);
+        __m256d dn = dot(ng, ldir), de = dot(ng, dir);
         __m256d dn_neg = _mm256_cmp_pd(dn, zero, _CMP_LT_OQ);
         __m256d back = _mm256_blendv_pd(_mm256_cmp_pd(dn, zero, _CMP_GE_OQ), _mm256_cmp_pd(dn, zero, _CMP_LE_OQ),
                                         _mm256_cmp_pd(de, zero, _CMP_LT_OQ));
         /* offset_frame_origin(of, ng, ldir): the push to the light's side, one ulp further */
-        v3x4 push = {_mm256_blendv_pd(offset.x, _mm256_xor_pd(offset.x, sign), dn_neg),
-                     _mm256_blendv_pd(offset.y, _mm256_xor_pd(offset.y, sign), dn_neg),
-                     _mm256_blendv_pd(offset.z, _mm256_xor_pd(offset.z, sign), dn_neg)};
-        v3x4 org = {step_away4(_mm256_add_pd(p.x, push.x), push.x), step_away4(_mm256_add_pd(p.y, push.y), push.y),
-                    step_away4(_mm256_add_pd(p.z, push.z), push.z)};
+        v4 push = v4sel(dn_neg, v4neg(offset), offset);
+        v4 org = push_away4(p, push);
         __m256d len_shadow = _mm256_set1_pd(INFINITY);
         if (!directional) {
-            v3x4 tl = sub4(lpos, org);
-            len_shadow = _mm256_sqrt_pd(dot4(tl, tl));
+            v4 tl = v4sub(lpos, org);
+            len_shadow = _mm256_sqrt_pd(dot(tl, tl));
         }
         /* Each lane's records as four-double rows (a 4x4 transposition of
          * the lanes), stored whole: the frame (p, p_err, n, offset), the
@@ -173,7 +129,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         double tm[4];
         _mm256_storeu_pd(tm, len_shadow);
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
-                 neg = (unsigned)_mm256_movemask_pd(dn_neg);
+                 below = (unsigned)_mm256_movemask_pd(dn_neg);
         for (int j = 0; j < 4; j++) {
             int i = k[j];
             shadow_ahead *a = &ahead[i];
@@ -190,7 +146,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             int i = k[j];
             if (!(inc >> j & 1) || (!material_is_transmissive(si[i].mat) && (bk >> j & 1)))
                 continue; /* not lit, or lit from behind: an opaque surface's back */
-            inside[i] = (neg >> j & 1) && !si[i].hit.flat;
+            inside[i] = (below >> j & 1) && !si[i].hit.flat;
             want |= 1u << i;
         }
     }

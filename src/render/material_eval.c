@@ -116,7 +116,7 @@ const material *surface_material_ref(const scene *s, const surface_hit *hit, mat
 {
     const object *o = &s->objects[hit->object];
     const material *m = &s->materials[o->material];
-    if (o->kind == OBJ_MESH ? s->meshes[o->mesh]->vertex_material != NULL : map_bits(m) != 0) {
+    if ((o->kind == OBJ_MESH && s->meshes[o->mesh]->vertex_material) || map_bits(m) != 0) {
         surface_material(s, hit, storage);
         return storage;
     }

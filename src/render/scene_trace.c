@@ -267,9 +267,11 @@ bool scene_intersect(const scene *s, const ray *r, double t_max, surface_hit *hi
     return closest_hit(s, r, t_max, false, hit, stats);
 }
 
+/* by_reference: si->mat may be the scene's own material where nothing is
+ * resolved at the hit (surface_material_ref), si->material then unwritten. */
 static inline __attribute__((always_inline)) bool finish_trace(const scene *s, const ray *r, ray_kind kind,
                                                                 bool course_ties, surface_interaction *si,
-                                                                trace_stats *stats)
+                                                                trace_stats *stats, bool by_reference)
 {
     surface_hit *h = &si->hit;
     const object *o = &s->objects[h->object];
@@ -290,8 +292,12 @@ static inline __attribute__((always_inline)) bool finish_trace(const scene *s, c
         }
         h->t += t_skip;
     }
-    surface_material(s, h, &si->material);
-    si->mat = &si->material;
+    if (by_reference) {
+        si->mat = surface_material_ref(s, h, &si->material);
+    } else {
+        surface_material(s, h, &si->material);
+        si->mat = &si->material;
+    }
     si->medium_inside = (int)h->object;
     si->medium_outside = -1;
     return true;
@@ -302,11 +308,11 @@ bool scene_trace(const scene *s, const ray *r, ray_kind kind, bool course_ties, 
 {
     if (!closest_hit(s, r, INFINITY, course_ties, &si->hit, stats))
         return false;
-    return finish_trace(s, r, kind, course_ties, si, stats);
+    return finish_trace(s, r, kind, course_ties, si, stats, false);
 }
 
 bool scene_trace_finish(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
                         trace_stats *stats)
 {
-    return finish_trace(s, r, kind, course_ties, si, stats);
+    return finish_trace(s, r, kind, course_ties, si, stats, true);
 }

@@ -30,7 +30,10 @@ double intersect_object(const scene *s, const object *o, const ray *wr, double t
 void closest_finish(const scene *s, uint32_t id, const object_hit *best, double t, surface_hit *hit);
 
 /* scene_trace once si->hit holds the closest hit along r: the faces the
- * course model hides are passed, the material resolved. */
+ * course model hides are passed, the material resolved; si->mat is the
+ * scene's own material where nothing is resolved at the hit (no texture,
+ * no vertex materials: surface_material_ref), si->material then unwritten
+ * (the packet queries' answers: their readers read si->mat). */
 bool scene_trace_finish(const scene *s, const ray *r, ray_kind kind, bool course_ties, surface_interaction *si,
                         trace_stats *stats);
 

@@ -223,8 +223,8 @@ static void test_own_scenes(void **state)
 static void test_course_scenes(void **state)
 {
     (void)state;
-    const char *names[] = {"polymesh/dragon1.ray", "polymesh/trimesh1.ray", "cone.ray", "cylinder.ray", "box.ray",
-                           "reflection.ray", "easy2.ray", "hitchcock.ray"};
+    const char *names[] = {"polymesh/dragon1.ray", "polymesh/trimesh1.ray", "polymesh/z-polytest.ray",
+                           "cone.ray", "cylinder.ray", "box.ray", "reflection.ray", "easy2.ray", "hitchcock.ray"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
         char path[512];
         snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, names[i]);
@@ -791,6 +791,31 @@ static void test_render_meshes_same_bytes(void **state)
  * the diagonal x = y, rays straight down exactly onto the diagonal, its
  * ends and the outer edges (the course's double test finds them on an
  * edge: a tie, decided by the whole course query), and beside them. */
+/* Meshes' materials as the packets hand them out (by reference where the
+ * hit resolves nothing): a textured mesh beside a plain one and a sphere,
+ * the textured one resolved at each hit as scene_trace resolves it. */
+static void test_mesh_materials(void **state)
+{
+    (void)state;
+    if (!readable(SHARED "/scenes/sbt/scenes/skin1.bmp"))
+        skip();
+    const char *text = "SBT-raytracer 1.0\n"
+                       "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                       "point_light { position = (2, 5, 3); color = (1,1,1); }\n"
+                       "polymesh { points = ((-2,-1,0), (0,-1,0), (0,1,0), (-2,1,0));\n"
+                       "  faces = ((0,1,2), (0,2,3)); texcoords = ((0,0), (1,0), (1,1), (0,1));\n"
+                       "  material = { diffuse = map(\"skin1.bmp\"); }; }\n"
+                       "polymesh { points = ((0,-1,-0.5), (2,-1,-0.5), (2,1,-0.5), (0,1,-0.5));\n"
+                       "  faces = ((0,1,2), (0,2,3)); material = { diffuse = (0.2,0.4,0.6); }; }\n"
+                       "translate(0,0,-2, sphere { material = { diffuse = (1,0,0); }; })\n";
+    packet_scene ps;
+    scene *s = parse_flat(text, SHARED "/scenes/sbt/scenes/mesh_materials.ray", &ps);
+    assert_true(s->n_textures > 0);
+    check_scene(s, false, "mesh_materials");
+    check_scene(s, true, "mesh_materials");
+    prism_scene_free(s);
+}
+
 static void test_compat_ties_packets(void **state)
 {
     (void)state;
@@ -828,6 +853,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ties),
+        cmocka_unit_test(test_mesh_materials),
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
         cmocka_unit_test(test_boxes),

@@ -73,6 +73,14 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
 {
+    scene_shadow_packet_lanes(ps, s, r, NULL, t_max, start_object, start_inside, active, answer);
+}
+
+void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                               const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
+                               const int start_object[SCENE_PACKET_SIZE], const bool start_inside[SCENE_PACKET_SIZE],
+                               unsigned active, rgb answer[SCENE_PACKET_SIZE])
+{
     active &= (1u << SCENE_PACKET_SIZE) - 1;
     if (!ps->flat) {
         for (unsigned m = active; m; m &= m - 1) {
@@ -83,8 +91,10 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     }
     if (!active)
         return;
-    packet_rays pr;
-    packet_load_rays(&pr, r, active, t_max);
+    packet_rays own;
+    const packet_rays *pr = given;
+    if (!pr)
+        packet_load_rays(&own, r, active, t_max), pr = &own;
     bool unbounded = s->accel->n_unbounded > 0;
     const uint32_t keep = (1u << ps->obj.n) - 1; /* (n <= OBJECT_BVH_FLAT_MAX) */
     /* Transmissive lane shapes: their lanes' hits feed the walk
@@ -93,9 +103,9 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
     const uint32_t other = ps->shadow.other;
     packet_lanes pl;
     if (packet_lanes_avx2_on(ps))
-        shadow_lanes_avx2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+        shadow_lanes_avx2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl);
     else
-        shadow_lanes_sse2(&ps->obj, &pr, active, keep, keep & ps->shadow.points, &pl);
+        shadow_lanes_sse2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl);
     /* Any opaque blocker makes the answer black, whatever else the ray
      * passes (scene_shadow stops at the first): lanes and opaque meshes
      * decide that first; the rest walk scene_shadow's candidates, less

@@ -7,6 +7,7 @@
 #include <stddef.h>
 #include <stdatomic.h>
 
+#include "scene_packet_lanes.h"
 #include "whitted_shading.h"
 
 /* The eye hits' shadow rays towards the light, lane by lane: shading's own
@@ -66,7 +67,7 @@ _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, t
 __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *li, const ray *r,
                                                                   const surface_interaction *si, unsigned lit,
                                                                   shadow_ahead *ahead, ray *sr, double *t_max,
-                                                                  bool *inside)
+                                                                  bool *inside, packet_rays *pr)
 {
     int idx[SCENE_PACKET_SIZE], n = 0;
     for (unsigned m = lit; m; m &= m - 1)
@@ -126,6 +127,12 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         transpose4(ng.z, offset.x, offset.y, offset.z, fr[2]);
         transpose4(ldir.x, ldir.y, ldir.z, scale, ls);
         transpose4(org.x, org.y, org.z, ldir.x, ro);
+        if (pr) { /* lit is lanes 0 .. n-1: group g is lanes g .. g+3 */
+            _mm256_store_pd(pr->o[0] + g, org.x), _mm256_store_pd(pr->o[1] + g, org.y);
+            _mm256_store_pd(pr->o[2] + g, org.z), _mm256_store_pd(pr->d[0] + g, ldir.x);
+            _mm256_store_pd(pr->d[1] + g, ldir.y), _mm256_store_pd(pr->d[2] + g, ldir.z);
+            _mm256_store_pd(pr->tmax + g, len_shadow);
+        }
         double tm[4];
         _mm256_storeu_pd(tm, len_shadow);
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
@@ -184,11 +191,14 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     if (!lit)
         return;
     unsigned want;
+    packet_rays lanes, *pr = NULL; /* the shadow rays in lanes, where the set-up writes them */
 #ifdef SHADOW_LANES_AVX2
     if ((li->kind == LIGHT_POINT || li->kind == LIGHT_DIRECTIONAL) && pk->avx2 &&
-        !atomic_load_explicit(&lanes_scalar, memory_order_relaxed))
-        want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside);
-    else
+        !atomic_load_explicit(&lanes_scalar, memory_order_relaxed)) {
+        if (!(lit & (lit + 1))) /* its groups are the packet's own lanes */
+            pr = &lanes;
+        want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside, pr);
+    } else
 #endif
         want = shadow_setup_scalar(li, r, si, lit, ahead, sr, t_max, inside);
     for (unsigned m = pk->some_kd_black ? want : 0; m; m &= m - 1) { /* rays shading would not trace: left out */
@@ -200,7 +210,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     if (!want)
         return;
     rgb answer[SCENE_PACKET_SIZE];
-    scene_shadow_packet(pk, s, sr, t_max, start, inside, want, answer);
+    scene_shadow_packet_lanes(pk, s, sr, pr, t_max, start, inside, want, answer);
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         shadow_ahead *a = &ahead[i];

@@ -116,6 +116,50 @@ LANES_FN vd row_error_lanes(const lane_const m[4], const lane_const am[4], vd px
     return vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), prop));
 }
 
+/* Object j's hits of group g in world space (closest_finish's point, error
+ * box and normal). */
+LANES_FN void finish_object(const packet_objects *obj, const packet_lanes *pl, size_t j, int g, vd q[3], vd qe[3],
+                            vd qn[3])
+{
+    /* the object-space hit (lane_hit in scene_trace_packet.c) */
+    vd p[3], e[3], n[3];
+    if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
+        const vd g5 = vd_set1(gamma_n(5));
+        for (int c = 0; c < 3; c++)
+            p[c] = n[c] = vd_load(pl->p[c][j] + g), e[c] = vd_mul(vd_abs(p[c]), g5);
+    } else if (obj->shape[j] != PACKET_SHAPE_SQUARE) { /* a box or a cylinder */
+        for (int c = 0; c < 3; c++)
+            p[c] = vd_load(pl->p[c][j] + g), e[c] = vd_load(pl->p[3 + c][j] + g);
+        if (obj->shape[j] == PACKET_SHAPE_BOX)
+            box_normal_lanes(vd_load(pl->p[6][j] + g), n);
+        else
+            cylinder_normal_lanes(vd_load(pl->p[6][j] + g), p, n);
+    } else {
+        p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
+        e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
+        n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
+    }
+    const lane_const *iv = obj->inv[j];
+    for (int c = 0; c < 3; c++) {
+        const lane_const *m = obj->fwd[j] + 4 * c;
+        q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
+                      LC(m[3]));
+        qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
+    }
+    if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
+        for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
+            qn[c] = LC(obj->square_ng[j][c]);
+    } else {
+        for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
+            qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
+        /* v3_normalize */
+        vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
+        vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
+        for (int c = 0; c < 3; c++)
+            qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+    }
+}
+
 #ifdef LANES_AVX2
 __attribute__((target("avx2")))
 #endif
@@ -123,63 +167,36 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
-        vd wp[3], we[3], wn[3];
-        for (int c = 0; c < 3; c++)
-            wp[c] = we[c] = wn[c] = vd_zero();
-        vd w = vd_load(win + g);
-        for (size_t j = 0; j < obj->n; j++) {
-            if (!(wins[j] >> g & ((1u << LANES_W) - 1)))
-                continue;
-            vd sel = vd_eq(w, vd_set1((double)j));
-            /* the object-space hit (lane_hit in scene_trace_packet.c) */
-            vd p[3], e[3], n[3];
-            if (obj->shape[j] == PACKET_SHAPE_SPHERE) {
-                const vd g5 = vd_set1(gamma_n(5));
-                for (int c = 0; c < 3; c++)
-                    p[c] = n[c] = vd_load(pl->p[c][j] + g), e[c] = vd_mul(vd_abs(p[c]), g5);
-            } else if (obj->shape[j] != PACKET_SHAPE_SQUARE) { /* a box or a cylinder */
-                for (int c = 0; c < 3; c++)
-                    p[c] = vd_load(pl->p[c][j] + g), e[c] = vd_load(pl->p[3 + c][j] + g);
-                if (obj->shape[j] == PACKET_SHAPE_BOX)
-                    box_normal_lanes(vd_load(pl->p[6][j] + g), n);
-                else
-                    cylinder_normal_lanes(vd_load(pl->p[6][j] + g), p, n);
-            } else {
-                p[0] = vd_load(pl->p[0][j] + g), p[1] = vd_load(pl->p[1][j] + g), p[2] = vd_zero();
-                e[0] = vd_load(pl->p[2][j] + g), e[1] = vd_load(pl->p[3][j] + g), e[2] = vd_zero();
-                n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
+        uint32_t objs = 0; /* bit j: object j has winners in this group */
+        for (size_t j = 0; j < obj->n; j++)
+            objs |= (uint32_t)((wins[j] >> g & ((1u << LANES_W) - 1)) != 0) << j;
+        if (!objs)
+            continue; /* (no lane of the group is read) */
+        vd q[3], qe[3], qn[3];
+        if (!(objs & (objs - 1))) { /* one object's: its lanes as they are (the others are not read) */
+            finish_object(obj, pl, (size_t)__builtin_ctz(objs), g, q, qe, qn);
+        } else {
+            vd wp[3], we[3], wn[3];
+            for (int c = 0; c < 3; c++)
+                wp[c] = we[c] = wn[c] = vd_zero();
+            vd w = vd_load(win + g);
+            for (uint32_t om = objs; om; om &= om - 1) {
+                int j = __builtin_ctz(om);
+                vd sel = vd_eq(w, vd_set1((double)j));
+                finish_object(obj, pl, (size_t)j, g, q, qe, qn);
+                for (int c = 0; c < 3; c++) {
+                    wp[c] = vd_blend(sel, wp[c], q[c]);
+                    we[c] = vd_blend(sel, we[c], qe[c]);
+                    wn[c] = vd_blend(sel, wn[c], qn[c]);
+                }
             }
-            const lane_const *iv = obj->inv[j];
-            vd q[3], qe[3], qn[3];
-            for (int c = 0; c < 3; c++) {
-                const lane_const *m = obj->fwd[j] + 4 * c;
-                q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
-                              LC(m[3]));
-                qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
-            }
-            if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
-                for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
-                    qn[c] = LC(obj->square_ng[j][c]);
-            } else {
-                for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
-                    qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])),
-                                   vd_mul(LC(iv[8 + c]), n[2]));
-                /* v3_normalize */
-                vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
-                vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
-                for (int c = 0; c < 3; c++)
-                    qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
-            }
-            for (int c = 0; c < 3; c++) {
-                wp[c] = vd_blend(sel, wp[c], q[c]);
-                we[c] = vd_blend(sel, we[c], qe[c]);
-                wn[c] = vd_blend(sel, wn[c], qn[c]);
-            }
+            for (int c = 0; c < 3; c++)
+                q[c] = wp[c], qe[c] = we[c], qn[c] = wn[c];
         }
         for (int c = 0; c < 3; c++) {
-            vd_store(out->p[c] + g, wp[c]);
-            vd_store(out->p_err[c] + g, we[c]);
-            vd_store(out->ng[c] + g, wn[c]);
+            vd_store(out->p[c] + g, q[c]);
+            vd_store(out->p_err[c] + g, qe[c]);
+            vd_store(out->ng[c] + g, qn[c]);
         }
     }
 }

@@ -120,6 +120,9 @@ SPECIALISED rgb scatter_at(const whitted *w, const ray *r, const surface_interac
 {
     struct prism_ray_tree *tree = plain ? NULL : w->tree;
     double lambda = plain ? 0 : ps->lambda;
+    if (plain && m->fresnel == FRESNEL_NONE && !material_is_transmissive(m) &&
+        !worth_tracing(ps->weight, side->reflects ? m->color[MAT_KR] : rgb_gray(0), w->min_weight))
+        return rgb_gray(0); /* scatter_rays_at's matte short cut: no child ray, so no split to compute */
     interface_event ev;
     surface_optics so = scatter_event(w, r, m, side, lambda, plain, &ev);
     bool tir_inside = ev.tir && side->tir_stays_inside;

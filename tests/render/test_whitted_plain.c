@@ -100,10 +100,11 @@ static void test_course_scenes_plain_equals_general(void **state)
     /* textures (box, texture_map), a cube map (scene_blank with the autumn
      * faces is the CLI's; here the scene's own), glass and mirrors, a mesh,
      * a glass mesh with no diffuse term (the plain path skips shadow rays
-     * whose term is 0: whitted_shading.h, lights_nothing) */
+     * whose term is 0: whitted_shading.h, lights_nothing), matte meshes
+     * (the plain path's matte short cut in whitted.c's scatter_at) */
     const char *names[] = {"box.ray",        "texture_box.ray", "simple/texture_map.ray", "trans.ray",
                            "reflection.ray", "sphere_box.ray",  "easy2.ray",              "polymesh/dragon1.ray",
-                           "polymesh/dragon5.ray"};
+                           "polymesh/dragon5.ray", "polymesh/trimesh1.ray"};
     int n = 0;
     for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
         char path[512];

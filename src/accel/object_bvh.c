@@ -49,6 +49,7 @@ struct object_bvh {
     double *flat;
     size_t n_flat, n_obj_lanes;
     uint8_t node_lane[2 * OBJECT_BVH_FLAT_MAX]; /* node i's lane in flat */
+    uint8_t leaf_lane[OBJECT_BVH_FLAT_MAX];     /* object lane i's leaf's lane */
     bool avx2;
     bool single; /* object_bvh_flat_single */
 };
@@ -219,6 +220,9 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
             for (int c = 0; c < 3; c++)
                 bvh->flat[c * m + l] = nd->lo[c], bvh->flat[(c + 3) * m + l] = nd->hi[c];
         }
+        for (size_t i = 0; i < b.n_nodes; i++)
+            for (uint32_t k = 0; k < b.nodes[i].count; k++)
+                bvh->leaf_lane[b.nodes[i].offset + k] = bvh->node_lane[i];
         /* the root shares the object's lane: its box is the object's, bit for bit */
         bvh->single = n == 1 && b.n_nodes == 1 && b.nodes[0].count == 1 && bvh->node_lane[0] == 0;
     }
@@ -471,8 +475,48 @@ static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, doub
     return t0 <= t1;
 }
 
+static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                                bool *leaf_first);
+
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first)
+{
+    if (bvh->single || bvh->n_obj_lanes >= bvh->n_flat)
+        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+    /* The objects' own boxes first (the walk lists only objects whose box is
+     * met): none met, nothing listed. One met: every box holding it is met
+     * as well, so the walk reaches its leaf and lists it alone, first of its
+     * leaf with the leaf's entry. (A node's box is the exact union of its
+     * objects' boxes; with finite 1/d components and a finite origin no
+     * product is NaN, and each rounded step is monotonic in the plane, so a
+     * bigger box's t0 is no later and its t1 no earlier.) Else the walk. */
+    double entry[FLAT_LANES_MAX];
+    uint64_t objs = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((UINT64_C(1) << bvh->n_ids) - 1);
+    if (!objs)
+        return 0;
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
+    if (objs & (objs - 1) || !isfinite(ix) || !isfinite(iy) || !isfinite(iz) || !isfinite(r->org.x) ||
+        !isfinite(r->org.y) || !isfinite(r->org.z))
+        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+    int i = __builtin_ctzll(objs);
+    size_t leaf = bvh->leaf_lane[i];
+    ids[0] = bvh->ids[i];
+    if (leaf == (size_t)i)
+        t_entry[0] = entry[i];
+    else
+        lane_slab(bvh, leaf, r, t_max, &t_entry[0]);
+    leaf_first[0] = true;
+    return 1;
+}
+
+size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                    double *t_entry, bool *leaf_first)
+{
+    return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+}
+
+static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                                bool *leaf_first)
 {
     /* object_bvh_intersect's walk with every slab test done up front: a node
      * it would enter with the closest hit so far at t is one whose box meets

@@ -49,6 +49,10 @@ bool object_bvh_is_flat(const object_bvh *bvh);
  * The arrays hold OBJECT_BVH_FLAT_MAX entries; returns how many. */
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first);
+/* Tests only: object_bvh_flat_closest by the whole walk always (it takes a
+ * short cut where at most one object's own box is met): the same lists. */
+size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                    double *t_entry, bool *leaf_first);
 
 /* Whether the hierarchy is flat, one leaf of one object whose box is the
  * leaf's bit for bit: then object_bvh_flat_closest lists that object, with

@@ -386,6 +386,71 @@ static void root_packet_matches_the_slab_test(void **state)
     assert_true(met > 10000 && missed > 10000); /* both answers are common */
 }
 
+/* object_bvh_flat_closest's short cut (at most one object's own box met)
+ * against the whole walk: the same lists bit for bit (ids, entries, first
+ * flags), SSE2 and AVX2, for random, duplicated, flat, touching and nested
+ * boxes (leaves of two objects whose entry is the leaf's own lane), rays
+ * aimed at boxes' corners and through one box only, zero, tiny, infinite and
+ * NaN direction components, infinite origins. */
+static void closest_short_cut_matches_the_walk(void **state)
+{
+    (void)state;
+    size_t one = 0, one_in_pair = 0, none = 0;
+    for (int scene = 0; scene < 60; scene++) {
+        size_t n = 2 + (size_t)scene % (OBJECT_BVH_FLAT_MAX - 1);
+        aabb b[OBJECT_BVH_FLAT_MAX];
+        make_boxes(b, n, scene % 5);
+        object_bvh *bvh = object_bvh_build(b, n);
+        for (int i = 0; i < 3000; i++) {
+            ray r = make_ray(b, n, i);
+            const aabb *bb = &b[(size_t)i % n];
+            if (i % 4 == 1) { /* at a corner of one box: the widening decides */
+                vec3 k = v3(i & 8 ? bb->hi.x : bb->lo.x, i & 16 ? bb->hi.y : bb->lo.y, i & 32 ? bb->hi.z : bb->lo.z);
+                r.dir = v3_sub(k, r.org);
+            } else if (i % 4 == 2) { /* into one box's middle from close by */
+                vec3 c = v3_scale(v3_add(bb->lo, bb->hi), 0.5);
+                r.org = v3_add(c, v3(range(-0.3, 0.3), range(-0.3, 0.3), range(-0.3, 0.3)));
+                r.dir = v3(range(-1, 1), range(-1, 1), range(-1, 1));
+            }
+            if (i % 29 == 3)
+                r.dir.x = 1e-310; /* 1/d infinite */
+            if (i % 31 == 5)
+                r.dir.y = (i % 2 ? -1 : 1) * INFINITY;
+            if (i % 37 == 7)
+                r.dir.z = NAN;
+            if (i % 41 == 9)
+                r.org.x = i % 2 ? INFINITY : -INFINITY;
+            double t_max = i % 5 == 4 ? range(0.1, 6) : INFINITY;
+            for (int sse2 = 0; sse2 < 2; sse2++) {
+                object_bvh_force_sse2(sse2);
+                uint32_t ids[OBJECT_BVH_FLAT_MAX], wids[OBJECT_BVH_FLAT_MAX];
+                double entry[OBJECT_BVH_FLAT_MAX], wentry[OBJECT_BVH_FLAT_MAX];
+                bool first[OBJECT_BVH_FLAT_MAX], wfirst[OBJECT_BVH_FLAT_MAX];
+                size_t k = object_bvh_flat_closest(bvh, &r, t_max, ids, entry, first);
+                size_t kw = object_bvh_flat_closest_walk(bvh, &r, t_max, wids, wentry, wfirst);
+                assert_int_equal(k, kw);
+                for (size_t p = 0; p < k; p++) {
+                    assert_int_equal(ids[p], wids[p]);
+                    assert_memory_equal(&entry[p], &wentry[p], sizeof entry[p]);
+                    assert_int_equal(first[p], wfirst[p]);
+                }
+                if (sse2)
+                    continue;
+                none += k == 0;
+                one += k == 1;
+                if (k == 1) { /* is it in a leaf of two (its entry then the leaf's)? */
+                    double e;
+                    ref_slab(&b[ids[0]], &r, t_max, &e);
+                    one_in_pair += memcmp(&e, &entry[0], sizeof e) != 0;
+                }
+            }
+            object_bvh_force_sse2(false);
+        }
+        object_bvh_free(bvh);
+    }
+    assert_true(none > 10000 && one > 10000 && one_in_pair > 500);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -393,6 +458,7 @@ int main(void)
         cmocka_unit_test(single_and_order),
         cmocka_unit_test(rays_in_face_planes),
         cmocka_unit_test(root_packet_matches_the_slab_test),
+        cmocka_unit_test(closest_short_cut_matches_the_walk),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

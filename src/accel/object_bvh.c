@@ -371,8 +371,10 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
  * first `lanes` lanes, rounded up to W: bit i of the result whether lane i's
  * box meets (0, t_max), entry[i] where the ray enters it. near > t0 ? near :
  * t0 is max(near, t0) and far < t1 ? far : t1 is min(far, t1), NaNs
- * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4). */
-#define FLAT_SLABS_BODY(VT, P, W, CMPLE)                                                                          \
+ * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4); STORE
+ * keeps the entries (or not: the shadows read the mask alone). It leaves
+ * the answer in `mask`. */
+#define FLAT_SLABS_BODY(VT, P, W, CMPLE, STORE)                                                                          \
     const size_t m = bvh->n_flat;                                                                               \
     double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z; /* trav_setup's values */            \
     const double *col = bvh->flat;                                                                              \
@@ -391,13 +393,15 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
         t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(nz + i), oz), vz), t0);                               \
         t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(fz + i), oz), vz), widen), t1);            \
         mask |= (uint64_t)P##_movemask_pd(CMPLE(t0, t1)) << i;                                                  \
-        P##_storeu_pd(entry + i, t0);                                                                           \
-    }                                                                                                           \
-    return mask;
+        STORE(entry + i, t0);                                                                                   \
+    }
+
+#define NO_STORE(p, v) ((void)(p), (void)(v))
 
 static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
-    FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd)
+    FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd, _mm_storeu_pd)
+    return mask;
 }
 
 #ifdef OBJECT_BVH_AVX2
@@ -405,7 +409,8 @@ static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *
 __attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh *bvh, size_t lanes, const ray *r,
                                                                 double t_max, double *entry)
 {
-    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE)
+    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE, _mm256_storeu_pd)
+    return mask;
 }
 #endif
 
@@ -556,6 +561,42 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
         k++;
     }
     return k;
+}
+
+#ifdef OBJECT_BVH_AVX2
+/* object_bvh_shadow_mask by the AVX2 loop: FLAT_SLABS_BODY without the
+ * entries, so the same bits as flat_slabs'. */
+__attribute__((target("avx2"))) static uint64_t shadow_mask_avx2(const object_bvh *bvh, const ray *r, double t_max)
+{
+    const size_t lanes = bvh->n_obj_lanes;
+    double *entry = NULL;
+    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE, NO_STORE)
+    return mask & ((1ull << bvh->n_ids) - 1);
+}
+#endif
+
+/* object_bvh_shadow_mask without AVX2's loop: one object, two lanes, or
+ * SSE2 (object_bvh_flat_candidates' tests). */
+static __attribute__((noinline)) uint64_t shadow_mask_other(const object_bvh *bvh, const ray *r, double t_max)
+{
+    double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
+    if (bvh->n_ids == 1)
+        return lane_slab(bvh, 0, r, t_max, entry);
+    uint64_t hit = bvh->n_obj_lanes == 2 ? flat_slabs2(bvh, r, t_max, entry)
+                                         : flat_slabs_sse2(bvh, bvh->n_obj_lanes, r, t_max, entry);
+    return hit & ((1ull << bvh->n_ids) - 1);
+}
+
+uint64_t object_bvh_shadow_mask(const object_bvh *bvh, const ray *r, double t_max)
+{
+    if (!bvh->flat)
+        return UINT64_MAX;
+#ifdef OBJECT_BVH_AVX2
+    /* (n_obj_lanes > 2 also means n_ids > 1) */
+    if (bvh->n_obj_lanes > 2 && bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        return shadow_mask_avx2(bvh, r, t_max);
+#endif
+    return shadow_mask_other(bvh, r, t_max);
 }
 
 /* The root lane's slab test of FLAT_SLABS_BODY for several rays a vector:

@@ -64,6 +64,12 @@ bool object_bvh_flat_single(const object_bvh *bvh);
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry);
 
+/* For shadow (any-hit) rays: bit i set where object_bvh_flat_candidates
+ * lists leaf i (the ids of object_bvh_flat_boxes, in that order; the same
+ * slab tests, without the entries), or UINT64_MAX where the hierarchy is
+ * not flat (object_bvh_is_flat false). */
+uint64_t object_bvh_shadow_mask(const object_bvh *bvh, const ray *r, double t_max);
+
 /* Flat hierarchies only, up to 8 rays (origins o[axis][i], directions
  * d[axis][i], i in active): bit i of the answer whether ray i meets the
  * root's box on (0, t_max), bit for bit the root's answer in

@@ -309,27 +309,45 @@ static inline __attribute__((always_inline)) rgb walk_shadow(const scene *s, con
                                                               const uint32_t *leaves, size_t k, uint32_t known_miss,
                                                               trace_stats *stats);
 
+/* walk_shadow out of line over the leaves in bits 0-61 of met (bit i:
+ * leaf i of object_bvh_flat_boxes, object_bvh_shadow_mask's order), or the
+ * tree's walk (bit 62); bit 63 is start_inside. Six integer arguments, so
+ * scene_shadow's calls are jumps and the rays that meet no box (most of a
+ * mesh scene's) answer without the walk's frame. */
+enum { MET_TREE = 62, MET_INSIDE = 63 };
+static __attribute__((noinline)) rgb walk_shadow_met(const scene *s, const ray *r, double t_max, int start_object,
+                                                     uint64_t met, trace_stats *stats)
+{
+    bool start_inside = met >> MET_INSIDE & 1;
+    if (met >> MET_TREE & 1)
+        return walk_shadow(s, r, t_max, start_object, start_inside, NULL, 0, 0, stats);
+    const double *col;
+    size_t stride;
+    const uint32_t *leaf;
+    object_bvh_flat_boxes(s->accel->bvh, &col, &stride, &leaf);
+    uint32_t ids[OBJECT_BVH_FLAT_MAX];
+    size_t k = 0;
+    for (uint64_t m = met & ((1ull << MET_TREE) - 1); m; m &= m - 1)
+        ids[k++] = leaf[__builtin_ctzll(m)];
+    return walk_shadow(s, r, t_max, start_object, start_inside, ids, k, 0, stats);
+}
+
 rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                  trace_stats *stats)
 {
     const scene_accel *a = s->accel;
-    if (object_bvh_is_flat(a->bvh)) {
-        uint32_t ids[OBJECT_BVH_FLAT_MAX];
-        double entry[OBJECT_BVH_FLAT_MAX];
-        size_t k;
-        if (a->single_mesh >= 0 && scene_single_box_takes(a, r, t_max))
-            ids[0] = 0, k = 1; /* its one box (leaf 0), surely met: rays leaving the mesh */
-        else
-            k = object_bvh_flat_candidates(a->bvh, r, t_max, ids, entry);
-        if (k == 0 && a->n_unbounded == 0) {
-            /* nothing in the way: the walk's answer, its starting (1,1,1) */
-            if (stats)
-                stats->shadow_rays++;
-            return rgb_gray(1);
-        }
-        return walk_shadow(s, r, t_max, start_object, start_inside, ids, k, 0, stats);
+    uint64_t met;
+    if (a->single_mesh >= 0 && object_bvh_is_flat(a->bvh) && scene_single_box_takes(a, r, t_max))
+        met = 1; /* its one box (leaf 0), surely met: rays leaving the mesh */
+    else if ((met = object_bvh_shadow_mask(a->bvh, r, t_max)) == UINT64_MAX)
+        met = 1ull << MET_TREE; /* not flat: the tree's walk */
+    else if (met == 0 && a->n_unbounded == 0) {
+        /* nothing in the way: the walk's answer, its starting (1,1,1) */
+        if (stats)
+            stats->shadow_rays++;
+        return rgb_gray(1);
     }
-    return walk_shadow(s, r, t_max, start_object, start_inside, NULL, 0, 0, stats);
+    return walk_shadow_met(s, r, t_max, start_object, met | (uint64_t)start_inside << MET_INSIDE, stats);
 }
 
 /* The walk of scene_shadow: the unbounded objects, then the k candidate

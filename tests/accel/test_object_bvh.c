@@ -127,6 +127,7 @@ static size_t check_candidates(const object_bvh *bvh, const aabb *b, size_t n, c
     uint32_t ids[OBJECT_BVH_FLAT_MAX];
     double entry[OBJECT_BVH_FLAT_MAX];
     size_t kc = object_bvh_flat_candidates(bvh, r, t_max, ids, entry);
+    uint64_t shadow = object_bvh_shadow_mask(bvh, r, t_max);
     const double *col;
     size_t stride;
     const uint32_t *leaves;
@@ -139,9 +140,12 @@ static size_t check_candidates(const object_bvh *bvh, const aabb *b, size_t n, c
         assert_true(q < kc);
         assert_int_equal(ids[q], leaves[l]);
         assert_memory_equal(&e, &entry[q], sizeof e);
+        assert_true(shadow >> l & 1); /* the shadows' mask: bit l for leaf l */
+        shadow &= ~(1ull << l);
         q++;
     }
     assert_int_equal(q, kc);
+    assert_true(shadow == 0); /* and no other bit */
     return kc;
 }
 
@@ -285,6 +289,15 @@ static void single_and_order(void **state)
             seen |= 1u << ids[p];
         assert_int_equal(seen, 0xffffu);
     }
+    object_bvh_free(bvh);
+
+    /* one more object: not flat, and the shadows' list says so */
+    aabb many[OBJECT_BVH_FLAT_MAX + 1];
+    make_boxes(many, OBJECT_BVH_FLAT_MAX + 1, 3);
+    bvh = object_bvh_build(many, OBJECT_BVH_FLAT_MAX + 1);
+    assert_false(object_bvh_is_flat(bvh));
+    ray q = ray_make(v3(-20, 0.25, 0.5), v3(1, 0, 0));
+    assert_true(object_bvh_shadow_mask(bvh, &q, INFINITY) == UINT64_MAX);
     object_bvh_free(bvh);
 }
 

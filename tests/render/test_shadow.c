@@ -10,6 +10,7 @@
 #include <cmocka.h>
 
 #include "render/scene_trace.h"
+#include "accel/object_bvh.h"
 #include "render/scene_trace_private.h"
 #include "scene/ray_parser.h"
 
@@ -393,6 +394,63 @@ static void test_glass_tints_match_the_plain_computation(void **state)
         }
 }
 
+/* Opaque scenes of 1 to OBJECT_BVH_FLAT_MAX + 3 objects (spheres, boxes,
+ * squares, cylinders under random transforms: the flat hierarchy's one-,
+ * two- and many-lane box tests, AVX2 and SSE2, and the tree beyond it):
+ * scene_shadow is black exactly where some object's own full test meets
+ * the segment, else (1,1,1), on rays from inside, outside, on the objects'
+ * surfaces and along the axes, lights near and at infinity. */
+static void test_opaque_shadows_match_every_object_tested(void **state)
+{
+    (void)state;
+    const size_t counts[] = {1, 2, 3, 4, 5, 8, 13, OBJECT_BVH_FLAT_MAX, OBJECT_BVH_FLAT_MAX + 3};
+    int black = 0, white = 0;
+    for (size_t c = 0; c < sizeof counts / sizeof counts[0]; c++) {
+        scene *s = scene_create();
+        int mat = add_material(s, rgb_gray(0), TRANSMIT_DISTANCE);
+        for (size_t j = 0; j < counts[c]; j++) {
+            object o = {0};
+            const int kinds[4] = {OBJ_SPHERE, OBJ_BOX, OBJ_SQUARE, OBJ_CYLINDER};
+            o.kind = kinds[j % 4];
+            transform rot = xf_rotate(v3(between(-1, 1), between(-1, 1), 1), between(0, 3));
+            transform sc = xf_scale(v3(between(0.2, 1), between(0.2, 1), between(0.2, 1)));
+            transform mv = xf_translate(v3(between(-4, 4), between(-4, 4), between(-4, 4)));
+            transform rs = xf_compose(&rot, &sc);
+            o.xf = xf_compose(&mv, &rs);
+            o.material = (uint32_t)mat;
+            scene_add_object(s, &o);
+        }
+        prepare(s);
+        for (int sse2 = 0; sse2 < 2; sse2++) {
+            object_bvh_force_sse2(sse2);
+            for (int i = 0; i < 20000; i++) {
+                ray r = awkward_ray(i, 5, 1e3);
+                if (i % 5 == 0) { /* from an object's surface, as shading sends them */
+                    const object *o = &s->objects[(size_t)i / 5 % counts[c]];
+                    ray in = ray_make(ray_at(&r, 0), v3_sub(xf_point(&o->xf, v3(0, 0, 0)), r.org));
+                    object_hit oh;
+                    if (intersect_object(s, o, &in, INFINITY, &oh, false) < INFINITY)
+                        r.org = ray_at(&in, oh.sh.t);
+                }
+                double t_max = i % 3 ? INFINITY : between(0.01, 9);
+                bool want_black = false;
+                for (size_t j = 0; j < counts[c] && !want_black; j++) {
+                    object_hit oh;
+                    want_black = intersect_object(s, &s->objects[j], &r, t_max, &oh, false) < INFINITY;
+                }
+                rgb got = scene_shadow(s, &r, t_max, -1, false, NULL);
+                rgb want = rgb_gray(want_black ? 0 : 1);
+                if (memcmp(&got, &want, sizeof got))
+                    fail_msg("%zu objects, ray %d (sse2 %d): %g, want %g", counts[c], i, sse2, got.r, want.r);
+                black += want_black, white += !want_black;
+            }
+        }
+        object_bvh_force_sse2(false);
+        scene_free(s);
+    }
+    assert_true(black > 50000 && white > 50000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -409,6 +467,7 @@ int main(void)
         cmocka_unit_test(test_square_early_miss_only_where_the_test_misses),
         cmocka_unit_test(test_box_side_is_box_intersect_without_the_rest),
         cmocka_unit_test(test_glass_tints_match_the_plain_computation),
+        cmocka_unit_test(test_opaque_shadows_match_every_object_tested),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -26,7 +26,7 @@ void cli_heap_setup(void)
 {
 #if defined(__GLIBC__) && defined(M_TOP_PAD) && defined(MADV_HUGEPAGE)
     if (!mallopt(M_MMAP_THRESHOLD, 32 << 20) || !mallopt(M_TRIM_THRESHOLD, INT32_MAX) ||
-        !mallopt(M_TOP_PAD, 64 << 20))
+        !mallopt(M_TOP_PAD, 64 << 20) || !mallopt(M_ARENA_MAX, 1))
         return;
     /* The heap starts at the program break, anywhere in a 2 MiB page. The
      * break is moved to one small page before a boundary, so that the

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "ray_parser_private.h"
+#include "mesh_build_ahead.h"
 
 typedef struct {
     double *pts;          /* 3 per point */
@@ -457,6 +458,7 @@ static bool add_mesh_object(parser *p, mesh *me, const material *m, const transf
         mesh_free(me);
         return rp_nomem(p);
     }
+    mesh_build_ahead_add(&p->s->build_ahead, me); /* final now: its tree on the other core */
     object o;
     memset(&o, 0, sizeof o);
     o.kind = OBJ_MESH;

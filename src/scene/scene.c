@@ -1,6 +1,7 @@
 /* scene.c - scene container: growth of the arrays, defaults and release.
  * Acceleration is built by scene_prepare (render/scene_trace.c owns traversal). */
 #include "scene.h"
+#include "mesh_build_ahead.h"
 #include "rain.h"
 #include "scene_accel.h"
 
@@ -124,6 +125,7 @@ void scene_free(scene *s)
 {
     if (!s)
         return;
+    mesh_build_ahead_finish(&s->build_ahead); /* before the meshes go */
     for (size_t i = 0; i < s->n_textures; i++)
         free(s->textures[i].texels);
     for (size_t i = 0; i < s->n_meshes; i++)

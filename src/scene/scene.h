@@ -149,6 +149,7 @@ struct prism_scene {
     struct droplet_phase **phase_cache; size_t n_phase_cache;
     size_t n_lights_prepared;
     prism_scene_timings timings; /* filled by the loaders and scene_prepare */
+    struct mesh_build_ahead *build_ahead; /* meshes' trees being built during the parse (mesh_build_ahead.h) */
     memory_budget budget; /* decoded textures and meshes, against prism_memory_limit() */
 };
 

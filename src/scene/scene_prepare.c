@@ -7,6 +7,7 @@
 
 #include "../accel/mesh_bvh.h"
 #include "../math/float_err.h"
+#include "mesh_build_ahead.h"
 #include "rain.h"
 #include "scene_accel.h"
 
@@ -68,17 +69,17 @@ prism_status scene_prepare(scene *s, prism_error *err)
     free(s->accel_ids);
     s->accel = NULL;
     s->accel_ids = NULL;
+    /* The trees the parser handed over are built meanwhile (or being
+     * built): wait for them, then build what is missing. */
     double t0 = scene_clock();
+    mesh_build_ahead_finish(&s->build_ahead);
     for (size_t i = 0; i < s->n_meshes; i++) {
         mesh *m = s->meshes[i];
         if (m->bvh)
             continue;
-        prism_status st = PRISM_OK;
-        mesh_bvh_options opt = {.spatial_splits = 0};
-        m->bvh = mesh_bvh_build(m->positions, m->n_vertices, m->indices, m->n_triangles, &opt, &st);
-        if (!m->bvh)
-            return prism_set_error(err, st ? st : PRISM_ERR_NOMEM, NULL, 0, 0, "cannot build the BVH of mesh %zu",
-                                   i);
+        prism_status st = mesh_build_ahead_tree(m);
+        if (st != PRISM_OK)
+            return prism_set_error(err, st, NULL, 0, 0, "cannot build the BVH of mesh %zu", i);
     }
     double t1 = scene_clock();
     s->timings.bvh += t1 - t0;

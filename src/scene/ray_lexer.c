@@ -222,12 +222,61 @@ bool ray_decimal_exact(const char *s, size_t n, double *out)
     return true;
 }
 
+/* 10^k as an integer, k <= 8. */
+static const uint64_t pow10_u64[9] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+
+/* The run of digits starting at s (at most 8, read as one 8-byte word: s[0..8)
+ * must be readable): returns how many there are and adds their value to *w
+ * (*w = *w * 10^k + digits). A byte is a digit when its high nibble is 3
+ * both as read and with 6 added (0x30-0x39); a carry of that addition, or a
+ * borrow of the subtraction below, starts only at a non-digit byte and
+ * moves only into the bytes after it, which are not used. The digits'
+ * value: the k digit bytes shifted to the word's top (the bytes below them
+ * zero, leading zeros), then pairs, quads and the eight combined by three
+ * multiplications (Lemire, "Number parsing at a gigabyte per second", 2021). */
+static inline unsigned digits8(const char *s, uint64_t *w)
+{
+    uint64_t x;
+    memcpy(&x, s, 8);
+    const uint64_t hi = 0xf0f0f0f0f0f0f0f0u, three = 0x3030303030303030u;
+    uint64_t odd = ((x & hi) ^ three) | (((x + 0x0606060606060606u) & hi) ^ three);
+    unsigned k = odd ? (unsigned)__builtin_ctzll(odd) / 8 : 8;
+    if (k == 0)
+        return 0;
+    uint64_t d = (x - three) << (8 * (8 - k));
+    d = d * 10 + (d >> 8);
+    d = ((d & 0x000000ff000000ffu) * 0x000f424000000064u + ((d >> 16) & 0x000000ff000000ffu) * 0x0000271000000001u) >>
+        32;
+    *w = *w * pow10_u64[k] + (uint32_t)d;
+    return k;
+}
+
+/* The digits from src[p] on, added to *w as digits8 does (which takes them
+ * 8 at a time while 8 bytes are left); returns the position after them. */
+static inline size_t digit_run(const char *src, size_t len, size_t p, uint64_t *w)
+{
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && defined(__GNUC__)
+    while (p + 8 <= len) {
+        unsigned k = digits8(src + p, w);
+        p += k;
+        if (k < 8)
+            return p;
+    }
+#endif
+    unsigned d;
+    while (p < len && (d = (unsigned)(src[p] - '0')) < 10)
+        *w = 10 * *w + d, p++;
+    return p;
+}
+
 /* The number a mesh is made of, -?D*(.D*)? and nothing more in its run,
  * read in one pass from src[*pos]: the value ray_decimal_exact gives for
- * that run (the same digits, checks and one rounding), and *pos moved past
- * it; false with nothing moved for any other run (an exponent, a second
- * '.' or '-', more digits or decimals than the exact path takes, a run as
- * long as RAY_MAX_TOKEN), which the caller gives the general path. */
+ * that run (the digits as one integer w, divided once by 10^decimals), and
+ * *pos moved past it; false with nothing moved for any other run (an
+ * exponent, a second '.' or '-', more than 19 digits counting leading
+ * zeros, w above 2^53, a run as long as RAY_MAX_TOKEN), which the caller
+ * gives the general path. At most 19 digits: w does not wrap, and the
+ * decimals are at most 19 (10^19 is exact, <= 10^22). */
 static inline bool plain_decimal(const char *src, size_t len, size_t *pos, double *out)
 {
 #if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
@@ -237,26 +286,17 @@ static inline bool plain_decimal(const char *src, size_t len, size_t *pos, doubl
     bool neg = p < len && src[p] == '-';
     p += neg;
     const size_t int_start = p;
-    while (p < len && src[p] == '0')
-        p++;
-    const size_t sig = p;
     uint64_t w = 0;
     unsigned d;
-    while (p < len && (d = (unsigned)(src[p] - '0')) < 10)
+    while (p < len && (d = (unsigned)(src[p] - '0')) < 10) /* mostly one digit: no word for it */
         w = 10 * w + d, p++;
-    size_t n_sig = p - sig, int_len = p - int_start, frac_len = 0;
+    size_t int_len = p - int_start, frac_len = 0;
     if (p < len && src[p] == '.') {
         const size_t frac = ++p;
-        if (n_sig == 0)
-            while (p < len && src[p] == '0')
-                p++;
-        const size_t fsig = p;
-        while (p < len && (d = (unsigned)(src[p] - '0')) < 10)
-            w = 10 * w + d, p++;
-        n_sig += p - fsig;
+        p = digit_run(src, len, p, &w);
         frac_len = p - frac;
     }
-    if (int_len + frac_len == 0 || n_sig > 19 || frac_len > 22 || w > ((uint64_t)1 << 53) ||
+    if (int_len + frac_len == 0 || int_len + frac_len > 19 || w > ((uint64_t)1 << 53) ||
         p - *pos >= RAY_MAX_TOKEN || (p < len && (char_class[(unsigned char)src[p]] & C_NUMBER)))
         return false;
     double v = w == 0 ? 0 : (double)w / exact_pow10[frac_len]; /* 10^0 = 1: exact, as the other path's product */

@@ -81,7 +81,8 @@ static void test_edge_cases(void **state)
 static void test_random_runs(void **state)
 {
     (void)state;
-    static const char alphabet[] = "0123456789.-e000111999";
+    /* with the bytes beside the digits ('/' 0x2f, ':' 0x3a), which the 8-byte digit test must refuse */
+    static const char alphabet[] = "0123456789.-e000111999:/";
     char buf[40];
     long fast0 = n_fast;
     for (int k = 0; k < 2000000; k++) {
@@ -155,7 +156,8 @@ static void test_mesh_values_are_fast(void **state)
 static void test_number_lists_agree_with_run_by_run(void **state)
 {
     (void)state;
-    static const char alphabet[] = "0123456789.-e000111999";
+    /* with the bytes beside the digits ('/' 0x2f, ':' 0x3a), which the 8-byte digit test must refuse */
+    static const char alphabet[] = "0123456789.-e000111999:/";
     static const char *const seps[] = {",", ", ", " ,", " ,\n  ", "\t,\t"};
     char buf[4096];
     long taken = 0, refused = 0;

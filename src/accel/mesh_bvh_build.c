@@ -442,6 +442,30 @@ static prism_status make_references(const float *positions, size_t n_vertices, c
     return PRISM_OK;
 }
 
+#define HEAP_ARRAYS_MAX_TRIANGLES 8192 /* the copy stays a few hundred KiB at most */
+
+static void *aligned_block(size_t bytes)
+{
+    void *p = NULL;
+    return posix_memalign(&p, 64, bytes ? bytes : 64) == 0 ? p : NULL;
+}
+
+/* A small tree's arrays: the worst case reserved from malloc, so that a
+ * scene of many small meshes reuses the same memory (in the prism command
+ * the heap's huge pages, already faulted in) instead of mapping, advising,
+ * trimming and unmapping fresh pages for each mesh, each unmap a TLB
+ * shoot-down of the other threads' cores; the tree keeps a copy of the used
+ * part. A copy that cannot be had keeps the whole block. */
+static void *heap_fit(void *block, size_t used)
+{
+    void *fit = aligned_block(used);
+    if (!fit)
+        return block;
+    memcpy(fit, block, used);
+    free(block);
+    return fit;
+}
+
 /* Reserves the node and block arrays for n references and a spatial-split
  * budget, and the second reference array of the big partitions. */
 static bool reserve_arrays(bctx *c, bref *refs, size_t n, size_t budget)
@@ -451,8 +475,14 @@ static bool reserve_arrays(bctx *c, bref *refs, size_t n, size_t budget)
      * (reserved address space only, see big_map). */
     c->cap_nodes = max_refs + MAX_TASKS * NODE_CHUNK;
     c->cap_blocks = max_refs + max_refs / 32 + MAX_TASKS * (BLOCK_CHUNK + MBVH_MAX_LEAF_TRIS / 4);
-    c->nodes = build_map(c->cap_nodes * c->node_size, n);
-    c->blocks = build_map(c->cap_blocks * sizeof *c->blocks, n);
+    c->heap = n < HEAP_ARRAYS_MAX_TRIANGLES;
+    if (c->heap) {
+        c->nodes = aligned_block(c->cap_nodes * c->node_size);
+        c->blocks = aligned_block(c->cap_blocks * sizeof *c->blocks);
+    } else {
+        c->nodes = build_map(c->cap_nodes * c->node_size, n);
+        c->blocks = build_map(c->cap_blocks * sizeof *c->blocks, n);
+    }
     if (!c->nodes || !c->blocks)
         return false;
     /* Without the second array the big sets are partitioned in place, as
@@ -472,8 +502,14 @@ static void publish(mesh_bvh *bvh, bctx *c, uint32_t root, size_t n, box3 allb)
     size_t n_nodes = atomic_load(&c->n_nodes), n_blocks = atomic_load(&c->n_blocks);
     n_nodes = n_nodes < c->cap_nodes ? n_nodes : c->cap_nodes;
     n_blocks = n_blocks < c->cap_blocks ? n_blocks : c->cap_blocks;
-    big_map_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
-    big_map_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
+    if (c->heap) {
+        c->nodes = heap_fit(c->nodes, n_nodes * c->node_size);
+        c->blocks = heap_fit(c->blocks, n_blocks * sizeof *c->blocks);
+    } else {
+        big_map_trim(c->nodes, c->cap_nodes * c->node_size, n_nodes * c->node_size);
+        big_map_trim(c->blocks, c->cap_blocks * sizeof *c->blocks, n_blocks * sizeof *c->blocks);
+    }
+    bvh->heap_arrays = c->heap;
     bvh->width = c->width;
     if (c->width == 8)
         bvh->nodes8 = (mbvh_node8 *)c->nodes;
@@ -592,8 +628,13 @@ mesh_bvh *mesh_bvh_build_width(const float *positions, size_t n_vertices, const 
 done:
     if (c) {
         big_map_free(c->pong, c->n_base * sizeof *refs);
-        big_map_free(c->nodes, c->cap_nodes * c->node_size);
-        big_map_free(c->blocks, c->cap_blocks * sizeof *c->blocks);
+        if (c->heap) {
+            free(c->nodes);
+            free(c->blocks);
+        } else {
+            big_map_free(c->nodes, c->cap_nodes * c->node_size);
+            big_map_free(c->blocks, c->cap_blocks * sizeof *c->blocks);
+        }
         free(c);
     }
     refs_free(refs, refs_bytes, n_triangles);
@@ -610,9 +651,15 @@ void mesh_bvh_free(mesh_bvh *bvh)
 {
     if (!bvh)
         return;
-    big_map_free(bvh->nodes, bvh->n_nodes * sizeof(mbvh_node));
-    big_map_free(bvh->nodes8, bvh->n_nodes * sizeof(mbvh_node8));
-    big_map_free(bvh->blocks, bvh->n_blocks * sizeof *bvh->blocks);
+    if (bvh->heap_arrays) {
+        free(bvh->nodes);
+        free(bvh->nodes8);
+        free(bvh->blocks);
+    } else {
+        big_map_free(bvh->nodes, bvh->n_nodes * sizeof(mbvh_node));
+        big_map_free(bvh->nodes8, bvh->n_nodes * sizeof(mbvh_node8));
+        big_map_free(bvh->blocks, bvh->n_blocks * sizeof *bvh->blocks);
+    }
     free(bvh);
 }
 

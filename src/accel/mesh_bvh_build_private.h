@@ -116,6 +116,7 @@ typedef struct {
     mbvh_tri4 *blocks;
     size_t cap_blocks;
     atomic_size_t n_blocks;
+    bool heap;                  /* a small tree: both arrays from malloc, copied to their size at the end */
     atomic_size_t n_refs;       /* references placed in leaves */
     task_stats stats[MAX_TASKS];
     /* The references and a second array of the same size: a big set (see

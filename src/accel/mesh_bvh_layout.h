@@ -55,6 +55,7 @@ typedef struct {
 struct mesh_bvh {
     int width;           /* 4: nodes are mbvh_node; 8: nodes8 are mbvh_node8 */
     bool avx512;         /* width 8: the queries run in their AVX-512VL compilation */
+    bool heap_arrays;    /* nodes and blocks from malloc (small trees), else mappings */
     mbvh_node *nodes;    /* n_nodes when width 4, 64-aligned, root first when root is inner */
     mbvh_node8 *nodes8;  /* n_nodes when width 8 */
     mbvh_tri4 *blocks;   /* n_blocks, 64-aligned */

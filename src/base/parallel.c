@@ -11,9 +11,23 @@
 #include <stdatomic.h>
 #include <unistd.h>
 
+/* The online cores, asked once a process: glibc reads
+ * /sys/devices/system/cpu/online at every sysconf call (an open, a read and
+ * a close), and the loads and builds ask for each mesh. */
+static long online_cores(void)
+{
+    static atomic_long cores;
+    long n = atomic_load_explicit(&cores, memory_order_relaxed);
+    if (n == 0) {
+        n = sysconf(_SC_NPROCESSORS_ONLN);
+        atomic_store_explicit(&cores, n, memory_order_relaxed);
+    }
+    return n;
+}
+
 int parallel_thread_count(int requested)
 {
-    long n = requested > 0 ? requested : sysconf(_SC_NPROCESSORS_ONLN);
+    long n = requested > 0 ? requested : online_cores();
     if (n < 1)
         return 1;
     return n > PARALLEL_MAX_THREADS ? PARALLEL_MAX_THREADS : (int)n;

@@ -49,6 +49,10 @@ bool object_bvh_is_flat(const object_bvh *bvh);
  * The arrays hold OBJECT_BVH_FLAT_MAX entries; returns how many. */
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first);
+/* Tests only: object_bvh_flat_closest by the whole walk always (it takes a
+ * short cut where at most one object's own box is met): the same lists. */
+size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                    double *t_entry, bool *leaf_first);
 
 /* Whether the hierarchy is flat, one leaf of one object whose box is the
  * leaf's bit for bit: then object_bvh_flat_closest lists that object, with
@@ -63,6 +67,12 @@ bool object_bvh_flat_single(const object_bvh *bvh);
  * tree's order; an exact tie between two objects may then go the other way. */
 size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
                                   double *t_entry);
+
+/* For shadow (any-hit) rays: bit i set where object_bvh_flat_candidates
+ * lists leaf i (the ids of object_bvh_flat_boxes, in that order; the same
+ * slab tests, without the entries), or UINT64_MAX where the hierarchy is
+ * not flat (object_bvh_is_flat false). */
+uint64_t object_bvh_shadow_mask(const object_bvh *bvh, const ray *r, double t_max);
 
 /* Flat hierarchies only, up to 8 rays (origins o[axis][i], directions
  * d[axis][i], i in active): bit i of the answer whether ray i meets the

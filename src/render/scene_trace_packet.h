@@ -26,6 +26,8 @@ typedef struct {
     lane_const fwd_abs[OBJECT_BVH_FLAT_MAX][12]; /* |fwd| (the error boxes) */
     int shape[OBJECT_BVH_FLAT_MAX];        /* packet_shape */
     lane_const square_ng[OBJECT_BVH_FLAT_MAX][3]; /* a square's world normal, every hit's (packet_square_normal) */
+    bool boxes_ordered;      /* every box has lo <= hi on each axis (none NaN): the lanes' regular slab test */
+    uint32_t inv_diag;       /* bit j: object j's inverse is a diagonal and a translation (packet_shape_lanes.h) */
 } packet_objects;
 
 typedef enum {
@@ -114,5 +116,12 @@ void packet_shadow_make(const scene *s, packet_scene *ps);
 void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE]);
+/* scene_shadow_packet with the rays also given in lanes (pr: r's
+ * coordinates and t_max in the lanes of active, any finite ray in the
+ * others; NULL: made from r and t_max). */
+void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                               const struct packet_rays *pr, const double t_max[SCENE_PACKET_SIZE],
+                               const int start_object[SCENE_PACKET_SIZE], const bool start_inside[SCENE_PACKET_SIZE],
+                               unsigned active, rgb answer[SCENE_PACKET_SIZE]);
 
 #endif

@@ -396,7 +396,7 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
         STORE(entry + i, t0);                                                                                   \
     }
 
-#define NO_STORE(p, v) ((void)(p), (void)(v))
+#define NO_STORE(p, v) ((void)(v)) /* (p is not evaluated) */
 
 static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
@@ -569,7 +569,6 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
 __attribute__((target("avx2"))) static uint64_t shadow_mask_avx2(const object_bvh *bvh, const ray *r, double t_max)
 {
     const size_t lanes = bvh->n_obj_lanes;
-    double *entry = NULL;
     FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE, NO_STORE)
     return mask & ((1ull << bvh->n_ids) - 1);
 }

@@ -108,15 +108,18 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
     for (int k = 0; k < n * n; k++) {
         pixel_packet_sample(&pp, k, r, integ, &pr);
         surface_interaction si[SCENE_PACKET_SIZE];
-        unsigned found =
-            scene_trace_packet_lanes(&f->packet, f->s, r, &pr, active, RAY_CAMERA, f->integ.course_ties, si);
+        packet_finish hits; /* the hits as arrays, where the packet hands them out */
+        bool arrays;
+        unsigned found = scene_trace_packet_hits(&f->packet, f->s, r, &pr, active, RAY_CAMERA, f->integ.course_ties,
+                                                 si, &hits, &arrays);
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
-            whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, si, found, ahead);
+            whitted_shadows_ahead_lanes(f->s, &f->packet, f->shadow_light, r, &pr, si, arrays ? &hits : NULL, found,
+                                        ahead);
         if (f->packet_recursion) {
             rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_packet(integ, &f->packet, r, si, found, active, L);
+            whitted_radiance_packet_lanes(integ, &f->packet, r, &pr, si, arrays ? &hits : NULL, found, active, L);
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {

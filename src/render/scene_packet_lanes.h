@@ -55,7 +55,7 @@ unsigned packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, 
 /* The closest hits finished in world space, a ray a lane: what
  * closest_finish (scene_trace.c) computes from the winning lane shape's
  * object-space hit, with the same operations in the same order. */
-typedef struct {
+typedef struct packet_finish {
     _Alignas(32) double p[3][SCENE_PACKET_SIZE];     /* xf_point */
     _Alignas(32) double p_err[3][SCENE_PACKET_SIZE]; /* affine_point_error */
     _Alignas(32) double ng[3][SCENE_PACKET_SIZE];    /* v3_normalize(xf_normal) */

@@ -412,9 +412,14 @@ static inline const material *lane_material(const packet_scene *ps, const scene 
  * lanes; what closest_finish does besides (finish_closest in scene_trace.c)
  * for the lanes' shapes, then what scene_trace_finish does for them. Written
  * out object by object: the shape, the material's form and the constants of
- * a hit are the object's. */
-static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                               const packet_rays *given, unsigned active, surface_interaction si[SCENE_PACKET_SIZE])
+ * a hit are the object's. The finish's arrays go to *hits unless NULL
+ * (scene_trace_packet_hits). Inlined in both callers: a call costs more than
+ * the hand-over saves. */
+static inline __attribute__((always_inline)) unsigned trace_analytic(const packet_scene *ps, const scene *s,
+                                                                     const ray r[SCENE_PACKET_SIZE],
+                                                                     const packet_rays *given, unsigned active,
+                                                                     surface_interaction si[SCENE_PACKET_SIZE],
+                                                                     packet_finish *hits)
 {
     packet_rays own;
     packet_lanes pl;
@@ -438,8 +443,8 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
     }
     if (!hit)
         return 0;
-    packet_finish pf;
-    run_finish(ps, &pl, win, wins, &pf);
+    packet_finish own_finish, *pf = hits ? hits : &own_finish;
+    run_finish(ps, &pl, win, wins, pf);
     for (int j = 0; j < (int)ps->obj.n; j++) {
         unsigned mj = wins[j];
         if (!mj)
@@ -454,7 +459,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, &pf, t, i, id);
+                finished_hit(x, pf, t, i, id);
                 x->hit.u = pl.p[0][j][i] + 0.5;
                 x->hit.v = pl.p[1][j][i] + 0.5;
                 x->hit.flat = x->hit.open = true;
@@ -465,7 +470,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, &pf, t, i, id);
+                finished_hit(x, pf, t, i, id);
                 surface_hit *h = &x->hit;
                 h->u = h->v = 0;
                 if (uv)
@@ -477,7 +482,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, &pf, t, i, id);
+                finished_hit(x, pf, t, i, id);
                 surface_hit *h = &x->hit;
                 int face = (int)pl.p[6][j][i];
                 h->part = face;
@@ -496,7 +501,7 @@ static unsigned trace_analytic(const packet_scene *ps, const scene *s, const ray
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, &pf, t, i, id);
+                finished_hit(x, pf, t, i, id);
                 surface_hit *h = &x->hit;
                 shape_hit sh;
                 packet_lane_hit(&pl, j, i, shape, t[i], &sh);
@@ -517,6 +522,17 @@ unsigned scene_trace_packet(const packet_scene *ps, const scene *s, const ray r[
     return scene_trace_packet_lanes(ps, s, r, NULL, active, kind, course_ties, si);
 }
 
+unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                 const packet_rays *given, unsigned active, ray_kind kind, bool course_ties,
+                                 surface_interaction si[SCENE_PACKET_SIZE], packet_finish *hits, bool *arrays)
+{
+    active &= (1u << SCENE_PACKET_SIZE) - 1;
+    *arrays = ps->flat && ps->analytic && active;
+    if (*arrays)
+        return trace_analytic(ps, s, r, given, active, si, hits);
+    return scene_trace_packet_lanes(ps, s, r, given, active, kind, course_ties, si);
+}
+
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                   const packet_rays *given, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE])
@@ -534,7 +550,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     if (!active)
         return 0;
     if (ps->analytic)
-        return trace_analytic(ps, s, r, given, active, si); /* (no course ties: no meshes) */
+        return trace_analytic(ps, s, r, given, active, si, NULL); /* (no course ties: no meshes) */
     packet_rays own;
     packet_lanes pl;
     const packet_rays *pr = given;

@@ -106,6 +106,15 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
                                   const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE]);
 
+/* scene_trace_packet_lanes that also hands out the hits as arrays where the
+ * packet finishes them in lanes (ps->analytic): lane i of *hits holds
+ * si[i].hit's p, p_err and ng for every ray i found (ns is ng), and *arrays
+ * says whether it was written (else hits is untouched). */
+struct packet_finish;
+unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                 const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
+                                 surface_interaction si[SCENE_PACKET_SIZE], struct packet_finish *hits, bool *arrays);
+
 /* ps->shadow for the flat objects of ps (packet_scene_make). */
 void packet_shadow_make(const scene *s, packet_scene *ps);
 

@@ -68,6 +68,13 @@ void whitted_packet_recursion(int on);
 void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
+/* whitted_radiance_packet with the rays and hits also given as arrays (as
+ * whitted_shadows_ahead_lanes takes them; either NULL: read from r, si). */
+struct packet_finish;
+void whitted_radiance_packet_lanes(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                                   const ray r[SCENE_PACKET_SIZE], const struct packet_rays *rays,
+                                   const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
+                                   unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
 
 /* The shadow rays local shading will ask for first at the hits si (bit i
  * of found) of rays r, towards the point or directional light light_index
@@ -79,6 +86,14 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
 void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
                            const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
                            shadow_ahead ahead[SCENE_PACKET_SIZE]);
+/* whitted_shadows_ahead with the rays and hits also given as arrays (the
+ * same values: rays as scene_trace_packet_lanes reads them, hits as
+ * scene_trace_packet_hits writes them; either NULL: read from r and si). */
+struct packet_finish;
+void whitted_shadows_ahead_lanes(const scene *s, const packet_scene *pk, int light_index,
+                                 const ray r[SCENE_PACKET_SIZE], const struct packet_rays *rays,
+                                 const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
+                                 unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE]);
 
 /* Whether the waves' secondary hits send their shadow rays towards light
  * light_index ahead as packets too (whitted_shadows_ahead), as they do where

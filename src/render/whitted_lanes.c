@@ -14,6 +14,7 @@ static atomic_int lanes_off;
 void whitted_shading_lanes(int on) { atomic_store(&lanes_off, !on); }
 
 #if defined(__x86_64__) && defined(__GNUC__)
+#include "scene_packet_lanes.h"
 #include "vec_lanes.h"
 
 bool whitted_lanes_serve_scene(const scene *s)
@@ -64,6 +65,8 @@ LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
     return push_away4(p, o);
 }
 
+/* A row of four lanes of arrays (whitted_lanes.h: lane_hits.rays, hits). */
+#define ROW(a, f) ((v4){_mm256_loadu_pd((a)[0] + (f)), _mm256_loadu_pd((a)[1] + (f)), _mm256_loadu_pd((a)[2] + (f))})
 /* Lane gathers: a field of each lane's struct. */
 #define G4(e0, e1, e2, e3) _mm256_set_pd((e3), (e2), (e1), (e0))
 #define GV(a, f) ((v4){G4(a[0]->f.x, a[1]->f.x, a[2]->f.x, a[3]->f.x), G4(a[0]->f.y, a[1]->f.y, a[2]->f.y, a[3]->f.y), \
@@ -85,7 +88,8 @@ LANE vec3 lane3(const double a[3][SHADE_LANES], int j) { return v3(a[0][j], a[1]
  * TIR's kt joining kr). */
 __attribute__((target("avx2"), always_inline)) static inline void shade_split(const whitted *w, const material *const *m,
                                                                  bool same, const path_state *const *ps,
-                                                                 const surface_hit *const *h, unsigned scat,
+                                                                 const surface_hit *const *h, const lane_hits *arrays,
+                                                                 unsigned scat,
                                                                  unsigned transm, unsigned surface, v4 dir, v4 ns,
                                                                  v4 ng, v4 N, d4 front, d4 enter, lane_shading *out)
 {
@@ -127,7 +131,11 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     if (!(out->has[0] | out->has[1]))
         return;
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
-    v4 p = GV(h, p), pe = GV(h, p_err);
+    v4 p, pe;
+    if (arrays)
+        p = ROW(arrays->hits->p, arrays->first), pe = ROW(arrays->hits->p_err, arrays->first);
+    else
+        p = GV(h, p), pe = GV(h, p_err);
     v4 off = frame_offset4(pe, ng);
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
     if (out->has[0]) {
@@ -184,14 +192,19 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const d4 transm_m = mask_of(transm);
 
     /* the side (course_side_at without a course shading normal: lit, no TIR staying inside) */
-    v4 dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng);
+    const bool rows = in->hits != NULL;
+    v4 dir, ns, ng;
+    if (rows)
+        dir = ROW(in->rays->d, in->first), ng = ROW(in->hits->ng, in->first), ns = ng;
+    else
+        dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng);
     d4 front = lt(dot(dir, ns), zero);
     d4 enter = _mm256_or_pd(front, mask_of(open));
     v4 N = v4sel(front, ns, v4neg(ns));
     out->enter = bits_of(enter);
     out->has[0] = out->has[1] = 0;
     if (scat)
-        shade_split(w, m, same, ps, h, scat, transm, surface, dir, ns, ng, N, front, enter, out);
+        shade_split(w, m, same, ps, h, rows ? in : NULL, scat, transm, surface, dir, ns, ng, N, front, enter, out);
 
     v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */

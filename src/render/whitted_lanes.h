@@ -20,6 +20,12 @@ typedef struct {
     const path_state *ps[SHADE_LANES];
     const surface_interaction *si[SHADE_LANES];
     const shadow_ahead *ahead[SHADE_LANES]; /* the hit's shadows ahead (NULL: none) */
+    /* Unless NULL (and then n == SHADE_LANES): the rays' directions and the
+     * hits' p, p_err and ng (ns the same) are lanes first .. first+3 of
+     * these arrays, the same values as r's and si's. */
+    const struct packet_rays *rays;
+    const struct packet_finish *hits;
+    int first;
 } lane_hits;
 
 /* What wave_shade computes for each lane: the local shading, and the

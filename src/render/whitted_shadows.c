@@ -67,7 +67,8 @@ _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, t
 __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *li, const ray *r,
                                                                   const surface_interaction *si, unsigned lit,
                                                                   shadow_ahead *ahead, ray *sr, double *t_max,
-                                                                  bool *inside, packet_rays *pr)
+                                                                  bool *inside, packet_rays *pr,
+                                                                  const packet_rays *rays, const packet_finish *hits)
 {
     int idx[SCENE_PACKET_SIZE], n = 0;
     for (unsigned m = lit; m; m &= m - 1)
@@ -80,15 +81,23 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         int k[4];
         for (int j = 0; j < 4; j++)
             k[j] = idx[g + j < n ? g + j : g]; /* a short group repeats its first lane */
-        const surface_hit *h0 = &si[k[0]].hit, *h1 = &si[k[1]].hit, *h2 = &si[k[2]].hit, *h3 = &si[k[3]].hit;
+        v4 p, pe, ng, dir;
+        if (pr && hits && g + 4 <= n) {
+            /* a whole group of the packet's own lanes: the hits and rays as arrays */
+#define ROW(a) {_mm256_load_pd(a[0] + g), _mm256_load_pd(a[1] + g), _mm256_load_pd(a[2] + g)}
+            p = (v4)ROW(hits->p), pe = (v4)ROW(hits->p_err), ng = (v4)ROW(hits->ng), dir = (v4)ROW(rays->d);
+#undef ROW
+        } else {
+            const surface_hit *h0 = &si[k[0]].hit, *h1 = &si[k[1]].hit, *h2 = &si[k[2]].hit, *h3 = &si[k[3]].hit;
 #define GATHER(f) _mm256_set_pd(h3->f, h2->f, h1->f, h0->f)
-        v4 p = {GATHER(p.x), GATHER(p.y), GATHER(p.z)};
-        v4 pe = {GATHER(p_err.x), GATHER(p_err.y), GATHER(p_err.z)};
-        v4 ng = {GATHER(ng.x), GATHER(ng.y), GATHER(ng.z)};
+            p = (v4){GATHER(p.x), GATHER(p.y), GATHER(p.z)};
+            pe = (v4){GATHER(p_err.x), GATHER(p_err.y), GATHER(p_err.z)};
+            ng = (v4){GATHER(ng.x), GATHER(ng.y), GATHER(ng.z)};
 #undef GATHER
-        v4 dir = {_mm256_set_pd(r[k[3]].dir.x, r[k[2]].dir.x, r[k[1]].dir.x, r[k[0]].dir.x),
-                  _mm256_set_pd(r[k[3]].dir.y, r[k[2]].dir.y, r[k[1]].dir.y, r[k[0]].dir.y),
-                  _mm256_set_pd(r[k[3]].dir.z, r[k[2]].dir.z, r[k[1]].dir.z, r[k[0]].dir.z)};
+            dir = (v4){_mm256_set_pd(r[k[3]].dir.x, r[k[2]].dir.x, r[k[1]].dir.x, r[k[0]].dir.x),
+                       _mm256_set_pd(r[k[3]].dir.y, r[k[2]].dir.y, r[k[1]].dir.y, r[k[0]].dir.y),
+                       _mm256_set_pd(r[k[3]].dir.z, r[k[2]].dir.z, r[k[1]].dir.z, r[k[0]].dir.z)};
+        }
         /* offset_frame_make */
         v4 offset = frame_offset4(pe, ng);
         v4 ldir = ldir_dir;
@@ -169,6 +178,14 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
                            const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
                            shadow_ahead ahead[SCENE_PACKET_SIZE])
 {
+    whitted_shadows_ahead_lanes(s, pk, light_index, r, NULL, si, NULL, found, ahead);
+}
+
+void whitted_shadows_ahead_lanes(const scene *s, const packet_scene *pk, int light_index,
+                                 const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
+                                 const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
+                                 unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE])
+{
     const light *li = &s->lights[light_index];
     ray sr[SCENE_PACKET_SIZE];
     double t_max[SCENE_PACKET_SIZE];
@@ -197,7 +214,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         !atomic_load_explicit(&lanes_scalar, memory_order_relaxed)) {
         if (!(lit & (lit + 1))) /* its groups are the packet's own lanes */
             pr = &lanes;
-        want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside, pr);
+        want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside, pr, rays, hits);
     } else
 #endif
         want = shadow_setup_scalar(li, r, si, lit, ahead, sr, t_max, inside);

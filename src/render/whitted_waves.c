@@ -8,6 +8,7 @@
 
 #include <stdatomic.h>
 
+#include "scene_packet_lanes.h"
 #include "whitted_lanes.h"
 
 static atomic_int packet_recursion_off;
@@ -141,7 +142,8 @@ static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, cons
  * lane[k]) and whether it met a surface; given (unless NULL): the rays'
  * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
 static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
-                     const surface_interaction *given, unsigned given_found, rgb *out, bool *hit)
+                     const surface_interaction *given, unsigned given_found, const packet_rays *rays,
+                     const packet_finish *hits, rgb *out, bool *hit)
 {
     const whitted *w0 = &c->w[lane[0]];
     surface_interaction own[WAVE_MAX];
@@ -163,7 +165,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     if (ahead_on) {
         for (int k = 0; k < n; k++)
             ahead[k].si = NULL;
-        whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, own, found, ahead);
+        whitted_shadows_ahead_lanes(w0->s, c->pk, c->shadow_light, r, NULL, own, NULL, found, ahead);
     }
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
@@ -176,6 +178,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     if (c->lanes) {
         lane_hits in;
         in.n = 0;
+        in.rays = NULL, in.hits = NULL;
         int groups = 0;
         for (int k = 0; k < n; k++) {
             if (!(found >> k & 1) || !whitted_lanes_serve_hit(w0->s, &si[k]))
@@ -186,10 +189,15 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
             slot[k] = groups * SHADE_LANES + j;
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
+                /* the arrays' lanes first .. first+3 where the group is those hits */
+                in.first = (int)(in.si[0] - si);
+                bool rows = hits && in.si[SHADE_LANES - 1] - in.si[0] == SHADE_LANES - 1;
+                in.rays = rows ? rays : NULL, in.hits = rows ? hits : NULL;
                 whitted_shade_lanes(w0, &in, &ls[groups++]);
                 in.n = 0;
             }
         }
+        in.rays = NULL, in.hits = NULL;
         if (in.n >= LANES_MIN)
             whitted_shade_lanes(w0, &in, &ls[groups]);
         else /* a hit or two alone: the scalar code is cheaper */
@@ -214,10 +222,10 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     rgb cL[2 * WAVE_MAX];
     bool chit[2 * WAVE_MAX];
     if (mirror.n)
-        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, cL, chit);
+        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, NULL, cL, chit);
     int m0 = mirror.n; /* where the refracted rays' answers begin */
     if (refr.n)
-        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, cL + m0, chit + m0);
+        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, NULL, NULL, cL + m0, chit + m0);
     for (int k = 0; k < n; k++) {
         if (!hit[k])
             continue;
@@ -249,6 +257,14 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
+    whitted_radiance_packet_lanes(w, pk, r, NULL, si, NULL, found, active, out);
+}
+
+void whitted_radiance_packet_lanes(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                                   const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
+                                   const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
+                                   unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
+{
     wave_ctx c = {w, pk, -1, whitted_lanes_serve_scene(w->s)};
     for (unsigned m = active; m; m &= m - 1) {
         const shadow_ahead *a = w[__builtin_ctz(m)].shadows_ahead;
@@ -267,5 +283,5 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
         ps[i] = p, lane[i] = i;
     }
     bool hit[SCENE_PACKET_SIZE];
-    wave_run(&c, r, ps, lane, n, si, found, out, hit);
+    wave_run(&c, r, ps, lane, n, si, found, rays, hits, out, hit);
 }

@@ -20,6 +20,7 @@
 #include <cmocka.h>
 
 #include "render/pixel_sample.h"
+#include "render/scene_packet_lanes.h"
 #include "render/whitted_lanes.h"
 
 /* splitmix64's stream, as doubles in [0, 1) */
@@ -189,6 +190,7 @@ static void test_lanes_against_scalar(void **state)
         in.n = 1 + (i / 7) % SHADE_LANES; /* calls of 1 .. 4 lanes */
         if (in.n > n - i)
             in.n = n - i;
+        in.rays = NULL, in.hits = NULL, in.first = 0;
         for (int j = 0; j < in.n; j++) {
             case_hit *c = &cases[i + j];
             in.r[j] = &c->r, in.ps[j] = &c->ps, in.si[j] = &c->si, in.ahead[j] = NULL;
@@ -200,6 +202,36 @@ static void test_lanes_against_scalar(void **state)
             children[0] += out.has[0] >> j & 1, children[1] += out.has[1] >> j & 1;
         }
         i += in.n;
+    }
+    /* Whole groups with the rays and hits as arrays too, at lanes first ..
+     * first+3 (render.c's eye packets): the cases whose ns is ng, as the
+     * arrays say. */
+    static int rows_of[N_CASES];
+    int n_rows = 0;
+    for (int i = 0; i < n; i++)
+        if (!memcmp(&cases[i].si.hit.ns, &cases[i].si.hit.ng, sizeof(vec3)))
+            rows_of[n_rows++] = i;
+    assert_true(n_rows > N_CASES / 3);
+    for (int g = 0; g + SHADE_LANES <= n_rows; g += SHADE_LANES) {
+        _Alignas(32) packet_rays pr;
+        _Alignas(32) packet_finish hits;
+        memset(&pr, 0, sizeof pr), memset(&hits, 0, sizeof hits);
+        lane_hits in;
+        in.n = SHADE_LANES, in.first = (g / SHADE_LANES) % 5, in.rays = &pr, in.hits = &hits;
+        for (int j = 0; j < SHADE_LANES; j++) {
+            case_hit *c = &cases[rows_of[g + j]];
+            in.r[j] = &c->r, in.ps[j] = &c->ps, in.si[j] = &c->si, in.ahead[j] = NULL;
+            const surface_hit *h = &c->si.hit;
+            int q = in.first + j;
+            pr.d[0][q] = c->r.dir.x, pr.d[1][q] = c->r.dir.y, pr.d[2][q] = c->r.dir.z;
+            hits.p[0][q] = h->p.x, hits.p[1][q] = h->p.y, hits.p[2][q] = h->p.z;
+            hits.p_err[0][q] = h->p_err.x, hits.p_err[1][q] = h->p_err.y, hits.p_err[2][q] = h->p_err.z;
+            hits.ng[0][q] = h->ng.x, hits.ng[1][q] = h->ng.y, hits.ng[2][q] = h->ng.z;
+        }
+        lane_shading out;
+        whitted_shade_lanes(&w, &in, &out);
+        for (int j = 0; j < SHADE_LANES; j++)
+            check_lane(&w, &cases[rows_of[g + j]], &out, j, rows_of[g + j]);
     }
     for (int k = 0; k < 6; k++)
         assert_true(kinds[k] > N_CASES / 7);

@@ -22,6 +22,7 @@
 
 #include "render/camera.h"
 #include "render/pixel_sample.h"
+#include "render/scene_packet_lanes.h"
 #include "render/surface_side.h"
 #include "render/whitted.h"
 #include "render/whitted_lanes.h"
@@ -97,6 +98,9 @@ static int first_light(const prism_scene *s)
  * random rays from around the camera; the packet answer per lane against
  * whitted_radiance_hit with the same hits and shadows ahead. Returns how
  * many lanes were compared (0 where packets do not serve the scene). */
+/* How many packets compare_packets traced with the hits as arrays (scene_trace_packet_hits). */
+static int arrays_used;
+
 static int compare_packets(const prism_scene *s, int n_packets, int depth, double min_weight, bool compat)
 {
     prism_render_options opt;
@@ -127,17 +131,33 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, doubl
             }
         }
         surface_interaction si[SCENE_PACKET_SIZE];
-        unsigned found = scene_trace_packet(&pk, s, r, active, RAY_CAMERA, base.course_ties, si);
+        /* every other pair of packets: the rays and hits as arrays too (render.c's hand-over) */
+        bool as_arrays = p % 4 >= 2, arrays = false;
+        packet_rays pr;
+        packet_finish hits;
+        unsigned found;
+        if (as_arrays) {
+            for (int i = 0; i < lanes; i++)
+                pr.o[0][i] = r[i].org.x, pr.o[1][i] = r[i].org.y, pr.o[2][i] = r[i].org.z,
+                pr.d[0][i] = r[i].dir.x, pr.d[1][i] = r[i].dir.y, pr.d[2][i] = r[i].dir.z;
+            packet_rays_complete(&pr, lanes);
+            found = scene_trace_packet_hits(&pk, s, r, &pr, active, RAY_CAMERA, base.course_ties, si, &hits, &arrays);
+            arrays_used += arrays;
+        } else {
+            found = scene_trace_packet(&pk, s, r, active, RAY_CAMERA, base.course_ties, si);
+        }
         shadow_ahead ahead[SCENE_PACKET_SIZE];
         for (int i = 0; i < SCENE_PACKET_SIZE; i++)
             ahead[i].si = NULL;
         int light = p % 2 ? first_light(s) : -1;
         if (light >= 0)
-            whitted_shadows_ahead(s, &pk, light, r, si, found, ahead);
+            whitted_shadows_ahead_lanes(s, &pk, light, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found,
+                                        ahead);
         for (int i = 0; i < lanes; i++)
             w[i].shadows_ahead = &ahead[i];
         rgb got[SCENE_PACKET_SIZE];
-        whitted_radiance_packet(w, &pk, r, si, found, active, got);
+        whitted_radiance_packet_lanes(w, &pk, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found, active,
+                                      got);
         for (int i = 0; i < lanes; i++) {
             rgb want = whitted_radiance_hit(&w[i], &r[i], found >> i & 1 ? &si[i] : NULL);
             if (!same_bits(got[i], want))
@@ -179,8 +199,10 @@ static void test_whitted_scene(void **state)
     prism_scene *s = load(SHARED "/bench/povray/whitted.ray");
     if (!s)
         skip();
+    arrays_used = 0;
     assert_true(compare_packets(s, 600, 5, 1.0 / 256, false) > 0);
     assert_true(compare_packets(s, 200, 12, 1e-6, false) > 0);
+    assert_true(arrays_used > 300); /* (spheres and squares: the packets hand out their hits as arrays) */
     check_render_same_bytes(s, 83, 61, 4, 5, false, "whitted.ray");
     check_render_same_bytes(s, 40, 30, 1, 0, false, "whitted.ray depth 0");
     prism_scene_free(s);

@@ -49,6 +49,7 @@ struct object_bvh {
     double *flat;
     size_t n_flat, n_obj_lanes;
     uint8_t node_lane[2 * OBJECT_BVH_FLAT_MAX]; /* node i's lane in flat */
+    uint8_t leaf_lane[OBJECT_BVH_FLAT_MAX];     /* object lane i's leaf's lane */
     bool avx2;
     bool single; /* object_bvh_flat_single */
 };
@@ -219,6 +220,9 @@ object_bvh *object_bvh_build(const aabb *bounds, size_t n)
             for (int c = 0; c < 3; c++)
                 bvh->flat[c * m + l] = nd->lo[c], bvh->flat[(c + 3) * m + l] = nd->hi[c];
         }
+        for (size_t i = 0; i < b.n_nodes; i++)
+            for (uint32_t k = 0; k < b.nodes[i].count; k++)
+                bvh->leaf_lane[b.nodes[i].offset + k] = bvh->node_lane[i];
         /* the root shares the object's lane: its box is the object's, bit for bit */
         bvh->single = n == 1 && b.n_nodes == 1 && b.nodes[0].count == 1 && bvh->node_lane[0] == 0;
     }
@@ -371,8 +375,10 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
  * first `lanes` lanes, rounded up to W: bit i of the result whether lane i's
  * box meets (0, t_max), entry[i] where the ray enters it. near > t0 ? near :
  * t0 is max(near, t0) and far < t1 ? far : t1 is min(far, t1), NaNs
- * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4). */
-#define FLAT_SLABS_BODY(VT, P, W, CMPLE)                                                                          \
+ * included. One body for SSE2 (P = _mm, W = 2) and AVX2 (_mm256, 4); STORE
+ * keeps the entries (or not: the shadows read the mask alone). It leaves
+ * the answer in `mask`. */
+#define FLAT_SLABS_BODY(VT, P, W, CMPLE, STORE)                                                                          \
     const size_t m = bvh->n_flat;                                                                               \
     double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z; /* trav_setup's values */            \
     const double *col = bvh->flat;                                                                              \
@@ -391,13 +397,15 @@ bool object_bvh_is_flat(const object_bvh *bvh) { return bvh->flat != NULL; }
         t0 = P##_max_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(nz + i), oz), vz), t0);                               \
         t1 = P##_min_pd(P##_mul_pd(P##_mul_pd(P##_sub_pd(P##_load_pd(fz + i), oz), vz), widen), t1);            \
         mask |= (uint64_t)P##_movemask_pd(CMPLE(t0, t1)) << i;                                                  \
-        P##_storeu_pd(entry + i, t0);                                                                           \
-    }                                                                                                           \
-    return mask;
+        STORE(entry + i, t0);                                                                                   \
+    }
+
+#define NO_STORE(p, v) ((void)(p), (void)(v))
 
 static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *r, double t_max, double *entry)
 {
-    FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd)
+    FLAT_SLABS_BODY(__m128d, _mm, 2, _mm_cmple_pd, _mm_storeu_pd)
+    return mask;
 }
 
 #ifdef OBJECT_BVH_AVX2
@@ -405,7 +413,8 @@ static uint64_t flat_slabs_sse2(const object_bvh *bvh, size_t lanes, const ray *
 __attribute__((target("avx2"))) static uint64_t flat_slabs_avx2(const object_bvh *bvh, size_t lanes, const ray *r,
                                                                 double t_max, double *entry)
 {
-    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE)
+    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE, _mm256_storeu_pd)
+    return mask;
 }
 #endif
 
@@ -471,8 +480,48 @@ static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, doub
     return t0 <= t1;
 }
 
+static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                                bool *leaf_first);
+
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first)
+{
+    if (bvh->single || bvh->n_obj_lanes >= bvh->n_flat)
+        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+    /* The objects' own boxes first (the walk lists only objects whose box is
+     * met): none met, nothing listed. One met: every box holding it is met
+     * as well, so the walk reaches its leaf and lists it alone, first of its
+     * leaf with the leaf's entry. (A node's box is the exact union of its
+     * objects' boxes; with finite 1/d components and a finite origin no
+     * product is NaN, and each rounded step is monotonic in the plane, so a
+     * bigger box's t0 is no later and its t1 no earlier.) Else the walk. */
+    double entry[FLAT_LANES_MAX];
+    uint64_t objs = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((UINT64_C(1) << bvh->n_ids) - 1);
+    if (!objs)
+        return 0;
+    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
+    if (objs & (objs - 1) || !isfinite(ix) || !isfinite(iy) || !isfinite(iz) || !isfinite(r->org.x) ||
+        !isfinite(r->org.y) || !isfinite(r->org.z))
+        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+    int i = __builtin_ctzll(objs);
+    size_t leaf = bvh->leaf_lane[i];
+    ids[0] = bvh->ids[i];
+    if (leaf == (size_t)i)
+        t_entry[0] = entry[i];
+    else
+        lane_slab(bvh, leaf, r, t_max, &t_entry[0]);
+    leaf_first[0] = true;
+    return 1;
+}
+
+size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                    double *t_entry, bool *leaf_first)
+{
+    return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
+}
+
+static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
+                                bool *leaf_first)
 {
     /* object_bvh_intersect's walk with every slab test done up front: a node
      * it would enter with the closest hit so far at t is one whose box meets
@@ -556,6 +605,42 @@ size_t object_bvh_flat_candidates(const object_bvh *bvh, const ray *r, double t_
         k++;
     }
     return k;
+}
+
+#ifdef OBJECT_BVH_AVX2
+/* object_bvh_shadow_mask by the AVX2 loop: FLAT_SLABS_BODY without the
+ * entries, so the same bits as flat_slabs'. */
+__attribute__((target("avx2"))) static uint64_t shadow_mask_avx2(const object_bvh *bvh, const ray *r, double t_max)
+{
+    const size_t lanes = bvh->n_obj_lanes;
+    double *entry = NULL;
+    FLAT_SLABS_BODY(__m256d, _mm256, 4, AVX2_CMPLE, NO_STORE)
+    return mask & ((1ull << bvh->n_ids) - 1);
+}
+#endif
+
+/* object_bvh_shadow_mask without AVX2's loop: one object, two lanes, or
+ * SSE2 (object_bvh_flat_candidates' tests). */
+static __attribute__((noinline)) uint64_t shadow_mask_other(const object_bvh *bvh, const ray *r, double t_max)
+{
+    double entry[OBJECT_BVH_FLAT_MAX + FLAT_PAD];
+    if (bvh->n_ids == 1)
+        return lane_slab(bvh, 0, r, t_max, entry);
+    uint64_t hit = bvh->n_obj_lanes == 2 ? flat_slabs2(bvh, r, t_max, entry)
+                                         : flat_slabs_sse2(bvh, bvh->n_obj_lanes, r, t_max, entry);
+    return hit & ((1ull << bvh->n_ids) - 1);
+}
+
+uint64_t object_bvh_shadow_mask(const object_bvh *bvh, const ray *r, double t_max)
+{
+    if (!bvh->flat)
+        return UINT64_MAX;
+#ifdef OBJECT_BVH_AVX2
+    /* (n_obj_lanes > 2 also means n_ids > 1) */
+    if (bvh->n_obj_lanes > 2 && bvh->avx2 && !atomic_load_explicit(&force_sse2, memory_order_relaxed))
+        return shadow_mask_avx2(bvh, r, t_max);
+#endif
+    return shadow_mask_other(bvh, r, t_max);
 }
 
 /* The root lane's slab test of FLAT_SLABS_BODY for several rays a vector:

@@ -480,48 +480,13 @@ static inline bool lane_slab(const object_bvh *bvh, size_t i, const ray *r, doub
     return t0 <= t1;
 }
 
-static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
-                                bool *leaf_first);
+static inline __attribute__((always_inline)) size_t flat_closest_walk(const object_bvh *bvh, const ray *r,
+                                                                      uint64_t all, const double *entry,
+                                                                      uint32_t *ids, double *t_entry,
+                                                                      bool *leaf_first);
 
 size_t object_bvh_flat_closest(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
                                bool *leaf_first)
-{
-    if (bvh->single || bvh->n_obj_lanes >= bvh->n_flat)
-        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
-    /* The objects' own boxes first (the walk lists only objects whose box is
-     * met): none met, nothing listed. One met: every box holding it is met
-     * as well, so the walk reaches its leaf and lists it alone, first of its
-     * leaf with the leaf's entry. (A node's box is the exact union of its
-     * objects' boxes; with finite 1/d components and a finite origin no
-     * product is NaN, and each rounded step is monotonic in the plane, so a
-     * bigger box's t0 is no later and its t1 no earlier.) Else the walk. */
-    double entry[FLAT_LANES_MAX];
-    uint64_t objs = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((UINT64_C(1) << bvh->n_ids) - 1);
-    if (!objs)
-        return 0;
-    double ix = 1.0 / r->dir.x, iy = 1.0 / r->dir.y, iz = 1.0 / r->dir.z;
-    if (objs & (objs - 1) || !isfinite(ix) || !isfinite(iy) || !isfinite(iz) || !isfinite(r->org.x) ||
-        !isfinite(r->org.y) || !isfinite(r->org.z))
-        return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
-    int i = __builtin_ctzll(objs);
-    size_t leaf = bvh->leaf_lane[i];
-    ids[0] = bvh->ids[i];
-    if (leaf == (size_t)i)
-        t_entry[0] = entry[i];
-    else
-        lane_slab(bvh, leaf, r, t_max, &t_entry[0]);
-    leaf_first[0] = true;
-    return 1;
-}
-
-size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
-                                    double *t_entry, bool *leaf_first)
-{
-    return flat_closest_walk(bvh, r, t_max, ids, t_entry, leaf_first);
-}
-
-static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids, double *t_entry,
-                                bool *leaf_first)
 {
     /* object_bvh_intersect's walk with every slab test done up front: a node
      * it would enter with the closest hit so far at t is one whose box meets
@@ -537,7 +502,52 @@ static size_t flat_closest_walk(const object_bvh *bvh, const ray *r, double t_ma
         return 1;
     }
     double entry[FLAT_LANES_MAX];
+    if (bvh->n_ids > 2) {
+        /* The objects' own boxes first (the walk lists only objects whose
+         * box is met): none met, nothing listed. One met: every box holding
+         * it is met as well, so the walk reaches its leaf and lists it
+         * alone, first of its leaf with the leaf's entry. (A node's box is
+         * the exact union of its objects' boxes; with finite 1/d components
+         * and a finite origin no product is NaN, and each rounded step of
+         * the slab test is monotonic in the plane, so a bigger box's t0 is
+         * no later and its t1 no earlier.) Else the whole walk. Two objects
+         * (a root and two leaves) have too little walk to pay for it. */
+        uint64_t objs = flat_slabs(bvh, bvh->n_obj_lanes, r, t_max, entry) & ((UINT64_C(1) << bvh->n_ids) - 1);
+        if (!objs)
+            return 0;
+        if (!(objs & (objs - 1)) && isfinite(1.0 / r->dir.x) && isfinite(1.0 / r->dir.y) &&
+            isfinite(1.0 / r->dir.z) && isfinite(r->org.x) && isfinite(r->org.y) && isfinite(r->org.z)) {
+            int i = __builtin_ctzll(objs);
+            size_t leaf = bvh->leaf_lane[i];
+            ids[0] = bvh->ids[i];
+            if (leaf == (size_t)i)
+                t_entry[0] = entry[i];
+            else
+                lane_slab(bvh, leaf, r, t_max, &t_entry[0]); /* flat_slabs' bits */
+            leaf_first[0] = true;
+            return 1;
+        }
+    }
     uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry); /* bit i: lane i */
+    return flat_closest_walk(bvh, r, all, entry, ids, t_entry, leaf_first);
+}
+
+size_t object_bvh_flat_closest_walk(const object_bvh *bvh, const ray *r, double t_max, uint32_t *ids,
+                                    double *t_entry, bool *leaf_first)
+{
+    if (bvh->single)
+        return object_bvh_flat_closest(bvh, r, t_max, ids, t_entry, leaf_first);
+    double entry[FLAT_LANES_MAX];
+    uint64_t all = flat_slabs(bvh, bvh->n_flat, r, t_max, entry);
+    return flat_closest_walk(bvh, r, all, entry, ids, t_entry, leaf_first);
+}
+
+/* The walk over the lanes' answers all (bit i: lane i met) and entry. */
+static inline __attribute__((always_inline)) size_t flat_closest_walk(const object_bvh *bvh, const ray *r,
+                                                                      uint64_t all, const double *entry,
+                                                                      uint32_t *ids, double *t_entry,
+                                                                      bool *leaf_first)
+{
     const uint8_t *lane = bvh->node_lane;
     size_t k = 0;
     if (!(all >> lane[0] & 1))

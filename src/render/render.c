@@ -115,11 +115,10 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
-            whitted_shadows_ahead_lanes(f->s, &f->packet, f->shadow_light, r, &pr, si, arrays ? &hits : NULL, found,
-                                        ahead);
+            whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, &pr, si, arrays ? &hits : NULL, found, ahead);
         if (f->packet_recursion) {
             rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_packet_lanes(integ, &f->packet, r, &pr, si, arrays ? &hits : NULL, found, active, L);
+            whitted_radiance_packet(integ, &f->packet, r, &pr, si, arrays ? &hits : NULL, found, active, L);
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {

@@ -64,17 +64,14 @@ void whitted_packet_recursion(int on);
  * hits si (and w[i].shadows_ahead) as given: the recursion's mirror and
  * refracted rays traced generation by generation as packets
  * (scene_trace_packet); the same bits. Every w[i] must be served
- * (whitted_packet_serves) and share the scene and the settings. */
-void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
-                             const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
-                             unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
-/* whitted_radiance_packet with the rays and hits also given as arrays (as
- * whitted_shadows_ahead_lanes takes them; either NULL: read from r, si). */
+ * (whitted_packet_serves) and share the scene and the settings. rays and
+ * hits: the same rays and hits also as arrays, as whitted_shadows_ahead
+ * takes them (either NULL: read from r, si). */
 struct packet_finish;
-void whitted_radiance_packet_lanes(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
-                                   const ray r[SCENE_PACKET_SIZE], const struct packet_rays *rays,
-                                   const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
-                                   unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
+void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                             const ray r[SCENE_PACKET_SIZE], const struct packet_rays *rays,
+                             const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
+                             unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
 
 /* The shadow rays local shading will ask for first at the hits si (bit i
  * of found) of rays r, towards the point or directional light light_index
@@ -82,18 +79,12 @@ void whitted_radiance_packet_lanes(const whitted w[SCENE_PACKET_SIZE], const pac
  * traced as one packet into ahead[i]; shading takes each (shadow_ahead_for)
  * instead of computing it again. Where this guesses that shading traces no
  * ray, shading still does whatever it does. ahead[i].si must be NULL on
- * entry. */
+ * entry. rays and hits: the same rays and hits also as arrays (rays as
+ * scene_trace_packet_lanes reads them, hits as scene_trace_packet_hits
+ * writes them; either NULL: read from r and si). */
 void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
-                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
-                           shadow_ahead ahead[SCENE_PACKET_SIZE]);
-/* whitted_shadows_ahead with the rays and hits also given as arrays (the
- * same values: rays as scene_trace_packet_lanes reads them, hits as
- * scene_trace_packet_hits writes them; either NULL: read from r and si). */
-struct packet_finish;
-void whitted_shadows_ahead_lanes(const scene *s, const packet_scene *pk, int light_index,
-                                 const ray r[SCENE_PACKET_SIZE], const struct packet_rays *rays,
-                                 const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
-                                 unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE]);
+                           const struct packet_rays *rays, const surface_interaction si[SCENE_PACKET_SIZE],
+                           const struct packet_finish *hits, unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE]);
 
 /* Whether the waves' secondary hits send their shadow rays towards light
  * light_index ahead as packets too (whitted_shadows_ahead), as they do where

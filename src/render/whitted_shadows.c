@@ -175,16 +175,8 @@ static atomic_int lanes_scalar;
 void whitted_lanes_scalar(int on) { atomic_store(&lanes_scalar, on ? 1 : 0); }
 
 void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
-                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found,
-                           shadow_ahead ahead[SCENE_PACKET_SIZE])
-{
-    whitted_shadows_ahead_lanes(s, pk, light_index, r, NULL, si, NULL, found, ahead);
-}
-
-void whitted_shadows_ahead_lanes(const scene *s, const packet_scene *pk, int light_index,
-                                 const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
-                                 const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
-                                 unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE])
+                           const packet_rays *rays, const surface_interaction si[SCENE_PACKET_SIZE],
+                           const packet_finish *hits, unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE])
 {
     const light *li = &s->lights[light_index];
     ray sr[SCENE_PACKET_SIZE];

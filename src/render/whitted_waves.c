@@ -165,7 +165,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     if (ahead_on) {
         for (int k = 0; k < n; k++)
             ahead[k].si = NULL;
-        whitted_shadows_ahead_lanes(w0->s, c->pk, c->shadow_light, r, NULL, own, NULL, found, ahead);
+        whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, NULL, own, NULL, found, ahead);
     }
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
@@ -254,16 +254,9 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
 }
 
 void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
-                             const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                             const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
+                             const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
-{
-    whitted_radiance_packet_lanes(w, pk, r, NULL, si, NULL, found, active, out);
-}
-
-void whitted_radiance_packet_lanes(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
-                                   const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
-                                   const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
-                                   unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
     wave_ctx c = {w, pk, -1, whitted_lanes_serve_scene(w->s)};
     for (unsigned m = active; m; m &= m - 1) {

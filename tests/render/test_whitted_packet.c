@@ -151,12 +151,12 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, doubl
             ahead[i].si = NULL;
         int light = p % 2 ? first_light(s) : -1;
         if (light >= 0)
-            whitted_shadows_ahead_lanes(s, &pk, light, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found,
+            whitted_shadows_ahead(s, &pk, light, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found,
                                         ahead);
         for (int i = 0; i < lanes; i++)
             w[i].shadows_ahead = &ahead[i];
         rgb got[SCENE_PACKET_SIZE];
-        whitted_radiance_packet_lanes(w, &pk, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found, active,
+        whitted_radiance_packet(w, &pk, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found, active,
                                       got);
         for (int i = 0; i < lanes; i++) {
             rgb want = whitted_radiance_hit(&w[i], &r[i], found >> i & 1 ? &si[i] : NULL);
@@ -368,9 +368,9 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
         for (int i = 0; i < SCENE_PACKET_SIZE; i++)
             lanes[i].si = scalar[i].si = NULL;
         whitted_lanes_scalar(0);
-        whitted_shadows_ahead(s, &pk, li_index, r, si, found, lanes);
+        whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, lanes);
         whitted_lanes_scalar(1);
-        whitted_shadows_ahead(s, &pk, li_index, r, si, found, scalar);
+        whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, scalar);
         whitted_lanes_scalar(0);
         for (int i = 0; i < SCENE_PACKET_SIZE; i++)
             check_ahead_lane(&lanes[i], &scalar[i], p, i);
@@ -422,7 +422,7 @@ static int check_left_out(const prism_scene *s, bool compat)
             shadow_ahead ahead[SCENE_PACKET_SIZE];
             for (int i = 0; i < SCENE_PACKET_SIZE; i++)
                 ahead[i].si = NULL;
-            whitted_shadows_ahead(s, &pk, li_index, r, si, found, ahead);
+            whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, ahead);
             for (unsigned m = found; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 const shadow_ahead *a = &ahead[i];

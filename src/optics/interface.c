@@ -2,9 +2,8 @@
  * see interface.h. */
 #include "interface.h"
 
-#include <math.h>
-
 #include "fresnel.h"
+#include "math/int_pow.h"
 
 void whitted_split(const surface_optics *o, double cos_i, double eta_i, double eta_t, bool tir, rgb *w_reflect,
                    rgb *w_transmit)
@@ -15,7 +14,7 @@ void whitted_split(const surface_optics *o, double cos_i, double eta_i, double e
     } else if (!o->transmissive) {
         /* Opaque: Schlick with R0 = kr per channel (both modes; a conductor's
          * exact Fresnel needs a complex index the format does not have). */
-        double f = pow(1 - cos_i, 5);
+        double f = int_pow(1 - cos_i, 5);
         *w_reflect = rgb_add(o->kr, rgb_scale(rgb_sub(rgb_gray(1), o->kr), f));
         *w_transmit = rgb_gray(0);
     } else {

@@ -2,7 +2,8 @@
  * wave_shade's plain path (whitted_waves.c, whitted_shading.h) for four
  * hits at once. Each lane does the scalar code's operations in the scalar
  * code's order (no FMA: -ffp-contract=off, and target("avx2") enables
- * none); its decisions become masks and blends; the Phong lobe's pow and
+ * none); its decisions become masks and blends; the Phong lobe's whole
+ * powers are int_pow's products in lanes. A fractional exponent's pow and
  * any shadow ray not traced ahead stay scalar, per lane, as in
  * local_shading_at. */
 #include "whitted_lanes.h"
@@ -56,6 +57,21 @@ LANE d4 mask_of(unsigned b)
         _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x((long long)b), bit), bit));
 }
 LANE unsigned bits_of(d4 m) { return (unsigned)_mm256_movemask_pd(m); }
+
+/* int_pow(x, n) in each lane (n >= 0 as 64-bit integers): its products in
+ * its order, so its bits. */
+LANE d4 int_pow4(d4 x, __m256i n)
+{
+    const __m256i one = _mm256_set1_epi64x(1);
+    d4 r = splat(1);
+    for (;;) {
+        r = sel(_mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(n, one), one)), mul(r, x), r);
+        n = _mm256_srli_epi64(n, 1);
+        if (_mm256_testz_si256(n, n))
+            return r;
+        x = mul(x, x);
+    }
+}
 
 /* offset_frame_origin(of, Ng, w) for the side's Ng = +-of.n: the push os
  * (of.offset turned to the side), turned to w's side, added and rounded. */
@@ -213,6 +229,14 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
         v4 kd = MC(MAT_KD), ks = MC(MAT_KS);
         d4 shin = MS(scalar[MAT_SHININESS]);
         const d4 spec_m = mask_of(spec_on);
+        /* the exponents int_pow serves (int_pow_serves: 0 <= n <= INT_POW_MAX, whole), 0 in the others */
+        const d4 whole = _mm256_and_pd(_mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
+                                                     _mm256_cmp_pd(shin, splat(INT_POW_MAX), _CMP_LE_OQ)),
+                                       _mm256_cmp_pd(_mm256_round_pd(shin, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC),
+                                                     shin, _CMP_EQ_OQ));
+        const __m256i shin_int =
+            _mm256_cvtepi32_epi64(_mm256_cvttpd_epi32(_mm256_and_pd(whole, shin)));
+        const unsigned whole_bits = bits_of(whole);
         for (size_t i = 0; i < s->n_lights; i++) {
             const light *li = &s->lights[i];
             _Alignas(32) double ld[3][SHADE_LANES], fd[SHADE_LANES], ans[3][SHADE_LANES];
@@ -293,23 +317,29 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             act &= ~bits_of(black(S));
             if (!act)
                 continue;
-            /* the Phong lobe: 0 where phong_lobe_zero, else pow per lane */
+            /* the Phong lobe: 0 where phong_lobe_zero, else pow_whole per lane */
             v4 R = reflect4(v4neg(Ld), N);
             d4 rv = dot(R, V);
             d4 lobe_zero = _mm256_or_pd(
                 _mm256_andnot_pd(spec_m, _mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
                                                        _mm256_cmp_pd(shin, splat(1e6), _CMP_LE_OQ))),
                 _mm256_and_pd(gt(shin, zero), _mm256_cmp_pd(rv, zero, _CMP_NGT_UQ)));
-            _Alignas(32) double spec[SHADE_LANES] = {0, 0, 0, 0}, rvs[SHADE_LANES], ns4[SHADE_LANES];
             unsigned lobes = act & ~bits_of(lobe_zero);
+            d4 sp = zero;
             if (lobes) {
-                _mm256_store_pd(rvs, rv), _mm256_store_pd(ns4, shin);
-                for (unsigned q = lobes; q; q &= q - 1) {
-                    int j = __builtin_ctz(q);
-                    spec[j] = pow(rvs[j] > 0 ? rvs[j] : 0, ns4[j]);
+                d4 base = sel(gt(rv, zero), rv, zero);
+                if (lobes & whole_bits)
+                    sp = _mm256_and_pd(mask_of(lobes & whole_bits), int_pow4(base, shin_int));
+                if (lobes & ~whole_bits) {
+                    _Alignas(32) double spec[SHADE_LANES], bs[SHADE_LANES], ns4[SHADE_LANES];
+                    _mm256_store_pd(spec, sp), _mm256_store_pd(bs, base), _mm256_store_pd(ns4, shin);
+                    for (unsigned q = lobes & ~whole_bits; q; q &= q - 1) {
+                        int j = __builtin_ctz(q);
+                        spec[j] = pow(bs[j], ns4[j]);
+                    }
+                    sp = _mm256_load_pd(spec);
                 }
             }
-            d4 sp = _mm256_load_pd(spec);
             v4 term = v4add(v4scale(kd, ndl), v4scale(ks, sp));
             v4 add_L = v4scale(v4mul(v4mul(S, rgb4(li->color)), term), f_dist);
             L = v4sel(mask_of(act), v4add(L, add_L), L);

@@ -10,6 +10,7 @@
 #include <math.h>
 
 #include "../math/float_err.h"
+#include "../math/int_pow.h"
 #include "../optics/reflect_refract.h"
 #include "../optics/spectrum.h"
 #include "course_model.h"
@@ -85,10 +86,11 @@ static inline rgb transmittance(const whitted *w, const path_state *ps, double d
  * disk (whitted.c). */
 rgb whitted_caustic_shadow(const scene *s, const ray *r, double t_max, trace_stats *stats);
 
-/* max(R.V, 0)^n, the Phong lobe; pow only where its value can matter: it
- * is 0 behind the lobe (n > 0) and unused without a specular colour (then
- * any finite value gives the same sum, so skip it for n >= 0 up to where
- * rounding of R.V just above 1 could still overflow). */
+/* max(R.V, 0)^n, the Phong lobe (a whole n by multiplications: int_pow.h);
+ * the power only where its value can matter: it is 0 behind the lobe
+ * (n > 0) and unused without a specular colour (then any finite value
+ * gives the same sum, so skip it for n >= 0 up to where rounding of R.V
+ * just above 1 could still overflow). */
 static inline bool phong_lobe_zero(double rv, double n, bool specular)
 {
     return (!specular && n >= 0 && n <= 1e6) || (n > 0 && !(rv > 0));
@@ -97,7 +99,7 @@ static inline double phong_lobe(double rv, double n, bool specular)
 {
     if (phong_lobe_zero(rv, n, specular)) /* (first: then rv is not needed) */
         return 0;
-    return pow(rv > 0 ? rv : 0, n);
+    return pow_whole(rv > 0 ? rv : 0, n);
 }
 
 #if defined(__GNUC__)
@@ -114,7 +116,7 @@ static inline double phong_lobe(double rv, double n, bool specular)
 static inline bool lights_nothing(const material *m, vec3 N, vec3 Ldir, vec3 V, double ndl, rgb L, rgb Il,
                                   double f_dist)
 {
-    /* the lobe where phong_lobe gives 0 without its pow (the pow is left to
+    /* the lobe where phong_lobe gives 0 without its power (that is left to
      * shading: where R.V > 0 this says no, the lobe's rare underflow to 0
      * included) */
     vec3 R = reflect_dir(v3_neg(Ldir), N);

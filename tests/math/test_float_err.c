@@ -12,20 +12,8 @@
 #include <cmocka.h>
 
 #include "math/float_err.h"
+#include "math/math_test_rng.h"
 
-/* splitmix64, as in tests/geometry/geom_test_util.h (math tests do not
- * depend on the geometry test helpers). */
-static uint64_t rng_next(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-static double rng_range(uint64_t *s, double lo, double hi)
-{
-    return lo + (hi - lo) * ((double)(rng_next(s) >> 11) * 0x1.0p-53);
-}
 static vec3 rng_vec(uint64_t *s, double scale)
 {
     return v3(rng_range(s, -scale, scale), rng_range(s, -scale, scale), rng_range(s, -scale, scale));

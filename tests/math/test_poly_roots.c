@@ -13,18 +13,7 @@
 
 #include "math/float_err.h"
 #include "math/poly_roots.h"
-
-static uint64_t rng_next(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-static double rng_range(uint64_t *s, double lo, double hi)
-{
-    return lo + (hi - lo) * ((double)(rng_next(s) >> 11) * 0x1.0p-53);
-}
+#include "math/math_test_rng.h"
 
 /* Coefficients of prod (x - r_i), expanded in long double then rounded. */
 static void from_roots(const double *r, int n, double *c)

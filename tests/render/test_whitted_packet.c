@@ -440,7 +440,7 @@ static int check_left_out(const prism_scene *s, bool compat)
                     continue; /* an opaque surface lit from behind: the set-up's own rule */
                 vec3 R = v3_sub(v3_scale(side.N_light, 2 * v3_dot(side.N_light, a->to_light)), a->to_light);
                 double rv = v3_dot(R, v3_neg(r[i].dir));
-                double spec = pow(rv > 0 ? rv : 0, mat->scalar[MAT_SHININESS]);
+                double spec = pow_whole(rv > 0 ? rv : 0, mat->scalar[MAT_SHININESS]); /* phong_lobe's */
                 rgb term = rgb_add(rgb_scale(mat->color[MAT_KD], fabs(ndl)), rgb_scale(mat->color[MAT_KS], spec));
                 if (!rgb_is_black(rgb_scale(rgb_mul(term, li->color), a->scale)))
                     fail_msg("pixel (%d, %d): a shadow ray left out with a term (%g %g %g)", x0 + i, y, term.r, term.g,

@@ -73,6 +73,17 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const surface_interaction si[SCENE_PACKET_SIZE], const struct packet_finish *hits,
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE]);
 
+/* Tests: what the packet recursion's waves (after the eye packet's) did
+ * since counting was turned on: waves traced, those whose hits came back
+ * as arrays (scene_trace_packet_hits), groups of four of their hits the
+ * shading lanes read from those arrays. Process-wide; off by default (a
+ * relaxed load a wave); turning it on zeroes the counts. */
+typedef struct {
+    long waves, waves_arrays, lane_rows;
+} whitted_wave_counts;
+void whitted_wave_counting(int on);
+whitted_wave_counts whitted_wave_counted(void);
+
 /* The shadow rays local shading will ask for first at the hits si (bit i
  * of found) of rays r, towards the point or directional light light_index
  * (from the side the light is on), set up as shading sets them up and

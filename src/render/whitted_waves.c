@@ -15,6 +15,21 @@ static atomic_int packet_recursion_off;
 
 void whitted_packet_recursion(int on) { atomic_store(&packet_recursion_off, !on); }
 
+static atomic_int counting;
+static atomic_long counted_waves, counted_arrays, counted_rows;
+
+void whitted_wave_counting(int on)
+{
+    atomic_store(&counted_waves, 0), atomic_store(&counted_arrays, 0), atomic_store(&counted_rows, 0);
+    atomic_store(&counting, on);
+}
+
+whitted_wave_counts whitted_wave_counted(void)
+{
+    whitted_wave_counts n = {atomic_load(&counted_waves), atomic_load(&counted_arrays), atomic_load(&counted_rows)};
+    return n;
+}
+
 bool whitted_packet_serves(const whitted *w)
 {
     return !atomic_load_explicit(&packet_recursion_off, memory_order_relaxed) && !w->tree && !w->caustics &&
@@ -48,10 +63,11 @@ typedef struct {
     bool lanes;       /* the hits the lanes serve are shaded four at a time (whitted_lanes.h) */
 } wave_ctx;
 
-/* The mirror or the refracted rays a wave sends on (one of each a hit at most). */
+/* The mirror or the refracted rays a wave sends on (one of each a hit at
+ * most): the rays in lanes, as the next wave's packet query reads them. */
 typedef struct {
     int n;
-    ray r[WAVE_MAX];
+    packet_rays pr;
     path_state ps[WAVE_MAX];
     int lane[WAVE_MAX];
 } wave_rays;
@@ -88,16 +104,21 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
             h->sum = whitted_scatter_spectral(w, r, si, &side, of, ps, L);
         } else {
             scatter_rays sc;
+            ray child[2];
             wave_rays *to[2] = {mirror, refr};
             for (int c = 0; c < 2; c++)
-                sc.r[c] = &to[c]->r[to[c]->n], sc.next[c] = &to[c]->ps[to[c]->n];
+                sc.r[c] = &child[c], sc.next[c] = &to[c]->ps[to[c]->n];
             scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
             h->tir_inside = sc.tir_inside;
             for (int c = 0; c < 2; c++)
                 if (sc.has[c]) {
                     wave_rays *q = to[c];
-                    h->child[c] = q->n;
-                    q->lane[q->n++] = lane;
+                    int i = q->n++;
+                    packet_rays *pr = &q->pr;
+                    pr->o[0][i] = child[c].org.x, pr->o[1][i] = child[c].org.y, pr->o[2][i] = child[c].org.z;
+                    pr->d[0][i] = child[c].dir.x, pr->d[1][i] = child[c].dir.y, pr->d[2][i] = child[c].dir.z;
+                    h->child[c] = i;
+                    q->lane[i] = lane;
                     h->w[c] = sc.w[c];
                 }
         }
@@ -123,8 +144,8 @@ static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, cons
             continue;
         wave_rays *q = c ? refr : mirror;
         int i = q->n++;
-        q->r[i] = ray_make(v3(ls->org[c][0][j], ls->org[c][1][j], ls->org[c][2][j]),
-                           v3(ls->dir[c][0][j], ls->dir[c][1][j], ls->dir[c][2][j]));
+        for (int a = 0; a < 3; a++)
+            q->pr.o[a][i] = ls->org[c][a][j], q->pr.d[a][i] = ls->dir[c][a][j];
         int medium = !c ? ps->medium : ls->enter >> j & 1 ? si->medium_inside : si->medium_outside;
         path_state next = {ps->depth + 1, rgb_make(ls->weight[c][0][j], ls->weight[c][1][j], ls->weight[c][2][j]),
                            medium, 0, c ? RAY_REFRACTED : RAY_MIRROR};
@@ -138,34 +159,39 @@ static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, cons
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
 
-/* Radiance out[k] along r[k] (k < n <= WAVE_MAX, of state ps[k], for lane
- * lane[k]) and whether it met a surface; given (unless NULL): the rays'
- * surfaces were found (bit k of given_found), with w[lane].shadows_ahead. */
-static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, const int *lane, int n,
-                     const surface_interaction *given, unsigned given_found, const packet_rays *rays,
+/* Radiance out[k] along ray k (k < n <= WAVE_MAX, of state ps[k], for lane
+ * lane[k]) and whether it met a surface. The eye packet's call: the rays
+ * r (also in lanes, rays, unless NULL) and their surfaces given (bit k of
+ * given_found; also as arrays, hits, unless NULL), with
+ * w[lane].shadows_ahead. A wave's: the rays in lanes alone (rays, lanes
+ * n.. completed; r, given and hits NULL), of one kind. */
+static void wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, const path_state *ps,
+                     const int *lane, int n, const surface_interaction *given, unsigned given_found,
                      const packet_finish *hits, rgb *out, bool *hit)
 {
     const whitted *w0 = &c->w[lane[0]];
     surface_interaction own[WAVE_MAX];
     const surface_interaction *si = given ? given : own;
     unsigned found = given_found;
+    ray records[WAVE_MAX];
+    packet_finish own_hits;
     if (!given) {
-        /* runs of one kind (one run but for a caller's mixed wave) */
-        found = 0;
-        for (int k0 = 0, k1; k0 < n; k0 = k1) {
-            for (k1 = k0 + 1; k1 < n && k1 - k0 < SCENE_PACKET_SIZE && ps[k1].kind == ps[k0].kind; k1++)
-                ;
-            unsigned mask = (1u << (k1 - k0)) - 1;
-            unsigned f = scene_trace_packet(c->pk, w0->s, r + k0, mask, ps[k0].kind, w0->course_ties, own + k0);
-            found |= f << k0;
-        }
+        /* the records the shadows ahead and the scalar shading read */
+        packet_rays_records(rays, n, records);
+        r = records;
+        bool arrays;
+        found = scene_trace_packet_hits(c->pk, w0->s, r, rays, (1u << n) - 1, ps[0].kind, w0->course_ties, own,
+                                        &own_hits, &arrays);
+        hits = arrays ? &own_hits : NULL;
+        if (atomic_load_explicit(&counting, memory_order_relaxed))
+            atomic_fetch_add(&counted_waves, 1), atomic_fetch_add(&counted_arrays, arrays);
     }
     shadow_ahead ahead[WAVE_MAX];
     bool ahead_on = !given && c->shadow_light >= 0 && n >= WAVE_AHEAD_MIN;
     if (ahead_on) {
         for (int k = 0; k < n; k++)
             ahead[k].si = NULL;
-        whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, NULL, own, NULL, found, ahead);
+        whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
     }
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
@@ -193,6 +219,8 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
                 in.first = (int)(in.si[0] - si);
                 bool rows = hits && in.si[SHADE_LANES - 1] - in.si[0] == SHADE_LANES - 1;
                 in.rays = rows ? rays : NULL, in.hits = rows ? hits : NULL;
+                if (rows && !given && atomic_load_explicit(&counting, memory_order_relaxed))
+                    atomic_fetch_add(&counted_rows, 1);
                 whitted_shade_lanes(w0, &in, &ls[groups++]);
                 in.n = 0;
             }
@@ -221,11 +249,15 @@ static void wave_run(const wave_ctx *c, const ray *r, const path_state *ps, cons
     /* the next wave: the mirror rays, then the refracted rays */
     rgb cL[2 * WAVE_MAX];
     bool chit[2 * WAVE_MAX];
-    if (mirror.n)
-        wave_run(c, mirror.r, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, NULL, cL, chit);
+    if (mirror.n) {
+        packet_rays_complete(&mirror.pr, mirror.n);
+        wave_run(c, NULL, &mirror.pr, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, cL, chit);
+    }
     int m0 = mirror.n; /* where the refracted rays' answers begin */
-    if (refr.n)
-        wave_run(c, refr.r, refr.ps, refr.lane, refr.n, NULL, 0, NULL, NULL, cL + m0, chit + m0);
+    if (refr.n) {
+        packet_rays_complete(&refr.pr, refr.n);
+        wave_run(c, NULL, &refr.pr, refr.ps, refr.lane, refr.n, NULL, 0, NULL, cL + m0, chit + m0);
+    }
     for (int k = 0; k < n; k++) {
         if (!hit[k])
             continue;
@@ -276,5 +308,5 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
         ps[i] = p, lane[i] = i;
     }
     bool hit[SCENE_PACKET_SIZE];
-    wave_run(&c, r, ps, lane, n, si, found, rays, hits, out, hit);
+    wave_run(&c, r, rays, ps, lane, n, si, found, hits, out, hit);
 }

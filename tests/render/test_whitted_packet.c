@@ -200,9 +200,16 @@ static void test_whitted_scene(void **state)
     if (!s)
         skip();
     arrays_used = 0;
+    whitted_wave_counting(1);
     assert_true(compare_packets(s, 600, 5, 1.0 / 256, false) > 0);
     assert_true(compare_packets(s, 200, 12, 1e-6, false) > 0);
+    whitted_wave_counts n = whitted_wave_counted();
+    whitted_wave_counting(0);
     assert_true(arrays_used > 300); /* (spheres and squares: the packets hand out their hits as arrays) */
+    /* the waves' hits as arrays too, and shading lanes reading them */
+    assert_true(n.waves > 300);
+    assert_int_equal(n.waves_arrays, n.waves);
+    assert_true(n.lane_rows > 100);
     check_render_same_bytes(s, 83, 61, 4, 5, false, "whitted.ray");
     check_render_same_bytes(s, 40, 30, 1, 0, false, "whitted.ray depth 0");
     prism_scene_free(s);
@@ -251,20 +258,29 @@ static void test_course_scenes(void **state)
                            "hitchcock.ray", "texture_box.ray", "simple/box_cyl_transp_shadow.ray",
                            "polymesh/dragon5.ray", "polymesh/trimesh3.ray", "polymesh/easy4.ray"};
     int n = 0;
+    long mesh_waves = 0;
     for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
         char path[512];
         snprintf(path, sizeof path, SHARED "/scenes/sbt/scenes/%s", names[i]);
         prism_scene *s = load(path);
         if (!s)
             continue;
+        whitted_wave_counting(1);
         n += compare_packets(s, 80, 5, 1.0 / 256, true);
         n += compare_packets(s, 80, 5, 1.0 / 256, false);
+        whitted_wave_counts c = whitted_wave_counted();
+        whitted_wave_counting(0);
+        if (s->n_meshes) { /* the waves' records for the single-ray finish, no arrays */
+            assert_int_equal(c.waves_arrays, 0);
+            mesh_waves += c.waves;
+        }
         check_render_same_bytes(s, 48, 40, 1, 5, true, names[i]);
         check_render_same_bytes(s, 30, 22, 4, 3, false, names[i]);
         prism_scene_free(s);
     }
     if (n == 0)
         skip();
+    assert_true(mesh_waves > 0);
 }
 
 /* Bit for bit, NaNs equal to NaNs (their payloads are the compiler's order). */

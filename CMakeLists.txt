@@ -74,11 +74,13 @@ prism_module(render prism_scene Threads::Threads)
 # operations, -ffp-contract=off holds: the same bits); measured in
 # docs/performance.md, "Whitted's scene: hits as arrays (session 7)" and
 # "(session 8)" (the lane kernels, the pixel sample and the frame) and
-# "Shadow rays (session 9)" (the shadows ahead and their lanes).
+# "Shadow rays (session 9)" (the shadows ahead and their lanes), "Course
+# scenes: mesh hits in lanes (session 11)" (the course lanes).
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/render/scene_trace_packet.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_shadow_packet.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_waves.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_lanes.c
+                            ${CMAKE_SOURCE_DIR}/src/render/course_lanes.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx2.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_sse2.c
                             ${CMAKE_SOURCE_DIR}/src/render/shadow_lanes_avx2.c

@@ -122,8 +122,10 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {
+            rgb L[SCENE_PACKET_SIZE];
+            whitted_radiance_hits(integ, r, si, found, lanes, L);
             for (int i = 0; i < lanes; i++)
-                sum[i] = rgb_add(sum[i], whitted_radiance_hit(&integ[i], &r[i], found >> i & 1 ? &si[i] : NULL));
+                sum[i] = rgb_add(sum[i], L[i]);
         }
     }
     for (int v = 0; v < ny; v++)

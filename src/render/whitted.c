@@ -37,6 +37,7 @@
 
 #include <math.h>
 
+#include "course_lanes.h"
 #include "whitted_shading.h"
 
 static void material_at_lambda(material *m, double lambda)
@@ -264,6 +265,45 @@ rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interacti
 {
     path_state ps = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
     return trace_from(w, r, &ps, NULL, &si);
+}
+
+/* The eye hits lanes[0 .. k-1] shaded in the course lanes: trace_at's answer,
+ * its local shading plus the +0 of scatter_at's matte short cut where the
+ * depth allows children (+0 turns a -0 channel into +0). */
+static void radiance_lanes(const whitted w[], const ray r[], const surface_interaction si[], const int lanes[],
+                           int k, rgb out[])
+{
+    const ray *lr[COURSE_LANES];
+    const surface_interaction *ls[COURSE_LANES];
+    rgb L[COURSE_LANES];
+    for (int j = 0; j < COURSE_LANES; j++) {
+        int i = lanes[j < k ? j : 0];
+        lr[j] = &r[i], ls[j] = &si[i];
+    }
+    const whitted *w0 = &w[lanes[0]];
+    course_local_lanes(w0, lr, ls, k, L);
+    for (int j = 0; j < k; j++)
+        out[lanes[j]] = 0 < w0->max_depth ? rgb_add(L[j], rgb_gray(0)) : L[j];
+}
+
+void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const ray r[SCENE_PACKET_SIZE],
+                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found, int n,
+                           rgb out[SCENE_PACKET_SIZE])
+{
+    bool lanes_serve = n > 0 && course_lanes_serve(&w[0]);
+    int lanes[COURSE_LANES], k = 0;
+    for (int i = 0; i < n; i++) {
+        bool hit = found >> i & 1;
+        if (lanes_serve && hit && course_lanes_serve_hit(&w[i], &si[i])) {
+            lanes[k++] = i;
+            if (k == COURSE_LANES)
+                radiance_lanes(w, r, si, lanes, k, out), k = 0;
+        } else {
+            out[i] = whitted_radiance_hit(&w[i], &r[i], hit ? &si[i] : NULL);
+        }
+    }
+    if (k)
+        radiance_lanes(w, r, si, lanes, k, out);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)

@@ -1,0 +1,45 @@
+/* course_lanes.h - the local shading of four eye hits of a mesh scene at a
+ * time in AVX2 lanes (render.c's eye packets through whitted.c's
+ * whitted_radiance_hits): the course model's side (course_side_at, smooth
+ * and flat-shaded meshes included) and its Phong with every light's shadow
+ * ray, each lane the same operations in the same order as trace_at's
+ * scalar code (local_shading_at), so the same bits. The shadow rays and
+ * the Phong lobe's power stay scalar, per lane. Private to src/render. */
+#ifndef PRISM_COURSE_LANES_H
+#define PRISM_COURSE_LANES_H
+
+#include "whitted_shading.h"
+
+enum { COURSE_LANES = 4 };
+
+/* Whether the lanes serve eye hits of w's paths at all: the CPU has AVX2
+ * (and no test turned them off), the path is plain (no recorder, no
+ * caustics, no rain), every light is a point or directional light. */
+bool course_lanes_serve(const whitted *w);
+
+/* Whether the lanes serve the eye hit si (where course_lanes_serve holds):
+ * an opaque course material with a diffuse colour and no reflection worth
+ * a mirror ray at weight 1 (so trace_at sends no child: scatter_at's matte
+ * short cut), of constant Fresnel without dispersion, on any object but a
+ * cone (whose cap the course shades by the ray), with no shadows ahead for
+ * it. */
+static inline bool course_lanes_serve_hit(const whitted *w, const surface_interaction *si)
+{
+    const material *m = si->mat;
+    return m->model == SHADING_COURSE && m->fresnel == FRESNEL_NONE && m->disp.kind == DISPERSION_NONE &&
+           !material_is_transmissive(m) && !rgb_is_black(m->color[MAT_KD]) &&
+           !worth_tracing(rgb_gray(1), m->color[MAT_KR], w->min_weight) &&
+           w->s->objects[si->hit.object].kind != OBJ_CONE && !(w->shadows_ahead && w->shadows_ahead->si == si);
+}
+
+/* local_shading_at's answer (RGB) for the eye rays r[j] and their hits
+ * si[j], lanes 0 .. n-1 (n <= COURSE_LANES; the others are computed on
+ * copies of lane 0 and not written): each served (course_lanes_serve_hit). */
+void course_local_lanes(const whitted *w, const ray *const r[COURSE_LANES],
+                        const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES]);
+
+/* Tests and measurements: 0 turns the lanes off (every hit scalar);
+ * default 1. Process-wide. */
+void course_lanes_on(int on);
+
+#endif

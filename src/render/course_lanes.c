@@ -52,7 +52,7 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
     const surface_hit *h[COURSE_LANES];
     const material *m[COURSE_LANES];
     const ray *r[COURSE_LANES];
-    unsigned smooth = 0, one_sided = 0, turned = 0, specular = 0;
+    unsigned smooth = 0, one_sided = 0, turned = 0, specular = 0, lobe = 0;
     for (int j = 0; j < COURSE_LANES; j++) {
         int k = j < n ? j : 0;
         h[j] = &si_in[k]->hit, m[j] = si_in[k]->mat, r[j] = r_in[k];
@@ -65,8 +65,11 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
         }
         if (h[j]->ns_turned)
             turned |= 1u << j;
-        if (!rgb_is_black(m[j]->color[MAT_KS]))
-            specular |= 1u << j;
+        bool spec = !rgb_is_black(m[j]->color[MAT_KS]);
+        specular |= (unsigned)spec << j;
+        /* phong_lobe is 0 for every R.V where phong_lobe_zero holds at R.V = 1
+         * (only its part free of R.V can): no call for these lanes */
+        lobe |= (unsigned)!phong_lobe_zero(1, m[j]->scalar[MAT_SHININESS], spec) << j;
     }
     const d4 zero = _mm256_setzero_pd();
 
@@ -136,13 +139,13 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
             act &= ~lane_bits(_mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(sb, 1), _mm256_setzero_si256())));
             if (!act)
                 continue;
-            /* reflect_dir(-L, N) . V, and the lobe per lane (phong_lobe) */
+            /* reflect_dir(-L, N) . V, and the lobe per lane where it can be nonzero (phong_lobe) */
             v4 nl = v4neg(Ld);
             d4 k = mul(splat(-2.0), dot(nl, N));
             v4 R = {add(nl.x, mul(N.x, k)), add(nl.y, mul(N.y, k)), add(nl.z, mul(N.z, k))};
             _Alignas(32) double rv[COURSE_LANES], spec[COURSE_LANES] = {0, 0, 0, 0};
             _mm256_store_pd(rv, dot(R, V));
-            for (unsigned q = act; q; q &= q - 1) {
+            for (unsigned q = act & lobe; q; q &= q - 1) {
                 int j = __builtin_ctz(q);
                 spec[j] = phong_lobe(rv[j], m[j]->scalar[MAT_SHININESS], specular >> j & 1);
             }

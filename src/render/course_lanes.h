@@ -17,19 +17,28 @@ enum { COURSE_LANES = 4 };
  * caustics, no rain), every light is a point or directional light. */
 bool course_lanes_serve(const whitted *w);
 
-/* Whether the lanes serve the eye hit si (where course_lanes_serve holds):
- * an opaque course material with a diffuse colour and no reflection worth
- * a mirror ray at weight 1 (so trace_at sends no child: scatter_at's matte
- * short cut), of constant Fresnel without dispersion, on any object but a
- * cone (whose cap the course shades by the ray), with no shadows ahead for
- * it. */
-static inline bool course_lanes_serve_hit(const whitted *w, const surface_interaction *si)
+/* Whether the lanes serve eye hits of material m (where course_lanes_serve
+ * holds): an opaque course material with a diffuse colour and no
+ * reflection worth a mirror ray at weight 1 (so trace_at sends no child:
+ * scatter_at's matte short cut), of constant Fresnel without dispersion. */
+static inline bool course_lanes_serve_material(const whitted *w, const material *m)
 {
-    const material *m = si->mat;
     return m->model == SHADING_COURSE && m->fresnel == FRESNEL_NONE && m->disp.kind == DISPERSION_NONE &&
            !material_is_transmissive(m) && !rgb_is_black(m->color[MAT_KD]) &&
-           !worth_tracing(rgb_gray(1), m->color[MAT_KR], w->min_weight) &&
-           w->s->objects[si->hit.object].kind != OBJ_CONE && !(w->shadows_ahead && w->shadows_ahead->si == si);
+           !worth_tracing(rgb_gray(1), m->color[MAT_KR], w->min_weight);
+}
+
+/* Whether the lanes serve the eye hit si of a material they serve: on any
+ * object but a cone (whose cap the course shades by the ray), with no
+ * shadows ahead for it. */
+static inline bool course_lanes_serve_place(const whitted *w, const surface_interaction *si)
+{
+    return w->s->objects[si->hit.object].kind != OBJ_CONE && !(w->shadows_ahead && w->shadows_ahead->si == si);
+}
+
+static inline bool course_lanes_serve_hit(const whitted *w, const surface_interaction *si)
+{
+    return course_lanes_serve_material(w, si->mat) && course_lanes_serve_place(w, si);
 }
 
 /* local_shading_at's answer (RGB) for the eye rays r[j] and their hits

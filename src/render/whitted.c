@@ -290,16 +290,26 @@ void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const ray r[SCENE
                            const surface_interaction si[SCENE_PACKET_SIZE], unsigned found, int n,
                            rgb out[SCENE_PACKET_SIZE])
 {
-    bool lanes_serve = n > 0 && course_lanes_serve(&w[0]);
+    if (n <= 0 || !course_lanes_serve(&w[0])) {
+        for (int i = 0; i < n; i++)
+            out[i] = whitted_radiance_hit(&w[i], &r[i], found >> i & 1 ? &si[i] : NULL);
+        return;
+    }
+    /* (the lanes serve plain paths only: a miss is trace_at's escape alone) */
+    const path_state eye = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
+    const material *served = NULL; /* the last material the lanes took: a packet's hits mostly share one */
     int lanes[COURSE_LANES], k = 0;
     for (int i = 0; i < n; i++) {
-        bool hit = found >> i & 1;
-        if (lanes_serve && hit && course_lanes_serve_hit(&w[i], &si[i])) {
+        if (!(found >> i & 1)) {
+            out[i] = escape(&w[i], &r[i], &eye);
+        } else if ((si[i].mat == served || course_lanes_serve_material(&w[i], si[i].mat)) &&
+                   course_lanes_serve_place(&w[i], &si[i])) {
+            served = si[i].mat;
             lanes[k++] = i;
             if (k == COURSE_LANES)
                 radiance_lanes(w, r, si, lanes, k, out), k = 0;
         } else {
-            out[i] = whitted_radiance_hit(&w[i], &r[i], hit ? &si[i] : NULL);
+            out[i] = whitted_radiance_hit(&w[i], &r[i], &si[i]);
         }
     }
     if (k)

@@ -39,10 +39,11 @@ static double uniform(void)
  * square; three point lights (all three attenuation terms, the course's
  * default, none) and a directional one; a shiny mesh whose emission and
  * ambient term are -0 in red, an emissive and a matte material, and
- * mirrors and glass the lanes do not serve. */
+ * mirrors and glass the lanes do not serve; a background for the misses. */
 static const char lanes_scene[] =
     "SBT-raytracer 1.0\n"
     "camera { position = (0, 0.5, 6); viewdir = (0, -0.08, -1); updir = (0, 1, 0); fov = 60; }\n"
+    "background { color = (0.1, 0.2, 0.35); }\n"
     "ambient_light { color = (0.2, 0.25, 0.3); }\n"
     "point_light { position = (2, 3, 4); color = (1, 0.9, 0.8); constant_attenuation_coeff = 0.25;"
     " linear_attenuation_coeff = 0.3; quadratic_attenuation_coeff = 0.15; }\n"

@@ -139,13 +139,17 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
         wr = v4sel(tir, v4add(wr, wt), wr);
         wt = v4sel(tir, (v4){zero, zero, zero}, wt);
     }
-    v4 reflected = reflect4(dir, N);
+    /* worth_tracing is false where the Fresnel weight is black (rgb_max 0): only the others ask it */
+    unsigned ask[2] = {scat & ~bits_of(black(wr)), refr & ~bits_of(tir)};
+    if (!(ask[0] | ask[1]))
+        return;
     v4 weight = GC(ps, weight);
     d4 min_weight = splat(w->min_weight);
-    out->has[0] = scat & bits_of(worth(weight, wr, min_weight));
-    out->has[1] = refr & ~bits_of(tir) & bits_of(worth(weight, wt, min_weight));
+    out->has[0] = ask[0] ? ask[0] & bits_of(worth(weight, wr, min_weight)) : 0;
+    out->has[1] = ask[1] ? ask[1] & bits_of(worth(weight, wt, min_weight)) : 0;
     if (!(out->has[0] | out->has[1]))
         return;
+    v4 reflected = reflect4(dir, N);
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
     v4 p, pe;
     if (arrays)
@@ -168,29 +172,37 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     }
 }
 
-__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out)
+__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *given, lane_shading *out)
 {
     const scene *s = w->s;
-    const surface_interaction *si[SHADE_LANES];
+    /* a short call's lanes n .. 3 copies of lane 0, so every lane reads its own entries */
+    lane_hits padded;
+    const lane_hits *in = given;
+    if (given->n < SHADE_LANES) {
+        padded = *given;
+        for (int j = given->n; j < SHADE_LANES; j++)
+            padded.r[j] = given->r[0], padded.ps[j] = given->ps[0], padded.si[j] = given->si[0],
+            padded.ahead[j] = given->ahead[0];
+        in = &padded;
+    }
+    const surface_interaction *const *si = in->si;
+    const ray *const *r = in->r;
+    const path_state *const *ps = in->ps;
     const surface_hit *h[SHADE_LANES];
     const material *m[SHADE_LANES];
-    const ray *r[SHADE_LANES];
-    const path_state *ps[SHADE_LANES];
     unsigned transm = 0, lights_on = 0, clear = 0, spec_on = 0, surface = 0, scat = 0, open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
-        int k = j < in->n ? j : 0;
-        si[j] = in->si[k], h[j] = &si[j]->hit, m[j] = si[j]->mat, r[j] = in->r[k], ps[j] = in->ps[k];
-        unsigned b = j < in->n ? 1u << j : 0;
-        if (ps[j]->depth < w->max_depth)
-            scat |= b;
-        if (h[j]->open)
-            open |= b;
+        h[j] = &si[j]->hit, m[j] = si[j]->mat;
+        scat |= (unsigned)(ps[j]->depth < w->max_depth) << j;
+        open |= (unsigned)h[j]->open << j;
     }
+    const unsigned valid = (1u << in->n) - 1;
+    scat &= valid, open &= valid;
     const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
     /* the material's decisions, once where the lanes share it */
     for (int j = 0; j < (same ? 1 : SHADE_LANES); j++) {
         const material *mj = m[j];
-        unsigned b = same ? (1u << in->n) - 1 : j < in->n ? 1u << j : 0;
+        unsigned b = same ? valid : valid & 1u << j;
         bool kd_black = rgb_is_black(mj->color[MAT_KD]), ks_black = rgb_is_black(mj->color[MAT_KS]);
         if (material_is_transmissive(mj))
             transm |= b;
@@ -228,7 +240,11 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     if (lights_on) {
         v4 kd = MC(MAT_KD), ks = MC(MAT_KS);
         d4 shin = MS(scalar[MAT_SHININESS]);
-        const d4 spec_m = mask_of(spec_on);
+        /* phong_lobe_zero's tests of the exponent: the lobe unused (no specular colour, 0 <= n <= 1e6),
+         * and n > 0 (then 0 behind the lobe) */
+        const unsigned lobe_unused = ~spec_on & bits_of(_mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
+                                                                      _mm256_cmp_pd(shin, splat(1e6), _CMP_LE_OQ)));
+        const unsigned lobe_positive = bits_of(gt(shin, zero));
         /* the exponents int_pow serves (int_pow_serves: 0 <= n <= INT_POW_MAX, whole), 0 in the others */
         const d4 whole = _mm256_and_pd(_mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
                                                      _mm256_cmp_pd(shin, splat(INT_POW_MAX), _CMP_LE_OQ)),
@@ -243,7 +259,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             const shadow_ahead *a[SHADE_LANES];
             unsigned inc = 0, traced = 0, ahead = 0;
             for (int j = 0; j < SHADE_LANES; j++) {
-                a[j] = shadow_ahead_for(j < in->n ? in->ahead[j] : in->ahead[0], si[j], i);
+                a[j] = shadow_ahead_for(in->ahead[j], si[j], i);
                 if (a[j] && a[j]->traced)
                     ahead |= 1u << j;
             }
@@ -320,11 +336,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             /* the Phong lobe: 0 where phong_lobe_zero, else pow_whole per lane */
             v4 R = reflect4(v4neg(Ld), N);
             d4 rv = dot(R, V);
-            d4 lobe_zero = _mm256_or_pd(
-                _mm256_andnot_pd(spec_m, _mm256_and_pd(_mm256_cmp_pd(shin, zero, _CMP_GE_OQ),
-                                                       _mm256_cmp_pd(shin, splat(1e6), _CMP_LE_OQ))),
-                _mm256_and_pd(gt(shin, zero), _mm256_cmp_pd(rv, zero, _CMP_NGT_UQ)));
-            unsigned lobes = act & ~bits_of(lobe_zero);
+            unsigned lobes = act & ~(lobe_unused | (lobe_positive & bits_of(_mm256_cmp_pd(rv, zero, _CMP_NGT_UQ))));
             d4 sp = zero;
             if (lobes) {
                 d4 base = sel(gt(rv, zero), rv, zero);

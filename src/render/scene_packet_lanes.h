@@ -6,6 +6,9 @@
 #define PRISM_SCENE_PACKET_LANES_H
 
 #include <stdint.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include "scene_trace_packet.h"
 
@@ -14,6 +17,28 @@ typedef struct packet_rays {
     _Alignas(32) double d[3][SCENE_PACKET_SIZE];
     _Alignas(32) double tmax[SCENE_PACKET_SIZE];
 } packet_rays;
+
+/* The rays in pr's lanes 0 .. n-1 as records r[0 .. n-1] (moves only: the
+ * same bits); r has room for SCENE_PACKET_SIZE rays (an odd n writes r[n]
+ * too, from lane n). Inline: a wave's few rays cost less than the call. */
+static inline void packet_rays_records(const packet_rays *pr, int n, ray r[SCENE_PACKET_SIZE])
+{
+    for (int i = 0; i < n; i += 2) {
+#ifdef __SSE2__
+        /* two lanes' six coordinates, pair by pair, as two rays */
+        __m128d ox = _mm_load_pd(pr->o[0] + i), oy = _mm_load_pd(pr->o[1] + i), oz = _mm_load_pd(pr->o[2] + i);
+        __m128d dx = _mm_load_pd(pr->d[0] + i), dy = _mm_load_pd(pr->d[1] + i), dz = _mm_load_pd(pr->d[2] + i);
+        double *a = &r[i].org.x, *b = &r[i + 1].org.x;
+        _mm_storeu_pd(a, _mm_unpacklo_pd(ox, oy)), _mm_storeu_pd(a + 2, _mm_unpacklo_pd(oz, dx));
+        _mm_storeu_pd(a + 4, _mm_unpacklo_pd(dy, dz));
+        _mm_storeu_pd(b, _mm_unpackhi_pd(ox, oy)), _mm_storeu_pd(b + 2, _mm_unpackhi_pd(oz, dx));
+        _mm_storeu_pd(b + 4, _mm_unpackhi_pd(dy, dz));
+#else
+        for (int k = i; k < i + 2; k++)
+            r[k] = ray_make(v3(pr->o[0][k], pr->o[1][k], pr->o[2][k]), v3(pr->d[0][k], pr->d[1][k], pr->d[2][k]));
+#endif
+    }
+}
 
 #define PACKET_HIT_ROWS 7 /* a box's or cylinder's: x, y, z, their errors, the face or part */
 

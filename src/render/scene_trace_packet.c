@@ -240,25 +240,6 @@ void packet_rays_complete(packet_rays *pr, int n)
             pr->o[c][i] = pr->o[c][0], pr->d[c][i] = pr->d[c][0];
 }
 
-void packet_rays_records(const packet_rays *pr, int n, ray r[SCENE_PACKET_SIZE])
-{
-    for (int i = 0; i < n; i += 2) {
-#ifdef __SSE2__
-        /* two lanes' six coordinates, pair by pair, as two rays */
-        __m128d ox = _mm_load_pd(pr->o[0] + i), oy = _mm_load_pd(pr->o[1] + i), oz = _mm_load_pd(pr->o[2] + i);
-        __m128d dx = _mm_load_pd(pr->d[0] + i), dy = _mm_load_pd(pr->d[1] + i), dz = _mm_load_pd(pr->d[2] + i);
-        double *a = &r[i].org.x, *b = &r[i + 1].org.x;
-        _mm_storeu_pd(a, _mm_unpacklo_pd(ox, oy)), _mm_storeu_pd(a + 2, _mm_unpacklo_pd(oz, dx));
-        _mm_storeu_pd(a + 4, _mm_unpacklo_pd(dy, dz));
-        _mm_storeu_pd(b, _mm_unpackhi_pd(ox, oy)), _mm_storeu_pd(b + 2, _mm_unpackhi_pd(oz, dx));
-        _mm_storeu_pd(b + 4, _mm_unpackhi_pd(dy, dz));
-#else
-        for (int k = i; k < i + 2; k++)
-            r[k] = ray_make(v3(pr->o[0][k], pr->o[1][k], pr->o[2][k]), v3(pr->d[0][k], pr->d[1][k], pr->d[2][k]));
-#endif
-    }
-}
-
 /* ---- closest hit --------------------------------------------------------- */
 
 /* One ray's walk over its candidates (closest_hit in scene_trace.c): sorted

@@ -104,10 +104,6 @@ struct packet_rays;
  * scene_trace_packet_lanes reads: lanes n.. repeat lane 0, every tmax
  * infinite. */
 void packet_rays_complete(struct packet_rays *pr, int n);
-/* The rays in pr's lanes 0 .. n-1 as records r[0 .. n-1] (moves only: the
- * same bits); r has room for SCENE_PACKET_SIZE rays (an odd n writes r[n]
- * too, from lane n). */
-void packet_rays_records(const struct packet_rays *pr, int n, ray r[SCENE_PACKET_SIZE]);
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                   const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE]);

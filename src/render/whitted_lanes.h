@@ -47,7 +47,9 @@ bool whitted_lanes_serve_scene(const scene *s);
 
 /* Whether the lanes serve the hit si (in a scene they serve): a course
  * material of constant Fresnel without dispersion, on an object whose side
- * the course decides by the hit's own normal (not a mesh, not a cone). */
+ * the course decides by the hit's own normal (not a mesh, not a cone). The
+ * same for every hit of one object: resolving a material's maps changes
+ * colours and scalars, not these (and no mesh is served). */
 static inline bool whitted_lanes_serve_hit(const scene *s, const surface_interaction *si)
 {
     const material *m = si->mat;

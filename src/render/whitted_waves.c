@@ -160,19 +160,19 @@ static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, cons
 }
 
 /* Radiance out[k] along ray k (k < n <= WAVE_MAX, of state ps[k], for lane
- * lane[k]) and whether it met a surface. The eye packet's call: the rays
- * r (also in lanes, rays, unless NULL) and their surfaces given (bit k of
- * given_found; also as arrays, hits, unless NULL), with
+ * lane[k]); returns the rays that met a surface (bit k). The eye packet's
+ * call: the rays r (also in lanes, rays, unless NULL) and their surfaces
+ * given (bit k of given_found; also as arrays, hits, unless NULL), with
  * w[lane].shadows_ahead. A wave's: the rays in lanes alone (rays, lanes
  * n.. completed; r, given and hits NULL), of one kind. */
-static void wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, const path_state *ps,
-                     const int *lane, int n, const surface_interaction *given, unsigned given_found,
-                     const packet_finish *hits, rgb *out, bool *hit)
+static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, const path_state *ps,
+                         const int *lane, int n, const surface_interaction *given, unsigned given_found,
+                         const packet_finish *hits, rgb *out)
 {
     const whitted *w0 = &c->w[lane[0]];
     surface_interaction own[WAVE_MAX];
     const surface_interaction *si = given ? given : own;
-    unsigned found = given_found;
+    unsigned found = given_found & ((1u << n) - 1);
     ray records[WAVE_MAX];
     packet_finish own_hits;
     if (!given) {
@@ -196,71 +196,81 @@ static void wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, c
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
     mirror.n = refr.n = 0;
-    /* the hits the lanes serve, four at a time, ahead of the loop that
-     * hands out the children in the hits' order */
+    /* the hits the lanes serve, four at a time: group g is hits
+     * member[g][0 .. size[g]-1] */
     unsigned served = 0;
     lane_shading ls[WAVE_MAX / SHADE_LANES];
-    int slot[WAVE_MAX];
+    int member[WAVE_MAX / SHADE_LANES][SHADE_LANES], size[WAVE_MAX / SHADE_LANES];
+    int groups = 0;
     if (c->lanes) {
         lane_hits in;
         in.n = 0;
-        in.rays = NULL, in.hits = NULL;
-        int groups = 0;
-        for (int k = 0; k < n; k++) {
-            if (!(found >> k & 1) || !whitted_lanes_serve_hit(w0->s, &si[k]))
+        bool count = !given && atomic_load_explicit(&counting, memory_order_relaxed);
+        uint32_t object = UINT32_MAX; /* the last hit's object, and whether the lanes serve it */
+        bool object_served = false;
+        for (unsigned m = found; m; m &= m - 1) {
+            int k = __builtin_ctz(m);
+            if (si[k].hit.object != object)
+                object = si[k].hit.object, object_served = whitted_lanes_serve_hit(w0->s, &si[k]);
+            if (!object_served)
                 continue;
             int j = in.n++;
+            member[groups][j] = k;
             in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
             in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : ahead_on ? &ahead[k] : NULL;
-            slot[k] = groups * SHADE_LANES + j;
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
                 /* the arrays' lanes first .. first+3 where the group is those hits */
-                in.first = (int)(in.si[0] - si);
-                bool rows = hits && in.si[SHADE_LANES - 1] - in.si[0] == SHADE_LANES - 1;
+                in.first = member[groups][0];
+                bool rows = hits && k - in.first == SHADE_LANES - 1;
                 in.rays = rows ? rays : NULL, in.hits = rows ? hits : NULL;
-                if (rows && !given && atomic_load_explicit(&counting, memory_order_relaxed))
+                if (count && rows)
                     atomic_fetch_add(&counted_rows, 1);
+                size[groups] = SHADE_LANES;
                 whitted_shade_lanes(w0, &in, &ls[groups++]);
                 in.n = 0;
             }
         }
         in.rays = NULL, in.hits = NULL;
-        if (in.n >= LANES_MIN)
-            whitted_shade_lanes(w0, &in, &ls[groups]);
-        else /* a hit or two alone: the scalar code is cheaper */
+        if (in.n >= LANES_MIN) {
+            size[groups] = in.n;
+            whitted_shade_lanes(w0, &in, &ls[groups++]);
+        } else { /* a hit or two alone: the scalar code is cheaper */
             for (int j = 0; j < in.n; j++)
-                served &= ~(1u << (int)(in.si[j] - si));
-    }
-    for (int k = 0; k < n; k++) {
-        hit[k] = found >> k & 1;
-        if (served >> k & 1) { /* (w0: every lane's scene and settings are the same) */
-            wave_take_lane(w0, &ls[slot[k] / SHADE_LANES], slot[k] % SHADE_LANES, &ps[k], lane[k], &si[k], &r[k],
-                           &h[k], &mirror, &refr);
-            continue;
+                served &= ~(1u << member[groups][j]);
         }
+    }
+    /* the children handed out group by group, then the other hits' (the
+     * next waves' order is free: each ray's answer is its own) */
+    for (int g = 0; g < groups; g++) /* (w0: every lane's scene and settings are the same) */
+        for (int j = 0; j < size[g]; j++) {
+            int k = member[g][j];
+            wave_take_lane(w0, &ls[g], j, &ps[k], lane[k], &si[k], &r[k], &h[k], &mirror, &refr);
+        }
+    for (unsigned m = found & ~served; m; m &= m - 1) {
+        int k = __builtin_ctz(m);
         const whitted *w = &c->w[lane[k]];
-        if (hit[k])
-            wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
-                       &mirror, &refr);
-        else
-            out[k] = escape(w, &r[k], &ps[k]);
+        wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
+                   &mirror, &refr);
+    }
+    for (unsigned m = ~found & ((1u << n) - 1); m; m &= m - 1) {
+        int k = __builtin_ctz(m);
+        out[k] = escape(&c->w[lane[k]], &r[k], &ps[k]);
     }
     /* the next wave: the mirror rays, then the refracted rays */
     rgb cL[2 * WAVE_MAX];
-    bool chit[2 * WAVE_MAX];
+    unsigned mirror_found = 0;
     if (mirror.n) {
         packet_rays_complete(&mirror.pr, mirror.n);
-        wave_run(c, NULL, &mirror.pr, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, cL, chit);
+        mirror_found = wave_run(c, NULL, &mirror.pr, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, cL);
     }
     int m0 = mirror.n; /* where the refracted rays' answers begin */
     if (refr.n) {
         packet_rays_complete(&refr.pr, refr.n);
-        wave_run(c, NULL, &refr.pr, refr.ps, refr.lane, refr.n, NULL, 0, NULL, cL + m0, chit + m0);
+        wave_run(c, NULL, &refr.pr, refr.ps, refr.lane, refr.n, NULL, 0, NULL, cL + m0);
     }
-    for (int k = 0; k < n; k++) {
-        if (!hit[k])
-            continue;
+    for (unsigned m = found; m; m &= m - 1) {
+        int k = __builtin_ctz(m);
         const wave_hit *hk = &h[k];
         rgb L = hk->local;
         if (hk->scattered) {
@@ -271,7 +281,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, c
                 S = rgb_gray(0);
                 if (hk->child[0] >= 0) {
                     S = rgb_madd(S, hk->w[0], cL[hk->child[0]]);
-                    if (hk->tir_inside && chit[hk->child[0]])
+                    if (hk->tir_inside && (mirror_found >> hk->child[0] & 1))
                         S = rgb_add(S, L);
                 }
                 if (hk->child[1] >= 0)
@@ -283,6 +293,7 @@ static void wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, c
             L = rgb_mul(L, hk->absorption);
         out[k] = L;
     }
+    return found;
 }
 
 void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
@@ -307,6 +318,5 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
         path_state p = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
         ps[i] = p, lane[i] = i;
     }
-    bool hit[SCENE_PACKET_SIZE];
-    wave_run(&c, r, rays, ps, lane, n, si, found, hits, out, hit);
+    wave_run(&c, r, rays, ps, lane, n, si, found, hits, out);
 }

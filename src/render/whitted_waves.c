@@ -83,6 +83,14 @@ typedef struct {
     rgb local, sum, absorption;
 } wave_hit;
 
+/* Whether the path's medium dims the radiance coming back (transmittance
+ * below 1): elsewhere trace_at's product with 1 changes no bit, so it is
+ * left out. */
+static inline bool wave_absorbs(const whitted *w, const path_state *ps)
+{
+    return ps->medium >= 0 && w->s->materials[w->s->objects[ps->medium].material].transmission == TRANSMIT_DISTANCE;
+}
+
 /* trace_at's plain path for ray r at surface si up to its children, which
  * go to *mirror and *refr (their indices there in h->child). */
 static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int lane, const surface_interaction *si,
@@ -123,7 +131,7 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
                 }
         }
     }
-    h->absorbs = ps->medium >= 0;
+    h->absorbs = wave_absorbs(w, ps);
     if (h->absorbs)
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
@@ -154,7 +162,7 @@ static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, cons
         h->child[c] = i;
         h->w[c] = rgb_make(ls->w[c][0][j], ls->w[c][1][j], ls->w[c][2][j]);
     }
-    h->absorbs = ps->medium >= 0;
+    h->absorbs = wave_absorbs(w, ps);
     if (h->absorbs)
         h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
@@ -187,11 +195,12 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
             atomic_fetch_add(&counted_waves, 1), atomic_fetch_add(&counted_arrays, arrays);
     }
     shadow_ahead ahead[WAVE_MAX];
-    bool ahead_on = !given && c->shadow_light >= 0 && n >= WAVE_AHEAD_MIN;
-    if (ahead_on) {
+    if (!given) {
+        /* a wave's hits take &ahead[k] whether or not their shadows went ahead (si NULL: none) */
         for (int k = 0; k < n; k++)
             ahead[k].si = NULL;
-        whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
+        if (c->shadow_light >= 0 && n >= WAVE_AHEAD_MIN)
+            whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
     }
     wave_hit h[WAVE_MAX];
     wave_rays mirror, refr;
@@ -217,7 +226,7 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
             int j = in.n++;
             member[groups][j] = k;
             in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
-            in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : ahead_on ? &ahead[k] : NULL;
+            in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : &ahead[k];
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
                 /* the arrays' lanes first .. first+3 where the group is those hits */
@@ -250,7 +259,7 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
     for (unsigned m = found & ~served; m; m &= m - 1) {
         int k = __builtin_ctz(m);
         const whitted *w = &c->w[lane[k]];
-        wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : ahead_on ? &ahead[k] : NULL, &h[k],
+        wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : &ahead[k], &h[k],
                    &mirror, &refr);
     }
     for (unsigned m = ~found & ((1u << n) - 1); m; m &= m - 1) {

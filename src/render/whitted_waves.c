@@ -305,6 +305,14 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
     return found;
 }
 
+/* Every eye ray's state and lane (the same for every packet). */
+_Static_assert(SCENE_PACKET_SIZE == 8, "eye_state and eye_lane list 8 lanes");
+#define EYE_STATE {0, {1, 1, 1}, -1, 0, RAY_CAMERA}
+static const path_state eye_state[SCENE_PACKET_SIZE] = {EYE_STATE, EYE_STATE, EYE_STATE, EYE_STATE,
+                                                        EYE_STATE, EYE_STATE, EYE_STATE, EYE_STATE};
+#undef EYE_STATE
+static const int eye_lane[SCENE_PACKET_SIZE] = {0, 1, 2, 3, 4, 5, 6, 7};
+
 void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
                              const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
@@ -321,11 +329,5 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
     }
     /* the active lanes are 0 .. n-1 (render.c's packets) */
     int n = __builtin_ctz(~active); /* (popcount is a libgcc call without -mpopcnt) */
-    path_state ps[SCENE_PACKET_SIZE];
-    int lane[SCENE_PACKET_SIZE];
-    for (int i = 0; i < n; i++) {
-        path_state p = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
-        ps[i] = p, lane[i] = i;
-    }
-    wave_run(&c, r, rays, ps, lane, n, si, found, hits, out);
+    wave_run(&c, r, rays, eye_state, eye_lane, n, si, found, hits, out);
 }

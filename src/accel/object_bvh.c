@@ -709,6 +709,21 @@ unsigned object_bvh_flat_root_packet(const object_bvh *bvh, const double o[3][8]
     return root_packet_sse2(bvh, o, d, active, t_max);
 }
 
+uint64_t object_bvh_flat_own_leaves(const object_bvh *bvh)
+{
+    uint64_t own = 0;
+    for (size_t i = 0; i < bvh->n_ids; i++)
+        own |= (uint64_t)(bvh->leaf_lane[i] == i) << i;
+    return own;
+}
+
+double object_bvh_flat_leaf_entry(const object_bvh *bvh, size_t i, const ray *r, double t_max)
+{
+    double entry;
+    lane_slab(bvh, bvh->leaf_lane[i], r, t_max, &entry);
+    return entry;
+}
+
 size_t object_bvh_flat_boxes(const object_bvh *bvh, const double **columns, size_t *stride, const uint32_t **leaves)
 {
     *columns = bvh->flat;

@@ -83,6 +83,17 @@ uint64_t object_bvh_shadow_mask(const object_bvh *bvh, const ray *r, double t_ma
 unsigned object_bvh_flat_root_packet(const object_bvh *bvh, const double o[3][8], const double d[3][8],
                                      unsigned active, double t_max);
 
+/* Flat hierarchies only: bit i set where object lane i (object_bvh_flat_boxes'
+ * order) is a leaf of its own sharing its box's lane, so that where its own
+ * box alone is met (with finite 1/d and origin) object_bvh_flat_closest
+ * lists it alone, first of its leaf, with its own box's entry (hierarchies
+ * of more than two objects; for packets, scene_trace_packet.c). */
+uint64_t object_bvh_flat_own_leaves(const object_bvh *bvh);
+/* Flat hierarchies only: the entry object_bvh_flat_closest gives object
+ * lane i where its own box alone is met (its leaf's box's, by the same slab
+ * test). */
+double object_bvh_flat_leaf_entry(const object_bvh *bvh, size_t i, const ray *r, double t_max);
+
 /* Flat hierarchies only: the objects' boxes as flat_slabs tests them, for
  * packets of rays (object_bvh_lanes.h): lane i (0 .. returned count - 1) is
  * leaf leaves[i], its box lo x, y, z, hi x, y, z at columns[c * stride + i]. */

@@ -133,6 +133,8 @@ void packet_scene_make(const scene *s, packet_scene *ps)
      * (walk_start), not the lanes' boxes: the lanes serve closest hits only
      * for the lanes' shapes, a single object, or a scene without meshes. */
     ps->closest_lanes |= ps->single || s->n_meshes == 0;
+    ps->lane_lists = s->n_meshes && !ps->single && n > 2;
+    ps->own_leaf = (uint32_t)object_bvh_flat_own_leaves(a->bvh);
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
@@ -292,7 +294,10 @@ static int walk_run(walk *w, const packet_scene *ps, const scene *s, const packe
     return -1;
 }
 
-static void walk_start(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r)
+/* objs: where ps->lane_lists, bit j whether ray i meets object lane j's box
+ * (the lanes' box tests). */
+static void walk_start(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r,
+                       unsigned objs)
 {
     w->k = w->pos = 0;
     w->take = false;
@@ -319,6 +324,30 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
         return;
     }
     uint32_t leaves[OBJECT_BVH_FLAT_MAX];
+    if (ps->lane_lists) {
+        /* object_bvh_flat_closest's short cut from the lanes' box tests (the
+         * same slab tests, bit for bit): no object's box met, nothing listed;
+         * one met with finite 1/d and origin: that object alone with its
+         * leaf's entry (its own box's for a leaf of its own). Else its whole
+         * walk. */
+        if (!objs)
+            return;
+        if (!(objs & (objs - 1))) {
+            int j = __builtin_ctz(objs);
+            if (isfinite(1.0 / r->dir.x) && isfinite(1.0 / r->dir.y) && isfinite(1.0 / r->dir.z) &&
+                isfinite(r->org.x) && isfinite(r->org.y) && isfinite(r->org.z)) {
+                w->entry[0] = ps->own_leaf >> j & 1 ? pl->entry[j][i]
+                                                    : object_bvh_flat_leaf_entry(s->accel->bvh, (size_t)j, r, INFINITY);
+                w->lane[0] = (uint32_t)j, w->first[0] = true, w->k = 1;
+                return;
+            }
+        } else {
+            w->k = object_bvh_flat_closest_walk(s->accel->bvh, r, INFINITY, leaves, w->entry, w->first);
+            for (size_t p = 0; p < w->k; p++)
+                w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
+            return;
+        }
+    }
     w->k = object_bvh_flat_closest(s->accel->bvh, r, INFINITY, leaves, w->entry, w->first);
     for (size_t p = 0; p < w->k; p++)
         w->lane[p] = (uint32_t)ps->lane_of_leaf[leaves[p]];
@@ -594,13 +623,24 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
             packet_load_rays(&own, r, active, NULL), pr = &own;
         meets = object_bvh_flat_root_packet(s->accel->bvh, pr->o, pr->d, active, INFINITY);
     }
+    /* Above two objects, the objects' boxes for the rays that meet the root,
+     * in the lanes (once a packet, not once a ray), as each ray's list of
+     * the objects met (walk_start). */
+    unsigned objs[SCENE_PACKET_SIZE] = {0};
+    if (ps->lane_lists && meets) {
+        if (!ps->closest_lanes)
+            run_lanes(ps, pr, meets, false, &pl);
+        for (size_t j = 0; j < ps->obj.n; j++)
+            for (unsigned m = pl.box[j] & meets; m; m &= m - 1)
+                objs[__builtin_ctz(m)] |= 1u << j;
+    }
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (!(meets >> i & 1)) {
             w[i].k = w[i].pos = 0, w[i].t_max = INFINITY, w[i].best = -1;
             continue;
         }
-        walk_start(&w[i], ps, s, &pl, i, &r[i]);
+        walk_start(&w[i], ps, s, &pl, i, &r[i], objs[i]);
         waiting[i] = walk_run(&w[i], ps, s, &pl, i, &r[i], course_ties);
         if (waiting[i] >= 0)
             pending |= 1u << i;

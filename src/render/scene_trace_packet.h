@@ -52,6 +52,9 @@ typedef struct {
     bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
     bool analytic;                     /* only spheres, squares, boxes, cylinders, no unbounded objects: closest
                                           hits are found and finished in the lanes */
+    bool lane_lists;                   /* with meshes, above two objects: each ray's object list from the lanes'
+                                          box tests (walk_start) */
+    uint32_t own_leaf;                 /* bit j: lane j is a leaf of its own (object_bvh_flat_own_leaves) */
     bool some_kd_black;                /* a material has no kd (nor its map) but a ks (whitted_shadows_ahead) */
     packet_objects obj;
     uint32_t leaf[OBJECT_BVH_FLAT_MAX];   /* lane -> BVH leaf */

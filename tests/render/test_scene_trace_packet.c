@@ -830,6 +830,38 @@ static void test_mesh_materials(void **state)
     prism_scene_free(s);
 }
 
+/* Seven small meshes whose boxes overlap (two pairs close enough to share a
+ * leaf) and a sphere: the eye packets' object lists from the lanes' box
+ * tests (none met, one met alone or in a leaf of two, several met) against
+ * the single ray's walk, with and without the course's ties. */
+static void test_mesh_lists(void **state)
+{
+    (void)state;
+    char text[4096];
+    int at = snprintf(text, sizeof text, "SBT-raytracer 1.0\n"
+                                         "camera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                                         "point_light { position = (2, 5, 3); color = (1,1,1); }\n");
+    const double place[7][3] = {{-1.5, -1, 0}, {-1.4, -0.9, -0.05}, {0.2, 0.1, -0.5}, {0.9, 0.8, -1},
+                                {1.0, 0.85, -1.02}, {-0.3, 1.1, 0.3}, {0.4, -1.2, 0.6}};
+    for (int k = 0; k < 7; k++) {
+        const double *c = place[k];
+        at += snprintf(text + at, sizeof text - (size_t)at,
+                       "polymesh { points = ((%g,%g,%g), (%g,%g,%g), (%g,%g,%g), (%g,%g,%g));\n"
+                       "  faces = ((0,1,2), (0,2,3)); material = { diffuse = (0.%d,0.5,0.5); }; }\n",
+                       c[0] - 0.6, c[1] - 0.5, c[2], c[0] + 0.6, c[1] - 0.5, c[2] + 0.2, c[0] + 0.6, c[1] + 0.5,
+                       c[2] + 0.1 * k, c[0] - 0.6, c[1] + 0.5, c[2] - 0.1, k + 1);
+    }
+    snprintf(text + at, sizeof text - (size_t)at,
+             "translate(0,0,-2, sphere { material = { diffuse = (1,0,0); }; })\n");
+    packet_scene ps;
+    scene *s = parse_flat(text, "mesh_lists.ray", &ps);
+    assert_true(ps.lane_lists);
+    assert_true(ps.own_leaf != (1u << ps.obj.n) - 1); /* some leaf holds two objects */
+    check_scene(s, false, "mesh_lists");
+    check_scene(s, true, "mesh_lists");
+    prism_scene_free(s);
+}
+
 static void test_compat_ties_packets(void **state)
 {
     (void)state;
@@ -946,6 +978,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_mesh_materials),
+        cmocka_unit_test(test_mesh_lists),
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
         cmocka_unit_test(test_boxes),

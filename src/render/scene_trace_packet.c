@@ -24,6 +24,7 @@
 #include "../scene/scene_accel.h"
 #include "../scene/texture.h"
 #include "course_model.h"
+#include "mesh_finish_lanes.h"
 #include "object_space.h"
 #include "scene_packet_lanes.h"
 #include "scene_packet_private.h"
@@ -135,6 +136,8 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->closest_lanes |= ps->single || s->n_meshes == 0;
     ps->lane_lists = s->n_meshes && !ps->single && n > 2;
     ps->own_leaf = (uint32_t)object_bvh_flat_own_leaves(a->bvh);
+    for (size_t j = 0; j < n; j++)
+        ps->mesh_lanes |= (uint32_t)mesh_finish_lanes_serve(s, &s->objects[ps->id[j]]) << j;
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
@@ -261,8 +264,9 @@ typedef struct {
 
 /* Advances w until it is done (returns -1) or stands at a mesh the packet
  * kernel answers (returns its object lane). */
-static int walk_run(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r,
-                    bool course_ties)
+static inline __attribute__((always_inline)) int walk_run(walk *w, const packet_scene *ps, const scene *s,
+                                                         const packet_lanes *pl, int i, const ray *r,
+                                                         bool course_ties)
 {
     for (; w->pos < w->k; w->pos++) {
         size_t p = w->pos;
@@ -690,7 +694,9 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         }
     }
     const scene_accel *a = s->accel;
-    unsigned found = 0;
+    unsigned found = 0, at_mesh = 0;
+    double t_at[SCENE_PACKET_SIZE];
+    const uint32_t mesh_lanes = packet_lanes_avx2_on(ps) ? ps->mesh_lanes : 0;
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         walk *wi = &w[i];
@@ -707,11 +713,39 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         }
         if (!any)
             continue;
+        if (!lane_t && wi->best >= 0 && mesh_lanes >> wi->best & 1 && best_id == ps->id[wi->best]) {
+            at_mesh |= 1u << i, t_at[i] = t_max; /* finished below, in lanes */
+            continue;
+        }
         if (lane_t)
             packet_lane_hit(&pl, wi->best, i, ps->obj.shape[wi->best], t_max, &wi->oh.sh);
         closest_finish(s, best_id, &wi->oh, t_max, &si[i].hit);
         if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
             found |= 1u << i;
+    }
+    /* The mesh hits, four of one mesh at a time (mesh_finish_lanes). */
+    while (at_mesh) {
+        int j = w[__builtin_ctz(at_mesh)].best;
+        uint32_t id = ps->id[j];
+        const mesh_hit *mh[4];
+        double t4[4];
+        surface_hit *h[4];
+        int lane[4], n = 0;
+        for (unsigned m = at_mesh; m && n < 4; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            if (w[i].best != j)
+                continue;
+            mh[n] = &w[i].oh.mh, t4[n] = t_at[i], h[n] = &si[i].hit, lane[n++] = i;
+            at_mesh &= ~(1u << i);
+        }
+        unsigned undone = mesh_finish_lanes(s, id, mh, t4, h, n);
+        for (int k = 0; k < n; k++) {
+            int i = lane[k];
+            if (undone >> k & 1)
+                closest_finish(s, id, &w[i].oh, t4[k], &si[i].hit);
+            if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
+                found |= 1u << i;
+        }
     }
     return found;
 }

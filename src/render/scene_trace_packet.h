@@ -54,6 +54,7 @@ typedef struct {
                                           hits are found and finished in the lanes */
     bool lane_lists;                   /* with meshes, above two objects: each ray's object list from the lanes'
                                           box tests (walk_start) */
+    uint32_t mesh_lanes;               /* bit j: lane j's hits are finished in lanes (mesh_finish_lanes_serve) */
     uint32_t own_leaf;                 /* bit j: lane j is a leaf of its own (object_bvh_flat_own_leaves) */
     bool some_kd_black;                /* a material has no kd (nor its map) but a ks (whitted_shadows_ahead) */
     packet_objects obj;

@@ -1,0 +1,193 @@
+/* mesh_finish_lanes.c - finish_mesh_hit four hits at a time (mesh_finish_lanes.h).
+ * The triangles' vertices (and vertex normals) are gathered per lane from
+ * the mesh's arrays, every lane then runs finish_mesh_hit's operations in
+ * its order, and the answers are transposed into each hit's surface_hit. */
+#include "mesh_finish_lanes.h"
+
+#include <stddef.h>
+
+#include "../math/float_err.h"
+
+#ifdef __x86_64__
+#include <immintrin.h>
+#define MESH_FINISH_AVX2 1
+#endif
+
+bool mesh_finish_lanes_serve(const scene *s, const object *o)
+{
+#ifdef MESH_FINISH_AVX2
+    if (o->kind != OBJ_MESH || !o->xf_identity || !__builtin_cpu_supports("avx2"))
+        return false;
+    const mesh *m = s->meshes[o->mesh];
+    /* gather indices are signed 32-bit: 3 * index + 2 must fit */
+    return !m->uvs && m->n_vertices < (1u << 29) && m->n_triangles < (1u << 29);
+#else
+    (void)s, (void)o;
+    return false;
+#endif
+}
+
+#ifdef MESH_FINISH_AVX2
+/* surface_hit's doubles from t to v are 15 in a row, then object and prim:
+ * four rows of four lanes' values are stored as each hit's 16 slots. */
+_Static_assert(offsetof(surface_hit, p) == 1 * sizeof(double) && offsetof(surface_hit, p_err) == 4 * sizeof(double) &&
+                   offsetof(surface_hit, ng) == 7 * sizeof(double) && offsetof(surface_hit, ns) == 10 * sizeof(double) &&
+                   offsetof(surface_hit, u) == 13 * sizeof(double) && offsetof(surface_hit, v) == 14 * sizeof(double) &&
+                   offsetof(surface_hit, object) == 15 * sizeof(double) &&
+                   offsetof(surface_hit, b2) == offsetof(surface_hit, b1) + sizeof(double),
+               "surface_hit's layout as mesh_finish_lanes stores it");
+
+typedef struct {
+    __m256d x, y, z;
+} v3_lanes;
+
+/* Vertex k's coordinates of each lane's triangle (ix: its index), in double. */
+__attribute__((target("avx2"))) static inline v3_lanes gather_vertex(const float *base, __m128i ix)
+{
+    __m128i at = _mm_add_epi32(_mm_add_epi32(ix, ix), ix); /* 3 * index */
+    v3_lanes v = {_mm256_cvtps_pd(_mm_i32gather_ps(base, at, 4)), _mm256_cvtps_pd(_mm_i32gather_ps(base + 1, at, 4)),
+                  _mm256_cvtps_pd(_mm_i32gather_ps(base + 2, at, 4))};
+    return v;
+}
+
+/* (a b0 + b b1) + c b2, per component: the barycentric blend's order. */
+__attribute__((target("avx2"))) static inline v3_lanes blend3(v3_lanes a, v3_lanes b, v3_lanes c, __m256d b0,
+                                                               __m256d b1, __m256d b2)
+{
+    v3_lanes r = {_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.x), _mm256_mul_pd(b1, b.x)), _mm256_mul_pd(b2, c.x)),
+                  _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.y), _mm256_mul_pd(b1, b.y)), _mm256_mul_pd(b2, c.y)),
+                  _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.z), _mm256_mul_pd(b1, b.z)), _mm256_mul_pd(b2, c.z))};
+    return r;
+}
+
+/* (a.x b.x + a.y b.y) + a.z b.z */
+__attribute__((target("avx2"))) static inline __m256d dot_lanes(v3_lanes a, v3_lanes b)
+{
+    return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
+}
+
+/* v3_normalize(xf_normal(xf, n)) */
+__attribute__((target("avx2"))) static inline v3_lanes normal_lanes(const transform *xf, v3_lanes n)
+{
+    const double(*i)[4] = xf->inv.m;
+#define ROW(c)                                                                                                         \
+    _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(i[0][c]), n.x), _mm256_mul_pd(_mm256_set1_pd(i[1][c]), n.y)), \
+                  _mm256_mul_pd(_mm256_set1_pd(i[2][c]), n.z))
+    v3_lanes g = {ROW(0), ROW(1), ROW(2)};
+#undef ROW
+    __m256d len = _mm256_sqrt_pd(dot_lanes(g, g));
+    __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), len);
+    __m256d pos = _mm256_cmp_pd(len, _mm256_setzero_pd(), _CMP_GT_OQ);
+    v3_lanes r = {_mm256_blendv_pd(g.x, _mm256_mul_pd(g.x, inv), pos), _mm256_blendv_pd(g.y, _mm256_mul_pd(g.y, inv), pos),
+                  _mm256_blendv_pd(g.z, _mm256_mul_pd(g.z, inv), pos)};
+    return r;
+}
+
+/* Lane k of each of a, b, c, d as four doubles at out[k]. */
+__attribute__((target("avx2"))) static inline void store_rows(__m256d a, __m256d b, __m256d c, __m256d d,
+                                                               double *const out[4], int n)
+{
+    __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b); /* a0 b0 a2 b2, a1 b1 a3 b3 */
+    __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
+    __m256d lane[4] = {_mm256_permute2f128_pd(ab0, cd0, 0x20), _mm256_permute2f128_pd(ab1, cd1, 0x20),
+                       _mm256_permute2f128_pd(ab0, cd0, 0x31), _mm256_permute2f128_pd(ab1, cd1, 0x31)};
+    for (int k = 0; k < n; k++)
+        _mm256_storeu_pd(out[k], lane[k]);
+}
+
+__attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint32_t id, const mesh_hit *const mh[4],
+                                                           const double t[4], surface_hit *const h[4], int n)
+{
+    const object *o = &s->objects[id];
+    const mesh *m = s->meshes[o->mesh];
+    /* each lane's (t, u, v, prim); lanes from n on repeat lane 0 */
+    __m128 r0 = _mm_loadu_ps(&mh[0]->t), r1 = _mm_loadu_ps(&mh[n > 1 ? 1 : 0]->t),
+           r2 = _mm_loadu_ps(&mh[n > 2 ? 2 : 0]->t), r3 = _mm_loadu_ps(&mh[n > 3 ? 3 : 0]->t);
+    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+    __m128i prim = _mm_castps_si128(r3), tri = _mm_add_epi32(_mm_add_epi32(prim, prim), prim);
+    const int *ind = (const int *)m->indices;
+    __m128i i0 = _mm_i32gather_epi32(ind, tri, 4), i1 = _mm_i32gather_epi32(ind + 1, tri, 4),
+            i2 = _mm_i32gather_epi32(ind + 2, tri, 4);
+    v3_lanes p0 = gather_vertex(m->positions, i0), p1 = gather_vertex(m->positions, i1),
+             p2 = gather_vertex(m->positions, i2);
+    __m256d b1 = _mm256_cvtps_pd(r1), b2 = _mm256_cvtps_pd(r2);
+    __m256d b0 = _mm256_sub_pd(_mm256_sub_pd(_mm256_set1_pd(1.0), b1), b2);
+    /* p = (p0 b0 + p1 b1) + p2 b2; its error box from the same products */
+    v3_lanes a = {_mm256_mul_pd(p0.x, b0), _mm256_mul_pd(p0.y, b0), _mm256_mul_pd(p0.z, b0)};
+    v3_lanes b = {_mm256_mul_pd(p1.x, b1), _mm256_mul_pd(p1.y, b1), _mm256_mul_pd(p1.z, b1)};
+    v3_lanes c = {_mm256_mul_pd(p2.x, b2), _mm256_mul_pd(p2.y, b2), _mm256_mul_pd(p2.z, b2)};
+    v3_lanes p = {_mm256_add_pd(_mm256_add_pd(a.x, b.x), c.x), _mm256_add_pd(_mm256_add_pd(a.y, b.y), c.y),
+                  _mm256_add_pd(_mm256_add_pd(a.z, b.z), c.z)};
+    const __m256d sign = _mm256_set1_pd(-0.0), err = _mm256_set1_pd(gamma_nf(7));
+#define ABS(x) _mm256_andnot_pd(sign, x)
+    v3_lanes e = {_mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.x), ABS(b.x)), ABS(c.x)), err),
+                  _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.y), ABS(b.y)), ABS(c.y)), err),
+                  _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.z), ABS(b.z)), ABS(c.z)), err)};
+    /* object_point_to_world's identity: where p and its error sum finite */
+    __m256d ps = _mm256_add_pd(_mm256_add_pd(p.x, p.y), p.z), es = _mm256_add_pd(_mm256_add_pd(e.x, e.y), e.z);
+    __m256d zero = _mm256_setzero_pd();
+    __m256d finite = _mm256_and_pd(_mm256_cmp_pd(_mm256_sub_pd(ps, ps), zero, _CMP_EQ_OQ),
+                                   _mm256_cmp_pd(_mm256_sub_pd(es, es), zero, _CMP_EQ_OQ));
+    const __m256d own = _mm256_set1_pd(gamma_n(3)), prop = _mm256_set1_pd(gamma_n(3) + 1);
+    v3_lanes wp = {_mm256_add_pd(p.x, zero), _mm256_add_pd(p.y, zero), _mm256_add_pd(p.z, zero)};
+    v3_lanes we = {_mm256_add_pd(_mm256_mul_pd(own, ABS(p.x)), _mm256_mul_pd(prop, e.x)),
+                   _mm256_add_pd(_mm256_mul_pd(own, ABS(p.y)), _mm256_mul_pd(prop, e.y)),
+                   _mm256_add_pd(_mm256_mul_pd(own, ABS(p.z)), _mm256_mul_pd(prop, e.z))};
+#undef ABS
+    /* the normal (p1 - p0) x (p2 - p0) */
+    v3_lanes e1 = {_mm256_sub_pd(p1.x, p0.x), _mm256_sub_pd(p1.y, p0.y), _mm256_sub_pd(p1.z, p0.z)};
+    v3_lanes e2 = {_mm256_sub_pd(p2.x, p0.x), _mm256_sub_pd(p2.y, p0.y), _mm256_sub_pd(p2.z, p0.z)};
+    v3_lanes nv = {_mm256_sub_pd(_mm256_mul_pd(e1.y, e2.z), _mm256_mul_pd(e1.z, e2.y)),
+                   _mm256_sub_pd(_mm256_mul_pd(e1.z, e2.x), _mm256_mul_pd(e1.x, e2.z)),
+                   _mm256_sub_pd(_mm256_mul_pd(e1.x, e2.y), _mm256_mul_pd(e1.y, e2.x))};
+    v3_lanes ng = normal_lanes(&o->xf, nv), ns = ng;
+    unsigned turned = 0;
+    if (m->normals) {
+        v3_lanes na = gather_vertex(m->normals, i0), nb = gather_vertex(m->normals, i1),
+                 nc = gather_vertex(m->normals, i2);
+        v3_lanes sn = normal_lanes(&o->xf, blend3(na, nb, nc, b0, b1, b2));
+        /* a zero interpolated normal leaves ns = ng; else turned to ng's side */
+        __m256d some = _mm256_cmp_pd(dot_lanes(sn, sn), zero, _CMP_GT_OQ);
+        __m256d flip = _mm256_and_pd(some, _mm256_cmp_pd(dot_lanes(sn, ng), zero, _CMP_LT_OQ));
+        __m256d neg = _mm256_and_pd(flip, sign);
+        ns.x = _mm256_blendv_pd(ng.x, _mm256_xor_pd(sn.x, neg), some);
+        ns.y = _mm256_blendv_pd(ng.y, _mm256_xor_pd(sn.y, neg), some);
+        ns.z = _mm256_blendv_pd(ng.z, _mm256_xor_pd(sn.z, neg), some);
+        turned = (unsigned)_mm256_movemask_pd(flip);
+    }
+    double *slot[4];
+    for (int k = 0; k < n; k++)
+        slot[k] = &h[k]->t;
+    __m256d tv = _mm256_loadu_pd(t); /* (lanes from n on: not stored) */
+    store_rows(tv, wp.x, wp.y, wp.z, slot, n);
+    for (int k = 0; k < n; k++)
+        slot[k] += 4;
+    store_rows(we.x, we.y, we.z, ng.x, slot, n);
+    for (int k = 0; k < n; k++)
+        slot[k] += 4;
+    store_rows(ng.y, ng.z, ns.x, ns.y, slot, n);
+    for (int k = 0; k < n; k++)
+        slot[k] += 4;
+    store_rows(ns.z, b1, b2, zero, slot, n); /* u = b1, v = b2; the last slot: object and prim, below */
+    __m256d bb0 = _mm256_unpacklo_pd(b1, b2), bb1 = _mm256_unpackhi_pd(b1, b2); /* b1 b2 of lanes 0, 2; 1, 3 */
+    __m128d bb[4] = {_mm256_castpd256_pd128(bb0), _mm256_castpd256_pd128(bb1), _mm256_extractf128_pd(bb0, 1),
+                     _mm256_extractf128_pd(bb1, 1)};
+    for (int k = 0; k < n; k++) {
+        surface_hit *x = h[k];
+        _mm_storeu_pd(&x->b1, bb[k]);
+        x->object = id;
+        x->prim = mh[k]->prim;
+        x->part = 0;
+        x->flat = x->open = false;
+        x->ns_turned = turned >> k & 1;
+    }
+    return ~(unsigned)_mm256_movemask_pd(finite) & ((1u << n) - 1);
+}
+#else
+unsigned mesh_finish_lanes(const scene *s, uint32_t id, const mesh_hit *const mh[4], const double t[4],
+                           surface_hit *const h[4], int n)
+{
+    (void)s, (void)id, (void)mh, (void)t, (void)h;
+    return (1u << n) - 1; /* never served: mesh_finish_lanes_serve */
+}
+#endif

@@ -1,10 +1,11 @@
-/* course_lanes.c - the course model's local shading of four eye hits in
- * AVX2 lanes (course_lanes.h): trace_at's course_side_at and
- * local_shading_at (whitted_shading.h) for the plain RGB path, each lane
- * the scalar code's operations in its order (no FMA: -ffp-contract=off,
- * and target("avx2") enables none); decisions become masks and blends.
- * scene_shadow and phong_lobe are called per lane, as the scalar code
- * calls them. */
+/* course_lanes.c - the course model's local shading of up to eight eye
+ * hits in AVX2 lanes, two halves of four (course_lanes.h): trace_at's
+ * course_side_at and local_shading_at (whitted_shading.h) for the plain
+ * RGB path, each lane the scalar code's operations in its order (no FMA:
+ * -ffp-contract=off, and target("avx2") enables none); decisions become
+ * masks and blends. A light's shadow rays go as one packet
+ * (scene_shadow_packet, scene_shadow's answers) or one by one; phong_lobe
+ * is called per lane, as the scalar code calls it. */
 #include "course_lanes.h"
 
 #include <stdatomic.h>
@@ -44,7 +45,13 @@ LANE d4 lane_mask(unsigned b)
 }
 LANE unsigned lane_bits(d4 m) { return (unsigned)_mm256_movemask_pd(m); }
 
-__attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const ray *const r_in[COURSE_LANES],
+/* The lanes' state of one half (four hits) of a group. */
+typedef struct {
+    v4 N, V, kd, ks, p, push, ng, L;
+} half;
+
+__attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const packet_scene *pk,
+                                                        const ray *const r_in[COURSE_LANES],
                                                         const surface_interaction *const si_in[COURSE_LANES], int n,
                                                         rgb L_out[COURSE_LANES])
 {
@@ -72,59 +79,91 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
         lobe |= (unsigned)!phong_lobe_zero(1, m[j]->scalar[MAT_SHININESS], spec) << j;
     }
     const d4 zero = _mm256_setzero_pd();
-
-    /* the side (course_side_at): a smooth mesh's raw interpolated normal decides it */
-    v4 dir = LANES_V(r, dir), ns = LANES_V(h, ns), ng = LANES_V(h, ng);
-    ns = v4sel(lane_mask(smooth & turned), v4neg(ns), ns);
-    d4 front = lt(dot(dir, ns), zero);
-    v4 N = v4sel(front, ns, v4neg(ns));
-    N = v4sel(lane_mask(one_sided), ns, N);
-    /* opaque, seen from behind the course shading normal: no direct light */
-    unsigned lit = ~(smooth & ~lane_bits(front)) & ((1u << n) - 1);
-
-    /* local_shading_at: emission and ambient, then each light */
-    v4 L = v4add(LANES_C(m, color[MAT_KE]), v4mul(LANES_C(m, color[MAT_KA]), v4splat(v3(s->ambient.r, s->ambient.g, s->ambient.b))));
-    if (lit) {
-        v4 V = v4neg(dir), kd = LANES_C(m, color[MAT_KD]), ks = LANES_C(m, color[MAT_KS]);
-        v4 p = LANES_V(h, p);
-        v4 push = frame_offset4(LANES_V(h, p_err), ng); /* offset_frame_make's, step for step */
-        for (size_t i = 0; i < s->n_lights; i++) {
-            const light *li = &s->lights[i];
-            v4 Ld;
-            d4 f_dist;
-            unsigned act = lit;
+    const int halves = n > 4 ? 2 : 1;
+    half hf[2];
+    unsigned lit = 0;
+    for (int g = 0; g < halves; g++) {
+        const surface_hit *const *hg = h + 4 * g;
+        const material *const *mg = m + 4 * g;
+        const ray *const *rg = r + 4 * g;
+        half *q = &hf[g];
+        /* the side (course_side_at): a smooth mesh's raw interpolated normal decides it */
+        v4 dir = LANES_V(rg, dir), ns = LANES_V(hg, ns);
+        q->ng = LANES_V(hg, ng);
+        ns = v4sel(lane_mask((smooth & turned) >> 4 * g & 15), v4neg(ns), ns);
+        d4 front = lt(dot(dir, ns), zero);
+        q->N = v4sel(front, ns, v4neg(ns));
+        q->N = v4sel(lane_mask(one_sided >> 4 * g & 15), ns, q->N);
+        /* opaque, seen from behind the course shading normal: no direct light */
+        lit |= (~((smooth >> 4 * g & 15) & ~lane_bits(front)) & 15) << 4 * g;
+        /* local_shading_at: emission and ambient, then each light */
+        v4 ambient = v4splat(v3(s->ambient.r, s->ambient.g, s->ambient.b));
+        q->L = v4add(LANES_C(mg, color[MAT_KE]), v4mul(LANES_C(mg, color[MAT_KA]), ambient));
+        q->V = v4neg(dir), q->kd = LANES_C(mg, color[MAT_KD]), q->ks = LANES_C(mg, color[MAT_KS]);
+        q->p = LANES_V(hg, p);
+        q->push = frame_offset4(LANES_V(hg, p_err), q->ng); /* offset_frame_make's, step for step */
+    }
+    lit &= (1u << n) - 1;
+    for (size_t i = 0; lit && i < s->n_lights; i++) {
+        const light *li = &s->lights[i];
+        v4 Ld[2];
+        d4 f_dist[2], ndl[2];
+        unsigned act = 0, below = 0;
+        _Alignas(32) double o[3][COURSE_LANES], d[3][COURSE_LANES], tm[COURSE_LANES], ans[3][COURSE_LANES];
+        for (int g = 0; g < halves; g++) {
+            half *q = &hf[g];
+            unsigned a = lit >> 4 * g & 15;
             if (li->kind == LIGHT_POINT) {
                 /* light_incident_from, then its scale > 0 */
-                v4 to = v4sub(v4splat(li->position), p);
+                v4 to = v4sub(v4splat(li->position), q->p);
                 d4 dist = _mm256_sqrt_pd(dot(to, to));
-                act &= lane_bits(gt(dist, zero));
-                Ld = v4scale(to, _mm256_div_pd(splat(1), dist));
+                a &= lane_bits(gt(dist, zero));
+                Ld[g] = v4scale(to, _mm256_div_pd(splat(1), dist));
                 /* light_course_attenuation */
                 d4 denom = add(add(splat(li->atten_const), mul(splat(li->atten_linear), dist)),
                                mul(mul(splat(li->atten_quad), dist), dist));
-                f_dist = sel(gt(denom, splat(1)), _mm256_div_pd(splat(1), denom), splat(1));
-                act &= lane_bits(gt(f_dist, zero));
+                f_dist[g] = sel(gt(denom, splat(1)), _mm256_div_pd(splat(1), denom), splat(1));
+                a &= lane_bits(gt(f_dist[g], zero));
             } else {
-                Ld = v4splat(v3_neg(li->direction)), f_dist = splat(1);
+                Ld[g] = v4splat(v3_neg(li->direction)), f_dist[g] = splat(1);
             }
             /* a light behind (ndl <= 0) adds nothing */
-            d4 ndl = dot(N, Ld);
-            act &= lane_bits(_mm256_cmp_pd(ndl, zero, _CMP_NLE_UQ));
-            if (!act)
-                continue;
+            ndl[g] = dot(q->N, Ld[g]);
+            a &= lane_bits(_mm256_cmp_pd(ndl[g], zero, _CMP_NLE_UQ));
+            act |= a << 4 * g;
             /* the shadow rays (shadow_towards): offset_frame_origin's side of ng, the light's distance */
-            d4 ldn = dot(Ld, ng);
-            v4 org = push_away4(p, v4sel(lt(ldn, zero), v4neg(push), push));
+            d4 ldn = dot(Ld[g], q->ng);
+            v4 org = push_away4(q->p, v4sel(lt(ldn, zero), v4neg(q->push), q->push));
             d4 t_max = splat(INFINITY);
             if (li->kind == LIGHT_POINT) {
                 v4 to = v4sub(v4splat(li->position), org);
                 t_max = _mm256_sqrt_pd(dot(to, to));
             }
-            unsigned below = lane_bits(lt(ldn, zero));
-            _Alignas(32) double o[3][COURSE_LANES], d[3][COURSE_LANES], tm[COURSE_LANES], ans[3][COURSE_LANES];
-            _mm256_store_pd(o[0], org.x), _mm256_store_pd(o[1], org.y), _mm256_store_pd(o[2], org.z);
-            _mm256_store_pd(d[0], Ld.x), _mm256_store_pd(d[1], Ld.y), _mm256_store_pd(d[2], Ld.z);
-            _mm256_store_pd(tm, t_max);
+            below |= lane_bits(lt(ldn, zero)) << 4 * g;
+            _mm256_store_pd(o[0] + 4 * g, org.x), _mm256_store_pd(o[1] + 4 * g, org.y);
+            _mm256_store_pd(o[2] + 4 * g, org.z);
+            _mm256_store_pd(d[0] + 4 * g, Ld[g].x), _mm256_store_pd(d[1] + 4 * g, Ld[g].y);
+            _mm256_store_pd(d[2] + 4 * g, Ld[g].z);
+            _mm256_store_pd(tm + 4 * g, t_max);
+        }
+        if (!act)
+            continue;
+        if (pk && !w->stats) {
+            ray sr[SCENE_PACKET_SIZE];
+            int start[SCENE_PACKET_SIZE];
+            bool inside[SCENE_PACKET_SIZE];
+            rgb S8[SCENE_PACKET_SIZE];
+            for (unsigned b = act; b; b &= b - 1) { /* (the packet reads only the active lanes) */
+                int j = __builtin_ctz(b);
+                sr[j] = ray_make(v3(o[0][j], o[1][j], o[2][j]), v3(d[0][j], d[1][j], d[2][j]));
+                start[j] = (int)h[j]->object, inside[j] = (below >> j & 1) && !h[j]->flat;
+            }
+            scene_shadow_packet(pk, s, sr, tm, start, inside, act, S8);
+            for (int j = 0; j < COURSE_LANES; j++) {
+                rgb S = act >> j & 1 ? S8[j] : rgb_gray(0);
+                ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
+            }
+        } else {
             for (int j = 0; j < COURSE_LANES; j++) {
                 rgb S = rgb_gray(0);
                 if (act >> j & 1) {
@@ -133,30 +172,41 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
                 }
                 ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
             }
-            v4 S = {_mm256_load_pd(ans[0]), _mm256_load_pd(ans[1]), _mm256_load_pd(ans[2])};
+        }
+        _Alignas(32) double rv[COURSE_LANES], spec[COURSE_LANES] = {0, 0, 0, 0, 0, 0, 0, 0};
+        v4 S[2];
+        for (int g = 0; g < halves; g++) {
+            half *q = &hf[g];
+            S[g] = (v4){_mm256_load_pd(ans[0] + 4 * g), _mm256_load_pd(ans[1] + 4 * g),
+                        _mm256_load_pd(ans[2] + 4 * g)};
             /* rgb_is_black(S): nothing to add */
-            __m256i sb = _mm256_castpd_si256(_mm256_or_pd(_mm256_or_pd(S.x, S.y), S.z));
-            act &= ~lane_bits(_mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(sb, 1), _mm256_setzero_si256())));
-            if (!act)
-                continue;
-            /* reflect_dir(-L, N) . V, and the lobe per lane where it can be nonzero (phong_lobe) */
-            v4 nl = v4neg(Ld);
-            d4 k = mul(splat(-2.0), dot(nl, N));
-            v4 R = {add(nl.x, mul(N.x, k)), add(nl.y, mul(N.y, k)), add(nl.z, mul(N.z, k))};
-            _Alignas(32) double rv[COURSE_LANES], spec[COURSE_LANES] = {0, 0, 0, 0};
-            _mm256_store_pd(rv, dot(R, V));
-            for (unsigned q = act & lobe; q; q &= q - 1) {
-                int j = __builtin_ctz(q);
-                spec[j] = phong_lobe(rv[j], m[j]->scalar[MAT_SHININESS], specular >> j & 1);
-            }
-            d4 sp = _mm256_load_pd(spec);
-            v4 term = v4add(v4scale(kd, ndl), v4scale(ks, sp));
-            v4 add_L = v4scale(v4mul(v4mul(S, v4splat(v3(li->color.r, li->color.g, li->color.b))), term), f_dist);
-            L = v4sel(lane_mask(act), v4add(L, add_L), L);
+            __m256i sb = _mm256_castpd_si256(_mm256_or_pd(_mm256_or_pd(S[g].x, S[g].y), S[g].z));
+            d4 black = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(sb, 1), _mm256_setzero_si256()));
+            act &= ~(lane_bits(black) << 4 * g);
+            /* reflect_dir(-L, N) . V */
+            v4 nl = v4neg(Ld[g]);
+            d4 k = mul(splat(-2.0), dot(nl, q->N));
+            v4 R = {add(nl.x, mul(q->N.x, k)), add(nl.y, mul(q->N.y, k)), add(nl.z, mul(q->N.z, k))};
+            _mm256_store_pd(rv + 4 * g, dot(R, q->V));
+        }
+        /* the lobe per lane where it can be nonzero (phong_lobe) */
+        for (unsigned b = act & lobe; b; b &= b - 1) {
+            int j = __builtin_ctz(b);
+            spec[j] = phong_lobe(rv[j], m[j]->scalar[MAT_SHININESS], specular >> j & 1);
+        }
+        for (int g = 0; g < halves; g++) {
+            half *q = &hf[g];
+            d4 sp = _mm256_load_pd(spec + 4 * g);
+            v4 term = v4add(v4scale(q->kd, ndl[g]), v4scale(q->ks, sp));
+            v4 Il = v4splat(v3(li->color.r, li->color.g, li->color.b));
+            v4 add_L = v4scale(v4mul(v4mul(S[g], Il), term), f_dist[g]);
+            q->L = v4sel(lane_mask(act >> 4 * g & 15), v4add(q->L, add_L), q->L);
         }
     }
     _Alignas(32) double out[3][COURSE_LANES];
-    _mm256_store_pd(out[0], L.x), _mm256_store_pd(out[1], L.y), _mm256_store_pd(out[2], L.z);
+    for (int g = 0; g < halves; g++)
+        _mm256_store_pd(out[0] + 4 * g, hf[g].L.x), _mm256_store_pd(out[1] + 4 * g, hf[g].L.y),
+            _mm256_store_pd(out[2] + 4 * g, hf[g].L.z);
     for (int j = 0; j < n; j++)
         L_out[j] = rgb_make(out[0][j], out[1][j], out[2][j]);
 }
@@ -169,10 +219,10 @@ bool course_lanes_serve(const whitted *w)
     return false;
 }
 
-void course_local_lanes(const whitted *w, const ray *const r[COURSE_LANES],
+void course_local_lanes(const whitted *w, const packet_scene *pk, const ray *const r[COURSE_LANES],
                         const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES])
 {
-    (void)w, (void)r, (void)si, (void)n, (void)L;
+    (void)w, (void)pk, (void)r, (void)si, (void)n, (void)L;
 }
 
 #endif

@@ -1,16 +1,17 @@
-/* course_lanes.h - the local shading of four eye hits of a mesh scene at a
- * time in AVX2 lanes (render.c's eye packets through whitted.c's
+/* course_lanes.h - the local shading of eight eye hits of a mesh scene at
+ * a time in AVX2 lanes (render.c's eye packets through whitted.c's
  * whitted_radiance_hits): the course model's side (course_side_at, smooth
  * and flat-shaded meshes included) and its Phong with every light's shadow
  * ray, each lane the same operations in the same order as trace_at's
- * scalar code (local_shading_at), so the same bits. The shadow rays and
- * the Phong lobe's power stay scalar, per lane. Private to src/render. */
+ * scalar code (local_shading_at), so the same bits. A light's shadow rays
+ * are one packet; the Phong lobe's power stays scalar, per lane. Private
+ * to src/render. */
 #ifndef PRISM_COURSE_LANES_H
 #define PRISM_COURSE_LANES_H
 
 #include "whitted_shading.h"
 
-enum { COURSE_LANES = 4 };
+enum { COURSE_LANES = 8 };
 
 /* Whether the lanes serve eye hits of w's paths at all: the CPU has AVX2
  * (and no test turned them off), the path is plain (no recorder, no
@@ -43,8 +44,11 @@ static inline bool course_lanes_serve_hit(const whitted *w, const surface_intera
 
 /* local_shading_at's answer (RGB) for the eye rays r[j] and their hits
  * si[j], lanes 0 .. n-1 (n <= COURSE_LANES; the others are computed on
- * copies of lane 0 and not written): each served (course_lanes_serve_hit). */
-void course_local_lanes(const whitted *w, const ray *const r[COURSE_LANES],
+ * copies of lane 0 and not written): each served (course_lanes_serve_hit).
+ * pk: the eye packets' scene, whose scene_shadow_packet traces each
+ * light's shadow rays at once (NULL, or w->stats counting: scene_shadow
+ * per ray). */
+void course_local_lanes(const whitted *w, const packet_scene *pk, const ray *const r[COURSE_LANES],
                         const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES]);
 
 /* Tests and measurements: 0 turns the lanes off (every hit scalar);

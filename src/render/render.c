@@ -123,7 +123,7 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {
             rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_hits(integ, r, si, found, lanes, L);
+            whitted_radiance_hits(integ, &f->packet, r, si, found, lanes, L);
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         }

@@ -270,8 +270,8 @@ rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interacti
 /* The eye hits lanes[0 .. k-1] shaded in the course lanes: trace_at's answer,
  * its local shading plus the +0 of scatter_at's matte short cut where the
  * depth allows children (+0 turns a -0 channel into +0). */
-static void radiance_lanes(const whitted w[], const ray r[], const surface_interaction si[], const int lanes[],
-                           int k, rgb out[])
+static void radiance_lanes(const whitted w[], const packet_scene *pk, const ray r[], const surface_interaction si[],
+                           const int lanes[], int k, rgb out[])
 {
     const ray *lr[COURSE_LANES];
     const surface_interaction *ls[COURSE_LANES];
@@ -281,14 +281,14 @@ static void radiance_lanes(const whitted w[], const ray r[], const surface_inter
         lr[j] = &r[i], ls[j] = &si[i];
     }
     const whitted *w0 = &w[lanes[0]];
-    course_local_lanes(w0, lr, ls, k, L);
+    course_local_lanes(w0, pk, lr, ls, k, L);
     for (int j = 0; j < k; j++)
         out[lanes[j]] = 0 < w0->max_depth ? rgb_add(L[j], rgb_gray(0)) : L[j];
 }
 
-void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const ray r[SCENE_PACKET_SIZE],
-                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found, int n,
-                           rgb out[SCENE_PACKET_SIZE])
+void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                           const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                           unsigned found, int n, rgb out[SCENE_PACKET_SIZE])
 {
     if (n <= 0 || !course_lanes_serve(&w[0])) {
         for (int i = 0; i < n; i++)
@@ -307,13 +307,13 @@ void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const ray r[SCENE
             served = si[i].mat;
             lanes[k++] = i;
             if (k == COURSE_LANES)
-                radiance_lanes(w, r, si, lanes, k, out), k = 0;
+                radiance_lanes(w, pk, r, si, lanes, k, out), k = 0;
         } else {
             out[i] = whitted_radiance_hit(&w[i], &r[i], &si[i]);
         }
     }
     if (k)
-        radiance_lanes(w, r, si, lanes, k, out);
+        radiance_lanes(w, pk, r, si, lanes, k, out);
 }
 
 rgb whitted_radiance_spectral(const whitted *w, const ray *r)

@@ -47,12 +47,14 @@ rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interacti
 
 /* whitted_radiance_hit(&w[i], &r[i], found bit i ? &si[i] : NULL) into
  * out[i] for lanes 0 .. n-1 of an eye packet: the hits the course lanes
- * serve (course_lanes.h: matte course materials, no child rays) shaded four
- * at a time, the others one by one; the same bits. Every w[i] shares the
- * scene and the settings (only shadows_ahead may differ). */
-void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const ray r[SCENE_PACKET_SIZE],
-                           const surface_interaction si[SCENE_PACKET_SIZE], unsigned found, int n,
-                           rgb out[SCENE_PACKET_SIZE]);
+ * serve (course_lanes.h: matte course materials, no child rays) shaded
+ * eight at a time, each light's shadow rays as one packet of pk (the eye
+ * packets' scene; NULL: one by one), the others one by one; the same bits.
+ * Every w[i] shares the scene and the settings (only shadows_ahead may
+ * differ). */
+void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
+                           const ray r[SCENE_PACKET_SIZE], const surface_interaction si[SCENE_PACKET_SIZE],
+                           unsigned found, int n, rgb out[SCENE_PACKET_SIZE]);
 
 /* The same path traced spectrally from the start: a bundle of wavelengths
  * at the eye (`--spectral`). */

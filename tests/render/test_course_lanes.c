@@ -6,8 +6,8 @@
  * faces, a flat-shaded mesh, analytic shapes, point lights with and
  * without attenuation, a directional light, specular and emissive
  * materials beside ones the lanes leave to the scalar path), and on course
- * scenes with meshes; and whole renders with the lanes on and off, the
- * same bytes. */
+ * scenes with meshes, the shadow rays one by one and as packets; and whole
+ * renders with the lanes on and off, the same bytes. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -62,7 +62,8 @@ static const char lanes_scene[] =
     "translate(0, 1.6, -1, scale(0.6, sphere { material = { diffuse = (0.7, 0.7, 0.2); specular = (0.9, 0.9, 0.9);"
     " shininess = 64; } }))\n"
     "translate(-1.2, -0.2, 1, rotate(1, 1, 0, 0.6, box { material = { diffuse = (0.3, 0.3, 0.8); } }))\n"
-    "translate(1.4, 0.2, 1.2, scale(0.5, sphere { material = { diffuse = (0.1, 0.1, 0.1); reflective = (0.8, 0.8, 0.8); } }))\n"
+    "translate(1.4, 0.2, 1.2, scale(0.5, sphere { material = { diffuse = (0.1, 0.1, 0.1);"
+    " reflective = (0.8, 0.8, 0.8); } }))\n"
     "translate(-0.2, -0.6, 2, scale(0.5, sphere { material = { diffuse = (0.1, 0.1, 0.1);"
     " transmissive = (0.8, 0.8, 0.8); index = 1.5; } }))\n"
     "translate(0, -2, 0, rotate(1, 0, 0, -1.5707963267948966, scale(12, square {"
@@ -99,6 +100,8 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, bool 
     whitted base = render_integrator(s, &opt);
     camera cam = camera_make(&s->camera, &opt);
     bool serve = course_lanes_serve(&base);
+    packet_scene pk;
+    packet_scene_make(s, &pk);
     int compared = 0;
     for (int p = 0; p < n_packets; p++) {
         int lanes = 1 + p % SCENE_PACKET_SIZE;
@@ -117,7 +120,8 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, bool 
                 found |= 1u << i;
         }
         rgb got[SCENE_PACKET_SIZE];
-        whitted_radiance_hits(w, r, si, found, lanes, got);
+        /* every other packet: the shadow rays as packets (render.c's packet scene) */
+        whitted_radiance_hits(w, p % 2 && pk.flat ? &pk : NULL, r, si, found, lanes, got);
         for (int i = 0; i < lanes; i++) {
             bool hit = found >> i & 1;
             rgb want = whitted_radiance_hit(&w[i], &r[i], hit ? &si[i] : NULL);

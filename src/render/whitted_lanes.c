@@ -60,6 +60,19 @@ LANE unsigned bits_of(d4 m) { return (unsigned)_mm256_movemask_pd(m); }
 
 /* int_pow(x, n) in each lane (n >= 0 as 64-bit integers): its products in
  * its order, so its bits. */
+/* int_pow4 where every lane has exponent n */
+LANE d4 int_pow4_one(d4 x, unsigned n)
+{
+    d4 r = splat(1);
+    for (;;) {
+        if (n & 1)
+            r = mul(r, x);
+        n >>= 1;
+        if (!n)
+            return r;
+        x = mul(x, x);
+    }
+}
 LANE d4 int_pow4(d4 x, __m256i n)
 {
     const __m256i one = _mm256_set1_epi64x(1);
@@ -340,8 +353,11 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             d4 sp = zero;
             if (lobes) {
                 d4 base = sel(gt(rv, zero), rv, zero);
-                if (lobes & whole_bits)
-                    sp = _mm256_and_pd(mask_of(lobes & whole_bits), int_pow4(base, shin_int));
+                if (lobes & whole_bits) {
+                    /* one exponent where the lanes share the material: the loop's control scalar */
+                    d4 pw = same ? int_pow4_one(base, (unsigned)m[0]->scalar[MAT_SHININESS]) : int_pow4(base, shin_int);
+                    sp = _mm256_and_pd(mask_of(lobes & whole_bits), pw);
+                }
                 if (lobes & ~whole_bits) {
                     _Alignas(32) double spec[SHADE_LANES], bs[SHADE_LANES], ns4[SHADE_LANES];
                     _mm256_store_pd(spec, sp), _mm256_store_pd(bs, base), _mm256_store_pd(ns4, shin);

@@ -73,24 +73,42 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
                          const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
 {
-    scene_shadow_packet_lanes(ps, s, r, NULL, t_max, start_object, start_inside, active, answer);
+    unsigned inside = 0, blocked = 0;
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        inside |= (unsigned)start_inside[i] << i;
+    }
+    unsigned written = scene_shadow_packet_lanes(ps, s, r, NULL, t_max, start_object, inside, active, &blocked, answer);
+    for (unsigned m = active & ~written; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        answer[i] = rgb_gray(blocked >> i & 1 ? 0 : 1);
+    }
 }
 
-void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                               const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
-                               const int start_object[SCENE_PACKET_SIZE], const bool start_inside[SCENE_PACKET_SIZE],
-                               unsigned active, rgb answer[SCENE_PACKET_SIZE])
+/* Ray i of the lanes (a ray the caller gave only in lanes). */
+static ray lane_ray(const packet_rays *pr, int i)
+{
+    return ray_make(v3(pr->o[0][i], pr->o[1][i], pr->o[2][i]), v3(pr->d[0][i], pr->d[1][i], pr->d[2][i]));
+}
+
+unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                   const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
+                                   const int start_object[SCENE_PACKET_SIZE], unsigned start_inside,
+                                   unsigned active, unsigned *blocked, rgb answer[SCENE_PACKET_SIZE])
 {
     active &= (1u << SCENE_PACKET_SIZE) - 1;
+    *blocked = 0;
+#define RAY(i) (r ? r[i] : lane_ray(given, i))
     if (!ps->flat) {
         for (unsigned m = active; m; m &= m - 1) {
             int i = __builtin_ctz(m);
-            answer[i] = scene_shadow(s, &r[i], t_max[i], start_object[i], start_inside[i], NULL);
+            ray ri = RAY(i);
+            answer[i] = scene_shadow(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, NULL);
         }
-        return;
+        return active;
     }
     if (!active)
-        return;
+        return 0;
     packet_rays own;
     const packet_rays *pr = given;
     if (!pr)
@@ -138,38 +156,32 @@ void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray
             memset(&mr, 0, sizeof mr);
             for (unsigned m = on; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
-                packet_mesh_lane(&mr, i, o, &r[i], t_max[i], NULL);
+                ray ri = RAY(i);
+                packet_mesh_lane(&mr, i, o, &ri, t_max[i], NULL);
             }
             black |= mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
         } else {
             remain[j] = (uint8_t)on;
         }
     }
+    *blocked = black & active;
     unsigned walks = 0;
     for (size_t j = 0; j < ps->obj.n; j++)
         walks |= remain[j];
-    if (!unbounded && !(walks & ~black)) {
-        /* no walk left: black where blocked, else each walk's starting (1,1,1) */
-        for (unsigned m = active; m; m &= m - 1) {
-            int i = __builtin_ctz(m);
-            answer[i] = rgb_gray(black >> i & 1 ? 0 : 1);
-        }
-        return;
-    }
+    /* the rays with nothing left to look at: black where blocked, else
+     * scene_shadow's starting (1,1,1) */
+    if (!unbounded && !(walks & ~black))
+        return 0;
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
     bool have_cand = false;
-    for (unsigned m = active; m; m &= m - 1) {
+    unsigned written = 0;
+    for (unsigned m = active & ~black; m; m &= m - 1) {
         int i = __builtin_ctz(m);
-        if (black >> i & 1) {
-            answer[i] = rgb_gray(0);
+        if (!unbounded && !left[i])
             continue;
-        }
-        /* Nothing left to look at: scene_shadow's answer is its starting (1,1,1). */
-        if (!unbounded && !left[i]) {
-            answer[i] = rgb_gray(1);
-            continue;
-        }
+        written |= 1u << i;
+        ray ri = RAY(i);
         if (points && !unbounded && !(left[i] & other)) {
             /* what the walk meets are lanes' hits (the rest it would miss) */
             uint32_t ids[OBJECT_BVH_FLAT_MAX];
@@ -180,7 +192,7 @@ void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray
                 ids[k] = ps->id[j];
                 packet_lane_hit(&pl, j, i, ps->obj.shape[j], pl.t[j][i], &hits[k]);
             }
-            answer[i] = shadow_walk_hits(s, &r[i], t_max[i], start_object[i], start_inside[i], ids, hits, k, NULL);
+            answer[i] = shadow_walk_hits(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, ids, hits, k, NULL);
             continue;
         }
         /* object_bvh_flat_candidates' list: the lanes in order (objects
@@ -197,6 +209,8 @@ void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray
                 miss |= 1u << k;
             leaves[k++] = ps->leaf[j];
         }
-        answer[i] = shadow_walk(s, &r[i], t_max[i], start_object[i], start_inside[i], leaves, k, miss, NULL);
+        answer[i] = shadow_walk(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, leaves, k, miss, NULL);
     }
+#undef RAY
+    return written;
 }

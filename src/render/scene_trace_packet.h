@@ -131,10 +131,13 @@ void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCE
                          const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE]);
 /* scene_shadow_packet with the rays also given in lanes (pr: r's
  * coordinates and t_max in the lanes of active, any finite ray in the
- * others; NULL: made from r and t_max). */
-void scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                               const struct packet_rays *pr, const double t_max[SCENE_PACKET_SIZE],
-                               const int start_object[SCENE_PACKET_SIZE], const bool start_inside[SCENE_PACKET_SIZE],
-                               unsigned active, rgb answer[SCENE_PACKET_SIZE]);
+ * others; NULL: made from r and t_max; r may be NULL where pr is given),
+ * start_inside as bits. Returns the rays of active whose answer it wrote
+ * into answer[]; every other ray of active answers black where *blocked
+ * has its bit, else (1,1,1) (nothing in the way). */
+unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                   const struct packet_rays *pr, const double t_max[SCENE_PACKET_SIZE],
+                                   const int start_object[SCENE_PACKET_SIZE], unsigned start_inside,
+                                   unsigned active, unsigned *blocked, rgb answer[SCENE_PACKET_SIZE]);
 
 #endif

@@ -11,11 +11,15 @@
 #include "whitted_shading.h"
 
 /* The eye hits' shadow rays towards the light, lane by lane: shading's own
- * set-up (the frame, light_incident, the side, the origin, the length). */
+ * set-up (the frame, light_incident, the side, the origin, the length).
+ * opaque: the lit hits whose material is not transmissive; flat: those
+ * whose hit is flat. Returns the rays to trace, *inside the ones of them
+ * that start inside their object. */
 static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface_interaction *si, unsigned lit,
-                                    shadow_ahead *ahead, ray *sr, double *t_max, bool *inside)
+                                    unsigned opaque, unsigned flat, shadow_ahead *ahead, ray *sr, double *t_max,
+                                    unsigned *inside)
 {
-    unsigned want = 0;
+    unsigned want = 0, in = 0;
     for (unsigned m = lit; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         const surface_hit *h = &si[i].hit;
@@ -26,15 +30,16 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
             continue;
         vec3 Ldir = a->to_light;
         double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
-        if (!material_is_transmissive(si[i].mat) && (de < 0 ? dn <= 0 : dn >= 0))
+        if ((opaque >> i & 1) && (de < 0 ? dn <= 0 : dn >= 0))
             continue; /* lit from behind: an opaque surface's back */
         vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
         a->r = sr[i], a->t_max = t_max[i];
-        inside[i] = dn < 0 && !h->flat;
+        in |= (unsigned)(dn < 0) << i;
         want |= 1u << i;
     }
+    *inside = in & ~flat;
     return want;
 }
 
@@ -63,30 +68,45 @@ _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, t
 /* shadow_setup_scalar for a point or a directional light, four lanes at a
  * time: the same operations in the same order per lane, so the same bits
  * (a directional light: light_incident_any's -direction, scale 1, always
- * incident; light_shadow_distance's infinity). */
+ * incident; light_shadow_distance's infinity). pr (lit is lanes 0 .. n-1):
+ * the shadow rays and lengths are written into its lanes, not into sr and
+ * t_max; rays, hits: the same rays and hits as arrays (either NULL: read
+ * from r and si). */
 __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *li, const ray *r,
                                                                   const surface_interaction *si, unsigned lit,
+                                                                  unsigned opaque, unsigned flat,
                                                                   shadow_ahead *ahead, ray *sr, double *t_max,
-                                                                  bool *inside, packet_rays *pr,
+                                                                  unsigned *inside, packet_rays *pr,
                                                                   const packet_rays *rays, const packet_finish *hits)
 {
     int idx[SCENE_PACKET_SIZE], n = 0;
-    for (unsigned m = lit; m; m &= m - 1)
-        idx[n++] = __builtin_ctz(m);
+    if (pr)
+        n = __builtin_ctz(~lit);
+    else
+        for (unsigned m = lit; m; m &= m - 1)
+            idx[n++] = __builtin_ctz(m);
     const bool directional = li->kind == LIGHT_DIRECTIONAL;
+    const bool rows = pr && hits; /* the hits and rays as arrays, in the lanes they go to */
     const v4 lpos = v4splat(li->position), ldir_dir = v4splat(v3_neg(li->direction));
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);
-    unsigned want = 0;
+    unsigned want = 0, below_bits = 0;
     for (int g = 0; g < n; g += 4) {
         int k[4];
-        for (int j = 0; j < 4; j++)
-            k[j] = idx[g + j < n ? g + j : g]; /* a short group repeats its first lane */
+        for (int j = 0; j < 4; j++) /* a short group repeats its first lane */
+            k[j] = pr ? (g + j < n ? g + j : g) : idx[g + j < n ? g + j : g];
         v4 p, pe, ng, dir;
-        if (pr && hits && g + 4 <= n) {
-            /* a whole group of the packet's own lanes: the hits and rays as arrays */
+        if (rows) {
 #define ROW(a) {_mm256_load_pd(a[0] + g), _mm256_load_pd(a[1] + g), _mm256_load_pd(a[2] + g)}
             p = (v4)ROW(hits->p), pe = (v4)ROW(hits->p_err), ng = (v4)ROW(hits->ng), dir = (v4)ROW(rays->d);
 #undef ROW
+            if (g + 4 > n) { /* the lanes past n (other rays, or none) take lane g's values */
+                __m256d past = _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_setr_epi64x(g, g + 1, g + 2, g + 3),
+                                                                      _mm256_set1_epi64x(n - 1)));
+#define FIRST(v) v = sel(past, _mm256_permute4x64_pd(v, 0), v)
+                FIRST(p.x), FIRST(p.y), FIRST(p.z), FIRST(pe.x), FIRST(pe.y), FIRST(pe.z);
+                FIRST(ng.x), FIRST(ng.y), FIRST(ng.z), FIRST(dir.x), FIRST(dir.y), FIRST(dir.z);
+#undef FIRST
+            }
         } else {
             const surface_hit *h0 = &si[k[0]].hit, *h1 = &si[k[1]].hit, *h2 = &si[k[2]].hit, *h3 = &si[k[3]].hit;
 #define GATHER(f) _mm256_set_pd(h3->f, h2->f, h1->f, h0->f)
@@ -136,14 +156,14 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         transpose4(ng.z, offset.x, offset.y, offset.z, fr[2]);
         transpose4(ldir.x, ldir.y, ldir.z, scale, ls);
         transpose4(org.x, org.y, org.z, ldir.x, ro);
-        if (pr) { /* lit is lanes 0 .. n-1: group g is lanes g .. g+3 */
+        double tm[4];
+        _mm256_storeu_pd(tm, len_shadow);
+        if (pr) { /* group g is lanes g .. g+3 */
             _mm256_store_pd(pr->o[0] + g, org.x), _mm256_store_pd(pr->o[1] + g, org.y);
             _mm256_store_pd(pr->o[2] + g, org.z), _mm256_store_pd(pr->d[0] + g, ldir.x);
             _mm256_store_pd(pr->d[1] + g, ldir.y), _mm256_store_pd(pr->d[2] + g, ldir.z);
             _mm256_store_pd(pr->tmax + g, len_shadow);
         }
-        double tm[4];
-        _mm256_storeu_pd(tm, len_shadow);
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
                  below = (unsigned)_mm256_movemask_pd(dn_neg);
         for (int j = 0; j < 4; j++) {
@@ -154,18 +174,25 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             _mm256_storeu_pd(&a->to_light.x, ls[j]);
             __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
             _mm256_storeu_pd(&a->r.org.x, ro[j]), _mm_storeu_pd(&a->r.dir.y, dyz);
-            _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz);
-            a->t_max = t_max[i] = tm[j];
+            if (!pr)
+                _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
+            a->t_max = tm[j];
             a->incident = inc >> j & 1;
         }
-        for (int j = 0; j < 4 && g + j < n; j++) {
-            int i = k[j];
-            if (!(inc >> j & 1) || (!material_is_transmissive(si[i].mat) && (bk >> j & 1)))
-                continue; /* not lit, or lit from behind: an opaque surface's back */
-            inside[i] = (below >> j & 1) && !si[i].hit.flat;
-            want |= 1u << i;
+        /* traced: lit, and not from behind on an opaque surface's back */
+        unsigned valid = n - g >= 4 ? 0xfu : (1u << (n - g)) - 1;
+        if (pr) {
+            unsigned ok = inc & ~(bk & opaque >> g) & valid;
+            want |= ok << g, below_bits |= (below & valid) << g;
+        } else {
+            for (int j = 0; j < 4 && g + j < n; j++) {
+                int i = k[j];
+                unsigned ok = inc >> j & ~((bk >> j) & (opaque >> i)) & 1;
+                want |= ok << i, below_bits |= (below >> j & 1) << i;
+            }
         }
     }
+    *inside = below_bits & ~flat;
     return want;
 }
 #endif
@@ -179,52 +206,64 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
                            const packet_finish *hits, unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE])
 {
     const light *li = &s->lights[light_index];
-    ray sr[SCENE_PACKET_SIZE];
-    double t_max[SCENE_PACKET_SIZE];
     int start[SCENE_PACKET_SIZE];
-    bool inside[SCENE_PACKET_SIZE];
-    unsigned lit = 0;
+    unsigned lit = 0, opaque = 0, flat = 0;
+    const material *last = NULL; /* neighbouring hits mostly share a material: its decisions once */
+    bool lights = false, opaque_mat = false;
     for (unsigned m = found; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         const material *mat = si[i].mat;
-        if (rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) && mat->color_map[MAT_KD] < 0 &&
-            mat->color_map[MAT_KS] < 0)
-            continue; /* no direct light is reflected: shading asks for none */
+        if (mat != last) {
+            last = mat;
+            /* no direct light is reflected: shading asks for none */
+            lights = !(rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) &&
+                       mat->color_map[MAT_KD] < 0 && mat->color_map[MAT_KS] < 0);
+            opaque_mat = !material_is_transmissive(mat);
+        }
+        if (!lights)
+            continue;
         shadow_ahead *a = &ahead[i];
         a->si = &si[i];
         a->light = (size_t)light_index;
-        a->traced = false;
         start[i] = (int)si[i].hit.object;
         lit |= 1u << i;
+        opaque |= (unsigned)opaque_mat << i;
+        flat |= (unsigned)si[i].hit.flat << i;
     }
     if (!lit)
         return;
-    unsigned want;
+    unsigned want, inside;
+    ray sr[SCENE_PACKET_SIZE];
+    double t_max_own[SCENE_PACKET_SIZE];
+    const ray *rays_given = sr;
+    const double *t_max = t_max_own;
     packet_rays lanes, *pr = NULL; /* the shadow rays in lanes, where the set-up writes them */
 #ifdef SHADOW_LANES_AVX2
     if ((li->kind == LIGHT_POINT || li->kind == LIGHT_DIRECTIONAL) && pk->avx2 &&
         !atomic_load_explicit(&lanes_scalar, memory_order_relaxed)) {
         if (!(lit & (lit + 1))) /* its groups are the packet's own lanes */
-            pr = &lanes;
-        want = shadow_setup_avx2(li, r, si, lit, ahead, sr, t_max, inside, pr, rays, hits);
+            pr = &lanes, rays_given = NULL, t_max = lanes.tmax;
+        want = shadow_setup_avx2(li, r, si, lit, opaque, flat, ahead, sr, t_max_own, &inside, pr, rays, hits);
     } else
 #endif
-        want = shadow_setup_scalar(li, r, si, lit, ahead, sr, t_max, inside);
+        want = shadow_setup_scalar(li, r, si, lit, opaque, flat, ahead, sr, t_max_own, &inside);
     for (unsigned m = pk->some_kd_black ? want : 0; m; m &= m - 1) { /* rays shading would not trace: left out */
         int i = __builtin_ctz(m);
         if (rgb_is_black(si[i].mat->color[MAT_KD]) &&
             shading_skips_light(s, &si[i], r[i].dir, li, ahead[i].to_light, ahead[i].scale))
             want &= ~(1u << i);
     }
-    if (!want)
-        return;
     rgb answer[SCENE_PACKET_SIZE];
-    scene_shadow_packet_lanes(pk, s, sr, pr, t_max, start, inside, want, answer);
+    unsigned written = 0, blocked = 0;
+    if (want)
+        written = scene_shadow_packet_lanes(pk, s, rays_given, pr, t_max, start, inside, want, &blocked, answer);
+    for (unsigned m = lit & ~want; m; m &= m - 1)
+        ahead[__builtin_ctz(m)].traced = false;
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         shadow_ahead *a = &ahead[i];
         a->traced = true; /* (the set-up wrote r and t_max) */
-        a->answer = answer[i];
+        a->answer = written >> i & 1 ? answer[i] : rgb_gray(blocked >> i & 1 ? 0 : 1);
     }
 }
 

@@ -380,11 +380,28 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
             if (uniform() < 0.2)
                 r[i].dir = v3_neg(r[i].dir);
         }
+        /* every other case: the hits lanes 0 .. k-1 (render.c's packets),
+         * handed to the lanes as arrays too (the set-up's whole and short
+         * groups of rows) */
+        bool as_arrays = p % 2;
+        packet_rays pr;
+        packet_finish hits;
+        if (as_arrays) {
+            found = (1u << (1 + p / 2 % SCENE_PACKET_SIZE)) - 1;
+            for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+                const surface_hit *h = &si[i].hit;
+                pr.o[0][i] = r[i].org.x, pr.o[1][i] = r[i].org.y, pr.o[2][i] = r[i].org.z;
+                pr.d[0][i] = r[i].dir.x, pr.d[1][i] = r[i].dir.y, pr.d[2][i] = r[i].dir.z;
+                hits.p[0][i] = h->p.x, hits.p[1][i] = h->p.y, hits.p[2][i] = h->p.z;
+                hits.p_err[0][i] = h->p_err.x, hits.p_err[1][i] = h->p_err.y, hits.p_err[2][i] = h->p_err.z;
+                hits.ng[0][i] = h->ng.x, hits.ng[1][i] = h->ng.y, hits.ng[2][i] = h->ng.z;
+            }
+        }
         shadow_ahead lanes[SCENE_PACKET_SIZE], scalar[SCENE_PACKET_SIZE];
         for (int i = 0; i < SCENE_PACKET_SIZE; i++)
             lanes[i].si = scalar[i].si = NULL;
         whitted_lanes_scalar(0);
-        whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, lanes);
+        whitted_shadows_ahead(s, &pk, li_index, r, as_arrays ? &pr : NULL, si, as_arrays ? &hits : NULL, found, lanes);
         whitted_lanes_scalar(1);
         whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, scalar);
         whitted_lanes_scalar(0);

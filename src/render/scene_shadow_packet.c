@@ -47,25 +47,21 @@ static void candidates_of_rays(const uint8_t box[OBJECT_BVH_FLAT_MAX], size_t n,
         cand[i] = (uint32_t)(lo >> (8 * i) & 0xff) | (uint32_t)(hi >> (8 * i) & 0xff) << 8;
 }
 
-/* The lanes i with t[i] < t_max[i], as bits. */
-static inline unsigned lanes_below(const double t[SCENE_PACKET_SIZE], const double t_max[SCENE_PACKET_SIZE])
-{
-    unsigned m = 0;
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        m |= (unsigned)(t[i] < t_max[i]) << i;
-    return m;
-}
-
 void packet_shadow_make(const scene *s, packet_scene *ps)
 {
     packet_shadow *sh = &ps->shadow;
     memset(sh, 0, sizeof *sh);
     for (size_t j = 0; j < ps->obj.n; j++) {
         const object *o = &s->objects[ps->id[j]];
+        bool transmissive = material_is_transmissive(&s->materials[o->material]);
         if (ps->obj.shape[j] == PACKET_SHAPE_OTHER)
             sh->other |= 1u << j;
-        else if (material_is_transmissive(&s->materials[o->material]))
+        else if (transmissive)
             sh->points |= 1u << j;
+        if (o->light_surface)
+            sh->light_surface |= 1u << j;
+        else if (!transmissive)
+            sh->opaque |= 1u << j;
     }
 }
 
@@ -120,10 +116,11 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
     const bool points = ps->shadow.points != 0;
     const uint32_t other = ps->shadow.other;
     packet_lanes pl;
+    uint8_t below[OBJECT_BVH_FLAT_MAX];
     if (packet_lanes_avx2_on(ps))
-        shadow_lanes_avx2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl);
+        shadow_lanes_avx2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl, below);
     else
-        shadow_lanes_sse2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl);
+        shadow_lanes_sse2(&ps->obj, pr, active, keep, keep & ps->shadow.points, &pl, below);
     /* Any opaque blocker makes the answer black, whatever else the ray
      * passes (scene_shadow stops at the first): lanes and opaque meshes
      * decide that first; the rest walk scene_shadow's candidates, less
@@ -137,18 +134,19 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
         unsigned on = pl.box[j] & active;
         if (!on)
             continue;
-        const object *o = &s->objects[ps->id[j]];
-        const material *mat = &s->materials[o->material];
-        bool opaque = !material_is_transmissive(mat) && !o->light_surface;
+        bool opaque = ps->shadow.opaque >> j & 1;
         if (ps->obj.shape[j] != PACKET_SHAPE_OTHER) {
-            if (o->light_surface)
+            if (ps->shadow.light_surface >> j & 1)
                 continue; /* (it casts no shadow) */
-            unsigned hit = lanes_below(pl.t[j], t_max) & on;
+            unsigned hit = below[j] & on;
             if (opaque)
                 black |= hit;
             else
                 remain[j] = (uint8_t)hit;
-        } else if (o->kind == OBJ_MESH && opaque) {
+            continue;
+        }
+        const object *o = &s->objects[ps->id[j]];
+        if (o->kind == OBJ_MESH && opaque) {
             on &= ~black;
             if (!on)
                 continue;

@@ -43,6 +43,8 @@ typedef enum {
 typedef struct {
     uint32_t points;                      /* lane shapes that let light through: their hits feed the walk */
     uint32_t other;                       /* objects without lane shapes */
+    uint32_t opaque;                      /* objects that block: not transmissive, not a light's surface */
+    uint32_t light_surface;               /* objects that cast no shadow (a light's own surface) */
 } packet_shadow;
 
 typedef struct {

@@ -13,14 +13,15 @@
 
 /* For the rays in active (other lanes repeat a finite ray) and the objects
  * in objects (bit j: object lane j): out->box[j] and out->t[j] as
- * packet_lanes_* give them, and the hit's rows (out->p) for the objects in
- * points where t is finite. Objects not in objects get box bits 0; a
+ * packet_lanes_* give them, below[j] the rays among out->box[j] whose
+ * lane-shape t is below their r->tmax, and the hit's rows (out->p) for the
+ * objects in points where t is finite. Objects not in objects get box bits 0; a
  * square that no wanted ray of a group of lanes crosses ahead gets t
  * INFINITY and box bits 0 there (its t would be INFINITY: the walk takes
  * a box bit with an infinite t as a known miss). */
 void shadow_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
-                       uint32_t points, packet_lanes *out);
+                       uint32_t points, packet_lanes *out, uint8_t below[OBJECT_BVH_FLAT_MAX]);
 void shadow_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
-                       uint32_t points, packet_lanes *out);
+                       uint32_t points, packet_lanes *out, uint8_t below[OBJECT_BVH_FLAT_MAX]);
 
 #endif

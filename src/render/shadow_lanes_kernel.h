@@ -20,7 +20,7 @@
  * slab_lanes_hit; inlined with regular a constant). */
 LANES_FN void shadow_group(const packet_objects *obj, const packet_rays *r, int g, unsigned want, uint32_t objects,
                            uint32_t points, bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz,
-                           packet_lanes *out)
+                           packet_lanes *out, uint8_t below[])
 {
     vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
     vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
@@ -53,6 +53,7 @@ LANES_FN void shadow_group(const packet_objects *obj, const packet_rays *r, int 
         if (regular && obj->inv_diag >> j & 1 && shape == PACKET_SHAPE_SPHERE) {
             q = object_ray_diag_lanes(m, ox, oy, oz, dx, dy, dz);
             packet_shape_lanes(PACKET_SHAPE_SPHERE, &q, points >> j & 1, out, (size_t)j, g);
+            below[j] |= (uint8_t)(((unsigned)vd_mask(vd_lt(vd_load(out->t[j] + g), tmax)) & hit) << g);
             continue;
         } else {
             q.ox = vd_add(SL_ROW(m, 0, ox, oy, oz), SL_LC(m[3]));
@@ -65,6 +66,7 @@ LANES_FN void shadow_group(const packet_objects *obj, const packet_rays *r, int 
             }
         }
         packet_shape_lanes(shape, &q, points >> j & 1, out, (size_t)j, g);
+        below[j] |= (uint8_t)(((unsigned)vd_mask(vd_lt(vd_load(out->t[j] + g), tmax)) & hit) << g);
     }
 }
 
@@ -72,9 +74,10 @@ LANES_FN void shadow_group(const packet_objects *obj, const packet_rays *r, int 
 __attribute__((target("avx2")))
 #endif
 void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
-                       uint32_t points, packet_lanes *out)
+                       uint32_t points, packet_lanes *out, uint8_t below[OBJECT_BVH_FLAT_MAX])
 {
     memset(out->box, 0, sizeof out->box);
+    memset(below, 0, OBJECT_BVH_FLAT_MAX);
     const vd one = vd_set1(1.0);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         unsigned want = active >> g & ((1u << LANES_W) - 1);
@@ -85,12 +88,12 @@ void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         vd nix = vd_neg(ix), niy = vd_neg(iy), niz = vd_neg(iz);
         if (obj->boxes_ordered &&
             regular_lanes(vd_load(r->o[0] + g), vd_load(r->o[1] + g), vd_load(r->o[2] + g), nix, niy, niz)) {
-            shadow_group(obj, r, g, want, objects, points, true, NULL, nix, niy, niz, out);
+            shadow_group(obj, r, g, want, objects, points, true, NULL, nix, niy, niz, out, below);
         } else {
             slab_lanes sl = {.ox = vd_load(r->o[0] + g), .oy = vd_load(r->o[1] + g), .oz = vd_load(r->o[2] + g),
                              .ix = ix, .iy = iy, .iz = iz, .tmax = vd_load(r->tmax + g),
                              .negx = vd_lt(ix, vd_zero()), .negy = vd_lt(iy, vd_zero()), .negz = vd_lt(iz, vd_zero())};
-            shadow_group(obj, r, g, want, objects, points, false, &sl, nix, niy, niz, out);
+            shadow_group(obj, r, g, want, objects, points, false, &sl, nix, niy, niz, out, below);
         }
     }
 }

@@ -64,6 +64,9 @@ _Static_assert(offsetof(offset_frame, p_err) == 3 * sizeof(double) && offsetof(o
 _Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light) + 3 * sizeof(double),
                "to_light, then scale");
 _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, then its direction");
+_Static_assert(offsetof(surface_hit, p_err) == offsetof(surface_hit, p) + 3 * sizeof(double) &&
+                   offsetof(surface_hit, ng) == offsetof(surface_hit, p) + 6 * sizeof(double),
+               "a hit's p, p_err and ng are nine doubles in a row");
 
 /* shadow_setup_scalar for a point or a directional light, four lanes at a
  * time: the same operations in the same order per lane, so the same bits
@@ -108,15 +111,21 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
 #undef FIRST
             }
         } else {
-            const surface_hit *h0 = &si[k[0]].hit, *h1 = &si[k[1]].hit, *h2 = &si[k[2]].hit, *h3 = &si[k[3]].hit;
-#define GATHER(f) _mm256_set_pd(h3->f, h2->f, h1->f, h0->f)
-            p = (v4){GATHER(p.x), GATHER(p.y), GATHER(p.z)};
-            pe = (v4){GATHER(p_err.x), GATHER(p_err.y), GATHER(p_err.z)};
-            ng = (v4){GATHER(ng.x), GATHER(ng.y), GATHER(ng.z)};
-#undef GATHER
-            dir = (v4){_mm256_set_pd(r[k[3]].dir.x, r[k[2]].dir.x, r[k[1]].dir.x, r[k[0]].dir.x),
-                       _mm256_set_pd(r[k[3]].dir.y, r[k[2]].dir.y, r[k[1]].dir.y, r[k[0]].dir.y),
-                       _mm256_set_pd(r[k[3]].dir.z, r[k[2]].dir.z, r[k[1]].dir.z, r[k[0]].dir.z)};
+            /* each hit's p, p_err, ng and each ray's org.z, dir as four-double
+             * rows, transposed into lanes */
+            const double *h[4], *d[4];
+            for (int j = 0; j < 4; j++)
+                h[j] = &si[k[j]].hit.p.x, d[j] = &r[k[j]].org.z;
+            __m256d t[4];
+#define ROWS(o) _mm256_loadu_pd(h[0] + o), _mm256_loadu_pd(h[1] + o), _mm256_loadu_pd(h[2] + o), _mm256_loadu_pd(h[3] + o)
+            transpose4(ROWS(0), t);
+            p = (v4){t[0], t[1], t[2]}, pe.x = t[3];
+            transpose4(ROWS(4), t);
+            pe.y = t[0], pe.z = t[1], ng.x = t[2], ng.y = t[3];
+#undef ROWS
+            ng.z = _mm256_set_pd(h[3][8], h[2][8], h[1][8], h[0][8]);
+            transpose4(_mm256_loadu_pd(d[0]), _mm256_loadu_pd(d[1]), _mm256_loadu_pd(d[2]), _mm256_loadu_pd(d[3]), t);
+            dir = (v4){t[1], t[2], t[3]};
         }
         /* offset_frame_make */
         v4 offset = frame_offset4(pe, ng);
@@ -148,8 +157,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         }
         /* Each lane's records as four-double rows (a 4x4 transposition of
          * the lanes), stored whole: the frame (p, p_err, n, offset), the
-         * light's direction and scale, the shadow ray. A short group's
-         * repeated lanes write their first lane's values again. */
+         * light's direction and scale, the shadow ray. */
         __m256d fr[3][4], ls[4], ro[4];
         transpose4(p.x, p.y, p.z, pe.x, fr[0]);
         transpose4(pe.y, pe.z, ng.x, ng.y, fr[1]);
@@ -166,7 +174,8 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         }
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
                  below = (unsigned)_mm256_movemask_pd(dn_neg);
-        for (int j = 0; j < 4; j++) {
+        const int valid_n = n - g < 4 ? n - g : 4;
+        for (int j = 0; j < valid_n; j++) {
             int i = k[j];
             shadow_ahead *a = &ahead[i];
             double *f = &a->of.p.x;
@@ -180,12 +189,12 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             a->incident = inc >> j & 1;
         }
         /* traced: lit, and not from behind on an opaque surface's back */
-        unsigned valid = n - g >= 4 ? 0xfu : (1u << (n - g)) - 1;
+        unsigned valid = (1u << valid_n) - 1;
         if (pr) {
             unsigned ok = inc & ~(bk & opaque >> g) & valid;
             want |= ok << g, below_bits |= (below & valid) << g;
         } else {
-            for (int j = 0; j < 4 && g + j < n; j++) {
+            for (int j = 0; j < valid_n; j++) {
                 int i = k[j];
                 unsigned ok = inc >> j & ~((bk >> j) & (opaque >> i)) & 1;
                 want |= ok << i, below_bits |= (below >> j & 1) << i;

@@ -126,7 +126,7 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
      * decide that first; the rest walk scene_shadow's candidates, less
      * those the lanes already saw missed: remain[j], the rays whose walk
      * still visits object j. */
-    unsigned black = 0;
+    unsigned black = 0, walks = 0; /* walks: the rays with some remain[j] */
     uint8_t remain[OBJECT_BVH_FLAT_MAX];
     memset(remain, 0, sizeof remain);
     for (uint32_t km = keep; km; km &= km - 1) {
@@ -142,7 +142,7 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
             if (opaque)
                 black |= hit;
             else
-                remain[j] = (uint8_t)hit;
+                remain[j] = (uint8_t)hit, walks |= hit;
             continue;
         }
         const object *o = &s->objects[ps->id[j]];
@@ -159,13 +159,10 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
             }
             black |= mesh_bvh_occluded_packet(s->meshes[o->mesh]->bvh, &mr, on);
         } else {
-            remain[j] = (uint8_t)on;
+            remain[j] = (uint8_t)on, walks |= on;
         }
     }
     *blocked = black & active;
-    unsigned walks = 0;
-    for (size_t j = 0; j < ps->obj.n; j++)
-        walks |= remain[j];
     /* the rays with nothing left to look at: black where blocked, else
      * scene_shadow's starting (1,1,1) */
     if (!unbounded && !(walks & ~black))

@@ -89,6 +89,10 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         for (unsigned m = lit; m; m &= m - 1)
             idx[n++] = __builtin_ctz(m);
     const bool directional = li->kind == LIGHT_DIRECTIONAL;
+    /* the course's attenuation 1 / (c + l d + q d^2), 1 where that is not
+     * below 1: always 1 where c <= 1 and l = q = 0 (c + 0 d + 0 d^2 is c, or
+     * NaN for an infinite d) */
+    const bool unattenuated = li->atten_const <= 1 && li->atten_linear == 0 && li->atten_quad == 0;
     const bool rows = pr && hits; /* the hits and rays as arrays, in the lanes they go to */
     const v4 lpos = v4splat(li->position), ldir_dir = v4splat(v3_neg(li->direction));
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);
@@ -136,11 +140,14 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             v4 to = v4sub(lpos, p);
             __m256d dist = _mm256_sqrt_pd(dot(to, to));
             ldir = v4scale(to, _mm256_div_pd(one, dist));
-            __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_set1_pd(li->atten_const),
-                                                        _mm256_mul_pd(_mm256_set1_pd(li->atten_linear), dist)),
-                                          _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(li->atten_quad), dist), dist));
-            scale = _mm256_blendv_pd(one, _mm256_div_pd(one, denom), _mm256_cmp_pd(denom, one, _CMP_GT_OQ));
-            incident = _mm256_and_pd(_mm256_cmp_pd(dist, zero, _CMP_GT_OQ), _mm256_cmp_pd(scale, zero, _CMP_GT_OQ));
+            incident = _mm256_cmp_pd(dist, zero, _CMP_GT_OQ);
+            if (!unattenuated) {
+                __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_set1_pd(li->atten_const),
+                                                            _mm256_mul_pd(_mm256_set1_pd(li->atten_linear), dist)),
+                                              _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(li->atten_quad), dist), dist));
+                scale = _mm256_blendv_pd(one, _mm256_div_pd(one, denom), _mm256_cmp_pd(denom, one, _CMP_GT_OQ));
+                incident = _mm256_and_pd(incident, _mm256_cmp_pd(scale, zero, _CMP_GT_OQ));
+            }
         }
         /* the side the light is on */
         __m256d dn = dot(ng, ldir), de = dot(ng, dir);

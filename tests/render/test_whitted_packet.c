@@ -340,6 +340,8 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
     for (int p = 0; p < n_cases; p++) {
         if (p % 50 == 49) { /* other attenuations: below and above 1 */
             li->atten_const = uniform() * 2, li->atten_linear = uniform() * 0.5, li->atten_quad = uniform() * 0.1;
+            if (p % 100 == 99) /* a constant attenuation alone (the set-up's unattenuated case where <= 1) */
+                li->atten_linear = li->atten_quad = 0;
         }
         /* every third packet under a directional light (its set-up in lanes too) */
         li->kind = p % 3 == 2 ? LIGHT_DIRECTIONAL : saved.kind;

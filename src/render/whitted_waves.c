@@ -137,13 +137,14 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
 }
 
 /* wave_shade's answers for a hit the lanes shaded (lane j of *ls): the
- * local shading, its children appended to *mirror and *refr. */
+ * local shading, its children appended to *mirror and *refr; scattered:
+ * the wave's rays are below the depth limit (one generation, one depth). */
 static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, const path_state *ps, int lane,
-                           const surface_interaction *si, const ray *r, wave_hit *h, wave_rays *mirror,
-                           wave_rays *refr)
+                           const surface_interaction *si, const ray *r, bool scattered, wave_hit *h,
+                           wave_rays *mirror, wave_rays *refr)
 {
     h->local = rgb_make(ls->L[0][j], ls->L[1][j], ls->L[2][j]);
-    h->scattered = ps->depth < w->max_depth;
+    h->scattered = scattered;
     h->direct = false;
     h->tir_inside = false; /* (no TIR stays inside off these surfaces) */
     h->child[0] = h->child[1] = -1;
@@ -251,10 +252,11 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
     }
     /* the children handed out group by group, then the other hits' (the
      * next waves' order is free: each ray's answer is its own) */
+    const bool scattered = ps[0].depth < w0->max_depth;
     for (int g = 0; g < groups; g++) /* (w0: every lane's scene and settings are the same) */
         for (int j = 0; j < size[g]; j++) {
             int k = member[g][j];
-            wave_take_lane(w0, &ls[g], j, &ps[k], lane[k], &si[k], &r[k], &h[k], &mirror, &refr);
+            wave_take_lane(w0, &ls[g], j, &ps[k], lane[k], &si[k], &r[k], scattered, &h[k], &mirror, &refr);
         }
     for (unsigned m = found & ~served; m; m &= m - 1) {
         int k = __builtin_ctz(m);

@@ -65,41 +65,31 @@ void packet_shadow_make(const scene *s, packet_scene *ps)
     }
 }
 
-void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
-                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
-{
-    unsigned inside = 0, blocked = 0;
-    for (unsigned m = active; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        inside |= (unsigned)start_inside[i] << i;
-    }
-    unsigned written = scene_shadow_packet_lanes(ps, s, r, NULL, t_max, start_object, inside, active, &blocked, answer);
-    for (unsigned m = active & ~written; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        answer[i] = rgb_gray(blocked >> i & 1 ? 0 : 1);
-    }
-}
-
 /* Ray i of the lanes (a ray the caller gave only in lanes). */
 static ray lane_ray(const packet_rays *pr, int i)
 {
     return ray_make(v3(pr->o[0][i], pr->o[1][i], pr->o[2][i]), v3(pr->d[0][i], pr->d[1][i], pr->d[2][i]));
 }
 
-unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
-                                   const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
-                                   const int start_object[SCENE_PACKET_SIZE], unsigned start_inside,
-                                   unsigned active, unsigned *blocked, rgb answer[SCENE_PACKET_SIZE])
+/* Both entry points' body: start_inside as bools (inside_of) or, where
+ * inside_of is NULL, as bits; blocked NULL: every answer written (the
+ * bools' caller wants them all), else as scene_shadow_packet_lanes says. */
+__attribute__((always_inline)) static inline unsigned shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                     const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
+                                     const int start_object[SCENE_PACKET_SIZE], const bool *inside_of,
+                                     unsigned inside_bits, unsigned active, unsigned *blocked,
+                                     rgb answer[SCENE_PACKET_SIZE])
 {
     active &= (1u << SCENE_PACKET_SIZE) - 1;
-    *blocked = 0;
+    if (blocked)
+        *blocked = 0;
 #define RAY(i) (r ? r[i] : lane_ray(given, i))
+#define INSIDE(i) (inside_of ? inside_of[i] : (inside_bits >> (i) & 1) != 0)
     if (!ps->flat) {
         for (unsigned m = active; m; m &= m - 1) {
             int i = __builtin_ctz(m);
             ray ri = RAY(i);
-            answer[i] = scene_shadow(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, NULL);
+            answer[i] = scene_shadow(s, &ri, t_max[i], start_object[i], INSIDE(i), NULL);
         }
         return active;
     }
@@ -162,15 +152,23 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
             remain[j] = (uint8_t)on, walks |= on;
         }
     }
-    *blocked = black & active;
     /* the rays with nothing left to look at: black where blocked, else
      * scene_shadow's starting (1,1,1) */
+    unsigned written = 0;
+    if (blocked) {
+        *blocked = black & active;
+    } else {
+        for (unsigned m = active; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            answer[i] = rgb_gray(black >> i & 1 ? 0 : 1);
+        }
+        written = active;
+    }
     if (!unbounded && !(walks & ~black))
-        return 0;
+        return written;
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
     bool have_cand = false;
-    unsigned written = 0;
     for (unsigned m = active & ~black; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (!unbounded && !left[i])
@@ -187,7 +185,7 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
                 ids[k] = ps->id[j];
                 packet_lane_hit(&pl, j, i, ps->obj.shape[j], pl.t[j][i], &hits[k]);
             }
-            answer[i] = shadow_walk_hits(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, ids, hits, k, NULL);
+            answer[i] = shadow_walk_hits(s, &ri, t_max[i], start_object[i], INSIDE(i), ids, hits, k, NULL);
             continue;
         }
         /* object_bvh_flat_candidates' list: the lanes in order (objects
@@ -204,8 +202,24 @@ unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const
                 miss |= 1u << k;
             leaves[k++] = ps->leaf[j];
         }
-        answer[i] = shadow_walk(s, &ri, t_max[i], start_object[i], start_inside >> i & 1, leaves, k, miss, NULL);
+        answer[i] = shadow_walk(s, &ri, t_max[i], start_object[i], INSIDE(i), leaves, k, miss, NULL);
     }
+#undef INSIDE
 #undef RAY
     return written;
+}
+
+void scene_shadow_packet(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                         const double t_max[SCENE_PACKET_SIZE], const int start_object[SCENE_PACKET_SIZE],
+                         const bool start_inside[SCENE_PACKET_SIZE], unsigned active, rgb answer[SCENE_PACKET_SIZE])
+{
+    shadow_packet(ps, s, r, NULL, t_max, start_object, start_inside, 0, active, NULL, answer);
+}
+
+unsigned scene_shadow_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
+                                   const struct packet_rays *given, const double t_max[SCENE_PACKET_SIZE],
+                                   const int start_object[SCENE_PACKET_SIZE], unsigned start_inside,
+                                   unsigned active, unsigned *blocked, rgb answer[SCENE_PACKET_SIZE])
+{
+    return shadow_packet(ps, s, r, given, t_max, start_object, NULL, start_inside, active, blocked, answer);
 }

@@ -11,6 +11,8 @@
 #define COURSE_TIE_AVX2 1
 #endif
 
+#include "mesh_lanes.h"
+
 bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
 {
     /* Shadow rays (scene_shadow) are blocked from both sides, and analytic
@@ -193,6 +195,65 @@ bool course_triangle_tie(const float *q0, const float *q1, const float *q2, cons
         return course_triangle_tie_avx2(q0, q1, q2, r);
 #endif
     return course_triangle_tie_scalar(q0, q1, q2, r);
+}
+
+#ifdef MESH_LANES_AVX2
+/* course_triangle_tie_scalar for four hits of mesh m, a hit a lane (lanes
+ * from n on repeat lane 0): every lane does the scalar code's operations in
+ * its order (no FMA), so the same bits. Bit k: hit k is a tie. */
+__attribute__((target("avx2"))) static unsigned course_triangle_ties_avx2(const mesh *m, const mesh_hit *const mh[4],
+                                                                          const ray *const q[4], int n)
+{
+    mesh_hit_lanes hl = mesh_hits_load(m, mh, n);
+    v3_lanes p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
+             p2 = mesh_vertex_lanes(m->positions, hl.ix[2]);
+    /* the rays' origins and directions, transposed (moves only) */
+    const ray *r[4] = {q[0], q[n > 1 ? 1 : 0], q[n > 2 ? 2 : 0], q[n > 3 ? 3 : 0]};
+    __m256d a = _mm256_loadu_pd(&r[0]->org.x), b = _mm256_loadu_pd(&r[1]->org.x), c = _mm256_loadu_pd(&r[2]->org.x),
+            d = _mm256_loadu_pd(&r[3]->org.x);
+    __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b), cd0 = _mm256_unpacklo_pd(c, d),
+            cd1 = _mm256_unpackhi_pd(c, d);
+    v3_lanes org = {_mm256_permute2f128_pd(ab0, cd0, 0x20), _mm256_permute2f128_pd(ab1, cd1, 0x20),
+                    _mm256_permute2f128_pd(ab0, cd0, 0x31)};
+    __m256d ac = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&r[0]->dir.y)), _mm_loadu_pd(&r[2]->dir.y), 1);
+    __m256d bd = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&r[1]->dir.y)), _mm_loadu_pd(&r[3]->dir.y), 1);
+    v3_lanes dir = {_mm256_permute2f128_pd(ab1, cd1, 0x31), _mm256_unpacklo_pd(ac, bd), _mm256_unpackhi_pd(ac, bd)};
+    /* course_plane_hit */
+    v3_lanes e1 = v3_sub_lanes(p1, p0), nv = v3_cross_lanes(e1, v3_sub_lanes(p2, p0));
+    __m256d denom = v3_dot_lanes(nv, dir);
+    __m256d t = _mm256_div_pd(v3_dot_lanes(nv, v3_sub_lanes(p0, org)), denom);
+    v3_lanes p = {_mm256_add_pd(org.x, _mm256_mul_pd(dir.x, t)), _mm256_add_pd(org.y, _mm256_mul_pd(dir.y, t)),
+                  _mm256_add_pd(org.z, _mm256_mul_pd(dir.z, t))};
+    /* course_edge_functions */
+    __m256d w2 = v3_dot_lanes(nv, v3_cross_lanes(e1, v3_sub_lanes(p, p0)));
+    __m256d w0 = v3_dot_lanes(nv, v3_cross_lanes(v3_sub_lanes(p2, p1), v3_sub_lanes(p, p1)));
+    __m256d w1 = v3_dot_lanes(nv, v3_cross_lanes(v3_sub_lanes(p0, p2), v3_sub_lanes(p, p2)));
+    const __m256d zero = _mm256_setzero_pd();
+#define CMP(x, op) _mm256_cmp_pd(x, zero, op)
+    __m256d on = _mm256_or_pd(_mm256_or_pd(CMP(w0, _CMP_EQ_OQ), CMP(w1, _CMP_EQ_OQ)), CMP(w2, _CMP_EQ_OQ));
+    __m256d inside = _mm256_and_pd(_mm256_and_pd(CMP(w0, _CMP_GE_OQ), CMP(w1, _CMP_GE_OQ)), CMP(w2, _CMP_GE_OQ));
+    __m256d tie = _mm256_and_pd(_mm256_and_pd(CMP(denom, _CMP_NEQ_UQ), on),
+                                _mm256_and_pd(inside, CMP(_mm256_add_pd(_mm256_add_pd(w0, w1), w2), _CMP_GT_OQ)));
+#undef CMP
+    return (unsigned)_mm256_movemask_pd(tie) & ((1u << n) - 1);
+}
+#endif
+
+unsigned course_triangle_ties(const mesh *m, const mesh_hit *const mh[4], const ray *const q[4], int n)
+{
+#ifdef MESH_LANES_AVX2
+    if (__builtin_cpu_supports("avx2") && !atomic_load_explicit(&tie_force_scalar, memory_order_relaxed) &&
+        mesh_lanes_fit(m))
+        return course_triangle_ties_avx2(m, mh, q, n);
+#endif
+    unsigned ties = 0;
+    for (int k = 0; k < n; k++) {
+        const uint32_t *ix = m->indices + 3 * (size_t)mh[k]->prim;
+        ties |= (unsigned)course_triangle_tie_scalar(m->positions + 3 * (size_t)ix[0], m->positions + 3 * (size_t)ix[1],
+                                                     m->positions + 3 * (size_t)ix[2], q[k])
+                << k;
+    }
+    return ties;
 }
 
 /* Whether the double test finds the BVH's hit h exactly on an edge. */

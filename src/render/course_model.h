@@ -105,7 +105,10 @@ course_tri_result course_triangle_test(vec3 p0, vec3 p1, vec3 p2, const ray *r, 
 /* Whether course_triangle_test on the float vertices q0, q1, q2 (x, y, z)
  * gives COURSE_TRI_TIE, without the barycentrics. */
 bool course_triangle_tie(const float *q0, const float *q1, const float *q2, const ray *r);
-/* Tests only: course_triangle_tie without its AVX2 lanes (the same answers). */
+/* course_triangle_tie for n (1 to 4) hits of mesh m at once: bit k whether
+ * hit mh[k] of the object-space ray q[k] is a tie (AVX2, a hit a lane). */
+unsigned course_triangle_ties(const mesh *m, const mesh_hit *const mh[4], const ray *const q[4], int n);
+/* Tests only: course_triangle_tie(s) without their AVX2 lanes (the same answers). */
 void course_tie_force_scalar(bool on);
 
 /* Closest hit of an object-space ray on mesh m over (0, t_max) with the

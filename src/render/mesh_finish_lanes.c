@@ -8,26 +8,22 @@
 
 #include "../math/float_err.h"
 
-#ifdef __x86_64__
-#include <immintrin.h>
-#define MESH_FINISH_AVX2 1
-#endif
+#include "mesh_lanes.h"
 
 bool mesh_finish_lanes_serve(const scene *s, const object *o)
 {
-#ifdef MESH_FINISH_AVX2
+#ifdef MESH_LANES_AVX2
     if (o->kind != OBJ_MESH || !o->xf_identity || !__builtin_cpu_supports("avx2"))
         return false;
     const mesh *m = s->meshes[o->mesh];
-    /* gather indices are signed 32-bit: 3 * index + 2 must fit */
-    return !m->uvs && m->n_vertices < (1u << 29) && m->n_triangles < (1u << 29);
+    return !m->uvs && mesh_lanes_fit(m);
 #else
     (void)s, (void)o;
     return false;
 #endif
 }
 
-#ifdef MESH_FINISH_AVX2
+#ifdef MESH_LANES_AVX2
 /* surface_hit's doubles from t to v are 15 in a row, then object and prim:
  * four rows of four lanes' values are stored as each hit's 16 slots. */
 _Static_assert(offsetof(surface_hit, p) == 1 * sizeof(double) && offsetof(surface_hit, p_err) == 4 * sizeof(double) &&
@@ -36,19 +32,6 @@ _Static_assert(offsetof(surface_hit, p) == 1 * sizeof(double) && offsetof(surfac
                    offsetof(surface_hit, object) == 15 * sizeof(double) &&
                    offsetof(surface_hit, b2) == offsetof(surface_hit, b1) + sizeof(double),
                "surface_hit's layout as mesh_finish_lanes stores it");
-
-typedef struct {
-    __m256d x, y, z;
-} v3_lanes;
-
-/* Vertex k's coordinates of each lane's triangle (ix: its index), in double. */
-__attribute__((target("avx2"))) static inline v3_lanes gather_vertex(const float *base, __m128i ix)
-{
-    __m128i at = _mm_add_epi32(_mm_add_epi32(ix, ix), ix); /* 3 * index */
-    v3_lanes v = {_mm256_cvtps_pd(_mm_i32gather_ps(base, at, 4)), _mm256_cvtps_pd(_mm_i32gather_ps(base + 1, at, 4)),
-                  _mm256_cvtps_pd(_mm_i32gather_ps(base + 2, at, 4))};
-    return v;
-}
 
 /* (a b0 + b b1) + c b2, per component: the barycentric blend's order. */
 __attribute__((target("avx2"))) static inline v3_lanes blend3(v3_lanes a, v3_lanes b, v3_lanes c, __m256d b0,
@@ -60,12 +43,6 @@ __attribute__((target("avx2"))) static inline v3_lanes blend3(v3_lanes a, v3_lan
     return r;
 }
 
-/* (a.x b.x + a.y b.y) + a.z b.z */
-__attribute__((target("avx2"))) static inline __m256d dot_lanes(v3_lanes a, v3_lanes b)
-{
-    return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
-}
-
 /* v3_normalize(xf_normal(xf, n)) */
 __attribute__((target("avx2"))) static inline v3_lanes normal_lanes(const transform *xf, v3_lanes n)
 {
@@ -75,7 +52,7 @@ __attribute__((target("avx2"))) static inline v3_lanes normal_lanes(const transf
                   _mm256_mul_pd(_mm256_set1_pd(i[2][c]), n.z))
     v3_lanes g = {ROW(0), ROW(1), ROW(2)};
 #undef ROW
-    __m256d len = _mm256_sqrt_pd(dot_lanes(g, g));
+    __m256d len = _mm256_sqrt_pd(v3_dot_lanes(g, g));
     __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), len);
     __m256d pos = _mm256_cmp_pd(len, _mm256_setzero_pd(), _CMP_GT_OQ);
     v3_lanes r = {_mm256_blendv_pd(g.x, _mm256_mul_pd(g.x, inv), pos), _mm256_blendv_pd(g.y, _mm256_mul_pd(g.y, inv), pos),
@@ -100,17 +77,10 @@ __attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint3
 {
     const object *o = &s->objects[id];
     const mesh *m = s->meshes[o->mesh];
-    /* each lane's (t, u, v, prim); lanes from n on repeat lane 0 */
-    __m128 r0 = _mm_loadu_ps(&mh[0]->t), r1 = _mm_loadu_ps(&mh[n > 1 ? 1 : 0]->t),
-           r2 = _mm_loadu_ps(&mh[n > 2 ? 2 : 0]->t), r3 = _mm_loadu_ps(&mh[n > 3 ? 3 : 0]->t);
-    _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
-    __m128i prim = _mm_castps_si128(r3), tri = _mm_add_epi32(_mm_add_epi32(prim, prim), prim);
-    const int *ind = (const int *)m->indices;
-    __m128i i0 = _mm_i32gather_epi32(ind, tri, 4), i1 = _mm_i32gather_epi32(ind + 1, tri, 4),
-            i2 = _mm_i32gather_epi32(ind + 2, tri, 4);
-    v3_lanes p0 = gather_vertex(m->positions, i0), p1 = gather_vertex(m->positions, i1),
-             p2 = gather_vertex(m->positions, i2);
-    __m256d b1 = _mm256_cvtps_pd(r1), b2 = _mm256_cvtps_pd(r2);
+    mesh_hit_lanes hl = mesh_hits_load(m, mh, n);
+    v3_lanes p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
+             p2 = mesh_vertex_lanes(m->positions, hl.ix[2]);
+    __m256d b1 = _mm256_cvtps_pd(hl.u), b2 = _mm256_cvtps_pd(hl.v);
     __m256d b0 = _mm256_sub_pd(_mm256_sub_pd(_mm256_set1_pd(1.0), b1), b2);
     /* p = (p0 b0 + p1 b1) + p2 b2; its error box from the same products */
     v3_lanes a = {_mm256_mul_pd(p0.x, b0), _mm256_mul_pd(p0.y, b0), _mm256_mul_pd(p0.z, b0)};
@@ -135,20 +105,15 @@ __attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint3
                    _mm256_add_pd(_mm256_mul_pd(own, ABS(p.z)), _mm256_mul_pd(prop, e.z))};
 #undef ABS
     /* the normal (p1 - p0) x (p2 - p0) */
-    v3_lanes e1 = {_mm256_sub_pd(p1.x, p0.x), _mm256_sub_pd(p1.y, p0.y), _mm256_sub_pd(p1.z, p0.z)};
-    v3_lanes e2 = {_mm256_sub_pd(p2.x, p0.x), _mm256_sub_pd(p2.y, p0.y), _mm256_sub_pd(p2.z, p0.z)};
-    v3_lanes nv = {_mm256_sub_pd(_mm256_mul_pd(e1.y, e2.z), _mm256_mul_pd(e1.z, e2.y)),
-                   _mm256_sub_pd(_mm256_mul_pd(e1.z, e2.x), _mm256_mul_pd(e1.x, e2.z)),
-                   _mm256_sub_pd(_mm256_mul_pd(e1.x, e2.y), _mm256_mul_pd(e1.y, e2.x))};
-    v3_lanes ng = normal_lanes(&o->xf, nv), ns = ng;
+    v3_lanes ng = normal_lanes(&o->xf, v3_cross_lanes(v3_sub_lanes(p1, p0), v3_sub_lanes(p2, p0))), ns = ng;
     unsigned turned = 0;
     if (m->normals) {
-        v3_lanes na = gather_vertex(m->normals, i0), nb = gather_vertex(m->normals, i1),
-                 nc = gather_vertex(m->normals, i2);
+        v3_lanes na = mesh_vertex_lanes(m->normals, hl.ix[0]), nb = mesh_vertex_lanes(m->normals, hl.ix[1]),
+                 nc = mesh_vertex_lanes(m->normals, hl.ix[2]);
         v3_lanes sn = normal_lanes(&o->xf, blend3(na, nb, nc, b0, b1, b2));
         /* a zero interpolated normal leaves ns = ng; else turned to ng's side */
-        __m256d some = _mm256_cmp_pd(dot_lanes(sn, sn), zero, _CMP_GT_OQ);
-        __m256d flip = _mm256_and_pd(some, _mm256_cmp_pd(dot_lanes(sn, ng), zero, _CMP_LT_OQ));
+        __m256d some = _mm256_cmp_pd(v3_dot_lanes(sn, sn), zero, _CMP_GT_OQ);
+        __m256d flip = _mm256_and_pd(some, _mm256_cmp_pd(v3_dot_lanes(sn, ng), zero, _CMP_LT_OQ));
         __m256d neg = _mm256_and_pd(flip, sign);
         ns.x = _mm256_blendv_pd(ng.x, _mm256_xor_pd(sn.x, neg), some);
         ns.y = _mm256_blendv_pd(ng.y, _mm256_xor_pd(sn.y, neg), some);

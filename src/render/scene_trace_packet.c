@@ -668,20 +668,29 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         }
         mesh_hit mh[MESH_PACKET_SIZE];
         unsigned hit = mesh_bvh_intersect_packet(me->bvh, &mr, at, mh);
+        /* course_mesh_intersect: the BVH's closest hit stands unless the
+         * course's double test finds it on an edge (the hits' tests four at a
+         * time); then (rarely) the whole course query decides. */
+        unsigned ties = 0;
+        for (unsigned m = course_ties ? hit & at : 0; m;) {
+            const mesh_hit *th[4];
+            const ray *tq[4];
+            int lane[4], n = 0;
+            for (; m && n < 4; m &= m - 1) {
+                int i = __builtin_ctz(m);
+                th[n] = &mh[i], tq[n] = &q[i], lane[n++] = i;
+            }
+            unsigned tk = course_triangle_ties(me, th, tq, n);
+            for (int k = 0; k < n; k++)
+                ties |= (tk >> k & 1) << lane[k];
+        }
         for (unsigned m = at; m; m &= m - 1) {
             int i = __builtin_ctz(m);
-            if (hit >> i & 1 && course_ties) {
-                /* course_mesh_intersect: the BVH's closest hit stands unless
-                 * the course's double test finds it on an edge; then (rarely)
-                 * the whole course query decides. */
-                const uint32_t *ix = me->indices + 3 * (size_t)mh[i].prim;
-                if (course_triangle_tie(me->positions + 3 * (size_t)ix[0], me->positions + 3 * (size_t)ix[1],
-                                        me->positions + 3 * (size_t)ix[2], &q[i])) {
-                    hit &= ~(1u << i);
-                    mesh_hit c;
-                    if (course_mesh_intersect(me, &q[i], w[i].t_max, &c))
-                        hit |= 1u << i, mh[i] = c;
-                }
+            if (ties >> i & 1) {
+                hit &= ~(1u << i);
+                mesh_hit c;
+                if (course_mesh_intersect(me, &q[i], w[i].t_max, &c))
+                    hit |= 1u << i, mh[i] = c;
             }
             if (hit >> i & 1 && mh[i].t < w[i].t_max) {
                 w[i].t_max = mh[i].t, w[i].best = j, w[i].best_lane_t = false;

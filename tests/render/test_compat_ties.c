@@ -19,6 +19,7 @@
 
 #include "render/course_model.h"
 #include "render/scene_trace.h"
+#include "scene/mesh.h"
 #include "scene/ray_parser.h"
 
 #define N 8
@@ -142,40 +143,50 @@ static double uniform(void)
 /* A coordinate on a grid of 1/4 in [-2, 2] (ties are exact there) or any float. */
 static float coordinate(bool grid) { return grid ? (float)(floor(uniform() * 17) / 4 - 2) : (float)(uniform() * 4 - 2); }
 
+/* Case i of the tie tests: a random triangle q and a ray r, often aimed
+ * exactly at an edge, a vertex or the triangle's plane, on grids where edge
+ * functions are exactly 0, or at a degenerate triangle. */
+static void tie_case(int i, float q[3][3], ray *r)
+{
+    bool grid = i % 2 == 0;
+    for (int v = 0; v < 3; v++)
+        for (int k = 0; k < 3; k++)
+            q[v][k] = coordinate(grid);
+    if (i % 97 == 0) /* degenerate: two equal vertices */
+        for (int k = 0; k < 3; k++)
+            q[2][k] = q[1][k];
+    vec3 p[3];
+    for (int v = 0; v < 3; v++)
+        p[v] = v3(q[v][0], q[v][1], q[v][2]);
+    /* The aim: a point on an edge (at a grid fraction), a vertex, or inside. */
+    double a = floor(uniform() * 5) / 4, b = uniform();
+    int e = (int)(uniform() * 3);
+    vec3 from = p[e], to = p[(e + 1) % 3];
+    vec3 aim;
+    switch (i % 4) {
+    case 0: aim = v3_add(from, v3_scale(v3_sub(to, from), a)); break;
+    case 1: aim = from; break;
+    case 2: aim = v3_add(v3_add(v3_scale(p[0], 1 - b), v3_scale(p[1], b * (1 - a))), v3_scale(p[2], b * a)); break;
+    default: aim = v3(coordinate(grid), coordinate(grid), coordinate(grid)); break;
+    }
+    vec3 org = v3(coordinate(grid), coordinate(grid), coordinate(grid) + (grid ? 4 : 0));
+    vec3 dir = i % 8 == 3 ? v3(1, 0, 0) : v3_sub(aim, org);
+    *r = ray_make(org, dir);
+}
+
 /* course_triangle_tie (the mesh path's check; its SIMD and scalar forms)
- * against course_triangle_test == COURSE_TRI_TIE: random triangles and rays, many aimed exactly at an
- * edge, a vertex or the triangle's plane, on grids where edge functions
- * are exactly 0, and degenerate triangles. */
+ * against course_triangle_test == COURSE_TRI_TIE on tie_case's cases. */
 static void test_course_triangle_tie_agrees_with_the_full_test(void **state)
 {
     (void)state;
     int counts[3] = {0, 0, 0}, ties_checked = 0;
     for (int i = 0; i < 400000; i++) {
-        bool grid = i % 2 == 0;
         float q[3][3];
-        for (int v = 0; v < 3; v++)
-            for (int k = 0; k < 3; k++)
-                q[v][k] = coordinate(grid);
-        if (i % 97 == 0) /* degenerate: two equal vertices */
-            for (int k = 0; k < 3; k++)
-                q[2][k] = q[1][k];
+        ray r;
+        tie_case(i, q, &r);
         vec3 p[3];
         for (int v = 0; v < 3; v++)
             p[v] = v3(q[v][0], q[v][1], q[v][2]);
-        /* The aim: a point on an edge (at a grid fraction), a vertex, or inside. */
-        double a = floor(uniform() * 5) / 4, b = uniform();
-        int e = (int)(uniform() * 3);
-        vec3 from = p[e], to = p[(e + 1) % 3];
-        vec3 aim;
-        switch (i % 4) {
-        case 0: aim = v3_add(from, v3_scale(v3_sub(to, from), a)); break;
-        case 1: aim = from; break;
-        case 2: aim = v3_add(v3_add(v3_scale(p[0], 1 - b), v3_scale(p[1], b * (1 - a))), v3_scale(p[2], b * a)); break;
-        default: aim = v3(coordinate(grid), coordinate(grid), coordinate(grid)); break;
-        }
-        vec3 org = v3(coordinate(grid), coordinate(grid), coordinate(grid) + (grid ? 4 : 0));
-        vec3 dir = i % 8 == 3 ? v3(1, 0, 0) : v3_sub(aim, org);
-        ray r = ray_make(org, dir);
         double t, b1, b2;
         course_tri_result want = course_triangle_test(p[0], p[1], p[2], &r, &t, &b1, &b2);
         counts[want]++;
@@ -195,12 +206,62 @@ static void test_course_triangle_tie_agrees_with_the_full_test(void **state)
     assert_true(ties_checked > 10000);
 }
 
+/* course_triangle_ties (the eye packets' check, a hit a lane) against
+ * course_triangle_tie hit by hit: tie_case's triangles as one mesh, 1 to 4
+ * hits at once, in AVX2 lanes and without them. */
+static void test_course_triangle_ties_agree_hit_by_hit(void **state)
+{
+    (void)state;
+    enum { TRIS = 64 };
+    mesh *m = mesh_create(3 * TRIS, TRIS);
+    assert_non_null(m);
+    int ties_checked = 0;
+    for (int round = 0; round < 2000; round++) {
+        ray r[TRIS];
+        for (int k = 0; k < TRIS; k++) {
+            float q[3][3];
+            tie_case(round * TRIS + k, q, &r[k]);
+            for (int v = 0; v < 3; v++) {
+                for (int c = 0; c < 3; c++)
+                    m->positions[3 * (3 * k + v) + c] = q[v][c];
+                m->indices[3 * k + v] = (uint32_t)(3 * k + (v + round) % 3); /* vertex orders vary */
+            }
+        }
+        for (int k = 0; k < TRIS; k += 4) {
+            int n = 1 + (round + k / 4) % 4;
+            mesh_hit h[4];
+            const mesh_hit *mh[4];
+            const ray *rq[4];
+            for (int l = 0; l < 4; l++) {
+                h[l] = (mesh_hit){.prim = (uint32_t)(k + l)};
+                mh[l] = &h[l], rq[l] = &r[k + l];
+            }
+            unsigned got = course_triangle_ties(m, mh, rq, n);
+            course_tie_force_scalar(true);
+            unsigned scalar = course_triangle_ties(m, mh, rq, n);
+            course_tie_force_scalar(false);
+            for (int l = 0; l < 4; l++) {
+                const uint32_t *ix = m->indices + 3 * (k + l);
+                bool want = l < n && course_triangle_tie(m->positions + 3 * ix[0], m->positions + 3 * ix[1],
+                                                         m->positions + 3 * ix[2], &r[k + l]);
+                if ((bool)(got >> l & 1) != want || (bool)(scalar >> l & 1) != want)
+                    fail_msg("round %d, hit %d of %d: lanes %d, scalar %d, course_triangle_tie %d", round, l, n,
+                             got >> l & 1, scalar >> l & 1, want);
+                ties_checked += want;
+            }
+        }
+    }
+    assert_true(ties_checked > 10000);
+    mesh_free(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compat_fov_uses_the_course_pi),
         cmocka_unit_test(test_compat_triangle_edge_ties_fall_outside),
         cmocka_unit_test(test_course_triangle_tie_agrees_with_the_full_test),
+        cmocka_unit_test(test_course_triangle_ties_agree_hit_by_hit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -205,7 +205,7 @@ __attribute__((target("avx2"))) static unsigned course_triangle_ties_avx2(const 
                                                                           const ray *const q[4], int n)
 {
     mesh_hit_lanes hl = mesh_hits_load(m, mh, n);
-    v3_lanes p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
+    v4 p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
              p2 = mesh_vertex_lanes(m->positions, hl.ix[2]);
     /* the rays' origins and directions, transposed (moves only) */
     const ray *r[4] = {q[0], q[n > 1 ? 1 : 0], q[n > 2 ? 2 : 0], q[n > 3 ? 3 : 0]};
@@ -213,21 +213,21 @@ __attribute__((target("avx2"))) static unsigned course_triangle_ties_avx2(const 
             d = _mm256_loadu_pd(&r[3]->org.x);
     __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b), cd0 = _mm256_unpacklo_pd(c, d),
             cd1 = _mm256_unpackhi_pd(c, d);
-    v3_lanes org = {_mm256_permute2f128_pd(ab0, cd0, 0x20), _mm256_permute2f128_pd(ab1, cd1, 0x20),
+    v4 org = {_mm256_permute2f128_pd(ab0, cd0, 0x20), _mm256_permute2f128_pd(ab1, cd1, 0x20),
                     _mm256_permute2f128_pd(ab0, cd0, 0x31)};
     __m256d ac = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&r[0]->dir.y)), _mm_loadu_pd(&r[2]->dir.y), 1);
     __m256d bd = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(&r[1]->dir.y)), _mm_loadu_pd(&r[3]->dir.y), 1);
-    v3_lanes dir = {_mm256_permute2f128_pd(ab1, cd1, 0x31), _mm256_unpacklo_pd(ac, bd), _mm256_unpackhi_pd(ac, bd)};
+    v4 dir = {_mm256_permute2f128_pd(ab1, cd1, 0x31), _mm256_unpacklo_pd(ac, bd), _mm256_unpackhi_pd(ac, bd)};
     /* course_plane_hit */
-    v3_lanes e1 = v3_sub_lanes(p1, p0), nv = v3_cross_lanes(e1, v3_sub_lanes(p2, p0));
-    __m256d denom = v3_dot_lanes(nv, dir);
-    __m256d t = _mm256_div_pd(v3_dot_lanes(nv, v3_sub_lanes(p0, org)), denom);
-    v3_lanes p = {_mm256_add_pd(org.x, _mm256_mul_pd(dir.x, t)), _mm256_add_pd(org.y, _mm256_mul_pd(dir.y, t)),
+    v4 e1 = v4sub(p1, p0), nv = v4cross(e1, v4sub(p2, p0));
+    __m256d denom = dot(nv, dir);
+    __m256d t = _mm256_div_pd(dot(nv, v4sub(p0, org)), denom);
+    v4 p = {_mm256_add_pd(org.x, _mm256_mul_pd(dir.x, t)), _mm256_add_pd(org.y, _mm256_mul_pd(dir.y, t)),
                   _mm256_add_pd(org.z, _mm256_mul_pd(dir.z, t))};
     /* course_edge_functions */
-    __m256d w2 = v3_dot_lanes(nv, v3_cross_lanes(e1, v3_sub_lanes(p, p0)));
-    __m256d w0 = v3_dot_lanes(nv, v3_cross_lanes(v3_sub_lanes(p2, p1), v3_sub_lanes(p, p1)));
-    __m256d w1 = v3_dot_lanes(nv, v3_cross_lanes(v3_sub_lanes(p0, p2), v3_sub_lanes(p, p2)));
+    __m256d w2 = dot(nv, v4cross(e1, v4sub(p, p0)));
+    __m256d w0 = dot(nv, v4cross(v4sub(p2, p1), v4sub(p, p1)));
+    __m256d w1 = dot(nv, v4cross(v4sub(p0, p2), v4sub(p, p2)));
     const __m256d zero = _mm256_setzero_pd();
 #define CMP(x, op) _mm256_cmp_pd(x, zero, op)
     __m256d on = _mm256_or_pd(_mm256_or_pd(CMP(w0, _CMP_EQ_OQ), CMP(w1, _CMP_EQ_OQ)), CMP(w2, _CMP_EQ_OQ));

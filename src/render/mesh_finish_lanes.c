@@ -34,28 +34,28 @@ _Static_assert(offsetof(surface_hit, p) == 1 * sizeof(double) && offsetof(surfac
                "surface_hit's layout as mesh_finish_lanes stores it");
 
 /* (a b0 + b b1) + c b2, per component: the barycentric blend's order. */
-__attribute__((target("avx2"))) static inline v3_lanes blend3(v3_lanes a, v3_lanes b, v3_lanes c, __m256d b0,
+__attribute__((target("avx2"))) static inline v4 blend3(v4 a, v4 b, v4 c, __m256d b0,
                                                                __m256d b1, __m256d b2)
 {
-    v3_lanes r = {_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.x), _mm256_mul_pd(b1, b.x)), _mm256_mul_pd(b2, c.x)),
+    v4 r = {_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.x), _mm256_mul_pd(b1, b.x)), _mm256_mul_pd(b2, c.x)),
                   _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.y), _mm256_mul_pd(b1, b.y)), _mm256_mul_pd(b2, c.y)),
                   _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(b0, a.z), _mm256_mul_pd(b1, b.z)), _mm256_mul_pd(b2, c.z))};
     return r;
 }
 
 /* v3_normalize(xf_normal(xf, n)) */
-__attribute__((target("avx2"))) static inline v3_lanes normal_lanes(const transform *xf, v3_lanes n)
+__attribute__((target("avx2"))) static inline v4 normal_lanes(const transform *xf, v4 n)
 {
     const double(*i)[4] = xf->inv.m;
 #define ROW(c)                                                                                                         \
     _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(i[0][c]), n.x), _mm256_mul_pd(_mm256_set1_pd(i[1][c]), n.y)), \
                   _mm256_mul_pd(_mm256_set1_pd(i[2][c]), n.z))
-    v3_lanes g = {ROW(0), ROW(1), ROW(2)};
+    v4 g = {ROW(0), ROW(1), ROW(2)};
 #undef ROW
-    __m256d len = _mm256_sqrt_pd(v3_dot_lanes(g, g));
+    __m256d len = _mm256_sqrt_pd(dot(g, g));
     __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), len);
     __m256d pos = _mm256_cmp_pd(len, _mm256_setzero_pd(), _CMP_GT_OQ);
-    v3_lanes r = {_mm256_blendv_pd(g.x, _mm256_mul_pd(g.x, inv), pos), _mm256_blendv_pd(g.y, _mm256_mul_pd(g.y, inv), pos),
+    v4 r = {_mm256_blendv_pd(g.x, _mm256_mul_pd(g.x, inv), pos), _mm256_blendv_pd(g.y, _mm256_mul_pd(g.y, inv), pos),
                   _mm256_blendv_pd(g.z, _mm256_mul_pd(g.z, inv), pos)};
     return r;
 }
@@ -78,19 +78,19 @@ __attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint3
     const object *o = &s->objects[id];
     const mesh *m = s->meshes[o->mesh];
     mesh_hit_lanes hl = mesh_hits_load(m, mh, n);
-    v3_lanes p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
+    v4 p0 = mesh_vertex_lanes(m->positions, hl.ix[0]), p1 = mesh_vertex_lanes(m->positions, hl.ix[1]),
              p2 = mesh_vertex_lanes(m->positions, hl.ix[2]);
     __m256d b1 = _mm256_cvtps_pd(hl.u), b2 = _mm256_cvtps_pd(hl.v);
     __m256d b0 = _mm256_sub_pd(_mm256_sub_pd(_mm256_set1_pd(1.0), b1), b2);
     /* p = (p0 b0 + p1 b1) + p2 b2; its error box from the same products */
-    v3_lanes a = {_mm256_mul_pd(p0.x, b0), _mm256_mul_pd(p0.y, b0), _mm256_mul_pd(p0.z, b0)};
-    v3_lanes b = {_mm256_mul_pd(p1.x, b1), _mm256_mul_pd(p1.y, b1), _mm256_mul_pd(p1.z, b1)};
-    v3_lanes c = {_mm256_mul_pd(p2.x, b2), _mm256_mul_pd(p2.y, b2), _mm256_mul_pd(p2.z, b2)};
-    v3_lanes p = {_mm256_add_pd(_mm256_add_pd(a.x, b.x), c.x), _mm256_add_pd(_mm256_add_pd(a.y, b.y), c.y),
+    v4 a = {_mm256_mul_pd(p0.x, b0), _mm256_mul_pd(p0.y, b0), _mm256_mul_pd(p0.z, b0)};
+    v4 b = {_mm256_mul_pd(p1.x, b1), _mm256_mul_pd(p1.y, b1), _mm256_mul_pd(p1.z, b1)};
+    v4 c = {_mm256_mul_pd(p2.x, b2), _mm256_mul_pd(p2.y, b2), _mm256_mul_pd(p2.z, b2)};
+    v4 p = {_mm256_add_pd(_mm256_add_pd(a.x, b.x), c.x), _mm256_add_pd(_mm256_add_pd(a.y, b.y), c.y),
                   _mm256_add_pd(_mm256_add_pd(a.z, b.z), c.z)};
     const __m256d sign = _mm256_set1_pd(-0.0), err = _mm256_set1_pd(gamma_nf(7));
 #define ABS(x) _mm256_andnot_pd(sign, x)
-    v3_lanes e = {_mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.x), ABS(b.x)), ABS(c.x)), err),
+    v4 e = {_mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.x), ABS(b.x)), ABS(c.x)), err),
                   _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.y), ABS(b.y)), ABS(c.y)), err),
                   _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(ABS(a.z), ABS(b.z)), ABS(c.z)), err)};
     /* object_point_to_world's identity: where p and its error sum finite */
@@ -99,25 +99,25 @@ __attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint3
     __m256d finite = _mm256_and_pd(_mm256_cmp_pd(_mm256_sub_pd(ps, ps), zero, _CMP_EQ_OQ),
                                    _mm256_cmp_pd(_mm256_sub_pd(es, es), zero, _CMP_EQ_OQ));
     const __m256d own = _mm256_set1_pd(gamma_n(3)), prop = _mm256_set1_pd(gamma_n(3) + 1);
-    v3_lanes wp = {_mm256_add_pd(p.x, zero), _mm256_add_pd(p.y, zero), _mm256_add_pd(p.z, zero)};
-    v3_lanes we = {_mm256_add_pd(_mm256_mul_pd(own, ABS(p.x)), _mm256_mul_pd(prop, e.x)),
+    v4 wp = {_mm256_add_pd(p.x, zero), _mm256_add_pd(p.y, zero), _mm256_add_pd(p.z, zero)};
+    v4 we = {_mm256_add_pd(_mm256_mul_pd(own, ABS(p.x)), _mm256_mul_pd(prop, e.x)),
                    _mm256_add_pd(_mm256_mul_pd(own, ABS(p.y)), _mm256_mul_pd(prop, e.y)),
                    _mm256_add_pd(_mm256_mul_pd(own, ABS(p.z)), _mm256_mul_pd(prop, e.z))};
 #undef ABS
     /* the normal (p1 - p0) x (p2 - p0) */
-    v3_lanes ng = normal_lanes(&o->xf, v3_cross_lanes(v3_sub_lanes(p1, p0), v3_sub_lanes(p2, p0))), ns = ng;
+    v4 ng = normal_lanes(&o->xf, v4cross(v4sub(p1, p0), v4sub(p2, p0))), ns = ng;
     unsigned turned = 0;
     if (m->normals) {
-        v3_lanes na = mesh_vertex_lanes(m->normals, hl.ix[0]), nb = mesh_vertex_lanes(m->normals, hl.ix[1]),
+        v4 na = mesh_vertex_lanes(m->normals, hl.ix[0]), nb = mesh_vertex_lanes(m->normals, hl.ix[1]),
                  nc = mesh_vertex_lanes(m->normals, hl.ix[2]);
-        v3_lanes sn = normal_lanes(&o->xf, blend3(na, nb, nc, b0, b1, b2));
+        v4 sn = normal_lanes(&o->xf, blend3(na, nb, nc, b0, b1, b2));
         /* a zero interpolated normal leaves ns = ng; else turned to ng's side */
-        __m256d some = _mm256_cmp_pd(v3_dot_lanes(sn, sn), zero, _CMP_GT_OQ);
-        __m256d flip = _mm256_and_pd(some, _mm256_cmp_pd(v3_dot_lanes(sn, ng), zero, _CMP_LT_OQ));
-        __m256d neg = _mm256_and_pd(flip, sign);
-        ns.x = _mm256_blendv_pd(ng.x, _mm256_xor_pd(sn.x, neg), some);
-        ns.y = _mm256_blendv_pd(ng.y, _mm256_xor_pd(sn.y, neg), some);
-        ns.z = _mm256_blendv_pd(ng.z, _mm256_xor_pd(sn.z, neg), some);
+        __m256d some = _mm256_cmp_pd(dot(sn, sn), zero, _CMP_GT_OQ);
+        __m256d flip = _mm256_and_pd(some, _mm256_cmp_pd(dot(sn, ng), zero, _CMP_LT_OQ));
+        __m256d turn = _mm256_and_pd(flip, sign);
+        ns.x = _mm256_blendv_pd(ng.x, _mm256_xor_pd(sn.x, turn), some);
+        ns.y = _mm256_blendv_pd(ng.y, _mm256_xor_pd(sn.y, turn), some);
+        ns.z = _mm256_blendv_pd(ng.z, _mm256_xor_pd(sn.z, turn), some);
         turned = (unsigned)_mm256_movemask_pd(flip);
     }
     double *slot[4];

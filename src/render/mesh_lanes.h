@@ -1,6 +1,7 @@
 /* mesh_lanes.h - up to four mesh hits in AVX2 lanes, a hit a lane: their
  * (t, u, v, prim) transposed and their triangles' vertices gathered, in
- * double (mesh_finish_lanes.c, the course's tie check in course_model.c).
+ * double, as vec_lanes.h's three-vectors (mesh_finish_lanes.c, the
+ * course's tie check in course_model.c).
  * Lanes from n on repeat lane 0. Private to src/render; the includer
  * compiles these for AVX2 (target attributes). */
 #ifndef PRISM_MESH_LANES_H
@@ -12,12 +13,9 @@
 
 #include "../accel/mesh_bvh.h"
 #include "../scene/mesh.h"
+#include "vec_lanes.h"
 
 #define MESH_LANES_AVX2 1
-
-typedef struct {
-    __m256d x, y, z;
-} v3_lanes;
 
 /* Whether a mesh's indices fit the gathers' signed 32-bit offsets. */
 static inline bool mesh_lanes_fit(const mesh *m) { return m->n_vertices < (1u << 29) && m->n_triangles < (1u << 29); }
@@ -46,31 +44,14 @@ __attribute__((target("avx2"))) static inline mesh_hit_lanes mesh_hits_load(cons
 
 /* The vertex of index ix in each lane from an array of three floats a
  * vertex (positions, normals), in double. */
-__attribute__((target("avx2"))) static inline v3_lanes mesh_vertex_lanes(const float *base, __m128i ix)
+__attribute__((target("avx2"))) static inline v4 mesh_vertex_lanes(const float *base, __m128i ix)
 {
     __m128i at = _mm_add_epi32(_mm_add_epi32(ix, ix), ix); /* 3 * index */
-    v3_lanes v = {_mm256_cvtps_pd(_mm_i32gather_ps(base, at, 4)), _mm256_cvtps_pd(_mm_i32gather_ps(base + 1, at, 4)),
+    v4 v = {_mm256_cvtps_pd(_mm_i32gather_ps(base, at, 4)), _mm256_cvtps_pd(_mm_i32gather_ps(base + 1, at, 4)),
                   _mm256_cvtps_pd(_mm_i32gather_ps(base + 2, at, 4))};
     return v;
 }
 
-/* v3_sub, v3_cross and v3_dot's operations in lanes. */
-__attribute__((target("avx2"))) static inline v3_lanes v3_sub_lanes(v3_lanes a, v3_lanes b)
-{
-    v3_lanes r = {_mm256_sub_pd(a.x, b.x), _mm256_sub_pd(a.y, b.y), _mm256_sub_pd(a.z, b.z)};
-    return r;
-}
-__attribute__((target("avx2"))) static inline v3_lanes v3_cross_lanes(v3_lanes a, v3_lanes b)
-{
-    v3_lanes r = {_mm256_sub_pd(_mm256_mul_pd(a.y, b.z), _mm256_mul_pd(a.z, b.y)),
-                  _mm256_sub_pd(_mm256_mul_pd(a.z, b.x), _mm256_mul_pd(a.x, b.z)),
-                  _mm256_sub_pd(_mm256_mul_pd(a.x, b.y), _mm256_mul_pd(a.y, b.x))};
-    return r;
-}
-__attribute__((target("avx2"))) static inline __m256d v3_dot_lanes(v3_lanes a, v3_lanes b)
-{
-    return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)), _mm256_mul_pd(a.z, b.z));
-}
 #endif
 
 #endif

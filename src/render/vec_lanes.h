@@ -1,5 +1,6 @@
 /* vec_lanes.h - three-vectors of four AVX2 lanes for the Whitted waves'
- * lane code (whitted_lanes.c, whitted_shadows.c): each helper is the
+ * lane code (whitted_lanes.c, whitted_shadows.c, course_lanes.c) and the
+ * mesh hits' lanes (mesh_lanes.h): each helper is the
  * scalar vec3 / offset-frame operation with the same operations in the
  * same order per lane (no FMA: -ffp-contract=off, and target("avx2")
  * enables none), so a lane's result has the scalar bits. Private to
@@ -40,6 +41,11 @@ LANE v4 v4sel(d4 m, v4 yes, v4 no) { return (v4){sel(m, yes.x, no.x), sel(m, yes
 LANE v4 v4splat(vec3 v) { return (v4){splat(v.x), splat(v.y), splat(v.z)}; }
 /* v3_dot's order */
 LANE d4 dot(v4 a, v4 b) { return add(add(mul(a.x, b.x), mul(a.y, b.y)), mul(a.z, b.z)); }
+/* v3_cross's order */
+LANE v4 v4cross(v4 a, v4 b)
+{
+    return (v4){sub(mul(a.y, b.z), mul(a.z, b.y)), sub(mul(a.z, b.x), mul(a.x, b.z)), sub(mul(a.x, b.y), mul(a.y, b.x))};
+}
 
 /* next_up(u) by the bit pattern (float_err.h): +inf and NaN stay, +-0 gives
  * the smallest subnormal, else one step of the pattern towards +inf. */

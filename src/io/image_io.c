@@ -24,6 +24,7 @@
 #include "../base/big_malloc.h"
 #include "../base/error.h"
 #include "../base/parallel.h"
+#include "adler32.h"
 #include "image_io.h"
 
 /* Frames of a megabyte or more are mapped on 2 MiB pages (big_map: zero,
@@ -383,7 +384,7 @@ static void png_band(void *ctx, size_t job, int worker)
     size_t cap = ok ? deflateBound(&z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
     pb->out[b] = ok ? malloc(cap) : NULL;
     ok = pb->out[b] != NULL;
-    uLong adler = adler32(0, NULL, 0);
+    uint32_t adler = 1; /* of no bytes */
     z.next_out = pb->out[b];
     for (int y = y0; ok && y <= y1; y++) {
         int flush = Z_NO_FLUSH;
@@ -391,7 +392,7 @@ static void png_band(void *ctx, size_t job, int worker)
             encode_row(pb->img, y, pb->compat, row);
             f[0] = 1; /* Sub */
             sub_filter(row, stride - 1, f + 1);
-            adler = adler32_z(adler, f, stride);
+            adler = adler32_update(adler, f, stride);
             z.next_in = f, z.avail_in = (uInt)stride;
         } else {
             flush = b == PNG_BANDS - 1 ? Z_FINISH : Z_SYNC_FLUSH;

@@ -3,8 +3,9 @@
  * course_side_at and local_shading_at (whitted_shading.h) for the plain
  * RGB path, each lane the scalar code's operations in its order (no FMA:
  * -ffp-contract=off, and target("avx2") enables none); decisions become
- * masks and blends. A light's shadow rays go as one packet
- * (scene_shadow_packet, scene_shadow's answers) or one by one; phong_lobe
+ * masks and blends. A light's shadow rays go as one packet in lanes
+ * (scene_shadow_packet_lanes: scene_shadow's answers, most of them as the
+ * blocked bits alone) or one by one; phong_lobe
  * is called per lane, as the scalar code calls it. */
 #include "course_lanes.h"
 
@@ -109,7 +110,7 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
         v4 Ld[2];
         d4 f_dist[2], ndl[2];
         unsigned act = 0, below = 0;
-        _Alignas(32) double o[3][COURSE_LANES], d[3][COURSE_LANES], tm[COURSE_LANES], ans[3][COURSE_LANES];
+        packet_rays sr; /* the shadow rays, a lane each (scene_shadow_packet_lanes' form) */
         for (int g = 0; g < halves; g++) {
             half *q = &hf[g];
             unsigned a = lit >> 4 * g & 15;
@@ -140,49 +141,65 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
                 t_max = _mm256_sqrt_pd(dot(to, to));
             }
             below |= lane_bits(lt(ldn, zero)) << 4 * g;
-            _mm256_store_pd(o[0] + 4 * g, org.x), _mm256_store_pd(o[1] + 4 * g, org.y);
-            _mm256_store_pd(o[2] + 4 * g, org.z);
-            _mm256_store_pd(d[0] + 4 * g, Ld[g].x), _mm256_store_pd(d[1] + 4 * g, Ld[g].y);
-            _mm256_store_pd(d[2] + 4 * g, Ld[g].z);
-            _mm256_store_pd(tm + 4 * g, t_max);
+            _mm256_store_pd(sr.o[0] + 4 * g, org.x), _mm256_store_pd(sr.o[1] + 4 * g, org.y);
+            _mm256_store_pd(sr.o[2] + 4 * g, org.z);
+            _mm256_store_pd(sr.d[0] + 4 * g, Ld[g].x), _mm256_store_pd(sr.d[1] + 4 * g, Ld[g].y);
+            _mm256_store_pd(sr.d[2] + 4 * g, Ld[g].z);
+            _mm256_store_pd(sr.tmax + 4 * g, t_max);
         }
         if (!act)
             continue;
+        _Alignas(32) double ans[3][COURSE_LANES];
+        unsigned blocked = 0, written = 0;
         if (pk && !w->stats) {
-            ray sr[SCENE_PACKET_SIZE];
-            int start[SCENE_PACKET_SIZE];
-            bool inside[SCENE_PACKET_SIZE];
-            rgb S8[SCENE_PACKET_SIZE];
-            for (unsigned b = act; b; b &= b - 1) { /* (the packet reads only the active lanes) */
+            /* the lanes not traced hold a copy of a traced one (finite, as the packet asks) */
+            int first = __builtin_ctz(act);
+            for (unsigned b = ~act & 0xffu; b; b &= b - 1) {
                 int j = __builtin_ctz(b);
-                sr[j] = ray_make(v3(o[0][j], o[1][j], o[2][j]), v3(d[0][j], d[1][j], d[2][j]));
-                start[j] = (int)h[j]->object, inside[j] = (below >> j & 1) && !h[j]->flat;
+                for (int c = 0; c < 3; c++)
+                    sr.o[c][j] = sr.o[c][first], sr.d[c][j] = sr.d[c][first];
+                sr.tmax[j] = sr.tmax[first];
             }
-            scene_shadow_packet(pk, s, sr, tm, start, inside, act, S8);
-            for (int j = 0; j < COURSE_LANES; j++) {
-                rgb S = act >> j & 1 ? S8[j] : rgb_gray(0);
-                ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
+            int start[SCENE_PACKET_SIZE];
+            unsigned inside = 0;
+            for (unsigned b = act; b; b &= b - 1) {
+                int j = __builtin_ctz(b);
+                start[j] = (int)h[j]->object;
+                inside |= (unsigned)((below >> j & 1) && !h[j]->flat) << j;
+            }
+            rgb S8[SCENE_PACKET_SIZE];
+            written = scene_shadow_packet_lanes(pk, s, NULL, &sr, sr.tmax, start, inside, act, &blocked, S8);
+            for (unsigned b = written; b; b &= b - 1) {
+                int j = __builtin_ctz(b);
+                ans[0][j] = S8[j].r, ans[1][j] = S8[j].g, ans[2][j] = S8[j].b;
             }
         } else {
-            for (int j = 0; j < COURSE_LANES; j++) {
-                rgb S = rgb_gray(0);
-                if (act >> j & 1) {
-                    ray sr = ray_make(v3(o[0][j], o[1][j], o[2][j]), v3(d[0][j], d[1][j], d[2][j]));
-                    S = scene_shadow(s, &sr, tm[j], (int)h[j]->object, (below >> j & 1) && !h[j]->flat, w->stats);
-                }
+            written = act;
+            for (unsigned b = act; b; b &= b - 1) {
+                int j = __builtin_ctz(b);
+                ray r1 = ray_make(v3(sr.o[0][j], sr.o[1][j], sr.o[2][j]), v3(sr.d[0][j], sr.d[1][j], sr.d[2][j]));
+                rgb S = scene_shadow(s, &r1, sr.tmax[j], (int)h[j]->object, (below >> j & 1) && !h[j]->flat,
+                                     w->stats);
                 ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
             }
         }
+        /* the answers not written: black where blocked, else nothing in the way */
+        act &= ~(blocked & ~written);
         _Alignas(32) double rv[COURSE_LANES], spec[COURSE_LANES] = {0, 0, 0, 0, 0, 0, 0, 0};
         v4 S[2];
         for (int g = 0; g < halves; g++) {
             half *q = &hf[g];
-            S[g] = (v4){_mm256_load_pd(ans[0] + 4 * g), _mm256_load_pd(ans[1] + 4 * g),
-                        _mm256_load_pd(ans[2] + 4 * g)};
-            /* rgb_is_black(S): nothing to add */
-            __m256i sb = _mm256_castpd_si256(_mm256_or_pd(_mm256_or_pd(S[g].x, S[g].y), S[g].z));
-            d4 black = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(sb, 1), _mm256_setzero_si256()));
-            act &= ~(lane_bits(black) << 4 * g);
+            S[g] = v4splat(v3(1, 1, 1));
+            unsigned wg = written >> 4 * g & 15;
+            if (wg) {
+                d4 wm = lane_mask(wg);
+                S[g] = v4sel(wm, (v4){_mm256_load_pd(ans[0] + 4 * g), _mm256_load_pd(ans[1] + 4 * g),
+                                      _mm256_load_pd(ans[2] + 4 * g)}, S[g]);
+                /* rgb_is_black(S): nothing to add */
+                __m256i sb = _mm256_castpd_si256(_mm256_or_pd(_mm256_or_pd(S[g].x, S[g].y), S[g].z));
+                d4 black = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_slli_epi64(sb, 1), _mm256_setzero_si256()));
+                act &= ~((lane_bits(black) & wg) << 4 * g);
+            }
             /* reflect_dir(-L, N) . V */
             v4 nl = v4neg(Ld[g]);
             d4 k = mul(splat(-2.0), dot(nl, q->N));

@@ -45,9 +45,9 @@ static inline bool course_lanes_serve_hit(const whitted *w, const surface_intera
 /* local_shading_at's answer (RGB) for the eye rays r[j] and their hits
  * si[j], lanes 0 .. n-1 (n <= COURSE_LANES; the others are computed on
  * copies of lane 0 and not written): each served (course_lanes_serve_hit).
- * pk: the eye packets' scene, whose scene_shadow_packet traces each
- * light's shadow rays at once (NULL, or w->stats counting: scene_shadow
- * per ray). */
+ * pk: the eye packets' scene, whose scene_shadow_packet_lanes traces each
+ * light's shadow rays at once, handed over in lanes (NULL, or w->stats
+ * counting: scene_shadow per ray). */
 void course_local_lanes(const whitted *w, const packet_scene *pk, const ray *const r[COURSE_LANES],
                         const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES]);
 

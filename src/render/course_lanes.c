@@ -38,6 +38,8 @@ bool course_lanes_serve(const whitted *w)
 #define LANES_V(a, f) LANES3(a, f, x, y, z)
 #define LANES_C(a, f) LANES3(a, f, r, g, b)
 
+LANE vec3 rgb_vec(rgb c) { return v3(c.r, c.g, c.b); }
+
 /* bit j of b as lane j's mask */
 LANE d4 lane_mask(unsigned b)
 {
@@ -52,32 +54,42 @@ typedef struct {
 } half;
 
 __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const packet_scene *pk,
-                                                        const ray *const r_in[COURSE_LANES],
-                                                        const surface_interaction *const si_in[COURSE_LANES], int n,
-                                                        rgb L_out[COURSE_LANES])
+                                                        const ray r_in[], const surface_interaction si_in[],
+                                                        const int lanes[COURSE_LANES], int n, bool plus_zero,
+                                                        rgb L_out[])
 {
     const scene *s = w->s;
     const surface_hit *h[COURSE_LANES];
     const material *m[COURSE_LANES];
     const ray *r[COURSE_LANES];
     unsigned smooth = 0, one_sided = 0, turned = 0, specular = 0, lobe = 0;
+    /* a group's hits mostly share one object and one material: each looked
+     * at once where it repeats the lane before */
+    const material *m_last = NULL;
+    uint32_t o_last = UINT32_MAX;
+    unsigned smooth1 = 0, one_sided1 = 0, spec1 = 0, lobe1 = 0;
+    bool one_material = true;
     for (int j = 0; j < COURSE_LANES; j++) {
-        int k = j < n ? j : 0;
-        h[j] = &si_in[k]->hit, m[j] = si_in[k]->mat, r[j] = r_in[k];
-        const object *o = &s->objects[h[j]->object];
-        if (o->kind == OBJ_MESH) {
-            if (s->meshes[o->mesh]->normals)
-                smooth |= 1u << j;
-            else
-                one_sided |= 1u << j;
+        int k = lanes[j < n ? j : 0];
+        h[j] = &si_in[k].hit, m[j] = si_in[k].mat, r[j] = &r_in[k];
+        if (h[j]->object != o_last) {
+            o_last = h[j]->object;
+            const object *o = &s->objects[o_last];
+            bool mesh = o->kind == OBJ_MESH, normals = mesh && s->meshes[o->mesh]->normals;
+            smooth1 = normals, one_sided1 = mesh && !normals;
         }
+        smooth |= smooth1 << j, one_sided |= one_sided1 << j;
         if (h[j]->ns_turned)
             turned |= 1u << j;
-        bool spec = !rgb_is_black(m[j]->color[MAT_KS]);
-        specular |= (unsigned)spec << j;
-        /* phong_lobe is 0 for every R.V where phong_lobe_zero holds at R.V = 1
-         * (only its part free of R.V can): no call for these lanes */
-        lobe |= (unsigned)!phong_lobe_zero(1, m[j]->scalar[MAT_SHININESS], spec) << j;
+        if (m[j] != m_last) {
+            one_material = j == 0, m_last = m[j];
+            bool spec = !rgb_is_black(m[j]->color[MAT_KS]);
+            spec1 = spec;
+            /* phong_lobe is 0 for every R.V where phong_lobe_zero holds at R.V = 1
+             * (only its part free of R.V can): no call for these lanes */
+            lobe1 = !phong_lobe_zero(1, m[j]->scalar[MAT_SHININESS], spec);
+        }
+        specular |= spec1 << j, lobe |= lobe1 << j;
     }
     const d4 zero = _mm256_setzero_pd();
     const int halves = n > 4 ? 2 : 1;
@@ -98,9 +110,16 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
         /* opaque, seen from behind the course shading normal: no direct light */
         lit |= (~((smooth >> 4 * g & 15) & ~lane_bits(front)) & 15) << 4 * g;
         /* local_shading_at: emission and ambient, then each light */
-        v4 ambient = v4splat(v3(s->ambient.r, s->ambient.g, s->ambient.b));
-        q->L = v4add(LANES_C(mg, color[MAT_KE]), v4mul(LANES_C(mg, color[MAT_KA]), ambient));
-        q->V = v4neg(dir), q->kd = LANES_C(mg, color[MAT_KD]), q->ks = LANES_C(mg, color[MAT_KS]);
+        v4 ambient = v4splat(rgb_vec(s->ambient));
+        if (one_material) {
+            const material *m0 = m[0];
+            q->L = v4add(v4splat(rgb_vec(m0->color[MAT_KE])), v4mul(v4splat(rgb_vec(m0->color[MAT_KA])), ambient));
+            q->kd = v4splat(rgb_vec(m0->color[MAT_KD])), q->ks = v4splat(rgb_vec(m0->color[MAT_KS]));
+        } else {
+            q->L = v4add(LANES_C(mg, color[MAT_KE]), v4mul(LANES_C(mg, color[MAT_KA]), ambient));
+            q->kd = LANES_C(mg, color[MAT_KD]), q->ks = LANES_C(mg, color[MAT_KS]);
+        }
+        q->V = v4neg(dir);
         q->p = LANES_V(hg, p);
         q->push = frame_offset4(LANES_V(hg, p_err), q->ng); /* offset_frame_make's, step for step */
     }
@@ -221,11 +240,12 @@ __attribute__((target("avx2"))) void course_local_lanes(const whitted *w, const 
         }
     }
     _Alignas(32) double out[3][COURSE_LANES];
-    for (int g = 0; g < halves; g++)
-        _mm256_store_pd(out[0] + 4 * g, hf[g].L.x), _mm256_store_pd(out[1] + 4 * g, hf[g].L.y),
-            _mm256_store_pd(out[2] + 4 * g, hf[g].L.z);
+    for (int g = 0; g < halves; g++) {
+        v4 L = plus_zero ? v4add(hf[g].L, (v4){zero, zero, zero}) : hf[g].L;
+        _mm256_store_pd(out[0] + 4 * g, L.x), _mm256_store_pd(out[1] + 4 * g, L.y), _mm256_store_pd(out[2] + 4 * g, L.z);
+    }
     for (int j = 0; j < n; j++)
-        L_out[j] = rgb_make(out[0][j], out[1][j], out[2][j]);
+        L_out[lanes[j]] = rgb_make(out[0][j], out[1][j], out[2][j]);
 }
 
 #else
@@ -236,10 +256,10 @@ bool course_lanes_serve(const whitted *w)
     return false;
 }
 
-void course_local_lanes(const whitted *w, const packet_scene *pk, const ray *const r[COURSE_LANES],
-                        const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES])
+void course_local_lanes(const whitted *w, const packet_scene *pk, const ray r[], const surface_interaction si[],
+                        const int lanes[COURSE_LANES], int n, bool plus_zero, rgb L[])
 {
-    (void)w, (void)pk, (void)r, (void)si, (void)n, (void)L;
+    (void)w, (void)pk, (void)r, (void)si, (void)lanes, (void)n, (void)plus_zero, (void)L;
 }
 
 #endif

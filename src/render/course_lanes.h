@@ -42,14 +42,15 @@ static inline bool course_lanes_serve_hit(const whitted *w, const surface_intera
     return course_lanes_serve_material(w, si->mat) && course_lanes_serve_place(w, si);
 }
 
-/* local_shading_at's answer (RGB) for the eye rays r[j] and their hits
- * si[j], lanes 0 .. n-1 (n <= COURSE_LANES; the others are computed on
- * copies of lane 0 and not written): each served (course_lanes_serve_hit).
- * pk: the eye packets' scene, whose scene_shadow_packet_lanes traces each
- * light's shadow rays at once, handed over in lanes (NULL, or w->stats
- * counting: scene_shadow per ray). */
-void course_local_lanes(const whitted *w, const packet_scene *pk, const ray *const r[COURSE_LANES],
-                        const surface_interaction *const si[COURSE_LANES], int n, rgb L[COURSE_LANES]);
+/* local_shading_at's answer (RGB) for the eye rays r[lanes[j]] and their
+ * hits si[lanes[j]], j = 0 .. n-1 (n <= COURSE_LANES; the other lanes are
+ * computed on copies of the first and not written), each served
+ * (course_lanes_serve_hit), into L[lanes[j]]; plus_zero: each answer + 0
+ * (as trace_at adds scatter_at's +0). pk: the eye packets' scene, whose
+ * scene_shadow_packet_lanes traces each light's shadow rays at once, handed
+ * over in lanes (NULL, or w->stats counting: scene_shadow per ray). */
+void course_local_lanes(const whitted *w, const packet_scene *pk, const ray r[], const surface_interaction si[],
+                        const int lanes[COURSE_LANES], int n, bool plus_zero, rgb L[]);
 
 /* Tests and measurements: 0 turns the lanes off (every hit scalar);
  * default 1. Process-wide. */

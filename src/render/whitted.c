@@ -273,17 +273,8 @@ rgb whitted_radiance_hit(const whitted *w, const ray *r, const surface_interacti
 static void radiance_lanes(const whitted w[], const packet_scene *pk, const ray r[], const surface_interaction si[],
                            const int lanes[], int k, rgb out[])
 {
-    const ray *lr[COURSE_LANES];
-    const surface_interaction *ls[COURSE_LANES];
-    rgb L[COURSE_LANES];
-    for (int j = 0; j < COURSE_LANES; j++) {
-        int i = lanes[j < k ? j : 0];
-        lr[j] = &r[i], ls[j] = &si[i];
-    }
     const whitted *w0 = &w[lanes[0]];
-    course_local_lanes(w0, pk, lr, ls, k, L);
-    for (int j = 0; j < k; j++)
-        out[lanes[j]] = 0 < w0->max_depth ? rgb_add(L[j], rgb_gray(0)) : L[j];
+    course_local_lanes(w0, pk, r, si, lanes, k, 0 < w0->max_depth, out);
 }
 
 void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,

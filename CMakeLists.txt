@@ -44,11 +44,34 @@ find_package(JPEG REQUIRED)
 # make both the internal static library prism_NAME (tests, bench/) and libprism.so.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(PRISM_MODULES "")
+
+# libprism.so is built once more for each x86-64 micro-architecture level in
+# PRISM_HWCAPS_LEVELS, into glibc-hwcaps/x86-64-LEVEL/ beside it; the dynamic
+# loader takes the best one the CPU runs (glibc-hwcaps, glibc 2.33). Every
+# level computes the same bits: -ffp-contract=off holds, and no level allows
+# reassociation. Measured in docs/performance.md, "ISA levels (session 12)".
+include(CheckCCompilerFlag)
+set(prism_hwcaps_default "")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT PRISM_SANITIZE AND NOT PRISM_NATIVE)
+  check_c_compiler_flag(-march=x86-64-v4 prism_cc_has_x86_64_v4)
+  if(prism_cc_has_x86_64_v4)
+    set(prism_hwcaps_default v4)
+  endif()
+endif()
+set(PRISM_HWCAPS_LEVELS "${prism_hwcaps_default}" CACHE STRING
+    "x86-64 levels (v2, v3, v4) to build libprism.so for as well, as glibc-hwcaps variants")
+
 function(prism_module name)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.c)
   add_library(prism_${name}_obj OBJECT ${srcs})
   target_include_directories(prism_${name}_obj PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(prism_${name}_obj PRIVATE ${ARGN})
+  foreach(level ${PRISM_HWCAPS_LEVELS})
+    add_library(prism_${name}_obj_${level} OBJECT ${srcs})
+    target_include_directories(prism_${name}_obj_${level} PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
+    target_link_libraries(prism_${name}_obj_${level} PRIVATE ${ARGN})
+    target_compile_options(prism_${name}_obj_${level} PRIVATE -march=x86-64-${level})
+  endforeach()
   add_library(prism_${name} STATIC $<TARGET_OBJECTS:prism_${name}_obj>)
   target_include_directories(prism_${name} PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(prism_${name} PUBLIC ${ARGN} m)
@@ -67,7 +90,12 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_traverse_avx5
                             ${CMAKE_SOURCE_DIR}/src/accel/mesh_bvh_stream_closest_avx512.c PROPERTIES
                             COMPILE_OPTIONS -mtune=icelake-server)
 prism_module(io prism_base PkgConfig::PNG PkgConfig::ZLIB OpenEXR::OpenEXRCore JPEG::JPEG)
-target_include_directories(prism_io_obj PRIVATE ${STB_INCLUDE_DIR})
+foreach(t prism_io_obj ${PRISM_HWCAPS_LEVELS})
+  if(NOT t STREQUAL prism_io_obj)
+    set(t prism_io_obj_${t})
+  endif()
+  target_include_directories(${t} PRIVATE ${STB_INCLUDE_DIR})
+endforeach()
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
 # The packets' closest hits and shadows and the waves' shading at -O3 (the same
@@ -110,15 +138,38 @@ set_target_properties(prism PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PR
 if(NOT PRISM_SANITIZE) # the sanitizers' runtime comes with the executable
   target_link_options(prism PRIVATE -Wl,--no-undefined)
 endif()
+foreach(level ${PRISM_HWCAPS_LEVELS})
+  set(level_objects "")
+  foreach(m ${PRISM_MODULES})
+    list(APPEND level_objects $<TARGET_OBJECTS:prism_${m}_obj_${level}>)
+  endforeach()
+  add_library(prism_${level} SHARED ${level_objects})
+  foreach(m ${PRISM_MODULES})
+    target_link_libraries(prism_${level} PRIVATE prism_${m})
+  endforeach()
+  set_target_properties(prism_${level} PROPERTIES OUTPUT_NAME prism VERSION ${PROJECT_VERSION}
+                        SOVERSION ${PROJECT_VERSION_MAJOR}
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/glibc-hwcaps/x86-64-${level})
+  target_link_options(prism_${level} PRIVATE -Wl,--no-undefined)
+  install(TARGETS prism_${level} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/glibc-hwcaps/x86-64-${level}
+          NAMELINK_SKIP)
+endforeach()
 
 # The command-line client: sees include/prism.h only (and its own src/cli
 # files) and links libprism.so like any other program.
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.c)
 list(FILTER cli_srcs EXCLUDE REGEX "/src/cli/mpi_(render|loader)\\.c$") # chosen in the MPI block below
 add_executable(prism_cli ${cli_srcs})
-set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism
-                      INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# One RUNPATH for the build tree and the installed tree: $ORIGIN finds the
+# library beside build/prism, $ORIGIN/../lib the installed one. (CMake's
+# build-tree RUNPATH would end in an empty entry, kept for editing it at
+# install time; the loader reads an empty entry as the current directory.)
+set_target_properties(prism_cli PROPERTIES OUTPUT_NAME prism BUILD_WITH_INSTALL_RPATH ON
+                      INSTALL_RPATH "$ORIGIN:$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(prism_cli PRIVATE prism m)
+foreach(level ${PRISM_HWCAPS_LEVELS})
+  add_dependencies(prism_cli prism_${level})
+endforeach()
 
 # The inspector (prism trace-pixel, prism serve): cJSON, libmicrohttpd, the page
 # compiled in, three.js read from Debian's libjs-three at run time.

@@ -34,7 +34,8 @@ fi
 # shellcheck disable=SC2086
 "$cc" -std=c11 -Wall -Wextra -Werror -pedantic $extra "$src/examples/render.c" $flags -lm \
     -Wl,-rpath,"$libdir" -o "$tmp/render" || fail "examples/render.c does not build against the installed copy"
-ldd "$tmp/render" | grep -q "$libdir/libprism.so" || fail "render is not linked to the installed libprism.so"
+ldd "$tmp/render" | grep -Eq "$libdir/(glibc-hwcaps/x86-64-v[234]/)?libprism.so" ||
+    fail "render is not linked to the installed libprism.so"
 
 scene="$src/scenes/whitted.ray"
 "$tmp/render" "$tmp/out.png" "$scene" 64 || fail "render failed"
@@ -50,8 +51,34 @@ if command -v identify >/dev/null; then
     awk -v s="$sd" 'BEGIN { exit !(s > 0.02) }' || fail "out.png is flat (standard deviation $sd)"
 fi
 
-# Exported symbols = the PRISM_API declarations of prism.h.
-nm -D --defined-only "$libdir/libprism.so" | awk '$2 ~ /^[TDBR]$/ {print $3}' | sort >"$tmp/exported"
+# The ISA levels of the library (glibc-hwcaps/x86-64-vN/, picked by the
+# loader) give the same bytes as the baseline copy, which a directory holding
+# only it forces through LD_LIBRARY_PATH. A level the CPU lacks is skipped.
+mkdir "$tmp/baseline"
+ln -s "$libdir/libprism.so.0" "$tmp/baseline/libprism.so.0"
+# Float output (PFM), so that a difference in the last bit shows.
+"$tmp/prefix/bin/prism" render "$scene" --width 64 --quiet -o "$tmp/level.pfm" || fail "installed prism failed"
+LD_LIBRARY_PATH="$tmp/baseline" "$tmp/prefix/bin/prism" render "$scene" --width 64 --quiet -o "$tmp/base.pfm" ||
+    fail "installed prism failed with the baseline library"
+LD_LIBRARY_PATH="$tmp/baseline" ldd "$tmp/prefix/bin/prism" | grep -q "$tmp/baseline/libprism.so" ||
+    fail "LD_LIBRARY_PATH did not select the baseline library"
+level=$(ldd "$tmp/prefix/bin/prism" | awk '/libprism/ {print $3}')
+cmp -s "$tmp/base.pfm" "$tmp/level.pfm" || fail "the baseline library and $level give different images"
+# The single-ray path to the last bit: trace-pixel's JSON prints every ray in full.
+for px in "20 20" "32 30" "40 25"; do
+    # shellcheck disable=SC2086
+    "$tmp/prefix/bin/prism" trace-pixel "$scene" $px --width 64 --json >"$tmp/level.json" || fail "trace-pixel failed"
+    # shellcheck disable=SC2086
+    LD_LIBRARY_PATH="$tmp/baseline" "$tmp/prefix/bin/prism" trace-pixel "$scene" $px --width 64 --json >"$tmp/base.json" ||
+        fail "trace-pixel failed with the baseline library"
+    cmp -s "$tmp/base.json" "$tmp/level.json" || fail "the baseline library and $level trace pixel ($px) differently"
+done
+
+# Exported symbols = the PRISM_API declarations of prism.h, in every level.
 sed -n 's/^PRISM_API[^(]*[ *]\([a-z_0-9]*\)(.*/\1/p' "$incdir/prism.h" | sort >"$tmp/declared"
-diff "$tmp/declared" "$tmp/exported" >"$tmp/diff" || { cat "$tmp/diff" >&2; fail "libprism.so exports differ from prism.h (< declared only, > exported only)"; }
+for lib in "$libdir/libprism.so" "$libdir"/glibc-hwcaps/*/libprism.so.0; do
+    [ -e "$lib" ] || continue
+    nm -D --defined-only "$lib" | awk '$2 ~ /^[TDBR]$/ {print $3}' | sort >"$tmp/exported"
+    diff "$tmp/declared" "$tmp/exported" >"$tmp/diff" || { cat "$tmp/diff" >&2; fail "$lib exports differ from prism.h (< declared only, > exported only)"; }
+done
 echo "install_test: ok ($(wc -l <"$tmp/exported") exported functions, $flags)"

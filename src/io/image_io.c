@@ -324,30 +324,45 @@ static void png_on_flush(png_structp png) { (void)png; }
 
 /* ---- PNG: the image data deflated in bands, on several threads ---------- */
 
-/* The rows are cut into PNG_BANDS bands of whole rows, each filtered (Sub)
+/* The rows are cut into bands of whole rows, each filtered (Sub)
  * and deflated by its own zlib stream: every band but the last ends on a
  * byte boundary (Z_SYNC_FLUSH), so the raw deflate outputs put one after
  * the other are one valid stream (pigz's method), whose Adler-32 is
  * combined from the bands'. Back-references never cross a band: a few
  * bytes more than one stream. The bands are a function of the image alone,
  * not of the thread count, so any thread count writes the same bytes.
+ * Up to eight bands, not one a thread: a picture's detail (what deflate
+ * spends on) sits in some rows, and with two bands one thread did most of
+ * it; but a band's flush and reset cost ~0.1 M instructions, so a band
+ * holds at least PNG_BAND_BYTES of rows (docs/performance.md, "trimesh1's
+ * serial phases"). Each thread keeps one zlib stream, reset a band.
  * libpng writes every chunk (IHDR ..., the IDAT data, IEND).
  * Level 2 with the Sub filter: level 3 was a third of the default's time
  * for 4-17% larger files (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB);
  * level 2 deflates the 67 course images in 0.71 of level 3's time for 9%
  * more bytes (docs/performance.md, "Course scenes (session 6)"). */
-enum { PNG_BANDS = 2, PNG_LEVEL = 2 };
+enum { PNG_BANDS = 8, PNG_BAND_BYTES = 64 << 10, PNG_LEVEL = 2 };
 /* The zlib stream goes in IDAT chunks of at most this many bytes (a chunk's
  * length has 31 bits; readers stream chunks of this size easily). */
 enum { PNG_IDAT_MAX = 1 << 18 };
 
+/* A thread's scratch, set up by its first band (workers number at most
+ * PNG_BANDS: parallel_for starts no more threads than jobs). */
+typedef struct {
+    bool ready;
+    z_stream z;
+    unsigned char *row, *f; /* a row encoded, and Sub-filtered with its filter byte */
+} png_worker;
+
 typedef struct {
     const prism_image *img;
     int compat;
+    int n_bands;           /* 1 .. PNG_BANDS */
     int y0[PNG_BANDS + 1]; /* band b: rows y0[b] .. y0[b + 1] - 1 */
     unsigned char *out[PNG_BANDS];
     size_t out_len[PNG_BANDS];
     uLong adler[PNG_BANDS];
+    png_worker worker[PNG_BANDS];
     bool failed;
 } png_bands;
 
@@ -367,48 +382,61 @@ static void sub_filter(const unsigned char *restrict row, size_t n, unsigned cha
         out[i] = (unsigned char)(row[i] - row[i - 3]);
 }
 
+/* The worker's stream and row buffers, made by its first band and reset
+ * (deflateReset: no new allocation) by the others; false when out of memory. */
+static bool worker_ready(png_worker *wk, size_t stride)
+{
+    if (wk->ready)
+        return deflateReset(&wk->z) == Z_OK;
+    memset(&wk->z, 0, sizeof wk->z);
+    wk->row = malloc(stride), wk->f = malloc(stride);
+    if (!wk->row || !wk->f || deflateInit2(&wk->z, PNG_LEVEL, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
+        free(wk->row), free(wk->f);
+        wk->row = wk->f = NULL;
+        return false;
+    }
+    wk->ready = true;
+    return true;
+}
+
 /* Band b: its rows encoded, Sub-filtered and deflated (raw, PNG_LEVEL) a
  * row at a time, as libpng does: no band-sized buffer of fresh pages. */
 static void png_band(void *ctx, size_t job, int worker)
 {
-    (void)worker;
     png_bands *pb = ctx;
+    png_worker *wk = &pb->worker[worker];
     int b = (int)job, w = pb->img->width, y0 = pb->y0[b], y1 = pb->y0[b + 1];
     size_t stride = (size_t)w * 3 + 1;
-    unsigned char *row = malloc(stride), *f = malloc(stride);
-    z_stream z;
-    memset(&z, 0, sizeof z);
-    bool ok = row && f && deflateInit2(&z, PNG_LEVEL, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) == Z_OK;
+    bool ok = worker_ready(wk, stride);
+    z_stream *z = &wk->z;
     /* Room for all of it (pages not written to are never touched); rows
      * are far below zlib's uInt counts (the width is limited). */
-    size_t cap = ok ? deflateBound(&z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
+    size_t cap = ok ? deflateBound(z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
     pb->out[b] = ok ? malloc(cap) : NULL;
     ok = pb->out[b] != NULL;
     uint32_t adler = 1; /* of no bytes */
-    z.next_out = pb->out[b];
+    if (ok)
+        z->next_out = pb->out[b];
     for (int y = y0; ok && y <= y1; y++) {
         int flush = Z_NO_FLUSH;
         if (y < y1) {
-            encode_row(pb->img, y, pb->compat, row);
-            f[0] = 1; /* Sub */
-            sub_filter(row, stride - 1, f + 1);
-            adler = adler32_update(adler, f, stride);
-            z.next_in = f, z.avail_in = (uInt)stride;
+            encode_row(pb->img, y, pb->compat, wk->row);
+            wk->f[0] = 1; /* Sub */
+            sub_filter(wk->row, stride - 1, wk->f + 1);
+            adler = adler32_update(adler, wk->f, stride);
+            z->next_in = wk->f, z->avail_in = (uInt)stride;
         } else {
-            flush = b == PNG_BANDS - 1 ? Z_FINISH : Z_SYNC_FLUSH;
+            flush = b == pb->n_bands - 1 ? Z_FINISH : Z_SYNC_FLUSH;
         }
-        size_t room = cap - (size_t)(z.next_out - pb->out[b]);
-        z.avail_out = room > UINT32_MAX ? UINT32_MAX : (uInt)room;
-        int rc = deflate(&z, flush);
-        ok = z.avail_in == 0 && z.avail_out > 0 && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK);
+        size_t room = cap - (size_t)(z->next_out - pb->out[b]);
+        z->avail_out = room > UINT32_MAX ? UINT32_MAX : (uInt)room;
+        int rc = deflate(z, flush);
+        ok = z->avail_in == 0 && z->avail_out > 0 && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK);
     }
-    pb->out_len[b] = ok ? (size_t)(z.next_out - pb->out[b]) : 0;
+    pb->out_len[b] = ok ? (size_t)(z->next_out - pb->out[b]) : 0;
     pb->adler[b] = adler;
-    deflateEnd(&z);
     if (!ok)
         pb->failed = true; /* only ever set to true; read after the join */
-    free(row);
-    free(f);
 }
 
 static prism_status write_png(sink *k, const prism_image *img, int compat, int n_threads, prism_error *err,
@@ -417,19 +445,27 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, int n
     png_bands pb;
     memset(&pb, 0, sizeof pb);
     pb.img = img, pb.compat = compat;
-    for (int b = 0; b <= PNG_BANDS; b++)
-        pb.y0[b] = (int)((long long)img->height * b / PNG_BANDS);
-    parallel_for(PNG_BANDS, n_threads, png_band, &pb);
+    size_t stride = (size_t)img->width * 3 + 1, bands = stride * (size_t)img->height / PNG_BAND_BYTES;
+    pb.n_bands = bands < 1 ? 1 : bands > PNG_BANDS ? PNG_BANDS : (int)bands;
+    for (int b = 0; b <= pb.n_bands; b++)
+        pb.y0[b] = (int)((long long)img->height * b / pb.n_bands);
+    parallel_for((size_t)pb.n_bands, n_threads, png_band, &pb);
+    for (int i = 0; i < PNG_BANDS; i++)
+        if (pb.worker[i].ready) {
+            deflateEnd(&pb.worker[i].z);
+            free(pb.worker[i].row);
+            free(pb.worker[i].f);
+        }
     /* The zlib stream: header (32 KiB window; FLEVEL 1, as zlib writes it
      * for level 2), the bands, the Adler-32 of all filtered rows. */
     unsigned char head[2] = {0x78, 0x5e}, tail[4];
     size_t len = sizeof head + sizeof tail;
     uLong adler = pb.adler[0];
-    for (int b = 0; b < PNG_BANDS; b++) {
+    for (int b = 0; b < pb.n_bands; b++) {
         len += pb.out_len[b];
         if (b > 0)
             adler = adler32_combine(adler, pb.adler[b],
-                                    (z_off_t)(((size_t)img->width * 3 + 1) * (size_t)(pb.y0[b + 1] - pb.y0[b])));
+                                    (z_off_t)(stride * (size_t)(pb.y0[b + 1] - pb.y0[b])));
     }
     for (int i = 0; i < 4; i++)
         tail[i] = (unsigned char)(adler >> (24 - 8 * i));
@@ -454,9 +490,9 @@ static prism_status write_png(sink *k, const prism_image *img, int compat, int n
         /* the stream's pieces (header, bands, Adler-32) cut into chunks */
         const unsigned char *piece[PNG_BANDS + 2] = {head};
         size_t piece_len[PNG_BANDS + 2] = {sizeof head};
-        for (int b = 0; b < PNG_BANDS; b++)
+        for (int b = 0; b < pb.n_bands; b++)
             piece[b + 1] = pb.out[b], piece_len[b + 1] = pb.out_len[b];
-        piece[PNG_BANDS + 1] = tail, piece_len[PNG_BANDS + 1] = sizeof tail;
+        piece[pb.n_bands + 1] = tail, piece_len[pb.n_bands + 1] = sizeof tail;
         size_t p = 0, off = 0;
         for (size_t done = 0; done < len;) {
             size_t chunk = len - done < PNG_IDAT_MAX ? len - done : PNG_IDAT_MAX;

@@ -1,9 +1,9 @@
 /* test_png_bands.c - the PNG writer's banded deflate (io/image_io.c): for
- * images of one row or column, fewer rows than bands, odd sizes and a
- * full frame, the file holds exactly the encoded rows (its IDAT stream
- * inflated by zlib, which checks the combined Adler-32; and libpng's reader
- * agrees), its chunks' CRCs are right, and 1, 2 or 3 threads write the same
- * bytes. */
+ * images of one row or column, odd sizes, a full frame (8 bands) and a
+ * wide one of fewer rows than bands (an empty band), the file holds
+ * exactly the encoded rows (its IDAT stream inflated by zlib, which checks
+ * the combined Adler-32; and libpng's reader agrees), its chunks' CRCs are
+ * right, and 1, 2 or 3 threads write the same bytes. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -116,7 +116,7 @@ static void rows_threads_and_libpng_agree(void **state)
 {
     (void)state;
     const int sizes[][2] = {{1, 1}, {1, 2}, {2, 1}, {3, 3}, {17, 5}, {5, 17}, {256, 1}, {1, 257}, {300, 201},
-                            {512, 512}};
+                            {512, 512}, {30000, 3}};
     for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
         int w = sizes[s][0], h = sizes[s][1];
         prism_image *img = test_image(w, h, (unsigned)s);

@@ -166,10 +166,14 @@ __attribute__((target("avx2")))
 void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
+    /* the objects' winner masks, a byte each, for all objects at once */
+    _Static_assert(OBJECT_BVH_FLAT_MAX == 16, "the winner masks are one 16-byte load");
+    const __m128i all = _mm_loadu_si128((const __m128i *)(const void *)wins);
+    const uint32_t listed = (uint32_t)((1u << obj->n) - 1);
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
-        uint32_t objs = 0; /* bit j: object j has winners in this group */
-        for (size_t j = 0; j < obj->n; j++)
-            objs |= (uint32_t)((wins[j] >> g & ((1u << LANES_W) - 1)) != 0) << j;
+        /* bit j: object j has winners in this group */
+        const __m128i group = _mm_and_si128(all, _mm_set1_epi8((char)(((1u << LANES_W) - 1) << g)));
+        uint32_t objs = ~(uint32_t)_mm_movemask_epi8(_mm_cmpeq_epi8(group, _mm_setzero_si128())) & listed;
         if (!objs)
             continue; /* (no lane of the group is read) */
         vd q[3], qe[3], qn[3];

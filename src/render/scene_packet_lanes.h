@@ -86,7 +86,8 @@ typedef struct packet_finish {
     _Alignas(32) double ng[3][SCENE_PACKET_SIZE];    /* v3_normalize(xf_normal) */
 } packet_finish;
 
-/* wins[j]: bit i set where ray i takes object lane j's hit; win[i]: that
+/* wins[j]: bit i set where ray i takes object lane j's hit (all
+ * OBJECT_BVH_FLAT_MAX bytes set; those past obj->n are ignored); win[i]: that
  * j, as a double, for every ray in some wins[j] (other lanes' results,
  * whatever their win, are not looked at). Every winner is a lane shape (not
  * PACKET_SHAPE_OTHER). */

@@ -483,12 +483,11 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
         packet_load_rays(&own, r, active, NULL), pr = &own;
     run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
-    uint8_t wins[OBJECT_BVH_FLAT_MAX];
+    uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0}; /* (the finish reads all of it) */
     unsigned hit = 0;
     if (ps->obj.n <= PACKET_WALK_MAX) {
         hit = run_closest(ps, &pl, active, win, t, wins);
     } else {
-        memset(wins, 0, sizeof wins);
         for (unsigned m = active; m; m &= m - 1) {
             int i = __builtin_ctz(m), j = analytic_closest(ps, &pl, i, &t[i]);
             win[i] = j;

@@ -4,5 +4,6 @@
 #define PACKET_LANES_NAME packet_lanes_avx2
 #define PACKET_FINISH_NAME packet_finish_avx2
 #define PACKET_CLOSEST_NAME packet_closest_avx2
+#define PACKET_HITS_NAME packet_hits_avx2
 #define PACKET_CAMERA_NAME packet_camera_avx2
 #include "scene_packet_kernel.h"

@@ -78,11 +78,8 @@ LANES_FN void lanes_group(const packet_objects *obj, const packet_rays *r, int g
     }
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
-void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
-                       packet_lanes *out)
+LANES_FN void lanes_packet(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                           packet_lanes *out)
 {
     memset(out->box, 0, sizeof out->box); /* (a constant size: two stores, not a call) */
     const vd one = vd_set1(1.0);
@@ -106,6 +103,15 @@ void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
     }
 }
 
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                       packet_lanes *out)
+{
+    lanes_packet(obj, r, active, points, out);
+}
+
 /* One row of affine_point_error (transform.c), same order: m, |m| the row. */
 LANES_FN vd row_error_lanes(const lane_const m[4], const lane_const am[4], vd px, vd py, vd pz, vd ex, vd ey, vd ez)
 {
@@ -117,9 +123,9 @@ LANES_FN vd row_error_lanes(const lane_const m[4], const lane_const am[4], vd px
 }
 
 /* Object j's hits of group g in world space (closest_finish's point, error
- * box and normal). */
-LANES_FN void finish_object(const packet_objects *obj, const packet_lanes *pl, size_t j, int g, vd q[3], vd qe[3],
-                            vd qn[3])
+ * box and normal), into out's lanes g .. (each row stored as it is made:
+ * fewer values live at once). */
+LANES_FN void finish_object(const packet_objects *obj, const packet_lanes *pl, size_t j, int g, packet_finish *out)
 {
     /* the object-space hit (lane_hit in scene_trace_packet.c) */
     vd p[3], e[3], n[3];
@@ -142,29 +148,38 @@ LANES_FN void finish_object(const packet_objects *obj, const packet_lanes *pl, s
     const lane_const *iv = obj->inv[j];
     for (int c = 0; c < 3; c++) {
         const lane_const *m = obj->fwd[j] + 4 * c;
-        q[c] = vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])), vd_mul(LC(m[2]), p[2])),
-                      LC(m[3]));
-        qe[c] = row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]);
+        vd_store(out->p[c] + g, vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])),
+                                              vd_mul(LC(m[2]), p[2])),
+                                       LC(m[3])));
+        vd_store(out->p_err[c] + g, row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]));
     }
     if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
         for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */
-            qn[c] = LC(obj->square_ng[j][c]);
+            vd_store(out->ng[c] + g, LC(obj->square_ng[j][c]));
     } else {
+        vd qn[3];
         for (int c = 0; c < 3; c++) /* xf_normal: the inverse's transpose */
             qn[c] = vd_add(vd_add(vd_mul(LC(iv[c]), n[0]), vd_mul(LC(iv[4 + c]), n[1])), vd_mul(LC(iv[8 + c]), n[2]));
         /* v3_normalize */
         vd len = vd_sqrt(vd_dot(qn[0], qn[1], qn[2], qn[0], qn[1], qn[2]));
         vd inv = vd_div(vd_set1(1.0), len), pos = vd_gt(len, vd_zero());
         for (int c = 0; c < 3; c++)
-            qn[c] = vd_blend(pos, qn[c], vd_mul(qn[c], inv));
+            vd_store(out->ng[c] + g, vd_blend(pos, qn[c], vd_mul(qn[c], inv)));
     }
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
-void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
-                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+/* out's lanes g .. where sel is set from more's. */
+LANES_FN void finish_blend(vd sel, const packet_finish *more, int g, packet_finish *out)
+{
+    for (int c = 0; c < 3; c++) {
+        vd_store(out->p[c] + g, vd_blend(sel, vd_load(out->p[c] + g), vd_load(more->p[c] + g)));
+        vd_store(out->p_err[c] + g, vd_blend(sel, vd_load(out->p_err[c] + g), vd_load(more->p_err[c] + g)));
+        vd_store(out->ng[c] + g, vd_blend(sel, vd_load(out->ng[c] + g), vd_load(more->ng[c] + g)));
+    }
+}
+
+LANES_FN void finish_packet(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                            const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     /* the objects' winner masks, a byte each, for all objects at once */
     _Static_assert(OBJECT_BVH_FLAT_MAX == 16, "the winner masks are one 16-byte load");
@@ -176,33 +191,28 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
         uint32_t objs = ~(uint32_t)_mm_movemask_epi8(_mm_cmpeq_epi8(group, _mm_setzero_si128())) & listed;
         if (!objs)
             continue; /* (no lane of the group is read) */
-        vd q[3], qe[3], qn[3];
-        if (!(objs & (objs - 1))) { /* one object's: its lanes as they are (the others are not read) */
-            finish_object(obj, pl, (size_t)__builtin_ctz(objs), g, q, qe, qn);
-        } else {
-            vd wp[3], we[3], wn[3];
-            for (int c = 0; c < 3; c++)
-                wp[c] = we[c] = wn[c] = vd_zero();
-            vd w = vd_load(win + g);
-            for (uint32_t om = objs; om; om &= om - 1) {
-                int j = __builtin_ctz(om);
-                vd sel = vd_eq(w, vd_set1((double)j));
-                finish_object(obj, pl, (size_t)j, g, q, qe, qn);
-                for (int c = 0; c < 3; c++) {
-                    wp[c] = vd_blend(sel, wp[c], q[c]);
-                    we[c] = vd_blend(sel, we[c], qe[c]);
-                    wn[c] = vd_blend(sel, wn[c], qn[c]);
-                }
-            }
-            for (int c = 0; c < 3; c++)
-                q[c] = wp[c], qe[c] = we[c], qn[c] = wn[c];
-        }
-        for (int c = 0; c < 3; c++) {
-            vd_store(out->p[c] + g, q[c]);
-            vd_store(out->p_err[c] + g, qe[c]);
-            vd_store(out->ng[c] + g, qn[c]);
+        /* the first object's lanes as they are (lanes no object won are not read) */
+        finish_object(obj, pl, (size_t)__builtin_ctz(objs), g, out);
+        if (!(objs & (objs - 1)))
+            continue;
+        /* then each other object's winners blended in */
+        vd w = vd_load(win + g);
+        packet_finish more;
+        for (uint32_t om = objs & (objs - 1); om; om &= om - 1) {
+            int j = __builtin_ctz(om);
+            finish_object(obj, pl, (size_t)j, g, &more);
+            finish_blend(vd_eq(w, vd_set1((double)j)), &more, g, out);
         }
     }
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    finish_packet(obj, pl, win, wins, out);
 }
 
 /* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
@@ -279,12 +289,9 @@ LANES_FN uint32_t closest_groups(const packet_lanes *pl, unsigned active, size_t
     return all;
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
-unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
-                             uint8_t wins[PACKET_WALK_MAX])
+LANES_FN unsigned closest_packet(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                                double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                                uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
     uint32_t all;
@@ -298,6 +305,31 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
     memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */
     uint32_t hit = all | all >> 16;
     return (hit | hit >> 8) & 0xff;
+}
+
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                             uint8_t wins[PACKET_WALK_MAX])
+{
+    return closest_packet(obj, pl, active, win, t, wins);
+}
+
+/* The three above in one call (one dispatch and one call a packet, not three). */
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
+                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    lanes_packet(obj, r, active, true, pl);
+    unsigned hit = closest_packet(obj, pl, active, win, t, wins);
+    if (hit)
+        finish_packet(obj, pl, win, wins, out);
+    return hit;
 }
 
 #ifdef LANES_AVX2

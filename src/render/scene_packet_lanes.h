@@ -96,6 +96,17 @@ void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
+/* packet_lanes (with points), packet_closest and, where some ray hits,
+ * packet_finish, for a scene of at most PACKET_WALK_MAX objects: the same
+ * results (pl, win, t, wins and out); returns the hit mask. wins: all
+ * OBJECT_BVH_FLAT_MAX bytes zero before the call. */
+unsigned packet_hits_avx2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
+                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+unsigned packet_hits_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
+                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+
 /* A row of eye rays' directions in lanes (pixel_sample_setup_row,
  * pixel_sample.c): the sample's place in its pixel, the image coordinates
  * and camera_ray's direction, normalized, with the same operations in the

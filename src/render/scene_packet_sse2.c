@@ -3,5 +3,6 @@
 #define PACKET_LANES_NAME packet_lanes_sse2
 #define PACKET_FINISH_NAME packet_finish_sse2
 #define PACKET_CLOSEST_NAME packet_closest_sse2
+#define PACKET_HITS_NAME packet_hits_sse2
 #define PACKET_CAMERA_NAME packet_camera_sse2
 #include "scene_packet_kernel.h"

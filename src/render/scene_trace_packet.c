@@ -163,12 +163,15 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
 }
 
-static unsigned run_closest(const packet_scene *ps, const packet_lanes *pl, unsigned active,
-                            double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE], uint8_t wins[PACKET_WALK_MAX])
+/* run_lanes, the walk in lanes and run_finish in one kernel call (at most
+ * PACKET_WALK_MAX objects). */
+static unsigned run_hits(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *pl,
+                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                         uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     if (packet_lanes_avx2_on(ps))
-        return packet_closest_avx2(&ps->obj, pl, active, win, t, wins);
-    return packet_closest_sse2(&ps->obj, pl, active, win, t, wins);
+        return packet_hits_avx2(&ps->obj, pr, active, pl, win, t, wins, out);
+    return packet_hits_sse2(&ps->obj, pr, active, pl, win, t, wins, out);
 }
 
 #ifdef __x86_64__
@@ -481,24 +484,25 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
     const packet_rays *pr = given;
     if (!pr)
         packet_load_rays(&own, r, active, NULL), pr = &own;
-    run_lanes(ps, pr, active, true, &pl);
     _Alignas(32) double win[SCENE_PACKET_SIZE], t[SCENE_PACKET_SIZE];
     uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0}; /* (the finish reads all of it) */
+    packet_finish own_finish, *pf = hits ? hits : &own_finish;
     unsigned hit = 0;
     if (ps->obj.n <= PACKET_WALK_MAX) {
-        hit = run_closest(ps, &pl, active, win, t, wins);
+        hit = run_hits(ps, pr, active, &pl, win, t, wins, pf);
     } else {
+        run_lanes(ps, pr, active, true, &pl);
         for (unsigned m = active; m; m &= m - 1) {
             int i = __builtin_ctz(m), j = analytic_closest(ps, &pl, i, &t[i]);
             win[i] = j;
             if (j >= 0)
                 wins[j] |= (uint8_t)(1u << i), hit |= 1u << i;
         }
+        if (hit)
+            run_finish(ps, &pl, win, wins, pf);
     }
     if (!hit)
         return 0;
-    packet_finish own_finish, *pf = hits ? hits : &own_finish;
-    run_finish(ps, &pl, win, wins, pf);
     for (int j = 0; j < (int)ps->obj.n; j++) {
         unsigned mj = wins[j];
         if (!mj)

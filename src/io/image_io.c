@@ -24,7 +24,6 @@
 #include "../base/big_malloc.h"
 #include "../base/error.h"
 #include "../base/parallel.h"
-#include "adler32.h"
 #include "image_io.h"
 
 /* Frames of a megabyte or more are mapped on 2 MiB pages (big_map: zero,
@@ -414,7 +413,7 @@ static void png_band(void *ctx, size_t job, int worker)
     size_t cap = ok ? deflateBound(z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
     pb->out[b] = ok ? malloc(cap) : NULL;
     ok = pb->out[b] != NULL;
-    uint32_t adler = 1; /* of no bytes */
+    uLong adler = adler32(0, NULL, 0);
     if (ok)
         z->next_out = pb->out[b];
     for (int y = y0; ok && y <= y1; y++) {
@@ -423,7 +422,7 @@ static void png_band(void *ctx, size_t job, int worker)
             encode_row(pb->img, y, pb->compat, wk->row);
             wk->f[0] = 1; /* Sub */
             sub_filter(wk->row, stride - 1, wk->f + 1);
-            adler = adler32_update(adler, wk->f, stride);
+            adler = adler32_z(adler, wk->f, stride);
             z->next_in = wk->f, z->avail_in = (uInt)stride;
         } else {
             flush = b == pb->n_bands - 1 ? Z_FINISH : Z_SYNC_FLUSH;

@@ -289,10 +289,14 @@ void whitted_radiance_hits(const whitted w[SCENE_PACKET_SIZE], const packet_scen
     /* (the lanes serve plain paths only: a miss is trace_at's escape alone) */
     const path_state eye = {0, rgb_gray(1), -1, 0, RAY_CAMERA};
     const material *served = NULL; /* the last material the lanes took: a packet's hits mostly share one */
+    rgb miss = rgb_gray(0);        /* the last miss's escape: every eye ray's where only the background shows */
+    bool miss_known = false;
     int lanes[COURSE_LANES], k = 0;
     for (int i = 0; i < n; i++) {
         if (!(found >> i & 1)) {
-            out[i] = escape(&w[i], &r[i], &eye);
+            if (!miss_known)
+                miss = escape(&w[i], &r[i], &eye), miss_known = w[i].background_only;
+            out[i] = miss;
         } else if ((si[i].mat == served || course_lanes_serve_material(&w[i], si[i].mat)) &&
                    course_lanes_serve_place(&w[i], &si[i])) {
             served = si[i].mat;

@@ -184,6 +184,21 @@ static void test_made_scene(void **state)
     prism_scene_free(s);
 }
 
+/* The made scene under a visible sun (a directional light with a disk,
+ * near the middle of the view): the misses see the environment, not the
+ * background alone, so each miss's escape is its own. */
+static void test_made_scene_under_a_sun(void **state)
+{
+    (void)state;
+    static const char sun[] =
+        "directional_light { direction = (0.05, 0.1, 1); color = (0.5, 0.4, 0.3); angular_radius = 25; }\n";
+    char text[sizeof lanes_scene + sizeof sun];
+    snprintf(text, sizeof text, "%s%s", lanes_scene, sun);
+    prism_scene *s = scene_of(NULL, text);
+    assert_true(compare_packets(s, 1200, 5, true) > 0);
+    prism_scene_free(s);
+}
+
 static void test_course_mesh_scenes(void **state)
 {
     (void)state;
@@ -209,6 +224,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_made_scene),
+        cmocka_unit_test(test_made_scene_under_a_sun),
         cmocka_unit_test(test_course_mesh_scenes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

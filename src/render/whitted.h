@@ -86,11 +86,14 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
 
 /* Tests: what the packet recursion's waves (after the eye packet's) did
  * since counting was turned on: waves traced, those whose hits came back
- * as arrays (scene_trace_packet_hits), groups of four of their hits the
- * shading lanes read from those arrays. Process-wide; off by default (a
- * relaxed load a wave); turning it on zeroes the counts. */
+ * as arrays (scene_trace_packet_hits), those whose rays are not in lanes
+ * 0 .. n-1 (a ray keeps its eye lane), groups of four consecutive hits the
+ * shading lanes read from those arrays, other groups (read lane by lane),
+ * hits the scalar code shaded where the lanes serve the scene.
+ * Process-wide; off by default (a relaxed load a wave); turning it on
+ * zeroes the counts. */
 typedef struct {
-    long waves, waves_arrays, lane_rows;
+    long waves, waves_arrays, waves_gapped, lane_rows, lane_gathers, scalar_hits;
 } whitted_wave_counts;
 void whitted_wave_counting(int on);
 whitted_wave_counts whitted_wave_counted(void);

@@ -96,6 +96,10 @@ LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 
 /* A row of four lanes of arrays (whitted_lanes.h: lane_hits.rays, hits). */
 #define ROW(a, f) ((v4){_mm256_loadu_pd((a)[0] + (f)), _mm256_loadu_pd((a)[1] + (f)), _mm256_loadu_pd((a)[2] + (f))})
+/* The call's lanes of a wave's array a[3][8] (l: lane_hits.lane). */
+#define GL(a, l) ((v4){G4((a)[0][l[0]], (a)[0][l[1]], (a)[0][l[2]], (a)[0][l[3]]), \
+                       G4((a)[1][l[0]], (a)[1][l[1]], (a)[1][l[2]], (a)[1][l[3]]), \
+                       G4((a)[2][l[0]], (a)[2][l[1]], (a)[2][l[2]], (a)[2][l[3]])})
 /* Lane gathers: a field of each lane's struct. */
 #define G4(e0, e1, e2, e3) _mm256_set_pd((e3), (e2), (e1), (e0))
 #define GV(a, f) ((v4){G4(a[0]->f.x, a[1]->f.x, a[2]->f.x, a[3]->f.x), G4(a[0]->f.y, a[1]->f.y, a[2]->f.y, a[3]->f.y), \
@@ -112,17 +116,40 @@ LANE void store4(double out[3][SHADE_LANES], v4 v)
 }
 LANE vec3 lane3(const double a[3][SHADE_LANES], int j) { return v3(a[0][j], a[1][j], a[2][j]); }
 
+/* v's lanes 0 .. n-1 into the call's lanes of a wave's array a[3][8] */
+LANE void put4(double a[3][SCENE_PACKET_SIZE], const lane_hits *in, v4 v)
+{
+    if (in->consecutive) {
+        int f = in->lane[0];
+        _mm256_storeu_pd(a[0] + f, v.x), _mm256_storeu_pd(a[1] + f, v.y), _mm256_storeu_pd(a[2] + f, v.z);
+        return;
+    }
+    _Alignas(32) double t[3][SHADE_LANES];
+    store4(t, v);
+    for (int j = 0; j < in->n; j++)
+        a[0][in->lane[j]] = t[0][j], a[1][in->lane[j]] = t[1][j], a[2][in->lane[j]] = t[2][j];
+}
+/* bits j of b (j < n) as the call's lanes' bits */
+LANE unsigned lanes_of(const lane_hits *in, unsigned b)
+{
+    if (in->consecutive)
+        return b << in->lane[0];
+    unsigned out = 0;
+    for (; b; b &= b - 1)
+        out |= 1u << in->lane[__builtin_ctz(b)];
+    return out;
+}
+
 /* wave_shade's split and children for the lanes in scat (scatter_rays_at
  * with constant Fresnel: interface_scatter without whitted_split's call,
  * TIR's kt joining kr). */
 __attribute__((target("avx2"), always_inline)) static inline void shade_split(const whitted *w, const material *const *m,
-                                                                 bool same, const path_state *const *ps,
-                                                                 const surface_hit *const *h, const lane_hits *arrays,
-                                                                 unsigned scat,
-                                                                 unsigned transm, unsigned surface, v4 dir, v4 ns,
-                                                                 v4 ng, v4 N, d4 front, d4 enter, lane_shading *out)
+                                                                 bool same, const lane_hits *in, const int *lane,
+                                                                 const surface_hit *const *h, unsigned scat,
+                                                                 unsigned transm, unsigned surface, v4 dir, v4 ng,
+                                                                 v4 N, d4 front, d4 enter, wave_shading *out,
+                                                                 wave_rays *child[2])
 {
-    (void)ns;
     const d4 zero = _mm256_setzero_pd(), transm_m = mask_of(transm);
     d4 reflects = enter;
     v4 wr = v4sel(reflects, MC(MAT_KR), (v4){zero, zero, zero});
@@ -156,61 +183,55 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     unsigned ask[2] = {scat & ~bits_of(black(wr)), refr & ~bits_of(tir)};
     if (!(ask[0] | ask[1]))
         return;
-    v4 weight = GC(ps, weight);
+    v4 weight = in->consecutive ? ROW(in->weight, lane[0]) : GL(in->weight, lane);
     d4 min_weight = splat(w->min_weight);
-    out->has[0] = ask[0] ? ask[0] & bits_of(worth(weight, wr, min_weight)) : 0;
-    out->has[1] = ask[1] ? ask[1] & bits_of(worth(weight, wt, min_weight)) : 0;
-    if (!(out->has[0] | out->has[1]))
+    unsigned has[2] = {ask[0] ? ask[0] & bits_of(worth(weight, wr, min_weight)) : 0,
+                       ask[1] ? ask[1] & bits_of(worth(weight, wt, min_weight)) : 0};
+    if (!(has[0] | has[1]))
         return;
     v4 reflected = reflect4(dir, N);
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
     v4 p, pe;
-    if (arrays)
-        p = ROW(arrays->hits->p, arrays->first), pe = ROW(arrays->hits->p_err, arrays->first);
+    if (in->consecutive && in->hits)
+        p = ROW(in->hits->p, lane[0]), pe = ROW(in->hits->p_err, lane[0]);
     else
         p = GV(h, p), pe = GV(h, p_err);
     v4 off = frame_offset4(pe, ng);
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
-    if (out->has[0]) {
-        store4(out->org[0], origin4(p, os, Ng, reflected));
-        store4(out->dir[0], reflected);
-        store4(out->w[0], wr);
-        store4(out->weight[0], v4mul(weight, wr));
-    }
-    if (out->has[1]) {
-        store4(out->org[1], origin4(p, os, Ng, refracted));
-        store4(out->dir[1], refracted);
-        store4(out->w[1], wt);
-        store4(out->weight[1], v4mul(weight, wt));
-    }
+    const v4 wc[2] = {wr, wt}, dc[2] = {reflected, refracted};
+    for (int c = 0; c < 2; c++)
+        if (has[c]) {
+            wave_rays *q = child[c];
+            q->has |= lanes_of(in, has[c]);
+            put4(q->pr.o, in, origin4(p, os, Ng, dc[c]));
+            put4(q->pr.d, in, dc[c]);
+            put4(out->w[c], in, wc[c]);
+            put4(q->weight, in, v4mul(weight, wc[c]));
+        }
 }
 
-__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *given, lane_shading *out)
+__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out,
+                                                        wave_rays *child[2])
 {
     const scene *s = w->s;
     /* a short call's lanes n .. 3 copies of lane 0, so every lane reads its own entries */
-    lane_hits padded;
-    const lane_hits *in = given;
-    if (given->n < SHADE_LANES) {
-        padded = *given;
-        for (int j = given->n; j < SHADE_LANES; j++)
-            padded.r[j] = given->r[0], padded.ps[j] = given->ps[0], padded.si[j] = given->si[0],
-            padded.ahead[j] = given->ahead[0];
-        in = &padded;
-    }
-    const surface_interaction *const *si = in->si;
-    const ray *const *r = in->r;
-    const path_state *const *ps = in->ps;
+    int lane[SHADE_LANES];
+    const surface_interaction *si[SHADE_LANES];
+    const ray *r[SHADE_LANES];
     const surface_hit *h[SHADE_LANES];
     const material *m[SHADE_LANES];
-    unsigned transm = 0, lights_on = 0, clear = 0, spec_on = 0, surface = 0, scat = 0, open = 0;
+    const shadow_ahead *aheads[SHADE_LANES];
+    unsigned open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
+        int k = lane[j] = in->lane[j < in->n ? j : 0];
+        si[j] = &in->si[k], r[j] = &in->r[k], aheads[j] = in->ahead[k];
         h[j] = &si[j]->hit, m[j] = si[j]->mat;
-        scat |= (unsigned)(ps[j]->depth < w->max_depth) << j;
         open |= (unsigned)h[j]->open << j;
     }
     const unsigned valid = (1u << in->n) - 1;
-    scat &= valid, open &= valid;
+    const unsigned scat = in->depth < w->max_depth ? valid : 0;
+    open &= valid;
+    unsigned transm = 0, lights_on = 0, clear = 0, spec_on = 0, surface = 0;
     const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
     /* the material's decisions, once where the lanes share it */
     for (int j = 0; j < (same ? 1 : SHADE_LANES); j++) {
@@ -233,19 +254,22 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const d4 transm_m = mask_of(transm);
 
     /* the side (course_side_at without a course shading normal: lit, no TIR staying inside) */
-    const bool rows = in->hits != NULL;
     v4 dir, ns, ng;
-    if (rows)
-        dir = ROW(in->rays->d, in->first), ng = ROW(in->hits->ng, in->first), ns = ng;
-    else
-        dir = GV(r, dir), ns = GV(h, ns), ng = GV(h, ng);
+    if (in->consecutive) {
+        dir = ROW(in->rays->d, lane[0]);
+        if (in->hits)
+            ng = ROW(in->hits->ng, lane[0]), ns = ng;
+        else
+            ns = GV(h, ns), ng = GV(h, ng);
+    } else {
+        dir = GL(in->rays->d, lane), ns = GV(h, ns), ng = GV(h, ng);
+    }
     d4 front = lt(dot(dir, ns), zero);
     d4 enter = _mm256_or_pd(front, mask_of(open));
     v4 N = v4sel(front, ns, v4neg(ns));
-    out->enter = bits_of(enter);
-    out->has[0] = out->has[1] = 0;
+    out->enter |= lanes_of(in, bits_of(enter) & valid);
     if (scat)
-        shade_split(w, m, same, ps, h, rows ? in : NULL, scat, transm, surface, dir, ns, ng, N, front, enter, out);
+        shade_split(w, m, same, in, lane, h, scat, transm, surface, dir, ng, N, front, enter, out, child);
 
     v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */
@@ -272,7 +296,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             const shadow_ahead *a[SHADE_LANES];
             unsigned inc = 0, traced = 0, ahead = 0;
             for (int j = 0; j < SHADE_LANES; j++) {
-                a[j] = shadow_ahead_for(in->ahead[j], si[j], i);
+                a[j] = shadow_ahead_for(aheads[j], si[j], i);
                 if (a[j] && a[j]->traced)
                     ahead |= 1u << j;
             }
@@ -373,7 +397,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             L = v4sel(mask_of(act), v4add(L, add_L), L);
         }
     }
-    store4(out->L, L);
+    put4(out->L, in, L);
 
 }
 
@@ -385,9 +409,9 @@ bool whitted_lanes_serve_scene(const scene *s)
     return false;
 }
 
-void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out)
+void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out, wave_rays *child[2])
 {
-    (void)w, (void)in, (void)out;
+    (void)w, (void)in, (void)out, (void)child;
 }
 
 #endif

@@ -8,38 +8,46 @@
 #ifndef PRISM_WHITTED_LANES_H
 #define PRISM_WHITTED_LANES_H
 
+#include "scene_packet_lanes.h"
 #include "whitted_shading.h"
 
 enum { SHADE_LANES = 4 };
 
-/* The hits of one call: lanes 0 .. n-1 (n <= SHADE_LANES); the others are
- * computed on copies of lane 0 and not looked at. */
+/* A wave of rays (whitted_waves.c): lane k holds eye lane k's ray where
+ * bit k of has is set (a hit's mirror or refracted ray keeps its lane, so
+ * no wave has two rays of one lane); the other lanes hold finite rays
+ * once the wave is complete. */
+typedef struct {
+    unsigned has;
+    struct packet_rays pr;
+    _Alignas(32) double weight[3][SCENE_PACKET_SIZE]; /* path_state.weight */
+    int medium[SCENE_PACKET_SIZE];                   /* path_state.medium */
+} wave_rays;
+
+/* What a wave keeps of its hits (lane k: ray k's) for the sum after its
+ * children: the local shading and the children's Fresnel weights. */
+typedef struct {
+    _Alignas(32) double L[3][SCENE_PACKET_SIZE];
+    _Alignas(32) double w[2][3][SCENE_PACKET_SIZE];
+    unsigned enter; /* bit k: ray k arrives from outside (the refracted child's medium) */
+} wave_shading;
+
+/* The hits of one call: the wave's lanes lane[0 .. n-1] (n <= SHADE_LANES;
+ * the call's other lanes are computed on copies of its lane 0 and not
+ * looked at), all of one depth. */
 typedef struct {
     int n;
-    const ray *r[SHADE_LANES];
-    const path_state *ps[SHADE_LANES];
-    const surface_interaction *si[SHADE_LANES];
-    const shadow_ahead *ahead[SHADE_LANES]; /* the hit's shadows ahead (NULL: none) */
-    /* Unless NULL (and then n == SHADE_LANES): the rays' directions and the
-     * hits' p, p_err and ng (ns the same) are lanes first .. first+3 of
-     * these arrays, the same values as r's and si's. */
-    const struct packet_rays *rays;
+    int lane[SHADE_LANES];
+    bool consecutive; /* n == SHADE_LANES and lane[j] == lane[0] + j: rows of the arrays */
+    int depth;
+    const ray *r;                     /* the rays as records, r[lane[j]] */
+    const surface_interaction *si;    /* their hits, si[lane[j]] */
+    const shadow_ahead *const *ahead; /* ahead[lane[j]]: the hit's shadows ahead (NULL: none) */
+    const double (*weight)[SCENE_PACKET_SIZE]; /* the rays' path weights, weight[c][lane[j]] */
+    const struct packet_rays *rays;   /* the rays' directions in lanes, as r's */
+    /* Unless NULL: the hits' p, p_err and ng (ns the same) in lanes, as si's. */
     const struct packet_finish *hits;
-    int first;
 } lane_hits;
-
-/* What wave_shade computes for each lane: the local shading, and the
- * mirror (0) and refracted (1) child where bit j of has[c] is set: its
- * origin, direction, Fresnel weight and path weight. */
-typedef struct {
-    _Alignas(32) double L[3][SHADE_LANES];
-    _Alignas(32) double org[2][3][SHADE_LANES];
-    _Alignas(32) double dir[2][3][SHADE_LANES];
-    _Alignas(32) double w[2][3][SHADE_LANES];
-    _Alignas(32) double weight[2][3][SHADE_LANES];
-    unsigned has[2];
-    unsigned enter; /* bit j: the ray arrives from outside (the refracted child's medium) */
-} lane_shading;
 
 /* Whether the lanes serve hits of scene s at all: the CPU has AVX2 (and no
  * test turned them off), no area lights. */
@@ -59,8 +67,12 @@ static inline bool whitted_lanes_serve_hit(const scene *s, const surface_interac
 }
 
 /* wave_shade's side, local shading and children for the hits of in (their
- * rays plain: no recorder, no caustics, no media), w's scene and settings. */
-void whitted_shade_lanes(const whitted *w, const lane_hits *in, lane_shading *out);
+ * rays plain: no recorder, no caustics, no media), w's scene and settings:
+ * into out's lanes lane[j], and each child into lane lane[j] of child[0]
+ * (mirror) or child[1] (refracted), its bit of has set, its origin,
+ * direction and path weight written (not its medium: the caller's, from
+ * out->enter). */
+void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out, wave_rays *child[2]);
 
 /* Tests and measurements: 0 turns the lanes off (every hit scalar);
  * default 1. Process-wide. */

@@ -16,17 +16,20 @@ static atomic_int packet_recursion_off;
 void whitted_packet_recursion(int on) { atomic_store(&packet_recursion_off, !on); }
 
 static atomic_int counting;
-static atomic_long counted_waves, counted_arrays, counted_rows;
+static atomic_long counted_waves, counted_arrays, counted_gapped, counted_rows, counted_gathers, counted_scalar;
 
 void whitted_wave_counting(int on)
 {
-    atomic_store(&counted_waves, 0), atomic_store(&counted_arrays, 0), atomic_store(&counted_rows, 0);
+    atomic_store(&counted_waves, 0), atomic_store(&counted_arrays, 0), atomic_store(&counted_gapped, 0);
+    atomic_store(&counted_rows, 0), atomic_store(&counted_gathers, 0), atomic_store(&counted_scalar, 0);
     atomic_store(&counting, on);
 }
 
 whitted_wave_counts whitted_wave_counted(void)
 {
-    whitted_wave_counts n = {atomic_load(&counted_waves), atomic_load(&counted_arrays), atomic_load(&counted_rows)};
+    whitted_wave_counts n = {atomic_load(&counted_waves), atomic_load(&counted_arrays),
+                             atomic_load(&counted_gapped), atomic_load(&counted_rows),
+                             atomic_load(&counted_gathers), atomic_load(&counted_scalar)};
     return n;
 }
 
@@ -36,12 +39,12 @@ bool whitted_packet_serves(const whitted *w)
            !w->s->n_media && !w->stats;
 }
 
-/* The packet's recursion generation by generation: a wave is up to 8 rays
- * of one generation (of any lanes) and one kind, traced as one packet; each
- * hit is shaded as trace_at shades it, its mirror rays make one wave and its
- * refracted rays another (so no wave has more rays than the eye packet),
- * whose radiance comes back before the hits' own is summed, in trace_at's
- * order of operations: the same bits.
+/* The packet's recursion generation by generation: a wave is the rays of
+ * one generation (of any lanes) and one kind, traced as one packet, each
+ * ray in its eye lane's lane (whitted_lanes.h: wave_rays); each hit is
+ * shaded as trace_at shades it, its mirror rays make one wave and its
+ * refracted rays another, whose radiance comes back before the hits' own
+ * is summed, in trace_at's order of operations: the same bits.
  * The secondary hits' shadow rays towards the eye hits' light go ahead as
  * packets too for waves of WAVE_AHEAD_MIN hits or more, where that pays
  * (whitted_secondary_shadows_pay). The hits the shading lanes serve
@@ -63,158 +66,158 @@ typedef struct {
     bool lanes;       /* the hits the lanes serve are shaded four at a time (whitted_lanes.h) */
 } wave_ctx;
 
-/* The mirror or the refracted rays a wave sends on (one of each a hit at
- * most): the rays in lanes, as the next wave's packet query reads them. */
+/* What a wave keeps of its hits beyond the lanes' wave_shading, for the
+ * few the scalar code shades. */
 typedef struct {
-    int n;
-    packet_rays pr;
-    path_state ps[WAVE_MAX];
-    int lane[WAVE_MAX];
-} wave_rays;
+    unsigned direct;     /* bit k: the children's sum was computed by the recursion, in sum[k] */
+    unsigned tir_inside; /* bit k: scatter_rays.tir_inside */
+    rgb sum[WAVE_MAX];
+} wave_scalar;
 
-/* What trace_at keeps of a hit while its children are traced. */
-typedef struct {
-    bool scattered;  /* below the depth limit: L = local + the children's sum */
-    bool direct;     /* that sum was computed by the recursion, in sum */
-    bool tir_inside; /* scatter_rays.tir_inside */
-    bool absorbs;    /* inside a medium: L *= absorption */
-    int child[2];    /* scatter_rays' rays in the next wave, -1: not traced */
-    rgb w[2];
-    rgb local, sum, absorption;
-} wave_hit;
-
-/* Whether the path's medium dims the radiance coming back (transmittance
- * below 1): elsewhere trace_at's product with 1 changes no bit, so it is
- * left out. */
-static inline bool wave_absorbs(const whitted *w, const path_state *ps)
+/* Whether a path in medium `medium` is dimmed (transmittance below 1):
+ * elsewhere trace_at's product with 1 changes no bit, so it is left out. */
+static inline bool wave_absorbs(const whitted *w, int medium)
 {
-    return ps->medium >= 0 && w->s->materials[w->s->objects[ps->medium].material].transmission == TRANSMIT_DISTANCE;
+    return medium >= 0 && w->s->materials[w->s->objects[medium].material].transmission == TRANSMIT_DISTANCE;
 }
 
-/* trace_at's plain path for ray r at surface si up to its children, which
- * go to *mirror and *refr (their indices there in h->child). */
-static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int lane, const surface_interaction *si,
-                       const shadow_ahead *aheads, wave_hit *h, wave_rays *mirror, wave_rays *refr)
+/* The path state of a wave's ray k, for the scalar code. */
+static inline path_state wave_state(const double weight[3][WAVE_MAX], const int *medium, int k, int depth,
+                                    ray_kind kind)
+{
+    path_state ps = {depth, rgb_make(weight[0][k], weight[1][k], weight[2][k]), medium[k], 0, kind};
+    return ps;
+}
+
+/* ray k's child c of state next and ray cr, into lane k of wave q */
+static void wave_put(wave_rays *q, int k, const ray *cr, const path_state *next)
+{
+    q->has |= 1u << k;
+    q->pr.o[0][k] = cr->org.x, q->pr.o[1][k] = cr->org.y, q->pr.o[2][k] = cr->org.z;
+    q->pr.d[0][k] = cr->dir.x, q->pr.d[1][k] = cr->dir.y, q->pr.d[2][k] = cr->dir.z;
+    q->weight[0][k] = next->weight.r, q->weight[1][k] = next->weight.g, q->weight[2][k] = next->weight.b;
+    q->medium[k] = next->medium;
+}
+
+/* trace_at's plain path for ray k at surface si up to its children, which
+ * go to lane k of child[0] (mirror) and child[1] (refracted). */
+static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int k, const surface_interaction *si,
+                       const shadow_ahead *aheads, wave_shading *out, wave_scalar *sc_out, wave_rays *child[2])
 {
     surface_side side;
     arrival_at(w->s, si, r->dir, &side);
     offset_frame own;
     const offset_frame *of = hit_frame(aheads, si, &own);
     rgb L = local_shading_at(w, aheads, si, &side, of, v3_neg(r->dir), 0, true);
-    h->local = L;
-    h->scattered = ps->depth < w->max_depth;
-    h->direct = false;
-    h->child[0] = h->child[1] = -1;
-    if (h->scattered) {
-        const material *m = si->mat;
-        if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
-            h->direct = true;
-            h->sum = whitted_scatter_spectral(w, r, si, &side, of, ps, L);
-        } else {
-            scatter_rays sc;
-            ray child[2];
-            wave_rays *to[2] = {mirror, refr};
-            for (int c = 0; c < 2; c++)
-                sc.r[c] = &child[c], sc.next[c] = &to[c]->ps[to[c]->n];
-            scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
-            h->tir_inside = sc.tir_inside;
-            for (int c = 0; c < 2; c++)
-                if (sc.has[c]) {
-                    wave_rays *q = to[c];
-                    int i = q->n++;
-                    packet_rays *pr = &q->pr;
-                    pr->o[0][i] = child[c].org.x, pr->o[1][i] = child[c].org.y, pr->o[2][i] = child[c].org.z;
-                    pr->d[0][i] = child[c].dir.x, pr->d[1][i] = child[c].dir.y, pr->d[2][i] = child[c].dir.z;
-                    h->child[c] = i;
-                    q->lane[i] = lane;
-                    h->w[c] = sc.w[c];
-                }
+    out->L[0][k] = L.r, out->L[1][k] = L.g, out->L[2][k] = L.b;
+    if (ps->depth >= w->max_depth)
+        return;
+    const material *m = si->mat;
+    if (m->disp.kind != DISPERSION_NONE && material_is_transmissive(m)) {
+        sc_out->direct |= 1u << k;
+        sc_out->sum[k] = whitted_scatter_spectral(w, r, si, &side, of, ps, L);
+        return;
+    }
+    scatter_rays sc;
+    ray cr[2];
+    path_state next[2];
+    for (int c = 0; c < 2; c++)
+        sc.r[c] = &cr[c], sc.next[c] = &next[c];
+    scatter_rays_at(w, r, si, m, &side, of, ps, true, &sc);
+    sc_out->tir_inside |= (unsigned)sc.tir_inside << k;
+    for (int c = 0; c < 2; c++)
+        if (sc.has[c]) {
+            wave_put(child[c], k, &cr[c], &next[c]);
+            out->w[c][0][k] = sc.w[c].r, out->w[c][1][k] = sc.w[c].g, out->w[c][2][k] = sc.w[c].b;
         }
-    }
-    h->absorbs = wave_absorbs(w, ps);
-    if (h->absorbs)
-        h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
 
-/* wave_shade's answers for a hit the lanes shaded (lane j of *ls): the
- * local shading, its children appended to *mirror and *refr; scattered:
- * the wave's rays are below the depth limit (one generation, one depth). */
-static void wave_take_lane(const whitted *w, const lane_shading *ls, int j, const path_state *ps, int lane,
-                           const surface_interaction *si, const ray *r, bool scattered, wave_hit *h,
-                           wave_rays *mirror, wave_rays *refr)
+/* A wave's lanes without a ray made lane f's (the kernels want finite rays
+ * there), every tmax infinite: what packet_rays_complete does for a wave
+ * in lanes 0 .. n-1. */
+static void wave_complete(wave_rays *q)
 {
-    h->local = rgb_make(ls->L[0][j], ls->L[1][j], ls->L[2][j]);
-    h->scattered = scattered;
-    h->direct = false;
-    h->tir_inside = false; /* (no TIR stays inside off these surfaces) */
-    h->child[0] = h->child[1] = -1;
-    for (int c = 0; c < 2; c++) {
-        if (!(ls->has[c] >> j & 1))
-            continue;
-        wave_rays *q = c ? refr : mirror;
-        int i = q->n++;
-        for (int a = 0; a < 3; a++)
-            q->pr.o[a][i] = ls->org[c][a][j], q->pr.d[a][i] = ls->dir[c][a][j];
-        int medium = !c ? ps->medium : ls->enter >> j & 1 ? si->medium_inside : si->medium_outside;
-        path_state next = {ps->depth + 1, rgb_make(ls->weight[c][0][j], ls->weight[c][1][j], ls->weight[c][2][j]),
-                           medium, 0, c ? RAY_REFRACTED : RAY_MIRROR};
-        q->ps[i] = next;
-        q->lane[i] = lane;
-        h->child[c] = i;
-        h->w[c] = rgb_make(ls->w[c][0][j], ls->w[c][1][j], ls->w[c][2][j]);
+    packet_rays *pr = &q->pr;
+    int f = __builtin_ctz(q->has);
+    for (int i = 0; i < WAVE_MAX; i++)
+        pr->tmax[i] = INFINITY;
+    for (unsigned m = ~q->has & ((1u << WAVE_MAX) - 1); m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        for (int c = 0; c < 3; c++)
+            pr->o[c][i] = pr->o[c][f], pr->d[c][i] = pr->d[c][f];
     }
-    h->absorbs = wave_absorbs(w, ps);
-    if (h->absorbs)
-        h->absorption = transmittance(w, ps, si->hit.t * v3_length(r->dir));
 }
 
-/* Radiance out[k] along ray k (k < n <= WAVE_MAX, of state ps[k], for lane
- * lane[k]); returns the rays that met a surface (bit k). The eye packet's
- * call: the rays r (also in lanes, rays, unless NULL) and their surfaces
- * given (bit k of given_found; also as arrays, hits, unless NULL), with
- * w[lane].shadows_ahead. A wave's: the rays in lanes alone (rays, lanes
- * n.. completed; r, given and hits NULL), of one kind. */
-static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *rays, const path_state *ps,
-                         const int *lane, int n, const surface_interaction *given, unsigned given_found,
-                         const packet_finish *hits, rgb *out)
+/* Whether m has n bits or more (popcount is a libgcc call without -mpopcnt). */
+static inline bool at_least(unsigned m, int n)
 {
-    const whitted *w0 = &c->w[lane[0]];
+    for (int i = 1; i < n; i++)
+        m &= m - 1;
+    return m != 0;
+}
+
+/* A wave's rays as wave_run reads them (wave_rays' fields, or the eye
+ * packet's). */
+typedef struct {
+    unsigned has;
+    const packet_rays *rays;
+    const double (*weight)[WAVE_MAX];
+    const int *medium;
+    int depth;
+    ray_kind kind;
+} wave_in;
+
+/* Radiance out[.][k] along each ray k of the wave q (bit k of q->has);
+ * returns the rays that met a surface (bit k). The eye packet's call: the
+ * rays r and their surfaces given (bit k of given_found; also as arrays,
+ * hits, unless NULL), with w[k].shadows_ahead. A wave's: the rays in lanes
+ * alone (r, given and hits NULL). */
+static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, const surface_interaction *given,
+                         unsigned given_found, const packet_finish *hits, double out[3][WAVE_MAX])
+{
+    const whitted *w0 = &c->w[0]; /* (every lane's scene and settings are the same) */
+    const packet_rays *rays = q->rays;
+    const int depth = q->depth;
+    const ray_kind kind = q->kind;
     surface_interaction own[WAVE_MAX];
     const surface_interaction *si = given ? given : own;
-    unsigned found = given_found & ((1u << n) - 1);
+    unsigned found = given_found & q->has;
     ray records[WAVE_MAX];
     packet_finish own_hits;
+    shadow_ahead ahead[WAVE_MAX];
+    const shadow_ahead *aheads[WAVE_MAX];
     if (!given) {
         /* the records the shadows ahead and the scalar shading read */
-        packet_rays_records(rays, n, records);
+        packet_rays_records(rays, (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has), records);
         r = records;
         bool arrays;
-        found = scene_trace_packet_hits(c->pk, w0->s, r, rays, (1u << n) - 1, ps[0].kind, w0->course_ties, own,
-                                        &own_hits, &arrays);
+        found = scene_trace_packet_hits(c->pk, w0->s, r, rays, q->has, kind, w0->course_ties, own, &own_hits,
+                                        &arrays);
         hits = arrays ? &own_hits : NULL;
         if (atomic_load_explicit(&counting, memory_order_relaxed))
-            atomic_fetch_add(&counted_waves, 1), atomic_fetch_add(&counted_arrays, arrays);
-    }
-    shadow_ahead ahead[WAVE_MAX];
-    if (!given) {
+            atomic_fetch_add(&counted_waves, 1), atomic_fetch_add(&counted_arrays, arrays),
+                atomic_fetch_add(&counted_gapped, (q->has & (q->has + 1)) != 0);
         /* a wave's hits take &ahead[k] whether or not their shadows went ahead (si NULL: none) */
-        for (int k = 0; k < n; k++)
-            ahead[k].si = NULL;
-        if (c->shadow_light >= 0 && n >= WAVE_AHEAD_MIN)
+        for (int k = 0; k < WAVE_MAX; k++)
+            ahead[k].si = NULL, aheads[k] = &ahead[k];
+        if (c->shadow_light >= 0 && at_least(q->has, WAVE_AHEAD_MIN))
             whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
+    } else {
+        for (unsigned m = q->has; m; m &= m - 1)
+            aheads[__builtin_ctz(m)] = c->w[__builtin_ctz(m)].shadows_ahead;
     }
-    wave_hit h[WAVE_MAX];
+    wave_shading sh;
+    sh.enter = 0;
+    wave_scalar sc = {0, 0, {{0, 0, 0}}};
     wave_rays mirror, refr;
-    mirror.n = refr.n = 0;
-    /* the hits the lanes serve, four at a time: group g is hits
-     * member[g][0 .. size[g]-1] */
+    wave_rays *child[2] = {&mirror, &refr};
+    mirror.has = refr.has = 0;
+    /* the hits the lanes serve, four at a time */
     unsigned served = 0;
-    lane_shading ls[WAVE_MAX / SHADE_LANES];
-    int member[WAVE_MAX / SHADE_LANES][SHADE_LANES], size[WAVE_MAX / SHADE_LANES];
-    int groups = 0;
     if (c->lanes) {
         lane_hits in;
-        in.n = 0;
+        in.n = 0, in.depth = depth, in.r = r, in.si = si, in.ahead = aheads, in.weight = q->weight;
+        in.rays = rays, in.hits = hits;
         bool count = !given && atomic_load_explicit(&counting, memory_order_relaxed);
         uint32_t object = UINT32_MAX; /* the last hit's object, and whether the lanes serve it */
         bool object_served = false;
@@ -224,96 +227,97 @@ static unsigned wave_run(const wave_ctx *c, const ray *r, const packet_rays *ray
                 object = si[k].hit.object, object_served = whitted_lanes_serve_hit(w0->s, &si[k]);
             if (!object_served)
                 continue;
-            int j = in.n++;
-            member[groups][j] = k;
-            in.r[j] = &r[k], in.ps[j] = &ps[k], in.si[j] = &si[k];
-            in.ahead[j] = given ? c->w[lane[k]].shadows_ahead : &ahead[k];
+            in.lane[in.n++] = k;
             served |= 1u << k;
             if (in.n == SHADE_LANES) {
-                /* the arrays' lanes first .. first+3 where the group is those hits */
-                in.first = member[groups][0];
-                bool rows = hits && k - in.first == SHADE_LANES - 1;
-                in.rays = rows ? rays : NULL, in.hits = rows ? hits : NULL;
-                if (count && rows)
+                in.consecutive = k - in.lane[0] == SHADE_LANES - 1;
+                if (count && !in.consecutive)
+                    atomic_fetch_add(&counted_gathers, 1);
+                else if (count && hits)
                     atomic_fetch_add(&counted_rows, 1);
-                size[groups] = SHADE_LANES;
-                whitted_shade_lanes(w0, &in, &ls[groups++]);
+                whitted_shade_lanes(w0, &in, &sh, child);
                 in.n = 0;
             }
         }
-        in.rays = NULL, in.hits = NULL;
+        in.consecutive = false;
         if (in.n >= LANES_MIN) {
-            size[groups] = in.n;
-            whitted_shade_lanes(w0, &in, &ls[groups++]);
+            if (count)
+                atomic_fetch_add(&counted_gathers, 1);
+            whitted_shade_lanes(w0, &in, &sh, child);
         } else { /* a hit or two alone: the scalar code is cheaper */
             for (int j = 0; j < in.n; j++)
-                served &= ~(1u << member[groups][j]);
+                served &= ~(1u << in.lane[j]);
         }
+        if (count)
+            atomic_fetch_add(&counted_scalar, __builtin_popcount(found & ~served));
     }
-    /* the children handed out group by group, then the other hits' (the
-     * next waves' order is free: each ray's answer is its own) */
-    const bool scattered = ps[0].depth < w0->max_depth;
-    for (int g = 0; g < groups; g++) /* (w0: every lane's scene and settings are the same) */
-        for (int j = 0; j < size[g]; j++) {
-            int k = member[g][j];
-            wave_take_lane(w0, &ls[g], j, &ps[k], lane[k], &si[k], &r[k], scattered, &h[k], &mirror, &refr);
-        }
+    /* the refracted children's media (the mirror rays stay in the parent's) */
+    for (int k = 0; k < WAVE_MAX; k++)
+        mirror.medium[k] = q->medium[k];
+    for (unsigned m = refr.has; m; m &= m - 1) {
+        int k = __builtin_ctz(m);
+        refr.medium[k] = sh.enter >> k & 1 ? si[k].medium_inside : si[k].medium_outside;
+    }
     for (unsigned m = found & ~served; m; m &= m - 1) {
         int k = __builtin_ctz(m);
-        const whitted *w = &c->w[lane[k]];
-        wave_shade(w, &r[k], &ps[k], lane[k], &si[k], given ? w->shadows_ahead : &ahead[k], &h[k],
-                   &mirror, &refr);
+        path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
+        wave_shade(&c->w[k], &r[k], &ps, k, &si[k], aheads[k], &sh, &sc, child);
     }
-    for (unsigned m = ~found & ((1u << n) - 1); m; m &= m - 1) {
+    for (unsigned m = ~found & q->has; m; m &= m - 1) {
         int k = __builtin_ctz(m);
-        out[k] = escape(&c->w[lane[k]], &r[k], &ps[k]);
+        path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
+        rgb e = escape(&c->w[k], &r[k], &ps);
+        out[0][k] = e.r, out[1][k] = e.g, out[2][k] = e.b;
     }
-    /* the next wave: the mirror rays, then the refracted rays */
-    rgb cL[2 * WAVE_MAX];
+    /* the next waves: the mirror rays, then the refracted rays */
+    _Alignas(32) double cL[2][3][WAVE_MAX];
     unsigned mirror_found = 0;
-    if (mirror.n) {
-        packet_rays_complete(&mirror.pr, mirror.n);
-        mirror_found = wave_run(c, NULL, &mirror.pr, mirror.ps, mirror.lane, mirror.n, NULL, 0, NULL, cL);
+    for (int ch = 0; ch < 2; ch++) {
+        wave_rays *next = child[ch];
+        if (!next->has)
+            continue;
+        wave_complete(next);
+        wave_in nq = {next->has, &next->pr, next->weight, next->medium, depth + 1, ch ? RAY_REFRACTED : RAY_MIRROR};
+        unsigned f = wave_run(c, &nq, NULL, NULL, 0, NULL, cL[ch]);
+        if (!ch)
+            mirror_found = f;
     }
-    int m0 = mirror.n; /* where the refracted rays' answers begin */
-    if (refr.n) {
-        packet_rays_complete(&refr.pr, refr.n);
-        wave_run(c, NULL, &refr.pr, refr.ps, refr.lane, refr.n, NULL, 0, NULL, cL + m0);
-    }
+    const bool scattered = depth < w0->max_depth;
     for (unsigned m = found; m; m &= m - 1) {
         int k = __builtin_ctz(m);
-        const wave_hit *hk = &h[k];
-        rgb L = hk->local;
-        if (hk->scattered) {
+        rgb L = rgb_make(sh.L[0][k], sh.L[1][k], sh.L[2][k]);
+        if (scattered) {
             rgb S;
-            if (hk->direct) {
-                S = hk->sum;
+            if (sc.direct >> k & 1) {
+                S = sc.sum[k];
             } else {
                 S = rgb_gray(0);
-                if (hk->child[0] >= 0) {
-                    S = rgb_madd(S, hk->w[0], cL[hk->child[0]]);
-                    if (hk->tir_inside && (mirror_found >> hk->child[0] & 1))
+                if (mirror.has >> k & 1) {
+                    S = rgb_madd(S, rgb_make(sh.w[0][0][k], sh.w[0][1][k], sh.w[0][2][k]),
+                                 rgb_make(cL[0][0][k], cL[0][1][k], cL[0][2][k]));
+                    if ((sc.tir_inside & mirror_found) >> k & 1)
                         S = rgb_add(S, L);
                 }
-                if (hk->child[1] >= 0)
-                    S = rgb_madd(S, hk->w[1], cL[m0 + hk->child[1]]);
+                if (refr.has >> k & 1)
+                    S = rgb_madd(S, rgb_make(sh.w[1][0][k], sh.w[1][1][k], sh.w[1][2][k]),
+                                 rgb_make(cL[1][0][k], cL[1][1][k], cL[1][2][k]));
             }
             L = rgb_add(L, S);
         }
-        if (hk->absorbs)
-            L = rgb_mul(L, hk->absorption);
-        out[k] = L;
+        if (wave_absorbs(w0, q->medium[k])) {
+            path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
+            L = rgb_mul(L, transmittance(w0, &ps, si[k].hit.t * v3_length(r[k].dir)));
+        }
+        out[0][k] = L.r, out[1][k] = L.g, out[2][k] = L.b;
     }
     return found;
 }
 
-/* Every eye ray's state and lane (the same for every packet). */
-_Static_assert(SCENE_PACKET_SIZE == 8, "eye_state and eye_lane list 8 lanes");
-#define EYE_STATE {0, {1, 1, 1}, -1, 0, RAY_CAMERA}
-static const path_state eye_state[SCENE_PACKET_SIZE] = {EYE_STATE, EYE_STATE, EYE_STATE, EYE_STATE,
-                                                        EYE_STATE, EYE_STATE, EYE_STATE, EYE_STATE};
-#undef EYE_STATE
-static const int eye_lane[SCENE_PACKET_SIZE] = {0, 1, 2, 3, 4, 5, 6, 7};
+/* Every eye ray's path weight and medium (the same for every packet). */
+_Static_assert(SCENE_PACKET_SIZE == 8, "eye_weight and eye_medium list 8 lanes");
+static const double eye_weight[3][SCENE_PACKET_SIZE] = {
+    {1, 1, 1, 1, 1, 1, 1, 1}, {1, 1, 1, 1, 1, 1, 1, 1}, {1, 1, 1, 1, 1, 1, 1, 1}};
+static const int eye_medium[SCENE_PACKET_SIZE] = {-1, -1, -1, -1, -1, -1, -1, -1};
 
 void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_scene *pk,
                              const ray r[SCENE_PACKET_SIZE], const packet_rays *rays,
@@ -329,7 +333,21 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
             break;
         }
     }
-    /* the active lanes are 0 .. n-1 (render.c's packets) */
-    int n = __builtin_ctz(~active); /* (popcount is a libgcc call without -mpopcnt) */
-    wave_run(&c, r, rays, eye_state, eye_lane, n, si, found, hits, out);
+    packet_rays own;
+    if (!rays) { /* the rays in lanes, the others lane 0's (finite) */
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+            const ray *ri = &r[active >> i & 1 ? i : 0];
+            own.o[0][i] = ri->org.x, own.o[1][i] = ri->org.y, own.o[2][i] = ri->org.z;
+            own.d[0][i] = ri->dir.x, own.d[1][i] = ri->dir.y, own.d[2][i] = ri->dir.z;
+            own.tmax[i] = INFINITY;
+        }
+        rays = &own;
+    }
+    wave_in q = {active, rays, eye_weight, eye_medium, 0, RAY_CAMERA};
+    _Alignas(32) double L[3][SCENE_PACKET_SIZE];
+    wave_run(&c, &q, r, si, found, hits, L);
+    for (unsigned m = active; m; m &= m - 1) {
+        int k = __builtin_ctz(m);
+        out[k] = rgb_make(L[0][k], L[1][k], L[2][k]);
+    }
 }

@@ -6,7 +6,8 @@
  * on edited ones (an origin coordinate rounding from exactly 0, no error
  * box, a normal at right angles to the ray, zero components of either
  * sign, |dir . N| above 1), at every path weight from cut off to full, every depth, in calls
- * of 1 to 4 lanes. */
+ * of 1 to 4 lanes anywhere in a wave (nothing written outside them) and
+ * of four consecutive lanes read as rows. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -119,49 +120,137 @@ static bool make_case(const scene *s, int edit, case_hit *c)
     return true;
 }
 
-static bool same_vec(const double a[3][SHADE_LANES], int j, vec3 v)
+static bool same_vec(const double a[3][SCENE_PACKET_SIZE], int k, vec3 v)
 {
-    return same(a[0][j], v.x) && same(a[1][j], v.y) && same(a[2][j], v.z);
+    return same(a[0][k], v.x) && same(a[1][k], v.y) && same(a[2][k], v.z);
 }
 
-/* lane j of *out against the scalar shading of case c */
-static void check_lane(const whitted *w, const case_hit *c, const lane_shading *out, int j, int id)
+/* One call's wave: the arrays whitted_shade_lanes reads (lane k: a case's
+ * ray and hit) and those it writes, the latter filled with a marker first
+ * so that writes outside the call's lanes show. */
+typedef struct {
+    ray r[SCENE_PACKET_SIZE];
+    surface_interaction si[SCENE_PACKET_SIZE];
+    const shadow_ahead *ahead[SCENE_PACKET_SIZE];
+    _Alignas(32) double weight[3][SCENE_PACKET_SIZE];
+    _Alignas(32) packet_rays pr;
+    _Alignas(32) packet_finish hits;
+    wave_shading out;
+    wave_rays child[2];
+} call_wave;
+
+static const double marker = -1234.5;
+
+static void wave_fill(call_wave *cw)
+{
+    memset(cw, 0, sizeof *cw);
+    for (int k = 0; k < SCENE_PACKET_SIZE; k++)
+        for (int a = 0; a < 3; a++) {
+            cw->out.L[a][k] = marker;
+            for (int c = 0; c < 2; c++)
+                cw->out.w[c][a][k] = cw->child[c].pr.o[a][k] = cw->child[c].pr.d[a][k] =
+                    cw->child[c].weight[a][k] = marker;
+        }
+}
+
+/* case c as lane k of the wave */
+static void wave_put_case(call_wave *cw, int k, const case_hit *c)
+{
+    cw->r[k] = c->r, cw->si[k] = c->si, cw->ahead[k] = NULL;
+    cw->weight[0][k] = c->ps.weight.r, cw->weight[1][k] = c->ps.weight.g, cw->weight[2][k] = c->ps.weight.b;
+    const surface_hit *h = &c->si.hit;
+    cw->pr.o[0][k] = c->r.org.x, cw->pr.o[1][k] = c->r.org.y, cw->pr.o[2][k] = c->r.org.z;
+    cw->pr.d[0][k] = c->r.dir.x, cw->pr.d[1][k] = c->r.dir.y, cw->pr.d[2][k] = c->r.dir.z;
+    cw->hits.p[0][k] = h->p.x, cw->hits.p[1][k] = h->p.y, cw->hits.p[2][k] = h->p.z;
+    cw->hits.p_err[0][k] = h->p_err.x, cw->hits.p_err[1][k] = h->p_err.y, cw->hits.p_err[2][k] = h->p_err.z;
+    cw->hits.ng[0][k] = h->ng.x, cw->hits.ng[1][k] = h->ng.y, cw->hits.ng[2][k] = h->ng.z;
+}
+
+/* lane k of the call's results against the scalar shading of case c */
+static void check_lane(const whitted *w, const case_hit *c, const call_wave *cw, int k, int id)
 {
     const surface_interaction *si = &c->si;
+    const wave_shading *out = &cw->out;
     surface_side side;
     arrival_at(w->s, si, c->r.dir, &side);
     offset_frame own;
     const offset_frame *of = hit_frame(NULL, si, &own);
     rgb L = local_shading_at(w, NULL, si, &side, of, v3_neg(c->r.dir), 0, true);
-    if (!same(L.r, out->L[0][j]) || !same(L.g, out->L[1][j]) || !same(L.b, out->L[2][j]))
-        fail_msg("case %d lane %d: local (%.17g %.17g %.17g), lanes (%.17g %.17g %.17g)", id, j, L.r, L.g, L.b,
-                 out->L[0][j], out->L[1][j], out->L[2][j]);
+    if (!same(L.r, out->L[0][k]) || !same(L.g, out->L[1][k]) || !same(L.b, out->L[2][k]))
+        fail_msg("case %d lane %d: local (%.17g %.17g %.17g), lanes (%.17g %.17g %.17g)", id, k, L.r, L.g, L.b,
+                 out->L[0][k], out->L[1][k], out->L[2][k]);
     scatter_rays sc = {{false, false}, {NULL, NULL}, {NULL, NULL}, {{0, 0, 0}, {0, 0, 0}}, false, false};
     ray cr[2];
     path_state cn[2];
-    for (int k = 0; k < 2; k++)
-        sc.r[k] = &cr[k], sc.next[k] = &cn[k];
+    for (int q = 0; q < 2; q++)
+        sc.r[q] = &cr[q], sc.next[q] = &cn[q];
     if (c->ps.depth < w->max_depth)
         scatter_rays_at(w, &c->r, si, si->mat, &side, of, &c->ps, true, &sc);
     assert_false(sc.tir_inside);
-    assert_int_equal(side.enter, out->enter >> j & 1);
-    for (int k = 0; k < 2; k++) {
-        if (sc.has[k] != (out->has[k] >> j & 1))
-            fail_msg("case %d lane %d: child %d sent %d, lanes %d", id, j, k, sc.has[k], out->has[k] >> j & 1);
-        if (!sc.has[k])
+    assert_int_equal(side.enter, out->enter >> k & 1);
+    for (int q = 0; q < 2; q++) {
+        const wave_rays *ch = &cw->child[q];
+        if (sc.has[q] != (ch->has >> k & 1))
+            fail_msg("case %d lane %d: child %d sent %d, lanes %d", id, k, q, sc.has[q], ch->has >> k & 1);
+        if (!sc.has[q])
             continue;
-        if (!same_vec(out->org[k], j, cr[k].org) || !same_vec(out->dir[k], j, cr[k].dir))
+        if (!same_vec(ch->pr.o, k, cr[q].org) || !same_vec(ch->pr.d, k, cr[q].dir))
             fail_msg("case %d lane %d: child %d ray (%.17g %.17g %.17g) (%.17g %.17g %.17g), lanes (%.17g %.17g "
                      "%.17g) (%.17g %.17g %.17g)",
-                     id, j, k, cr[k].org.x, cr[k].org.y, cr[k].org.z, cr[k].dir.x, cr[k].dir.y, cr[k].dir.z,
-                     out->org[k][0][j], out->org[k][1][j], out->org[k][2][j], out->dir[k][0][j], out->dir[k][1][j],
-                     out->dir[k][2][j]);
-        vec3 wk = v3(sc.w[k].r, sc.w[k].g, sc.w[k].b), pw = v3(cn[k].weight.r, cn[k].weight.g, cn[k].weight.b);
-        if (!same_vec(out->w[k], j, wk) || !same_vec(out->weight[k], j, pw))
-            fail_msg("case %d lane %d: child %d weights differ", id, j, k);
-        int medium = k ? (side.enter ? si->medium_inside : si->medium_outside) : c->ps.medium;
-        assert_int_equal(cn[k].medium, medium);
+                     id, k, q, cr[q].org.x, cr[q].org.y, cr[q].org.z, cr[q].dir.x, cr[q].dir.y, cr[q].dir.z,
+                     ch->pr.o[0][k], ch->pr.o[1][k], ch->pr.o[2][k], ch->pr.d[0][k], ch->pr.d[1][k],
+                     ch->pr.d[2][k]);
+        vec3 wk = v3(sc.w[q].r, sc.w[q].g, sc.w[q].b), pw = v3(cn[q].weight.r, cn[q].weight.g, cn[q].weight.b);
+        if (!same_vec(out->w[q], k, wk) || !same_vec(ch->weight, k, pw))
+            fail_msg("case %d lane %d: child %d weights differ", id, k, q);
     }
+}
+
+/* lane k, outside the call: nothing written */
+static void check_untouched(const call_wave *cw, int k)
+{
+    assert_false(cw->out.enter >> k & 1);
+    for (int a = 0; a < 3; a++) {
+        assert_true(same(cw->out.L[a][k], marker));
+        for (int c = 0; c < 2; c++) {
+            assert_false(cw->child[c].has >> k & 1);
+            assert_true(same(cw->out.w[c][a][k], marker) && same(cw->child[c].pr.o[a][k], marker) &&
+                        same(cw->child[c].pr.d[a][k], marker) && same(cw->child[c].weight[a][k], marker));
+        }
+    }
+}
+
+/* The call for cases[of[0 .. n-1]] in lanes lane[0 .. n-1] of a wave (their
+ * depths made the first's: one call, one depth), checked lane by lane;
+ * consecutive: n == 4 in lanes lane[0] .., read as rows. Adds the children
+ * sent to children[]. */
+static void run_call(const whitted *w, case_hit *cases, const int *of, const int *lane, int n, bool consecutive,
+                     bool with_hits, int children[3])
+{
+    static call_wave cw;
+    wave_fill(&cw);
+    for (int j = 0; j < n; j++) {
+        cases[of[j]].ps.depth = cases[of[0]].ps.depth;
+        wave_put_case(&cw, lane[j], &cases[of[j]]);
+    }
+    lane_hits in;
+    in.n = n, in.consecutive = consecutive, in.depth = cases[of[0]].ps.depth;
+    for (int j = 0; j < n; j++)
+        in.lane[j] = lane[j];
+    in.r = cw.r, in.si = cw.si, in.ahead = cw.ahead, in.weight = cw.weight, in.rays = &cw.pr;
+    in.hits = with_hits ? &cw.hits : NULL;
+    wave_rays *child[2] = {&cw.child[0], &cw.child[1]};
+    whitted_shade_lanes(w, &in, &cw.out, child);
+    unsigned mine = 0;
+    for (int j = 0; j < n; j++) {
+        check_lane(w, &cases[of[j]], &cw, lane[j], of[j]);
+        mine |= 1u << lane[j];
+        children[0] += cw.child[0].has >> lane[j] & 1, children[1] += cw.child[1].has >> lane[j] & 1;
+        children[2]++; /* the lanes checked */
+    }
+    for (int k = 0; k < SCENE_PACKET_SIZE; k++)
+        if (!(mine >> k & 1))
+            check_untouched(&cw, k);
 }
 
 static void test_lanes_against_scalar(void **state)
@@ -178,34 +267,35 @@ static void test_lanes_against_scalar(void **state)
     whitted w = render_integrator(s, &opt);
     enum { N_CASES = 4000 };
     static case_hit cases[N_CASES];
-    int n = 0, tried = 0, kinds[6] = {0}, children[2] = {0};
+    int n = 0, tried = 0, kinds[6] = {0}, children[3] = {0};
     while (n < N_CASES && tried++ < 200 * N_CASES) {
         int edit = n % 6;
         if (make_case(s, edit, &cases[n]))
             kinds[edit]++, n++;
     }
     assert_int_equal(n, N_CASES);
+    /* calls of 1 .. 4 lanes anywhere in the wave (increasing, as the waves
+     * call them), read by lane */
+    int sizes[SHADE_LANES + 1] = {0};
     for (int i = 0; i < n;) {
-        lane_hits in;
-        in.n = 1 + (i / 7) % SHADE_LANES; /* calls of 1 .. 4 lanes */
-        if (in.n > n - i)
-            in.n = n - i;
-        in.rays = NULL, in.hits = NULL, in.first = 0;
-        for (int j = 0; j < in.n; j++) {
-            case_hit *c = &cases[i + j];
-            in.r[j] = &c->r, in.ps[j] = &c->ps, in.si[j] = &c->si, in.ahead[j] = NULL;
+        int m = 1 + (i / 7) % SHADE_LANES;
+        if (m > n - i)
+            m = n - i;
+        int of[SHADE_LANES], lane[SHADE_LANES], k = (int)(uniform() * (SCENE_PACKET_SIZE - m + 1));
+        for (int j = 0; j < m; j++) {
+            of[j] = i + j, lane[j] = k;
+            /* a gap now and then, leaving room for the lanes still to come */
+            k += 1 + (uniform() < 0.5 && k + 1 + (m - j - 1) < SCENE_PACKET_SIZE - 1);
         }
-        lane_shading out;
-        whitted_shade_lanes(&w, &in, &out);
-        for (int j = 0; j < in.n; j++) {
-            check_lane(&w, &cases[i + j], &out, j, i + j);
-            children[0] += out.has[0] >> j & 1, children[1] += out.has[1] >> j & 1;
-        }
-        i += in.n;
+        run_call(&w, cases, of, lane, m, false, false, children);
+        sizes[m]++;
+        i += m;
     }
-    /* Whole groups with the rays and hits as arrays too, at lanes first ..
-     * first+3 (render.c's eye packets): the cases whose ns is ng, as the
-     * arrays say. */
+    for (int m = 1; m <= SHADE_LANES; m++)
+        assert_true(sizes[m] > 100);
+    /* Whole groups in four consecutive lanes, read as rows, with the hits
+     * as arrays too (the cases whose ns is ng, as the arrays say) and
+     * without (any case). */
     static int rows_of[N_CASES];
     int n_rows = 0;
     for (int i = 0; i < n; i++)
@@ -213,30 +303,21 @@ static void test_lanes_against_scalar(void **state)
             rows_of[n_rows++] = i;
     assert_true(n_rows > N_CASES / 3);
     for (int g = 0; g + SHADE_LANES <= n_rows; g += SHADE_LANES) {
-        _Alignas(32) packet_rays pr;
-        _Alignas(32) packet_finish hits;
-        memset(&pr, 0, sizeof pr), memset(&hits, 0, sizeof hits);
-        lane_hits in;
-        in.n = SHADE_LANES, in.first = (g / SHADE_LANES) % 5, in.rays = &pr, in.hits = &hits;
-        for (int j = 0; j < SHADE_LANES; j++) {
-            case_hit *c = &cases[rows_of[g + j]];
-            in.r[j] = &c->r, in.ps[j] = &c->ps, in.si[j] = &c->si, in.ahead[j] = NULL;
-            const surface_hit *h = &c->si.hit;
-            int q = in.first + j;
-            pr.d[0][q] = c->r.dir.x, pr.d[1][q] = c->r.dir.y, pr.d[2][q] = c->r.dir.z;
-            hits.p[0][q] = h->p.x, hits.p[1][q] = h->p.y, hits.p[2][q] = h->p.z;
-            hits.p_err[0][q] = h->p_err.x, hits.p_err[1][q] = h->p_err.y, hits.p_err[2][q] = h->p_err.z;
-            hits.ng[0][q] = h->ng.x, hits.ng[1][q] = h->ng.y, hits.ng[2][q] = h->ng.z;
-        }
-        lane_shading out;
-        whitted_shade_lanes(&w, &in, &out);
+        int first = (g / SHADE_LANES) % 5, lane[SHADE_LANES];
         for (int j = 0; j < SHADE_LANES; j++)
-            check_lane(&w, &cases[rows_of[g + j]], &out, j, rows_of[g + j]);
+            lane[j] = first + j;
+        run_call(&w, cases, rows_of + g, lane, SHADE_LANES, true, true, children);
+    }
+    for (int g = 0; g + SHADE_LANES <= n; g += SHADE_LANES) {
+        int first = (g / SHADE_LANES) % 5, lane[SHADE_LANES], of[SHADE_LANES];
+        for (int j = 0; j < SHADE_LANES; j++)
+            lane[j] = first + j, of[j] = g + j;
+        run_call(&w, cases, of, lane, SHADE_LANES, true, false, children);
     }
     for (int k = 0; k < 6; k++)
         assert_true(kinds[k] > N_CASES / 7);
     /* both children were set up often, and some hits sent none */
-    assert_true(children[0] > n / 10 && children[1] > n / 20 && children[0] < n);
+    assert_true(children[0] > n / 10 && children[1] > n / 20 && children[0] < children[2]);
     prism_scene_free(s);
 }
 

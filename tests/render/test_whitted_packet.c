@@ -210,6 +210,8 @@ static void test_whitted_scene(void **state)
     assert_true(n.waves > 300);
     assert_int_equal(n.waves_arrays, n.waves);
     assert_true(n.lane_rows > 100);
+    /* rays keeping their eye lanes, groups read lane by lane, hits left to the scalar code */
+    assert_true(n.waves_gapped > 30 && n.lane_gathers > 30 && n.scalar_hits > 30);
     check_render_same_bytes(s, 83, 61, 4, 5, false, "whitted.ray");
     check_render_same_bytes(s, 40, 30, 1, 0, false, "whitted.ray depth 0");
     prism_scene_free(s);

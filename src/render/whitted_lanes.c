@@ -217,14 +217,12 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     /* a short call's lanes n .. 3 copies of lane 0, so every lane reads its own entries */
     int lane[SHADE_LANES];
     const surface_interaction *si[SHADE_LANES];
-    const ray *r[SHADE_LANES];
     const surface_hit *h[SHADE_LANES];
     const material *m[SHADE_LANES];
-    const shadow_ahead *aheads[SHADE_LANES];
     unsigned open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
-        int k = lane[j] = in->lane[j < in->n ? j : 0];
-        si[j] = &in->si[k], r[j] = &in->r[k], aheads[j] = in->ahead[k];
+        lane[j] = in->lane[j < in->n ? j : 0];
+        si[j] = &in->si[lane[j]];
         h[j] = &si[j]->hit, m[j] = si[j]->mat;
         open |= (unsigned)h[j]->open << j;
     }
@@ -296,7 +294,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             const shadow_ahead *a[SHADE_LANES];
             unsigned inc = 0, traced = 0, ahead = 0;
             for (int j = 0; j < SHADE_LANES; j++) {
-                a[j] = shadow_ahead_for(aheads[j], si[j], i);
+                a[j] = shadow_ahead_for(in->ahead[lane[j]], si[j], i);
                 if (a[j] && a[j]->traced)
                     ahead |= 1u << j;
             }
@@ -346,7 +344,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
                 for (unsigned q = need; q; q &= q - 1) {
                     int j = __builtin_ctz(q);
                     vec3 Ldir = lane3(ld, j);
-                    if ((clear >> j & 1) && lights_nothing(m[j], lane3(nl, j), Ldir, v3_neg(r[j]->dir), nd[j],
+                    if ((clear >> j & 1) && lights_nothing(m[j], lane3(nl, j), Ldir, v3_neg(in->r[lane[j]].dir), nd[j],
                                                            rgb_make(lv[0][j], lv[1][j], lv[2][j]), li->color, fd[j])) {
                         act &= ~(1u << j);
                         continue;

@@ -7,6 +7,7 @@
 #include "whitted.h"
 
 #include <stdatomic.h>
+#include <string.h>
 
 #include "scene_packet_lanes.h"
 #include "whitted_lanes.h"
@@ -163,6 +164,7 @@ typedef struct {
     const packet_rays *rays;
     const double (*weight)[WAVE_MAX];
     const int *medium;
+    bool in_air; /* every medium -1 */
     int depth;
     ray_kind kind;
 } wave_in;
@@ -170,10 +172,11 @@ typedef struct {
 /* Radiance out[.][k] along each ray k of the wave q (bit k of q->has);
  * returns the rays that met a surface (bit k). The eye packet's call: the
  * rays r and their surfaces given (bit k of given_found; also as arrays,
- * hits, unless NULL), with w[k].shadows_ahead. A wave's: the rays in lanes
- * alone (r, given and hits NULL). */
+ * hits, unless NULL), with w[k].shadows_ahead, the radiance into eye_out[k]
+ * instead. A wave's: the rays in lanes alone (r, given, hits and eye_out
+ * NULL). */
 static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, const surface_interaction *given,
-                         unsigned given_found, const packet_finish *hits, double out[3][WAVE_MAX])
+                         unsigned given_found, const packet_finish *hits, double out[3][WAVE_MAX], rgb *eye_out)
 {
     const whitted *w0 = &c->w[0]; /* (every lane's scene and settings are the same) */
     const packet_rays *rays = q->rays;
@@ -208,7 +211,8 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
     }
     wave_shading sh;
     sh.enter = 0;
-    wave_scalar sc = {0, 0, {{0, 0, 0}}};
+    wave_scalar sc; /* (sum[k] written where direct has bit k) */
+    sc.direct = sc.tir_inside = 0;
     wave_rays mirror, refr;
     wave_rays *child[2] = {&mirror, &refr};
     mirror.has = refr.has = 0;
@@ -252,8 +256,7 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
             atomic_fetch_add(&counted_scalar, __builtin_popcount(found & ~served));
     }
     /* the refracted children's media (the mirror rays stay in the parent's) */
-    for (int k = 0; k < WAVE_MAX; k++)
-        mirror.medium[k] = q->medium[k];
+    memcpy(mirror.medium, q->medium, sizeof mirror.medium);
     for (unsigned m = refr.has; m; m &= m - 1) {
         int k = __builtin_ctz(m);
         refr.medium[k] = sh.enter >> k & 1 ? si[k].medium_inside : si[k].medium_outside;
@@ -267,8 +270,14 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         int k = __builtin_ctz(m);
         path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
         rgb e = escape(&c->w[k], &r[k], &ps);
-        out[0][k] = e.r, out[1][k] = e.g, out[2][k] = e.b;
+        if (eye_out)
+            eye_out[k] = e;
+        else
+            out[0][k] = e.r, out[1][k] = e.g, out[2][k] = e.b;
     }
+    bool refr_in_air = true;
+    for (unsigned m = refr.has; m; m &= m - 1)
+        refr_in_air &= refr.medium[__builtin_ctz(m)] < 0;
     /* the next waves: the mirror rays, then the refracted rays */
     _Alignas(32) double cL[2][3][WAVE_MAX];
     unsigned mirror_found = 0;
@@ -277,8 +286,9 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         if (!next->has)
             continue;
         wave_complete(next);
-        wave_in nq = {next->has, &next->pr, next->weight, next->medium, depth + 1, ch ? RAY_REFRACTED : RAY_MIRROR};
-        unsigned f = wave_run(c, &nq, NULL, NULL, 0, NULL, cL[ch]);
+        wave_in nq = {next->has, &next->pr,  next->weight, next->medium, ch ? refr_in_air : q->in_air,
+                      depth + 1, ch ? RAY_REFRACTED : RAY_MIRROR};
+        unsigned f = wave_run(c, &nq, NULL, NULL, 0, NULL, cL[ch], NULL);
         if (!ch)
             mirror_found = f;
     }
@@ -304,11 +314,14 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
             }
             L = rgb_add(L, S);
         }
-        if (wave_absorbs(w0, q->medium[k])) {
+        if (!q->in_air && wave_absorbs(w0, q->medium[k])) {
             path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
             L = rgb_mul(L, transmittance(w0, &ps, si[k].hit.t * v3_length(r[k].dir)));
         }
-        out[0][k] = L.r, out[1][k] = L.g, out[2][k] = L.b;
+        if (eye_out)
+            eye_out[k] = L;
+        else
+            out[0][k] = L.r, out[1][k] = L.g, out[2][k] = L.b;
     }
     return found;
 }
@@ -343,11 +356,6 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
         }
         rays = &own;
     }
-    wave_in q = {active, rays, eye_weight, eye_medium, 0, RAY_CAMERA};
-    _Alignas(32) double L[3][SCENE_PACKET_SIZE];
-    wave_run(&c, &q, r, si, found, hits, L);
-    for (unsigned m = active; m; m &= m - 1) {
-        int k = __builtin_ctz(m);
-        out[k] = rgb_make(L[0][k], L[1][k], L[2][k]);
-    }
+    wave_in q = {active, rays, eye_weight, eye_medium, true, 0, RAY_CAMERA};
+    wave_run(&c, &q, r, si, found, hits, NULL, out);
 }

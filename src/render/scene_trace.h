@@ -77,14 +77,13 @@ rgb scene_shadow(const scene *s, const ray *r, double t_max, int start_object, b
 typedef struct shadow_ahead {
     const surface_interaction *si; /* the eye hit it was made for; NULL: none */
     size_t light;                  /* index into scene->lights (a point or directional light) */
-    offset_frame of;               /* offset_frame_make(hit.p, hit.p_err, hit.ng): shading's too */
     bool incident;                 /* light_incident(light, si->hit.p, &to_light, &scale) */
-    bool traced;                   /* r was traced; false: shading sets up and traces its own */
+    bool traced;                   /* answer is the ray's; false: shading sets up and traces its own */
     vec3 to_light;
     double scale;
-    ray r;                         /* offset_ray_origin(p, p_err, ng, to_light), to_light */
-    double t_max;                  /* light_shadow_distance(light, r.org, to_light) */
-    rgb answer;                    /* scene_shadow(r, t_max, hit.object, to_light . ng < 0 && !hit.flat) */
+    /* scene_shadow(r, t_max, hit.object, to_light . ng < 0 && !hit.flat) for shading's ray r from the
+     * hit's offset frame towards the light (shadow_towards): the ray itself is shading's to make again */
+    rgb answer;
 } shadow_ahead;
 
 /* ahead, where it was made for the hit si and light number light; else NULL

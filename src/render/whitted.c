@@ -220,7 +220,7 @@ SPECIALISED rgb trace_at(const whitted *w, const ray *r, const path_state *ps, b
     RAY_TREE_NOTE(tree, hit(tree, &at->hit, side.N, side.Ng, side.enter));
     /* Every shadow, mirror and refracted ray of this hit leaves from it. */
     offset_frame own_frame;
-    const offset_frame *of = hit_frame(w->shadows_ahead, at, &own_frame);
+    const offset_frame *of = hit_frame(at, &own_frame);
     rgb L = local_shading(w, w->shadows_ahead, at, &side, of, v3_neg(r->dir), lambda, plain);
     if (ps->depth < w->max_depth) {
         const material *m = at->mat;

@@ -159,21 +159,20 @@ SPECIALISED bool shading_skips_light(const scene *s, const surface_interaction *
 
 /* The shadow ray from hit h towards li along Ldir (it leaves from the side
  * of the surface the light is on) into *sr, *t_max, and the light it lets
- * through; or, where the eye packets traced it ahead (render.c), that ray
- * and its answer: the same bits. */
+ * through; where the eye packets traced it ahead (render.c), its answer
+ * from there: the same bits. */
 SPECIALISED rgb shadow_towards(const whitted *w, const shadow_ahead *ahead, const surface_hit *h,
                                const offset_frame *of, const light *li, vec3 Ldir, ray *sr, double *t_max,
                                bool caustics)
 {
+    vec3 org = offset_frame_origin(of, h->ng, Ldir);
+    *t_max = light_shadow_distance(li, org, Ldir);
+    *sr = ray_make(org, Ldir);
     if (ahead && ahead->traced) {
-        *sr = ahead->r, *t_max = ahead->t_max;
         if (w->stats)
             w->stats->shadow_rays++;
         return ahead->answer;
     }
-    vec3 org = offset_frame_origin(of, h->ng, Ldir);
-    *t_max = light_shadow_distance(li, org, Ldir);
-    *sr = ray_make(org, Ldir);
     bool inside = v3_dot(Ldir, h->ng) < 0 && !h->flat;
     return caustics ? whitted_caustic_shadow(w->s, sr, *t_max, w->stats)
                     : scene_shadow(w->s, sr, *t_max, (int)h->object, inside, w->stats);
@@ -322,13 +321,11 @@ SPECIALISED void scatter_rays_at(const whitted *w, const ray *r, const surface_i
     }
 }
 
-/* The frame every ray of hit si leaves from: made ahead with its shadow
- * ray (whitted_shadows_ahead), else made into *own. */
-SPECIALISED const offset_frame *hit_frame(const shadow_ahead *aheads, const surface_interaction *si,
-                                          offset_frame *own)
+/* The frame every ray of hit si leaves from, made into *own (the shadows
+ * ahead keep none: their set-up makes it in lanes, and few hits that had
+ * one are shaded here). */
+SPECIALISED const offset_frame *hit_frame(const surface_interaction *si, offset_frame *own)
 {
-    if (aheads && aheads->si == si)
-        return &aheads->of;
     *own = offset_frame_make(si->hit.p, si->hit.p_err, si->hit.ng);
     return own;
 }

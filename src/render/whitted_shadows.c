@@ -24,7 +24,6 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         int i = __builtin_ctz(m);
         const surface_hit *h = &si[i].hit;
         shadow_ahead *a = &ahead[i];
-        a->of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
         a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
         if (!a->incident)
             continue;
@@ -32,10 +31,10 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         double dn = v3_dot(h->ng, Ldir), de = v3_dot(h->ng, r[i].dir);
         if ((opaque >> i & 1) && (de < 0 ? dn <= 0 : dn >= 0))
             continue; /* lit from behind: an opaque surface's back */
-        vec3 org = offset_frame_origin(&a->of, h->ng, Ldir);
+        offset_frame of = offset_frame_make(h->p, h->p_err, h->ng); /* what shading leaves from */
+        vec3 org = offset_frame_origin(&of, h->ng, Ldir);
         sr[i] = ray_make(org, Ldir);
         t_max[i] = light_shadow_distance(li, org, Ldir);
-        a->r = sr[i], a->t_max = t_max[i];
         in |= (unsigned)(dn < 0) << i;
         want |= 1u << i;
     }
@@ -57,10 +56,7 @@ LANE void transpose4(__m256d a, __m256d b, __m256d c, __m256d d, __m256d out[4])
     out[2] = _mm256_permute2f128_pd(t0, t2, 0x31), out[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
 }
 
-/* (the layouts the rows are stored into) */
-_Static_assert(offsetof(offset_frame, p_err) == 3 * sizeof(double) && offsetof(offset_frame, n) == 6 * sizeof(double) &&
-                   offsetof(offset_frame, offset) == 9 * sizeof(double) && sizeof(offset_frame) == 12 * sizeof(double),
-               "an offset frame is its twelve doubles");
+/* (the layouts the rows are stored into and loaded from) */
 _Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light) + 3 * sizeof(double),
                "to_light, then scale");
 _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, then its direction");
@@ -162,22 +158,20 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             v4 tl = v4sub(lpos, org);
             len_shadow = _mm256_sqrt_pd(dot(tl, tl));
         }
-        /* Each lane's records as four-double rows (a 4x4 transposition of
-         * the lanes), stored whole: the frame (p, p_err, n, offset), the
-         * light's direction and scale, the shadow ray. */
-        __m256d fr[3][4], ls[4], ro[4];
-        transpose4(p.x, p.y, p.z, pe.x, fr[0]);
-        transpose4(pe.y, pe.z, ng.x, ng.y, fr[1]);
-        transpose4(ng.z, offset.x, offset.y, offset.z, fr[2]);
+        /* Each lane's light direction and scale as a four-double row (a
+         * 4x4 transposition of the lanes), stored whole into its record;
+         * the shadow rays into the packet's lanes, or as rows into sr. */
+        __m256d ls[4], ro[4];
         transpose4(ldir.x, ldir.y, ldir.z, scale, ls);
-        transpose4(org.x, org.y, org.z, ldir.x, ro);
         double tm[4];
-        _mm256_storeu_pd(tm, len_shadow);
         if (pr) { /* group g is lanes g .. g+3 */
             _mm256_store_pd(pr->o[0] + g, org.x), _mm256_store_pd(pr->o[1] + g, org.y);
             _mm256_store_pd(pr->o[2] + g, org.z), _mm256_store_pd(pr->d[0] + g, ldir.x);
             _mm256_store_pd(pr->d[1] + g, ldir.y), _mm256_store_pd(pr->d[2] + g, ldir.z);
             _mm256_store_pd(pr->tmax + g, len_shadow);
+        } else {
+            transpose4(org.x, org.y, org.z, ldir.x, ro);
+            _mm256_storeu_pd(tm, len_shadow);
         }
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
                  below = (unsigned)_mm256_movemask_pd(dn_neg);
@@ -185,14 +179,11 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         for (int j = 0; j < valid_n; j++) {
             int i = k[j];
             shadow_ahead *a = &ahead[i];
-            double *f = &a->of.p.x;
-            _mm256_storeu_pd(f, fr[0][j]), _mm256_storeu_pd(f + 4, fr[1][j]), _mm256_storeu_pd(f + 8, fr[2][j]);
             _mm256_storeu_pd(&a->to_light.x, ls[j]);
-            __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
-            _mm256_storeu_pd(&a->r.org.x, ro[j]), _mm_storeu_pd(&a->r.dir.y, dyz);
-            if (!pr)
+            if (!pr) {
+                __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
                 _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
-            a->t_max = tm[j];
+            }
             a->incident = inc >> j & 1;
         }
         /* traced: lit, and not from behind on an opaque surface's back */
@@ -278,7 +269,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     for (unsigned m = want; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         shadow_ahead *a = &ahead[i];
-        a->traced = true; /* (the set-up wrote r and t_max) */
+        a->traced = true;
         a->answer = written >> i & 1 ? answer[i] : rgb_gray(blocked >> i & 1 ? 0 : 1);
     }
 }

@@ -108,7 +108,7 @@ static void wave_shade(const whitted *w, const ray *r, const path_state *ps, int
     surface_side side;
     arrival_at(w->s, si, r->dir, &side);
     offset_frame own;
-    const offset_frame *of = hit_frame(aheads, si, &own);
+    const offset_frame *of = hit_frame(si, &own);
     rgb L = local_shading_at(w, aheads, si, &side, of, v3_neg(r->dir), 0, true);
     out->L[0][k] = L.r, out->L[1][k] = L.g, out->L[2][k] = L.b;
     if (ps->depth >= w->max_depth)

@@ -174,7 +174,7 @@ static void check_lane(const whitted *w, const case_hit *c, const call_wave *cw,
     surface_side side;
     arrival_at(w->s, si, c->r.dir, &side);
     offset_frame own;
-    const offset_frame *of = hit_frame(NULL, si, &own);
+    const offset_frame *of = hit_frame(si, &own);
     rgb L = local_shading_at(w, NULL, si, &side, of, v3_neg(c->r.dir), 0, true);
     if (!same(L.r, out->L[0][k]) || !same(L.g, out->L[1][k]) || !same(L.b, out->L[2][k]))
         fail_msg("case %d lane %d: local (%.17g %.17g %.17g), lanes (%.17g %.17g %.17g)", id, k, L.r, L.g, L.b,

@@ -21,6 +21,7 @@
 #include <cmocka.h>
 
 #include "render/camera.h"
+#include "render/lights.h"
 #include "render/pixel_sample.h"
 #include "render/scene_packet_lanes.h"
 #include "render/surface_side.h"
@@ -296,21 +297,36 @@ static void check_ahead_lane(const shadow_ahead *a, const shadow_ahead *b, int p
         fail_msg("case %d lane %d: si %p vs %p", p, i, (const void *)a->si, (const void *)b->si);
     if (!a->si)
         return;
-    bool same = a->light == b->light && a->traced == b->traced && same_vec(a->of.p, b->of.p) &&
-                same_vec(a->of.p_err, b->of.p_err) && same_vec(a->of.n, b->of.n) &&
-                same_vec(a->of.offset, b->of.offset) && a->incident == b->incident;
+    bool same = a->light == b->light && a->traced == b->traced && a->incident == b->incident;
     if (same && a->incident)
         same = same_vec(a->to_light, b->to_light) && same_double(a->scale, b->scale);
     if (same && a->traced)
-        same = same_vec(a->r.org, b->r.org) && same_vec(a->r.dir, b->r.dir) && same_double(a->t_max, b->t_max) &&
-               same_double(a->answer.r, b->answer.r) && same_double(a->answer.g, b->answer.g) &&
+        same = same_double(a->answer.r, b->answer.r) && same_double(a->answer.g, b->answer.g) &&
                same_double(a->answer.b, b->answer.b);
     if (!same)
-        fail_msg("case %d lane %d: lanes (traced %d, org %.17g %.17g %.17g, t_max %.17g, offset %.17g %.17g %.17g), "
-                 "scalar (traced %d, org %.17g %.17g %.17g, t_max %.17g, offset %.17g %.17g %.17g)",
-                 p, i, a->traced, a->r.org.x, a->r.org.y, a->r.org.z, a->t_max, a->of.offset.x, a->of.offset.y,
-                 a->of.offset.z, b->traced, b->r.org.x, b->r.org.y, b->r.org.z, b->t_max, b->of.offset.x,
-                 b->of.offset.y, b->of.offset.z);
+        fail_msg("case %d lane %d: lanes (traced %d, incident %d, answer %.17g %.17g %.17g), "
+                 "scalar (traced %d, incident %d, answer %.17g %.17g %.17g)",
+                 p, i, a->traced, a->incident, a->answer.r, a->answer.g, a->answer.b, b->traced, b->incident,
+                 b->answer.r, b->answer.g, b->answer.b);
+}
+
+/* A traced record's answer against shading's own shadow ray (shadow_towards:
+ * the hit's offset frame, the push to the light's side, the light's
+ * distance) traced alone. */
+static void check_ahead_answer(const prism_scene *s, const light *li, const shadow_ahead *a, int p, int i)
+{
+    if (!a->si || !a->traced)
+        return;
+    const surface_hit *h = &a->si->hit;
+    offset_frame of = offset_frame_make(h->p, h->p_err, h->ng);
+    vec3 org = offset_frame_origin(&of, h->ng, a->to_light);
+    ray sr = ray_make(org, a->to_light);
+    double t_max = light_shadow_distance(li, org, a->to_light);
+    bool inside = v3_dot(a->to_light, h->ng) < 0 && !h->flat;
+    rgb want = scene_shadow(s, &sr, t_max, (int)h->object, inside, NULL);
+    if (!(same_double(a->answer.r, want.r) && same_double(a->answer.g, want.g) && same_double(a->answer.b, want.b)))
+        fail_msg("case %d lane %d: answer %.17g %.17g %.17g, scene_shadow %.17g %.17g %.17g", p, i, a->answer.r,
+                 a->answer.g, a->answer.b, want.r, want.g, want.b);
 }
 
 /* A value for hit coordinates: mostly ordinary, sometimes an edge. */
@@ -409,8 +425,10 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
         whitted_lanes_scalar(1);
         whitted_shadows_ahead(s, &pk, li_index, r, NULL, si, NULL, found, scalar);
         whitted_lanes_scalar(0);
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
             check_ahead_lane(&lanes[i], &scalar[i], p, i);
+            check_ahead_answer(s, li, &lanes[i], p, i);
+        }
     }
     *li = saved;
 }

@@ -127,6 +127,19 @@ static void walk_torus(const object *o, const ray *wr, double t_end, const shape
         *inside_t += fmax(0, t_end - t0);
 }
 
+/* Whether tint_shape's backward ray (from the segment's end t_end back
+ * along the ray) surely meets the unit sphere the ray entered at first
+ * (object-space direction d): the ray leaves it again after the chord
+ * -2 p.d / d.d (|p| = 1), and that exit lies inside (first->t, t_end) by
+ * margins of 1e-6 t_end, far beyond the backward solve's rounding, so its
+ * near root is inside (0, t_end - first->t). Anything closer: the backward
+ * ray decides. */
+static inline bool sphere_surely_left(const shape_hit *first, vec3 d, double t_end)
+{
+    double chord = -2 * v3_dot(first->p, d) / v3_dot(d, d), margin = 1e-6 * t_end;
+    return chord > margin && t_end - first->t - chord > margin;
+}
+
 /* Tint by a transmissive analytic shape. Convex closed shapes give the chord
  * inside the solid from two first-hit tests: one from each end of the
  * segment; the torus walks its crossings (walk_torus). */
@@ -145,8 +158,13 @@ static inline __attribute__((always_inline)) void tint_shape(shadow_ctx *c, cons
     if (m->transmission == TRANSMIT_SURFACE) {
         /* kt a crossing: twice where the ray enters the solid and leaves it
          * again before the segment's end (the backward ray from there meets it) */
-        if (!flat && entering(&(ray){v3(0, 0, 0), affine_vector(&o->xf.inv, wr->dir)}, first->n)) {
+        vec3 d_obj = affine_vector(&o->xf.inv, wr->dir);
+        if (!flat && v3_dot(d_obj, first->n) < 0) { /* (entering) */
             double t_end = segment_end(c, o, wr);
+            if (o->kind == OBJ_SPHERE && sphere_surely_left(first, d_obj, t_end)) {
+                c->trans = rgb_mul(c->trans, rgb_pow_crossings(kt, 2));
+                return;
+            }
             ray back = ray_make(ray_at(wr, t_end), v3_neg(wr->dir));
             object_hit oh;
             if (shadow_intersect(c->s, o, &back, t_end - first->t, &oh) < INFINITY) {

@@ -394,6 +394,51 @@ static void test_glass_tints_match_the_plain_computation(void **state)
         }
 }
 
+/* A kt-per-crossing glass sphere (scaled, rotated, moved) on the edges of
+ * the walk's twice-crossed short cut: rays grazing it (aimed at 1 - 10^-k
+ * of its radius off the centre) and lights just before, at and just past
+ * where the ray leaves it again: the walk's answer has the plain
+ * computation's bits (the backward ray's). */
+static void test_sphere_crossings_at_the_exit_and_grazing(void **state)
+{
+    (void)state;
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_make(0.5, 0.5, 0.7), TRANSMIT_SURFACE);
+    object o = {0};
+    o.kind = OBJ_SPHERE;
+    transform rot = xf_rotate(v3(1, 1, 1), 1.5), sc = xf_scale(v3(0.707106781187, 0.9, 1.3));
+    transform mv = xf_translate(v3(0.1, -0.2, 0.05)), rs = xf_compose(&rot, &sc);
+    o.xf = xf_compose(&mv, &rs);
+    o.material = (uint32_t)glass;
+    scene_add_object(s, &o);
+    prepare(s);
+    const double near_exit[] = {-1e-3, -1e-6, -1e-9, -1e-12, 0, 1e-12, 1e-9, 1e-6, 1e-3};
+    int twice = 0, once = 0;
+    for (int i = 0; i < 20000; i++) {
+        /* aimed at a point off the centre by 1 - 10^-k radii, across the ray */
+        vec3 u = v3_normalize(v3(between(-1, 1), between(-1, 1), between(-1, 1)));
+        vec3 from = v3_scale(u, between(2, i % 4 ? 5 : 500)), side = v3_normalize(v3_cross(u, v3(0.3, 0.5, 0.8)));
+        double off = 1 - pow(10, -(double)(i % 16)) * between(0.5, 1);
+        vec3 to_obj = v3_scale(side, off);
+        ray r = ray_make(xf_point(&o.xf, from), v3_sub(xf_point(&o.xf, to_obj), xf_point(&o.xf, from)));
+        if (i % 3 == 0)
+            r.dir = v3_normalize(r.dir);
+        object_hit in, out;
+        if (intersect_object(s, &s->objects[0], &r, INFINITY, &in, false) == INFINITY)
+            continue;
+        ray past = ray_make(ray_at(&r, in.sh.t), r.dir); /* (the exit from the entry) */
+        double exit = intersect_object(s, &s->objects[0], &past, INFINITY, &out, false);
+        double t_exit = in.sh.t + (exit < INFINITY ? exit : 0);
+        double t_max = t_exit * (1 + near_exit[i % 9]);
+        rgb want = plain_tint(s, &r, t_max), got = scene_shadow(s, &r, t_max, -1, false, NULL);
+        if (memcmp(&want, &got, sizeof want))
+            fail_msg("ray %d (off %.17g, t_max %.17g): %.17g, want %.17g", i, off, t_max, got.r, want.r);
+        twice += want.r == 0.25, once += want.r == 0.5;
+    }
+    assert_true(twice > 2000 && once > 2000);
+    scene_free(s);
+}
+
 /* Opaque scenes of 1 to OBJECT_BVH_FLAT_MAX + 3 objects (spheres, boxes,
  * squares, cylinders under random transforms: the flat hierarchy's one-,
  * two- and many-lane box tests, AVX2 and SSE2, and the tree beyond it):
@@ -467,6 +512,7 @@ int main(void)
         cmocka_unit_test(test_square_early_miss_only_where_the_test_misses),
         cmocka_unit_test(test_box_side_is_box_intersect_without_the_rest),
         cmocka_unit_test(test_glass_tints_match_the_plain_computation),
+        cmocka_unit_test(test_sphere_crossings_at_the_exit_and_grazing),
         cmocka_unit_test(test_opaque_shadows_match_every_object_tested),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -357,6 +357,23 @@ static rgb plain_tint(const scene *s, const ray *wr, double t_max)
     return rgb_pow(kt, chord * v3_length(wr->dir));
 }
 
+/* A scene of one glass solid of the kind given, rotated about (1,1,1),
+ * scaled unevenly and moved (sphere_box's placement). */
+static scene *glass_solid(int kind, transmission_model model)
+{
+    scene *s = scene_create();
+    int glass = add_material(s, rgb_make(0.5, 0.5, 0.7), model);
+    object o = {0};
+    o.kind = kind;
+    transform rot = xf_rotate(v3(1, 1, 1), 1.5), sc = xf_scale(v3(0.707106781187, 0.9, 1.3));
+    transform mv = xf_translate(v3(0.1, -0.2, 0.05)), rs = xf_compose(&rot, &sc);
+    o.xf = xf_compose(&mv, &rs);
+    o.material = (uint32_t)glass;
+    scene_add_object(s, &o);
+    prepare(s);
+    return s;
+}
+
 /* sphere_box's two glass solids (a rotated box, a scaled sphere), each
  * alone, both transmission models, lights near and at infinity: the walk's
  * answer has the plain computation's bits on rays from inside, outside and
@@ -366,16 +383,7 @@ static void test_glass_tints_match_the_plain_computation(void **state)
     (void)state;
     for (int kind = 0; kind < 2; kind++)
         for (int model = 0; model < 2; model++) {
-            scene *s = scene_create();
-            int glass = add_material(s, rgb_make(0.5, 0.5, 0.7), model ? TRANSMIT_SURFACE : TRANSMIT_DISTANCE);
-            object o = {0};
-            o.kind = kind ? OBJ_BOX : OBJ_SPHERE;
-            transform rot = xf_rotate(v3(1, 1, 1), 1.5), sc = xf_scale(v3(0.707106781187, 0.9, 1.3));
-            transform mv = xf_translate(v3(0.1, -0.2, 0.05)), rs = xf_compose(&rot, &sc);
-            o.xf = xf_compose(&mv, &rs);
-            o.material = (uint32_t)glass;
-            scene_add_object(s, &o);
-            prepare(s);
+            scene *s = glass_solid(kind ? OBJ_BOX : OBJ_SPHERE, model ? TRANSMIT_SURFACE : TRANSMIT_DISTANCE);
             int tinted = 0, twice = 0;
             for (int i = 0; i < 60000; i++) {
                 ray r = awkward_ray(i, i & 1 ? 0.6 : 2.5, 1e4); /* (1e17: the hierarchy's boxes decide) */
@@ -402,16 +410,8 @@ static void test_glass_tints_match_the_plain_computation(void **state)
 static void test_sphere_crossings_at_the_exit_and_grazing(void **state)
 {
     (void)state;
-    scene *s = scene_create();
-    int glass = add_material(s, rgb_make(0.5, 0.5, 0.7), TRANSMIT_SURFACE);
-    object o = {0};
-    o.kind = OBJ_SPHERE;
-    transform rot = xf_rotate(v3(1, 1, 1), 1.5), sc = xf_scale(v3(0.707106781187, 0.9, 1.3));
-    transform mv = xf_translate(v3(0.1, -0.2, 0.05)), rs = xf_compose(&rot, &sc);
-    o.xf = xf_compose(&mv, &rs);
-    o.material = (uint32_t)glass;
-    scene_add_object(s, &o);
-    prepare(s);
+    scene *s = glass_solid(OBJ_SPHERE, TRANSMIT_SURFACE);
+    const object o = s->objects[0];
     const double near_exit[] = {-1e-3, -1e-6, -1e-9, -1e-12, 0, 1e-12, 1e-9, 1e-6, 1e-3};
     int twice = 0, once = 0;
     for (int i = 0; i < 20000; i++) {

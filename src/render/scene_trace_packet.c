@@ -136,8 +136,15 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->closest_lanes |= ps->single || s->n_meshes == 0;
     ps->lane_lists = s->n_meshes && !ps->single && n > 2;
     ps->own_leaf = (uint32_t)object_bvh_flat_own_leaves(a->bvh);
-    for (size_t j = 0; j < n; j++)
-        ps->mesh_lanes |= (uint32_t)mesh_finish_lanes_serve(s, &s->objects[ps->id[j]]) << j;
+    for (size_t j = 0; j < n; j++) {
+        const object *o = &s->objects[ps->id[j]];
+        ps->mesh_lanes |= (uint32_t)mesh_finish_lanes_serve(s, o) << j;
+        if (o->kind != OBJ_MESH)
+            continue;
+        const material *mat = &s->materials[o->material];
+        ps->mesh_own_material |= (uint32_t)(!s->meshes[o->mesh]->vertex_material && !material_has_maps(mat)) << j;
+        ps->mesh_may_hide |= (uint32_t)(course_may_hide(o) && mat->model == SHADING_COURSE) << j;
+    }
     ps->analytic = s->n_meshes == 0 && a->n_unbounded == 0;
     for (size_t j = 0; j < n; j++)
         ps->analytic &= ps->obj.shape[j] != PACKET_SHAPE_OTHER;
@@ -301,10 +308,48 @@ static inline __attribute__((always_inline)) int walk_run(walk *w, const packet_
     return -1;
 }
 
+/* packet_rays_finite in AVX2 lanes: x - x is 0 exactly where x is finite. */
+#ifdef __x86_64__
+__attribute__((target("avx2"))) static unsigned finite_rays_avx2(const packet_rays *pr, unsigned m)
+{
+    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd();
+    unsigned finite = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
+        __m256d sum = zero;
+        for (int c = 0; c < 3; c++) {
+            __m256d inv = _mm256_div_pd(one, _mm256_load_pd(pr->d[c] + g)), o = _mm256_load_pd(pr->o[c] + g);
+            sum = _mm256_add_pd(sum, _mm256_add_pd(_mm256_sub_pd(inv, inv), _mm256_sub_pd(o, o)));
+        }
+        finite |= (unsigned)_mm256_movemask_pd(_mm256_cmp_pd(sum, zero, _CMP_EQ_OQ)) << g;
+    }
+    return finite & m;
+}
+#endif
+
+unsigned packet_rays_finite(const packet_scene *ps, const packet_rays *pr, unsigned m)
+{
+#ifdef __x86_64__
+    if (packet_lanes_avx2_on(ps))
+        return finite_rays_avx2(pr, m);
+#else
+    (void)ps;
+#endif
+    unsigned finite = 0;
+    for (; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        bool all = true;
+        for (int c = 0; c < 3; c++)
+            all &= isfinite(1.0 / pr->d[c][i]) && isfinite(pr->o[c][i]);
+        finite |= (unsigned)all << i;
+    }
+    return finite;
+}
+
 /* objs: where ps->lane_lists, bit j whether ray i meets object lane j's box
- * (the lanes' box tests). */
+ * (the lanes' box tests); finite: whether ray i's 1/d and origin are
+ * finite (packet_rays_finite). */
 static void walk_start(walk *w, const packet_scene *ps, const scene *s, const packet_lanes *pl, int i, const ray *r,
-                       unsigned objs)
+                       unsigned objs, bool finite)
 {
     w->k = w->pos = 0;
     w->take = false;
@@ -341,8 +386,7 @@ static void walk_start(walk *w, const packet_scene *ps, const scene *s, const pa
             return;
         if (!(objs & (objs - 1))) {
             int j = __builtin_ctz(objs);
-            if (isfinite(1.0 / r->dir.x) && isfinite(1.0 / r->dir.y) && isfinite(1.0 / r->dir.z) &&
-                isfinite(r->org.x) && isfinite(r->org.y) && isfinite(r->org.z)) {
+            if (finite) {
                 w->entry[0] = ps->own_leaf >> j & 1 ? pl->entry[j][i]
                                                     : object_bvh_flat_leaf_entry(s->accel->bvh, (size_t)j, r, INFINITY);
                 w->lane[0] = (uint32_t)j, w->first[0] = true, w->k = 1;
@@ -633,13 +677,14 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     /* Above two objects, the objects' boxes for the rays that meet the root,
      * in the lanes (once a packet, not once a ray), as each ray's list of
      * the objects met (walk_start). */
-    unsigned objs[SCENE_PACKET_SIZE] = {0};
+    unsigned objs[SCENE_PACKET_SIZE] = {0}, finite = 0;
     if (ps->lane_lists && meets) {
         if (!ps->closest_lanes)
             run_lanes(ps, pr, meets, false, &pl);
         for (size_t j = 0; j < ps->obj.n; j++)
             for (unsigned m = pl.box[j] & meets; m; m &= m - 1)
                 objs[__builtin_ctz(m)] |= 1u << j;
+        finite = packet_rays_finite(ps, pr, meets);
     }
     for (unsigned m = active; m; m &= m - 1) {
         int i = __builtin_ctz(m);
@@ -647,7 +692,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
             w[i].k = w[i].pos = 0, w[i].t_max = INFINITY, w[i].best = -1;
             continue;
         }
-        walk_start(&w[i], ps, s, &pl, i, &r[i], objs[i]);
+        walk_start(&w[i], ps, s, &pl, i, &r[i], objs[i], finite >> i & 1);
         waiting[i] = walk_run(&w[i], ps, s, &pl, i, &r[i], course_ties);
         if (waiting[i] >= 0)
             pending |= 1u << i;
@@ -751,12 +796,23 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
             at_mesh &= ~(1u << i);
         }
         unsigned undone = mesh_finish_lanes(s, id, mh, t4, h, n);
+        /* scene_trace_finish's answer where the object's own material serves
+         * every hit and the face is seen: the material by reference, no
+         * hidden face to pass */
+        const material *own = ps->mesh_own_material >> j & 1 ? &s->materials[s->objects[id].material] : NULL;
+        bool may_hide = ps->mesh_may_hide >> j & 1;
         for (int k = 0; k < n; k++) {
             int i = lane[k];
             if (undone >> k & 1)
                 closest_finish(s, id, &w[i].oh, t4[k], &si[i].hit);
-            if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL))
+            if (own && (!may_hide || course_sees(s, &si[i].hit, r[i].dir, kind))) {
+                si[i].mat = own;
+                si[i].medium_inside = (int)id;
+                si[i].medium_outside = -1;
                 found |= 1u << i;
+            } else if (scene_trace_finish(s, &r[i], kind, course_ties, &si[i], NULL)) {
+                found |= 1u << i;
+            }
         }
     }
     return found;

@@ -57,6 +57,10 @@ typedef struct {
     bool lane_lists;                   /* with meshes, above two objects: each ray's object list from the lanes'
                                           box tests (walk_start) */
     uint32_t mesh_lanes;               /* bit j: lane j's hits are finished in lanes (mesh_finish_lanes_serve) */
+    uint32_t mesh_own_material;        /* bit j: lane j is a mesh whose hits all shade with its own material
+                                          (surface_material_ref resolves nothing: no vertex materials, no maps) */
+    uint32_t mesh_may_hide;            /* bit j: lane j is a mesh of a course material (finish_trace's
+                                          course_sees check applies) */
     uint32_t own_leaf;                 /* bit j: lane j is a leaf of its own (object_bvh_flat_own_leaves) */
     bool some_kd_black;                /* a material has no kd (nor its map) but a ks (whitted_shadows_ahead) */
     packet_objects obj;
@@ -113,6 +117,9 @@ void packet_rays_complete(struct packet_rays *pr, int n);
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
                                   const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                   surface_interaction si[SCENE_PACKET_SIZE]);
+/* Bit i (of m): ray i of pr has a finite 1/d and origin in every component
+ * (object_bvh_flat_closest's condition for its one-object short cut). */
+unsigned packet_rays_finite(const packet_scene *ps, const struct packet_rays *pr, unsigned m);
 
 /* scene_trace_packet_lanes that also hands out the hits as arrays where the
  * packet finishes them in lanes (ps->analytic): lane i of *hits holds

@@ -223,8 +223,10 @@ static void test_own_scenes(void **state)
 static void test_course_scenes(void **state)
 {
     (void)state;
-    const char *names[] = {"polymesh/dragon1.ray", "polymesh/trimesh1.ray", "polymesh/z-polytest.ray",
-                           "cone.ray", "cylinder.ray", "box.ray", "reflection.ray", "easy2.ray", "hitchcock.ray"};
+    /* trimesh2: vertex materials (resolved at each hit) */
+    const char *names[] = {"polymesh/dragon1.ray", "polymesh/trimesh1.ray", "polymesh/trimesh2.ray",
+                           "polymesh/z-polytest.ray", "cone.ray", "cylinder.ray", "box.ray", "reflection.ray",
+                           "easy2.ray", "hitchcock.ray"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
         char path[512];
         snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, names[i]);
@@ -859,7 +861,59 @@ static void test_mesh_lists(void **state)
     assert_true(ps.own_leaf != (1u << ps.obj.n) - 1); /* some leaf holds two objects */
     check_scene(s, false, "mesh_lists");
     check_scene(s, true, "mesh_lists");
+    /* Rays along z from origins on the objects' box planes in x or y: there
+     * 1/d is infinite and (plane - o) / d not a number, so an object's box
+     * met alone does not make the walk reach it (the short cut's finiteness
+     * condition). */
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (size_t j = 0; j < ps.obj.n; j++)
+            for (int a = 0; a < 2; a++)
+                for (int side = 0; side < 2; side++) {
+                    double plane = ps.obj.box[j][a + 3 * side].v[0];
+                    ray r[8];
+                    for (int i = 0; i < 8; i++) {
+                        double o[3] = {0, 0, 6};
+                        o[a] = plane, o[1 - a] = -2.2 + 0.55 * i + 0.01 * (double)j;
+                        r[i] = ray_make(v3(o[0], o[1], o[2]), v3(0, 0, -1));
+                    }
+                    check_packet(&ps, s, r, 0xff, false, "mesh_lists on box planes");
+                    check_packet(&ps, s, r, 0xff, true, "mesh_lists on box planes");
+                }
+    }
+    packet_force_sse2(0);
     prism_scene_free(s);
+}
+
+/* packet_rays_finite against isfinite per ray: components of 0, -0, the
+ * smallest subnormal, huge, infinite and NaN, in directions and origins. */
+static void test_rays_finite(void **state)
+{
+    (void)state;
+    const double odd[] = {0.0, -0.0, 4.9406564584124654e-324, 1e308, -1e308, INFINITY, -INFINITY, NAN, 1.0, -0.5};
+    packet_scene ps;
+    memset(&ps, 0, sizeof ps);
+    ps.avx2 = __builtin_cpu_supports("avx2");
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (int n = 0; n < 2000; n++) {
+            packet_rays pr;
+            for (int c = 0; c < 3; c++)
+                for (int i = 0; i < 8; i++) {
+                    pr.o[c][i] = uniform() < 0.1 ? odd[(int)(uniform() * 10)] : uniform() - 0.5;
+                    pr.d[c][i] = uniform() < 0.2 ? odd[(int)(uniform() * 10)] : uniform() - 0.5;
+                }
+            unsigned m = (unsigned)(uniform() * 256), want = 0;
+            for (int i = 0; i < 8; i++) {
+                bool all = m >> i & 1;
+                for (int c = 0; c < 3; c++)
+                    all = all && isfinite(1.0 / pr.d[c][i]) && isfinite(pr.o[c][i]);
+                want |= (unsigned)all << i;
+            }
+            assert_int_equal(packet_rays_finite(&ps, &pr, m), want);
+        }
+    }
+    packet_force_sse2(0);
 }
 
 static void test_compat_ties_packets(void **state)
@@ -979,6 +1033,7 @@ int main(void)
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_mesh_materials),
         cmocka_unit_test(test_mesh_lists),
+        cmocka_unit_test(test_rays_finite),
         cmocka_unit_test(test_analytic),
         cmocka_unit_test(test_analytic_walk),
         cmocka_unit_test(test_boxes),

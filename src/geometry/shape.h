@@ -49,6 +49,12 @@ bool sphere_intersect(const ray *r, double t_max, shape_hit *hit);  /* radius 1 
  * that never look at them (shadows, candidates); sphere_uv adds them. */
 bool sphere_intersect_geometry(const ray *r, double t_max, shape_hit *hit);
 void sphere_uv(vec3 p, double *u, double *v);
+/* From p on the unit sphere along d (not unit): the parameter at which the
+ * line meets the sphere again, -2 p.d / d.d (<= 0 when d leaves at p). */
+static inline double sphere_chord(vec3 p, vec3 d)
+{
+    return -2 * v3_dot(p, d) / v3_dot(d, d);
+}
 bool box_intersect(const ray *r, double t_max, shape_hit *hit);     /* the cube [-0.5,0.5]^3 */
 /* box_intersect's t, n and part alone (the same bits; p, p_err, uv not
  * written): the any-hit test of shadow rays. */

@@ -129,14 +129,13 @@ static void walk_torus(const object *o, const ray *wr, double t_end, const shape
 
 /* Whether tint_shape's backward ray (from the segment's end t_end back
  * along the ray) surely meets the unit sphere the ray entered at first
- * (object-space direction d): the ray leaves it again after the chord
- * -2 p.d / d.d (|p| = 1), and that exit lies inside (first->t, t_end) by
- * margins of 1e-6 t_end, far beyond the backward solve's rounding, so its
- * near root is inside (0, t_end - first->t). Anything closer: the backward
- * ray decides. */
+ * (object-space direction d): the ray leaves it again after the chord, and
+ * that exit lies inside (first->t, t_end) by margins of 1e-6 t_end, far
+ * beyond the backward solve's rounding, so its near root is inside
+ * (0, t_end - first->t). Anything closer: the backward ray decides. */
 static inline bool sphere_surely_left(const shape_hit *first, vec3 d, double t_end)
 {
-    double chord = -2 * v3_dot(first->p, d) / v3_dot(d, d), margin = 1e-6 * t_end;
+    double chord = sphere_chord(first->p, d), margin = 1e-6 * t_end;
     return chord > margin && t_end - first->t - chord > margin;
 }
 

@@ -166,6 +166,30 @@ static void test_sphere_bounds_are_unit_cube_of_radius_one(void **state)
     assert_true(v3_near(b.lo, v3(-1, -1, -1), 0) && v3_near(b.hi, v3(1, 1, 1), 0));
 }
 
+/* The chord from a point on the sphere to where the line leaves it: along
+ * the axis 2 (the pole opposite), halved for a direction twice as long; a
+ * slanted entry lands on the sphere again, where the sphere's own
+ * intersection from the entry point (the far root) puts it; leaving at p
+ * gives a chord <= 0. */
+static void test_sphere_chord_reaches_the_exit(void **state)
+{
+    (void)state;
+    assert_true(sphere_chord(v3(0, 0, -1), v3(0, 0, 1)) == 2);
+    assert_true(sphere_chord(v3(0, 0, -1), v3(0, 0, 2)) == 1);
+    assert_true(sphere_chord(v3(0, 0, -1), v3(0, 0, -1)) <= 0);
+    vec3 p = v3_normalize(v3(0.3, -0.5, -0.8)), d = v3(0.2, 0.7, 1.1);
+    double c = sphere_chord(p, d);
+    assert_true(c > 0);
+    assert_true(fabs(v3_length(v3_add(p, v3_scale(d, c))) - 1) < 1e-12);
+    ray r = ray_make(v3_sub(p, v3_scale(d, 1)), d); /* from outside, through p */
+    shape_hit h;
+    assert_true(sphere_intersect(&r, INFINITY, &h));
+    assert_true(fabs(h.t - 1) < 1e-12); /* enters at p ... */
+    ray inside = ray_make(v3_add(p, v3_scale(d, 0.5 * c)), d);
+    assert_true(sphere_intersect(&inside, INFINITY, &h));
+    assert_true(fabs(h.t - 0.5 * c) < 1e-12); /* ... and leaves after the chord */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -179,6 +203,7 @@ int main(void)
         cmocka_unit_test(test_sphere_far_origin_root_is_accurate),
         cmocka_unit_test(test_sphere_spawned_rays_never_self_intersect),
         cmocka_unit_test(test_sphere_bounds_are_unit_cube_of_radius_one),
+        cmocka_unit_test(test_sphere_chord_reaches_the_exit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

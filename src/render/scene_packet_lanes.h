@@ -68,7 +68,10 @@ void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned
  * walk: object b is visited exactly when its entry is at most every t of
  * the candidates before it, and the winner is the first visited one of
  * least t. Returns the rays of active that hit (win[i] >= 0); wins[j] gets
- * bit i where ray i of active has win[i] == j. */
+ * bit i where ray i of active has win[i] == j. The renderer reaches the
+ * walk through packet_hits_* (lanes, walk and finish in one call); this
+ * entry is the walk alone, for test_scene_trace_packet's lanes drawn to
+ * tie everywhere, which no ray set makes. */
 #define PACKET_WALK_MAX 4
 unsigned packet_closest_avx2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
                              double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],

@@ -345,6 +345,58 @@ unsigned packet_rays_finite(const packet_scene *ps, const packet_rays *pr, unsig
     return finite;
 }
 
+#ifdef __x86_64__
+/* packet_mesh_lane for the rays of at towards a mesh placed by the identity,
+ * four lanes an instruction from pr's lanes: object_ray's identity short cut
+ * (o + 0; each direction component plus the others times 0, in its order),
+ * its floats, and the rays q transposed back (moves only), for all eight
+ * lanes (t_max infinite outside at). Returns the rays
+ * of at whose origin or direction does not sum finite: those take
+ * packet_mesh_lane (xf_ray_to_object). */
+__attribute__((target("avx2"))) static unsigned identity_mesh_lanes_avx2(mesh_ray8 *mr, const packet_rays *pr,
+                                                                          unsigned at,
+                                                                          const double t_max[SCENE_PACKET_SIZE],
+                                                                          ray q[SCENE_PACKET_SIZE])
+{
+    const __m256d zero = _mm256_setzero_pd(), flt_max = _mm256_set1_pd(FLT_MAX);
+    unsigned left = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) { /* every lane: those outside at hold finite rays too */
+        __m256d o[3], d[3], qo[3];
+        for (int c = 0; c < 3; c++)
+            o[c] = _mm256_load_pd(pr->o[c] + g), d[c] = _mm256_load_pd(pr->d[c] + g),
+            qo[c] = _mm256_add_pd(o[c], zero);
+        __m256d z0 = _mm256_mul_pd(d[0], zero), z1 = _mm256_mul_pd(d[1], zero), z2 = _mm256_mul_pd(d[2], zero);
+        __m256d qd[3] = {_mm256_add_pd(_mm256_add_pd(d[0], z1), z2), _mm256_add_pd(_mm256_add_pd(z0, d[1]), z2),
+                         _mm256_add_pd(_mm256_add_pd(z0, z1), d[2])};
+        __m256d so = _mm256_add_pd(_mm256_add_pd(o[0], o[1]), o[2]), sd = _mm256_add_pd(_mm256_add_pd(d[0], d[1]), d[2]);
+        __m256d ok = _mm256_and_pd(_mm256_cmp_pd(_mm256_sub_pd(so, so), zero, _CMP_EQ_OQ),
+                                   _mm256_cmp_pd(_mm256_sub_pd(sd, sd), zero, _CMP_EQ_OQ));
+        left |= (unsigned)(~_mm256_movemask_pd(ok) & 15) << g;
+        for (int c = 0; c < 3; c++) {
+            _mm_store_ps(&mr->org[c][g], _mm256_cvtpd_ps(qo[c]));
+            _mm_store_ps(&mr->dir[c][g], _mm256_cvtpd_ps(qd[c]));
+        }
+        __m256d tm = _mm256_loadu_pd(t_max + g);
+        _mm_store_ps(&mr->tnear[g], _mm_set1_ps(FLT_MIN));
+        _mm_store_ps(&mr->tfar[g], _mm_blendv_ps(_mm_set1_ps(INFINITY), _mm256_cvtpd_ps(tm),
+                                                 _mm256_cvtpd_ps(_mm256_cmp_pd(tm, flt_max, _CMP_LT_OQ))));
+        /* rows org x, y, z, dir x as each ray's first four doubles; dir y, z as its last two */
+        __m256d t0 = _mm256_unpacklo_pd(qo[0], qo[1]), t1 = _mm256_unpackhi_pd(qo[0], qo[1]);
+        __m256d t2 = _mm256_unpacklo_pd(qo[2], qd[0]), t3 = _mm256_unpackhi_pd(qo[2], qd[0]);
+        __m256d yz0 = _mm256_unpacklo_pd(qd[1], qd[2]), yz1 = _mm256_unpackhi_pd(qd[1], qd[2]);
+        _mm256_storeu_pd(&q[g].org.x, _mm256_permute2f128_pd(t0, t2, 0x20));
+        _mm256_storeu_pd(&q[g + 1].org.x, _mm256_permute2f128_pd(t1, t3, 0x20));
+        _mm256_storeu_pd(&q[g + 2].org.x, _mm256_permute2f128_pd(t0, t2, 0x31));
+        _mm256_storeu_pd(&q[g + 3].org.x, _mm256_permute2f128_pd(t1, t3, 0x31));
+        _mm_storeu_pd(&q[g].dir.y, _mm256_castpd256_pd128(yz0));
+        _mm_storeu_pd(&q[g + 1].dir.y, _mm256_castpd256_pd128(yz1));
+        _mm_storeu_pd(&q[g + 2].dir.y, _mm256_extractf128_pd(yz0, 1));
+        _mm_storeu_pd(&q[g + 3].dir.y, _mm256_extractf128_pd(yz1, 1));
+    }
+    return left & at;
+}
+#endif
+
 /* objs: where ps->lane_lists, bit j whether ray i meets object lane j's box
  * (the lanes' box tests); finite: whether ray i's 1/d and origin are
  * finite (packet_rays_finite). */
@@ -704,15 +756,26 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
         const object *o = &s->objects[ps->id[j]];
         const mesh *me = s->meshes[o->mesh];
         mesh_ray8 mr;
-        memset(&mr, 0, sizeof mr);
         ray q[SCENE_PACKET_SIZE];
         unsigned at = 0;
         for (unsigned m = pending; m; m &= m - 1) {
             int i = __builtin_ctz(m);
-            if (waiting[i] == j) {
-                at |= 1u << i;
-                packet_mesh_lane(&mr, i, o, &r[i], w[i].t_max, &q[i]);
-            }
+            at |= (unsigned)(waiting[i] == j) << i;
+        }
+        unsigned one_by_one = at;
+#ifdef __x86_64__
+        if (pr && o->xf_identity && packet_lanes_avx2_on(ps)) {
+            _Alignas(32) double t_max[SCENE_PACKET_SIZE];
+            for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+                t_max[i] = at >> i & 1 ? w[i].t_max : INFINITY;
+            one_by_one = identity_mesh_lanes_avx2(&mr, pr, at, t_max, q);
+        }
+#endif
+        if (one_by_one == at)
+            memset(&mr, 0, sizeof mr); /* lanes outside at: never read, but defined */
+        for (unsigned m = one_by_one; m; m &= m - 1) {
+            int i = __builtin_ctz(m);
+            packet_mesh_lane(&mr, i, o, &r[i], w[i].t_max, &q[i]);
         }
         mesh_hit mh[MESH_PACKET_SIZE];
         unsigned hit = mesh_bvh_intersect_packet(me->bvh, &mr, at, mh);

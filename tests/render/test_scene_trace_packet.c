@@ -944,6 +944,19 @@ static void test_compat_ties_packets(void **state)
             check_packet(&ps, s, r, active, true, "tie_mesh.ray");
             check_packet(&ps, s, r, active, false, "tie_mesh.ray");
         }
+        /* Each lane its own direction (dyadic steps, so the ray still lands
+         * exactly on its grid point): the ties see each lane's own ray in
+         * object space, not a neighbour's. */
+        for (int n = 0; n < 200; n++) {
+            ray r[8];
+            for (int i = 0; i < 8; i++) {
+                double a = at[(n + 3 * i) % 10], b = at[(7 * n + i) % 10];
+                vec3 d = v3(0.125 * ((n + i) % 5 - 2), 0.25 * ((3 * n + i) % 3 - 1), -1);
+                r[i] = ray_make(v3(a - 3 * d.x, b - 3 * d.y, 3), d);
+            }
+            unsigned active = n % 3 == 0 ? 0xff : (unsigned)(uniform() * 256);
+            check_packet(&ps, s, r, active, true, "tie_mesh.ray, tilted");
+        }
     }
     packet_force_sse2(0);
     prism_scene_free(s);

@@ -206,8 +206,9 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         if (c->shadow_light >= 0 && at_least(q->has, WAVE_AHEAD_MIN))
             whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
     } else {
-        for (unsigned m = q->has; m; m &= m - 1)
-            aheads[__builtin_ctz(m)] = c->w[__builtin_ctz(m)].shadows_ahead;
+        /* (the eye lanes are 0 .. n-1: whitted_radiance_packet) */
+        for (int k = 0, n = q->has ? (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has) : 0; k < n; k++)
+            aheads[k] = c->w[k].shadows_ahead;
     }
     wave_shading sh;
     sh.enter = 0;
@@ -229,28 +230,22 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
             int k = __builtin_ctz(m);
             if (si[k].hit.object != object)
                 object = si[k].hit.object, object_served = whitted_lanes_serve_hit(w0->s, &si[k]);
-            if (!object_served)
-                continue;
-            in.lane[in.n++] = k;
-            served |= 1u << k;
-            if (in.n == SHADE_LANES) {
-                in.consecutive = k - in.lane[0] == SHADE_LANES - 1;
-                if (count && !in.consecutive)
-                    atomic_fetch_add(&counted_gathers, 1);
-                else if (count && hits)
-                    atomic_fetch_add(&counted_rows, 1);
-                whitted_shade_lanes(w0, &in, &sh, child);
-                in.n = 0;
-            }
+            served |= (unsigned)object_served << k;
         }
-        in.consecutive = false;
-        if (in.n >= LANES_MIN) {
-            if (count)
+        for (unsigned m = served; m;) {
+            for (in.n = 0; m && in.n < SHADE_LANES; m &= m - 1)
+                in.lane[in.n++] = __builtin_ctz(m);
+            if (in.n < LANES_MIN) { /* a hit or two alone: the scalar code is cheaper */
+                for (int j = 0; j < in.n; j++)
+                    served &= ~(1u << in.lane[j]);
+                break;
+            }
+            in.consecutive = in.n == SHADE_LANES && in.lane[SHADE_LANES - 1] - in.lane[0] == SHADE_LANES - 1;
+            if (count && !in.consecutive)
                 atomic_fetch_add(&counted_gathers, 1);
+            else if (count && hits)
+                atomic_fetch_add(&counted_rows, 1);
             whitted_shade_lanes(w0, &in, &sh, child);
-        } else { /* a hit or two alone: the scalar code is cheaper */
-            for (int j = 0; j < in.n; j++)
-                served &= ~(1u << in.lane[j]);
         }
         if (count)
             atomic_fetch_add(&counted_scalar, __builtin_popcount(found & ~served));

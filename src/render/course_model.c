@@ -13,17 +13,6 @@
 
 #include "mesh_lanes.h"
 
-bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
-{
-    /* Shadow rays (scene_shadow) are blocked from both sides, and analytic
-     * shapes are seen from both sides by every ray. */
-    const object *o = &s->objects[h->object];
-    if (o->kind != OBJ_MESH || v3_dot(dir, h->ng) <= 0)
-        return true;
-    /* A ray inside a transmissive mesh must meet the faces it leaves by. */
-    return kind == RAY_REFRACTED && material_is_transmissive(&s->materials[o->material]);
-}
-
 void course_side(const scene *s, const surface_interaction *si, vec3 dir, surface_side *out)
 {
     course_side_at(s, si, dir, out);

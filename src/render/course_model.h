@@ -17,8 +17,18 @@
 #include "surface_side.h"
 
 /* Visibility of back faces: eye and mirror rays do not see a mesh from
- * behind; refracted rays see a transmissive mesh from inside. */
-bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind);
+ * behind; refracted rays see a transmissive mesh from inside. (Inline: the
+ * eye packets ask it for every mesh hit.) */
+static inline bool course_sees(const scene *s, const surface_hit *h, vec3 dir, ray_kind kind)
+{
+    /* Shadow rays (scene_shadow) are blocked from both sides, and analytic
+     * shapes are seen from both sides by every ray. */
+    const object *o = &s->objects[h->object];
+    if (o->kind != OBJ_MESH || v3_dot(dir, h->ng) <= 0)
+        return true;
+    /* A ray inside a transmissive mesh must meet the faces it leaves by. */
+    return kind == RAY_REFRACTED && material_is_transmissive(&s->materials[o->material]);
+}
 /* Whether course_sees can hide o's faces at all (only meshes' back faces). */
 static inline bool course_may_hide(const object *o) { return o->kind == OBJ_MESH; }
 

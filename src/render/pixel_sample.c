@@ -228,15 +228,18 @@ void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam
     in->W = opt->width, in->H = opt->height;
     in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
     int lane = 0;
-    for (int v = 0; v < ny; v++)
+    for (int v = 0; v < ny; v++) {
+        const uint64_t row_id = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)x0;
+        const int row = opt->height - 1 - (y0 + v);
         for (int u = 0; u < nx; u++, lane++) {
-            uint64_t pixel_id = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)(x0 + u);
+            uint64_t pixel_id = row_id + (uint64_t)u;
             pp->pixel_mul[lane] = sample_pixel_mul(pixel_id);
-            in->px[lane] = x0 + u, in->row[lane] = opt->height - 1 - (y0 + v);
+            in->px[lane] = x0 + u, in->row[lane] = row;
             r[lane].org = cam->eye;
             integ[lane].lambda_jitter = 0;
             integ[lane].light.pixel = pixel_id;
         }
+    }
     /* Lanes past the block are lane 0 again, its pixel and so its jitter:
      * the kernel makes them lane 0's ray, as packet_rays_complete would. */
     for (; lane < SCENE_PACKET_SIZE; lane++)

@@ -261,10 +261,15 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
         wave_shade(&c->w[k], &r[k], &ps, k, &si[k], aheads[k], &sh, &sc, child);
     }
+    /* the escapes: in air, where only the background shows, every ray's is the first one's */
+    rgb e = rgb_gray(0);
+    bool e_known = false;
     for (unsigned m = ~found & q->has; m; m &= m - 1) {
         int k = __builtin_ctz(m);
-        path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
-        rgb e = escape(&c->w[k], &r[k], &ps);
+        if (!e_known) {
+            path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
+            e = escape(&c->w[k], &r[k], &ps), e_known = q->in_air && w0->background_only;
+        }
         if (eye_out)
             eye_out[k] = e;
         else

@@ -252,9 +252,12 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
     }
     /* the refracted children's media (the mirror rays stay in the parent's) */
     memcpy(mirror.medium, q->medium, sizeof mirror.medium);
-    for (unsigned m = refr.has; m; m &= m - 1) {
+    const unsigned lanes_refr = refr.has;
+    bool refr_in_air = true;
+    for (unsigned m = lanes_refr; m; m &= m - 1) {
         int k = __builtin_ctz(m);
         refr.medium[k] = sh.enter >> k & 1 ? si[k].medium_inside : si[k].medium_outside;
+        refr_in_air &= refr.medium[k] < 0;
     }
     for (unsigned m = found & ~served; m; m &= m - 1) {
         int k = __builtin_ctz(m);
@@ -275,8 +278,7 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         else
             out[0][k] = e.r, out[1][k] = e.g, out[2][k] = e.b;
     }
-    bool refr_in_air = true;
-    for (unsigned m = refr.has; m; m &= m - 1)
+    for (unsigned m = refr.has & ~lanes_refr; m; m &= m - 1) /* (the scalar code's, set by wave_put) */
         refr_in_air &= refr.medium[__builtin_ctz(m)] < 0;
     /* the next waves: the mirror rays, then the refracted rays */
     _Alignas(32) double cL[2][3][WAVE_MAX];

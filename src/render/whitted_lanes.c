@@ -9,6 +9,7 @@
 #include "whitted_lanes.h"
 
 #include <stdatomic.h>
+#include <stddef.h>
 
 static atomic_int lanes_off;
 
@@ -110,6 +111,35 @@ LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 #define MC(i) (same ? rgb4(m[0]->color[i]) : GC(m, color[i]))
 #define MS(f) (same ? splat(m[0]->f) : G4(m[0]->f, m[1]->f, m[2]->f, m[3]->f))
 
+/* Four records' fields (four doubles in a row from field f of each: one
+ * load a record), transposed into lanes: out[i] lane j is record j's
+ * double i. */
+#define ROWS4(a, f, out) transpose4(_mm256_loadu_pd(&a[0]->f), _mm256_loadu_pd(&a[1]->f), \
+                                    _mm256_loadu_pd(&a[2]->f), _mm256_loadu_pd(&a[3]->f), out)
+LANE void transpose4(d4 r0, d4 r1, d4 r2, d4 r3, d4 out[4])
+{
+    d4 t01 = _mm256_unpacklo_pd(r0, r1), u01 = _mm256_unpackhi_pd(r0, r1);
+    d4 t23 = _mm256_unpacklo_pd(r2, r3), u23 = _mm256_unpackhi_pd(r2, r3);
+    out[0] = _mm256_permute2f128_pd(t01, t23, 0x20), out[2] = _mm256_permute2f128_pd(t01, t23, 0x31);
+    out[1] = _mm256_permute2f128_pd(u01, u23, 0x20), out[3] = _mm256_permute2f128_pd(u01, u23, 0x31);
+}
+/* the shadows ahead's to_light and scale, and their scale and answer: four doubles in a row */
+_Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light) + 3 * sizeof(double) &&
+                   offsetof(shadow_ahead, answer) == offsetof(shadow_ahead, scale) + sizeof(double),
+               "shadow_ahead's to_light, scale and answer are seven doubles in a row");
+LANE void incident4(const shadow_ahead *const a[SHADE_LANES], v4 *to_light, d4 *scale)
+{
+    d4 t[4];
+    ROWS4(a, to_light.x, t);
+    *to_light = (v4){t[0], t[1], t[2]}, *scale = t[3];
+}
+LANE v4 answer4(const shadow_ahead *const a[SHADE_LANES])
+{
+    d4 t[4];
+    ROWS4(a, scale, t);
+    return (v4){t[1], t[2], t[3]};
+}
+
 LANE void store4(double out[3][SHADE_LANES], v4 v)
 {
     _mm256_store_pd(out[0], v.x), _mm256_store_pd(out[1], v.y), _mm256_store_pd(out[2], v.z);
@@ -145,7 +175,7 @@ LANE unsigned lanes_of(const lane_hits *in, unsigned b)
  * TIR's kt joining kr). */
 __attribute__((target("avx2"), always_inline)) static inline void shade_split(const whitted *w, const material *const *m,
                                                                  bool same, const lane_hits *in, const int *lane,
-                                                                 const surface_hit *const *h, unsigned scat,
+                                                                 const surface_interaction *const *si, unsigned scat,
                                                                  unsigned transm, unsigned surface, v4 dir, v4 ng,
                                                                  v4 N, d4 front, d4 enter, wave_shading *out,
                                                                  wave_rays *child[2])
@@ -195,7 +225,7 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     if (in->consecutive && in->hits)
         p = ROW(in->hits->p, lane[0]), pe = ROW(in->hits->p_err, lane[0]);
     else
-        p = GV(h, p), pe = GV(h, p_err);
+        p = GV(si, hit.p), pe = GV(si, hit.p_err);
     v4 off = frame_offset4(pe, ng);
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
     const v4 wc[2] = {wr, wt}, dc[2] = {reflected, refracted};
@@ -217,14 +247,13 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     /* a short call's lanes n .. 3 copies of lane 0, so every lane reads its own entries */
     int lane[SHADE_LANES];
     const surface_interaction *si[SHADE_LANES];
-    const surface_hit *h[SHADE_LANES];
     const material *m[SHADE_LANES];
     unsigned open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
         lane[j] = in->lane[j < in->n ? j : 0];
         si[j] = &in->si[lane[j]];
-        h[j] = &si[j]->hit, m[j] = si[j]->mat;
-        open |= (unsigned)h[j]->open << j;
+        m[j] = si[j]->mat;
+        open |= (unsigned)si[j]->hit.open << j;
     }
     const unsigned valid = (1u << in->n) - 1;
     const unsigned scat = in->depth < w->max_depth ? valid : 0;
@@ -258,16 +287,16 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
         if (in->hits)
             ng = ROW(in->hits->ng, lane[0]), ns = ng;
         else
-            ns = GV(h, ns), ng = GV(h, ng);
+            ns = GV(si, hit.ns), ng = GV(si, hit.ng);
     } else {
-        dir = GL(in->rays->d, lane), ns = GV(h, ns), ng = GV(h, ng);
+        dir = GL(in->rays->d, lane), ns = GV(si, hit.ns), ng = GV(si, hit.ng);
     }
     d4 front = lt(dot(dir, ns), zero);
     d4 enter = _mm256_or_pd(front, mask_of(open));
     v4 N = v4sel(front, ns, v4neg(ns));
     out->enter |= lanes_of(in, bits_of(enter) & valid);
     if (scat)
-        shade_split(w, m, same, in, lane, h, scat, transm, surface, dir, ng, N, front, enter, out, child);
+        shade_split(w, m, same, in, lane, si, scat, transm, surface, dir, ng, N, front, enter, out, child);
 
     v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */
@@ -315,7 +344,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
                         ans[0][j] = a[j]->answer.r, ans[1][j] = a[j]->answer.g, ans[2][j] = a[j]->answer.b;
                     }
                 } else {
-                    ok = light_incident(li, h[j]->p, &to, &f);
+                    ok = light_incident(li, si[j]->hit.p, &to, &f);
                 }
                 if (ok)
                     inc |= 1u << j;
@@ -327,7 +356,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             v4 Ld;
             d4 f_dist;
             if (ahead == 0xf)
-                Ld = GV(a, to_light), f_dist = G4(a[0]->scale, a[1]->scale, a[2]->scale, a[3]->scale);
+                incident4(a, &Ld, &f_dist);
             else
                 Ld = (v4){_mm256_load_pd(ld[0]), _mm256_load_pd(ld[1]), _mm256_load_pd(ld[2])}, f_dist = _mm256_load_pd(fd);
             d4 ndl = dot(N, Ld);
@@ -349,16 +378,17 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
                         act &= ~(1u << j);
                         continue;
                     }
-                    offset_frame of = offset_frame_make(h[j]->p, h[j]->p_err, h[j]->ng);
+                    const surface_hit *h = &si[j]->hit;
+                    offset_frame of = offset_frame_make(h->p, h->p_err, h->ng);
                     ray sr;
                     double t_max;
-                    rgb S = shadow_towards(w, a[j], h[j], &of, li, Ldir, &sr, &t_max, false);
+                    rgb S = shadow_towards(w, a[j], h, &of, li, Ldir, &sr, &t_max, false);
                     ans[0][j] = S.r, ans[1][j] = S.g, ans[2][j] = S.b;
                 }
             }
             v4 S;
             if (ahead == 0xf) {
-                S = GC(a, answer);
+                S = answer4(a);
             } else {
                 for (int j = 0; j < SHADE_LANES; j++)
                     if (!(act >> j & 1))

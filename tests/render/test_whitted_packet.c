@@ -602,6 +602,30 @@ static void test_shading_lanes(void **state)
     }
 }
 
+/* Two glass squares of different tints side by side (each ray that
+ * enters one travels on inside it and leaves the scene there): waves whose
+ * escapes are in air, in one medium, in two; the escape in air is the
+ * background alone, in a medium tinted by it (whitted_shading.h: escape). */
+static const char tinted_squares_scene[] =
+    "SBT-raytracer 1.0\n"
+    "camera { position = (0, 0, 4); viewdir = (0, 0, -1); updir = (0, 1, 0); fov = 50; }\n"
+    "background { color = (0.2, 0.3, 0.5); }\n"
+    "point_light { position = (1, 3, 4); color = (1, 1, 1); }\n"
+    "translate(-0.55, 0, 0, rotate(0, 1, 0, 0.3, square { material = { diffuse = (0.1, 0.1, 0.1);"
+    " transmissive = (1, 0.5, 1); index = 1.3; } }))\n"
+    "translate(0.55, 0, 0, rotate(0, 1, 0, -0.3, square { material = { diffuse = (0.1, 0.1, 0.1);"
+    " transmissive = (0.5, 1, 1); index = 1.3; } }))\n";
+
+static void test_escapes_in_media(void **state)
+{
+    (void)state;
+    prism_scene *s = load_text(tinted_squares_scene);
+    assert_true(compare_packets(s, 400, 5, 1.0 / 256, false) > 0);
+    assert_true(compare_packets(s, 200, 5, 1.0 / 256, true) > 0);
+    check_render_same_bytes(s, 48, 36, 2, 5, false, "tinted squares");
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -612,6 +636,7 @@ int main(void)
         cmocka_unit_test(test_shadows_ahead_lanes),
         cmocka_unit_test(test_shadows_ahead_left_out),
         cmocka_unit_test(test_shading_lanes),
+        cmocka_unit_test(test_escapes_in_media),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

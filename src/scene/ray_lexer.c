@@ -296,8 +296,10 @@ static inline bool plain_decimal(const char *src, size_t len, size_t *pos, doubl
         p = digit_run(src, len, p, &w);
         frac_len = p - frac;
     }
-    if (int_len + frac_len == 0 || int_len + frac_len > 19 || w > ((uint64_t)1 << 53) ||
-        p - *pos >= RAY_MAX_TOKEN || (p < len && (char_class[(unsigned char)src[p]] & C_NUMBER)))
+    /* 1 to 19 digits: the run (with its - and .) is shorter than RAY_MAX_TOKEN */
+    _Static_assert(RAY_MAX_TOKEN > 21, "a run of 19 digits, - and . is a token");
+    if (int_len + frac_len - 1 >= 19 || w > ((uint64_t)1 << 53) ||
+        (p < len && (char_class[(unsigned char)src[p]] & C_NUMBER)))
         return false;
     double v = w == 0 ? 0 : (double)w / exact_pow10[frac_len]; /* 10^0 = 1: exact, as the other path's product */
     *out = neg ? -v : v;

@@ -128,6 +128,12 @@ LANES_FN vd sphere_t_lanes(const ray_lanes *r, vd p[3])
     return vd_blend(ok, vd_set1(INFINITY), t);
 }
 
+/* sphere_chord (shape.h) in lanes: from p on the unit sphere along d, -2 p.d / d.d. */
+LANES_FN vd sphere_chord_lanes(vd px, vd py, vd pz, vd dx, vd dy, vd dz)
+{
+    return vd_div(vd_mul(vd_set1(-2), vd_dot(px, py, pz, dx, dy, dz)), vd_dot(dx, dy, dz, dx, dy, dz));
+}
+
 /* The plane z = 0 crossed at t > 0 (square.c, plane.c): t, its point's x
  * and y, and whether the test gets that far. */
 LANES_FN vd plane_t_lanes(const ray_lanes *r, vd *px, vd *py)

@@ -426,3 +426,10 @@ rgb shadow_walk_hits(const scene *s, const ray *r, double t_max, int start_objec
             return rgb_gray(0);
     return shadow_answer(&c);
 }
+
+rgb shadow_crossings_tint(const material *m, int crossings)
+{
+    /* visit_shadow_hit's tint_shape from scene_shadow's starting (1,1,1), then shadow_answer's */
+    rgb trans = rgb_mul(rgb_gray(1), rgb_pow_crossings(m->color[MAT_KT], crossings));
+    return rgb_max(trans) <= 0 ? rgb_gray(0) : trans;
+}

@@ -62,6 +62,9 @@ void packet_shadow_make(const scene *s, packet_scene *ps)
             sh->light_surface |= 1u << j;
         else if (!transmissive)
             sh->opaque |= 1u << j;
+        else if (ps->obj.shape[j] == PACKET_SHAPE_SPHERE &&
+                 s->materials[o->material].transmission == TRANSMIT_SURFACE)
+            sh->crossed_spheres |= 1u << j;
     }
 }
 
@@ -69,6 +72,39 @@ void packet_shadow_make(const scene *s, packet_scene *ps)
 static ray lane_ray(const packet_rays *pr, int i)
 {
     return ray_make(v3(pr->o[0][i], pr->o[1][i], pr->o[2][i]), v3(pr->d[0][i], pr->d[1][i], pr->d[2][i]));
+}
+
+/* The rays among walking whose walk meets one crossed sphere alone
+ * (ps->shadow.crossed_spheres, remain[j] the rays whose walk visits object
+ * j): their answers from the crossings the lanes count
+ * (shadow_sphere_crossings_*), shadow_walk_hits' bit for bit. Returns the
+ * rays answered. */
+static unsigned answer_crossed_spheres(const packet_scene *ps, const scene *s, const packet_rays *pr,
+                                       const packet_lanes *pl, const uint8_t remain[OBJECT_BVH_FLAT_MAX],
+                                       unsigned walking, rgb answer[SCENE_PACKET_SIZE])
+{
+    unsigned some = 0, several = 0; /* the rays visiting some object, more than one */
+    for (size_t j = 0; j < ps->obj.n; j++)
+        several |= some & remain[j], some |= remain[j];
+    unsigned done = 0;
+    for (uint32_t sm = ps->shadow.crossed_spheres; sm; sm &= sm - 1) {
+        int j = __builtin_ctz(sm);
+        unsigned rays = remain[j] & walking & ~several;
+        if (!rays)
+            continue;
+        unsigned twice, once = packet_lanes_avx2_on(ps) ? shadow_sphere_crossings_avx2(&ps->obj, j, pl, pr, rays, &twice)
+                                                        : shadow_sphere_crossings_sse2(&ps->obj, j, pl, pr, rays, &twice);
+        if (!(once | twice))
+            continue;
+        const material *m = &s->materials[s->objects[ps->id[j]].material];
+        const rgb tint[2] = {shadow_crossings_tint(m, 1), shadow_crossings_tint(m, 2)};
+        for (unsigned b = once | twice; b; b &= b - 1) {
+            int i = __builtin_ctz(b);
+            answer[i] = tint[twice >> i & 1];
+        }
+        done |= once | twice;
+    }
+    return done;
 }
 
 /* Both entry points' body: start_inside as bools (inside_of) or, where
@@ -166,10 +202,17 @@ __attribute__((always_inline)) static inline unsigned shadow_packet(const packet
     }
     if (!unbounded && !(walks & ~black))
         return written;
+    unsigned todo = active & ~black;
+    if (!unbounded && ps->shadow.crossed_spheres) {
+        unsigned done = answer_crossed_spheres(ps, s, pr, &pl, remain, walks & todo, answer);
+        written |= done, todo &= ~done;
+        if (!(walks & todo))
+            return written;
+    }
     uint32_t left[SCENE_PACKET_SIZE], cand[SCENE_PACKET_SIZE];
     candidates_of_rays(remain, ps->obj.n, left);
     bool have_cand = false;
-    for (unsigned m = active & ~black; m; m &= m - 1) {
+    for (unsigned m = todo; m; m &= m - 1) {
         int i = __builtin_ctz(m);
         if (!unbounded && !left[i])
             continue;

@@ -45,6 +45,7 @@ typedef struct {
     uint32_t other;                       /* objects without lane shapes */
     uint32_t opaque;                      /* objects that block: not transmissive, not a light's surface */
     uint32_t light_surface;               /* objects that cast no shadow (a light's own surface) */
+    uint32_t crossed_spheres;             /* spheres whose kt is a surface crossing's: crossings counted in lanes */
 } packet_shadow;
 
 typedef struct {

@@ -51,6 +51,10 @@ rgb shadow_walk(const scene *s, const ray *r, double t_max, int start_object, bo
 rgb shadow_walk_hits(const scene *s, const ray *r, double t_max, int start_object, bool start_inside,
                      const uint32_t *ids, const shape_hit *hits, size_t k, trace_stats *stats);
 
+/* shadow_walk_hits' answer where the walk meets one object alone, of
+ * material m (kt a surface crossing's), crossing its surface n times. */
+rgb shadow_crossings_tint(const material *m, int crossings);
+
 /* True only where square_intersect misses object o (a square) along the
  * world ray wr over (0, t_max): from the plane crossing alone (shadow rays
  * skip the rest of the test there). */

@@ -24,4 +24,14 @@ void shadow_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned
 void shadow_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, uint32_t objects,
                        uint32_t points, packet_lanes *out, uint8_t below[OBJECT_BVH_FLAT_MAX]);
 
+/* For the rays in rays, whose walks meet object lane j alone, a unit sphere
+ * whose kt is a surface crossing's, where out (shadow_lanes_*'s, with
+ * j's points) has their first hits: the rays that cross it once (the
+ * return), twice (*twice), as the walk would count them; the rest the walk
+ * decides (the exit too close to the hit or to tmax, or tmax infinite). */
+unsigned shadow_sphere_crossings_avx2(const packet_objects *obj, int j, const packet_lanes *out, const packet_rays *r,
+                                      unsigned rays, unsigned *twice);
+unsigned shadow_sphere_crossings_sse2(const packet_objects *obj, int j, const packet_lanes *out, const packet_rays *r,
+                                      unsigned rays, unsigned *twice);
+
 #endif

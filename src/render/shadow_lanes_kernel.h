@@ -1,6 +1,7 @@
 /* shadow_lanes_kernel.h - the body of shadow_lanes_avx2 / shadow_lanes_sse2
  * (shadow_lanes.h), included once by each with SHADOW_LANES_NAME set, and
- * LANES_AVX2 for the AVX2 one. The same box and shape tests as the closest
+ * LANES_AVX2 for the AVX2 one (SHADOW_CROSSINGS_NAME: also
+ * shadow_sphere_crossings_*). The same box and shape tests as the closest
  * hits' lanes (scene_packet_kernel.h: the same operations, so the same
  * bits), for the objects the caller kept only, points only where asked, and
  * a square whose plane no lane crosses ahead decided from its z row. */
@@ -97,6 +98,42 @@ void SHADOW_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned
         }
     }
 }
+
+#ifdef SHADOW_CROSSINGS_NAME
+/* The crossings of the kt-per-crossing unit sphere of object lane j by the
+ * rays in rays, from the lanes' first hits (out->t[j], the point and normal
+ * out->p[0..2][j]), as tint_shape counts them (scene_shadow.c): once where
+ * the ray leaves the sphere there, twice where it enters and the exit is
+ * surely before its tmax (sphere_surely_left's margins: a finite tmax);
+ * in neither mask, the walk decides. Returns the once mask, the twice mask in *twice. */
+#ifdef LANES_AVX2
+__attribute__((target("avx2")))
+#endif
+unsigned SHADOW_CROSSINGS_NAME(const packet_objects *obj, int j, const packet_lanes *pl, const packet_rays *r,
+                               unsigned rays, unsigned *twice)
+{
+    const lane_const *m = obj->inv[j];
+    const unsigned all = (1u << LANES_W) - 1;
+    unsigned once = 0, two = 0;
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
+        unsigned want = rays >> g & all;
+        if (!want)
+            continue;
+        vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
+        /* affine_vector(inv, dir): the object-space direction */
+        vd qx = SL_ROW(m, 0, dx, dy, dz), qy = SL_ROW(m, 4, dx, dy, dz), qz = SL_ROW(m, 8, dx, dy, dz);
+        vd px = vd_load(pl->p[0][j] + g), py = vd_load(pl->p[1][j] + g), pz = vd_load(pl->p[2][j] + g);
+        unsigned entering = (unsigned)vd_mask(vd_lt(vd_dot(qx, qy, qz, px, py, pz), vd_zero()));
+        vd t_end = vd_load(r->tmax + g), margin = vd_mul(vd_set1(1e-6), t_end);
+        vd chord = sphere_chord_lanes(px, py, pz, qx, qy, qz);
+        vd left = vd_and(vd_gt(chord, margin), vd_gt(vd_sub(vd_sub(t_end, vd_load(pl->t[j] + g)), chord), margin));
+        once |= (~entering & want) << g;
+        two |= ((unsigned)vd_mask(left) & entering & want) << g; /* (an infinite tmax's margin is infinite) */
+    }
+    *twice = two;
+    return once;
+}
+#endif
 
 #undef SL_ROW
 #undef SL_LC

@@ -6,7 +6,8 @@
  * meet); on camera packets (the renderer's), random rays from inside and
  * outside, rays along the axes and grazing the square's plane; with masks
  * of every shape and the empty one; on the AVX2 lanes and on the SSE2 ones;
- * --compat's edge ties on a mesh; the shadow packets' walk through glass.
+ * --compat's edge ties on a mesh; the shadow packets' walk through glass,
+ * and their crossings of a lone glass sphere counted in lanes.
  * And whole renders, with and without
  * meshes: packets on and off, shadows ahead on and off, 1 and 2 threads
  * give the same bytes. */
@@ -25,6 +26,7 @@
 #include "render/camera.h"
 #include "render/scene_packet_lanes.h"
 #include "render/scene_trace_packet.h"
+#include "render/scene_trace_private.h"
 #include "scene/ray_parser.h"
 #include "scene/scene_accel.h"
 
@@ -345,6 +347,23 @@ static void test_analytic(void **state)
  * square, an opaque sphere; shadow rays from inside and outside the spheres
  * and from their surfaces, towards points (inside a sphere too) and to
  * infinity, every mask; the same bits as scene_shadow, AVX2 and SSE2. */
+/* scene_shadow_packet on the rays in active, each answer against
+ * scene_shadow's bit for bit (what and n name the packet in a failure);
+ * the answers into ans. */
+static void expect_shadows_single(const packet_scene *ps, const scene *s, const ray sr[8], const double t_max[8],
+                                  const int start[8], const bool inside[8], unsigned active, const char *what, int n,
+                                  rgb ans[8])
+{
+    scene_shadow_packet(ps, s, sr, t_max, start, inside, active, ans);
+    for (unsigned m = active; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        rgb w = scene_shadow(s, &sr[i], t_max[i], start[i], inside[i], NULL);
+        if (memcmp(&w, &ans[i], sizeof w))
+            fail_msg("%s: packet %d lane %d (t_max %.17g): packet (%.17g %.17g %.17g), single (%.17g %.17g %.17g)",
+                     what, n, i, t_max[i], ans[i].r, ans[i].g, ans[i].b, w.r, w.g, w.b);
+    }
+}
+
 static void test_glass_walk(void **state)
 {
     (void)state;
@@ -395,17 +414,13 @@ static void test_glass_walk(void **state)
                 }
             }
             unsigned active = n % 4 == 0 ? 0xff : (unsigned)n & 0xff;
-            rgb ans[8];
-            scene_shadow_packet(&ps, s, sr, t_max, start, inside, active, ans);
+            rgb w[8];
+            expect_shadows_single(&ps, s, sr, t_max, start, inside, active, "glass walk", n, w);
             for (unsigned m = active; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
-                rgb w = scene_shadow(s, &sr[i], t_max[i], start[i], inside[i], NULL);
-                if (memcmp(&w, &ans[i], sizeof w))
-                    fail_msg("glass walk: packet %d lane %d: packet (%.17g %.17g %.17g), single (%.17g %.17g %.17g)",
-                             n, i, ans[i].r, ans[i].g, ans[i].b, w.r, w.g, w.b);
                 n_rays++;
-                tinted += w.r > 0 && w.r < 1;
-                twice += w.r == 0.95 * 0.95 || w.g == 0.7 * 0.7;
+                tinted += w[i].r > 0 && w[i].r < 1;
+                twice += w[i].r == 0.95 * 0.95 || w[i].g == 0.7 * 0.7;
             }
         }
     }
@@ -414,6 +429,87 @@ static void test_glass_walk(void **state)
     assert_true(tinted > n_rays / 10);
     assert_true(twice > 100);
     prism_scene_free(s);
+}
+
+/* Shadow ray k aimed at 1 - 10^-(k mod 16) of the unit sphere's radius
+ * off its centre (object o), across the ray, from outside or (inside) from
+ * just past its entry; its length by k: the exit's t times 1 +- 1e-3 ..
+ * 1e-12 or 1, infinite, or halfway to the exit. */
+static void aim_near_the_exit(const scene *s, const object *o, uint32_t id, int k, bool inside, ray *sr,
+                              double *t_max, int *start, bool *start_inside)
+{
+    static const double near_exit[] = {-1e-3, -1e-6, -1e-9, -1e-12, 0, 1e-12, 1e-9, 1e-6, 1e-3};
+    vec3 u = random_dir();
+    vec3 from = v3_scale(u, 2 + (k % 4 ? 3 : 500) * uniform());
+    vec3 side = v3_normalize(v3_cross(u, v3(0.3, 0.5, 0.8)));
+    double off = 1 - pow(10, -(double)(k % 16)) * (0.5 + 0.5 * uniform());
+    vec3 org = xf_point(&o->xf, from);
+    *sr = ray_make(org, v3_sub(xf_point(&o->xf, v3_scale(side, off)), org));
+    if (k % 3 == 0)
+        sr->dir = v3_normalize(sr->dir);
+    *start = -1, *start_inside = false;
+    object_hit in, out;
+    double t_in = intersect_object(s, o, sr, INFINITY, &in, false);
+    if (t_in == INFINITY) {
+        *t_max = 10 * uniform();
+        return;
+    }
+    ray past = ray_make(ray_at(sr, t_in), sr->dir); /* (the exit from the entry) */
+    double exit = intersect_object(s, o, &past, INFINITY, &out, false);
+    double t_exit = t_in + (exit < INFINITY ? exit : 0);
+    if (inside) { /* the first crossing leaves */
+        double skip = t_in + 1e-6 * (t_exit - t_in);
+        sr->org = ray_at(sr, skip);
+        t_exit -= skip;
+        *start = (int)id, *start_inside = true;
+    }
+    int c = k % 11;
+    *t_max = c < 9 ? t_exit * (1 + near_exit[c]) : c == 9 ? INFINITY : 0.5 * t_exit;
+}
+
+/* Shadow rays whose walk meets one kt-per-crossing sphere alone, their
+ * crossings counted in lanes (shadow_sphere_crossings_*): aimed near its
+ * rim, lights near the exit, inside the sphere and at infinity, rays from
+ * outside and from just inside (aim_near_the_exit); a uniformly scaled
+ * sphere (the regular groups' diagonal transform) and a rotated, stretched
+ * one; AVX2 and SSE2: scene_shadow's answers bit for bit, both crossing
+ * counts seen. */
+static void test_crossed_sphere_exits(void **state)
+{
+    (void)state;
+    const char *texts[2] = {
+        "SBT-raytracer 1.0\ncamera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "translate(0.7,1.1,0, scale(0.9, sphere { material = { diffuse = (0.1,0.1,0.1); "
+        "transmissive = (0.95,0.95,0.95); transmission = surface; index = 1.5; }; }))\n"
+        "translate(-3,0.5,-2, scale(0.5, sphere { material = { diffuse = (1,0,0); }; }))\n",
+        "SBT-raytracer 1.0\ncamera { position = (0,0,6); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+        "translate(-0.3,0.4,0.2, rotate(1,0.3,0.2,0.9, scale(0.8,1.3,0.6, sphere { material = { "
+        "diffuse = (0.1,0.1,0.1); transmissive = (0.9,0.7,0.35); transmission = surface; index = 1.3; }; })))\n"
+        "translate(3,-1,2, scale(0.5, sphere { material = { diffuse = (1,0,0); }; }))\n"};
+    for (int t = 0; t < 2; t++) {
+        packet_scene ps;
+        scene *s = parse_flat(texts[t], "crossed.ray", &ps);
+        int j = s->materials[s->objects[ps.id[0]].material].color[MAT_KT].r > 0 ? 0 : 1; /* the glass sphere's lane */
+        assert_int_equal(ps.shadow.crossed_spheres, 1u << j);
+        const object *o = &s->objects[ps.id[j]];
+        const double kt = s->materials[o->material].color[MAT_KT].r;
+        int once = 0, twice = 0;
+        for (int q = 0; q < 6000; q++) { /* 3000 packets on AVX2, the same on SSE2 */
+            packet_force_sse2(q >= 3000);
+            struct { ray r[8]; double t_max[8]; int start[8]; bool inside[8]; } p;
+            int n = q % 3000;
+            for (int i = 0; i < 8; i++)
+                aim_near_the_exit(s, o, ps.id[j], n * 8 + i, n % 2, &p.r[i], &p.t_max[i], &p.start[i], &p.inside[i]);
+            unsigned active = n % 4 == 0 ? 0xff : (unsigned)(n * 37) & 0xff;
+            rgb w[8];
+            expect_shadows_single(&ps, s, p.r, p.t_max, p.start, p.inside, active, "crossed sphere", q, w);
+            for (unsigned m = active; m; m &= m - 1)
+                once += w[__builtin_ctz(m)].r == kt, twice += w[__builtin_ctz(m)].r == kt * kt;
+        }
+        packet_force_sse2(0);
+        assert_true(once > 2000 && twice > 2000);
+        prism_scene_free(s);
+    }
 }
 
 /* Few enough spheres and squares for the lanes' walk (PACKET_WALK_MAX):
@@ -1052,6 +1148,7 @@ int main(void)
         cmocka_unit_test(test_boxes),
         cmocka_unit_test(test_cylinders),
         cmocka_unit_test(test_glass_walk),
+        cmocka_unit_test(test_crossed_sphere_exits),
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_box_lanes),
         cmocka_unit_test(test_regular_packets),

@@ -110,6 +110,7 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/src/render/scene_trace_packet.c
                             ${CMAKE_SOURCE_DIR}/src/render/whitted_lanes.c
                             ${CMAKE_SOURCE_DIR}/src/render/course_lanes.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx2.c
+                            ${CMAKE_SOURCE_DIR}/src/render/scene_packet_avx512.c
                             ${CMAKE_SOURCE_DIR}/src/render/scene_packet_sse2.c
                             ${CMAKE_SOURCE_DIR}/src/render/shadow_lanes_avx2.c
                             ${CMAKE_SOURCE_DIR}/src/render/shadow_lanes_sse2.c

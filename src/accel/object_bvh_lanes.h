@@ -30,8 +30,8 @@ LANES_FN slab_lanes slab_lanes_make(vd ox, vd oy, vd oz, vd dx, vd dy, vd dz, vd
 LANES_FN int slab_lanes_hit(const slab_lanes *s, const lane_const box[6], vd *entry, vd *meets)
 {
     const vd widen = vd_set1(1 + 2 * gamma_n(3));
-    vd lx = vd_load(box[0].v), ly = vd_load(box[1].v), lz = vd_load(box[2].v);
-    vd hx = vd_load(box[3].v), hy = vd_load(box[4].v), hz = vd_load(box[5].v);
+    vd lx = vd_const(box[0]), ly = vd_const(box[1]), lz = vd_const(box[2]);
+    vd hx = vd_const(box[3]), hy = vd_const(box[4]), hz = vd_const(box[5]);
     vd nx = vd_blend(s->negx, lx, hx), fx = vd_blend(s->negx, hx, lx);
     vd ny = vd_blend(s->negy, ly, hy), fy = vd_blend(s->negy, hy, ly);
     vd nz = vd_blend(s->negz, lz, hz), fz = vd_blend(s->negz, hz, lz);

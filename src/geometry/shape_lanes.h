@@ -5,9 +5,10 @@
  * only t is computed (the caller finishes the winning hit with the single
  * test). A miss is INFINITY; t_max is not applied (hits are in (0, inf)).
  *
- * Include with LANES_AVX2 defined for 4 lanes of AVX2 (its functions carry
- * the target attribute, chosen at run time by the caller), without it for 2
- * lanes of SSE2. */
+ * Include with LANES_AVX512 defined for 8 lanes of AVX-512, LANES_AVX2 for
+ * 4 lanes of AVX2 (their functions carry the target attribute, LANES_TARGET
+ * for the kernels' entry points; chosen at run time by the caller), neither
+ * for 2 lanes of SSE2. vd_const reads a lane_const (math/lane_const.h). */
 #ifndef PRISM_SHAPE_LANES_H
 #define PRISM_SHAPE_LANES_H
 
@@ -15,15 +16,54 @@
 
 #include "../math/float_err.h"
 
-#ifdef LANES_AVX2
+#if defined(LANES_AVX512)
+#include <immintrin.h>
+#define LANES_W 8
+#define LANES_TARGET __attribute__((target("avx512f,avx512dq")))
+#define LANES_FN static inline __attribute__((always_inline, target("avx512f,avx512dq")))
+typedef __m512d vd;
+/* Masks stay vectors (all ones or zero a lane) so that the bodies are the
+ * AVX2 ones; written as GCC's vector operations (not intrinsics), a compare
+ * and the ands, ors and selects of its result are left to the compiler,
+ * which keeps them in mask registers where it can (a compare under an
+ * and: a masked compare; a blend: two masked xors). The ordered compares'
+ * signalling forms give the same bits as _CMP_*_OQ. */
+#define VD_BITS(x) ((__m512i)(x))
+#define vd_set1 _mm512_set1_pd
+#define vd_zero _mm512_setzero_pd
+#define vd_load _mm512_loadu_pd /* (the lane arrays are 32-byte aligned only) */
+#define vd_store _mm512_storeu_pd
+#define vd_const(c) _mm512_set1_pd((c).v[0]) /* a broadcast operand: lane_const has 4 */
+#define vd_add _mm512_add_pd
+#define vd_sub _mm512_sub_pd
+#define vd_mul _mm512_mul_pd
+#define vd_div _mm512_div_pd
+#define vd_sqrt _mm512_sqrt_pd
+#define vd_max _mm512_max_pd
+#define vd_min _mm512_min_pd
+#define vd_and(a, b) ((__m512d)(VD_BITS(a) & VD_BITS(b)))
+#define vd_or(a, b) ((__m512d)(VD_BITS(a) | VD_BITS(b)))
+#define vd_andnot(a, b) ((__m512d)(~VD_BITS(a) & VD_BITS(b))) /* ~a & b */
+#define vd_xor(a, b) ((__m512d)(VD_BITS(a) ^ VD_BITS(b)))
+#define vd_lt(a, b) ((__m512d)((a) < (b)))
+#define vd_le(a, b) ((__m512d)((a) <= (b)))
+#define vd_gt(a, b) ((__m512d)((a) > (b)))
+#define vd_ge(a, b) ((__m512d)((a) >= (b)))
+#define vd_eq(a, b) ((__m512d)((a) == (b)))
+#define vd_neq(a, b) ((__m512d)((a) != (b)))
+#define vd_blend(m, a, b) ((__m512d)(VD_BITS(a) ^ ((VD_BITS(a) ^ VD_BITS(b)) & VD_BITS(m)))) /* m ? b : a */
+#define vd_mask(m) ((int)_mm512_movepi64_mask(VD_BITS(m)))
+#elif defined(LANES_AVX2)
 #include <immintrin.h>
 #define LANES_W 4
+#define LANES_TARGET __attribute__((target("avx2")))
 #define LANES_FN static inline __attribute__((always_inline, target("avx2")))
 typedef __m256d vd;
 #define vd_set1 _mm256_set1_pd
 #define vd_zero _mm256_setzero_pd
 #define vd_load _mm256_load_pd
 #define vd_store _mm256_store_pd
+#define vd_const(c) _mm256_load_pd((c).v)
 #define vd_add _mm256_add_pd
 #define vd_sub _mm256_sub_pd
 #define vd_mul _mm256_mul_pd
@@ -46,12 +86,14 @@ typedef __m256d vd;
 #else
 #include <emmintrin.h>
 #define LANES_W 2
+#define LANES_TARGET
 #define LANES_FN static inline __attribute__((always_inline))
 typedef __m128d vd;
 #define vd_set1 _mm_set1_pd
 #define vd_zero _mm_setzero_pd
 #define vd_load _mm_load_pd
 #define vd_store _mm_store_pd
+#define vd_const(c) _mm_load_pd((c).v)
 #define vd_add _mm_add_pd
 #define vd_sub _mm_sub_pd
 #define vd_mul _mm_mul_pd

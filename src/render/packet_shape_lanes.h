@@ -44,13 +44,13 @@ LANES_FN bool regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz)
 LANES_FN int slab_regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz, vd tmax, const lane_const box[6],
                                 vd *entry, vd *meets)
 {
-    vd lx = vd_mul(vd_sub(ox, vd_load(box[0].v)), nix), hx = vd_mul(vd_sub(ox, vd_load(box[3].v)), nix);
+    vd lx = vd_mul(vd_sub(ox, vd_const(box[0])), nix), hx = vd_mul(vd_sub(ox, vd_const(box[3])), nix);
     vd t0 = vd_max(vd_min(lx, hx), vd_zero());
     vd far = vd_max(lx, hx);
-    vd ly = vd_mul(vd_sub(oy, vd_load(box[1].v)), niy), hy = vd_mul(vd_sub(oy, vd_load(box[4].v)), niy);
+    vd ly = vd_mul(vd_sub(oy, vd_const(box[1])), niy), hy = vd_mul(vd_sub(oy, vd_const(box[4])), niy);
     t0 = vd_max(vd_min(ly, hy), t0);
     far = vd_min(vd_max(ly, hy), far);
-    vd lz = vd_mul(vd_sub(oz, vd_load(box[2].v)), niz), hz = vd_mul(vd_sub(oz, vd_load(box[5].v)), niz);
+    vd lz = vd_mul(vd_sub(oz, vd_const(box[2])), niz), hz = vd_mul(vd_sub(oz, vd_const(box[5])), niz);
     t0 = vd_max(vd_min(lz, hz), t0);
     far = vd_min(vd_max(lz, hz), far);
     vd t1 = vd_min(vd_mul(far, vd_set1(1 + 2 * gamma_n(3))), tmax);
@@ -69,12 +69,12 @@ LANES_FN int slab_regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz, vd 
 LANES_FN ray_lanes object_ray_diag_lanes(const lane_const m[12], vd ox, vd oy, vd oz, vd dx, vd dy, vd dz)
 {
     ray_lanes q;
-    q.ox = vd_add(vd_mul(vd_load(m[0].v), ox), vd_load(m[3].v));
-    q.dx = vd_mul(vd_load(m[0].v), dx);
-    q.oy = vd_add(vd_mul(vd_load(m[5].v), oy), vd_load(m[7].v));
-    q.dy = vd_mul(vd_load(m[5].v), dy);
-    q.oz = vd_add(vd_mul(vd_load(m[10].v), oz), vd_load(m[11].v));
-    q.dz = vd_mul(vd_load(m[10].v), dz);
+    q.ox = vd_add(vd_mul(vd_const(m[0]), ox), vd_const(m[3]));
+    q.dx = vd_mul(vd_const(m[0]), dx);
+    q.oy = vd_add(vd_mul(vd_const(m[5]), oy), vd_const(m[7]));
+    q.dy = vd_mul(vd_const(m[5]), dy);
+    q.oz = vd_add(vd_mul(vd_const(m[10]), oz), vd_const(m[11]));
+    q.dz = vd_mul(vd_const(m[10]), dz);
     return q;
 }
 

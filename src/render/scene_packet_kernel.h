@@ -1,6 +1,7 @@
-/* scene_packet_kernel.h - the body of packet_lanes_avx2 / packet_lanes_sse2
- * (scene_packet_lanes.h), included once by each with PACKET_LANES_NAME set,
- * and LANES_AVX2 for the AVX2 one. */
+/* scene_packet_kernel.h - the body of the packet lane kernels
+ * (scene_packet_lanes.h: packet_lanes_avx512 / _avx2 / _sse2 and the rest),
+ * included once by each compilation with PACKET_LANES_NAME set, and
+ * LANES_AVX512 or LANES_AVX2 (shape_lanes.h). */
 #include <string.h>
 
 #include "../geometry/shape_lanes.h"
@@ -9,7 +10,7 @@
 #include "scene_packet_lanes.h"
 
 /* affine_point / affine_vector of a world ray into object space, same order. */
-#define LC(c) vd_load((c).v) /* a lane_const, read where an operand is */
+#define LC(c) vd_const(c) /* a lane_const, read where an operand is */
 
 LANES_FN ray_lanes to_object_lanes(const lane_const m[12], vd ox, vd oy, vd oz, vd dx, vd dy, vd dz)
 {
@@ -103,9 +104,7 @@ LANES_FN void lanes_packet(const packet_objects *obj, const packet_rays *r, unsi
     }
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
+LANES_TARGET
 void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
                        packet_lanes *out)
 {
@@ -206,9 +205,7 @@ LANES_FN void finish_packet(const packet_objects *obj, const packet_lanes *pl, c
     }
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
+LANES_TARGET
 void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
@@ -307,9 +304,7 @@ LANES_FN unsigned closest_packet(const packet_objects *obj, const packet_lanes *
     return (hit | hit >> 8) & 0xff;
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
+LANES_TARGET
 unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, unsigned active,
                              double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                              uint8_t wins[PACKET_WALK_MAX])
@@ -318,9 +313,7 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
 }
 
 /* The three above in one call (one dispatch and one call a packet, not three). */
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
+LANES_TARGET
 unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
                           double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                           uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
@@ -332,9 +325,8 @@ unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsig
     return hit;
 }
 
-#ifdef LANES_AVX2
-__attribute__((target("avx2")))
-#endif
+#ifdef PACKET_CAMERA_NAME /* (not in the AVX-512 compilation: the eye rays' set-up stays on AVX2) */
+LANES_TARGET
 void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
 {
     const vd half = vd_set1(0.5), W = vd_set1(in->W), H = vd_set1(in->H);
@@ -359,3 +351,4 @@ void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_S
             vd_store(dir[c] + g, vd_blend(pos, d[c], vd_mul(d[c], inv)));
     }
 }
+#endif

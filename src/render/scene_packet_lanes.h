@@ -1,7 +1,7 @@
 /* scene_packet_lanes.h - the SIMD part of the packet queries (private to
  * src/render): for 8 rays, every flat object's box test and, for spheres,
  * squares, boxes and cylinders, the shape's t, in lanes. One body (scene_packet_kernel.h)
- * compiled for AVX2 and for SSE2 (scene_packet_avx2.c, _sse2.c). */
+ * compiled for AVX-512, AVX2 and SSE2 (scene_packet_avx512.c, _avx2.c, _sse2.c). */
 #ifndef PRISM_SCENE_PACKET_LANES_H
 #define PRISM_SCENE_PACKET_LANES_H
 
@@ -59,6 +59,8 @@ void packet_lanes_avx2(const packet_objects *obj, const packet_rays *r, unsigned
                        packet_lanes *out);
 void packet_lanes_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
                        packet_lanes *out);
+void packet_lanes_avx512(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
+                         packet_lanes *out);
 
 /* closest_hit's walk over a flat scene of spheres and squares (at most
  * PACKET_WALK_MAX objects) from the lanes, a ray a lane: the candidates
@@ -79,6 +81,9 @@ unsigned packet_closest_avx2(const packet_objects *obj, const packet_lanes *pl, 
 unsigned packet_closest_sse2(const packet_objects *obj, const packet_lanes *pl, unsigned active,
                              double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                              uint8_t wins[PACKET_WALK_MAX]);
+unsigned packet_closest_avx512(const packet_objects *obj, const packet_lanes *pl, unsigned active,
+                               double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                               uint8_t wins[PACKET_WALK_MAX]);
 
 /* The closest hits finished in world space, a ray a lane: what
  * closest_finish (scene_trace.c) computes from the winning lane shape's
@@ -98,6 +103,8 @@ void packet_finish_avx2(const packet_objects *obj, const packet_lanes *pl, const
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 void packet_finish_sse2(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                         const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+void packet_finish_avx512(const packet_objects *obj, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
+                          const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
 /* packet_lanes (with points), packet_closest and, where some ray hits,
  * packet_finish, for a scene of at most PACKET_WALK_MAX objects: the same
@@ -109,6 +116,9 @@ unsigned packet_hits_avx2(const packet_objects *obj, const packet_rays *r, unsig
 unsigned packet_hits_sse2(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
                           double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                           uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+unsigned packet_hits_avx512(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
+                            double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                            uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
 /* A row of eye rays' directions in lanes (pixel_sample_setup_row,
  * pixel_sample.c): the sample's place in its pixel, the image coordinates

@@ -15,13 +15,22 @@
 #include "object_space.h"
 #include "scene_packet_lanes.h"
 
-/* Set by packet_force_sse2 (tests). */
-extern atomic_int packet_sse2_forced;
+/* Set by packet_force_sse2, packet_force_avx2 (tests). */
+extern atomic_int packet_sse2_forced, packet_avx2_forced;
 
 /* The AVX2 compilation of the lane kernels, unless a test forces SSE2. */
 static inline bool packet_lanes_avx2_on(const packet_scene *ps)
 {
     return ps->avx2 && !atomic_load_explicit(&packet_sse2_forced, memory_order_relaxed);
+}
+
+/* The AVX-512 compilation of the closest hits' lanes (8 rays an
+ * instruction), unless a test forces AVX2 or SSE2. (The shadow lanes stay
+ * on AVX2: 8 wide they were slower, docs/performance.md.) */
+static inline bool packet_lanes_avx512_on(const packet_scene *ps)
+{
+    return ps->avx512 && !atomic_load_explicit(&packet_sse2_forced, memory_order_relaxed) &&
+           !atomic_load_explicit(&packet_avx2_forced, memory_order_relaxed);
 }
 
 /* The rays r of active into lanes; the other lanes repeat the first active

@@ -11,6 +11,7 @@
 #include <float.h>
 #include <math.h>
 #include <stdatomic.h>
+#include <stdlib.h>
 #include <string.h>
 #ifdef __SSE2__
 #include <emmintrin.h>
@@ -33,6 +34,10 @@
 atomic_int packet_sse2_forced;
 
 void packet_force_sse2(int on) { atomic_store(&packet_sse2_forced, on ? 1 : 0); }
+
+atomic_int packet_avx2_forced;
+
+void packet_force_avx2(int on) { atomic_store(&packet_avx2_forced, on ? 1 : 0); }
 
 bool packet_kernels_use_avx2(void)
 {
@@ -94,6 +99,9 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->single = object_bvh_flat_single(a->bvh);
 #ifdef __x86_64__
     ps->avx2 = __builtin_cpu_supports("avx2");
+    const char *avx512 = getenv("PRISM_PACKET_AVX512"); /* "0": AVX2 instead, for A/B measurements */
+    ps->avx512 = ps->avx2 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                 !(avx512 && strcmp(avx512, "0") == 0);
 #endif
     ps->obj.n = n;
     ps->obj.boxes_ordered = true;
@@ -153,7 +161,9 @@ void packet_scene_make(const scene *s, packet_scene *ps)
 
 static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned active, bool points, packet_lanes *out)
 {
-    if (packet_lanes_avx2_on(ps))
+    if (packet_lanes_avx512_on(ps))
+        packet_lanes_avx512(&ps->obj, pr, active, points, out);
+    else if (packet_lanes_avx2_on(ps))
         packet_lanes_avx2(&ps->obj, pr, active, points, out);
     else
         packet_lanes_sse2(&ps->obj, pr, active, points, out);
@@ -164,7 +174,9 @@ static void run_lanes(const packet_scene *ps, const packet_rays *pr, unsigned ac
 static void run_finish(const packet_scene *ps, const packet_lanes *pl, const double win[SCENE_PACKET_SIZE],
                        const uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    if (packet_lanes_avx2_on(ps))
+    if (packet_lanes_avx512_on(ps))
+        packet_finish_avx512(&ps->obj, pl, win, wins, out);
+    else if (packet_lanes_avx2_on(ps))
         packet_finish_avx2(&ps->obj, pl, win, wins, out);
     else
         packet_finish_sse2(&ps->obj, pl, win, wins, out);
@@ -176,6 +188,8 @@ static unsigned run_hits(const packet_scene *ps, const packet_rays *pr, unsigned
                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
+    if (packet_lanes_avx512_on(ps))
+        return packet_hits_avx512(&ps->obj, pr, active, pl, win, t, wins, out);
     if (packet_lanes_avx2_on(ps))
         return packet_hits_avx2(&ps->obj, pr, active, pl, win, t, wins, out);
     return packet_hits_sse2(&ps->obj, pr, active, pl, win, t, wins, out);

@@ -51,6 +51,7 @@ typedef struct {
 typedef struct {
     bool flat;                         /* packets serve this scene */
     bool avx2;                         /* the lanes run on AVX2 */
+    bool avx512;                       /* the closest hits' lanes run on AVX-512 (packet_scene_make) */
     bool single;                       /* one object, one leaf (object_bvh_flat_single) */
     bool closest_lanes;                /* closest hits read the lanes (else only shadows do) */
     bool analytic;                     /* only spheres, squares, boxes, cylinders, no unbounded objects: closest
@@ -97,6 +98,10 @@ void packet_scene_make(const scene *s, packet_scene *ps);
 /* Which lanes' code the packets run (for tests): 1 = SSE2 even where the
  * CPU has AVX2. Process-wide. */
 void packet_force_sse2(int on);
+/* 1 = the closest hits' lanes on AVX2 even where the CPU has AVX-512
+ * (tests; PRISM_PACKET_AVX512=0 in the environment does the same for the
+ * scenes prepared after it is read, for measurements). Process-wide. */
+void packet_force_avx2(int on);
 /* Whether the lanes' AVX2 compilation runs (the CPU has it and no test
  * forces SSE2): the one choice for every caller of the lane kernels. */
 bool packet_kernels_use_avx2(void);

@@ -772,9 +772,14 @@ static void test_walk_lanes(void **state)
 {
     (void)state;
     const double values[] = {0, 0.5, 1, 1, 2, 3, INFINITY};
-    for (int sse2 = 0; sse2 < 2; sse2++) {
-        if (!sse2 && !__builtin_cpu_supports("avx2"))
+    static const char *const names[] = {"SSE2", "AVX2", "AVX-512"};
+    for (int kind = 0; kind < 3; kind++) {
+        if (kind == 1 && !__builtin_cpu_supports("avx2"))
             continue;
+        if (kind == 2 && !(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq"))) {
+            fprintf(stderr, "skipping the AVX-512 walk: this CPU has no AVX-512F/DQ\n");
+            continue;
+        }
         for (int c = 0; c < 40000; c++) {
             packet_objects obj;
             memset(&obj, 0, sizeof obj);
@@ -795,8 +800,9 @@ static void test_walk_lanes(void **state)
             _Alignas(32) double win[8], t[8];
             uint8_t wins[PACKET_WALK_MAX];
             memset(wins, 0xa5, sizeof wins); /* all set by the walk */
-            unsigned hit = sse2 ? packet_closest_sse2(&obj, &pl, active, win, t, wins)
-                                : packet_closest_avx2(&obj, &pl, active, win, t, wins);
+            unsigned hit = kind == 0   ? packet_closest_sse2(&obj, &pl, active, win, t, wins)
+                           : kind == 1 ? packet_closest_avx2(&obj, &pl, active, win, t, wins)
+                                       : packet_closest_avx512(&obj, &pl, active, win, t, wins);
             unsigned hit_ref = 0;
             uint8_t wins_ref[PACKET_WALK_MAX] = {0};
             for (int i = 0; i < 8; i++) {
@@ -806,13 +812,13 @@ static void test_walk_lanes(void **state)
                 int ref = reference_walk(&pl, obj.n, i, &t_ref);
                 if ((int)win[i] != ref || (ref >= 0 && t[i] != t_ref))
                     fail_msg("%s walk, %zu objects, lane %d: object %d t %g, the reference %d t %g",
-                             sse2 ? "SSE2" : "AVX2", obj.n, i, (int)win[i], t[i], ref, t_ref);
+                             names[kind], obj.n, i, (int)win[i], t[i], ref, t_ref);
                 if (ref >= 0)
                     hit_ref |= 1u << i, wins_ref[ref] |= (uint8_t)(1u << i);
             }
             if (hit != hit_ref || memcmp(wins, wins_ref, sizeof wins))
                 fail_msg("%s walk, %zu objects, active %#x: hit mask %#x, the reference %#x (or the winners' masks)",
-                         sse2 ? "SSE2" : "AVX2", obj.n, active, hit, hit_ref);
+                         names[kind], obj.n, active, hit, hit_ref);
         }
     }
 }

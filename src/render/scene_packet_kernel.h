@@ -121,6 +121,33 @@ LANES_FN vd row_error_lanes(const lane_const m[4], const lane_const am[4], vd px
     return vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), prop));
 }
 
+/* Row c of xf_point and of row_error_lanes for a point whose other
+ * coordinates meet only +-0 entries of the row (finite coordinates): those
+ * products are zeros, which leave the sum as it is but for a zero's sign,
+ * and a translation that is not -0 then gives the same bits; in the error
+ * they add +0 to sums of magnitudes. */
+LANES_FN void diag_row_lanes(const lane_const m[4], const lane_const am[4], int c, vd pc, vd ec, double *p,
+                             double *p_err)
+{
+    vd prod = vd_mul(LC(m[c]), pc);
+    vd_store(p, vd_add(prod, LC(m[3])));
+    vd own = vd_add(vd_abs(prod), LC(am[3]));
+    vd_store(p_err, vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), vd_mul(LC(am[c]), ec))));
+}
+
+/* A row of xf_point and of row_error_lanes for a square's point (z and its
+ * error exactly 0, the row's z entry finite, its translation not -0): the
+ * z terms are zeros, left out as in diag_row_lanes. */
+LANES_FN void flat_row_lanes(const lane_const m[4], const lane_const am[4], vd px, vd py, vd ex, vd ey, double *p,
+                             double *p_err)
+{
+    vd a = vd_mul(LC(m[0]), px), b = vd_mul(LC(m[1]), py);
+    vd_store(p, vd_add(vd_add(a, b), LC(m[3])));
+    vd own = vd_add(vd_add(vd_abs(a), vd_abs(b)), LC(am[3]));
+    vd prop = vd_add(vd_mul(LC(am[0]), ex), vd_mul(LC(am[1]), ey));
+    vd_store(p_err, vd_add(vd_mul(vd_set1(gamma_n(3)), own), vd_mul(vd_set1(gamma_n(3) + 1), prop)));
+}
+
 /* Object j's hits of group g in world space (closest_finish's point, error
  * box and normal), into out's lanes g .. (each row stored as it is made:
  * fewer values live at once). */
@@ -145,12 +172,23 @@ LANES_FN void finish_object(const packet_objects *obj, const packet_lanes *pl, s
         n[0] = n[1] = n[2] = vd_zero(); /* (not read: the normal is the object's) */
     }
     const lane_const *iv = obj->inv[j];
-    for (int c = 0; c < 3; c++) {
-        const lane_const *m = obj->fwd[j] + 4 * c;
-        vd_store(out->p[c] + g, vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])),
-                                              vd_mul(LC(m[2]), p[2])),
-                                       LC(m[3])));
-        vd_store(out->p_err[c] + g, row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]));
+    if (obj->shape[j] == PACKET_SHAPE_SPHERE && obj->fwd_diag >> j & 1) {
+        for (int c = 0; c < 3; c++)
+            diag_row_lanes(obj->fwd[j] + 4 * c, obj->fwd_abs[j] + 4 * c, c, p[c], e[c], out->p[c] + g,
+                           out->p_err[c] + g);
+    } else if (obj->shape[j] == PACKET_SHAPE_SQUARE && obj->fwd_flat >> j & 1) {
+        for (int c = 0; c < 3; c++)
+            flat_row_lanes(obj->fwd[j] + 4 * c, obj->fwd_abs[j] + 4 * c, p[0], p[1], e[0], e[1], out->p[c] + g,
+                           out->p_err[c] + g);
+    } else {
+        for (int c = 0; c < 3; c++) {
+            const lane_const *m = obj->fwd[j] + 4 * c;
+            vd_store(out->p[c] + g, vd_add(vd_add(vd_add(vd_mul(LC(m[0]), p[0]), vd_mul(LC(m[1]), p[1])),
+                                                  vd_mul(LC(m[2]), p[2])),
+                                           LC(m[3])));
+            vd_store(out->p_err[c] + g,
+                     row_error_lanes(m, obj->fwd_abs[j] + 4 * c, p[0], p[1], p[2], e[0], e[1], e[2]));
+        }
     }
     if (obj->shape[j] == PACKET_SHAPE_SQUARE) {
         for (int c = 0; c < 3; c++) /* every hit's: made once (packet_square_normal) */

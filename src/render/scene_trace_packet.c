@@ -61,8 +61,9 @@ void packet_square_normal(const transform *xf, double ng[3])
 }
 
 /* Whether the 3x4 rows m are a diagonal and a translation the lanes fold
- * (packet_shape_lanes.h's object_ray_diag_lanes): every other entry +-0, no
- * translation -0, each diagonal entry's size in [1e-10, 1e10]. */
+ * (packet_shape_lanes.h's object_ray_diag_lanes, the finish's
+ * diag_row_lanes): every other entry +-0, no translation -0, each diagonal
+ * entry's size in [1e-10, 1e10]. */
 static bool diag_rows(const double m[3][4])
 {
     for (int r = 0; r < 3; r++) {
@@ -76,6 +77,30 @@ static bool diag_rows(const double m[3][4])
             return false;
     }
     return true;
+}
+
+/* Whether the finish may leave a square's z = 0 out of the rows m
+ * (scene_packet_kernel.h's flat_row_lanes): z entries finite (their
+ * products with 0 are zeros), no translation -0. */
+static bool flat_rows(const double m[3][4])
+{
+    for (int r = 0; r < 3; r++)
+        if (!isfinite(m[r][2]) || (m[r][3] == 0 && signbit(m[r][3])))
+            return false;
+    return true;
+}
+
+void packet_object_place(packet_objects *obj, size_t j, const transform *xf)
+{
+    for (int c = 0; c < 12; c++) {
+        obj->inv[j][c] = lane_const_of(xf->inv.m[c / 4][c % 4]);
+        obj->fwd[j][c] = lane_const_of(xf->fwd.m[c / 4][c % 4]);
+        obj->fwd_abs[j][c] = lane_const_of(fabs(xf->fwd.m[c / 4][c % 4]));
+    }
+    uint32_t bit = 1u << j;
+    obj->inv_diag = diag_rows(xf->inv.m) ? obj->inv_diag | bit : obj->inv_diag & ~bit;
+    obj->fwd_diag = diag_rows(xf->fwd.m) ? obj->fwd_diag | bit : obj->fwd_diag & ~bit;
+    obj->fwd_flat = flat_rows(xf->fwd.m) ? obj->fwd_flat | bit : obj->fwd_flat & ~bit;
 }
 
 void packet_scene_make(const scene *s, packet_scene *ps)
@@ -115,12 +140,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
         uint32_t id = s->accel_ids[leaves[j]];
         ps->id[j] = id;
         const object *o = &s->objects[id];
-        for (int c = 0; c < 12; c++) {
-            ps->obj.inv[j][c] = lane_const_of(o->xf.inv.m[c / 4][c % 4]);
-            ps->obj.fwd[j][c] = lane_const_of(o->xf.fwd.m[c / 4][c % 4]);
-            ps->obj.fwd_abs[j][c] = lane_const_of(fabs(o->xf.fwd.m[c / 4][c % 4]));
-        }
-        ps->obj.inv_diag |= (uint32_t)diag_rows(o->xf.inv.m) << j;
+        packet_object_place(&ps->obj, j, &o->xf);
         ps->obj.shape[j] = o->kind == OBJ_SPHERE   ? PACKET_SHAPE_SPHERE
                            : o->kind == OBJ_SQUARE ? PACKET_SHAPE_SQUARE
                            : o->kind == OBJ_BOX    ? PACKET_SHAPE_BOX

@@ -28,6 +28,9 @@ typedef struct {
     lane_const square_ng[OBJECT_BVH_FLAT_MAX][3]; /* a square's world normal, every hit's (packet_square_normal) */
     bool boxes_ordered;      /* every box has lo <= hi on each axis (none NaN): the lanes' regular slab test */
     uint32_t inv_diag;       /* bit j: object j's inverse is a diagonal and a translation (packet_shape_lanes.h) */
+    uint32_t fwd_diag;       /* bit j: so is its forward transform (the finish's rows, scene_packet_kernel.h) */
+    uint32_t fwd_flat;       /* bit j: its forward transform's z column finite, no translation -0 (a square's
+                                finish leaves z = 0 out) */
 } packet_objects;
 
 typedef enum {
@@ -91,6 +94,10 @@ void render_packets(int eye, int shadows);
  * (closest_finish's v3_normalize(xf_normal) of (0, 0, 1), its operations
  * in its order): the same for every hit, so made once. */
 void packet_square_normal(const transform *xf, double ng[3]);
+
+/* Object lane j's transform in obj: inv, fwd, fwd_abs and its bits of
+ * inv_diag, fwd_diag and fwd_flat. */
+void packet_object_place(packet_objects *obj, size_t j, const transform *xf);
 
 /* The packet view of a prepared scene (flat false: packets do not serve it). */
 void packet_scene_make(const scene *s, packet_scene *ps);

@@ -40,23 +40,33 @@ LANES_FN bool regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz)
  * the least far t times widen, then against t_max: a positive factor keeps
  * the order of its operands (rounding is monotonic), so the least of the
  * products is the product of the least; the comparison does not see a
- * zero's sign. */
-LANES_FN int slab_regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz, vd tmax, const lane_const box[6],
-                                vd *entry, vd *meets)
+ * zero's sign. The origin's differences from the planes come in o_lo
+ * (o - lo per axis) and o_hi (o - hi): slab_regular_lanes makes them, the
+ * eye packets read them made once (packet_eye). */
+LANES_FN int slab_regular_diffs_lanes(const vd o_lo[3], const vd o_hi[3], vd nix, vd niy, vd niz, vd tmax, vd *entry,
+                                      vd *meets)
 {
-    vd lx = vd_mul(vd_sub(ox, vd_const(box[0])), nix), hx = vd_mul(vd_sub(ox, vd_const(box[3])), nix);
+    vd lx = vd_mul(o_lo[0], nix), hx = vd_mul(o_hi[0], nix);
     vd t0 = vd_max(vd_min(lx, hx), vd_zero());
     vd far = vd_max(lx, hx);
-    vd ly = vd_mul(vd_sub(oy, vd_const(box[1])), niy), hy = vd_mul(vd_sub(oy, vd_const(box[4])), niy);
+    vd ly = vd_mul(o_lo[1], niy), hy = vd_mul(o_hi[1], niy);
     t0 = vd_max(vd_min(ly, hy), t0);
     far = vd_min(vd_max(ly, hy), far);
-    vd lz = vd_mul(vd_sub(oz, vd_const(box[2])), niz), hz = vd_mul(vd_sub(oz, vd_const(box[5])), niz);
+    vd lz = vd_mul(o_lo[2], niz), hz = vd_mul(o_hi[2], niz);
     t0 = vd_max(vd_min(lz, hz), t0);
     far = vd_min(vd_max(lz, hz), far);
     vd t1 = vd_min(vd_mul(far, vd_set1(1 + 2 * gamma_n(3))), tmax);
     *entry = t0;
     *meets = vd_le(t0, t1);
     return vd_mask(*meets);
+}
+
+LANES_FN int slab_regular_lanes(vd ox, vd oy, vd oz, vd nix, vd niy, vd niz, vd tmax, const lane_const box[6],
+                                vd *entry, vd *meets)
+{
+    const vd o_lo[3] = {vd_sub(ox, vd_const(box[0])), vd_sub(oy, vd_const(box[1])), vd_sub(oz, vd_const(box[2]))};
+    const vd o_hi[3] = {vd_sub(ox, vd_const(box[3])), vd_sub(oy, vd_const(box[4])), vd_sub(oz, vd_const(box[5]))};
+    return slab_regular_diffs_lanes(o_lo, o_hi, nix, niy, niz, tmax, entry, meets);
 }
 
 /* to_object_lanes (scene_packet_kernel.h) for an inverse that is a

@@ -56,6 +56,7 @@ typedef struct {
     bool packets;             /* eye rays of 8 pixels at a time (render_packet) */
     int packet_cols;          /* a packet's pixels: 8 of one row, or 4 of 2 rows */
     packet_scene packet;
+    packet_eye eye;           /* the eye packets' shared terms (packet_eye_make) */
     int shadow_light;         /* the light whose shadow rays the packets trace ahead, -1: none */
     bool packet_recursion;    /* the eye hits' recursion as packets too (whitted_radiance_packet) */
     atomic_int cancelled;
@@ -110,8 +111,8 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
         surface_interaction si[SCENE_PACKET_SIZE];
         packet_finish hits; /* the hits as arrays, where the packet hands them out */
         bool arrays;
-        unsigned found = scene_trace_packet_hits(&f->packet, f->s, r, &pr, active, RAY_CAMERA, f->integ.course_ties,
-                                                 si, &hits, &arrays);
+        unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, f->s, r, &pr, active, f->integ.course_ties, si,
+                                                &hits, &arrays);
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
@@ -202,6 +203,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
      * lights' measured a loss there: docs/performance.md, "Renderer packets
      * (session 4)"); not with caustics, whose shadow rays stop at glass. */
     packet_scene_make(s, &f.packet);
+    packet_eye_make(&f.packet, f.cam.eye, &f.eye); /* (pixel_packet_begin's origin of every eye ray) */
     f.packets = f.packet.flat && !opt->spectral && !atomic_load(&packets_off);
     /* With meshes 4x2 pixels: more of a packet's rays meet the same mesh
      * nodes than 8 of one row do; without, one row sets up in one call. */

@@ -5,5 +5,6 @@
 #define PACKET_FINISH_NAME packet_finish_avx2
 #define PACKET_CLOSEST_NAME packet_closest_avx2
 #define PACKET_HITS_NAME packet_hits_avx2
+#define PACKET_HITS_EYE_NAME packet_hits_eye_avx2
 #define PACKET_CAMERA_NAME packet_camera_avx2
 #include "scene_packet_kernel.h"

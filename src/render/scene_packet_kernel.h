@@ -50,19 +50,36 @@ LANES_FN int slab_hit_lanes(const slab_lanes *s, vd nix, vd niy, vd niz, const l
     return vd_mask(*meets);
 }
 
+/* q's origin from eye's terms for object j (the rows that made it are then
+ * left out by the compiler). */
+LANES_FN void eye_origin(const packet_eye *eye, size_t j, ray_lanes *q)
+{
+    q->ox = LC(eye->o[j][0]), q->oy = LC(eye->o[j][1]), q->oz = LC(eye->o[j][2]);
+}
+
 /* One group's box tests and shape tests; regular: the rays are regular
  * and the boxes ordered (slab_regular_lanes, object_ray_diag_lanes), else
- * sl the general slab test's. (Inlined with regular a constant.) */
-LANES_FN void lanes_group(const packet_objects *obj, const packet_rays *r, int g, unsigned want, bool points,
-                          bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz, packet_lanes *out)
+ * sl the general slab test's; eye: NULL, or the rays' shared origin's
+ * terms (the same bits: the fold's too). (Inlined with regular and whether
+ * eye is NULL constants.) */
+LANES_FN void lanes_group(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, int g,
+                          unsigned want, bool points, bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz,
+                          packet_lanes *out)
 {
     vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
     vd tmax = vd_load(r->tmax + g);
-    for (size_t j = 0; j < obj->n; j++) {
+    const size_t n = obj->n; /* (read once: the stores to out could alias it for the compiler) */
+    for (size_t j = 0; j < n; j++) {
         vd entry, meets;
-        unsigned hit = regular ? (unsigned)slab_regular_lanes(ox, oy, oz, nix, niy, niz, tmax, obj->box[j], &entry,
-                                                              &meets)
-                               : (unsigned)slab_hit_lanes(sl, nix, niy, niz, obj->box[j], &entry, &meets);
+        unsigned hit;
+        if (regular && eye) {
+            const vd o_lo[3] = {LC(eye->o_lo[j][0]), LC(eye->o_lo[j][1]), LC(eye->o_lo[j][2])};
+            const vd o_hi[3] = {LC(eye->o_hi[j][0]), LC(eye->o_hi[j][1]), LC(eye->o_hi[j][2])};
+            hit = (unsigned)slab_regular_diffs_lanes(o_lo, o_hi, nix, niy, niz, tmax, &entry, &meets);
+        } else {
+            hit = regular ? (unsigned)slab_regular_lanes(ox, oy, oz, nix, niy, niz, tmax, obj->box[j], &entry, &meets)
+                          : (unsigned)slab_hit_lanes(sl, nix, niy, niz, obj->box[j], &entry, &meets);
+        }
         vd_store(out->entry[j] + g, entry);
         vd_store(out->meets[j] + g, meets);
         out->box[j] |= (uint8_t)(hit << g);
@@ -71,16 +88,21 @@ LANES_FN void lanes_group(const packet_objects *obj, const packet_rays *r, int g
         vd dx = vd_load(r->d[0] + g), dy = vd_load(r->d[1] + g), dz = vd_load(r->d[2] + g);
         if (regular && obj->inv_diag >> j & 1 && obj->shape[j] == PACKET_SHAPE_SPHERE) {
             ray_lanes q = object_ray_diag_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
+            if (eye)
+                eye_origin(eye, j, &q);
             packet_shape_lanes(PACKET_SHAPE_SPHERE, &q, points, out, j, g);
         } else {
             ray_lanes q = to_object_lanes(obj->inv[j], ox, oy, oz, dx, dy, dz);
+            if (eye)
+                eye_origin(eye, j, &q);
             packet_shape_lanes(obj->shape[j], &q, points, out, j, g);
         }
     }
 }
 
-LANES_FN void lanes_packet(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
-                           packet_lanes *out)
+/* eye: NULL, or every ray's origin is eye->eye (lanes_group). */
+LANES_FN void lanes_packet(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, unsigned active,
+                           bool points, packet_lanes *out)
 {
     memset(out->box, 0, sizeof out->box); /* (a constant size: two stores, not a call) */
     const vd one = vd_set1(1.0);
@@ -93,13 +115,13 @@ LANES_FN void lanes_packet(const packet_objects *obj, const packet_rays *r, unsi
         vd nix = vd_neg(ix), niy = vd_neg(iy), niz = vd_neg(iz);
         if (obj->boxes_ordered &&
             regular_lanes(vd_load(r->o[0] + g), vd_load(r->o[1] + g), vd_load(r->o[2] + g), nix, niy, niz)) {
-            lanes_group(obj, r, g, want, points, true, NULL, nix, niy, niz, out);
+            lanes_group(obj, eye, r, g, want, points, true, NULL, nix, niy, niz, out);
         } else {
             /* slab_lanes_make's, from the quotients made above */
             slab_lanes sl = {.ox = vd_load(r->o[0] + g), .oy = vd_load(r->o[1] + g), .oz = vd_load(r->o[2] + g),
                              .ix = ix, .iy = iy, .iz = iz, .tmax = vd_load(r->tmax + g),
                              .negx = vd_lt(ix, vd_zero()), .negy = vd_lt(iy, vd_zero()), .negz = vd_lt(iz, vd_zero())};
-            lanes_group(obj, r, g, want, points, false, &sl, nix, niy, niz, out);
+            lanes_group(obj, eye, r, g, want, points, false, &sl, nix, niy, niz, out);
         }
     }
 }
@@ -108,7 +130,7 @@ LANES_TARGET
 void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
                        packet_lanes *out)
 {
-    lanes_packet(obj, r, active, points, out);
+    lanes_packet(obj, NULL, r, active, points, out);
 }
 
 /* One row of affine_point_error (transform.c), same order: m, |m| the row. */
@@ -351,17 +373,36 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
 }
 
 /* The three above in one call (one dispatch and one call a packet, not three). */
-LANES_TARGET
-unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
-                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
-                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+LANES_FN unsigned hits_packet(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, unsigned active,
+                              packet_lanes *pl, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                              uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    lanes_packet(obj, r, active, true, pl);
+    lanes_packet(obj, eye, r, active, true, pl);
     unsigned hit = closest_packet(obj, pl, active, win, t, wins);
     if (hit)
         finish_packet(obj, pl, win, wins, out);
     return hit;
 }
+
+LANES_TARGET
+unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, packet_lanes *pl,
+                          double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    return hits_packet(obj, NULL, r, active, pl, win, t, wins, out);
+}
+
+#ifdef PACKET_HITS_EYE_NAME
+LANES_TARGET
+unsigned PACKET_HITS_EYE_NAME(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
+                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+                              double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+{
+    if (!eye)
+        __builtin_unreachable(); /* (so the eye paths alone are compiled in) */
+    return hits_packet(obj, eye, r, active, pl, win, t, wins, out);
+}
+#endif
 
 #ifdef PACKET_CAMERA_NAME /* (not in the AVX-512 compilation: the eye rays' set-up stays on AVX2) */
 LANES_TARGET

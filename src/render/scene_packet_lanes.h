@@ -120,6 +120,28 @@ unsigned packet_hits_avx512(const packet_objects *obj, const packet_rays *r, uns
                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                             uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
+/* What every eye ray of a render shares, made once (packet_eye_make,
+ * scene_trace_packet.h) with the lanes' operations: the eye's differences
+ * from each object's box planes (slab_regular_lanes' o - plane) and the eye
+ * in each object's space (to_object_lanes' origin rows). */
+typedef struct packet_eye {
+    lane_const o_lo[OBJECT_BVH_FLAT_MAX][3], o_hi[OBJECT_BVH_FLAT_MAX][3]; /* eye - lo, eye - hi per axis */
+    lane_const o[OBJECT_BVH_FLAT_MAX][3];                                 /* the eye in object space */
+    double eye[3];
+} packet_eye;
+
+/* packet_hits_* for rays that all start at eye->eye (every lane's origin,
+ * active or not): the same results, the origin's terms read from eye. */
+unsigned packet_hits_eye_avx512(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
+                                unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+                                double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+unsigned packet_hits_eye_avx2(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
+                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+                              double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+unsigned packet_hits_eye_sse2(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
+                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+                              double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
+
 /* A row of eye rays' directions in lanes (pixel_sample_setup_row,
  * pixel_sample.c): the sample's place in its pixel, the image coordinates
  * and camera_ray's direction, normalized, with the same operations in the

@@ -203,16 +203,39 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
 }
 
 /* run_lanes, the walk in lanes and run_finish in one kernel call (at most
- * PACKET_WALK_MAX objects). */
-static unsigned run_hits(const packet_scene *ps, const packet_rays *pr, unsigned active, packet_lanes *pl,
-                         double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+ * PACKET_WALK_MAX objects); eye: NULL, or the rays' shared origin's terms. */
+static unsigned run_hits(const packet_scene *ps, const packet_eye *eye, const packet_rays *pr, unsigned active,
+                         packet_lanes *pl, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
+    if (eye && packet_lanes_avx512_on(ps))
+        return packet_hits_eye_avx512(&ps->obj, eye, pr, active, pl, win, t, wins, out);
+    if (eye)
+        return (packet_lanes_avx2_on(ps) ? packet_hits_eye_avx2 : packet_hits_eye_sse2)(&ps->obj, eye, pr, active, pl,
+                                                                                       win, t, wins, out);
     if (packet_lanes_avx512_on(ps))
         return packet_hits_avx512(&ps->obj, pr, active, pl, win, t, wins, out);
     if (packet_lanes_avx2_on(ps))
         return packet_hits_avx2(&ps->obj, pr, active, pl, win, t, wins, out);
     return packet_hits_sse2(&ps->obj, pr, active, pl, win, t, wins, out);
+}
+
+void packet_eye_make(const packet_scene *ps, vec3 eye, packet_eye *pe)
+{
+    memset(pe, 0, sizeof *pe);
+    const double e[3] = {eye.x, eye.y, eye.z};
+    for (int c = 0; c < 3; c++)
+        pe->eye[c] = e[c];
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        for (int c = 0; c < 3; c++) { /* slab_regular_lanes' differences */
+            pe->o_lo[j][c] = lane_const_of(e[c] - ps->obj.box[j][c].v[0]);
+            pe->o_hi[j][c] = lane_const_of(e[c] - ps->obj.box[j][3 + c].v[0]);
+        }
+        const lane_const *m = ps->obj.inv[j];
+        for (int r = 0; r < 3; r++) /* to_object_lanes' origin rows, in their order */
+            pe->o[j][r] = lane_const_of(((m[4 * r].v[0] * e[0] + m[4 * r + 1].v[0] * e[1]) + m[4 * r + 2].v[0] * e[2]) +
+                                        m[4 * r + 3].v[0]);
+    }
 }
 
 #ifdef __x86_64__
@@ -607,7 +630,7 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
                                                                      const ray r[SCENE_PACKET_SIZE],
                                                                      const packet_rays *given, unsigned active,
                                                                      surface_interaction si[SCENE_PACKET_SIZE],
-                                                                     packet_finish *hits)
+                                                                     packet_finish *hits, const packet_eye *eye)
 {
     packet_rays own;
     packet_lanes pl;
@@ -619,7 +642,7 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
     packet_finish own_finish, *pf = hits ? hits : &own_finish;
     unsigned hit = 0;
     if (ps->obj.n <= PACKET_WALK_MAX) {
-        hit = run_hits(ps, pr, active, &pl, win, t, wins, pf);
+        hit = run_hits(ps, eye, pr, active, &pl, win, t, wins, pf);
     } else {
         run_lanes(ps, pr, active, true, &pl);
         for (unsigned m = active; m; m &= m - 1) {
@@ -717,8 +740,20 @@ unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const r
     active &= (1u << SCENE_PACKET_SIZE) - 1;
     *arrays = ps->flat && ps->analytic && active;
     if (*arrays)
-        return trace_analytic(ps, s, r, given, active, si, hits);
+        return trace_analytic(ps, s, r, given, active, si, hits, NULL);
     return scene_trace_packet_lanes(ps, s, r, given, active, kind, course_ties, si);
+}
+
+unsigned scene_trace_packet_eye(const packet_scene *ps, const packet_eye *pe, const scene *s,
+                                const ray r[SCENE_PACKET_SIZE], const packet_rays *pr, unsigned active,
+                                bool course_ties, surface_interaction si[SCENE_PACKET_SIZE], packet_finish *hits,
+                                bool *arrays)
+{
+    active &= (1u << SCENE_PACKET_SIZE) - 1;
+    *arrays = ps->flat && ps->analytic && active;
+    if (*arrays)
+        return trace_analytic(ps, s, r, pr, active, si, hits, pe);
+    return scene_trace_packet_lanes(ps, s, r, pr, active, RAY_CAMERA, course_ties, si);
 }
 
 unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const ray r[SCENE_PACKET_SIZE],
@@ -738,7 +773,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     if (!active)
         return 0;
     if (ps->analytic)
-        return trace_analytic(ps, s, r, given, active, si, NULL); /* (no course ties: no meshes) */
+        return trace_analytic(ps, s, r, given, active, si, NULL, NULL); /* (no course ties: no meshes) */
     packet_rays own;
     packet_lanes pl;
     const packet_rays *pr = given;

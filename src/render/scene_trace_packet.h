@@ -143,6 +143,16 @@ unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const r
                                  const struct packet_rays *pr, unsigned active, ray_kind kind, bool course_ties,
                                  surface_interaction si[SCENE_PACKET_SIZE], struct packet_finish *hits, bool *arrays);
 
+/* The eye rays' shared terms of ps's objects for rays from eye
+ * (scene_packet_lanes.h), and scene_trace_packet_hits for rays that all
+ * start there (pr's every lane): the same answers. */
+struct packet_eye;
+void packet_eye_make(const packet_scene *ps, vec3 eye, struct packet_eye *pe);
+unsigned scene_trace_packet_eye(const packet_scene *ps, const struct packet_eye *pe, const scene *s,
+                                const ray r[SCENE_PACKET_SIZE], const struct packet_rays *pr, unsigned active,
+                                bool course_ties, surface_interaction si[SCENE_PACKET_SIZE],
+                                struct packet_finish *hits, bool *arrays);
+
 /* ps->shadow for the flat objects of ps (packet_scene_make). */
 void packet_shadow_make(const scene *s, packet_scene *ps);
 

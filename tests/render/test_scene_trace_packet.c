@@ -85,6 +85,8 @@ static void expect_same_hit(const surface_interaction *a, const surface_interact
                  y->t);
 }
 
+static int eye_packets; /* check_packet's packets from one point (the eye entry's) */
+
 /* One packet of rays through both queries, closest hits and shadows. */
 static void check_packet(const packet_scene *ps, const scene *s, const ray r[8], unsigned active, bool course_ties,
                          const char *what)
@@ -119,6 +121,44 @@ static void check_packet(const packet_scene *ps, const scene *s, const ray r[8],
     for (int i = 0; i < 8; i++)
         if (found >> i & 1)
             expect_same_hit(&got_lanes[i], &got[i], what);
+    /* Rays that all start at one point: the eye packets' entry
+     * (scene_trace_packet_eye, its terms made for that point, every lane
+     * from there) gives the same hits, and the same arrays. */
+    int first = active ? __builtin_ctz(active) : 0;
+    bool shared = active != 0;
+    for (int i = 0; i < 8; i++)
+        shared &= !(active >> i & 1) || !memcmp(&r[i].org, &r[first].org, sizeof r[i].org);
+    if (shared) {
+        packet_eye pe;
+        packet_eye_make(ps, r[first].org, &pe);
+        packet_rays er;
+        for (int i = 0; i < 8; i++) {
+            const ray *q = active >> i & 1 ? &r[i] : &r[first];
+            er.o[0][i] = q->org.x, er.o[1][i] = q->org.y, er.o[2][i] = q->org.z;
+            er.d[0][i] = q->dir.x, er.d[1][i] = q->dir.y, er.d[2][i] = q->dir.z;
+            er.tmax[i] = INFINITY;
+        }
+        surface_interaction got_eye[8];
+        packet_finish hits;
+        bool arrays;
+        unsigned found_eye = scene_trace_packet_eye(ps, &pe, s, r, &er, active, course_ties, got_eye, &hits, &arrays);
+        assert_int_equal(found_eye, found);
+        for (int i = 0; i < 8; i++) {
+            if (!(found >> i & 1))
+                continue;
+            expect_same_hit(&got_eye[i], &got[i], what);
+            if (arrays) {
+                const surface_hit *h = &got[i].hit;
+                vec3 p = v3(hits.p[0][i], hits.p[1][i], hits.p[2][i]);
+                vec3 e = v3(hits.p_err[0][i], hits.p_err[1][i], hits.p_err[2][i]);
+                vec3 n = v3(hits.ng[0][i], hits.ng[1][i], hits.ng[2][i]);
+                assert_memory_equal(&p, &h->p, sizeof p);
+                assert_memory_equal(&e, &h->p_err, sizeof e);
+                assert_memory_equal(&n, &h->ng, sizeof n);
+            }
+        }
+        eye_packets++;
+    }
     /* Shadow rays: some from the hits towards a point, some free. */
     ray sr[8];
     double t_max[8];
@@ -1091,7 +1131,7 @@ static void test_regular_packets(void **state)
     (void)state;
     const char *paths[] = {SHARED "/bench/povray/whitted.ray", SHARED "/scenes/sbt/scenes/sphere_box.ray",
                            SHARED "/scenes/sbt/scenes/spheres.ray", SHARED "/scenes/sbt/scenes/reflection.ray"};
-    int done = 0;
+    int done = 0, eye_before = eye_packets;
     for (size_t f = 0; f < sizeof paths / sizeof paths[0]; f++) {
         scene *s = NULL;
         prism_error err = {0};
@@ -1110,11 +1150,12 @@ static void test_regular_packets(void **state)
             packet_force_sse2(sse2);
             for (int n = 0; n < 4000; n++) {
                 ray r[8];
-                vec3 shared = random_point(s);
+                vec3 shared = random_point(s), o;
                 for (int i = 0; i < 8; i++) {
                     vec3 near = n % 3 ? shared : random_point(s);
-                    vec3 o = v3(regular_coordinate(&ps, 0, &near), regular_coordinate(&ps, 1, &near),
-                                regular_coordinate(&ps, 2, &near));
+                    if (i == 0 || n % 6 != 1) /* every sixth: one origin for the packet (the eye entry's) */
+                        o = v3(regular_coordinate(&ps, 0, &near), regular_coordinate(&ps, 1, &near),
+                               regular_coordinate(&ps, 2, &near));
                     size_t j = (size_t)(uniform() * (double)ps.obj.n);
                     vec3 at = v3(ps.obj.fwd[j][3].v[0], ps.obj.fwd[j][7].v[0], ps.obj.fwd[j][11].v[0]);
                     vec3 d = v3_sub(at, o);
@@ -1140,6 +1181,7 @@ static void test_regular_packets(void **state)
     }
     if (!done)
         skip();
+    assert_true(eye_packets - eye_before > 1000); /* the case is there */
 }
 
 int main(void)

@@ -63,8 +63,11 @@ void packet_shadow_make(const scene *s, packet_scene *ps)
         else if (!transmissive)
             sh->opaque |= 1u << j;
         else if (ps->obj.shape[j] == PACKET_SHAPE_SPHERE &&
-                 s->materials[o->material].transmission == TRANSMIT_SURFACE)
+                 s->materials[o->material].transmission == TRANSMIT_SURFACE) {
             sh->crossed_spheres |= 1u << j;
+            for (int n = 1; n <= 2; n++)
+                sh->crossed_tint[j][n - 1] = shadow_crossings_tint(&s->materials[o->material], n);
+        }
     }
 }
 
@@ -79,9 +82,9 @@ static ray lane_ray(const packet_rays *pr, int i)
  * j): their answers from the crossings the lanes count
  * (shadow_sphere_crossings_*), shadow_walk_hits' bit for bit. Returns the
  * rays answered. */
-static unsigned answer_crossed_spheres(const packet_scene *ps, const scene *s, const packet_rays *pr,
-                                       const packet_lanes *pl, const uint8_t remain[OBJECT_BVH_FLAT_MAX],
-                                       unsigned walking, rgb answer[SCENE_PACKET_SIZE])
+static unsigned answer_crossed_spheres(const packet_scene *ps, const packet_rays *pr, const packet_lanes *pl,
+                                      const uint8_t remain[OBJECT_BVH_FLAT_MAX], unsigned walking,
+                                      rgb answer[SCENE_PACKET_SIZE])
 {
     unsigned some = 0, several = 0; /* the rays visiting some object, more than one */
     for (size_t j = 0; j < ps->obj.n; j++)
@@ -94,10 +97,7 @@ static unsigned answer_crossed_spheres(const packet_scene *ps, const scene *s, c
             continue;
         unsigned twice, once = packet_lanes_avx2_on(ps) ? shadow_sphere_crossings_avx2(&ps->obj, j, pl, pr, rays, &twice)
                                                         : shadow_sphere_crossings_sse2(&ps->obj, j, pl, pr, rays, &twice);
-        if (!(once | twice))
-            continue;
-        const material *m = &s->materials[s->objects[ps->id[j]].material];
-        const rgb tint[2] = {shadow_crossings_tint(m, 1), shadow_crossings_tint(m, 2)};
+        const rgb *tint = ps->shadow.crossed_tint[j];
         for (unsigned b = once | twice; b; b &= b - 1) {
             int i = __builtin_ctz(b);
             answer[i] = tint[twice >> i & 1];
@@ -204,7 +204,7 @@ __attribute__((always_inline)) static inline unsigned shadow_packet(const packet
         return written;
     unsigned todo = active & ~black;
     if (!unbounded && ps->shadow.crossed_spheres) {
-        unsigned done = answer_crossed_spheres(ps, s, pr, &pl, remain, walks & todo, answer);
+        unsigned done = answer_crossed_spheres(ps, pr, &pl, remain, walks & todo, answer);
         written |= done, todo &= ~done;
         if (!(walks & todo))
             return written;

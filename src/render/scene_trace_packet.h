@@ -49,6 +49,7 @@ typedef struct {
     uint32_t opaque;                      /* objects that block: not transmissive, not a light's surface */
     uint32_t light_surface;               /* objects that cast no shadow (a light's own surface) */
     uint32_t crossed_spheres;             /* spheres whose kt is a surface crossing's: crossings counted in lanes */
+    rgb crossed_tint[OBJECT_BVH_FLAT_MAX][2]; /* a crossed sphere's answers for one and two crossings */
 } packet_shadow;
 
 typedef struct {

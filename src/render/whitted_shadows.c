@@ -14,7 +14,8 @@
  * set-up (the frame, light_incident, the side, the origin, the length).
  * opaque: the lit hits whose material is not transmissive; flat: those
  * whose hit is flat. Returns the rays to trace, *inside the ones of them
- * that start inside their object. */
+ * that start inside their object; their records traced, answering (1,1,1)
+ * until the packet says otherwise. */
 static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface_interaction *si, unsigned lit,
                                     unsigned opaque, unsigned flat, shadow_ahead *ahead, ray *sr, double *t_max,
                                     unsigned *inside)
@@ -24,6 +25,7 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         int i = __builtin_ctz(m);
         const surface_hit *h = &si[i].hit;
         shadow_ahead *a = &ahead[i];
+        a->traced = false;
         a->incident = light_incident(li, h->p, &a->to_light, &a->scale);
         if (!a->incident)
             continue;
@@ -37,6 +39,7 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         t_max[i] = light_shadow_distance(li, org, Ldir);
         in |= (unsigned)(dn < 0) << i;
         want |= 1u << i;
+        a->traced = true, a->answer = rgb_gray(1);
     }
     *inside = in & ~flat;
     return want;
@@ -94,8 +97,8 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);
     unsigned want = 0, below_bits = 0;
     for (int g = 0; g < n; g += 4) {
-        int k[4];
-        for (int j = 0; j < 4; j++) /* a short group repeats its first lane */
+        int k[4]; /* the lanes gathered (a short group repeats its first) */
+        for (int j = 0; !rows && j < 4; j++)
             k[j] = pr ? (g + j < n ? g + j : g) : idx[g + j < n ? g + j : g];
         v4 p, pe, ng, dir;
         if (rows) {
@@ -176,27 +179,28 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         unsigned inc = (unsigned)_mm256_movemask_pd(incident), bk = (unsigned)_mm256_movemask_pd(back),
                  below = (unsigned)_mm256_movemask_pd(dn_neg);
         const int valid_n = n - g < 4 ? n - g : 4;
+        const unsigned valid = (1u << valid_n) - 1;
+        unsigned opaque_g = pr ? opaque >> g : 0; /* bit j: lane j's */
+        for (int j = 0; !pr && j < valid_n; j++)
+            opaque_g |= (opaque >> k[j] & 1) << j;
+        /* traced: lit, and not from behind on an opaque surface's back */
+        const unsigned ok = inc & ~(bk & opaque_g) & valid;
         for (int j = 0; j < valid_n; j++) {
-            int i = k[j];
+            int i = pr ? g + j : k[j];
             shadow_ahead *a = &ahead[i];
             _mm256_storeu_pd(&a->to_light.x, ls[j]);
             if (!pr) {
                 __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
                 _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
             }
-            a->incident = inc >> j & 1;
+            a->incident = inc >> j & 1, a->traced = ok >> j & 1;
+            a->answer = rgb_gray(1); /* (nothing in the way, unless the packet says otherwise) */
         }
-        /* traced: lit, and not from behind on an opaque surface's back */
-        unsigned valid = (1u << valid_n) - 1;
         if (pr) {
-            unsigned ok = inc & ~(bk & opaque >> g) & valid;
             want |= ok << g, below_bits |= (below & valid) << g;
         } else {
-            for (int j = 0; j < valid_n; j++) {
-                int i = k[j];
-                unsigned ok = inc >> j & ~((bk >> j) & (opaque >> i)) & 1;
-                want |= ok << i, below_bits |= (below >> j & 1) << i;
-            }
+            for (int j = 0; j < valid_n; j++)
+                want |= (ok >> j & 1) << k[j], below_bits |= (below >> j & 1) << k[j];
         }
     }
     *inside = below_bits & ~flat;
@@ -258,20 +262,17 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         int i = __builtin_ctz(m);
         if (rgb_is_black(si[i].mat->color[MAT_KD]) &&
             shading_skips_light(s, &si[i], r[i].dir, li, ahead[i].to_light, ahead[i].scale))
-            want &= ~(1u << i);
+            want &= ~(1u << i), ahead[i].traced = false;
     }
     rgb answer[SCENE_PACKET_SIZE];
     unsigned written = 0, blocked = 0;
     if (want)
         written = scene_shadow_packet_lanes(pk, s, rays_given, pr, t_max, start, inside, want, &blocked, answer);
-    for (unsigned m = lit & ~want; m; m &= m - 1)
-        ahead[__builtin_ctz(m)].traced = false;
-    for (unsigned m = want; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        shadow_ahead *a = &ahead[i];
-        a->traced = true;
-        a->answer = written >> i & 1 ? answer[i] : rgb_gray(blocked >> i & 1 ? 0 : 1);
-    }
+    /* the answers the packet wrote, black where it says blocked (the set-up left (1,1,1)) */
+    for (unsigned m = written; m; m &= m - 1)
+        ahead[__builtin_ctz(m)].answer = answer[__builtin_ctz(m)];
+    for (unsigned m = blocked; m; m &= m - 1)
+        ahead[__builtin_ctz(m)].answer = rgb_gray(0);
 }
 
 bool whitted_secondary_shadows_pay(const scene *s, const packet_scene *pk, int light_index)

@@ -1,6 +1,7 @@
 /* pixel_sample.c - one pixel sample as prism_render takes it (pixel_sample.h). */
 #include "pixel_sample.h"
 
+#include <float.h>
 #include <math.h>
 #include <pthread.h>
 #include <string.h>
@@ -297,6 +298,29 @@ void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_
             for (int i = 0; i < m; i++)
                 pr->o[c][lane0 + i] = own.o[c][i], pr->d[c][lane0 + i] = own.d[c][i];
     }
+}
+
+/* The clamp of one component: c > 0 ? min(c, FLT_MAX) : 0, NaN to 0. */
+static inline float film_value(double c) { return (float)(c > 0 ? (c < FLT_MAX ? c : FLT_MAX) : 0); }
+
+void pixel_store_row(float *dst, const rgb *sum, int n, double scale)
+{
+    const double *c = &sum[0].r; /* rgb is three doubles, no padding: the row's components in order */
+    _Static_assert(sizeof(rgb) == 3 * sizeof(double), "rgb packs its three doubles");
+    int m = 3 * n, j = 0;
+#ifdef __x86_64__
+    /* max(c, 0) is maxpd's "c > 0 ? c : 0" (its second operand where c is
+     * NaN or either zero), then minpd's "c < FLT_MAX ? c : FLT_MAX": the
+     * scalar rule's results; cvtpd2ps rounds as the cast does. */
+    const __m128d s = _mm_set1_pd(scale), zero = _mm_setzero_pd(), top = _mm_set1_pd(FLT_MAX);
+    for (; j + 4 <= m; j += 4) {
+        __m128d a = _mm_min_pd(_mm_max_pd(_mm_mul_pd(_mm_loadu_pd(c + j), s), zero), top);
+        __m128d b = _mm_min_pd(_mm_max_pd(_mm_mul_pd(_mm_loadu_pd(c + j + 2), s), zero), top);
+        _mm_storeu_ps(dst + j, _mm_movelh_ps(_mm_cvtpd_ps(a), _mm_cvtpd_ps(b)));
+    }
+#endif
+    for (; j < m; j++)
+        dst[j] = film_value(c[j] * scale);
 }
 
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,

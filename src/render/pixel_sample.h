@@ -62,6 +62,11 @@ void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, struct
  * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0
  * scalar, 1 AVX2 (the caller checks the CPU has it). */
 void pixel_jitter_lanes(const uint64_t pixel[8], uint64_t key, int n, double out[8], int kind);
+/* The film's values of n pixels in a row: dst[3i + c] = (float)v for
+ * v = sum[i]'s component c times scale, clamped as the film stores floats
+ * (NaN and anything not above 0 is 0, anything not below FLT_MAX is
+ * FLT_MAX). Two components an SSE2 instruction, the scalar rule's bits. */
+void pixel_store_row(float *dst, const rgb *sum, int n, double scale);
 /* Radiance of sample k (0 .. strata^2-1) of pixel (px, py), py from the top. */
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,
                           int px, int py, int k);

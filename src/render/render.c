@@ -1,7 +1,6 @@
 /* render.c - the frame: 32x32 tiles as the jobs of one parallel loop
  * (base/parallel.h), N stratified samples per pixel with a box filter,
  * per-pixel seeding so the bytes do not depend on the thread count. */
-#include <float.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -65,17 +64,9 @@ typedef struct {
 } frame;
 
 /* The pixel's value from the sum of its samples. */
-static inline void store_pixel(frame *f, int px, int py, rgb sum)
+static inline float *film_at(frame *f, int px, int py)
 {
-    int n = f->strata;
-    sum = rgb_scale(sum, 1.0 / (n * n));
-    /* The film stores floats: NaN is black, anything larger is the largest float. */
-    double c[3] = {sum.r, sum.g, sum.b};
-    for (int k = 0; k < 3; k++)
-        c[k] = c[k] > 0 ? (c[k] < FLT_MAX ? c[k] : FLT_MAX) : 0;
-    sum = rgb_make(c[0], c[1], c[2]);
-    float *dst = f->img->pixels + 3 * ((size_t)(py - f->y0) * f->img->width + (px - f->x0));
-    dst[0] = (float)sum.r, dst[1] = (float)sum.g, dst[2] = (float)sum.b;
+    return f->img->pixels + 3 * ((size_t)(py - f->y0) * f->img->width + (px - f->x0));
 }
 
 static void render_pixel(frame *f, int px, int py)
@@ -84,7 +75,7 @@ static void render_pixel(frame *f, int px, int py)
     int n = f->strata;
     for (int k = 0; k < n * n; k++)
         sum = rgb_add(sum, pixel_sample_radiance(&f->integ, &f->cam, f->opt, n, px, py, k));
-    store_pixel(f, px, py, sum);
+    pixel_store_row(film_at(f, px, py), &sum, 1, 1.0 / (n * n));
 }
 
 /* The nx x ny pixels from (x0, y0) (nx * ny <= 8; lane i is pixel x0 + i % nx
@@ -129,9 +120,8 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
                 sum[i] = rgb_add(sum[i], L[i]);
         }
     }
-    for (int v = 0; v < ny; v++)
-        for (int u = 0; u < nx; u++)
-            store_pixel(f, x0 + u, y0 + v, sum[v * nx + u]);
+    for (int v = 0; v < ny; v++) /* a row's pixels are adjacent in the film */
+        pixel_store_row(film_at(f, x0, y0 + v), sum + v * nx, nx, 1.0 / (n * n));
 }
 
 /* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of f->packet_cols

@@ -6,6 +6,7 @@
  * odd image shapes and cameras; AVX2 and SSE2 lanes; and a packet's
  * samples one after another (pixel_packet_begin / _sample), in blocks of
  * one and two rows. */
+#include <float.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -233,12 +234,63 @@ static void test_jitter_lanes_match_scalar(void **state)
     }
 }
 
+/* The film rule, written out: NaN and anything not above 0 is 0, anything
+ * not below FLT_MAX is FLT_MAX, else the float nearest. */
+static float film_rule(double c)
+{
+    if (!(c > 0))
+        return 0;
+    return c < FLT_MAX ? (float)c : FLT_MAX;
+}
+
+/* pixel_store_row against the rule bit for bit: NaNs, zeros of both signs,
+ * negatives, subnormals, values around FLT_MAX (below, at, between it and
+ * the next float, above), infinities, random magnitudes; rows of 1 to 9
+ * pixels (the lanes' pairs and quads and the scalar tail), the scales of 1,
+ * 4 and 9 samples; nothing written past the row. */
+static void test_store_row_clamps_as_the_film(void **state)
+{
+    (void)state;
+    const double specials[] = {NAN, -NAN, 0.0, -0.0, -1.0, -1e300, -INFINITY, INFINITY, 1e300, 4.9e-324, 1e-40,
+                               (double)FLT_MAX, nextafter((double)FLT_MAX, 0), nextafter((double)FLT_MAX, INFINITY),
+                               (double)FLT_MAX * (1 + 0x1p-25), (double)FLT_MAX * 1.5, 0.5, 1.0, 0x1.000001p0,
+                               0x1.0000017p0, 255.5 / 256, 65504.0};
+    const size_t n_specials = sizeof specials / sizeof specials[0];
+    const double scales[] = {1.0, 1.0 / 4, 1.0 / 9};
+    uint64_t z = 99;
+    for (int round = 0; round < 3000; round++) {
+        int n = 1 + round % 9;
+        double scale = scales[(round / 9) % 3];
+        rgb sum[9];
+        double *c = &sum[0].r;
+        for (int j = 0; j < 3 * n; j++) {
+            z = hash_mix64(z);
+            c[j] = round < 200 ? specials[(size_t)(round + 7 * j) % n_specials]
+                   : (z & 3) == 0 ? specials[(z >> 8) % n_specials]
+                                  : ldexp((double)(z >> 11) * 0x1p-53 - 0.25, (int)((z >> 2) % 300) - 150);
+        }
+        float out[28];
+        for (int j = 0; j < 28; j++)
+            out[j] = -7.0f;
+        pixel_store_row(out, sum, n, scale);
+        for (int j = 0; j < 3 * n; j++) {
+            float want = film_rule(c[j] * scale);
+            if (memcmp(&out[j], &want, sizeof want))
+                fail_msg("row of %d, component %d: %.17g * %.17g stored %.9g, want %.9g", n, j, c[j], scale,
+                         (double)out[j], (double)want);
+        }
+        for (int j = 3 * n; j < 28; j++)
+            assert_true(out[j] == -7.0f);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rows_match_single_samples),
         cmocka_unit_test(test_rows_with_wavelength_jitter),
         cmocka_unit_test(test_jitter_lanes_match_scalar),
+        cmocka_unit_test(test_store_row_clamps_as_the_film),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -157,6 +157,78 @@ static inline bool at_least(unsigned m, int n)
     return m != 0;
 }
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#define WAVE_SUM_AVX2 1
+#include <immintrin.h>
+
+/* Lanes of all ones where bit g + j of bits is set (j = 0 .. 3). */
+__attribute__((target("avx2"), always_inline)) static inline __m256d bit_lanes(__m256i bits, __m256i bit)
+{
+    return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(bits, bit), bit));
+}
+
+/* wave_run's ordered sum for the hits found (none with sc.direct), four
+ * lanes at a time: per lane the scalar loop's operations in its order
+ * (S = 0 + w0 c0 where a mirror ray went, + L where it was a total
+ * internal reflection that met a surface, + w1 c1 where a refracted ray
+ * went; L + S where the hits scattered), the branches as masks, so the
+ * same bits; into out's lanes of found alone (the escapes are there). The
+ * lanes without a child hold no value of it: masked out, never stored. */
+__attribute__((target("avx2"))) static void wave_sum_avx2(const wave_shading *sh, const double cL[2][3][WAVE_MAX],
+                                                          unsigned found, unsigned mirror, unsigned tir,
+                                                          unsigned refr, bool scattered, double out[3][WAVE_MAX])
+{
+    const __m256i fb = _mm256_set1_epi64x(found), mb = _mm256_set1_epi64x(mirror), tb = _mm256_set1_epi64x(tir),
+                  rb = _mm256_set1_epi64x(refr);
+    const __m256d zero = _mm256_setzero_pd();
+    for (int g = 0; g < WAVE_MAX; g += 4) {
+        if (!(found >> g & 15))
+            continue;
+        const __m256i bit = _mm256_sllv_epi64(_mm256_setr_epi64x(1, 2, 4, 8), _mm256_set1_epi64x(g));
+        const __m256i store = _mm256_castpd_si256(bit_lanes(fb, bit));
+        const __m256d m_mirror = bit_lanes(mb, bit), m_tir = bit_lanes(tb, bit), m_refr = bit_lanes(rb, bit);
+        for (int ch = 0; ch < 3; ch++) {
+            __m256d L = _mm256_load_pd(sh->L[ch] + g);
+            if (scattered) {
+                __m256d S = zero;
+                if (mirror) {
+                    S = _mm256_and_pd(m_mirror, _mm256_add_pd(zero, _mm256_mul_pd(_mm256_load_pd(sh->w[0][ch] + g),
+                                                                                   _mm256_load_pd(cL[0][ch] + g))));
+                    S = _mm256_blendv_pd(S, _mm256_add_pd(S, L), m_tir);
+                }
+                if (refr)
+                    S = _mm256_blendv_pd(S,
+                                         _mm256_add_pd(S, _mm256_mul_pd(_mm256_load_pd(sh->w[1][ch] + g),
+                                                                        _mm256_load_pd(cL[1][ch] + g))),
+                                         m_refr);
+                L = _mm256_add_pd(L, S);
+            }
+            _mm256_maskstore_pd(out[ch] + g, store, L);
+        }
+    }
+}
+
+/* The eye's radiance from lanes into records: in[.][k] into out[k] for k
+ * in 0 .. n-1, four whole records of a group as three stores. */
+__attribute__((target("avx2"))) static void wave_records_avx2(const double in[3][WAVE_MAX], int n, rgb *out)
+{
+    _Static_assert(sizeof(rgb) == 3 * sizeof(double), "rgb is three doubles");
+    int g = 0;
+    for (; g + 4 <= n; g += 4) {
+        /* (r0 r3 r2 r1), (g1 g0 g3 g2), (b2 b1 b0 b3): each record's lane in place */
+        __m256d r = _mm256_permute4x64_pd(_mm256_load_pd(in[0] + g), 0x6c);
+        __m256d gr = _mm256_permute_pd(_mm256_load_pd(in[1] + g), 0x5);
+        __m256d b = _mm256_permute4x64_pd(_mm256_load_pd(in[2] + g), 0xc6);
+        double *o = &out[g].r;
+        _mm256_storeu_pd(o, _mm256_blend_pd(_mm256_blend_pd(r, gr, 0x2), b, 0x4));     /* r0 g0 b0 r1 */
+        _mm256_storeu_pd(o + 4, _mm256_blend_pd(_mm256_blend_pd(gr, b, 0x2), r, 0x4)); /* g1 b1 r2 g2 */
+        _mm256_storeu_pd(o + 8, _mm256_blend_pd(_mm256_blend_pd(b, r, 0x2), gr, 0x4)); /* b2 r3 g3 b3 */
+    }
+    for (; g < n; g++)
+        out[g] = rgb_make(in[0][g], in[1][g], in[2][g]);
+}
+#endif
+
 /* A wave's rays as wave_run reads them (wave_rays' fields, or the eye
  * packet's). */
 typedef struct {
@@ -264,6 +336,17 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
         wave_shade(&c->w[k], &r[k], &ps, k, &si[k], aheads[k], &sh, &sc, child);
     }
+#ifdef WAVE_SUM_AVX2
+    /* the sum in lanes (wave_sum_avx2), but where the recursion summed a
+     * dispersive hit's children; the eye's radiance then through lanes too */
+    const bool sum_lanes = c->pk->avx2 && !sc.direct;
+#else
+    const bool sum_lanes = false;
+#endif
+    _Alignas(32) double eye_lanes[3][WAVE_MAX];
+    rgb *const records_out = sum_lanes ? NULL : eye_out; /* the escapes' and the scalar sum's records */
+    if (eye_out && sum_lanes)
+        out = eye_lanes;
     /* the escapes: in air, where only the background shows, every ray's is the first one's */
     rgb e = rgb_gray(0);
     bool e_known = false;
@@ -273,8 +356,8 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
             path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
             e = escape(&c->w[k], &r[k], &ps), e_known = q->in_air && w0->background_only;
         }
-        if (eye_out)
-            eye_out[k] = e;
+        if (records_out)
+            records_out[k] = e;
         else
             out[0][k] = e.r, out[1][k] = e.g, out[2][k] = e.b;
     }
@@ -295,6 +378,24 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
             mirror_found = f;
     }
     const bool scattered = depth < w0->max_depth;
+#ifdef WAVE_SUM_AVX2
+    if (sum_lanes) {
+        wave_sum_avx2(&sh, (const double(*)[3][WAVE_MAX])cL, found, mirror.has, sc.tir_inside & mirror_found & mirror.has,
+                      refr.has, scattered, out);
+        for (unsigned m = q->in_air ? 0 : found; m; m &= m - 1) { /* (L + S) T, as below */
+            int k = __builtin_ctz(m);
+            if (wave_absorbs(w0, q->medium[k])) {
+                path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
+                rgb T = transmittance(w0, &ps, si[k].hit.t * v3_length(r[k].dir));
+                out[0][k] *= T.r, out[1][k] *= T.g, out[2][k] *= T.b;
+            }
+        }
+        if (eye_out)
+            wave_records_avx2((const double(*)[WAVE_MAX])out,
+                              q->has ? (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has) : 0, eye_out);
+        return found;
+    }
+#endif
     for (unsigned m = found; m; m &= m - 1) {
         int k = __builtin_ctz(m);
         rgb L = rgb_make(sh.L[0][k], sh.L[1][k], sh.L[2][k]);

@@ -216,11 +216,12 @@ void pixel_jitter_lanes(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, i
     jitter_lanes(kind < 0 ? (packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR) : kind, pm, key, n, out);
 }
 
-void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
-                        int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, packet_rays *pr)
+void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
+                        int strata, int lanes, ray *r, whitted *integ, packet_rays *pr)
 {
     pp->base = base;
-    pp->n = strata, pp->lanes = nx * ny;
+    pp->n = strata, pp->lanes = lanes;
+    pp->W = opt->width, pp->H = opt->height;
     pp->jitter_kind = packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR;
     packet_camera_in *in = &pp->in;
     for (int c = 0; c < 3; c++)
@@ -228,16 +229,31 @@ void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam
     in->n = strata;
     in->W = opt->width, in->H = opt->height;
     in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
+    /* in->jitter: every lane written by each sample in CAMERA_JITTER, read in no other mode */
+    for (int lane = 0; lane < lanes; lane++) {
+        r[lane].org = cam->eye;
+        integ[lane].lambda_jitter = 0;
+    }
+    const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
+    for (int c = 0; c < 3; c++)
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            pr->o[c][i] = eye[c];
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+        pr->tmax[i] = INFINITY;
+}
+
+void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *integ)
+{
+    packet_camera_in *in = &pp->in;
+    pp->lanes = nx * ny;
     int lane = 0;
     for (int v = 0; v < ny; v++) {
-        const uint64_t row_id = (uint64_t)(y0 + v) * (uint64_t)opt->width + (uint64_t)x0;
-        const int row = opt->height - 1 - (y0 + v);
+        const uint64_t row_id = (uint64_t)(y0 + v) * (uint64_t)pp->W + (uint64_t)x0;
+        const int row = pp->H - 1 - (y0 + v);
         for (int u = 0; u < nx; u++, lane++) {
             uint64_t pixel_id = row_id + (uint64_t)u;
             pp->pixel_mul[lane] = sample_pixel_mul(pixel_id);
             in->px[lane] = x0 + u, in->row[lane] = row;
-            r[lane].org = cam->eye;
-            integ[lane].lambda_jitter = 0;
             integ[lane].light.pixel = pixel_id;
         }
     }
@@ -245,13 +261,13 @@ void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam
      * the kernel makes them lane 0's ray, as packet_rays_complete would. */
     for (; lane < SCENE_PACKET_SIZE; lane++)
         pp->pixel_mul[lane] = pp->pixel_mul[0], in->px[lane] = in->px[0], in->row[lane] = in->row[0];
-    /* in->jitter: every lane written by each sample in CAMERA_JITTER, read in no other mode */
-    const double eye[3] = {cam->eye.x, cam->eye.y, cam->eye.z};
-    for (int c = 0; c < 3; c++)
-        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-            pr->o[c][i] = eye[c];
-    for (int i = 0; i < SCENE_PACKET_SIZE; i++)
-        pr->tmax[i] = INFINITY;
+}
+
+void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
+                        int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, packet_rays *pr)
+{
+    pixel_packet_frame(pp, base, cam, opt, strata, nx * ny, r, integ, pr);
+    pixel_packet_at(pp, x0, nx, y0, ny, integ);
 }
 
 void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, packet_rays *pr)

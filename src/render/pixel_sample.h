@@ -51,12 +51,25 @@ void pixel_sample_row_lanes(const whitted *base, const camera *cam, const prism_
 typedef struct pixel_packet {
     const whitted *base;
     int n, lanes, jitter_kind;
+    int W, H;                                           /* the image's size */
     _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul(py W + px) of each lane */
     packet_camera_in in;                                /* the camera kernel's input, lane by lane */
 } pixel_packet;
 void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
                         int strata, int x0, int nx, int y0, int ny, ray *r, whitted *integ, struct packet_rays *pr);
 void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, struct packet_rays *pr);
+/* pixel_packet_begin in two parts, for packets one after another that keep
+ * r, integ and pr (render.c: a tile's packets). pixel_packet_frame writes
+ * what every packet of the frame shares, once: the camera kernel's input,
+ * the origins of r[0 .. lanes-1] and their integ's lambda_jitter 0, every
+ * lane of pr's origins and tmax. pixel_packet_at then writes a packet's own
+ * pixels (their ids, columns and rows, integ[i].light.pixel), and samples
+ * follow as after pixel_packet_begin; nothing else may write what
+ * pixel_packet_frame wrote in between (the packet queries and shading only
+ * read r, pr and integ). nx * ny <= lanes. */
+void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
+                        int strata, int lanes, ray *r, whitted *integ, struct packet_rays *pr);
+void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *integ);
 /* sample_1d_keyed(pixel[i], key) into out[i] for i < n (n <= 8; the other
  * lanes get finite values), in SIMD lanes where the packet kernels run
  * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0

@@ -78,39 +78,47 @@ static void render_pixel(frame *f, int px, int py)
     pixel_store_row(film_at(f, px, py), &sum, 1, 1.0 / (n * n));
 }
 
-/* The nx x ny pixels from (x0, y0) (nx * ny <= 8; lane i is pixel x0 + i % nx
- * of row y0 + i / nx): sample k of every pixel as one packet of eye rays, and
- * their first shadow rays as another; then each sample is shaded from its
- * hit. The same sums in the same order as render_pixel, so the same bytes. */
-static void render_packet(frame *f, int x0, int y0, int nx, int ny)
-{
-    rgb sum[SCENE_PACKET_SIZE];
-    int n = f->strata, lanes = nx * ny;
-    unsigned active = (1u << lanes) - 1;
+/* What a tile's packets keep from one to the next: the lanes' integrator
+ * settings (each pointing at its lane's shadow answers), the rays as records
+ * and as lanes, and the camera's set-up (pixel_packet_frame). */
+typedef struct {
     whitted integ[SCENE_PACKET_SIZE];
     ray r[SCENE_PACKET_SIZE];
     packet_rays pr;
     shadow_ahead ahead[SCENE_PACKET_SIZE];
-    for (int i = 0; i < lanes; i++) {
-        sum[i] = rgb_gray(0), integ[i] = f->integ;
-        integ[i].shadows_ahead = &ahead[i];
-    }
     pixel_packet pp;
-    pixel_packet_begin(&pp, &f->integ, &f->cam, f->opt, n, x0, nx, y0, ny, r, integ, &pr);
+} eye_packets;
+
+/* The nx x ny pixels from (x0, y0) (nx * ny <= 8; lane i is pixel x0 + i % nx
+ * of row y0 + i / nx): sample k of every pixel as one packet of eye rays, and
+ * their first shadow rays as another; then each sample is shaded from its
+ * hit. The same sums in the same order as render_pixel, so the same bytes. */
+static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int ny)
+{
+    rgb sum[SCENE_PACKET_SIZE];
+    int n = f->strata, lanes = nx * ny;
+    unsigned active = (1u << lanes) - 1;
+    whitted *integ = ep->integ;
+    ray *r = ep->r;
+    packet_rays *pr = &ep->pr;
+    shadow_ahead *ahead = ep->ahead;
+    for (int i = 0; i < lanes; i++)
+        sum[i] = rgb_gray(0);
+    pixel_packet_at(&ep->pp, x0, nx, y0, ny, integ);
     for (int k = 0; k < n * n; k++) {
-        pixel_packet_sample(&pp, k, r, integ, &pr);
+        pixel_packet_sample(&ep->pp, k, r, integ, pr);
         surface_interaction si[SCENE_PACKET_SIZE];
         packet_finish hits; /* the hits as arrays, where the packet hands them out */
         bool arrays;
-        unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, f->s, r, &pr, active, f->integ.course_ties, si,
+        unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, f->s, r, pr, active, f->integ.course_ties, si,
                                                 &hits, &arrays);
         for (int i = 0; i < lanes; i++)
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
-            whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, &pr, si, arrays ? &hits : NULL, found, ahead);
+            whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, pr, si, arrays ? &hits : NULL, found, ahead);
         if (f->packet_recursion) {
             rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_packet(integ, &f->packet, r, &pr, si, arrays ? &hits : NULL, found, active, L);
+            whitted_radiance_packet(integ, &f->packet, r, pr, si, arrays ? &hits : NULL, found, active, L);
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
         } else {
@@ -125,13 +133,20 @@ static void render_packet(frame *f, int x0, int y0, int nx, int ny)
 }
 
 /* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of f->packet_cols
- * pixels of 8 / f->packet_cols rows (fewer at the tile's edges). */
+ * pixels of 8 / f->packet_cols rows (fewer at the tile's edges), which share
+ * one set-up of their lanes (eye_packets). */
 static void render_tile_packets(frame *f, int tx, int ty, int ex, int ey)
 {
     int cols = f->packet_cols, rows = SCENE_PACKET_SIZE / cols;
+    eye_packets ep;
+    for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+        ep.integ[i] = f->integ;
+        ep.integ[i].shadows_ahead = &ep.ahead[i];
+    }
+    pixel_packet_frame(&ep.pp, &f->integ, &f->cam, f->opt, f->strata, SCENE_PACKET_SIZE, ep.r, ep.integ, &ep.pr);
     for (int y = ty; y < ey; y += rows)
         for (int x = tx; x < ex; x += cols)
-            render_packet(f, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
+            render_packet(f, &ep, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
 }
 
 static void render_tile(void *ctx, size_t tile, int worker)

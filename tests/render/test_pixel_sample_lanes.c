@@ -100,6 +100,31 @@ static void check_frame(const scene *s, prism_render_options *opt, const char *w
     packet_force_sse2(0);
 }
 
+/* Samples 0 .. 11 of the packet pp is at, each lane pixel_sample_setup's
+ * ray and settings; pr's lanes the rays, those past the block lane 0's,
+ * tmax infinite. */
+static void check_packet_samples(pixel_packet *pp, const whitted *base, const camera *cam,
+                                 const prism_render_options *opt, int x0, int nx, int y0, int ny, ray *r, whitted *w,
+                                 packet_rays *pr, const char *what)
+{
+    int n = pixel_strata(opt), last = n * n < 12 ? n * n : 12;
+    for (int k = 0; k < last; k++) {
+        pixel_packet_sample(pp, k, r, w, pr);
+        for (int i = 0; i < 8; i++) {
+            int lane = i < nx * ny ? i : 0, px = x0 + lane % nx, py = y0 + lane / nx;
+            whitted ww;
+            ray want = pixel_sample_setup(base, cam, opt, n, px, py, k, &ww);
+            if (i == lane)
+                expect_same_sample(&r[i], &w[i], &want, &ww, what, px, py, k);
+            double got[6] = {pr->o[0][i], pr->o[1][i], pr->o[2][i], pr->d[0][i], pr->d[1][i], pr->d[2][i]};
+            if (memcmp(got, &want, sizeof got))
+                fail_msg("%s: %dx%d packet at (%d, %d), lane %d sample %d: not the pixel's ray", what, nx, ny, x0, y0,
+                         i, k);
+            assert_true(isinf(pr->tmax[i]) && pr->tmax[i] > 0);
+        }
+    }
+}
+
 /* A packet's samples one after the other (pixel_packet_begin, then
  * pixel_packet_sample for every k, as render_packet takes them): nx x ny
  * blocks of one and two rows, whole and cut at a tile's edge, each lane
@@ -127,23 +152,42 @@ static void check_packets(const scene *s, prism_render_options *opt, const char 
                     w[i] = base;
                 pixel_packet pp;
                 pixel_packet_begin(&pp, &base, &cam, opt, n, x0, nx, y0, ny, r, w, &pr);
-                int last = n * n < 12 ? n * n : 12;
-                for (int k = 0; k < last; k++) {
-                    pixel_packet_sample(&pp, k, r, w, &pr);
-                    for (int i = 0; i < 8; i++) {
-                        int lane = i < nx * ny ? i : 0, px = x0 + lane % nx, py = y0 + lane / nx;
-                        whitted ww;
-                        ray want = pixel_sample_setup(&base, &cam, opt, n, px, py, k, &ww);
-                        if (i == lane)
-                            expect_same_sample(&r[i], &w[i], &want, &ww, what, px, py, k);
-                        double got[6] = {pr.o[0][i], pr.o[1][i], pr.o[2][i], pr.d[0][i], pr.d[1][i], pr.d[2][i]};
-                        if (memcmp(got, &want, sizeof got))
-                            fail_msg("%s: %dx%d packet at (%d, %d), lane %d sample %d: not the pixel's ray", what, nx,
-                                     ny, x0, y0, i, k);
-                        assert_true(isinf(pr.tmax[i]) && pr.tmax[i] > 0);
-                    }
-                }
+                check_packet_samples(&pp, &base, &cam, opt, x0, nx, y0, ny, r, w, &pr, what);
             }
+        }
+    }
+    packet_force_sse2(0);
+}
+
+/* A tile's packets as render.c takes them: one pixel_packet_frame, then
+ * pixel_packet_at for each packet of 4x2 (or 8x1) pixels over the image,
+ * cut at its edges, the samples of each against pixel_sample_setup (the
+ * lanes' settings and rays left from the packet before must not show). */
+static void check_frame_packets(const scene *s, prism_render_options *opt, const char *what)
+{
+    camera cam = camera_make(&s->camera, opt);
+    whitted base = render_integrator(s, opt);
+    int n = pixel_strata(opt);
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        for (int cols = 4; cols <= 8; cols += 4) {
+            int rows = 8 / cols;
+            ray r[8];
+            whitted w[8];
+            packet_rays pr;
+            memset(&pr, 0x55, sizeof pr);
+            for (int i = 0; i < 8; i++)
+                w[i] = base;
+            pixel_packet pp;
+            pixel_packet_frame(&pp, &base, &cam, opt, n, 8, r, w, &pr);
+            int step = opt->height > 40 ? 7 : 1; /* every row of a small image, some of a big one */
+            for (int y0 = 0; y0 < opt->height; y0 += rows * step)
+                for (int x0 = 0; x0 < opt->width && x0 < 64; x0 += cols) {
+                    int nx = opt->width - x0 < cols ? opt->width - x0 : cols;
+                    int ny = opt->height - y0 < rows ? opt->height - y0 : rows;
+                    pixel_packet_at(&pp, x0, nx, y0, ny, w);
+                    check_packet_samples(&pp, &base, &cam, opt, x0, nx, y0, ny, r, w, &pr, what);
+                }
         }
     }
     packet_force_sse2(0);
@@ -174,6 +218,7 @@ static void test_rows_match_single_samples(void **state)
                          compat ? ", compat" : "");
                 check_frame(s, &opt, what);
                 check_packets(s, &opt, what);
+                check_frame_packets(s, &opt, what);
             }
         prism_scene_free(s);
     }
@@ -196,6 +241,7 @@ static void test_rows_with_wavelength_jitter(void **state)
     }
     check_frame(s, &opt, "dispersive");
     check_packets(s, &opt, "dispersive packets");
+    check_frame_packets(s, &opt, "dispersive frame");
     prism_scene_free(s);
 }
 

@@ -170,6 +170,19 @@ LANE unsigned lanes_of(const lane_hits *in, unsigned b)
     return out;
 }
 
+/* A material's decisions for the lanes, each the bit at the lowest of a nibble (whitted_shade_lanes). */
+enum { DECIDE_TRANSM = 0, DECIDE_LIGHTS = 4, DECIDE_CLEAR = 8, DECIDE_SPEC = 12, DECIDE_SURFACE = 16,
+       DECIDE_ALL = 0x11111 };
+static inline unsigned decisions(const material *m)
+{
+    bool kd_black = rgb_is_black(m->color[MAT_KD]), ks_black = rgb_is_black(m->color[MAT_KS]);
+    /* local_shading_at: a surface with no diffuse or specular term reflects no light directly */
+    bool lights = !(kd_black && ks_black && m->color_map[MAT_KD] < 0 && m->color_map[MAT_KS] < 0);
+    return (unsigned)material_is_transmissive(m) << DECIDE_TRANSM | (unsigned)lights << DECIDE_LIGHTS |
+           (unsigned)kd_black << DECIDE_CLEAR | (unsigned)!ks_black << DECIDE_SPEC |
+           (unsigned)(m->transmission == TRANSMIT_SURFACE) << DECIDE_SURFACE;
+}
+
 /* wave_shade's split and children for the lanes in scat (scatter_rays_at
  * with constant Fresnel: interface_scatter without whitted_split's call,
  * TIR's kt joining kr). */
@@ -258,25 +271,15 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const unsigned valid = (1u << in->n) - 1;
     const unsigned scat = in->depth < w->max_depth ? valid : 0;
     open &= valid;
-    unsigned transm = 0, lights_on = 0, clear = 0, spec_on = 0, surface = 0;
     const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
-    /* the material's decisions, once where the lanes share it */
-    for (int j = 0; j < (same ? 1 : SHADE_LANES); j++) {
-        const material *mj = m[j];
-        unsigned b = same ? valid : valid & 1u << j;
-        bool kd_black = rgb_is_black(mj->color[MAT_KD]), ks_black = rgb_is_black(mj->color[MAT_KS]);
-        if (material_is_transmissive(mj))
-            transm |= b;
-        /* local_shading_at: a surface with no diffuse or specular term reflects no light directly */
-        if (!(kd_black && ks_black && mj->color_map[MAT_KD] < 0 && mj->color_map[MAT_KS] < 0))
-            lights_on |= b;
-        if (kd_black)
-            clear |= b;
-        if (!ks_black)
-            spec_on |= b;
-        if (mj->transmission == TRANSMIT_SURFACE)
-            surface |= b;
-    }
+    /* the material's decisions, once where the lanes share it: a nibble each, lane j's bit j of it (the
+     * lanes' codes or'ed, or one code times the lanes' bits), so no accumulator lives in memory */
+    const unsigned d = same ? decisions(m[0]) * valid
+                            : (decisions(m[0]) | decisions(m[1]) << 1 | decisions(m[2]) << 2 | decisions(m[3]) << 3) &
+                                  valid * DECIDE_ALL;
+    const unsigned transm = d >> DECIDE_TRANSM & 0xf, lights_on = d >> DECIDE_LIGHTS & 0xf,
+                   clear = d >> DECIDE_CLEAR & 0xf, spec_on = d >> DECIDE_SPEC & 0xf,
+                   surface = d >> DECIDE_SURFACE & 0xf;
     const d4 zero = _mm256_setzero_pd();
     const d4 transm_m = mask_of(transm);
 

@@ -277,7 +277,7 @@ static inline size_t digit_run(const char *src, size_t len, size_t p, uint64_t *
  * zeros, w above 2^53, a run as long as RAY_MAX_TOKEN), which the caller
  * gives the general path. At most 19 digits: w does not wrap, and the
  * decimals are at most 19 (10^19 is exact, <= 10^22). */
-static inline bool plain_decimal(const char *src, size_t len, size_t *pos, double *out)
+static inline __attribute__((always_inline)) bool plain_decimal(const char *src, size_t len, size_t *pos, double *out)
 {
 #if !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
     return false; /* as ray_decimal_exact */
@@ -307,6 +307,21 @@ static inline bool plain_decimal(const char *src, size_t len, size_t *pos, doubl
     return true;
 }
 
+/* One number of a list at src[*pos]: plain_decimal, else the run of number
+ * bytes as ray_decimal_exact takes it (ray_lexer_number_list's rule). */
+static inline __attribute__((always_inline)) bool list_number(const char *src, size_t len, size_t *pos, double *out)
+{
+    if (plain_decimal(src, len, pos, out))
+        return true;
+    size_t run = 0;
+    while (*pos + run < len && (char_class[(unsigned char)src[*pos + run]] & C_NUMBER))
+        run++;
+    if (run == 0 || run >= RAY_MAX_TOKEN || !ray_decimal_exact(src + *pos, run, out))
+        return false;
+    *pos += run;
+    return true;
+}
+
 size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t max)
 {
     const char *src = lx->src;
@@ -328,14 +343,8 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
         if (n == max)
             return 0;
         size_t start = pos;
-        if (!plain_decimal(src, len, &pos, &out[n])) {
-            size_t run = 0;
-            while (pos + run < len && (char_class[(unsigned char)src[pos + run]] & C_NUMBER))
-                run++;
-            if (run == 0 || run >= RAY_MAX_TOKEN || !ray_decimal_exact(src + pos, run, &out[n]))
-                return 0;
-            pos += run;
-        }
+        if (!list_number(src, len, &pos, &out[n]))
+            return 0;
         if (offsets)
             offsets[n] = start;
         n++;
@@ -344,6 +353,47 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
     lx->line = line;
     lx->line_start = line_start;
     return n;
+}
+
+size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t max, int arity, double limit, bool *ended)
+{
+    const char *src = lx->src;
+    const size_t len = lx->len;
+    size_t k = 0;
+    *ended = false;
+    while (k < max) {
+        int line = lx->line;
+        size_t line_start = lx->line_start;
+        size_t pos = skip_blanks(src, lx->pos, len, &line, &line_start);
+        if (pos >= len || src[pos] != '(')
+            return k;
+        pos++;
+        double *v = out + (size_t)arity * k;
+        for (int j = 0; j < arity; j++) {
+            pos = skip_blanks(src, pos, len, &line, &line_start);
+            if (j > 0) {
+                if (pos >= len || src[pos] != ',')
+                    return k;
+                pos = skip_blanks(src, pos + 1, len, &line, &line_start);
+            }
+            if (!list_number(src, len, &pos, &v[j]) || fabs(v[j]) > limit)
+                return k;
+        }
+        pos = skip_blanks(src, pos, len, &line, &line_start);
+        if (pos >= len || src[pos] != ')')
+            return k;
+        pos = skip_blanks(src, pos + 1, len, &line, &line_start);
+        k++;
+        bool comma = pos < len && src[pos] == ',';
+        lx->pos = pos + comma;
+        lx->line = line;
+        lx->line_start = line_start;
+        if (!comma) {
+            *ended = true;
+            return k;
+        }
+    }
+    return k;
 }
 
 bool ray_lexer_take(ray_lexer *lx, char c)

@@ -93,10 +93,11 @@ static bool fast_run(parser *p, trimesh_data *d, bool (*fast)(parser *, trimesh_
     }
 }
 
-/* '(' item, item, ... ')' calling item(p, d) for each, and fast_run with
- * fast (if not NULL) after each ','. */
+/* '(' item, item, ... ')' calling item(p, d) for each, and run (if not
+ * NULL: the items that follow read straight from the source, as fast_run
+ * leaves p->tok) after each ','. */
 static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data *),
-                 bool (*fast)(parser *, trimesh_data *), const char *what)
+                 bool (*run)(parser *, trimesh_data *), const char *what)
 {
     char buf[96];
     snprintf(buf, sizeof buf, "'(' starting the list of %s", what);
@@ -107,7 +108,7 @@ static bool list(parser *p, trimesh_data *d, bool (*item)(parser *, trimesh_data
     for (;;) {
         if (!item(p, d))
             return false;
-        if (fast && p->tok.kind == RAY_TOK_COMMA && !rp_failed(p) && !fast_run(p, d, fast))
+        if (run && p->tok.kind == RAY_TOK_COMMA && !rp_failed(p) && !run(p, d))
             return false;
         if (rp_accept(p, RAY_TOK_COMMA))
             continue;
@@ -144,27 +145,38 @@ static bool tuple_item(parser *p, double **arr, size_t *n, size_t *cap, int arit
     return true;
 }
 
-/* fast_run's reader of a plain tuple of arity numbers within the mesh range. */
-static bool fast_tuple(parser *p, double **arr, size_t *n, size_t *cap, int arity)
+/* fast_run for a list of plain tuples: ray_lexer_tuples reads the run
+ * straight into the list, in steps of the room reserve makes (at most
+ * RAY_MAX_LIST tuples in all); then p->tok as fast_run leaves it: the ','
+ * before the first tuple not taken, or the token after the last one. */
+static bool tuple_run(parser *p, double **arr, size_t *n, size_t *cap, int arity)
 {
-    if (*n >= RAY_MAX_LIST || !reserve(p, (void **)arr, *n, cap, (size_t)arity * sizeof(double)))
-        return false;
-    double *v = *arr + (size_t)arity * *n;
-    if (ray_lexer_number_list(&p->lx, v, NULL, (size_t)arity) != (size_t)arity)
-        return false;
-    for (int i = 0; i < arity; i++)
-        if (fabs(v[i]) > 1e12)
+    bool ended = false;
+    while (*n < RAY_MAX_LIST) {
+        if (!reserve(p, (void **)arr, *n, cap, (size_t)arity * sizeof(double)))
             return false;
-    (*n)++;
+        size_t room = (*cap < RAY_MAX_LIST ? *cap : RAY_MAX_LIST) - *n;
+        size_t k = ray_lexer_tuples(&p->lx, *arr + (size_t)arity * *n, room, arity, 1e12, &ended);
+        *n += k;
+        if (ended)
+            return rp_next(p);
+        if (k < room)
+            break;
+    }
+    size_t at = p->lx.pos - 1;
+    p->tok.start = p->lx.src + at;
+    p->tok.offset = at;
+    p->tok.line = p->lx.line;
+    p->tok.col = (int)(at - p->lx.line_start) + 1;
     return true;
 }
 
-static bool fast_point(parser *p, trimesh_data *d) { return fast_tuple(p, &d->pts, &d->n_pts, &d->cap_pts, 3); }
+static bool fast_point(parser *p, trimesh_data *d) { return tuple_run(p, &d->pts, &d->n_pts, &d->cap_pts, 3); }
 static bool fast_normal(parser *p, trimesh_data *d)
 {
-    return fast_tuple(p, &d->normals, &d->n_normals, &d->cap_normals, 3);
+    return tuple_run(p, &d->normals, &d->n_normals, &d->cap_normals, 3);
 }
-static bool fast_uv(parser *p, trimesh_data *d) { return fast_tuple(p, &d->uvs, &d->n_uvs, &d->cap_uvs, 2); }
+static bool fast_uv(parser *p, trimesh_data *d) { return tuple_run(p, &d->uvs, &d->n_uvs, &d->cap_uvs, 2); }
 
 static bool point_item(parser *p, trimesh_data *d)
 {
@@ -227,6 +239,8 @@ static bool fast_face_indices(parser *p, trimesh_data *d)
     d->face_len[d->n_faces++] = (uint32_t)k;
     return true;
 }
+
+static bool face_run(parser *p, trimesh_data *d) { return fast_run(p, d, fast_face_indices); }
 
 /* fast_face_indices at a face's '(' token, then the token after its ')';
  * false, with nothing consumed, for anything the general path must see;
@@ -599,7 +613,7 @@ bool rp_trimesh(parser *p, const transform *xf)
         }
         switch (which) {
         case TM_POINTS: ok = list(p, &d, point_item, fast_point, "points"); break;
-        case TM_FACES: ok = list(p, &d, face_item, fast_face_indices, "faces"); break;
+        case TM_FACES: ok = list(p, &d, face_item, face_run, "faces"); break;
         case TM_NORMALS: ok = list(p, &d, normal_item, fast_normal, "normals"); break;
         case TM_TEXCOORDS: ok = list(p, &d, uv_item, fast_uv, "texture coordinates"); break;
         case TM_MATERIALS: ok = list(p, &d, material_item, NULL, "materials"); break;

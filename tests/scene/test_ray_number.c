@@ -229,6 +229,98 @@ static void test_number_lists_agree_with_run_by_run(void **state)
     assert_true(taken > 30000 && refused > 30000); /* both outcomes are exercised */
 }
 
+/* ray_lexer_tuples against the tuple by tuple reading it replaces ('(' by
+ * ray_lexer_take, the numbers by ray_lexer_number_list, the range, then
+ * ',' by ray_lexer_take): the same count, doubles bit for bit, end flag
+ * and lexer place and line, over runs of 1 to 12 tuples of 2 and 3 numbers
+ * with blanks and newlines anywhere, capacities below and above the run,
+ * and runs broken by a tuple of too few or too many numbers, a number the
+ * exact path refuses, a value beyond the limit, a comment, a missing '(',
+ * a ' ' or ';' for a ',' between numbers or no ',' after a tuple, or the
+ * end of the text. */
+static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
+{
+    (void)state;
+    static const char *const blanks[] = {"", "", " ", "\n", " \n\t", "\r\n  "};
+    static const char *const odd[] = {"1-2", "1e400", "/* c */1", "x", "", "3e13", ".", "--1", "0.5e"};
+    char buf[8192];
+    long ended = 0, stopped = 0, full = 0;
+    for (int round = 0; round < 60000; round++) {
+        int arity = 2 + (int)(next_u64() % 2), tuples = 1 + (int)(next_u64() % 12);
+        size_t len = 0;
+#define B() (len += (size_t)snprintf(buf + len, sizeof buf - len, "%s", blanks[next_u64() % 6]))
+        B();
+        int bad_at = next_u64() % 3 == 0 ? (int)(next_u64() % (unsigned)tuples) : -1; /* a third of the runs broken */
+        for (int t = 0; t < tuples; t++) {
+            int bad = t == bad_at ? (int)(next_u64() % 13) : -1, n = arity;
+            if (bad == 0)
+                n = arity - 1;
+            else if (bad == 1)
+                n = arity + 1;
+            if (bad != 2)
+                buf[len++] = '(';
+            for (int j = 0; j < n; j++) {
+                B();
+                if (j > 0)
+                    buf[len++] = bad == 12 && j == n - 1 ? " ;"[next_u64() % 2] : ',', B(); /* no ',' */
+                uint64_t q = next_u64();
+                if (bad >= 3 && bad < 12 && j == (int)(q % (unsigned)n))
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "%s", odd[(bad - 3) % 9]);
+                else if (q % 3 == 0)
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "%f", ((double)(q >> 8 & 0xffffff) - 8e6) * 1e-6);
+                else if (q % 3 == 1)
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "%d", (int)((q >> 8) % 2000) - 1000);
+                else
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "-%u.%03ue%s%u", (unsigned)((q >> 8) % 10),
+                                            (unsigned)((q >> 12) % 1000), (q >> 30) & 1 ? "-" : "",
+                                            (unsigned)((q >> 32) % 12));
+            }
+            B();
+            buf[len++] = ')';
+            B();
+            if (t + 1 < tuples && next_u64() % 23 != 0)
+                buf[len++] = ',', B();
+        }
+        if (next_u64() % 4)
+            len += (size_t)snprintf(buf + len, sizeof buf - len, ") x");
+#undef B
+        size_t max = 1 + next_u64() % 14;
+        prism_error err = {0};
+        ray_lexer want, got;
+        ray_lexer_init(&want, buf, len, "t", &err);
+        got = want;
+        double wv[14 * 3], gv[14 * 3];
+        size_t wk = 0;
+        bool wend = false;
+        while (wk < max) {
+            ray_lexer saved = want;
+            double v[3];
+            bool ok = ray_lexer_take(&want, '(') && ray_lexer_number_list(&want, v, NULL, (size_t)arity) == (size_t)arity;
+            for (int j = 0; ok && j < arity; j++)
+                ok = fabs(v[j]) <= 1e12;
+            if (!ok) {
+                want = saved;
+                break;
+            }
+            memcpy(wv + (size_t)arity * wk++, v, (size_t)arity * sizeof v[0]);
+            if (!ray_lexer_take(&want, ',')) {
+                wend = true;
+                break;
+            }
+        }
+        bool gend = true;
+        size_t gk = ray_lexer_tuples(&got, gv, max, arity, 1e12, &gend);
+        if (gk != wk || gend != wend || got.pos != want.pos || got.line != want.line ||
+            got.line_start != want.line_start || memcmp(gv, wv, (size_t)arity * wk * sizeof wv[0])) {
+            print_error("'%.*s' (arity %d, max %zu): %zu tuples, end %d, at %zu line %d; want %zu, %d, %zu, %d\n",
+                        (int)len, buf, arity, max, gk, gend, got.pos, got.line, wk, wend, want.pos, want.line);
+            fail();
+        }
+        ended += wend, full += !wend && wk == max, stopped += !wend && wk < max;
+    }
+    assert_true(ended > 5000 && full > 5000 && stopped > 5000); /* every way a run ends is exercised */
+}
+
 static void test_summary(void **state)
 {
     (void)state;
@@ -244,6 +336,7 @@ int main(void)
         cmocka_unit_test(test_random_doubles),
         cmocka_unit_test(test_mesh_values_are_fast),
         cmocka_unit_test(test_number_lists_agree_with_run_by_run),
+        cmocka_unit_test(test_tuple_runs_agree_with_tuple_by_tuple),
         cmocka_unit_test(test_summary),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -4,8 +4,10 @@
  * (scene_shadow_packet), so shading takes their answers with the same bits. */
 #include "whitted.h"
 
-#include <stddef.h>
 #include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 #include "scene_packet_lanes.h"
 #include "whitted_shading.h"
@@ -63,6 +65,8 @@ LANE void transpose4(__m256d a, __m256d b, __m256d c, __m256d d, __m256d out[4])
 _Static_assert(offsetof(shadow_ahead, scale) == offsetof(shadow_ahead, to_light) + 3 * sizeof(double),
                "to_light, then scale");
 _Static_assert(offsetof(ray, dir) == 3 * sizeof(double), "a ray is its origin, then its direction");
+_Static_assert(offsetof(shadow_ahead, traced) == offsetof(shadow_ahead, incident) + 1 && sizeof(bool) == 1,
+               "incident, then traced, one byte each");
 _Static_assert(offsetof(surface_hit, p_err) == offsetof(surface_hit, p) + 3 * sizeof(double) &&
                    offsetof(surface_hit, ng) == offsetof(surface_hit, p) + 6 * sizeof(double),
                "a hit's p, p_err and ng are nine doubles in a row");
@@ -185,6 +189,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
             opaque_g |= (opaque >> k[j] & 1) << j;
         /* traced: lit, and not from behind on an opaque surface's back */
         const unsigned ok = inc & ~(bk & opaque_g) & valid;
+        const unsigned flags = inc | ok << 8; /* lane j's incident and traced bytes: bits j and 8 + j */
         for (int j = 0; j < valid_n; j++) {
             int i = pr ? g + j : k[j];
             shadow_ahead *a = &ahead[i];
@@ -193,7 +198,8 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
                 __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
                 _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
             }
-            a->incident = inc >> j & 1, a->traced = ok >> j & 1;
+            const uint16_t both = (uint16_t)(flags >> j & 0x101);
+            memcpy(&a->incident, &both, sizeof both); /* (one store for the two bools) */
             a->answer = rgb_gray(1); /* (nothing in the way, unless the packet says otherwise) */
         }
         if (pr) {
@@ -220,26 +226,33 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
     int start[SCENE_PACKET_SIZE];
     unsigned lit = 0, opaque = 0, flat = 0;
     const material *last = NULL; /* neighbouring hits mostly share a material: its decisions once */
-    bool lights = false, opaque_mat = false;
-    for (unsigned m = found; m; m &= m - 1) {
-        int i = __builtin_ctz(m);
-        const material *mat = si[i].mat;
+    bool lights = false;
+    unsigned opaque_mat = 0; /* every bit: the material is not transmissive */
+    /* lane by lane from the first found one, by pointers and a moving bit
+     * (no index arithmetic on the large records) */
+    const int first = found ? __builtin_ctz(found) : 0;
+    const surface_interaction *sp = si + first;
+    shadow_ahead *a = ahead + first;
+    int *st = start + first;
+    for (unsigned m = found >> first, bit = 1u << first; m; m >>= 1, bit <<= 1, sp++, a++, st++) {
+        if (!(m & 1))
+            continue;
+        const material *mat = sp->mat;
         if (mat != last) {
             last = mat;
             /* no direct light is reflected: shading asks for none */
             lights = !(rgb_is_black(mat->color[MAT_KD]) && rgb_is_black(mat->color[MAT_KS]) &&
                        mat->color_map[MAT_KD] < 0 && mat->color_map[MAT_KS] < 0);
-            opaque_mat = !material_is_transmissive(mat);
+            opaque_mat = material_is_transmissive(mat) ? 0 : ~0u;
         }
         if (!lights)
             continue;
-        shadow_ahead *a = &ahead[i];
-        a->si = &si[i];
+        a->si = sp;
         a->light = (size_t)light_index;
-        start[i] = (int)si[i].hit.object;
-        lit |= 1u << i;
-        opaque |= (unsigned)opaque_mat << i;
-        flat |= (unsigned)si[i].hit.flat << i;
+        *st = (int)sp->hit.object;
+        lit |= bit;
+        opaque |= opaque_mat & bit;
+        flat |= sp->hit.flat ? bit : 0;
     }
     if (!lit)
         return;

@@ -58,6 +58,21 @@ static const char deep_scene[] =
     " material = { diffuse = (0.6, 0.6, 0.6); reflective = (0.5, 0.5, 0.5); } })))\n"
     "translate(0, 0, -4, scale(12, square { material = { diffuse = (0.2, 0.2, 0.2); reflective = (0.7, 0.7, 0.7); } }))\n";
 
+/* A closed mesh of kt^distance glass beside a sphere and a floor: the
+ * shadow rays that leave the mesh from inside take its tint over their
+ * length (scene_shadow's start object), so each ray's start object counts. */
+static const char distance_mesh_scene[] =
+    "SBT-raytracer 1.0\n"
+    "camera { position = (0, 0, 6); viewdir = (0, 0, -1); updir = (0, 1, 0); fov = 60; }\n"
+    "point_light { position = (1, 3, 4); color = (1, 1, 1); }\n"
+    "polymesh { material = { diffuse = (0.2, 0.2, 0.2); transmissive = (0.6, 0.8, 0.7); index = 1.4;"
+    " transmission = distance; }\n"
+    "  points = ((-2, -1, -1), (1, -1, -1), (-0.5, 2, -1), (-0.5, 0, 1.5));\n"
+    "  faces = ((0, 2, 1), (0, 1, 3), (1, 2, 3), (2, 0, 3)); }\n"
+    "translate(1.6, 0.2, -1, scale(0.8, sphere { material = { diffuse = (0.5, 0.1, 0.1); } }))\n"
+    "translate(0, -1.5, 0, rotate(1, 0, 0, -1.5707963267948966, scale(12, square {"
+    " material = { diffuse = (0.6, 0.6, 0.6); } })))\n";
+
 static prism_scene *load(const char *path)
 {
     if (access(path, R_OK) != 0) {
@@ -442,6 +457,9 @@ static void test_shadows_ahead_lanes(void **state)
         prism_scene_free(s);
     }
     s = load_text(deep_scene);
+    check_shadows_ahead_lanes(s, 4000);
+    prism_scene_free(s);
+    s = load_text(distance_mesh_scene);
     check_shadows_ahead_lanes(s, 4000);
     prism_scene_free(s);
 }

@@ -296,13 +296,18 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         in.n = 0, in.depth = depth, in.r = r, in.si = si, in.ahead = aheads, in.weight = q->weight;
         in.rays = rays, in.hits = hits;
         bool count = !given && atomic_load_explicit(&counting, memory_order_relaxed);
-        uint32_t object = UINT32_MAX; /* the last hit's object, and whether the lanes serve it */
-        bool object_served = false;
-        for (unsigned m = found; m; m &= m - 1) {
-            int k = __builtin_ctz(m);
-            if (si[k].hit.object != object)
-                object = si[k].hit.object, object_served = whitted_lanes_serve_hit(w0->s, &si[k]);
-            served |= (unsigned)object_served << k;
+        uint32_t object = UINT32_MAX; /* the last hit's object, and whether the lanes serve it (every bit) */
+        unsigned object_served = 0;
+        /* lane by lane from the first found one, by a pointer and a moving bit
+         * (no index arithmetic on the large records) */
+        const int first = found ? __builtin_ctz(found) : 0;
+        const surface_interaction *sp = si + first;
+        for (unsigned m = found >> first, bit = 1u << first; m; m >>= 1, bit <<= 1, sp++) {
+            if (!(m & 1))
+                continue;
+            if (sp->hit.object != object)
+                object = sp->hit.object, object_served = whitted_lanes_serve_hit(w0->s, sp) ? ~0u : 0;
+            served |= object_served & bit;
         }
         for (unsigned m = served; m;) {
             for (in.n = 0; m && in.n < SHADE_LANES; m &= m - 1)

@@ -263,8 +263,10 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const material *m[SHADE_LANES];
     unsigned open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
-        lane[j] = in->lane[j < in->n ? j : 0];
-        si[j] = &in->si[lane[j]];
+        if (in->consecutive) /* (rows: the lanes and their hits one apart, no index to load and scale) */
+            lane[j] = in->lane[0] + j, si[j] = &in->si[in->lane[0]] + j;
+        else
+            lane[j] = in->lane[j < in->n ? j : 0], si[j] = &in->si[lane[j]];
         m[j] = si[j]->mat;
         open |= (unsigned)si[j]->hit.open << j;
     }

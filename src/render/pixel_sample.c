@@ -244,16 +244,20 @@ void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam
 
 void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *integ)
 {
+    /* x0 + u as x0's double plus u's (exact: integers below 2^53), the
+     * row's once a row: no conversion a lane */
+    static const double column[SCENE_PACKET_SIZE] = {0, 1, 2, 3, 4, 5, 6, 7};
     packet_camera_in *in = &pp->in;
-    pp->lanes = nx * ny;
+    pp->lanes = nx * ny, pp->nx = nx;
+    const double xd = x0;
     int lane = 0;
     for (int v = 0; v < ny; v++) {
         const uint64_t row_id = (uint64_t)(y0 + v) * (uint64_t)pp->W + (uint64_t)x0;
-        const int row = pp->H - 1 - (y0 + v);
+        const double row = pp->H - 1 - (y0 + v);
         for (int u = 0; u < nx; u++, lane++) {
             uint64_t pixel_id = row_id + (uint64_t)u;
             pp->pixel_mul[lane] = sample_pixel_mul(pixel_id);
-            in->px[lane] = x0 + u, in->row[lane] = row;
+            in->px[lane] = xd + column[u], in->row[lane] = row;
             integ[lane].light.pixel = pixel_id;
         }
     }
@@ -337,6 +341,39 @@ void pixel_store_row(float *dst, const rgb *sum, int n, double scale)
 #endif
     for (; j < m; j++)
         dst[j] = film_value(c[j] * scale);
+}
+
+#ifdef __x86_64__
+/* pixel_store_row's rule four components an instruction (vmaxpd and vminpd
+ * take their operands as maxpd and minpd do), a row at a time. */
+__attribute__((target("avx"))) static void store_rows_avx(float *dst, size_t stride, const rgb *sum, int nx, int ny,
+                                                         double scale)
+{
+    const __m256d s = _mm256_set1_pd(scale), zero = _mm256_setzero_pd(), top = _mm256_set1_pd(FLT_MAX);
+    const int m = 3 * nx;
+    for (int v = 0; v < ny; v++, dst += stride) {
+        const double *c = &sum[v * nx].r;
+        int j = 0;
+        for (; j + 4 <= m; j += 4)
+            _mm_storeu_ps(dst + j, _mm256_cvtpd_ps(_mm256_min_pd(
+                                       _mm256_max_pd(_mm256_mul_pd(_mm256_loadu_pd(c + j), s), zero), top)));
+        for (; j < m; j++)
+            dst[j] = film_value(c[j] * scale);
+    }
+}
+#endif
+
+void pixel_packet_store(const pixel_packet *pp, float *dst, size_t stride, const rgb *sum, double scale)
+{
+    const int nx = pp->nx, ny = pp->lanes / pp->nx;
+#ifdef __x86_64__
+    if (pp->jitter_kind == JITTER_AVX2) {
+        store_rows_avx(dst, stride, sum, nx, ny, scale);
+        return;
+    }
+#endif
+    for (int v = 0; v < ny; v++)
+        pixel_store_row(dst + (size_t)v * stride, sum + v * nx, nx, scale);
 }
 
 rgb pixel_sample_radiance(const whitted *base, const camera *cam, const prism_render_options *opt, int strata,

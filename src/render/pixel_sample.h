@@ -52,6 +52,7 @@ typedef struct pixel_packet {
     const whitted *base;
     int n, lanes, jitter_kind;
     int W, H;                                           /* the image's size */
+    int nx;                                             /* the block's columns (pixel_packet_at) */
     _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul(py W + px) of each lane */
     packet_camera_in in;                                /* the camera kernel's input, lane by lane */
 } pixel_packet;
@@ -70,6 +71,11 @@ void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, struct
 void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
                         int strata, int lanes, ray *r, whitted *integ, struct packet_rays *pr);
 void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *integ);
+/* The film's values of the block pixel_packet_at set (pixel_store_row's):
+ * its row v from dst + v * stride floats, pixel u of it from sum[v * nx +
+ * u]; four components an AVX instruction where the packet kernels run
+ * AVX2, else pixel_store_row's lanes. The same bits either way. */
+void pixel_packet_store(const pixel_packet *pp, float *dst, size_t stride, const rgb *sum, double scale);
 /* sample_1d_keyed(pixel[i], key) into out[i] for i < n (n <= 8; the other
  * lanes get finite values), in SIMD lanes where the packet kernels run
  * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0

@@ -102,8 +102,6 @@ static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int
     ray *r = ep->r;
     packet_rays *pr = &ep->pr;
     shadow_ahead *ahead = ep->ahead;
-    for (int i = 0; i < lanes; i++)
-        sum[i] = rgb_gray(0);
     pixel_packet_at(&ep->pp, x0, nx, y0, ny, integ);
     for (int k = 0; k < n * n; k++) {
         pixel_packet_sample(&ep->pp, k, r, integ, pr);
@@ -112,24 +110,22 @@ static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int
         bool arrays;
         unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, f->s, r, pr, active, f->integ.course_ties, si,
                                                 &hits, &arrays);
-        for (int i = 0; i < lanes; i++)
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) /* (every lane: a loop of known length, unrolled) */
             ahead[i].si = NULL;
         if (f->shadow_light >= 0)
             whitted_shadows_ahead(f->s, &f->packet, f->shadow_light, r, pr, si, arrays ? &hits : NULL, found, ahead);
-        if (f->packet_recursion) {
-            rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_packet(integ, &f->packet, r, pr, si, arrays ? &hits : NULL, found, active, L);
+        /* The first sample's radiance is the sum itself: 0 + L is L but for
+         * the sign of a zero, which the film's clamp stores as 0 either way. */
+        rgb L[SCENE_PACKET_SIZE], *out = k == 0 ? sum : L;
+        if (f->packet_recursion)
+            whitted_radiance_packet(integ, &f->packet, r, pr, si, arrays ? &hits : NULL, found, active, out);
+        else
+            whitted_radiance_hits(integ, &f->packet, r, si, found, lanes, out);
+        if (k > 0)
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
-        } else {
-            rgb L[SCENE_PACKET_SIZE];
-            whitted_radiance_hits(integ, &f->packet, r, si, found, lanes, L);
-            for (int i = 0; i < lanes; i++)
-                sum[i] = rgb_add(sum[i], L[i]);
-        }
     }
-    for (int v = 0; v < ny; v++) /* a row's pixels are adjacent in the film */
-        pixel_store_row(film_at(f, x0, y0 + v), sum + v * nx, nx, 1.0 / (n * n));
+    pixel_packet_store(&ep->pp, film_at(f, x0, y0), 3 * (size_t)f->img->width, sum, 1.0 / (n * n));
 }
 
 /* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of f->packet_cols

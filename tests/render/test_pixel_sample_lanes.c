@@ -330,6 +330,57 @@ static void test_store_row_clamps_as_the_film(void **state)
     }
 }
 
+/* pixel_packet_store against pixel_store_row row by row, bit for bit, for
+ * the blocks pixel_packet_at sets (8x1, 4x2 and the cut ones at a tile's
+ * edge), AVX and SSE2: each row at its stride, nothing written between the
+ * rows or past the block. */
+static void test_packet_store_matches_rows(void **state)
+{
+    (void)state;
+    scene *s = parse("SBT-raytracer 1.0\ncamera { position = (0,0,5); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+                     "sphere { material = { diffuse = (1,1,1); } }\n");
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    opt.width = 40, opt.height = 30;
+    camera cam = camera_make(&s->camera, &opt);
+    whitted base = render_integrator(s, &opt);
+    const int shapes[][2] = {{8, 1}, {4, 2}, {3, 2}, {1, 2}, {5, 1}, {1, 1}, {2, 1}, {2, 2}};
+    const double specials[] = {NAN, -0.0, -3.0, INFINITY, 1e300, (double)FLT_MAX, 4.9e-324, 0.25, 0x1.0000017p0};
+    uint64_t z = 7;
+    for (int sse2 = 0; sse2 < 2; sse2++) {
+        packet_force_sse2(sse2);
+        ray r[8];
+        whitted w[8];
+        packet_rays pr;
+        for (int i = 0; i < 8; i++)
+            w[i] = base;
+        pixel_packet pp;
+        pixel_packet_frame(&pp, &base, &cam, &opt, 1, 8, r, w, &pr);
+        for (int round = 0; round < 400; round++) {
+            int nx = shapes[round % 8][0], ny = shapes[round % 8][1];
+            pixel_packet_at(&pp, 3, nx, 5, ny, w);
+            rgb sum[8];
+            double *c = &sum[0].r;
+            for (int j = 0; j < 3 * nx * ny; j++) {
+                z = hash_mix64(z);
+                c[j] = z % 3 == 0 ? specials[(z >> 8) % 9] : ldexp((double)(z >> 11) * 0x1p-53 - 0.3, (int)(z % 40) - 20);
+            }
+            double scale = round & 1 ? 1.0 : 1.0 / 9;
+            enum { STRIDE = 29 };
+            float got[3 * STRIDE], want[3 * STRIDE];
+            for (int j = 0; j < 3 * STRIDE; j++)
+                got[j] = want[j] = -5.0f;
+            pixel_packet_store(&pp, got, STRIDE, sum, scale);
+            for (int v = 0; v < ny; v++)
+                pixel_store_row(want + v * STRIDE, sum + v * nx, nx, scale);
+            if (memcmp(got, want, sizeof got))
+                fail_msg("%dx%d block, %s: not pixel_store_row's values", nx, ny, sse2 ? "SSE2" : "AVX");
+        }
+    }
+    packet_force_sse2(0);
+    prism_scene_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -337,6 +388,7 @@ int main(void)
         cmocka_unit_test(test_rows_with_wavelength_jitter),
         cmocka_unit_test(test_jitter_lanes_match_scalar),
         cmocka_unit_test(test_store_row_clamps_as_the_film),
+        cmocka_unit_test(test_packet_store_matches_rows),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -208,6 +208,22 @@ __attribute__((target("avx2"))) static void wave_sum_avx2(const wave_shading *sh
     }
 }
 
+/* (r, g, b) into out's lanes of m. */
+__attribute__((target("avx2"))) static void wave_fill_avx2(unsigned m, double r, double g, double b,
+                                                           double out[3][WAVE_MAX])
+{
+    const __m256i mb = _mm256_set1_epi64x(m);
+    for (int i = 0; i < WAVE_MAX; i += 4) {
+        if (!(m >> i & 15))
+            continue;
+        const __m256i bit = _mm256_sllv_epi64(_mm256_setr_epi64x(1, 2, 4, 8), _mm256_set1_epi64x(i));
+        const __m256i store = _mm256_castpd_si256(bit_lanes(mb, bit));
+        _mm256_maskstore_pd(out[0] + i, store, _mm256_set1_pd(r));
+        _mm256_maskstore_pd(out[1] + i, store, _mm256_set1_pd(g));
+        _mm256_maskstore_pd(out[2] + i, store, _mm256_set1_pd(b));
+    }
+}
+
 /* The eye's radiance from lanes into records: in[.][k] into out[k] for k
  * in 0 .. n-1, four whole records of a group as three stores. */
 __attribute__((target("avx2"))) static void wave_records_avx2(const double in[3][WAVE_MAX], int n, rgb *out)
@@ -360,6 +376,12 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         if (!e_known) {
             path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
             e = escape(&c->w[k], &r[k], &ps), e_known = q->in_air && w0->background_only;
+#ifdef WAVE_SUM_AVX2
+            if (e_known && sum_lanes) { /* this one and the rest: e, as lanes */
+                wave_fill_avx2(m, e.r, e.g, e.b, out);
+                break;
+            }
+#endif
         }
         if (records_out)
             records_out[k] = e;

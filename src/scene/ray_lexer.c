@@ -288,10 +288,16 @@ static inline __attribute__((always_inline)) bool plain_decimal(const char *src,
     const size_t int_start = p;
     uint64_t w = 0;
     unsigned d;
-    while (p < len && (d = (unsigned)(src[p] - '0')) < 10) /* mostly one digit: no word for it */
-        w = 10 * w + d, p++;
+    bool point;
+    if (p + 1 < len && (d = (unsigned)(src[p] - '0')) < 10 && src[p + 1] == '.') {
+        w = d, p++, point = true; /* "D.", a mesh's usual integer part: one test, no loop */
+    } else {
+        while (p < len && (d = (unsigned)(src[p] - '0')) < 10) /* mostly one digit: no word for it */
+            w = 10 * w + d, p++;
+        point = p < len && src[p] == '.';
+    }
     size_t int_len = p - int_start, frac_len = 0;
-    if (p < len && src[p] == '.') {
+    if (point) {
         const size_t frac = ++p;
         p = digit_run(src, len, p, &w);
         frac_len = p - frac;

@@ -224,16 +224,27 @@ static void test_rows_match_single_samples(void **state)
     }
 }
 
+/* A sphere of the given material seen from (0,0,5), and a 40x30 frame of spp
+ * samples a pixel in *opt. */
+static scene *small_frame(const char *material, int spp, prism_render_options *opt)
+{
+    char text[512];
+    snprintf(text, sizeof text,
+             "SBT-raytracer 1.0\ncamera { position = (0,0,5); viewdir = (0,0,-1); updir = (0,1,0); }\n"
+             "sphere { material = { %s } }\n",
+             material);
+    prism_render_options_default(opt);
+    opt->width = 40, opt->height = 30, opt->spp = spp;
+    return parse(text);
+}
+
 /* A scene that reads the wavelength jitter (a dispersive glass): the lanes
  * draw it as the single sample does. */
 static void test_rows_with_wavelength_jitter(void **state)
 {
     (void)state;
-    scene *s = parse("SBT-raytracer 1.0\ncamera { position = (0,0,5); viewdir = (0,0,-1); updir = (0,1,0); }\n"
-                     "sphere { material = { transmissive = (1,1,1); index = 1.5; abbe = 30; } }\n");
     prism_render_options opt;
-    prism_render_options_default(&opt);
-    opt.width = 40, opt.height = 30, opt.spp = 4;
+    scene *s = small_frame("transmissive = (1,1,1); index = 1.5; abbe = 30;", 4, &opt);
     whitted base = render_integrator(s, &opt);
     if (!base.lambda_jitter_used) {
         prism_scene_free(s);
@@ -337,11 +348,8 @@ static void test_store_row_clamps_as_the_film(void **state)
 static void test_packet_store_matches_rows(void **state)
 {
     (void)state;
-    scene *s = parse("SBT-raytracer 1.0\ncamera { position = (0,0,5); viewdir = (0,0,-1); updir = (0,1,0); }\n"
-                     "sphere { material = { diffuse = (1,1,1); } }\n");
     prism_render_options opt;
-    prism_render_options_default(&opt);
-    opt.width = 40, opt.height = 30;
+    scene *s = small_frame("diffuse = (1,1,1);", 1, &opt);
     camera cam = camera_make(&s->camera, &opt);
     whitted base = render_integrator(s, &opt);
     const int shapes[][2] = {{8, 1}, {4, 2}, {3, 2}, {1, 2}, {5, 1}, {1, 1}, {2, 1}, {2, 2}};

@@ -89,11 +89,12 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
  * as arrays (scene_trace_packet_hits), those whose rays are not in lanes
  * 0 .. n-1 (a ray keeps its eye lane), groups of four consecutive hits the
  * shading lanes read from those arrays, other groups (read lane by lane),
- * hits the scalar code shaded where the lanes serve the scene.
+ * hits the scalar code shaded where the lanes serve the scene, waves whose
+ * shadow rays went ahead (whitted_shadows_ahead).
  * Process-wide; off by default (a relaxed load a wave); turning it on
  * zeroes the counts. */
 typedef struct {
-    long waves, waves_arrays, waves_gapped, lane_rows, lane_gathers, scalar_hits;
+    long waves, waves_arrays, waves_gapped, lane_rows, lane_gathers, scalar_hits, waves_ahead;
 } whitted_wave_counts;
 void whitted_wave_counting(int on);
 whitted_wave_counts whitted_wave_counted(void);

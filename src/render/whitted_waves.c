@@ -17,20 +17,22 @@ static atomic_int packet_recursion_off;
 void whitted_packet_recursion(int on) { atomic_store(&packet_recursion_off, !on); }
 
 static atomic_int counting;
-static atomic_long counted_waves, counted_arrays, counted_gapped, counted_rows, counted_gathers, counted_scalar;
+static atomic_long counted_waves, counted_arrays, counted_gapped, counted_rows, counted_gathers, counted_scalar,
+    counted_ahead;
 
 void whitted_wave_counting(int on)
 {
     atomic_store(&counted_waves, 0), atomic_store(&counted_arrays, 0), atomic_store(&counted_gapped, 0);
     atomic_store(&counted_rows, 0), atomic_store(&counted_gathers, 0), atomic_store(&counted_scalar, 0);
-    atomic_store(&counting, on);
+    atomic_store(&counted_ahead, 0), atomic_store(&counting, on);
 }
 
 whitted_wave_counts whitted_wave_counted(void)
 {
     whitted_wave_counts n = {atomic_load(&counted_waves), atomic_load(&counted_arrays),
                              atomic_load(&counted_gapped), atomic_load(&counted_rows),
-                             atomic_load(&counted_gathers), atomic_load(&counted_scalar)};
+                             atomic_load(&counted_gathers), atomic_load(&counted_scalar),
+                             atomic_load(&counted_ahead)};
     return n;
 }
 
@@ -63,9 +65,23 @@ enum { WAVE_MAX = SCENE_PACKET_SIZE };
 typedef struct {
     const whitted *w; /* per lane */
     const packet_scene *pk;
-    int shadow_light; /* the light the hits' shadows go ahead to (-1: none) */
+    int shadow_light; /* the light the hits' shadows go ahead to (-1: none; -2: not looked for yet) */
     bool lanes;       /* the hits the lanes serve are shaded four at a time (whitted_lanes.h) */
+    unsigned active;  /* the eye lanes */
 } wave_ctx;
+
+/* The light the eye hits' shadows went ahead to, if the waves' shadows go
+ * ahead to it too (whitted_secondary_shadows_pay); else -1. Looked for by
+ * the first wave that could send its shadows ahead (most packets have none). */
+static int wave_shadow_light(const wave_ctx *c)
+{
+    for (unsigned m = c->active; m; m &= m - 1) {
+        const shadow_ahead *a = c->w[__builtin_ctz(m)].shadows_ahead;
+        if (a && a->si)
+            return whitted_secondary_shadows_pay(c->w->s, c->pk, (int)a->light) ? (int)a->light : -1;
+    }
+    return -1;
+}
 
 /* What a wave keeps of its hits beyond the lanes' wave_shading, for the
  * few the scalar code shades. */
@@ -263,7 +279,7 @@ typedef struct {
  * hits, unless NULL), with w[k].shadows_ahead, the radiance into eye_out[k]
  * instead. A wave's: the rays in lanes alone (r, given, hits and eye_out
  * NULL). */
-static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, const surface_interaction *given,
+static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surface_interaction *given,
                          unsigned given_found, const packet_finish *hits, double out[3][WAVE_MAX], rgb *eye_out)
 {
     const whitted *w0 = &c->w[0]; /* (every lane's scene and settings are the same) */
@@ -285,14 +301,22 @@ static unsigned wave_run(const wave_ctx *c, const wave_in *q, const ray *r, cons
         found = scene_trace_packet_hits(c->pk, w0->s, r, rays, q->has, kind, w0->course_ties, own, &own_hits,
                                         &arrays);
         hits = arrays ? &own_hits : NULL;
-        if (atomic_load_explicit(&counting, memory_order_relaxed))
+        const bool count = atomic_load_explicit(&counting, memory_order_relaxed);
+        if (count)
             atomic_fetch_add(&counted_waves, 1), atomic_fetch_add(&counted_arrays, arrays),
                 atomic_fetch_add(&counted_gapped, (q->has & (q->has + 1)) != 0);
         /* a wave's hits take &ahead[k] whether or not their shadows went ahead (si NULL: none) */
         for (int k = 0; k < WAVE_MAX; k++)
             ahead[k].si = NULL, aheads[k] = &ahead[k];
-        if (c->shadow_light >= 0 && at_least(q->has, WAVE_AHEAD_MIN))
-            whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
+        if (c->shadow_light != -1 && at_least(q->has, WAVE_AHEAD_MIN)) {
+            if (c->shadow_light == -2)
+                c->shadow_light = wave_shadow_light(c);
+            if (c->shadow_light >= 0) {
+                whitted_shadows_ahead(w0->s, c->pk, c->shadow_light, r, rays, own, hits, found, ahead);
+                if (count)
+                    atomic_fetch_add(&counted_ahead, 1);
+            }
+        }
     } else {
         /* (the eye lanes are 0 .. n-1: whitted_radiance_packet) */
         for (int k = 0, n = q->has ? (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has) : 0; k < n; k++)
@@ -467,15 +491,7 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, -1, whitted_lanes_serve_scene(w->s)};
-    for (unsigned m = active; m; m &= m - 1) {
-        const shadow_ahead *a = w[__builtin_ctz(m)].shadows_ahead;
-        if (a && a->si) {
-            if (whitted_secondary_shadows_pay(w->s, pk, (int)a->light))
-                c.shadow_light = (int)a->light;
-            break;
-        }
-    }
+    wave_ctx c = {w, pk, -2, whitted_lanes_serve_scene(w->s), active};
     packet_rays own;
     if (!rays) { /* the rays in lanes, the others lane 0's (finite) */
         for (int i = 0; i < SCENE_PACKET_SIZE; i++) {

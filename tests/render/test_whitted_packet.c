@@ -228,6 +228,18 @@ static void test_whitted_scene(void **state)
     assert_true(n.lane_rows > 100);
     /* rays keeping their eye lanes, groups read lane by lane, hits left to the scalar code */
     assert_true(n.waves_gapped > 30 && n.lane_gathers > 30 && n.scalar_hits > 30);
+    /* the waves' shadows ahead towards the eye hits' point light (looked for
+     * by the first wave that could send them), none where they do not pay
+     * (the set-up lane by lane: whitted_secondary_shadows_pay) */
+    assert_true(n.waves_ahead > 100);
+    whitted_lanes_scalar(1);
+    whitted_wave_counting(1);
+    assert_true(compare_packets(s, 200, 5, 1.0 / 256, false) > 0);
+    n = whitted_wave_counted();
+    whitted_wave_counting(0);
+    whitted_lanes_scalar(0);
+    assert_true(n.waves > 100);
+    assert_int_equal(n.waves_ahead, 0);
     check_render_same_bytes(s, 83, 61, 4, 5, false, "whitted.ray");
     check_render_same_bytes(s, 40, 30, 1, 0, false, "whitted.ray depth 0");
     prism_scene_free(s);

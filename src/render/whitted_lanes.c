@@ -170,6 +170,18 @@ LANE unsigned lanes_of(const lane_hits *in, unsigned b)
     return out;
 }
 
+/* the child rays of the lanes has (a wave's rays q): from p pushed by os to d's side of Ng, along d,
+ * of Fresnel weight wc (into w) and path weight weight wc */
+LANE void send_child(const lane_hits *in, wave_rays *q, double w[3][SCENE_PACKET_SIZE], unsigned has, v4 p, v4 os,
+                     v4 Ng, v4 d, v4 wc, v4 weight)
+{
+    q->has |= lanes_of(in, has);
+    put4(q->pr.o, in, origin4(p, os, Ng, d));
+    put4(q->pr.d, in, d);
+    put4(w, in, wc);
+    put4(q->weight, in, v4mul(weight, wc));
+}
+
 /* A material's decisions for the lanes, each the bit at the lowest of a nibble (whitted_shade_lanes). */
 enum { DECIDE_TRANSM = 0, DECIDE_LIGHTS = 4, DECIDE_CLEAR = 8, DECIDE_SPEC = 12, DECIDE_SURFACE = 16,
        DECIDE_ALL = 0x11111 };
@@ -232,7 +244,6 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
                        ask[1] ? ask[1] & bits_of(worth(weight, wt, min_weight)) : 0};
     if (!(has[0] | has[1]))
         return;
-    v4 reflected = reflect4(dir, N);
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
     v4 p, pe;
     if (in->consecutive && in->hits)
@@ -241,16 +252,11 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
         p = GV(si, hit.p), pe = GV(si, hit.p_err);
     v4 off = frame_offset4(pe, ng);
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
-    const v4 wc[2] = {wr, wt}, dc[2] = {reflected, refracted};
-    for (int c = 0; c < 2; c++)
-        if (has[c]) {
-            wave_rays *q = child[c];
-            q->has |= lanes_of(in, has[c]);
-            put4(q->pr.o, in, origin4(p, os, Ng, dc[c]));
-            put4(q->pr.d, in, dc[c]);
-            put4(out->w[c], in, wc[c]);
-            put4(q->weight, in, v4mul(weight, wc[c]));
-        }
+    /* each child by its own call (no arrays of the two: their vectors stay in registers) */
+    if (has[0])
+        send_child(in, child[0], out->w[0], has[0], p, os, Ng, reflect4(dir, N), wr, weight);
+    if (has[1])
+        send_child(in, child[1], out->w[1], has[1], p, os, Ng, refracted, wt, weight);
 }
 
 __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out,

@@ -309,7 +309,6 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     if (scat)
         shade_split(w, m, same, in, lane, si, scat, transm, surface, dir, ng, N, front, enter, out, child);
 
-    v4 V = v4neg(dir);
     /* local shading: emission and ambient, then each light */
     v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), rgb4(s->ambient)));
     if (lights_on) {
@@ -411,11 +410,13 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
                 continue;
             /* the Phong lobe: 0 where phong_lobe_zero, else pow_whole per lane */
             v4 R = reflect4(v4neg(Ld), N);
-            d4 rv = dot(R, V);
-            unsigned lobes = act & ~(lobe_unused | (lobe_positive & bits_of(_mm256_cmp_pd(rv, zero, _CMP_NGT_UQ))));
+            /* R.V with V = -dir, as -(R.dir): negating a product or a sum is exact, so the two differ at
+             * most in a zero's sign, which neither test below nor the base (0 there) sees */
+            d4 rvn = dot(R, dir);
+            unsigned lobes = act & ~(lobe_unused | (lobe_positive & bits_of(_mm256_cmp_pd(rvn, zero, _CMP_NLT_UQ))));
             d4 sp = zero;
             if (lobes) {
-                d4 base = sel(gt(rv, zero), rv, zero);
+                d4 base = sel(lt(rvn, zero), neg(rvn), zero);
                 if (lobes & whole_bits) {
                     /* one exponent where the lanes share the material: the loop's control scalar */
                     d4 pw = same ? int_pow4_one(base, (unsigned)m[0]->scalar[MAT_SHININESS]) : int_pow4(base, shin_int);

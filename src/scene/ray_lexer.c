@@ -361,7 +361,9 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
     return n;
 }
 
-size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t max, int arity, double limit, bool *ended)
+/* ray_lexer_tuples' loop, inlined into copies whose checks are constants. */
+static inline __attribute__((always_inline)) size_t tuples(ray_lexer *lx, double *out, size_t *offsets, size_t max,
+                                                           int arity, double limit, bool whole, bool *ended)
 {
     const char *src = lx->src;
     const size_t len = lx->len;
@@ -382,7 +384,12 @@ size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t max, int arity, doubl
                     return k;
                 pos = skip_blanks(src, pos + 1, len, &line, &line_start);
             }
-            if (!list_number(src, len, &pos, &v[j]) || fabs(v[j]) > limit)
+            if (offsets)
+                offsets[(size_t)arity * k + (size_t)j] = pos;
+            if (!list_number(src, len, &pos, &v[j]))
+                return k;
+            /* whole: 0 <= v < limit <= 2^64, so the conversion truncates v, as floor does */
+            if (whole ? !(v[j] >= 0 && v[j] < limit && (double)(uint64_t)v[j] == v[j]) : fabs(v[j]) > limit)
                 return k;
         }
         pos = skip_blanks(src, pos, len, &line, &line_start);
@@ -400,6 +407,16 @@ size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t max, int arity, doubl
         }
     }
     return k;
+}
+
+size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t *offsets, size_t max, int arity, double limit, bool whole,
+                        bool *ended)
+{
+    if (whole)
+        return tuples(lx, out, offsets, max, arity, limit, true, ended);
+    if (offsets)
+        return tuples(lx, out, offsets, max, arity, limit, false, ended);
+    return tuples(lx, out, NULL, max, arity, limit, false, ended);
 }
 
 bool ray_lexer_take(ray_lexer *lx, char c)

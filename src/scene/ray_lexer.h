@@ -68,13 +68,16 @@ size_t ray_lexer_number_list(ray_lexer *lx, double *out, size_t *offsets, size_t
  * after a ',': reads ( '(' NUMBER (',' NUMBER){arity-1} ')' ',' )* as
  * ray_lexer_number_list reads each tuple (blanks only, no comments), each
  * value of magnitude at most limit, at most max tuples, into out (arity
- * doubles a tuple), and returns how many it took. *ended false: the lexer
+ * doubles a tuple; with whole, each value a whole number v, 0 <= v < limit,
+ * as a face's vertex indices; each number's byte offset into offsets, if not
+ * NULL), and returns how many it took. *ended false: the lexer
  * just after the last ',' it took (or where it started), the next tuple not
  * taken (none left in max, or anything else, which the caller reads token by
  * token). *ended true: the last tuple had no ',' after it; the lexer after
  * its ')' and the blanks that follow. One loop for the whole run instead of
  * a lexer copy and three calls a tuple. */
-size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t max, int arity, double limit, bool *ended);
+size_t ray_lexer_tuples(ray_lexer *lx, double *out, size_t *offsets, size_t max, int arity, double limit, bool whole,
+                        bool *ended);
 /* Skips blanks (not comments) and then the character c if it comes next:
  * true when it did (the lexer just after it), false otherwise (the lexer
  * after the blanks). For the fast paths over lists, which put back a copy

@@ -67,6 +67,16 @@ static bool list_too_long(parser *p, const char *what)
                     (unsigned)RAY_MAX_LIST, what);
 }
 
+/* p->tok as the ',' just before the lexer, where a run stopped. */
+static void run_stopped(parser *p)
+{
+    size_t at = p->lx.pos - 1;
+    p->tok.start = p->lx.src + at;
+    p->tok.offset = at;
+    p->tok.line = p->lx.line;
+    p->tok.col = (int)(at - p->lx.line_start) + 1;
+}
+
 /* Called just after a ',' token (p->tok): the items that follow as
  * ", (item)" with only blanks around, each read whole by fast (from just
  * after its '(' to just past its ')'; false, with nothing kept, for an item
@@ -85,11 +95,7 @@ static bool fast_run(parser *p, trimesh_data *d, bool (*fast)(parser *, trimesh_
         }
         if (!ray_lexer_take(&p->lx, ','))
             return rp_next(p);
-        size_t at = p->lx.pos - 1;
-        p->tok.start = p->lx.src + at;
-        p->tok.offset = at;
-        p->tok.line = p->lx.line;
-        p->tok.col = (int)(at - p->lx.line_start) + 1;
+        run_stopped(p);
     }
 }
 
@@ -156,18 +162,14 @@ static bool tuple_run(parser *p, double **arr, size_t *n, size_t *cap, int arity
         if (!reserve(p, (void **)arr, *n, cap, (size_t)arity * sizeof(double)))
             return false;
         size_t room = (*cap < RAY_MAX_LIST ? *cap : RAY_MAX_LIST) - *n;
-        size_t k = ray_lexer_tuples(&p->lx, *arr + (size_t)arity * *n, room, arity, 1e12, &ended);
+        size_t k = ray_lexer_tuples(&p->lx, *arr + (size_t)arity * *n, NULL, room, arity, 1e12, false, &ended);
         *n += k;
         if (ended)
             return rp_next(p);
         if (k < room)
             break;
     }
-    size_t at = p->lx.pos - 1;
-    p->tok.start = p->lx.src + at;
-    p->tok.offset = at;
-    p->tok.line = p->lx.line;
-    p->tok.col = (int)(at - p->lx.line_start) + 1;
+    run_stopped(p);
     return true;
 }
 
@@ -240,7 +242,48 @@ static bool fast_face_indices(parser *p, trimesh_data *d)
     return true;
 }
 
-static bool face_run(parser *p, trimesh_data *d) { return fast_run(p, d, fast_face_indices); }
+/* The faces after a ',': runs of triangles read by ray_lexer_tuples (whole
+ * indices with their offsets, 64 at a time into the lists' room), then
+ * fast_run with fast_face_indices for the rest (a face of more vertices,
+ * or anything the general path must see). */
+static bool face_run(parser *p, trimesh_data *d)
+{
+    enum { CHUNK = 64 };
+    double v[3 * CHUNK];
+    size_t at[3 * CHUNK];
+    for (;;) {
+        size_t room = CHUNK;
+        if (room > RAY_MAX_LIST - d->n_faces)
+            room = RAY_MAX_LIST - d->n_faces;
+        if (room > ((size_t)RAY_MAX_LIST * 4 - d->n_idx) / 3)
+            room = ((size_t)RAY_MAX_LIST * 4 - d->n_idx) / 3;
+        bool ok = room > 0;
+        while (ok && d->n_idx + 3 * room > d->cap_idx)
+            ok = reserve(p, (void **)&d->idx, d->cap_idx, &d->cap_idx, sizeof(uint32_t));
+        while (ok && d->n_idx + 3 * room > d->cap_idx_at)
+            ok = reserve(p, (void **)&d->idx_at, d->cap_idx_at, &d->cap_idx_at, sizeof(size_t));
+        while (ok && d->n_faces + room > d->cap_faces)
+            ok = reserve(p, (void **)&d->face_len, d->cap_faces, &d->cap_faces, sizeof(uint32_t));
+        if (!ok) {
+            if (rp_failed(p))
+                return false;
+            break;
+        }
+        bool ended = false;
+        size_t k = ray_lexer_tuples(&p->lx, v, at, room, 3, (double)UINT32_MAX, true, &ended);
+        for (size_t i = 0; i < 3 * k; i++)
+            d->idx[d->n_idx + i] = (uint32_t)v[i], d->idx_at[d->n_idx + i] = at[i];
+        for (size_t f = 0; f < k; f++)
+            d->face_len[d->n_faces + f] = 3;
+        d->n_idx += 3 * k, d->n_faces += k;
+        if (ended)
+            return rp_next(p);
+        if (k < room)
+            break;
+    }
+    run_stopped(p);
+    return fast_run(p, d, fast_face_indices);
+}
 
 /* fast_face_indices at a face's '(' token, then the token after its ')';
  * false, with nothing consumed, for anything the general path must see;

@@ -237,7 +237,8 @@ static void test_number_lists_agree_with_run_by_run(void **state)
  * and runs broken by a tuple of too few or too many numbers, a number the
  * exact path refuses, a value beyond the limit, a comment, a missing '(',
  * a ' ' or ';' for a ',' between numbers or no ',' after a tuple, or the
- * end of the text. */
+ * end of the text; and a third of the runs as a face's indices (whole,
+ * below UINT32_MAX, with each number's offset against number_list's). */
 static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
 {
     (void)state;
@@ -245,8 +246,11 @@ static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
     static const char *const odd[] = {"1-2", "1e400", "/* c */1", "x", "", "3e13", ".", "--1", "0.5e"};
     char buf[8192];
     long ended = 0, stopped = 0, full = 0;
+    static const char *const indices[] = {"0", "-0", "7", "12", "4294967294", "4294967295", "5e9", "1.5", "-3",
+                                          "7e0", "2.0", "0.", "100"};
     for (int round = 0; round < 60000; round++) {
         int arity = 2 + (int)(next_u64() % 2), tuples = 1 + (int)(next_u64() % 12);
+        bool whole = round % 3 == 0; /* a face's indices, with their offsets */
         size_t len = 0;
 #define B() (len += (size_t)snprintf(buf + len, sizeof buf - len, "%s", blanks[next_u64() % 6]))
         B();
@@ -264,7 +268,11 @@ static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
                 if (j > 0)
                     buf[len++] = bad == 12 && j == n - 1 ? " ;"[next_u64() % 2] : ',', B(); /* no ',' */
                 uint64_t q = next_u64();
-                if (bad >= 3 && bad < 12 && j == (int)(q % (unsigned)n))
+                if (whole && !(bad >= 3 && bad < 12))
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "%s",
+                                            q % 4 ? indices[q % 3 == 0 ? 0 : 2 + (q >> 8) % 2]
+                                                  : indices[(q >> 8) % 13]);
+                else if (bad >= 3 && bad < 12 && j == (int)(q % (unsigned)n))
                     len += (size_t)snprintf(buf + len, sizeof buf - len, "%s", odd[(bad - 3) % 9]);
                 else if (q % 3 == 0)
                     len += (size_t)snprintf(buf + len, sizeof buf - len, "%f", ((double)(q >> 8 & 0xffffff) - 8e6) * 1e-6);
@@ -290,18 +298,20 @@ static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
         ray_lexer_init(&want, buf, len, "t", &err);
         got = want;
         double wv[14 * 3], gv[14 * 3];
-        size_t wk = 0;
+        size_t wat[14 * 3], gat[14 * 3], wk = 0;
         bool wend = false;
         while (wk < max) {
             ray_lexer saved = want;
             double v[3];
-            bool ok = ray_lexer_take(&want, '(') && ray_lexer_number_list(&want, v, NULL, (size_t)arity) == (size_t)arity;
+            size_t at[3];
+            bool ok = ray_lexer_take(&want, '(') && ray_lexer_number_list(&want, v, at, (size_t)arity) == (size_t)arity;
             for (int j = 0; ok && j < arity; j++)
-                ok = fabs(v[j]) <= 1e12;
+                ok = whole ? v[j] >= 0 && v[j] == floor(v[j]) && v[j] < (double)UINT32_MAX : fabs(v[j]) <= 1e12;
             if (!ok) {
                 want = saved;
                 break;
             }
+            memcpy(wat + (size_t)arity * wk, at, (size_t)arity * sizeof at[0]);
             memcpy(wv + (size_t)arity * wk++, v, (size_t)arity * sizeof v[0]);
             if (!ray_lexer_take(&want, ',')) {
                 wend = true;
@@ -309,9 +319,11 @@ static void test_tuple_runs_agree_with_tuple_by_tuple(void **state)
             }
         }
         bool gend = true;
-        size_t gk = ray_lexer_tuples(&got, gv, max, arity, 1e12, &gend);
+        size_t gk = whole ? ray_lexer_tuples(&got, gv, gat, max, arity, (double)UINT32_MAX, true, &gend)
+                          : ray_lexer_tuples(&got, gv, NULL, max, arity, 1e12, false, &gend);
         if (gk != wk || gend != wend || got.pos != want.pos || got.line != want.line ||
-            got.line_start != want.line_start || memcmp(gv, wv, (size_t)arity * wk * sizeof wv[0])) {
+            got.line_start != want.line_start || memcmp(gv, wv, (size_t)arity * wk * sizeof wv[0]) ||
+            (whole && memcmp(gat, wat, (size_t)arity * wk * sizeof wat[0]))) {
             print_error("'%.*s' (arity %d, max %zu): %zu tuples, end %d, at %zu line %d; want %zu, %d, %zu, %d\n",
                         (int)len, buf, arity, max, gk, gend, got.pos, got.line, wk, wend, want.pos, want.line);
             fail();

@@ -14,12 +14,12 @@
 
 /* The eye hits' shadow rays towards the light, lane by lane: shading's own
  * set-up (the frame, light_incident, the side, the origin, the length).
- * opaque: the lit hits whose material is not transmissive; flat: those
- * whose hit is flat. Returns the rays to trace, *inside the ones of them
- * that start inside their object; their records traced, answering (1,1,1)
+ * opaque: the lit hits whose material is not transmissive. Returns the
+ * rays to trace, *inside the ones of them that leave to the side the normal
+ * points away from (inside their object unless it is flat); their records traced, answering (1,1,1)
  * until the packet says otherwise. */
 static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface_interaction *si, unsigned lit,
-                                    unsigned opaque, unsigned flat, shadow_ahead *ahead, ray *sr, double *t_max,
+                                    unsigned opaque, shadow_ahead *ahead, ray *sr, double *t_max,
                                     unsigned *inside)
 {
     unsigned want = 0, in = 0;
@@ -43,7 +43,7 @@ static unsigned shadow_setup_scalar(const light *li, const ray *r, const surface
         want |= 1u << i;
         a->traced = true, a->answer = rgb_gray(1);
     }
-    *inside = in & ~flat;
+    *inside = in;
     return want;
 }
 
@@ -80,7 +80,7 @@ _Static_assert(offsetof(surface_hit, p_err) == offsetof(surface_hit, p) + 3 * si
  * from r and si). */
 __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *li, const ray *r,
                                                                   const surface_interaction *si, unsigned lit,
-                                                                  unsigned opaque, unsigned flat,
+                                                                  unsigned opaque,
                                                                   shadow_ahead *ahead, ray *sr, double *t_max,
                                                                   unsigned *inside, packet_rays *pr,
                                                                   const packet_rays *rays, const packet_finish *hits)
@@ -209,7 +209,7 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
                 want |= (ok >> j & 1) << k[j], below_bits |= (below >> j & 1) << k[j];
         }
     }
-    *inside = below_bits & ~flat;
+    *inside = below_bits;
     return want;
 }
 #endif
@@ -224,7 +224,7 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
 {
     const light *li = &s->lights[light_index];
     int start[SCENE_PACKET_SIZE];
-    unsigned lit = 0, opaque = 0, flat = 0;
+    unsigned lit = 0, opaque = 0;
     const material *last = NULL; /* neighbouring hits mostly share a material: its decisions once */
     bool lights = false;
     unsigned opaque_mat = 0; /* every bit: the material is not transmissive */
@@ -252,7 +252,6 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         *st = (int)sp->hit.object;
         lit |= bit;
         opaque |= opaque_mat & bit;
-        flat |= sp->hit.flat ? bit : 0;
     }
     if (!lit)
         return;
@@ -267,10 +266,13 @@ void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_ind
         !atomic_load_explicit(&lanes_scalar, memory_order_relaxed)) {
         if (!(lit & (lit + 1))) /* its groups are the packet's own lanes */
             pr = &lanes, rays_given = NULL, t_max = lanes.tmax;
-        want = shadow_setup_avx2(li, r, si, lit, opaque, flat, ahead, sr, t_max_own, &inside, pr, rays, hits);
+        want = shadow_setup_avx2(li, r, si, lit, opaque, ahead, sr, t_max_own, &inside, pr, rays, hits);
     } else
 #endif
-        want = shadow_setup_scalar(li, r, si, lit, opaque, flat, ahead, sr, t_max_own, &inside);
+        want = shadow_setup_scalar(li, r, si, lit, opaque, ahead, sr, t_max_own, &inside);
+    for (unsigned m = inside; m; m &= m - 1) /* a flat hit has no inside (few rays leave below the normal) */
+        if (si[__builtin_ctz(m)].hit.flat)
+            inside &= ~(1u << __builtin_ctz(m));
     for (unsigned m = pk->some_kd_black ? want : 0; m; m &= m - 1) { /* rays shading would not trace: left out */
         int i = __builtin_ctz(m);
         if (rgb_is_black(si[i].mat->color[MAT_KD]) &&

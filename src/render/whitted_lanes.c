@@ -105,10 +105,8 @@ LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 #define G4(e0, e1, e2, e3) _mm256_set_pd((e3), (e2), (e1), (e0))
 #define GV(a, f) ((v4){G4(a[0]->f.x, a[1]->f.x, a[2]->f.x, a[3]->f.x), G4(a[0]->f.y, a[1]->f.y, a[2]->f.y, a[3]->f.y), \
                        G4(a[0]->f.z, a[1]->f.z, a[2]->f.z, a[3]->f.z)})
-#define GC(a, f) ((v4){G4(a[0]->f.r, a[1]->f.r, a[2]->f.r, a[3]->f.r), G4(a[0]->f.g, a[1]->f.g, a[2]->f.g, a[3]->f.g), \
-                       G4(a[0]->f.b, a[1]->f.b, a[2]->f.b, a[3]->f.b)})
 /* a material colour: one broadcast where the four lanes share the material */
-#define MC(i) (same ? rgb4(m[0]->color[i]) : GC(m, color[i]))
+#define MC(i) (same ? rgb4(m[0]->color[i]) : colors4(m, i))
 #define MS(f) (same ? splat(m[0]->f) : G4(m[0]->f, m[1]->f, m[2]->f, m[3]->f))
 
 /* Four records' fields (four doubles in a row from field f of each: one
@@ -138,6 +136,17 @@ LANE v4 answer4(const shadow_ahead *const a[SHADE_LANES])
     d4 t[4];
     ROWS4(a, scale, t);
     return (v4){t[1], t[2], t[3]};
+}
+
+/* colour i of four materials: its three doubles and the next (within the struct: the next colour or
+ * color_map) as one load a material, transposed */
+_Static_assert(offsetof(material, color) + sizeof(rgb) * MAT_N_COLORS + sizeof(double) <= sizeof(material),
+               "a material's last colour is followed by a double's bytes");
+LANE v4 colors4(const material *const m[SHADE_LANES], int i)
+{
+    d4 t[4];
+    ROWS4(m, color[i].r, t);
+    return (v4){t[0], t[1], t[2]};
 }
 
 LANE void store4(double out[3][SHADE_LANES], v4 v)

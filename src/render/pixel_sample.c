@@ -229,6 +229,7 @@ void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam
     in->n = strata;
     in->W = opt->width, in->H = opt->height;
     in->mode = opt->compat ? CAMERA_CORNER : strata == 1 ? CAMERA_CENTRE : CAMERA_JITTER;
+    pp->jitters = in->mode == CAMERA_JITTER || base->lambda_jitter_used;
     /* in->jitter: every lane written by each sample in CAMERA_JITTER, read in no other mode */
     for (int lane = 0; lane < lanes; lane++) {
         r[lane].org = cam->eye;
@@ -255,16 +256,17 @@ void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *
         const uint64_t row_id = (uint64_t)(y0 + v) * (uint64_t)pp->W + (uint64_t)x0;
         const double row = pp->H - 1 - (y0 + v);
         for (int u = 0; u < nx; u++, lane++) {
-            uint64_t pixel_id = row_id + (uint64_t)u;
-            pp->pixel_mul[lane] = sample_pixel_mul(pixel_id);
             in->px[lane] = xd + column[u], in->row[lane] = row;
-            integ[lane].light.pixel = pixel_id;
+            integ[lane].light.pixel = row_id + (uint64_t)u;
         }
     }
     /* Lanes past the block are lane 0 again, its pixel and so its jitter:
      * the kernel makes them lane 0's ray, as packet_rays_complete would. */
     for (; lane < SCENE_PACKET_SIZE; lane++)
-        pp->pixel_mul[lane] = pp->pixel_mul[0], in->px[lane] = in->px[0], in->row[lane] = in->row[0];
+        in->px[lane] = in->px[0], in->row[lane] = in->row[0];
+    if (pp->jitters) /* only the jitter lanes read pixel_mul (a --compat or one-sample frame draws none) */
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+            pp->pixel_mul[i] = sample_pixel_mul(integ[i < pp->lanes ? i : 0].light.pixel);
 }
 
 void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,

@@ -53,7 +53,8 @@ typedef struct pixel_packet {
     int n, lanes, jitter_kind;
     int W, H;                                           /* the image's size */
     int nx;                                             /* the block's columns (pixel_packet_at) */
-    _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul(py W + px) of each lane */
+    bool jitters;                                       /* pixel_mul is read: jittered samples or wavelengths */
+    _Alignas(32) uint64_t pixel_mul[SCENE_PACKET_SIZE]; /* sample_pixel_mul(py W + px) of each lane, if jitters */
     packet_camera_in in;                                /* the camera kernel's input, lane by lane */
 } pixel_packet;
 void pixel_packet_begin(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,

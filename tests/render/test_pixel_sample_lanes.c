@@ -253,6 +253,9 @@ static void test_rows_with_wavelength_jitter(void **state)
     check_frame(s, &opt, "dispersive");
     check_packets(s, &opt, "dispersive packets");
     check_frame_packets(s, &opt, "dispersive frame");
+    opt.spp = 1; /* the wavelength jitter alone draws from the pixel's hash */
+    check_packets(s, &opt, "dispersive packets, one sample");
+    check_frame_packets(s, &opt, "dispersive frame, one sample");
     prism_scene_free(s);
 }
 

@@ -213,6 +213,13 @@ install(FILES ${CMAKE_SOURCE_DIR}/docs/prism.1 DESTINATION ${CMAKE_INSTALL_MANDI
 # where the binary is. Tests that read ../shared get PRISM_SHARED_DIR.
 enable_testing()
 get_filename_component(PRISM_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
+# Under the sanitizers every test runs several times slower (test_sbt_reference,
+# the course scenes at 512 wide, takes over 600 s of CPU there): a longer limit.
+if(PRISM_SANITIZE)
+  set(prism_test_timeout 2400)
+else()
+  set(prism_test_timeout 900)
+endif()
 file(GLOB test_dirs LIST_DIRECTORIES true ${CMAKE_SOURCE_DIR}/tests/*)
 foreach(dir ${test_dirs})
   if(IS_DIRECTORY ${dir})
@@ -238,7 +245,7 @@ foreach(dir ${test_dirs})
         add_dependencies(${tname} prism_cli)
       endif()
       add_test(NAME ${tname} COMMAND ${tname})
-      set_tests_properties(${tname} PROPERTIES TIMEOUT 900)
+      set_tests_properties(${tname} PROPERTIES TIMEOUT ${prism_test_timeout})
     endforeach()
   endif()
 endforeach()

@@ -13,6 +13,7 @@
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -226,16 +227,18 @@ static void check_scene(const scene *s, const char *what)
     }
 }
 
-static void check_file(const char *path)
+/* Returns whether the scene was read and checked. */
+static bool check_file(const char *path)
 {
     scene *s = NULL;
     prism_error err = {0};
     if (prism_scene_load(path, &s, &err) != PRISM_OK) {
         fprintf(stderr, "skipped: %s not readable\n", path);
-        return;
+        return false;
     }
     check_scene(s, path);
     prism_scene_free(s);
+    return true;
 }
 
 static void test_scenes(void **state)
@@ -243,7 +246,7 @@ static void test_scenes(void **state)
     (void)state;
     if (!have_avx512())
         skip();
-    check_file(SHARED "/bench/povray/whitted.ray");
+    int shared_missing = !check_file(SHARED "/bench/povray/whitted.ray");
     const char *own[] = {"whitted.ray", "prism.ray", "soft_shapes.ray", "caustic.ray", "rainbow.ray"};
     for (size_t i = 0; i < sizeof own / sizeof own[0]; i++) {
         char path[512];
@@ -256,7 +259,12 @@ static void test_scenes(void **state)
     for (size_t i = 0; i < sizeof course / sizeof course[0]; i++) {
         char path[512];
         snprintf(path, sizeof path, "%s/scenes/sbt/scenes/%s", SHARED, course[i]);
-        check_file(path);
+        shared_missing += !check_file(path);
+    }
+    /* Every lane shape is met only in the course scenes of ../shared. */
+    if (shared_missing) {
+        fprintf(stderr, "skipping the lane shapes' coverage: %d scenes of %s are missing\n", shared_missing, SHARED);
+        skip();
     }
     for (int k = PACKET_SHAPE_SPHERE; k <= PACKET_SHAPE_CAPPED_CYLINDER; k++)
         if (hits_checked[k] < 100)

@@ -72,7 +72,8 @@ void whitted_packet_recursion(int on);
 
 /* whitted_radiance_hit(&w[i], &r[i], found bit i ? &si[i] : NULL) into
  * out[i] for each lane i in active (lanes 0 .. n-1), with the eye packet's
- * hits si (and w[i].shadows_ahead) as given: the recursion's mirror and
+ * hits si (and w[i].shadows_ahead, one array: NULL in every lane or
+ * w[0].shadows_ahead + i) as given: the recursion's mirror and
  * refracted rays traced generation by generation as packets
  * (scene_trace_packet); the same bits. Every w[i] must be served
  * (whitted_packet_serves) and share the scene and the settings. rays and

@@ -342,7 +342,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             const shadow_ahead *a[SHADE_LANES];
             unsigned inc = 0, traced = 0, ahead = 0;
             for (int j = 0; j < SHADE_LANES; j++) {
-                a[j] = shadow_ahead_for(in->ahead[lane[j]], si[j], i);
+                a[j] = shadow_ahead_for(&in->ahead[lane[j]], si[j], i);
                 if (a[j] && a[j]->traced)
                     ahead |= 1u << j;
             }

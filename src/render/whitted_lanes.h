@@ -42,7 +42,7 @@ typedef struct {
     int depth;
     const ray *r;                     /* the rays as records, r[lane[j]] */
     const surface_interaction *si;    /* their hits, si[lane[j]] */
-    const shadow_ahead *const *ahead; /* ahead[lane[j]]: the hit's shadows ahead (NULL: none) */
+    const shadow_ahead *ahead;        /* ahead[lane[j]]: the hit's shadows ahead (its si NULL: none) */
     const double (*weight)[SCENE_PACKET_SIZE]; /* the rays' path weights, weight[c][lane[j]] */
     const struct packet_rays *rays;   /* the rays' directions in lanes, as r's */
     /* Unless NULL: the hits' p, p_err and ng (ns the same) in lanes, as si's. */

@@ -273,6 +273,9 @@ typedef struct {
     ray_kind kind;
 } wave_in;
 
+/* The eye packet's shadows ahead where it has none: every si NULL. */
+static const shadow_ahead no_ahead[WAVE_MAX];
+
 /* Radiance out[.][k] along each ray k of the wave q (bit k of q->has);
  * returns the rays that met a surface (bit k). The eye packet's call: the
  * rays r and their surfaces given (bit k of given_found; also as arrays,
@@ -292,7 +295,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
     ray records[WAVE_MAX];
     packet_finish own_hits;
     shadow_ahead ahead[WAVE_MAX];
-    const shadow_ahead *aheads[WAVE_MAX];
+    const shadow_ahead *aheads = ahead; /* aheads[k]: ray k's shadows ahead (its si NULL: none) */
     if (!given) {
         /* the records the shadows ahead and the scalar shading read */
         packet_rays_records(rays, (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has), records);
@@ -307,7 +310,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
                 atomic_fetch_add(&counted_gapped, (q->has & (q->has + 1)) != 0);
         /* a wave's hits take &ahead[k] whether or not their shadows went ahead (si NULL: none) */
         for (int k = 0; k < WAVE_MAX; k++)
-            ahead[k].si = NULL, aheads[k] = &ahead[k];
+            ahead[k].si = NULL;
         if (c->shadow_light != -1 && at_least(q->has, WAVE_AHEAD_MIN)) {
             if (c->shadow_light == -2)
                 c->shadow_light = wave_shadow_light(c);
@@ -318,9 +321,8 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
             }
         }
     } else {
-        /* (the eye lanes are 0 .. n-1: whitted_radiance_packet) */
-        for (int k = 0, n = q->has ? (int)(sizeof(unsigned) * 8) - __builtin_clz(q->has) : 0; k < n; k++)
-            aheads[k] = c->w[k].shadows_ahead;
+        /* the eye's: one array, w[k].shadows_ahead = w[0].shadows_ahead + k (whitted_radiance_packet) */
+        aheads = c->w[0].shadows_ahead ? c->w[0].shadows_ahead : no_ahead;
     }
     wave_shading sh;
     sh.enter = 0;
@@ -379,7 +381,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
     for (unsigned m = found & ~served; m; m &= m - 1) {
         int k = __builtin_ctz(m);
         path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
-        wave_shade(&c->w[k], &r[k], &ps, k, &si[k], aheads[k], &sh, &sc, child);
+        wave_shade(&c->w[k], &r[k], &ps, k, &si[k], &aheads[k], &sh, &sc, child);
     }
 #ifdef WAVE_SUM_AVX2
     /* the sum in lanes (wave_sum_avx2), but where the recursion summed a

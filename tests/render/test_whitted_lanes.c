@@ -7,7 +7,10 @@
  * box, a normal at right angles to the ray, zero components of either
  * sign, |dir . N| above 1), at every path weight from cut off to full, every depth, in calls
  * of 1 to 4 lanes anywhere in a wave (nothing written outside them) and
- * of four consecutive lanes read as rows. */
+ * of four consecutive lanes read as rows; most lanes with a shadow ray
+ * towards the first light as if traced ahead (the waves' one array of
+ * them), of an answer no trace gives, so a lane that misses its own
+ * shows. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -131,7 +134,7 @@ static bool same_vec(const double a[3][SCENE_PACKET_SIZE], int k, vec3 v)
 typedef struct {
     ray r[SCENE_PACKET_SIZE];
     surface_interaction si[SCENE_PACKET_SIZE];
-    const shadow_ahead *ahead[SCENE_PACKET_SIZE];
+    shadow_ahead ahead[SCENE_PACKET_SIZE]; /* one array, as the waves hand it over */
     _Alignas(32) double weight[3][SCENE_PACKET_SIZE];
     _Alignas(32) packet_rays pr;
     _Alignas(32) packet_finish hits;
@@ -153,10 +156,19 @@ static void wave_fill(call_wave *cw)
         }
 }
 
-/* case c as lane k of the wave */
-static void wave_put_case(call_wave *cw, int k, const case_hit *c)
+/* case c as lane k of the wave; most lanes with a shadow ray towards light
+ * 0 as if traced ahead, of an answer no trace gives (so a lane that missed
+ * its own and traced shows), some with only the light's incidence */
+static void wave_put_case(const scene *s, call_wave *cw, int k, const case_hit *c)
 {
-    cw->r[k] = c->r, cw->si[k] = c->si, cw->ahead[k] = NULL;
+    cw->r[k] = c->r, cw->si[k] = c->si, cw->ahead[k].si = NULL;
+    if (uniform() < 0.75) {
+        shadow_ahead *a = &cw->ahead[k];
+        a->si = &cw->si[k], a->light = 0;
+        a->incident = light_incident(&s->lights[0], c->si.hit.p, &a->to_light, &a->scale);
+        a->traced = uniform() < 0.8;
+        a->answer = rgb_make(0.5 + 0.25 * uniform(), 0.25 * uniform(), 0.75);
+    }
     cw->weight[0][k] = c->ps.weight.r, cw->weight[1][k] = c->ps.weight.g, cw->weight[2][k] = c->ps.weight.b;
     const surface_hit *h = &c->si.hit;
     cw->pr.o[0][k] = c->r.org.x, cw->pr.o[1][k] = c->r.org.y, cw->pr.o[2][k] = c->r.org.z;
@@ -169,13 +181,13 @@ static void wave_put_case(call_wave *cw, int k, const case_hit *c)
 /* lane k of the call's results against the scalar shading of case c */
 static void check_lane(const whitted *w, const case_hit *c, const call_wave *cw, int k, int id)
 {
-    const surface_interaction *si = &c->si;
+    const surface_interaction *si = &cw->si[k]; /* (the shadows ahead name it) */
     const wave_shading *out = &cw->out;
     surface_side side;
     arrival_at(w->s, si, c->r.dir, &side);
     offset_frame own;
     const offset_frame *of = hit_frame(si, &own);
-    rgb L = local_shading_at(w, NULL, si, &side, of, v3_neg(c->r.dir), 0, true);
+    rgb L = local_shading_at(w, &cw->ahead[k], si, &side, of, v3_neg(c->r.dir), 0, true);
     if (!same(L.r, out->L[0][k]) || !same(L.g, out->L[1][k]) || !same(L.b, out->L[2][k]))
         fail_msg("case %d lane %d: local (%.17g %.17g %.17g), lanes (%.17g %.17g %.17g)", id, k, L.r, L.g, L.b,
                  out->L[0][k], out->L[1][k], out->L[2][k]);
@@ -231,7 +243,7 @@ static void run_call(const whitted *w, case_hit *cases, const int *of, const int
     wave_fill(&cw);
     for (int j = 0; j < n; j++) {
         cases[of[j]].ps.depth = cases[of[0]].ps.depth;
-        wave_put_case(&cw, lane[j], &cases[of[j]]);
+        wave_put_case(w->s, &cw, lane[j], &cases[of[j]]);
     }
     lane_hits in;
     in.n = n, in.consecutive = consecutive, in.depth = cases[of[0]].ps.depth;

@@ -11,6 +11,7 @@
 #include <float.h>
 #include <math.h>
 #include <stdatomic.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #ifdef __SSE2__
@@ -588,24 +589,108 @@ static unsigned square_checker_odd(const packet_scene *ps, const packet_lanes *p
     return odd;
 }
 
-/* What every analytic hit of object id gets from the finish (ray i). */
-static inline __attribute__((always_inline)) void finished_hit(surface_interaction *x, const packet_finish *pf,
-                                                               const double *t, int i, uint32_t id)
+#ifdef __x86_64__
+_Static_assert(offsetof(surface_hit, p) == 8 && offsetof(surface_hit, p_err) == 32 && offsetof(surface_hit, ng) == 56 &&
+                   offsetof(surface_hit, ns) == 80 && offsetof(surface_hit, u) == 104 &&
+                   offsetof(surface_interaction, hit) == 0,
+               "finished_rows_avx2's three rows of a record: t p, p_err ng.x, ng.yz ns.xy");
+
+/* The rows' transposition: lane k of a0 .. a3 into r[k] (moves only). */
+__attribute__((target("avx2"))) static inline void transpose4(__m256d a0, __m256d a1, __m256d a2, __m256d a3,
+                                                              __m256d r[4])
 {
-    surface_hit *h = &x->hit;
-    h->t = t[i];
-    h->p = v3(pf->p[0][i], pf->p[1][i], pf->p[2][i]);
-    h->p_err = v3(pf->p_err[0][i], pf->p_err[1][i], pf->p_err[2][i]);
-    h->ng = v3(pf->ng[0][i], pf->ng[1][i], pf->ng[2][i]);
-    h->ns = h->ng;
-    h->ns_turned = false;
-    h->object = id;
-    h->prim = 0;
-    h->b1 = h->b2 = 0;
-    h->part = 0;
-    /* scene_trace_finish: analytic shapes hide no face (course_may_hide) */
-    x->medium_inside = (int)id;
-    x->medium_outside = -1;
+    __m256d t0 = _mm256_unpacklo_pd(a0, a1), t1 = _mm256_unpackhi_pd(a0, a1); /* a0[0] a1[0] a0[2] a1[2], ... */
+    __m256d t2 = _mm256_unpacklo_pd(a2, a3), t3 = _mm256_unpackhi_pd(a2, a3);
+    r[0] = _mm256_permute2f128_pd(t0, t2, 0x20), r[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+    r[2] = _mm256_permute2f128_pd(t0, t2, 0x31), r[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+/* finished_rows four lanes at a time: the arrays' rows transposed into the
+ * records' first 96 bytes (t, p, p_err, ng, ns.x, ns.y), three 4x4
+ * transpositions and twelve stores a group instead of ~20 scalar moves a
+ * hit. Every lane of a group with a hit is written (the records of lanes
+ * without one are not read). */
+__attribute__((target("avx2"))) static void finished_rows_avx2(surface_interaction si[SCENE_PACKET_SIZE],
+                                                                const packet_finish *pf, const double *t, unsigned hit)
+{
+    for (int g = 0; g < SCENE_PACKET_SIZE; g += 4) {
+        if (!(hit >> g & 15))
+            continue;
+        __m256d ng0 = _mm256_load_pd(pf->ng[0] + g), ng1 = _mm256_load_pd(pf->ng[1] + g);
+        __m256d r[4];
+        transpose4(_mm256_load_pd(t + g), _mm256_load_pd(pf->p[0] + g), _mm256_load_pd(pf->p[1] + g),
+                   _mm256_load_pd(pf->p[2] + g), r);
+        for (int k = 0; k < 4; k++)
+            _mm256_storeu_pd(&si[g + k].hit.t, r[k]);
+        transpose4(_mm256_load_pd(pf->p_err[0] + g), _mm256_load_pd(pf->p_err[1] + g),
+                   _mm256_load_pd(pf->p_err[2] + g), ng0, r);
+        for (int k = 0; k < 4; k++)
+            _mm256_storeu_pd(&si[g + k].hit.p_err.x, r[k]);
+        transpose4(ng1, _mm256_load_pd(pf->ng[2] + g), ng0, ng1, r);
+        for (int k = 0; k < 4; k++)
+            _mm256_storeu_pd(&si[g + k].hit.ng.y, r[k]);
+    }
+}
+#endif
+
+/* The records' t, p, p_err, ng and ns but for ns.z from the finish's
+ * arrays, for the rays of hit (t: the rays' t). */
+static void finished_rows(const packet_scene *ps, surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *pf,
+                          const double *t, unsigned hit)
+{
+#ifdef __x86_64__
+    if (packet_lanes_avx2_on(ps)) {
+        finished_rows_avx2(si, pf, t, hit);
+        return;
+    }
+#else
+    (void)ps;
+#endif
+    for (unsigned m = hit; m; m &= m - 1) {
+        int i = __builtin_ctz(m);
+        surface_hit *h = &si[i].hit;
+        h->t = t[i];
+        h->p = v3(pf->p[0][i], pf->p[1][i], pf->p[2][i]);
+        h->p_err = v3(pf->p_err[0][i], pf->p_err[1][i], pf->p_err[2][i]);
+        h->ng = v3(pf->ng[0][i], pf->ng[1][i], pf->ng[2][i]);
+        h->ns.x = h->ng.x, h->ns.y = h->ng.y;
+    }
+}
+
+/* What every analytic hit of object id has but for its uv and part: the
+ * record's fields from object to its end (object, prim, b1, b2, part, flat,
+ * open, ns_turned) and the media (scene_trace_finish: analytic shapes hide
+ * no face, course_may_hide), made once an object and copied by a move or
+ * two a hit, not eight stores. */
+typedef struct {
+    unsigned char tail[sizeof(surface_hit) - offsetof(surface_hit, object)];
+    int media[2];
+} hit_consts;
+
+_Static_assert(offsetof(surface_interaction, medium_outside) == offsetof(surface_interaction, medium_inside) + sizeof(int),
+               "the media as one copy");
+
+static inline hit_consts hit_consts_make(uint32_t id, bool flat, bool open)
+{
+#define TAIL(field) (c.tail + offsetof(surface_hit, field) - offsetof(surface_hit, object))
+    hit_consts c;
+    memset(&c, 0, sizeof c);
+    memcpy(TAIL(object), &id, sizeof id);
+    memcpy(TAIL(flat), &flat, sizeof flat);
+    memcpy(TAIL(open), &open, sizeof open);
+#undef TAIL
+    c.media[0] = (int)id, c.media[1] = -1;
+    return c;
+}
+
+/* What every analytic hit gets from the finish (ray i) besides
+ * finished_rows'. */
+static inline __attribute__((always_inline)) void finished_hit(surface_interaction *x, const packet_finish *pf,
+                                                               int i, const hit_consts *c)
+{
+    x->hit.ns.z = pf->ng[2][i];
+    memcpy(&x->hit.object, c->tail, sizeof c->tail);
+    memcpy(&x->medium_inside, c->media, sizeof c->media);
 }
 
 /* The material a hit of object lane j shades with: by reference where the
@@ -656,6 +741,7 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
     }
     if (!hit)
         return 0;
+    finished_rows(ps, si, pf, t, hit);
     for (int j = 0; j < (int)ps->obj.n; j++) {
         unsigned mj = wins[j];
         if (!mj)
@@ -667,37 +753,37 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
         if (shape == PACKET_SHAPE_SQUARE) {
             bool checker = ps->mat_form[j] == PACKET_MATERIAL_CHECKER;
             unsigned odd = checker ? square_checker_odd(ps, &pl, j, mj) : 0;
+            const hit_consts hc = hit_consts_make(id, true, true);
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, pf, t, i, id);
+                finished_hit(x, pf, i, &hc);
                 x->hit.u = pl.p[0][j][i] + 0.5;
                 x->hit.v = pl.p[1][j][i] + 0.5;
-                x->hit.flat = x->hit.open = true;
                 x->mat = checker ? &ps->checker_mat[j][odd >> i & 1] : lane_material(ps, s, j, mat, x);
             }
         } else if (shape == PACKET_SHAPE_SPHERE) {
             bool uv = ps->mat_form[j] != PACKET_MATERIAL_OWN; /* material_has_maps */
+            const hit_consts hc = hit_consts_make(id, false, false);
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, pf, t, i, id);
+                finished_hit(x, pf, i, &hc);
                 surface_hit *h = &x->hit;
                 h->u = h->v = 0;
                 if (uv)
                     sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
-                h->flat = h->open = false;
                 x->mat = uv ? lane_material(ps, s, j, mat, x) : mat;
             }
         } else if (shape == PACKET_SHAPE_BOX) {
+            const hit_consts hc = hit_consts_make(id, false, false);
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, pf, t, i, id);
+                finished_hit(x, pf, i, &hc);
                 surface_hit *h = &x->hit;
                 int face = (int)pl.p[6][j][i];
                 h->part = face;
-                h->flat = h->open = false;
                 if (mat->model == SHADING_COURSE) { /* course_shape_hit_applies: the course's uv, from p and face */
                     shape_hit sh = {.p = v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), .part = face};
                     course_shape_hit(o, &sh, h);
@@ -709,17 +795,16 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
                 x->mat = lane_material(ps, s, j, mat, x);
             }
         } else { /* a cylinder */
+            const hit_consts hc = hit_consts_make(id, false, shape == PACKET_SHAPE_CYLINDER);
             for (unsigned m = mj; m; m &= m - 1) {
                 int i = __builtin_ctz(m);
                 surface_interaction *x = &si[i];
-                finished_hit(x, pf, t, i, id);
+                finished_hit(x, pf, i, &hc);
                 surface_hit *h = &x->hit;
                 shape_hit sh;
                 packet_lane_hit(&pl, j, i, shape, t[i], &sh);
                 h->u = sh.u, h->v = sh.v;
                 h->part = sh.part;
-                h->flat = false;
-                h->open = shape == PACKET_SHAPE_CYLINDER;
                 x->mat = lane_material(ps, s, j, mat, x);
             }
         }

@@ -47,25 +47,21 @@ LANE v4 v4cross(v4 a, v4 b)
     return (v4){sub(mul(a.y, b.z), mul(a.z, b.y)), sub(mul(a.z, b.x), mul(a.x, b.z)), sub(mul(a.x, b.y), mul(a.y, b.x))};
 }
 
-/* next_up(u) by the bit pattern (float_err.h): +inf and NaN stay, +-0 gives
- * the smallest subnormal, else one step of the pattern towards +inf. */
-LANE d4 next_up4(d4 u)
-{
-    __m256i b = _mm256_castpd_si256(u), up = _mm256_castpd_si256(gt(u, _mm256_setzero_pd()));
-    /* b - 1 - 2 up: b + 1 where u > 0 (up = -1), b - 1 elsewhere */
-    d4 r = _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_sub_epi64(b, _mm256_set1_epi64x(1)), _mm256_add_epi64(up, up)));
-    r = sel(_mm256_cmp_pd(u, _mm256_setzero_pd(), _CMP_EQ_OQ), splat(DBL_TRUE_MIN), r);
-    return sel(_mm256_cmp_pd(u, splat(INFINITY), _CMP_NLT_UQ), u, r);
-}
 /* offset_frame_origin's one-ulp step away from the surface: next_up(v)
  * where o > 0, next_down(v) = -next_up(-v) where o < 0, v where o is 0 or
- * NaN. */
+ * NaN. By the bit pattern, as float_err.h's next_up: one step out (+1)
+ * where v has o's sign, one in (-1) where not, a zero v first given o's
+ * sign (so that it steps to o's smallest subnormal); where the step gives
+ * no number (an infinity stepping out, a NaN) v stays. */
 LANE d4 step_away4(d4 v, d4 o)
 {
-    d4 down = lt(o, _mm256_setzero_pd());
-    d4 flip = _mm256_and_pd(down, splat(-0.0));
-    d4 r = _mm256_xor_pd(next_up4(_mm256_xor_pd(v, flip)), flip);
-    return sel(_mm256_or_pd(down, gt(o, _mm256_setzero_pd())), r, v);
+    const d4 zero = _mm256_setzero_pd();
+    d4 b = sel(_mm256_cmp_pd(v, zero, _CMP_EQ_OQ), _mm256_and_pd(o, splat(-0.0)), v);
+    /* -1 where b's and o's signs differ, else 0; with its low bit set: the step */
+    __m256i in = _mm256_cmpgt_epi64(_mm256_setzero_si256(), _mm256_castpd_si256(_mm256_xor_pd(b, o)));
+    d4 r = _mm256_castsi256_pd(
+        _mm256_add_epi64(_mm256_castpd_si256(b), _mm256_or_si256(in, _mm256_set1_epi64x(1))));
+    return sel(_mm256_and_pd(_mm256_cmp_pd(o, zero, _CMP_NEQ_OQ), _mm256_cmp_pd(r, v, _CMP_ORD_Q)), r, v);
 }
 /* offset_frame_make(p, p_err, ng)'s push, step for step: ng scaled to twice
  * the error bound's reach along it. */

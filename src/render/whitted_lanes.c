@@ -91,8 +91,9 @@ LANE d4 int_pow4(d4 x, __m256i n)
  * (of.offset turned to the side), turned to w's side, added and rounded. */
 LANE v4 origin4(v4 p, v4 os, v4 Ng, v4 w)
 {
-    v4 o = v4sel(lt(dot(w, Ng), _mm256_setzero_pd()), v4neg(os), os);
-    return push_away4(p, o);
+    /* (v4neg where w leaves from the other side: a sign bit flipped) */
+    d4 flip = _mm256_and_pd(lt(dot(w, Ng), _mm256_setzero_pd()), splat(-0.0));
+    return push_away4(p, (v4){_mm256_xor_pd(os.x, flip), _mm256_xor_pd(os.y, flip), _mm256_xor_pd(os.z, flip)});
 }
 
 /* A row of four lanes of arrays (whitted_lanes.h: lane_hits.rays, hits). */

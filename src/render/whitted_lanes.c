@@ -156,10 +156,10 @@ LANE void store4(double out[3][SHADE_LANES], v4 v)
 }
 LANE vec3 lane3(const double a[3][SHADE_LANES], int j) { return v3(a[0][j], a[1][j], a[2][j]); }
 
-/* v's lanes 0 .. n-1 into the call's lanes of a wave's array a[3][8] */
-LANE void put4(double a[3][SCENE_PACKET_SIZE], const lane_hits *in, v4 v)
+/* v's lanes 0 .. n-1 into the call's lanes of a wave's array a[3][8] (rows: in->consecutive) */
+LANE void put4(double a[3][SCENE_PACKET_SIZE], const lane_hits *in, bool rows, v4 v)
 {
-    if (in->consecutive) {
+    if (rows) {
         int f = in->lane[0];
         _mm256_storeu_pd(a[0] + f, v.x), _mm256_storeu_pd(a[1] + f, v.y), _mm256_storeu_pd(a[2] + f, v.z);
         return;
@@ -170,9 +170,9 @@ LANE void put4(double a[3][SCENE_PACKET_SIZE], const lane_hits *in, v4 v)
         a[0][in->lane[j]] = t[0][j], a[1][in->lane[j]] = t[1][j], a[2][in->lane[j]] = t[2][j];
 }
 /* bits j of b (j < n) as the call's lanes' bits */
-LANE unsigned lanes_of(const lane_hits *in, unsigned b)
+LANE unsigned lanes_of(const lane_hits *in, bool rows, unsigned b)
 {
-    if (in->consecutive)
+    if (rows)
         return b << in->lane[0];
     unsigned out = 0;
     for (; b; b &= b - 1)
@@ -182,14 +182,14 @@ LANE unsigned lanes_of(const lane_hits *in, unsigned b)
 
 /* the child rays of the lanes has (a wave's rays q): from p pushed by os to d's side of Ng, along d,
  * of Fresnel weight wc (into w) and path weight weight wc */
-LANE void send_child(const lane_hits *in, wave_rays *q, double w[3][SCENE_PACKET_SIZE], unsigned has, v4 p, v4 os,
+LANE void send_child(const lane_hits *in, bool rows, wave_rays *q, double w[3][SCENE_PACKET_SIZE], unsigned has, v4 p, v4 os,
                      v4 Ng, v4 d, v4 wc, v4 weight)
 {
-    q->has |= lanes_of(in, has);
-    put4(q->pr.o, in, origin4(p, os, Ng, d));
-    put4(q->pr.d, in, d);
-    put4(w, in, wc);
-    put4(q->weight, in, v4mul(weight, wc));
+    q->has |= lanes_of(in, rows, has);
+    put4(q->pr.o, in, rows, origin4(p, os, Ng, d));
+    put4(q->pr.d, in, rows, d);
+    put4(w, in, rows, wc);
+    put4(q->weight, in, rows, v4mul(weight, wc));
 }
 
 /* A material's decisions for the lanes, each the bit at the lowest of a nibble (whitted_shade_lanes). */
@@ -209,7 +209,7 @@ static inline unsigned decisions(const material *m)
  * with constant Fresnel: interface_scatter without whitted_split's call,
  * TIR's kt joining kr). */
 __attribute__((target("avx2"), always_inline)) static inline void shade_split(const whitted *w, const material *const *m,
-                                                                 bool same, const lane_hits *in, const int *lane,
+                                                                 bool same, const lane_hits *in, bool rows, const int *lane,
                                                                  const surface_interaction *const *si, unsigned scat,
                                                                  unsigned transm, unsigned surface, v4 dir, v4 ng,
                                                                  v4 N, d4 front, d4 enter, wave_shading *out,
@@ -248,7 +248,7 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     unsigned ask[2] = {scat & ~bits_of(black(wr)), refr & ~bits_of(tir)};
     if (!(ask[0] | ask[1]))
         return;
-    v4 weight = in->consecutive ? ROW(in->weight, lane[0]) : GL(in->weight, lane);
+    v4 weight = rows ? ROW(in->weight, lane[0]) : GL(in->weight, lane);
     d4 min_weight = splat(w->min_weight);
     unsigned has[2] = {ask[0] ? ask[0] & bits_of(worth(weight, wr, min_weight)) : 0,
                        ask[1] ? ask[1] & bits_of(worth(weight, wt, min_weight)) : 0};
@@ -256,7 +256,7 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
         return;
     /* the frame (offset_frame_make(p, p_err, ng), step for step), its push turned to the side */
     v4 p, pe;
-    if (in->consecutive && in->hits)
+    if (rows && in->hits)
         p = ROW(in->hits->p, lane[0]), pe = ROW(in->hits->p_err, lane[0]);
     else
         p = GV(si, hit.p), pe = GV(si, hit.p_err);
@@ -264,13 +264,16 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_split(co
     v4 os = v4sel(front, off, v4neg(off)), Ng = v4sel(front, ng, v4neg(ng));
     /* each child by its own call (no arrays of the two: their vectors stay in registers) */
     if (has[0])
-        send_child(in, child[0], out->w[0], has[0], p, os, Ng, reflect4(dir, N), wr, weight);
+        send_child(in, rows, child[0], out->w[0], has[0], p, os, Ng, reflect4(dir, N), wr, weight);
     if (has[1])
-        send_child(in, child[1], out->w[1], has[1], p, os, Ng, refracted, wt, weight);
+        send_child(in, rows, child[1], out->w[1], has[1], p, os, Ng, refracted, wt, weight);
 }
 
-__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out,
-                                                        wave_rays *child[2])
+/* whitted_shade_lanes, rows: in->consecutive (a constant in each copy below, so that the rows' copy takes
+ * its lanes, hits and shadows ahead as lane 0's plus constants and tests no lane layout) */
+__attribute__((target("avx2"), always_inline)) static inline void shade_lanes(const whitted *w, const lane_hits *in,
+                                                                             const bool rows, wave_shading *out,
+                                                                             wave_rays *child[2])
 {
     const scene *s = w->s;
     /* a short call's lanes n .. 3 copies of lane 0, so every lane reads its own entries */
@@ -279,7 +282,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     const material *m[SHADE_LANES];
     unsigned open = 0;
     for (int j = 0; j < SHADE_LANES; j++) {
-        if (in->consecutive) /* (rows: the lanes and their hits one apart, no index to load and scale) */
+        if (rows) /* (the lanes and their hits one apart, no index to load and scale) */
             lane[j] = in->lane[0] + j, si[j] = &in->si[in->lane[0]] + j;
         else
             lane[j] = in->lane[j < in->n ? j : 0], si[j] = &in->si[lane[j]];
@@ -303,7 +306,7 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
 
     /* the side (course_side_at without a course shading normal: lit, no TIR staying inside) */
     v4 dir, ns, ng;
-    if (in->consecutive) {
+    if (rows) {
         dir = ROW(in->rays->d, lane[0]);
         if (in->hits)
             ng = ROW(in->hits->ng, lane[0]), ns = ng;
@@ -315,9 +318,9 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
     d4 front = lt(dot(dir, ns), zero);
     d4 enter = _mm256_or_pd(front, mask_of(open));
     v4 N = v4sel(front, ns, v4neg(ns));
-    out->enter |= lanes_of(in, bits_of(enter) & valid);
+    out->enter |= lanes_of(in, rows, bits_of(enter) & valid);
     if (scat)
-        shade_split(w, m, same, in, lane, si, scat, transm, surface, dir, ng, N, front, enter, out, child);
+        shade_split(w, m, same, in, rows, lane, si, scat, transm, surface, dir, ng, N, front, enter, out, child);
 
     /* local shading: emission and ambient, then each light */
     v4 L = v4add(MC(MAT_KE), v4mul(MC(MAT_KA), rgb4(s->ambient)));
@@ -447,8 +450,16 @@ __attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const
             L = v4sel(mask_of(act), v4add(L, add_L), L);
         }
     }
-    put4(out->L, in, L);
+    put4(out->L, in, rows, L);
+}
 
+__attribute__((target("avx2"))) void whitted_shade_lanes(const whitted *w, const lane_hits *in, wave_shading *out,
+                                                        wave_rays *child[2])
+{
+    if (in->consecutive)
+        shade_lanes(w, in, true, out, child);
+    else
+        shade_lanes(w, in, false, out, child);
 }
 
 #else

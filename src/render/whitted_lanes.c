@@ -205,6 +205,22 @@ static inline unsigned decisions(const material *m)
            (unsigned)(m->transmission == TRANSMIT_SURFACE) << DECIDE_SURFACE;
 }
 
+/* decisions() of four materials (lane j's in bit j of each nibble): the colours' black tests as lanes */
+LANE unsigned decisions4(const material *const m[SHADE_LANES])
+{
+    unsigned kd_black = bits_of(black(colors4(m, MAT_KD))), ks_black = bits_of(black(colors4(m, MAT_KS))),
+             kt_black = bits_of(black(colors4(m, MAT_KT)));
+    unsigned no_maps = 0, kt_map = 0, surface = 0;
+    for (int j = 0; j < SHADE_LANES; j++) {
+        /* (both maps < 0: the and of two ints is negative) */
+        no_maps |= (unsigned)((m[j]->color_map[MAT_KD] & m[j]->color_map[MAT_KS]) < 0) << j;
+        kt_map |= (unsigned)(m[j]->color_map[MAT_KT] >= 0) << j;
+        surface |= (unsigned)(m[j]->transmission == TRANSMIT_SURFACE) << j;
+    }
+    return ((~kt_black | kt_map) & 0xf) << DECIDE_TRANSM | (~(kd_black & ks_black & no_maps) & 0xf) << DECIDE_LIGHTS |
+           kd_black << DECIDE_CLEAR | (~ks_black & 0xf) << DECIDE_SPEC | surface << DECIDE_SURFACE;
+}
+
 /* wave_shade's split and children for the lanes in scat (scatter_rays_at
  * with constant Fresnel: interface_scatter without whitted_split's call,
  * TIR's kt joining kr). */
@@ -293,11 +309,9 @@ __attribute__((target("avx2"), always_inline)) static inline void shade_lanes(co
     const unsigned scat = in->depth < w->max_depth ? valid : 0;
     open &= valid;
     const bool same = m[0] == m[1] && m[1] == m[2] && m[2] == m[3];
-    /* the material's decisions, once where the lanes share it: a nibble each, lane j's bit j of it (the
-     * lanes' codes or'ed, or one code times the lanes' bits), so no accumulator lives in memory */
-    const unsigned d = same ? decisions(m[0]) * valid
-                            : (decisions(m[0]) | decisions(m[1]) << 1 | decisions(m[2]) << 2 | decisions(m[3]) << 3) &
-                                  valid * DECIDE_ALL;
+    /* the material's decisions, once where the lanes share it: a nibble each, lane j's bit j of it (one
+     * code times the lanes' bits, or the four materials' in lanes), so no accumulator lives in memory */
+    const unsigned d = same ? decisions(m[0]) * valid : decisions4(m) & valid * DECIDE_ALL;
     const unsigned transm = d >> DECIDE_TRANSM & 0xf, lights_on = d >> DECIDE_LIGHTS & 0xf,
                    clear = d >> DECIDE_CLEAR & 0xf, spec_on = d >> DECIDE_SPEC & 0xf,
                    surface = d >> DECIDE_SURFACE & 0xf;

@@ -103,12 +103,19 @@ static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int
     packet_rays *pr = &ep->pr;
     shadow_ahead *ahead = ep->ahead;
     pixel_packet_at(&ep->pp, x0, nx, y0, ny, integ);
+    /* The objects no sample of these pixels can meet: every ray's image x
+     * is in (x0 + [0, nx]) / W - 0.5, its y (from the bottom) likewise
+     * (pixel_sample_setup), here widened by a hundredth of a pixel. */
+    const double W = f->opt->width, H = f->opt->height, pad = 0.01;
+    const double xr[2] = {(x0 - pad) / W - 0.5, (x0 + nx + pad) / W - 0.5};
+    const double yr[2] = {(H - y0 - ny - pad) / H - 0.5, (H - y0 + pad) / H - 0.5};
+    const unsigned misses = packet_eye_misses(&f->eye, xr, yr);
     for (int k = 0; k < n * n; k++) {
         pixel_packet_sample(&ep->pp, k, r, integ, pr);
         surface_interaction si[SCENE_PACKET_SIZE];
         packet_finish hits; /* the hits as arrays, where the packet hands them out */
         bool arrays;
-        unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, f->s, r, pr, active, f->integ.course_ties, si,
+        unsigned found = scene_trace_packet_eye(&f->packet, &f->eye, misses, f->s, r, pr, active, f->integ.course_ties, si,
                                                 &hits, &arrays);
         for (int i = 0; i < SCENE_PACKET_SIZE; i++) /* (every lane: a loop of known length, unrolled) */
             ahead[i].si = NULL;
@@ -205,6 +212,7 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
      * (session 4)"); not with caustics, whose shadow rays stop at glass. */
     packet_scene_make(s, &f.packet);
     packet_eye_make(&f.packet, f.cam.eye, &f.eye); /* (pixel_packet_begin's origin of every eye ray) */
+    packet_eye_aim(&f.packet, &f.eye, f.cam.look, f.cam.u, f.cam.v, opt->width, opt->height);
     f.packets = f.packet.flat && !opt->spectral && !atomic_load(&packets_off);
     /* With meshes 4x2 pixels: more of a packet's rays meet the same mesh
      * nodes than 8 of one row do; without, one row sets up in one call. */

@@ -60,11 +60,12 @@ LANES_FN void eye_origin(const packet_eye *eye, size_t j, ray_lanes *q)
 /* One group's box tests and shape tests; regular: the rays are regular
  * and the boxes ordered (slab_regular_lanes, object_ray_diag_lanes), else
  * sl the general slab test's; eye: NULL, or the rays' shared origin's
- * terms (the same bits: the fold's too). (Inlined with regular and whether
- * eye is NULL constants.) */
-LANES_FN void lanes_group(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, int g,
-                          unsigned want, bool points, bool regular, const slab_lanes *sl, vd nix, vd niy, vd niz,
-                          packet_lanes *out)
+ * terms (the same bits: the fold's too), and misses the objects whose box
+ * no ray of the packet meets (packet_eye_misses: their meets cleared, no
+ * test). (Inlined with regular and whether eye is NULL constants.) */
+LANES_FN void lanes_group(const packet_objects *obj, const packet_eye *eye, unsigned misses, const packet_rays *r,
+                          int g, unsigned want, bool points, bool regular, const slab_lanes *sl, vd nix, vd niy,
+                          vd niz, packet_lanes *out)
 {
     vd ox = vd_load(r->o[0] + g), oy = vd_load(r->o[1] + g), oz = vd_load(r->o[2] + g);
     vd tmax = vd_load(r->tmax + g);
@@ -72,6 +73,10 @@ LANES_FN void lanes_group(const packet_objects *obj, const packet_eye *eye, cons
     for (size_t j = 0; j < n; j++) {
         vd entry, meets;
         unsigned hit;
+        if (eye && misses >> j & 1) {
+            vd_store(out->meets[j] + g, vd_zero()); /* (the box bits are clear; entry and t are read where meets) */
+            continue;
+        }
         if (regular && eye) {
             const vd o_lo[3] = {LC(eye->o_lo[j][0]), LC(eye->o_lo[j][1]), LC(eye->o_lo[j][2])};
             const vd o_hi[3] = {LC(eye->o_hi[j][0]), LC(eye->o_hi[j][1]), LC(eye->o_hi[j][2])};
@@ -100,9 +105,9 @@ LANES_FN void lanes_group(const packet_objects *obj, const packet_eye *eye, cons
     }
 }
 
-/* eye: NULL, or every ray's origin is eye->eye (lanes_group). */
-LANES_FN void lanes_packet(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, unsigned active,
-                           bool points, packet_lanes *out)
+/* eye: NULL, or every ray's origin is eye->eye (lanes_group, and its misses). */
+LANES_FN void lanes_packet(const packet_objects *obj, const packet_eye *eye, unsigned misses, const packet_rays *r,
+                           unsigned active, bool points, packet_lanes *out)
 {
     memset(out->box, 0, sizeof out->box); /* (a constant size: two stores, not a call) */
     const vd one = vd_set1(1.0);
@@ -115,13 +120,13 @@ LANES_FN void lanes_packet(const packet_objects *obj, const packet_eye *eye, con
         vd nix = vd_neg(ix), niy = vd_neg(iy), niz = vd_neg(iz);
         if (obj->boxes_ordered &&
             regular_lanes(vd_load(r->o[0] + g), vd_load(r->o[1] + g), vd_load(r->o[2] + g), nix, niy, niz)) {
-            lanes_group(obj, eye, r, g, want, points, true, NULL, nix, niy, niz, out);
+            lanes_group(obj, eye, misses, r, g, want, points, true, NULL, nix, niy, niz, out);
         } else {
             /* slab_lanes_make's, from the quotients made above */
             slab_lanes sl = {.ox = vd_load(r->o[0] + g), .oy = vd_load(r->o[1] + g), .oz = vd_load(r->o[2] + g),
                              .ix = ix, .iy = iy, .iz = iz, .tmax = vd_load(r->tmax + g),
                              .negx = vd_lt(ix, vd_zero()), .negy = vd_lt(iy, vd_zero()), .negz = vd_lt(iz, vd_zero())};
-            lanes_group(obj, eye, r, g, want, points, false, &sl, nix, niy, niz, out);
+            lanes_group(obj, eye, misses, r, g, want, points, false, &sl, nix, niy, niz, out);
         }
     }
 }
@@ -130,7 +135,7 @@ LANES_TARGET
 void PACKET_LANES_NAME(const packet_objects *obj, const packet_rays *r, unsigned active, bool points,
                        packet_lanes *out)
 {
-    lanes_packet(obj, NULL, r, active, points, out);
+    lanes_packet(obj, NULL, 0, r, active, points, out);
 }
 
 /* One row of affine_point_error (transform.c), same order: m, |m| the row. */
@@ -373,11 +378,11 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
 }
 
 /* The three above in one call (one dispatch and one call a packet, not three). */
-LANES_FN unsigned hits_packet(const packet_objects *obj, const packet_eye *eye, const packet_rays *r, unsigned active,
-                              packet_lanes *pl, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
-                              uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
+LANES_FN unsigned hits_packet(const packet_objects *obj, const packet_eye *eye, unsigned misses, const packet_rays *r,
+                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+                              double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    lanes_packet(obj, eye, r, active, true, pl);
+    lanes_packet(obj, eye, misses, r, active, true, pl);
     unsigned hit = closest_packet(obj, pl, active, win, t, wins);
     if (hit)
         finish_packet(obj, pl, win, wins, out);
@@ -389,18 +394,18 @@ unsigned PACKET_HITS_NAME(const packet_objects *obj, const packet_rays *r, unsig
                           double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                           uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
-    return hits_packet(obj, NULL, r, active, pl, win, t, wins, out);
+    return hits_packet(obj, NULL, 0, r, active, pl, win, t, wins, out);
 }
 
 #ifdef PACKET_HITS_EYE_NAME
 LANES_TARGET
-unsigned PACKET_HITS_EYE_NAME(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
-                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+unsigned PACKET_HITS_EYE_NAME(const packet_objects *obj, const packet_eye *eye, unsigned misses,
+                              const packet_rays *r, unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                               double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     if (!eye)
         __builtin_unreachable(); /* (so the eye paths alone are compiled in) */
-    return hits_packet(obj, eye, r, active, pl, win, t, wins, out);
+    return hits_packet(obj, eye, misses, r, active, pl, win, t, wins, out);
 }
 #endif
 

@@ -128,18 +128,44 @@ typedef struct packet_eye {
     lane_const o_lo[OBJECT_BVH_FLAT_MAX][3], o_hi[OBJECT_BVH_FLAT_MAX][3]; /* eye - lo, eye - hi per axis */
     lane_const o[OBJECT_BVH_FLAT_MAX][3];                                 /* the eye in object space */
     double eye[3];
+    /* packet_eye_aim: object j's box is missed by every ray of a block of
+     * pixels (image x in [x0, x1], y in [y0, y1]) whose edge k (x0, x1, y0,
+     * y1) lies strictly inside (cull[j][k][0], cull[j][k][1]); objects
+     * n_aimed and on: never */
+    double cull[OBJECT_BVH_FLAT_MAX][4][2];
+    size_t n_aimed;
 } packet_eye;
 
+/* The objects (bit j) whose box no eye ray meets whose direction is look +
+ * u x + v y (before its normalization, up to its rounding) for some x in
+ * xr, y in yr: pe's camera (packet_eye_aim) through a block of pixels, the
+ * block's x and y widened by a fraction of a pixel. */
+static inline unsigned packet_eye_misses(const packet_eye *pe, const double xr[2], const double yr[2])
+{
+    const double e[4] = {xr[0], xr[1], yr[0], yr[1]};
+    unsigned misses = 0;
+    for (size_t j = 0; j < pe->n_aimed; j++) {
+        bool out = false;
+        for (int k = 0; k < 4; k++)
+            out |= pe->cull[j][k][0] < e[k] && e[k] < pe->cull[j][k][1];
+        misses |= (unsigned)out << j;
+    }
+    return misses;
+}
+
 /* packet_hits_* for rays that all start at eye->eye (every lane's origin,
- * active or not): the same results, the origin's terms read from eye. */
-unsigned packet_hits_eye_avx512(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
-                                unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+ * active or not): the same results, the origin's terms read from eye; but
+ * for the objects of misses (bit j: no ray of the packet meets object j's
+ * box, packet_eye_misses), whose meets are all clear and entry and t not
+ * written. */
+unsigned packet_hits_eye_avx512(const packet_objects *obj, const packet_eye *eye, unsigned misses,
+                                const packet_rays *r, unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                                 double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
-unsigned packet_hits_eye_avx2(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
-                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+unsigned packet_hits_eye_avx2(const packet_objects *obj, const packet_eye *eye, unsigned misses,
+                              const packet_rays *r, unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                               double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
-unsigned packet_hits_eye_sse2(const packet_objects *obj, const packet_eye *eye, const packet_rays *r,
-                              unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
+unsigned packet_hits_eye_sse2(const packet_objects *obj, const packet_eye *eye, unsigned misses,
+                              const packet_rays *r, unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                               double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
 /* A row of eye rays' directions in lanes (pixel_sample_setup_row,

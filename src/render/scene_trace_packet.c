@@ -204,16 +204,17 @@ static void run_finish(const packet_scene *ps, const packet_lanes *pl, const dou
 }
 
 /* run_lanes, the walk in lanes and run_finish in one kernel call (at most
- * PACKET_WALK_MAX objects); eye: NULL, or the rays' shared origin's terms. */
-static unsigned run_hits(const packet_scene *ps, const packet_eye *eye, const packet_rays *pr, unsigned active,
-                         packet_lanes *pl, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+ * PACKET_WALK_MAX objects); eye: NULL, or the rays' shared origin's terms
+ * and misses the objects no ray meets (packet_eye_misses). */
+static unsigned run_hits(const packet_scene *ps, const packet_eye *eye, unsigned misses, const packet_rays *pr,
+                         unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                          uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     if (eye && packet_lanes_avx512_on(ps))
-        return packet_hits_eye_avx512(&ps->obj, eye, pr, active, pl, win, t, wins, out);
+        return packet_hits_eye_avx512(&ps->obj, eye, misses, pr, active, pl, win, t, wins, out);
     if (eye)
-        return (packet_lanes_avx2_on(ps) ? packet_hits_eye_avx2 : packet_hits_eye_sse2)(&ps->obj, eye, pr, active, pl,
-                                                                                       win, t, wins, out);
+        return (packet_lanes_avx2_on(ps) ? packet_hits_eye_avx2 : packet_hits_eye_sse2)(&ps->obj, eye, misses, pr,
+                                                                                       active, pl, win, t, wins, out);
     if (packet_lanes_avx512_on(ps))
         return packet_hits_avx512(&ps->obj, pr, active, pl, win, t, wins, out);
     if (packet_lanes_avx2_on(ps))
@@ -237,6 +238,81 @@ void packet_eye_make(const packet_scene *ps, vec3 eye, packet_eye *pe)
             pe->o[j][r] = lane_const_of(((m[4 * r].v[0] * e[0] + m[4 * r + 1].v[0] * e[1]) + m[4 * r + 2].v[0] * e[2]) +
                                         m[4 * r + 3].v[0]);
     }
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1], out[1] = a[2] * b[0] - a[0] * b[2], out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static double norm1(const double a[3]) { return fabs(a[0]) + fabs(a[1]) + fabs(a[2]); }
+
+void packet_eye_aim(const packet_scene *ps, packet_eye *pe, vec3 look, vec3 u, vec3 v, int width, int height)
+{
+    pe->n_aimed = 0;
+    if (!ps->flat || !ps->analytic || ps->obj.n > PACKET_WALK_MAX)
+        return; /* (the eye kernel alone reads the misses) */
+    const double L[3] = {look.x, look.y, look.z}, U[3] = {u.x, u.y, u.z}, V[3] = {v.x, v.y, v.z};
+    /* The plane through the eye and the directions of image x = e is
+     * (L + U e) x V, A + e B; of image y = e, (L + V e) x U. For a direction
+     * d = L + U x + V y its normal's d is beta (e - x), beta (y - e) with
+     * beta = det(L, U, V): signed so that the block's directions are on the
+     * side n . d <= 0, edge by edge (left, right, bottom, top). */
+    double A[2][3], B[2][3];
+    cross3(L, V, A[0]), cross3(U, V, B[0]), cross3(L, U, A[1]), cross3(V, U, B[1]);
+    const double *UV = B[0], beta = dot3(UV, L), nl = norm1(L), nu = norm1(U), nv = norm1(V);
+    /* a camera whose pixels are far wider than the directions' rounding, and
+     * a proper cone (the image plane well away from the eye's) */
+    if (!(fabs(beta) >= 1e-3 * nl * nu * nv && nu >= 1e-6 * nl * width && nv >= 1e-6 * nl * height &&
+          isfinite(beta * nl)))
+        return;
+    const double sb = beta > 0 ? 1 : -1;
+    const double sign[4] = {sb, -sb, -sb, sb};
+    for (size_t j = 0; j < ps->obj.n; j++) {
+        double q[8][3], size = 0;
+        for (int i = 0; i < 3; i++) {
+            double lo = ps->obj.box[j][i].v[0], hi = ps->obj.box[j][3 + i].v[0];
+            size += fabs(0.5 * (lo + hi) - pe->eye[i]) + fabs(0.5 * (hi - lo));
+            for (int b = 0; b < 8; b++)
+                q[b][i] = (b >> i & 1 ? hi : lo) - pe->eye[i];
+        }
+        /* every corner well in front of the eye's image plane (none at the
+         * eye), or no claim */
+        bool front = isfinite(size);
+        for (int b = 0; b < 8 && front; b++)
+            front = sb * dot3(UV, q[b]) > 1e-3 * norm1(UV) * norm1(q[b]) / 3;
+        for (int k = 0; k < 4; k++) {
+            double *cull = pe->cull[j][k];
+            cull[0] = cull[1] = 0; /* (empty) */
+            if (!front)
+                continue;
+            const double *a = A[k / 2], *bb = B[k / 2];
+            /* The box is beyond edge e's plane when n . (p - eye) > M at its
+             * corners: M far above the rounding of the rays' directions and
+             * of the slab test (a few ulps of the distances), so no ray of
+             * the cone passes the box test. n . q is affine in e: each corner
+             * bounds e on one side (in front: left and bottom from below,
+             * right and top from above). (|e| <= 0.51: the image and its
+             * pad.) */
+            const double M = 1e-7 * (norm1(a) + 0.6 * norm1(bb)) * size;
+            double lo = -INFINITY, hi = INFINITY;
+            for (int b = 0; b < 8; b++) {
+                double al = sign[k] * dot3(a, q[b]), ga = sign[k] * dot3(bb, q[b]);
+                double c = (M - al) / ga; /* (ga != 0: the corner is in front) */
+                if (!isfinite(c))
+                    lo = INFINITY; /* (no claim; fmax would pass a NaN over) */
+                else if (ga > 0)
+                    lo = fmax(lo, c);
+                else
+                    hi = fmin(hi, c);
+            }
+            if (lo < hi)
+                cull[0] = fmax(lo, -1), cull[1] = fmin(hi, 1); /* (|e| < 1) */
+        }
+    }
+    pe->n_aimed = ps->obj.n;
 }
 
 #ifdef __x86_64__
@@ -715,7 +791,8 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
                                                                      const ray r[SCENE_PACKET_SIZE],
                                                                      const packet_rays *given, unsigned active,
                                                                      surface_interaction si[SCENE_PACKET_SIZE],
-                                                                     packet_finish *hits, const packet_eye *eye)
+                                                                     packet_finish *hits, const packet_eye *eye,
+                                                                     unsigned misses)
 {
     packet_rays own;
     packet_lanes pl;
@@ -727,7 +804,7 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
     packet_finish own_finish, *pf = hits ? hits : &own_finish;
     unsigned hit = 0;
     if (ps->obj.n <= PACKET_WALK_MAX) {
-        hit = run_hits(ps, eye, pr, active, &pl, win, t, wins, pf);
+        hit = run_hits(ps, eye, misses, pr, active, &pl, win, t, wins, pf);
     } else {
         run_lanes(ps, pr, active, true, &pl);
         for (unsigned m = active; m; m &= m - 1) {
@@ -825,11 +902,11 @@ unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const r
     active &= (1u << SCENE_PACKET_SIZE) - 1;
     *arrays = ps->flat && ps->analytic && active;
     if (*arrays)
-        return trace_analytic(ps, s, r, given, active, si, hits, NULL);
+        return trace_analytic(ps, s, r, given, active, si, hits, NULL, 0);
     return scene_trace_packet_lanes(ps, s, r, given, active, kind, course_ties, si);
 }
 
-unsigned scene_trace_packet_eye(const packet_scene *ps, const packet_eye *pe, const scene *s,
+unsigned scene_trace_packet_eye(const packet_scene *ps, const packet_eye *pe, unsigned misses, const scene *s,
                                 const ray r[SCENE_PACKET_SIZE], const packet_rays *pr, unsigned active,
                                 bool course_ties, surface_interaction si[SCENE_PACKET_SIZE], packet_finish *hits,
                                 bool *arrays)
@@ -837,7 +914,7 @@ unsigned scene_trace_packet_eye(const packet_scene *ps, const packet_eye *pe, co
     active &= (1u << SCENE_PACKET_SIZE) - 1;
     *arrays = ps->flat && ps->analytic && active;
     if (*arrays)
-        return trace_analytic(ps, s, r, pr, active, si, hits, pe);
+        return trace_analytic(ps, s, r, pr, active, si, hits, pe, misses);
     return scene_trace_packet_lanes(ps, s, r, pr, active, RAY_CAMERA, course_ties, si);
 }
 
@@ -858,7 +935,7 @@ unsigned scene_trace_packet_lanes(const packet_scene *ps, const scene *s, const 
     if (!active)
         return 0;
     if (ps->analytic)
-        return trace_analytic(ps, s, r, given, active, si, NULL, NULL); /* (no course ties: no meshes) */
+        return trace_analytic(ps, s, r, given, active, si, NULL, NULL, 0); /* (no course ties: no meshes) */
     packet_rays own;
     packet_lanes pl;
     const packet_rays *pr = given;

@@ -149,7 +149,14 @@ unsigned scene_trace_packet_hits(const packet_scene *ps, const scene *s, const r
  * start there (pr's every lane): the same answers. */
 struct packet_eye;
 void packet_eye_make(const packet_scene *ps, vec3 eye, struct packet_eye *pe);
-unsigned scene_trace_packet_eye(const packet_scene *ps, const struct packet_eye *pe, const scene *s,
+/* pe's misses for eye rays of the camera look, u, v through a width x
+ * height image (packet_eye_misses, scene_packet_lanes.h): per object and
+ * edge of a block of pixels, the edge's places where no ray of the block
+ * meets the object's box. (packet_eye_make: none.) */
+void packet_eye_aim(const packet_scene *ps, struct packet_eye *pe, vec3 look, vec3 u, vec3 v, int width, int height);
+/* misses: packet_eye_misses' answer for a block that holds every ray of
+ * the packet (0: none claimed). */
+unsigned scene_trace_packet_eye(const packet_scene *ps, const struct packet_eye *pe, unsigned misses, const scene *s,
                                 const ray r[SCENE_PACKET_SIZE], const struct packet_rays *pr, unsigned active,
                                 bool course_ties, surface_interaction si[SCENE_PACKET_SIZE],
                                 struct packet_finish *hits, bool *arrays);

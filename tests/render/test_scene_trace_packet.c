@@ -141,7 +141,7 @@ static void check_packet(const packet_scene *ps, const scene *s, const ray r[8],
         surface_interaction got_eye[8];
         packet_finish hits;
         bool arrays;
-        unsigned found_eye = scene_trace_packet_eye(ps, &pe, s, r, &er, active, course_ties, got_eye, &hits, &arrays);
+        unsigned found_eye = scene_trace_packet_eye(ps, &pe, 0, s, r, &er, active, course_ties, got_eye, &hits, &arrays);
         assert_int_equal(found_eye, found);
         for (int i = 0; i < 8; i++) {
             if (!(found >> i & 1))
@@ -230,6 +230,103 @@ static void check_scene(scene *s, bool course_ties, const char *what)
         check_packet(&ps, s, (ray[8]){{{0, 0, 0}, {0, 0, 1}}}, 0, course_ties, what); /* the empty packet */
     }
     packet_force_sse2(0);
+}
+
+/* packet_eye_aim / packet_eye_misses: no ray through a block of pixels
+ * meets the box of an object the block's misses name (the renderer's block
+ * widened as render.c widens it), for rays through every part of the
+ * block's pixels, their edges and corners too: their box bits in the lanes
+ * (AVX2 and SSE2) are clear, and the eye entry gives the same hits with the
+ * misses as without. Cameras: the scene's and random ones (eyes anywhere,
+ * u and v of any size, not orthogonal). *named counts the objects named. */
+static void check_eye_misses(scene *s, const char *what, int *named)
+{
+    packet_scene ps;
+    packet_scene_make(s, &ps);
+    if (!ps.flat || !ps.analytic || ps.obj.n > PACKET_WALK_MAX)
+        return;
+    for (int c = 0; c < 30; c++) {
+        prism_render_options opt;
+        prism_render_options_default(&opt);
+        opt.width = 8 + (int)(uniform() * 300), opt.height = 2 + (int)(uniform() * 200);
+        camera cam = camera_make(&s->camera, &opt);
+        if (c % 3) {
+            vec3 look = random_dir(), up = random_dir();
+            cam.eye = random_point(s);
+            cam.look = v3_scale(look, 0.5 + uniform());
+            cam.u = v3_scale(v3_normalize(v3_cross(look, up)), 0.05 + 3 * uniform());
+            cam.v = v3_add(v3_scale(up, 0.05 + 3 * uniform()), v3_scale(look, uniform() - 0.5));
+        }
+        packet_eye pe;
+        packet_eye_make(&ps, cam.eye, &pe);
+        packet_eye_aim(&ps, &pe, cam.look, cam.u, cam.v, opt.width, opt.height);
+        const double W = opt.width, H = opt.height, pad = 0.01;
+        for (int b = 0; b < 300; b++) {
+            int nx = 1 + (int)(uniform() * 8), ny = 1 + (int)(uniform() * 2);
+            int x0 = (int)(uniform() * (opt.width - nx + 1)), y0 = (int)(uniform() * (opt.height - ny + 1));
+            const double xr[2] = {(x0 - pad) / W - 0.5, (x0 + nx + pad) / W - 0.5};
+            const double yr[2] = {(H - y0 - ny - pad) / H - 0.5, (H - y0 + pad) / H - 0.5};
+            unsigned misses = packet_eye_misses(&pe, xr, yr);
+            if (!misses)
+                continue;
+            *named += __builtin_popcount(misses);
+            for (int n = 0; n < 4; n++) {
+                ray r[8];
+                packet_rays er;
+                for (int i = 0; i < 8; i++) {
+                    /* the pixels' edges and corners (jitter 0 or 1) as well as inside */
+                    int px = x0 + (int)(uniform() * nx), py = y0 + (int)(uniform() * ny), e = (n + i) % 3;
+                    double jx = e == 0 ? 0 : e == 1 ? 1 : uniform(), jy = i % 2 ? uniform() : (double)(n % 2);
+                    r[i] = camera_ray(&cam, (px + jx) / W, (H - 1 - py + jy) / H);
+                    er.o[0][i] = r[i].org.x, er.o[1][i] = r[i].org.y, er.o[2][i] = r[i].org.z;
+                    er.d[0][i] = r[i].dir.x, er.d[1][i] = r[i].dir.y, er.d[2][i] = r[i].dir.z;
+                    er.tmax[i] = INFINITY;
+                }
+                for (int sse2 = 0; sse2 < 2; sse2++) {
+                    packet_force_sse2(sse2);
+                    packet_lanes pl;
+                    (sse2 ? packet_lanes_sse2 : packet_lanes_avx2)(&ps.obj, &er, 0xff, false, &pl);
+                    for (unsigned m = misses; m; m &= m - 1)
+                        if (pl.box[__builtin_ctz(m)])
+                            fail_msg("%s: camera %d: object lane %d named missed, but rays %#x meet its box", what, c,
+                                     __builtin_ctz(m), pl.box[__builtin_ctz(m)]);
+                    surface_interaction with[8], without[8];
+                    packet_finish hits;
+                    bool arrays;
+                    unsigned found = scene_trace_packet_eye(&ps, &pe, misses, s, r, &er, 0xff, false, with, &hits, &arrays);
+                    unsigned want = scene_trace_packet_eye(&ps, &pe, 0, s, r, &er, 0xff, false, without, &hits, &arrays);
+                    assert_int_equal(found, want);
+                    for (int i = 0; i < 8; i++)
+                        if (found >> i & 1)
+                            expect_same_hit(&with[i], &without[i], what);
+                }
+                packet_force_sse2(0);
+            }
+        }
+    }
+}
+
+static void test_eye_misses(void **state)
+{
+    (void)state;
+    const char *paths[] = {SHARED "/bench/povray/whitted.ray", PRISM_SOURCE_DIR "/scenes/whitted.ray",
+                           SHARED "/scenes/sbt/scenes/box.ray", SHARED "/scenes/sbt/scenes/cylinder.ray",
+                           SHARED "/scenes/sbt/scenes/reflection.ray", SHARED "/scenes/sbt/scenes/easy2.ray"};
+    int named = 0, read = 0;
+    for (size_t i = 0; i < sizeof paths / sizeof paths[0]; i++) {
+        scene *s = NULL;
+        prism_error err = {0};
+        if (prism_scene_load(paths[i], &s, &err) != PRISM_OK)
+            continue;
+        read++;
+        check_eye_misses(s, paths[i], &named);
+        prism_scene_free(s);
+    }
+    if (!read)
+        skip();
+    /* (the scene's own camera over the Whitted scene alone names thousands) */
+    if (named < 1000)
+        fail_msg("only %d objects named missed", named);
 }
 
 static void check_file(const char *path, bool course_ties)
@@ -1200,6 +1297,7 @@ int main(void)
         cmocka_unit_test(test_walk_lanes),
         cmocka_unit_test(test_box_lanes),
         cmocka_unit_test(test_regular_packets),
+        cmocka_unit_test(test_eye_misses),
         cmocka_unit_test(test_whitted_benchmark),
         cmocka_unit_test(test_own_scenes),
         cmocka_unit_test(test_course_scenes),

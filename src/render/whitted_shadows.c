@@ -95,7 +95,9 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
     /* the course's attenuation 1 / (c + l d + q d^2), 1 where that is not
      * below 1: always 1 where c <= 1 and l = q = 0 (c + 0 d + 0 d^2 is c, or
      * NaN for an infinite d) */
-    const bool unattenuated = li->atten_const <= 1 && li->atten_linear == 0 && li->atten_quad == 0;
+    uint64_t lin, quad; /* l = q = 0: their bits but the signs all zero (one test for both; a NaN's are not) */
+    memcpy(&lin, &li->atten_linear, sizeof lin), memcpy(&quad, &li->atten_quad, sizeof quad);
+    const bool unattenuated = !((lin | quad) << 1) && li->atten_const <= 1;
     const bool rows = pr && hits; /* the hits and rays as arrays, in the lanes they go to */
     const v4 lpos = v4splat(li->position), ldir_dir = v4splat(v3_neg(li->direction));
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1);

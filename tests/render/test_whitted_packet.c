@@ -387,6 +387,10 @@ static void check_shadows_ahead_lanes(prism_scene *s, int n_cases)
             li->atten_const = uniform() * 2, li->atten_linear = uniform() * 0.5, li->atten_quad = uniform() * 0.1;
             if (p % 100 == 99) /* a constant attenuation alone (the set-up's unattenuated case where <= 1) */
                 li->atten_linear = li->atten_quad = 0;
+            else if (p % 200 == 49) /* a quadratic one alone, the linear -0 (the set-up reads both as one) */
+                li->atten_const = uniform(), li->atten_linear = -0.0;
+            else if (p % 200 == 149) /* a linear one alone */
+                li->atten_const = uniform(), li->atten_quad = 0;
         }
         /* every third packet under a directional light (its set-up in lanes too) */
         li->kind = p % 3 == 2 ? LIGHT_DIRECTIONAL : saved.kind;

@@ -53,10 +53,11 @@ bool whitted_packet_serves(const whitted *w)
  * (whitted_secondary_shadows_pay). The hits the shading lanes serve
  * (whitted_lanes.h) are shaded four at a time, a last group of fewer than
  * LANES_MIN by the scalar code (docs/performance.md, "shading in lanes
- * (session 9)"). */
+ * (session 9)"; since the lanes' two copies and cheaper set-up, a pair
+ * costs less in the lanes than twice the scalar code, a hit alone more). */
 enum { WAVE_MAX = SCENE_PACKET_SIZE };
 #ifndef LANES_MIN
-#define LANES_MIN 3
+#define LANES_MIN 2
 #endif
 #ifndef WAVE_AHEAD_MIN
 #define WAVE_AHEAD_MIN 4
@@ -354,7 +355,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
         for (unsigned m = served; m;) {
             for (in.n = 0; m && in.n < SHADE_LANES; m &= m - 1)
                 in.lane[in.n++] = __builtin_ctz(m);
-            if (in.n < LANES_MIN) { /* a hit or two alone: the scalar code is cheaper */
+            if (in.n < LANES_MIN) { /* a hit alone: the scalar code is cheaper */
                 for (int j = 0; j < in.n; j++)
                     served &= ~(1u << in.lane[j]);
                 break;

@@ -49,8 +49,9 @@ bool whitted_packet_serves(const whitted *w)
  * refracted rays another, whose radiance comes back before the hits' own
  * is summed, in trace_at's order of operations: the same bits.
  * The secondary hits' shadow rays towards the eye hits' light go ahead as
- * packets too for waves of WAVE_AHEAD_MIN hits or more, where that pays
- * (whitted_secondary_shadows_pay). The hits the shading lanes serve
+ * packets too for waves of WAVE_AHEAD_MIN rays or more (a packet of two
+ * costs less than two shadow rays traced by shading, one alone more), where
+ * that pays (whitted_secondary_shadows_pay). The hits the shading lanes serve
  * (whitted_lanes.h) are shaded four at a time, a last group of fewer than
  * LANES_MIN by the scalar code (docs/performance.md, "shading in lanes
  * (session 9)"; since the lanes' two copies and cheaper set-up, a pair
@@ -60,7 +61,7 @@ enum { WAVE_MAX = SCENE_PACKET_SIZE };
 #define LANES_MIN 2
 #endif
 #ifndef WAVE_AHEAD_MIN
-#define WAVE_AHEAD_MIN 4
+#define WAVE_AHEAD_MIN 2
 #endif
 
 typedef struct {

@@ -58,12 +58,25 @@ bool whitted_lanes_serve_scene(const scene *s);
  * the course decides by the hit's own normal (not a mesh, not a cone). The
  * same for every hit of one object: resolving a material's maps changes
  * colours and scalars, not these (and no mesh is served). */
-static inline bool whitted_lanes_serve_hit(const scene *s, const surface_interaction *si)
+static inline bool whitted_lanes_serve(const material *m, object_kind k)
 {
-    const material *m = si->mat;
-    object_kind k = s->objects[si->hit.object].kind;
     return m->model == SHADING_COURSE && m->fresnel == FRESNEL_NONE && m->disp.kind == DISPERSION_NONE &&
            k != OBJ_MESH && k != OBJ_CONE;
+}
+static inline bool whitted_lanes_serve_hit(const scene *s, const surface_interaction *si)
+{
+    return whitted_lanes_serve(si->mat, s->objects[si->hit.object].kind);
+}
+
+/* Whether the lanes serve the hits of every object of s (a scene they
+ * serve): each object's by its own material (a hit's is that one, its maps
+ * resolved, but for meshes, which are not served). */
+static inline bool whitted_lanes_serve_objects(const scene *s)
+{
+    for (size_t i = 0; i < s->n_objects; i++)
+        if (!whitted_lanes_serve(&s->materials[s->objects[i].material], s->objects[i].kind))
+            return false;
+    return true;
 }
 
 /* wave_shade's side, local shading and children for the hits of in (their

@@ -69,6 +69,7 @@ typedef struct {
     const packet_scene *pk;
     int shadow_light; /* the light the hits' shadows go ahead to (-1: none; -2: not looked for yet) */
     bool lanes;       /* the hits the lanes serve are shaded four at a time (whitted_lanes.h) */
+    bool every_object; /* the lanes serve every object's hits (whitted_lanes_serve_objects): no hit asked */
     unsigned active;  /* the eye lanes */
 } wave_ctx;
 
@@ -346,7 +347,9 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
          * (no index arithmetic on the large records) */
         const int first = found ? __builtin_ctz(found) : 0;
         const surface_interaction *sp = si + first;
-        for (unsigned m = found >> first, bit = 1u << first; m; m >>= 1, bit <<= 1, sp++) {
+        if (c->every_object)
+            served = found;
+        for (unsigned m = c->every_object ? 0 : found >> first, bit = 1u << first; m; m >>= 1, bit <<= 1, sp++) {
             if (!(m & 1))
                 continue;
             if (sp->hit.object != object)
@@ -495,7 +498,8 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, -2, whitted_lanes_serve_scene(w->s), active};
+    wave_ctx c = {w, pk, -2, whitted_lanes_serve_scene(w->s), false, active};
+    c.every_object = c.lanes && whitted_lanes_serve_objects(w->s);
     packet_rays own;
     if (!rays) { /* the rays in lanes, the others lane 0's (finite) */
         for (int i = 0; i < SCENE_PACKET_SIZE; i++) {

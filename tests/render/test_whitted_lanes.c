@@ -353,6 +353,10 @@ static void test_lanes_serve(void **state)
     assert_false(whitted_lanes_serve_hit(s, &si));
     si.material.fresnel = FRESNEL_NONE, si.material.model = SHADING_PHYSICAL;
     assert_false(whitted_lanes_serve_hit(s, &si));
+    /* every object served, then one not (its material's Fresnel) */
+    assert_true(whitted_lanes_serve_objects(s));
+    s->materials[s->objects[2].material].fresnel = FRESNEL_SCHLICK;
+    assert_false(whitted_lanes_serve_objects(s));
     prism_scene_free(s);
 }
 

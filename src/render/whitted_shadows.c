@@ -71,6 +71,17 @@ _Static_assert(offsetof(surface_hit, p_err) == offsetof(surface_hit, p) + 3 * si
                    offsetof(surface_hit, ng) == offsetof(surface_hit, p) + 6 * sizeof(double),
                "a hit's p, p_err and ng are nine doubles in a row");
 
+/* A lane's record: its light direction and scale as one row, its incident
+ * and traced bytes (both: bits 0 and 8) in one store, and (1,1,1) (nothing
+ * in the way, unless the packet says otherwise). */
+LANE void record_lane(shadow_ahead *a, __m256d row, unsigned both)
+{
+    _mm256_storeu_pd(&a->to_light.x, row);
+    const uint16_t b = (uint16_t)both;
+    memcpy(&a->incident, &b, sizeof b);
+    a->answer = rgb_gray(1);
+}
+
 /* shadow_setup_scalar for a point or a directional light, four lanes at a
  * time: the same operations in the same order per lane, so the same bits
  * (a directional light: light_incident_any's -direction, scale 1, always
@@ -192,17 +203,18 @@ __attribute__((target("avx2"))) static unsigned shadow_setup_avx2(const light *l
         /* traced: lit, and not from behind on an opaque surface's back */
         const unsigned ok = inc & ~(bk & opaque_g) & valid;
         const unsigned flags = inc | ok << 8; /* lane j's incident and traced bytes: bits j and 8 + j */
-        for (int j = 0; j < valid_n; j++) {
-            int i = pr ? g + j : k[j];
-            shadow_ahead *a = &ahead[i];
-            _mm256_storeu_pd(&a->to_light.x, ls[j]);
-            if (!pr) {
-                __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
-                _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
+        if (pr && valid_n == 4) { /* (a whole group of the packet's lanes: the loop unrolled) */
+            for (int j = 0; j < 4; j++)
+                record_lane(&ahead[g + j], ls[j], flags >> j & 0x101);
+        } else {
+            for (int j = 0; j < valid_n; j++) {
+                int i = pr ? g + j : k[j];
+                if (!pr) {
+                    __m128d dyz = _mm256_castpd256_pd128(_mm256_permute4x64_pd(ls[j], 0x09)); /* to_light y, z */
+                    _mm256_storeu_pd(&sr[i].org.x, ro[j]), _mm_storeu_pd(&sr[i].dir.y, dyz), t_max[i] = tm[j];
+                }
+                record_lane(&ahead[i], ls[j], flags >> j & 0x101);
             }
-            const uint16_t both = (uint16_t)(flags >> j & 0x101);
-            memcpy(&a->incident, &both, sizeof both); /* (one store for the two bools) */
-            a->answer = rgb_gray(1); /* (nothing in the way, unless the packet says otherwise) */
         }
         if (pr) {
             want |= ok << g, below_bits |= (below & valid) << g;

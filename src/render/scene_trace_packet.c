@@ -278,38 +278,64 @@ void packet_eye_aim(const packet_scene *ps, packet_eye *pe, vec3 look, vec3 u, v
             for (int b = 0; b < 8; b++)
                 q[b][i] = (b >> i & 1 ? hi : lo) - pe->eye[i];
         }
-        /* every corner well in front of the eye's image plane (none at the
-         * eye), or no claim */
-        bool front = isfinite(size);
-        for (int b = 0; b < 8 && front; b++)
-            front = sb * dot3(UV, q[b]) > 1e-3 * norm1(UV) * norm1(q[b]) / 3;
         for (int k = 0; k < 4; k++) {
             double *cull = pe->cull[j][k];
             cull[0] = cull[1] = 0; /* (empty) */
-            if (!front)
+            if (!isfinite(size))
                 continue;
             const double *a = A[k / 2], *bb = B[k / 2];
             /* The box is beyond edge e's plane when n . (p - eye) > M at its
              * corners: M far above the rounding of the rays' directions and
              * of the slab test (a few ulps of the distances), so no ray of
              * the cone passes the box test. n . q is affine in e: each corner
-             * bounds e on one side (in front: left and bottom from below,
-             * right and top from above). (|e| <= 0.51: the image and its
-             * pad.) */
-            const double M = 1e-7 * (norm1(a) + 0.6 * norm1(bb)) * size;
-            double lo = -INFINITY, hi = INFINITY;
-            for (int b = 0; b < 8; b++) {
-                double al = sign[k] * dot3(a, q[b]), ga = sign[k] * dot3(bb, q[b]);
-                double c = (M - al) / ga; /* (ga != 0: the corner is in front) */
-                if (!isfinite(c))
-                    lo = INFINITY; /* (no claim; fmax would pass a NaN over) */
-                else if (ga > 0)
-                    lo = fmax(lo, c);
-                else
-                    hi = fmin(hi, c);
+             * bounds e on one side (where its slope ga is near its rounding,
+             * |c| is far beyond 1 or the corner's f within M/2 of M for every
+             * |e| <= 1: either way no e is taken wrongly). (|e| <= 0.51: the
+             * image and its pad.) The cone is also in front of the eye (g . d
+             * = |beta| > 0 for g = sb UV), so in n - lambda g . d <= 0 for
+             * every lambda >= 0: planes turned about u or v, which part a box
+             * that reaches behind the eye (a floor) from the rays above it.
+             * The longest range of e over a few lambda is kept. */
+            double g[3];
+            for (int i = 0; i < 3; i++)
+                g[i] = sb * UV[i];
+            /* With lambda, corner b asks a e + b lambda > c (constant M0 and
+             * M1 lambda, M1 lambda for the turned plane's margin): lambda
+             * eliminated pair by pair (a lower bound on lambda below every
+             * upper one, lambda >= 0 a lower one), which leaves bounds on e. */
+            const double M0 = 1e-7 * (norm1(a) + 0.6 * norm1(bb)) * size, M1 = 1e-7 * norm1(g) * size;
+            double ca[9], cb[9], cc[9];
+            for (int b = 0; b < 8; b++)
+                ca[b] = sign[k] * dot3(bb, q[b]), cb[b] = -(dot3(g, q[b]) + M1), cc[b] = M0 - sign[k] * dot3(a, q[b]);
+            ca[8] = 0, cb[8] = 1, cc[8] = 0; /* (lambda >= 0: > 0 claims no more) */
+            double lo = -1, hi = 1; /* (|e| < 1) */
+            for (int i = 0; i < 9; i++) {
+                if (cb[i] == 0) { /* a e > c */
+                    double c = cc[i] / ca[i];
+                    if (!isfinite(c))
+                        lo = INFINITY;
+                    else if (ca[i] > 0)
+                        lo = fmax(lo, c);
+                    else
+                        hi = fmin(hi, c);
+                    continue;
+                }
+                if (cb[i] < 0)
+                    continue;
+                for (int j = 0; j < 9; j++) { /* i: lambda > (c_i - a_i e) / b_i; j: lambda < (c_j - a_j e) / b_j */
+                    if (!(cb[j] < 0))
+                        continue;
+                    double sl = ca[j] / cb[j] - ca[i] / cb[i], r = cc[j] / cb[j] - cc[i] / cb[i], c = r / sl;
+                    if (!isfinite(c))
+                        lo = INFINITY; /* (no claim) */
+                    else if (sl > 0)
+                        hi = fmin(hi, c);
+                    else
+                        lo = fmax(lo, c);
+                }
             }
             if (lo < hi)
-                cull[0] = fmax(lo, -1), cull[1] = fmin(hi, 1); /* (|e| < 1) */
+                cull[0] = lo, cull[1] = hi;
         }
     }
     pe->n_aimed = ps->obj.n;
@@ -803,6 +829,8 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
     uint8_t wins[OBJECT_BVH_FLAT_MAX] = {0}; /* (the finish reads all of it) */
     packet_finish own_finish, *pf = hits ? hits : &own_finish;
     unsigned hit = 0;
+    if (eye && misses == (1u << ps->obj.n) - 1)
+        return 0; /* (no ray meets any box: the kernel's answer) */
     if (ps->obj.n <= PACKET_WALK_MAX) {
         hit = run_hits(ps, eye, misses, pr, active, &pl, win, t, wins, pf);
     } else {

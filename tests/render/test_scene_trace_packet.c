@@ -238,8 +238,9 @@ static void check_scene(scene *s, bool course_ties, const char *what)
  * block's pixels, their edges and corners too: their box bits in the lanes
  * (AVX2 and SSE2) are clear, and the eye entry gives the same hits with the
  * misses as without. Cameras: the scene's and random ones (eyes anywhere,
- * u and v of any size, not orthogonal). *named counts the objects named. */
-static void check_eye_misses(scene *s, const char *what, int *named)
+ * u and v of any size, not orthogonal). *named counts the objects named,
+ * *all the blocks where every object is (the eye entry's early answer). */
+static void check_eye_misses(scene *s, const char *what, int *named, int *all)
 {
     packet_scene ps;
     packet_scene_make(s, &ps);
@@ -270,6 +271,7 @@ static void check_eye_misses(scene *s, const char *what, int *named)
             if (!misses)
                 continue;
             *named += __builtin_popcount(misses);
+            *all += misses == (1u << ps.obj.n) - 1;
             for (int n = 0; n < 4; n++) {
                 ray r[8];
                 packet_rays er;
@@ -312,21 +314,21 @@ static void test_eye_misses(void **state)
     const char *paths[] = {SHARED "/bench/povray/whitted.ray", PRISM_SOURCE_DIR "/scenes/whitted.ray",
                            SHARED "/scenes/sbt/scenes/box.ray", SHARED "/scenes/sbt/scenes/cylinder.ray",
                            SHARED "/scenes/sbt/scenes/reflection.ray", SHARED "/scenes/sbt/scenes/easy2.ray"};
-    int named = 0, read = 0;
+    int named = 0, all = 0, read = 0;
     for (size_t i = 0; i < sizeof paths / sizeof paths[0]; i++) {
         scene *s = NULL;
         prism_error err = {0};
         if (prism_scene_load(paths[i], &s, &err) != PRISM_OK)
             continue;
         read++;
-        check_eye_misses(s, paths[i], &named);
+        check_eye_misses(s, paths[i], &named, &all);
         prism_scene_free(s);
     }
     if (!read)
         skip();
     /* (the scene's own camera over the Whitted scene alone names thousands) */
-    if (named < 1000)
-        fail_msg("only %d objects named missed", named);
+    if (named < 1000 || all < 100)
+        fail_msg("only %d objects named missed, %d blocks with every object", named, all);
 }
 
 static void check_file(const char *path, bool course_ties)

@@ -356,15 +356,24 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
                 object = sp->hit.object, object_served = whitted_lanes_serve_hit(w0->s, sp) ? ~0u : 0;
             served |= object_served & bit;
         }
+        _Static_assert(SHADE_LANES == 4, "a group of four consecutive lanes is four bits of served");
         for (unsigned m = served; m;) {
-            for (in.n = 0; m && in.n < SHADE_LANES; m &= m - 1)
-                in.lane[in.n++] = __builtin_ctz(m);
+            const int f = __builtin_ctz(m);
+            in.consecutive = (m >> f & 15) == 15;
+            if (in.consecutive) { /* the next four lanes in a row: taken as one run of bits */
+                in.n = SHADE_LANES;
+                for (int j = 0; j < SHADE_LANES; j++)
+                    in.lane[j] = f + j;
+                m &= ~(15u << f);
+            } else {
+                for (in.n = 0; m && in.n < SHADE_LANES; m &= m - 1)
+                    in.lane[in.n++] = __builtin_ctz(m);
+            }
             if (in.n < LANES_MIN) { /* a hit alone: the scalar code is cheaper */
                 for (int j = 0; j < in.n; j++)
                     served &= ~(1u << in.lane[j]);
                 break;
             }
-            in.consecutive = in.n == SHADE_LANES && in.lane[SHADE_LANES - 1] - in.lane[0] == SHADE_LANES - 1;
             if (count && !in.consecutive)
                 atomic_fetch_add(&counted_gathers, 1);
             else if (count && hits)

@@ -27,6 +27,29 @@ if(PRISM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libprism.so is optimized across its modules at link time (GCC's LTO): calls
+# between modules (the integrator's into the lane kernels, the geometry's
+# small functions) are inlined as within one file; the same operations, so
+# the same bits (-ffp-contract=off is given to the link too). Whitted's
+# scene: -6% time (docs/performance.md, "Link-time optimization (session
+# 15)"). The objects are fat (machine code beside the LTO bytecode): the
+# static libraries of the tests and benchmarks link them as usual.
+set(prism_lto_default OFF)
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND NOT PRISM_SANITIZE)
+  set(prism_lto_default ON)
+endif()
+option(PRISM_LTO "Link libprism.so with link-time optimization (GCC)" ${prism_lto_default})
+set(prism_lto_compile "")
+set(prism_lto_link "")
+if(PRISM_LTO)
+  set(prism_lto_compile -flto=auto -ffat-lto-objects)
+  set(prism_lto_link -flto=auto -ffp-contract=off)
+  # Every other link says -fno-lto (GCC's linker plugin would optimize each
+  # test's link as well); the driver drops the plugin where -fno-lto appears
+  # at all, so libprism's links must not see it.
+  add_link_options("$<$<NOT:$<BOOL:$<TARGET_PROPERTY:PRISM_LTO_LINK>>>:-fno-lto>")
+endif()
+
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
@@ -66,11 +89,12 @@ function(prism_module name)
   add_library(prism_${name}_obj OBJECT ${srcs})
   target_include_directories(prism_${name}_obj PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(prism_${name}_obj PRIVATE ${ARGN})
+  target_compile_options(prism_${name}_obj PRIVATE ${prism_lto_compile})
   foreach(level ${PRISM_HWCAPS_LEVELS})
     add_library(prism_${name}_obj_${level} OBJECT ${srcs})
     target_include_directories(prism_${name}_obj_${level} PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
     target_link_libraries(prism_${name}_obj_${level} PRIVATE ${ARGN})
-    target_compile_options(prism_${name}_obj_${level} PRIVATE -march=x86-64-${level})
+    target_compile_options(prism_${name}_obj_${level} PRIVATE -march=x86-64-${level} ${prism_lto_compile})
   endforeach()
   add_library(prism_${name} STATIC $<TARGET_OBJECTS:prism_${name}_obj>)
   target_include_directories(prism_${name} PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
@@ -139,6 +163,8 @@ set_target_properties(prism PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PR
 if(NOT PRISM_SANITIZE) # the sanitizers' runtime comes with the executable
   target_link_options(prism PRIVATE -Wl,--no-undefined)
 endif()
+target_link_options(prism PRIVATE ${prism_lto_link})
+set_target_properties(prism PROPERTIES PRISM_LTO_LINK ON)
 foreach(level ${PRISM_HWCAPS_LEVELS})
   set(level_objects "")
   foreach(m ${PRISM_MODULES})
@@ -151,7 +177,8 @@ foreach(level ${PRISM_HWCAPS_LEVELS})
   set_target_properties(prism_${level} PROPERTIES OUTPUT_NAME prism VERSION ${PROJECT_VERSION}
                         SOVERSION ${PROJECT_VERSION_MAJOR}
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/glibc-hwcaps/x86-64-${level})
-  target_link_options(prism_${level} PRIVATE -Wl,--no-undefined)
+  target_link_options(prism_${level} PRIVATE -Wl,--no-undefined ${prism_lto_link} -march=x86-64-${level})
+  set_target_properties(prism_${level} PROPERTIES PRISM_LTO_LINK ON)
   install(TARGETS prism_${level} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/glibc-hwcaps/x86-64-${level}
           NAMELINK_SKIP)
 endforeach()

@@ -774,7 +774,7 @@ _Static_assert(offsetof(surface_interaction, medium_outside) == offsetof(surface
 
 static inline hit_consts hit_consts_make(uint32_t id, bool flat, bool open)
 {
-#define TAIL(field) (c.tail + offsetof(surface_hit, field) - offsetof(surface_hit, object))
+#define TAIL(field) (c.tail + (offsetof(surface_hit, field) - offsetof(surface_hit, object)))
     hit_consts c;
     memset(&c, 0, sizeof c);
     memcpy(TAIL(object), &id, sizeof id);

@@ -31,9 +31,10 @@ endif()
 # between modules (the integrator's into the lane kernels, the geometry's
 # small functions) are inlined as within one file; the same operations, so
 # the same bits (-ffp-contract=off is given to the link too). Whitted's
-# scene: -6% time (docs/performance.md, "Link-time optimization (session
-# 15)"). The objects are fat (machine code beside the LTO bytecode): the
-# static libraries of the tests and benchmarks link them as usual.
+# scene: -2.5% instructions, about -2% time (docs/performance.md,
+# "Link-time optimization (session 15)"). The objects are fat (machine code
+# beside the LTO bytecode): the static libraries of the tests and benchmarks
+# link them as usual.
 set(prism_lto_default OFF)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU" AND NOT PRISM_SANITIZE)
   set(prism_lto_default ON)

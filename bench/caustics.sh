@@ -24,7 +24,7 @@ cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$BUILD" --target prism_render >/dev/null
 LIBS="$BUILD/libprism_render.a $BUILD/libprism_scene.a $BUILD/libprism_accel.a $BUILD/libprism_io.a"
 LIBS="$LIBS $BUILD/libprism_optics.a $BUILD/libprism_geometry.a $BUILD/libprism_math.a $BUILD/libprism_base.a"
-${CC:-cc} -O2 -std=c11 -D_DEFAULT_SOURCE -D_POSIX_C_SOURCE=200809L -I"$ROOT/include" -I"$ROOT/src" \
+${CC:-cc} -O2 -fno-lto -std=c11 -D_DEFAULT_SOURCE -D_POSIX_C_SOURCE=200809L -I"$ROOT/include" -I"$ROOT/src" \
     "$ROOT/bench/caustics.c" $LIBS $(pkg-config --libs libpng) -lm -lpthread -o "$BUILD/caustics"
 B="$BUILD/caustics"
 echo "== $SCENE at ${W}x$H, $PHOTONS photons x $PASSES passes; 1 thread pinned to CPU 0, 2 threads on CPUs 0-1"

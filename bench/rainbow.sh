@@ -18,7 +18,7 @@ mkdir -p "$OUT"
 echo "== building (RelWithDebInfo) in $BUILD"
 cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$BUILD" --target prism_cli prism_optics >/dev/null
-${CC:-cc} -O2 -std=c11 -D_DEFAULT_SOURCE -D_POSIX_C_SOURCE=200809L -I"$ROOT/src" "$ROOT/bench/droplet_phase_time.c" \
+${CC:-cc} -O2 -fno-lto -std=c11 -D_DEFAULT_SOURCE -D_POSIX_C_SOURCE=200809L -I"$ROOT/src" "$ROOT/bench/droplet_phase_time.c" \
     "$BUILD/libprism_optics.a" "$BUILD/libprism_math.a" "$BUILD/libprism_base.a" -lm -o "$OUT/droplet_phase_time"
 
 now() { date +%s.%N; }

@@ -294,8 +294,7 @@ void packet_eye_aim(const packet_scene *ps, packet_eye *pe, vec3 look, vec3 u, v
              * image and its pad.) The cone is also in front of the eye (g . d
              * = |beta| > 0 for g = sb UV), so in n - lambda g . d <= 0 for
              * every lambda >= 0: planes turned about u or v, which part a box
-             * that reaches behind the eye (a floor) from the rays above it.
-             * The longest range of e over a few lambda is kept. */
+             * that reaches behind the eye (a floor) from the rays above it. */
             double g[3];
             for (int i = 0; i < 3; i++)
                 g[i] = sb * UV[i];

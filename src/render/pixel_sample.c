@@ -4,6 +4,7 @@
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdlib.h>
 #include <string.h>
 #ifdef __x86_64__
 #include <immintrin.h>
@@ -188,15 +189,60 @@ __attribute__((target("avx2"))) static void jitter_avx2(const uint64_t pm[SCENE_
     }
 #undef MUL64
 }
+
+/* The same for the 8 lanes in one register: AVX-512DQ multiplies 64-bit
+ * lanes and converts them to double (exactly: the 53 bits fit). */
+__attribute__((target("avx512f,avx512dq"))) static void jitter_avx512(const uint64_t pm[SCENE_PACKET_SIZE],
+                                                                       uint64_t key, double out[SCENE_PACKET_SIZE])
+{
+    __m512i z = _mm512_xor_si512(_mm512_loadu_si512(pm), _mm512_set1_epi64((long long)key));
+    z = _mm512_add_epi64(z, _mm512_set1_epi64((long long)0x9e3779b97f4a7c15ull));
+    z = _mm512_xor_si512(z, _mm512_srli_epi64(z, 30));
+    z = _mm512_mullo_epi64(z, _mm512_set1_epi64((long long)0xbf58476d1ce4e5b9ull));
+    z = _mm512_xor_si512(z, _mm512_srli_epi64(z, 27));
+    z = _mm512_mullo_epi64(z, _mm512_set1_epi64((long long)0x94d049bb133111ebull));
+    z = _mm512_xor_si512(z, _mm512_srli_epi64(z, 31));
+    __m512d v = _mm512_cvtepu64_pd(_mm512_srli_epi64(z, 11));
+    _mm512_storeu_pd(out, _mm512_mul_pd(v, _mm512_set1_pd(1.0 / 9007199254740992.0)));
+}
 #endif
 
-enum { JITTER_SCALAR, JITTER_AVX2 };
+/* The kinds in order of preference; every kind but the scalar one runs the
+ * AVX2 camera kernel beside it. */
+enum { JITTER_SCALAR, JITTER_AVX2, JITTER_AVX512 };
+
+/* The best kind this CPU runs; PRISM_PACKET_AVX512=0 keeps AVX2 (as for the
+ * packet kernels, for A/B measurements). */
+static int jitter_kind_best = JITTER_SCALAR;
+static pthread_once_t jitter_kind_once = PTHREAD_ONCE_INIT;
+
+static void jitter_kind_choose(void)
+{
+    if (!packet_kernels_use_avx2())
+        return;
+    jitter_kind_best = JITTER_AVX2;
+#ifdef __x86_64__
+    const char *avx512 = getenv("PRISM_PACKET_AVX512");
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && !(avx512 && strcmp(avx512, "0") == 0))
+        jitter_kind_best = JITTER_AVX512;
+#endif
+}
+
+static int jitter_best_kind(void)
+{
+    pthread_once(&jitter_kind_once, jitter_kind_choose);
+    return jitter_kind_best;
+}
 
 /* out[i] = sample_1d_mixed(pm[i], key) for i < n (all 8 lanes with AVX2). */
 static void jitter_lanes(int kind, const uint64_t pm[SCENE_PACKET_SIZE], uint64_t key, int n,
                          double out[SCENE_PACKET_SIZE])
 {
 #ifdef __x86_64__
+    if (kind == JITTER_AVX512) {
+        jitter_avx512(pm, key, out);
+        return;
+    }
     if (kind == JITTER_AVX2) {
         jitter_avx2(pm, key, out);
         return;
@@ -213,7 +259,7 @@ void pixel_jitter_lanes(const uint64_t pixel[SCENE_PACKET_SIZE], uint64_t key, i
     uint64_t pm[SCENE_PACKET_SIZE];
     for (int i = 0; i < SCENE_PACKET_SIZE; i++)
         pm[i] = sample_pixel_mul(pixel[i]);
-    jitter_lanes(kind < 0 ? (packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR) : kind, pm, key, n, out);
+    jitter_lanes(kind < 0 ? jitter_best_kind() : kind, pm, key, n, out);
 }
 
 void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam, const prism_render_options *opt,
@@ -222,7 +268,7 @@ void pixel_packet_frame(pixel_packet *pp, const whitted *base, const camera *cam
     pp->base = base;
     pp->n = strata, pp->lanes = lanes;
     pp->W = opt->width, pp->H = opt->height;
-    pp->jitter_kind = packet_kernels_use_avx2() ? JITTER_AVX2 : JITTER_SCALAR;
+    pp->jitter_kind = jitter_best_kind();
     packet_camera_in *in = &pp->in;
     for (int c = 0; c < 3; c++)
         in->look[c] = (&cam->look.x)[c], in->u[c] = (&cam->u.x)[c], in->v[c] = (&cam->v.x)[c];
@@ -285,7 +331,7 @@ void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, packet
         jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 1), SCENE_PACKET_SIZE, in->jitter[1]);
     }
     in->sx = k % n, in->sy = k / n;
-    if (pp->jitter_kind == JITTER_AVX2)
+    if (pp->jitter_kind != JITTER_SCALAR)
         packet_camera_avx2(in, pr->d);
     else
         packet_camera_sse2(in, pr->d);
@@ -369,7 +415,7 @@ void pixel_packet_store(const pixel_packet *pp, float *dst, size_t stride, const
 {
     const int nx = pp->nx, ny = pp->lanes / pp->nx;
 #ifdef __x86_64__
-    if (pp->jitter_kind == JITTER_AVX2) {
+    if (pp->jitter_kind != JITTER_SCALAR) {
         store_rows_avx(dst, stride, sum, nx, ny, scale);
         return;
     }

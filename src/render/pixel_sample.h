@@ -79,8 +79,9 @@ void pixel_packet_at(pixel_packet *pp, int x0, int nx, int y0, int ny, whitted *
 void pixel_packet_store(const pixel_packet *pp, float *dst, size_t stride, const rgb *sum, double scale);
 /* sample_1d_keyed(pixel[i], key) into out[i] for i < n (n <= 8; the other
  * lanes get finite values), in SIMD lanes where the packet kernels run
- * AVX2: the same bits. kind: -1 as pixel_sample_row takes it; for tests 0
- * scalar, 1 AVX2 (the caller checks the CPU has it). */
+ * AVX2 (or AVX-512DQ): the same bits. kind: -1 as pixel_sample_row takes
+ * it; for tests 0 scalar, 1 AVX2, 2 AVX-512 (the caller checks the CPU has
+ * it). */
 void pixel_jitter_lanes(const uint64_t pixel[8], uint64_t key, int n, double out[8], int kind);
 /* The film's values of n pixels in a row: dst[3i + c] = (float)v for
  * v = sum[i]'s component c times scale, clamped as the film stores floats

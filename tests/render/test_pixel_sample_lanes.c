@@ -269,7 +269,15 @@ static void test_jitter_lanes_match_scalar(void **state)
     const uint64_t edges[] = {0, 1, 2, 0xffffffffull, 0x100000000ull, 0x7fffffffffffffffull, 0x8000000000000000ull,
                               ~0ull, 0x100000001b3ull, 0x9e3779b97f4a7c15ull};
     size_t n_edges = sizeof edges / sizeof edges[0];
-    int kinds = packet_kernels_use_avx2() ? 2 : 1;
+    int kinds = 1;
+    if (packet_kernels_use_avx2())
+        kinds = 2;
+#ifdef __x86_64__
+    if (kinds == 2 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq"))
+        kinds = 3;
+#endif
+    if (kinds < 3)
+        print_message("no AVX-512DQ here: its jitter lanes are not checked\n");
     for (int round = 0; round < 20000; round++) {
         uint64_t pixel[8], key;
         for (int i = 0; i < 8; i++) {

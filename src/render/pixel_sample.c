@@ -15,6 +15,7 @@
 #include "sampler.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_packet.h"
+#include "whitted_lanes.h"
 
 prism_status render_options_check(const scene *s, const prism_render_options *opt, prism_error *err)
 {
@@ -93,6 +94,7 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.light.n_samples = (uint32_t)prism_pixel_sample_count(opt);
     w.lambda_jitter_used = reads_lambda_jitter(s, opt);
     w.background_only = environment_is_background(s);
+    w.lanes_serving = whitted_lanes_serving(s);
     pthread_once(&sample_keys_once, sample_keys_init); /* before any pixel_sample_radiance */
     return w;
 }

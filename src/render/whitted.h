@@ -31,6 +31,11 @@ typedef struct {
     /* The environment is the background colour alone (no cube map, no
      * visible sun): set by render_integrator; false asks environment.c. */
     bool background_only;
+    /* Which hits the shading lanes serve (whitted_lanes.h: whitted_lanes_serving),
+     * the same for a whole render: set by render_integrator, so the switches
+     * (whitted_shading_lanes, packet_force_sse2) apply from the next render
+     * on; 0 (LANES_ASK) asks for each packet. */
+    unsigned char lanes_serving;
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0

@@ -79,6 +79,16 @@ static inline bool whitted_lanes_serve_objects(const scene *s)
     return true;
 }
 
+/* What the lanes serve of scene s (whitted.lanes_serving): nothing, the
+ * hits whitted_lanes_serve_hit says, or every hit. The same for a whole
+ * render, so render_integrator asks once; LANES_ASK (0, a whitted made
+ * otherwise) has each packet ask. */
+enum { LANES_ASK, LANES_NONE, LANES_SOME, LANES_EVERY };
+static inline unsigned char whitted_lanes_serving(const scene *s)
+{
+    return !whitted_lanes_serve_scene(s) ? LANES_NONE : whitted_lanes_serve_objects(s) ? LANES_EVERY : LANES_SOME;
+}
+
 /* wave_shade's side, local shading and children for the hits of in (their
  * rays plain: no recorder, no caustics, no media), w's scene and settings:
  * into out's lanes lane[j], and each child into lane lane[j] of child[0]

@@ -507,8 +507,8 @@ void whitted_radiance_packet(const whitted w[SCENE_PACKET_SIZE], const packet_sc
                              const surface_interaction si[SCENE_PACKET_SIZE], const packet_finish *hits,
                              unsigned found, unsigned active, rgb out[SCENE_PACKET_SIZE])
 {
-    wave_ctx c = {w, pk, -2, whitted_lanes_serve_scene(w->s), false, active};
-    c.every_object = c.lanes && whitted_lanes_serve_objects(w->s);
+    const unsigned serving = w->lanes_serving != LANES_ASK ? w->lanes_serving : whitted_lanes_serving(w->s);
+    wave_ctx c = {w, pk, -2, serving != LANES_NONE, serving == LANES_EVERY, active};
     packet_rays own;
     if (!rays) { /* the rays in lanes, the others lane 0's (finite) */
         for (int i = 0; i < SCENE_PACKET_SIZE; i++) {

@@ -339,10 +339,15 @@ static void test_lanes_serve(void **state)
 {
     (void)state;
     prism_scene *s = load_text(scene_text);
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    const bool avx2 = packet_kernels_use_avx2();
     whitted_shading_lanes(0);
     assert_false(whitted_lanes_serve_scene(s));
+    assert_int_equal(render_integrator(s, &opt).lanes_serving, LANES_NONE); /* (once a render: the switch seen) */
     whitted_shading_lanes(1);
-    assert_int_equal(whitted_lanes_serve_scene(s), packet_kernels_use_avx2());
+    assert_int_equal(whitted_lanes_serve_scene(s), avx2);
+    assert_int_equal(render_integrator(s, &opt).lanes_serving, avx2 ? LANES_EVERY : LANES_NONE);
     surface_interaction si;
     memset(&si, 0, sizeof si);
     si.material = s->materials[s->objects[0].material];
@@ -357,6 +362,7 @@ static void test_lanes_serve(void **state)
     assert_true(whitted_lanes_serve_objects(s));
     s->materials[s->objects[2].material].fresnel = FRESNEL_SCHLICK;
     assert_false(whitted_lanes_serve_objects(s));
+    assert_int_equal(render_integrator(s, &opt).lanes_serving, avx2 ? LANES_SOME : LANES_NONE);
     prism_scene_free(s);
 }
 

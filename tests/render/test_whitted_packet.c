@@ -171,6 +171,10 @@ static int compare_packets(const prism_scene *s, int n_packets, int depth, doubl
                                         ahead);
         for (int i = 0; i < lanes; i++)
             w[i].shadows_ahead = &ahead[i];
+        /* now and then a whitted not made by render_integrator: the packet asks what the lanes serve */
+        if (p % 5 == 4)
+            for (int i = 0; i < lanes; i++)
+                w[i].lanes_serving = LANES_ASK;
         rgb got[SCENE_PACKET_SIZE];
         whitted_radiance_packet(w, &pk, r, as_arrays ? &pr : NULL, si, arrays ? &hits : NULL, found, active,
                                       got);
@@ -624,8 +628,14 @@ static void test_shading_lanes(void **state)
     (void)state;
     prism_scene *s = load_text(lanes_scene);
     double weights[] = {1.0 / 256, 0.05, 0.3, 1e-9};
+    whitted_wave_counting(1);
     for (int d = 0; d <= 8; d++)
         assert_true(compare_packets(s, d < 2 ? 60 : 150, d, weights[d % 4], false) > 0);
+    whitted_wave_counts n = whitted_wave_counted();
+    whitted_wave_counting(0);
+    /* some objects served, some not (whitted_lanes_serving: LANES_SOME): both in the waves */
+    if (packet_kernels_use_avx2())
+        assert_true(n.lane_rows + n.lane_gathers > 100 && n.scalar_hits > 100);
     check_lanes_same_bytes(s, 64, 48, 4, 6, 1.0 / 256, "lanes scene");
     check_lanes_same_bytes(s, 40, 30, 1, 12, 1e-9, "lanes scene, deep");
     prism_scene_free(s);

@@ -278,15 +278,32 @@ void PACKET_FINISH_NAME(const packet_objects *obj, const packet_lanes *pl, const
 }
 
 /* One group of lanes of PACKET_CLOSEST_NAME for n objects (n constant
- * where it is inlined, so the loops unroll into registers). */
-LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double *win, double *t)
+ * where it is inlined, so the loops unroll into registers): objects 0 ..
+ * n-1, or list's n (NULL: the former). A list leaves out objects that are
+ * no ray's candidate (no box met): the walk over the others is the same,
+ * their order kept. */
+LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, const packet_walk_list *list, double *win,
+                                double *t)
 {
     const vd inf = vd_set1(INFINITY);
     vd e[PACKET_WALK_MAX], tj[PACKET_WALK_MAX], box[PACKET_WALK_MAX];
+    size_t lane[PACKET_WALK_MAX]; /* the objects' lanes */
+    vd id[PACKET_WALK_MAX];       /* ... as the winner's value */
 #pragma GCC unroll 4
-    for (size_t j = 0; j < n; j++)
-        e[j] = vd_load(pl->entry[j] + g), tj[j] = vd_load(pl->t[j] + g), box[j] = vd_load(pl->meets[j] + g);
+    for (size_t b = 0; b < n; b++) {
+        lane[b] = list ? list->j[b] : b, id[b] = list ? vd_set1(list->jd[b]) : vd_set1((double)b);
+        const size_t j = lane[b];
+        e[b] = vd_load(pl->entry[j] + g), tj[b] = vd_load(pl->t[j] + g), box[b] = vd_load(pl->meets[j] + g);
+    }
     vd best_t = inf, best_e = vd_set1(-INFINITY), best = vd_set1(-1);
+    if (n == 1) {
+        /* one candidate: the walk takes its hit where its box is met (an
+         * entry is never NaN where it is, so the walk visits it) */
+        vd take = vd_and(box[0], vd_lt(tj[0], inf));
+        best_t = vd_blend(take, inf, tj[0]);
+        best = vd_blend(take, best, id[0]);
+        goto done;
+    }
     /* First the candidate w of least t, first in the walk's order where t
      * ties. When its box starts at or before its hit (e[w] <= t[w], as a
      * hit inside its box does), the walk reaches it (every candidate
@@ -298,7 +315,7 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
         vd take = vd_and(box[b], beats);
         best_t = vd_blend(take, best_t, tj[b]);
         best_e = vd_blend(take, best_e, e[b]);
-        best = vd_blend(take, best, vd_set1((double)b));
+        best = vd_blend(take, best, id[b]);
     }
     vd settled = vd_or(vd_le(best_e, best_t), vd_lt(best, vd_zero()));
     if (vd_mask(settled) == (1 << LANES_W) - 1)
@@ -324,7 +341,7 @@ LANES_FN uint32_t closest_group(const packet_lanes *pl, int g, size_t n, double 
         vd take = vd_and(visited, beats);
         best_t = vd_blend(take, best_t, tj[b]);
         best_e = vd_blend(take, best_e, e[b]);
-        best = vd_blend(take, best, vd_set1((double)b));
+        best = vd_blend(take, best, id[b]);
     }
 done:
     vd_store(win + g, best);
@@ -332,36 +349,39 @@ done:
     /* the winners' masks, object j in byte j */
     uint32_t wins = 0;
 #pragma GCC unroll 4
-    for (size_t j = 0; j < n; j++)
-        wins |= (uint32_t)vd_mask(vd_eq(best, vd_set1((double)j))) << (8 * j + g);
+    for (size_t b = 0; b < n; b++)
+        wins |= (uint32_t)vd_mask(vd_eq(best, id[b])) << (8 * lane[b] + g);
     return wins;
 }
 
 /* closest_group over the packet's groups (those without an active ray:
  * no winner). */
-LANES_FN uint32_t closest_groups(const packet_lanes *pl, unsigned active, size_t n, double *win, double *t)
+LANES_FN uint32_t closest_groups(const packet_lanes *pl, unsigned active, size_t n, const packet_walk_list *list,
+                                 double *win, double *t)
 {
     uint32_t all = 0;
     for (int g = 0; g < SCENE_PACKET_SIZE; g += LANES_W) {
         if (!(active >> g & ((1u << LANES_W) - 1)))
             vd_store(win + g, vd_set1(-1));
         else
-            all |= closest_group(pl, g, n, win, t);
+            all |= closest_group(pl, g, n, list, win, t);
     }
     return all;
 }
 
-LANES_FN unsigned closest_packet(const packet_objects *obj, const packet_lanes *pl, unsigned active,
-                                double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
+/* list: NULL (every object), or the objects to walk (lanes_group's). */
+LANES_FN unsigned closest_packet(const packet_objects *obj, const packet_walk_list *list, const packet_lanes *pl,
+                                unsigned active, double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                                 uint8_t wins[PACKET_WALK_MAX])
 {
     _Static_assert(PACKET_WALK_MAX == 4, "one case per object count");
     uint32_t all;
-    switch (obj->n) { /* once a packet: each case's groups unrolled for its count */
-    case 1: all = closest_groups(pl, active, 1, win, t); break;
-    case 2: all = closest_groups(pl, active, 2, win, t); break;
-    case 3: all = closest_groups(pl, active, 3, win, t); break;
-    default: all = closest_groups(pl, active, 4, win, t); break;
+    switch (list ? list->n : obj->n) { /* once a packet: each case's groups unrolled for its count */
+    case 0: all = closest_groups(pl, active, 0, list, win, t); break;
+    case 1: all = closest_groups(pl, active, 1, list, win, t); break;
+    case 2: all = closest_groups(pl, active, 2, list, win, t); break;
+    case 3: all = closest_groups(pl, active, 3, list, win, t); break;
+    default: all = closest_groups(pl, active, 4, list, win, t); break;
     }
     all &= active * 0x01010101u;
     memcpy(wins, &all, PACKET_WALK_MAX); /* (little-endian: byte j is object j's) */
@@ -374,16 +394,18 @@ unsigned PACKET_CLOSEST_NAME(const packet_objects *obj, const packet_lanes *pl, 
                              double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                              uint8_t wins[PACKET_WALK_MAX])
 {
-    return closest_packet(obj, pl, active, win, t, wins);
+    return closest_packet(obj, NULL, pl, active, win, t, wins);
 }
 
 /* The three above in one call (one dispatch and one call a packet, not three). */
+/* (eye: NULL, or with misses the walk over eye->walk[misses], the objects
+ * left.) */
 LANES_FN unsigned hits_packet(const packet_objects *obj, const packet_eye *eye, unsigned misses, const packet_rays *r,
                               unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                               double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out)
 {
     lanes_packet(obj, eye, misses, r, active, true, pl);
-    unsigned hit = closest_packet(obj, pl, active, win, t, wins);
+    unsigned hit = closest_packet(obj, eye ? &eye->walk[misses] : NULL, pl, active, win, t, wins);
     if (hit)
         finish_packet(obj, pl, win, wins, out);
     return hit;

@@ -120,6 +120,14 @@ unsigned packet_hits_avx512(const packet_objects *obj, const packet_rays *r, uns
                             double win[SCENE_PACKET_SIZE], double t[SCENE_PACKET_SIZE],
                             uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);
 
+/* A list of object lanes: j[0 .. n-1] ascending, and each as a double
+ * (the walk's winner values). */
+typedef struct {
+    size_t n;
+    uint32_t j[PACKET_WALK_MAX];
+    double jd[PACKET_WALK_MAX];
+} packet_walk_list;
+
 /* What every eye ray of a render shares, made once (packet_eye_make,
  * scene_trace_packet.h) with the lanes' operations: the eye's differences
  * from each object's box planes (slab_regular_lanes' o - plane) and the eye
@@ -134,6 +142,10 @@ typedef struct packet_eye {
      * n_aimed and on: never */
     double cull[OBJECT_BVH_FLAT_MAX][4][2];
     size_t n_aimed;
+    /* walk[m]: the objects not in m (a packet_eye_misses answer), in object
+     * order, which packet_hits_eye_* walk (for at most PACKET_WALK_MAX
+     * objects; packet_eye_make) */
+    packet_walk_list walk[1u << PACKET_WALK_MAX];
 } packet_eye;
 
 /* The objects (bit j) whose box no eye ray meets whose direction is look +
@@ -156,8 +168,8 @@ static inline unsigned packet_eye_misses(const packet_eye *pe, const double xr[2
 /* packet_hits_* for rays that all start at eye->eye (every lane's origin,
  * active or not): the same results, the origin's terms read from eye; but
  * for the objects of misses (bit j: no ray of the packet meets object j's
- * box, packet_eye_misses), whose meets are all clear and entry and t not
- * written. */
+ * box, packet_eye_misses), whose box bits are clear and entry, t and meets
+ * not written: the lanes and the walk take the others alone (eye->walk). */
 unsigned packet_hits_eye_avx512(const packet_objects *obj, const packet_eye *eye, unsigned misses,
                                 const packet_rays *r, unsigned active, packet_lanes *pl, double win[SCENE_PACKET_SIZE],
                                 double t[SCENE_PACKET_SIZE], uint8_t wins[OBJECT_BVH_FLAT_MAX], packet_finish *out);

@@ -238,6 +238,14 @@ void packet_eye_make(const packet_scene *ps, vec3 eye, packet_eye *pe)
             pe->o[j][r] = lane_const_of(((m[4 * r].v[0] * e[0] + m[4 * r + 1].v[0] * e[1]) + m[4 * r + 2].v[0] * e[2]) +
                                         m[4 * r + 3].v[0]);
     }
+    /* each misses answer's objects left, for the eye kernel's walk */
+    const size_t n = ps->obj.n <= PACKET_WALK_MAX ? ps->obj.n : 0;
+    for (unsigned mask = 0; mask < 1u << n; mask++) {
+        packet_walk_list *w = &pe->walk[mask];
+        for (uint32_t j = 0; j < n; j++)
+            if (!(mask >> j & 1))
+                w->j[w->n] = j, w->jd[w->n++] = j;
+    }
 }
 
 static void cross3(const double a[3], const double b[3], double out[3])

@@ -85,6 +85,10 @@ endif()
 set(PRISM_HWCAPS_LEVELS "${prism_hwcaps_default}" CACHE STRING
     "x86-64 levels (v2, v3, v4) to build libprism.so for as well, as glibc-hwcaps variants")
 
+# Profile-guided optimization of both kinds of libprism.so (PRISM_PGO, on by
+# default where PRISM_LTO is, not when cross-compiling): cmake/pgo.cmake.
+include(${CMAKE_SOURCE_DIR}/cmake/pgo.cmake)
+
 function(prism_module name)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${name}/*.c)
   add_library(prism_${name}_obj OBJECT ${srcs})
@@ -100,6 +104,9 @@ function(prism_module name)
   add_library(prism_${name} STATIC $<TARGET_OBJECTS:prism_${name}_obj>)
   target_include_directories(prism_${name} PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(prism_${name} PUBLIC ${ARGN} m)
+  if(PRISM_PGO)
+    prism_pgo_module(${name} "${srcs}" ${ARGN})
+  endif()
   set(PRISM_MODULES ${PRISM_MODULES} ${name} PARENT_SCOPE)
 endfunction()
 
@@ -120,6 +127,13 @@ foreach(t prism_io_obj ${PRISM_HWCAPS_LEVELS})
     set(t prism_io_obj_${t})
   endif()
   target_include_directories(${t} PRIVATE ${STB_INCLUDE_DIR})
+endforeach()
+foreach(level ${prism_pgo_levels})
+  if(level STREQUAL "base")
+    target_include_directories(prism_io_pgogen PRIVATE ${STB_INCLUDE_DIR})
+  else()
+    target_include_directories(prism_io_pgogen_${level} PRIVATE ${STB_INCLUDE_DIR})
+  endif()
 endforeach()
 prism_module(scene prism_accel prism_optics prism_io)
 prism_module(render prism_scene Threads::Threads)
@@ -223,6 +237,9 @@ string(REGEX REPLACE "^(.*\\.so\\.[0-9]+).*$" "\\1" PRISM_MHD_SONAME ${prism_mhd
 target_compile_definitions(prism_cli PRIVATE PRISM_MHD_SONAME="${PRISM_MHD_SONAME}")
 target_include_directories(prism_cli PRIVATE ${MHD_INCLUDE_DIRS})
 target_link_libraries(prism_cli PRIVATE PkgConfig::CJSON ${CMAKE_DL_LIBS})
+# PRISM_PGO: the instrumented libraries, a copy of the CLI on them and the
+# training run (cmake/pgo.cmake).
+prism_pgo_training("${PRISM_MODULES}")
 
 # cmake --install: bin/prism, lib/libprism.so*, include/prism.h, lib/pkgconfig/prism.pc,
 # share/man/man1/prism.1.
@@ -287,6 +304,10 @@ endif()
 add_test(NAME test_install COMMAND sh ${CMAKE_SOURCE_DIR}/tests/install/install_test.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} "${prism_example_flags}")
 set_tests_properties(test_install PROPERTIES TIMEOUT 300)
+# PRISM_PGO: the profile is there and the libraries were compiled with it.
+if(PRISM_PGO)
+  prism_pgo_test("${PRISM_MODULES}")
+endif()
 
 foreach(t test_trace_pixel test_info)
   if(TARGET ${t})

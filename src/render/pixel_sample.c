@@ -95,6 +95,7 @@ whitted render_integrator(const scene *s, const prism_render_options *opt)
     w.lambda_jitter_used = reads_lambda_jitter(s, opt);
     w.background_only = environment_is_background(s);
     w.lanes_serving = whitted_lanes_serving(s);
+    w.dims_none = !whitted_dims_by_distance(s);
     pthread_once(&sample_keys_once, sample_keys_init); /* before any pixel_sample_radiance */
     return w;
 }

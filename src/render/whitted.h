@@ -36,6 +36,9 @@ typedef struct {
      * (whitted_shading_lanes, packet_force_sse2) apply from the next render
      * on; 0 (LANES_ASK) asks for each packet. */
     unsigned char lanes_serving;
+    /* No path's medium dims it (whitted_dims_by_distance false): the waves
+     * leave transmittance out. Set by render_integrator; false asks each hit. */
+    bool dims_none;
 } whitted;
 
 /* Radiance arriving along r (dir unit length). depth is r's generation (0
@@ -117,6 +120,12 @@ whitted_wave_counts whitted_wave_counted(void);
 void whitted_shadows_ahead(const scene *s, const packet_scene *pk, int light_index, const ray r[SCENE_PACKET_SIZE],
                            const struct packet_rays *rays, const surface_interaction si[SCENE_PACKET_SIZE],
                            const struct packet_finish *hits, unsigned found, shadow_ahead ahead[SCENE_PACKET_SIZE]);
+
+/* Whether a path of s may travel inside an object whose material dims it
+ * by distance (kt^distance): some such object lets rays in (its material
+ * transmissive, or a mesh's vertex materials may be). Else the waves'
+ * transmittance is 1 everywhere. */
+bool whitted_dims_by_distance(const scene *s);
 
 /* Whether the waves' secondary hits send their shadow rays towards light
  * light_index ahead as packets too (whitted_shadows_ahead), as they do where

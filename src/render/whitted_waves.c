@@ -9,6 +9,7 @@
 #include <stdatomic.h>
 #include <string.h>
 
+#include "../scene/mesh.h"
 #include "scene_packet_lanes.h"
 #include "whitted_lanes.h"
 
@@ -99,6 +100,18 @@ typedef struct {
 static inline bool wave_absorbs(const whitted *w, int medium)
 {
     return medium >= 0 && w->s->materials[w->s->objects[medium].material].transmission == TRANSMIT_DISTANCE;
+}
+
+bool whitted_dims_by_distance(const scene *s)
+{
+    for (size_t i = 0; i < s->n_objects; i++) {
+        const object *o = &s->objects[i];
+        const material *m = &s->materials[o->material];
+        if (m->transmission == TRANSMIT_DISTANCE &&
+            (material_is_transmissive(m) || (o->kind == OBJ_MESH && s->meshes[o->mesh]->vertex_material)))
+            return true;
+    }
+    return false;
 }
 
 /* The path state of a wave's ray k, for the scalar code. */
@@ -449,7 +462,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
     if (sum_lanes) {
         wave_sum_avx2(&sh, (const double(*)[3][WAVE_MAX])cL, found, mirror.has, sc.tir_inside & mirror_found & mirror.has,
                       refr.has, scattered, out);
-        for (unsigned m = q->in_air ? 0 : found; m; m &= m - 1) { /* (L + S) T, as below */
+        for (unsigned m = q->in_air || w0->dims_none ? 0 : found; m; m &= m - 1) { /* (L + S) T, as below */
             int k = __builtin_ctz(m);
             if (wave_absorbs(w0, q->medium[k])) {
                 path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
@@ -484,7 +497,7 @@ static unsigned wave_run(wave_ctx *c, const wave_in *q, const ray *r, const surf
             }
             L = rgb_add(L, S);
         }
-        if (!q->in_air && wave_absorbs(w0, q->medium[k])) {
+        if (!q->in_air && !w0->dims_none && wave_absorbs(w0, q->medium[k])) {
             path_state ps = wave_state(q->weight, q->medium, k, depth, kind);
             L = rgb_mul(L, transmittance(w0, &ps, si[k].hit.t * v3_length(r[k].dir)));
         }

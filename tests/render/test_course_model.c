@@ -40,7 +40,7 @@ static scene *parse_ok(const char *text)
 
 static rgb radiance(const scene *s, vec3 org, vec3 dir)
 {
-    whitted w = {s, 5, 0, NULL, 16, 0.5, NULL, false, {0}, false, false, NULL, false, 0};
+    whitted w = {s, 5, 0, NULL, 16, 0.5, NULL, false, {0}, false, false, NULL, false, 0, false};
     ray r = ray_make(org, dir);
     return whitted_radiance(&w, &r, 0, rgb_gray(1), -1);
 }

@@ -484,6 +484,41 @@ static void test_shadows_ahead_lanes(void **state)
     prism_scene_free(s);
 }
 
+/* Which scenes' paths may be dimmed by distance (whitted_dims_by_distance,
+ * render_integrator's dims_none): a transmissive object of kt^distance, a
+ * mesh of vertex materials on such a material; not an opaque one, nor
+ * glass of surface transmission. */
+static void test_dims_by_distance(void **state)
+{
+    (void)state;
+    prism_render_options opt;
+    prism_render_options_default(&opt);
+    prism_scene *s = load_text(deep_scene); /* (the box: transmissive, kt^distance by default) */
+    assert_true(whitted_dims_by_distance(s));
+    assert_false(render_integrator(s, &opt).dims_none);
+    prism_scene_free(s);
+    s = load_text(distance_mesh_scene);
+    assert_true(whitted_dims_by_distance(s));
+    /* the mesh made opaque: its material still kt^distance, but no ray enters it... */
+    material *m = &s->materials[s->objects[0].material];
+    assert_int_equal(s->objects[0].kind, OBJ_MESH);
+    m->color[MAT_KT] = rgb_gray(0);
+    assert_false(whitted_dims_by_distance(s));
+    assert_true(render_integrator(s, &opt).dims_none);
+    /* ... unless its vertex materials may let them in */
+    uint32_t ids[4] = {0};
+    s->meshes[s->objects[0].mesh]->vertex_material = ids;
+    assert_true(whitted_dims_by_distance(s));
+    s->meshes[s->objects[0].mesh]->vertex_material = NULL;
+    prism_scene_free(s);
+    s = load(SHARED "/bench/povray/whitted.ray"); /* (the glass: transmission = surface) */
+    if (s) {
+        assert_false(whitted_dims_by_distance(s));
+        assert_true(render_integrator(s, &opt).dims_none);
+        prism_scene_free(s);
+    }
+}
+
 /* The shadow rays ahead left out (whitted_shadows_ahead, shading_skips_light)
  * are ones shading cannot use: on camera packets of a scene with clear glass
  * (no diffuse term) under a point light (the set-up in lanes) and on
@@ -680,6 +715,7 @@ int main(void)
         cmocka_unit_test(test_shadows_ahead_lanes),
         cmocka_unit_test(test_shadows_ahead_left_out),
         cmocka_unit_test(test_shading_lanes),
+        cmocka_unit_test(test_dims_by_distance),
         cmocka_unit_test(test_escapes_in_media),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

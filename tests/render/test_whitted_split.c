@@ -88,7 +88,7 @@ static void test_depth_limit_and_weight_cutoff_bound_recursion(void **state)
     prism_error err = {0};
     assert_int_equal(scene_prepare(s, &err), PRISM_OK);
     trace_stats st = {0};
-    whitted w = {s, 3, 0, &st, 16, 0.5, NULL, false, {0}, false, false, NULL, false, 0};
+    whitted w = {s, 3, 0, &st, 16, 0.5, NULL, false, {0}, false, false, NULL, false, 0, false};
     ray r = ray_make(v3(0, 0, 0), v3(0, 0, 1));
     rgb L = whitted_radiance(&w, &r, 0, rgb_gray(1), -1);
     /* depth 3: 1 + 0.5 + 0.25 + 0.125 */

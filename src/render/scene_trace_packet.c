@@ -802,6 +802,15 @@ static inline __attribute__((always_inline)) void finished_hit(surface_interacti
     memcpy(&x->medium_inside, c->media, sizeof c->media);
 }
 
+/* finished_hit and a square's uv (ray i, object lane j). */
+static inline __attribute__((always_inline)) void square_hit(surface_interaction *x, const packet_finish *pf,
+                                                             const packet_lanes *pl, int j, int i, const hit_consts *c)
+{
+    finished_hit(x, pf, i, c);
+    x->hit.u = pl->p[0][j][i] + 0.5;
+    x->hit.v = pl->p[1][j][i] + 0.5;
+}
+
 /* The material a hit of object lane j shades with: by reference where the
  * hit resolves nothing (scene_trace_finish's part for analytic shapes). */
 static inline const material *lane_material(const packet_scene *ps, const scene *s, int j, const material *mat,
@@ -862,30 +871,42 @@ static inline __attribute__((always_inline)) unsigned trace_analytic(const packe
         const object *o = &s->objects[id];
         const material *mat = &s->materials[o->material];
         int shape = ps->obj.shape[j];
+        /* (each form's loop of its own: no test of the form a hit) */
         if (shape == PACKET_SHAPE_SQUARE) {
-            bool checker = ps->mat_form[j] == PACKET_MATERIAL_CHECKER;
-            unsigned odd = checker ? square_checker_odd(ps, &pl, j, mj) : 0;
             const hit_consts hc = hit_consts_make(id, true, true);
-            for (unsigned m = mj; m; m &= m - 1) {
-                int i = __builtin_ctz(m);
-                surface_interaction *x = &si[i];
-                finished_hit(x, pf, i, &hc);
-                x->hit.u = pl.p[0][j][i] + 0.5;
-                x->hit.v = pl.p[1][j][i] + 0.5;
-                x->mat = checker ? &ps->checker_mat[j][odd >> i & 1] : lane_material(ps, s, j, mat, x);
+            if (ps->mat_form[j] == PACKET_MATERIAL_CHECKER) {
+                const unsigned odd = square_checker_odd(ps, &pl, j, mj);
+                const material *const form[2] = {&ps->checker_mat[j][0], &ps->checker_mat[j][1]};
+                for (unsigned m = mj; m; m &= m - 1) {
+                    int i = __builtin_ctz(m);
+                    square_hit(&si[i], pf, &pl, j, i, &hc);
+                    si[i].mat = form[odd >> i & 1];
+                }
+            } else {
+                for (unsigned m = mj; m; m &= m - 1) {
+                    int i = __builtin_ctz(m);
+                    square_hit(&si[i], pf, &pl, j, i, &hc);
+                    si[i].mat = lane_material(ps, s, j, mat, &si[i]);
+                }
             }
         } else if (shape == PACKET_SHAPE_SPHERE) {
-            bool uv = ps->mat_form[j] != PACKET_MATERIAL_OWN; /* material_has_maps */
             const hit_consts hc = hit_consts_make(id, false, false);
-            for (unsigned m = mj; m; m &= m - 1) {
-                int i = __builtin_ctz(m);
-                surface_interaction *x = &si[i];
-                finished_hit(x, pf, i, &hc);
-                surface_hit *h = &x->hit;
-                h->u = h->v = 0;
-                if (uv)
-                    sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &h->u, &h->v);
-                x->mat = uv ? lane_material(ps, s, j, mat, x) : mat;
+            if (ps->mat_form[j] == PACKET_MATERIAL_OWN) { /* no maps: no uv read */
+                for (unsigned m = mj; m; m &= m - 1) {
+                    int i = __builtin_ctz(m);
+                    finished_hit(&si[i], pf, i, &hc);
+                    si[i].hit.u = si[i].hit.v = 0;
+                    si[i].mat = mat;
+                }
+            } else {
+                for (unsigned m = mj; m; m &= m - 1) {
+                    int i = __builtin_ctz(m);
+                    surface_interaction *x = &si[i];
+                    finished_hit(x, pf, i, &hc);
+                    x->hit.u = x->hit.v = 0;
+                    sphere_uv(v3(pl.p[0][j][i], pl.p[1][j][i], pl.p[2][j][i]), &x->hit.u, &x->hit.v);
+                    x->mat = lane_material(ps, s, j, mat, x);
+                }
             }
         } else if (shape == PACKET_SHAPE_BOX) {
             const hit_consts hc = hit_consts_make(id, false, false);

@@ -172,7 +172,7 @@ function(prism_pgo_training modules)
                         SKIP_BUILD_RPATH ON)
   add_dependencies(prism_pgo_cli ${gen_libs})
 
-  set(scenes ${CMAKE_SOURCE_DIR}/scenes/whitted.ray)
+  set(scenes ${CMAKE_SOURCE_DIR}/scenes/whitted.ray ${CMAKE_SOURCE_DIR}/cmake/pgo_train_mesh.ray)
   add_custom_command(OUTPUT ${prism_pgo_stamp}
     COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:prism_pgo_cli> -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
             -DOUT_DIR=${prism_pgo_dir} -DSTAMP=${prism_pgo_stamp} "-DLEVELS=${prism_pgo_levels}" ${train_args}

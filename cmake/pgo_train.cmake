@@ -8,17 +8,22 @@
 # STAMP rewritten: every real object depends on it.
 cmake_minimum_required(VERSION 3.18)
 
-# Whitted's scene (the benchmark's scene, another camera) at a small size and
-# the built-in default scene: about 1 s for both levels.
+# Whitted's scene (the benchmark's scene, another camera) at a small size,
+# the built-in default scene, and a course-format mesh scene at --compat
+# (pgo_train_mesh.ray: without it the mesh and course paths were cold in the
+# profile, and course mesh scenes 2-10% slower than without PGO): about 1.5 s
+# for both levels.
 set(run_whitted render ${SOURCE_DIR}/scenes/whitted.ray --width 320 --height 240 --spp 9 --depth 5
     -o ${OUT_DIR}/train-whitted.png)
 set(run_default render --width 160 --height 120 -o ${OUT_DIR}/train-default.png)
+set(run_mesh render ${SOURCE_DIR}/cmake/pgo_train_mesh.ray --compat --depth 5 --width 256
+    -o ${OUT_DIR}/train-mesh.png)
 
 foreach(level ${LEVELS})
   set(libdir ${LIBDIR_${level}})
   set(profile ${PROFILE_${level}})
   file(REMOVE_RECURSE ${profile})
-  foreach(run run_whitted run_default)
+  foreach(run run_whitted run_default run_mesh)
     string(REPLACE ";" " " shown "${${run}}")
     execute_process(COMMAND ${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${libdir} ${CLI} ${${run}} --threads 1 --quiet
                     RESULT_VARIABLE rc)

@@ -120,7 +120,7 @@ __attribute__((target("avx2"))) unsigned mesh_finish_lanes(const scene *s, uint3
         ns.z = _mm256_blendv_pd(ng.z, _mm256_xor_pd(sn.z, turn), some);
         turned = (unsigned)_mm256_movemask_pd(flip);
     }
-    double *slot[4];
+    double *slot[4] = {NULL, NULL, NULL, NULL}; /* (set for k < n below; GCC cannot see it with some profiles) */
     for (int k = 0; k < n; k++)
         slot[k] = &h[k]->t;
     __m256d tv = _mm256_loadu_pd(t); /* (lanes from n on: not stored) */

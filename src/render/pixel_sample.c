@@ -4,7 +4,6 @@
 #include <float.h>
 #include <math.h>
 #include <pthread.h>
-#include <stdlib.h>
 #include <string.h>
 #ifdef __x86_64__
 #include <immintrin.h>
@@ -214,8 +213,8 @@ __attribute__((target("avx512f,avx512dq"))) static void jitter_avx512(const uint
  * AVX2 camera kernel beside it. */
 enum { JITTER_SCALAR, JITTER_AVX2, JITTER_AVX512 };
 
-/* The best kind this CPU runs; PRISM_PACKET_AVX512=0 keeps AVX2 (as for the
- * packet kernels, for A/B measurements). */
+/* The best kind this CPU runs (PRISM_PACKET_AVX512=0 keeps AVX2, as for the
+ * packet kernels). */
 static int jitter_kind_best = JITTER_SCALAR;
 static pthread_once_t jitter_kind_once = PTHREAD_ONCE_INIT;
 
@@ -223,12 +222,7 @@ static void jitter_kind_choose(void)
 {
     if (!packet_kernels_use_avx2())
         return;
-    jitter_kind_best = JITTER_AVX2;
-#ifdef __x86_64__
-    const char *avx512 = getenv("PRISM_PACKET_AVX512");
-    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && !(avx512 && strcmp(avx512, "0") == 0))
-        jitter_kind_best = JITTER_AVX512;
-#endif
+    jitter_kind_best = packet_cpu_runs_avx512() ? JITTER_AVX512 : JITTER_AVX2;
 }
 
 static int jitter_best_kind(void)

@@ -49,6 +49,17 @@ bool packet_kernels_use_avx2(void)
 #endif
 }
 
+bool packet_cpu_runs_avx512(void)
+{
+#ifdef __x86_64__
+    const char *avx512 = getenv("PRISM_PACKET_AVX512"); /* "0": AVX2 instead, for A/B measurements */
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+           !(avx512 && strcmp(avx512, "0") == 0);
+#else
+    return false;
+#endif
+}
+
 void packet_square_normal(const transform *xf, double ng[3])
 {
     const double n[3] = {0, 0, 1};
@@ -125,9 +136,7 @@ void packet_scene_make(const scene *s, packet_scene *ps)
     ps->single = object_bvh_flat_single(a->bvh);
 #ifdef __x86_64__
     ps->avx2 = __builtin_cpu_supports("avx2");
-    const char *avx512 = getenv("PRISM_PACKET_AVX512"); /* "0": AVX2 instead, for A/B measurements */
-    ps->avx512 = ps->avx2 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-                 !(avx512 && strcmp(avx512, "0") == 0);
+    ps->avx512 = ps->avx2 && packet_cpu_runs_avx512();
 #endif
     ps->obj.n = n;
     ps->obj.boxes_ordered = true;

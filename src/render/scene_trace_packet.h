@@ -113,6 +113,9 @@ void packet_force_avx2(int on);
 /* Whether the lanes' AVX2 compilation runs (the CPU has it and no test
  * forces SSE2): the one choice for every caller of the lane kernels. */
 bool packet_kernels_use_avx2(void);
+/* Whether the CPU runs the AVX-512 (F, DQ) kernels and the environment does
+ * not say PRISM_PACKET_AVX512=0: the one test for every AVX-512 choice. */
+bool packet_cpu_runs_avx512(void);
 
 /* scene_trace(s, &r[i], kind, course_ties, &si[i], NULL) for each ray i in
  * active (bit i); returns the mask of those that found a surface. */

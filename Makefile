@@ -2,7 +2,11 @@
 # prism.png; `make test` builds and runs every test.
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
-DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev libpng-dev libstb-dev libopenexr-dev libjpeg-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin \
+# The compiler of `make build`: Clang 16 with its profile-guided optimization
+# makes libprism 9% faster than GCC 12 with LTO and PGO on Whitted's scene, the
+# same bits (docs/performance.md, session 17). PRISM_CC=gcc builds with GCC.
+PRISM_CC ?= clang-16
+DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev clang-16 llvm-16 libclang-rt-16-dev libpng-dev libstb-dev libopenexr-dev libjpeg-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin \
                   libcjson-dev libmicrohttpd-dev libjs-three chromium chromium-driver python3-selenium
 
 .PHONY: all deps build run test asan fuzz clean
@@ -23,7 +27,7 @@ deps:
 	fi
 
 build: deps
-	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	@CC=$(PRISM_CC) cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 	@cmake --build $(BUILD) -j $(JOBS)
 
 run: build

@@ -1,5 +1,5 @@
-# Profile-guided optimization of libprism.so (GCC's -fprofile-generate and
-# -fprofile-use), inside the normal `cmake --build`:
+# Profile-guided optimization of libprism.so (GCC's or Clang's -fprofile-generate
+# and -fprofile-use), inside the normal `cmake --build`:
 #
 #   1. every module is compiled once more per level (the baseline and each of
 #      PRISM_HWCAPS_LEVELS) with -fprofile-generate, prism_NAME_pgogen[_LEVEL],
@@ -24,18 +24,43 @@
 # profile changes, which OBJECT_DEPENDS (a property of the source, shared by the
 # instrumented targets) cannot say per target.
 #
+# Clang keys its profile by function name (and a static function by its
+# source's path, the same for both targets) and writes raw profiles, one per
+# instrumented library; the training merges them into pgo/profile-LEVEL/
+# prism.profdata with the compiler's own llvm-profdata (the format is the
+# compiler version's), which the real objects read.
+#
 # The training runs with --threads 1 (and the profile is read as a serial one,
 # -fprofile-reproducible=serial), so the same sources give the same profile
 # and the same library. A level whose code this CPU cannot run is not trained:
 # it is built without a profile, as with PRISM_PGO=OFF.
 
+set(prism_pgo_clang OFF)
+if(CMAKE_C_COMPILER_ID STREQUAL "Clang")
+  set(prism_pgo_clang ON)
+  # The llvm-profdata beside the compiler (/usr/lib/llvm-N/bin), else llvm-profdata-N.
+  get_filename_component(prism_cc_real ${CMAKE_C_COMPILER} REALPATH)
+  get_filename_component(prism_cc_dir ${prism_cc_real} DIRECTORY)
+  string(REGEX MATCH "^[0-9]+" prism_cc_major ${CMAKE_C_COMPILER_VERSION})
+  find_program(PRISM_LLVM_PROFDATA NAMES llvm-profdata llvm-profdata-${prism_cc_major}
+               HINTS ${prism_cc_dir} NO_DEFAULT_PATH)
+  if(NOT PRISM_LLVM_PROFDATA)
+    find_program(PRISM_LLVM_PROFDATA NAMES llvm-profdata-${prism_cc_major})
+  endif()
+endif()
 set(prism_pgo_default OFF)
-if(prism_lto_default AND NOT CMAKE_CROSSCOMPILING)
+if(NOT CMAKE_CROSSCOMPILING AND NOT PRISM_SANITIZE AND
+   (prism_lto_default OR (prism_pgo_clang AND PRISM_LLVM_PROFDATA)))
   set(prism_pgo_default ON)
 endif()
-option(PRISM_PGO "Optimize libprism.so with a profile of a training run inside the build (GCC)" ${prism_pgo_default})
-if(PRISM_PGO AND NOT CMAKE_C_COMPILER_ID STREQUAL "GNU")
-  message(FATAL_ERROR "PRISM_PGO needs GCC (-fprofile-generate, -fprofile-prefix-path)")
+option(PRISM_PGO "Optimize libprism.so with a profile of a training run inside the build (GCC, Clang)"
+       ${prism_pgo_default})
+if(PRISM_PGO AND NOT CMAKE_C_COMPILER_ID STREQUAL "GNU" AND NOT prism_pgo_clang)
+  message(FATAL_ERROR "PRISM_PGO needs GCC or Clang (-fprofile-generate, -fprofile-use)")
+endif()
+if(PRISM_PGO AND prism_pgo_clang AND NOT PRISM_LLVM_PROFDATA)
+  message(FATAL_ERROR "PRISM_PGO with Clang ${CMAKE_C_COMPILER_VERSION} needs its llvm-profdata "
+                      "(llvm-${prism_cc_major}), or -DPRISM_PGO=OFF")
 endif()
 if(PRISM_PGO AND CMAKE_CROSSCOMPILING)
   message(FATAL_ERROR "PRISM_PGO runs the library it builds: not when cross-compiling")
@@ -51,6 +76,11 @@ set(prism_pgo_use_flags -fprofile-partial-training -fprofile-reproducible=serial
 # checksum that includes the object's path (a static function's default id),
 # which differs between the two targets.
 set(prism_pgo_flags --param=profile-func-internal-id=1)
+if(prism_pgo_clang)
+  # (Clang has neither; what no scene runs it optimizes for size, as cold.)
+  set(prism_pgo_use_flags "")
+  set(prism_pgo_flags "")
+endif()
 
 # The levels trained: the baseline and each level of PRISM_HWCAPS_LEVELS this
 # CPU runs (GCC's __builtin_cpu_supports knows the x86-64 level names).
@@ -59,7 +89,20 @@ if(PRISM_PGO)
   set(prism_pgo_levels base)
   foreach(level ${PRISM_HWCAPS_LEVELS})
     set(src ${CMAKE_BINARY_DIR}/CMakeFiles/prism_pgo_cpu_${level}.c)
-    file(WRITE ${src} "int main(void) { __builtin_cpu_init(); return !__builtin_cpu_supports(\"x86-64-${level}\"); }\n")
+    if(prism_pgo_clang) # (Clang's __builtin_cpu_supports knows the features, not the levels)
+      set(features "sse4.2" "popcnt" "ssse3")
+      if(NOT level STREQUAL "v2")
+        list(APPEND features "avx" "avx2" "fma" "bmi" "bmi2")
+      endif()
+      if(level STREQUAL "v4")
+        list(APPEND features "avx512f" "avx512bw" "avx512cd" "avx512dq" "avx512vl")
+      endif()
+      list(TRANSFORM features REPLACE "(.+)" "__builtin_cpu_supports(\"\\1\")")
+      list(JOIN features " && " supported)
+      file(WRITE ${src} "int main(void) { __builtin_cpu_init(); return !(${supported}); }\n")
+    else()
+      file(WRITE ${src} "int main(void) { __builtin_cpu_init(); return !__builtin_cpu_supports(\"x86-64-${level}\"); }\n")
+    endif()
     try_run(prism_pgo_run_${level} prism_pgo_compiles_${level} ${CMAKE_BINARY_DIR}/CMakeFiles/prism_pgo_cpu_${level} ${src})
     if(prism_pgo_compiles_${level} AND prism_pgo_run_${level} EQUAL 0)
       list(APPEND prism_pgo_levels ${level})
@@ -115,12 +158,19 @@ function(prism_pgo_module name srcs)
     target_link_libraries(${gen} PRIVATE ${externals})
     # -w: the instrumentation's counters mislead some of GCC's warnings
     # (-Wstringop-overflow); the real objects, the same sources, are warned on.
-    target_compile_options(${gen} PRIVATE ${march} ${prism_lto_compile} ${prism_pgo_flags} -w
-      -fprofile-generate=${prism_pgo_dir}/profile-${level}
-      -fprofile-prefix-path=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/${gen}.dir)
-    target_compile_options(${real} PRIVATE ${prism_pgo_flags} -fprofile-use=${prism_pgo_dir}/profile-${level}
-      -fprofile-prefix-path=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/${real}.dir ${prism_pgo_use_flags}
-      -include ${prism_pgo_stamp})
+    if(prism_pgo_clang)
+      # -grecord-command-line: the flags in DW_AT_producer, as GCC's, for test_pgo
+      target_compile_options(${gen} PRIVATE ${march} -w -fprofile-generate=${prism_pgo_dir}/profile-${level})
+      target_compile_options(${real} PRIVATE -fprofile-use=${prism_pgo_dir}/profile-${level}/prism.profdata
+        -grecord-command-line -include ${prism_pgo_stamp})
+    else()
+      target_compile_options(${gen} PRIVATE ${march} ${prism_lto_compile} ${prism_pgo_flags} -w
+        -fprofile-generate=${prism_pgo_dir}/profile-${level}
+        -fprofile-prefix-path=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/${gen}.dir)
+      target_compile_options(${real} PRIVATE ${prism_pgo_flags} -fprofile-use=${prism_pgo_dir}/profile-${level}
+        -fprofile-prefix-path=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/${real}.dir ${prism_pgo_use_flags}
+        -include ${prism_pgo_stamp})
+    endif()
     add_dependencies(${real} prism_pgo_profile)
   endforeach()
 endfunction()
@@ -175,19 +225,23 @@ function(prism_pgo_training modules)
   set(scenes ${CMAKE_SOURCE_DIR}/scenes/whitted.ray ${CMAKE_SOURCE_DIR}/cmake/pgo_train_mesh.ray)
   add_custom_command(OUTPUT ${prism_pgo_stamp}
     COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:prism_pgo_cli> -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+            -DPROFDATA=$<$<BOOL:${prism_pgo_clang}>:${PRISM_LLVM_PROFDATA}>
             -DOUT_DIR=${prism_pgo_dir} -DSTAMP=${prism_pgo_stamp} "-DLEVELS=${prism_pgo_levels}" ${train_args}
             -P ${CMAKE_SOURCE_DIR}/cmake/pgo_train.cmake
     DEPENDS prism_pgo_cli ${gen_libs} ${scenes} ${CMAKE_SOURCE_DIR}/cmake/pgo_train.cmake
     COMMENT "Training libprism.so's profile (${prism_pgo_levels})" VERBATIM)
   add_custom_target(prism_pgo_profile DEPENDS ${prism_pgo_stamp})
 
-  # The LTO links optimize with the profile the objects carry.
-  target_link_options(prism PRIVATE ${prism_pgo_flags} -fprofile-use ${prism_pgo_use_flags})
-  foreach(level ${prism_pgo_levels})
-    if(NOT level STREQUAL "base")
-      target_link_options(prism_${level} PRIVATE ${prism_pgo_flags} -fprofile-use ${prism_pgo_use_flags})
-    endif()
-  endforeach()
+  # The LTO links optimize with the profile the objects carry (GCC's; Clang's
+  # objects are machine code, optimized with their profile already).
+  if(NOT prism_pgo_clang)
+    target_link_options(prism PRIVATE ${prism_pgo_flags} -fprofile-use ${prism_pgo_use_flags})
+    foreach(level ${prism_pgo_levels})
+      if(NOT level STREQUAL "base")
+        target_link_options(prism_${level} PRIVATE ${prism_pgo_flags} -fprofile-use ${prism_pgo_use_flags})
+      endif()
+    endforeach()
+  endif()
 endfunction()
 
 # ctest test_pgo: each trained level's profile exists for every object and its
@@ -204,6 +258,7 @@ function(prism_pgo_test modules)
   endforeach()
   find_program(PRISM_READELF NAMES readelf REQUIRED)
   add_test(NAME test_pgo COMMAND ${CMAKE_COMMAND} -DREADELF=${PRISM_READELF} -DOBJECTS=${objects}
+           -DPROFDATA=$<$<BOOL:${prism_pgo_clang}>:${PRISM_LLVM_PROFDATA}>
            -DBINARY_DIR=${CMAKE_BINARY_DIR} "-DMODULES=${modules}" "-DLEVELS=${prism_pgo_levels}" ${levels}
            -P ${CMAKE_SOURCE_DIR}/cmake/pgo_check.cmake)
 endfunction()

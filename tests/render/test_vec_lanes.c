@@ -22,7 +22,10 @@
 #if defined(__x86_64__) && defined(__GNUC__)
 #include "render/vec_lanes.h"
 
-static bool same(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+/* Bit for bit, but any NaN for a NaN: IEEE 754 leaves a NaN result's sign
+ * and payload open, and x86 passes on the first operand's, so a compiler
+ * that writes p + push as push + p (Clang does) gives -NaN for NaN + -NaN. */
+static bool same(double a, double b) { return (isnan(a) && isnan(b)) || memcmp(&a, &b, sizeof a) == 0; }
 
 /* the points' and pushes' coordinates: each pair of them, and each with its
  * own negation (a sum of exactly zero), once in some lane */

@@ -8,6 +8,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
+# Clang writes DWARF 5 in forms (strx, addrx) that Debian 12's valgrind 3.19
+# cannot read ("unhandled dwarf2 abbrev form"): callgrind and memcheck need
+# DWARF 4. Debug information only; the same code.
+if(CMAKE_C_COMPILER_ID STREQUAL "Clang")
+  string(APPEND CMAKE_C_FLAGS_RELWITHDEBINFO " -gdwarf-4")
+  string(APPEND CMAKE_C_FLAGS_DEBUG " -gdwarf-4")
+endif()
 
 option(PRISM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PRISM_WERROR "Treat warnings as errors" OFF)

@@ -3,8 +3,9 @@
 BUILD ?= build
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 # The compiler of `make build`: Clang 16 with its profile-guided optimization
-# makes libprism 9% faster than GCC 12 with LTO and PGO on Whitted's scene, the
-# same bits (docs/performance.md, session 17). PRISM_CC=gcc builds with GCC.
+# renders Whitted's scene about 8% faster (wall, 1 thread) than GCC 12 with
+# LTO and PGO, the same bits (docs/performance.md, session 17). PRISM_CC=gcc
+# builds with GCC.
 PRISM_CC ?= clang-16
 DEBIAN_PACKAGES = build-essential cmake pkg-config clang libclang-rt-14-dev clang-16 llvm-16 libclang-rt-16-dev libpng-dev libstb-dev libopenexr-dev libjpeg-dev libcmocka-dev imagemagick libopenmpi-dev openmpi-bin \
                   libcjson-dev libmicrohttpd-dev libjs-three chromium chromium-driver python3-selenium

@@ -209,8 +209,8 @@ __attribute__((target("avx512f,avx512dq"))) static void jitter_avx512(const uint
 }
 #endif
 
-/* The kinds in order of preference; every kind but the scalar one runs the
- * AVX2 camera kernel beside it. */
+/* The kinds in order of preference; each but the scalar one runs the camera
+ * kernel of its width beside it (packet_camera_avx2, _avx512: the same bits). */
 enum { JITTER_SCALAR, JITTER_AVX2, JITTER_AVX512 };
 
 /* The best kind this CPU runs (PRISM_PACKET_AVX512=0 keeps AVX2, as for the
@@ -328,7 +328,9 @@ void pixel_packet_sample(pixel_packet *pp, int k, ray *r, whitted *integ, packet
         jitter_lanes(pp->jitter_kind, pp->pixel_mul, key_of(k, 1), SCENE_PACKET_SIZE, in->jitter[1]);
     }
     in->sx = k % n, in->sy = k / n;
-    if (pp->jitter_kind != JITTER_SCALAR)
+    if (pp->jitter_kind == JITTER_AVX512)
+        packet_camera_avx512(in, pr->d);
+    else if (pp->jitter_kind != JITTER_SCALAR)
         packet_camera_avx2(in, pr->d);
     else
         packet_camera_sse2(in, pr->d);

@@ -7,4 +7,5 @@
 #define PACKET_CLOSEST_NAME packet_closest_avx512
 #define PACKET_HITS_NAME packet_hits_avx512
 #define PACKET_HITS_EYE_NAME packet_hits_eye_avx512
+#define PACKET_CAMERA_NAME packet_camera_avx512
 #include "scene_packet_kernel.h"

@@ -431,7 +431,7 @@ unsigned PACKET_HITS_EYE_NAME(const packet_objects *obj, const packet_eye *eye, 
 }
 #endif
 
-#ifdef PACKET_CAMERA_NAME /* (not in the AVX-512 compilation: the eye rays' set-up stays on AVX2) */
+#ifdef PACKET_CAMERA_NAME
 LANES_TARGET
 void PACKET_CAMERA_NAME(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE])
 {

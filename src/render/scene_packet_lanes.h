@@ -197,6 +197,7 @@ typedef struct {
 } packet_camera_in;
 
 void packet_camera_avx2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
+void packet_camera_avx512(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
 void packet_camera_sse2(const packet_camera_in *in, double dir[3][SCENE_PACKET_SIZE]);
 
 #endif

@@ -5,11 +5,12 @@
  * flat scenes the packet tests use, with camera packets, random rays, rays
  * along the axes and grazing z = 0, rays with signed zeros, subnormal and
  * huge components, under every kind of active mask; and whole renders, with
- * the AVX2 lanes forced and not. (The AVX2 kernels are checked against the
- * single-ray code by test_scene_trace_packet and test_shape_lanes;
- * test_scene_trace_packet's test_walk_lanes checks packet_closest_avx512
- * against its reference walk on lanes drawn to tie.) Skipped where the CPU
- * has no AVX-512F/DQ. */
+ * the AVX2 lanes forced and not; and the eye rays' set-up (packet_camera)
+ * in its three modes, for ordinary and degenerate cameras. (The AVX2
+ * kernels are checked against the single-ray code by test_scene_trace_packet
+ * and test_shape_lanes; test_scene_trace_packet's test_walk_lanes checks
+ * packet_closest_avx512 against its reference walk on lanes drawn to tie.)
+ * Skipped where the CPU has no AVX-512F/DQ. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -271,6 +272,45 @@ static void test_scenes(void **state)
             fail_msg("lane shape %d won only %d packets in packet_hits", k, hits_checked[k]);
 }
 
+/* packet_camera_avx512 against packet_camera_avx2, bit for bit: jittered,
+ * centred and corner samples of random cameras and images, hard values
+ * among them, and cameras whose rays have no length (left unnormalized). */
+static void test_camera(void **state)
+{
+    (void)state;
+    if (!have_avx512())
+        skip();
+    for (int k = 0; k < 20000; k++) {
+        packet_camera_in in;
+        memset(&in, 0, sizeof in);
+        in.mode = (packet_camera_mode)(k % 3);
+        bool flat = k % 97 == 0; /* look, u and v all zero: every ray of length 0 */
+        for (int c = 0; c < 3; c++) {
+            in.look[c] = flat ? 0 : k % 5 == 0 ? hard_value() : 2 * uniform() - 1;
+            in.u[c] = flat ? 0 : k % 7 == 0 ? hard_value() : uniform();
+            in.v[c] = flat ? 0 : uniform() - 0.5;
+        }
+        in.n = 1 + (int)(uniform() * 8);
+        in.sx = (int)(uniform() * in.n), in.sy = (int)(uniform() * in.n);
+        in.W = 1 + (int)(uniform() * 4000), in.H = 1 + (int)(uniform() * 3000);
+        for (int i = 0; i < SCENE_PACKET_SIZE; i++) {
+            in.px[i] = (int)(uniform() * in.W), in.row[i] = (int)(uniform() * in.H);
+            in.jitter[0][i] = uniform(), in.jitter[1][i] = uniform();
+        }
+        double a[3][SCENE_PACKET_SIZE], b[3][SCENE_PACKET_SIZE];
+        packet_camera_avx2(&in, a);
+        packet_camera_avx512(&in, b);
+        if (memcmp(a, b, sizeof a))
+            fail_msg("camera %d (mode %d): the AVX-512 eye rays differ from AVX2's", k, (int)in.mode);
+        if (flat)
+            for (int i = 0; i < SCENE_PACKET_SIZE; i++)
+                assert_true(b[0][i] == 0 && b[1][i] == 0 && b[2][i] == 0);
+        else if (k % 5 && k % 7)
+            for (int i = 0; i < SCENE_PACKET_SIZE; i++) /* ordinary cameras: unit directions */
+                assert_true(fabs(b[0][i] * b[0][i] + b[1][i] * b[1][i] + b[2][i] * b[2][i] - 1) < 1e-12);
+    }
+}
+
 /* Whole renders with the AVX-512 lanes and with AVX2's forced
  * (packet_force_avx2): the same pixels, at 1 and 2 threads. */
 static void test_render_same_bytes(void **state)
@@ -313,6 +353,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_scenes),
         cmocka_unit_test(test_render_same_bytes),
+        cmocka_unit_test(test_camera),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

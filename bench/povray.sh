@@ -111,15 +111,19 @@ if [ "$CALLGRIND" = 1 ] && command -v valgrind >/dev/null; then
     # The issue's measurement: 160x120, 9 spp, depth 5, one thread; the whole
     # program and the render alone (prism_render), per eye sample.
     # --trace-children: PRISM may be a wrapper script; the largest count is prism's.
+    # The render alone: written as .pfm, so that prism_render makes the image
+    # (a .png is encoded as the render goes, inside prism_render_write).
     cgrun() {
+        ext=$1
+        shift
         rm -f "$OUT"/cg.out.*
         valgrind --tool=callgrind --trace-children=yes "$@" --callgrind-out-file="$OUT/cg.out.%p" "$PRISM" render \
-            "$SCENES/whitted.ray" -o "$OUT/cg.png" --width 160 --height 120 --spp 9 --depth 5 --threads 1 --quiet \
+            "$SCENES/whitted.ray" -o "$OUT/cg.$ext" --width 160 --height 120 --spp 9 --depth 5 --threads 1 --quiet \
             >/dev/null 2>&1
         cat "$OUT"/cg.out.* | awk '/^(summary|totals):/ && $2 > m {m = $2} END {print m + 0}'
     }
-    total=$(cgrun)
-    render=$(cgrun --toggle-collect=prism_render)
+    total=$(cgrun png)
+    render=$(cgrun pfm --toggle-collect=prism_render)
     samples=$((160 * 120 * 9))
     echo "== callgrind, 160x120, 9 spp, depth 5, 1 thread ($samples eye samples)"
     printf 'whole program: %d instructions, %.0f per eye sample\n' "$total" "$(echo "$total / $samples" | bc -l)"

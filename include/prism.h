@@ -212,6 +212,16 @@ PRISM_API prism_status prism_image_write_with(const prism_image *img, const char
 PRISM_API prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const char *name,
                                                 const prism_image_write_options *wo, prism_error *err);
 PRISM_API prism_status prism_image_read_pfm(const char *path, prism_image **out, prism_error *err);
+/* prism_render, then prism_image_write_stream (fp given; name for messages)
+ * or prism_image_write_with (fp NULL: to path, whole or not at all), in one
+ * pass where it can: a PNG's rows are encoded and deflated on the render's
+ * threads as it finishes each band of them, so the float image is never
+ * held whole (a few bands of it instead, and the deflated bytes). The same
+ * bytes as the two calls. Other formats, and renders with caustics, take
+ * the two calls. Nothing is written when the render fails or stops. */
+PRISM_API prism_status prism_render_write(const prism_scene *scene, const prism_render_options *opt,
+                                          const prism_image_write_options *wo, const char *path, FILE *fp,
+                                          prism_error *err);
 
 /* ---- meshes and the ray kernel (prism trace-rays) ----------------------- */
 

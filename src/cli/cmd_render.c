@@ -4,6 +4,7 @@
  * prism_render_options or in the locals below it. */
 #include <math.h>
 #include <signal.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -95,8 +96,9 @@ static void warn_about_scene(const prism_scene *scene, const char *scene_path)
  * scenes"). startup is the CPU time the process had used when the command
  * began (dynamic linking, library constructors); the scene's phases are the
  * library's (prism_scene_get_timings); render (trace and shade) and write
- * are the wall time of prism_render and of writing the image; total is wall
- * time from the command's start. */
+ * are the wall time of prism_render and of writing the image (a PNG is
+ * encoded and written as the render goes: render is then both, write 0);
+ * total is wall time from the command's start. */
 static int timings_wanted(void)
 {
     const char *v = getenv("PRISM_TIMINGS");
@@ -258,9 +260,12 @@ int cmd_render(int argc, char **argv)
     prism_image *img = NULL;
     struct timespec t_render;
     clock_gettime(CLOCK_MONOTONIC, &t_render);
-    st = prism_render(scene, &opt, &img, &err);
+    /* A PNG to a file or to standard output is encoded as the render goes
+     * (output_streams); a FIFO or a device is opened only once the image exists. */
+    bool streamed = output_streams(&out, &opt);
+    st = streamed ? output_render_write(&out, scene, &opt, &err) : prism_render(scene, &opt, &img, &err);
     double render_s = seconds_since(&t_render), write_s = 0;
-    if (st == PRISM_OK) {
+    if (st == PRISM_OK && !streamed) {
         struct timespec t_write;
         clock_gettime(CLOCK_MONOTONIC, &t_write);
         st = output_write(&out, img, &opt, &err);
@@ -274,8 +279,11 @@ int cmd_render(int argc, char **argv)
         cli_report(&err);
     } else if (on_terminal) {
         int n = opt.compat ? 1 : (int)fmax(1, floor(sqrt((double)opt.spp) + 0.5));
-        fprintf(stderr, "wrote %s (%d x %d, %d spp, %.1f s)\n", out.is_stdout ? "standard output" : out_path,
-                img->width, img->height, n * n, seconds_since(&ps.start));
+        int w = opt.width, h = opt.height;
+        if (opt.region[0] || opt.region[1] || opt.region[2] || opt.region[3])
+            w = opt.region[2] - opt.region[0], h = opt.region[3] - opt.region[1];
+        fprintf(stderr, "wrote %s (%d x %d, %d spp, %.1f s)\n", out.is_stdout ? "standard output" : out_path, w, h,
+                n * n, seconds_since(&ps.start));
     }
     prism_image_free(img);
     prism_scene_free(scene);

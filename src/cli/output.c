@@ -216,6 +216,21 @@ prism_status output_write(const output_target *out, const prism_image *img, cons
     return prism_image_write_with(img, out->path, &wo, err);
 }
 
+bool output_streams(const output_target *out, const prism_render_options *opt)
+{
+    return out->format == PRISM_FORMAT_PNG && (out->is_stdout || !out->is_stream) && !opt->caustics;
+}
+
+prism_status output_render_write(const output_target *out, const prism_scene *scene, const prism_render_options *opt,
+                                 prism_error *err)
+{
+    prism_image_write_options wo;
+    output_write_options(out, opt, &wo);
+    if (out->is_stdout)
+        return prism_render_write(scene, opt, &wo, "standard output", stdout, err);
+    return prism_render_write(scene, opt, &wo, out->path, NULL, err);
+}
+
 /* Larger than any scene the parser accepts, so its own size check speaks. */
 enum { STDIN_SCENE_MAX = 1 << 30 };
 

@@ -5,9 +5,11 @@
 #ifndef PRISM_CLI_OUTPUT_H
 #define PRISM_CLI_OUTPUT_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "cli.h"
+
 #include "prism.h"
 
 typedef struct {
@@ -50,6 +52,13 @@ void output_write_options(const output_target *out, const prism_render_options *
  * and the target is a .pfm file). */
 prism_status output_write(const output_target *out, const prism_image *img, const prism_render_options *opt,
                           prism_error *err);
+
+/* Whether the render goes straight into the file (output_render_write): a
+ * PNG to a path or to standard output, without caustics. */
+bool output_streams(const output_target *out, const prism_render_options *opt);
+/* Renders scene and writes it as it goes (prism_render_write). */
+prism_status output_render_write(const output_target *out, const prism_scene *scene, const prism_render_options *opt,
+                                 prism_error *err);
 
 /* Reads a .ray scene from standard input (files it names are found from the
  * working directory). */

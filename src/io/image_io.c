@@ -1,10 +1,10 @@
-/* image_io.c - writing frames (PNG via libpng, binary PPM, PFM; OpenEXR and
- * JPEG in image_exr.c and image_jpeg.c) and reading PFM back. Every write goes to a temporary file in the target's directory
- * and is renamed into place, so a failed or interrupted write never leaves a
+/* image_io.c - writing frames (binary PPM, PFM; PNG, OpenEXR and JPEG in
+ * image_png.c, image_exr.c and image_jpeg.c) and reading PFM back. Every
+ * write to a path goes to a temporary file in the target's directory and is
+ * renamed into place, so a failed or interrupted write never leaves a
  * truncated image. Encoding from linear radiance to 8 bits is here too. */
 #include <errno.h>
 #include <math.h>
-#include <png.h>
 #include <stdbool.h>
 #include <pthread.h>
 #include <stdint.h>
@@ -12,7 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -23,7 +22,6 @@
 
 #include "../base/big_malloc.h"
 #include "../base/error.h"
-#include "../base/parallel.h"
 #include "image_io.h"
 
 /* Frames of a megabyte or more are mapped on 2 MiB pages (big_map: zero,
@@ -211,12 +209,11 @@ __attribute__((target("avx2"))) static void srgb_row_avx2(const float *src, int 
 }
 #endif
 
-/* Row y of img as 8-bit RGB: sRGB codes, or with compat the course
- * renderer's clamp to [0,1] and floor(255 c), no transfer curve. */
-static void encode_row(const prism_image *img, int y, int compat, unsigned char *row)
+/* A row of width pixels as 8-bit RGB: sRGB codes, or with compat the
+ * course renderer's clamp to [0,1] and floor(255 c), no transfer curve. */
+void image_encode_floats(const float *src, int width, int compat, unsigned char *row)
 {
-    const float *src = img->pixels + (size_t)y * img->width * 3;
-    int n = img->width * 3;
+    int n = width * 3;
     if (compat) {
         int i = 0;
 #if defined(__SSE2__)
@@ -252,6 +249,11 @@ static void encode_row(const prism_image *img, int y, int compat, unsigned char 
 #endif
     for (int i = 0; i < n; i++)
         row[i] = srgb_code(src[i]);
+}
+
+static void encode_row(const prism_image *img, int y, int compat, unsigned char *row)
+{
+    image_encode_floats(img->pixels + (size_t)y * img->width * 3, img->width, compat, row);
 }
 
 void image_encode_row(const prism_image *img, int y, int compat, unsigned char *row) { encode_row(img, y, compat, row); }
@@ -291,227 +293,6 @@ static void sink_printf(sink *k, const char *fmt, int a, int b)
     char buf[64];
     int n = snprintf(buf, sizeof buf, fmt, a, b);
     sink_write(k, buf, (size_t)n);
-}
-
-/* libpng reports through these instead of printing "libpng error: ..." itself. */
-typedef struct {
-    sink *k;
-    char msg[128];
-} png_ctx;
-
-static void png_on_error(png_structp png, png_const_charp msg)
-{
-    png_ctx *c = png_get_error_ptr(png);
-    snprintf(c->msg, sizeof c->msg, "%s", msg);
-    png_longjmp(png, 1);
-}
-
-static void png_on_warning(png_structp png, png_const_charp msg)
-{
-    (void)png, (void)msg;
-}
-
-static void png_on_write(png_structp png, png_bytep data, size_t n)
-{
-    png_ctx *c = png_get_io_ptr(png);
-    sink_write(c->k, data, n);
-    if (c->k->failed_errno)
-        png_error(png, "write error");
-}
-
-static void png_on_flush(png_structp png) { (void)png; }
-
-/* ---- PNG: the image data deflated in bands, on several threads ---------- */
-
-/* The rows are cut into bands of whole rows, each filtered (Sub)
- * and deflated by its own zlib stream: every band but the last ends on a
- * byte boundary (Z_SYNC_FLUSH), so the raw deflate outputs put one after
- * the other are one valid stream (pigz's method), whose Adler-32 is
- * combined from the bands'. Back-references never cross a band: a few
- * bytes more than one stream. The bands are a function of the image alone,
- * not of the thread count, so any thread count writes the same bytes.
- * Up to eight bands, not one a thread: a picture's detail (what deflate
- * spends on) sits in some rows, and with two bands one thread did most of
- * it; but a band's flush and reset cost ~0.1 M instructions, so a band
- * holds at least PNG_BAND_BYTES of rows (docs/performance.md, "trimesh1's
- * serial phases"). Each thread keeps one zlib stream, reset a band.
- * libpng writes every chunk (IHDR ..., the IDAT data, IEND).
- * Level 2 with the Sub filter: level 3 was a third of the default's time
- * for 4-17% larger files (dragon 1280x960: 73 -> 42 ms, 178 -> 189 KB);
- * level 2 deflates the 67 course images in 0.71 of level 3's time for 9%
- * more bytes (docs/performance.md, "Course scenes (session 6)"). */
-enum { PNG_BANDS = 8, PNG_BAND_BYTES = 64 << 10, PNG_LEVEL = 2 };
-/* The zlib stream goes in IDAT chunks of at most this many bytes (a chunk's
- * length has 31 bits; readers stream chunks of this size easily). */
-enum { PNG_IDAT_MAX = 1 << 18 };
-
-/* A thread's scratch, set up by its first band (workers number at most
- * PNG_BANDS: parallel_for starts no more threads than jobs). */
-typedef struct {
-    bool ready;
-    z_stream z;
-    unsigned char *row, *f; /* a row encoded, and Sub-filtered with its filter byte */
-} png_worker;
-
-typedef struct {
-    const prism_image *img;
-    int compat;
-    int n_bands;           /* 1 .. PNG_BANDS */
-    int y0[PNG_BANDS + 1]; /* band b: rows y0[b] .. y0[b + 1] - 1 */
-    unsigned char *out[PNG_BANDS];
-    size_t out_len[PNG_BANDS];
-    uLong adler[PNG_BANDS];
-    png_worker worker[PNG_BANDS];
-    bool failed;
-} png_bands;
-
-/* PNG's Sub filter of a row of n >= 3 bytes (RGB): each byte less the one
- * a pixel to its left, 16 at a time (the scalar loop was a quarter of a
- * course image's write, callgrind). */
-static void sub_filter(const unsigned char *restrict row, size_t n, unsigned char *restrict out)
-{
-    memcpy(out, row, 3);
-    size_t i = 3;
-#if defined(__SSE2__)
-    for (; i + 16 <= n; i += 16)
-        _mm_storeu_si128((__m128i *)(out + i), _mm_sub_epi8(_mm_loadu_si128((const __m128i *)(row + i)),
-                                                            _mm_loadu_si128((const __m128i *)(row + i - 3))));
-#endif
-    for (; i < n; i++)
-        out[i] = (unsigned char)(row[i] - row[i - 3]);
-}
-
-/* The worker's stream and row buffers, made by its first band and reset
- * (deflateReset: no new allocation) by the others; false when out of memory. */
-static bool worker_ready(png_worker *wk, size_t stride)
-{
-    if (wk->ready)
-        return deflateReset(&wk->z) == Z_OK;
-    memset(&wk->z, 0, sizeof wk->z);
-    wk->row = malloc(stride), wk->f = malloc(stride);
-    if (!wk->row || !wk->f || deflateInit2(&wk->z, PNG_LEVEL, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
-        free(wk->row), free(wk->f);
-        wk->row = wk->f = NULL;
-        return false;
-    }
-    wk->ready = true;
-    return true;
-}
-
-/* Band b: its rows encoded, Sub-filtered and deflated (raw, PNG_LEVEL) a
- * row at a time, as libpng does: no band-sized buffer of fresh pages. */
-static void png_band(void *ctx, size_t job, int worker)
-{
-    png_bands *pb = ctx;
-    png_worker *wk = &pb->worker[worker];
-    int b = (int)job, w = pb->img->width, y0 = pb->y0[b], y1 = pb->y0[b + 1];
-    size_t stride = (size_t)w * 3 + 1;
-    bool ok = worker_ready(wk, stride);
-    z_stream *z = &wk->z;
-    /* Room for all of it (pages not written to are never touched); rows
-     * are far below zlib's uInt counts (the width is limited). */
-    size_t cap = ok ? deflateBound(z, stride * (size_t)(y1 - y0)) + 16 : 0; /* + the sync flush's block */
-    pb->out[b] = ok ? malloc(cap) : NULL;
-    ok = pb->out[b] != NULL;
-    uLong adler = adler32(0, NULL, 0);
-    if (ok)
-        z->next_out = pb->out[b];
-    for (int y = y0; ok && y <= y1; y++) {
-        int flush = Z_NO_FLUSH;
-        if (y < y1) {
-            encode_row(pb->img, y, pb->compat, wk->row);
-            wk->f[0] = 1; /* Sub */
-            sub_filter(wk->row, stride - 1, wk->f + 1);
-            adler = adler32_z(adler, wk->f, stride);
-            z->next_in = wk->f, z->avail_in = (uInt)stride;
-        } else {
-            flush = b == pb->n_bands - 1 ? Z_FINISH : Z_SYNC_FLUSH;
-        }
-        size_t room = cap - (size_t)(z->next_out - pb->out[b]);
-        z->avail_out = room > UINT32_MAX ? UINT32_MAX : (uInt)room;
-        int rc = deflate(z, flush);
-        ok = z->avail_in == 0 && z->avail_out > 0 && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK);
-    }
-    pb->out_len[b] = ok ? (size_t)(z->next_out - pb->out[b]) : 0;
-    pb->adler[b] = adler;
-    if (!ok)
-        pb->failed = true; /* only ever set to true; read after the join */
-}
-
-static prism_status write_png(sink *k, const prism_image *img, int compat, int n_threads, prism_error *err,
-                              const char *path)
-{
-    png_bands pb;
-    memset(&pb, 0, sizeof pb);
-    pb.img = img, pb.compat = compat;
-    size_t stride = (size_t)img->width * 3 + 1, bands = stride * (size_t)img->height / PNG_BAND_BYTES;
-    pb.n_bands = bands < 1 ? 1 : bands > PNG_BANDS ? PNG_BANDS : (int)bands;
-    for (int b = 0; b <= pb.n_bands; b++)
-        pb.y0[b] = (int)((long long)img->height * b / pb.n_bands);
-    parallel_for((size_t)pb.n_bands, n_threads, png_band, &pb);
-    for (int i = 0; i < PNG_BANDS; i++)
-        if (pb.worker[i].ready) {
-            deflateEnd(&pb.worker[i].z);
-            free(pb.worker[i].row);
-            free(pb.worker[i].f);
-        }
-    /* The zlib stream: header (32 KiB window; FLEVEL 1, as zlib writes it
-     * for level 2), the bands, the Adler-32 of all filtered rows. */
-    unsigned char head[2] = {0x78, 0x5e}, tail[4];
-    size_t len = sizeof head + sizeof tail;
-    uLong adler = pb.adler[0];
-    for (int b = 0; b < pb.n_bands; b++) {
-        len += pb.out_len[b];
-        if (b > 0)
-            adler = adler32_combine(adler, pb.adler[b],
-                                    (z_off_t)(stride * (size_t)(pb.y0[b + 1] - pb.y0[b])));
-    }
-    for (int i = 0; i < 4; i++)
-        tail[i] = (unsigned char)(adler >> (24 - 8 * i));
-    png_ctx ctx = {k, ""};
-    png_structp png =
-        pb.failed ? NULL : png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, png_on_error, png_on_warning);
-    png_infop info = png ? png_create_info_struct(png) : NULL;
-    prism_status st = PRISM_OK;
-    if (!png || !info) {
-        st = prism_set_error(err, PRISM_ERR_NOMEM, path, 0, 0, "out of memory encoding PNG");
-    } else if (setjmp(png_jmpbuf(png))) {
-        /* libpng reports errors by longjmp; everything it can fail on is in the branch below */
-        if (!k->failed_errno) /* else the caller names the write error */
-            st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "PNG encoding failed: %s", ctx.msg);
-    } else {
-        png_set_write_fn(png, &ctx, png_on_write, png_on_flush);
-        png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, PNG_COLOR_TYPE_RGB,
-                     PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-        if (!compat)
-            png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-        png_write_info(png, info);
-        /* the stream's pieces (header, bands, Adler-32) cut into chunks */
-        const unsigned char *piece[PNG_BANDS + 2] = {head};
-        size_t piece_len[PNG_BANDS + 2] = {sizeof head};
-        for (int b = 0; b < pb.n_bands; b++)
-            piece[b + 1] = pb.out[b], piece_len[b + 1] = pb.out_len[b];
-        piece[pb.n_bands + 1] = tail, piece_len[pb.n_bands + 1] = sizeof tail;
-        size_t p = 0, off = 0;
-        for (size_t done = 0; done < len;) {
-            size_t chunk = len - done < PNG_IDAT_MAX ? len - done : PNG_IDAT_MAX;
-            png_write_chunk_start(png, (png_const_bytep) "IDAT", (png_uint_32)chunk);
-            for (size_t left = chunk; left;) {
-                size_t n = piece_len[p] - off < left ? piece_len[p] - off : left;
-                png_write_chunk_data(png, piece[p] + off, n);
-                left -= n, off += n;
-                if (off == piece_len[p])
-                    p++, off = 0;
-            }
-            png_write_chunk_end(png);
-            done += chunk;
-        }
-        png_write_chunk(png, (png_const_bytep) "IEND", NULL, 0);
-    }
-    png_destroy_write_struct(&png, &info);
-    for (int b = 0; b < PNG_BANDS; b++)
-        free(pb.out[b]);
-    return st;
 }
 
 static prism_status write_ppm(sink *k, const prism_image *img, int compat, prism_error *err, const char *path)
@@ -564,27 +345,30 @@ void prism_image_write_options_default(prism_image_write_options *wo)
     wo->format = -1;
 }
 
-prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const char *name,
-                                      const prism_image_write_options *wo, prism_error *err)
+typedef struct {
+    const prism_image *img;
+    const prism_image_write_options *wo;
+} image_encoding;
+
+/* The image in wo->format (checked by the callers). */
+static prism_status encode_image(image_sink *k, void *ctx, const char *name, prism_error *err)
 {
-    if (!img || !fp || !wo)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "prism_image_write_stream: NULL argument");
-    if (!name)
-        name = "(stream)";
-    if (wo->format < 0 || wo->format >= N_FORMATS)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "unknown image format %d", wo->format);
-    if (wo->jpeg_quality < 0 || wo->jpeg_quality > 100)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "JPEG quality %d is outside 1..100",
-                               wo->jpeg_quality);
-    sink k = {fp, 0};
-    prism_status st;
+    const image_encoding *c = ctx;
+    const prism_image *img = c->img;
+    const prism_image_write_options *wo = c->wo;
     switch (wo->format) {
-    case PRISM_FORMAT_PNG: st = write_png(&k, img, wo->compat_quantize, wo->n_threads, err, name); break;
-    case PRISM_FORMAT_PPM: st = write_ppm(&k, img, wo->compat_quantize, err, name); break;
-    case PRISM_FORMAT_PFM: st = write_pfm(&k, img); break;
-    case PRISM_FORMAT_EXR: st = image_write_exr(&k, img, wo->exr_float, name, err); break;
-    default: st = image_write_jpeg(&k, img, wo->compat_quantize, wo->jpeg_quality ? wo->jpeg_quality : 90, name, err);
+    case PRISM_FORMAT_PNG: return image_write_png(k, img, wo->compat_quantize, wo->n_threads, name, err);
+    case PRISM_FORMAT_PPM: return write_ppm(k, img, wo->compat_quantize, err, name);
+    case PRISM_FORMAT_PFM: return write_pfm(k, img);
+    case PRISM_FORMAT_EXR: return image_write_exr(k, img, wo->exr_float, name, err);
+    default: return image_write_jpeg(k, img, wo->compat_quantize, wo->jpeg_quality ? wo->jpeg_quality : 90, name, err);
     }
+}
+
+prism_status image_encode_stream(FILE *fp, const char *name, image_encode_fn fn, void *ctx, prism_error *err)
+{
+    sink k = {fp, 0};
+    prism_status st = fn(&k, ctx, name, err);
     if (st == PRISM_OK && !k.failed_errno && fflush(fp) != 0)
         k.failed_errno = errno ? errno : EIO;
     if (st == PRISM_OK && k.failed_errno)
@@ -592,17 +376,8 @@ prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const ch
     return st;
 }
 
-prism_status prism_image_write_with(const prism_image *img, const char *path, const prism_image_write_options *wo,
-                                    prism_error *err)
+prism_status image_encode_file(const char *path, image_encode_fn fn, void *ctx, prism_error *err)
 {
-    if (!img || !path || !wo)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "prism_image_write_with: NULL argument");
-    prism_image_write_options o = *wo;
-    if (o.format < 0)
-        o.format = prism_image_format_from_name(path);
-    if (o.format < 0 || o.format >= N_FORMATS)
-        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0,
-                               "unknown image format '.%s' (use .png, .ppm, .pfm, .exr or .jpg)", extension(path));
     size_t n = strlen(path) + 32;
     char *tmp = malloc(n);
     if (!tmp)
@@ -614,7 +389,7 @@ prism_status prism_image_write_with(const prism_image *img, const char *path, co
         free(tmp);
         return st;
     }
-    prism_status st = prism_image_write_stream(img, fp, path, &o, err);
+    prism_status st = image_encode_stream(fp, path, fn, ctx, err);
     if (fclose(fp) != 0 && st == PRISM_OK)
         st = prism_set_error(err, PRISM_ERR_IO, path, 0, 0, "cannot write: %s", strerror(errno));
     if (st == PRISM_OK && rename(tmp, path) != 0)
@@ -623,6 +398,57 @@ prism_status prism_image_write_with(const prism_image *img, const char *path, co
         remove(tmp);
     free(tmp);
     return st;
+}
+
+prism_status image_write_options_check(const prism_image_write_options *wo, const char *name, prism_error *err)
+{
+    if (wo->format < 0 || wo->format >= N_FORMATS)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "unknown image format %d", wo->format);
+    if (wo->jpeg_quality < 0 || wo->jpeg_quality > 100)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "JPEG quality %d is outside 1..100",
+                               wo->jpeg_quality);
+    return PRISM_OK;
+}
+
+prism_status image_write_options_for(const char *path, const prism_image_write_options *wo,
+                                     prism_image_write_options *out, prism_error *err)
+{
+    *out = *wo;
+    if (out->format < 0)
+        out->format = prism_image_format_from_name(path);
+    if (out->format < 0 || out->format >= N_FORMATS)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0,
+                               "unknown image format '.%s' (use .png, .ppm, .pfm, .exr or .jpg)", extension(path));
+    return PRISM_OK;
+}
+
+prism_status prism_image_write_stream(const prism_image *img, FILE *fp, const char *name,
+                                      const prism_image_write_options *wo, prism_error *err)
+{
+    if (!img || !fp || !wo)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, name, 0, 0, "prism_image_write_stream: NULL argument");
+    if (!name)
+        name = "(stream)";
+    prism_status st = image_write_options_check(wo, name, err);
+    if (st != PRISM_OK)
+        return st;
+    image_encoding c = {img, wo};
+    return image_encode_stream(fp, name, encode_image, &c, err);
+}
+
+prism_status prism_image_write_with(const prism_image *img, const char *path, const prism_image_write_options *wo,
+                                    prism_error *err)
+{
+    if (!img || !path || !wo)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, path, 0, 0, "prism_image_write_with: NULL argument");
+    prism_image_write_options o;
+    prism_status st = image_write_options_for(path, wo, &o, err);
+    if (st == PRISM_OK)
+        st = image_write_options_check(&o, path, err);
+    if (st != PRISM_OK)
+        return st;
+    image_encoding c = {img, &o};
+    return image_encode_file(path, encode_image, &c, err);
 }
 
 prism_status prism_image_write(const prism_image *img, const char *path, int compat, prism_error *err)

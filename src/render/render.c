@@ -13,6 +13,7 @@
 #include "camera.h"
 #include "lights.h"
 #include "pixel_sample.h"
+#include "render_bands.h"
 #include "scene_packet_lanes.h"
 #include "scene_trace_packet.h"
 #include "sppm.h"
@@ -61,21 +62,40 @@ typedef struct {
     atomic_int cancelled;
     pthread_mutex_t progress_lock;
     int tiles_done;
+    /* Band by band (render_bands): no img; band b's rows (band_rows of them,
+     * a whole number of tile rows) in band_buf[b] from its first tile to its
+     * last, then handed to band_fn and the buffer kept for a later band. */
+    render_band_fn band_fn;
+    void *band_user;
+    int band_rows, n_bands;
+    float **band_buf;
+    atomic_int *band_tiles_left;
+    float **spare;    /* buffers no band holds; n_spare of them, at most n_bufs */
+    int n_spare, n_bufs;
+    atomic_int out_of_memory;
+    pthread_mutex_t band_lock;
 } frame;
 
-/* The pixel's value from the sum of its samples. */
-static inline float *film_at(frame *f, int px, int py)
+/* Where a tile's pixels go: the pixel (x0, y0) and a row's floats. */
+typedef struct {
+    float *at;
+    size_t stride;
+    int x0, y0;
+} tile_film;
+
+static inline float *film_at(const tile_film *tf, int px, int py)
 {
-    return f->img->pixels + 3 * ((size_t)(py - f->y0) * f->img->width + (px - f->x0));
+    return tf->at + (size_t)(py - tf->y0) * tf->stride + 3 * (size_t)(px - tf->x0);
 }
 
-static void render_pixel(frame *f, int px, int py)
+/* The pixel's value from the sum of its samples. */
+static void render_pixel(frame *f, const tile_film *tf, int px, int py)
 {
     rgb sum = rgb_gray(0);
     int n = f->strata;
     for (int k = 0; k < n * n; k++)
         sum = rgb_add(sum, pixel_sample_radiance(&f->integ, &f->cam, f->opt, n, px, py, k));
-    pixel_store_row(film_at(f, px, py), &sum, 1, 1.0 / (n * n));
+    pixel_store_row(film_at(tf, px, py), &sum, 1, 1.0 / (n * n));
 }
 
 /* What a tile's packets keep from one to the next: the lanes' integrator
@@ -93,7 +113,7 @@ typedef struct {
  * of row y0 + i / nx): sample k of every pixel as one packet of eye rays, and
  * their first shadow rays as another; then each sample is shaded from its
  * hit. The same sums in the same order as render_pixel, so the same bytes. */
-static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int ny)
+static void render_packet(frame *f, const tile_film *tf, eye_packets *ep, int x0, int y0, int nx, int ny)
 {
     rgb sum[SCENE_PACKET_SIZE];
     int n = f->strata, lanes = nx * ny;
@@ -132,13 +152,13 @@ static void render_packet(frame *f, eye_packets *ep, int x0, int y0, int nx, int
             for (int i = 0; i < lanes; i++)
                 sum[i] = rgb_add(sum[i], L[i]);
     }
-    pixel_packet_store(&ep->pp, film_at(f, x0, y0), 3 * (size_t)f->img->width, sum, 1.0 / (n * n));
+    pixel_packet_store(&ep->pp, film_at(tf, x0, y0), tf->stride, sum, 1.0 / (n * n));
 }
 
 /* Rows ty .. ey-1, columns tx .. ex-1 of a tile as packets of f->packet_cols
  * pixels of 8 / f->packet_cols rows (fewer at the tile's edges), which share
  * one set-up of their lanes (eye_packets). */
-static void render_tile_packets(frame *f, int tx, int ty, int ex, int ey)
+static void render_tile_packets(frame *f, const tile_film *tf, int tx, int ty, int ex, int ey)
 {
     int cols = f->packet_cols, rows = SCENE_PACKET_SIZE / cols;
     eye_packets ep;
@@ -149,12 +169,50 @@ static void render_tile_packets(frame *f, int tx, int ty, int ex, int ey)
     pixel_packet_frame(&ep.pp, &f->integ, &f->cam, f->opt, f->strata, SCENE_PACKET_SIZE, ep.r, ep.integ, &ep.pr);
     for (int y = ty; y < ey; y += rows)
         for (int x = tx; x < ex; x += cols)
-            render_packet(f, &ep, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
+            render_packet(f, tf, &ep, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
+}
+
+/* A buffer for band b's rows: a spare one, or a new one (NULL: out of memory). */
+static float *band_take(frame *f)
+{
+    if (f->n_spare > 0)
+        return f->spare[--f->n_spare];
+    float *p = malloc((size_t)f->band_rows * (size_t)(f->x1 - f->x0) * 3 * sizeof(float));
+    if (p)
+        f->n_bufs++;
+    return p;
+}
+
+/* The tile's place in band b's buffer, which its first tile takes. */
+static bool band_film(frame *f, int b, int ty, tile_film *tf)
+{
+    pthread_mutex_lock(&f->band_lock);
+    if (!f->band_buf[b])
+        f->band_buf[b] = band_take(f);
+    float *buf = f->band_buf[b];
+    pthread_mutex_unlock(&f->band_lock);
+    if (!buf)
+        return false;
+    tf->at = buf + (size_t)(ty - f->y0 - b * f->band_rows) * tf->stride;
+    return true;
+}
+
+/* The tile's part of band b is done: the band's last tile hands the rows
+ * over and gives the buffer back (the fetch_sub orders the other tiles'
+ * writes before the hand-over). */
+static void band_tile_done(frame *f, int b, int worker)
+{
+    if (atomic_fetch_sub(&f->band_tiles_left[b], 1) != 1)
+        return;
+    f->band_fn(f->band_user, b, f->band_buf[b], worker);
+    pthread_mutex_lock(&f->band_lock);
+    f->spare[f->n_spare++] = f->band_buf[b];
+    f->band_buf[b] = NULL;
+    pthread_mutex_unlock(&f->band_lock);
 }
 
 static void render_tile(void *ctx, size_t tile, int worker)
 {
-    (void)worker;
     frame *f = ctx;
     if (atomic_load(&f->cancelled))
         return;
@@ -165,12 +223,23 @@ static void render_tile(void *ctx, size_t tile, int worker)
     int t = (int)tile;
     int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
     int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
+    tile_film tf = {NULL, 3 * (size_t)(f->x1 - f->x0), f->x0, ty};
+    int band = (ty - f->y0) / (f->band_rows ? f->band_rows : 1);
+    if (!f->band_fn) {
+        tf.at = f->img->pixels + (size_t)(ty - f->y0) * tf.stride;
+    } else if (!band_film(f, band, ty, &tf)) {
+        atomic_store(&f->out_of_memory, 1);
+        atomic_store(&f->cancelled, 1);
+        return;
+    }
     if (f->packets)
-        render_tile_packets(f, tx, ty, ex, ey);
+        render_tile_packets(f, &tf, tx, ty, ex, ey);
     else
         for (int y = ty; y < ey; y++)
             for (int x = tx; x < ex; x++)
-                render_pixel(f, x, y);
+                render_pixel(f, &tf, x, y);
+    if (f->band_fn)
+        band_tile_done(f, band, worker);
     pthread_mutex_lock(&f->progress_lock);
     f->tiles_done++;
     if (f->opt->progress && !f->opt->caustics) /* with caustics, progress counts passes (sppm.c) */
@@ -178,10 +247,10 @@ static void render_tile(void *ctx, size_t tile, int worker)
     pthread_mutex_unlock(&f->progress_lock);
 }
 
-prism_status prism_render(const prism_scene *s, const prism_render_options *opt, prism_image **out,
-                          prism_error *err)
+/* The frame of a render: the options checked, the camera, the integrator
+ * and the packets' set-up. */
+static prism_status frame_setup(frame *f, const scene *s, const prism_render_options *opt, prism_error *err)
 {
-    *out = NULL;
     prism_status st = render_options_check(s, opt, err);
     if (st != PRISM_OK)
         return st;
@@ -192,16 +261,15 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
             return prism_set_error(err, PRISM_ERR_RANGE, NULL, 0, 0, "region %d,%d,%d,%d is not inside %dx%d", x0,
                                    y0, x1, y1, opt->width, opt->height);
     }
-    frame f;
-    memset(&f, 0, sizeof f);
-    f.s = s;
-    f.opt = opt;
-    f.cam = camera_make(&s->camera, opt);
-    f.integ = render_integrator(s, opt);
-    f.x0 = x0, f.y0 = y0, f.x1 = x1, f.y1 = y1;
-    f.tiles_x = (x1 - x0 + TILE - 1) / TILE;
-    f.n_tiles = f.tiles_x * ((y1 - y0 + TILE - 1) / TILE);
-    f.strata = pixel_strata(opt);
+    memset(f, 0, sizeof *f);
+    f->s = s;
+    f->opt = opt;
+    f->cam = camera_make(&s->camera, opt);
+    f->integ = render_integrator(s, opt);
+    f->x0 = x0, f->y0 = y0, f->x1 = x1, f->y1 = y1;
+    f->tiles_x = (x1 - x0 + TILE - 1) / TILE;
+    f->n_tiles = f->tiles_x * ((y1 - y0 + TILE - 1) / TILE);
+    f->strata = pixel_strata(opt);
     /* Eye packets for flat hierarchies (<= 16 objects), meshes included,
      * not for spectral paths (they trace their eye ray per wavelength,
      * whitted.c). The eye hits' first shadow rays towards the first point or
@@ -210,43 +278,102 @@ prism_status prism_render(const prism_scene *s, const prism_render_options *opt,
      * light, whose parallel rays stay coherent in the triangle kernel (point
      * lights' measured a loss there: docs/performance.md, "Renderer packets
      * (session 4)"); not with caustics, whose shadow rays stop at glass. */
-    packet_scene_make(s, &f.packet);
-    packet_eye_make(&f.packet, f.cam.eye, &f.eye); /* (pixel_packet_begin's origin of every eye ray) */
-    packet_eye_aim(&f.packet, &f.eye, f.cam.look, f.cam.u, f.cam.v, opt->width, opt->height);
-    f.packets = f.packet.flat && !opt->spectral && !atomic_load(&packets_off);
+    packet_scene_make(s, &f->packet);
+    packet_eye_make(&f->packet, f->cam.eye, &f->eye); /* (pixel_packet_begin's origin of every eye ray) */
+    packet_eye_aim(&f->packet, &f->eye, f->cam.look, f->cam.u, f->cam.v, opt->width, opt->height);
+    f->packets = f->packet.flat && !opt->spectral && !atomic_load(&packets_off);
     /* With meshes 4x2 pixels: more of a packet's rays meet the same mesh
      * nodes than 8 of one row do; without, one row sets up in one call. */
-    f.packet_cols = s->n_meshes ? 4 : 8;
-    f.shadow_light = -1;
-    for (size_t i = 0; f.packets && !atomic_load(&shadows_ahead_off) && !opt->caustics && i < s->n_lights; i++)
+    f->packet_cols = s->n_meshes ? 4 : 8;
+    f->shadow_light = -1;
+    for (size_t i = 0; f->packets && !atomic_load(&shadows_ahead_off) && !opt->caustics && i < s->n_lights; i++)
         if (s->lights[i].kind == LIGHT_POINT || s->lights[i].kind == LIGHT_DIRECTIONAL) {
             if (s->n_meshes == 0 || s->lights[i].kind == LIGHT_DIRECTIONAL)
-                f.shadow_light = (int)i;
+                f->shadow_light = (int)i;
             break;
         }
     /* The recursion over packets without meshes: with them the refracted
      * rays diverge in the triangle kernel's packets and lost (dragon4 -6%,
      * docs/performance.md "Whitted's scene: secondary packets (session 5)"). */
-    f.packet_recursion = f.packets && s->n_meshes == 0 && whitted_packet_serves(&f.integ);
-    f.img = prism_image_create(x1 - x0, y1 - y0);
+    f->packet_recursion = f->packets && s->n_meshes == 0 && whitted_packet_serves(&f->integ);
+    atomic_init(&f->cancelled, 0);
+    atomic_init(&f->out_of_memory, 0);
+    return PRISM_OK;
+}
+
+/* Every tile of the frame, on opt->n_threads threads. */
+static void frame_run(frame *f)
+{
+    pthread_mutex_init(&f->progress_lock, NULL);
+    parallel_for((size_t)f->n_tiles, f->opt->n_threads, render_tile, f);
+    pthread_mutex_destroy(&f->progress_lock);
+}
+
+prism_status prism_render(const prism_scene *s, const prism_render_options *opt, prism_image **out,
+                          prism_error *err)
+{
+    *out = NULL;
+    frame f;
+    prism_status st = frame_setup(&f, s, opt, err);
+    if (st != PRISM_OK)
+        return st;
+    f.img = prism_image_create(f.x1 - f.x0, f.y1 - f.y0);
     if (!f.img)
-        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", x1 - x0,
-                               y1 - y0);
-    atomic_init(&f.cancelled, 0);
-    pthread_mutex_init(&f.progress_lock, NULL);
-    parallel_for((size_t)f.n_tiles, opt->n_threads, render_tile, &f);
-    pthread_mutex_destroy(&f.progress_lock);
+        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image", f.x1 - f.x0,
+                               f.y1 - f.y0);
+    frame_run(&f);
     if (atomic_load(&f.cancelled)) {
         prism_image_free(f.img);
         return prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
     }
     if (opt->caustics) {
-        prism_status st = sppm_render(s, opt, x0, y0, x1, y1, 0, f.img, NULL, err);
+        st = sppm_render(s, opt, f.x0, f.y0, f.x1, f.y1, 0, f.img, NULL, err);
         if (st != PRISM_OK) {
             prism_image_free(f.img);
             return st;
         }
     }
     *out = f.img;
+    return PRISM_OK;
+}
+
+prism_status render_bands(const scene *s, const prism_render_options *opt, int band_rows, render_band_fn fn,
+                          void *user, prism_error *err)
+{
+    if (opt->caustics || band_rows <= 0 || band_rows % TILE)
+        return prism_set_error(err, PRISM_ERR_INVALID_ARG, NULL, 0, 0,
+                               "render_bands: no caustics, and bands of whole tile rows");
+    frame f;
+    prism_status st = frame_setup(&f, s, opt, err);
+    if (st != PRISM_OK)
+        return st;
+    f.band_fn = fn, f.band_user = user, f.band_rows = band_rows;
+    int height = f.y1 - f.y0, tile_rows = (height + TILE - 1) / TILE, per_band = band_rows / TILE;
+    f.n_bands = (height + band_rows - 1) / band_rows;
+    f.band_buf = calloc((size_t)f.n_bands, sizeof *f.band_buf);
+    f.spare = calloc((size_t)f.n_bands, sizeof *f.spare);
+    f.band_tiles_left = malloc((size_t)f.n_bands * sizeof *f.band_tiles_left);
+    if (!f.band_buf || !f.spare || !f.band_tiles_left) {
+        free(f.band_buf), free(f.spare), free(f.band_tiles_left);
+        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image's bands",
+                               f.x1 - f.x0, height);
+    }
+    for (int b = 0; b < f.n_bands; b++) {
+        int rows_of_tiles = (b + 1) * per_band < tile_rows ? per_band : tile_rows - b * per_band;
+        atomic_init(&f.band_tiles_left[b], rows_of_tiles * f.tiles_x);
+    }
+    pthread_mutex_init(&f.band_lock, NULL);
+    frame_run(&f);
+    pthread_mutex_destroy(&f.band_lock);
+    for (int b = 0; b < f.n_bands; b++)
+        free(f.band_buf[b]); /* (only where the render stopped) */
+    for (int i = 0; i < f.n_spare; i++)
+        free(f.spare[i]);
+    free(f.band_buf), free(f.spare), free(f.band_tiles_left);
+    if (atomic_load(&f.out_of_memory))
+        return prism_set_error(err, PRISM_ERR_NOMEM, NULL, 0, 0, "out of memory for a %dx%d image's bands",
+                               f.x1 - f.x0, height);
+    if (atomic_load(&f.cancelled))
+        return prism_set_error(err, PRISM_ERR_INTERRUPTED, NULL, 0, 0, "render interrupted");
     return PRISM_OK;
 }

@@ -1,9 +1,11 @@
-/* test_png_bands.c - the PNG writer's banded deflate (io/image_io.c): for
+/* test_png_bands.c - the PNG writer's banded deflate (io/image_png.c): for
  * images of one row or column, odd sizes, a full frame (8 bands) and a
- * wide one of fewer rows than bands (an empty band), the file holds
- * exactly the encoded rows (its IDAT stream inflated by zlib, which checks
- * the combined Adler-32; and libpng's reader agrees), its chunks' CRCs are
- * right, and 1, 2 or 3 threads write the same bytes. */
+ * wide one of a few rows (one band), the file holds exactly the encoded
+ * rows (its IDAT stream inflated by zlib, which checks the combined
+ * Adler-32; and libpng's reader agrees), its chunks' CRCs are right, and 1,
+ * 2 or 3 threads write the same bytes; and the bands handed in one by one
+ * (image_png_band, as prism_render_write does), last first and by changing
+ * workers, write those bytes too. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -116,7 +118,7 @@ static void rows_threads_and_libpng_agree(void **state)
 {
     (void)state;
     const int sizes[][2] = {{1, 1}, {1, 2}, {2, 1}, {3, 3}, {17, 5}, {5, 17}, {256, 1}, {1, 257}, {300, 201},
-                            {512, 512}, {30000, 3}};
+                            {512, 512}, {64, 1000}, {30000, 3}};
     for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
         int w = sizes[s][0], h = sizes[s][1];
         prism_image *img = test_image(w, h, (unsigned)s);
@@ -169,10 +171,78 @@ static void rows_threads_and_libpng_agree(void **state)
     }
 }
 
+/* The bands handed in last first, each by another worker number, then
+ * written to a stream: prism_image_write_with's bytes. */
+static void bands_in_any_order(void **state)
+{
+    (void)state;
+    const int sizes[][2] = {{1, 1}, {5, 17}, {300, 201}, {512, 512}, {64, 1000}, {1280, 97}};
+    for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
+        int w = sizes[s][0], h = sizes[s][1];
+        prism_image *img = test_image(w, h, 7u + (unsigned)s);
+        for (int compat = 0; compat < 2; compat++) {
+            char path[300], streamed[300];
+            snprintf(path, sizeof path, "%s/whole.png", dir);
+            snprintf(streamed, sizeof streamed, "%s/bands.png", dir);
+            prism_image_write_options wo;
+            prism_image_write_options_default(&wo);
+            wo.compat_quantize = compat;
+            prism_error err = {0};
+            assert_int_equal(prism_image_write_with(img, path, &wo, &err), PRISM_OK);
+            int rows = image_png_band_rows(w);
+            assert_true(rows > 0 && rows % 32 == 0 && (size_t)rows * ((size_t)w * 3 + 1) >= (64 << 10));
+            image_png *e = image_png_begin(w, h, compat);
+            assert_non_null(e);
+            int n = image_png_bands(e);
+            assert_int_equal(n, (h + rows - 1) / rows);
+            for (int b = n - 1; b >= 0; b--)
+                image_png_band(e, b, img->pixels + (size_t)b * rows * w * 3, (n - b) % 3);
+            FILE *fp = fopen(streamed, "wb");
+            assert_non_null(fp);
+            image_sink k = {fp, 0};
+            assert_int_equal(image_png_finish(e, &k, streamed, &err), PRISM_OK);
+            assert_int_equal(k.failed_errno, 0);
+            fclose(fp);
+            image_png_free(e);
+            size_t na, nb;
+            unsigned char *a = slurp(path, &na), *b = slurp(streamed, &nb);
+            assert_int_equal(na, nb);
+            assert_memory_equal(a, b, na);
+            free(a), free(b);
+        }
+        prism_image_free(img);
+    }
+}
+
+/* A band never handed in: the encoder refuses to write a file of holes. */
+static void missing_band_fails(void **state)
+{
+    (void)state;
+    prism_image *img = test_image(40, 5000, 3);
+    image_png *e = image_png_begin(40, 5000, 0);
+    assert_non_null(e);
+    int rows = image_png_band_rows(40), n = image_png_bands(e);
+    assert_true(n >= 2);
+    for (int b = 1; b < n; b++)
+        image_png_band(e, b, img->pixels + (size_t)b * rows * 40 * 3, 0);
+    char path[300];
+    snprintf(path, sizeof path, "%s/holes.png", dir);
+    FILE *fp = fopen(path, "wb");
+    assert_non_null(fp);
+    image_sink k = {fp, 0};
+    prism_error err = {0};
+    assert_int_not_equal(image_png_finish(e, &k, path, &err), PRISM_OK);
+    fclose(fp);
+    image_png_free(e);
+    prism_image_free(img);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(rows_threads_and_libpng_agree),
+        cmocka_unit_test(bands_in_any_order),
+        cmocka_unit_test(missing_band_fails),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

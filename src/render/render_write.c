@@ -1,9 +1,10 @@
 /* render_write.c - prism_render_write (prism.h): a render whose PNG is
  * encoded band by band as the render finishes them (render_bands and
- * image_png_band), so that the float image is never held whole: its pages,
- * fresh from the system, cost more than the encoding on the virtual
- * machines measured (docs/performance.md, "The film streamed into the PNG
- * (session 18)"). */
+ * image_png_band), so that the float image is never held whole: the first
+ * touch of its fresh pages was 2-4% of a render on the virtual machines
+ * measured, and its size grows with the image (docs/performance.md, "The
+ * eye rays' set-up in AVX-512, and the film streamed into the PNG (session
+ * 18)"). */
 #include <stdbool.h>
 
 #include "../base/error.h"

@@ -2,7 +2,8 @@
  * through stb_image, which is compiled here and only here, with static
  * linkage so that no other module's copy can clash. The container is checked
  * first for what stb would trust blindly (chunk lengths, pixel data the file
- * must hold, sizes its bytes cannot encode). The writers are in image_io.c. */
+ * must hold, sizes its bytes cannot encode). The writers are in image_io.c
+ * (and image_png.c, image_exr.c, image_jpeg.c). */
 #include "image_read.h"
 
 #include <stdarg.h>

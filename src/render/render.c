@@ -70,8 +70,8 @@ typedef struct {
     int band_rows, n_bands;
     float **band_buf;
     atomic_int *band_tiles_left;
-    float **spare;    /* buffers no band holds; n_spare of them, at most n_bufs */
-    int n_spare, n_bufs;
+    float **spare; /* buffers no band holds now, n_spare of them (room for n_bands) */
+    int n_spare;
     atomic_int out_of_memory;
     pthread_mutex_t band_lock;
 } frame;
@@ -172,15 +172,12 @@ static void render_tile_packets(frame *f, const tile_film *tf, int tx, int ty, i
             render_packet(f, tf, &ep, x, y, ex - x < cols ? ex - x : cols, ey - y < rows ? ey - y : rows);
 }
 
-/* A buffer for band b's rows: a spare one, or a new one (NULL: out of memory). */
+/* A buffer for a band's rows: a spare one, or a new one (NULL: out of memory). */
 static float *band_take(frame *f)
 {
     if (f->n_spare > 0)
         return f->spare[--f->n_spare];
-    float *p = malloc((size_t)f->band_rows * (size_t)(f->x1 - f->x0) * 3 * sizeof(float));
-    if (p)
-        f->n_bufs++;
-    return p;
+    return malloc((size_t)f->band_rows * (size_t)(f->x1 - f->x0) * 3 * sizeof(float));
 }
 
 /* The tile's place in band b's buffer, which its first tile takes. */
@@ -224,7 +221,7 @@ static void render_tile(void *ctx, size_t tile, int worker)
     int tx = f->x0 + (t % f->tiles_x) * TILE, ty = f->y0 + (t / f->tiles_x) * TILE;
     int ex = tx + TILE < f->x1 ? tx + TILE : f->x1, ey = ty + TILE < f->y1 ? ty + TILE : f->y1;
     tile_film tf = {NULL, 3 * (size_t)(f->x1 - f->x0), f->x0, ty};
-    int band = (ty - f->y0) / (f->band_rows ? f->band_rows : 1);
+    int band = f->band_fn ? (ty - f->y0) / f->band_rows : 0;
     if (!f->band_fn) {
         tf.at = f->img->pixels + (size_t)(ty - f->y0) * tf.stride;
     } else if (!band_film(f, band, ty, &tf)) {

@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "commands.h"
+#include "merge.h"
 #include "mpi_render.h"
 #include "output.h"
 #include "prism.h"
@@ -279,8 +280,8 @@ int cmd_render(int argc, char **argv)
         cli_report(&err);
     } else if (on_terminal) {
         int n = opt.compat ? 1 : (int)fmax(1, floor(sqrt((double)opt.spp) + 0.5));
-        int w = opt.width, h = opt.height;
-        if (opt.region[0] || opt.region[1] || opt.region[2] || opt.region[3])
+        int w = opt.width, h = opt.height; /* (the image's size, or its region's) */
+        if (region_is_set(&opt))
             w = opt.region[2] - opt.region[0], h = opt.region[3] - opt.region[1];
         fprintf(stderr, "wrote %s (%d x %d, %d spp, %.1f s)\n", out.is_stdout ? "standard output" : out_path, w, h,
                 n * n, seconds_since(&ps.start));
